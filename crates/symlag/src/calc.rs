@@ -1,0 +1,267 @@
+//! Calculus and rewriting on the shared graph: partial derivatives (memoized
+//! per node and variable), Hessians, time derivatives, substitution and
+//! evaluation.
+
+use std::collections::HashMap;
+
+use crate::expr::{Ctx, Id, Node, recip0};
+
+impl Ctx {
+    /// `∂e/∂x` for a symbol `x`. Memoized on (node, variable), so derivatives
+    /// of shared subexpressions are built once and shared.
+    pub fn diff(&self, e: Id, x: Id) -> Id {
+        assert!(
+            matches!(self.node(x), Node::Sym(_)),
+            "symlag: diff with respect to a non-symbol"
+        );
+        self.diff_rec(e, x)
+    }
+
+    fn diff_rec(&self, e: Id, x: Id) -> Id {
+        if e == x {
+            return self.one();
+        }
+        if !self.depends_on(e, x) {
+            return self.zero();
+        }
+        if let Some(&d) = self.a.borrow().diff_memo.get(&(e, x)) {
+            return d;
+        }
+        let d = match self.node(e) {
+            Node::Const(_) | Node::Sym(_) => self.zero(),
+            Node::Add(a, b) => {
+                let (da, db) = (self.diff_rec(a, x), self.diff_rec(b, x));
+                self.add(da, db)
+            }
+            Node::Mul(a, b) => {
+                let (da, db) = (self.diff_rec(a, x), self.diff_rec(b, x));
+                let (l, r) = (self.mul(da, b), self.mul(a, db));
+                self.add(l, r)
+            }
+            Node::Neg(a) => {
+                let da = self.diff_rec(a, x);
+                self.neg(da)
+            }
+            Node::Inv(a) => {
+                // d(1/a) = −a' / a²
+                let da = self.diff_rec(a, x);
+                let p = self.powi(a, -2);
+                let m = self.mul(da, p);
+                self.neg(m)
+            }
+            Node::Powi(a, k) => {
+                let da = self.diff_rec(a, x);
+                let p = self.powi(a, k - 1);
+                let c = self.constant(f64::from(k));
+                let cp = self.mul(c, p);
+                self.mul(cp, da)
+            }
+            Node::Powf(a, b) => {
+                // d(a^b) = a^b (b' ln a + b a'/a)
+                let (da, db) = (self.diff_rec(a, x), self.diff_rec(b, x));
+                let la = self.ln(a);
+                let t1 = self.mul(db, la);
+                let ba = self.div(b, a);
+                let t2 = self.mul(ba, da);
+                let s = self.add(t1, t2);
+                self.mul(e, s)
+            }
+            Node::Sin(a) => {
+                let da = self.diff_rec(a, x);
+                let c = self.cos(a);
+                self.mul(c, da)
+            }
+            Node::Cos(a) => {
+                let da = self.diff_rec(a, x);
+                let s = self.sin(a);
+                let m = self.mul(s, da);
+                self.neg(m)
+            }
+            Node::Sqrt(a) => {
+                // d√a = a' / (2√a)
+                let da = self.diff_rec(a, x);
+                let two = self.constant(0.5);
+                let i = self.inv(e);
+                let h = self.mul(two, i);
+                self.mul(h, da)
+            }
+            Node::Exp(a) => {
+                let da = self.diff_rec(a, x);
+                self.mul(e, da)
+            }
+            Node::Ln(a) => {
+                let da = self.diff_rec(a, x);
+                self.div(da, a)
+            }
+            Node::Recip0(a) => {
+                // −a' · recip0(a)², which is 0 wherever recip0 switches off.
+                let da = self.diff_rec(a, x);
+                let r2 = self.powi(e, 2);
+                let m = self.mul(r2, da);
+                self.neg(m)
+            }
+        };
+        self.a.borrow_mut().diff_memo.insert((e, x), d);
+        d
+    }
+
+    /// Gradient `[∂e/∂x_j]`.
+    pub fn gradient(&self, e: Id, xs: &[Id]) -> Vec<Id> {
+        xs.iter().map(|&x| self.diff(e, x)).collect()
+    }
+
+    /// Hessian block `H_jk = ∂²e/∂x_j∂y_k`, row-major `xs.len() × ys.len()`.
+    pub fn hessian_block(&self, e: Id, xs: &[Id], ys: &[Id]) -> Vec<Id> {
+        let mut out = Vec::with_capacity(xs.len() * ys.len());
+        for &x in xs {
+            let dx = self.diff(e, x);
+            for &y in ys {
+                out.push(self.diff(dx, y));
+            }
+        }
+        out
+    }
+
+    /// Time derivative `de/dt = Σ_j ∂e/∂q_j · q̇_j` of an expression in the
+    /// coordinates, given each coordinate with the symbol of its rate.
+    pub fn time_derivative(&self, e: Id, coords: &[(Id, Id)]) -> Id {
+        let terms: Vec<Id> = coords
+            .iter()
+            .map(|&(q, qd)| {
+                let d = self.diff(e, q);
+                self.mul(d, qd)
+            })
+            .collect();
+        self.sum(terms)
+    }
+
+    /// Replace symbols by expressions (simultaneously), rebuilding through the
+    /// normalising constructors.
+    pub fn subs(&self, e: Id, map: &HashMap<Id, Id>) -> Id {
+        let mut memo = HashMap::new();
+        self.subs_many(&[e], map, &mut memo)[0]
+    }
+
+    /// [`Ctx::subs`] over many expressions sharing one memo table.
+    pub fn subs_many(
+        &self,
+        es: &[Id],
+        map: &HashMap<Id, Id>,
+        memo: &mut HashMap<Id, Id>,
+    ) -> Vec<Id> {
+        let mask = map.keys().fold(0u128, |m, &s| m | self.deps(s));
+        es.iter()
+            .map(|&e| self.subs_rec(e, map, mask, memo))
+            .collect()
+    }
+
+    fn subs_rec(&self, e: Id, map: &HashMap<Id, Id>, mask: u128, memo: &mut HashMap<Id, Id>) -> Id {
+        if self.deps(e) & mask == 0 {
+            return e;
+        }
+        if let Some(&r) = map.get(&e) {
+            return r;
+        }
+        if let Some(&r) = memo.get(&e) {
+            return r;
+        }
+        let mut s = |c: Id| self.subs_rec(c, map, mask, memo);
+        let r = match self.node(e) {
+            Node::Const(_) | Node::Sym(_) => e,
+            Node::Add(a, b) => {
+                let (a, b) = (s(a), s(b));
+                self.add(a, b)
+            }
+            Node::Mul(a, b) => {
+                let (a, b) = (s(a), s(b));
+                self.mul(a, b)
+            }
+            Node::Powf(a, b) => {
+                let (a, b) = (s(a), s(b));
+                self.pow(a, b)
+            }
+            Node::Neg(a) => self.neg(s(a)),
+            Node::Inv(a) => self.inv(s(a)),
+            Node::Powi(a, k) => self.powi(s(a), k),
+            Node::Sin(a) => self.sin(s(a)),
+            Node::Cos(a) => self.cos(s(a)),
+            Node::Sqrt(a) => self.sqrt(s(a)),
+            Node::Exp(a) => self.exp(s(a)),
+            Node::Ln(a) => self.ln(s(a)),
+            Node::Recip0(a) => self.recip0(s(a)),
+        };
+        memo.insert(e, r);
+        r
+    }
+
+    /// Evaluate `e` with symbol values given by `value(symbol id)`.
+    /// Nodes are visited once each (children before parents).
+    pub fn eval(&self, e: Id, value: &dyn Fn(Id) -> f64) -> f64 {
+        self.eval_many(&[e], value)[0]
+    }
+
+    /// Evaluate several expressions at once, sharing common subexpressions.
+    pub fn eval_many(&self, es: &[Id], value: &dyn Fn(Id) -> f64) -> Vec<f64> {
+        let Some(top) = es.iter().max() else {
+            return Vec::new();
+        };
+        let n = top.index() + 1;
+        let mut need = vec![false; n];
+        for e in es {
+            need[e.index()] = true;
+        }
+        let nodes: Vec<Node> = self.a.borrow().nodes[..n].to_vec();
+        for i in (0..n).rev() {
+            if need[i] {
+                for c in nodes[i].children() {
+                    need[c.index()] = true;
+                }
+            }
+        }
+        let mut v = vec![0.0; n];
+        for i in 0..n {
+            if need[i] {
+                v[i] = eval_node(&nodes[i], &v, || value(Id(i as u32)));
+            }
+        }
+        es.iter().map(|e| v[e.index()]).collect()
+    }
+
+    /// Number of operations if every output were written out as a tree (no
+    /// sharing): what a naive expansion would cost. Saturates at `u64::MAX`.
+    pub fn tree_op_count(&self, es: &[Id]) -> u64 {
+        let Some(top) = es.iter().max() else {
+            return 0;
+        };
+        let nodes: Vec<Node> = self.a.borrow().nodes[..=top.index()].to_vec();
+        let mut size = vec![0u64; nodes.len()];
+        for (i, n) in nodes.iter().enumerate() {
+            let own = u64::from(!matches!(n, Node::Const(_) | Node::Sym(_)));
+            size[i] = n
+                .children()
+                .fold(own, |s, c| s.saturating_add(size[c.index()]));
+        }
+        es.iter()
+            .fold(0u64, |s, e| s.saturating_add(size[e.index()]))
+    }
+}
+
+/// Value of one node given the values of its children.
+pub(crate) fn eval_node(n: &Node, v: &[f64], sym: impl FnOnce() -> f64) -> f64 {
+    match *n {
+        Node::Const(b) => f64::from_bits(b),
+        Node::Sym(_) => sym(),
+        Node::Add(a, b) => v[a.index()] + v[b.index()],
+        Node::Mul(a, b) => v[a.index()] * v[b.index()],
+        Node::Neg(a) => -v[a.index()],
+        Node::Inv(a) => 1.0 / v[a.index()],
+        Node::Powi(a, k) => v[a.index()].powi(k),
+        Node::Powf(a, b) => v[a.index()].powf(v[b.index()]),
+        Node::Sin(a) => v[a.index()].sin(),
+        Node::Cos(a) => v[a.index()].cos(),
+        Node::Sqrt(a) => v[a.index()].sqrt(),
+        Node::Exp(a) => v[a.index()].exp(),
+        Node::Ln(a) => v[a.index()].ln(),
+        Node::Recip0(a) => recip0(v[a.index()]),
+    }
+}
