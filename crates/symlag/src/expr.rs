@@ -246,11 +246,8 @@ impl Ctx {
     /// `a + b`.
     pub fn add(&self, a: Id, b: Id) -> Id {
         let (a, b) = self.order(a, b);
-        match (self.node(a), self.node(b)) {
-            (Node::Const(x), Node::Const(y)) => {
-                return self.constant(f64::from_bits(x) + f64::from_bits(y));
-            }
-            _ => {}
+        if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
+            return self.constant(x + y);
         }
         if self.as_const(a) == Some(0.0) {
             return b;
