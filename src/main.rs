@@ -1,1 +1,6 @@
-fn main() {}
+//! The `rotor` command line.
+fn main() {
+    for n in rotor::bundled_names() {
+        println!("{n}");
+    }
+}

@@ -1,0 +1,218 @@
+//! The derivation: from the symbolic model to the equilibrium residual, its
+//! Jacobian, the five linearized matrices and the reported quantities, each
+//! as a CSE tape (MODEL.md §4).
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use symlag::{Id, OpCounts, Tape};
+
+use crate::lower::{SymModel, Val};
+
+/// Names, defaults and layout of a compiled model (mirrors `rotor_sim::ModelInfo`
+/// without linking it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelMeta {
+    /// Model name (file stem).
+    pub name: String,
+    /// Title.
+    pub title: String,
+    /// Coordinate names.
+    pub coordinates: Vec<String>,
+    /// Rate names.
+    pub rates: Vec<String>,
+    /// Spin-rate symbol name.
+    pub spin: String,
+    /// Free parameters: name, default, unit.
+    pub params: Vec<(String, f64, String)>,
+    /// Derived parameters: name, formula.
+    pub derived: Vec<(String, String)>,
+    /// Equilibrium start.
+    pub start: Vec<f64>,
+    /// Reports: name, dimension.
+    pub reports: Vec<(String, usize)>,
+}
+
+/// Time spent in each stage of a compilation.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Timings {
+    /// Parse, validate and lower to symlag.
+    pub lower: Duration,
+    /// Symbolic differentiation.
+    pub derive: Duration,
+    /// CSE into tapes.
+    pub cse: Duration,
+}
+
+/// A model compiled to tapes: what the emitter writes as Rust and what the
+/// interpreter runs.
+///
+/// Every tape takes the inputs `[q_1..q_n, ω_s, p_1..p_m]`.
+#[derive(Debug, Clone)]
+pub struct CompiledModel {
+    /// Names and layout.
+    pub meta: ModelMeta,
+    /// Outputs: `r` (n), then `∂r/∂q` (n×n, row-major).
+    pub residual: Tape,
+    /// Outputs: M, A2, C2, A1, B1 (each n×n, row-major), in that order.
+    pub matrices: Tape,
+    /// Outputs: report values (flat), then their Jacobian (len × n).
+    pub report: Tape,
+    /// Inputs `[p]` only; outputs: the derived parameter values.
+    pub derived: Tape,
+    /// Where the time went.
+    pub timings: Timings,
+}
+
+impl CompiledModel {
+    /// Number of coordinates.
+    pub fn n(&self) -> usize {
+        self.meta.coordinates.len()
+    }
+
+    /// Operation counts of the five-matrix tape.
+    pub fn matrix_ops(&self) -> OpCounts {
+        self.matrices.counts
+    }
+}
+
+/// Differentiate and build the tapes.
+pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
+    let t0 = Instant::now();
+    let cx = &m.ctx;
+    let q: Vec<Id> = m.coords.iter().map(|c| c.1).collect();
+    let u: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
+    let n = q.len();
+    let zero_rates: HashMap<Id, Id> = u.iter().map(|&r| (r, cx.zero())).collect();
+    let mut memo = HashMap::new();
+    let mut at_rest = |e: Id| cx.subs_many(&[e], &zero_rates, &mut memo)[0];
+
+    let lag = cx.sub(m.kinetic, m.potential);
+    // Generalized forces 𝓕_j = Σ F·∂P/∂q_j − ∂D/∂q̇_j.
+    let gen_force: Vec<Id> = (0..n)
+        .map(|j| {
+            let mut terms: Vec<Id> = m
+                .forces
+                .iter()
+                .map(|f| {
+                    let dp = cx.vdiff(f.at, q[j]);
+                    cx.dot(f.value, dp)
+                })
+                .collect();
+            let dd = cx.diff(m.dissipation, u[j]);
+            terms.push(cx.neg(dd));
+            cx.sum(terms)
+        })
+        .collect();
+
+    let l0 = at_rest(lag);
+    let f0: Vec<Id> = gen_force.iter().map(|&f| at_rest(f)).collect();
+    let dl0: Vec<Id> = q.iter().map(|&qj| cx.diff(l0, qj)).collect();
+    let resid: Vec<Id> = (0..n).map(|j| cx.add(dl0[j], f0[j])).collect();
+    let mut res_out = resid.clone();
+    for &rj in &resid {
+        for &qk in &q {
+            res_out.push(cx.diff(rj, qk));
+        }
+    }
+
+    let lu: Vec<Id> = u.iter().map(|&uk| cx.diff(lag, uk)).collect();
+    let lu0: Vec<Id> = lu.iter().map(|&e| at_rest(e)).collect();
+    let mut mm = Vec::with_capacity(n * n);
+    let mut a2 = Vec::with_capacity(n * n);
+    let mut cmat = Vec::with_capacity(n * n);
+    let mut a1 = Vec::with_capacity(n * n);
+    let mut b1 = Vec::with_capacity(n * n);
+    for j in 0..n {
+        for k in 0..n {
+            let muu = cx.diff(lu[j], u[k]);
+            mm.push(at_rest(muu));
+            a2.push(cx.diff(dl0[j], q[k]));
+            // C_jk = ∂²L/∂q_j∂q̇_k
+            cmat.push(cx.diff(lu0[k], q[j]));
+            a1.push(cx.diff(f0[j], q[k]));
+            let bf = cx.diff(gen_force[j], u[k]);
+            b1.push(at_rest(bf));
+        }
+    }
+    let c2: Vec<Id> = (0..n)
+        .flat_map(|j| (0..n).map(move |k| (j, k)))
+        .map(|(j, k)| cx.sub(cmat[j * n + k], cmat[k * n + j]))
+        .collect();
+    let mut mat_out = mm;
+    mat_out.extend(a2);
+    mat_out.extend(c2);
+    mat_out.extend(a1);
+    mat_out.extend(b1);
+
+    let mut rep_vals = Vec::new();
+    let mut rep_meta = Vec::new();
+    for (name, v) in &m.reports {
+        match v {
+            Val::S(s) => {
+                rep_vals.push(at_rest(*s));
+                rep_meta.push((name.clone(), 1));
+            }
+            Val::V(v) => {
+                rep_vals.extend(v.0.iter().map(|&c| at_rest(c)));
+                rep_meta.push((name.clone(), 3));
+            }
+            Val::M(_) => {}
+        }
+    }
+    let mut rep_out = rep_vals.clone();
+    for &r in &rep_vals {
+        for &qk in &q {
+            rep_out.push(cx.diff(r, qk));
+        }
+    }
+    let derive_time = t0.elapsed();
+
+    let t1 = Instant::now();
+    let mut inputs = q.clone();
+    inputs.push(m.spin.1);
+    inputs.extend(m.params.iter().map(|p| p.sym));
+    let pinputs: Vec<Id> = m.params.iter().map(|p| p.sym).collect();
+    let derived_out: Vec<Id> = m.derived.iter().map(|d| d.1).collect();
+    // Lowering guarantees every symbol is a coordinate, rate, spin or
+    // parameter, and rates are gone at rest, so tapes always build.
+    let build = |ins: &[Id], outs: &[Id]| {
+        Tape::build(cx, ins, outs).unwrap_or_else(|e| panic!("rotor-gen internal error: {e}"))
+    };
+    let residual = build(&inputs, &res_out);
+    let matrices = build(&inputs, &mat_out);
+    let report = build(&inputs, &rep_out);
+    let derived = build(&pinputs, &derived_out);
+    let cse_time = t1.elapsed();
+
+    CompiledModel {
+        meta: ModelMeta {
+            name: name.to_string(),
+            title: m.title.clone(),
+            coordinates: m.coords.iter().map(|c| c.0.clone()).collect(),
+            rates: m.rates.iter().map(|c| c.0.clone()).collect(),
+            spin: m.spin.0.clone(),
+            params: m
+                .params
+                .iter()
+                .map(|p| (p.name.clone(), p.default, p.unit.clone()))
+                .collect(),
+            derived: m
+                .derived
+                .iter()
+                .map(|d| (d.0.clone(), d.2.clone()))
+                .collect(),
+            start: m.start.clone(),
+            reports: rep_meta,
+        },
+        residual,
+        matrices,
+        report,
+        derived,
+        timings: Timings {
+            lower: lower_time,
+            derive: derive_time,
+            cse: cse_time,
+        },
+    }
+}

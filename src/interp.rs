@@ -1,0 +1,119 @@
+//! The interpreted path: a model file compiled at run time and evaluated by
+//! walking its CSE tapes, with no rebuild. Same numbers as the generated
+//! code (a test holds them to 1e-12).
+
+use std::cell::RefCell;
+use std::path::Path;
+
+use rotor_gen::{CompiledModel, ModelError};
+use rotor_sim::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
+use symlag::Tape;
+
+/// A model evaluated by interpreting its tapes.
+#[derive(Debug, Clone)]
+pub struct InterpretedModel {
+    compiled: CompiledModel,
+    info: ModelInfo,
+}
+
+thread_local! {
+    static BUFFERS: RefCell<(Vec<f64>, Vec<f64>, Vec<f64>)> = const { RefCell::new((Vec::new(), Vec::new(), Vec::new())) };
+}
+
+impl InterpretedModel {
+    /// Wrap a compiled model.
+    pub fn new(compiled: CompiledModel) -> Self {
+        let m = &compiled.meta;
+        let info = ModelInfo {
+            name: m.name.clone(),
+            title: m.title.clone(),
+            coordinates: m.coordinates.clone(),
+            rates: m.rates.clone(),
+            spin: m.spin.clone(),
+            params: m
+                .params
+                .iter()
+                .map(|(name, default, unit)| ParamInfo {
+                    name: name.clone(),
+                    default: *default,
+                    unit: unit.clone(),
+                })
+                .collect(),
+            derived: m.derived.clone(),
+            initial_guess: m.start.clone(),
+            reports: m
+                .reports
+                .iter()
+                .map(|(name, dim)| ReportInfo {
+                    name: name.clone(),
+                    dim: *dim,
+                })
+                .collect(),
+        };
+        InterpretedModel { compiled, info }
+    }
+
+    /// Compile a model file and wrap it.
+    pub fn from_file(path: &Path) -> Result<Self, ModelError> {
+        rotor_gen::compile_file(path).map(Self::new)
+    }
+
+    /// The compilation behind this model.
+    pub fn compiled(&self) -> &CompiledModel {
+        &self.compiled
+    }
+
+    /// Values of the derived parameters for the free parameters `p`.
+    pub fn derived_values(&self, p: &[f64]) -> Vec<f64> {
+        self.compiled.derived.eval_vec(p)
+    }
+
+    /// Run `tape` on `[q, omega, p]` and hand its outputs to `sink`.
+    fn run(&self, tape: &Tape, q: &[f64], omega: f64, p: &[f64], sink: impl FnOnce(&[f64])) {
+        BUFFERS.with(|b| {
+            let (inputs, work, out) = &mut *b.borrow_mut();
+            inputs.clear();
+            inputs.extend_from_slice(q);
+            inputs.push(omega);
+            inputs.extend_from_slice(p);
+            work.resize(tape.work_len(), 0.0);
+            out.resize(tape.outputs.len(), 0.0);
+            tape.eval(inputs, work, out);
+            sink(out);
+        });
+    }
+}
+
+impl Model for InterpretedModel {
+    fn info(&self) -> &ModelInfo {
+        &self.info
+    }
+
+    fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
+        let n = self.info.n();
+        self.run(&self.compiled.residual, q, omega, p, |out| {
+            r[..n].copy_from_slice(&out[..n]);
+            jac[..n * n].copy_from_slice(&out[n..n + n * n]);
+        });
+    }
+
+    fn matrices(&self, q: &[f64], omega: f64, p: &[f64], m: &mut Matrices) {
+        let nn = self.info.n() * self.info.n();
+        self.run(&self.compiled.matrices, q, omega, p, |out| {
+            for (k, dst) in [&mut m.m, &mut m.a2, &mut m.c2, &mut m.a1, &mut m.b1]
+                .into_iter()
+                .enumerate()
+            {
+                dst[..nn].copy_from_slice(&out[k * nn..(k + 1) * nn]);
+            }
+        });
+    }
+
+    fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
+        let (len, n) = (self.info.report_len(), self.info.n());
+        self.run(&self.compiled.report, q, omega, p, |out| {
+            val[..len].copy_from_slice(&out[..len]);
+            jac[..len * n].copy_from_slice(&out[len..len + len * n]);
+        });
+    }
+}
