@@ -4,8 +4,45 @@
 //! file), it finds the equilibrium, builds the state matrix, computes normal
 //! modes, tracks them over spin (Campbell diagram) and finds instability
 //! regions.
+//!
+//! * [`equilibrium`]: Newton with line search, continuation in spin.
+//! * [`linear`]: checks of the five matrices and the `2n × 2n` state matrix.
+//! * [`modes`]: eigenpairs, frequencies, whirl direction.
+//! * [`campbell`]: sweeps with mode tracking (MAC + Hungarian assignment).
+//! * [`stability`]: instability regions by scan and edge bisection.
+//!
+//! Spins are in Hz (ν_s) at this crate's interface, except
+//! [`equilibrium::solve_equilibrium`], which takes ω_s = 2π ν_s in rad/s as
+//! the model does ([`omega_of_hz`] converts).
 #![warn(missing_docs)]
 
+pub mod campbell;
+pub mod equilibrium;
+pub mod error;
+pub mod hungarian;
+pub mod linear;
 pub mod model;
+pub mod modes;
+pub mod stability;
 
+pub use campbell::{Campbell, CampbellOptions, Parallelism, PointFailure, TrackedMode, campbell};
+pub use equilibrium::{
+    Equilibrium, EquilibriumOptions, solve_equilibrium, solve_equilibrium_path,
+    solve_equilibrium_path_with,
+};
+pub use error::SimError;
+pub use faer::c64;
+pub use linear::{LinearOptions, state_matrix};
 pub use model::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
+pub use modes::{Mode, ModeOptions, Modes, Whirl};
+pub use stability::{InstabilityKind, Region, Stability, StabilityOptions, instability_regions};
+
+/// ω_s (rad/s) of a spin ν_s in Hz: `2π ν_s`.
+pub fn omega_of_hz(spin_hz: f64) -> f64 {
+    error::rad(spin_hz)
+}
+
+/// Spin ν_s (Hz) of ω_s in rad/s.
+pub fn hz_of_omega(omega: f64) -> f64 {
+    error::hz(omega)
+}

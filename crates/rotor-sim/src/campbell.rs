@@ -1,0 +1,300 @@
+//! Campbell diagrams: modes over a spin sweep, tracked mode by mode.
+//!
+//! 1. Equilibria sequentially by continuation
+//!    ([`crate::equilibrium::solve_equilibrium_path_with`]).
+//! 2. Matrices and eigenpairs per point, in parallel (rayon) when the sweep
+//!    is large enough to pay for it.
+//! 3. Sequential tracking: the modes of each point are assigned to the
+//!    tracked modes of the previous good point by minimizing, with the
+//!    Hungarian algorithm, `Σ (1 − MAC(u, v)) + w |s − ŝ| / ρ`, where
+//!    `MAC(u, v) = |uᴴv|² / (|u|²|v|²)` on the state eigenvectors, `ŝ` is the
+//!    previous eigenvalue linearly extrapolated from the two previous good
+//!    points, `ρ` the spectral radius and `w` [`CampbellOptions::eigenvalue_weight`].
+//!    So each output column follows one mode through crossings and veerings,
+//!    not the n-th lowest frequency.
+
+use rayon::prelude::*;
+
+use crate::equilibrium::{Equilibrium, EquilibriumOptions, solve_equilibrium_path_with};
+use crate::error::SimError;
+use crate::hungarian::hungarian;
+use crate::model::Model;
+use crate::modes::{ModeOptions, Modes, Whirl, modes_at};
+
+/// Whether the per-point analyses of a sweep run on rayon's thread pool.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Parallelism {
+    /// In parallel when there are at least `min_parallel_points` points and
+    /// more than one thread.
+    Auto,
+    /// Always on the calling thread (for benchmarks and reproducible timing).
+    Serial,
+    /// Always on rayon's pool.
+    Parallel,
+}
+
+/// Options of a Campbell sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampbellOptions {
+    /// Newton and continuation options.
+    pub equilibrium: EquilibriumOptions,
+    /// Modal analysis options.
+    pub modes: ModeOptions,
+    /// Parallel or serial per-point analysis.
+    pub parallelism: Parallelism,
+    /// With [`Parallelism::Auto`], the smallest sweep that runs in parallel.
+    pub min_parallel_points: usize,
+    /// Weight `w` of the eigenvalue-distance term of the tracking cost.
+    pub eigenvalue_weight: f64,
+}
+
+impl Default for CampbellOptions {
+    fn default() -> Self {
+        CampbellOptions {
+            equilibrium: EquilibriumOptions::default(),
+            modes: ModeOptions::default(),
+            parallelism: Parallelism::Auto,
+            min_parallel_points: 32,
+            eigenvalue_weight: 0.2,
+        }
+    }
+}
+
+/// A spin at which an analysis failed, while the rest of the sweep went on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointFailure {
+    /// Spin (Hz).
+    pub spin_hz: f64,
+    /// The error, rendered.
+    pub message: String,
+    /// The error itself.
+    pub error: SimError,
+}
+
+impl PointFailure {
+    pub(crate) fn new(spin_hz: f64, error: SimError) -> Self {
+        PointFailure {
+            spin_hz,
+            message: error.to_string(),
+            error,
+        }
+    }
+}
+
+/// One tracked mode (one column of the Campbell diagram). Vectors have one
+/// entry per spin; at failed points the numbers are NaN and the whirl `None`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackedMode {
+    /// Non-rotating frequency `Im s / 2π + ν_s` (Hz, signed).
+    pub freq_hz: Vec<f64>,
+    /// Growth rate `Re s` (1/s).
+    pub re: Vec<f64>,
+    /// Whirl direction.
+    pub whirl: Vec<Option<Whirl>>,
+    /// MAC with the same column at the previous good point (1 at the first;
+    /// low values flag an uncertain assignment).
+    pub mac: Vec<f64>,
+}
+
+/// A Campbell diagram.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Campbell {
+    /// Spins of the sweep (Hz).
+    pub spins_hz: Vec<f64>,
+    /// 2n tracked modes, ordered by `freq_hz` at the first good point.
+    pub modes: Vec<TrackedMode>,
+    /// Equilibrium per spin (`None` where it failed).
+    pub equilibria: Vec<Option<Equilibrium>>,
+    /// Spins where the equilibrium or the modal analysis failed.
+    pub failures: Vec<PointFailure>,
+}
+
+/// Whether a sweep of `points` runs in parallel.
+pub(crate) fn use_parallel(p: Parallelism, points: usize, min_points: usize) -> bool {
+    match p {
+        Parallelism::Serial => false,
+        Parallelism::Parallel => true,
+        Parallelism::Auto => points >= min_points && rayon::current_num_threads() > 1,
+    }
+}
+
+/// Modes at each equilibrium of a sweep (errors of the equilibria pass through).
+pub(crate) fn analyze_points(
+    model: &dyn Model,
+    params: &[f64],
+    eqs: &[Result<Equilibrium, SimError>],
+    opts: &ModeOptions,
+    parallel: bool,
+) -> Vec<Result<Modes, SimError>> {
+    let one = |eq: &Result<Equilibrium, SimError>| match eq {
+        Ok(eq) => modes_at(model, eq, params, opts),
+        Err(e) => Err(e.clone()),
+    };
+    if parallel {
+        eqs.par_iter().map(one).collect()
+    } else {
+        eqs.iter().map(one).collect()
+    }
+}
+
+/// Modal assurance criterion `|uᴴv|² / (|u|²|v|²)` (0 for a zero vector).
+pub fn mac(u: &[faer::c64], v: &[faer::c64]) -> f64 {
+    let mut dot = faer::c64::new(0.0, 0.0);
+    let (mut nu, mut nv) = (0.0, 0.0);
+    for (a, b) in u.iter().zip(v) {
+        dot += a.conj() * b;
+        nu += a.norm_sqr();
+        nv += b.norm_sqr();
+    }
+    if nu == 0.0 || nv == 0.0 {
+        0.0
+    } else {
+        dot.norm_sqr() / (nu * nv)
+    }
+}
+
+/// Track the modes of a sweep (see the module docs). `points[k]` is `None`
+/// where the analysis failed; all good points must have the same number of
+/// modes.
+pub fn track(
+    spins_hz: &[f64],
+    points: &[Option<&Modes>],
+    eigenvalue_weight: f64,
+) -> Vec<TrackedMode> {
+    assert_eq!(spins_hz.len(), points.len());
+    let len = spins_hz.len();
+    let Some(first) = points.iter().flatten().next() else {
+        return Vec::new();
+    };
+    let m = first.modes.len();
+    let mut cols: Vec<TrackedMode> = (0..m)
+        .map(|_| TrackedMode {
+            freq_hz: vec![f64::NAN; len],
+            re: vec![f64::NAN; len],
+            whirl: vec![None; len],
+            mac: vec![f64::NAN; len],
+        })
+        .collect();
+    // Per column: the last good point's spin, eigenvalues, vectors and
+    // spectral radius, and the spin and eigenvalues of the one before.
+    struct Anchor {
+        nu: f64,
+        s: Vec<faer::c64>,
+        v: Vec<Vec<faer::c64>>,
+        rho: f64,
+    }
+    let mut last: Option<Anchor> = None;
+    let mut before: Option<(f64, Vec<faer::c64>)> = None;
+    let mut cost = vec![0.0; m * m];
+    for (k, pt) in points.iter().enumerate() {
+        let Some(pt) = pt else { continue };
+        assert_eq!(
+            pt.modes.len(),
+            m,
+            "all points must have the same number of modes"
+        );
+        let nu = spins_hz[k];
+        let assign: Vec<usize> = match &last {
+            None => (0..m).collect(),
+            Some(Anchor {
+                nu: nu1,
+                s: s1,
+                v: v1,
+                rho: rho1,
+            }) => {
+                let ratio = match &before {
+                    Some((nu0, _)) if nu1 != nu0 => (nu - nu1) / (nu1 - nu0),
+                    _ => 0.0,
+                };
+                let ratio = if ratio.is_finite() && ratio.abs() <= 4.0 {
+                    ratio
+                } else {
+                    0.0
+                };
+                let rho = rho1.max(pt.spectral_radius).max(f64::MIN_POSITIVE);
+                for i in 0..m {
+                    let pred = match &before {
+                        Some((_, s0)) => s1[i] + (s1[i] - s0[i]) * ratio,
+                        None => s1[i],
+                    };
+                    for (j, md) in pt.modes.iter().enumerate() {
+                        cost[i * m + j] = (1.0 - mac(&v1[i], &md.vector))
+                            + eigenvalue_weight * (md.s - pred).norm() / rho;
+                    }
+                }
+                hungarian(&cost, m)
+            }
+        };
+        let s_now: Vec<faer::c64> = assign.iter().map(|&j| pt.modes[j].s).collect();
+        let v_now: Vec<Vec<faer::c64>> =
+            assign.iter().map(|&j| pt.modes[j].vector.clone()).collect();
+        for (i, &j) in assign.iter().enumerate() {
+            let md = &pt.modes[j];
+            cols[i].freq_hz[k] = md.freq_hz;
+            cols[i].re[k] = md.re;
+            cols[i].whirl[k] = Some(md.whirl);
+            cols[i].mac[k] = match &last {
+                Some(a) => mac(&a.v[i], &md.vector),
+                None => 1.0,
+            };
+        }
+        if let Some(a) = last.take() {
+            before = Some((a.nu, a.s));
+        }
+        last = Some(Anchor {
+            nu,
+            s: s_now,
+            v: v_now,
+            rho: pt.spectral_radius,
+        });
+    }
+    cols
+}
+
+/// Campbell diagram over `spins_hz` (Hz), starting the continuation at `start`
+/// (e.g. `model.info().initial_guess`). Failures at single spins are listed
+/// in [`Campbell::failures`] and the sweep goes on.
+pub fn campbell(
+    model: &dyn Model,
+    params: &[f64],
+    spins_hz: &[f64],
+    start: &[f64],
+    opts: &CampbellOptions,
+) -> Campbell {
+    let eqs = solve_equilibrium_path_with(model, params, spins_hz, start, &opts.equilibrium);
+    let parallel = use_parallel(opts.parallelism, spins_hz.len(), opts.min_parallel_points);
+    let results = analyze_points(model, params, &eqs, &opts.modes, parallel);
+    let mut failures = Vec::new();
+    let mut points = Vec::with_capacity(results.len());
+    for (k, r) in results.iter().enumerate() {
+        match r {
+            Ok(m) => points.push(Some(m)),
+            Err(e) => {
+                failures.push(PointFailure::new(spins_hz[k], e.clone()));
+                points.push(None);
+            }
+        }
+    }
+    let modes = track(spins_hz, &points, opts.eigenvalue_weight);
+    Campbell {
+        spins_hz: spins_hz.to_vec(),
+        modes,
+        equilibria: eqs.into_iter().map(Result::ok).collect(),
+        failures,
+    }
+}
+
+/// [`campbell`] on the calling thread only (for benchmarking).
+pub fn campbell_serial(
+    model: &dyn Model,
+    params: &[f64],
+    spins_hz: &[f64],
+    start: &[f64],
+    opts: &CampbellOptions,
+) -> Campbell {
+    let opts = CampbellOptions {
+        parallelism: Parallelism::Serial,
+        ..opts.clone()
+    };
+    campbell(model, params, spins_hz, start, &opts)
+}

@@ -1,0 +1,420 @@
+//! Equilibrium: the root q⁰ of `r(q) = ∂L/∂q + 𝓕 = 0` at `q̇ = 0` (MODEL.md §4).
+//!
+//! Newton's method on [`Model::residual`] with a backtracking (Armijo) line
+//! search on ‖D r‖², and continuation in spin for sweeps. `D` is the row
+//! equilibration of the current Jacobian (1 / largest entry of each row): the
+//! Newton step is a descent direction for any such weighting, and with it a
+//! row in large units (a torque of 10⁸ dyne·cm beside a force of 10⁴ dyne)
+//! cannot stall the line search while the other rows still have progress to
+//! make.
+//!
+//! Convergence is judged on the Newton step, not on ‖r‖: the residuals of a
+//! cgs model are sums of terms of 10⁶–10⁸ whose round-off alone is far above
+//! any absolute threshold, while the step `Δq = −J⁻¹ r` measures the remaining
+//! error in the coordinates directly. The iteration stops when
+//! `‖Δq‖∞ ≤ step_rtol · scale` (machine precision), or when the line search can
+//! no longer reduce ‖r‖ (round-off floor) and the step is already below
+//! `stall_rtol · scale`. Here `scale = max(‖q‖∞, ‖start‖∞, q_floor)`.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::error::{SimError, check_len, dominant_coordinates, hz, rad};
+use crate::model::Model;
+
+/// Options of the Newton solve and of continuation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EquilibriumOptions {
+    /// Maximum Newton iterations (accepted steps) per solve.
+    pub max_iter: usize,
+    /// Converged when the Newton step `‖Δq‖∞ ≤ step_rtol · scale`.
+    pub step_rtol: f64,
+    /// When the line search cannot reduce ‖r‖ any more (round-off floor), the
+    /// point is accepted if its Newton step is `≤ stall_rtol · scale`.
+    pub stall_rtol: f64,
+    /// Lower bound of the coordinate scale (guards a root at exactly `q = 0`
+    /// reached from `start = 0`).
+    pub q_floor: f64,
+    /// The Jacobian counts as singular when σ_min/σ_max of its row- and
+    /// column-equilibrated form is below this.
+    pub singular_rcond: f64,
+    /// Optional cap on `‖Δq‖∞` per step (in coordinate units): a trust-region
+    /// guard against jumps to far roots. `None` for plain damped Newton.
+    pub max_step: Option<f64>,
+    /// In a path, a failed step is retried with 2, 4, … `2^path_halvings`
+    /// sub-steps from the last good root.
+    pub path_halvings: u32,
+}
+
+impl Default for EquilibriumOptions {
+    fn default() -> Self {
+        EquilibriumOptions {
+            max_iter: 100,
+            step_rtol: 4.0 * f64::EPSILON,
+            stall_rtol: 1e-9,
+            q_floor: 1e-300,
+            singular_rcond: 1e-14,
+            max_step: None,
+            path_halvings: 6,
+        }
+    }
+}
+
+/// A converged equilibrium.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Equilibrium {
+    /// Spin ν_s (Hz).
+    pub spin_hz: f64,
+    /// The root q⁰, one value per coordinate.
+    pub q: Vec<f64>,
+    /// max_j |r_j(q⁰)| (in the model's units, e.g. dyne·cm).
+    pub residual: f64,
+    /// The last Newton step, `‖Δq‖∞ / scale` (the estimated relative error of q⁰).
+    pub step: f64,
+    /// Newton iterations taken.
+    pub iterations: usize,
+}
+
+/// Evaluation buffers for one model.
+struct Eval<'a> {
+    model: &'a dyn Model,
+    omega: f64,
+    spin_hz: f64,
+    p: &'a [f64],
+    r: Vec<f64>,
+    jac: Vec<f64>,
+}
+
+impl Eval<'_> {
+    fn at(&mut self, q: &[f64]) -> Result<(), SimError> {
+        self.model
+            .residual(q, self.omega, self.p, &mut self.r, &mut self.jac);
+        let names = &self.model.info().coordinates;
+        let spin_hz = self.spin_hz;
+        if let Some(j) = self.r.iter().position(|x| !x.is_finite()) {
+            return Err(SimError::NonFinite {
+                spin_hz,
+                quantity: format!(
+                    "equilibrium residual r[{}] = {} at q = {q:?}",
+                    names[j], self.r[j]
+                ),
+            });
+        }
+        let n = q.len();
+        if let Some(k) = self.jac.iter().position(|x| !x.is_finite()) {
+            return Err(SimError::NonFinite {
+                spin_hz,
+                quantity: format!(
+                    "equilibrium Jacobian ∂r[{}]/∂{} = {} at q = {q:?}",
+                    names[k / n],
+                    names[k % n],
+                    self.jac[k]
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// A Newton step and the row weights of the Jacobian it came from.
+struct NewtonStep {
+    dq: Vec<f64>,
+    row_weights: Vec<f64>,
+}
+
+/// A singular Jacobian: σ_min/σ_max and the near-null direction.
+struct Singular {
+    rcond: f64,
+    null: Vec<f64>,
+}
+
+/// Newton step `Δq = −J⁻¹ r` through the SVD of the equilibrated Jacobian
+/// `D_r J D_c`, so that badly scaled rows (forces vs torques) do not fake a
+/// singularity. Returns the step and the row weights `D_r`, or the
+/// reciprocal condition and the near-null direction when singular.
+fn newton_step(
+    n: usize,
+    jac: &[f64],
+    r: &[f64],
+    singular_rcond: f64,
+) -> Result<NewtonStep, Singular> {
+    let mut j = DMatrix::from_row_slice(n, n, jac);
+    let mut dr = vec![1.0; n];
+    let mut dc = vec![1.0; n];
+    for (i, d) in dr.iter_mut().enumerate() {
+        let m = j.row(i).iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        if m > 0.0 {
+            *d = 1.0 / m;
+        }
+        j.row_mut(i).scale_mut(*d);
+    }
+    for (k, d) in dc.iter_mut().enumerate() {
+        let m = j.column(k).iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        if m > 0.0 {
+            *d = 1.0 / m;
+        }
+        j.column_mut(k).scale_mut(*d);
+    }
+    let svd = j.svd(true, true);
+    let s = &svd.singular_values;
+    let smax = s[0];
+    let smin = s[n - 1];
+    let rcond = if smax > 0.0 { smin / smax } else { 0.0 };
+    let v_t = svd.v_t.as_ref().expect("computed V");
+    if rcond.is_nan() || rcond < singular_rcond {
+        let null: Vec<f64> = (0..n).map(|k| v_t[(n - 1, k)] * dc[k]).collect();
+        return Err(Singular { rcond, null });
+    }
+    let u = svd.u.as_ref().expect("computed U");
+    let rhs = DVector::from_iterator(n, (0..n).map(|i| -r[i] * dr[i]));
+    let utb = u.transpose() * rhs;
+    let mut y = DVector::zeros(n);
+    for i in 0..n {
+        y[i] = utb[i] / s[i];
+    }
+    let x = v_t.transpose() * y;
+    Ok(NewtonStep {
+        dq: (0..n).map(|k| x[k] * dc[k]).collect(),
+        row_weights: dr,
+    })
+}
+
+/// The merit function `‖D r‖²` with the row weights `D` of the current
+/// Jacobian: the Newton step is a descent direction for any fixed positive
+/// weighting, and the equilibrated one keeps a stiff row (a large torque
+/// scale) from hiding the progress of the others.
+fn merit(r: &[f64], w: &[f64]) -> f64 {
+    r.iter().zip(w).map(|(r, w)| (r * w) * (r * w)).sum()
+}
+
+/// Solve the equilibrium at spin `omega` (rad/s, ω_s = 2π ν_s) from `start`.
+///
+/// Newton's method with a backtracking line search on the row-equilibrated
+/// ‖D r‖² (Armijo, α = 10⁻⁴, step halving down to 2⁻³⁰). See the module docs for the
+/// convergence test. Errors: [`SimError::SingularJacobian`] when `A2 + A1`
+/// is singular at an iterate, [`SimError::NotConverged`] when the line search
+/// stalls far from a root or the iteration limit is hit,
+/// [`SimError::NonFinite`] for NaN/∞ residuals.
+pub fn solve_equilibrium(
+    model: &dyn Model,
+    omega: f64,
+    params: &[f64],
+    start: &[f64],
+    opts: &EquilibriumOptions,
+) -> Result<Equilibrium, SimError> {
+    solve_at(model, omega, hz(omega), params, start, opts)
+}
+
+/// [`solve_equilibrium`] with the spin in Hz given exactly (for labels).
+pub(crate) fn solve_at(
+    model: &dyn Model,
+    omega: f64,
+    spin_hz: f64,
+    params: &[f64],
+    start: &[f64],
+    opts: &EquilibriumOptions,
+) -> Result<Equilibrium, SimError> {
+    let info = model.info();
+    let n = info.n();
+    check_len(
+        "parameter vector",
+        &info.name,
+        info.params.len(),
+        params.len(),
+    )?;
+    check_len("equilibrium start", &info.name, n, start.len())?;
+    if let Some(j) = start.iter().position(|x| !x.is_finite()) {
+        return Err(SimError::NonFinite {
+            spin_hz,
+            quantity: format!("equilibrium start {} = {}", info.coordinates[j], start[j]),
+        });
+    }
+    let mut ev = Eval {
+        model,
+        omega,
+        spin_hz,
+        p: params,
+        r: vec![0.0; n],
+        jac: vec![0.0; n * n],
+    };
+    let mut q = start.to_vec();
+    let start_scale = max_abs(start);
+    let scale = |q: &[f64]| max_abs(q).max(start_scale).max(opts.q_floor);
+    let done = |q: Vec<f64>, r: &[f64], step: f64, iterations: usize| Equilibrium {
+        spin_hz,
+        q,
+        residual: max_abs(r),
+        step,
+        iterations,
+    };
+
+    ev.at(&q)?;
+    let mut q_try = vec![0.0; n];
+    let mut last_step = f64::INFINITY;
+    for it in 0..opts.max_iter {
+        if ev.r.iter().all(|&x| x == 0.0) {
+            return Ok(done(q, &ev.r, 0.0, it));
+        }
+        let (mut dq, w) = match newton_step(n, &ev.jac, &ev.r, opts.singular_rcond) {
+            Ok(NewtonStep { dq, row_weights }) => (dq, row_weights),
+            Err(Singular { rcond, null }) => {
+                return Err(SimError::SingularJacobian {
+                    spin_hz,
+                    iteration: it,
+                    rcond,
+                    coordinates: dominant_coordinates(&info.coordinates, &null),
+                });
+            }
+        };
+        let f = merit(&ev.r, &w);
+        let step = max_abs(&dq) / scale(&q);
+        last_step = step;
+        if let Some(cap) = opts.max_step {
+            let m = max_abs(&dq);
+            if m > cap {
+                dq.iter_mut().for_each(|d| *d *= cap / m);
+            }
+        }
+        let r_old = ev.r.clone();
+        let jac_old = ev.jac.clone();
+
+        if step <= opts.stall_rtol {
+            // Near the root: take the full step. Keep iterating only while it
+            // still reduces the merit substantially; otherwise we are at the
+            // round-off floor and the better of the two points is the root.
+            for k in 0..n {
+                q_try[k] = q[k] + dq[k];
+            }
+            ev.at(&q_try)?;
+            let f_try = merit(&ev.r, &w);
+            if step <= opts.step_rtol || f_try >= 0.25 * f {
+                if f_try <= f {
+                    return Ok(done(q_try.clone(), &ev.r, step, it + 1));
+                }
+                return Ok(done(q, &r_old, step, it));
+            }
+            q.copy_from_slice(&q_try);
+            continue;
+        }
+
+        // Backtracking line search (Armijo) on the weighted ‖D r‖².
+        let mut lambda = 1.0;
+        let mut accepted = false;
+        while lambda >= 1.0 / (1u64 << 30) as f64 {
+            for k in 0..n {
+                q_try[k] = q[k] + lambda * dq[k];
+            }
+            match ev.at(&q_try) {
+                Ok(_) if merit(&ev.r, &w) <= (1.0 - 2e-4 * lambda) * f => {
+                    q.copy_from_slice(&q_try);
+                    accepted = true;
+                    break;
+                }
+                // A NaN far out along the step is a reason to shorten it.
+                Ok(_) | Err(SimError::NonFinite { .. }) => lambda *= 0.5,
+                Err(e) => return Err(e),
+            }
+        }
+        if !accepted {
+            ev.r = r_old;
+            ev.jac = jac_old;
+            return Err(SimError::NotConverged {
+                spin_hz,
+                residual: max_abs(&ev.r),
+                step,
+                iterations: it,
+                reason: "line search could not reduce ‖r‖ along the Newton direction \
+                         (a local minimum of ‖r‖ that is not a root)"
+                    .into(),
+            });
+        }
+    }
+    Err(SimError::NotConverged {
+        spin_hz,
+        residual: max_abs(&ev.r),
+        step: last_step,
+        iterations: opts.max_iter,
+        reason: "iteration limit reached".into(),
+    })
+}
+
+/// Equilibria along a spin sweep (Hz) by continuation, with default options.
+/// See [`solve_equilibrium_path_with`].
+pub fn solve_equilibrium_path(
+    model: &dyn Model,
+    params: &[f64],
+    spins_hz: &[f64],
+    start: &[f64],
+) -> Vec<Result<Equilibrium, SimError>> {
+    solve_equilibrium_path_with(
+        model,
+        params,
+        spins_hz,
+        start,
+        &EquilibriumOptions::default(),
+    )
+}
+
+/// Equilibria along a spin sweep (Hz) by continuation.
+///
+/// Each point starts from the last good root (the first from `start`). When
+/// a point fails, it is retried from the last good root in 2, 4, …,
+/// `2^path_halvings` equal sub-steps of spin; if that fails too, the point's
+/// original error is returned and the sweep continues from the last good root.
+pub fn solve_equilibrium_path_with(
+    model: &dyn Model,
+    params: &[f64],
+    spins_hz: &[f64],
+    start: &[f64],
+    opts: &EquilibriumOptions,
+) -> Vec<Result<Equilibrium, SimError>> {
+    let mut out = Vec::with_capacity(spins_hz.len());
+    let mut last: Option<(f64, Vec<f64>)> = None;
+    for &nu in spins_hz {
+        let from = last.as_ref().map_or(start, |(_, q)| q.as_slice());
+        let mut res = solve_at(model, rad(nu), nu, params, from, opts);
+        if let (Err(e), Some((nu_good, q_good))) = (&res, &last) {
+            if !matches!(e, SimError::BadLength { .. }) {
+                if let Some(eq) = substeps(model, params, *nu_good, q_good, nu, opts) {
+                    res = Ok(eq);
+                }
+            }
+        }
+        if let Ok(eq) = &res {
+            last = Some((nu, eq.q.clone()));
+        }
+        out.push(res);
+    }
+    out
+}
+
+/// Continuation from `(nu0, q0)` to `nu1` in 2, 4, … equal sub-steps.
+fn substeps(
+    model: &dyn Model,
+    params: &[f64],
+    nu0: f64,
+    q0: &[f64],
+    nu1: f64,
+    opts: &EquilibriumOptions,
+) -> Option<Equilibrium> {
+    'levels: for level in 1..=opts.path_halvings {
+        let m = 1usize << level;
+        let mut q = q0.to_vec();
+        for j in 1..=m {
+            let nu = if j == m {
+                nu1
+            } else {
+                nu0 + (nu1 - nu0) * j as f64 / m as f64
+            };
+            match solve_at(model, rad(nu), nu, params, &q, opts) {
+                Ok(eq) if j == m => return Some(eq),
+                Ok(eq) => q = eq.q,
+                Err(_) => continue 'levels,
+            }
+        }
+    }
+    None
+}

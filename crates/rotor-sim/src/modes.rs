@@ -1,0 +1,398 @@
+//! Normal modes: eigenvalues and right eigenvectors of the state matrix,
+//! with frequencies and whirl direction (MODEL.md §5).
+//!
+//! For an eigenvalue `s` of `A` (rotating frame):
+//! `freq_rot_hz = Im s / 2π` and `freq_hz = Im s / 2π + ν_s` (signed; the
+//! paper's non-rotating frequency, which gives the 2n Campbell lines).
+//!
+//! # Whirl
+//!
+//! The whirl direction is a property of the real motion of the mode, not of
+//! the sign of `freq_hz` (an eigenvalue and its conjugate are the same motion
+//! but have different `freq_hz`). It is read from the eigenvector through the
+//! model's vector reports (positions, components x, y, z in the rotating
+//! frame) and their Jacobian `dP/dq`:
+//!
+//! * per vector report, `x̂ = (dPx/dq)·v_q`, `ŷ = (dPy/dq)·v_q`, with `v_q`
+//!   the coordinate part (entries 0, 2, 4, …) of the eigenvector;
+//! * with `ω = Im s`, the rotating-frame motion `Re((x̂, ŷ) e^{iωt})` is
+//!   `z = x + iy = a e^{iωt} + b e^{−iωt}`, `a = (x̂ + iŷ)/2`,
+//!   `b = (x̂* + iŷ*)/2`;
+//! * with `Σ|a|²`, `Σ|b|²` summed over the vector reports, the dominant
+//!   circular component turns at `+ω` (if `Σ|a|² > Σ|b|²`) or `−ω` in the
+//!   rotating frame, i.e. at `whirl_hz = ±ω/2π + ν_s` in the inertial frame;
+//! * whirl is [`Whirl::Forward`] if `whirl_hz > 0`, [`Whirl::Backward`] if
+//!   `< 0`, and [`Whirl::Static`] if `|whirl_hz|` is ~0 (relative to
+//!   `ρ(A)/2π + |ν_s|`), or the motion is planar (`Σ|a|² ≈ Σ|b|²`, e.g. a
+//!   real eigenvalue).
+//!
+//! Without vector reports (or when the mode moves none of them
+//! horizontally) the sign of `freq_hz` decides, with Static for ~0.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd::{self, ComputeEigenvectors};
+use faer::{Mat, Par, c64, diag::Diag};
+use nalgebra::DMatrix;
+
+use crate::equilibrium::Equilibrium;
+use crate::error::{SimError, check_len, rad};
+use crate::linear::{LinearOptions, linearize};
+use crate::model::{Model, ModelInfo};
+
+/// Whirl direction of a mode in the non-rotating frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Whirl {
+    /// Turns with the spin (positive inertial frequency).
+    Forward,
+    /// Turns against the spin (negative inertial frequency).
+    Backward,
+    /// No definite turning: planar or non-oscillating motion.
+    Static,
+}
+
+impl std::fmt::Display for Whirl {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Whirl::Forward => "forward",
+            Whirl::Backward => "backward",
+            Whirl::Static => "static",
+        })
+    }
+}
+
+/// Options of the modal analysis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeOptions {
+    /// Linearization options (mass-matrix singularity threshold).
+    pub linear: LinearOptions,
+    /// Largest accepted `‖A v − s v‖ / (‖A‖_F ‖v‖)` over all eigenpairs.
+    pub residual_tol: f64,
+    /// `|whirl_hz| ≤ static_rtol · (ρ(A)/2π + |ν_s|)` counts as Static.
+    pub static_rtol: f64,
+    /// `|Σ|a|² − Σ|b|²| ≤ planar_rtol · (Σ|a|² + Σ|b|²)` counts as planar (Static).
+    pub planar_rtol: f64,
+}
+
+impl Default for ModeOptions {
+    fn default() -> Self {
+        ModeOptions {
+            linear: LinearOptions::default(),
+            residual_tol: 1e-8,
+            static_rtol: 1e-9,
+            planar_rtol: 1e-6,
+        }
+    }
+}
+
+/// One normal mode at one spin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mode {
+    /// The eigenvalue `s` of `A` (1/s, rotating frame).
+    pub s: c64,
+    /// Growth rate `Re s` (1/s); positive is unstable.
+    pub re: f64,
+    /// `Im s` (rad/s, rotating frame).
+    pub im: f64,
+    /// Rotating-frame frequency `Im s / 2π` (Hz).
+    pub freq_rot_hz: f64,
+    /// Non-rotating frequency `Im s / 2π + ν_s` (Hz, signed).
+    pub freq_hz: f64,
+    /// Whirl direction (see the module docs).
+    pub whirl: Whirl,
+    /// Signed inertial frequency of the dominant circular component (Hz);
+    /// equals `freq_hz` when the eigenvalue's own rotation dominates, or
+    /// `−freq_rot_hz + ν_s` for its conjugate twin. `freq_hz` without vector reports.
+    pub whirl_hz: f64,
+    /// `Σ|a|² / (Σ|a|² + Σ|b|²)`: 1 for pure circular motion at `+Im s` in the
+    /// rotating frame, 0 at `−Im s`, ½ for planar; NaN without vector reports.
+    pub forward_fraction: f64,
+    /// Right eigenvector in the interleaved state (length 2n), unit 2-norm,
+    /// its largest entry real and positive.
+    pub vector: Vec<c64>,
+    /// `‖A v − s v‖ / (‖A‖_F ‖v‖)`.
+    pub residual: f64,
+}
+
+/// All 2n modes at one spin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Modes {
+    /// Spin ν_s (Hz).
+    pub spin_hz: f64,
+    /// Modes sorted by `freq_hz`, then `re`, then `im`.
+    pub modes: Vec<Mode>,
+    /// Largest eigenpair residual.
+    pub worst_residual: f64,
+    /// Spectral radius `max |s|` (1/s).
+    pub spectral_radius: f64,
+}
+
+impl Modes {
+    /// Largest growth rate `max Re s` and the mode it belongs to.
+    pub fn max_growth(&self) -> Option<&Mode> {
+        self.modes.iter().max_by(|a, b| a.re.total_cmp(&b.re))
+    }
+}
+
+/// Eigenvalues and right eigenvectors (columns) of a real square matrix,
+/// computed by faer (sequentially: callers parallelize over spins).
+pub fn eigen(a: &DMatrix<f64>, spin_hz: f64) -> Result<(Vec<c64>, Vec<Vec<c64>>), SimError> {
+    let n = a.nrows();
+    if let Some(k) = a.iter().position(|v| !v.is_finite()) {
+        return Err(SimError::NonFinite {
+            spin_hz,
+            quantity: format!("state matrix entry A[{}, {}]", k % n, k / n),
+        });
+    }
+    let fa = Mat::<f64>::from_fn(n, n, |i, j| a[(i, j)]);
+    let mut u = Mat::<f64>::zeros(n, n);
+    let mut s_re = Diag::<f64>::zeros(n);
+    let mut s_im = Diag::<f64>::zeros(n);
+    let par = Par::Seq;
+    let mut mem = MemBuffer::new(evd::evd_scratch::<f64>(
+        n,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::Yes,
+        par,
+        Default::default(),
+    ));
+    evd::evd_real(
+        fa.as_ref(),
+        s_re.as_mut(),
+        s_im.as_mut(),
+        None,
+        Some(u.as_mut()),
+        par,
+        MemStack::new(&mut mem),
+        Default::default(),
+    )
+    .map_err(|_| SimError::EigenFailed { spin_hz })?;
+    let re = s_re.column_vector();
+    let im = s_im.column_vector();
+    let mut vals = Vec::with_capacity(n);
+    let mut vecs = Vec::with_capacity(n);
+    let mut j = 0;
+    while j < n {
+        if im[j] == 0.0 || j + 1 == n {
+            vals.push(c64::new(re[j], im[j]));
+            vecs.push((0..n).map(|i| c64::new(u[(i, j)], 0.0)).collect());
+            j += 1;
+        } else {
+            // A complex pair: columns j, j+1 hold Re v and Im v of s = re + i im.
+            vals.push(c64::new(re[j], im[j]));
+            vals.push(c64::new(re[j], -im[j]));
+            vecs.push((0..n).map(|i| c64::new(u[(i, j)], u[(i, j + 1)])).collect());
+            vecs.push(
+                (0..n)
+                    .map(|i| c64::new(u[(i, j)], -u[(i, j + 1)]))
+                    .collect(),
+            );
+            j += 2;
+        }
+    }
+    Ok((vals, vecs))
+}
+
+/// `‖A v − s v‖₂ / (‖A‖_F ‖v‖₂)`.
+pub fn eigen_residual(a: &DMatrix<f64>, s: c64, v: &[c64]) -> f64 {
+    let n = a.nrows();
+    let mut num = 0.0;
+    for i in 0..n {
+        let mut acc = -s * v[i];
+        for k in 0..n {
+            acc += v[k] * a[(i, k)];
+        }
+        num += acc.norm_sqr();
+    }
+    let vn: f64 = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+    let an = a.norm();
+    if an == 0.0 || vn == 0.0 {
+        return if num == 0.0 { 0.0 } else { f64::INFINITY };
+    }
+    num.sqrt() / (an * vn)
+}
+
+/// Scale to unit 2-norm and rotate the phase so the largest entry is real
+/// and positive (the first of equal ones), making eigenvectors deterministic.
+fn normalize(v: &mut [c64]) {
+    let norm: f64 = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+    if norm == 0.0 {
+        return;
+    }
+    let mut best = 0;
+    for (i, x) in v.iter().enumerate() {
+        if x.norm() > v[best].norm() * (1.0 + 1e-12) {
+            best = i;
+        }
+    }
+    let phase = v[best].conj() / v[best].norm();
+    for x in v.iter_mut() {
+        *x = *x * phase / norm;
+    }
+}
+
+/// Whirl of one eigenpair (see the module docs): `(whirl, whirl_hz,
+/// forward_fraction)`. `report_jac` is `report_len × n` row-major, `v` the
+/// state eigenvector (interleaved), `scale_hz` the frequency scale for ~0.
+pub fn classify_whirl(
+    info: &ModelInfo,
+    report_jac: &[f64],
+    s: c64,
+    v: &[c64],
+    spin_hz: f64,
+    scale_hz: f64,
+    opts: &ModeOptions,
+) -> (Whirl, f64, f64) {
+    let n = info.n();
+    let omega_hz = s.im / std::f64::consts::TAU;
+    let freq_hz = omega_hz + spin_hz;
+    let sign = |f: f64| {
+        if f.abs() <= opts.static_rtol * scale_hz {
+            Whirl::Static
+        } else if f > 0.0 {
+            Whirl::Forward
+        } else {
+            Whirl::Backward
+        }
+    };
+    let (mut sa, mut sb) = (0.0, 0.0);
+    let mut off = 0;
+    let mut any_vector = false;
+    for r in &info.reports {
+        if r.dim == 3 {
+            any_vector = true;
+            let row = |c: usize| &report_jac[(off + c) * n..(off + c + 1) * n];
+            let dot = |row: &[f64]| {
+                row.iter()
+                    .enumerate()
+                    .fold(c64::new(0.0, 0.0), |acc, (k, &d)| acc + v[2 * k] * d)
+            };
+            let xh = dot(row(0));
+            let yh = dot(row(1));
+            let i = c64::new(0.0, 1.0);
+            let a = (xh + i * yh) * 0.5;
+            let b = (xh.conj() + i * yh.conj()) * 0.5;
+            sa += a.norm_sqr();
+            sb += b.norm_sqr();
+        }
+        off += r.dim;
+    }
+    if !any_vector || sa + sb == 0.0 {
+        let ff = if any_vector { 0.5 } else { f64::NAN };
+        return (sign(freq_hz), freq_hz, ff);
+    }
+    let ff = sa / (sa + sb);
+    let whirl_hz = if sa >= sb {
+        omega_hz + spin_hz
+    } else {
+        -omega_hz + spin_hz
+    };
+    if (sa - sb).abs() <= opts.planar_rtol * (sa + sb) {
+        return (Whirl::Static, whirl_hz, ff);
+    }
+    (sign(whirl_hz), whirl_hz, ff)
+}
+
+/// Modes of a state matrix `a` (from [`crate::linear::state_matrix`]), with
+/// the report Jacobian at the same point for the whirl.
+///
+/// Errors with [`SimError::EigenResidual`] when any eigenpair's residual
+/// exceeds `opts.residual_tol`.
+pub fn modes_of_state(
+    info: &ModelInfo,
+    a: &DMatrix<f64>,
+    report_jac: &[f64],
+    spin_hz: f64,
+    opts: &ModeOptions,
+) -> Result<Modes, SimError> {
+    let n = info.n();
+    check_len("state matrix", &info.name, 2 * n, a.nrows())?;
+    check_len(
+        "report Jacobian",
+        &info.name,
+        info.report_len() * n,
+        report_jac.len(),
+    )?;
+    let (vals, vecs) = eigen(a, spin_hz)?;
+    let spectral_radius = vals.iter().map(|s| s.norm()).fold(0.0, f64::max);
+    let scale_hz = spectral_radius / std::f64::consts::TAU + spin_hz.abs();
+    let mut worst = 0.0f64;
+    let mut modes = Vec::with_capacity(vals.len());
+    for (s, mut v) in vals.into_iter().zip(vecs) {
+        normalize(&mut v);
+        let residual = eigen_residual(a, s, &v);
+        worst = worst.max(if residual.is_nan() {
+            f64::INFINITY
+        } else {
+            residual
+        });
+        let (whirl, whirl_hz, forward_fraction) =
+            classify_whirl(info, report_jac, s, &v, spin_hz, scale_hz, opts);
+        let freq_rot_hz = s.im / std::f64::consts::TAU;
+        modes.push(Mode {
+            s,
+            re: s.re,
+            im: s.im,
+            freq_rot_hz,
+            freq_hz: freq_rot_hz + spin_hz,
+            whirl,
+            whirl_hz,
+            forward_fraction,
+            vector: v,
+            residual,
+        });
+    }
+    if worst > opts.residual_tol {
+        return Err(SimError::EigenResidual { spin_hz, worst });
+    }
+    modes.sort_by(|x, y| {
+        x.freq_hz
+            .total_cmp(&y.freq_hz)
+            .then(x.re.total_cmp(&y.re))
+            .then(x.im.total_cmp(&y.im))
+    });
+    Ok(Modes {
+        spin_hz,
+        modes,
+        worst_residual: worst,
+        spectral_radius,
+    })
+}
+
+/// Modes of a model at coordinates `q` (normally an equilibrium) and spin
+/// `spin_hz` (Hz): matrices, state matrix, eigenpairs, whirl.
+pub fn modes(
+    model: &dyn Model,
+    q: &[f64],
+    spin_hz: f64,
+    params: &[f64],
+    opts: &ModeOptions,
+) -> Result<Modes, SimError> {
+    let info = model.info();
+    let (_, a) = linearize(model, q, spin_hz, params, &opts.linear)?;
+    let n = info.n();
+    let len = info.report_len();
+    let mut val = vec![0.0; len];
+    let mut jac = vec![0.0; len * n];
+    model.report(q, rad(spin_hz), params, &mut val, &mut jac);
+    if let Some(k) = jac.iter().position(|x| !x.is_finite()) {
+        return Err(SimError::NonFinite {
+            spin_hz,
+            quantity: format!(
+                "report Jacobian entry ({}, ∂/∂{})",
+                k / n,
+                info.coordinates[k % n]
+            ),
+        });
+    }
+    modes_of_state(info, &a, &jac, spin_hz, opts)
+}
+
+/// Modes at an equilibrium found by [`crate::equilibrium::solve_equilibrium`].
+pub fn modes_at(
+    model: &dyn Model,
+    eq: &Equilibrium,
+    params: &[f64],
+    opts: &ModeOptions,
+) -> Result<Modes, SimError> {
+    modes(model, &eq.q, eq.spin_hz, params, opts)
+}
