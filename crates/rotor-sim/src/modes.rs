@@ -40,7 +40,7 @@ use crate::linear::{LinearOptions, linearize};
 use crate::model::{Model, ModelInfo};
 
 /// Whirl direction of a mode in the non-rotating frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Whirl {
     /// Turns with the spin (positive inertial frequency).
     Forward,

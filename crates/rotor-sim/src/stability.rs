@@ -10,12 +10,10 @@
 //! step used.
 
 use crate::campbell::{Parallelism, PointFailure, analyze_points, use_parallel};
-use crate::equilibrium::{
-    Equilibrium, EquilibriumOptions, solve_equilibrium, solve_equilibrium_path_with,
-};
+use crate::equilibrium::{Equilibrium, EquilibriumOptions, solve_at, solve_equilibrium_path_with};
 use crate::error::{SimError, rad};
 use crate::model::Model;
-use crate::modes::{ModeOptions, Modes, modes_at};
+use crate::modes::{ModeOptions, Modes, Whirl, modes_at};
 
 /// What kind of eigenvalue makes a spin unstable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -84,8 +82,12 @@ pub struct Growth {
     pub unstable: bool,
     /// Kind of the eigenvalue with the largest real part.
     pub kind: InstabilityKind,
-    /// `freq_hz` of that eigenvalue.
+    /// `freq_hz` of that eigenvalue (of a conjugate pair, the one sorted last).
     pub freq_hz: f64,
+    /// Whirl of that mode.
+    pub whirl: Whirl,
+    /// Inertial frequency of its dominant circular motion (Hz, see [`crate::modes`]).
+    pub whirl_hz: f64,
 }
 
 impl Growth {
@@ -104,11 +106,17 @@ impl Growth {
             unstable: worst.re > threshold,
             kind,
             freq_hz: worst.freq_hz,
+            whirl: worst.whirl,
+            whirl_hz: worst.whirl_hz,
         }
     }
 }
 
 /// One instability region.
+///
+/// Its edges are where `max Re s` crosses the threshold `growth_rtol · max|s|`;
+/// where damping makes `Re s` cross zero with slope `dRe/dν`, that lies
+/// `threshold / slope` (typically 10⁻⁸–10⁻⁷ Hz) inside the zero crossing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Region {
     /// Lower edge (Hz): the middle of the final bisection bracket.
@@ -129,8 +137,13 @@ pub struct Region {
     pub max_growth_at_hz: f64,
     /// Kind of the fastest-growing eigenvalue there.
     pub kind: InstabilityKind,
-    /// `freq_hz` of the fastest-growing eigenvalue there.
+    /// `freq_hz` of the fastest-growing eigenvalue there (of a conjugate
+    /// pair, the one sorted last).
     pub freq_hz: f64,
+    /// Whirl of the fastest-growing mode there.
+    pub whirl: Whirl,
+    /// Inertial frequency of its dominant circular motion (Hz).
+    pub whirl_hz: f64,
 }
 
 /// The result of [`instability_regions`].
@@ -171,7 +184,14 @@ pub fn growth_at(
     start: &[f64],
     opts: &StabilityOptions,
 ) -> Result<(Growth, Equilibrium), SimError> {
-    let eq = solve_equilibrium(model, rad(spin_hz), params, start, &opts.equilibrium)?;
+    let eq = solve_at(
+        model,
+        rad(spin_hz),
+        spin_hz,
+        params,
+        start,
+        &opts.equilibrium,
+    )?;
     let modes = modes_at(model, &eq, params, &opts.modes)?;
     Ok((Growth::of(&modes, opts.growth_rtol), eq))
 }
@@ -352,6 +372,8 @@ pub fn instability_regions(
             max_growth_at_hz: peak.spin_hz,
             kind: peak.kind,
             freq_hz: peak.freq_hz,
+            whirl: peak.whirl,
+            whirl_hz: peak.whirl_hz,
         });
         k += 1;
     }

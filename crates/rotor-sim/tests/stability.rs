@@ -1,0 +1,130 @@
+//! Instability regions: scan + bisection against analytic edges.
+mod common;
+
+use common::*;
+use rotor_sim::stability::{growth_at, undamped};
+use rotor_sim::{InstabilityKind, Model, SimError, StabilityOptions, Whirl, instability_regions};
+
+/// (b) Undamped rotor with rotating-frame stiffnesses k_x ≠ k_y: unstable
+/// exactly for spins between the two natural frequencies (a real positive
+/// eigenvalue). Edges to ~1e-9 Hz.
+#[test]
+fn anisotropic_rotor_unstable_between_its_natural_frequencies() {
+    let model = Jeffcott::new();
+    let mut p = model.info().default_params();
+    p[EPS] = 0.0;
+    let (nu_x, nu_y) = (1.0, 1.3);
+    p[KX] = (TAU * nu_x).powi(2);
+    p[KY] = (TAU * nu_y).powi(2);
+    let opts = StabilityOptions {
+        step_hz: 0.01,
+        ..Default::default()
+    };
+    let st = instability_regions(&model, &p, 0.0, 3.0, &[0.0, 0.0], &opts).unwrap();
+    assert!(st.failures.is_empty(), "{:?}", st.failures);
+    assert_eq!(st.regions.len(), 1, "{:?}", st.regions);
+    let r = &st.regions[0];
+    assert!(
+        (r.from_hz - nu_x).abs() <= 2e-9,
+        "from {} vs {nu_x}",
+        r.from_hz
+    );
+    assert!((r.to_hz - nu_y).abs() <= 2e-9, "to {} vs {nu_y}", r.to_hz);
+    assert!(r.from_err_hz <= 1e-9 && r.to_err_hz <= 1e-9);
+    assert!(!r.from_is_range_limit && !r.to_is_range_limit);
+    assert_eq!(r.kind, InstabilityKind::Divergence);
+    assert!(r.max_growth > 0.0 && r.max_growth_at_hz > nu_x && r.max_growth_at_hz < nu_y);
+    assert!(
+        st.method.contains("300 steps") && st.method.contains("bisected"),
+        "{}",
+        st.method
+    );
+    assert_eq!(st.scan.len(), 301);
+}
+
+/// Rotating + non-rotating damping: the forward whirl is unstable above
+/// ω_n (1 + c_n/c_r), exactly (the neutral root is s = i(ω_n − ω_s)).
+/// The edge sits where max Re s crosses the 1e-9·max|s| threshold, within
+/// ~1e-7 Hz of the analytic point. It is flutter and reaches the range end.
+#[test]
+fn damped_rotor_threshold_and_kind() {
+    let model = Jeffcott::new();
+    let mut p = model.info().default_params();
+    p[CR] = 0.4;
+    p[CN] = 0.2;
+    let opts = StabilityOptions {
+        step_hz: 0.02,
+        ..Default::default()
+    };
+    // The range avoids the critical speed 1 Hz, where the offset ε makes the
+    // equilibrium singular without c_n (here c_n keeps it regular anyway).
+    let st = instability_regions(&model, &p, 0.0, 2.5, &[p[EPS], 0.0], &opts).unwrap();
+    assert!(st.failures.is_empty(), "{:?}", st.failures);
+    assert_eq!(st.regions.len(), 1, "{:?}", st.regions);
+    let r = &st.regions[0];
+    let threshold = 1.0 + p[CN] / p[CR];
+    assert!(
+        (r.from_hz - threshold).abs() <= 1e-7,
+        "{} vs {threshold}",
+        r.from_hz
+    );
+    assert!(r.to_is_range_limit && r.to_hz == 2.5);
+    assert_eq!(r.kind, InstabilityKind::Flutter);
+    assert_eq!(r.max_growth_at_hz, 2.5);
+    // The growing motion whirls forward at ~ν_n in the inertial frame.
+    assert_eq!(r.whirl, Whirl::Forward);
+    assert!((r.whirl_hz - 1.0).abs() < 0.05, "{}", r.whirl_hz);
+}
+
+/// Undamped isotropic rotor: a purely imaginary spectrum, so no region at all
+/// (round-off real parts are below the relative threshold), while the
+/// critical-speed point fails and is listed.
+#[test]
+fn undamped_helper_and_no_false_regions() {
+    let model = Jeffcott::new();
+    let mut p = model.info().default_params();
+    p[CR] = 0.4;
+    p[CN] = 0.1;
+    let p0 = undamped(&p, &[(CR, 0.0), (CN, 0.0)]).unwrap();
+    assert_eq!(p0[CR], 0.0);
+    assert_eq!(p0[CN], 0.0);
+    assert_eq!(p0[KX], p[KX]);
+    let opts = StabilityOptions {
+        step_hz: 0.05,
+        ..Default::default()
+    };
+    let st = instability_regions(&model, &p0, 0.0, 3.0, &[p[EPS], 0.0], &opts).unwrap();
+    assert!(st.regions.is_empty(), "{:?}", st.regions);
+    assert_eq!(st.failures.len(), 1);
+    assert_eq!(st.failures[0].spin_hz, 1.0);
+    assert!(st.method.contains("1 point(s) failed"));
+    // With damping it is unstable above 1.25 Hz.
+    let st = instability_regions(&model, &p, 0.0, 3.0, &[p[EPS], 0.0], &opts).unwrap();
+    assert_eq!(st.regions.len(), 1);
+    assert!((st.regions[0].from_hz - 1.25).abs() < 1e-7);
+
+    let e = undamped(&p, &[(17, 0.0)]).unwrap_err();
+    assert!(matches!(e, SimError::InvalidArgument(_)));
+    assert!(e.to_string().contains("17"), "{e}");
+}
+
+#[test]
+fn growth_at_one_spin() {
+    let model = Jeffcott::new();
+    let mut p = model.info().default_params();
+    p[CR] = 0.4;
+    let (g, eq) = growth_at(&model, &p, 2.0, &[0.0, 0.0], &Default::default()).unwrap();
+    assert!(g.unstable && g.max_re > g.threshold);
+    assert_eq!(g.kind, InstabilityKind::Flutter);
+    assert_eq!(eq.spin_hz, 2.0);
+}
+
+#[test]
+fn bad_range_is_rejected() {
+    let model = Jeffcott::new();
+    let p = model.info().default_params();
+    for (a, b) in [(1.0, 1.0), (2.0, 1.0), (0.0, f64::NAN)] {
+        let e = instability_regions(&model, &p, a, b, &[0.0, 0.0], &Default::default());
+        assert!(matches!(e, Err(SimError::InvalidArgument(_))));
+    }
+}
