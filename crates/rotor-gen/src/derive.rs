@@ -60,6 +60,10 @@ pub struct CompiledModel {
     pub report: Tape,
     /// Inputs `[p]` only; outputs: the derived parameter values.
     pub derived: Tape,
+    /// Inputs `[q, q̇, ω_s, p]`; outputs: T, U, L = T − U, D, then the
+    /// generalized forces 𝓕_1..𝓕_n (applied forces and −∂D/∂q̇). For checks
+    /// (finite differences, energy) and time-domain work, not the hot path.
+    pub lagrangian: Tape,
     /// Where the time went.
     pub timings: Timings,
 }
@@ -183,6 +187,13 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let matrices = build(&inputs, &mat_out);
     let report = build(&inputs, &rep_out);
     let derived = build(&pinputs, &derived_out);
+    let mut full_inputs = q.clone();
+    full_inputs.extend(&u);
+    full_inputs.push(m.spin.1);
+    full_inputs.extend(m.params.iter().map(|p| p.sym));
+    let mut lag_out = vec![m.kinetic, m.potential, lag, m.dissipation];
+    lag_out.extend(&gen_force);
+    let lagrangian = build(&full_inputs, &lag_out);
     let cse_time = t1.elapsed();
 
     CompiledModel {
@@ -209,6 +220,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         matrices,
         report,
         derived,
+        lagrangian,
         timings: Timings {
             lower: lower_time,
             derive: derive_time,

@@ -256,8 +256,8 @@ pub fn emit_tokens(m: &CompiledModel) -> TokenStream {
     let nrl = Literal::usize_unsuffixed(nrep);
     let ndl = Literal::usize_unsuffixed(nder);
     let ops = Literal::usize_unsuffixed(m.matrices.counts.tape);
-    let doc = format!("The `{name}` model: {title}");
-    let pdoc = format!("Free parameters of the `{name}` model, with the model file's defaults.");
+    let doc = format!(" The `{name}` model: {title}");
+    let pdoc = format!(" Free parameters of the `{name}` model, with the model file's defaults.");
 
     quote! {
         #[doc = #doc]
@@ -284,13 +284,13 @@ pub fn emit_tokens(m: &CompiledModel) -> TokenStream {
                     info: ::rotor_sim::ModelInfo {
                         name: #name.to_string(),
                         title: #title.to_string(),
-                        coordinates: vec![#(#coords),*],
-                        rates: vec![#(#rates),*],
+                        coordinates: Vec::from([#(#coords),*]),
+                        rates: Vec::from([#(#rates),*]),
                         spin: #spin.to_string(),
-                        params: vec![#(#params),*],
-                        derived: vec![#(#derived),*],
-                        initial_guess: vec![#(#start),*],
-                        reports: vec![#(#reports),*],
+                        params: Vec::from([#(#params),*]),
+                        derived: Vec::from([#(#derived),*]),
+                        initial_guess: Vec::from([#(#start),*]),
+                        reports: Vec::from([#(#reports),*]),
                     },
                 }
             }
