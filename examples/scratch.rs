@@ -7,9 +7,16 @@ fn newton(m: &dyn Model, w: f64, p: &[f64]) -> Vec<f64> {
     for _ in 0..50 {
         m.residual(&q, w, p, &mut r, &mut j);
         let jm = nalgebra::DMatrix::from_row_slice(n, n, &j);
-        let dx = jm.lu().solve(&nalgebra::DVector::from_row_slice(&r)).unwrap();
-        for k in 0..n { q[k] -= dx[k]; }
-        if dx.norm() < 1e-16 { break; }
+        let dx = jm
+            .lu()
+            .solve(&nalgebra::DVector::from_row_slice(&r))
+            .unwrap();
+        for k in 0..n {
+            q[k] -= dx[k];
+        }
+        if dx.norm() < 1e-16 {
+            break;
+        }
     }
     q
 }
@@ -26,14 +33,31 @@ fn main() {
     let mut mats = Matrices::zeros(n);
     m.matrices(&q, w, &p, &mut mats);
     let mm = nalgebra::DMatrix::from_row_slice(n, n, &mats.m);
-    let s1 = nalgebra::DMatrix::from_row_slice(n, n, &mats.a2) + nalgebra::DMatrix::from_row_slice(n, n, &mats.a1);
-    let s2 = nalgebra::DMatrix::from_row_slice(n, n, &mats.c2) + nalgebra::DMatrix::from_row_slice(n, n, &mats.b1);
+    let s1 = nalgebra::DMatrix::from_row_slice(n, n, &mats.a2)
+        + nalgebra::DMatrix::from_row_slice(n, n, &mats.a1);
+    let s2 = nalgebra::DMatrix::from_row_slice(n, n, &mats.c2)
+        + nalgebra::DMatrix::from_row_slice(n, n, &mats.b1);
     let mi = mm.clone().try_inverse().unwrap();
     let mut a = nalgebra::DMatrix::zeros(2 * n, 2 * n);
-    let x1 = &mi * &s1; let x2 = &mi * &s2;
-    for j in 0..n { a[(2*j, 2*j+1)] = 1.0; for k in 0..n { a[(2*j+1, 2*k)] = x1[(j,k)]; a[(2*j+1, 2*k+1)] = x2[(j,k)]; } }
+    let x1 = &mi * &s1;
+    let x2 = &mi * &s2;
+    for j in 0..n {
+        a[(2 * j, 2 * j + 1)] = 1.0;
+        for k in 0..n {
+            a[(2 * j + 1, 2 * k)] = x1[(j, k)];
+            a[(2 * j + 1, 2 * k + 1)] = x2[(j, k)];
+        }
+    }
     let ev = a.complex_eigenvalues();
-    let mut v: Vec<_> = ev.iter().map(|s| (s.im / (2.0*std::f64::consts::PI) + nu, s.re)).collect();
+    let mut v: Vec<_> = ev
+        .iter()
+        .map(|s| (s.im / (2.0 * std::f64::consts::PI) + nu, s.re))
+        .collect();
     v.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
-    for (f, re) in v { println!("nu = {f:+.6} Hz  re = {re:+.3e}  T = {:.3}", 1.0/ (f - nu).abs()); }
+    for (f, re) in v {
+        println!(
+            "nu = {f:+.6} Hz  re = {re:+.3e}  T = {:.3}",
+            1.0 / (f - nu).abs()
+        );
+    }
 }

@@ -15,6 +15,12 @@ fn main() {
     match rotor_gen::compile_file(Path::new(path)) {
         Ok(m) => {
             let t1 = Instant::now();
+            let file = rotor_gen::emit::emit_file(&m);
+            let ta = Instant::now();
+            let _ = rotor_gen::emit::format_file(&file);
+            let tb = Instant::now();
+            println!("syn tree {:?}, prettyplease {:?}", ta - t1, tb - ta);
+            let t1 = Instant::now();
             let src = std::fs::read_to_string(path).unwrap_or_default();
             let rust = rotor_gen::generate_source(&m, path, &src);
             let t2 = Instant::now();

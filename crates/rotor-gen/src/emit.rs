@@ -56,116 +56,219 @@ fn lit(x: f64) -> TokenStream {
     }
 }
 
-/// The body of one tape function: reads `inputs` (a list of token
-/// expressions, one per tape input) and writes each output through `sink`.
-fn tape_body(tape: &Tape, inputs: &[TokenStream], sinks: &[(Ident, usize)]) -> TokenStream {
-    let val: Vec<TokenStream> = tape
-        .ops
-        .iter()
-        .enumerate()
-        .map(|(i, op)| match op {
-            Op::Const(c) => lit(*c),
-            _ => {
-                let id = format_ident!("v{}", i);
-                quote!(#id)
-            }
+mod ast {
+    //! Direct construction of the straight-line statements (thousands per
+    //! model): building `syn` nodes is several times faster than quoting
+    //! tokens and parsing them back.
+    use proc_macro2::Span;
+    use syn::punctuated::Punctuated;
+    use syn::{BinOp, Expr, Ident, Pat, Stmt, Type, UnOp};
+
+    pub fn path(name: &str) -> Expr {
+        Expr::Path(syn::ExprPath {
+            attrs: Vec::new(),
+            qself: None,
+            path: syn::Path::from(Ident::new(name, Span::call_site())),
         })
-        .collect();
-    let v = |k: &u32| &val[*k as usize];
-    let mut stmts = Vec::new();
-    for (i, op) in tape.ops.iter().enumerate() {
-        let rhs = match op {
-            Op::Const(_) => continue,
-            Op::Input(k) => inputs[*k as usize].clone(),
-            Op::Add(a, b) => {
-                let (a, b) = (v(a), v(b));
-                quote!(#a + #b)
-            }
-            Op::Sub(a, b) => {
-                let (a, b) = (v(a), v(b));
-                quote!(#a - #b)
-            }
-            Op::Mul(a, b) => {
-                let (a, b) = (v(a), v(b));
-                quote!(#a * #b)
-            }
-            Op::Div(a, b) => {
-                let (a, b) = (v(a), v(b));
-                quote!(#a / #b)
-            }
-            Op::Neg(a) => {
-                let a = v(a);
-                quote!(-#a)
-            }
-            Op::Recip(a) => {
-                let a = v(a);
-                quote!(1.0 / #a)
-            }
-            Op::Square(a) => {
-                let a = v(a);
-                quote!(#a * #a)
-            }
-            Op::Powi(a, k) => {
-                let a = v(a);
-                let k = Literal::i32_suffixed(*k);
-                quote!(#a.powi(#k))
-            }
-            Op::Powf(a, b) => {
-                let (a, b) = (v(a), v(b));
-                quote!(#a.powf(#b))
-            }
-            Op::Sin(a) => {
-                let a = v(a);
-                quote!(#a.sin())
-            }
-            Op::Cos(a) => {
-                let a = v(a);
-                quote!(#a.cos())
-            }
-            Op::Sqrt(a) => {
-                let a = v(a);
-                quote!(#a.sqrt())
-            }
-            Op::Exp(a) => {
-                let a = v(a);
-                quote!(#a.exp())
-            }
-            Op::Ln(a) => {
-                let a = v(a);
-                quote!(#a.ln())
-            }
-            Op::Recip0(a) => {
-                let a = v(a);
-                quote!(recip0(#a))
-            }
+    }
+
+    pub fn float(x: f64) -> Expr {
+        let lit = |v: f64| {
+            Expr::Lit(syn::ExprLit {
+                attrs: Vec::new(),
+                lit: syn::Lit::Float(syn::LitFloat::new(
+                    &proc_macro2::Literal::f64_suffixed(v).to_string(),
+                    Span::call_site(),
+                )),
+            })
         };
-        let id = format_ident!("v{}", i);
-        stmts.push(quote!(let #id: f64 = #rhs;));
+        if x.is_nan() || x.is_infinite() {
+            let name = if x.is_nan() { "NAN" } else { "INFINITY" };
+            let mut p = syn::Path::from(Ident::new("f64", Span::call_site()));
+            p.segments
+                .push(syn::PathSegment::from(Ident::new(name, Span::call_site())));
+            let e = Expr::Path(syn::ExprPath {
+                attrs: Vec::new(),
+                qself: None,
+                path: p,
+            });
+            if x < 0.0 { paren(unary_neg(e)) } else { e }
+        } else if x < 0.0 || (x == 0.0 && x.is_sign_negative()) {
+            paren(unary_neg(lit(-x)))
+        } else {
+            lit(x)
+        }
+    }
+
+    pub fn int(i: usize) -> Expr {
+        Expr::Lit(syn::ExprLit {
+            attrs: Vec::new(),
+            lit: syn::Lit::Int(syn::LitInt::new(&i.to_string(), Span::call_site())),
+        })
+    }
+
+    fn paren(e: Expr) -> Expr {
+        Expr::Paren(syn::ExprParen {
+            attrs: Vec::new(),
+            paren_token: Default::default(),
+            expr: Box::new(e),
+        })
+    }
+
+    pub fn unary_neg(e: Expr) -> Expr {
+        Expr::Unary(syn::ExprUnary {
+            attrs: Vec::new(),
+            op: UnOp::Neg(Default::default()),
+            expr: Box::new(e),
+        })
+    }
+
+    pub fn binary(a: Expr, op: char, b: Expr) -> Expr {
+        let op = match op {
+            '+' => BinOp::Add(Default::default()),
+            '-' => BinOp::Sub(Default::default()),
+            '*' => BinOp::Mul(Default::default()),
+            _ => BinOp::Div(Default::default()),
+        };
+        Expr::Binary(syn::ExprBinary {
+            attrs: Vec::new(),
+            left: Box::new(a),
+            op,
+            right: Box::new(b),
+        })
+    }
+
+    pub fn method(recv: Expr, name: &str, args: Vec<Expr>) -> Expr {
+        Expr::MethodCall(syn::ExprMethodCall {
+            attrs: Vec::new(),
+            receiver: Box::new(recv),
+            dot_token: Default::default(),
+            method: Ident::new(name, Span::call_site()),
+            turbofish: None,
+            paren_token: Default::default(),
+            args: args
+                .into_iter()
+                .collect::<Punctuated<Expr, syn::Token![,]>>(),
+        })
+    }
+
+    pub fn call(name: &str, args: Vec<Expr>) -> Expr {
+        Expr::Call(syn::ExprCall {
+            attrs: Vec::new(),
+            func: Box::new(path(name)),
+            paren_token: Default::default(),
+            args: args
+                .into_iter()
+                .collect::<Punctuated<Expr, syn::Token![,]>>(),
+        })
+    }
+
+    pub fn index(buf: &str, i: usize) -> Expr {
+        Expr::Index(syn::ExprIndex {
+            attrs: Vec::new(),
+            expr: Box::new(path(buf)),
+            bracket_token: Default::default(),
+            index: Box::new(int(i)),
+        })
+    }
+
+    pub fn let_f64(name: &str, init: Expr, ty: &Type) -> Stmt {
+        Stmt::Local(syn::Local {
+            attrs: Vec::new(),
+            let_token: Default::default(),
+            modifiers: Default::default(),
+            pat: Pat::Type(syn::PatType {
+                attrs: Vec::new(),
+                pat: Box::new(Pat::Ident(syn::PatIdent {
+                    attrs: Vec::new(),
+                    by_ref: None,
+                    mutability: None,
+                    ident: Ident::new(name, Span::call_site()),
+                    subpat: None,
+                })),
+                colon_token: Default::default(),
+                ty: Box::new(ty.clone()),
+            }),
+            init: Some(syn::LocalInit {
+                eq_token: Default::default(),
+                expr: Box::new(init),
+                diverge: None,
+            }),
+            semi_token: Default::default(),
+        })
+    }
+
+    pub fn assign(left: Expr, right: Expr) -> Stmt {
+        Stmt::Expr(
+            Expr::Assign(syn::ExprAssign {
+                attrs: Vec::new(),
+                left: Box::new(left),
+                eq_token: Default::default(),
+                right: Box::new(right),
+            }),
+            Some(Default::default()),
+        )
+    }
+}
+
+/// The statements of one tape function: reads `inputs` (one expression per
+/// tape input), writes each output into the named buffers in order.
+fn tape_stmts(tape: &Tape, inputs: &[syn::Expr], sinks: &[(&str, usize)]) -> Vec<syn::Stmt> {
+    let f64_ty: syn::Type = syn::parse_quote!(f64);
+    let names: Vec<String> = (0..tape.ops.len()).map(|i| format!("v{i}")).collect();
+    let val = |k: u32| -> syn::Expr {
+        match tape.ops[k as usize] {
+            Op::Const(c) => ast::float(c),
+            _ => ast::path(&names[k as usize]),
+        }
+    };
+    let mut stmts = Vec::with_capacity(tape.ops.len() + tape.outputs.len());
+    for (i, op) in tape.ops.iter().enumerate() {
+        let rhs = match *op {
+            Op::Const(_) => continue,
+            Op::Input(k) => inputs[k as usize].clone(),
+            Op::Add(a, b) => ast::binary(val(a), '+', val(b)),
+            Op::Sub(a, b) => ast::binary(val(a), '-', val(b)),
+            Op::Mul(a, b) => ast::binary(val(a), '*', val(b)),
+            Op::Div(a, b) => ast::binary(val(a), '/', val(b)),
+            Op::Neg(a) => ast::unary_neg(val(a)),
+            Op::Recip(a) => ast::binary(ast::float(1.0), '/', val(a)),
+            Op::Square(a) => ast::binary(val(a), '*', val(a)),
+            Op::Powi(a, k) => ast::method(
+                val(a),
+                "powi",
+                vec![syn::Expr::Lit(syn::ExprLit {
+                    attrs: Vec::new(),
+                    lit: syn::Lit::Int(syn::LitInt::new(
+                        &k.to_string(),
+                        proc_macro2::Span::call_site(),
+                    )),
+                })],
+            ),
+            Op::Powf(a, b) => ast::method(val(a), "powf", vec![val(b)]),
+            Op::Sin(a) => ast::method(val(a), "sin", Vec::new()),
+            Op::Cos(a) => ast::method(val(a), "cos", Vec::new()),
+            Op::Sqrt(a) => ast::method(val(a), "sqrt", Vec::new()),
+            Op::Exp(a) => ast::method(val(a), "exp", Vec::new()),
+            Op::Ln(a) => ast::method(val(a), "ln", Vec::new()),
+            Op::Recip0(a) => ast::call("recip0", vec![val(a)]),
+        };
+        stmts.push(ast::let_f64(&names[i], rhs, &f64_ty));
     }
     let mut k = 0;
     for (buf, len) in sinks {
         for j in 0..*len {
-            let o = v(&tape.outputs[k]);
-            let jl = Literal::usize_unsuffixed(j);
-            stmts.push(quote!(#buf[#jl] = #o;));
+            stmts.push(ast::assign(ast::index(buf, j), val(tape.outputs[k])));
             k += 1;
         }
     }
-    quote!(#(#stmts)*)
+    stmts
 }
 
-fn model_inputs(n: usize, np: usize) -> Vec<TokenStream> {
-    let mut ins: Vec<TokenStream> = (0..n)
-        .map(|j| {
-            let j = Literal::usize_unsuffixed(j);
-            quote!(q[#j])
-        })
-        .collect();
-    ins.push(quote!(omega));
-    ins.extend((0..np).map(|j| {
-        let j = Literal::usize_unsuffixed(j);
-        quote!(p[#j])
-    }));
+fn model_inputs(n: usize, np: usize) -> Vec<syn::Expr> {
+    let mut ins: Vec<syn::Expr> = (0..n).map(|j| ast::index("q", j)).collect();
+    ins.push(ast::path("omega"));
+    ins.extend((0..np).map(|j| ast::index("p", j)));
     ins
 }
 
@@ -174,37 +277,14 @@ fn strs(v: impl IntoIterator<Item = String>) -> Vec<TokenStream> {
 }
 
 /// The whole generated file for one model, as tokens.
-pub fn emit_tokens(m: &CompiledModel) -> TokenStream {
+fn emit_skeleton(m: &CompiledModel) -> TokenStream {
     let meta = &m.meta;
     let n = meta.coordinates.len();
     let np = meta.params.len();
     let nrep: usize = meta.reports.iter().map(|r| r.1).sum();
     let ty = format_ident!("{}", type_name(&meta.name));
     let pty = format_ident!("{}Params", type_name(&meta.name));
-    let ins = model_inputs(n, np);
-    let (r, jac) = (format_ident!("r"), format_ident!("jac"));
-    let res_body = tape_body(&m.residual, &ins, &[(r, n), (jac, n * n)]);
-    let mats: Vec<(Ident, usize)> = ["m", "a2", "c2", "a1", "b1"]
-        .iter()
-        .map(|s| (format_ident!("{}", s), n * n))
-        .collect();
-    let mat_body = tape_body(&m.matrices, &ins, &mats);
-    let rep_body = tape_body(
-        &m.report,
-        &ins,
-        &[
-            (format_ident!("val"), nrep),
-            (format_ident!("jac"), nrep * n),
-        ],
-    );
-    let pins: Vec<TokenStream> = (0..np)
-        .map(|j| {
-            let j = Literal::usize_unsuffixed(j);
-            quote!(p[#j])
-        })
-        .collect();
     let nder = meta.derived.len();
-    let der_body = tape_body(&m.derived, &pins, &[(format_ident!("out"), nder)]);
 
     let name = &meta.name;
     let title = &meta.title;
@@ -297,7 +377,6 @@ pub fn emit_tokens(m: &CompiledModel) -> TokenStream {
 
             /// Values of the derived parameters for the free parameters `p`.
             pub fn derived_values(p: &[f64], out: &mut [f64]) {
-                #der_body
             }
         }
 
@@ -343,19 +422,16 @@ pub fn emit_tokens(m: &CompiledModel) -> TokenStream {
 
             fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
                 assert!(q.len() == #nl && p.len() == #npl && r.len() >= #nl && jac.len() >= #nl * #nl);
-                #res_body
             }
 
             fn matrices(&self, q: &[f64], omega: f64, p: &[f64], out: &mut ::rotor_sim::Matrices) {
                 assert!(q.len() == #nl && p.len() == #npl && out.n == #nl);
                 let ::rotor_sim::Matrices { m, a2, c2, a1, b1, .. } = out;
                 let (m, a2, c2, a1, b1) = (&mut m[..], &mut a2[..], &mut c2[..], &mut a1[..], &mut b1[..]);
-                #mat_body
             }
 
             fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
                 assert!(q.len() == #nl && p.len() == #npl && val.len() >= #nrl && jac.len() >= #nrl * #nl);
-                #rep_body
             }
         }
     }
@@ -384,10 +460,43 @@ fn field_name(p: &str) -> String {
     }
 }
 
-/// Format tokens as Rust source.
-pub fn format_tokens(tokens: TokenStream) -> String {
-    match syn::parse2::<syn::File>(tokens.clone()) {
-        Ok(file) => prettyplease::unparse(&file),
-        Err(e) => panic!("rotor-gen emitted invalid Rust ({e}); this is a bug: {tokens}"),
+/// The generated file for one model as a syntax tree: the item skeleton is
+/// quoted and parsed, the straight-line tape bodies are built as `syn`
+/// statements directly and spliced into their functions.
+pub fn emit_file(m: &CompiledModel) -> syn::File {
+    let skeleton = emit_skeleton(m);
+    let mut file: syn::File = match syn::parse2(skeleton) {
+        Ok(f) => f,
+        Err(e) => panic!("rotor-gen emitted an invalid skeleton ({e}); this is a bug"),
+    };
+    let meta = &m.meta;
+    let (n, np) = (meta.coordinates.len(), meta.params.len());
+    let nrep: usize = meta.reports.iter().map(|r| r.1).sum();
+    let ins = model_inputs(n, np);
+    let pins: Vec<syn::Expr> = (0..np).map(|j| ast::index("p", j)).collect();
+    let nn = n * n;
+    for item in &mut file.items {
+        let syn::Item::Impl(imp) = item else { continue };
+        for it in &mut imp.items {
+            let syn::ImplItem::Fn(f) = it else { continue };
+            let body = match f.sig.ident.to_string().as_str() {
+                "residual" => tape_stmts(&m.residual, &ins, &[("r", n), ("jac", nn)]),
+                "matrices" => tape_stmts(
+                    &m.matrices,
+                    &ins,
+                    &[("m", nn), ("a2", nn), ("c2", nn), ("a1", nn), ("b1", nn)],
+                ),
+                "report" => tape_stmts(&m.report, &ins, &[("val", nrep), ("jac", nrep * n)]),
+                "derived_values" => tape_stmts(&m.derived, &pins, &[("out", meta.derived.len())]),
+                _ => continue,
+            };
+            f.block.stmts.extend(body);
+        }
     }
+    file
+}
+
+/// Format a syntax tree as Rust source (prettyplease).
+pub fn format_file(file: &syn::File) -> String {
+    prettyplease::unparse(file)
 }
