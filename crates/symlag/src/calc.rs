@@ -94,11 +94,18 @@ impl Ctx {
                 self.div(da, a)
             }
             Node::Recip0(a) => {
-                // −a' · recip0(a)², which is 0 wherever recip0 switches off.
+                // −a'/a² written as −recip0(a²/a'), which is 0 wherever
+                // recip0(a) switches off (a zero, infinite or NaN) even where
+                // a' is infinite or NaN, as −a'·recip0(a)² would not be.
                 let da = self.diff_rec(a, x);
-                let r2 = self.powi(e, 2);
-                let m = self.mul(r2, da);
-                self.neg(m)
+                if da == self.zero() {
+                    da
+                } else {
+                    let a2 = self.powi(a, 2);
+                    let q = self.div(a2, da);
+                    let r = self.recip0(q);
+                    self.neg(r)
+                }
             }
         };
         self.a.borrow_mut().diff_memo.insert((e, x), d);

@@ -158,10 +158,18 @@ impl Ctx {
     }
 
     /// A real constant. NaN is not representable: it panics, since it can only
-    /// come from a bug in the caller (user input is validated before).
+    /// come from a bug in the caller (user input is validated before). The
+    /// constructors never fold to NaN: they keep the operation instead.
     pub fn constant(&self, c: f64) -> Id {
         assert!(!c.is_nan(), "symlag: NaN constant");
         self.intern(Node::Const(canon(c)))
+    }
+
+    /// The folded constant `c`, unless `c` is NaN (say `0·∞` or `sin ∞`):
+    /// NaN has no node, so the caller keeps the operation unfolded and it
+    /// evaluates to NaN, as the unsimplified expression would.
+    fn fold(&self, c: f64) -> Option<Id> {
+        (!c.is_nan()).then(|| self.constant(c))
     }
 
     /// The value of a constant node, if it is one.
@@ -247,7 +255,9 @@ impl Ctx {
     pub fn add(&self, a: Id, b: Id) -> Id {
         let (a, b) = self.order(a, b);
         if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
-            return self.constant(x + y);
+            return self
+                .fold(x + y)
+                .unwrap_or_else(|| self.intern(Node::Add(a, b)));
         }
         if self.as_const(a) == Some(0.0) {
             return b;
@@ -258,15 +268,15 @@ impl Ctx {
         // c1 + (c2 + y) -> (c1 + c2) + y
         if let Some(c1) = self.as_const(a) {
             if let Node::Add(p, q) = self.node(b) {
-                if let Some(c2) = self.as_const(p) {
-                    return self.add(self.constant(c1 + c2), q);
+                if let Some(c) = self.as_const(p).and_then(|c2| self.fold(c1 + c2)) {
+                    return self.add(c, q);
                 }
             }
         }
         // like terms: c1·x + c2·x -> (c1 + c2)·x
         let (c1, x1) = self.split_coef(a);
         let (c2, x2) = self.split_coef(b);
-        if x1.is_some() && x1 == x2 {
+        if x1.is_some() && x1 == x2 && !(c1 + c2).is_nan() {
             return self.scale(c1 + c2, x1);
         }
         self.intern(Node::Add(a, b))
@@ -304,7 +314,9 @@ impl Ctx {
         let (a, b) = self.order(a, b);
         let (ca, cb) = (self.as_const(a), self.as_const(b));
         if let (Some(x), Some(y)) = (ca, cb) {
-            return self.constant(x * y);
+            return self
+                .fold(x * y)
+                .unwrap_or_else(|| self.intern(Node::Mul(a, b)));
         }
         if let Some(c) = ca {
             if c == 0.0 {
@@ -315,7 +327,8 @@ impl Ctx {
             }
             match self.node(b) {
                 // c1·(c2·y) -> (c1 c2)·y
-                Node::Mul(p, q) if self.as_const(p).is_some() => {
+                // (unless c1 c2 overflows, underflows or is NaN: see `inv`)
+                Node::Mul(p, q) if self.as_const(p).is_some_and(|c2| (c * c2).is_normal()) => {
                     let c2 = self.as_const(p).unwrap_or(1.0);
                     return self.mul(self.constant(c * c2), q);
                 }
@@ -323,7 +336,7 @@ impl Ctx {
                 _ => {}
             }
             if c == -1.0 {
-                return self.intern(Node::Neg(b));
+                return self.neg(b);
             }
             return self.intern(Node::Mul(a, b));
         }
@@ -348,7 +361,9 @@ impl Ctx {
         let (xa, ka) = self.split_pow(a);
         let (xb, kb) = self.split_pow(b);
         if xa == xb {
-            return self.powi(xa, ka + kb);
+            if let Some(k) = ka.checked_add(kb) {
+                return self.powi(xa, k);
+            }
         }
         self.intern(Node::Mul(a, b))
     }
@@ -358,12 +373,15 @@ impl Ctx {
         match self.node(a) {
             Node::Const(x) => self.constant(1.0 / f64::from_bits(x)),
             Node::Inv(x) => x,
-            Node::Powi(x, k) => self.powi(x, -k),
+            Node::Powi(x, k) if k != i32::MIN => self.powi(x, -k),
             Node::Neg(x) => {
                 let i = self.inv(x);
                 self.neg(i)
             }
-            Node::Mul(p, q) if self.as_const(p).is_some() => {
+            // 1/(c·q) -> (1/c)·(1/q), as (c·q)^(−1) does (see `powi`), unless
+            // 1/c overflows or underflows, which would change the value
+            // where q is small or large
+            Node::Mul(p, q) if self.as_const(p).is_some_and(|c| (1.0 / c).is_normal()) => {
                 let c = self.as_const(p).unwrap_or(1.0);
                 let i = self.inv(q);
                 self.mul(self.constant(1.0 / c), i)
@@ -386,19 +404,27 @@ impl Ctx {
         if k == 1 {
             return a;
         }
+        if k == -1 {
+            return self.inv(a);
+        }
         match self.node(a) {
             Node::Const(x) => self.constant(f64::from_bits(x).powi(k)),
             Node::Powi(x, j) => match j.checked_mul(k) {
                 Some(jk) => self.powi(x, jk),
                 None => self.intern(Node::Powi(a, k)),
             },
-            Node::Inv(x) => self.powi(x, -k),
+            Node::Inv(x) if k != i32::MIN => self.powi(x, -k),
+            // (c·y)^k -> c^k · y^k, as c·y · c·y multiplies out
+            Node::Mul(p, y) if self.as_const(p).is_some_and(|c| c.powi(k).is_normal()) => {
+                let ck = self.constant(self.as_const(p).unwrap_or(1.0).powi(k));
+                let yk = self.powi(y, k);
+                self.mul(ck, yk)
+            }
             Node::Neg(x) if k % 2 == 0 => self.powi(x, k),
             Node::Neg(x) => {
                 let p = self.powi(x, k);
                 self.neg(p)
             }
-            _ if k == -1 => self.intern(Node::Inv(a)),
             _ => self.intern(Node::Powi(a, k)),
         }
     }
@@ -417,8 +443,8 @@ impl Ctx {
                 let s = self.sqrt(a);
                 return self.inv(s);
             }
-            if let Some(x) = self.as_const(a) {
-                return self.constant(x.powf(e));
+            if let Some(c) = self.as_const(a).and_then(|x| self.fold(x.powf(e))) {
+                return c;
             }
         }
         self.intern(Node::Powf(a, b))
@@ -427,7 +453,9 @@ impl Ctx {
     /// `sin a`.
     pub fn sin(&self, a: Id) -> Id {
         match self.node(a) {
-            Node::Const(x) => self.constant(f64::from_bits(x).sin()),
+            Node::Const(x) if !f64::from_bits(x).is_infinite() => {
+                self.constant(f64::from_bits(x).sin())
+            }
             Node::Neg(x) => {
                 let s = self.sin(x);
                 self.neg(s)
@@ -439,7 +467,9 @@ impl Ctx {
     /// `cos a`.
     pub fn cos(&self, a: Id) -> Id {
         match self.node(a) {
-            Node::Const(x) => self.constant(f64::from_bits(x).cos()),
+            Node::Const(x) if !f64::from_bits(x).is_infinite() => {
+                self.constant(f64::from_bits(x).cos())
+            }
             Node::Neg(x) => self.cos(x),
             _ => self.intern(Node::Cos(a)),
         }
