@@ -1,0 +1,4 @@
+//! Helpers shared by the integration tests (and, through `#[path]`, the bench).
+#![allow(dead_code)]
+
+pub mod tree;
