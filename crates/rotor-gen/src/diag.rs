@@ -1,11 +1,12 @@
 //! Diagnostics for model files: every error with a stable code, a labelled
 //! span, optional secondary spans and a help line, rendered with file, line,
-//! column and a highlighted snippet (codespan-reporting).
+//! column and a highlighted snippet (codespan-reporting). Snippets never show
+//! control characters raw and cut very long lines around the labels.
 
 use std::fmt;
 
 use codespan_reporting::diagnostic::{Diagnostic, Label};
-use codespan_reporting::files::SimpleFile;
+use codespan_reporting::files::{self, Files};
 use codespan_reporting::term;
 
 /// A byte range in a source file.
@@ -90,19 +91,30 @@ pub struct ModelError {
 
 impl ModelError {
     /// Render every diagnostic as plain text (no colour), as a terminal shows it.
+    ///
+    /// Snippets show the source as it is, except that control and
+    /// bidirectional-text characters are shown as `�` (they must never reach
+    /// a terminal raw) and lines longer than a screen are cut to the parts
+    /// around the labels (`…` marks what is left out). Line and column
+    /// numbers are always those of the real file.
     pub fn render(&self) -> String {
-        let file = SimpleFile::new(self.file.as_str(), self.source.as_str());
+        let mut points: Vec<usize> = Vec::new();
+        for d in &self.diags {
+            for (s, _) in std::iter::once(&d.primary).chain(&d.secondary) {
+                points.push(s.start);
+                points.push(s.end);
+            }
+        }
+        let view = View::new(self.file.as_str(), self.source.as_str(), &points);
         let config = term::Config::default();
-        let len = self.source.len();
-        let clamp = |s: Span| s.start.min(len)..s.end.min(len).max(s.start.min(len));
         let mut out = String::new();
         for d in &self.diags {
             let mut labels =
-                vec![Label::primary((), clamp(d.primary.0)).with_message(&d.primary.1)];
+                vec![Label::primary((), view.range(d.primary.0)).with_message(&d.primary.1)];
             labels.extend(
                 d.secondary
                     .iter()
-                    .map(|(s, m)| Label::secondary((), clamp(*s)).with_message(m)),
+                    .map(|(s, m)| Label::secondary((), view.range(*s)).with_message(m)),
             );
             let mut diag = Diagnostic::error()
                 .with_message(&d.message)
@@ -111,7 +123,7 @@ impl ModelError {
             if let Some(h) = &d.help {
                 diag = diag.with_notes(vec![format!("help: {h}")]);
             }
-            match term::emit_into_string(&config, &file, &diag) {
+            match term::emit_into_string(&config, &view, &diag) {
                 Ok(s) => out.push_str(&s),
                 Err(e) => out.push_str(&format!(
                     "error[{}]: {} (could not render snippet: {e})\n",
@@ -130,13 +142,263 @@ impl ModelError {
 
     /// Line and column (1-based) of a byte offset.
     pub fn line_col(&self, offset: usize) -> (usize, usize) {
-        let before = &self.source[..offset.min(self.source.len())];
+        let before = &self.source[..floor_char_boundary(&self.source, offset)];
         let line = before.matches('\n').count() + 1;
         let col = before
             .rfind('\n')
             .map_or(before.chars().count(), |i| before[i + 1..].chars().count())
             + 1;
         (line, col)
+    }
+}
+
+/// The largest char boundary of `s` at or below `i` (clamped to `s.len()`).
+fn floor_char_boundary(s: &str, i: usize) -> usize {
+    let mut i = i.min(s.len());
+    while !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+/// Lines longer than this (bytes) are cut around the labels.
+const LONG_LINE: usize = 160;
+/// Bytes of context kept on each side of a label point on a long line.
+const CONTEXT: usize = 40;
+
+/// A piece of the shown text: kept from the source, or standing in for it.
+#[derive(Debug)]
+struct Piece {
+    /// Start in the shown text.
+    shown: usize,
+    /// Start in the source.
+    orig: usize,
+    /// Length in the source.
+    orig_len: usize,
+    /// Copied from the source (offsets map one to one) or replaced.
+    kept: bool,
+}
+
+/// The source as the snippets show it, with the mapping back to the file.
+struct View<'s> {
+    name: &'s str,
+    orig: &'s str,
+    text: String,
+    pieces: Vec<Piece>,
+    line_starts: Vec<usize>,
+}
+
+fn is_unsafe_char(c: char) -> bool {
+    (c.is_control() && c != '\t' && c != '\n') || crate::syntax::is_bidi_control(c)
+}
+
+impl<'s> View<'s> {
+    fn new(name: &'s str, orig: &'s str, points: &[usize]) -> Self {
+        let mut v = View {
+            name,
+            orig,
+            text: String::with_capacity(orig.len().min(1 << 16)),
+            pieces: Vec::new(),
+            line_starts: vec![0],
+        };
+        let mut points: Vec<usize> = points
+            .iter()
+            .map(|&p| floor_char_boundary(orig, p))
+            .collect();
+        points.sort_unstable();
+        points.dedup();
+        let mut line_start = 0;
+        for line in orig.split_inclusive('\n') {
+            let end = line_start + line.len();
+            let body_end = end - usize::from(line.ends_with('\n'));
+            if body_end - line_start <= LONG_LINE {
+                v.copy(line_start, body_end);
+            } else {
+                // Keep the start of the line and a window around each label
+                // point on it; merge windows that touch.
+                let mut windows: Vec<(usize, usize)> =
+                    vec![(line_start, (line_start + CONTEXT).min(body_end))];
+                let lo = points.partition_point(|&p| p < line_start);
+                let hi = points.partition_point(|&p| p <= body_end);
+                for &p in &points[lo..hi] {
+                    let a = p.saturating_sub(CONTEXT).max(line_start);
+                    let b = (p + CONTEXT).min(body_end);
+                    windows.push((a, b));
+                }
+                windows.sort_unstable();
+                let mut merged: Vec<(usize, usize)> = Vec::new();
+                for (a, b) in windows {
+                    let a = floor_char_boundary(orig, a);
+                    let b = ceil_char_boundary(orig, b);
+                    match merged.last_mut() {
+                        Some(last) if a <= last.1 + 8 => last.1 = last.1.max(b),
+                        _ => merged.push((a, b)),
+                    }
+                }
+                let mut at = line_start;
+                for (a, b) in merged {
+                    if a > at {
+                        v.replace(at, a, " … ");
+                    }
+                    v.copy(a, b);
+                    at = b;
+                }
+                if body_end > at {
+                    v.replace(at, body_end, " …");
+                }
+            }
+            if body_end < end {
+                v.copy(body_end, end);
+                v.line_starts.push(v.text.len());
+            }
+            line_start = end;
+        }
+        // A final piece for the end of the file.
+        v.pieces.push(Piece {
+            shown: v.text.len(),
+            orig: orig.len(),
+            orig_len: 0,
+            kept: true,
+        });
+        v
+    }
+
+    /// Copy `orig[a..b]`, replacing unsafe characters.
+    fn copy(&mut self, a: usize, b: usize) {
+        let mut run = a;
+        for (i, c) in self.orig[a..b].char_indices() {
+            if is_unsafe_char(c) {
+                let i = a + i;
+                self.keep(run, i);
+                // `\r` before a newline is just the line ending.
+                let shown = if c == '\r' && self.orig[i + 1..].starts_with('\n') {
+                    ""
+                } else {
+                    "\u{fffd}"
+                };
+                self.replace(i, i + c.len_utf8(), shown);
+                run = i + c.len_utf8();
+            }
+        }
+        self.keep(run, b);
+    }
+
+    fn keep(&mut self, a: usize, b: usize) {
+        if a < b {
+            self.pieces.push(Piece {
+                shown: self.text.len(),
+                orig: a,
+                orig_len: b - a,
+                kept: true,
+            });
+            self.text.push_str(&self.orig[a..b]);
+        }
+    }
+
+    fn replace(&mut self, a: usize, b: usize, with: &str) {
+        self.pieces.push(Piece {
+            shown: self.text.len(),
+            orig: a,
+            orig_len: b - a,
+            kept: false,
+        });
+        self.text.push_str(with);
+    }
+
+    /// Shown offset of a source offset.
+    fn to_shown(&self, o: usize) -> usize {
+        let o = floor_char_boundary(self.orig, o);
+        let i = self
+            .pieces
+            .partition_point(|p| p.orig <= o)
+            .saturating_sub(1);
+        match self.pieces.get(i) {
+            Some(p) if p.kept => p.shown + (o - p.orig).min(p.orig_len),
+            Some(p) => p.shown,
+            None => 0,
+        }
+    }
+
+    /// Source offset of a shown offset.
+    fn to_orig(&self, s: usize) -> usize {
+        let i = self
+            .pieces
+            .partition_point(|p| p.shown <= s)
+            .saturating_sub(1);
+        match self.pieces.get(i) {
+            Some(p) if p.kept => p.orig + (s - p.shown).min(p.orig_len),
+            Some(p) => p.orig,
+            None => 0,
+        }
+    }
+
+    /// The shown range of a source span (never reversed).
+    fn range(&self, s: Span) -> std::ops::Range<usize> {
+        let a = self.to_shown(s.start);
+        let b = self.to_shown(s.end.max(s.start)).max(a);
+        a..b
+    }
+}
+
+fn ceil_char_boundary(s: &str, i: usize) -> usize {
+    let mut i = i.min(s.len());
+    while !s.is_char_boundary(i) {
+        i += 1;
+    }
+    i
+}
+
+impl<'a> Files<'a> for View<'_> {
+    type FileId = ();
+    type Name = &'a str;
+    type Source = &'a str;
+
+    fn name(&'a self, (): ()) -> Result<&'a str, files::Error> {
+        Ok(self.name)
+    }
+
+    fn source(&'a self, (): ()) -> Result<&'a str, files::Error> {
+        Ok(&self.text)
+    }
+
+    fn line_index(&'a self, (): (), byte_index: usize) -> Result<usize, files::Error> {
+        Ok(self
+            .line_starts
+            .partition_point(|&s| s <= byte_index)
+            .saturating_sub(1))
+    }
+
+    fn line_range(
+        &'a self,
+        (): (),
+        line_index: usize,
+    ) -> Result<std::ops::Range<usize>, files::Error> {
+        let start = *self
+            .line_starts
+            .get(line_index)
+            .ok_or(files::Error::LineTooLarge {
+                given: line_index,
+                max: self.line_starts.len() - 1,
+            })?;
+        let end = self
+            .line_starts
+            .get(line_index + 1)
+            .copied()
+            .unwrap_or(self.text.len());
+        Ok(start..end)
+    }
+
+    /// The column in the real file, not in the shown text.
+    fn column_number(
+        &'a self,
+        (): (),
+        _line_index: usize,
+        byte_index: usize,
+    ) -> Result<usize, files::Error> {
+        let o = self.to_orig(byte_index);
+        let before = &self.orig[..floor_char_boundary(self.orig, o)];
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        Ok(before[line_start..].chars().count() + 1)
     }
 }
 

@@ -107,6 +107,20 @@ const FUNCTIONS: &[(&str, &str)] = &[
 
 const BUILTIN_CONSTS: &[&str] = &["pi"];
 
+/// Words of the statement syntax that are not statement keywords.
+const SYNTAX_WORDS: &[&str] = &["rate", "start", "at"];
+
+/// How deep lowering may recurse: through an expression tree and on into
+/// the definitions it uses first (a definition is lowered at its first
+/// use). Bounds the stack on long chains of names used before their
+/// definitions.
+const MAX_LOWER_DEPTH: usize = 1000;
+
+/// How deep a symbolic expression may get once definitions are
+/// substituted (a long chain of `let`s, each using the one before). The
+/// symbolic algebra and the derivation recurse on it.
+const MAX_SYMBOLIC_DEPTH: u32 = 4000;
+
 #[derive(Clone, Copy, PartialEq)]
 enum DeclKind {
     Param,
@@ -116,6 +130,7 @@ enum DeclKind {
     Rate,
     Let,
     Term,
+    Force,
 }
 
 #[derive(Clone)]
@@ -128,6 +143,7 @@ enum State {
 
 struct Lower<'a> {
     cx: Ctx,
+    src: &'a str,
     stmts: &'a [Stmt],
     decls: HashMap<String, (usize, DeclKind, Span)>,
     state: Vec<State>,
@@ -135,8 +151,20 @@ struct Lower<'a> {
     diags: Vec<Diag>,
     coords: Vec<(Id, Id)>,
     rate_syms: Vec<Id>,
-    /// True while lowering a constant (a default or start value).
-    const_only: bool,
+    /// While lowering a constant (a default or start value): what it is and
+    /// whose, e.g. `("default", "m")`.
+    const_of: Option<(&'static str, String)>,
+    /// A parse placeholder was met: its statement's error is already
+    /// reported, and the model must not compile.
+    saw_placeholder: bool,
+    /// Unknown names: each name's uses, reported once at the end.
+    unknown: Vec<(String, Vec<Span>)>,
+    /// Current recursion depth of [`Lower::expr`].
+    depth: usize,
+    /// The "too deep" error was reported (once is enough).
+    too_deep: bool,
+    /// Depth of the arena nodes met so far.
+    node_depth: HashMap<Id, u32>,
 }
 
 fn expect_kind(d: &mut Vec<Diag>, v: Val, want: &str, span: Span, ctx: &str) -> Option<()> {
@@ -156,13 +184,88 @@ fn expect_kind(d: &mut Vec<Diag>, v: Val, want: &str, span: Span, ctx: &str) -> 
             )
             .with_help(match (v, want) {
                 (Val::V(_), "scalar") => {
-                    "reduce the vector with dot(a, b), norm2(v) or a component like v.x"
+                    "reduce the vector to a scalar with dot(a, b), norm2(v) or a component like v.x"
                 }
-                (Val::S(_), "vector") => "build a vector with [x, y, z]",
-                _ => "check the expression's type",
+                (Val::M(_), "scalar") => "reduce the matrix to a scalar, e.g. dot(a, M*b)",
+                (Val::S(_), "vector") => {
+                    "build a vector with [x, y, z], or scale one, e.g. c*[0, 0, 1]"
+                }
+                (Val::M(_), "vector") => "apply the matrix to a vector: M*v",
+                _ => "check the expression's kind",
             }),
         );
         None
+    }
+}
+
+/// What a statement's value is called in messages: "the potential term `U`".
+fn describe_stmt(s: &Stmt) -> String {
+    let what = match s.kind {
+        StmtKind::Derived(_) => "the derived parameter",
+        StmtKind::Kinetic(_) => "the kinetic term",
+        StmtKind::Potential(_) => "the potential term",
+        StmtKind::Dissipation(_) => "the dissipation term",
+        StmtKind::Force { .. } => "the force",
+        StmtKind::Report(_) => "the report",
+        _ => "the definition of",
+    };
+    format!("{what} `{}`", s.name.text)
+}
+
+/// The names an expression refers to (no recursion: trees may be deep).
+fn names_in<'e>(e: &'e Expr, out: &mut Vec<&'e str>) {
+    let mut todo = vec![e];
+    while let Some(e) = todo.pop() {
+        match &e.kind {
+            ExprKind::Num(_) => {}
+            ExprKind::Ident(n) => out.push(n),
+            ExprKind::Neg(a) | ExprKind::Field(a, _, _) => todo.push(a),
+            ExprKind::Binary(_, a, b) => {
+                todo.push(a);
+                todo.push(b);
+            }
+            ExprKind::Call(_, _, args) | ExprKind::List(args) => todo.extend(args),
+        }
+    }
+}
+
+/// Whether a statement stands in for one with a syntax error: an empty
+/// name (or rate), or a placeholder expression.
+fn has_placeholder(s: &Stmt) -> bool {
+    let mut names = Vec::new();
+    let mut exprs: Vec<&Expr> = Vec::new();
+    match &s.kind {
+        StmtKind::Model(_) => return false,
+        StmtKind::Param { value, .. } => exprs.push(value),
+        StmtKind::Coord { rate, start } => {
+            if rate.text.is_empty() {
+                return true;
+            }
+            exprs.extend(start);
+        }
+        StmtKind::Force { at, value } => exprs.extend([at, value]),
+        StmtKind::Spin | StmtKind::Report(None) => {}
+        _ => exprs.extend(deferred_expr(s)),
+    }
+    if s.name.text.is_empty() {
+        return true;
+    }
+    for e in exprs {
+        names_in(e, &mut names);
+    }
+    names.contains(&"")
+}
+
+/// The expression whose value a statement defines, if it has one.
+fn deferred_expr(s: &Stmt) -> Option<&Expr> {
+    match &s.kind {
+        StmtKind::Derived(e)
+        | StmtKind::Let(e)
+        | StmtKind::Kinetic(e)
+        | StmtKind::Potential(e)
+        | StmtKind::Dissipation(e)
+        | StmtKind::Report(Some(e)) => Some(e),
+        _ => None,
     }
 }
 
@@ -190,84 +293,83 @@ impl Lower<'_> {
         }
     }
 
+    /// A statement failed to lower: make sure the failure was reported, so
+    /// that no term is ever dropped silently.
+    fn ensure_reported(&mut self, s: &Stmt) {
+        if self.diags.is_empty() && self.unknown.is_empty() && !self.saw_placeholder {
+            self.diags.push(
+                Diag::error(
+                    "E0199",
+                    format!("internal error: {} could not be lowered", describe_stmt(s)),
+                    s.span,
+                    "here",
+                )
+                .with_help("this is a bug in rotor-gen; please report it with this model file"),
+            );
+        }
+    }
+
+    /// The span of the operator between two operands, found in the source.
+    fn operator_span(&self, op: char, a: Span, b: Span) -> Option<Span> {
+        let gap = self.src.get(a.end..b.start)?;
+        gap.find(op).map(|i| Span::new(a.end + i, a.end + i + 1))
+    }
+
     /// The value of a declared name, lowering its definition on first use.
     fn name_value(&mut self, name: &str, span: Span) -> Option<Val> {
-        let cx = &self.cx;
+        if name.is_empty() {
+            // A parse placeholder: its error is reported already.
+            self.saw_placeholder = true;
+            return None;
+        }
         if name == "pi" {
-            return Some(Val::S(cx.constant(std::f64::consts::PI)));
+            return Some(Val::S(self.cx.constant(std::f64::consts::PI)));
         }
         let Some(&(idx, kind, _)) = self.decls.get(name) else {
-            let cands: Vec<&str> = self
-                .decls
-                .keys()
-                .map(String::as_str)
-                .chain(BUILTIN_CONSTS.iter().copied())
-                .collect();
-            let help = match suggest(name, cands.iter().copied()) {
-                Some(s) => format!("did you mean `{s}`?"),
-                None if FUNCTIONS.iter().any(|(f, _)| *f == name) => {
-                    format!("`{name}` is a function: call it as `{name}(...)`")
-                }
-                None => "declare it with `param`, `derived`, `coord`, `spin` or `let`".to_string(),
-            };
-            return self.err(
-                Diag::error(
-                    "E0101",
-                    format!("unknown name `{name}`"),
-                    span,
-                    "not declared",
-                )
-                .with_help(help),
-            );
+            self.note_unknown(name, span);
+            return None;
         };
-        if self.const_only {
-            return self.err(
-                Diag::error("E0102", format!("a default value must be a constant, but `{name}` is a name"), span, "not a constant")
-                    .with_help("write a number (expressions of numbers and `pi` are fine); use `derived` for values computed from parameters"),
-            );
+        if self.const_of.is_some() {
+            return self.not_constant(name, span);
         }
         match kind {
             DeclKind::Param | DeclKind::Spin | DeclKind::Coord | DeclKind::Rate => {
-                return Some(Val::S(cx.symbol(name)));
+                return Some(Val::S(self.cx.symbol(name)));
             }
+            DeclKind::Force => return self.force_used(name, span, idx),
             DeclKind::Derived | DeclKind::Let | DeclKind::Term => {}
         }
+        self.stmt_value(idx, Some(span))
+    }
+
+    /// The value of statement `idx`'s definition, lowered on first use.
+    /// `used_at` is where it is referred to (`None` for the statement itself).
+    fn stmt_value(&mut self, idx: usize, used_at: Option<Span>) -> Option<Val> {
         match self.state[idx].clone() {
             State::Done(v) => Some(v),
             State::Failed => None,
             State::Busy => {
-                let start = self.stack.iter().position(|&i| i == idx).unwrap_or(0);
-                let chain: Vec<&str> = self.stack[start..]
-                    .iter()
-                    .map(|&i| self.stmts[i].name.text.as_str())
-                    .chain([name])
-                    .collect();
-                let mut d = Diag::error(
-                    "E0103",
-                    format!(
-                        "`{name}` is defined in terms of itself: {}",
-                        chain.join(" → ")
-                    ),
-                    span,
-                    "used here while it is being defined",
-                )
-                .with_help("break the cycle: one of these definitions must not use the others");
-                d = d.with_secondary(self.stmts[idx].name.span, format!("`{name}` defined here"));
                 self.state[idx] = State::Failed;
-                self.err(d)
+                self.cycle(idx, used_at)
             }
             State::Todo => {
+                let stmt = &self.stmts[idx];
                 self.state[idx] = State::Busy;
                 self.stack.push(idx);
-                let stmt = &self.stmts[idx];
+                let what = describe_stmt(stmt);
                 let v = match &stmt.kind {
-                    StmtKind::Derived(e) => self.scalar(e, "a derived parameter").map(Val::S),
-                    StmtKind::Let(e) => self.expr(e),
-                    StmtKind::Kinetic(e) | StmtKind::Potential(e) | StmtKind::Dissipation(e) => {
-                        self.scalar(e, "an energy term").map(Val::S)
-                    }
-                    StmtKind::Report(Some(e)) => self.expr(e),
+                    StmtKind::Let(e) | StmtKind::Report(Some(e)) => self.expr(e),
+                    StmtKind::Derived(e)
+                    | StmtKind::Kinetic(e)
+                    | StmtKind::Potential(e)
+                    | StmtKind::Dissipation(e) => self.scalar(e, &what).map(Val::S),
                     _ => None,
+                };
+                let v = match v {
+                    Some(v) if self.symbolic_depth(v) > MAX_SYMBOLIC_DEPTH => {
+                        self.symbolically_too_deep(idx, v)
+                    }
+                    v => v,
                 };
                 self.stack.pop();
                 if matches!(self.state[idx], State::Failed) {
@@ -282,81 +384,276 @@ impl Lower<'_> {
         }
     }
 
+    /// Lower an expression. This recurses on the tree and into the
+    /// definitions it uses first, so it keeps its own frame small: every
+    /// message is built in an out-of-line function.
     fn expr(&mut self, e: &Expr) -> Option<Val> {
-        match &e.kind {
+        if self.depth >= MAX_LOWER_DEPTH {
+            return self.lowering_too_deep(e.span);
+        }
+        self.depth += 1;
+        let v = match &e.kind {
             ExprKind::Num(x) => Some(Val::S(self.cx.constant(*x))),
             ExprKind::Ident(n) => self.name_value(n, e.span),
-            ExprKind::Neg(a) => {
-                let v = self.expr(a)?;
-                let cx = &self.cx;
-                Some(match v {
-                    Val::S(s) => Val::S(cx.neg(s)),
-                    Val::V(v) => Val::V(cx.vneg(v)),
-                    Val::M(m) => Val::M(cx.mscale(cx.constant(-1.0), m)),
-                })
-            }
+            ExprKind::Neg(a) => self.expr(a).map(|v| self.neg(v)),
             ExprKind::Binary(op, a, b) => {
                 let (va, vb) = (self.expr(a), self.expr(b));
-                let (va, vb) = (va?, vb?);
-                self.binary(*op, va, vb, a.span, b.span, e.span)
-            }
-            ExprKind::Field(a, f, fspan) => {
-                let v = self.expr(a)?;
-                let i = match f.as_str() {
-                    "x" => 0,
-                    "y" => 1,
-                    "z" => 2,
-                    _ => {
-                        return self.err(
-                            Diag::error(
-                                "E0202",
-                                format!("unknown component `.{f}`"),
-                                *fspan,
-                                "not a component",
-                            )
-                            .with_help("vector components are `.x`, `.y`, `.z`"),
-                        );
-                    }
-                };
-                match v {
-                    Val::V(v) => Some(Val::S(v.0[i])),
-                    _ => self.err(
-                        Diag::error(
-                            "E0202",
-                            format!("`.{f}` needs a vector, found {}", v.kind()),
-                            a.span,
-                            format!("this is {}", v.kind()),
-                        )
-                        .with_help("components exist only on vectors"),
-                    ),
+                match (va, vb) {
+                    (Some(va), Some(vb)) => self.binary(*op, va, vb, a.span, b.span, e.span),
+                    _ => None,
                 }
             }
+            ExprKind::Field(a, f, fspan) => match self.expr(a) {
+                Some(v) => self.field(v, a.span, f, *fspan),
+                None => None,
+            },
             ExprKind::List(items) => self.list(items, e.span),
             ExprKind::Call(f, fspan, args) => self.call(f, *fspan, args, e.span),
+        };
+        self.depth -= 1;
+        v
+    }
+
+    fn neg(&self, v: Val) -> Val {
+        let cx = &self.cx;
+        match v {
+            Val::S(s) => Val::S(cx.neg(s)),
+            Val::V(v) => Val::V(cx.vneg(v)),
+            Val::M(m) => Val::M(cx.mscale(cx.constant(-1.0), m)),
         }
+    }
+
+    #[inline(never)]
+    fn field(&mut self, v: Val, vspan: Span, f: &str, fspan: Span) -> Option<Val> {
+        let i = match f {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            _ => {
+                let mut d = Diag::error(
+                    "E0202",
+                    format!("unknown component `.{f}`"),
+                    fspan,
+                    "not a component",
+                );
+                if let Some(s) = suggest(f, ["x", "y", "z"]) {
+                    d = d.with_help(format!(
+                        "did you mean `.{s}`? Vector components are `.x`, `.y`, `.z`"
+                    ));
+                } else {
+                    d = d.with_help("vector components are `.x`, `.y`, `.z`");
+                }
+                return self.err(d);
+            }
+        };
+        match v {
+            Val::V(v) => Some(Val::S(v.0[i])),
+            _ => self.err(
+                Diag::error(
+                    "E0202",
+                    format!("`.{f}` needs a vector, found {}", v.kind()),
+                    vspan,
+                    format!("this is {}", v.kind()),
+                )
+                .with_help(match v {
+                    Val::M(_) => "components exist only on vectors; take a row or column first, e.g. (M*[1, 0, 0]).x",
+                    _ => "components exist only on vectors",
+                }),
+            ),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn lowering_too_deep(&mut self, span: Span) -> Option<Val> {
+        if self.too_deep {
+            return None;
+        }
+        self.too_deep = true;
+        let chain: Vec<&str> = self
+            .stack
+            .iter()
+            .map(|&i| self.stmts[i].name.text.as_str())
+            .collect();
+        let msg = format!(
+            "definitions nest more than {MAX_LOWER_DEPTH} operations deep: {} definitions each use a name defined further down ({})",
+            chain.len(),
+            abbreviated_chain(&chain)
+        );
+        self.err(
+            Diag::error("E0005", msg, span, "too deep").with_help(
+                "define names before the definitions that use them, or shorten the chain",
+            ),
+        )
+    }
+
+    #[inline(never)]
+    fn note_unknown(&mut self, name: &str, span: Span) {
+        match self.unknown.iter_mut().find(|(n, _)| n == name) {
+            Some((_, uses)) => uses.push(span),
+            None => self.unknown.push((name.to_string(), vec![span])),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn not_constant(&mut self, name: &str, span: Span) -> Option<Val> {
+        let (what, whose) = self.const_of.clone().unwrap_or_default();
+        let msg = format!("the {what} of `{whose}` must be a constant, but `{name}` is a name");
+        self.err(
+            Diag::error("E0102", msg, span, "not a constant")
+                .with_help("write a number (expressions of numbers and `pi` are fine); use `derived` for values computed from parameters"),
+        )
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn force_used(&mut self, name: &str, span: Span, idx: usize) -> Option<Val> {
+        self.err(
+            Diag::error(
+                "E0113",
+                format!("`{name}` is a force and has no value to use in an expression"),
+                span,
+                "a force",
+            )
+            .with_secondary(self.stmts[idx].name.span, "declared here as a force")
+            .with_help("name the force vector with `let` and use that name in both places"),
+        )
+    }
+
+    /// Report the cycle through the definitions on the stack from `idx` on,
+    /// named from the member declared first, for a stable message.
+    #[cold]
+    #[inline(never)]
+    fn cycle(&mut self, idx: usize, used_at: Option<Span>) -> Option<Val> {
+        let start = self.stack.iter().position(|&i| i == idx).unwrap_or(0);
+        let mut members: Vec<usize> = self.stack[start..].to_vec();
+        let first = (0..members.len())
+            .min_by_key(|&k| self.stmts[members[k]].span.start)
+            .unwrap_or(0);
+        members.rotate_left(first);
+        let chain: Vec<&str> = members
+            .iter()
+            .chain(members.first())
+            .map(|&i| self.stmts[i].name.text.as_str())
+            .collect();
+        let name = &self.stmts[idx].name.text;
+        let mut d = Diag::error(
+            "E0103",
+            format!("circular definition: {}", abbreviated_chain(&chain)),
+            used_at.unwrap_or(self.stmts[idx].name.span),
+            format!("`{name}` is used here while it is being defined"),
+        )
+        .with_help("break the cycle: one of these definitions must not use the others");
+        for &i in members.iter().take(8) {
+            let n = &self.stmts[i].name;
+            d = d.with_secondary(n.span, format!("`{}` defined here", n.text));
+        }
+        self.err(d)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn symbolically_too_deep(&mut self, idx: usize, v: Val) -> Option<Val> {
+        let d = self.symbolic_depth(v);
+        let stmt = &self.stmts[idx];
+        self.err(
+            Diag::error(
+                "E0005",
+                format!(
+                    "`{}` is an expression {d} operations deep once its names are substituted (the limit is {MAX_SYMBOLIC_DEPTH})",
+                    stmt.name.text
+                ),
+                stmt.name.span,
+                "too deep",
+            )
+            .with_help("this comes from a long chain of definitions each using the one before; shorten the chain"),
+        )
+    }
+
+    /// The depth of the deepest expression in `v` (memoized, iterative).
+    fn symbolic_depth(&mut self, v: Val) -> u32 {
+        let roots: Vec<Id> = match v {
+            Val::S(s) => vec![s],
+            Val::V(v) => v.0.to_vec(),
+            Val::M(m) => m.0.iter().flatten().copied().collect(),
+        };
+        let mut deepest = 0;
+        for root in roots {
+            let mut todo = vec![(root, false)];
+            while let Some((id, expanded)) = todo.pop() {
+                if self.node_depth.contains_key(&id) {
+                    continue;
+                }
+                let node = self.cx.node(id);
+                if expanded {
+                    let d = node
+                        .children()
+                        .map(|c| self.node_depth.get(&c).copied().unwrap_or(0))
+                        .max()
+                        .unwrap_or(0);
+                    self.node_depth.insert(id, d + 1);
+                } else {
+                    todo.push((id, true));
+                    todo.extend(
+                        node.children()
+                            .filter(|c| !self.node_depth.contains_key(c))
+                            .map(|c| (c, false)),
+                    );
+                }
+            }
+            deepest = deepest.max(self.node_depth[&root]);
+        }
+        deepest
     }
 
     fn list(&mut self, items: &[Expr], span: Span) -> Option<Val> {
         if items.len() != 3 {
-            return self.err(
-                Diag::error(
-                    "E0203",
-                    format!("a vector has 3 components, found {}", items.len()),
-                    span,
-                    "here",
-                )
-                .with_help("write `[x, y, z]`, or a matrix as `[[a, b, c], [d, e, f], [g, h, i]]`"),
-            );
+            return self.wrong_length(items, span);
         }
-        let vals: Vec<Option<Val>> = items.iter().map(|i| self.expr(i)).collect();
+        let mut vals = Vec::with_capacity(3);
+        for i in items {
+            vals.push(self.expr(i));
+        }
         let vals: Vec<Val> = vals.into_iter().collect::<Option<_>>()?;
+        self.assemble(items, &vals, span)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn wrong_length(&mut self, items: &[Expr], span: Span) -> Option<Val> {
+        self.err(
+            Diag::error(
+                "E0203",
+                format!("a vector has 3 components, found {}", items.len()),
+                span,
+                format!(
+                    "{} component{}",
+                    items.len(),
+                    if items.len() == 1 { "" } else { "s" }
+                ),
+            )
+            .with_help("write `[x, y, z]`, or a matrix as `[[a, b, c], [d, e, f], [g, h, i]]`"),
+        )
+    }
+
+    #[inline(never)]
+    fn assemble(&mut self, items: &[Expr], vals: &[Val], span: Span) -> Option<Val> {
         match (vals[0], vals[1], vals[2]) {
             (Val::S(a), Val::S(b), Val::S(c)) => Some(Val::V(Vec3([a, b, c]))),
             (Val::V(a), Val::V(b), Val::V(c)) => Some(Val::M(Mat3([a.0, b.0, c.0]))),
-            _ => self.err(
-                Diag::error("E0203", "the entries of `[...]` must be all scalars (a vector) or all vectors (matrix rows)", span, "mixed entries")
-                    .with_help("write `[x, y, z]` or `[[a, b, c], [d, e, f], [g, h, i]]`"),
-            ),
+            _ => {
+                let mut d = Diag::error(
+                    "E0203",
+                    "the entries of `[...]` must be all scalars (a vector) or all vectors (matrix rows)",
+                    span,
+                    "mixed entries",
+                );
+                for (item, v) in items.iter().zip(vals) {
+                    d = d.with_secondary(item.span, v.kind());
+                }
+                self.err(d.with_help("write `[x, y, z]` or `[[a, b, c], [d, e, f], [g, h, i]]`"))
+            }
         }
     }
 
@@ -389,25 +686,34 @@ impl Lower<'_> {
             (BinOp::Pow, S(x), S(y)) => S(cx.pow(x, y)),
             _ => {
                 let (sym, help) = match (op, a, b) {
-                    (BinOp::Mul, V(_), V(_)) => {
-                        ("*", "vectors multiply with dot(a, b) or cross(a, b)")
-                    }
+                    (BinOp::Mul, V(_), V(_)) => (
+                        '*',
+                        "vectors multiply with dot(a, b) (a scalar), cross(a, b) (a vector) or outer(a, b) (a matrix)",
+                    ),
                     (BinOp::Mul, V(_), M(_)) => {
-                        ("*", "write the matrix on the left: M*v, or transpose(M)*v")
+                        ('*', "write the matrix on the left: M*v, or transpose(M)*v")
                     }
-                    (BinOp::Div, _, _) => ("/", "only division by a scalar is defined"),
-                    (BinOp::Pow, V(_), _) => ("^", "for |v|^2 write norm2(v)"),
-                    (BinOp::Pow, _, _) => ("^", "powers take a scalar base and a scalar exponent"),
-                    (BinOp::Add, _, _) => ("+", "both sides of `+` must be of the same kind"),
-                    (BinOp::Sub, _, _) => ("-", "both sides of `-` must be of the same kind"),
-                    (BinOp::Mul, _, _) => ("*", "check the kinds of the operands"),
+                    (BinOp::Div, _, _) => ('/', "only division by a scalar is defined"),
+                    (BinOp::Pow, V(_), _) => ('^', "for |v|^2 write norm2(v)"),
+                    (BinOp::Pow, _, _) => ('^', "powers take a scalar base and a scalar exponent"),
+                    (BinOp::Add, _, _) => ('+', "both sides of `+` must be of the same kind"),
+                    (BinOp::Sub, _, _) => ('-', "both sides of `-` must be of the same kind"),
+                    (BinOp::Mul, _, _) => ('*', "check the kinds of the operands"),
                 };
+                let verb = match op {
+                    BinOp::Add => "add",
+                    BinOp::Sub => "subtract",
+                    BinOp::Mul => "multiply",
+                    BinOp::Div => "divide",
+                    BinOp::Pow => "raise",
+                };
+                let primary = self.operator_span(sym, sa, sb).unwrap_or(whole);
                 return self.err(
                     Diag::error(
                         "E0204",
                         format!("cannot apply `{sym}` to {} and {}", a.kind(), b.kind()),
-                        whole,
-                        "invalid operation",
+                        primary,
+                        format!("cannot {verb} these"),
                     )
                     .with_secondary(sa, a.kind())
                     .with_secondary(sb, b.kind())
@@ -419,20 +725,43 @@ impl Lower<'_> {
     }
 
     fn call(&mut self, f: &str, fspan: Span, args: &[Expr], span: Span) -> Option<Val> {
+        let sig = self.check_call(f, fspan, args, span)?;
+        let mut vals = Vec::with_capacity(args.len());
+        for a in args {
+            vals.push(self.expr(a));
+        }
+        let vals: Vec<Val> = vals.into_iter().collect::<Option<_>>()?;
+        self.apply(f, sig, &vals, fspan, args)
+    }
+
+    /// The signature of `f` if `f(args)` is a valid call (else reported).
+    #[inline(never)]
+    fn check_call(
+        &mut self,
+        f: &str,
+        fspan: Span,
+        args: &[Expr],
+        span: Span,
+    ) -> Option<&'static str> {
         let Some(&(_, sig)) = FUNCTIONS.iter().find(|(n, _)| *n == f) else {
             let help = match suggest(f, FUNCTIONS.iter().map(|(n, _)| *n)) {
                 Some(s) => format!("did you mean `{s}`? Functions: {}", fn_list()),
                 None => format!("functions: {}", fn_list()),
             };
-            return self.err(
-                Diag::error(
-                    "E0301",
-                    format!("unknown function `{f}`"),
-                    fspan,
-                    "not a function",
-                )
-                .with_help(help),
-            );
+            let mut d = Diag::error(
+                "E0301",
+                format!("unknown function `{f}`"),
+                fspan,
+                "not a function",
+            )
+            .with_help(help);
+            if self.decls.contains_key(f) {
+                d = d.with_help(format!(
+                    "`{f}` is a name, not a function; to multiply write `{f}*(...)`"
+                ));
+            }
+            self.err(d);
+            return None;
         };
         let arity = match f {
             "identity" => 0,
@@ -440,7 +769,7 @@ impl Lower<'_> {
             _ => 1,
         };
         if args.len() != arity {
-            return self.err(
+            self.err(
                 Diag::error(
                     "E0302",
                     format!(
@@ -449,27 +778,42 @@ impl Lower<'_> {
                         args.len()
                     ),
                     span,
-                    "wrong number of arguments",
+                    format!(
+                        "{} argument{}",
+                        args.len(),
+                        if args.len() == 1 { "" } else { "s" }
+                    ),
                 )
                 .with_help(format!("usage: {sig}")),
             );
+            return None;
         }
-        if f == "dt" && self.const_only {
-            return self.err(
-                Diag::error(
-                    "E0102",
-                    "a default value must be a constant",
-                    span,
-                    "not a constant",
-                )
-                .with_help("write a number"),
-            );
+        if f == "dt" {
+            if let Some((what, whose)) = &self.const_of {
+                let msg = format!("the {what} of `{whose}` must be a constant");
+                self.err(
+                    Diag::error("E0102", msg, span, "not a constant")
+                        .with_help("write a number; dt() is a time derivative"),
+                );
+                return None;
+            }
         }
-        let vals: Vec<Option<Val>> = args.iter().map(|a| self.expr(a)).collect();
-        let vals: Vec<Val> = vals.into_iter().collect::<Option<_>>()?;
+        Some(sig)
+    }
+
+    /// The value of a checked call on lowered arguments.
+    #[inline(never)]
+    fn apply(
+        &mut self,
+        f: &str,
+        sig: &str,
+        vals: &[Val],
+        fspan: Span,
+        args: &[Expr],
+    ) -> Option<Val> {
         use Val::*;
         let cx = &self.cx;
-        let r = match (f, vals.as_slice()) {
+        let r = match (f, vals) {
             ("sin", [S(x)]) => S(cx.sin(*x)),
             ("cos", [S(x)]) => S(cx.cos(*x)),
             ("tan", [S(x)]) => S(cx.tan(*x)),
@@ -500,7 +844,7 @@ impl Lower<'_> {
                 {
                     let rn = cx.symbol_name(*r).unwrap_or_default();
                     return self.err(
-                        Diag::error("E0303", format!("dt() of an expression that contains the rate `{rn}`"), args[0].span, "depends on a rate")
+                        Diag::error("E0303", format!("dt() of an expression that contains the rate `{rn}`"), args[0].span, format!("depends on `{rn}`"))
                             .with_help("its time derivative would need accelerations; apply dt() to positions (functions of the coordinates) only"),
                     );
                 }
@@ -512,47 +856,85 @@ impl Lower<'_> {
             }
             _ => {
                 let kinds: Vec<&str> = vals.iter().map(Val::kind).collect();
-                return self.err(
-                    Diag::error(
-                        "E0304",
-                        format!("`{f}` cannot take {}", kinds.join(" and ")),
-                        span,
-                        "wrong argument kind",
-                    )
-                    .with_help(format!("usage: {sig}")),
+                let mut d = Diag::error(
+                    "E0304",
+                    format!("`{f}` cannot take {}", kinds.join(" and ")),
+                    fspan,
+                    "wrong argument kind",
                 );
+                for (a, k) in args.iter().zip(&kinds) {
+                    d = d.with_secondary(a.span, *k);
+                }
+                return self.err(d.with_help(format!("usage: {sig}")));
             }
         };
         Some(r)
     }
 
-    fn constant(&mut self, e: &Expr, what: &str, name: &str) -> Option<f64> {
-        self.const_only = true;
-        let v = self.scalar(e, what);
-        self.const_only = false;
+    fn constant(&mut self, e: &Expr, what: &'static str, name: &str) -> Option<f64> {
+        self.const_of = Some((what, name.to_string()));
+        let v = self.scalar(e, &format!("the {what} of `{name}`"));
+        self.const_of = None;
         let v = v?;
-        match self.cx.as_const(v) {
-            Some(x) if x.is_finite() => Some(x),
-            Some(x) => {
-                self.diags.push(
-                    Diag::error("E0104", format!("the {what} of `{name}` is {x}, not a finite number"), e.span, "not finite")
-                        .with_help("give a finite number; infinite values (e.g. Q = inf) can be set at run time with --set"),
-                );
-                None
-            }
-            None => {
-                self.diags.push(
-                    Diag::error(
-                        "E0102",
-                        format!("the {what} of `{name}` must be a constant"),
-                        e.span,
-                        "not a constant",
-                    )
-                    .with_help("write a number"),
-                );
-                None
-            }
+        let x = self.cx.as_const(v).unwrap_or(f64::NAN);
+        if x.is_finite() {
+            return Some(x);
         }
+        let shown = if x.is_nan() {
+            "not a number (NaN)".to_string()
+        } else {
+            format!("{x}")
+        };
+        self.diags.push(
+            Diag::error("E0104", format!("the {what} of `{name}` is {shown}, not a finite number"), e.span, "not finite")
+                .with_help("give a finite number; infinite values (e.g. Q = inf) can be set at run time with --set"),
+        );
+        None
+    }
+
+    /// Report every unknown name once, at its first use, with its other uses.
+    fn report_unknown(&mut self) {
+        let cands: Vec<&str> = self
+            .decls
+            .keys()
+            .map(String::as_str)
+            .chain(BUILTIN_CONSTS.iter().copied())
+            .collect();
+        for (name, mut uses) in std::mem::take(&mut self.unknown) {
+            uses.sort_by_key(|s| s.start);
+            uses.dedup();
+            let help = match suggest(&name, cands.iter().copied()) {
+                Some(s) => format!("did you mean `{s}`?"),
+                None if FUNCTIONS.iter().any(|(f, _)| *f == name) => {
+                    format!("`{name}` is a function: call it as `{name}(...)`")
+                }
+                None => "declare it with `param`, `derived`, `coord`, `spin` or `let`".to_string(),
+            };
+            let mut d = Diag::error(
+                "E0101",
+                format!("unknown name `{name}`"),
+                uses[0],
+                "not declared",
+            )
+            .with_help(help);
+            for &u in &uses[1..] {
+                d = d.with_secondary(u, "also used here");
+            }
+            self.diags.push(d);
+        }
+    }
+}
+
+/// `a → b → c`, shortened to its ends when long.
+fn abbreviated_chain(chain: &[&str]) -> String {
+    if chain.len() > 8 {
+        format!(
+            "{} → … → {}",
+            chain[..4].join(" → "),
+            chain[chain.len() - 3..].join(" → ")
+        )
+    } else {
+        chain.join(" → ")
     }
 }
 
@@ -564,10 +946,34 @@ fn fn_list() -> String {
         .join(", ")
 }
 
-/// Validate and lower parsed statements. `src` is used for formula texts.
+/// Why a name cannot be declared, if it is reserved.
+fn reserved_because(name: &str) -> Option<String> {
+    if BUILTIN_CONSTS.contains(&name) {
+        Some(format!("`{name}` is the built-in constant π"))
+    } else if FUNCTIONS.iter().any(|(f, _)| *f == name) {
+        Some(format!("`{name}` is a built-in function"))
+    } else if KEYWORDS.contains(&name) {
+        Some(format!("`{name}` is a statement keyword"))
+    } else if SYNTAX_WORDS.contains(&name) {
+        Some(format!(
+            "`{name}` is a word of the `coord` and `force` statements"
+        ))
+    } else {
+        None
+    }
+}
+
+/// Validate and lower parsed statements. `src` is used for formula texts
+/// and to place operators in messages; `file_span` is where file-level
+/// problems point when the file has no `model` statement.
+///
+/// The result is `Err` with every problem found, or `Err` with no
+/// diagnostics when `stmts` holds parse placeholders (the statements of
+/// syntax errors, already reported by [`crate::syntax::parse`]).
 pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec<Diag>> {
     let mut lw = Lower {
         cx: Ctx::new(),
+        src,
         stmts,
         decls: HashMap::new(),
         state: vec![State::Todo; stmts.len()],
@@ -575,10 +981,23 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         diags: Vec::new(),
         coords: Vec::new(),
         rate_syms: Vec::new(),
-        const_only: false,
+        const_of: None,
+        saw_placeholder: false,
+        unknown: Vec::new(),
+        depth: 0,
+        too_deep: false,
+        node_depth: HashMap::new(),
     };
+    lw.saw_placeholder = stmts.iter().any(has_placeholder);
     let mut title = String::new();
     let mut spin: Option<(String, Span)> = None;
+    // Where file-level problems point: the `model` line, else the first
+    // statement, else the start of the file.
+    let model_span = stmts
+        .iter()
+        .find(|s| matches!(s.kind, StmtKind::Model(_)))
+        .or(stmts.first())
+        .map_or(file_span, |s| s.span);
     // Pass 1: declare every name, checking duplicates and reserved words.
     for (i, s) in stmts.iter().enumerate() {
         let kind = match &s.kind {
@@ -592,21 +1011,27 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
             StmtKind::Coord { .. } => DeclKind::Coord,
             StmtKind::Let(_) | StmtKind::Report(Some(_)) => DeclKind::Let,
             StmtKind::Report(None) => continue,
-            StmtKind::Kinetic(_)
-            | StmtKind::Potential(_)
-            | StmtKind::Dissipation(_)
-            | StmtKind::Force { .. } => DeclKind::Term,
+            StmtKind::Kinetic(_) | StmtKind::Potential(_) | StmtKind::Dissipation(_) => {
+                DeclKind::Term
+            }
+            StmtKind::Force { .. } => DeclKind::Force,
         };
+        if s.name.text.is_empty() {
+            // The stand-in for input that did not parse at all.
+            lw.saw_placeholder = true;
+            continue;
+        }
         let mut names = vec![(s.name.clone(), kind)];
         if let StmtKind::Coord { rate, .. } = &s.kind {
             names.push((rate.clone(), DeclKind::Rate));
         }
         for (n, k) in names {
-            let reserved = BUILTIN_CONSTS.contains(&n.text.as_str())
-                || FUNCTIONS.iter().any(|(f, _)| *f == n.text)
-                || KEYWORDS.contains(&n.text.as_str())
-                || ["rate", "start", "at"].contains(&n.text.as_str());
-            if reserved {
+            if n.text.is_empty() {
+                // The missing rate of a coordinate that failed to parse.
+                lw.saw_placeholder = true;
+                continue;
+            }
+            if let Some(why) = reserved_because(&n.text) {
                 lw.diags.push(
                     Diag::error(
                         "E0105",
@@ -614,7 +1039,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
                         n.span,
                         "reserved name",
                     )
-                    .with_help("choose another name"),
+                    .with_help(format!("{why}; choose another name")),
                 );
                 continue;
             }
@@ -643,7 +1068,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
                         "second spin",
                     )
                     .with_secondary(*first, "first declared here")
-                    .with_help("a model has one spin rate"),
+                    .with_help("a model has one spin rate; remove one of them"),
                 );
             } else {
                 spin = Some((s.name.text.clone(), s.name.span));
@@ -657,8 +1082,8 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
     let mut start = Vec::new();
     for s in stmts {
         match &s.kind {
-            StmtKind::Param { value, unit } => {
-                if let Some(x) = lw.constant(value, "default", &s.name.text) {
+            StmtKind::Param { value, unit } => match lw.constant(value, "default", &s.name.text) {
+                Some(x) => {
                     let sym = lw.cx.symbol(&s.name.text);
                     params.push(ParamDecl {
                         name: s.name.text.clone(),
@@ -667,7 +1092,8 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
                         sym,
                     });
                 }
-            }
+                None => lw.ensure_reported(s),
+            },
             StmtKind::Coord { rate, start: st } => {
                 let q = lw.cx.symbol(&s.name.text);
                 let u = lw.cx.symbol(&rate.text);
@@ -676,7 +1102,13 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
                 lw.coords.push((q, u));
                 lw.rate_syms.push(u);
                 let x0 = match st {
-                    Some(e) => lw.constant(e, "start value", &s.name.text).unwrap_or(0.0),
+                    Some(e) => match lw.constant(e, "start value", &s.name.text) {
+                        Some(x) => x,
+                        None => {
+                            lw.ensure_reported(s);
+                            0.0
+                        }
+                    },
                     None => 0.0,
                 };
                 start.push(x0);
@@ -684,20 +1116,28 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
             _ => {}
         }
     }
-    if coords.is_empty() {
+    // File-level checks only when every statement parsed: a statement with
+    // a syntax error may be the missing coordinate or kinetic term.
+    if coords.is_empty() && !lw.saw_placeholder {
         lw.diags.push(
             Diag::error(
                 "E0108",
                 "the model has no coordinates",
-                file_span,
-                "in this file",
+                model_span,
+                if stmts.is_empty() {
+                    "this file declares nothing"
+                } else {
+                    "this model declares no `coord`"
+                },
             )
             .with_help("declare each generalized coordinate with `coord NAME rate RATE_NAME`"),
         );
     }
     let spin_name = spin.map_or_else(|| "omega_s".to_string(), |(n, _)| n);
     let spin_sym = lw.cx.symbol(&spin_name);
-    // Pass 3: everything else, in file order.
+    // Pass 3: everything, in file order; a definition is lowered where it
+    // is first used (this order fixes the arena's node order, and so the
+    // generated code).
     let mut kinetic = Vec::new();
     let mut potential = Vec::new();
     let mut dissipation = Vec::new();
@@ -710,11 +1150,11 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         .map(|(n, s)| (*s, n.clone()))
         .chain([(spin_sym, spin_name.clone())])
         .collect();
-    for s in stmts {
+    for (i, s) in stmts.iter().enumerate() {
         let name = s.name.text.as_str();
         match &s.kind {
-            StmtKind::Derived(e) => {
-                if let Some(Val::S(v)) = lw.name_value(name, s.name.span) {
+            StmtKind::Derived(e) => match lw.stmt_value(i, None) {
+                Some(Val::S(v)) => {
                     if let Some((_, dep)) = forbidden_in_derived
                         .iter()
                         .find(|(sym, _)| lw.cx.depends_on(v, *sym))
@@ -731,22 +1171,22 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
                         ));
                     }
                 }
-            }
-            StmtKind::Let(_) => {
-                lw.name_value(name, s.name.span);
-            }
+                _ => lw.ensure_reported(s),
+            },
+            StmtKind::Let(_) if lw.stmt_value(i, None).is_none() => lw.ensure_reported(s),
             StmtKind::Kinetic(_) | StmtKind::Potential(_) | StmtKind::Dissipation(_) => {
-                if let Some(Val::S(v)) = lw.name_value(name, s.name.span) {
-                    match s.kind {
+                match lw.stmt_value(i, None) {
+                    Some(Val::S(v)) => match s.kind {
                         StmtKind::Kinetic(_) => kinetic.push(v),
                         StmtKind::Potential(_) => potential.push(v),
                         _ => dissipation.push(v),
-                    }
+                    },
+                    _ => lw.ensure_reported(s),
                 }
             }
             StmtKind::Force { at, value } => {
-                let p = lw.vector(at, "the point of application");
-                let f = lw.vector(value, "a force");
+                let p = lw.vector(at, &format!("the point of application of `{name}`"));
+                let f = lw.vector(value, &describe_stmt(s));
                 if let (Some(p), Some(f)) = (p, f) {
                     if let Some(r) = lw
                         .rate_syms
@@ -759,10 +1199,10 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
                                 "E0110",
                                 format!("the point of force `{name}` depends on the rate `{rn}`"),
                                 at.span,
-                                "a point must be a position",
+                                format!("depends on `{rn}`"),
                             )
                             .with_help(
-                                "the point of application is a function of the coordinates only",
+                                "the point of application is a position: a function of the coordinates only",
                             ),
                         );
                     } else {
@@ -772,44 +1212,50 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
                             value: f,
                         });
                     }
+                } else {
+                    lw.ensure_reported(s);
                 }
             }
             StmtKind::Report(value) => {
-                let v = match value {
-                    Some(_) => lw.name_value(name, s.name.span),
-                    None => lw.name_value(name, s.name.span),
+                let (v, span) = match value {
+                    Some(e) => (lw.stmt_value(i, None), e.span),
+                    None => (lw.name_value(name, s.name.span), s.name.span),
                 };
                 match v {
                     Some(Val::M(_)) => lw.diags.push(
                         Diag::error(
                             "E0111",
                             format!("cannot report `{name}`: it is a matrix"),
-                            s.span,
-                            "a matrix",
+                            span,
+                            "this is a matrix",
                         )
-                        .with_help("report scalars or vectors"),
+                        .with_help(
+                            "report scalars or vectors, e.g. a column of the matrix: M*[1, 0, 0]",
+                        ),
                     ),
                     Some(v) => reports.push((name.to_string(), v)),
-                    None => {}
+                    None => lw.ensure_reported(s),
                 }
             }
             _ => {}
         }
     }
-    if kinetic.is_empty() && !coords.is_empty() {
+    let has_kinetic = stmts.iter().any(|s| matches!(s.kind, StmtKind::Kinetic(_)));
+    if !has_kinetic && !coords.is_empty() && !lw.saw_placeholder {
         lw.diags.push(
             Diag::error(
                 "E0112",
                 "the model has no kinetic energy",
-                file_span,
-                "in this file",
+                model_span,
+                "this model has no `kinetic` term",
             )
             .with_help(
                 "add at least one `kinetic NAME = ...` term; without it the mass matrix is zero",
             ),
         );
     }
-    if !lw.diags.is_empty() {
+    lw.report_unknown();
+    if !lw.diags.is_empty() || lw.saw_placeholder {
         let mut d = lw.diags;
         d.sort_by_key(|d| d.primary.0.start);
         return Err(d);

@@ -55,7 +55,104 @@ struct Comment {
     text: String,
 }
 
+/// At most this many "unexpected character" errors are listed one by one.
+const MAX_UNEXPECTED: usize = 20;
+
+/// Whether `c` can start a token (or is a blank, or starts a comment).
+fn starts_token(c: char) -> bool {
+    c.is_alphanumeric()
+        || matches!(
+            c,
+            '_' | ' '
+                | '\t'
+                | '\r'
+                | '#'
+                | '"'
+                | '('
+                | ')'
+                | '['
+                | ']'
+                | ','
+                | '='
+                | '+'
+                | '-'
+                | '*'
+                | '/'
+                | '^'
+                | '.'
+        )
+}
+
+/// Bytes that were not valid UTF-8 (decoded as U+FFFD).
+fn not_utf8(span: Span, count: usize) -> Diag {
+    Diag::error(
+        "E0001",
+        if count == 1 {
+            "a character that is not valid UTF-8".to_string()
+        } else {
+            format!("{count} characters that are not valid UTF-8 (or not part of the language)")
+        },
+        span,
+        "not UTF-8",
+    )
+    .with_help(
+        "model files are UTF-8 text: re-save the file as UTF-8 (`\u{fffd}` marks the bad bytes)",
+    )
+}
+
+/// Bidirectional-text controls: shown escaped, never raw, in messages.
+pub(crate) fn is_bidi_control(c: char) -> bool {
+    matches!(c, '\u{061c}' | '\u{200e}' | '\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}')
+}
+
+/// A character as a message shows it: escaped if it is invisible or a control.
+fn shown_char(c: char) -> String {
+    if c.is_control() || c == '\u{fffd}' || is_bidi_control(c) || c.is_whitespace() {
+        format!("{:?}", c)
+    } else {
+        format!("`{c}`")
+    }
+}
+
+/// How deep brackets and exponents may nest (the parser recurses on them).
 const MAX_NESTING: usize = 64;
+
+/// How deep an expression tree may be. Lowering and the symbolic algebra
+/// recurse on the tree, so this bounds their stack use; sums of more terms
+/// than [`BALANCE_TERMS`] are kept shallow by balancing.
+const MAX_EXPR_DEPTH: usize = 200;
+
+/// Sums with more terms than this are parsed as a balanced tree (same value,
+/// depth `log2(n)` instead of `n`), so a long machine-written sum works.
+const BALANCE_TERMS: usize = 64;
+
+/// The token the lexer puts where it reported an error (an invalid number):
+/// an empty identifier, which the parser turns into a placeholder expression
+/// (see [`Expr::is_placeholder`]) so that nothing else complains about it.
+fn poison(span: Span) -> Token {
+    Token {
+        tok: Tok::Ident(String::new()),
+        span,
+    }
+}
+
+fn closer(open: char) -> char {
+    if open == '(' { ')' } else { ']' }
+}
+
+fn opener(close: char) -> char {
+    if close == ')' { '(' } else { '[' }
+}
+
+/// Whether a line starts with a statement keyword followed by a blank or a
+/// quote (keywords are reserved, so such a line is never part of an expression).
+fn starts_statement(line: &str) -> bool {
+    let line = line.trim_start_matches([' ', '\t', '\r']);
+    KEYWORDS.iter().any(|k| {
+        line.strip_prefix(k)
+            .is_some_and(|rest| rest.starts_with([' ', '\t', '"']))
+    })
+}
 
 /// Split the source into tokens. Errors are collected; the token stream is
 /// still usable (bad characters are skipped).
@@ -63,6 +160,8 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
     let bytes = src.as_bytes();
     let mut toks = Vec::new();
     let mut comments = Vec::new();
+    let mut unexpected = 0usize;
+    let mut first_unshown = Span::default();
     let mut depth: Vec<(char, Span)> = Vec::new();
     let mut line_start = 0;
     let mut i = 0;
@@ -71,6 +170,29 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
         let len = c.len_utf8();
         match c {
             '\n' => {
+                // Inside brackets a newline continues the statement, unless
+                // the next line starts a new statement: a keyword can never
+                // appear inside an expression, so the brackets were left open.
+                if !depth.is_empty() && starts_statement(&src[i + 1..]) {
+                    for (c, sp) in depth.drain(..).rev() {
+                        diags.push(
+                            Diag::error(
+                                "E0003",
+                                format!("unclosed `{c}`"),
+                                sp,
+                                "opened here and never closed",
+                            )
+                            .with_secondary(
+                                Span::new(i, i),
+                                "the statement ends here: the next line starts a new one",
+                            )
+                            .with_help(format!(
+                                "add `{}` before the end of the statement",
+                                closer(c)
+                            )),
+                        );
+                    }
+                }
                 if depth.is_empty()
                     && !matches!(
                         toks.last(),
@@ -121,8 +243,9 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
                             )
                             .with_secondary(*sp, format!("this `{o}` is still open"))
                             .with_help(format!(
-                                "close `{o}` with `{}` first",
-                                if *o == '(' { ')' } else { ']' }
+                                "close `{o}` with `{}`, or open `{c}` with `{}`",
+                                closer(*o),
+                                opener(c)
                             )),
                         );
                         depth.pop();
@@ -134,7 +257,7 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
                             Span::new(i, i + 1),
                             "nothing to close",
                         )
-                        .with_help("remove it, or add the opening bracket"),
+                        .with_help(format!("remove it, or add the opening `{}`", opener(c))),
                     ),
                 }
                 toks.push(Token {
@@ -208,6 +331,7 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
                     end += 1;
                 }
                 let text = &src[start..j];
+                let value = text.parse::<f64>();
                 if end > j {
                     diags.push(
                         Diag::error(
@@ -216,18 +340,33 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
                             Span::new(start, end),
                             "not a number",
                         )
-                        .with_help("write a product with `*`, e.g. `2*x`"),
+                        .with_help(format!(
+                            "write a product with `*`: `{}*{}`",
+                            text,
+                            &src[j..end]
+                        )),
                     );
-                    toks.push(Token {
-                        tok: Tok::Num(0.0),
-                        span: Span::new(start, end),
-                    });
+                    toks.push(poison(Span::new(start, end)));
                 } else {
-                    match text.parse::<f64>() {
-                        Ok(x) => toks.push(Token {
+                    match value {
+                        Ok(x) if x.is_finite() => toks.push(Token {
                             tok: Tok::Num(x),
                             span: Span::new(start, j),
                         }),
+                        Ok(_) => {
+                            diags.push(
+                                Diag::error(
+                                    "E0004",
+                                    format!("number `{text}` is too large"),
+                                    Span::new(start, j),
+                                    "out of range",
+                                )
+                                .with_help(
+                                    "numbers are 64-bit floats: the largest is about 1.8e308",
+                                ),
+                            );
+                            toks.push(poison(Span::new(start, j)));
+                        }
                         Err(_) => {
                             diags.push(
                                 Diag::error(
@@ -236,12 +375,11 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
                                     Span::new(start, j),
                                     "not a number",
                                 )
-                                .with_help("numbers look like `3`, `0.5`, `1e-3`"),
+                                .with_help(
+                                    "numbers look like `3`, `0.5`, `1e-3`, with at most one `.`",
+                                ),
                             );
-                            toks.push(Token {
-                                tok: Tok::Num(0.0),
-                                span: Span::new(start, j),
-                            });
+                            toks.push(poison(Span::new(start, j)));
                         }
                     }
                 }
@@ -252,6 +390,17 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
                 let mut j = i;
                 while let Some(ch) = src[j..].chars().next() {
                     if ch.is_alphanumeric() || ch == '_' || ch == '\'' {
+                        j += ch.len_utf8();
+                    } else if ch == '\u{fffd}' {
+                        // Invalid UTF-8 inside a name (say a Latin-1 `ä`):
+                        // report it, but keep the name whole so that its
+                        // other uses, equally spelt, still match.
+                        unexpected += 1;
+                        if unexpected <= MAX_UNEXPECTED {
+                            diags.push(not_utf8(Span::new(j, j + ch.len_utf8()), 1));
+                        } else if unexpected == MAX_UNEXPECTED + 1 {
+                            first_unshown = Span::new(j, j + ch.len_utf8());
+                        }
                         j += ch.len_utf8();
                     } else {
                         break;
@@ -264,36 +413,54 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
                 i = j;
             }
             _ => {
-                let shown = if c.is_control() || c == '\u{fffd}' {
-                    format!("{:?}", c)
+                // A run of characters outside the language is one mistake;
+                // after a control character (say the escape of a terminal
+                // colour code) the whole word is.
+                let mut end = i + len;
+                let mut count = 1;
+                while let Some(n) = src[end..].chars().next() {
+                    let word = c.is_control() && !n.is_whitespace();
+                    if n == '\n' || (starts_token(n) && !word) {
+                        break;
+                    }
+                    end += n.len_utf8();
+                    count += 1;
+                }
+                let d = if c == '\u{fffd}' {
+                    not_utf8(Span::new(i, end), count)
                 } else {
-                    format!("`{c}`")
+                    let shown = shown_char(c);
+                    let message = if count == 1 {
+                        format!("unexpected character {shown}")
+                    } else {
+                        format!("{count} unexpected characters, starting with {shown}")
+                    };
+                    Diag::error("E0001", message, Span::new(i, end), "not part of the language")
+                        .with_help("model files use letters, digits, `_`, `( ) [ ] , = + - * / ^ .`, `\"` and `#` comments")
                 };
-                diags.push(
-                    Diag::error("E0001", format!("unexpected character {shown}"), Span::new(i, i + len), "not part of the language")
-                        .with_help("model files use letters, digits, `_`, `( ) [ ] , = + - * / ^ .`, `\"` and `#` comments"),
-                );
-                i += len;
+                unexpected += 1;
+                if unexpected <= MAX_UNEXPECTED {
+                    diags.push(d);
+                } else if unexpected == MAX_UNEXPECTED + 1 {
+                    first_unshown = Span::new(i, end);
+                }
+                i = end;
             }
         }
-        if depth.len() > MAX_NESTING {
-            let (_, sp) = depth[depth.len() - 1];
-            diags.push(
-                Diag::error(
-                    "E0005",
-                    format!("brackets nested more than {MAX_NESTING} deep"),
-                    sp,
-                    "too deep",
-                )
-                .with_help("split the expression with `let` definitions"),
-            );
-            // Stop lexing: the rest cannot be parsed sensibly.
-            toks.push(Token {
-                tok: Tok::Eof,
-                span: Span::new(i, i),
-            });
-            return (toks, comments);
-        }
+    }
+    if unexpected > MAX_UNEXPECTED {
+        diags.push(
+            Diag::error(
+                "E0001",
+                format!(
+                    "{} more runs of unexpected characters, from here on, are not shown",
+                    unexpected - MAX_UNEXPECTED
+                ),
+                first_unshown,
+                "the first not shown",
+            )
+            .with_help("is this a model file? Model files are small UTF-8 text files"),
+        );
     }
     for (c, sp) in depth {
         diags.push(
@@ -303,7 +470,10 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
                 sp,
                 "opened here and never closed",
             )
-            .with_help(format!("add `{}`", if c == '(' { ')' } else { ']' })),
+            .with_help(format!(
+                "add `{}` before the end of the statement",
+                closer(c)
+            )),
         );
     }
     if !matches!(
@@ -447,17 +617,75 @@ pub const KEYWORDS: &[&str] = &[
     "report",
 ];
 
+impl Expr {
+    /// A placeholder the parser leaves where an expression failed to parse
+    /// (its error is already reported): an empty identifier, which the
+    /// lexer never produces otherwise. Lowering treats it as "no value"
+    /// without a further message, so one mistake gives one diagnostic.
+    pub fn placeholder(span: Span) -> Expr {
+        Expr {
+            kind: ExprKind::Ident(String::new()),
+            span,
+        }
+    }
+
+    /// Whether this is a [`Expr::placeholder`].
+    pub fn is_placeholder(&self) -> bool {
+        matches!(&self.kind, ExprKind::Ident(s) if s.is_empty())
+    }
+}
+
 struct Parser<'a> {
+    src: &'a str,
     toks: &'a [Token],
     pos: usize,
     diags: &'a mut Vec<Diag>,
+    /// Where the lexer reported errors: a statement holding one gets no
+    /// parser error, which would only restate the lexer's.
+    lex_errors: Vec<usize>,
+    /// Start of the statement being parsed.
+    stmt_start: usize,
+    /// Nesting of brackets and exponents in the current statement.
+    nesting: usize,
+    /// What the current statement declares, as far as it parsed, so that a
+    /// statement with a syntax error still declares its name.
+    partial: Option<Partial>,
+    /// The last error was at the end of a line: indented lines after it are
+    /// the rest of the unfinished expression, not statements.
+    failed_at_eol: bool,
+    /// The statement parsed but was followed by junk on its line.
+    trailing_junk: bool,
+}
+
+/// The declared parts of a statement that failed to parse.
+struct Partial {
+    keyword: Name,
+    name: Name,
+    rate: Option<Name>,
 }
 
 type PResult<T> = Result<T, ()>;
 
+/// A parsed expression with the depth of its tree.
+struct Sub {
+    e: Expr,
+    d: usize,
+}
+
+fn is_operator(t: &Tok) -> Option<char> {
+    match t {
+        Tok::Punct(c @ ('+' | '-' | '*' | '/' | '^')) => Some(*c),
+        _ => None,
+    }
+}
+
 impl Parser<'_> {
     fn peek(&self) -> &Token {
         &self.toks[self.pos]
+    }
+
+    fn prev(&self) -> Option<&Token> {
+        self.pos.checked_sub(1).map(|i| &self.toks[i])
     }
 
     fn bump(&mut self) -> Token {
@@ -468,19 +696,43 @@ impl Parser<'_> {
         t
     }
 
+    fn at_line_end(&self) -> bool {
+        matches!(self.peek().tok, Tok::Newline | Tok::Eof)
+    }
+
     fn err<T>(&mut self, d: Diag) -> PResult<T> {
-        self.diags.push(d);
+        let upto = self.peek().span.end.max(d.primary.0.end);
+        let restates_lexer = self
+            .lex_errors
+            .iter()
+            .any(|&s| s >= self.stmt_start && s < upto.max(self.stmt_start + 1));
+        if !restates_lexer {
+            self.diags.push(d);
+        }
+        self.failed_at_eol = self.at_line_end();
         Err(())
     }
 
-    fn expected(&mut self, what: &str, help: &str) -> PResult<()> {
-        let t = self.peek().clone();
+    /// Where to point when `what` is missing: at the token found, or, at
+    /// the end of a line, at the last token of the line ("after this").
+    fn missing_at(&self, what: &str) -> (Span, String) {
+        match (self.at_line_end(), self.prev()) {
+            (true, Some(p)) if !matches!(p.tok, Tok::Newline) => {
+                (p.span, format!("expected {what} after this"))
+            }
+            _ => (self.peek().span, format!("expected {what}")),
+        }
+    }
+
+    fn expected<T>(&mut self, what: &str, help: &str) -> PResult<T> {
+        let found = self.peek().tok.describe();
+        let (span, label) = self.missing_at(what);
         self.err(
             Diag::error(
                 "E0010",
-                format!("expected {what}, found {}", t.tok.describe()),
-                t.span,
-                format!("expected {what}"),
+                format!("expected {what}, found {found}"),
+                span,
+                label,
             )
             .with_help(help),
         )
@@ -499,8 +751,7 @@ impl Parser<'_> {
         if self.peek().tok == Tok::Punct(c) {
             Ok(self.bump().span)
         } else {
-            self.expected(&format!("`{c}`"), help)?;
-            Err(())
+            self.expected(&format!("`{c}`"), help)
         }
     }
 
@@ -510,49 +761,149 @@ impl Parser<'_> {
                 let sp = self.bump().span;
                 Ok(Name { text: s, span: sp })
             }
-            _ => {
-                self.expected(what, help)?;
-                Err(())
-            }
+            _ => self.expected(what, help),
         }
     }
 
     fn end_of_statement(&mut self) -> PResult<()> {
-        match self.peek().tok {
-            Tok::Newline | Tok::Eof => {
-                self.bump();
-                Ok(())
-            }
-            _ => {
-                let t = self.peek().clone();
-                self.err(
-                    Diag::error(
-                        "E0011",
-                        format!("unexpected {} after the statement", t.tok.describe()),
-                        t.span,
-                        "expected end of line",
-                    )
-                    .with_help("one statement per line; continue a long expression inside `( )`"),
-                )
-            }
+        if self.at_line_end() {
+            self.bump();
+            return Ok(());
         }
+        let t = self.peek().clone();
+        let help = match t.tok {
+            Tok::Ident(_) | Tok::Num(_) => {
+                "one statement per line: write a unit or a note after `#`, and join operands with an operator"
+            }
+            _ => "one statement per line; continue a long expression inside `( )`",
+        };
+        self.err(
+            Diag::error(
+                "E0011",
+                format!("unexpected {} after the statement", t.tok.describe()),
+                t.span,
+                "expected the end of the line",
+            )
+            .with_help(help),
+        )
     }
 
     fn recover(&mut self) {
-        while !matches!(self.peek().tok, Tok::Newline | Tok::Eof) {
+        while !self.at_line_end() {
             self.bump();
         }
         self.bump();
     }
 
+    /// Skip indented lines that do not start with a keyword: after an
+    /// expression that stopped at the end of a line they are its rest.
+    fn skip_continuation_lines(&mut self) {
+        while let Tok::Ident(_) | Tok::Num(_) | Tok::Punct(_) | Tok::Str(_) = self.peek().tok {
+            let start = self.peek().span.start;
+            let line_start = self.src[..start].rfind('\n').map_or(0, |i| i + 1);
+            let indented = start > line_start;
+            let keyword =
+                matches!(&self.peek().tok, Tok::Ident(s) if KEYWORDS.contains(&s.as_str()));
+            if !indented || keyword {
+                return;
+            }
+            self.recover();
+        }
+    }
+
     fn statement(&mut self) -> PResult<Stmt> {
+        self.stmt_start = self.peek().span.start;
+        self.nesting = 0;
+        self.partial = None;
+        self.failed_at_eol = false;
+        self.trailing_junk = false;
         let kw = self.name(
             "a statement keyword",
-            &format!("statements start with one of: {}", KEYWORDS.join(", ")),
+            &format!(
+                "every statement starts with one of: {}",
+                KEYWORDS.join(", ")
+            ),
         )?;
+        if kw.text.is_empty() {
+            // The lexer's placeholder for an invalid number: reported.
+            return Err(());
+        }
         let start = kw.span.start;
+        let (kind, name) = if KEYWORDS.contains(&kw.text.as_str()) {
+            self.body(&kw, &kw.text.clone())?
+        } else {
+            self.unknown_statement(&kw)?
+        };
+        let end = self.toks[self.pos.saturating_sub(1)].span.end;
+        let stmt = Stmt {
+            name,
+            kind,
+            span: Span::new(start, end.max(start)),
+            keyword: kw,
+        };
+        if self.end_of_statement().is_err() {
+            // The statement itself is complete: keep it, skip the junk.
+            self.trailing_junk = true;
+        }
+        Ok(stmt)
+    }
+
+    /// A misspelt keyword: report it, then read the rest as the keyword it
+    /// most likely is, so its name is declared and its mistakes are found.
+    fn unknown_statement(&mut self, kw: &Name) -> PResult<(StmtKind, Name)> {
+        let other = kw.text.as_str();
+        let sug = suggest(other, KEYWORDS.iter().copied());
+        let list = KEYWORDS.join(", ");
+        let help = match sug {
+            Some(s) => format!("did you mean `{s}`? Statements start with one of: {list}"),
+            None => format!("statements start with one of: {list}"),
+        };
+        let _ = self.err::<()>(
+            Diag::error(
+                "E0014",
+                format!("unknown statement `{other}`"),
+                kw.span,
+                "not a statement keyword",
+            )
+            .with_help(help),
+        );
+        if let Some(s) = sug {
+            let (pos, n) = (self.pos, self.diags.len());
+            if let Ok(r) = self.body(kw, s) {
+                if self.at_line_end() {
+                    return Ok(r);
+                }
+            }
+            // Not that statement after all: forget what the guess found.
+            self.pos = pos;
+            self.diags.truncate(n);
+        }
+        self.partial = match self.peek().tok.clone() {
+            Tok::Ident(text) => Some(Partial {
+                keyword: kw.clone(),
+                name: Name {
+                    text,
+                    span: self.peek().span,
+                },
+                rate: None,
+            }),
+            _ => None,
+        };
+        self.failed_at_eol = false;
+        Err(())
+    }
+
+    fn declared(&mut self, kw: &Name, name: &Name) {
+        self.partial = Some(Partial {
+            keyword: kw.clone(),
+            name: name.clone(),
+            rate: None,
+        });
+    }
+
+    fn body(&mut self, kw: &Name, k: &str) -> PResult<(StmtKind, Name)> {
         let assign_help = |k: &str| format!("write `{k} NAME = expression`");
-        let kind_and_name = match kw.text.as_str() {
+        Ok(match k {
             "model" => match self.peek().tok.clone() {
                 Tok::Str(s) => {
                     let sp = self.bump().span;
@@ -564,14 +915,13 @@ impl Parser<'_> {
                         },
                     )
                 }
-                _ => {
-                    self.expected("a quoted title", "write `model \"A title\"`")?;
-                    return Err(());
-                }
+                _ => return self.expected("a quoted title", "write `model \"A title\"`"),
             },
             "param" => {
-                let name = self.name("a parameter name", "write `param NAME = value  # unit`")?;
-                self.expect_punct('=', "write `param NAME = value  # unit`")?;
+                let help = "write `param NAME = value  # unit`";
+                let name = self.name("a parameter name", help)?;
+                self.declared(kw, &name);
+                self.expect_punct('=', help)?;
                 let value = self.expr()?;
                 (
                     StmtKind::Param {
@@ -591,25 +941,37 @@ impl Parser<'_> {
             "coord" => {
                 let help = "write `coord NAME rate RATE_NAME [start VALUE]`";
                 let name = self.name("a coordinate name", help)?;
+                self.declared(kw, &name);
                 match self.peek().tok.clone() {
                     Tok::Ident(s) if s == "rate" => {
                         self.bump();
                     }
                     _ => {
-                        let t = self.peek().clone();
-                        return self.err(
-                            Diag::error(
-                                "E0012",
-                                format!("coordinate `{}` has no rate", name.text),
-                                t.span,
-                                "expected `rate NAME`",
-                            )
-                            .with_secondary(name.span, "coordinate declared here")
-                            .with_help(help),
-                        );
+                        let found = self.peek().tok.describe();
+                        let (span, label) = self.missing_at("`rate NAME`");
+                        let mut d = Diag::error(
+                            "E0012",
+                            format!(
+                                "coordinate `{}` has no rate: expected `rate`, found {found}",
+                                name.text
+                            ),
+                            span,
+                            label,
+                        )
+                        .with_help(format!(
+                            "every coordinate names its rate (its time derivative): `coord {0} rate d{0}`",
+                            name.text
+                        ));
+                        if span != name.span {
+                            d = d.with_secondary(name.span, "coordinate declared here");
+                        }
+                        return self.err(d);
                     }
                 }
                 let rate = self.name("the rate's name", help)?;
+                if let Some(p) = &mut self.partial {
+                    p.rate = Some(rate.clone());
+                }
                 let start = match self.peek().tok.clone() {
                     Tok::Ident(s) if s == "start" => {
                         self.bump();
@@ -622,25 +984,30 @@ impl Parser<'_> {
             "force" => {
                 let help = "write `force NAME at POINT = FORCE_VECTOR`";
                 let name = self.name("a force name", help)?;
+                self.declared(kw, &name);
                 match self.peek().tok.clone() {
                     Tok::Ident(s) if s == "at" => {
                         self.bump();
                     }
                     _ => {
-                        let t = self.peek().clone();
-                        return self
-                            .err(
-                                Diag::error(
-                                    "E0013",
-                                    format!("force `{}` has no point of application", name.text),
-                                    t.span,
-                                    "expected `at POINT`",
-                                )
-                                .with_secondary(name.span, "force declared here")
-                                .with_help(format!(
-                                    "{help}; the point (a vector in the coordinates) gives the lever arms ∂P/∂q"
-                                )),
-                            );
+                        let found = self.peek().tok.describe();
+                        let (span, label) = self.missing_at("`at POINT`");
+                        let mut d = Diag::error(
+                            "E0013",
+                            format!(
+                                "force `{}` has no point of application: expected `at`, found {found}",
+                                name.text
+                            ),
+                            span,
+                            label,
+                        )
+                        .with_help(format!(
+                            "{help}; the point (a vector in the coordinates) gives the lever arms ∂P/∂q"
+                        ));
+                        if span != name.span {
+                            d = d.with_secondary(name.span, "force declared here");
+                        }
+                        return self.err(d);
                     }
                 }
                 let at = self.expr()?;
@@ -653,6 +1020,7 @@ impl Parser<'_> {
                     "a name to report",
                     "write `report NAME` (a `let`) or `report NAME = expression`",
                 )?;
+                self.declared(kw, &name);
                 let value = if self.eat_punct('=') {
                     Some(self.expr()?)
                 } else {
@@ -660,8 +1028,9 @@ impl Parser<'_> {
                 };
                 (StmtKind::Report(value), name)
             }
-            k @ ("derived" | "let" | "kinetic" | "potential" | "dissipation") => {
+            _ => {
                 let name = self.name("a name", &assign_help(k))?;
+                self.declared(kw, &name);
                 self.expect_punct('=', &assign_help(k))?;
                 let e = self.expr()?;
                 let kind = match k {
@@ -673,58 +1042,105 @@ impl Parser<'_> {
                 };
                 (kind, name)
             }
-            other => {
-                let sug = suggest(other, KEYWORDS.iter().copied());
-                let help = match sug {
-                    Some(s) => format!(
-                        "did you mean `{s}`? Statements start with one of: {}",
-                        KEYWORDS.join(", ")
-                    ),
-                    None => format!("statements start with one of: {}", KEYWORDS.join(", ")),
-                };
-                return self.err(
-                    Diag::error(
-                        "E0014",
-                        format!("unknown statement `{other}`"),
-                        kw.span,
-                        "not a statement keyword",
-                    )
-                    .with_help(help),
-                );
-            }
-        };
-        let end = self.toks[self.pos.saturating_sub(1)].span.end;
-        self.end_of_statement()?;
-        let (kind, name) = kind_and_name;
-        Ok(Stmt {
-            name,
-            kind,
-            span: Span::new(start, end.max(start)),
-            keyword: kw,
         })
     }
 
-    // expr := term (('+'|'-') term)*
     fn expr(&mut self) -> PResult<Expr> {
-        let mut lhs = self.term()?;
+        Ok(self.sum()?.e)
+    }
+
+    /// A node over `children`, failing if the tree gets too deep.
+    fn node(&mut self, kind: ExprKind, span: Span, child_depth: usize) -> PResult<Sub> {
+        let d = child_depth + 1;
+        if d > MAX_EXPR_DEPTH {
+            return self.err(
+                Diag::error(
+                    "E0005",
+                    format!("expression nested more than {MAX_EXPR_DEPTH} operations deep"),
+                    span,
+                    "too deep",
+                )
+                .with_help("split it into smaller `let` definitions"),
+            );
+        }
+        Ok(Sub {
+            e: Expr { kind, span },
+            d,
+        })
+    }
+
+    fn binary(&mut self, op: BinOp, l: Sub, r: Sub) -> PResult<Sub> {
+        let span = l.e.span.to(r.e.span);
+        let d = l.d.max(r.d);
+        self.node(ExprKind::Binary(op, Box::new(l.e), Box::new(r.e)), span, d)
+    }
+
+    // sum := term (('+'|'-') term)*
+    fn sum(&mut self) -> PResult<Sub> {
+        if self.nesting > MAX_NESTING {
+            let t = self.prev().unwrap_or(self.peek()).clone();
+            return self.err(
+                Diag::error(
+                    "E0005",
+                    format!("brackets nested more than {MAX_NESTING} deep"),
+                    t.span,
+                    "too deep",
+                )
+                .with_help("split the expression into smaller `let` definitions"),
+            );
+        }
+        self.nesting += 1;
+        let r = self.sum_inner();
+        self.nesting -= 1;
+        r
+    }
+
+    fn sum_inner(&mut self) -> PResult<Sub> {
+        let first = self.term()?;
+        let mut rest = Vec::new();
         loop {
             let op = match self.peek().tok {
                 Tok::Punct('+') => BinOp::Add,
                 Tok::Punct('-') => BinOp::Sub,
-                _ => return Ok(lhs),
+                _ => break,
             };
-            self.bump();
-            let rhs = self.term()?;
-            let span = lhs.span.to(rhs.span);
-            lhs = Expr {
-                kind: ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
-                span,
-            };
+            let op_span = self.bump().span;
+            rest.push((op, op_span, self.term()?));
         }
+        if rest.len() < BALANCE_TERMS {
+            let mut lhs = first;
+            for (op, _, rhs) in rest {
+                lhs = self.binary(op, lhs, rhs)?;
+            }
+            return Ok(lhs);
+        }
+        // A long sum: a + b - c + ... as a balanced tree of a, b, -c, ...
+        let mut items = vec![first];
+        for (op, op_span, t) in rest {
+            items.push(match op {
+                BinOp::Sub => {
+                    let span = op_span.to(t.e.span);
+                    self.node(ExprKind::Neg(Box::new(t.e)), span, t.d)?
+                }
+                _ => t,
+            });
+        }
+        while items.len() > 1 {
+            let mut next = Vec::with_capacity(items.len().div_ceil(2));
+            let mut it = items.into_iter();
+            while let Some(a) = it.next() {
+                next.push(match it.next() {
+                    Some(b) => self.binary(BinOp::Add, a, b)?,
+                    None => a,
+                });
+            }
+            items = next;
+        }
+        Ok(items.pop().expect("a sum has a first term"))
     }
 
     // term := unary (('*'|'/') unary)*
-    fn term(&mut self) -> PResult<Expr> {
+    fn term(&mut self) -> PResult<Sub> {
         let mut lhs = self.unary()?;
         loop {
             let op = match self.peek().tok {
@@ -734,122 +1150,173 @@ impl Parser<'_> {
             };
             self.bump();
             let rhs = self.unary()?;
-            let span = lhs.span.to(rhs.span);
-            lhs = Expr {
-                kind: ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
-                span,
-            };
+            lhs = self.binary(op, lhs, rhs)?;
         }
     }
 
-    // unary := '-' unary | power
-    fn unary(&mut self) -> PResult<Expr> {
-        if self.peek().tok == Tok::Punct('-') {
-            let sp = self.bump().span;
-            let e = self.unary()?;
-            let span = sp.to(e.span);
-            return Ok(Expr {
-                kind: ExprKind::Neg(Box::new(e)),
-                span,
-            });
+    // unary := ('-'|'+')* power; an even number of minus signs cancels
+    fn unary(&mut self) -> PResult<Sub> {
+        let mut first: Option<Span> = None;
+        let mut minus = 0usize;
+        loop {
+            match self.peek().tok {
+                Tok::Punct('-') => {
+                    let sp = self.bump().span;
+                    first.get_or_insert(sp);
+                    minus += 1;
+                }
+                Tok::Punct('+') => {
+                    self.bump();
+                }
+                _ => break,
+            }
         }
-        if self.peek().tok == Tok::Punct('+') {
-            self.bump();
-            return self.unary();
+        let e = self.power()?;
+        match first {
+            None => Ok(e),
+            Some(sp) => {
+                let span = sp.to(e.e.span);
+                if minus % 2 == 1 {
+                    self.node(ExprKind::Neg(Box::new(e.e)), span, e.d)
+                } else {
+                    Ok(Sub {
+                        e: Expr {
+                            kind: e.e.kind,
+                            span,
+                        },
+                        d: e.d,
+                    })
+                }
+            }
         }
-        self.power()
     }
 
     // power := postfix ('^' unary)?   (right-associative, binds tighter than unary minus on the left)
-    fn power(&mut self) -> PResult<Expr> {
+    fn power(&mut self) -> PResult<Sub> {
         let base = self.postfix()?;
         if self.eat_punct('^') {
-            let exp = self.unary()?;
-            let span = base.span.to(exp.span);
-            return Ok(Expr {
-                kind: ExprKind::Binary(BinOp::Pow, Box::new(base), Box::new(exp)),
-                span,
-            });
+            if self.nesting > MAX_NESTING {
+                let t = self.prev().unwrap_or(self.peek()).clone();
+                return self.err(
+                    Diag::error(
+                        "E0005",
+                        format!("exponents nested more than {MAX_NESTING} deep"),
+                        t.span,
+                        "too deep",
+                    )
+                    .with_help("split the expression into smaller `let` definitions"),
+                );
+            }
+            self.nesting += 1;
+            let exp = self.unary();
+            self.nesting -= 1;
+            return self.binary(BinOp::Pow, base, exp?);
         }
         Ok(base)
     }
 
     // postfix := atom ('.' NAME)*
-    fn postfix(&mut self) -> PResult<Expr> {
+    fn postfix(&mut self) -> PResult<Sub> {
         let mut e = self.atom()?;
         while self.eat_punct('.') {
             let f = self.name("a component name", "components are `.x`, `.y`, `.z`")?;
-            let span = e.span.to(f.span);
-            e = Expr {
-                kind: ExprKind::Field(Box::new(e), f.text, f.span),
-                span,
-            };
+            let span = e.e.span.to(f.span);
+            e = self.node(ExprKind::Field(Box::new(e.e), f.text, f.span), span, e.d)?;
         }
         Ok(e)
     }
 
-    fn atom(&mut self) -> PResult<Expr> {
+    fn atom(&mut self) -> PResult<Sub> {
         let t = self.peek().clone();
         match t.tok {
             Tok::Num(x) => {
                 self.bump();
-                Ok(Expr {
-                    kind: ExprKind::Num(x),
-                    span: t.span,
+                Ok(Sub {
+                    e: Expr {
+                        kind: ExprKind::Num(x),
+                        span: t.span,
+                    },
+                    d: 1,
                 })
             }
             Tok::Ident(s) => {
                 self.bump();
-                if self.peek().tok == Tok::Punct('(') {
+                if !s.is_empty() && self.peek().tok == Tok::Punct('(') {
                     self.bump();
                     let args = self.list(')')?;
                     let end = self.toks[self.pos - 1].span;
-                    Ok(Expr {
-                        kind: ExprKind::Call(s, t.span, args),
-                        span: t.span.to(end),
-                    })
+                    let d = args.iter().map(|a| a.d).max().unwrap_or(0);
+                    let args = args.into_iter().map(|a| a.e).collect();
+                    self.node(ExprKind::Call(s, t.span, args), t.span.to(end), d)
                 } else {
-                    Ok(Expr {
-                        kind: ExprKind::Ident(s),
-                        span: t.span,
+                    Ok(Sub {
+                        e: Expr {
+                            kind: ExprKind::Ident(s),
+                            span: t.span,
+                        },
+                        d: 1,
                     })
                 }
             }
             Tok::Punct('(') => {
                 self.bump();
-                let e = self.expr()?;
-                let close = self.expect_punct(')', "close the parenthesis")?;
-                Ok(Expr {
-                    kind: e.kind,
-                    span: t.span.to(close),
+                let e = self.sum()?;
+                let close = self.expect_punct(
+                    ')',
+                    "join operands with an operator, or close the parenthesis with `)`",
+                )?;
+                Ok(Sub {
+                    e: Expr {
+                        kind: e.e.kind,
+                        span: t.span.to(close),
+                    },
+                    d: e.d,
                 })
             }
             Tok::Punct('[') => {
                 self.bump();
                 let items = self.list(']')?;
                 let end = self.toks[self.pos - 1].span;
-                Ok(Expr {
-                    kind: ExprKind::List(items),
-                    span: t.span.to(end),
-                })
+                let d = items.iter().map(|a| a.d).max().unwrap_or(0);
+                let items = items.into_iter().map(|a| a.e).collect();
+                self.node(ExprKind::List(items), t.span.to(end), d)
             }
             _ => {
-                self.expected(
-                    "an expression",
-                    "expressions are numbers, names, calls like `sin(x)`, vectors `[x, y, z]`",
-                )?;
-                Err(())
+                let prev = self.prev().map(|p| p.tok.clone());
+                let help = match (&t.tok, prev) {
+                    (Tok::Newline | Tok::Eof, Some(p)) => match is_operator(&p) {
+                        Some(op) => format!(
+                            "`{op}` needs an operand after it; to continue an expression on the next line, put the whole expression inside `( )`"
+                        ),
+                        None if p == Tok::Punct('=') => {
+                            "write a value after `=`, e.g. `= 0.5` or `= m*g`".to_string()
+                        }
+                        None if p == Tok::Punct(',') => {
+                            "remove the `,` or add the missing item".to_string()
+                        }
+                        None => "the expression is incomplete".to_string(),
+                    },
+                    (Tok::Punct(c @ ('*' | '/' | '^')), _) => {
+                        format!("`{c}` needs an operand on each side")
+                    }
+                    (Tok::Punct(c @ (')' | ']' | ',')), _) => {
+                        format!("an operand is missing before `{c}`")
+                    }
+                    _ => "expressions are numbers, names, calls like `sin(x)`, vectors `[x, y, z]`"
+                        .to_string(),
+                };
+                self.expected("an expression", &help)
             }
         }
     }
 
-    fn list(&mut self, close: char) -> PResult<Vec<Expr>> {
+    fn list(&mut self, close: char) -> PResult<Vec<Sub>> {
         let mut items = Vec::new();
         if self.eat_punct(close) {
             return Ok(items);
         }
         loop {
-            items.push(self.expr()?);
+            items.push(self.sum()?);
             if self.eat_punct(',') {
                 continue;
             }
@@ -862,41 +1329,143 @@ impl Parser<'_> {
     }
 }
 
-/// The closest candidate by edit distance, if it is close enough to be a typo.
+/// The closest candidate by edit distance, if it is close enough to be a
+/// typo: within a third of the length (a swap of two neighbouring letters
+/// counts as one edit) or an extension of the candidate, and never a
+/// complete rewrite of the word unless only the case differs.
 pub fn suggest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let n = word.chars().count();
     let mut best: Option<(usize, &str)> = None;
     for c in candidates {
+        if c == word || c.is_empty() {
+            continue;
+        }
         let d = edit_distance(word, c);
-        if d <= (word.len().max(c.len()) / 3).max(1) && best.is_none_or(|(bd, _)| d < bd) {
+        let m = c.chars().count();
+        // A word that extends a candidate of three or more letters (`sinus`
+        // for `sin`) is a typo too.
+        let prefix = n.min(m) >= 3 && (word.starts_with(c) || c.starts_with(word));
+        let limit = if prefix {
+            n.max(m) - n.min(m)
+        } else {
+            n.max(m) / 3
+        };
+        let plausible = d < n || word.eq_ignore_ascii_case(c);
+        if d <= limit && plausible && best.is_none_or(|(bd, b)| (d, c) < (bd, b)) {
             best = Some((d, c));
         }
     }
     best.map(|(_, c)| c)
 }
 
+/// Optimal string alignment distance: insertions, deletions, substitutions
+/// and swaps of adjacent characters, each costing one.
 fn edit_distance(a: &str, b: &str) -> usize {
     let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.iter().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
-        for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != cb))
-                .min(prev[j + 1] + 1)
-                .min(cur[j] + 1);
-        }
-        prev = cur;
+    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
     }
-    prev[b.len()]
+    for (j, cell) in d[0].iter_mut().enumerate() {
+        *cell = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            let mut v = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                v = v.min(d[i - 2][j - 2] + 1);
+            }
+            d[i][j] = v;
+        }
+    }
+    d[a.len()][b.len()]
 }
 
-/// Parse a whole model file. Returns the statements that parsed; every
-/// syntax error is appended to `diags`.
+/// The statement a failed statement stands for: its name (and a rate)
+/// declared, every expression a placeholder.
+fn placeholder_stmt(p: Partial) -> Option<Stmt> {
+    if p.name.text.is_empty() {
+        return None;
+    }
+    let ph = || Expr::placeholder(p.name.span);
+    let kind = match p.keyword.text.as_str() {
+        "param" => StmtKind::Param {
+            value: ph(),
+            unit: String::new(),
+        },
+        "derived" => StmtKind::Derived(ph()),
+        "coord" => StmtKind::Coord {
+            rate: p.rate.clone().unwrap_or(Name {
+                text: String::new(),
+                span: p.name.span,
+            }),
+            start: None,
+        },
+        "kinetic" => StmtKind::Kinetic(ph()),
+        "potential" => StmtKind::Potential(ph()),
+        "dissipation" => StmtKind::Dissipation(ph()),
+        "force" => StmtKind::Force {
+            at: ph(),
+            value: ph(),
+        },
+        "report" => StmtKind::Report(Some(ph())),
+        _ => StmtKind::Let(ph()),
+    };
+    Some(Stmt {
+        span: p.keyword.span.to(p.name.span),
+        name: p.name,
+        kind,
+        keyword: p.keyword,
+    })
+}
+
+/// Parse a whole model file. Returns the statements; every syntax error is
+/// appended to `diags`. A statement with a syntax error is returned as a
+/// stand-in that declares its name with [`Expr::placeholder`] expressions,
+/// so later uses of the name do not pile up "unknown name" errors.
 pub fn parse(src: &str, diags: &mut Vec<Diag>) -> Vec<Stmt> {
+    if let Some(at) = src.find('\0') {
+        // Binary data: one error, not one per byte.
+        let span = Span::new(at, at + 1);
+        diags.push(
+            Diag::error(
+                "E0007",
+                "this is not a model file: it contains binary data (a NUL byte)",
+                span,
+                "NUL byte",
+            )
+            .with_help("model files are UTF-8 text; check that this is the right file"),
+        );
+        return vec![Stmt {
+            name: Name {
+                text: String::new(),
+                span,
+            },
+            kind: StmtKind::Let(Expr::placeholder(span)),
+            span,
+            keyword: Name {
+                text: String::new(),
+                span,
+            },
+        }];
+    }
+    let n0 = diags.len();
     let (toks, comments) = lex(src, diags);
+    let lex_errors = diags[n0..].iter().map(|d| d.primary.0.start).collect();
     let mut p = Parser {
+        src,
         toks: &toks,
         pos: 0,
         diags,
+        lex_errors,
+        stmt_start: 0,
+        nesting: 0,
+        partial: None,
+        failed_at_eol: false,
+        trailing_junk: false,
     };
     let mut stmts = Vec::new();
     while p.peek().tok != Tok::Eof {
@@ -913,8 +1482,20 @@ pub fn parse(src: &str, diags: &mut Vec<Diag>) -> Vec<Stmt> {
                     }
                 }
                 stmts.push(s);
+                if p.trailing_junk {
+                    p.recover();
+                }
             }
-            Err(()) => p.recover(),
+            Err(()) => {
+                let eol = p.failed_at_eol;
+                if let Some(s) = p.partial.take().and_then(placeholder_stmt) {
+                    stmts.push(s);
+                }
+                p.recover();
+                if eol {
+                    p.skip_continuation_lines();
+                }
+            }
         }
     }
     stmts

@@ -1,0 +1,146 @@
+//! Inputs at and past the nesting limits compile or fail with a diagnostic,
+//! never with a stack overflow, even on a 2 MiB thread (the default for
+//! test threads and spawned threads).
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+fn model(extra: &str) -> String {
+    format!("spin w\ncoord theta rate dtheta\nparam m = 1\n{extra}\nkinetic T = 0.5*m*dtheta^2\n")
+}
+
+/// Compile on a fresh 2 MiB thread; `Ok(())` or the sorted codes.
+fn compile_small_stack(src: String) -> Result<(), Vec<&'static str>> {
+    std::thread::Builder::new()
+        .stack_size(2 << 20)
+        .spawn(move || {
+            let r = catch_unwind(AssertUnwindSafe(|| {
+                rotor_gen::compile_str("limits", "limits.rotor", &src)
+            }))
+            .expect("compile_str panicked");
+            match r {
+                Ok(_) => Ok(()),
+                Err(e) => {
+                    let _ = e.render();
+                    let mut codes: Vec<&'static str> = e.diags.iter().map(|d| d.code).collect();
+                    codes.dedup();
+                    Err(codes)
+                }
+            }
+        })
+        .expect("spawn")
+        .join()
+        .expect("no stack overflow or panic")
+}
+
+fn join(n: usize, f: impl Fn(usize) -> String, sep: &str) -> String {
+    (1..=n).map(f).collect::<Vec<_>>().join(sep)
+}
+
+#[test]
+fn long_sums_compile() {
+    // 3000 distinct terms: balanced, not 3000 deep.
+    let terms = join(3000, |k| format!("{k}e-6*sin({k}*theta)"), " + ");
+    assert_eq!(
+        compile_small_stack(model(&format!("potential U = {terms}"))),
+        Ok(())
+    );
+    let terms = join(3000, |k| format!("{k}e-6*cos({k}*theta)"), " - ");
+    assert_eq!(
+        compile_small_stack(model(&format!("potential U = {terms}"))),
+        Ok(())
+    );
+}
+
+#[test]
+fn long_products_are_too_deep() {
+    let factors = join(300, |k| format!("cos({k}*theta)"), " * ");
+    assert_eq!(
+        compile_small_stack(model(&format!("potential U = {factors}"))),
+        Err(vec!["E0005"])
+    );
+}
+
+#[test]
+fn deep_brackets_and_exponents_are_too_deep() {
+    let n = 100_000;
+    let parens = format!("{}theta{}", "(".repeat(n), ")".repeat(n));
+    assert_eq!(
+        compile_small_stack(model(&format!("potential U = {parens}"))),
+        Err(vec!["E0005"])
+    );
+    let brackets = format!("{}theta{}", "[".repeat(n), "]".repeat(n));
+    assert_eq!(
+        compile_small_stack(model(&format!("let v = {brackets}"))),
+        Err(vec!["E0005"])
+    );
+    let calls = format!("{}theta{}", "sin(".repeat(n), ")".repeat(n));
+    assert_eq!(
+        compile_small_stack(model(&format!("potential U = {calls}"))),
+        Err(vec!["E0005"])
+    );
+    let powers = format!("{}theta", "2^".repeat(n));
+    assert_eq!(
+        compile_small_stack(model(&format!("potential U = {powers}"))),
+        Err(vec!["E0005"])
+    );
+    let fields = format!("[theta, 0, 0]{}", ".x".repeat(n));
+    assert_eq!(
+        compile_small_stack(model(&format!("potential U = {fields}"))),
+        Err(vec!["E0005"])
+    );
+}
+
+#[test]
+fn many_signs_cancel() {
+    let signs = format!("{}theta^2", "-".repeat(100_000));
+    assert_eq!(
+        compile_small_stack(model(&format!("potential U = {signs}"))),
+        Ok(())
+    );
+    let signs = format!("-{}theta^2", "+-".repeat(50_000));
+    assert_eq!(
+        compile_small_stack(model(&format!("potential U = {signs}"))),
+        Ok(())
+    );
+}
+
+#[test]
+fn chains_of_definitions() {
+    // Each name used before its definition: lowered by recursion, which is
+    // bounded.
+    let n = 3000;
+    let backwards = format!(
+        "let a0 = theta\npotential U = a{n}\n{}",
+        (1..=n)
+            .rev()
+            .map(|k| format!("let a{k} = sin(a{})", k - 1))
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    assert_eq!(compile_small_stack(model(&backwards)), Err(vec!["E0005"]));
+    // A few hundred used before their definitions are fine.
+    let n = 200;
+    let backwards = format!(
+        "let a0 = theta\npotential U = a{n}\n{}",
+        (1..=n)
+            .rev()
+            .map(|k| format!("let a{k} = sin(a{})", k - 1))
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    assert_eq!(compile_small_stack(model(&backwards)), Ok(()));
+    // Forwards: no recursion, but the substituted expression gets deep.
+    let n = 6000;
+    let forwards = format!(
+        "let a0 = theta\n{}\npotential U = a{n}",
+        join(n, |k| format!("let a{k} = sin(a{})", k - 1), "\n")
+    );
+    assert_eq!(compile_small_stack(model(&forwards)), Err(vec!["E0005"]));
+    // A long cycle.
+    let n = 300;
+    let cycle = format!(
+        "potential U = a1\n{}\nlet a{n} = a1",
+        join(n - 1, |k| format!("let a{k} = sin(a{})", k + 1), "\n")
+    );
+    assert_eq!(compile_small_stack(model(&cycle)), Err(vec!["E0103"]));
+}
