@@ -7,11 +7,27 @@
 //! 3. Sequential tracking: the modes of each point are assigned to the
 //!    tracked modes of the previous good point by minimizing, with the
 //!    Hungarian algorithm, `Σ (1 − MAC(u, v)) + w |s − ŝ| / ρ`, where
-//!    `MAC(u, v) = |uᴴv|² / (|u|²|v|²)` on the state eigenvectors, `ŝ` is the
-//!    previous eigenvalue linearly extrapolated from the two previous good
-//!    points, `ρ` the spectral radius and `w` [`CampbellOptions::eigenvalue_weight`].
-//!    So each output column follows one mode through crossings and veerings,
-//!    not the n-th lowest frequency.
+//!    `MAC(u, v) = |uᴴv|² / (|u|²|v|²)`, `ŝ` is the previous eigenvalue
+//!    linearly extrapolated from the two previous good points, `ρ` the
+//!    spectral radius and `w` [`CampbellOptions::eigenvalue_weight`]. So each
+//!    output column follows one mode through crossings and veerings, not the
+//!    n-th lowest frequency.
+//!
+//! # Tracking vectors
+//!
+//! The MAC compares `(p, (s/ρ) p)` per mode (the shape and its rate, in
+//! units of the spectral radius ρ), where `p` is the mode shape in the
+//! metric of [`TrackingMetric`]. The default is physical: the displacements
+//! of the reported vectors ([`crate::modes::Mode::displacement`]) weighted by
+//! the kinetic-energy metric ([`Modes::shape_metric`]), so it depends neither
+//! on the coordinates nor on which body is light. Coordinates will not do in
+//! general: in the paper's (θ, φ) an eigenvector's φ part scales as 1/θ⁰
+//! and flips its sense where θ⁰ changes sign, so a MAC on coordinates swaps
+//! forward and backward lines there; unweighted report displacements let a
+//! light body (the 300 g arm beside two 10 kg cylinders) make distinct modes
+//! look alike. The rate part `(s/ρ) p` separates a planar mode (where `p` and
+//! `p*` are parallel) from its conjugate twin, increasingly with `|s|/ρ`; for
+//! the slowest modes the eigenvalue term does it.
 
 use rayon::prelude::*;
 
@@ -46,6 +62,28 @@ pub struct CampbellOptions {
     pub min_parallel_points: usize,
     /// Weight `w` of the eigenvalue-distance term of the tracking cost.
     pub eigenvalue_weight: f64,
+    /// What the MAC of the tracking compares.
+    pub metric: TrackingMetric,
+}
+
+/// The mode shapes compared by the tracking MAC (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackingMetric {
+    /// [`TrackingMetric::Energy`] at points where the vector reports see
+    /// every coordinate, else [`TrackingMetric::Mass`].
+    Auto,
+    /// The reported vectors' displacements `p` in the kinetic-energy metric,
+    /// `G^{1/2} p` ([`Modes::shape_metric`]): physical, weighted by inertia,
+    /// and independent of the coordinates.
+    Energy,
+    /// The reported vectors' amplitudes: coordinate independent; modes that
+    /// move no reported vector are then told apart by eigenvalue only.
+    Reports,
+    /// The coordinate part whitened by the mass matrix at each point
+    /// (`Lᵀ v_q`, `M = L Lᵀ`): kinetic-energy metric.
+    Mass,
+    /// The coordinate part as it is (Euclidean in the coordinates).
+    Coordinates,
 }
 
 impl Default for CampbellOptions {
@@ -56,6 +94,7 @@ impl Default for CampbellOptions {
             parallelism: Parallelism::Auto,
             min_parallel_points: 32,
             eigenvalue_weight: 0.2,
+            metric: TrackingMetric::Auto,
         }
     }
 }
@@ -91,8 +130,9 @@ pub struct TrackedMode {
     pub re: Vec<f64>,
     /// Whirl direction.
     pub whirl: Vec<Option<Whirl>>,
-    /// MAC with the same column at the previous good point (1 at the first;
-    /// low values flag an uncertain assignment).
+    /// MAC of the tracking vectors with the same column at the previous good
+    /// point (1 at the first; low values flag an uncertain assignment, as
+    /// where two modes coalesce in an instability region).
     pub mac: Vec<f64>,
 }
 
@@ -153,6 +193,52 @@ pub fn mac(u: &[faer::c64], v: &[faer::c64]) -> f64 {
     }
 }
 
+/// The tracking vectors `(p, (s/ρ) p)` of every mode of a point.
+fn tracking_vectors(pt: &Modes, metric: TrackingMetric) -> Vec<Vec<faer::c64>> {
+    let n = pt.modes.first().map_or(0, |m| m.vector.len() / 2);
+    let chol = if pt.mass.len() == n * n && n > 0 {
+        let m = nalgebra::DMatrix::from_row_slice(n, n, &pt.mass);
+        ((&m + m.transpose()) * 0.5).cholesky().map(|c| c.l())
+    } else {
+        None
+    };
+    pt.modes
+        .iter()
+        .map(|md| {
+            let q: Vec<faer::c64> = (0..n).map(|k| md.vector[2 * k]).collect();
+            let k = md.displacement.len();
+            let p: Vec<faer::c64> = match metric {
+                TrackingMetric::Auto | TrackingMetric::Energy
+                    if pt.shape_metric.len() == k * k && k > 0 =>
+                {
+                    let g = &pt.shape_metric;
+                    (0..k)
+                        .map(|i| (0..k).map(|j| md.displacement[j] * g[i * k + j]).sum())
+                        .collect()
+                }
+                TrackingMetric::Reports => md.displacement.clone(),
+                TrackingMetric::Auto | TrackingMetric::Energy | TrackingMetric::Mass => match &chol
+                {
+                    // (Lᵀ q)_j = Σ_k L_kj q_k
+                    Some(l) => (0..n)
+                        .map(|j| (j..n).map(|k| q[k] * l[(k, j)]).sum())
+                        .collect(),
+                    None => q,
+                },
+                TrackingMetric::Coordinates => q,
+            };
+            let phase = if pt.spectral_radius > 0.0 {
+                md.s / pt.spectral_radius
+            } else {
+                faer::c64::new(0.0, 0.0)
+            };
+            let mut t = p.clone();
+            t.extend(p.iter().map(|x| x * phase));
+            t
+        })
+        .collect()
+}
+
 /// Track the modes of a sweep (see the module docs). `points[k]` is `None`
 /// where the analysis failed; all good points must have the same number of
 /// modes.
@@ -160,6 +246,7 @@ pub fn track(
     spins_hz: &[f64],
     points: &[Option<&Modes>],
     eigenvalue_weight: f64,
+    metric: TrackingMetric,
 ) -> Vec<TrackedMode> {
     assert_eq!(spins_hz.len(), points.len());
     let len = spins_hz.len();
@@ -167,6 +254,7 @@ pub fn track(
         return Vec::new();
     };
     let m = first.modes.len();
+
     let mut cols: Vec<TrackedMode> = (0..m)
         .map(|_| TrackedMode {
             freq_hz: vec![f64::NAN; len],
@@ -194,6 +282,7 @@ pub fn track(
             "all points must have the same number of modes"
         );
         let nu = spins_hz[k];
+        let tv = tracking_vectors(pt, metric);
         let assign: Vec<usize> = match &last {
             None => (0..m).collect(),
             Some(Anchor {
@@ -218,7 +307,7 @@ pub fn track(
                         None => s1[i],
                     };
                     for (j, md) in pt.modes.iter().enumerate() {
-                        cost[i * m + j] = (1.0 - mac(&v1[i], &md.vector))
+                        cost[i * m + j] = (1.0 - mac(&v1[i], &tv[j]))
                             + eigenvalue_weight * (md.s - pred).norm() / rho;
                     }
                 }
@@ -226,15 +315,14 @@ pub fn track(
             }
         };
         let s_now: Vec<faer::c64> = assign.iter().map(|&j| pt.modes[j].s).collect();
-        let v_now: Vec<Vec<faer::c64>> =
-            assign.iter().map(|&j| pt.modes[j].vector.clone()).collect();
+        let v_now: Vec<Vec<faer::c64>> = assign.iter().map(|&j| tv[j].clone()).collect();
         for (i, &j) in assign.iter().enumerate() {
             let md = &pt.modes[j];
             cols[i].freq_hz[k] = md.freq_hz;
             cols[i].re[k] = md.re;
             cols[i].whirl[k] = Some(md.whirl);
             cols[i].mac[k] = match &last {
-                Some(a) => mac(&a.v[i], &md.vector),
+                Some(a) => mac(&a.v[i], &tv[j]),
                 None => 1.0,
             };
         }
@@ -275,7 +363,7 @@ pub fn campbell(
             }
         }
     }
-    let modes = track(spins_hz, &points, opts.eigenvalue_weight);
+    let modes = track(spins_hz, &points, opts.eigenvalue_weight, opts.metric);
     Campbell {
         spins_hz: spins_hz.to_vec(),
         modes,

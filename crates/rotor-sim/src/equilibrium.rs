@@ -37,6 +37,11 @@ pub struct EquilibriumOptions {
     /// The Jacobian counts as singular when σ_min/σ_max of its row- and
     /// column-equilibrated form is below this.
     pub singular_rcond: f64,
+    /// A coordinate whose column of the row-equilibrated Jacobian is below
+    /// `degenerate_column` times the largest column has (numerically) no
+    /// effect on the residual: the coordinate is degenerate here (e.g. φ at
+    /// θ → 0) and its Newton step would be noise, so the Jacobian is singular.
+    pub degenerate_column: f64,
     /// Optional cap on `‖Δq‖∞` per step (in coordinate units): a trust-region
     /// guard against jumps to far roots. `None` for plain damped Newton.
     pub max_step: Option<f64>,
@@ -53,6 +58,7 @@ impl Default for EquilibriumOptions {
             stall_rtol: 1e-9,
             q_floor: 1e-300,
             singular_rcond: 1e-14,
+            degenerate_column: 1e-30,
             max_step: None,
             path_halvings: 6,
         }
@@ -131,6 +137,46 @@ struct Singular {
     null: Vec<f64>,
 }
 
+/// The Jacobian with each row scaled to max-abs 1, the row weights, and the
+/// max-abs of each scaled column.
+fn row_equilibrated(n: usize, jac: &[f64]) -> (DMatrix<f64>, Vec<f64>, Vec<f64>) {
+    let mut j = DMatrix::from_row_slice(n, n, jac);
+    let mut dr = vec![1.0; n];
+    for (i, d) in dr.iter_mut().enumerate() {
+        let m = j.row(i).iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        if m > 0.0 {
+            *d = 1.0 / m;
+        }
+        j.row_mut(i).scale_mut(*d);
+    }
+    let col_max = (0..n)
+        .map(|k| j.column(k).iter().fold(0.0f64, |m, x| m.max(x.abs())))
+        .collect();
+    (j, dr, col_max)
+}
+
+/// Coordinates whose scaled Jacobian column is `≤ threshold ·` the largest
+/// (all of them when the Jacobian is zero): the residual does not see them.
+fn degenerate(col_max: &[f64], threshold: f64) -> Option<Singular> {
+    let n = col_max.len();
+    let cmax = col_max.iter().cloned().fold(0.0, f64::max);
+    let idx: Vec<usize> = (0..n)
+        .filter(|&k| cmax == 0.0 || col_max[k] <= threshold * cmax)
+        .collect();
+    if idx.is_empty() {
+        return None;
+    }
+    let rcond = if cmax > 0.0 {
+        idx.iter().map(|&k| col_max[k]).fold(0.0, f64::max) / cmax
+    } else {
+        0.0
+    };
+    let null = (0..n)
+        .map(|k| if idx.contains(&k) { 1.0 } else { 0.0 })
+        .collect();
+    Some(Singular { rcond, null })
+}
+
 /// Newton step `Δq = −J⁻¹ r` through the SVD of the equilibrated Jacobian
 /// `D_r J D_c`, so that badly scaled rows (forces vs torques) do not fake a
 /// singularity. Returns the step and the row weights `D_r`, or the
@@ -140,22 +186,15 @@ fn newton_step(
     jac: &[f64],
     r: &[f64],
     singular_rcond: f64,
+    degenerate_column: f64,
 ) -> Result<NewtonStep, Singular> {
-    let mut j = DMatrix::from_row_slice(n, n, jac);
-    let mut dr = vec![1.0; n];
-    let mut dc = vec![1.0; n];
-    for (i, d) in dr.iter_mut().enumerate() {
-        let m = j.row(i).iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        if m > 0.0 {
-            *d = 1.0 / m;
-        }
-        j.row_mut(i).scale_mut(*d);
+    let (mut j, dr, col_max) = row_equilibrated(n, jac);
+    if let Some(singular) = degenerate(&col_max, degenerate_column) {
+        return Err(singular);
     }
+    let mut dc = vec![1.0; n];
     for (k, d) in dc.iter_mut().enumerate() {
-        let m = j.column(k).iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        if m > 0.0 {
-            *d = 1.0 / m;
-        }
+        *d = 1.0 / col_max[k];
         j.column_mut(k).scale_mut(*d);
     }
     let svd = j.svd(true, true);
@@ -243,12 +282,29 @@ pub(crate) fn solve_at(
     let mut q = start.to_vec();
     let start_scale = max_abs(start);
     let scale = |q: &[f64]| max_abs(q).max(start_scale).max(opts.q_floor);
-    let done = |q: Vec<f64>, r: &[f64], step: f64, iterations: usize| Equilibrium {
-        spin_hz,
-        q,
-        residual: max_abs(r),
-        step,
-        iterations,
+    // A root reached by iterating, where the residual does not see some
+    // coordinate, is not isolated: those coordinates hold whatever the steps
+    // left in them (noise), so say so. A start that is already an exact root
+    // is returned as given.
+    let done = |q: Vec<f64>, r: &[f64], jac: &[f64], step: f64, iterations: usize| {
+        if iterations > 0 {
+            let (_, _, col_max) = row_equilibrated(n, jac);
+            if let Some(Singular { rcond, null }) = degenerate(&col_max, opts.degenerate_column) {
+                return Err(SimError::SingularJacobian {
+                    spin_hz,
+                    iteration: iterations,
+                    rcond,
+                    coordinates: dominant_coordinates(&info.coordinates, &null),
+                });
+            }
+        }
+        Ok(Equilibrium {
+            spin_hz,
+            q,
+            residual: max_abs(r),
+            step,
+            iterations,
+        })
     };
 
     ev.at(&q)?;
@@ -256,9 +312,15 @@ pub(crate) fn solve_at(
     let mut last_step = f64::INFINITY;
     for it in 0..opts.max_iter {
         if ev.r.iter().all(|&x| x == 0.0) {
-            return Ok(done(q, &ev.r, 0.0, it));
+            return done(q, &ev.r, &ev.jac, 0.0, it);
         }
-        let (mut dq, w) = match newton_step(n, &ev.jac, &ev.r, opts.singular_rcond) {
+        let (mut dq, w) = match newton_step(
+            n,
+            &ev.jac,
+            &ev.r,
+            opts.singular_rcond,
+            opts.degenerate_column,
+        ) {
             Ok(NewtonStep { dq, row_weights }) => (dq, row_weights),
             Err(Singular { rcond, null }) => {
                 return Err(SimError::SingularJacobian {
@@ -292,9 +354,9 @@ pub(crate) fn solve_at(
             let f_try = merit(&ev.r, &w);
             if step <= opts.step_rtol || f_try >= 0.25 * f {
                 if f_try <= f {
-                    return Ok(done(q_try.clone(), &ev.r, step, it + 1));
+                    return done(q_try.clone(), &ev.r, &ev.jac, step, it + 1);
                 }
-                return Ok(done(q, &r_old, step, it));
+                return done(q, &r_old, &jac_old, step, it);
             }
             q.copy_from_slice(&q_try);
             continue;

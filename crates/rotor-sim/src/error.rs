@@ -67,7 +67,7 @@ pub enum SimError {
     /// The mass matrix is (nearly) singular: the coordinates cannot describe
     /// the motion here (MODEL.md §6), so modes would be noise.
     #[error(
-        "singular mass matrix at ν_s = {spin_hz} Hz: min|eig|/max|eig| = {ratio:e}; \
+        "singular mass matrix at ν_s = {spin_hz} Hz (conditioning {ratio:e}); \
          the coordinates {coordinates:?} are singular here (e.g. an azimuth φ undefined \
          at tilt θ = 0); use coordinates that are regular here (e.g. the horizontal \
          components of each beam's unit vector) or a spin where the tilt is not zero"
@@ -77,7 +77,9 @@ pub enum SimError {
         spin_hz: f64,
         /// Coordinates that dominate the near-null eigenvectors of M.
         coordinates: Vec<String>,
-        /// min |eig M| / max |eig M|.
+        /// `min|eig| / max|eig|` of `D M D` (`D = diag(1/√|M_jj|)`), or of the
+        /// raw M when not equilibrating; for a vanished diagonal entry, its
+        /// ratio to the largest diagonal entry.
         ratio: f64,
     },
 

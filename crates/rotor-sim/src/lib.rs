@@ -8,7 +8,7 @@
 //! * [`equilibrium`]: Newton with line search, continuation in spin.
 //! * [`linear`]: checks of the five matrices and the `2n × 2n` state matrix.
 //! * [`modes`]: eigenpairs, frequencies, whirl direction.
-//! * [`campbell`]: sweeps with mode tracking (MAC + Hungarian assignment).
+//! * [`mod@campbell`]: sweeps with mode tracking (MAC + Hungarian assignment).
 //! * [`stability`]: instability regions by scan and edge bisection.
 //!
 //! Spins are in Hz (ν_s) at this crate's interface, except
@@ -25,7 +25,9 @@ pub mod model;
 pub mod modes;
 pub mod stability;
 
-pub use campbell::{Campbell, CampbellOptions, Parallelism, PointFailure, TrackedMode, campbell};
+pub use campbell::{
+    Campbell, CampbellOptions, Parallelism, PointFailure, TrackedMode, TrackingMetric, campbell,
+};
 pub use equilibrium::{
     Equilibrium, EquilibriumOptions, solve_equilibrium, solve_equilibrium_path,
     solve_equilibrium_path_with,

@@ -13,11 +13,24 @@ use crate::model::{Matrices, Model, ModelInfo};
 /// Options of the linearization.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinearOptions {
-    /// `M` counts as singular when `min|eig M| / max|eig M|` is below this.
+    /// `M` counts as singular when `min|eig| / max|eig|` of the (equilibrated,
+    /// see `equilibrate_mass`) mass matrix is below this.
     pub mass_rcond: f64,
     /// An eigenvector of `M` is "near-null" (and its dominant coordinates are
     /// named in the error) when `|eig| / max|eig|` is below this.
     pub null_rcond: f64,
+    /// Judge `D M D` with `D = diag(1/√|M_jj|)` rather than `M` itself, so
+    /// that a coordinate in a small scale is not mistaken for a singular one.
+    ///
+    /// The paper's azimuths φ have `M_φφ ∝ sin²θ⁰`, so with θ⁰ ≈ 10⁻⁵ the raw
+    /// `min|eig|/max|eig|` of the GGG mass matrix is ~10⁻¹² while the modes
+    /// (computed with a balanced eigensolver) agree with the regular tilt
+    /// coordinates to 10⁻¹³; only `D M D` tells real rank loss (θ⁰ = 0) from
+    /// scale. `false` applies the threshold to the raw `M`.
+    pub equilibrate_mass: bool,
+    /// A diagonal entry `|M_jj| ≤ mass_diag_floor · max|M_kk|` counts as zero
+    /// (a vanished coordinate, e.g. φ at θ⁰ = 0) when equilibrating.
+    pub mass_diag_floor: f64,
 }
 
 impl Default for LinearOptions {
@@ -25,6 +38,8 @@ impl Default for LinearOptions {
         LinearOptions {
             mass_rcond: 1e-10,
             null_rcond: 1e-10,
+            equilibrate_mass: true,
+            mass_diag_floor: 1e-250,
         }
     }
 }
@@ -66,11 +81,14 @@ pub fn check_finite(info: &ModelInfo, mats: &Matrices, spin_hz: f64) -> Result<(
     Ok(())
 }
 
-/// Check that the (symmetrized) mass matrix is regular, via its symmetric
-/// eigen-decomposition; returns `min|eig| / max|eig|`.
+/// Check that the (symmetrized) mass matrix is regular, via the symmetric
+/// eigen-decomposition of `D M D` (`D = diag(1/√|M_jj|)`, or `D = I` without
+/// [`LinearOptions::equilibrate_mass`]); returns its `min|eig| / max|eig|`.
 ///
-/// Below `opts.mass_rcond` this is [`SimError::SingularMass`], naming the
-/// coordinates that dominate the eigenvectors of the near-zero eigenvalues.
+/// A vanished diagonal entry, or a ratio below `opts.mass_rcond`, is
+/// [`SimError::SingularMass`], naming the coordinates of the vanished
+/// diagonal entries or those that dominate the eigenvectors of the near-zero
+/// eigenvalues.
 pub fn check_mass(
     info: &ModelInfo,
     mats: &Matrices,
@@ -79,7 +97,38 @@ pub fn check_mass(
 ) -> Result<f64, SimError> {
     let n = mats.n;
     let m = DMatrix::from_row_slice(n, n, &mats.m);
-    let sym = (&m + m.transpose()) * 0.5;
+    let mut sym = (&m + m.transpose()) * 0.5;
+    let name = |i: usize| {
+        info.coordinates
+            .get(i)
+            .cloned()
+            .unwrap_or_else(|| format!("q[{i}]"))
+    };
+    if opts.equilibrate_mass {
+        let diag: Vec<f64> = (0..n).map(|i| sym[(i, i)].abs()).collect();
+        let dmax = diag.iter().cloned().fold(0.0, f64::max);
+        let zero: Vec<usize> = (0..n)
+            .filter(|&i| dmax == 0.0 || diag[i] <= opts.mass_diag_floor * dmax)
+            .collect();
+        if !zero.is_empty() {
+            let ratio = if dmax > 0.0 {
+                zero.iter().map(|&i| diag[i]).fold(0.0, f64::max) / dmax
+            } else {
+                0.0
+            };
+            return Err(SimError::SingularMass {
+                spin_hz,
+                coordinates: zero.into_iter().map(name).collect(),
+                ratio,
+            });
+        }
+        let d: Vec<f64> = diag.iter().map(|x| 1.0 / x.sqrt()).collect();
+        for i in 0..n {
+            for j in 0..n {
+                sym[(i, j)] *= d[i] * d[j];
+            }
+        }
+    }
     let eig = SymmetricEigen::new(sym);
     let abs: Vec<f64> = eig.eigenvalues.iter().map(|x| x.abs()).collect();
     let max = abs.iter().cloned().fold(0.0, f64::max);

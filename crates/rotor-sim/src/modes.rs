@@ -104,11 +104,16 @@ pub struct Mode {
     /// `−freq_rot_hz + ν_s` for its conjugate twin. `freq_hz` without vector reports.
     pub whirl_hz: f64,
     /// `Σ|a|² / (Σ|a|² + Σ|b|²)`: 1 for pure circular motion at `+Im s` in the
-    /// rotating frame, 0 at `−Im s`, ½ for planar; NaN without vector reports.
+    /// rotating frame, 0 at `−Im s`, ½ for planar; NaN when no vector report
+    /// moves (then the whirl comes from the sign of `freq_hz`).
     pub forward_fraction: f64,
     /// Right eigenvector in the interleaved state (length 2n), unit 2-norm,
     /// its largest entry real and positive.
     pub vector: Vec<c64>,
+    /// Complex amplitudes of the reported vectors (x, y, z of each vector
+    /// report, rotating frame) in this mode: the mode shape in physical
+    /// space, independent of the coordinates ([`vector_displacements`]).
+    pub displacement: Vec<c64>,
     /// `‖A v − s v‖ / (‖A‖_F ‖v‖)`.
     pub residual: f64,
 }
@@ -124,6 +129,15 @@ pub struct Modes {
     pub worst_residual: f64,
     /// Spectral radius `max |s|` (1/s).
     pub spectral_radius: f64,
+    /// The mass matrix at this point (row-major `n × n`; empty when not known).
+    pub mass: Vec<f64>,
+    /// `G^{1/2}` (row-major `k × k`, `k` = 3 × number of vector reports) of
+    /// the kinetic-energy metric `G = (R⁺)ᵀ M R⁺` on the reported vectors'
+    /// displacements, `R` their Jacobian `dP/dq`: `|G^{1/2} p|²` is the
+    /// (doubled) kinetic energy of the motion whose displacement is `p`. It
+    /// does not depend on the coordinates. Empty when `R` does not have full
+    /// column rank (the reports do not see every coordinate) or M is unknown.
+    pub shape_metric: Vec<f64>,
 }
 
 impl Modes {
@@ -143,7 +157,8 @@ pub fn eigen(a: &DMatrix<f64>, spin_hz: f64) -> Result<(Vec<c64>, Vec<Vec<c64>>)
             quantity: format!("state matrix entry A[{}, {}]", k % n, k / n),
         });
     }
-    let fa = Mat::<f64>::from_fn(n, n, |i, j| a[(i, j)]);
+    let (b, d) = balance(a);
+    let fa = Mat::<f64>::from_fn(n, n, |i, j| b[(i, j)]);
     let mut u = Mat::<f64>::zeros(n, n);
     let mut s_re = Diag::<f64>::zeros(n);
     let mut s_im = Diag::<f64>::zeros(n);
@@ -170,6 +185,8 @@ pub fn eigen(a: &DMatrix<f64>, spin_hz: f64) -> Result<(Vec<c64>, Vec<Vec<c64>>)
     let im = s_im.column_vector();
     let mut vals = Vec::with_capacity(n);
     let mut vecs = Vec::with_capacity(n);
+    // Undo the balancing: eigenvectors of A are D times those of D⁻¹AD.
+    let u = Mat::<f64>::from_fn(n, n, |i, j| u[(i, j)] * d[i]);
     let mut j = 0;
     while j < n {
         if im[j] == 0.0 || j + 1 == n {
@@ -190,6 +207,62 @@ pub fn eigen(a: &DMatrix<f64>, spin_hz: f64) -> Result<(Vec<c64>, Vec<Vec<c64>>)
         }
     }
     Ok((vals, vecs))
+}
+
+/// Balance `A` by a diagonal similarity `B = D⁻¹ A D` (`D` powers of 2, so
+/// exact) that makes each row and column of similar 1-norm (Parlett–Reinsch,
+/// as LAPACK's `gebal` without permutations). Returns `(B, diag D)`.
+///
+/// Coordinates in very different scales (an azimuth φ at tilt θ ≈ 10⁻⁵, whose
+/// rows and columns of `A` scale as 1/θ and θ) otherwise inflate `‖A‖` and the
+/// round-off of every eigenvalue; balancing brings `A` back to the scale of
+/// regular coordinates.
+pub fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
+    let n = a.nrows();
+    let mut b = a.clone();
+    let mut d = vec![1.0f64; n];
+    for _sweep in 0..100 {
+        let mut done = true;
+        for i in 0..n {
+            let mut c = 0.0;
+            let mut r = 0.0;
+            for j in 0..n {
+                if j != i {
+                    c += b[(j, i)].abs();
+                    r += b[(i, j)].abs();
+                }
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0;
+            let mut g = r / 2.0;
+            while c < g && f < 1e150 {
+                f *= 2.0;
+                c *= 4.0;
+                g /= 4.0;
+            }
+            g = r * 2.0;
+            while c >= g && f > 1e-150 {
+                f /= 2.0;
+                c /= 4.0;
+                g *= 4.0;
+            }
+            if (c + r) / f < 0.95 * s {
+                done = false;
+                d[i] *= f;
+                for j in 0..n {
+                    b[(i, j)] /= f;
+                    b[(j, i)] *= f;
+                }
+            }
+        }
+        if done {
+            break;
+        }
+    }
+    (b, d)
 }
 
 /// `‖A v − s v‖₂ / (‖A‖_F ‖v‖₂)`.
@@ -230,19 +303,88 @@ fn normalize(v: &mut [c64]) {
     }
 }
 
+/// Complex amplitudes of the reported vectors in a mode: for each vector
+/// report (in order), `(dP/dq)·v_q` for its x, y, z components, with `v_q`
+/// the coordinate part (entries 0, 2, 4, …) of the state eigenvector `v`.
+/// Empty when the model reports no vectors.
+pub fn vector_displacements(info: &ModelInfo, report_jac: &[f64], v: &[c64]) -> Vec<c64> {
+    let n = info.n();
+    let mut out = Vec::new();
+    let mut off = 0;
+    for r in &info.reports {
+        if r.dim == 3 {
+            for c in 0..3 {
+                let row = &report_jac[(off + c) * n..(off + c + 1) * n];
+                out.push(
+                    row.iter()
+                        .enumerate()
+                        .fold(c64::new(0.0, 0.0), |acc, (k, &d)| acc + v[2 * k] * d),
+                );
+            }
+        }
+        off += r.dim;
+    }
+    out
+}
+
+/// `G^{1/2}` of the kinetic-energy metric on vector-report displacements
+/// (see [`Modes::shape_metric`]); empty when unavailable.
+///
+/// With the SVD `R = U Σ Vᵀ` (full column rank), `G = U H Uᵀ` with
+/// `H = Σ⁻¹ Vᵀ M V Σ⁻¹`, so `G^{1/2} = U H^{1/2} Uᵀ`.
+pub fn shape_metric(info: &ModelInfo, report_jac: &[f64], mass: &[f64]) -> Vec<f64> {
+    let n = info.n();
+    if mass.len() != n * n || n == 0 {
+        return Vec::new();
+    }
+    let mut rows = Vec::new();
+    let mut off = 0;
+    for r in &info.reports {
+        if r.dim == 3 {
+            rows.extend(off..off + 3);
+        }
+        off += r.dim;
+    }
+    let k = rows.len();
+    if k < n {
+        return Vec::new();
+    }
+    let r = DMatrix::from_fn(k, n, |i, j| report_jac[rows[i] * n + j]);
+    let svd = r.svd(true, true);
+    let sv = &svd.singular_values;
+    if sv[n - 1].is_nan() || sv[n - 1] <= 1e-12 * sv[0] {
+        return Vec::new();
+    }
+    let (Some(u), Some(v_t)) = (svd.u.as_ref(), svd.v_t.as_ref()) else {
+        return Vec::new();
+    };
+    let m = DMatrix::from_row_slice(n, n, mass);
+    let m = (&m + m.transpose()) * 0.5;
+    let sinv = DMatrix::from_diagonal(&sv.map(|x| 1.0 / x));
+    let h = &sinv * v_t * m * v_t.transpose() * &sinv;
+    let h = (&h + h.transpose()) * 0.5;
+    let eig = nalgebra::SymmetricEigen::new(h);
+    if eig.eigenvalues.iter().any(|x| x.is_nan() || *x <= 0.0) {
+        return Vec::new();
+    }
+    let root = &eig.eigenvectors
+        * DMatrix::from_diagonal(&eig.eigenvalues.map(f64::sqrt))
+        * eig.eigenvectors.transpose();
+    let g = u * root * u.transpose();
+    (0..k * k).map(|e| g[(e / k, e % k)]).collect()
+}
+
 /// Whirl of one eigenpair (see the module docs): `(whirl, whirl_hz,
-/// forward_fraction)`. `report_jac` is `report_len × n` row-major, `v` the
-/// state eigenvector (interleaved), `scale_hz` the frequency scale for ~0.
+/// forward_fraction)`, from the reported vectors' amplitudes `displacement`
+/// ([`vector_displacements`]; empty without vector reports), the eigenvalue
+/// `s`, and `scale_hz`, the frequency scale for "~0".
 pub fn classify_whirl(
-    info: &ModelInfo,
-    report_jac: &[f64],
+    displacement: &[c64],
     s: c64,
-    v: &[c64],
     spin_hz: f64,
     scale_hz: f64,
     opts: &ModeOptions,
 ) -> (Whirl, f64, f64) {
-    let n = info.n();
     let omega_hz = s.im / std::f64::consts::TAU;
     let freq_hz = omega_hz + spin_hz;
     let sign = |f: f64| {
@@ -254,31 +396,15 @@ pub fn classify_whirl(
             Whirl::Backward
         }
     };
+    let i = c64::new(0.0, 1.0);
     let (mut sa, mut sb) = (0.0, 0.0);
-    let mut off = 0;
-    let mut any_vector = false;
-    for r in &info.reports {
-        if r.dim == 3 {
-            any_vector = true;
-            let row = |c: usize| &report_jac[(off + c) * n..(off + c + 1) * n];
-            let dot = |row: &[f64]| {
-                row.iter()
-                    .enumerate()
-                    .fold(c64::new(0.0, 0.0), |acc, (k, &d)| acc + v[2 * k] * d)
-            };
-            let xh = dot(row(0));
-            let yh = dot(row(1));
-            let i = c64::new(0.0, 1.0);
-            let a = (xh + i * yh) * 0.5;
-            let b = (xh.conj() + i * yh.conj()) * 0.5;
-            sa += a.norm_sqr();
-            sb += b.norm_sqr();
-        }
-        off += r.dim;
+    for p in displacement.chunks_exact(3) {
+        let (xh, yh) = (p[0], p[1]);
+        sa += ((xh + i * yh) * 0.5).norm_sqr();
+        sb += ((xh.conj() + i * yh.conj()) * 0.5).norm_sqr();
     }
-    if !any_vector || sa + sb == 0.0 {
-        let ff = if any_vector { 0.5 } else { f64::NAN };
-        return (sign(freq_hz), freq_hz, ff);
+    if sa + sb == 0.0 {
+        return (sign(freq_hz), freq_hz, f64::NAN);
     }
     let ff = sa / (sa + sb);
     let whirl_hz = if sa >= sb {
@@ -293,7 +419,8 @@ pub fn classify_whirl(
 }
 
 /// Modes of a state matrix `a` (from [`crate::linear::state_matrix`]), with
-/// the report Jacobian at the same point for the whirl.
+/// the report Jacobian at the same point for the whirl and the mass matrix
+/// (`n × n`, or empty) for tracking.
 ///
 /// Errors with [`SimError::EigenResidual`] when any eigenpair's residual
 /// exceeds `opts.residual_tol`.
@@ -301,10 +428,14 @@ pub fn modes_of_state(
     info: &ModelInfo,
     a: &DMatrix<f64>,
     report_jac: &[f64],
+    mass: &[f64],
     spin_hz: f64,
     opts: &ModeOptions,
 ) -> Result<Modes, SimError> {
     let n = info.n();
+    if !mass.is_empty() {
+        check_len("mass matrix", &info.name, n * n, mass.len())?;
+    }
     check_len("state matrix", &info.name, 2 * n, a.nrows())?;
     check_len(
         "report Jacobian",
@@ -325,8 +456,9 @@ pub fn modes_of_state(
         } else {
             residual
         });
+        let displacement = vector_displacements(info, report_jac, &v);
         let (whirl, whirl_hz, forward_fraction) =
-            classify_whirl(info, report_jac, s, &v, spin_hz, scale_hz, opts);
+            classify_whirl(&displacement, s, spin_hz, scale_hz, opts);
         let freq_rot_hz = s.im / std::f64::consts::TAU;
         modes.push(Mode {
             s,
@@ -338,6 +470,7 @@ pub fn modes_of_state(
             whirl_hz,
             forward_fraction,
             vector: v,
+            displacement,
             residual,
         });
     }
@@ -355,6 +488,8 @@ pub fn modes_of_state(
         modes,
         worst_residual: worst,
         spectral_radius,
+        mass: mass.to_vec(),
+        shape_metric: shape_metric(info, report_jac, mass),
     })
 }
 
@@ -368,7 +503,7 @@ pub fn modes(
     opts: &ModeOptions,
 ) -> Result<Modes, SimError> {
     let info = model.info();
-    let (_, a) = linearize(model, q, spin_hz, params, &opts.linear)?;
+    let (mats, a) = linearize(model, q, spin_hz, params, &opts.linear)?;
     let n = info.n();
     let len = info.report_len();
     let mut val = vec![0.0; len];
@@ -384,7 +519,7 @@ pub fn modes(
             ),
         });
     }
-    modes_of_state(info, &a, &jac, spin_hz, opts)
+    modes_of_state(info, &a, &jac, &mats.m, spin_hz, opts)
 }
 
 /// Modes at an equilibrium found by [`crate::equilibrium::solve_equilibrium`].

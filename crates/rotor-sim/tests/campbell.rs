@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use rotor_sim::campbell::{campbell_serial, mac, track};
-use rotor_sim::{CampbellOptions, Model, Parallelism, SimError, Whirl, campbell};
+use rotor_sim::{CampbellOptions, Model, Parallelism, SimError, TrackingMetric, Whirl, campbell};
 
 /// (d) Isotropic Jeffcott: the four lines ν_n, −ν_n, 2ν_s ± ν_n are straight
 /// and 2ν_s − ν_n crosses ν_n at ν_s = ν_n. Tracked columns must stay on
@@ -160,5 +160,5 @@ fn mac_basics() {
 
 #[test]
 fn track_of_nothing_is_empty() {
-    assert!(track(&[1.0], &[None], 0.2).is_empty());
+    assert!(track(&[1.0], &[None], 0.2, TrackingMetric::Auto).is_empty());
 }

@@ -247,3 +247,40 @@ fn path_retries_failed_step_with_substeps() {
     assert!((eq.q[0] - root[0]).abs() <= 1e-14 * root[0]);
     assert!(path[2].is_ok());
 }
+
+/// The optional step cap (a trust-region guard) still reaches the root.
+#[test]
+fn capped_steps_reach_the_root() {
+    let model = Atan::new();
+    let p = model.info().default_params();
+    let opts = EquilibriumOptions {
+        max_step: Some(0.5),
+        ..Default::default()
+    };
+    let eq = solve_equilibrium(&model, 0.0, &p, &[12.0, 0.0], &opts).unwrap();
+    let root = Atan::root(&p, 0.0);
+    assert!((eq.q[0] - root[0]).abs() <= 4.0 * f64::EPSILON * root[0]);
+    assert!(
+        eq.iterations >= 23,
+        "11.3 in steps of 0.5: {}",
+        eq.iterations
+    );
+}
+
+/// θ → 0 makes the φ column of the Jacobian vanish (∝ sin²θ): the solver
+/// says the coordinate is degenerate instead of returning a noisy φ.
+#[test]
+fn degenerate_coordinate_is_a_singular_jacobian() {
+    let model = Spherical::new();
+    let e = solve_equilibrium(&model, 0.0, &[1e7], &[0.1, 0.0], &Default::default()).unwrap_err();
+    match &e {
+        SimError::SingularJacobian {
+            coordinates, rcond, ..
+        } => {
+            assert_eq!(coordinates, &vec!["phi".to_string()]);
+            assert!(*rcond < 1e-30);
+        }
+        e => panic!("expected SingularJacobian, got {e}"),
+    }
+    assert!(e.to_string().contains("coordinate singularity"), "{e}");
+}

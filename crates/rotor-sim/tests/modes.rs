@@ -232,36 +232,75 @@ fn eigen_residual_tolerance_is_enforced() {
 }
 
 /// (c) The azimuth of a tilt/azimuth pair is singular at zero tilt; the
-/// error names it, and the ratio shrinks like sin²θ₀.
+/// error names it. A merely small tilt is a scale, not a singularity, once M
+/// is equilibrated; the raw check (equilibrate_mass = false) rejects it.
 #[test]
 fn singular_mass_names_the_coordinate() {
     let model = Polar::new();
     let mut p = model.info().default_params();
-    let (mats, _) = linearize(&model, &[0.0; 3], 0.5, &p, &LinearOptions::default()).unwrap();
-    let ratio = check_mass(model.info(), &mats, 0.5, &LinearOptions::default()).unwrap();
+    let lin = LinearOptions::default();
+    let (mats, _) = linearize(&model, &[0.0; 3], 0.5, &p, &lin).unwrap();
+    let ratio = check_mass(model.info(), &mats, 0.5, &lin).unwrap();
     assert!(ratio > 1e-3);
-    for theta0 in [0.0, 1e-6] {
-        p[0] = theta0;
-        let e = linearize(&model, &[0.0; 3], 0.5, &p, &LinearOptions::default()).unwrap_err();
-        match &e {
-            SimError::SingularMass {
-                spin_hz,
-                coordinates,
-                ratio,
-            } => {
-                assert_eq!(*spin_hz, 0.5);
-                assert_eq!(coordinates, &vec!["phi".to_string()]);
-                assert!(*ratio < 1e-10);
-            }
-            e => panic!("expected SingularMass, got {e}"),
+
+    p[0] = 0.0;
+    let e = linearize(&model, &[0.0; 3], 0.5, &p, &lin).unwrap_err();
+    match &e {
+        SimError::SingularMass {
+            spin_hz,
+            coordinates,
+            ratio,
+        } => {
+            assert_eq!(*spin_hz, 0.5);
+            assert_eq!(coordinates, &vec!["phi".to_string()]);
+            assert_eq!(*ratio, 0.0);
         }
-        let msg = e.to_string();
-        assert!(msg.contains("phi") && msg.contains("0.5 Hz"), "{msg}");
-        // modes() goes through the same check.
-        assert!(matches!(
-            modes(&model, &[0.0; 3], 0.5, &p, &ModeOptions::default()),
-            Err(SimError::SingularMass { .. })
-        ));
+        e => panic!("expected SingularMass, got {e}"),
+    }
+    let msg = e.to_string();
+    assert!(msg.contains("phi") && msg.contains("0.5 Hz"), "{msg}");
+    // modes() goes through the same check.
+    assert!(matches!(
+        modes(&model, &[0.0; 3], 0.5, &p, &ModeOptions::default()),
+        Err(SimError::SingularMass { .. })
+    ));
+
+    // Tiny tilt: fine when equilibrated, singular for the raw check.
+    p[0] = 1e-7;
+    assert!(linearize(&model, &[0.0; 3], 0.5, &p, &lin).is_ok());
+    let raw = LinearOptions {
+        equilibrate_mass: false,
+        ..Default::default()
+    };
+    match linearize(&model, &[0.0; 3], 0.5, &p, &raw).unwrap_err() {
+        SimError::SingularMass {
+            coordinates, ratio, ..
+        } => {
+            assert_eq!(coordinates, vec!["phi".to_string()]);
+            assert!(ratio < 1e-10);
+        }
+        e => panic!("expected SingularMass, got {e}"),
+    }
+}
+
+/// Rank loss with non-zero diagonal (θ and z dependent): named from the
+/// near-null eigenvector of the equilibrated M.
+#[test]
+fn singular_mass_from_dependent_coordinates() {
+    let model = Polar::new();
+    let mut p = model.info().default_params();
+    p[2] = 6f64.sqrt();
+    let e = linearize(&model, &[0.0; 3], 1.0, &p, &LinearOptions::default()).unwrap_err();
+    match e {
+        SimError::SingularMass {
+            coordinates, ratio, ..
+        } => {
+            let mut c = coordinates.clone();
+            c.sort();
+            assert_eq!(c, vec!["theta".to_string(), "z".to_string()]);
+            assert!(ratio < 1e-15);
+        }
+        e => panic!("expected SingularMass, got {e}"),
     }
 }
 
@@ -319,4 +358,39 @@ fn whirl_without_vector_reports_uses_freq_sign() {
             .count(),
         2
     );
+}
+
+/// Badly scaled coordinates (a similarity D A D⁻¹ with D over 24 decades,
+/// like an azimuth at tiny tilt) leave the balanced eigenvalues accurate.
+#[test]
+fn balancing_keeps_badly_scaled_spectra_accurate() {
+    let model = Jeffcott::new();
+    let mut p = model.info().default_params();
+    p[KY] = (TAU * 1.3).powi(2);
+    p[CR] = 0.2;
+    let (_, a) = linearize(&model, &[0.0, 0.0], 0.7, &p, &LinearOptions::default()).unwrap();
+    let d = [1.0, 1.0, 1e-12, 1e-12];
+    let b = nalgebra::DMatrix::from_fn(4, 4, |i, j| d[i] * a[(i, j)] / d[j]);
+    let (sa, _) = eigen(&a, 0.7).unwrap();
+    let (sb, vb) = eigen(&b, 0.7).unwrap();
+    let key = |s: &rotor_sim::c64| (s.im, s.re);
+    let mut sa = sa.clone();
+    let mut sbs = sb.clone();
+    sa.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+    sbs.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+    let rho = sa.iter().map(|s| s.norm()).fold(0.0, f64::max);
+    for (x, y) in sa.iter().zip(&sbs) {
+        assert!((x - y).norm() <= 1e-13 * rho, "{x} vs {y}");
+    }
+    // Residuals against the unbalanced matrix stay small in the balanced scale.
+    let (bal, dd) = rotor_sim::modes::balance(&b);
+    assert!(
+        bal.norm() < 1e3 * a.norm(),
+        "balancing must undo the scaling"
+    );
+    assert!(dd.iter().all(|x| x.log2().fract() == 0.0), "powers of two");
+    for (s, v) in sb.iter().zip(&vb) {
+        let w: Vec<rotor_sim::c64> = v.iter().zip(&dd).map(|(x, d)| x / d).collect();
+        assert!(eigen_residual(&bal, *s, &w) <= 1e-13);
+    }
 }

@@ -188,7 +188,8 @@ impl Model for NoRoot {
 
 /// A tilt/azimuth pair like the paper's (θ, φ) plus a height z: the φ row of
 /// M scales with sin²θ₀ (parameter `theta0`), so it is singular at θ₀ = 0.
-/// Parameter `nan_b1` puts a NaN at B1[φ, θ] when non-zero.
+/// Parameter `nan_b1` puts a NaN at B1[φ, θ] when non-zero; `c_tz` couples
+/// θ and z in M (M is singular, in θ and z, at c_tz = √6).
 pub struct Polar {
     info: ModelInfo,
 }
@@ -199,7 +200,7 @@ impl Polar {
             info: info(
                 "polar",
                 &["theta", "phi", "z"],
-                &[("theta0", 0.1), ("nan_b1", 0.0)],
+                &[("theta0", 0.1), ("nan_b1", 0.0), ("c_tz", 0.1)],
                 &[("P", 3)],
             ),
         }
@@ -221,8 +222,9 @@ impl Model for Polar {
     }
     fn matrices(&self, _q: &[f64], _w: f64, p: &[f64], out: &mut Matrices) {
         let s2 = p[0].sin().powi(2);
+        let c = p[2];
         out.m
-            .copy_from_slice(&[2.0, 0.0, 0.1, 0.0, 2.0 * s2, 0.0, 0.1, 0.0, 3.0]);
+            .copy_from_slice(&[2.0, 0.0, c, 0.0, 2.0 * s2, 0.0, c, 0.0, 3.0]);
         out.a2.fill(0.0);
         for j in 0..3 {
             out.a2[j * 3 + j] = -1.0;
@@ -241,4 +243,46 @@ impl Model for Polar {
         jac[3 + 1] = 1.0;
         jac[6 + 2] = 1.0;
     }
+}
+
+/// A tilt θ and an azimuth φ whose residual scales with sin²θ, like the
+/// paper's coordinates at zero spin: r_θ = −K(θ + θ³) (root θ = 0, reached
+/// by Newton only in the limit), r_φ = −K sin²θ (φ − 0.3).
+pub struct Spherical {
+    info: ModelInfo,
+}
+
+impl Spherical {
+    pub fn new() -> Self {
+        Spherical {
+            info: info("spherical", &["theta", "phi"], &[("K", 1e7)], &[]),
+        }
+    }
+}
+
+impl Model for Spherical {
+    fn info(&self) -> &ModelInfo {
+        &self.info
+    }
+    fn residual(&self, q: &[f64], _w: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
+        let (t, f, k) = (q[0], q[1], p[0]);
+        let s2 = t.sin().powi(2);
+        r[0] = -k * (t + t * t * t);
+        r[1] = -k * s2 * (f - 0.3);
+        jac.copy_from_slice(&[
+            -k * (1.0 + 3.0 * t * t),
+            0.0,
+            -k * (2.0 * t).sin() * (f - 0.3),
+            -k * s2,
+        ]);
+    }
+    fn matrices(&self, q: &[f64], _w: f64, _p: &[f64], out: &mut Matrices) {
+        let s2 = q[0].sin().powi(2);
+        out.m.copy_from_slice(&[1.0, 0.0, 0.0, s2]);
+        out.a2.copy_from_slice(&[-1.0, 0.0, 0.0, -s2]);
+        out.c2.fill(0.0);
+        out.a1.fill(0.0);
+        out.b1.fill(0.0);
+    }
+    fn report(&self, _q: &[f64], _w: f64, _p: &[f64], _val: &mut [f64], _jac: &mut [f64]) {}
 }
