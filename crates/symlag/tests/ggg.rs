@@ -265,3 +265,31 @@ fn hanging_straight_is_an_equilibrium_at_rest() {
     assert!(res.iter().all(|r| r.abs() < 1e-6), "{res:?}");
     assert!(out[2 * N * N..3 * N * N].iter().all(|&c| c == 0.0));
 }
+
+/// Setting the rates to zero before differentiating by q gives the same
+/// matrices (and A2 and the Jacobian become one set of ids).
+#[test]
+fn early_substitution_gives_the_same_linearisation() {
+    let p = Params::ggg();
+    let (_, _, _, late) = ggg::pipeline(&p);
+    let (_, _, lin, early) = ggg::pipeline_with(&p, ggg::linearise_subs_early);
+    assert_eq!(lin.a2, lin.jacobian);
+    assert!(early.counts.tape <= late.counts.tape);
+    runner(32)
+        .run(&state(), |(q, _, nu)| {
+            let mut x = q.to_vec();
+            x.push(nu);
+            let (a, b) = (late.eval_vec(&x), early.eval_vec(&x));
+            for blk in 0..5 {
+                let r = if blk == 3 {
+                    3 * N * N..3 * N * N + N
+                } else {
+                    let s = if blk == 4 { 3 * N * N + N } else { blk * N * N };
+                    s..s + N * N
+                };
+                assert_close("early vs late", &b[r.clone()], &a[r], 1e-12)?;
+            }
+            Ok(())
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
+}

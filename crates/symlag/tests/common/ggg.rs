@@ -276,6 +276,40 @@ pub fn linearise(cx: &Ctx, g: &Ggg) -> Linearised {
     }
 }
 
+/// The same outputs, setting the rates to zero as early as possible: the
+/// residual is ∇_q(L|q̇=0) and A2 its Jacobian; C differentiates
+/// (∂L/∂q̇)|q̇=0 by q; only M differentiates L twice by the rates.
+pub fn linearise_subs_early(cx: &Ctx, g: &Ggg) -> Linearised {
+    let zero = cx.zero();
+    let rates: HashMap<Id, Id> = g.qd.iter().map(|&r| (r, zero)).collect();
+    let mut memo = HashMap::new();
+    let l = g.lagrangian;
+    let p = cx.gradient(l, &g.qd);
+    let m: Vec<Id> = p.iter().flat_map(|&pj| cx.gradient(pj, &g.qd)).collect();
+    let m = cx.subs_many(&m, &rates, &mut memo);
+    let p0 = cx.subs_many(&p, &rates, &mut memo);
+    // C_jk = ∂p0_k/∂q_j
+    let c: Vec<Id> = (0..N * N)
+        .map(|jk| cx.diff(p0[jk % N], g.q[jk / N]))
+        .collect();
+    let c2 = (0..N * N)
+        .map(|jk| cx.sub(c[jk], c[(jk % N) * N + jk / N]))
+        .collect();
+    let l0 = cx.subs_many(&[l], &rates, &mut memo)[0];
+    let residual = cx.gradient(l0, &g.q);
+    let jacobian: Vec<Id> = residual
+        .iter()
+        .flat_map(|&r| cx.gradient(r, &g.q))
+        .collect();
+    Linearised {
+        m,
+        a2: jacobian.clone(),
+        c2,
+        residual,
+        jacobian,
+    }
+}
+
 /// Inputs of the linearisation tape: the coordinates, then ν_s.
 pub fn tape_inputs(g: &Ggg) -> Vec<Id> {
     let mut v = g.q.to_vec();
@@ -285,6 +319,14 @@ pub fn tape_inputs(g: &Ggg) -> Vec<Id> {
 
 /// The whole pipeline in a fresh arena: build L, linearise, tape all outputs.
 pub fn pipeline(p: &Params) -> (Ctx, Ggg, Linearised, Tape) {
+    pipeline_with(p, linearise)
+}
+
+/// [`pipeline`] with another linearisation.
+pub fn pipeline_with(
+    p: &Params,
+    linearise: impl Fn(&Ctx, &Ggg) -> Linearised,
+) -> (Ctx, Ggg, Linearised, Tape) {
     let cx = Ctx::new();
     let g = build(&cx, p);
     let lin = linearise(&cx, &g);
