@@ -1,6 +1,18 @@
-//! The `rotor` command line.
-fn main() {
-    for n in rotor::bundled_names() {
-        println!("{n}");
+//! The `rotor` command line (see `rotor --help`).
+
+mod cli;
+mod output;
+mod plot;
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    let args = cli::Cli::parse();
+    match cli::run(args) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
     }
 }

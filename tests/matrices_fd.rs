@@ -3,6 +3,8 @@
 //! forces), and the residual equals its gradient: an independent check of
 //! the symbolic differentiation, through a different evaluation path.
 
+#![allow(clippy::needless_range_loop)] // matrix index arithmetic reads best as loops
+
 mod common;
 
 use common::{Rng, interpreted};

@@ -308,7 +308,7 @@ impl Builder {
         }
         let _ = writeln!(
             registry,
-            "/// Every model of this build: its name and a constructor.\npub fn bundled() -> Vec<(&'static str, fn() -> Box<dyn ::rotor_sim::Model>)> {{\n    vec![{}]\n}}",
+            "/// A constructor of a model.\npub type ModelCtor = fn() -> Box<dyn ::rotor_sim::Model>;\n\n/// Every model of this build: its name and a constructor.\npub fn bundled() -> Vec<(&'static str, ModelCtor)> {{\n    vec![{}]\n}}",
             generated
                 .iter()
                 .map(|g| format!(
