@@ -93,7 +93,7 @@ impl Default for CampbellOptions {
             modes: ModeOptions::default(),
             parallelism: Parallelism::Auto,
             min_parallel_points: 32,
-            eigenvalue_weight: 0.2,
+            eigenvalue_weight: 1.0,
             metric: TrackingMetric::Auto,
         }
     }

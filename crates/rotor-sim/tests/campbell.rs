@@ -162,3 +162,55 @@ fn mac_basics() {
 fn track_of_nothing_is_empty() {
     assert!(track(&[1.0], &[None], 0.2, TrackingMetric::Auto).is_empty());
 }
+
+/// The same physics in other coordinates (scaled, sheared and with the sense
+/// of one axis flipped, as the paper's φ flips where θ⁰ changes sign) gives
+/// the same tracked diagram, whirls included: the default tracking compares
+/// physical displacements in the kinetic-energy metric.
+#[test]
+fn tracking_is_independent_of_the_coordinates() {
+    let base = Jeffcott::new();
+    let mut p = base.info().default_params();
+    p[KY] = (TAU * 1.2).powi(2);
+    p[CR] = 0.05;
+    let j = vec![1e-3, 0.4, 0.0, -50.0];
+    let other = Transformed::new(Jeffcott::new(), j);
+    let spins: Vec<f64> = (0..150).map(|k| 0.0125 + 0.02 * k as f64).collect();
+    let a = campbell(&base, &p, &spins, &[p[EPS], 0.0], &Default::default());
+    // Start of the transformed model: q' = J⁻¹ q.
+    let det = 1e-3 * -50.0;
+    let start = [(-50.0 * p[EPS]) / det, 0.0];
+    let b = campbell(&other, &p, &spins, &start, &Default::default());
+    assert!(a.failures.is_empty() && b.failures.is_empty());
+    for (ca, cb) in a.modes.iter().zip(&b.modes) {
+        for k in 0..spins.len() {
+            assert!(
+                (ca.freq_hz[k] - cb.freq_hz[k]).abs() < 1e-9,
+                "ν = {}",
+                spins[k]
+            );
+            assert!((ca.re[k] - cb.re[k]).abs() < 1e-9);
+            assert_eq!(ca.whirl[k], cb.whirl[k]);
+            assert!(
+                (ca.mac[k] - cb.mac[k]).abs() < 1e-6,
+                "{} vs {}",
+                ca.mac[k],
+                cb.mac[k]
+            );
+        }
+    }
+    // Tracking on the raw coordinates does depend on them (MACs differ).
+    let raw = CampbellOptions {
+        metric: TrackingMetric::Coordinates,
+        ..Default::default()
+    };
+    let a = campbell(&base, &p, &spins, &[p[EPS], 0.0], &raw);
+    let b = campbell(&other, &p, &spins, &start, &raw);
+    let differs = a.modes.iter().zip(&b.modes).any(|(ca, cb)| {
+        ca.mac
+            .iter()
+            .zip(&cb.mac)
+            .any(|(x, y)| (x - y).abs() > 1e-3)
+    });
+    assert!(differs);
+}

@@ -1,5 +1,5 @@
 //! Hand-written models with analytic results, for the tests.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use rotor_sim::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
 
@@ -285,4 +285,88 @@ impl Model for Spherical {
         out.b1.fill(0.0);
     }
     fn report(&self, _q: &[f64], _w: f64, _p: &[f64], _val: &mut [f64], _jac: &mut [f64]) {}
+}
+
+/// Any model seen through a linear change of coordinates `q = J q'`:
+/// residual `Jᵀ r`, matrices `Jᵀ X J`, report Jacobian `R J`. The physics
+/// (eigenvalues, motions, reported displacements) is unchanged.
+pub struct Transformed<T: Model> {
+    pub inner: T,
+    pub j: Vec<f64>,
+    info: ModelInfo,
+}
+
+impl<T: Model> Transformed<T> {
+    pub fn new(inner: T, j: Vec<f64>) -> Self {
+        let mut info = inner.info().clone();
+        info.name = format!("{}-transformed", info.name);
+        info.coordinates = info.coordinates.iter().map(|c| format!("{c}'")).collect();
+        Transformed { inner, j, info }
+    }
+
+    fn n(&self) -> usize {
+        self.info.n()
+    }
+
+    fn to_inner(&self, qp: &[f64]) -> Vec<f64> {
+        let n = self.n();
+        (0..n)
+            .map(|i| (0..n).map(|k| self.j[i * n + k] * qp[k]).sum())
+            .collect()
+    }
+
+    /// Jᵀ X J for a row-major n × n X.
+    fn congruence(&self, x: &[f64], out: &mut [f64]) {
+        let n = self.n();
+        for a in 0..n {
+            for b in 0..n {
+                let mut acc = 0.0;
+                for i in 0..n {
+                    for k in 0..n {
+                        acc += self.j[i * n + a] * x[i * n + k] * self.j[k * n + b];
+                    }
+                }
+                out[a * n + b] = acc;
+            }
+        }
+    }
+}
+
+impl<T: Model> Model for Transformed<T> {
+    fn info(&self) -> &ModelInfo {
+        &self.info
+    }
+    fn residual(&self, qp: &[f64], w: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
+        let n = self.n();
+        let q = self.to_inner(qp);
+        let (mut ri, mut ji) = (vec![0.0; n], vec![0.0; n * n]);
+        self.inner.residual(&q, w, p, &mut ri, &mut ji);
+        for a in 0..n {
+            r[a] = (0..n).map(|i| self.j[i * n + a] * ri[i]).sum();
+        }
+        self.congruence(&ji, jac);
+    }
+    fn matrices(&self, qp: &[f64], w: f64, p: &[f64], out: &mut Matrices) {
+        let n = self.n();
+        let q = self.to_inner(qp);
+        let mut mi = Matrices::zeros(n);
+        self.inner.matrices(&q, w, p, &mut mi);
+        self.congruence(&mi.m, &mut out.m);
+        self.congruence(&mi.a2, &mut out.a2);
+        self.congruence(&mi.c2, &mut out.c2);
+        self.congruence(&mi.a1, &mut out.a1);
+        self.congruence(&mi.b1, &mut out.b1);
+    }
+    fn report(&self, qp: &[f64], w: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
+        let n = self.n();
+        let len = self.info.report_len();
+        let q = self.to_inner(qp);
+        let mut ji = vec![0.0; len * n];
+        self.inner.report(&q, w, p, val, &mut ji);
+        for row in 0..len {
+            for b in 0..n {
+                jac[row * n + b] = (0..n).map(|i| ji[row * n + i] * self.j[i * n + b]).sum();
+            }
+        }
+    }
 }
