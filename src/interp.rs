@@ -109,6 +109,13 @@ impl Model for InterpretedModel {
         });
     }
 
+    fn residual_params(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+        let len = self.info.n() * self.info.params.len();
+        self.run(&self.compiled.residual_params, q, omega, p, |o| {
+            out[..len].copy_from_slice(&o[..len])
+        });
+    }
+
     fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
         let (len, n) = (self.info.report_len(), self.info.n());
         self.run(&self.compiled.report, q, omega, p, |out| {

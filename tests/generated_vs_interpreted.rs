@@ -44,7 +44,12 @@ fn compare(name: &str) {
         );
         gen_model.report(&q, omega, &p, &mut v1, &mut vj1);
         int_model.report(&q, omega, &p, &mut v2, &mut vj2);
+        let np = p.len();
+        let (mut s1, mut s2) = (vec![0.0; n * np], vec![0.0; n * np]);
+        gen_model.residual_params(&q, omega, &p, &mut s1);
+        int_model.residual_params(&q, omega, &p, &mut s2);
         let pairs = [
+            ("residual_params", &s1, &s2),
             ("residual", &r1, &r2),
             ("jacobian", &j1, &j2),
             ("M", &m1.m, &m2.m),

@@ -165,3 +165,54 @@ fn ggg_tilt_matrices_match_finite_differences() {
 fn one_cylinder_matrices_match_finite_differences() {
     check("one-cylinder");
 }
+
+/// Delegates everything but `residual_params`, which falls back to the
+/// trait's finite differences.
+struct FdOnly<'a>(&'a dyn Model);
+
+impl Model for FdOnly<'_> {
+    fn info(&self) -> &rotor_sim::ModelInfo {
+        self.0.info()
+    }
+    fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
+        self.0.residual(q, omega, p, r, jac)
+    }
+    fn matrices(&self, q: &[f64], omega: f64, p: &[f64], out: &mut Matrices) {
+        self.0.matrices(q, omega, p, out)
+    }
+    fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
+        self.0.report(q, omega, p, val, jac)
+    }
+}
+
+#[test]
+fn residual_parameter_sensitivities_match_finite_differences() {
+    for name in rotor::bundled_names() {
+        let m = rotor::bundled_model(name).expect("bundled");
+        let info = m.info().clone();
+        let (n, np) = (info.n(), info.params.len());
+        let mut rng = Rng(7);
+        let q: Vec<f64> = (0..n).map(|_| rng.range(-0.2, 0.2)).collect();
+        let p = info.default_params();
+        let (mut exact, mut fd) = (vec![0.0; n * np], vec![0.0; n * np]);
+        m.residual_params(&q, 12.0, &p, &mut exact);
+        FdOnly(m.as_ref()).residual_params(&q, 12.0, &p, &mut fd);
+        // Finite differences with step h_k = 1e-4 max(|p_k|, 1) carry a
+        // round-off error of about ε·|r|/h_k; allow that plus 1e-6 relative.
+        let (mut r, mut jac) = (vec![0.0; n], vec![0.0; n * n]);
+        m.residual(&q, 12.0, &p, &mut r, &mut jac);
+        let rscale = r.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        for j in 0..n {
+            for k in 0..np {
+                let h = 1e-4 * p[k].abs().max(1.0);
+                let (e, f) = (exact[j * np + k], fd[j * np + k]);
+                assert!(
+                    (e - f).abs() <= 1e-6 * e.abs() + 1e3 * f64::EPSILON * rscale / h,
+                    "{name}: ∂r[{}]/∂{} = {e:e}, finite differences {f:e}",
+                    info.coordinates[j],
+                    info.params[k].name,
+                );
+            }
+        }
+    }
+}

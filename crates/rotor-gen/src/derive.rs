@@ -60,6 +60,9 @@ pub struct CompiledModel {
     pub report: Tape,
     /// Inputs `[p]` only; outputs: the derived parameter values.
     pub derived: Tape,
+    /// Outputs: `∂r/∂p` (n × params, row-major): the residual's sensitivity
+    /// to each parameter (the input matrix of force amplitudes).
+    pub residual_params: Tape,
     /// Inputs `[q, q̇, ω_s, p]`; outputs: T, U, L = T − U, D, then the
     /// generalized forces 𝓕_1..𝓕_n (applied forces and −∂D/∂q̇). For checks
     /// (finite differences, energy) and time-domain work, not the hot path.
@@ -184,6 +187,12 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         Tape::build(cx, ins, outs).unwrap_or_else(|e| panic!("rotor-gen internal error: {e}"))
     };
     let residual = build(&inputs, &res_out);
+    let rp_out: Vec<Id> = resid
+        .iter()
+        .flat_map(|&rj| m.params.iter().map(move |p| (rj, p.sym)))
+        .map(|(rj, ps)| cx.diff(rj, ps))
+        .collect();
+    let residual_params = build(&inputs, &rp_out);
     let matrices = build(&inputs, &mat_out);
     let report = build(&inputs, &rep_out);
     let derived = build(&pinputs, &derived_out);
@@ -220,6 +229,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         matrices,
         report,
         derived,
+        residual_params,
         lagrangian,
         timings: Timings {
             lower: lower_time,

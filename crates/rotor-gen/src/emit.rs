@@ -433,6 +433,10 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
             fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
                 assert!(q.len() == #nl && p.len() == #npl && val.len() >= #nrl && jac.len() >= #nrl * #nl);
             }
+
+            fn residual_params(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+                assert!(q.len() == #nl && p.len() == #npl && out.len() >= #nl * #npl);
+            }
         }
     }
 }
@@ -488,6 +492,7 @@ pub fn emit_file(m: &CompiledModel) -> syn::File {
                 ),
                 "report" => tape_stmts(&m.report, &ins, &[("val", nrep), ("jac", nrep * n)]),
                 "derived_values" => tape_stmts(&m.derived, &pins, &[("out", meta.derived.len())]),
+                "residual_params" => tape_stmts(&m.residual_params, &ins, &[("out", n * np)]),
                 _ => continue,
             };
             f.block.stmts.extend(body);

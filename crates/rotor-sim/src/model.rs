@@ -141,4 +141,29 @@ pub trait Model: Send + Sync {
     /// Reported quantities at `(q, q̇ = 0)` (flat, vectors as 3 entries) and
     /// their Jacobian with respect to `q`, row-major `report_len × n`.
     fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]);
+
+    /// Sensitivity of the equilibrium residual to the parameters,
+    /// `∂r_j/∂p_k` at `(q, q̇ = 0)`, row-major `n × params.len()`. For a
+    /// parameter that is the amplitude of an applied force it is the input
+    /// matrix of the linear system (the generalized force per unit input).
+    ///
+    /// Generated models compute it exactly; the default takes central finite
+    /// differences of [`Model::residual`] (for hand-written models).
+    fn residual_params(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+        let n = q.len();
+        let np = p.len();
+        let mut pp = p.to_vec();
+        let (mut rp, mut rm, mut jac) = (vec![0.0; n], vec![0.0; n], vec![0.0; n * n]);
+        for k in 0..np {
+            let h = 1e-4 * p[k].abs().max(1.0);
+            pp[k] = p[k] + h;
+            self.residual(q, omega, &pp, &mut rp, &mut jac);
+            pp[k] = p[k] - h;
+            self.residual(q, omega, &pp, &mut rm, &mut jac);
+            pp[k] = p[k];
+            for j in 0..n {
+                out[j * np + k] = (rp[j] - rm[j]) / (2.0 * h);
+            }
+        }
+    }
 }
