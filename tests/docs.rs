@@ -1,0 +1,341 @@
+//! The claims of the documentation, as tests: every how-to model of
+//! `tests/howto/` compiles and gives the physics `docs/howto.md` states, the
+//! binary runs a how-to model file, and `docs/cli.md` matches the real
+//! `--help` of every subcommand (re-bless with `BLESS=1 cargo test --test docs`).
+
+mod common;
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use rotor::interp::InterpretedModel;
+use rotor_sim::{EquilibriumOptions, ModeOptions, Model, Modes, omega_of_hz};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn howto(name: &str) -> InterpretedModel {
+    let path = root().join("tests/howto").join(name);
+    InterpretedModel::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn params(m: &dyn Model, set: &[(&str, f64)]) -> Vec<f64> {
+    let info = m.info();
+    let mut p = info.default_params();
+    for (n, v) in set {
+        p[info
+            .param_index(n)
+            .unwrap_or_else(|| panic!("no parameter {n}"))] = *v;
+    }
+    p
+}
+
+fn equilibrium(m: &dyn Model, p: &[f64], nu: f64) -> rotor_sim::Equilibrium {
+    rotor_sim::solve_equilibrium(
+        m,
+        omega_of_hz(nu),
+        p,
+        &m.info().initial_guess,
+        &EquilibriumOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", m.info().name))
+}
+
+fn modes(m: &dyn Model, p: &[f64], nu: f64) -> Modes {
+    let eq = equilibrium(m, p, nu);
+    rotor_sim::modes::modes_at(m, &eq, p, &ModeOptions::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Positive rotating-frame frequencies (Hz), sorted, with their Re s.
+fn positive(ms: &Modes) -> Vec<(f64, f64)> {
+    let mut f: Vec<(f64, f64)> = ms
+        .modes
+        .iter()
+        .filter(|m| m.freq_rot_hz > 0.0)
+        .map(|m| (m.freq_rot_hz, m.re))
+        .collect();
+    f.sort_by(|a, b| a.0.total_cmp(&b.0));
+    f
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / a.abs().max(b.abs())
+}
+
+/// A vector report's value at the equilibrium.
+fn report(m: &dyn Model, p: &[f64], eq: &rotor_sim::Equilibrium, name: &str) -> Vec<f64> {
+    let info = m.info();
+    let len = info.report_len();
+    let (mut val, mut jac) = (vec![0.0; len], vec![0.0; len * info.n()]);
+    m.report(&eq.q, omega_of_hz(eq.spin_hz), p, &mut val, &mut jac);
+    let (off, n) = info.report_offset(name).expect("report");
+    val[off..off + n].to_vec()
+}
+
+// ---- How-to 1: a fourth body ------------------------------------------------
+
+#[test]
+fn howto_ring_adds_two_modes_at_the_pendulum_frequency_of_the_ring() {
+    let ring = howto("ggg-ring.rotor");
+    assert_eq!(ring.info().n(), 8);
+    let p = params(&ring, &[]);
+    let ms = modes(&ring, &p, 0.0);
+    assert_eq!(ms.modes.len(), 16, "8 coordinates → 16 eigenvalues");
+    let f = positive(&ms);
+    assert_eq!(f.len(), 8);
+
+    // The two highest lines are the ring swinging on its own suspension:
+    // ν_r = √((m g L_r + K_r l²)/(m L_r² + I_ξ))/2π with the arm held still
+    // (2.620 Hz); the arm yields a little, so the tool's value is 0.35 % higher.
+    let (m, g, lr, kr, l) = (100.0, 981.0, 2.0, 1e4, 0.5);
+    let ix = m * (3.0 * 2.0f64.powi(2) + 3.0 * 3.0f64.powi(2) + 1.0) / 12.0;
+    let j = m * lr * lr + ix;
+    let nu_r = ((m * g * lr + kr * l * l) / j).sqrt() / (2.0 * PI);
+    for &(nu, _) in &f[6..8] {
+        assert!(rel(nu, nu_r) < 5e-3, "ring line {nu} Hz vs {nu_r} Hz");
+    }
+    assert!((f[6].0 - 2.629).abs() < 1e-3 && (f[7].0 - 2.629).abs() < 1e-3);
+
+    // The 100 g ring at the arm's bottom end unbalances the nearly balanced
+    // arm: the differential lines rise from 0.0855/0.0933 Hz to 0.1170/0.1226 Hz;
+    // the common modes move by less than 0.1 %.
+    let base = common::interpreted("ggg-tilt");
+    let fb = positive(&modes(&base, &params(&base, &[]), 0.0));
+    assert!((fb[0].0 - 0.08553).abs() < 1e-4 && (fb[1].0 - 0.09328).abs() < 1e-4);
+    assert!((f[0].0 - 0.11696).abs() < 1e-4 && (f[1].0 - 0.12264).abs() < 1e-4);
+    for k in 2..6 {
+        assert!(rel(f[k].0, fb[k].0) < 1e-3, "common line {k}");
+    }
+
+    // A ring of vanishing mass (and stiffness) decouples: the 12 lines of the
+    // GGG rotor come back.
+    let pt = params(&ring, &[("m_r", 1e-3), ("K_r", 0.1)]);
+    let ft = positive(&modes(&ring, &pt, 0.0));
+    for k in 0..6 {
+        assert!(
+            rel(ft[k].0, fb[k].0) < 3e-5,
+            "line {k}: {} vs {}",
+            ft[k].0,
+            fb[k].0
+        );
+    }
+}
+
+// ---- How-to 3: a dissipation term --------------------------------------------
+
+#[test]
+fn howto_ring_damper_decays_the_ring_modes_at_gamma_over_2j() {
+    let ring = howto("ggg-ring.rotor");
+    let gamma = 1e3;
+    let f = positive(&modes(&ring, &params(&ring, &[("Gamma_r", gamma)]), 0.0));
+    let m = 100.0;
+    let j = m * 2.0 * 2.0 + m * (3.0 * 4.0 + 3.0 * 9.0 + 1.0) / 12.0;
+    let expect = -gamma / (2.0 * j); // −0.682 1/s
+    for &(_, re) in &f[6..8] {
+        assert!(rel(re, expect) < 0.02, "ring decay {re} vs {expect}");
+    }
+    // The other modes decay too (the damper couples to the arm), all far slower.
+    for &(_, re) in &f[..6] {
+        assert!(re < 0.0 && re > 1e-3 * expect, "{re}");
+    }
+}
+
+// ---- How-to 2: an external force and a control force --------------------------
+
+#[test]
+fn howto_external_force_moves_the_inner_cylinder_by_f_over_the_differential_stiffness() {
+    let model = howto("ggg-force.rotor");
+    let p0 = params(&model, &[]);
+    let fx = 1000.0; // dyne, about one gram-weight
+    let p1 = params(&model, &[("F_x", fx)]);
+    let (e0, e1) = (equilibrium(&model, &p0, 0.0), equilibrium(&model, &p1, 0.0));
+    let (r0, r1) = (
+        report(&model, &p0, &e0, "R_i"),
+        report(&model, &p1, &e1, "R_i"),
+    );
+    let dx = r1[0] - r0[0];
+    // The soft direction is the differential mode along X' (ν_D,X = 0.0855 Hz):
+    // the arm turns, the two 10 kg cylinders move equally and oppositely, so the
+    // stiffness seen at R_i is (m_i + m_o)(2π ν_D,X)² ≈ 5776 dyne/cm.
+    let nu_dx = positive(&modes(&model, &p0, 0.0))[0].0;
+    let k = 20000.0 * (2.0 * PI * nu_dx).powi(2);
+    assert!(
+        rel(dx, fx / k) < 5e-3,
+        "ΔX_i = {dx} cm vs F/k = {} cm",
+        fx / k
+    );
+    assert!((dx - 0.1732).abs() < 5e-4, "ΔX_i = {dx}");
+    assert!((r1[1] - r0[1]).abs() < 1e-12, "no motion along Y'");
+    // Linear in F: half the force, half the displacement.
+    let ph = params(&model, &[("F_x", fx / 2.0)]);
+    let eh = equilibrium(&model, &ph, 0.0);
+    let dh = report(&model, &ph, &eh, "R_i")[0] - r0[0];
+    assert!(rel(2.0 * dh, dx) < 1e-3, "{dh} vs {dx}/2");
+}
+
+#[test]
+fn howto_control_spring_stiffens_only_the_differential_mode() {
+    let model = howto("ggg-force.rotor");
+    let f0 = positive(&modes(&model, &params(&model, &[]), 0.0));
+    let kc = 1e5;
+    let f1 = positive(&modes(&model, &params(&model, &[("k_c", kc)]), 0.0));
+    // The separation R_i − R_o is 2 L_a per radian of arm tilt: the spring adds
+    // 4 k_c/(m_i + m_o) to ω_D², 0.0855 Hz → 0.717 Hz.
+    let add = 4.0 * kc / 20000.0 / (2.0 * PI).powi(2);
+    for k in 0..2 {
+        let expect = (f0[k].0.powi(2) + add).sqrt();
+        assert!(rel(f1[k].0, expect) < 5e-3, "{} vs {expect}", f1[k].0);
+    }
+    // The common modes (both cylinders together) do not see it.
+    for k in 2..6 {
+        assert!(rel(f1[k].0, f0[k].0) < 1e-5, "common line {k}");
+    }
+    // The damper of the pair decays the differential mode at 2 c_c/(m_i + m_o).
+    let cc = 100.0;
+    let f2 = positive(&modes(&model, &params(&model, &[("c_c", cc)]), 0.0));
+    for &(_, re) in &f2[..2] {
+        assert!(rel(re, -2.0 * cc / 20000.0) < 0.02, "{re}");
+    }
+}
+
+// ---- How-to 4: change coordinates ---------------------------------------------
+
+#[test]
+fn howto_polar_and_tilt_coordinates_give_the_same_modes_at_2_hz() {
+    let (a, b) = (common::interpreted("ggg"), common::interpreted("ggg-tilt"));
+    let (ma, mb) = (
+        modes(&a, &params(&a, &[]), 2.0),
+        modes(&b, &params(&b, &[]), 2.0),
+    );
+    assert_eq!(ma.modes.len(), mb.modes.len());
+    for (x, y) in ma.modes.iter().zip(&mb.modes) {
+        assert!(
+            (x.s - y.s).norm() < 1e-9 * ma.spectral_radius,
+            "{} vs {}",
+            x.s,
+            y.s
+        );
+    }
+}
+
+// ---- The binary on a how-to model file ---------------------------------------
+
+#[test]
+fn binary_runs_the_ring_model_file() {
+    let out = Command::new(env!("CARGO_BIN_EXE_rotor"))
+        .args([
+            "modes",
+            "--model-file",
+            "tests/howto/ggg-ring.rotor",
+            "--spin",
+            "2",
+            "--json",
+        ])
+        .current_dir(root())
+        .output()
+        .expect("run rotor");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(v["spin_hz"], 2.0);
+    let coords: Vec<&str> = v["coordinates"]
+        .as_array()
+        .expect("coordinates")
+        .iter()
+        .map(|c| c.as_str().unwrap())
+        .collect();
+    assert_eq!(coords.len(), 8);
+    assert_eq!(&coords[6..], ["x_r", "y_r"]);
+    assert_eq!(v["params"]["m_r"], 100.0);
+    assert!(v["residual_norm"].as_f64().unwrap() < 1e-6);
+    let modes = v["modes"].as_array().expect("modes");
+    assert_eq!(modes.len(), 16);
+    for m in modes {
+        let (fr, f) = (
+            m["freq_rot_hz"].as_f64().unwrap(),
+            m["freq_hz"].as_f64().unwrap(),
+        );
+        assert!((f - fr - 2.0).abs() < 1e-9, "ν = ν_rot + ν_s: {m}");
+        assert!(["forward", "backward", "static"].contains(&m["whirl"].as_str().unwrap()));
+    }
+}
+
+// ---- docs/cli.md is the real --help ------------------------------------------
+
+const BEGIN: &str = "<!-- BEGIN GENERATED: rotor --help (BLESS=1 cargo test --test docs) -->";
+const END: &str = "<!-- END GENERATED -->";
+
+fn help(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_rotor"))
+        .args(args)
+        .env("COLUMNS", "100")
+        .env_remove("TERM")
+        .output()
+        .expect("run rotor");
+    assert!(out.status.success(), "rotor {args:?} failed");
+    String::from_utf8(out.stdout).expect("UTF-8 help")
+}
+
+/// The generated block: `rotor --help`, then `rotor <sub> --help` for every
+/// subcommand listed there (so a new subcommand appears on its own).
+fn generated_help() -> String {
+    let top = help(&["--help"]);
+    let subs: Vec<String> = top
+        .lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| !l.trim().is_empty())
+        .filter(|l| l.starts_with("  ") && !l.starts_with("   "))
+        .filter_map(|l| l.split_whitespace().next().map(str::to_string))
+        .filter(|s| s != "help")
+        .collect();
+    assert!(subs.len() >= 5, "subcommands from --help: {subs:?}");
+    let mut s = String::new();
+    s.push_str("## `rotor --help`\n\n```text\n");
+    s.push_str(top.trim_end());
+    s.push_str("\n```\n");
+    for sub in &subs {
+        s.push_str(&format!("\n## `rotor {sub}`\n\n```text\n"));
+        s.push_str(help(&[sub, "--help"]).trim_end());
+        s.push_str("\n```\n");
+    }
+    s
+}
+
+fn splice(doc: &str, generated: &str) -> Option<String> {
+    let b = doc.find(BEGIN)? + BEGIN.len();
+    let e = doc[b..].find(END)? + b;
+    Some(format!("{}\n\n{}\n{}", &doc[..b], generated, &doc[e..]))
+}
+
+#[test]
+fn cli_reference_matches_the_real_help() {
+    let path: &Path = &root().join("docs/cli.md");
+    let doc = std::fs::read_to_string(path).expect("docs/cli.md");
+    let want = splice(&doc, &generated_help())
+        .unwrap_or_else(|| panic!("docs/cli.md lacks the markers {BEGIN} … {END}"));
+    if want == doc {
+        return;
+    }
+    if std::env::var_os("BLESS").is_some() {
+        std::fs::write(path, &want).expect("write docs/cli.md");
+        return;
+    }
+    let first = doc
+        .lines()
+        .zip(want.lines())
+        .position(|(a, b)| a != b)
+        .unwrap_or(doc.lines().count().min(want.lines().count()));
+    panic!(
+        "docs/cli.md is out of date with `rotor --help` (first difference at line {}: {:?} vs {:?}); \
+         re-bless with `BLESS=1 cargo test --test docs cli_reference`",
+        first + 1,
+        doc.lines().nth(first),
+        want.lines().nth(first)
+    );
+}
