@@ -89,6 +89,44 @@ pub enum Command {
         #[arg(long, value_name = "FILE", default_value = "selfcenter.png")]
         plot: PathBuf,
     },
+    /// Linear time response at constant spin (exact propagator exp(A Δt)):
+    /// from an offset or an impulse, or under an external force.
+    Simulate {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Spin frequency ν_s (Hz).
+        #[arg(long, value_name = "HZ")]
+        spin: f64,
+        /// Length of the run (s).
+        #[arg(long, value_name = "S")]
+        duration: f64,
+        /// Output step (s); default duration/2000.
+        #[arg(long, value_name = "S")]
+        dt: Option<f64>,
+        /// Initial offset of a coordinate from the equilibrium (repeatable), e.g. `theta_i=1e-5`.
+        #[arg(long, value_name = "COORD=VALUE")]
+        offset: Vec<String>,
+        /// Initial value of a coordinate itself (repeatable), e.g. `theta=0` to start hanging straight.
+        #[arg(long = "at", value_name = "COORD=VALUE")]
+        at: Vec<String>,
+        /// Initial rate of a coordinate (an impulse), e.g. `dtheta=1e-4`.
+        #[arg(long, value_name = "RATE=VALUE")]
+        impulse: Vec<String>,
+        /// Constant input: a parameter (e.g. a force amplitude) stepped by VALUE at t = 0.
+        #[arg(long, value_name = "PARAM=VALUE")]
+        force: Vec<String>,
+        /// A force of magnitude F fixed in the non-rotating frame along X, given by
+        /// the parameters of its rotating-frame components: `F_x,F_y=1e-3`.
+        #[arg(long, value_name = "PX,PY=F")]
+        inertial_force: Option<String>,
+        /// CSV output: t, each coordinate's deviation, each vector report in the
+        /// rotating (x', y') and non-rotating (X, Y) frames.
+        #[arg(long, value_name = "FILE", default_value = "simulate.csv")]
+        csv: PathBuf,
+        /// Orbit plot (rotating frame X'–Y', .png or .svg); the time series go to FILE-time.png/.svg.
+        #[arg(long, value_name = "FILE", default_value = "simulate.png")]
+        plot: PathBuf,
+    },
     /// Instability regions over a spin range: fine scan, then bisection of each edge.
     Instability {
         #[command(flatten)]
@@ -605,6 +643,32 @@ pub fn run(cli: Cli) -> Result<()> {
             plot::format_of(&plot_path, "--plot")?;
             selfcenter(&l, &spins, &csv, &plot_path)?;
         }
+        Command::Simulate {
+            model,
+            spin,
+            duration,
+            dt,
+            offset,
+            at,
+            impulse,
+            force,
+            inertial_force,
+            csv,
+            plot: plot_path,
+        } => {
+            let l = load(&model)?;
+            let sim = SimulateArgs {
+                spin,
+                duration,
+                dt,
+                offset,
+                at,
+                impulse,
+                force,
+                inertial_force,
+            };
+            simulate(&l, &sim, &csv, &plot_path)?;
+        }
         Command::Instability {
             model,
             from,
@@ -923,4 +987,227 @@ fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result
     )?;
     eprintln!("wrote {} and {}", csv.display(), plot_path.display());
     Ok(())
+}
+
+struct SimulateArgs {
+    spin: f64,
+    duration: f64,
+    dt: Option<f64>,
+    offset: Vec<String>,
+    at: Vec<String>,
+    impulse: Vec<String>,
+    force: Vec<String>,
+    inertial_force: Option<String>,
+}
+
+fn name_value<'a>(option: &str, s: &'a str) -> Result<(&'a str, f64)> {
+    let (n, v) = s
+        .split_once('=')
+        .ok_or_else(|| anyhow!("{option} {s}: expected NAME=VALUE"))?;
+    let v: f64 = v
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .ok_or_else(|| anyhow!("{option} {s}: `{}` is not a finite number", v.trim()))?;
+    Ok((n.trim(), v))
+}
+
+fn index_of(option: &str, s: &str, name: &str, names: &[String], what: &str) -> Result<usize> {
+    names.iter().position(|c| c == name).ok_or_else(|| {
+        anyhow!(
+            "{option} {s}: `{name}` is not a {what}; valid: {}",
+            names.join(", ")
+        )
+    })
+}
+
+fn simulate(l: &Loaded, a: &SimulateArgs, csv: &Path, plot_path: &Path) -> Result<()> {
+    let info = l.model.info();
+    let (n, np) = (info.n(), info.params.len());
+    if !a.spin.is_finite() {
+        bail!("--spin {}: the spin must be a finite number of Hz", a.spin);
+    }
+    if !(a.duration.is_finite() && a.duration > 0.0) {
+        bail!(
+            "--duration {}: must be a positive number of seconds",
+            a.duration
+        );
+    }
+    let dt = a.dt.unwrap_or(a.duration / 2000.0);
+    if !(dt.is_finite() && dt > 0.0) {
+        bail!("--dt {dt}: must be a positive number of seconds");
+    }
+    let steps = (a.duration / dt).round() as usize;
+    if steps == 0 || steps > 5_000_000 {
+        bail!(
+            "--duration {} --dt {dt}: {steps} steps; use between 1 and 5000000",
+            a.duration
+        );
+    }
+    plot::format_of(plot_path, "--plot")?;
+    let eq = equilibrium_at(l, a.spin)?;
+    let sys = rotor_sim::linear_system(
+        l.model.as_ref(),
+        &eq.q,
+        a.spin,
+        &l.params,
+        &Default::default(),
+    )
+    .map_err(|e| anyhow!("{e}{}", hint_for(l, &e)))?;
+    let mut x0 = vec![0.0; 2 * n];
+    for s in &a.offset {
+        let (c, v) = name_value("--offset", s)?;
+        x0[2 * index_of("--offset", s, c, &info.coordinates, "coordinate")?] += v;
+    }
+    for s in &a.at {
+        let (c, v) = name_value("--at", s)?;
+        let j = index_of("--at", s, c, &info.coordinates, "coordinate")?;
+        x0[2 * j] = v - eq.q[j];
+    }
+    for s in &a.impulse {
+        let (c, v) = name_value("--impulse", s)?;
+        x0[2 * index_of("--impulse", s, c, &info.rates, "rate")? + 1] += v;
+    }
+    let pnames: Vec<String> = info.params.iter().map(|p| p.name.clone()).collect();
+    let mut forcing = rotor_sim::Forcing::none(np);
+    for s in &a.force {
+        let (p, v) = name_value("--force", s)?;
+        forcing.u_cos[index_of("--force", s, p, &pnames, "parameter")?] += v;
+    }
+    if let Some(s) = &a.inertial_force {
+        if !a.force.is_empty() {
+            bail!("--inertial-force and --force cannot be combined (they differ in frequency)");
+        }
+        let (pair, f) = name_value("--inertial-force", s)?;
+        let (px, py) = pair
+            .split_once(',')
+            .ok_or_else(|| anyhow!("--inertial-force {s}: expected PX,PY=F, e.g. F_x,F_y=1e-3"))?;
+        let (ix, iy) = (
+            index_of("--inertial-force", s, px.trim(), &pnames, "parameter")?,
+            index_of("--inertial-force", s, py.trim(), &pnames, "parameter")?,
+        );
+        // Fixed along inertial X: rotating components (F cos ω t, −F sin ω t).
+        forcing.omega = rotor_sim::omega_of_hz(a.spin);
+        forcing.u_cos[ix] = f;
+        forcing.u_sin[iy] = -f;
+    }
+    let resp = sys
+        .simulate(&x0, &forcing, dt, steps)
+        .map_err(|e| anyhow!("{e}"))?;
+    // Reported positions, linearized about the equilibrium.
+    let len = info.report_len();
+    let (mut p0, mut jac) = (vec![0.0; len], vec![0.0; len * n]);
+    l.model.report(
+        &eq.q,
+        rotor_sim::omega_of_hz(a.spin),
+        &l.params,
+        &mut p0,
+        &mut jac,
+    );
+    let vectors: Vec<(String, usize)> = info
+        .reports
+        .iter()
+        .scan(0usize, |off, r| {
+            let o = *off;
+            *off += r.dim;
+            Some((r.name.clone(), o, r.dim))
+        })
+        .filter(|(_, _, d)| *d == 3)
+        .map(|(nm, o, _)| (nm, o))
+        .collect();
+    let w = rotor_sim::omega_of_hz(a.spin);
+    let mut out = String::from("t");
+    for c in &info.coordinates {
+        let _ = write!(out, ",d{c}");
+    }
+    for (nm, _) in &vectors {
+        let _ = write!(out, ",{nm}_x',{nm}_y',{nm}_X,{nm}_Y");
+    }
+    out.push('\n');
+    let mut orbit: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
+    let mut series: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
+    for (t, x) in resp.t.iter().zip(&resp.x) {
+        let _ = write!(out, "{t}");
+        for j in 0..n {
+            let _ = write!(out, ",{}", x[2 * j]);
+        }
+        for (k, (_, o)) in vectors.iter().enumerate() {
+            let pos =
+                |c: usize| p0[o + c] + (0..n).map(|j| jac[(o + c) * n + j] * x[2 * j]).sum::<f64>();
+            let (xr, yr) = (pos(0), pos(1));
+            let (c, s) = ((w * t).cos(), (w * t).sin());
+            let (xi, yi) = (xr * c - yr * s, xr * s + yr * c);
+            let _ = write!(out, ",{xr},{yr},{xi},{yi}");
+            orbit[k].push((xr, yr));
+            series[k].push((*t, xr.hypot(yr)));
+        }
+        out.push('\n');
+    }
+    write_atomic(csv, "--csv", out.as_bytes())?;
+    let labels: Vec<String> = vectors.iter().map(|(nm, _)| nm.clone()).collect();
+    let orbit_series: Vec<plot::Series> = labels
+        .iter()
+        .zip(orbit)
+        .map(|(nm, pts)| plot::Series {
+            label: format!("{nm} (x', y')"),
+            points: pts,
+        })
+        .collect();
+    let title = format!(
+        "{}: orbit in the rotating frame at ν_s = {} Hz",
+        info.name, a.spin
+    );
+    plot::line_plot(
+        plot_path,
+        "--plot",
+        &title,
+        "x' (cm)",
+        "y' (cm)",
+        &orbit_series,
+        false,
+    )?;
+    let time_path = with_suffix(plot_path, "-time");
+    let time_series: Vec<plot::Series> = labels
+        .iter()
+        .zip(series)
+        .map(|(nm, pts)| plot::Series {
+            label: format!("|{nm}| from the axis"),
+            points: pts,
+        })
+        .collect();
+    let title = format!(
+        "{}: distance from the spin axis, ν_s = {} Hz",
+        info.name, a.spin
+    );
+    plot::line_plot(
+        &time_path,
+        "--plot",
+        &title,
+        "time (s)",
+        "distance (cm)",
+        &time_series,
+        false,
+    )?;
+    eprintln!(
+        "wrote {}, {} and {} ({} steps of {dt} s)",
+        csv.display(),
+        plot_path.display(),
+        time_path.display(),
+        steps
+    );
+    Ok(())
+}
+
+/// `dir/name.png` → `dir/name-time.png`.
+fn with_suffix(p: &Path, suffix: &str) -> PathBuf {
+    let stem = p
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = p
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    p.with_file_name(format!("{stem}{suffix}{ext}"))
 }

@@ -222,10 +222,9 @@ fn tape_stmts(tape: &Tape, inputs: &[syn::Expr], sinks: &[(&str, usize)]) -> Vec
             _ => ast::path(&names[k as usize]),
         }
     };
-    let mut stmts = Vec::with_capacity(tape.ops.len() + tape.outputs.len());
-    for (i, op) in tape.ops.iter().enumerate() {
-        let rhs = match *op {
-            Op::Const(_) => continue,
+    let rhs_of = |op: &Op| -> Option<syn::Expr> {
+        Some(match *op {
+            Op::Const(_) => return None,
             Op::Input(k) => inputs[k as usize].clone(),
             Op::Add(a, b) => ast::binary(val(a), '+', val(b)),
             Op::Sub(a, b) => ast::binary(val(a), '-', val(b)),
@@ -252,17 +251,122 @@ fn tape_stmts(tape: &Tape, inputs: &[syn::Expr], sinks: &[(&str, usize)]) -> Vec
             Op::Exp(a) => ast::method(val(a), "exp", Vec::new()),
             Op::Ln(a) => ast::method(val(a), "ln", Vec::new()),
             Op::Recip0(a) => ast::call("recip0", vec![val(a)]),
-        };
-        stmts.push(ast::let_f64(&names[i], rhs, &f64_ty));
+        })
+    };
+    let outputs = || {
+        let mut out = Vec::with_capacity(tape.outputs.len());
+        let mut k = 0;
+        for (buf, len) in sinks {
+            for j in 0..*len {
+                out.push(ast::assign(ast::index(buf, j), val(tape.outputs[k])));
+                k += 1;
+            }
+        }
+        out
+    };
+    let n_ops = tape.ops.len();
+    if n_ops <= CHUNK {
+        let mut stmts = Vec::with_capacity(n_ops + tape.outputs.len());
+        for (i, op) in tape.ops.iter().enumerate() {
+            if let Some(rhs) = rhs_of(op) {
+                stmts.push(ast::let_f64(&names[i], rhs, &f64_ty));
+            }
+        }
+        stmts.extend(outputs());
+        return stmts;
     }
-    let mut k = 0;
-    for (buf, len) in sinks {
-        for j in 0..*len {
-            stmts.push(ast::assign(ast::index(buf, j), val(tape.outputs[k])));
-            k += 1;
+    // Large tapes: one straight-line chain of thousands of `let`s nests as
+    // many lexical scopes, which overflows LLVM's stack when it writes debug
+    // info. Split into sibling blocks of at most CHUNK statements; values
+    // used in a later block pass through a scratch array.
+    let chunk_of = |i: usize| i / CHUNK;
+    let n_chunks = n_ops.div_ceil(CHUNK);
+    let mut slot = vec![usize::MAX; n_ops];
+    let mut n_slots = 0;
+    let mut imports: Vec<Vec<u32>> = vec![Vec::new(); n_chunks + 1];
+    let mut use_in = |v: u32, c: usize, slot: &mut Vec<usize>| {
+        if matches!(tape.ops[v as usize], Op::Const(_)) || chunk_of(v as usize) == c {
+            return;
+        }
+        if slot[v as usize] == usize::MAX {
+            slot[v as usize] = n_slots;
+            n_slots += 1;
+        }
+        imports[c].push(v);
+    };
+    for (i, op) in tape.ops.iter().enumerate() {
+        for v in operands(op).into_iter().flatten() {
+            use_in(v, chunk_of(i), &mut slot);
         }
     }
+    for &o in &tape.outputs {
+        use_in(o, n_chunks, &mut slot);
+    }
+    for im in &mut imports {
+        im.sort_unstable();
+        im.dedup();
+    }
+    let nsl = proc_macro2::Literal::usize_unsuffixed(n_slots.max(1));
+    let mut stmts: Vec<syn::Stmt> = vec![syn::parse_quote!(let mut w: [f64; #nsl] = [0.0; #nsl];)];
+    let load = |v: u32| {
+        ast::let_f64(
+            &names[v as usize],
+            ast::index("w", slot[v as usize]),
+            &f64_ty,
+        )
+    };
+    let block = |inner: Vec<syn::Stmt>| {
+        syn::Stmt::Expr(
+            syn::Expr::Block(syn::ExprBlock {
+                attrs: Vec::new(),
+                label: None,
+                block: syn::Block {
+                    brace_token: Default::default(),
+                    stmts: inner,
+                },
+            }),
+            None,
+        )
+    };
+    for (c, chunk_imports) in imports.iter().take(n_chunks).enumerate() {
+        let mut inner: Vec<syn::Stmt> = chunk_imports.iter().map(|&v| load(v)).collect();
+        for i in c * CHUNK..((c + 1) * CHUNK).min(n_ops) {
+            if let Some(rhs) = rhs_of(&tape.ops[i]) {
+                inner.push(ast::let_f64(&names[i], rhs, &f64_ty));
+                if slot[i] != usize::MAX {
+                    inner.push(ast::assign(ast::index("w", slot[i]), ast::path(&names[i])));
+                }
+            }
+        }
+        stmts.push(block(inner));
+    }
+    let mut inner: Vec<syn::Stmt> = imports[n_chunks].iter().map(|&v| load(v)).collect();
+    inner.extend(outputs());
+    stmts.push(block(inner));
     stmts
+}
+
+/// Statements per straight-line block of generated code.
+const CHUNK: usize = 512;
+
+/// The operands of an instruction.
+fn operands(op: &Op) -> [Option<u32>; 2] {
+    match *op {
+        Op::Input(_) | Op::Const(_) => [None, None],
+        Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) | Op::Powf(a, b) => {
+            [Some(a), Some(b)]
+        }
+        Op::Neg(a)
+        | Op::Recip(a)
+        | Op::Square(a)
+        | Op::Powi(a, _)
+        | Op::Sin(a)
+        | Op::Cos(a)
+        | Op::Sqrt(a)
+        | Op::Exp(a)
+        | Op::Ln(a)
+        | Op::Recip0(a) => [Some(a), None],
+    }
 }
 
 fn model_inputs(n: usize, np: usize) -> Vec<syn::Expr> {

@@ -23,6 +23,7 @@ pub mod hungarian;
 pub mod linear;
 pub mod model;
 pub mod modes;
+pub mod response;
 pub mod stability;
 
 pub use campbell::{
@@ -37,6 +38,7 @@ pub use faer::c64;
 pub use linear::{LinearOptions, state_matrix};
 pub use model::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
 pub use modes::{Mode, ModeOptions, Modes, Whirl};
+pub use response::{Forcing, LinearSystem, Response, linear_system};
 pub use stability::{InstabilityKind, Region, Stability, StabilityOptions, instability_regions};
 
 /// ω_s (rad/s) of a spin ν_s in Hz: `2π ν_s`.
