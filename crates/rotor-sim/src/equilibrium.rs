@@ -48,6 +48,14 @@ pub struct EquilibriumOptions {
     /// In a path, a failed step is retried with 2, 4, … `2^path_halvings`
     /// sub-steps from the last good root.
     pub path_halvings: u32,
+    /// In a path, keep to the small-amplitude branch: near critical speeds
+    /// the equilibria fold and continuation can stay on a far branch, so when
+    /// the continued root exceeds `branch_factor` times the start's scale (or
+    /// continuation fails) the point is also solved from `start`, and the
+    /// smaller root (max |q|) is kept.
+    pub prefer_small_root: bool,
+    /// See [`EquilibriumOptions::prefer_small_root`].
+    pub branch_factor: f64,
 }
 
 impl Default for EquilibriumOptions {
@@ -61,6 +69,8 @@ impl Default for EquilibriumOptions {
             degenerate_column: 1e-30,
             max_step: None,
             path_halvings: 6,
+            prefer_small_root: true,
+            branch_factor: 10.0,
         }
     }
 }
@@ -445,12 +455,41 @@ pub fn solve_equilibrium_path_with(
                 }
             }
         }
+        if opts.prefer_small_root {
+            res = prefer_small(model, params, nu, start, res, opts);
+        }
         if let Ok(eq) = &res {
             last = Some((nu, eq.q.clone()));
         }
         out.push(res);
     }
     out
+}
+
+/// The smaller of the continued root and a fresh solve from `start`, when the
+/// continued root is large or missing (see [`EquilibriumOptions::prefer_small_root`]).
+fn prefer_small(
+    model: &dyn Model,
+    params: &[f64],
+    nu: f64,
+    start: &[f64],
+    res: Result<Equilibrium, SimError>,
+    opts: &EquilibriumOptions,
+) -> Result<Equilibrium, SimError> {
+    let scale = max_abs(start).max(opts.q_floor);
+    let large = match &res {
+        Ok(eq) => max_abs(&eq.q) > opts.branch_factor * scale,
+        Err(SimError::BadLength { .. }) => false,
+        Err(_) => true,
+    };
+    if !large {
+        return res;
+    }
+    match (solve_at(model, rad(nu), nu, params, start, opts), res) {
+        (Ok(fresh), Ok(cont)) if max_abs(&fresh.q) < max_abs(&cont.q) => Ok(fresh),
+        (Ok(fresh), Err(_)) => Ok(fresh),
+        (_, res) => res,
+    }
 }
 
 /// Continuation from `(nu0, q0)` to `nu1` in 2, 4, … equal sub-steps.
