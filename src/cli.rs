@@ -14,7 +14,7 @@ use rotor_sim::{
 };
 use serde_json::{Map, Value, json};
 
-use crate::output::write_atomic;
+use crate::output::{check_target, staged};
 use crate::plot;
 
 /// Small-oscillation dynamics of supercritical rotors: equilibrium, normal
@@ -281,6 +281,17 @@ fn derived_of(name: &str, params: &[f64]) -> Result<Vec<f64>> {
 /// inertia positive) at the model's start point.
 fn validate(l: &Loaded, set: &[String]) -> Result<()> {
     let info = l.model.info();
+    // A parameter whose unit is grams is a mass.
+    for (p, &v) in info.params.iter().zip(&l.params) {
+        let unit = p.unit.split([',', ' ']).next().unwrap_or("");
+        if unit == "g" && !(v > 0.0 && v.is_finite()) {
+            bail!(
+                "--set {}={v}: {} is a mass (g) and must be positive and finite",
+                p.name,
+                p.name
+            );
+        }
+    }
     if let Some((d, v)) = l.derived.iter().find(|(_, v)| !v.is_finite()) {
         bail!(
             "the parameters make the derived parameter {d} = {v}; check --set {}",
@@ -620,9 +631,10 @@ pub fn run(cli: Cli) -> Result<()> {
                 }
             }
             report_failures(&c.failures);
-            write_atomic(&csv, "--csv", campbell_csv(&c).as_bytes())?;
+            let csv_file = staged(&csv, "--csv", campbell_csv(&c).as_bytes())?;
             let title = format!("Campbell diagram: {} ({})", info.name, info.title);
             plot::campbell_plot(&plot_path, "--plot", &c, &title)?;
+            csv_file.commit()?;
             eprintln!(
                 "wrote {} and {} ({} spins, {} tracked modes, {} failed points)",
                 csv.display(),
@@ -641,6 +653,8 @@ pub fn run(cli: Cli) -> Result<()> {
             let l = load(&model)?;
             let spins = sweep_spins(&sweep)?;
             plot::format_of(&plot_path, "--plot")?;
+            check_target(&csv, "--csv")?;
+            check_target(&plot_path, "--plot")?;
             selfcenter(&l, &spins, &csv, &plot_path)?;
         }
         Command::Simulate {
@@ -956,7 +970,7 @@ fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result
         }
         out.push('\n');
     }
-    write_atomic(csv, "--csv", out.as_bytes())?;
+    let csv_file = staged(csv, "--csv", out.as_bytes())?;
     let mut series: Vec<plot::Series> = vectors
         .iter()
         .zip(&dist)
@@ -985,6 +999,7 @@ fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result
         &series,
         true,
     )?;
+    csv_file.commit()?;
     eprintln!("wrote {} and {}", csv.display(), plot_path.display());
     Ok(())
 }
@@ -1046,6 +1061,8 @@ fn simulate(l: &Loaded, a: &SimulateArgs, csv: &Path, plot_path: &Path) -> Resul
         );
     }
     plot::format_of(plot_path, "--plot")?;
+    check_target(csv, "--csv")?;
+    check_target(plot_path, "--plot")?;
     let eq = equilibrium_at(l, a.spin)?;
     let sys = rotor_sim::linear_system(
         l.model.as_ref(),
@@ -1144,7 +1161,7 @@ fn simulate(l: &Loaded, a: &SimulateArgs, csv: &Path, plot_path: &Path) -> Resul
         }
         out.push('\n');
     }
-    write_atomic(csv, "--csv", out.as_bytes())?;
+    let csv_file = staged(csv, "--csv", out.as_bytes())?;
     let labels: Vec<String> = vectors.iter().map(|(nm, _)| nm.clone()).collect();
     let orbit_series: Vec<plot::Series> = labels
         .iter()
@@ -1189,6 +1206,7 @@ fn simulate(l: &Loaded, a: &SimulateArgs, csv: &Path, plot_path: &Path) -> Resul
         &time_series,
         false,
     )?;
+    csv_file.commit()?;
     eprintln!(
         "wrote {}, {} and {} ({} steps of {dt} s)",
         csv.display(),

@@ -82,3 +82,17 @@ pub fn write_atomic(target: &Path, option: &str, contents: &[u8]) -> Result<()> 
         .with_context(|| format!("cannot write {}", tmp.path().display()))?;
     tmp.commit()
 }
+
+/// Write `contents` to a temporary sibling of `target`, to be committed
+/// once everything else of the run has succeeded (dropped otherwise).
+pub fn staged(target: &Path, option: &str, contents: &[u8]) -> Result<TempFile> {
+    let tmp = TempFile::new(target, option)?;
+    std::fs::write(tmp.path(), contents)
+        .with_context(|| format!("cannot write {}", tmp.path().display()))?;
+    Ok(tmp)
+}
+
+/// Fail early, before any work, when an output's folder does not exist.
+pub fn check_target(target: &Path, option: &str) -> Result<()> {
+    TempFile::new(target, option).map(drop)
+}
