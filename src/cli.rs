@@ -507,11 +507,21 @@ pub fn run(cli: Cli) -> Result<()> {
                     })
                     .collect();
                 let growth = modes.max_growth().map_or(0.0, |m| m.re);
+                let instability = modes
+                    .max_growth()
+                    .filter(|g| g.re > 1e-9 * modes.spectral_radius)
+                    .map(|g| {
+                        if g.im.abs() <= 1e-9 * modes.spectral_radius {
+                            "divergence"
+                        } else {
+                            "flutter"
+                        }
+                    });
                 let obj = json!({
                     "model": info.name, "spin_hz": spin, "coordinates": info.coordinates,
                     "params": p, "derived": d, "equilibrium": eq.q, "residual_norm": eq.residual,
                     "newton_iterations": eq.iterations, "stable": growth <= 1e-9 * modes.spectral_radius,
-                    "max_growth": growth, "modes": ms,
+                    "max_growth": growth, "instability": instability, "modes": ms,
                 });
                 println!("{}", serde_json::to_string_pretty(&obj)?);
             } else {
@@ -547,6 +557,18 @@ pub fn run(cli: Cli) -> Result<()> {
                         g.freq_hz,
                         whirl_str(g.whirl)
                     );
+                    if g.im.abs() <= 1e-9 * modes.spectral_radius {
+                        println!(
+                            "  a real positive eigenvalue: the equilibrium is statically unstable (divergence) — \
+                             the net restoring stiffness of a mode is negative here (e.g. dL past its maximum, \
+                             or between the two critical speeds of an anisotropic suspension)"
+                        );
+                    } else {
+                        println!(
+                            "  a complex pair with Re s > 0: a growing whirl (flutter), e.g. rotating damping \
+                             in supercritical rotation, or coalescing modes"
+                        );
+                    }
                 }
             }
         }

@@ -389,3 +389,26 @@ fn simulate_and_selfcenter_write_their_files() {
         stderr(&o)
     );
 }
+
+#[test]
+fn unbalanced_arm_is_reported_as_unstable_not_as_a_solver_failure() {
+    // dL past its maximum 2(K L_a² + (K_i + K_o) l²)/((m_i + m_o) g) ≈ 0.0765 cm:
+    // the differential mode's net stiffness is negative at rest.
+    let d = scratch("unbalanced");
+    let v = json(&rotor(
+        &[
+            "modes", "--model", "ggg-tilt", "--spin", "0", "--set", "dL=0.1", "--json",
+        ],
+        &d,
+    ));
+    assert_eq!(v["stable"], false);
+    assert_eq!(v["instability"], "divergence");
+    let v = json(&rotor(
+        &[
+            "modes", "--model", "ggg-tilt", "--spin", "0", "--set", "dL=0.05", "--json",
+        ],
+        &d,
+    ));
+    assert_eq!(v["stable"], true);
+    assert_eq!(v["instability"], serde_json::Value::Null);
+}
