@@ -501,3 +501,42 @@ fn jeffcott_self_centering_without_damping() {
         );
     }
 }
+
+#[test]
+fn ggg_undamped_instability_regions_below_the_first_common_critical_speed() {
+    // Rotating anisotropy (Λ = 2.6) makes the undamped rotor unstable where a
+    // rotating-frame frequency meets another's mirror image, ν_s = (ν_j + ν_k)/2.
+    // The differential pair: exactly between its two zero-spin lines.
+    let m = model("ggg-tilt");
+    let p = params(m.as_ref(), &[("Q", f64::INFINITY)]);
+    let opts = rotor_sim::StabilityOptions {
+        step_hz: 1e-3,
+        ..Default::default()
+    };
+    let st =
+        rotor_sim::instability_regions(m.as_ref(), &p, 0.05, 0.75, &m.info().initial_guess, &opts)
+            .expect("scan");
+    assert!(
+        st.failures.is_empty(),
+        "{:?}",
+        st.failures.first().map(|f| &f.message)
+    );
+    let r: Vec<(f64, f64)> = st.regions.iter().map(|r| (r.from_hz, r.to_hz)).collect();
+    assert_eq!(r.len(), 3, "{r:?}");
+    let f0 = rot_freqs(&modes(m.as_ref(), &p, 0.0));
+    // (The edges are where a line ν_k(ν_s) meets ν_s; the lines move by
+    // ~1e-6 Hz between ν_s = 0 and 0.09 Hz.)
+    assert!(
+        (r[0].0 - f0[0]).abs() < 5e-6 && (r[0].1 - f0[1]).abs() < 5e-6,
+        "{r:?} vs {f0:?}"
+    );
+    assert_eq!(st.regions[0].kind, rotor_sim::InstabilityKind::Divergence);
+    for (k, (lo, hi)) in [(1, (0.498, 0.502)), (2, (0.677, 0.682))] {
+        assert!(
+            r[k].0 > lo && r[k].1 < hi && r[k].1 - r[k].0 > 5e-4,
+            "region {k}: {:?}",
+            r[k]
+        );
+        assert_eq!(st.regions[k].kind, rotor_sim::InstabilityKind::Flutter);
+    }
+}
