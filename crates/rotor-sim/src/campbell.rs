@@ -179,28 +179,41 @@ pub(crate) fn analyze_points(
 
 /// Modal assurance criterion `|uᴴv|² / (|u|²|v|²)` (0 for a zero vector).
 pub fn mac(u: &[faer::c64], v: &[faer::c64]) -> f64 {
+    mac_with(u, norm_sqr(u), v, norm_sqr(v))
+}
+
+/// `|u|²`, summed in the order [`mac`] sums it.
+fn norm_sqr(u: &[faer::c64]) -> f64 {
+    u.iter().fold(0.0, |acc, a| acc + a.norm_sqr())
+}
+
+/// [`mac`] with the squared norms `nu = |u|²`, `nv = |v|²` given (tracking
+/// compares every vector with every other, so it computes them once).
+fn mac_with(u: &[faer::c64], nu: f64, v: &[faer::c64], nv: f64) -> f64 {
+    if nu == 0.0 || nv == 0.0 {
+        return 0.0;
+    }
     let mut dot = faer::c64::new(0.0, 0.0);
-    let (mut nu, mut nv) = (0.0, 0.0);
     for (a, b) in u.iter().zip(v) {
         dot += a.conj() * b;
-        nu += a.norm_sqr();
-        nv += b.norm_sqr();
     }
-    if nu == 0.0 || nv == 0.0 {
-        0.0
-    } else {
-        dot.norm_sqr() / (nu * nv)
-    }
+    dot.norm_sqr() / (nu * nv)
 }
 
 /// The tracking vectors `(p, (s/ρ) p)` of every mode of a point.
 fn tracking_vectors(pt: &Modes, metric: TrackingMetric) -> Vec<Vec<faer::c64>> {
     let n = pt.modes.first().map_or(0, |m| m.vector.len() / 2);
-    let chol = if pt.mass.len() == n * n && n > 0 {
-        let m = nalgebra::DMatrix::from_row_slice(n, n, &pt.mass);
-        ((&m + m.transpose()) * 0.5).cholesky().map(|c| c.l())
-    } else {
-        None
+    // Only the mass metric needs the Cholesky factor: build it on first use.
+    let chol = std::cell::OnceCell::new();
+    let chol = || {
+        chol.get_or_init(|| {
+            if pt.mass.len() == n * n && n > 0 {
+                let m = nalgebra::DMatrix::from_row_slice(n, n, &pt.mass);
+                ((&m + m.transpose()) * 0.5).cholesky().map(|c| c.l())
+            } else {
+                None
+            }
+        })
     };
     pt.modes
         .iter()
@@ -217,14 +230,15 @@ fn tracking_vectors(pt: &Modes, metric: TrackingMetric) -> Vec<Vec<faer::c64>> {
                         .collect()
                 }
                 TrackingMetric::Reports => md.displacement.clone(),
-                TrackingMetric::Auto | TrackingMetric::Energy | TrackingMetric::Mass => match &chol
-                {
-                    // (Lᵀ q)_j = Σ_k L_kj q_k
-                    Some(l) => (0..n)
-                        .map(|j| (j..n).map(|k| q[k] * l[(k, j)]).sum())
-                        .collect(),
-                    None => q,
-                },
+                TrackingMetric::Auto | TrackingMetric::Energy | TrackingMetric::Mass => {
+                    match chol() {
+                        // (Lᵀ q)_j = Σ_k L_kj q_k
+                        Some(l) => (0..n)
+                            .map(|j| (j..n).map(|k| q[k] * l[(k, j)]).sum())
+                            .collect(),
+                        None => q,
+                    }
+                }
                 TrackingMetric::Coordinates => q,
             };
             let phase = if pt.spectral_radius > 0.0 {
@@ -269,6 +283,8 @@ pub fn track(
         nu: f64,
         s: Vec<faer::c64>,
         v: Vec<Vec<faer::c64>>,
+        /// `|v|²` of each vector of `v`.
+        vn: Vec<f64>,
         rho: f64,
     }
     let mut last: Option<Anchor> = None;
@@ -283,12 +299,14 @@ pub fn track(
         );
         let nu = spins_hz[k];
         let tv = tracking_vectors(pt, metric);
+        let tn: Vec<f64> = tv.iter().map(|t| norm_sqr(t)).collect();
         let assign: Vec<usize> = match &last {
             None => (0..m).collect(),
             Some(Anchor {
                 nu: nu1,
                 s: s1,
                 v: v1,
+                vn: vn1,
                 rho: rho1,
             }) => {
                 let ratio = match &before {
@@ -307,7 +325,7 @@ pub fn track(
                         None => s1[i],
                     };
                     for (j, md) in pt.modes.iter().enumerate() {
-                        cost[i * m + j] = (1.0 - mac(&v1[i], &tv[j]))
+                        cost[i * m + j] = (1.0 - mac_with(&v1[i], vn1[i], &tv[j], tn[j]))
                             + eigenvalue_weight * (md.s - pred).norm() / rho;
                     }
                 }
@@ -315,17 +333,23 @@ pub fn track(
             }
         };
         let s_now: Vec<faer::c64> = assign.iter().map(|&j| pt.modes[j].s).collect();
-        let v_now: Vec<Vec<faer::c64>> = assign.iter().map(|&j| tv[j].clone()).collect();
+        let vn_now: Vec<f64> = assign.iter().map(|&j| tn[j]).collect();
+        let mut tv: Vec<Option<Vec<faer::c64>>> = tv.into_iter().map(Some).collect();
         for (i, &j) in assign.iter().enumerate() {
             let md = &pt.modes[j];
             cols[i].freq_hz[k] = md.freq_hz;
             cols[i].re[k] = md.re;
             cols[i].whirl[k] = Some(md.whirl);
+            let t = tv[j].as_deref().expect("an assignment uses each mode once");
             cols[i].mac[k] = match &last {
-                Some(a) => mac(&a.v[i], &tv[j]),
+                Some(a) => mac_with(&a.v[i], a.vn[i], t, tn[j]),
                 None => 1.0,
             };
         }
+        let v_now: Vec<Vec<faer::c64>> = assign
+            .iter()
+            .map(|&j| tv[j].take().expect("an assignment uses each mode once"))
+            .collect();
         if let Some(a) = last.take() {
             before = Some((a.nu, a.s));
         }
@@ -333,6 +357,7 @@ pub fn track(
             nu,
             s: s_now,
             v: v_now,
+            vn: vn_now,
             rho: pt.spectral_radius,
         });
     }
