@@ -187,6 +187,10 @@ fn degenerate(col_max: &[f64], threshold: f64) -> Option<Singular> {
     Some(Singular { rcond, null })
 }
 
+/// The LU solve is used when `1/(‖J‖_F ‖J⁻¹‖_F)` of the equilibrated
+/// Jacobian is at least this.
+const LU_RCOND: f64 = 1e-6;
+
 /// Newton step `Δq = −J⁻¹ r` through the SVD of the equilibrated Jacobian
 /// `D_r J D_c`, so that badly scaled rows (forces vs torques) do not fake a
 /// singularity. Returns the step and the row weights `D_r`, or the
@@ -197,6 +201,7 @@ fn newton_step(
     r: &[f64],
     singular_rcond: f64,
     degenerate_column: f64,
+    lu: bool,
 ) -> Result<NewtonStep, Singular> {
     let (mut j, dr, col_max) = row_equilibrated(n, jac);
     if let Some(singular) = degenerate(&col_max, degenerate_column) {
@@ -206,6 +211,23 @@ fn newton_step(
     for (k, d) in dc.iter_mut().enumerate() {
         *d = 1.0 / col_max[k];
         j.column_mut(k).scale_mut(*d);
+    }
+    let rhs = DVector::from_iterator(n, (0..n).map(|i| -r[i] * dr[i]));
+    // Well-conditioned (the common case): an LU solve. `1/(‖J‖_F ‖J⁻¹‖_F)`
+    // is a lower bound of σ_min/σ_max, so when it clears the singularity
+    // threshold (with a wide margin) the SVD below would not report a
+    // singular Jacobian; and with κ ≤ 1/LU_RCOND both give the same step to
+    // rounding. Nearly singular Jacobians (where the path is sensitive to
+    // rounding, e.g. GGG at rest) keep the SVD.
+    let lu = lu.then(|| j.clone().lu());
+    if let Some((Some(inv), Some(x))) = lu.map(|lu| (lu.try_inverse(), lu.solve(&rhs))) {
+        let rcond_f = 1.0 / (j.norm() * inv.norm());
+        if rcond_f.is_finite() && rcond_f >= LU_RCOND.max(1e4 * singular_rcond) {
+            return Ok(NewtonStep {
+                dq: (0..n).map(|k| x[k] * dc[k]).collect(),
+                row_weights: dr,
+            });
+        }
     }
     let svd = j.svd(true, true);
     let s = &svd.singular_values;
@@ -218,7 +240,6 @@ fn newton_step(
         return Err(Singular { rcond, null });
     }
     let u = svd.u.as_ref().expect("computed U");
-    let rhs = DVector::from_iterator(n, (0..n).map(|i| -r[i] * dr[i]));
     let utb = u.transpose() * rhs;
     let mut y = DVector::zeros(n);
     for i in 0..n {
@@ -265,6 +286,23 @@ pub(crate) fn solve_at(
     params: &[f64],
     start: &[f64],
     opts: &EquilibriumOptions,
+) -> Result<Equilibrium, SimError> {
+    // Fast path: LU steps where the Jacobian is well conditioned. A failed
+    // solve is repeated with SVD steps only, so errors (singular Jacobians,
+    // non-convergence) are those of the SVD iteration, whose round-off noise
+    // the diagnostics of exactly singular points depend on.
+    solve_newton(model, omega, spin_hz, params, start, opts, true)
+        .or_else(|_| solve_newton(model, omega, spin_hz, params, start, opts, false))
+}
+
+fn solve_newton(
+    model: &dyn Model,
+    omega: f64,
+    spin_hz: f64,
+    params: &[f64],
+    start: &[f64],
+    opts: &EquilibriumOptions,
+    lu: bool,
 ) -> Result<Equilibrium, SimError> {
     let info = model.info();
     let n = info.n();
@@ -330,6 +368,7 @@ pub(crate) fn solve_at(
             &ev.r,
             opts.singular_rcond,
             opts.degenerate_column,
+            lu,
         ) {
             Ok(NewtonStep { dq, row_weights }) => (dq, row_weights),
             Err(Singular { rcond, null }) => {
