@@ -437,6 +437,11 @@ pub fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
 
 /// `‖A v − s v‖₂ / (‖A‖_F ‖v‖₂)`.
 pub fn eigen_residual(a: &DMatrix<f64>, s: c64, v: &[c64]) -> f64 {
+    residual_with_norm(a, a.norm(), s, v)
+}
+
+/// [`eigen_residual`] with `‖A‖_F` given.
+fn residual_with_norm(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
     let n = a.nrows();
     let mut num = 0.0;
     for i in 0..n {
@@ -447,7 +452,6 @@ pub fn eigen_residual(a: &DMatrix<f64>, s: c64, v: &[c64]) -> f64 {
         num += acc.norm_sqr();
     }
     let vn: f64 = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
-    let an = a.norm();
     if an == 0.0 || vn == 0.0 {
         return if num == 0.0 { 0.0 } else { f64::INFINITY };
     }
@@ -461,10 +465,15 @@ fn normalize(v: &mut [c64]) {
     if norm == 0.0 {
         return;
     }
+    // |x| > |best| (1 + 1e-12), compared on squares (no hypot per entry).
+    const TIE: f64 = (1.0 + 1e-12) * (1.0 + 1e-12);
     let mut best = 0;
+    let mut best_sq = v[0].norm_sqr();
     for (i, x) in v.iter().enumerate() {
-        if x.norm() > v[best].norm() * (1.0 + 1e-12) {
+        let sq = x.norm_sqr();
+        if sq > best_sq * TIE {
             best = i;
+            best_sq = sq;
         }
     }
     let phase = v[best].conj() / v[best].norm();
@@ -656,9 +665,10 @@ fn build_modes(
     let scale_hz = spectral_radius / std::f64::consts::TAU + spin_hz.abs();
     let mut worst = 0.0f64;
     let mut modes = Vec::with_capacity(vals.len());
+    let a_norm = a.norm();
     for (s, mut v) in vals.into_iter().zip(vecs) {
         normalize(&mut v);
-        let residual = eigen_residual(a, s, &v);
+        let residual = residual_with_norm(a, a_norm, s, &v);
         worst = worst.max(if residual.is_nan() {
             f64::INFINITY
         } else {
