@@ -326,7 +326,7 @@ pub fn track(
                     };
                     for (j, md) in pt.modes.iter().enumerate() {
                         cost[i * m + j] = (1.0 - mac_with(&v1[i], vn1[i], &tv[j], tn[j]))
-                            + eigenvalue_weight * (md.s - pred).norm() / rho;
+                            + eigenvalue_weight * (md.s - pred).norm_sqr().sqrt() / rho;
                     }
                 }
                 hungarian(&cost, m)
