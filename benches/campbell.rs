@@ -106,7 +106,7 @@ fn bench(c: &mut Criterion) {
         .zip(&all_mats)
         .map(|(eq, m)| state_matrix(info, m, eq.spin_hz, &lin).unwrap())
         .collect();
-    g.bench_function("eigen (balance + faer evd)", |b| {
+    g.bench_function("eigen (balance + real Schur, faer fallback)", |b| {
         b.iter(|| {
             for (eq, a) in eqs.iter().zip(&states) {
                 black_box(eigen(a, eq.spin_hz).unwrap());
