@@ -913,17 +913,7 @@ impl ClosedForm {
 
 fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result<()> {
     let info = l.model.info();
-    let vectors: Vec<(String, usize)> = info
-        .reports
-        .iter()
-        .scan(0usize, |off, r| {
-            let o = *off;
-            *off += r.dim;
-            Some((r.name.clone(), o, r.dim))
-        })
-        .filter(|(_, _, d)| *d == 3)
-        .map(|(n, o, _)| (n, o))
-        .collect();
+    let vectors = vector_reports(info);
     if vectors.is_empty() {
         bail!(
             "model {} reports no vector (e.g. `report R_i`): nothing to measure from the axis",
@@ -1144,17 +1134,7 @@ fn simulate(l: &Loaded, a: &SimulateArgs, csv: &Path, plot_path: &Path) -> Resul
         &mut p0,
         &mut jac,
     );
-    let vectors: Vec<(String, usize)> = info
-        .reports
-        .iter()
-        .scan(0usize, |off, r| {
-            let o = *off;
-            *off += r.dim;
-            Some((r.name.clone(), o, r.dim))
-        })
-        .filter(|(_, _, d)| *d == 3)
-        .map(|(nm, o, _)| (nm, o))
-        .collect();
+    let vectors = vector_reports(info);
     let w = rotor_sim::omega_of_hz(a.spin);
     let mut out = String::from("t");
     for c in &info.coordinates {
@@ -1250,4 +1230,17 @@ fn with_suffix(p: &Path, suffix: &str) -> PathBuf {
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
     p.with_file_name(format!("{stem}{suffix}{ext}"))
+}
+
+/// The vector reports of a model with their offsets in the flat report output.
+fn vector_reports(info: &rotor_sim::ModelInfo) -> Vec<(String, usize)> {
+    let mut off = 0;
+    let mut out = Vec::new();
+    for r in &info.reports {
+        if r.dim == 3 {
+            out.push((r.name.clone(), off));
+        }
+        off += r.dim;
+    }
+    out
 }

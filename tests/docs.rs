@@ -5,12 +5,14 @@
 
 mod common;
 
+use common::{equilibrium, modes, params, rel};
+
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use rotor::interp::InterpretedModel;
-use rotor_sim::{EquilibriumOptions, ModeOptions, Model, Modes, omega_of_hz};
+use rotor_sim::{Model, Modes, omega_of_hz};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -19,33 +21,6 @@ fn root() -> PathBuf {
 fn howto(name: &str) -> InterpretedModel {
     let path = root().join("tests/howto").join(name);
     InterpretedModel::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
-fn params(m: &dyn Model, set: &[(&str, f64)]) -> Vec<f64> {
-    let info = m.info();
-    let mut p = info.default_params();
-    for (n, v) in set {
-        p[info
-            .param_index(n)
-            .unwrap_or_else(|| panic!("no parameter {n}"))] = *v;
-    }
-    p
-}
-
-fn equilibrium(m: &dyn Model, p: &[f64], nu: f64) -> rotor_sim::Equilibrium {
-    rotor_sim::solve_equilibrium(
-        m,
-        omega_of_hz(nu),
-        p,
-        &m.info().initial_guess,
-        &EquilibriumOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", m.info().name))
-}
-
-fn modes(m: &dyn Model, p: &[f64], nu: f64) -> Modes {
-    let eq = equilibrium(m, p, nu);
-    rotor_sim::modes::modes_at(m, &eq, p, &ModeOptions::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Positive rotating-frame frequencies (Hz), sorted, with their Re s.
@@ -58,10 +33,6 @@ fn positive(ms: &Modes) -> Vec<(f64, f64)> {
         .collect();
     f.sort_by(|a, b| a.0.total_cmp(&b.0));
     f
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / a.abs().max(b.abs())
 }
 
 /// A vector report's value at the equilibrium.

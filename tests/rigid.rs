@@ -5,47 +5,20 @@
 //! zero spin (where the two coincide), and compared with the paper's model
 //! (s_cor = −1) at spin, which is what docs/rigid.md records.
 
+mod common;
+
+use common::{equilibrium, modes, params, rel};
+
 use std::f64::consts::PI;
 
-use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes, omega_of_hz};
+use rotor_sim::{Matrices, Model, Modes, omega_of_hz};
 
 fn model(name: &str) -> Box<dyn Model> {
     rotor::bundled_model(name).expect("bundled model")
 }
 
-fn params(m: &dyn Model, set: &[(&str, f64)]) -> Vec<f64> {
-    let info = m.info();
-    let mut p = info.default_params();
-    for (n, v) in set {
-        p[info
-            .param_index(n)
-            .unwrap_or_else(|| panic!("no parameter {n}"))] = *v;
-    }
-    p
-}
-
 fn param(m: &dyn Model, p: &[f64], name: &str) -> f64 {
     p[m.info().param_index(name).expect("param")]
-}
-
-fn equilibrium(m: &dyn Model, p: &[f64], nu: f64) -> rotor_sim::Equilibrium {
-    rotor_sim::solve_equilibrium(
-        m,
-        omega_of_hz(nu),
-        p,
-        &m.info().initial_guess,
-        &EquilibriumOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", m.info().name))
-}
-
-fn modes(m: &dyn Model, p: &[f64], nu: f64) -> Modes {
-    let eq = equilibrium(m, p, nu);
-    rotor_sim::modes::modes_at(m, &eq, p, &ModeOptions::default()).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / a.abs().max(b.abs())
 }
 
 /// The signed inertial whirl frequencies (Hz) of the physical modes, sorted:

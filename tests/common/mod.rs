@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use rotor::interp::InterpretedModel;
+use rotor_sim::{EquilibriumOptions, ModeOptions, Model, Modes, omega_of_hz};
 
 /// Path of a bundled model file.
 pub fn model_path(name: &str) -> PathBuf {
@@ -52,4 +53,39 @@ pub fn max_rel_diff(a: &[f64], b: &[f64]) -> (f64, usize) {
         }
     }
     worst
+}
+
+/// Parameters of a model: its defaults with some overridden by name.
+pub fn params(m: &dyn Model, set: &[(&str, f64)]) -> Vec<f64> {
+    let info = m.info();
+    let mut p = info.default_params();
+    for (n, v) in set {
+        p[info
+            .param_index(n)
+            .unwrap_or_else(|| panic!("no parameter {n}"))] = *v;
+    }
+    p
+}
+
+/// The equilibrium at ν_s (Hz) from the model's start, or a panic naming the model.
+pub fn equilibrium(m: &dyn Model, p: &[f64], nu: f64) -> rotor_sim::Equilibrium {
+    rotor_sim::solve_equilibrium(
+        m,
+        omega_of_hz(nu),
+        p,
+        &m.info().initial_guess,
+        &EquilibriumOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", m.info().name))
+}
+
+/// The modes at the equilibrium at ν_s (Hz).
+pub fn modes(m: &dyn Model, p: &[f64], nu: f64) -> Modes {
+    let eq = equilibrium(m, p, nu);
+    rotor_sim::modes::modes_at(m, &eq, p, &ModeOptions::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// |a − b| relative to the larger magnitude.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / a.abs().max(b.abs())
 }
