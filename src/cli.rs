@@ -628,18 +628,20 @@ pub fn run(cli: Cli) -> Result<()> {
             let l = load(&model)?;
             let spins = sweep_spins(&sweep)?;
             plot::format_of(&plot_path, "--plot")?;
+            check_target(&csv, "--csv")?;
+            check_target(&plot_path, "--plot")?;
             let info = l.model.info();
-            let bar = spinner(&format!(
-                "Campbell sweep of {} over {} spins",
-                info.name,
-                spins.len()
-            ));
-            let c = rotor_sim::campbell(
+            let bar = progress(
+                spins.len() as u64,
+                &format!("Campbell sweep of {}", info.name),
+            );
+            let c = rotor_sim::campbell_with_progress(
                 l.model.as_ref(),
                 &l.params,
                 &spins,
                 &info.initial_guess,
                 &CampbellOptions::default(),
+                &|| bar.inc(1),
             );
             bar.finish_and_clear();
             if let Some(f) = c.failures.first() {
@@ -859,6 +861,22 @@ fn report_failures(failures: &[rotor_sim::PointFailure]) {
     if failures.len() > 5 {
         eprintln!("  … and {} more", failures.len() - 5);
     }
+}
+
+/// A progress bar over `len` points on stderr (hidden when it is not a terminal).
+fn progress(len: u64, msg: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(len),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:40}] {pos}/{len} spins, {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_message(msg.to_string());
+    bar
 }
 
 fn spinner(msg: &str) -> indicatif::ProgressBar {

@@ -166,9 +166,25 @@ pub(crate) fn analyze_points(
     opts: &ModeOptions,
     parallel: bool,
 ) -> Vec<Result<Modes, SimError>> {
-    let one = |eq: &Result<Equilibrium, SimError>| match eq {
-        Ok(eq) => modes_at(model, eq, params, opts),
-        Err(e) => Err(e.clone()),
+    analyze_points_with(model, params, eqs, opts, parallel, &|| {})
+}
+
+/// [`analyze_points`], calling `on_point` once per analysed point (from any thread).
+pub(crate) fn analyze_points_with(
+    model: &dyn Model,
+    params: &[f64],
+    eqs: &[Result<Equilibrium, SimError>],
+    opts: &ModeOptions,
+    parallel: bool,
+    on_point: &(dyn Fn() + Sync),
+) -> Vec<Result<Modes, SimError>> {
+    let one = |eq: &Result<Equilibrium, SimError>| {
+        let r = match eq {
+            Ok(eq) => modes_at(model, eq, params, opts),
+            Err(e) => Err(e.clone()),
+        };
+        on_point();
+        r
     };
     if parallel {
         eqs.par_iter().map(one).collect()
@@ -374,9 +390,22 @@ pub fn campbell(
     start: &[f64],
     opts: &CampbellOptions,
 ) -> Campbell {
+    campbell_with_progress(model, params, spins_hz, start, opts, &|| {})
+}
+
+/// [`campbell`], calling `on_point` after the modal analysis of each spin
+/// (from any thread of the pool; for progress bars).
+pub fn campbell_with_progress(
+    model: &dyn Model,
+    params: &[f64],
+    spins_hz: &[f64],
+    start: &[f64],
+    opts: &CampbellOptions,
+    on_point: &(dyn Fn() + Sync),
+) -> Campbell {
     let eqs = solve_equilibrium_path_with(model, params, spins_hz, start, &opts.equilibrium);
     let parallel = use_parallel(opts.parallelism, spins_hz.len(), opts.min_parallel_points);
-    let results = analyze_points(model, params, &eqs, &opts.modes, parallel);
+    let results = analyze_points_with(model, params, &eqs, &opts.modes, parallel, on_point);
     let mut failures = Vec::new();
     let mut points = Vec::with_capacity(results.len());
     for (k, r) in results.iter().enumerate() {

@@ -28,6 +28,7 @@ pub mod stability;
 
 pub use campbell::{
     Campbell, CampbellOptions, Parallelism, PointFailure, TrackedMode, TrackingMetric, campbell,
+    campbell_with_progress,
 };
 pub use equilibrium::{
     Equilibrium, EquilibriumOptions, solve_equilibrium, solve_equilibrium_path,
