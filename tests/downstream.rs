@@ -38,14 +38,7 @@ fn downstream_crate_generates_its_model_and_runs() {
     .expect("manifest");
     // Same dependency versions as the workspace, and no network needed.
     std::fs::copy(root.join("Cargo.lock"), work.join("Cargo.lock")).expect("lock file");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
-        .args(["run", "--quiet", "--offline"])
-        .current_dir(&work)
-        .env("CARGO_TARGET_DIR", root.join("target"))
-        .env_remove("RUSTFLAGS")
-        .output()
-        .expect("run cargo");
+    let out = cargo_in(&work, &root, &["run", "--quiet", "--offline"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -71,14 +64,7 @@ fn downstream_crate_generates_its_model_and_runs() {
     );
     assert_ne!(broken, original);
     std::fs::write(&model, &broken).expect("break the model");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(&cargo)
-        .args(["build", "--quiet", "--offline"])
-        .current_dir(&work)
-        .env("CARGO_TARGET_DIR", root.join("target"))
-        .env_remove("RUSTFLAGS")
-        .output()
-        .expect("run cargo");
+    let out = cargo_in(&work, &root, &["build", "--quiet", "--offline"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success(),
@@ -113,13 +99,7 @@ fn downstream_crate_generates_its_model_and_runs() {
     );
     // Fixed again: it rebuilds cleanly and runs.
     std::fs::write(&model, &original).expect("restore");
-    let out = Command::new(&cargo)
-        .args(["run", "--quiet", "--offline"])
-        .current_dir(&work)
-        .env("CARGO_TARGET_DIR", root.join("target"))
-        .env_remove("RUSTFLAGS")
-        .output()
-        .expect("run cargo");
+    let out = cargo_in(&work, &root, &["run", "--quiet", "--offline"]);
     assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("AGREE"));
 }
 
@@ -144,4 +124,17 @@ fn find_generated(build: &std::path::Path) -> PathBuf {
         .collect();
     found.sort();
     found.pop().expect("generated pendulum.rs").1
+}
+
+/// Runs cargo in the fixture copy with the workspace's target folder (so its
+/// dependencies are reused) and no inherited RUSTFLAGS.
+fn cargo_in(work: &Path, root: &Path, args: &[&str]) -> std::process::Output {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    Command::new(cargo)
+        .args(args)
+        .current_dir(work)
+        .env("CARGO_TARGET_DIR", root.join("target"))
+        .env_remove("RUSTFLAGS")
+        .output()
+        .expect("run cargo")
 }
