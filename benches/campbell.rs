@@ -16,7 +16,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rotor::interp::InterpretedModel;
 use rotor_sim::campbell::{campbell_serial, track};
 use rotor_sim::linear::state_matrix;
-use rotor_sim::modes::{eigen, modes, modes_of_state};
+use rotor_sim::modes::{eigen, eigen_schur, modes, modes_of_state};
 use rotor_sim::{CampbellOptions, Equilibrium, Matrices, Model, omega_of_hz};
 
 const POINTS: usize = 1000;
@@ -106,10 +106,33 @@ fn bench(c: &mut Criterion) {
         .zip(&all_mats)
         .map(|(eq, m)| state_matrix(info, m, eq.spin_hz, &lin).unwrap())
         .collect();
-    g.bench_function("eigen (balance + real Schur, faer fallback)", |b| {
+    g.bench_function("eigen (fast Hessenberg path, residual checked)", |b| {
         b.iter(|| {
             for (eq, a) in eqs.iter().zip(&states) {
                 black_box(eigen(a, eq.spin_hz).unwrap());
+            }
+        })
+    });
+    let mut ws = rotor_sim::hessenberg::EigenWorkspace::new();
+    let declined = states
+        .iter()
+        .filter(|a| !ws.solve(a.nrows(), |i, j| a[(i, j)]))
+        .count();
+    eprintln!(
+        "fast eigen path declined {declined} of {} points",
+        states.len()
+    );
+    g.bench_function("eigen (fast path, workspace reused, no checks)", |b| {
+        b.iter(|| {
+            for a in &states {
+                black_box(ws.solve(a.nrows(), |i, j| a[(i, j)]));
+            }
+        })
+    });
+    g.bench_function("eigen (real Schur path, for comparison)", |b| {
+        b.iter(|| {
+            for a in &states {
+                black_box(eigen_schur(a).unwrap());
             }
         })
     });

@@ -19,7 +19,7 @@
 //! units of the spectral radius ρ), where `p` is the mode shape in the
 //! metric of [`TrackingMetric`]. The default is physical: the displacements
 //! of the reported vectors ([`crate::modes::Mode::displacement`]) weighted by
-//! the kinetic-energy metric ([`Modes::shape_metric`]), so it depends neither
+//! the kinetic-energy metric ([`Modes::energy_whitening`]), so it depends neither
 //! on the coordinates nor on which body is light. Coordinates will not do in
 //! general: in the paper's (θ, φ) an eigenvector's φ part scales as 1/θ⁰
 //! and flips its sense where θ⁰ changes sign, so a MAC on coordinates swaps
@@ -35,7 +35,8 @@ use crate::equilibrium::{Equilibrium, EquilibriumOptions, solve_equilibrium_path
 use crate::error::SimError;
 use crate::hungarian::hungarian;
 use crate::model::Model;
-use crate::modes::{ModeOptions, Modes, Whirl, modes_at};
+use crate::modes::{ModeOptions, Modes, Whirl, cholesky_lower, modes_at};
+use faer::c64;
 
 /// Whether the per-point analyses of a sweep run on rayon's thread pool.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,9 +73,11 @@ pub enum TrackingMetric {
     /// [`TrackingMetric::Energy`] at points where the vector reports see
     /// every coordinate, else [`TrackingMetric::Mass`].
     Auto,
-    /// The reported vectors' displacements `p` in the kinetic-energy metric,
-    /// `G^{1/2} p` ([`Modes::shape_metric`]): physical, weighted by inertia,
-    /// and independent of the coordinates.
+    /// The reported vectors' displacements `p` in the kinetic-energy metric
+    /// `G` of the current point: the previous point's displacements `p'`
+    /// and this point's `p` are compared as `p'ᴴ G p = (W p')ᴴ (W p)`
+    /// ([`Modes::energy_whitening`]): physical, weighted by inertia, and
+    /// independent of the coordinates.
     Energy,
     /// The reported vectors' amplitudes: coordinate independent; modes that
     /// move no reported vector are then told apart by eigenvalue only.
@@ -194,79 +197,110 @@ pub(crate) fn analyze_points_with(
 }
 
 /// Modal assurance criterion `|uᴴv|² / (|u|²|v|²)` (0 for a zero vector).
-pub fn mac(u: &[faer::c64], v: &[faer::c64]) -> f64 {
+pub fn mac(u: &[c64], v: &[c64]) -> f64 {
     mac_with(u, norm_sqr(u), v, norm_sqr(v))
 }
 
 /// `|u|²`, summed in the order [`mac`] sums it.
-fn norm_sqr(u: &[faer::c64]) -> f64 {
+fn norm_sqr(u: &[c64]) -> f64 {
     u.iter().fold(0.0, |acc, a| acc + a.norm_sqr())
 }
 
 /// [`mac`] with the squared norms `nu = |u|²`, `nv = |v|²` given (tracking
 /// compares every vector with every other, so it computes them once).
-fn mac_with(u: &[faer::c64], nu: f64, v: &[faer::c64], nv: f64) -> f64 {
+fn mac_with(u: &[c64], nu: f64, v: &[c64], nv: f64) -> f64 {
     if nu == 0.0 || nv == 0.0 {
         return 0.0;
     }
-    let mut dot = faer::c64::new(0.0, 0.0);
+    let mut dot = c64::new(0.0, 0.0);
     for (a, b) in u.iter().zip(v) {
         dot += a.conj() * b;
     }
     dot.norm_sqr() / (nu * nv)
 }
 
-/// The tracking vectors `(p, (s/ρ) p)` of every mode of a point.
-fn tracking_vectors(pt: &Modes, metric: TrackingMetric) -> Vec<Vec<faer::c64>> {
+/// The MAC of the tracking vectors `(t, σ t)` and `(t', σ' t')`, from the
+/// MAC of `t` and `t'` and the rates `σ = s/ρ`: `(t, σt)ᴴ(t', σ't') =
+/// (1 + σ̄σ') tᴴt'`, so the rate part only rescales the shape MAC by
+/// `|1 + σ̄σ'|² / ((1 + |σ|²)(1 + |σ'|²))`.
+fn mac_with_rate(shape_mac: f64, sigma: c64, sigma2: c64) -> f64 {
+    let f = (c64::new(1.0, 0.0) + sigma.conj() * sigma2).norm_sqr()
+        / ((1.0 + sigma.norm_sqr()) * (1.0 + sigma2.norm_sqr()));
+    shape_mac * f
+}
+
+/// `W p`: a displacement `p` (length `k`) through the row-major `n × k`
+/// whitening `w` (see [`Modes::energy_whitening`]).
+fn whiten(w: &[f64], k: usize, p: &[c64], out: &mut Vec<c64>) {
+    out.clear();
+    out.extend(w.chunks_exact(k).map(|row| {
+        row.iter()
+            .zip(p)
+            .fold(c64::new(0.0, 0.0), |acc, (wij, pj)| acc + pj * *wij)
+    }));
+}
+
+/// The mode shapes that tracking compares at one point (see the module docs).
+struct Shapes {
+    /// Per mode, the shape `t` in this point's metric (flat, `dim` each).
+    t: Vec<c64>,
+    /// `|t|²` per mode.
+    tn: Vec<f64>,
+    dim: usize,
+    /// The energy whitening was used: the previous point's modes must be
+    /// compared through this point's `W` applied to their displacements.
+    energy: bool,
+}
+
+/// The shapes `t` of every mode of a point in `metric`.
+fn shapes(pt: &Modes, metric: TrackingMetric) -> Shapes {
     let n = pt.modes.first().map_or(0, |m| m.vector.len() / 2);
-    // Only the mass metric needs the Cholesky factor: build it on first use.
-    let chol = std::cell::OnceCell::new();
-    let chol = || {
-        chol.get_or_init(|| {
-            if pt.mass.len() == n * n && n > 0 {
-                let m = nalgebra::DMatrix::from_row_slice(n, n, &pt.mass);
-                ((&m + m.transpose()) * 0.5).cholesky().map(|c| c.l())
-            } else {
-                None
-            }
-        })
-    };
-    pt.modes
-        .iter()
-        .map(|md| {
-            let q: Vec<faer::c64> = (0..n).map(|k| md.vector[2 * k]).collect();
-            let k = md.displacement.len();
-            let p: Vec<faer::c64> = match metric {
-                TrackingMetric::Auto | TrackingMetric::Energy
-                    if pt.shape_metric.len() == k * k && k > 0 =>
-                {
-                    let g = &pt.shape_metric;
-                    (0..k)
-                        .map(|i| (0..k).map(|j| md.displacement[j] * g[i * k + j]).sum())
-                        .collect()
-                }
-                TrackingMetric::Reports => md.displacement.clone(),
-                TrackingMetric::Auto | TrackingMetric::Energy | TrackingMetric::Mass => {
-                    match chol() {
-                        // (Lᵀ q)_j = Σ_k L_kj q_k
-                        Some(l) => (0..n)
-                            .map(|j| (j..n).map(|k| q[k] * l[(k, j)]).sum())
-                            .collect(),
-                        None => q,
+    let k = pt.modes.first().map_or(0, |m| m.displacement.len());
+    let w = &pt.energy_whitening;
+    let energy = matches!(metric, TrackingMetric::Auto | TrackingMetric::Energy)
+        && k > 0
+        && w.len() == n * k;
+    let mut t = Vec::with_capacity(pt.modes.len() * n.max(k));
+    let mut buf = Vec::with_capacity(n.max(k));
+    // Only the mass metric needs the Cholesky factor of M.
+    let chol = (!energy
+        && matches!(
+            metric,
+            TrackingMetric::Auto | TrackingMetric::Energy | TrackingMetric::Mass
+        ))
+    .then(|| {
+        let mut l = pt.mass.clone();
+        (l.len() == n * n && n > 0)
+            .then(|| {
+                for i in 0..n {
+                    for j in 0..i {
+                        l[i * n + j] = 0.5 * (pt.mass[i * n + j] + pt.mass[j * n + i]);
                     }
                 }
-                TrackingMetric::Coordinates => q,
-            };
-            let phase = if pt.spectral_radius > 0.0 {
-                md.s / pt.spectral_radius
-            } else {
-                faer::c64::new(0.0, 0.0)
-            };
-            let mut t = p.clone();
-            t.extend(p.iter().map(|x| x * phase));
-            t
-        })
-        .collect()
+                cholesky_lower(n, &mut l).then_some(l)
+            })
+            .flatten()
+    })
+    .flatten();
+    for md in &pt.modes {
+        let q = md.vector.iter().step_by(2);
+        if energy {
+            whiten(w, k, &md.displacement, &mut buf);
+            t.extend_from_slice(&buf);
+        } else if metric == TrackingMetric::Reports {
+            t.extend_from_slice(&md.displacement);
+        } else if let Some(l) = &chol {
+            // (Lᵀ q)_j = Σ_{i ≥ j} L_ij q_i
+            let qv: Vec<c64> = q.cloned().collect();
+            t.extend((0..n).map(|j| (j..n).map(|i| qv[i] * l[i * n + j]).sum::<c64>()));
+        } else {
+            t.extend(q.cloned());
+        }
+    }
+    let m = pt.modes.len();
+    let dim = t.len().checked_div(m).unwrap_or(0);
+    let tn = t.chunks(dim.max(1)).map(norm_sqr).collect();
+    Shapes { t, tn, dim, energy }
 }
 
 /// Track the modes of a sweep (see the module docs). `points[k]` is `None`
@@ -293,19 +327,25 @@ pub fn track(
             mac: vec![f64::NAN; len],
         })
         .collect();
-    // Per column: the last good point's spin, eigenvalues, vectors and
-    // spectral radius, and the spin and eigenvalues of the one before.
-    struct Anchor {
+    // Per column: the last good point's spin, eigenvalues, shapes,
+    // displacements and spectral radius, and the spin and eigenvalues of the
+    // one before.
+    struct Anchor<'a> {
         nu: f64,
-        s: Vec<faer::c64>,
-        v: Vec<Vec<faer::c64>>,
-        /// `|v|²` of each vector of `v`.
-        vn: Vec<f64>,
+        s: Vec<c64>,
+        /// The modes of the last good point, in column order.
+        modes: Vec<&'a crate::modes::Mode>,
+        shapes: Shapes,
+        /// Column `i`'s mode is `shapes` entry `order[i]`.
+        order: Vec<usize>,
         rho: f64,
     }
     let mut last: Option<Anchor> = None;
-    let mut before: Option<(f64, Vec<faer::c64>)> = None;
+    let mut before: Option<(f64, Vec<c64>)> = None;
     let mut cost = vec![0.0; m * m];
+    let mut macs = vec![0.0; m * m];
+    let mut mapped: Vec<c64> = Vec::new();
+    let mut buf = Vec::new();
     for (k, pt) in points.iter().enumerate() {
         let Some(pt) = pt else { continue };
         assert_eq!(
@@ -314,19 +354,12 @@ pub fn track(
             "all points must have the same number of modes"
         );
         let nu = spins_hz[k];
-        let tv = tracking_vectors(pt, metric);
-        let tn: Vec<f64> = tv.iter().map(|t| norm_sqr(t)).collect();
+        let sh = shapes(pt, metric);
         let assign: Vec<usize> = match &last {
             None => (0..m).collect(),
-            Some(Anchor {
-                nu: nu1,
-                s: s1,
-                v: v1,
-                vn: vn1,
-                rho: rho1,
-            }) => {
+            Some(a) => {
                 let ratio = match &before {
-                    Some((nu0, _)) if nu1 != nu0 => (nu - nu1) / (nu1 - nu0),
+                    Some((nu0, _)) if a.nu != *nu0 => (nu - a.nu) / (a.nu - nu0),
                     _ => 0.0,
                 };
                 let ratio = if ratio.is_finite() && ratio.abs() <= 4.0 {
@@ -334,46 +367,69 @@ pub fn track(
                 } else {
                     0.0
                 };
-                let rho = rho1.max(pt.spectral_radius).max(f64::MIN_POSITIVE);
+                let rho = a.rho.max(pt.spectral_radius).max(f64::MIN_POSITIVE);
+                let sig = |s: c64, r: f64| {
+                    if r > 0.0 { s / r } else { c64::new(0.0, 0.0) }
+                };
+                // The previous modes' shapes, in this point's metric when it
+                // is the energy whitening (whose W belongs to this point).
+                let kk = pt.modes[0].displacement.len();
+                mapped.clear();
+                let dim = sh.dim;
+                for i in 0..m {
+                    if sh.energy && a.modes[i].displacement.len() == kk {
+                        whiten(&pt.energy_whitening, kk, &a.modes[i].displacement, &mut buf);
+                        mapped.extend_from_slice(&buf);
+                    } else {
+                        let o = a.order[i] * a.shapes.dim;
+                        let src = &a.shapes.t[o..o + a.shapes.dim];
+                        if a.shapes.dim == dim {
+                            mapped.extend_from_slice(src);
+                        } else {
+                            mapped.extend(std::iter::repeat_n(c64::new(0.0, 0.0), dim));
+                        }
+                    }
+                }
                 for i in 0..m {
                     let pred = match &before {
-                        Some((_, s0)) => s1[i] + (s1[i] - s0[i]) * ratio,
-                        None => s1[i],
+                        Some((_, s0)) => a.s[i] + (a.s[i] - s0[i]) * ratio,
+                        None => a.s[i],
                     };
+                    let u = &mapped[i * dim..(i + 1) * dim];
+                    let nu_i = norm_sqr(u);
+                    let si = sig(a.s[i], a.rho);
                     for (j, md) in pt.modes.iter().enumerate() {
-                        cost[i * m + j] = (1.0 - mac_with(&v1[i], vn1[i], &tv[j], tn[j]))
-                            + eigenvalue_weight * (md.s - pred).norm_sqr().sqrt() / rho;
+                        let v = &sh.t[j * dim..(j + 1) * dim];
+                        let mc = mac_with_rate(
+                            mac_with(u, nu_i, v, sh.tn[j]),
+                            si,
+                            sig(md.s, pt.spectral_radius),
+                        );
+                        macs[i * m + j] = mc;
+                        cost[i * m + j] =
+                            (1.0 - mc) + eigenvalue_weight * (md.s - pred).norm_sqr().sqrt() / rho;
                     }
                 }
                 hungarian(&cost, m)
             }
         };
-        let s_now: Vec<faer::c64> = assign.iter().map(|&j| pt.modes[j].s).collect();
-        let vn_now: Vec<f64> = assign.iter().map(|&j| tn[j]).collect();
-        let mut tv: Vec<Option<Vec<faer::c64>>> = tv.into_iter().map(Some).collect();
         for (i, &j) in assign.iter().enumerate() {
             let md = &pt.modes[j];
             cols[i].freq_hz[k] = md.freq_hz;
             cols[i].re[k] = md.re;
             cols[i].whirl[k] = Some(md.whirl);
-            let t = tv[j].as_deref().expect("an assignment uses each mode once");
-            cols[i].mac[k] = match &last {
-                Some(a) => mac_with(&a.v[i], a.vn[i], t, tn[j]),
-                None => 1.0,
-            };
+            cols[i].mac[k] = if last.is_some() { macs[i * m + j] } else { 1.0 };
         }
-        let v_now: Vec<Vec<faer::c64>> = assign
-            .iter()
-            .map(|&j| tv[j].take().expect("an assignment uses each mode once"))
-            .collect();
+        let s_now: Vec<c64> = assign.iter().map(|&j| pt.modes[j].s).collect();
         if let Some(a) = last.take() {
             before = Some((a.nu, a.s));
         }
         last = Some(Anchor {
             nu,
             s: s_now,
-            v: v_now,
-            vn: vn_now,
+            modes: assign.iter().map(|&j| &pt.modes[j]).collect(),
+            shapes: sh,
+            order: assign,
             rho: pt.spectral_radius,
         });
     }

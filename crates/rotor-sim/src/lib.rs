@@ -19,6 +19,7 @@
 pub mod campbell;
 pub mod equilibrium;
 pub mod error;
+pub mod hessenberg;
 pub mod hungarian;
 pub mod linear;
 pub mod model;

@@ -36,8 +36,14 @@ use nalgebra::DMatrix;
 
 use crate::equilibrium::Equilibrium;
 use crate::error::{SimError, check_len, rad};
+use crate::hessenberg::EigenWorkspace;
 use crate::linear::{LinearOptions, linearize};
 use crate::model::{Model, ModelInfo};
+
+thread_local! {
+    /// The eigen workspace of [`modes_of_state`], reused across the points of a sweep.
+    static WORKSPACE: std::cell::RefCell<EigenWorkspace> = std::cell::RefCell::new(EigenWorkspace::new());
+}
 
 /// Whirl direction of a mode in the non-rotating frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -131,13 +137,16 @@ pub struct Modes {
     pub spectral_radius: f64,
     /// The mass matrix at this point (row-major `n × n`; empty when not known).
     pub mass: Vec<f64>,
-    /// `G^{1/2}` (row-major `k × k`, `k` = 3 × number of vector reports) of
-    /// the kinetic-energy metric `G = (R⁺)ᵀ M R⁺` on the reported vectors'
-    /// displacements, `R` their Jacobian `dP/dq`: `|G^{1/2} p|²` is the
-    /// (doubled) kinetic energy of the motion whose displacement is `p`. It
-    /// does not depend on the coordinates. Empty when `R` does not have full
-    /// column rank (the reports do not see every coordinate) or M is unknown.
-    pub shape_metric: Vec<f64>,
+    /// `W = Lᵀ R⁺` (row-major `n × k`, `k` = 3 × number of vector reports),
+    /// the whitening of the kinetic-energy metric `G = (R⁺)ᵀ M R⁺ = WᵀW` on
+    /// the reported vectors' displacements, with `R` their Jacobian `dP/dq`,
+    /// `R⁺ = (RᵀR)⁻¹Rᵀ` and `M = L Lᵀ`: `|W p|²` is the
+    /// (doubled) kinetic energy of the motion whose displacement is `p`. `G`
+    /// does not depend on the coordinates (`W` does, up to an orthogonal
+    /// factor), so neither do the inner products `(W p)ᴴ(W p')` that
+    /// tracking compares. Empty when `R` does not have full column rank (the
+    /// reports do not see every coordinate) or M is unknown.
+    pub energy_whitening: Vec<f64>,
 }
 
 impl Modes {
@@ -147,16 +156,48 @@ impl Modes {
     }
 }
 
-/// Eigenvalues and right eigenvectors (columns) of a real square matrix:
-/// the real Schur form ([`eigen_schur`]), or faer's `evd_real`
-/// ([`eigen_faer`]) when the QR iteration does not converge (sequentially:
-/// callers parallelize over spins).
+/// Eigenvalues and right eigenvectors of a real square matrix: the fast
+/// Hessenberg path ([`eigen_fast`]) when it succeeds with every residual
+/// `‖A v − s v‖ / (‖A‖_F ‖v‖) ≤ 1e-10`, else the real Schur form
+/// ([`eigen_schur`]), else faer's `evd_real` ([`eigen_faer`]) when the QR
+/// iteration does not converge (sequentially: callers parallelize over
+/// spins).
 pub fn eigen(a: &DMatrix<f64>, spin_hz: f64) -> Result<(Vec<c64>, Vec<Vec<c64>>), SimError> {
     check_finite(a, spin_hz)?;
+    if let Some((vals, vecs)) = eigen_fast(a) {
+        let an = a.norm();
+        if vals
+            .iter()
+            .zip(&vecs)
+            .all(|(s, v)| residual_with_norm(a, an, *s, v) <= 1e-10)
+        {
+            return Ok((vals, vecs));
+        }
+    }
     match eigen_schur(a) {
         Some(r) => Ok(r),
         None => eigen_faer(a, spin_hz),
     }
+}
+
+/// Eigenpairs by [`crate::hessenberg`]: balancing, Hessenberg reduction,
+/// eigenvalues by the double-shift QR iteration, eigenvectors by inverse
+/// iteration. `None` when it declines (no convergence, or an eigenvalue
+/// cluster that inverse iteration cannot resolve). Complex pairs come as
+/// `s`, `s̄` with conjugate vectors, like [`eigen_schur`]. The residuals are
+/// the caller's to check.
+pub fn eigen_fast(a: &DMatrix<f64>) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
+    let n = a.nrows();
+    let mut ws = EigenWorkspace::new();
+    if !ws.solve(n, |i, j| a[(i, j)]) {
+        return None;
+    }
+    let vecs = ws
+        .vectors
+        .chunks_exact(n.max(1))
+        .map(|v| v.to_vec())
+        .collect();
+    Some((ws.values, vecs))
 }
 
 fn check_finite(a: &DMatrix<f64>, spin_hz: f64) -> Result<(), SimError> {
@@ -506,12 +547,17 @@ pub fn vector_displacements(info: &ModelInfo, report_jac: &[f64], v: &[c64]) -> 
     out
 }
 
-/// `G^{1/2}` of the kinetic-energy metric on vector-report displacements
-/// (see [`Modes::shape_metric`]); empty when unavailable.
+/// The whitening `W = Lᵀ R⁺` of the kinetic-energy metric on vector-report
+/// displacements (see [`Modes::energy_whitening`]): row-major `n × k`, `R`
+/// the `k × n` Jacobian `dP/dq` of the vector reports, `R⁺ = (RᵀR)⁻¹Rᵀ`,
+/// `M = L Lᵀ`. Empty when `R` does not have full column rank, `M` is not
+/// positive definite, or `M` is not known.
 ///
-/// With the SVD `R = U Σ Vᵀ` (full column rank), `G = U H Uᵀ` with
-/// `H = Σ⁻¹ Vᵀ M V Σ⁻¹`, so `G^{1/2} = U H^{1/2} Uᵀ`.
-pub fn shape_metric(info: &ModelInfo, report_jac: &[f64], mass: &[f64]) -> Vec<f64> {
+/// `R` is column-equilibrated before the normal equations are factored (an
+/// azimuth's column scales as the tilt), and the rank test asks that the
+/// equilibrated `RᵀR` have `λ_min ≥ 1e-20`: it holds when
+/// `1 / ‖L_N⁻¹‖_F² ≥ 1e-20`, which is a lower bound of `λ_min`.
+pub fn energy_whitening(info: &ModelInfo, report_jac: &[f64], mass: &[f64]) -> Vec<f64> {
     let n = info.n();
     if mass.len() != n * n || n == 0 {
         return Vec::new();
@@ -525,32 +571,115 @@ pub fn shape_metric(info: &ModelInfo, report_jac: &[f64], mass: &[f64]) -> Vec<f
         off += r.dim;
     }
     let k = rows.len();
-    if k < n {
+    if k < n || report_jac.len() < off * n {
         return Vec::new();
     }
-    let r = DMatrix::from_fn(k, n, |i, j| report_jac[rows[i] * n + j]);
-    let svd = r.svd(true, true);
-    let sv = &svd.singular_values;
-    if sv[n - 1].is_nan() || sv[n - 1] <= 1e-12 * sv[0] {
+    // Column norms of R, for the equilibration R̃ = R D⁻¹.
+    let mut d = vec![0.0; n];
+    for &r in &rows {
+        for (j, dj) in d.iter_mut().enumerate() {
+            *dj += report_jac[r * n + j] * report_jac[r * n + j];
+        }
+    }
+    if d.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
         return Vec::new();
     }
-    let (Some(u), Some(v_t)) = (svd.u.as_ref(), svd.v_t.as_ref()) else {
-        return Vec::new();
-    };
-    let m = DMatrix::from_row_slice(n, n, mass);
-    let m = (&m + m.transpose()) * 0.5;
-    let sinv = DMatrix::from_diagonal(&sv.map(|x| 1.0 / x));
-    let h = &sinv * v_t * m * v_t.transpose() * &sinv;
-    let h = (&h + h.transpose()) * 0.5;
-    let eig = nalgebra::SymmetricEigen::new(h);
-    if eig.eigenvalues.iter().any(|x| x.is_nan() || *x <= 0.0) {
+    d.iter_mut().for_each(|x| *x = x.sqrt());
+    // N = R̃ᵀR̃ (unit diagonal), its Cholesky factor, and L_N⁻¹.
+    let mut nn = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut acc = 0.0;
+            for &r in &rows {
+                acc += report_jac[r * n + i] * report_jac[r * n + j];
+            }
+            nn[i * n + j] = acc / (d[i] * d[j]);
+        }
+    }
+    if !cholesky_lower(n, &mut nn) {
         return Vec::new();
     }
-    let root = &eig.eigenvectors
-        * DMatrix::from_diagonal(&eig.eigenvalues.map(f64::sqrt))
-        * eig.eigenvectors.transpose();
-    let g = u * root * u.transpose();
-    (0..k * k).map(|e| g[(e / k, e % k)]).collect()
+    let ninv = lower_inverse(n, &nn);
+    let frob: f64 = ninv.iter().map(|x| x * x).sum();
+    if !(frob.is_finite() && frob <= 1e20) {
+        return Vec::new();
+    }
+    // The mass matrix's Cholesky factor L (symmetrized M).
+    let mut l = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            l[i * n + j] = 0.5 * (mass[i * n + j] + mass[j * n + i]);
+        }
+    }
+    if !cholesky_lower(n, &mut l) {
+        return Vec::new();
+    }
+    // R⁺ = D⁻¹ N⁻¹ R̃ᵀ with N⁻¹ = L_N⁻ᵀ L_N⁻¹; then W = Lᵀ R⁺.
+    let mut rp = vec![0.0; n * k];
+    for (c, &r) in rows.iter().enumerate() {
+        // y = L_N⁻¹ (R̃ row r)ᵀ, then z = L_N⁻ᵀ y.
+        let mut y = vec![0.0; n];
+        for i in 0..n {
+            y[i] = (0..=i)
+                .map(|j| ninv[i * n + j] * report_jac[r * n + j] / d[j])
+                .sum();
+        }
+        for i in 0..n {
+            let z: f64 = (i..n).map(|j| ninv[j * n + i] * y[j]).sum();
+            rp[i * k + c] = z / d[i];
+        }
+    }
+    let mut w = vec![0.0; n * k];
+    for i in 0..n {
+        for c in 0..k {
+            w[i * k + c] = (i..n).map(|j| l[j * n + i] * rp[j * k + c]).sum();
+        }
+    }
+    if w.iter().any(|x| !x.is_finite()) {
+        return Vec::new();
+    }
+    w
+}
+
+/// In-place Cholesky `A = L Lᵀ` of the lower triangle of a row-major
+/// `n × n` matrix (the strict upper triangle is ignored and left as is).
+/// `false` when `A` is not (numerically) positive definite.
+pub(crate) fn cholesky_lower(n: usize, a: &mut [f64]) -> bool {
+    for j in 0..n {
+        let mut djj = a[j * n + j];
+        for k in 0..j {
+            djj -= a[j * n + k] * a[j * n + k];
+        }
+        if !(djj > 0.0 && djj.is_finite()) {
+            return false;
+        }
+        let ljj = djj.sqrt();
+        a[j * n + j] = ljj;
+        for i in j + 1..n {
+            let mut v = a[i * n + j];
+            for k in 0..j {
+                v -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = v / ljj;
+        }
+    }
+    true
+}
+
+/// Inverse of the lower-triangular factor in `l` (row-major, lower part).
+pub(crate) fn lower_inverse(n: usize, l: &[f64]) -> Vec<f64> {
+    let mut inv = vec![0.0; n * n];
+    for c in 0..n {
+        // Solve L x = e_c by forward substitution (x_i = 0 for i < c).
+        for i in c..n {
+            let mut v = if i == c { 1.0 } else { 0.0 };
+            for k in c..i {
+                v -= l[i * n + k] * inv[k * n + c];
+            }
+            inv[i * n + c] = v / l[i * n + i];
+        }
+    }
+    inv
 }
 
 /// Whirl of one eigenpair (see the module docs): `(whirl, whirl_hz,
@@ -623,14 +752,28 @@ pub fn modes_of_state(
         report_jac.len(),
     )?;
     check_finite(a, spin_hz)?;
-    let built = match eigen_schur(a) {
-        Some((vals, vecs)) => {
-            let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
-            // Fall back to faer when the Schur path is not accurate enough.
-            (b.2 <= opts.residual_tol).then_some(b)
+    // The fast path first (with a per-thread workspace, so a sweep allocates
+    // no eigen buffers per point), then the Schur path, then faer, each only
+    // when the one before fails or is not accurate enough.
+    let fast = WORKSPACE.with(|ws| {
+        let mut ws = ws.borrow_mut();
+        let n2 = a.nrows();
+        if !ws.solve(n2, |i, j| a[(i, j)]) {
+            return None;
         }
-        None => None,
-    };
+        let vecs = ws
+            .vectors
+            .chunks_exact(n2.max(1))
+            .map(|v| v.to_vec())
+            .collect();
+        let b = build_modes(info, a, report_jac, spin_hz, opts, ws.values.clone(), vecs);
+        (b.2 <= opts.residual_tol).then_some(b)
+    });
+    let built = fast.or_else(|| {
+        let (vals, vecs) = eigen_schur(a)?;
+        let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
+        (b.2 <= opts.residual_tol).then_some(b)
+    });
     let (modes, spectral_radius, worst) = match built {
         Some(b) => b,
         None => {
@@ -647,7 +790,7 @@ pub fn modes_of_state(
         worst_residual: worst,
         spectral_radius,
         mass: mass.to_vec(),
-        shape_metric: shape_metric(info, report_jac, mass),
+        energy_whitening: energy_whitening(info, report_jac, mass),
     })
 }
 
