@@ -67,6 +67,30 @@ fn bench(c: &mut Criterion) {
         c0.failures.len()
     );
     sweep(c, "ggg generated", model);
+    // How the sweep's eigenpairs were obtained (continuation vs from scratch).
+    let eqs0: Vec<_> = rotor_sim::solve_equilibrium_path(model, &p, &spins, &start);
+    let mut got: Vec<rotor_sim::Modes> = Vec::new();
+    let mut paths = std::collections::BTreeMap::new();
+    for (k, eq) in eqs0.iter().enumerate() {
+        let eq = eq.as_ref().expect("equilibrium");
+        let h = match got.as_slice() {
+            _ if k % rotor_sim::campbell::CHUNK == 0 => None,
+            [.., b, m] if k % rotor_sim::campbell::CHUNK >= 2 => Some(rotor_sim::modes::Hint {
+                prev: m,
+                before: Some(b),
+            }),
+            [.., m] => Some(rotor_sim::modes::Hint {
+                prev: m,
+                before: None,
+            }),
+            _ => None,
+        };
+        let m = rotor_sim::modes::modes_from(model, &eq.q, eq.spin_hz, &p, &opts.modes, h)
+            .expect("modes");
+        *paths.entry(format!("{:?}", m.eigen_path)).or_insert(0) += 1;
+        got.push(m);
+    }
+    eprintln!("eigen paths over the sweep: {paths:?}");
 
     let eqs = equilibria(model, &p, &spins);
     let iters: usize = eqs.iter().map(|e| e.iterations).sum();

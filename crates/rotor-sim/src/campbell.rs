@@ -2,8 +2,11 @@
 //!
 //! 1. Equilibria sequentially by continuation
 //!    ([`crate::equilibrium::solve_equilibrium_path_with`]).
-//! 2. Matrices and eigenpairs per point, in parallel (rayon) when the sweep
-//!    is large enough to pay for it.
+//! 2. Matrices and eigenpairs per point, in chunks of [`CHUNK`] points (in
+//!    parallel with rayon when the sweep is large enough to pay for it):
+//!    within a chunk, each point's eigenpairs are refined from the previous
+//!    point's by Newton's method ([`crate::refine`]), with the QR path
+//!    where that is declined.
 //! 3. Sequential tracking: the modes of each point are assigned to the
 //!    tracked modes of the previous good point by minimizing, with the
 //!    Hungarian algorithm, `Σ (1 − MAC(u, v)) + w |s − ŝ| / ρ`, where
@@ -35,7 +38,7 @@ use crate::equilibrium::{Equilibrium, EquilibriumOptions, solve_equilibrium_path
 use crate::error::SimError;
 use crate::hungarian::hungarian;
 use crate::model::Model;
-use crate::modes::{ModeOptions, Modes, Whirl, cholesky_lower, modes_at};
+use crate::modes::{Hint, ModeOptions, Modes, Whirl, cholesky_lower, modes_from};
 use faer::c64;
 
 /// Whether the per-point analyses of a sweep run on rayon's thread pool.
@@ -172,6 +175,13 @@ pub(crate) fn analyze_points(
     analyze_points_with(model, params, eqs, opts, parallel, &|| {})
 }
 
+/// Points per continuation chunk of [`analyze_points_with`]: within a chunk
+/// each point's eigenpairs are refined from the previous point's
+/// ([`crate::refine`]); each chunk starts from scratch. The chunks are the
+/// same whether they run in parallel or not, so serial and parallel sweeps
+/// give identical results.
+pub const CHUNK: usize = 64;
+
 /// [`analyze_points`], calling `on_point` once per analysed point (from any thread).
 pub(crate) fn analyze_points_with(
     model: &dyn Model,
@@ -181,18 +191,33 @@ pub(crate) fn analyze_points_with(
     parallel: bool,
     on_point: &(dyn Fn() + Sync),
 ) -> Vec<Result<Modes, SimError>> {
-    let one = |eq: &Result<Equilibrium, SimError>| {
-        let r = match eq {
-            Ok(eq) => modes_at(model, eq, params, opts),
-            Err(e) => Err(e.clone()),
-        };
-        on_point();
-        r
+    let chunk = |eqs: &[Result<Equilibrium, SimError>]| {
+        let mut out: Vec<Result<Modes, SimError>> = Vec::with_capacity(eqs.len());
+        for eq in eqs {
+            let hint = match out.as_slice() {
+                [.., Ok(b), Ok(m)] => Some(Hint {
+                    prev: m,
+                    before: Some(b),
+                }),
+                [.., Ok(m)] => Some(Hint {
+                    prev: m,
+                    before: None,
+                }),
+                _ => None,
+            };
+            let r = match eq {
+                Ok(eq) => modes_from(model, &eq.q, eq.spin_hz, params, opts, hint),
+                Err(e) => Err(e.clone()),
+            };
+            on_point();
+            out.push(r);
+        }
+        out
     };
     if parallel {
-        eqs.par_iter().map(one).collect()
+        eqs.par_chunks(CHUNK).flat_map_iter(chunk).collect()
     } else {
-        eqs.iter().map(one).collect()
+        eqs.chunks(CHUNK).flat_map(chunk).collect()
     }
 }
 
@@ -345,6 +370,7 @@ pub fn track(
     let mut cost = vec![0.0; m * m];
     let mut macs = vec![0.0; m * m];
     let mut mapped: Vec<c64> = Vec::new();
+    let mut sig_now: Vec<c64> = Vec::with_capacity(m);
     let mut buf = Vec::new();
     for (k, pt) in points.iter().enumerate() {
         let Some(pt) = pt else { continue };
@@ -390,6 +416,8 @@ pub fn track(
                         }
                     }
                 }
+                sig_now.clear();
+                sig_now.extend(pt.modes.iter().map(|md| sig(md.s, pt.spectral_radius)));
                 for i in 0..m {
                     let pred = match &before {
                         Some((_, s0)) => a.s[i] + (a.s[i] - s0[i]) * ratio,
@@ -400,11 +428,7 @@ pub fn track(
                     let si = sig(a.s[i], a.rho);
                     for (j, md) in pt.modes.iter().enumerate() {
                         let v = &sh.t[j * dim..(j + 1) * dim];
-                        let mc = mac_with_rate(
-                            mac_with(u, nu_i, v, sh.tn[j]),
-                            si,
-                            sig(md.s, pt.spectral_radius),
-                        );
+                        let mc = mac_with_rate(mac_with(u, nu_i, v, sh.tn[j]), si, sig_now[j]);
                         macs[i * m + j] = mc;
                         cost[i * m + j] =
                             (1.0 - mc) + eigenvalue_weight * (md.s - pred).norm_sqr().sqrt() / rho;

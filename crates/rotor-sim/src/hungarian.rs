@@ -24,11 +24,13 @@ pub fn hungarian(cost: &[f64], n: usize) -> Vec<usize> {
     let mut v = vec![0.0f64; n + 1];
     let mut p = vec![0usize; n + 1]; // p[j] = row matched to column j
     let mut way = vec![0usize; n + 1];
+    let mut minv = vec![f64::INFINITY; n + 1];
+    let mut used = vec![false; n + 1];
     for i in 1..=n {
         p[0] = i;
         let mut j0 = 0;
-        let mut minv = vec![f64::INFINITY; n + 1];
-        let mut used = vec![false; n + 1];
+        minv.iter_mut().for_each(|x| *x = f64::INFINITY);
+        used.iter_mut().for_each(|x| *x = false);
         loop {
             used[j0] = true;
             let i0 = p[j0];

@@ -24,6 +24,7 @@ pub mod hungarian;
 pub mod linear;
 pub mod model;
 pub mod modes;
+pub mod refine;
 pub mod response;
 pub mod stability;
 

@@ -159,6 +159,89 @@ pub fn check_mass(
     Ok(ratio)
 }
 
+/// The fast path of [`state_matrix`]: `x ← M⁻¹ x` (`x` row-major `n × 2n`)
+/// by the Cholesky factor of the (symmetrized, and with
+/// [`LinearOptions::equilibrate_mass`] equilibrated) mass matrix `D M D = L Lᵀ`,
+/// (`D` powers of two near `1/√M_jj`, so the scaling is exact) when that
+/// factor proves `M` regular by [`check_mass`]'s criterion: `λ_min ≥
+/// 1/‖L⁻¹‖_F²` and `λ_max ≤ tr(D M D)`, so `λ_min/λ_max` is at least
+/// `1/(‖L⁻¹‖_F² tr)`; if that clears `mass_rcond` (with the diagonal within
+/// a factor 2 of 1, against [`check_mass`]'s exactly 1: so the bound is
+/// taken 4× stricter), the full eigenvalue check would pass. `false` (and `x` unspecified) when it does not, or the
+/// factorization fails: the caller then runs [`check_mass`].
+fn solve_mass_fast(mats: &Matrices, opts: &LinearOptions, x: &mut [f64]) -> bool {
+    let n = mats.n;
+    let mut l = vec![0.0; n * n];
+    let mut d = vec![1.0; n];
+    if opts.equilibrate_mass {
+        let dmax = (0..n).fold(0.0f64, |m, i| m.max(mats.m[i * n + i].abs()));
+        for (i, di) in d.iter_mut().enumerate() {
+            let mii = mats.m[i * n + i].abs();
+            if dmax == 0.0 || mii <= opts.mass_diag_floor * dmax {
+                return false;
+            }
+            // A power of two near 1/√M_ii: the scaling is then exact, and
+            // the solve below is the unequilibrated one to the last bit.
+            *di = (2.0f64).powi(-(mii.log2() / 2.0).round() as i32);
+        }
+    }
+    for i in 0..n {
+        for j in 0..=i {
+            l[i * n + j] = 0.5 * (mats.m[i * n + j] + mats.m[j * n + i]) * d[i] * d[j];
+        }
+    }
+    let trace: f64 = (0..n).map(|i| l[i * n + i]).sum();
+    if !crate::modes::cholesky_lower(n, &mut l) {
+        return false;
+    }
+    let inv = crate::modes::lower_inverse(n, &l);
+    let frob: f64 = inv.iter().map(|v| v * v).sum();
+    // D here is within √2 of check_mass's 1/√M_jj per entry, so its
+    // eigenvalue ratio differs from this one's by at most a factor 4.
+    let bound = 0.25 / (frob * trace);
+    if !(bound.is_finite() && bound >= opts.mass_rcond) {
+        return false;
+    }
+    // M⁻¹ = D (L Lᵀ)⁻¹ D: scale rows by D, forward substitution with L,
+    // back substitution with Lᵀ, scale by D.
+    let w = 2 * n;
+    for i in 0..n {
+        for c in 0..w {
+            x[i * w + c] *= d[i];
+        }
+    }
+    for i in 0..n {
+        for k in 0..i {
+            let lik = l[i * n + k];
+            for c in 0..w {
+                x[i * w + c] -= lik * x[k * w + c];
+            }
+        }
+        let inv = 1.0 / l[i * n + i];
+        for c in 0..w {
+            x[i * w + c] *= inv;
+        }
+    }
+    for i in (0..n).rev() {
+        for k in i + 1..n {
+            let lki = l[k * n + i];
+            for c in 0..w {
+                x[i * w + c] -= lki * x[k * w + c];
+            }
+        }
+        let inv = 1.0 / l[i * n + i];
+        for c in 0..w {
+            x[i * w + c] *= inv;
+        }
+    }
+    for i in 0..n {
+        for c in 0..w {
+            x[i * w + c] *= d[i];
+        }
+    }
+    true
+}
+
 /// The `2n × 2n` state matrix `A` (interleaved state, see the module docs).
 ///
 /// Checks every matrix entry for NaN/∞ and the mass matrix for singularity
@@ -172,32 +255,45 @@ pub fn state_matrix(
     let n = mats.n;
     check_len("matrices", &info.name, info.n(), n)?;
     check_finite(info, mats, spin_hz)?;
-    check_mass(info, mats, spin_hz, opts)?;
-    let m = DMatrix::from_row_slice(n, n, &mats.m);
-    // S = [A2 + A1 | C2 + B1], n × 2n.
-    let mut s = DMatrix::zeros(n, 2 * n);
+    // S = [A2 + A1 | C2 + B1], n × 2n, row-major.
+    let mut x = vec![0.0; n * 2 * n];
     for i in 0..n {
         for k in 0..n {
             let e = i * n + k;
-            s[(i, k)] = mats.a2[e] + mats.a1[e];
-            s[(i, n + k)] = mats.c2[e] + mats.b1[e];
+            x[i * 2 * n + k] = mats.a2[e] + mats.a1[e];
+            x[i * 2 * n + n + k] = mats.c2[e] + mats.b1[e];
         }
     }
-    let msym = (&m + m.transpose()) * 0.5;
-    let x = match msym.clone().cholesky() {
-        Some(ch) => ch.solve(&s),
-        None => m.lu().solve(&s).ok_or_else(|| SimError::SingularMass {
+    if !solve_mass_fast(mats, opts, &mut x) {
+        // Not clearly regular: the full check (its error names the
+        // coordinates), then an LU solve if it passes.
+        check_mass(info, mats, spin_hz, opts)?;
+        let m = DMatrix::from_row_slice(n, n, &mats.m);
+        let rhs = DMatrix::from_fn(n, 2 * n, |i, k| {
+            let e = i * n + k % n;
+            if k < n {
+                mats.a2[e] + mats.a1[e]
+            } else {
+                mats.c2[e] + mats.b1[e]
+            }
+        });
+        let sol = m.lu().solve(&rhs).ok_or_else(|| SimError::SingularMass {
             spin_hz,
             coordinates: Vec::new(),
             ratio: 0.0,
-        })?,
-    };
+        })?;
+        for i in 0..n {
+            for k in 0..2 * n {
+                x[i * 2 * n + k] = sol[(i, k)];
+            }
+        }
+    }
     let mut a = DMatrix::zeros(2 * n, 2 * n);
     for j in 0..n {
         a[(2 * j, 2 * j + 1)] = 1.0;
         for k in 0..n {
-            a[(2 * j + 1, 2 * k)] = x[(j, k)];
-            a[(2 * j + 1, 2 * k + 1)] = x[(j, n + k)];
+            a[(2 * j + 1, 2 * k)] = x[j * 2 * n + k];
+            a[(2 * j + 1, 2 * k + 1)] = x[j * 2 * n + n + k];
         }
     }
     if let Some(k) = a.iter().position(|v| !v.is_finite()) {

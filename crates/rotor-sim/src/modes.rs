@@ -39,6 +39,7 @@ use crate::error::{SimError, check_len, rad};
 use crate::hessenberg::EigenWorkspace;
 use crate::linear::{LinearOptions, linearize};
 use crate::model::{Model, ModelInfo};
+use crate::refine::Pairs;
 
 thread_local! {
     /// The eigen workspace of [`modes_of_state`], reused across the points of a sweep.
@@ -147,6 +148,39 @@ pub struct Modes {
     /// tracking compares. Empty when `R` does not have full column rank (the
     /// reports do not see every coordinate) or M is unknown.
     pub energy_whitening: Vec<f64>,
+    /// How the eigenpairs were obtained.
+    pub eigen_path: EigenPath,
+}
+
+/// The modes at the previous one or two points of a sweep, from which
+/// [`modes_of_state_from`] continues.
+#[derive(Debug, Clone, Copy)]
+pub struct Hint<'a> {
+    /// The previous point.
+    pub prev: &'a Modes,
+    /// The point before it, for a linear predictor.
+    pub before: Option<&'a Modes>,
+}
+
+fn pairs_of(m: &Modes) -> (Vec<c64>, Vec<&[c64]>) {
+    (
+        m.modes.iter().map(|x| x.s).collect(),
+        m.modes.iter().map(|x| x.vector.as_slice()).collect(),
+    )
+}
+
+/// Which algorithm produced the eigenpairs of a [`Modes`] (each is used only
+/// when the ones before it declined or missed the residual tolerance).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum EigenPath {
+    /// Newton refinement of a nearby point's eigenpairs ([`crate::refine`]).
+    Refined,
+    /// Hessenberg QR eigenvalues + inverse iteration ([`crate::hessenberg`]).
+    Hessenberg,
+    /// Real Schur form + back-substitution ([`eigen_schur`]).
+    Schur,
+    /// faer's `evd_real` ([`eigen_faer`]).
+    Faer,
 }
 
 impl Modes {
@@ -484,14 +518,24 @@ pub fn eigen_residual(a: &DMatrix<f64>, s: c64, v: &[c64]) -> f64 {
 /// [`eigen_residual`] with `‖A‖_F` given.
 fn residual_with_norm(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
     let n = a.nrows();
-    let mut num = 0.0;
-    for i in 0..n {
-        let mut acc = -s * v[i];
-        for k in 0..n {
-            acc += v[k] * a[(i, k)];
-        }
-        num += acc.norm_sqr();
+    // A v by columns of the column-major storage.
+    let mut stack = [c64::new(0.0, 0.0); 32];
+    let mut heap;
+    let acc: &mut [c64] = if n <= stack.len() {
+        &mut stack[..n]
+    } else {
+        heap = vec![c64::new(0.0, 0.0); n];
+        &mut heap
+    };
+    for (i, x) in acc.iter_mut().enumerate() {
+        *x = -s * v[i];
     }
+    for (col, vk) in a.as_slice().chunks_exact(n.max(1)).zip(v) {
+        for (x, aik) in acc.iter_mut().zip(col) {
+            *x += vk * *aik;
+        }
+    }
+    let num: f64 = acc.iter().map(|x| x.norm_sqr()).sum();
     let vn: f64 = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
     if an == 0.0 || vn == 0.0 {
         return if num == 0.0 { 0.0 } else { f64::INFINITY };
@@ -740,6 +784,22 @@ pub fn modes_of_state(
     spin_hz: f64,
     opts: &ModeOptions,
 ) -> Result<Modes, SimError> {
+    modes_of_state_from(info, a, report_jac, mass, spin_hz, opts, None)
+}
+
+/// [`modes_of_state`], first trying to refine the eigenpairs of `hint`
+/// (the modes at a nearby spin of the same sweep) by Newton's method
+/// ([`crate::refine`]); when that is declined or not accurate enough, the
+/// eigenpairs are computed from scratch as in [`modes_of_state`].
+pub fn modes_of_state_from(
+    info: &ModelInfo,
+    a: &DMatrix<f64>,
+    report_jac: &[f64],
+    mass: &[f64],
+    spin_hz: f64,
+    opts: &ModeOptions,
+    hint: Option<Hint<'_>>,
+) -> Result<Modes, SimError> {
     let n = info.n();
     if !mass.is_empty() {
         check_len("mass matrix", &info.name, n * n, mass.len())?;
@@ -752,33 +812,62 @@ pub fn modes_of_state(
         report_jac.len(),
     )?;
     check_finite(a, spin_hz)?;
-    // The fast path first (with a per-thread workspace, so a sweep allocates
-    // no eigen buffers per point), then the Schur path, then faer, each only
-    // when the one before fails or is not accurate enough.
-    let fast = WORKSPACE.with(|ws| {
-        let mut ws = ws.borrow_mut();
-        let n2 = a.nrows();
-        if !ws.solve(n2, |i, j| a[(i, j)]) {
-            return None;
-        }
-        let vecs = ws
-            .vectors
-            .chunks_exact(n2.max(1))
-            .map(|v| v.to_vec())
-            .collect();
-        let b = build_modes(info, a, report_jac, spin_hz, opts, ws.values.clone(), vecs);
-        (b.2 <= opts.residual_tol).then_some(b)
+    // Continuation from the hint, then the fast path (with a per-thread
+    // workspace, so a sweep allocates no eigen buffers per point), then the
+    // Schur path, then faer, each only when the one before fails or is not
+    // accurate enough.
+    let accept =
+        |b: (Vec<Mode>, f64, f64), path: EigenPath| (b.2 <= opts.residual_tol).then_some((b, path));
+    let refined = hint.and_then(|h| {
+        let (vals, vecs) = pairs_of(h.prev);
+        let prev = Pairs {
+            values: &vals,
+            vectors: &vecs,
+        };
+        let older = h.before.map(pairs_of);
+        let before = match (&older, h.before) {
+            (Some((v, x)), Some(b)) if b.spin_hz != h.prev.spin_hz => Some((
+                Pairs {
+                    values: v,
+                    vectors: x,
+                },
+                (spin_hz - h.prev.spin_hz) / (h.prev.spin_hz - b.spin_hz),
+            )),
+            _ => None,
+        };
+        let (vals, vecs) = crate::refine::refine(a, prev, before)?;
+        let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
+        accept(b, EigenPath::Refined)
+    });
+    let fast = refined.or_else(|| {
+        WORKSPACE.with(|ws| {
+            let mut ws = ws.borrow_mut();
+            let n2 = a.nrows();
+            if !ws.solve(n2, |i, j| a[(i, j)]) {
+                return None;
+            }
+            let vecs = ws
+                .vectors
+                .chunks_exact(n2.max(1))
+                .map(|v| v.to_vec())
+                .collect();
+            let b = build_modes(info, a, report_jac, spin_hz, opts, ws.values.clone(), vecs);
+            accept(b, EigenPath::Hessenberg)
+        })
     });
     let built = fast.or_else(|| {
         let (vals, vecs) = eigen_schur(a)?;
         let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
-        (b.2 <= opts.residual_tol).then_some(b)
+        accept(b, EigenPath::Schur)
     });
-    let (modes, spectral_radius, worst) = match built {
+    let ((modes, spectral_radius, worst), eigen_path) = match built {
         Some(b) => b,
         None => {
             let (vals, vecs) = eigen_faer(a, spin_hz)?;
-            build_modes(info, a, report_jac, spin_hz, opts, vals, vecs)
+            (
+                build_modes(info, a, report_jac, spin_hz, opts, vals, vecs),
+                EigenPath::Faer,
+            )
         }
     };
     if worst > opts.residual_tol {
@@ -791,6 +880,7 @@ pub fn modes_of_state(
         spectral_radius,
         mass: mass.to_vec(),
         energy_whitening: energy_whitening(info, report_jac, mass),
+        eigen_path,
     })
 }
 
@@ -804,14 +894,26 @@ fn build_modes(
     vals: Vec<c64>,
     vecs: Vec<Vec<c64>>,
 ) -> (Vec<Mode>, f64, f64) {
-    let spectral_radius = vals.iter().map(|s| s.norm()).fold(0.0, f64::max);
+    let spectral_radius = vals.iter().map(|s| s.norm_sqr()).fold(0.0, f64::max).sqrt();
     let scale_hz = spectral_radius / std::f64::consts::TAU + spin_hz.abs();
     let mut worst = 0.0f64;
     let mut modes = Vec::with_capacity(vals.len());
     let a_norm = a.norm();
     for (s, mut v) in vals.into_iter().zip(vecs) {
         normalize(&mut v);
-        let residual = residual_with_norm(a, a_norm, s, &v);
+        // The conjugate twin of the previous mode (a conjugate vector
+        // normalizes to the conjugate) has the same residual.
+        let twin = modes.last().and_then(|p: &Mode| {
+            (s.im != 0.0
+                && s == p.s.conj()
+                && p.vector.len() == v.len()
+                && p.vector.iter().zip(&v).all(|(x, y)| *y == x.conj()))
+            .then_some(p.residual)
+        });
+        let residual = match twin {
+            Some(r) => r,
+            None => residual_with_norm(a, a_norm, s, &v),
+        };
         worst = worst.max(if residual.is_nan() {
             f64::INFINITY
         } else {
@@ -853,6 +955,19 @@ pub fn modes(
     params: &[f64],
     opts: &ModeOptions,
 ) -> Result<Modes, SimError> {
+    modes_from(model, q, spin_hz, params, opts, None)
+}
+
+/// [`modes`], refining the eigenpairs of `hint` (the modes at a nearby spin)
+/// when it can ([`modes_of_state_from`]).
+pub fn modes_from(
+    model: &dyn Model,
+    q: &[f64],
+    spin_hz: f64,
+    params: &[f64],
+    opts: &ModeOptions,
+    hint: Option<Hint<'_>>,
+) -> Result<Modes, SimError> {
     let info = model.info();
     let (mats, a) = linearize(model, q, spin_hz, params, &opts.linear)?;
     let n = info.n();
@@ -870,7 +985,7 @@ pub fn modes(
             ),
         });
     }
-    modes_of_state(info, &a, &jac, &mats.m, spin_hz, opts)
+    modes_of_state_from(info, &a, &jac, &mats.m, spin_hz, opts, hint)
 }
 
 /// Modes at an equilibrium found by [`crate::equilibrium::solve_equilibrium`].

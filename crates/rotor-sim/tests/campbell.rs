@@ -4,6 +4,7 @@ mod common;
 
 use common::*;
 use rotor_sim::campbell::{campbell_serial, mac, track};
+use rotor_sim::modes::{EigenPath, Hint, modes, modes_from};
 use rotor_sim::{CampbellOptions, Model, Parallelism, SimError, TrackingMetric, Whirl, campbell};
 
 /// (d) Isotropic Jeffcott: the four lines ν_n, −ν_n, 2ν_s ± ν_n are straight
@@ -186,8 +187,10 @@ fn tracking_is_independent_of_the_coordinates() {
         for k in 0..spins.len() {
             assert!(
                 (ca.freq_hz[k] - cb.freq_hz[k]).abs() < 1e-9,
-                "ν = {}",
-                spins[k]
+                "ν = {}: {} vs {}",
+                spins[k],
+                ca.freq_hz[k],
+                cb.freq_hz[k]
             );
             assert!((ca.re[k] - cb.re[k]).abs() < 1e-9);
             assert_eq!(ca.whirl[k], cb.whirl[k]);
@@ -213,4 +216,55 @@ fn tracking_is_independent_of_the_coordinates() {
             .any(|(x, y)| (x - y).abs() > 1e-3)
     });
     assert!(differs);
+}
+
+/// Eigenpairs continued along a sweep (Newton refinement of the previous
+/// point's, `rotor_sim::refine`) agree with eigenpairs computed from scratch
+/// at every point, in badly scaled coordinates too, and the continuation is
+/// what the sweep actually uses.
+#[test]
+fn continued_eigenpairs_match_those_from_scratch() {
+    let base = Jeffcott::new();
+    let mut p = base.info().default_params();
+    p[KY] = (TAU * 1.2).powi(2);
+    p[CR] = 0.05;
+    let other = Transformed::new(Jeffcott::new(), vec![1e-3, 0.4, 0.0, -50.0]);
+    let start = [(-50.0 * p[EPS]) / (1e-3 * -50.0), 0.0];
+    let spins: Vec<f64> = (0..150).map(|k| 0.0125 + 0.02 * k as f64).collect();
+    for (m, st) in [(&base as &dyn Model, [p[EPS], 0.0]), (&other, start)] {
+        let eqs = rotor_sim::solve_equilibrium_path(m, &p, &spins, &st);
+        let mut got: Vec<rotor_sim::Modes> = Vec::new();
+        let mut refined = 0;
+        for eq in &eqs {
+            let eq = eq.as_ref().expect("equilibrium");
+            let hint = match got.as_slice() {
+                [.., b, m] => Some(Hint {
+                    prev: m,
+                    before: Some(b),
+                }),
+                _ => None,
+            };
+            let md = modes_from(m, &eq.q, eq.spin_hz, &p, &Default::default(), hint).unwrap();
+            let md0 = modes(m, &eq.q, eq.spin_hz, &p, &Default::default()).unwrap();
+            refined += (md.eigen_path == EigenPath::Refined) as usize;
+            assert_eq!(md0.eigen_path, EigenPath::Hessenberg);
+            for (x, y) in md.modes.iter().zip(&md0.modes) {
+                assert!(
+                    (x.s - y.s).norm() <= 1e-13 * md0.spectral_radius,
+                    "ν = {}: {} vs {}",
+                    eq.spin_hz,
+                    x.s,
+                    y.s
+                );
+                assert_eq!(x.whirl, y.whirl);
+                assert!(x.residual <= 1e-14, "residual {:e}", x.residual);
+            }
+            got.push(md);
+        }
+        assert!(
+            refined >= spins.len() - 10,
+            "refined {refined} of {}",
+            spins.len()
+        );
+    }
 }
