@@ -191,6 +191,108 @@ fn degenerate(col_max: &[f64], threshold: f64) -> Option<Singular> {
 /// Jacobian is at least this.
 const LU_RCOND: f64 = 1e-6;
 
+/// The well-conditioned case of [`newton_step`] on flat buffers: the
+/// row- and column-equilibrated Jacobian `J̃ = D_r J D_c`, its LU
+/// factorization with partial pivoting, and `J̃⁻¹` from it. When
+/// `1/(‖J̃‖_F ‖J̃⁻¹‖_F)` (a lower bound of σ_min/σ_max) clears
+/// `LU_RCOND.max(1e4 · singular_rcond)`, the SVD would not report a singular
+/// Jacobian and both give the same step to rounding; then the step is
+/// `D_c J̃⁻¹ (−D_r r)`. `None` otherwise (degenerate columns included), and
+/// the caller takes the SVD path.
+fn lu_step(
+    n: usize,
+    jac: &[f64],
+    r: &[f64],
+    singular_rcond: f64,
+    degenerate_column: f64,
+) -> Option<NewtonStep> {
+    let mut a = jac.to_vec();
+    let mut dr = vec![1.0; n];
+    for (i, d) in dr.iter_mut().enumerate() {
+        let m = a[i * n..(i + 1) * n]
+            .iter()
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        if m > 0.0 {
+            *d = 1.0 / m;
+        }
+        a[i * n..(i + 1) * n].iter_mut().for_each(|x| *x *= *d);
+    }
+    let mut dc = vec![0.0; n];
+    for (k, d) in dc.iter_mut().enumerate() {
+        *d = (0..n).fold(0.0f64, |m, i| m.max(a[i * n + k].abs()));
+    }
+    let cmax = dc.iter().cloned().fold(0.0, f64::max);
+    if cmax.is_nan() || cmax <= 0.0 || dc.iter().any(|&c| c <= degenerate_column * cmax) {
+        return None;
+    }
+    for i in 0..n {
+        for k in 0..n {
+            a[i * n + k] /= dc[k];
+        }
+    }
+    dc.iter_mut().for_each(|d| *d = 1.0 / *d);
+    let norm: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+    // LU with partial pivoting, in place (multipliers below the diagonal).
+    let mut piv = vec![0usize; n];
+    for k in 0..n {
+        let p = (k..n).max_by(|&x, &y| a[x * n + k].abs().total_cmp(&a[y * n + k].abs()))?;
+        if a[p * n + k] == 0.0 {
+            return None;
+        }
+        piv[k] = p;
+        if p != k {
+            for j in k..n {
+                a.swap(k * n + j, p * n + j);
+            }
+        }
+        let inv = 1.0 / a[k * n + k];
+        for i in k + 1..n {
+            let f = a[i * n + k] * inv;
+            a[i * n + k] = f;
+            for j in k + 1..n {
+                a[i * n + j] -= f * a[k * n + j];
+            }
+        }
+    }
+    let solve = |b: &mut [f64]| {
+        for k in 0..n {
+            b.swap(k, piv[k]);
+            let bk = b[k];
+            for i in k + 1..n {
+                b[i] -= a[i * n + k] * bk;
+            }
+        }
+        for i in (0..n).rev() {
+            let mut acc = b[i];
+            for j in i + 1..n {
+                acc -= a[i * n + j] * b[j];
+            }
+            b[i] = acc / a[i * n + i];
+        }
+    };
+    let mut e = vec![0.0; n];
+    let mut inv_norm = 0.0;
+    for c in 0..n {
+        e.iter_mut().for_each(|x| *x = 0.0);
+        e[c] = 1.0;
+        solve(&mut e);
+        inv_norm += e.iter().map(|x| x * x).sum::<f64>();
+    }
+    let rcond = 1.0 / (norm * inv_norm.sqrt());
+    if !(rcond.is_finite() && rcond >= LU_RCOND.max(1e4 * singular_rcond)) {
+        return None;
+    }
+    let mut x: Vec<f64> = (0..n).map(|i| -r[i] * dr[i]).collect();
+    solve(&mut x);
+    if x.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    Some(NewtonStep {
+        dq: x.iter().zip(&dc).map(|(x, d)| x * d).collect(),
+        row_weights: dr,
+    })
+}
+
 /// Newton step `Δq = −J⁻¹ r` through the SVD of the equilibrated Jacobian
 /// `D_r J D_c`, so that badly scaled rows (forces vs torques) do not fake a
 /// singularity. Returns the step and the row weights `D_r`, or the
@@ -203,6 +305,11 @@ fn newton_step(
     degenerate_column: f64,
     lu: bool,
 ) -> Result<NewtonStep, Singular> {
+    if lu {
+        if let Some(step) = lu_step(n, jac, r, singular_rcond, degenerate_column) {
+            return Ok(step);
+        }
+    }
     let (mut j, dr, col_max) = row_equilibrated(n, jac);
     if let Some(singular) = degenerate(&col_max, degenerate_column) {
         return Err(singular);
@@ -213,22 +320,6 @@ fn newton_step(
         j.column_mut(k).scale_mut(*d);
     }
     let rhs = DVector::from_iterator(n, (0..n).map(|i| -r[i] * dr[i]));
-    // Well-conditioned (the common case): an LU solve. `1/(‖J‖_F ‖J⁻¹‖_F)`
-    // is a lower bound of σ_min/σ_max, so when it clears the singularity
-    // threshold (with a wide margin) the SVD below would not report a
-    // singular Jacobian; and with κ ≤ 1/LU_RCOND both give the same step to
-    // rounding. Nearly singular Jacobians (where the path is sensitive to
-    // rounding, e.g. GGG at rest) keep the SVD.
-    let lu = lu.then(|| j.clone().lu());
-    if let Some((Some(inv), Some(x))) = lu.map(|lu| (lu.try_inverse(), lu.solve(&rhs))) {
-        let rcond_f = 1.0 / (j.norm() * inv.norm());
-        if rcond_f.is_finite() && rcond_f >= LU_RCOND.max(1e4 * singular_rcond) {
-            return Ok(NewtonStep {
-                dq: (0..n).map(|k| x[k] * dc[k]).collect(),
-                row_weights: dr,
-            });
-        }
-    }
     let svd = j.svd(true, true);
     let s = &svd.singular_values;
     let smax = s[0];
