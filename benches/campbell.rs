@@ -73,18 +73,9 @@ fn bench(c: &mut Criterion) {
     let mut paths = std::collections::BTreeMap::new();
     for (k, eq) in eqs0.iter().enumerate() {
         let eq = eq.as_ref().expect("equilibrium");
-        let h = match got.as_slice() {
-            _ if k % rotor_sim::campbell::CHUNK == 0 => None,
-            [.., b, m] if k % rotor_sim::campbell::CHUNK >= 2 => Some(rotor_sim::modes::Hint {
-                prev: m,
-                before: Some(b),
-            }),
-            [.., m] => Some(rotor_sim::modes::Hint {
-                prev: m,
-                before: None,
-            }),
-            _ => None,
-        };
+        let start = k - k % rotor_sim::campbell::CHUNK;
+        let history: Vec<&rotor_sim::Modes> = got[start..].iter().rev().take(3).collect();
+        let h = (!history.is_empty()).then_some(rotor_sim::modes::Hint { history: &history });
         let m = rotor_sim::modes::modes_from(model, &eq.q, eq.spin_hz, &p, &opts.modes, h)
             .expect("modes");
         *paths.entry(format!("{:?}", m.eigen_path)).or_insert(0) += 1;

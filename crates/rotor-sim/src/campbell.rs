@@ -194,17 +194,13 @@ pub(crate) fn analyze_points_with(
     let chunk = |eqs: &[Result<Equilibrium, SimError>]| {
         let mut out: Vec<Result<Modes, SimError>> = Vec::with_capacity(eqs.len());
         for eq in eqs {
-            let hint = match out.as_slice() {
-                [.., Ok(b), Ok(m)] => Some(Hint {
-                    prev: m,
-                    before: Some(b),
-                }),
-                [.., Ok(m)] => Some(Hint {
-                    prev: m,
-                    before: None,
-                }),
-                _ => None,
-            };
+            let history: Vec<&Modes> = out
+                .iter()
+                .rev()
+                .take(3)
+                .map_while(|r| r.as_ref().ok())
+                .collect();
+            let hint = (!history.is_empty()).then_some(Hint { history: &history });
             let r = match eq {
                 Ok(eq) => modes_from(model, &eq.q, eq.spin_hz, params, opts, hint),
                 Err(e) => Err(e.clone()),

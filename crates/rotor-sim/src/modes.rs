@@ -41,6 +41,10 @@ use crate::linear::{LinearOptions, linearize};
 use crate::model::{Model, ModelInfo};
 use crate::refine::Pairs;
 
+/// A past point's spin, eigenvalues and eigenvectors (one per conjugate
+/// pair), as continuation reads them.
+type OwnedPairs<'a> = (f64, Vec<c64>, Vec<&'a [c64]>);
+
 thread_local! {
     /// The eigen workspace of [`modes_of_state`], reused across the points of a sweep.
     static WORKSPACE: std::cell::RefCell<EigenWorkspace> = std::cell::RefCell::new(EigenWorkspace::new());
@@ -152,14 +156,13 @@ pub struct Modes {
     pub eigen_path: EigenPath,
 }
 
-/// The modes at the previous one or two points of a sweep, from which
+/// The modes at previous points of a sweep, from which
 /// [`modes_of_state_from`] continues.
 #[derive(Debug, Clone, Copy)]
 pub struct Hint<'a> {
-    /// The previous point.
-    pub prev: &'a Modes,
-    /// The point before it, for a linear predictor.
-    pub before: Option<&'a Modes>,
+    /// The previous points, newest first (the first three are used: the
+    /// newest is the start, the others give the predictor).
+    pub history: &'a [&'a Modes],
 }
 
 fn pairs_of(m: &Modes) -> (Vec<c64>, Vec<&[c64]>) {
@@ -819,23 +822,28 @@ pub fn modes_of_state_from(
     let accept =
         |b: (Vec<Mode>, f64, f64), path: EigenPath| (b.2 <= opts.residual_tol).then_some((b, path));
     let refined = hint.and_then(|h| {
-        let (vals, vecs) = pairs_of(h.prev);
-        let prev = Pairs {
-            values: &vals,
-            vectors: &vecs,
-        };
-        let older = h.before.map(pairs_of);
-        let before = match (&older, h.before) {
-            (Some((v, x)), Some(b)) if b.spin_hz != h.prev.spin_hz => Some((
-                Pairs {
-                    values: v,
-                    vectors: x,
-                },
-                (spin_hz - h.prev.spin_hz) / (h.prev.spin_hz - b.spin_hz),
-            )),
-            _ => None,
-        };
-        let (vals, vecs) = crate::refine::refine(a, prev, before)?;
+        let owned: Vec<OwnedPairs<'_>> = h
+            .history
+            .iter()
+            .take(3)
+            .map(|m| {
+                let (v, x) = pairs_of(m);
+                (m.spin_hz, v, x)
+            })
+            .collect();
+        let history: Vec<(f64, Pairs<'_>)> = owned
+            .iter()
+            .map(|(nu, v, x)| {
+                (
+                    *nu,
+                    Pairs {
+                        values: v,
+                        vectors: x,
+                    },
+                )
+            })
+            .collect();
+        let (vals, vecs) = crate::refine::refine(a, spin_hz, &history)?;
         let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
         accept(b, EigenPath::Refined)
     });

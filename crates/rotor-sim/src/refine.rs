@@ -9,12 +9,15 @@
 //! `F(s, u) = P(s) u` with the unknowns `s` and `u_j` (`j ≠ r`) solves
 //! `J δ = −F`, `J = P(s)` with column `r` replaced by `P'(s) u = (2s I − C) u`:
 //! an `n × n` complex solve (n = 6 for GGG) instead of a `2n × 2n` QR
-//! iteration. The start is the previous eigenpair, extrapolated linearly
-//! from the one before when that one is unambiguous. It stops when a step
-//! was below `1e-12` (relative), or, from the second step on, once the steps
-//! contract quadratically (`δ_k / δ_{k−1} ≤ 0.1`), when `θ = δ_k / δ_{k−1}²`
-//! predicts a next step `θ δ_k² ≤ 1e-15`: the result is then at rounding
-//! level.
+//! iteration. The start is the previous eigenpair, extrapolated (linearly
+//! or quadratically in spin) through its predecessors at the points before
+//! where those are unambiguous. While the steps contract well
+//! (`q = δ_k / δ_{k−1} ≤ 0.1`) the next step reuses the factorization of `J`
+//! (simplified Newton, about half the work). It stops when a step was below
+//! `1e-12` (relative), or from the second step on, when the estimated
+//! remaining error `q δ_k` is below `1e-15` with `q ≤ 0.1`: the result is
+//! then at rounding level. Near a double root Newton converges only linearly
+//! (`q ≈ ½`), and a small step alone would stop it early.
 //!
 //! The refinement is accepted only as a whole ([`refine`] returns `None`
 //! otherwise, and the caller runs the QR path):
@@ -51,57 +54,58 @@ pub struct Pairs<'a> {
     pub vectors: &'a [&'a [c64]],
 }
 
-/// Refine the eigenpairs `prev` of a nearby state matrix to eigenpairs of
-/// `a`. With `before = Some((pairs, ratio))`, the eigenpairs one point
-/// further back and `ratio = (ν − ν_prev)/(ν_prev − ν_before)`, each start is
-/// extrapolated linearly (where the eigenvalue's predecessor is
-/// unambiguous). Complex pairs come as `s`, `s̄` with conjugate vectors.
-/// `None` when `a` is not an interleaved state matrix or any acceptance test
-/// of the module docs fails.
+/// Refine eigenpairs of nearby state matrices to eigenpairs of `a` (at spin
+/// `spin_hz`). `history` holds the eigenpairs at one to three previous spins,
+/// newest first, as `(spin_hz, pairs)`: the newest are the starts, and each
+/// is extrapolated (linearly or quadratically in spin) through its
+/// predecessors where those are unambiguous. Complex pairs come as `s`, `s̄`
+/// with conjugate vectors. `None` when `a` is not an interleaved state
+/// matrix or any acceptance test of the module docs fails.
 pub fn refine(
     a: &DMatrix<f64>,
-    prev: Pairs<'_>,
-    before: Option<(Pairs<'_>, f64)>,
+    spin_hz: f64,
+    history: &[(f64, Pairs<'_>)],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
+    let (_, prev) = history.first()?;
     let (prev_values, prev_vectors) = (prev.values, prev.vectors);
     let n2 = a.nrows();
     if n2 % 2 != 0 || a.ncols() != n2 || prev_values.len() != n2 || prev_vectors.len() != n2 {
         return None;
     }
     let n = n2 / 2;
+    let col = a.as_slice(); // column-major
     // The structure: row 2j is e_{2j+1}.
-    for j in 0..n {
-        for c in 0..n2 {
+    for c in 0..n2 {
+        for j in 0..n {
             let want = if c == 2 * j + 1 { 1.0 } else { 0.0 };
-            if a[(2 * j, c)] != want {
+            if col[c * n2 + 2 * j] != want {
                 return None;
             }
         }
     }
-    let kk: Vec<f64> = (0..n * n)
-        .map(|e| a[(2 * (e / n) + 1, 2 * (e % n))])
-        .collect();
-    let cc: Vec<f64> = (0..n * n)
-        .map(|e| a[(2 * (e / n) + 1, 2 * (e % n) + 1)])
-        .collect();
-    let rho_prev = prev_values.iter().fold(0.0f64, |m, s| m.max(s.norm()));
     let mut solver = Newton::new(n);
+    for i in 0..n {
+        for j in 0..n {
+            solver.kk[i * n + j] = col[(2 * j) * n2 + 2 * i + 1];
+            solver.cc[i * n + j] = col[(2 * j + 1) * n2 + 2 * i + 1];
+        }
+    }
+    let rho_prev = prev_values
+        .iter()
+        .fold(0.0f64, |m, s| m.max(s.norm_sqr()))
+        .sqrt();
     let mut vals = Vec::with_capacity(n2);
     let mut vecs = Vec::with_capacity(n2);
-    for (s0, v0) in prev_values.iter().zip(prev_vectors) {
+    for (s0, v0) in prev_values.iter().zip(prev_vectors.iter()) {
         if s0.im < 0.0 {
             continue; // the conjugate of another one
         }
         if v0.len() != n2 {
             return None;
         }
-        let u0: Vec<c64> = v0.iter().step_by(2).cloned().collect();
-        let (s_start, u_start) = match before {
-            Some((b, ratio)) => predict(*s0, &u0, b, ratio).unwrap_or((*s0, u0)),
-            None => (*s0, u0),
-        };
-        let (s, u) = solver.solve(&kk, &cc, s_start, &u_start, rho_prev)?;
-        let v: Vec<c64> = u.iter().flat_map(|x| [*x, s * x]).collect();
+        let s_start = solver.predict(spin_hz, *s0, v0, history)?;
+        let s = solver.solve(s_start, rho_prev)?;
+        let v: Vec<c64> = solver.u.iter().flat_map(|x| [*x, s * x]).collect();
         if s0.im > 0.0 {
             let conj: Vec<c64> = v.iter().map(|x| x.conj()).collect();
             vals.push(s);
@@ -116,20 +120,21 @@ pub fn refine(
     if vals.len() != n2 {
         return None;
     }
-    let rho = vals.iter().fold(0.0f64, |m, s| m.max(s.norm()));
+    let rho = vals.iter().fold(0.0f64, |m, s| m.max(s.norm_sqr())).sqrt();
     let gap = CLUSTER_RTOL * rho;
+    let gap2 = gap * gap;
     for (i, si) in vals.iter().enumerate() {
         if si.im != 0.0 && si.im.abs() <= gap {
             return None;
         }
         for sj in &vals[i + 1..] {
             let conj_pair = si.im != 0.0 && *sj == si.conj();
-            if !conj_pair && (si - sj).norm() <= gap {
+            if !conj_pair && (si - sj).norm_sqr() <= gap2 {
                 return None;
             }
         }
     }
-    let trace: f64 = (0..n).map(|j| cc[j * n + j]).sum();
+    let trace: f64 = (0..n).map(|j| solver.cc[j * n + j]).sum();
     let sum: f64 = vals.iter().map(|s| s.re).sum();
     let trace_ok = (sum - trace).abs() <= 1e-10 * n2 as f64 * rho.max(f64::MIN_POSITIVE);
     if !trace_ok {
@@ -138,61 +143,23 @@ pub fn refine(
     Some((vals, vecs))
 }
 
-/// Linear extrapolation of the eigenpair `(s1, u1)` from its predecessor in
-/// `before` (the eigenvalue nearest `s1`, if it is at most a quarter of the
-/// distance to the next nearest, with the same sign of `Im s`):
-/// `s1 + ratio (s1 − s0)`, and the same for `u` with both scaled so that
-/// `u1`'s largest entry is 1. `None` when ambiguous.
-fn predict(s1: c64, u1: &[c64], before: Pairs<'_>, ratio: f64) -> Option<(c64, Vec<c64>)> {
-    if !(ratio.is_finite() && ratio > 0.0 && ratio <= 4.0) {
-        return None;
-    }
-    let (mut best, mut d1, mut d2) = (usize::MAX, f64::INFINITY, f64::INFINITY);
-    for (j, s0) in before.values.iter().enumerate() {
-        let d = (s0 - s1).norm_sqr();
-        if d < d1 {
-            d2 = d1;
-            d1 = d;
-            best = j;
-        } else if d < d2 {
-            d2 = d;
-        }
-    }
-    if best == usize::MAX || d1 > d2 / 16.0 {
-        return None;
-    }
-    let s0 = before.values[best];
-    if (s0.im > 0.0) != (s1.im > 0.0) || (s0.im == 0.0) != (s1.im == 0.0) {
-        return None;
-    }
-    let v0 = before.vectors[best];
-    if v0.len() != 2 * u1.len() {
-        return None;
-    }
-    let r = (0..u1.len()).max_by(|&i, &j| u1[i].norm_sqr().total_cmp(&u1[j].norm_sqr()))?;
-    let (a1, a0) = (u1[r], v0[2 * r]);
-    if a1.norm_sqr() == 0.0 || a0.norm_sqr() == 0.0 {
-        return None;
-    }
-    let (k1, k0) = (a1.inv(), a0.inv());
-    let u: Vec<c64> = u1
-        .iter()
-        .zip(v0.iter().step_by(2))
-        .map(|(x1, x0)| {
-            let (x1, x0) = (x1 * k1, x0 * k0);
-            x1 + (x1 - x0) * ratio
-        })
-        .collect();
-    let s = s1 + (s1 - s0) * ratio;
-    (s.re.is_finite() && s.im.is_finite() && u.iter().all(|x| x.re.is_finite() && x.im.is_finite()))
-        .then_some((s, u))
-}
-
 /// Newton iteration buffers for one `n`.
 struct Newton {
     n: usize,
+    /// `K` and `C` (row-major `n × n`).
+    kk: Vec<f64>,
+    cc: Vec<f64>,
+    /// LU factors of the Newton matrix, and its pivots.
     jac: Vec<c64>,
+    piv: Vec<usize>,
     rhs: Vec<c64>,
+    /// The current `u` (coordinate part of the eigenvector).
+    u: Vec<c64>,
+    /// `C u` and `K u`.
+    cu: Vec<c64>,
+    ku: Vec<c64>,
+    /// The matched predecessors' `u`, scaled alike (for the predictor).
+    hist: Vec<c64>,
 }
 
 impl Newton {
@@ -200,58 +167,157 @@ impl Newton {
         let z = c64::new(0.0, 0.0);
         Newton {
             n,
+            kk: vec![0.0; n * n],
+            cc: vec![0.0; n * n],
             jac: vec![z; n * n],
+            piv: vec![0; n],
             rhs: vec![z; n],
+            u: vec![z; n],
+            cu: vec![z; n],
+            ku: vec![z; n],
+            hist: Vec::with_capacity(3 * n),
         }
     }
 
-    /// Newton on `P(s) u = 0` from `(s, u)` (see the module docs).
-    fn solve(
+    /// The start for the eigenpair `(s1, v1)` of `history[0]`: `self.u`
+    /// receives `u`, scaled so that its largest entry is 1, and the
+    /// eigenvalue is returned; both are extrapolated to `spin_hz` by the
+    /// Lagrange polynomial through `s1`'s predecessors in the older points of
+    /// `history`. A predecessor is the eigenvalue nearest the one after it,
+    /// if at most a quarter of the distance to the next nearest and of the
+    /// same kind (`Im s` positive, or zero); the chain stops at the first
+    /// ambiguous one. `None` when `u1` vanishes.
+    fn predict(
         &mut self,
-        kk: &[f64],
-        cc: &[f64],
-        s0: c64,
-        u0: &[c64],
-        rho: f64,
-    ) -> Option<(c64, Vec<c64>)> {
+        spin_hz: f64,
+        s1: c64,
+        v1: &[c64],
+        history: &[(f64, Pairs<'_>)],
+    ) -> Option<c64> {
         let n = self.n;
-        // Normalize: the largest entry becomes 1.
-        let r = (0..n).max_by(|&i, &j| u0[i].norm_sqr().total_cmp(&u0[j].norm_sqr()))?;
-        if u0[r].norm_sqr() == 0.0 {
+        let r = (0..n).max_by(|&i, &j| v1[2 * i].norm_sqr().total_cmp(&v1[2 * j].norm_sqr()))?;
+        if v1[2 * r].norm_sqr() == 0.0 {
             return None;
         }
-        let scale = u0[r].inv();
-        let mut u: Vec<c64> = u0.iter().map(|x| x * scale).collect();
-        u[r] = c64::new(1.0, 0.0);
+        let k1 = v1[2 * r].inv();
+        for (u, x) in self.u.iter_mut().zip(v1.iter().step_by(2)) {
+            *u = x * k1;
+        }
+        self.u[r] = c64::new(1.0, 0.0);
+        // The chain of predecessors: spins, eigenvalues, scaled u's.
+        let mut nus = [history[0].0, 0.0, 0.0];
+        let mut ss = [s1, c64::new(0.0, 0.0), c64::new(0.0, 0.0)];
+        let mut m = 1;
+        self.hist.clear();
+        for (nu, pairs) in history.iter().skip(1).take(2) {
+            let cur = ss[m - 1];
+            let (mut best, mut d1, mut d2) = (usize::MAX, f64::INFINITY, f64::INFINITY);
+            for (j, s0) in pairs.values.iter().enumerate() {
+                let d = (s0 - cur).norm_sqr();
+                if d < d1 {
+                    d2 = d1;
+                    d1 = d;
+                    best = j;
+                } else if d < d2 {
+                    d2 = d;
+                }
+            }
+            if best == usize::MAX || d1 > d2 / 16.0 {
+                break;
+            }
+            let s0 = pairs.values[best];
+            let v0 = pairs.vectors[best];
+            if (s0.im > 0.0) != (cur.im > 0.0)
+                || (s0.im == 0.0) != (cur.im == 0.0)
+                || v0.len() != 2 * n
+                || v0[2 * r].norm_sqr() == 0.0
+            {
+                break;
+            }
+            let k0 = v0[2 * r].inv();
+            self.hist.extend(v0.iter().step_by(2).map(|x| x * k0));
+            nus[m] = *nu;
+            ss[m] = s0;
+            m += 1;
+        }
+        // Extrapolate only a short way (at most 4 spacings).
+        let h = (spin_hz - nus[0]).abs();
+        if m == 1 || h.is_nan() || h > 4.0 * (nus[0] - nus[1]).abs() {
+            return Some(s1);
+        }
+        let mut w = [0.0f64; 3];
+        for k in 0..m {
+            let mut p = 1.0;
+            for l in 0..m {
+                if l != k {
+                    p *= (spin_hz - nus[l]) / (nus[k] - nus[l]);
+                }
+            }
+            w[k] = p;
+        }
+        if w.iter().any(|x| !x.is_finite()) {
+            return Some(s1);
+        }
+        let s: c64 = (0..m).map(|k| ss[k] * w[k]).sum();
+        for (j, u) in self.u.iter_mut().enumerate() {
+            let mut x = *u * w[0];
+            for (k, wk) in w.iter().enumerate().take(m).skip(1) {
+                x += self.hist[(k - 1) * n + j] * wk;
+            }
+            *u = x;
+        }
+        self.u[r] = c64::new(1.0, 0.0);
+        Some(s)
+    }
+
+    /// Newton on `P(s) u = 0` from `(s0, self.u)` (see the module docs),
+    /// `self.u[r] = 1` kept fixed for its largest entry `r`; the converged
+    /// `u` is left in `self.u`.
+    fn solve(&mut self, s0: c64, rho: f64) -> Option<c64> {
+        let n = self.n;
+        let r = (0..n).max_by(|&i, &j| self.u[i].norm_sqr().total_cmp(&self.u[j].norm_sqr()))?;
+        let ur = self.u[r];
+        if ur.norm_sqr() == 0.0 {
+            return None;
+        }
+        let scale = ur.inv();
+        self.u.iter_mut().for_each(|x| *x *= scale);
+        self.u[r] = c64::new(1.0, 0.0);
         let mut s = s0;
         let mut last_step = f64::INFINITY;
+        let mut refactor = true;
         for _ in 0..MAX_ITER {
             let s2 = s * s;
-            // J = P(s) (row-major), F = P(s) u, column r of J = (2s I − C) u.
+            // C u and K u, then F = s² u − s C u − K u and P'(s) u = 2s u − C u.
             for i in 0..n {
-                let mut f = c64::new(0.0, 0.0);
-                let mut dp = c64::new(0.0, 0.0);
+                let (mut cu, mut ku) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
                 for j in 0..n {
-                    let (k, c) = (kk[i * n + j], cc[i * n + j]);
-                    let mut p = -(s * c) - k;
-                    let mut d = c64::new(-c, 0.0);
-                    if i == j {
-                        p += s2;
-                        d += 2.0 * s;
-                    }
-                    self.jac[i * n + j] = p;
-                    f += p * u[j];
-                    dp += d * u[j];
+                    cu += self.u[j] * self.cc[i * n + j];
+                    ku += self.u[j] * self.kk[i * n + j];
                 }
-                self.jac[i * n + r] = dp;
-                self.rhs[i] = -f;
+                self.cu[i] = cu;
+                self.ku[i] = ku;
+                self.rhs[i] = -(s2 * self.u[i] - s * cu - ku);
             }
-            if !solve_in_place(n, &mut self.jac, &mut self.rhs) {
+            if refactor {
+                // J = P(s) (row-major) with column r replaced by P'(s) u.
+                for i in 0..n {
+                    for j in 0..n {
+                        self.jac[i * n + j] = -(s * self.cc[i * n + j]) - self.kk[i * n + j];
+                    }
+                    self.jac[i * n + i] += s2;
+                    self.jac[i * n + r] = 2.0 * s * self.u[i] - self.cu[i];
+                }
+                if !lu_factor(n, &mut self.jac, &mut self.piv) {
+                    return None;
+                }
+            }
+            if !lu_solve(n, &self.jac, &self.piv, &mut self.rhs) {
                 return None;
             }
             let ds = self.rhs[r];
             let mut du = 0.0f64;
-            for (j, (uj, dj)) in u.iter_mut().zip(&self.rhs).enumerate() {
+            for (j, (uj, dj)) in self.u.iter_mut().zip(&self.rhs).enumerate() {
                 if j != r {
                     *uj += dj;
                     du = du.max(dj.norm_sqr());
@@ -264,59 +330,87 @@ impl Newton {
             if s0.im == 0.0 {
                 s.im = 0.0; // a real eigenvalue stays real (its vector too)
             }
-            // The step, relative. Converged when it is at rounding level, or
-            // in the quadratic regime (the steps contract by q ≤ 0.1) when
-            // the contraction θ = step / last_step² predicts a next step
-            // θ step² ≤ 1e-15. Near a double root Newton converges only
-            // linearly (q ≈ ½), and a small step alone would stop it early.
-            let step = (ds.norm() / (s.norm() + 1e-3 * rho)).max(du.sqrt());
+            // The step, relative, and its contraction q against the last.
+            // The remaining error is about q · step / (1 − q), for Newton
+            // steps (quadratic: q shrinks with the step) and for simplified
+            // ones with the last factorization (linear, q ≈ the error of
+            // the point where J was factored) alike. Converged when that is
+            // below 1e-15 with q ≤ 0.1, or the step is at rounding level.
+            // Near a double root Newton converges only linearly (q ≈ ½),
+            // where a small step alone would stop it early.
+            let step = (ds.norm_sqr().sqrt() / (s.norm_sqr().sqrt() + 1e-3 * rho)).max(du.sqrt());
+            // (No contraction is known after the first step.)
             let q = step / last_step;
-            let theta = step / (last_step * last_step);
-            let quadratic = last_step.is_finite() && q <= 0.1 && step <= 1e-5;
-            if step <= STEP_FLOOR || (quadratic && theta * step * step <= 1e-15) {
-                return Some((s, u));
+            let contracting = last_step.is_finite() && q <= 0.1 && step <= 1e-5;
+            if step <= STEP_FLOOR || (contracting && q * step <= 0.9e-15) {
+                return Some(s);
             }
+            // Reuse the factorization while it contracts well (or, after a
+            // small first step, to learn how well it does).
+            refactor = !(contracting || (!last_step.is_finite() && step <= 1e-5));
             last_step = step;
         }
         None
     }
 }
 
-/// Solve `A x = b` in place (`A` row-major `n × n`, destroyed; `b` becomes
-/// `x`) by Gaussian elimination with partial pivoting. `false` if a pivot
-/// vanishes or the result is not finite.
-fn solve_in_place(n: usize, a: &mut [c64], b: &mut [c64]) -> bool {
+/// LU factorization with partial pivoting of the row-major `n × n` `a`, in
+/// place (`piv[k]` the row swapped with `k` at step `k`; the multipliers are
+/// stored below the diagonal, unswapped). `false` if a pivot vanishes.
+fn lu_factor(n: usize, a: &mut [c64], piv: &mut [usize]) -> bool {
     for k in 0..n {
-        let p = (k..n).max_by(|&i, &j| a[i * n + k].norm_sqr().total_cmp(&a[j * n + k].norm_sqr()));
-        let Some(p) = p else { return false };
-        if a[p * n + k].norm_sqr() == 0.0 {
+        let mut p = k;
+        let mut best = a[k * n + k].norm_sqr();
+        for i in k + 1..n {
+            let v = a[i * n + k].norm_sqr();
+            if v > best {
+                best = v;
+                p = i;
+            }
+        }
+        if !(best > 0.0 && best.is_finite()) {
             return false;
         }
+        piv[k] = p;
         if p != k {
+            // Only the active columns: the multipliers left of column k stay
+            // with the rows they eliminated, as `lu_solve` applies them.
             for j in k..n {
                 a.swap(k * n + j, p * n + j);
             }
-            b.swap(k, p);
         }
         let inv = a[k * n + k].inv();
         for i in k + 1..n {
             let f = a[i * n + k] * inv;
+            a[i * n + k] = f;
             if f.norm_sqr() != 0.0 {
                 for j in k + 1..n {
                     let akj = a[k * n + j];
                     a[i * n + j] -= f * akj;
                 }
-                let bk = b[k];
-                b[i] -= f * bk;
             }
+        }
+    }
+    true
+}
+
+/// Solve `A x = b` in place with the factorization of [`lu_factor`].
+fn lu_solve(n: usize, lu: &[c64], piv: &[usize], b: &mut [c64]) -> bool {
+    for k in 0..n {
+        if piv[k] != k {
+            b.swap(k, piv[k]);
+        }
+        let bk = b[k];
+        for i in k + 1..n {
+            b[i] -= lu[i * n + k] * bk;
         }
     }
     for i in (0..n).rev() {
         let mut acc = b[i];
         for j in i + 1..n {
-            acc -= a[i * n + j] * b[j];
+            acc -= lu[i * n + j] * b[j];
         }
-        b[i] = acc / a[i * n + i];
+        b[i] = acc / lu[i * n + i];
     }
     b.iter().all(|x| x.re.is_finite() && x.im.is_finite())
 }

@@ -237,13 +237,8 @@ fn continued_eigenpairs_match_those_from_scratch() {
         let mut refined = 0;
         for eq in &eqs {
             let eq = eq.as_ref().expect("equilibrium");
-            let hint = match got.as_slice() {
-                [.., b, m] => Some(Hint {
-                    prev: m,
-                    before: Some(b),
-                }),
-                _ => None,
-            };
+            let history: Vec<&rotor_sim::Modes> = got.iter().rev().take(3).collect();
+            let hint = (!history.is_empty()).then_some(Hint { history: &history });
             let md = modes_from(m, &eq.q, eq.spin_hz, &p, &Default::default(), hint).unwrap();
             let md0 = modes(m, &eq.q, eq.spin_hz, &p, &Default::default()).unwrap();
             refined += (md.eigen_path == EigenPath::Refined) as usize;
