@@ -255,9 +255,12 @@ fn mac_with_rate(shape_mac: f64, sigma: c64, sigma2: c64) -> f64 {
 fn whiten(w: &[f64], k: usize, p: &[c64], out: &mut Vec<c64>) {
     out.clear();
     out.extend(w.chunks_exact(k).map(|row| {
-        row.iter()
-            .zip(p)
-            .fold(c64::new(0.0, 0.0), |acc, (wij, pj)| acc + pj * *wij)
+        let (mut re, mut im) = (0.0, 0.0);
+        for (wij, pj) in row.iter().zip(p) {
+            re += wij * pj.re;
+            im += wij * pj.im;
+        }
+        c64::new(re, im)
     }));
 }
 
@@ -324,6 +327,81 @@ fn shapes(pt: &Modes, metric: TrackingMetric) -> Shapes {
     Shapes { t, tn, dim, energy }
 }
 
+/// Margin by which the assignment of [`sure_assignment`] beats every other
+/// (far above the rounding of costs of order one, far below any real
+/// difference between two assignments).
+const SURE_MARGIN: f64 = 1e-9;
+
+/// The optimal assignment when it is evident without the Hungarian
+/// algorithm: when each row's cheapest column is cheaper by
+/// [`SURE_MARGIN`] than every other column of the row and those columns are
+/// all different, they are the unique optimum (any assignment costs at
+/// least the sum of the row minima). Entry `(i, j)` costs at least
+/// `w |s_j − ŝ_i| / ρ` (the MAC term is in [0, 1]), so only the entries
+/// whose bound is within the margin of the row's best are evaluated (`entry`
+/// gives the MAC and the cost; the MACs of the assigned entries are written
+/// to `macs`). `None` when it is not evident: then the caller builds the
+/// whole matrix for the Hungarian algorithm, which gives the same answer
+/// whenever this one is `Some`.
+fn sure_assignment(
+    m: usize,
+    preds: &[c64],
+    pt: &Modes,
+    rho: f64,
+    w: f64,
+    entry: &dyn Fn(usize, usize, c64) -> (f64, f64),
+    macs: &mut [f64],
+) -> Option<Vec<usize>> {
+    let mut assign = Vec::with_capacity(m);
+    let mut taken = [false; 64];
+    if m > taken.len() || !(w >= 0.0 && rho > 0.0) {
+        return None;
+    }
+    let mut bound = [0.0f64; 64];
+    for (i, &pred) in preds.iter().enumerate() {
+        // The column of least bound first, then the others that could beat it.
+        let mut first = 0;
+        for (j, md) in pt.modes.iter().enumerate() {
+            bound[j] = w * (md.s - pred).norm_sqr().sqrt() / rho;
+            if !bound[j].is_finite() {
+                return None;
+            }
+            if bound[j] < bound[first] {
+                first = j;
+            }
+        }
+        let (mc, c) = entry(i, first, pred);
+        if !c.is_finite() {
+            return None;
+        }
+        let (mut best, mut best_c, mut best_mac, mut second) = (first, c, mc, f64::INFINITY);
+        for j in 0..m {
+            // (Skipped entries cost more than the best so far, and the best
+            // only decreases.)
+            if j == first || bound[j] > best_c + SURE_MARGIN {
+                continue;
+            }
+            let (mc, c) = entry(i, j, pred);
+            if !c.is_finite() {
+                return None;
+            }
+            if c < best_c {
+                second = second.min(best_c);
+                (best, best_c, best_mac) = (j, c, mc);
+            } else {
+                second = second.min(c);
+            }
+        }
+        if second <= best_c + SURE_MARGIN || taken[best] {
+            return None;
+        }
+        taken[best] = true;
+        macs[i * m + best] = best_mac;
+        assign.push(best);
+    }
+    Some(assign)
+}
+
 /// Track the modes of a sweep (see the module docs). `points[k]` is `None`
 /// where the analysis failed; all good points must have the same number of
 /// modes.
@@ -367,6 +445,7 @@ pub fn track(
     let mut macs = vec![0.0; m * m];
     let mut mapped: Vec<c64> = Vec::new();
     let mut sig_now: Vec<c64> = Vec::with_capacity(m);
+    let mut preds: Vec<c64> = Vec::with_capacity(m);
     let mut buf = Vec::new();
     for (k, pt) in points.iter().enumerate() {
         let Some(pt) = pt else { continue };
@@ -414,23 +493,45 @@ pub fn track(
                 }
                 sig_now.clear();
                 sig_now.extend(pt.modes.iter().map(|md| sig(md.s, pt.spectral_radius)));
-                for i in 0..m {
-                    let pred = match &before {
-                        Some((_, s0)) => a.s[i] + (a.s[i] - s0[i]) * ratio,
-                        None => a.s[i],
-                    };
+                // The entry (i, j) of the cost matrix and its MAC.
+                let entry = |i: usize, j: usize, pred: c64| {
                     let u = &mapped[i * dim..(i + 1) * dim];
-                    let nu_i = norm_sqr(u);
-                    let si = sig(a.s[i], a.rho);
-                    for (j, md) in pt.modes.iter().enumerate() {
-                        let v = &sh.t[j * dim..(j + 1) * dim];
-                        let mc = mac_with_rate(mac_with(u, nu_i, v, sh.tn[j]), si, sig_now[j]);
-                        macs[i * m + j] = mc;
-                        cost[i * m + j] =
-                            (1.0 - mc) + eigenvalue_weight * (md.s - pred).norm_sqr().sqrt() / rho;
+                    let v = &sh.t[j * dim..(j + 1) * dim];
+                    let mc = mac_with_rate(
+                        mac_with(u, norm_sqr(u), v, sh.tn[j]),
+                        sig(a.s[i], a.rho),
+                        sig_now[j],
+                    );
+                    let c = (1.0 - mc)
+                        + eigenvalue_weight * (pt.modes[j].s - pred).norm_sqr().sqrt() / rho;
+                    (mc, c)
+                };
+                preds.clear();
+                preds.extend((0..m).map(|i| match &before {
+                    Some((_, s0)) => a.s[i] + (a.s[i] - s0[i]) * ratio,
+                    None => a.s[i],
+                }));
+                let mut full = |macs: &mut [f64]| {
+                    for i in 0..m {
+                        for j in 0..m {
+                            let (mc, c) = entry(i, j, preds[i]);
+                            macs[i * m + j] = mc;
+                            cost[i * m + j] = c;
+                        }
                     }
+                    hungarian(&cost, m)
+                };
+                match sure_assignment(m, &preds, pt, rho, eigenvalue_weight, &entry, &mut macs) {
+                    Some(assign) => {
+                        // Debug builds (the tests) check the shortcut.
+                        if cfg!(debug_assertions) {
+                            let mut check = vec![0.0; m * m];
+                            assert_eq!(full(&mut check), assign, "sure assignment at {nu} Hz");
+                        }
+                        assign
+                    }
+                    None => full(&mut macs),
                 }
-                hungarian(&cost, m)
             }
         };
         for (i, &j) in assign.iter().enumerate() {
