@@ -576,17 +576,18 @@ fn normalize(v: &mut [c64]) {
 /// Empty when the model reports no vectors.
 pub fn vector_displacements(info: &ModelInfo, report_jac: &[f64], v: &[c64]) -> Vec<c64> {
     let n = info.n();
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(3 * info.reports.iter().filter(|r| r.dim == 3).count());
     let mut off = 0;
     for r in &info.reports {
         if r.dim == 3 {
             for c in 0..3 {
                 let row = &report_jac[(off + c) * n..(off + c + 1) * n];
-                out.push(
-                    row.iter()
-                        .enumerate()
-                        .fold(c64::new(0.0, 0.0), |acc, (k, &d)| acc + v[2 * k] * d),
-                );
+                let (mut re, mut im) = (0.0, 0.0);
+                for (d, x) in row.iter().zip(v.iter().step_by(2)) {
+                    re += d * x.re;
+                    im += d * x.im;
+                }
+                out.push(c64::new(re, im));
             }
         }
         off += r.dim;
@@ -663,9 +664,9 @@ pub fn energy_whitening(info: &ModelInfo, report_jac: &[f64], mass: &[f64]) -> V
     }
     // R⁺ = D⁻¹ N⁻¹ R̃ᵀ with N⁻¹ = L_N⁻ᵀ L_N⁻¹; then W = Lᵀ R⁺.
     let mut rp = vec![0.0; n * k];
+    let mut y = vec![0.0; n];
     for (c, &r) in rows.iter().enumerate() {
         // y = L_N⁻¹ (R̃ row r)ᵀ, then z = L_N⁻ᵀ y.
-        let mut y = vec![0.0; n];
         for i in 0..n {
             y[i] = (0..=i)
                 .map(|j| ninv[i * n + j] * report_jac[r * n + j] / d[j])

@@ -83,7 +83,32 @@ pub fn refine(
             }
         }
     }
-    let mut solver = Newton::new(n);
+    NEWTON.with(|w| {
+        let mut w = w.borrow_mut();
+        if w.n != n {
+            *w = Newton::new(n);
+        }
+        refine_with(&mut w, col, spin_hz, history)
+    })
+}
+
+thread_local! {
+    /// Newton buffers per thread (a sweep allocates them once).
+    static NEWTON: std::cell::RefCell<Newton> = std::cell::RefCell::new(Newton::new(0));
+}
+
+/// [`refine`] for the column-major interleaved state matrix `col` of order
+/// `2 solver.n`, with `solver`'s buffers.
+fn refine_with(
+    solver: &mut Newton,
+    col: &[f64],
+    spin_hz: f64,
+    history: &[(f64, Pairs<'_>)],
+) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
+    let (_, prev) = history.first()?;
+    let (prev_values, prev_vectors) = (prev.values, prev.vectors);
+    let n = solver.n;
+    let n2 = 2 * n;
     for i in 0..n {
         for j in 0..n {
             solver.kk[i * n + j] = col[(2 * j) * n2 + 2 * i + 1];
