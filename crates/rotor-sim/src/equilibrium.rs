@@ -206,7 +206,36 @@ fn lu_step(
     singular_rcond: f64,
     degenerate_column: f64,
 ) -> Option<NewtonStep> {
-    let mut a = jac.to_vec();
+    LU_WORK.with(|w| {
+        let mut w = w.borrow_mut();
+        lu_step_in(&mut w, n, jac, r, singular_rcond, degenerate_column)
+    })
+}
+
+/// Buffers of [`lu_step`] (per thread, so a path allocates them once).
+#[derive(Default)]
+struct LuWork {
+    a: Vec<f64>,
+    dc: Vec<f64>,
+    piv: Vec<usize>,
+    e: Vec<f64>,
+}
+
+thread_local! {
+    static LU_WORK: std::cell::RefCell<LuWork> = std::cell::RefCell::default();
+}
+
+fn lu_step_in(
+    w: &mut LuWork,
+    n: usize,
+    jac: &[f64],
+    r: &[f64],
+    singular_rcond: f64,
+    degenerate_column: f64,
+) -> Option<NewtonStep> {
+    let LuWork { a, dc, piv, e } = w;
+    a.clear();
+    a.extend_from_slice(jac);
     let mut dr = vec![1.0; n];
     for (i, d) in dr.iter_mut().enumerate() {
         let m = a[i * n..(i + 1) * n]
@@ -217,23 +246,22 @@ fn lu_step(
         }
         a[i * n..(i + 1) * n].iter_mut().for_each(|x| *x *= *d);
     }
-    let mut dc = vec![0.0; n];
-    for (k, d) in dc.iter_mut().enumerate() {
-        *d = (0..n).fold(0.0f64, |m, i| m.max(a[i * n + k].abs()));
-    }
+    dc.clear();
+    dc.extend((0..n).map(|k| (0..n).fold(0.0f64, |m, i| m.max(a[i * n + k].abs()))));
     let cmax = dc.iter().cloned().fold(0.0, f64::max);
     if cmax.is_nan() || cmax <= 0.0 || dc.iter().any(|&c| c <= degenerate_column * cmax) {
         return None;
     }
-    for i in 0..n {
-        for k in 0..n {
-            a[i * n + k] /= dc[k];
+    for row in a.chunks_exact_mut(n) {
+        for (x, d) in row.iter_mut().zip(dc.iter()) {
+            *x /= d;
         }
     }
     dc.iter_mut().for_each(|d| *d = 1.0 / *d);
     let norm: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
     // LU with partial pivoting, in place (multipliers below the diagonal).
-    let mut piv = vec![0usize; n];
+    piv.clear();
+    piv.resize(n, 0);
     for k in 0..n {
         let p = (k..n).max_by(|&x, &y| a[x * n + k].abs().total_cmp(&a[y * n + k].abs()))?;
         if a[p * n + k] == 0.0 {
@@ -254,6 +282,7 @@ fn lu_step(
             }
         }
     }
+    let (a, piv) = (&*a, &*piv);
     let solve = |b: &mut [f64]| {
         for k in 0..n {
             b.swap(k, piv[k]);
@@ -270,12 +299,13 @@ fn lu_step(
             b[i] = acc / a[i * n + i];
         }
     };
-    let mut e = vec![0.0; n];
+    e.clear();
+    e.resize(n, 0.0);
     let mut inv_norm = 0.0;
     for c in 0..n {
         e.iter_mut().for_each(|x| *x = 0.0);
         e[c] = 1.0;
-        solve(&mut e);
+        solve(e);
         inv_norm += e.iter().map(|x| x * x).sum::<f64>();
     }
     let rcond = 1.0 / (norm * inv_norm.sqrt());
@@ -287,8 +317,9 @@ fn lu_step(
     if x.iter().any(|v| !v.is_finite()) {
         return None;
     }
+    x.iter_mut().zip(dc.iter()).for_each(|(x, d)| *x *= d);
     Some(NewtonStep {
-        dq: x.iter().zip(&dc).map(|(x, d)| x * d).collect(),
+        dq: x,
         row_weights: dr,
     })
 }
@@ -448,6 +479,7 @@ fn solve_newton(
 
     ev.at(&q)?;
     let mut q_try = vec![0.0; n];
+    let (mut r_old, mut jac_old) = (vec![0.0; n], vec![0.0; n * n]);
     let mut last_step = f64::INFINITY;
     for it in 0..opts.max_iter {
         if ev.r.iter().all(|&x| x == 0.0) {
@@ -480,8 +512,8 @@ fn solve_newton(
                 dq.iter_mut().for_each(|d| *d *= cap / m);
             }
         }
-        let r_old = ev.r.clone();
-        let jac_old = ev.jac.clone();
+        r_old.copy_from_slice(&ev.r);
+        jac_old.copy_from_slice(&ev.jac);
 
         if step <= opts.stall_rtol {
             // Near the root: take the full step. Keep iterating only while it
