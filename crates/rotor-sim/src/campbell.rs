@@ -191,30 +191,40 @@ pub(crate) fn analyze_points_with(
     parallel: bool,
     on_point: &(dyn Fn() + Sync),
 ) -> Vec<Result<Modes, SimError>> {
-    let chunk = |eqs: &[Result<Equilibrium, SimError>]| {
-        let mut out: Vec<Result<Modes, SimError>> = Vec::with_capacity(eqs.len());
-        for eq in eqs {
-            let history: Vec<&Modes> = out
-                .iter()
-                .rev()
-                .take(3)
-                .map_while(|r| r.as_ref().ok())
-                .collect();
-            let hint = (!history.is_empty()).then_some(Hint { history: &history });
-            let r = match eq {
-                Ok(eq) => modes_from(model, &eq.q, eq.spin_hz, params, opts, hint),
-                Err(e) => Err(e.clone()),
-            };
-            on_point();
-            out.push(r);
-        }
-        out
-    };
+    let chunk = |eqs| analyze_chunk(model, params, eqs, opts, on_point);
     if parallel {
         eqs.par_chunks(CHUNK).flat_map_iter(chunk).collect()
     } else {
         eqs.chunks(CHUNK).flat_map(chunk).collect()
     }
+}
+
+/// The modes of one chunk of [`analyze_points_with`], each point continued
+/// from the ones before it in the chunk.
+fn analyze_chunk(
+    model: &dyn Model,
+    params: &[f64],
+    eqs: &[Result<Equilibrium, SimError>],
+    opts: &ModeOptions,
+    on_point: &(dyn Fn() + Sync),
+) -> Vec<Result<Modes, SimError>> {
+    let mut out: Vec<Result<Modes, SimError>> = Vec::with_capacity(eqs.len());
+    for eq in eqs {
+        let history: Vec<&Modes> = out
+            .iter()
+            .rev()
+            .take(3)
+            .map_while(|r| r.as_ref().ok())
+            .collect();
+        let hint = (!history.is_empty()).then_some(Hint { history: &history });
+        let r = match eq {
+            Ok(eq) => modes_from(model, &eq.q, eq.spin_hz, params, opts, hint),
+            Err(e) => Err(e.clone()),
+        };
+        on_point();
+        out.push(r);
+    }
+    out
 }
 
 /// Modal assurance criterion `|uᴴv|² / (|u|²|v|²)` (0 for a zero vector).
@@ -412,54 +422,100 @@ pub fn track(
     metric: TrackingMetric,
 ) -> Vec<TrackedMode> {
     assert_eq!(spins_hz.len(), points.len());
-    let len = spins_hz.len();
-    let Some(first) = points.iter().flatten().next() else {
-        return Vec::new();
-    };
-    let m = first.modes.len();
-
-    let mut cols: Vec<TrackedMode> = (0..m)
-        .map(|_| TrackedMode {
-            freq_hz: vec![f64::NAN; len],
-            re: vec![f64::NAN; len],
-            whirl: vec![None; len],
-            mac: vec![f64::NAN; len],
-        })
-        .collect();
-    // Per column: the last good point's spin, eigenvalues, shapes,
-    // displacements and spectral radius, and the spin and eigenvalues of the
-    // one before.
-    struct Anchor<'a> {
-        nu: f64,
-        s: Vec<c64>,
-        /// The modes of the last good point, in column order.
-        modes: Vec<&'a crate::modes::Mode>,
-        shapes: Shapes,
-        /// Column `i`'s mode is `shapes` entry `order[i]`.
-        order: Vec<usize>,
-        rho: f64,
-    }
-    let mut last: Option<Anchor> = None;
-    let mut before: Option<(f64, Vec<c64>)> = None;
-    let mut cost = vec![0.0; m * m];
-    let mut macs = vec![0.0; m * m];
-    let mut mapped: Vec<c64> = Vec::new();
-    let mut sig_now: Vec<c64> = Vec::with_capacity(m);
-    let mut preds: Vec<c64> = Vec::with_capacity(m);
-    let mut buf = Vec::new();
+    let mut t = Tracker::new(spins_hz.len(), eigenvalue_weight, metric);
     for (k, pt) in points.iter().enumerate() {
-        let Some(pt) = pt else { continue };
+        if let Some(pt) = pt {
+            t.push(k, spins_hz[k], pt);
+        }
+    }
+    t.finish()
+}
+
+/// The last good point as tracking remembers it: spin, eigenvalues and
+/// displacements in column order, its shapes, and its spectral radius.
+struct Anchor {
+    nu: f64,
+    s: Vec<c64>,
+    /// The displacements of the modes, in column order (`kk` each).
+    disp: Vec<c64>,
+    kk: usize,
+    shapes: Shapes,
+    /// Column `i`'s mode is `shapes` entry `order[i]`.
+    order: Vec<usize>,
+    rho: f64,
+}
+
+/// [`track`] point by point, so a serial sweep can track each chunk of
+/// points while their modes are still in cache: `push` the good points in
+/// order of spin, then `finish`. The result depends only on the sequence of
+/// points pushed.
+pub struct Tracker {
+    len: usize,
+    eigenvalue_weight: f64,
+    metric: TrackingMetric,
+    m: usize,
+    cols: Vec<TrackedMode>,
+    last: Option<Anchor>,
+    before: Option<(f64, Vec<c64>)>,
+    cost: Vec<f64>,
+    macs: Vec<f64>,
+    mapped: Vec<c64>,
+    sig_now: Vec<c64>,
+    preds: Vec<c64>,
+    buf: Vec<c64>,
+}
+
+impl Tracker {
+    /// A tracker for a sweep of `len` points.
+    pub fn new(len: usize, eigenvalue_weight: f64, metric: TrackingMetric) -> Self {
+        Tracker {
+            len,
+            eigenvalue_weight,
+            metric,
+            m: 0,
+            cols: Vec::new(),
+            last: None,
+            before: None,
+            cost: Vec::new(),
+            macs: Vec::new(),
+            mapped: Vec::new(),
+            sig_now: Vec::new(),
+            preds: Vec::new(),
+            buf: Vec::new(),
+        }
+    }
+
+    /// The good point `k` (of the `len`) at spin `nu`. Panics if `k` is out
+    /// of range or the point has a different number of modes than the first.
+    pub fn push(&mut self, k: usize, nu: f64, pt: &Modes) {
+        assert!(k < self.len, "point {k} of a sweep of {}", self.len);
+        if self.last.is_none() {
+            let m = pt.modes.len();
+            self.m = m;
+            let len = self.len;
+            self.cols = (0..m)
+                .map(|_| TrackedMode {
+                    freq_hz: vec![f64::NAN; len],
+                    re: vec![f64::NAN; len],
+                    whirl: vec![None; len],
+                    mac: vec![f64::NAN; len],
+                })
+                .collect();
+            self.cost = vec![0.0; m * m];
+            self.macs = vec![0.0; m * m];
+        }
+        let m = self.m;
         assert_eq!(
             pt.modes.len(),
             m,
             "all points must have the same number of modes"
         );
-        let nu = spins_hz[k];
-        let sh = shapes(pt, metric);
-        let assign: Vec<usize> = match &last {
+        let eigenvalue_weight = self.eigenvalue_weight;
+        let sh = shapes(pt, self.metric);
+        let assign: Vec<usize> = match &self.last {
             None => (0..m).collect(),
             Some(a) => {
-                let ratio = match &before {
+                let ratio = match &self.before {
                     Some((nu0, _)) if a.nu != *nu0 => (nu - a.nu) / (a.nu - nu0),
                     _ => 0.0,
                 };
@@ -475,12 +531,14 @@ pub fn track(
                 // The previous modes' shapes, in this point's metric when it
                 // is the energy whitening (whose W belongs to this point).
                 let kk = pt.modes[0].displacement.len();
+                let mapped = &mut self.mapped;
                 mapped.clear();
                 let dim = sh.dim;
                 for i in 0..m {
-                    if sh.energy && a.modes[i].displacement.len() == kk {
-                        whiten(&pt.energy_whitening, kk, &a.modes[i].displacement, &mut buf);
-                        mapped.extend_from_slice(&buf);
+                    if sh.energy && a.kk == kk {
+                        let d = &a.disp[i * kk..(i + 1) * kk];
+                        whiten(&pt.energy_whitening, kk, d, &mut self.buf);
+                        mapped.extend_from_slice(&self.buf);
                     } else {
                         let o = a.order[i] * a.shapes.dim;
                         let src = &a.shapes.t[o..o + a.shapes.dim];
@@ -491,8 +549,11 @@ pub fn track(
                         }
                     }
                 }
-                sig_now.clear();
-                sig_now.extend(pt.modes.iter().map(|md| sig(md.s, pt.spectral_radius)));
+                let mapped = &*mapped;
+                self.sig_now.clear();
+                self.sig_now
+                    .extend(pt.modes.iter().map(|md| sig(md.s, pt.spectral_radius)));
+                let sig_now = &self.sig_now;
                 // The entry (i, j) of the cost matrix and its MAC.
                 let entry = |i: usize, j: usize, pred: c64| {
                     let u = &mapped[i * dim..(i + 1) * dim];
@@ -506,11 +567,13 @@ pub fn track(
                         + eigenvalue_weight * (pt.modes[j].s - pred).norm_sqr().sqrt() / rho;
                     (mc, c)
                 };
-                preds.clear();
-                preds.extend((0..m).map(|i| match &before {
+                self.preds.clear();
+                self.preds.extend((0..m).map(|i| match &self.before {
                     Some((_, s0)) => a.s[i] + (a.s[i] - s0[i]) * ratio,
                     None => a.s[i],
                 }));
+                let preds = &self.preds;
+                let cost = &mut self.cost;
                 let mut full = |macs: &mut [f64]| {
                     for i in 0..m {
                         for j in 0..m {
@@ -519,9 +582,10 @@ pub fn track(
                             cost[i * m + j] = c;
                         }
                     }
-                    hungarian(&cost, m)
+                    hungarian(cost, m)
                 };
-                match sure_assignment(m, &preds, pt, rho, eigenvalue_weight, &entry, &mut macs) {
+                match sure_assignment(m, preds, pt, rho, eigenvalue_weight, &entry, &mut self.macs)
+                {
                     Some(assign) => {
                         // Debug builds (the tests) check the shortcut.
                         if cfg!(debug_assertions) {
@@ -530,31 +594,54 @@ pub fn track(
                         }
                         assign
                     }
-                    None => full(&mut macs),
+                    None => full(&mut self.macs),
                 }
             }
         };
+        let first = self.last.is_none();
         for (i, &j) in assign.iter().enumerate() {
             let md = &pt.modes[j];
-            cols[i].freq_hz[k] = md.freq_hz;
-            cols[i].re[k] = md.re;
-            cols[i].whirl[k] = Some(md.whirl);
-            cols[i].mac[k] = if last.is_some() { macs[i * m + j] } else { 1.0 };
+            let col = &mut self.cols[i];
+            col.freq_hz[k] = md.freq_hz;
+            col.re[k] = md.re;
+            col.whirl[k] = Some(md.whirl);
+            col.mac[k] = if first { 1.0 } else { self.macs[i * m + j] };
         }
-        let s_now: Vec<c64> = assign.iter().map(|&j| pt.modes[j].s).collect();
-        if let Some(a) = last.take() {
-            before = Some((a.nu, a.s));
+        // Reuse the old anchor's buffers for the new one.
+        let (mut s_now, mut disp) = match self.last.take() {
+            Some(a) => {
+                let old = self.before.replace((a.nu, a.s));
+                (old.map(|(_, s)| s).unwrap_or_default(), a.disp)
+            }
+            None => (Vec::new(), Vec::new()),
+        };
+        s_now.clear();
+        s_now.extend(assign.iter().map(|&j| pt.modes[j].s));
+        let kk = pt.modes.first().map_or(0, |md| md.displacement.len());
+        disp.clear();
+        for &j in &assign {
+            let d = &pt.modes[j].displacement;
+            if d.len() == kk {
+                disp.extend_from_slice(d);
+            } else {
+                disp.extend(std::iter::repeat_n(c64::new(0.0, 0.0), kk));
+            }
         }
-        last = Some(Anchor {
+        self.last = Some(Anchor {
             nu,
             s: s_now,
-            modes: assign.iter().map(|&j| &pt.modes[j]).collect(),
+            disp,
+            kk,
             shapes: sh,
             order: assign,
             rho: pt.spectral_radius,
         });
     }
-    cols
+
+    /// The tracked modes (none when no point was pushed).
+    pub fn finish(self) -> Vec<TrackedMode> {
+        self.cols
+    }
 }
 
 /// Campbell diagram over `spins_hz` (Hz), starting the continuation at `start`
@@ -582,19 +669,36 @@ pub fn campbell_with_progress(
 ) -> Campbell {
     let eqs = solve_equilibrium_path_with(model, params, spins_hz, start, &opts.equilibrium);
     let parallel = use_parallel(opts.parallelism, spins_hz.len(), opts.min_parallel_points);
-    let results = analyze_points_with(model, params, &eqs, &opts.modes, parallel, on_point);
+    // Tracking takes the points in order; a serial sweep feeds it chunk by
+    // chunk, while the chunk's modes are in cache. Same points, same order:
+    // the same result either way.
+    let mut tracker = Tracker::new(spins_hz.len(), opts.eigenvalue_weight, opts.metric);
     let mut failures = Vec::new();
-    let mut points = Vec::with_capacity(results.len());
-    for (k, r) in results.iter().enumerate() {
-        match r {
-            Ok(m) => points.push(Some(m)),
-            Err(e) => {
-                failures.push(PointFailure::new(spins_hz[k], e.clone()));
-                points.push(None);
+    let mut done = 0;
+    let mut feed = |results: Vec<Result<Modes, SimError>>| {
+        for r in results {
+            match r {
+                Ok(m) => tracker.push(done, spins_hz[done], &m),
+                Err(e) => failures.push(PointFailure::new(spins_hz[done], e)),
             }
+            done += 1;
+        }
+    };
+    if parallel {
+        feed(analyze_points_with(
+            model,
+            params,
+            &eqs,
+            &opts.modes,
+            true,
+            on_point,
+        ));
+    } else {
+        for chunk in eqs.chunks(CHUNK) {
+            feed(analyze_chunk(model, params, chunk, &opts.modes, on_point));
         }
     }
-    let modes = track(spins_hz, &points, opts.eigenvalue_weight, opts.metric);
+    let modes = tracker.finish();
     Campbell {
         spins_hz: spins_hz.to_vec(),
         modes,
