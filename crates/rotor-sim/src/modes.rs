@@ -39,11 +39,6 @@ use crate::error::{SimError, check_len, rad};
 use crate::hessenberg::EigenWorkspace;
 use crate::linear::{LinearOptions, linearize};
 use crate::model::{Model, ModelInfo};
-use crate::refine::Pairs;
-
-/// A past point's spin, eigenvalues and eigenvectors (one per conjugate
-/// pair), as continuation reads them.
-type OwnedPairs<'a> = (f64, Vec<c64>, Vec<&'a [c64]>);
 
 thread_local! {
     /// The eigen workspace of [`modes_of_state`], reused across the points of a sweep.
@@ -163,13 +158,6 @@ pub struct Hint<'a> {
     /// The previous points, newest first (the first three are used: the
     /// newest is the start, the others give the predictor).
     pub history: &'a [&'a Modes],
-}
-
-fn pairs_of(m: &Modes) -> (Vec<c64>, Vec<&[c64]>) {
-    (
-        m.modes.iter().map(|x| x.s).collect(),
-        m.modes.iter().map(|x| x.vector.as_slice()).collect(),
-    )
 }
 
 /// Which algorithm produced the eigenpairs of a [`Modes`] (each is used only
@@ -823,28 +811,8 @@ pub fn modes_of_state_from(
     let accept =
         |b: (Vec<Mode>, f64, f64), path: EigenPath| (b.2 <= opts.residual_tol).then_some((b, path));
     let refined = hint.and_then(|h| {
-        let owned: Vec<OwnedPairs<'_>> = h
-            .history
-            .iter()
-            .take(3)
-            .map(|m| {
-                let (v, x) = pairs_of(m);
-                (m.spin_hz, v, x)
-            })
-            .collect();
-        let history: Vec<(f64, Pairs<'_>)> = owned
-            .iter()
-            .map(|(nu, v, x)| {
-                (
-                    *nu,
-                    Pairs {
-                        values: v,
-                        vectors: x,
-                    },
-                )
-            })
-            .collect();
-        let (vals, vecs) = crate::refine::refine(a, spin_hz, &history)?;
+        let history = &h.history[..h.history.len().min(3)];
+        let (vals, vecs) = crate::refine::refine(a, spin_hz, history)?;
         let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
         accept(b, EigenPath::Refined)
     });

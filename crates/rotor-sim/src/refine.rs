@@ -36,6 +36,7 @@ use faer::c64;
 use nalgebra::DMatrix;
 
 use crate::hessenberg::CLUSTER_RTOL;
+use crate::modes::Modes;
 
 /// Most Newton steps per eigenpair.
 pub const MAX_ITER: usize = 12;
@@ -44,19 +45,9 @@ pub const MAX_ITER: usize = 12;
 /// `max |δu| ≤ STEP_FLOOR` (rounding level of these relative steps).
 const STEP_FLOOR: f64 = 1e-12;
 
-/// Eigenpairs at one point of a sweep: eigenvalues and interleaved state
-/// vectors (as [`crate::modes::Mode::vector`]).
-#[derive(Debug, Clone, Copy)]
-pub struct Pairs<'a> {
-    /// Eigenvalues.
-    pub values: &'a [c64],
-    /// Right eigenvectors, one per eigenvalue.
-    pub vectors: &'a [&'a [c64]],
-}
-
 /// Refine eigenpairs of nearby state matrices to eigenpairs of `a` (at spin
-/// `spin_hz`). `history` holds the eigenpairs at one to three previous spins,
-/// newest first, as `(spin_hz, pairs)`: the newest are the starts, and each
+/// `spin_hz`). `history` holds the modes at one to three previous spins,
+/// newest first (more are ignored): the newest are the starts, and each
 /// is extrapolated (linearly or quadratically in spin) through its
 /// predecessors where those are unambiguous. Complex pairs come as `s`, `s̄`
 /// with conjugate vectors. `None` when `a` is not an interleaved state
@@ -64,12 +55,11 @@ pub struct Pairs<'a> {
 pub fn refine(
     a: &DMatrix<f64>,
     spin_hz: f64,
-    history: &[(f64, Pairs<'_>)],
+    history: &[&Modes],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
-    let (_, prev) = history.first()?;
-    let (prev_values, prev_vectors) = (prev.values, prev.vectors);
+    let prev = history.first()?;
     let n2 = a.nrows();
-    if n2 % 2 != 0 || a.ncols() != n2 || prev_values.len() != n2 || prev_vectors.len() != n2 {
+    if n2 % 2 != 0 || a.ncols() != n2 || prev.modes.len() != n2 {
         return None;
     }
     let n = n2 / 2;
@@ -103,10 +93,9 @@ fn refine_with(
     solver: &mut Newton,
     col: &[f64],
     spin_hz: f64,
-    history: &[(f64, Pairs<'_>)],
+    history: &[&Modes],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
-    let (_, prev) = history.first()?;
-    let (prev_values, prev_vectors) = (prev.values, prev.vectors);
+    let prev = history.first()?;
     let n = solver.n;
     let n2 = 2 * n;
     for i in 0..n {
@@ -115,13 +104,15 @@ fn refine_with(
             solver.cc[i * n + j] = col[(2 * j + 1) * n2 + 2 * i + 1];
         }
     }
-    let rho_prev = prev_values
+    let rho_prev = prev
+        .modes
         .iter()
-        .fold(0.0f64, |m, s| m.max(s.norm_sqr()))
+        .fold(0.0f64, |m, x| m.max(x.s.norm_sqr()))
         .sqrt();
     let mut vals = Vec::with_capacity(n2);
     let mut vecs = Vec::with_capacity(n2);
-    for (s0, v0) in prev_values.iter().zip(prev_vectors.iter()) {
+    for md in &prev.modes {
+        let (s0, v0) = (&md.s, md.vector.as_slice());
         if s0.im < 0.0 {
             continue; // the conjugate of another one
         }
@@ -212,13 +203,7 @@ impl Newton {
     /// if at most a quarter of the distance to the next nearest and of the
     /// same kind (`Im s` positive, or zero); the chain stops at the first
     /// ambiguous one. `None` when `u1` vanishes.
-    fn predict(
-        &mut self,
-        spin_hz: f64,
-        s1: c64,
-        v1: &[c64],
-        history: &[(f64, Pairs<'_>)],
-    ) -> Option<c64> {
+    fn predict(&mut self, spin_hz: f64, s1: c64, v1: &[c64], history: &[&Modes]) -> Option<c64> {
         let n = self.n;
         let r = (0..n).max_by(|&i, &j| v1[2 * i].norm_sqr().total_cmp(&v1[2 * j].norm_sqr()))?;
         if v1[2 * r].norm_sqr() == 0.0 {
@@ -230,15 +215,15 @@ impl Newton {
         }
         self.u[r] = c64::new(1.0, 0.0);
         // The chain of predecessors: spins, eigenvalues, scaled u's.
-        let mut nus = [history[0].0, 0.0, 0.0];
+        let mut nus = [history[0].spin_hz, 0.0, 0.0];
         let mut ss = [s1, c64::new(0.0, 0.0), c64::new(0.0, 0.0)];
         let mut m = 1;
         self.hist.clear();
-        for (nu, pairs) in history.iter().skip(1).take(2) {
+        for pt in history.iter().skip(1).take(2) {
             let cur = ss[m - 1];
             let (mut best, mut d1, mut d2) = (usize::MAX, f64::INFINITY, f64::INFINITY);
-            for (j, s0) in pairs.values.iter().enumerate() {
-                let d = (s0 - cur).norm_sqr();
+            for (j, md) in pt.modes.iter().enumerate() {
+                let d = (md.s - cur).norm_sqr();
                 if d < d1 {
                     d2 = d1;
                     d1 = d;
@@ -250,8 +235,8 @@ impl Newton {
             if best == usize::MAX || d1 > d2 / 16.0 {
                 break;
             }
-            let s0 = pairs.values[best];
-            let v0 = pairs.vectors[best];
+            let s0 = pt.modes[best].s;
+            let v0 = pt.modes[best].vector.as_slice();
             if (s0.im > 0.0) != (cur.im > 0.0)
                 || (s0.im == 0.0) != (cur.im == 0.0)
                 || v0.len() != 2 * n
@@ -261,7 +246,7 @@ impl Newton {
             }
             let k0 = v0[2 * r].inv();
             self.hist.extend(v0.iter().step_by(2).map(|x| x * k0));
-            nus[m] = *nu;
+            nus[m] = pt.spin_hz;
             ss[m] = s0;
             m += 1;
         }
