@@ -594,11 +594,48 @@ pub fn vector_displacements(info: &ModelInfo, report_jac: &[f64], v: &[c64]) -> 
 /// equilibrated `RᵀR` have `λ_min ≥ 1e-20`: it holds when
 /// `1 / ‖L_N⁻¹‖_F² ≥ 1e-20`, which is a lower bound of `λ_min`.
 pub fn energy_whitening(info: &ModelInfo, report_jac: &[f64], mass: &[f64]) -> Vec<f64> {
+    WHITEN_SCRATCH.with(|w| {
+        let mut w = w.borrow_mut();
+        whitening_in(&mut w, info, report_jac, mass).unwrap_or_default()
+    })
+}
+
+/// Buffers of [`energy_whitening`] (per thread: a sweep allocates them once).
+#[derive(Default)]
+struct WhitenScratch {
+    rows: Vec<usize>,
+    d: Vec<f64>,
+    nn: Vec<f64>,
+    ninv: Vec<f64>,
+    l: Vec<f64>,
+    rp: Vec<f64>,
+    y: Vec<f64>,
+}
+
+thread_local! {
+    static WHITEN_SCRATCH: std::cell::RefCell<WhitenScratch> = std::cell::RefCell::default();
+}
+
+fn whitening_in(
+    ws: &mut WhitenScratch,
+    info: &ModelInfo,
+    report_jac: &[f64],
+    mass: &[f64],
+) -> Option<Vec<f64>> {
     let n = info.n();
     if mass.len() != n * n || n == 0 {
-        return Vec::new();
+        return None;
     }
-    let mut rows = Vec::new();
+    let WhitenScratch {
+        rows,
+        d,
+        nn,
+        ninv,
+        l,
+        rp,
+        y,
+    } = ws;
+    rows.clear();
     let mut off = 0;
     for r in &info.reports {
         if r.dim == 3 {
@@ -608,61 +645,67 @@ pub fn energy_whitening(info: &ModelInfo, report_jac: &[f64], mass: &[f64]) -> V
     }
     let k = rows.len();
     if k < n || report_jac.len() < off * n {
-        return Vec::new();
+        return None;
     }
     // Column norms of R, for the equilibration R̃ = R D⁻¹.
-    let mut d = vec![0.0; n];
-    for &r in &rows {
+    d.clear();
+    d.resize(n, 0.0);
+    for &r in rows.iter() {
         for (j, dj) in d.iter_mut().enumerate() {
             *dj += report_jac[r * n + j] * report_jac[r * n + j];
         }
     }
     if d.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
-        return Vec::new();
+        return None;
     }
     d.iter_mut().for_each(|x| *x = x.sqrt());
     // N = R̃ᵀR̃ (unit diagonal), its Cholesky factor, and L_N⁻¹.
-    let mut nn = vec![0.0; n * n];
+    nn.clear();
+    nn.resize(n * n, 0.0);
     for i in 0..n {
         for j in 0..=i {
             let mut acc = 0.0;
-            for &r in &rows {
+            for &r in rows.iter() {
                 acc += report_jac[r * n + i] * report_jac[r * n + j];
             }
             nn[i * n + j] = acc / (d[i] * d[j]);
         }
     }
-    if !cholesky_lower(n, &mut nn) {
-        return Vec::new();
+    if !cholesky_lower(n, nn) {
+        return None;
     }
-    let ninv = lower_inverse(n, &nn);
+    lower_inverse_into(n, nn, ninv);
     let frob: f64 = ninv.iter().map(|x| x * x).sum();
     if !(frob.is_finite() && frob <= 1e20) {
-        return Vec::new();
+        return None;
     }
     // The mass matrix's Cholesky factor L (symmetrized M).
-    let mut l = vec![0.0; n * n];
+    l.clear();
+    l.resize(n * n, 0.0);
     for i in 0..n {
         for j in 0..=i {
             l[i * n + j] = 0.5 * (mass[i * n + j] + mass[j * n + i]);
         }
     }
-    if !cholesky_lower(n, &mut l) {
-        return Vec::new();
+    if !cholesky_lower(n, l) {
+        return None;
     }
     // R⁺ = D⁻¹ N⁻¹ R̃ᵀ with N⁻¹ = L_N⁻ᵀ L_N⁻¹; then W = Lᵀ R⁺.
-    let mut rp = vec![0.0; n * k];
-    let mut y = vec![0.0; n];
+    rp.clear();
+    rp.resize(n * k, 0.0);
+    y.clear();
+    y.resize(n, 0.0);
+    // (D⁻¹ as reciprocals, once.)
+    d.iter_mut().for_each(|x| *x = 1.0 / *x);
     for (c, &r) in rows.iter().enumerate() {
         // y = L_N⁻¹ (R̃ row r)ᵀ, then z = L_N⁻ᵀ y.
+        let row = &report_jac[r * n..(r + 1) * n];
         for i in 0..n {
-            y[i] = (0..=i)
-                .map(|j| ninv[i * n + j] * report_jac[r * n + j] / d[j])
-                .sum();
+            y[i] = (0..=i).map(|j| ninv[i * n + j] * (row[j] * d[j])).sum();
         }
         for i in 0..n {
             let z: f64 = (i..n).map(|j| ninv[j * n + i] * y[j]).sum();
-            rp[i * k + c] = z / d[i];
+            rp[i * k + c] = z * d[i];
         }
     }
     let mut w = vec![0.0; n * k];
@@ -671,10 +714,7 @@ pub fn energy_whitening(info: &ModelInfo, report_jac: &[f64], mass: &[f64]) -> V
             w[i * k + c] = (i..n).map(|j| l[j * n + i] * rp[j * k + c]).sum();
         }
     }
-    if w.iter().any(|x| !x.is_finite()) {
-        return Vec::new();
-    }
-    w
+    w.iter().all(|x| x.is_finite()).then_some(w)
 }
 
 /// In-place Cholesky `A = L Lᵀ` of the lower triangle of a row-major
@@ -704,7 +744,15 @@ pub(crate) fn cholesky_lower(n: usize, a: &mut [f64]) -> bool {
 
 /// Inverse of the lower-triangular factor in `l` (row-major, lower part).
 pub(crate) fn lower_inverse(n: usize, l: &[f64]) -> Vec<f64> {
-    let mut inv = vec![0.0; n * n];
+    let mut inv = Vec::new();
+    lower_inverse_into(n, l, &mut inv);
+    inv
+}
+
+/// [`lower_inverse`] into `inv` (resized to `n × n`).
+pub(crate) fn lower_inverse_into(n: usize, l: &[f64], inv: &mut Vec<f64>) {
+    inv.clear();
+    inv.resize(n * n, 0.0);
     for c in 0..n {
         // Solve L x = e_c by forward substitution (x_i = 0 for i < c).
         for i in c..n {
@@ -715,7 +763,6 @@ pub(crate) fn lower_inverse(n: usize, l: &[f64]) -> Vec<f64> {
             inv[i * n + c] = v / l[i * n + i];
         }
     }
-    inv
 }
 
 /// Whirl of one eigenpair (see the module docs): `(whirl, whirl_hz,
@@ -880,23 +927,28 @@ fn build_modes(
         normalize(&mut v);
         // The conjugate twin of the previous mode (a conjugate vector
         // normalizes to the conjugate) has the same residual.
-        let twin = modes.last().and_then(|p: &Mode| {
-            (s.im != 0.0
+        // (Its displacements, `R v̄`, are the conjugates too.)
+        let twin = modes.last().filter(|p: &&Mode| {
+            s.im != 0.0
                 && s == p.s.conj()
                 && p.vector.len() == v.len()
-                && p.vector.iter().zip(&v).all(|(x, y)| *y == x.conj()))
-            .then_some(p.residual)
+                && p.vector.iter().zip(&v).all(|(x, y)| *y == x.conj())
         });
-        let residual = match twin {
-            Some(r) => r,
-            None => residual_with_norm(a, a_norm, s, &v),
+        let (residual, displacement) = match twin {
+            Some(p) => (
+                p.residual,
+                p.displacement.iter().map(|x| x.conj()).collect(),
+            ),
+            None => (
+                residual_with_norm(a, a_norm, s, &v),
+                vector_displacements(info, report_jac, &v),
+            ),
         };
         worst = worst.max(if residual.is_nan() {
             f64::INFINITY
         } else {
             residual
         });
-        let displacement = vector_displacements(info, report_jac, &v);
         let (whirl, whirl_hz, forward_fraction) =
             classify_whirl(&displacement, s, spin_hz, scale_hz, opts);
         let freq_rot_hz = s.im / std::f64::consts::TAU;
