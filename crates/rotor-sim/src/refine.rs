@@ -284,15 +284,34 @@ impl Newton {
     /// `self.u[r] = 1` kept fixed for its largest entry `r`; the converged
     /// `u` is left in `self.u`.
     fn solve(&mut self, s0: c64, rho: f64) -> Option<c64> {
-        let n = self.n;
-        let r = (0..n).max_by(|&i, &j| self.u[i].norm_sqr().total_cmp(&self.u[j].norm_sqr()))?;
-        let ur = self.u[r];
+        // Sizes known at compile time unroll the small loops.
+        match self.n {
+            1 => self.solve_n::<1>(s0, rho),
+            2 => self.solve_n::<2>(s0, rho),
+            3 => self.solve_n::<3>(s0, rho),
+            4 => self.solve_n::<4>(s0, rho),
+            5 => self.solve_n::<5>(s0, rho),
+            6 => self.solve_n::<6>(s0, rho),
+            7 => self.solve_n::<7>(s0, rho),
+            8 => self.solve_n::<8>(s0, rho),
+            _ => self.solve_n::<0>(s0, rho),
+        }
+    }
+
+    /// [`Newton::solve`] for `n = N` (any `n` when `N = 0`).
+    fn solve_n<const N: usize>(&mut self, s0: c64, rho: f64) -> Option<c64> {
+        let n = if N == 0 { self.n } else { N };
+        let (kk, cc) = (&self.kk[..n * n], &self.cc[..n * n]);
+        let (u, cu_, ku_) = (&mut self.u[..n], &mut self.cu[..n], &mut self.ku[..n]);
+        let (jac, piv, rhs) = (&mut self.jac[..n * n], &mut self.piv[..n], &mut self.rhs[..n]);
+        let r = (0..n).max_by(|&i, &j| u[i].norm_sqr().total_cmp(&u[j].norm_sqr()))?;
+        let ur = u[r];
         if ur.norm_sqr() == 0.0 {
             return None;
         }
         let scale = ur.inv();
-        self.u.iter_mut().for_each(|x| *x *= scale);
-        self.u[r] = c64::new(1.0, 0.0);
+        u.iter_mut().for_each(|x| *x *= scale);
+        u[r] = c64::new(1.0, 0.0);
         let mut s = s0;
         let mut last_step = f64::INFINITY;
         let mut refactor = true;
@@ -302,32 +321,32 @@ impl Newton {
             for i in 0..n {
                 let (mut cu, mut ku) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
                 for j in 0..n {
-                    cu += self.u[j] * self.cc[i * n + j];
-                    ku += self.u[j] * self.kk[i * n + j];
+                    cu += u[j] * cc[i * n + j];
+                    ku += u[j] * kk[i * n + j];
                 }
-                self.cu[i] = cu;
-                self.ku[i] = ku;
-                self.rhs[i] = -(s2 * self.u[i] - s * cu - ku);
+                cu_[i] = cu;
+                ku_[i] = ku;
+                rhs[i] = -(s2 * u[i] - s * cu - ku);
             }
             if refactor {
                 // J = P(s) (row-major) with column r replaced by P'(s) u.
                 for i in 0..n {
                     for j in 0..n {
-                        self.jac[i * n + j] = -(s * self.cc[i * n + j]) - self.kk[i * n + j];
+                        jac[i * n + j] = -(s * cc[i * n + j]) - kk[i * n + j];
                     }
-                    self.jac[i * n + i] += s2;
-                    self.jac[i * n + r] = 2.0 * s * self.u[i] - self.cu[i];
+                    jac[i * n + i] += s2;
+                    jac[i * n + r] = 2.0 * s * u[i] - cu_[i];
                 }
-                if !lu_factor(n, &mut self.jac, &mut self.piv) {
+                if !lu_factor::<N>(n, jac, piv) {
                     return None;
                 }
             }
-            if !lu_solve(n, &self.jac, &self.piv, &mut self.rhs) {
+            if !lu_solve::<N>(n, jac, piv, rhs) {
                 return None;
             }
-            let ds = self.rhs[r];
+            let ds = rhs[r];
             let mut du = 0.0f64;
-            for (j, (uj, dj)) in self.u.iter_mut().zip(&self.rhs).enumerate() {
+            for (j, (uj, dj)) in u.iter_mut().zip(&*rhs).enumerate() {
                 if j != r {
                     *uj += dj;
                     du = du.max(dj.norm_sqr());
@@ -367,7 +386,9 @@ impl Newton {
 /// LU factorization with partial pivoting of the row-major `n × n` `a`, in
 /// place (`piv[k]` the row swapped with `k` at step `k`; the multipliers are
 /// stored below the diagonal, unswapped). `false` if a pivot vanishes.
-fn lu_factor(n: usize, a: &mut [c64], piv: &mut [usize]) -> bool {
+fn lu_factor<const N: usize>(n: usize, a: &mut [c64], piv: &mut [usize]) -> bool {
+    let n = if N == 0 { n } else { N };
+    let (a, piv) = (&mut a[..n * n], &mut piv[..n]);
     for k in 0..n {
         let mut p = k;
         let mut best = a[k * n + k].norm_sqr();
@@ -405,7 +426,9 @@ fn lu_factor(n: usize, a: &mut [c64], piv: &mut [usize]) -> bool {
 }
 
 /// Solve `A x = b` in place with the factorization of [`lu_factor`].
-fn lu_solve(n: usize, lu: &[c64], piv: &[usize], b: &mut [c64]) -> bool {
+fn lu_solve<const N: usize>(n: usize, lu: &[c64], piv: &[usize], b: &mut [c64]) -> bool {
+    let n = if N == 0 { n } else { N };
+    let (lu, piv, b) = (&lu[..n * n], &piv[..n], &mut b[..n]);
     for k in 0..n {
         if piv[k] != k {
             b.swap(k, piv[k]);
