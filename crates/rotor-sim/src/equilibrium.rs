@@ -208,7 +208,19 @@ fn lu_step(
 ) -> Option<NewtonStep> {
     LU_WORK.with(|w| {
         let mut w = w.borrow_mut();
-        lu_step_in(&mut w, n, jac, r, singular_rcond, degenerate_column)
+        let w = &mut *w;
+        // Sizes known at compile time unroll the small loops.
+        match n {
+            1 => lu_step_in::<1>(w, n, jac, r, singular_rcond, degenerate_column),
+            2 => lu_step_in::<2>(w, n, jac, r, singular_rcond, degenerate_column),
+            3 => lu_step_in::<3>(w, n, jac, r, singular_rcond, degenerate_column),
+            4 => lu_step_in::<4>(w, n, jac, r, singular_rcond, degenerate_column),
+            5 => lu_step_in::<5>(w, n, jac, r, singular_rcond, degenerate_column),
+            6 => lu_step_in::<6>(w, n, jac, r, singular_rcond, degenerate_column),
+            7 => lu_step_in::<7>(w, n, jac, r, singular_rcond, degenerate_column),
+            8 => lu_step_in::<8>(w, n, jac, r, singular_rcond, degenerate_column),
+            _ => lu_step_in::<0>(w, n, jac, r, singular_rcond, degenerate_column),
+        }
     })
 }
 
@@ -225,7 +237,8 @@ thread_local! {
     static LU_WORK: std::cell::RefCell<LuWork> = std::cell::RefCell::default();
 }
 
-fn lu_step_in(
+/// [`lu_step`] for `n = N` (any `n` when `N = 0`).
+fn lu_step_in<const N: usize>(
     w: &mut LuWork,
     n: usize,
     jac: &[f64],
@@ -233,9 +246,23 @@ fn lu_step_in(
     singular_rcond: f64,
     degenerate_column: f64,
 ) -> Option<NewtonStep> {
+    let n = if N == 0 { n } else { N };
+    let (jac, r) = (&jac[..n * n], &r[..n]);
     let LuWork { a, dc, piv, e } = w;
     a.clear();
     a.extend_from_slice(jac);
+    dc.clear();
+    dc.resize(n, 0.0);
+    piv.clear();
+    piv.resize(n, 0);
+    e.clear();
+    e.resize(n * n, 0.0);
+    let (a, dc, piv, e) = (
+        &mut a[..n * n],
+        &mut dc[..n],
+        &mut piv[..n],
+        &mut e[..n * n],
+    );
     let mut dr = vec![1.0; n];
     for (i, d) in dr.iter_mut().enumerate() {
         let m = a[i * n..(i + 1) * n]
@@ -246,8 +273,9 @@ fn lu_step_in(
         }
         a[i * n..(i + 1) * n].iter_mut().for_each(|x| *x *= *d);
     }
-    dc.clear();
-    dc.extend((0..n).map(|k| (0..n).fold(0.0f64, |m, i| m.max(a[i * n + k].abs()))));
+    for (k, d) in dc.iter_mut().enumerate() {
+        *d = (0..n).fold(0.0f64, |m, i| m.max(a[i * n + k].abs()));
+    }
     let cmax = dc.iter().cloned().fold(0.0, f64::max);
     if cmax.is_nan() || cmax <= 0.0 || dc.iter().any(|&c| c <= degenerate_column * cmax) {
         return None;
@@ -260,8 +288,6 @@ fn lu_step_in(
     dc.iter_mut().for_each(|d| *d = 1.0 / *d);
     let norm: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
     // LU with partial pivoting, in place (multipliers below the diagonal).
-    piv.clear();
-    piv.resize(n, 0);
     for k in 0..n {
         let p = (k..n).max_by(|&x, &y| a[x * n + k].abs().total_cmp(&a[y * n + k].abs()))?;
         if a[p * n + k] == 0.0 {
@@ -299,15 +325,37 @@ fn lu_step_in(
             b[i] = acc / a[i * n + i];
         }
     };
-    e.clear();
-    e.resize(n, 0.0);
-    let mut inv_norm = 0.0;
+    // ‖J̃⁻¹‖_F: the solves of all n unit vectors at once, by rows.
+    e.iter_mut().for_each(|x| *x = 0.0);
     for c in 0..n {
-        e.iter_mut().for_each(|x| *x = 0.0);
-        e[c] = 1.0;
-        solve(e);
-        inv_norm += e.iter().map(|x| x * x).sum::<f64>();
+        e[c * n + c] = 1.0;
     }
+    for k in 0..n {
+        if piv[k] != k {
+            for j in 0..n {
+                e.swap(k * n + j, piv[k] * n + j);
+            }
+        }
+        for i in k + 1..n {
+            let f = a[i * n + k];
+            for j in 0..n {
+                e[i * n + j] -= f * e[k * n + j];
+            }
+        }
+    }
+    for i in (0..n).rev() {
+        for j in i + 1..n {
+            let f = a[i * n + j];
+            for c in 0..n {
+                e[i * n + c] -= f * e[j * n + c];
+            }
+        }
+        let d = 1.0 / a[i * n + i];
+        for c in 0..n {
+            e[i * n + c] *= d;
+        }
+    }
+    let inv_norm: f64 = e.iter().map(|x| x * x).sum();
     let rcond = 1.0 / (norm * inv_norm.sqrt());
     if !(rcond.is_finite() && rcond >= LU_RCOND.max(1e4 * singular_rcond)) {
         return None;

@@ -303,7 +303,11 @@ impl Newton {
         let n = if N == 0 { self.n } else { N };
         let (kk, cc) = (&self.kk[..n * n], &self.cc[..n * n]);
         let (u, cu_, ku_) = (&mut self.u[..n], &mut self.cu[..n], &mut self.ku[..n]);
-        let (jac, piv, rhs) = (&mut self.jac[..n * n], &mut self.piv[..n], &mut self.rhs[..n]);
+        let (jac, piv, rhs) = (
+            &mut self.jac[..n * n],
+            &mut self.piv[..n],
+            &mut self.rhs[..n],
+        );
         let r = (0..n).max_by(|&i, &j| u[i].norm_sqr().total_cmp(&u[j].norm_sqr()))?;
         let ur = u[r];
         if ur.norm_sqr() == 0.0 {
