@@ -603,7 +603,8 @@ pub fn energy_whitening(info: &ModelInfo, report_jac: &[f64], mass: &[f64]) -> V
 /// Buffers of [`energy_whitening`] (per thread: a sweep allocates them once).
 #[derive(Default)]
 struct WhitenScratch {
-    rows: Vec<usize>,
+    /// `R` (row-major `k × n`): the rows of the vector reports.
+    rr: Vec<f64>,
     d: Vec<f64>,
     nn: Vec<f64>,
     ninv: Vec<f64>,
@@ -626,8 +627,47 @@ fn whitening_in(
     if mass.len() != n * n || n == 0 {
         return None;
     }
+    let total: usize = info.reports.iter().map(|r| r.dim).sum();
+    if report_jac.len() < total * n {
+        return None;
+    }
+    ws.rr.clear();
+    let mut off = 0;
+    for r in &info.reports {
+        if r.dim == 3 {
+            ws.rr.extend_from_slice(&report_jac[off * n..(off + 3) * n]);
+        }
+        off += r.dim;
+    }
+    let k = ws.rr.len() / n;
+    if k < n {
+        return None;
+    }
+    // Sizes known at compile time unroll the small loops.
+    match n {
+        1 => whitening_core::<1>(ws, n, k, mass),
+        2 => whitening_core::<2>(ws, n, k, mass),
+        3 => whitening_core::<3>(ws, n, k, mass),
+        4 => whitening_core::<4>(ws, n, k, mass),
+        5 => whitening_core::<5>(ws, n, k, mass),
+        6 => whitening_core::<6>(ws, n, k, mass),
+        7 => whitening_core::<7>(ws, n, k, mass),
+        8 => whitening_core::<8>(ws, n, k, mass),
+        _ => whitening_core::<0>(ws, n, k, mass),
+    }
+}
+
+/// [`energy_whitening`] from `R` in `ws.rr` (`k × n`), for `n = N` (any
+/// `n` when `N = 0`).
+fn whitening_core<const N: usize>(
+    ws: &mut WhitenScratch,
+    n: usize,
+    k: usize,
+    mass: &[f64],
+) -> Option<Vec<f64>> {
+    let n = if N == 0 { n } else { N };
     let WhitenScratch {
-        rows,
+        rr,
         d,
         nn,
         ninv,
@@ -635,24 +675,15 @@ fn whitening_in(
         rp,
         y,
     } = ws;
-    rows.clear();
-    let mut off = 0;
-    for r in &info.reports {
-        if r.dim == 3 {
-            rows.extend(off..off + 3);
-        }
-        off += r.dim;
-    }
-    let k = rows.len();
-    if k < n || report_jac.len() < off * n {
-        return None;
-    }
+    let rr = &rr[..k * n];
+    let mass = &mass[..n * n];
     // Column norms of R, for the equilibration R̃ = R D⁻¹.
     d.clear();
     d.resize(n, 0.0);
-    for &r in rows.iter() {
-        for (j, dj) in d.iter_mut().enumerate() {
-            *dj += report_jac[r * n + j] * report_jac[r * n + j];
+    let d = &mut d[..n];
+    for row in rr.chunks_exact(n) {
+        for (dj, x) in d.iter_mut().zip(row) {
+            *dj += x * x;
         }
     }
     if d.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
@@ -662,19 +693,24 @@ fn whitening_in(
     // N = R̃ᵀR̃ (unit diagonal), its Cholesky factor, and L_N⁻¹.
     nn.clear();
     nn.resize(n * n, 0.0);
+    let nn = &mut nn[..n * n];
+    for row in rr.chunks_exact(n) {
+        for i in 0..n {
+            for j in 0..=i {
+                nn[i * n + j] += row[i] * row[j];
+            }
+        }
+    }
     for i in 0..n {
         for j in 0..=i {
-            let mut acc = 0.0;
-            for &r in rows.iter() {
-                acc += report_jac[r * n + i] * report_jac[r * n + j];
-            }
-            nn[i * n + j] = acc / (d[i] * d[j]);
+            nn[i * n + j] /= d[i] * d[j];
         }
     }
     if !cholesky_lower(n, nn) {
         return None;
     }
     lower_inverse_into(n, nn, ninv);
+    let ninv = &ninv[..n * n];
     let frob: f64 = ninv.iter().map(|x| x * x).sum();
     if !(frob.is_finite() && frob <= 1e20) {
         return None;
@@ -682,6 +718,7 @@ fn whitening_in(
     // The mass matrix's Cholesky factor L (symmetrized M).
     l.clear();
     l.resize(n * n, 0.0);
+    let l = &mut l[..n * n];
     for i in 0..n {
         for j in 0..=i {
             l[i * n + j] = 0.5 * (mass[i * n + j] + mass[j * n + i]);
@@ -695,11 +732,11 @@ fn whitening_in(
     rp.resize(n * k, 0.0);
     y.clear();
     y.resize(n, 0.0);
+    let y = &mut y[..n];
     // (D⁻¹ as reciprocals, once.)
     d.iter_mut().for_each(|x| *x = 1.0 / *x);
-    for (c, &r) in rows.iter().enumerate() {
-        // y = L_N⁻¹ (R̃ row r)ᵀ, then z = L_N⁻ᵀ y.
-        let row = &report_jac[r * n..(r + 1) * n];
+    for (c, row) in rr.chunks_exact(n).enumerate() {
+        // y = L_N⁻¹ (R̃ row c)ᵀ, then z = L_N⁻ᵀ y.
         for i in 0..n {
             y[i] = (0..=i).map(|j| ninv[i * n + j] * (row[j] * d[j])).sum();
         }
