@@ -508,7 +508,24 @@ pub fn eigen_residual(a: &DMatrix<f64>, s: c64, v: &[c64]) -> f64 {
 
 /// [`eigen_residual`] with `‖A‖_F` given.
 fn residual_with_norm(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
-    let n = a.nrows();
+    // Sizes known at compile time unroll the small loops.
+    match a.nrows() {
+        2 => residual_n::<2>(a, an, s, v),
+        4 => residual_n::<4>(a, an, s, v),
+        6 => residual_n::<6>(a, an, s, v),
+        8 => residual_n::<8>(a, an, s, v),
+        10 => residual_n::<10>(a, an, s, v),
+        12 => residual_n::<12>(a, an, s, v),
+        14 => residual_n::<14>(a, an, s, v),
+        16 => residual_n::<16>(a, an, s, v),
+        _ => residual_n::<0>(a, an, s, v),
+    }
+}
+
+/// [`residual_with_norm`] for order `N` (any order when `N = 0`).
+fn residual_n<const N: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
+    let n = if N == 0 { a.nrows() } else { N };
+    let v = &v[..n];
     // A v by columns of the column-major storage.
     let mut stack = [c64::new(0.0, 0.0); 32];
     let mut heap;
@@ -522,7 +539,7 @@ fn residual_with_norm(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
         *x = -s * v[i];
     }
     for (col, vk) in a.as_slice().chunks_exact(n.max(1)).zip(v) {
-        for (x, aik) in acc.iter_mut().zip(col) {
+        for (x, aik) in acc.iter_mut().zip(&col[..n]) {
             *x += vk * *aik;
         }
     }

@@ -121,7 +121,11 @@ fn refine_with(
         }
         let s_start = solver.predict(spin_hz, *s0, v0, history)?;
         let s = solver.solve(s_start, rho_prev)?;
-        let v: Vec<c64> = solver.u.iter().flat_map(|x| [*x, s * x]).collect();
+        let mut v = Vec::with_capacity(n2);
+        for x in &solver.u {
+            v.push(*x);
+            v.push(s * x);
+        }
         if s0.im > 0.0 {
             let conj: Vec<c64> = v.iter().map(|x| x.conj()).collect();
             vals.push(s);
