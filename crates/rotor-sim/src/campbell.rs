@@ -261,17 +261,41 @@ fn mac_with_rate(shape_mac: f64, sigma: c64, sigma2: c64) -> f64 {
 }
 
 /// `W p`: a displacement `p` (length `k`) through the row-major `n × k`
-/// whitening `w` (see [`Modes::energy_whitening`]).
+/// whitening `w` (see [`Modes::energy_whitening`]), appended to `out`.
 fn whiten(w: &[f64], k: usize, p: &[c64], out: &mut Vec<c64>) {
-    out.clear();
-    out.extend(w.chunks_exact(k).map(|row| {
-        let (mut re, mut im) = (0.0, 0.0);
-        for (wij, pj) in row.iter().zip(p) {
-            re += wij * pj.re;
-            im += wij * pj.im;
+    // Sizes known at compile time unroll the loop over `k`.
+    match k {
+        3 => whiten_k::<3>(w, p, out),
+        6 => whiten_k::<6>(w, p, out),
+        9 => whiten_k::<9>(w, p, out),
+        12 => whiten_k::<12>(w, p, out),
+        15 => whiten_k::<15>(w, p, out),
+        18 => whiten_k::<18>(w, p, out),
+        _ => {
+            for row in w.chunks_exact(k) {
+                let (mut re, mut im) = (0.0, 0.0);
+                for (wij, pj) in row.iter().zip(p) {
+                    re += wij * pj.re;
+                    im += wij * pj.im;
+                }
+                out.push(c64::new(re, im));
+            }
         }
-        c64::new(re, im)
-    }));
+    }
+}
+
+/// [`whiten`] for `k = K` (the same sums).
+fn whiten_k<const K: usize>(w: &[f64], p: &[c64], out: &mut Vec<c64>) {
+    let p: &[c64; K] = p[..K].try_into().expect("length K");
+    for row in w.chunks_exact(K) {
+        let row: &[f64; K] = row.try_into().expect("length K");
+        let (mut re, mut im) = (0.0, 0.0);
+        for j in 0..K {
+            re += row[j] * p[j].re;
+            im += row[j] * p[j].im;
+        }
+        out.push(c64::new(re, im));
+    }
 }
 
 /// The mode shapes that tracking compares at one point (see the module docs).
@@ -295,7 +319,6 @@ fn shapes(pt: &Modes, metric: TrackingMetric) -> Shapes {
         && k > 0
         && w.len() == n * k;
     let mut t = Vec::with_capacity(pt.modes.len() * n.max(k));
-    let mut buf = Vec::with_capacity(n.max(k));
     // Only the mass metric needs the Cholesky factor of M.
     let chol = (!energy
         && matches!(
@@ -319,8 +342,7 @@ fn shapes(pt: &Modes, metric: TrackingMetric) -> Shapes {
     for md in &pt.modes {
         let q = md.vector.iter().step_by(2);
         if energy {
-            whiten(w, k, &md.displacement, &mut buf);
-            t.extend_from_slice(&buf);
+            whiten(w, k, &md.displacement, &mut t);
         } else if metric == TrackingMetric::Reports {
             t.extend_from_slice(&md.displacement);
         } else if let Some(l) = &chol {
@@ -385,10 +407,10 @@ fn sure_assignment(
             return None;
         }
         let (mut best, mut best_c, mut best_mac, mut second) = (first, c, mc, f64::INFINITY);
-        for j in 0..m {
+        for (j, &b) in bound[..m].iter().enumerate() {
             // (Skipped entries cost more than the best so far, and the best
             // only decreases.)
-            if j == first || bound[j] > best_c + SURE_MARGIN {
+            if j == first || b > best_c + SURE_MARGIN {
                 continue;
             }
             let (mc, c) = entry(i, j, pred);
@@ -462,7 +484,6 @@ pub struct Tracker {
     mapped: Vec<c64>,
     sig_now: Vec<c64>,
     preds: Vec<c64>,
-    buf: Vec<c64>,
 }
 
 impl Tracker {
@@ -481,7 +502,6 @@ impl Tracker {
             mapped: Vec::new(),
             sig_now: Vec::new(),
             preds: Vec::new(),
-            buf: Vec::new(),
         }
     }
 
@@ -537,8 +557,7 @@ impl Tracker {
                 for i in 0..m {
                     if sh.energy && a.kk == kk {
                         let d = &a.disp[i * kk..(i + 1) * kk];
-                        whiten(&pt.energy_whitening, kk, d, &mut self.buf);
-                        mapped.extend_from_slice(&self.buf);
+                        whiten(&pt.energy_whitening, kk, d, mapped);
                     } else {
                         let o = a.order[i] * a.shapes.dim;
                         let src = &a.shapes.t[o..o + a.shapes.dim];

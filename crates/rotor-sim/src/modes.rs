@@ -962,6 +962,114 @@ pub fn modes_of_state_from(
     })
 }
 
+/// Whether `a` has the rows `e_{2j+1}` at rows `2j` of an interleaved state
+/// matrix ([`crate::linear::state_matrix`]).
+fn is_interleaved(a: &DMatrix<f64>) -> bool {
+    let n2 = a.nrows();
+    if n2 % 2 != 0 || a.ncols() != n2 {
+        return false;
+    }
+    let col = a.as_slice();
+    (0..n2)
+        .all(|c| (0..n2 / 2).all(|j| col[c * n2 + 2 * j] == if c == 2 * j + 1 { 1.0 } else { 0.0 }))
+}
+
+/// [`residual_with_norm`] of an interleaved state matrix ([`is_interleaved`]):
+/// its rows `2j` give `v_{2j+1} − s v_{2j}` (the other terms of those rows
+/// are exact zeros), so only the rows `2j + 1` are multiplied out. The same
+/// sums in the same order: the same value.
+fn residual_interleaved(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
+    match a.nrows() / 2 {
+        1 => residual_interleaved_n::<1>(a, an, s, v),
+        2 => residual_interleaved_n::<2>(a, an, s, v),
+        3 => residual_interleaved_n::<3>(a, an, s, v),
+        4 => residual_interleaved_n::<4>(a, an, s, v),
+        5 => residual_interleaved_n::<5>(a, an, s, v),
+        6 => residual_interleaved_n::<6>(a, an, s, v),
+        7 => residual_interleaved_n::<7>(a, an, s, v),
+        8 => residual_interleaved_n::<8>(a, an, s, v),
+        _ => residual_with_norm(a, an, s, v),
+    }
+}
+
+fn residual_interleaved_n<const N: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
+    let n2 = 2 * N;
+    let v = &v[..n2];
+    if v.iter().any(|x| !(x.re.is_finite() && x.im.is_finite())) {
+        return f64::INFINITY;
+    }
+    let mut odd = [c64::new(0.0, 0.0); N];
+    for (j, x) in odd.iter_mut().enumerate() {
+        *x = -s * v[2 * j + 1];
+    }
+    for (col, vk) in a.as_slice().chunks_exact(n2).zip(v) {
+        for (j, x) in odd.iter_mut().enumerate() {
+            *x += vk * col[2 * j + 1];
+        }
+    }
+    let mut num = 0.0;
+    for (j, o) in odd.iter().enumerate() {
+        num += (-s * v[2 * j] + v[2 * j + 1]).norm_sqr();
+        num += o.norm_sqr();
+    }
+    let vn: f64 = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
+    if an == 0.0 || vn == 0.0 {
+        return if num == 0.0 { 0.0 } else { f64::INFINITY };
+    }
+    num.sqrt() / (an * vn)
+}
+
+/// The rows of the vector reports in the report Jacobian, contiguous
+/// (row-major `k × n`), for [`displacements_of_rows`].
+fn vector_rows(info: &ModelInfo, report_jac: &[f64]) -> Vec<f64> {
+    let n = info.n();
+    let mut rows = Vec::new();
+    let mut off = 0;
+    for r in &info.reports {
+        if r.dim == 3 {
+            rows.extend_from_slice(&report_jac[off * n..(off + 3) * n]);
+        }
+        off += r.dim;
+    }
+    rows
+}
+
+/// [`vector_displacements`] from the rows of [`vector_rows`] (the same sums).
+fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
+    let n = v.len() / 2;
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut q = [c64::new(0.0, 0.0); 16];
+    if n > q.len() {
+        return rows
+            .chunks_exact(n)
+            .map(|row| {
+                let (mut re, mut im) = (0.0, 0.0);
+                for (d, x) in row.iter().zip(v.iter().step_by(2)) {
+                    re += d * x.re;
+                    im += d * x.im;
+                }
+                c64::new(re, im)
+            })
+            .collect();
+    }
+    for (qj, x) in q.iter_mut().zip(v.iter().step_by(2)) {
+        *qj = *x;
+    }
+    let q = &q[..n];
+    rows.chunks_exact(n)
+        .map(|row| {
+            let (mut re, mut im) = (0.0, 0.0);
+            for (d, x) in row.iter().zip(q) {
+                re += d * x.re;
+                im += d * x.im;
+            }
+            c64::new(re, im)
+        })
+        .collect()
+}
+
 /// Sorted modes, spectral radius and worst residual of eigenpairs of `a`.
 fn build_modes(
     info: &ModelInfo,
@@ -977,6 +1085,8 @@ fn build_modes(
     let mut worst = 0.0f64;
     let mut modes = Vec::with_capacity(vals.len());
     let a_norm = a.norm();
+    let interleaved = is_interleaved(a);
+    let rows = vector_rows(info, report_jac);
     for (s, mut v) in vals.into_iter().zip(vecs) {
         normalize(&mut v);
         // The conjugate twin of the previous mode (a conjugate vector
@@ -994,8 +1104,12 @@ fn build_modes(
                 p.displacement.iter().map(|x| x.conj()).collect(),
             ),
             None => (
-                residual_with_norm(a, a_norm, s, &v),
-                vector_displacements(info, report_jac, &v),
+                if interleaved {
+                    residual_interleaved(a, a_norm, s, &v)
+                } else {
+                    residual_with_norm(a, a_norm, s, &v)
+                },
+                displacements_of_rows(&rows, &v),
             ),
         };
         worst = worst.max(if residual.is_nan() {
