@@ -1,8 +1,9 @@
 //! A 1000-point Campbell sweep of the bundled (generated) `ggg` model on one
 //! core, 0.01..10 Hz from `info().initial_guess` with default parameters, and
 //! its split: the equilibrium path (Newton + continuation), the five matrices
-//! at the equilibria, the state matrix, the eigen-decomposition, the modes
-//! (state matrix + eigen + whirl + metric), and tracking. Then the same sweep
+//! at the equilibria, the state matrix, the eigenpairs (by continuation, as
+//! the sweep gets them, and from scratch for comparison), the modes (eigen +
+//! residuals + whirl + whitening, continued), and tracking. Then the same sweep
 //! of the interpreted model (`models/ggg.rotor` through its tapes) for the
 //! generated/interpreted ratio. Target for the generated sweep: under 10 ms.
 //!
@@ -16,7 +17,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rotor::interp::InterpretedModel;
 use rotor_sim::campbell::{campbell_serial, track};
 use rotor_sim::linear::state_matrix;
-use rotor_sim::modes::{eigen, eigen_schur, modes, modes_of_state};
+use rotor_sim::modes::{Hint, eigen, eigen_schur, modes, modes_of_state_from};
+use rotor_sim::refine::refine;
 use rotor_sim::{CampbellOptions, Equilibrium, Matrices, Model, omega_of_hz};
 
 const POINTS: usize = 1000;
@@ -67,21 +69,6 @@ fn bench(c: &mut Criterion) {
         c0.failures.len()
     );
     sweep(c, "ggg generated", model);
-    // How the sweep's eigenpairs were obtained (continuation vs from scratch).
-    let eqs0: Vec<_> = rotor_sim::solve_equilibrium_path(model, &p, &spins, &start);
-    let mut got: Vec<rotor_sim::Modes> = Vec::new();
-    let mut paths = std::collections::BTreeMap::new();
-    for (k, eq) in eqs0.iter().enumerate() {
-        let eq = eq.as_ref().expect("equilibrium");
-        let start = k - k % rotor_sim::campbell::CHUNK;
-        let history: Vec<&rotor_sim::Modes> = got[start..].iter().rev().take(3).collect();
-        let h = (!history.is_empty()).then_some(rotor_sim::modes::Hint { history: &history });
-        let m = rotor_sim::modes::modes_from(model, &eq.q, eq.spin_hz, &p, &opts.modes, h)
-            .expect("modes");
-        *paths.entry(format!("{:?}", m.eigen_path)).or_insert(0) += 1;
-        got.push(m);
-    }
-    eprintln!("eigen paths over the sweep: {paths:?}");
 
     let eqs = equilibria(model, &p, &spins);
     let iters: usize = eqs.iter().map(|e| e.iterations).sum();
@@ -121,30 +108,17 @@ fn bench(c: &mut Criterion) {
         .zip(&all_mats)
         .map(|(eq, m)| state_matrix(info, m, eq.spin_hz, &lin).unwrap())
         .collect();
-    g.bench_function("eigen (fast Hessenberg path, residual checked)", |b| {
-        b.iter(|| {
-            for (eq, a) in eqs.iter().zip(&states) {
-                black_box(eigen(a, eq.spin_hz).unwrap());
-            }
-        })
-    });
-    let mut ws = rotor_sim::hessenberg::EigenWorkspace::new();
-    let declined = states
-        .iter()
-        .filter(|a| !ws.solve(a.nrows(), |i, j| a[(i, j)]))
-        .count();
-    eprintln!(
-        "fast eigen path declined {declined} of {} points",
-        states.len()
+    g.bench_function(
+        "eigen from scratch (Hessenberg QR + inverse iteration, residual checked)",
+        |b| {
+            b.iter(|| {
+                for (eq, a) in eqs.iter().zip(&states) {
+                    black_box(eigen(a, eq.spin_hz).unwrap());
+                }
+            })
+        },
     );
-    g.bench_function("eigen (fast path, workspace reused, no checks)", |b| {
-        b.iter(|| {
-            for a in &states {
-                black_box(ws.solve(a.nrows(), |i, j| a[(i, j)]));
-            }
-        })
-    });
-    g.bench_function("eigen (real Schur path, for comparison)", |b| {
+    g.bench_function("eigen from scratch (real Schur, for comparison)", |b| {
         b.iter(|| {
             for a in &states {
                 black_box(eigen_schur(a).unwrap());
@@ -160,13 +134,52 @@ fn bench(c: &mut Criterion) {
             j
         })
         .collect();
-    g.bench_function("modes_of_state (eigen + whirl + metric)", |b| {
-        b.iter(|| {
-            for (((eq, a), jac), m) in eqs.iter().zip(&states).zip(&reports).zip(&all_mats) {
-                black_box(modes_of_state(info, a, jac, &m.m, eq.spin_hz, &opts.modes).unwrap());
-            }
-        })
-    });
+    // The sweep's path: each point continued from the ones before it in its
+    // chunk, as `campbell` does.
+    let continued = || {
+        let mut got: Vec<rotor_sim::Modes> = Vec::with_capacity(eqs.len());
+        for (k, ((eq, a), (jac, m))) in eqs
+            .iter()
+            .zip(&states)
+            .zip(reports.iter().zip(&all_mats))
+            .enumerate()
+        {
+            let from = k - k % rotor_sim::campbell::CHUNK;
+            let history: Vec<&rotor_sim::Modes> = got[from..].iter().rev().take(3).collect();
+            let hint = (!history.is_empty()).then_some(Hint { history: &history });
+            let md = modes_of_state_from(info, a, jac, &m.m, eq.spin_hz, &opts.modes, hint)
+                .expect("modes");
+            got.push(md);
+        }
+        got
+    };
+    let sweep_modes = continued();
+    // How the sweep's eigenpairs were obtained (continuation vs from scratch).
+    let mut paths = std::collections::BTreeMap::new();
+    for m in &sweep_modes {
+        *paths.entry(format!("{:?}", m.eigen_path)).or_insert(0) += 1;
+    }
+    eprintln!("eigen paths over the sweep: {paths:?}");
+    g.bench_function(
+        "eigen by continuation (Newton refinement, the sweep's path)",
+        |b| {
+            b.iter(|| {
+                for k in 1..eqs.len() {
+                    let from = k - k % rotor_sim::campbell::CHUNK;
+                    if from == k {
+                        continue;
+                    }
+                    let history: Vec<&rotor_sim::Modes> =
+                        sweep_modes[from..k].iter().rev().take(3).collect();
+                    black_box(refine(&states[k], eqs[k].spin_hz, &history));
+                }
+            })
+        },
+    );
+    g.bench_function(
+        "modes with continuation (eigen + residuals + whirl + whitening)",
+        |b| b.iter(|| black_box(continued())),
+    );
     g.bench_function("modes (matrices + report + state + eigen)", |b| {
         b.iter(|| {
             for eq in &eqs {
@@ -174,11 +187,7 @@ fn bench(c: &mut Criterion) {
             }
         })
     });
-    let pts: Vec<_> = eqs
-        .iter()
-        .map(|eq| modes(model, &eq.q, eq.spin_hz, &p, &opts.modes).unwrap())
-        .collect();
-    let refs: Vec<Option<&_>> = pts.iter().map(Some).collect();
+    let refs: Vec<Option<&_>> = sweep_modes.iter().map(Some).collect();
     g.bench_function("tracking", |b| {
         b.iter(|| {
             track(
