@@ -569,9 +569,11 @@ fn normalize(v: &mut [c64]) {
             best_sq = sq;
         }
     }
-    let phase = v[best].conj() / v[best].norm();
+    // One factor `phase / norm` (conjugation-symmetric, so a conjugate
+    // vector still normalizes to exactly the conjugate).
+    let f = v[best].conj() / v[best].norm() / norm;
     for x in v.iter_mut() {
-        *x = *x * phase / norm;
+        *x *= f;
     }
 }
 
