@@ -393,7 +393,8 @@ impl Newton {
 
 /// LU factorization with partial pivoting of the row-major `n × n` `a`, in
 /// place (`piv[k]` the row swapped with `k` at step `k`; the multipliers are
-/// stored below the diagonal, unswapped). `false` if a pivot vanishes.
+/// stored below the diagonal, unswapped, and the diagonal holds the inverses
+/// of the pivots). `false` if a pivot vanishes.
 fn lu_factor<const N: usize>(n: usize, a: &mut [c64], piv: &mut [usize]) -> bool {
     let n = if N == 0 { n } else { N };
     let (a, piv) = (&mut a[..n * n], &mut piv[..n]);
@@ -419,6 +420,8 @@ fn lu_factor<const N: usize>(n: usize, a: &mut [c64], piv: &mut [usize]) -> bool
             }
         }
         let inv = a[k * n + k].inv();
+        // (Kept as the inverse: the solves multiply by it.)
+        a[k * n + k] = inv;
         for i in k + 1..n {
             let f = a[i * n + k] * inv;
             a[i * n + k] = f;
@@ -451,7 +454,7 @@ fn lu_solve<const N: usize>(n: usize, lu: &[c64], piv: &[usize], b: &mut [c64]) 
         for j in i + 1..n {
             acc -= lu[i * n + j] * b[j];
         }
-        b[i] = acc / lu[i * n + i];
+        b[i] = acc * lu[i * n + i];
     }
     b.iter().all(|x| x.re.is_finite() && x.im.is_finite())
 }
