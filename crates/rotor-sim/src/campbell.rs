@@ -14,7 +14,13 @@
 //!    linearly extrapolated from the two previous good points, `ρ` the
 //!    spectral radius and `w` [`CampbellOptions::eigenvalue_weight`]. So each
 //!    output column follows one mode through crossings and veerings, not the
-//!    n-th lowest frequency.
+//!    n-th lowest frequency. When each row's cheapest column beats all
+//!    others by a margin and the columns differ, that is the unique optimum
+//!    and the Hungarian algorithm is skipped (the eigenvalue term bounds the
+//!    cost from below, so most MACs need not be formed); debug builds check
+//!    the shortcut against the full algorithm. A serial sweep tracks each
+//!    chunk right after analysing it ([`Tracker`]), a parallel one after all
+//!    chunks: the same points in the same order, the same result.
 //!
 //! # Tracking vectors
 //!
