@@ -181,7 +181,7 @@ pub(crate) fn analyze_points(
     analyze_points_with(model, params, eqs, opts, parallel, &|| {})
 }
 
-/// Points per continuation chunk of [`analyze_points_with`]: within a chunk
+/// Points per continuation chunk of a sweep's modal analysis: within a chunk
 /// each point's eigenpairs are refined from the previous point's
 /// ([`crate::refine`]); each chunk starts from scratch. The chunks are the
 /// same whether they run in parallel or not, so serial and parallel sweeps
