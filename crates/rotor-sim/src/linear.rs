@@ -170,13 +170,31 @@ pub fn check_mass(
 /// taken 4× stricter), the full eigenvalue check would pass. `false` (and `x` unspecified) when it does not, or the
 /// factorization fails: the caller then runs [`check_mass`].
 fn solve_mass_fast(mats: &Matrices, opts: &LinearOptions, x: &mut [f64]) -> bool {
-    let n = mats.n;
+    // Sizes known at compile time unroll the small loops.
+    match mats.n {
+        1 => solve_mass_n::<1>(mats, opts, x),
+        2 => solve_mass_n::<2>(mats, opts, x),
+        3 => solve_mass_n::<3>(mats, opts, x),
+        4 => solve_mass_n::<4>(mats, opts, x),
+        5 => solve_mass_n::<5>(mats, opts, x),
+        6 => solve_mass_n::<6>(mats, opts, x),
+        7 => solve_mass_n::<7>(mats, opts, x),
+        8 => solve_mass_n::<8>(mats, opts, x),
+        _ => solve_mass_n::<0>(mats, opts, x),
+    }
+}
+
+/// [`solve_mass_fast`] for `n = N` (any `n` when `N = 0`).
+fn solve_mass_n<const N: usize>(mats: &Matrices, opts: &LinearOptions, x: &mut [f64]) -> bool {
+    let n = if N == 0 { mats.n } else { N };
+    let mass = &mats.m[..n * n];
+    let x = &mut x[..2 * n * n];
     let mut l = vec![0.0; n * n];
     let mut d = vec![1.0; n];
     if opts.equilibrate_mass {
-        let dmax = (0..n).fold(0.0f64, |m, i| m.max(mats.m[i * n + i].abs()));
+        let dmax = (0..n).fold(0.0f64, |m, i| m.max(mass[i * n + i].abs()));
         for (i, di) in d.iter_mut().enumerate() {
-            let mii = mats.m[i * n + i].abs();
+            let mii = mass[i * n + i].abs();
             if dmax == 0.0 || mii <= opts.mass_diag_floor * dmax {
                 return false;
             }
@@ -187,7 +205,7 @@ fn solve_mass_fast(mats: &Matrices, opts: &LinearOptions, x: &mut [f64]) -> bool
     }
     for i in 0..n {
         for j in 0..=i {
-            l[i * n + j] = 0.5 * (mats.m[i * n + j] + mats.m[j * n + i]) * d[i] * d[j];
+            l[i * n + j] = 0.5 * (mass[i * n + j] + mass[j * n + i]) * d[i] * d[j];
         }
     }
     let trace: f64 = (0..n).map(|i| l[i * n + i]).sum();
@@ -288,14 +306,18 @@ pub fn state_matrix(
             }
         }
     }
-    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    // Column-major: entry (row, col) at col · 2n + row.
+    let n2 = 2 * n;
+    let mut data = vec![0.0; n2 * n2];
     for j in 0..n {
-        a[(2 * j, 2 * j + 1)] = 1.0;
+        data[(2 * j + 1) * n2 + 2 * j] = 1.0;
+        let row = &x[j * n2..(j + 1) * n2];
         for k in 0..n {
-            a[(2 * j + 1, 2 * k)] = x[j * 2 * n + k];
-            a[(2 * j + 1, 2 * k + 1)] = x[j * 2 * n + n + k];
+            data[(2 * k) * n2 + 2 * j + 1] = row[k];
+            data[(2 * k + 1) * n2 + 2 * j + 1] = row[n + k];
         }
     }
+    let a = DMatrix::from_vec(n2, n2, data);
     if let Some(k) = a.iter().position(|v| !v.is_finite()) {
         // Column-major index in nalgebra.
         let (row, col) = (k % (2 * n), k / (2 * n));
