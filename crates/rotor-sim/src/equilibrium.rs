@@ -165,6 +165,31 @@ fn row_equilibrated(n: usize, jac: &[f64]) -> (DMatrix<f64>, Vec<f64>, Vec<f64>)
     (j, dr, col_max)
 }
 
+/// `true` when no column of the row-equilibrated Jacobian is degenerate
+/// ([`degenerate`] would return `None`), without building it: the same
+/// scaled entries `|J_ik| / max_k |J_ik|`, by columns. `false` means "maybe"
+/// (then [`row_equilibrated`] and [`degenerate`] decide).
+fn no_degenerate_column(n: usize, jac: &[f64], threshold: f64) -> bool {
+    let mut dr = [0.0f64; 16];
+    let mut col = [0.0f64; 16];
+    if n > dr.len() || jac.len() < n * n {
+        return false;
+    }
+    for (i, d) in dr[..n].iter_mut().enumerate() {
+        let m = jac[i * n..(i + 1) * n]
+            .iter()
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        *d = if m > 0.0 { 1.0 / m } else { 1.0 };
+    }
+    for i in 0..n {
+        for (c, x) in col[..n].iter_mut().zip(&jac[i * n..(i + 1) * n]) {
+            *c = c.max((x * dr[i]).abs());
+        }
+    }
+    let cmax = col[..n].iter().cloned().fold(0.0, f64::max);
+    cmax > 0.0 && col[..n].iter().all(|&c| c > threshold * cmax)
+}
+
 /// Coordinates whose scaled Jacobian column is `≤ threshold ·` the largest
 /// (all of them when the Jacobian is zero): the residual does not see them.
 fn degenerate(col_max: &[f64], threshold: f64) -> Option<Singular> {
@@ -505,7 +530,7 @@ fn solve_newton(
     // left in them (noise), so say so. A start that is already an exact root
     // is returned as given.
     let done = |q: Vec<f64>, r: &[f64], jac: &[f64], step: f64, iterations: usize| {
-        if iterations > 0 {
+        if iterations > 0 && !no_degenerate_column(n, jac, opts.degenerate_column) {
             let (_, _, col_max) = row_equilibrated(n, jac);
             if let Some(Singular { rcond, null }) = degenerate(&col_max, opts.degenerate_column) {
                 return Err(SimError::SingularJacobian {
