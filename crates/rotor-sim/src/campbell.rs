@@ -44,7 +44,7 @@ use crate::equilibrium::{Equilibrium, EquilibriumOptions, solve_equilibrium_path
 use crate::error::SimError;
 use crate::hungarian::hungarian;
 use crate::model::Model;
-use crate::modes::{Hint, ModeOptions, Modes, Whirl, cholesky_lower, modes_from};
+use crate::modes::{Hint, ModeOptions, Modes, Whirl, mass_cholesky, modes_from};
 use faer::c64;
 
 /// Whether the per-point analyses of a sweep run on rayon's thread pool.
@@ -332,17 +332,8 @@ fn shapes(pt: &Modes, metric: TrackingMetric) -> Shapes {
             TrackingMetric::Auto | TrackingMetric::Energy | TrackingMetric::Mass
         ))
     .then(|| {
-        let mut l = pt.mass.clone();
-        (l.len() == n * n && n > 0)
-            .then(|| {
-                for i in 0..n {
-                    for j in 0..i {
-                        l[i * n + j] = 0.5 * (pt.mass[i * n + j] + pt.mass[j * n + i]);
-                    }
-                }
-                cholesky_lower(n, &mut l).then_some(l)
-            })
-            .flatten()
+        let mut l = Vec::new();
+        mass_cholesky(n, &pt.mass, &mut l).then_some(l)
     })
     .flatten();
     for md in &pt.modes {

@@ -147,47 +147,27 @@ struct Singular {
     null: Vec<f64>,
 }
 
-/// The Jacobian with each row scaled to max-abs 1, the row weights, and the
-/// max-abs of each scaled column.
-fn row_equilibrated(n: usize, jac: &[f64]) -> (DMatrix<f64>, Vec<f64>, Vec<f64>) {
-    let mut j = DMatrix::from_row_slice(n, n, jac);
-    let mut dr = vec![1.0; n];
-    for (i, d) in dr.iter_mut().enumerate() {
-        let m = j.row(i).iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        if m > 0.0 {
-            *d = 1.0 / m;
-        }
-        j.row_mut(i).scale_mut(*d);
+/// Scales each row of the row-major `n × n` `a` to max-abs 1 in place (a
+/// zero row stays as it is), writing the row weights to `dr` and the max-abs
+/// of each scaled column to `col`.
+fn equilibrate_rows(n: usize, a: &mut [f64], dr: &mut [f64], col: &mut [f64]) {
+    for (row, d) in a.chunks_exact_mut(n).zip(dr.iter_mut()) {
+        let m = row.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        *d = if m > 0.0 { 1.0 / m } else { 1.0 };
+        row.iter_mut().for_each(|x| *x *= *d);
     }
-    let col_max = (0..n)
-        .map(|k| j.column(k).iter().fold(0.0f64, |m, x| m.max(x.abs())))
-        .collect();
-    (j, dr, col_max)
+    for (k, c) in col.iter_mut().enumerate() {
+        *c = (0..n).fold(0.0f64, |m, i| m.max(a[i * n + k].abs()));
+    }
 }
 
-/// `true` when no column of the row-equilibrated Jacobian is degenerate
-/// ([`degenerate`] would return `None`), without building it: the same
-/// scaled entries `|J_ik| / max_k |J_ik|`, by columns. `false` means "maybe"
-/// (then [`row_equilibrated`] and [`degenerate`] decide).
-fn no_degenerate_column(n: usize, jac: &[f64], threshold: f64) -> bool {
-    let mut dr = [0.0f64; 16];
-    let mut col = [0.0f64; 16];
-    if n > dr.len() || jac.len() < n * n {
-        return false;
-    }
-    for (i, d) in dr[..n].iter_mut().enumerate() {
-        let m = jac[i * n..(i + 1) * n]
-            .iter()
-            .fold(0.0f64, |m, x| m.max(x.abs()));
-        *d = if m > 0.0 { 1.0 / m } else { 1.0 };
-    }
-    for i in 0..n {
-        for (c, x) in col[..n].iter_mut().zip(&jac[i * n..(i + 1) * n]) {
-            *c = c.max((x * dr[i]).abs());
-        }
-    }
-    let cmax = col[..n].iter().cloned().fold(0.0, f64::max);
-    cmax > 0.0 && col[..n].iter().all(|&c| c > threshold * cmax)
+/// The Jacobian with each row scaled to max-abs 1 (row-major), the row
+/// weights, and the max-abs of each scaled column ([`equilibrate_rows`]).
+fn row_equilibrated(n: usize, jac: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let mut a = jac[..n * n].to_vec();
+    let (mut dr, mut col) = (vec![1.0; n], vec![0.0; n]);
+    equilibrate_rows(n, &mut a, &mut dr, &mut col);
+    (a, dr, col)
 }
 
 /// Coordinates whose scaled Jacobian column is `≤ threshold ·` the largest
@@ -234,18 +214,7 @@ fn lu_step(
     LU_WORK.with(|w| {
         let mut w = w.borrow_mut();
         let w = &mut *w;
-        // Sizes known at compile time unroll the small loops.
-        match n {
-            1 => lu_step_in::<1>(w, n, jac, r, singular_rcond, degenerate_column),
-            2 => lu_step_in::<2>(w, n, jac, r, singular_rcond, degenerate_column),
-            3 => lu_step_in::<3>(w, n, jac, r, singular_rcond, degenerate_column),
-            4 => lu_step_in::<4>(w, n, jac, r, singular_rcond, degenerate_column),
-            5 => lu_step_in::<5>(w, n, jac, r, singular_rcond, degenerate_column),
-            6 => lu_step_in::<6>(w, n, jac, r, singular_rcond, degenerate_column),
-            7 => lu_step_in::<7>(w, n, jac, r, singular_rcond, degenerate_column),
-            8 => lu_step_in::<8>(w, n, jac, r, singular_rcond, degenerate_column),
-            _ => lu_step_in::<0>(w, n, jac, r, singular_rcond, degenerate_column),
-        }
+        small_n!(n, N => lu_step_in::<N>(w, n, jac, r, singular_rcond, degenerate_column))
     })
 }
 
@@ -289,20 +258,8 @@ fn lu_step_in<const N: usize>(
         &mut e[..n * n],
     );
     let mut dr = vec![1.0; n];
-    for (i, d) in dr.iter_mut().enumerate() {
-        let m = a[i * n..(i + 1) * n]
-            .iter()
-            .fold(0.0f64, |m, x| m.max(x.abs()));
-        if m > 0.0 {
-            *d = 1.0 / m;
-        }
-        a[i * n..(i + 1) * n].iter_mut().for_each(|x| *x *= *d);
-    }
-    for (k, d) in dc.iter_mut().enumerate() {
-        *d = (0..n).fold(0.0f64, |m, i| m.max(a[i * n + k].abs()));
-    }
-    let cmax = dc.iter().cloned().fold(0.0, f64::max);
-    if cmax.is_nan() || cmax <= 0.0 || dc.iter().any(|&c| c <= degenerate_column * cmax) {
+    equilibrate_rows(n, a, &mut dr, dc);
+    if degenerate(dc, degenerate_column).is_some() {
         return None;
     }
     for row in a.chunks_exact_mut(n) {
@@ -333,60 +290,19 @@ fn lu_step_in<const N: usize>(
             }
         }
     }
-    let (a, piv) = (&*a, &*piv);
-    let solve = |b: &mut [f64]| {
-        for k in 0..n {
-            b.swap(k, piv[k]);
-            let bk = b[k];
-            for i in k + 1..n {
-                b[i] -= a[i * n + k] * bk;
-            }
-        }
-        for i in (0..n).rev() {
-            let mut acc = b[i];
-            for j in i + 1..n {
-                acc -= a[i * n + j] * b[j];
-            }
-            b[i] = acc / a[i * n + i];
-        }
-    };
     // ‖J̃⁻¹‖_F: the solves of all n unit vectors at once, by rows.
     e.iter_mut().for_each(|x| *x = 0.0);
     for c in 0..n {
         e[c * n + c] = 1.0;
     }
-    for k in 0..n {
-        if piv[k] != k {
-            for j in 0..n {
-                e.swap(k * n + j, piv[k] * n + j);
-            }
-        }
-        for i in k + 1..n {
-            let f = a[i * n + k];
-            for j in 0..n {
-                e[i * n + j] -= f * e[k * n + j];
-            }
-        }
-    }
-    for i in (0..n).rev() {
-        for j in i + 1..n {
-            let f = a[i * n + j];
-            for c in 0..n {
-                e[i * n + c] -= f * e[j * n + c];
-            }
-        }
-        let d = 1.0 / a[i * n + i];
-        for c in 0..n {
-            e[i * n + c] *= d;
-        }
-    }
+    lu_solve_rows::<N, N>(n, a, piv, e, n);
     let inv_norm: f64 = e.iter().map(|x| x * x).sum();
     let rcond = 1.0 / (norm * inv_norm.sqrt());
     if !(rcond.is_finite() && rcond >= LU_RCOND.max(1e4 * singular_rcond)) {
         return None;
     }
     let mut x: Vec<f64> = (0..n).map(|i| -r[i] * dr[i]).collect();
-    solve(&mut x);
+    lu_solve_rows::<N, 1>(n, a, piv, &mut x, 1);
     if x.iter().any(|v| !v.is_finite()) {
         return None;
     }
@@ -395,6 +311,48 @@ fn lu_step_in<const N: usize>(
         dq: x,
         row_weights: dr,
     })
+}
+
+/// Solve `J̃ X = B` in place for the row-major `n × w` block `b`, with the
+/// LU factors of [`lu_step_in`] (multipliers below the diagonal, unswapped;
+/// `piv[k]` the row swapped with `k` at step `k`): the elimination with the
+/// swaps in the order they were made, then back substitution. `N` and `W`
+/// give `n` and `w` at compile time (0: as passed).
+fn lu_solve_rows<const N: usize, const W: usize>(
+    n: usize,
+    a: &[f64],
+    piv: &[usize],
+    b: &mut [f64],
+    w: usize,
+) {
+    let n = if N == 0 { n } else { N };
+    let w = if W == 0 { w } else { W };
+    let (a, piv, b) = (&a[..n * n], &piv[..n], &mut b[..n * w]);
+    for k in 0..n {
+        if piv[k] != k {
+            for c in 0..w {
+                b.swap(k * w + c, piv[k] * w + c);
+            }
+        }
+        for i in k + 1..n {
+            let f = a[i * n + k];
+            for c in 0..w {
+                b[i * w + c] -= f * b[k * w + c];
+            }
+        }
+    }
+    for i in (0..n).rev() {
+        for j in i + 1..n {
+            let f = a[i * n + j];
+            for c in 0..w {
+                b[i * w + c] -= f * b[j * w + c];
+            }
+        }
+        let d = a[i * n + i];
+        for c in 0..w {
+            b[i * w + c] /= d;
+        }
+    }
 }
 
 /// Newton step `Δq = −J⁻¹ r` through the SVD of the equilibrated Jacobian
@@ -414,10 +372,11 @@ fn newton_step(
             return Ok(step);
         }
     }
-    let (mut j, dr, col_max) = row_equilibrated(n, jac);
+    let (rows, dr, col_max) = row_equilibrated(n, jac);
     if let Some(singular) = degenerate(&col_max, degenerate_column) {
         return Err(singular);
     }
+    let mut j = DMatrix::from_row_slice(n, n, &rows);
     let mut dc = vec![1.0; n];
     for (k, d) in dc.iter_mut().enumerate() {
         *d = 1.0 / col_max[k];
@@ -530,7 +489,7 @@ fn solve_newton(
     // left in them (noise), so say so. A start that is already an exact root
     // is returned as given.
     let done = |q: Vec<f64>, r: &[f64], jac: &[f64], step: f64, iterations: usize| {
-        if iterations > 0 && !no_degenerate_column(n, jac, opts.degenerate_column) {
+        if iterations > 0 {
             let (_, _, col_max) = row_equilibrated(n, jac);
             if let Some(Singular { rcond, null }) = degenerate(&col_max, opts.degenerate_column) {
                 return Err(SimError::SingularJacobian {

@@ -16,6 +16,57 @@
 //! the model does ([`omega_of_hz`] converts).
 #![warn(missing_docs)]
 
+/// `small_n!(n, N => body)`: `body` with the constant `N` equal to `n` for
+/// `n` in 1..=8 and 0 (the any-size instance) otherwise, so that small
+/// kernels written `fn f<const N: usize>` get their loop bounds at compile
+/// time (unrolled, without bounds checks). `small_n!(n, N => body, _ =>
+/// other)` takes `other` outside 1..=8 instead.
+macro_rules! small_n {
+    ($n:expr, $N:ident => $body:expr) => {
+        small_n!($n, $N => $body, _ => {
+            const $N: usize = 0;
+            $body
+        })
+    };
+    ($n:expr, $N:ident => $body:expr, _ => $other:expr) => {
+        match $n {
+            1 => {
+                const $N: usize = 1;
+                $body
+            }
+            2 => {
+                const $N: usize = 2;
+                $body
+            }
+            3 => {
+                const $N: usize = 3;
+                $body
+            }
+            4 => {
+                const $N: usize = 4;
+                $body
+            }
+            5 => {
+                const $N: usize = 5;
+                $body
+            }
+            6 => {
+                const $N: usize = 6;
+                $body
+            }
+            7 => {
+                const $N: usize = 7;
+                $body
+            }
+            8 => {
+                const $N: usize = 8;
+                $body
+            }
+            _ => $other,
+        }
+    };
+}
+
 pub mod campbell;
 pub mod equilibrium;
 pub mod error;

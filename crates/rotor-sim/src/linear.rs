@@ -170,18 +170,7 @@ pub fn check_mass(
 /// taken 4× stricter), the full eigenvalue check would pass. `false` (and `x` unspecified) when it does not, or the
 /// factorization fails: the caller then runs [`check_mass`].
 fn solve_mass_fast(mats: &Matrices, opts: &LinearOptions, x: &mut [f64]) -> bool {
-    // Sizes known at compile time unroll the small loops.
-    match mats.n {
-        1 => solve_mass_n::<1>(mats, opts, x),
-        2 => solve_mass_n::<2>(mats, opts, x),
-        3 => solve_mass_n::<3>(mats, opts, x),
-        4 => solve_mass_n::<4>(mats, opts, x),
-        5 => solve_mass_n::<5>(mats, opts, x),
-        6 => solve_mass_n::<6>(mats, opts, x),
-        7 => solve_mass_n::<7>(mats, opts, x),
-        8 => solve_mass_n::<8>(mats, opts, x),
-        _ => solve_mass_n::<0>(mats, opts, x),
-    }
+    small_n!(mats.n, N => solve_mass_n::<N>(mats, opts, x))
 }
 
 /// [`solve_mass_fast`] for `n = N` (any `n` when `N = 0`).

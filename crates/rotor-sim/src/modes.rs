@@ -212,8 +212,12 @@ pub fn eigen(a: &DMatrix<f64>, spin_hz: f64) -> Result<(Vec<c64>, Vec<Vec<c64>>)
 /// `s`, `s̄` with conjugate vectors, like [`eigen_schur`]. The residuals are
 /// the caller's to check.
 pub fn eigen_fast(a: &DMatrix<f64>) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
+    eigen_fast_in(&mut EigenWorkspace::new(), a)
+}
+
+/// [`eigen_fast`] with the buffers of `ws`.
+fn eigen_fast_in(ws: &mut EigenWorkspace, a: &DMatrix<f64>) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
     let n = a.nrows();
-    let mut ws = EigenWorkspace::new();
     if !ws.solve(n, |i, j| a[(i, j)]) {
         return None;
     }
@@ -222,7 +226,7 @@ pub fn eigen_fast(a: &DMatrix<f64>) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
         .chunks_exact(n.max(1))
         .map(|v| v.to_vec())
         .collect();
-    Some((ws.values, vecs))
+    Some((ws.values.clone(), vecs))
 }
 
 fn check_finite(a: &DMatrix<f64>, spin_hz: f64) -> Result<(), SimError> {
@@ -457,47 +461,8 @@ pub fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
     let n = a.nrows();
     let mut b = a.clone();
     let mut d = vec![1.0f64; n];
-    for _sweep in 0..100 {
-        let mut done = true;
-        for i in 0..n {
-            let mut c = 0.0;
-            let mut r = 0.0;
-            for j in 0..n {
-                if j != i {
-                    c += b[(j, i)].abs();
-                    r += b[(i, j)].abs();
-                }
-            }
-            if c == 0.0 || r == 0.0 {
-                continue;
-            }
-            let s = c + r;
-            let mut f = 1.0;
-            let mut g = r / 2.0;
-            while c < g && f < 1e150 {
-                f *= 2.0;
-                c *= 4.0;
-                g /= 4.0;
-            }
-            g = r * 2.0;
-            while c >= g && f > 1e-150 {
-                f /= 2.0;
-                c /= 4.0;
-                g *= 4.0;
-            }
-            if (c + r) / f < 0.95 * s {
-                done = false;
-                d[i] *= f;
-                for j in 0..n {
-                    b[(i, j)] /= f;
-                    b[(j, i)] *= f;
-                }
-            }
-        }
-        if done {
-            break;
-        }
-    }
+    // DMatrix is column-major, as the flat version expects.
+    crate::hessenberg::balance_flat(n, b.as_mut_slice(), &mut d);
     (b, d)
 }
 
@@ -508,23 +473,14 @@ pub fn eigen_residual(a: &DMatrix<f64>, s: c64, v: &[c64]) -> f64 {
 
 /// [`eigen_residual`] with `‖A‖_F` given.
 fn residual_with_norm(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
-    // Sizes known at compile time unroll the small loops.
-    match a.nrows() {
-        2 => residual_n::<2>(a, an, s, v),
-        4 => residual_n::<4>(a, an, s, v),
-        6 => residual_n::<6>(a, an, s, v),
-        8 => residual_n::<8>(a, an, s, v),
-        10 => residual_n::<10>(a, an, s, v),
-        12 => residual_n::<12>(a, an, s, v),
-        14 => residual_n::<14>(a, an, s, v),
-        16 => residual_n::<16>(a, an, s, v),
-        _ => residual_n::<0>(a, an, s, v),
-    }
+    // State matrices have even order 2H: H known at compile time for H ≤ 8.
+    let h = if a.nrows() % 2 == 0 { a.nrows() / 2 } else { 0 };
+    small_n!(h, H => residual_n::<H>(a, an, s, v))
 }
 
-/// [`residual_with_norm`] for order `N` (any order when `N = 0`).
-fn residual_n<const N: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
-    let n = if N == 0 { a.nrows() } else { N };
+/// [`residual_with_norm`] for order `2H` (any order when `H = 0`).
+fn residual_n<const H: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
+    let n = if H == 0 { a.nrows() } else { 2 * H };
     let v = &v[..n];
     // A v by columns of the column-major storage.
     let mut stack = [c64::new(0.0, 0.0); 32];
@@ -582,24 +538,12 @@ fn normalize(v: &mut [c64]) {
 /// the coordinate part (entries 0, 2, 4, …) of the state eigenvector `v`.
 /// Empty when the model reports no vectors.
 pub fn vector_displacements(info: &ModelInfo, report_jac: &[f64], v: &[c64]) -> Vec<c64> {
-    let n = info.n();
-    let mut out = Vec::with_capacity(3 * info.reports.iter().filter(|r| r.dim == 3).count());
-    let mut off = 0;
-    for r in &info.reports {
-        if r.dim == 3 {
-            for c in 0..3 {
-                let row = &report_jac[(off + c) * n..(off + c + 1) * n];
-                let (mut re, mut im) = (0.0, 0.0);
-                for (d, x) in row.iter().zip(v.iter().step_by(2)) {
-                    re += d * x.re;
-                    im += d * x.im;
-                }
-                out.push(c64::new(re, im));
-            }
-        }
-        off += r.dim;
+    if info.n() == 0 {
+        // No coordinates: every reported vector stands still.
+        let k = 3 * info.reports.iter().filter(|r| r.dim == 3).count();
+        return vec![c64::new(0.0, 0.0); k];
     }
-    out
+    displacements_of_rows(&vector_rows(info, report_jac), v)
 }
 
 /// The whitening `W = Lᵀ R⁺` of the kinetic-energy metric on vector-report
@@ -662,18 +606,7 @@ fn whitening_in(
     if k < n {
         return None;
     }
-    // Sizes known at compile time unroll the small loops.
-    match n {
-        1 => whitening_core::<1>(ws, n, k, mass),
-        2 => whitening_core::<2>(ws, n, k, mass),
-        3 => whitening_core::<3>(ws, n, k, mass),
-        4 => whitening_core::<4>(ws, n, k, mass),
-        5 => whitening_core::<5>(ws, n, k, mass),
-        6 => whitening_core::<6>(ws, n, k, mass),
-        7 => whitening_core::<7>(ws, n, k, mass),
-        8 => whitening_core::<8>(ws, n, k, mass),
-        _ => whitening_core::<0>(ws, n, k, mass),
-    }
+    small_n!(n, N => whitening_core::<N>(ws, n, k, mass))
 }
 
 /// [`energy_whitening`] from `R` in `ws.rr` (`k × n`), for `n = N` (any
@@ -735,17 +668,10 @@ fn whitening_core<const N: usize>(
         return None;
     }
     // The mass matrix's Cholesky factor L (symmetrized M).
-    l.clear();
-    l.resize(n * n, 0.0);
-    let l = &mut l[..n * n];
-    for i in 0..n {
-        for j in 0..=i {
-            l[i * n + j] = 0.5 * (mass[i * n + j] + mass[j * n + i]);
-        }
-    }
-    if !cholesky_lower(n, l) {
+    if !mass_cholesky(n, mass, l) {
         return None;
     }
+    let l = &l[..n * n];
     // R⁺ = D⁻¹ N⁻¹ R̃ᵀ with N⁻¹ = L_N⁻ᵀ L_N⁻¹; then W = Lᵀ R⁺.
     rp.clear();
     rp.resize(n * k, 0.0);
@@ -771,6 +697,23 @@ fn whitening_core<const N: usize>(
         }
     }
     w.iter().all(|x| x.is_finite()).then_some(w)
+}
+
+/// The Cholesky factor `L` of the symmetrized mass matrix `(M + Mᵀ)/2`
+/// (row-major `n × n`) into `l` (lower triangle; zeros above). `false` when
+/// `mass` is not `n × n` (`n > 0`) or not positive definite.
+pub(crate) fn mass_cholesky(n: usize, mass: &[f64], l: &mut Vec<f64>) -> bool {
+    if n == 0 || mass.len() != n * n {
+        return false;
+    }
+    l.clear();
+    l.resize(n * n, 0.0);
+    for i in 0..n {
+        for j in 0..=i {
+            l[i * n + j] = 0.5 * (mass[i * n + j] + mass[j * n + i]);
+        }
+    }
+    cholesky_lower(n, l)
 }
 
 /// In-place Cholesky `A = L Lᵀ` of the lower triangle of a row-major
@@ -920,20 +863,9 @@ pub fn modes_of_state_from(
         accept(b, EigenPath::Refined)
     });
     let fast = refined.or_else(|| {
-        WORKSPACE.with(|ws| {
-            let mut ws = ws.borrow_mut();
-            let n2 = a.nrows();
-            if !ws.solve(n2, |i, j| a[(i, j)]) {
-                return None;
-            }
-            let vecs = ws
-                .vectors
-                .chunks_exact(n2.max(1))
-                .map(|v| v.to_vec())
-                .collect();
-            let b = build_modes(info, a, report_jac, spin_hz, opts, ws.values.clone(), vecs);
-            accept(b, EigenPath::Hessenberg)
-        })
+        let (vals, vecs) = WORKSPACE.with(|ws| eigen_fast_in(&mut ws.borrow_mut(), a))?;
+        let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
+        accept(b, EigenPath::Hessenberg)
     });
     let built = fast.or_else(|| {
         let (vals, vecs) = eigen_schur(a)?;
@@ -981,17 +913,7 @@ fn is_interleaved(a: &DMatrix<f64>) -> bool {
 /// are exact zeros), so only the rows `2j + 1` are multiplied out. The same
 /// sums in the same order: the same value.
 fn residual_interleaved(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
-    match a.nrows() / 2 {
-        1 => residual_interleaved_n::<1>(a, an, s, v),
-        2 => residual_interleaved_n::<2>(a, an, s, v),
-        3 => residual_interleaved_n::<3>(a, an, s, v),
-        4 => residual_interleaved_n::<4>(a, an, s, v),
-        5 => residual_interleaved_n::<5>(a, an, s, v),
-        6 => residual_interleaved_n::<6>(a, an, s, v),
-        7 => residual_interleaved_n::<7>(a, an, s, v),
-        8 => residual_interleaved_n::<8>(a, an, s, v),
-        _ => residual_with_norm(a, an, s, v),
-    }
+    small_n!(a.nrows() / 2, N => residual_interleaved_n::<N>(a, an, s, v), _ => residual_with_norm(a, an, s, v))
 }
 
 fn residual_interleaved_n<const N: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
@@ -1036,7 +958,7 @@ fn vector_rows(info: &ModelInfo, report_jac: &[f64]) -> Vec<f64> {
     rows
 }
 
-/// [`vector_displacements`] from the rows of [`vector_rows`] (the same sums).
+/// [`vector_displacements`] from the rows of [`vector_rows`].
 fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
     let n = v.len() / 2;
     if n == 0 {

@@ -288,18 +288,7 @@ impl Newton {
     /// `self.u[r] = 1` kept fixed for its largest entry `r`; the converged
     /// `u` is left in `self.u`.
     fn solve(&mut self, s0: c64, rho: f64) -> Option<c64> {
-        // Sizes known at compile time unroll the small loops.
-        match self.n {
-            1 => self.solve_n::<1>(s0, rho),
-            2 => self.solve_n::<2>(s0, rho),
-            3 => self.solve_n::<3>(s0, rho),
-            4 => self.solve_n::<4>(s0, rho),
-            5 => self.solve_n::<5>(s0, rho),
-            6 => self.solve_n::<6>(s0, rho),
-            7 => self.solve_n::<7>(s0, rho),
-            8 => self.solve_n::<8>(s0, rho),
-            _ => self.solve_n::<0>(s0, rho),
-        }
+        small_n!(self.n, N => self.solve_n::<N>(s0, rho))
     }
 
     /// [`Newton::solve`] for `n = N` (any `n` when `N = 0`).
