@@ -144,9 +144,14 @@ fn bench(c: &mut Criterion) {
             .zip(reports.iter().zip(&all_mats))
             .enumerate()
         {
+            // As the sweep does: each chunk continued from its first point,
+            // in the metric of its first point.
             let from = k - k % rotor_sim::campbell::CHUNK;
             let history: Vec<&rotor_sim::Modes> = got[from..].iter().rev().take(3).collect();
-            let hint = (!history.is_empty()).then_some(Hint { history: &history });
+            let hint = (!history.is_empty()).then_some(Hint {
+                history: &history,
+                whitening: Some(&got[from].energy_whitening),
+            });
             let md = modes_of_state_from(info, a, jac, &m.m, eq.spin_hz, &opts.modes, hint)
                 .expect("modes");
             got.push(md);

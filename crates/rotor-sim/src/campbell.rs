@@ -215,6 +215,8 @@ fn analyze_chunk(
     on_point: &(dyn Fn() + Sync),
 ) -> Vec<Result<Modes, SimError>> {
     let mut out: Vec<Result<Modes, SimError>> = Vec::with_capacity(eqs.len());
+    // The chunk's metric: the first energy whitening it computes.
+    let mut whitening: Option<Vec<f64>> = None;
     for eq in eqs {
         let history: Vec<&Modes> = out
             .iter()
@@ -222,11 +224,19 @@ fn analyze_chunk(
             .take(3)
             .map_while(|r| r.as_ref().ok())
             .collect();
-        let hint = (!history.is_empty()).then_some(Hint { history: &history });
+        let hint = (!history.is_empty()).then_some(Hint {
+            history: &history,
+            whitening: whitening.as_deref(),
+        });
         let r = match eq {
             Ok(eq) => modes_from(model, &eq.q, eq.spin_hz, params, opts, hint),
             Err(e) => Err(e.clone()),
         };
+        if let (None, Ok(m)) = (&whitening, &r) {
+            if !m.energy_whitening.is_empty() {
+                whitening = Some(m.energy_whitening.clone());
+            }
+        }
         on_point();
         out.push(r);
     }
@@ -462,6 +472,8 @@ struct Anchor {
     /// Column `i`'s mode is `shapes` entry `order[i]`.
     order: Vec<usize>,
     rho: f64,
+    /// The point's energy whitening (the metric of `shapes` when energy).
+    w: Vec<f64>,
 }
 
 /// [`track`] point by point, so a serial sweep can track each chunk of
@@ -551,8 +563,10 @@ impl Tracker {
                 let mapped = &mut self.mapped;
                 mapped.clear();
                 let dim = sh.dim;
+                // (In the metric of the anchor's own shapes, those are it.)
+                let same_metric = sh.energy && a.shapes.energy && a.w == pt.energy_whitening;
                 for i in 0..m {
-                    if sh.energy && a.kk == kk {
+                    if sh.energy && a.kk == kk && !same_metric {
                         let d = &a.disp[i * kk..(i + 1) * kk];
                         whiten(&pt.energy_whitening, kk, d, mapped);
                     } else {
@@ -624,13 +638,15 @@ impl Tracker {
             col.mac[k] = if first { 1.0 } else { self.macs[i * m + j] };
         }
         // Reuse the old anchor's buffers for the new one.
-        let (mut s_now, mut disp) = match self.last.take() {
+        let (mut s_now, mut disp, mut w) = match self.last.take() {
             Some(a) => {
                 let old = self.before.replace((a.nu, a.s));
-                (old.map(|(_, s)| s).unwrap_or_default(), a.disp)
+                (old.map(|(_, s)| s).unwrap_or_default(), a.disp, a.w)
             }
-            None => (Vec::new(), Vec::new()),
+            None => (Vec::new(), Vec::new(), Vec::new()),
         };
+        w.clear();
+        w.extend_from_slice(&pt.energy_whitening);
         s_now.clear();
         s_now.extend(assign.iter().map(|&j| pt.modes[j].s));
         let kk = pt.modes.first().map_or(0, |md| md.displacement.len());
@@ -651,6 +667,7 @@ impl Tracker {
             shapes: sh,
             order: assign,
             rho: pt.spectral_radius,
+            w,
         });
     }
 

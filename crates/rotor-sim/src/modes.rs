@@ -158,6 +158,11 @@ pub struct Hint<'a> {
     /// The previous points, newest first (the first three are used: the
     /// newest is the start, the others give the predictor).
     pub history: &'a [&'a Modes],
+    /// An energy whitening to use as this point's
+    /// [`Modes::energy_whitening`] instead of computing it here (a sweep
+    /// passes its chunk's, so that consecutive points are tracked in one
+    /// metric; see [`crate::campbell`]). Ignored unless it is `n × k`.
+    pub whitening: Option<&'a [f64]>,
 }
 
 /// Which algorithm produced the eigenpairs of a [`Modes`] (each is used only
@@ -885,13 +890,18 @@ pub fn modes_of_state_from(
     if worst > opts.residual_tol {
         return Err(SimError::EigenResidual { spin_hz, worst });
     }
+    let k = 3 * info.reports.iter().filter(|r| r.dim == 3).count();
+    let energy_whitening = match hint.and_then(|h| h.whitening) {
+        Some(w) if !w.is_empty() && w.len() == n * k => w.to_vec(),
+        _ => energy_whitening(info, report_jac, mass),
+    };
     Ok(Modes {
         spin_hz,
         modes,
         worst_residual: worst,
         spectral_radius,
         mass: mass.to_vec(),
-        energy_whitening: energy_whitening(info, report_jac, mass),
+        energy_whitening,
         eigen_path,
     })
 }

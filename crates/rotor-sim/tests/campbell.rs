@@ -238,7 +238,10 @@ fn continued_eigenpairs_match_those_from_scratch() {
         for eq in &eqs {
             let eq = eq.as_ref().expect("equilibrium");
             let history: Vec<&rotor_sim::Modes> = got.iter().rev().take(3).collect();
-            let hint = (!history.is_empty()).then_some(Hint { history: &history });
+            let hint = (!history.is_empty()).then_some(Hint {
+                history: &history,
+                whitening: None,
+            });
             let md = modes_from(m, &eq.q, eq.spin_hz, &p, &Default::default(), hint).unwrap();
             let md0 = modes(m, &eq.q, eq.spin_hz, &p, &Default::default()).unwrap();
             refined += (md.eigen_path == EigenPath::Refined) as usize;
