@@ -139,6 +139,9 @@ fn max_abs(v: &[f64]) -> f64 {
 struct NewtonStep {
     dq: Vec<f64>,
     row_weights: Vec<f64>,
+    /// The step came from the LU factors now in this thread's [`LU_WORK`]
+    /// (so [`chord_step`] can reuse them).
+    lu: bool,
 }
 
 /// A singular Jacobian: σ_min/σ_max and the near-null direction.
@@ -310,6 +313,50 @@ fn lu_step_in<const N: usize>(
     Some(NewtonStep {
         dq: x,
         row_weights: dr,
+        lu: true,
+    })
+}
+
+/// Largest full Newton step (relative) after which the new point may be
+/// declared the root by [`converged_by_chord`]: the chord step then differs
+/// from the Newton step at the new point by about this factor, far from
+/// the factor 2 that would hide a step above `step_rtol`.
+const CHORD_MAX_STEP: f64 = 1e-3;
+
+/// A point just reached by a full Newton step is the root when the chord
+/// step there ([`chord_step`] with the factors of that Newton step, which
+/// `factored` says are in this thread's [`LU_WORK`]) is at machine
+/// precision (`≤ step_rtol` relative to `scale`): then the point needs
+/// no further factorization and evaluation (the usual end of a continued
+/// solve). The chord step's relative size, when it is.
+fn converged_by_chord(
+    factored: bool,
+    r: &[f64],
+    dr: &[f64],
+    scale: f64,
+    step_rtol: f64,
+) -> Option<f64> {
+    if !factored {
+        return None;
+    }
+    let dq = chord_step(r.len(), r, dr)?;
+    let chord = max_abs(&dq) / scale;
+    (chord <= step_rtol).then_some(chord)
+}
+
+/// The step `−J⁻¹ r` for a new residual `r` with the Jacobian `J` of the
+/// last [`lu_step`] of this thread (its factors and equilibration, row
+/// weights `dr`): a simplified-Newton (chord) step. Near a root it equals
+/// the Newton step at the new point to the relative size of the last step,
+/// so it measures the new point's remaining error. `None` when it is not
+/// finite.
+fn chord_step(n: usize, r: &[f64], dr: &[f64]) -> Option<Vec<f64>> {
+    LU_WORK.with(|w| {
+        let w = w.borrow();
+        let mut x: Vec<f64> = (0..n).map(|i| -r[i] * dr[i]).collect();
+        small_n!(n, N => lu_solve_rows::<N, 1>(n, &w.a, &w.piv, &mut x, 1));
+        x.iter_mut().zip(&w.dc).for_each(|(x, d)| *x *= d);
+        x.iter().all(|v| v.is_finite()).then_some(x)
     })
 }
 
@@ -403,6 +450,7 @@ fn newton_step(
     Ok(NewtonStep {
         dq: (0..n).map(|k| x[k] * dc[k]).collect(),
         row_weights: dr,
+        lu: false,
     })
 }
 
@@ -517,7 +565,7 @@ fn solve_newton(
         if ev.r.iter().all(|&x| x == 0.0) {
             return done(q, &ev.r, &ev.jac, 0.0, it);
         }
-        let (mut dq, w) = match newton_step(
+        let (mut dq, w, factored) = match newton_step(
             n,
             &ev.jac,
             &ev.r,
@@ -525,7 +573,11 @@ fn solve_newton(
             opts.degenerate_column,
             lu,
         ) {
-            Ok(NewtonStep { dq, row_weights }) => (dq, row_weights),
+            Ok(NewtonStep {
+                dq,
+                row_weights,
+                lu,
+            }) => (dq, row_weights, lu),
             Err(Singular { rcond, null }) => {
                 return Err(SimError::SingularJacobian {
                     spin_hz,
@@ -556,6 +608,13 @@ fn solve_newton(
             }
             ev.at(&q_try)?;
             let f_try = merit(&ev.r, &w);
+            if step > opts.step_rtol && f_try <= f {
+                if let Some(chord) =
+                    converged_by_chord(factored, &ev.r, &w, scale(&q_try), opts.step_rtol)
+                {
+                    return done(q_try.clone(), &ev.r, &ev.jac, chord, it + 1);
+                }
+            }
             if step <= opts.step_rtol || f_try >= 0.25 * f {
                 if f_try <= f {
                     return done(q_try.clone(), &ev.r, &ev.jac, step, it + 1);
@@ -577,6 +636,13 @@ fn solve_newton(
                 Ok(_) if merit(&ev.r, &w) <= (1.0 - 2e-4 * lambda) * f => {
                     q.copy_from_slice(&q_try);
                     accepted = true;
+                    if lambda == 1.0 && step <= CHORD_MAX_STEP {
+                        if let Some(chord) =
+                            converged_by_chord(factored, &ev.r, &w, scale(&q), opts.step_rtol)
+                        {
+                            return done(q, &ev.r, &ev.jac, chord, it + 1);
+                        }
+                    }
                     break;
                 }
                 // A NaN far out along the step is a reason to shorten it.
@@ -639,9 +705,18 @@ pub fn solve_equilibrium_path_with(
 ) -> Vec<Result<Equilibrium, SimError>> {
     let mut out = Vec::with_capacity(spins_hz.len());
     let mut last: Option<(f64, Vec<f64>)> = None;
+    // The roots at the (up to) three points just before, newest first,
+    // for the predictor; emptied by a failure.
+    let mut recent: Vec<(f64, Vec<f64>)> = Vec::with_capacity(3);
+    let mut predicted = vec![0.0; start.len()];
     for &nu in spins_hz {
         let from = last.as_ref().map_or(start, |(_, q)| q.as_slice());
-        let mut res = solve_at(model, rad(nu), nu, params, from, opts);
+        let mut res = match predict(&recent, nu, &mut predicted) {
+            // From the extrapolated root; from the last root if that fails.
+            true => solve_at(model, rad(nu), nu, params, &predicted, opts)
+                .or_else(|_| solve_at(model, rad(nu), nu, params, from, opts)),
+            false => solve_at(model, rad(nu), nu, params, from, opts),
+        };
         if let (Err(e), Some((nu_good, q_good))) = (&res, &last) {
             if !matches!(e, SimError::BadLength { .. }) {
                 if let Some(eq) = substeps(model, params, *nu_good, q_good, nu, opts) {
@@ -652,12 +727,58 @@ pub fn solve_equilibrium_path_with(
         if opts.prefer_small_root {
             res = prefer_small(model, params, nu, start, res, opts);
         }
-        if let Ok(eq) = &res {
-            last = Some((nu, eq.q.clone()));
+        match &res {
+            Ok(eq) => {
+                let mut slot = if recent.len() == 3 {
+                    recent.pop().expect("three roots")
+                } else {
+                    (nu, Vec::new())
+                };
+                slot.0 = nu;
+                slot.1.clear();
+                slot.1.extend_from_slice(&eq.q);
+                recent.insert(0, slot);
+                last = Some((nu, eq.q.clone()));
+            }
+            Err(_) => recent.clear(),
         }
         out.push(res);
     }
     out
+}
+
+/// The start for the root at spin `nu` from the roots at the points just
+/// before (`recent`, newest first): the Lagrange polynomial through them
+/// (two or three), extrapolated one spacing ahead, into `out`. `false`
+/// (no prediction) with fewer than two roots, for a step longer than twice
+/// the last spacing, or when the spins are not distinct.
+fn predict(recent: &[(f64, Vec<f64>)], nu: f64, out: &mut [f64]) -> bool {
+    let m = recent.len().min(3);
+    if m < 2 {
+        return false;
+    }
+    let (nu0, nu1) = (recent[0].0, recent[1].0);
+    let h = (nu - nu0).abs();
+    if !(h > 0.0 && h <= 2.0 * (nu0 - nu1).abs()) {
+        return false;
+    }
+    let mut w = [0.0f64; 3];
+    for k in 0..m {
+        let mut p = 1.0;
+        for l in 0..m {
+            if l != k {
+                p *= (nu - recent[l].0) / (recent[k].0 - recent[l].0);
+            }
+        }
+        w[k] = p;
+    }
+    if w.iter().any(|x| !x.is_finite()) {
+        return false;
+    }
+    for (j, x) in out.iter_mut().enumerate() {
+        *x = (0..m).map(|k| w[k] * recent[k].1[j]).sum();
+    }
+    out.iter().all(|x| x.is_finite())
 }
 
 /// The smaller of the continued root and a fresh solve from `start`, when the
