@@ -317,31 +317,30 @@ fn lu_step_in<const N: usize>(
     })
 }
 
-/// Largest full Newton step (relative) after which the new point may be
-/// declared the root by [`converged_by_chord`]: the chord step then differs
-/// from the Newton step at the new point by about this factor, far from
-/// the factor 2 that would hide a step above `step_rtol`.
+/// Largest full Newton step (relative) after which the new point's last
+/// step may be the chord step of [`final_chord_step`]: the chord step then
+/// differs from the Newton step at the new point by about this factor, far
+/// from the factor 2 that would hide a step above `step_rtol`.
 const CHORD_MAX_STEP: f64 = 1e-3;
 
-/// A point just reached by a full Newton step is the root when the chord
-/// step there ([`chord_step`] with the factors of that Newton step, which
-/// `factored` says are in this thread's [`LU_WORK`]) is at machine
-/// precision (`≤ step_rtol` relative to `scale`): then the point needs
-/// no further factorization and evaluation (the usual end of a continued
-/// solve). The chord step's relative size, when it is.
-fn converged_by_chord(
+/// The last step from a point just reached by a full Newton step, when the
+/// chord step there ([`chord_step`] with the factors of that Newton step,
+/// which `factored` says are in this thread's [`LU_WORK`]) is at machine
+/// precision (`≤ step_rtol` relative to `scale`): then it is as good as a
+/// Newton step, and the iteration ends after it without another
+/// factorization (the usual end of a continued solve). `None` otherwise.
+fn final_chord_step(
     factored: bool,
     r: &[f64],
     dr: &[f64],
     scale: f64,
     step_rtol: f64,
-) -> Option<f64> {
+) -> Option<Vec<f64>> {
     if !factored {
         return None;
     }
     let dq = chord_step(r.len(), r, dr)?;
-    let chord = max_abs(&dq) / scale;
-    (chord <= step_rtol).then_some(chord)
+    (max_abs(&dq) / scale <= step_rtol).then_some(dq)
 }
 
 /// The step `−J⁻¹ r` for a new residual `r` with the Jacobian `J` of the
@@ -561,18 +560,25 @@ fn solve_newton(
     let mut q_try = vec![0.0; n];
     let (mut r_old, mut jac_old) = (vec![0.0; n], vec![0.0; n * n]);
     let mut last_step = f64::INFINITY;
+    // A chord step to take instead of the next Newton step (see
+    // `final_chord_step`).
+    let mut chord: Option<NewtonStep> = None;
     for it in 0..opts.max_iter {
         if ev.r.iter().all(|&x| x == 0.0) {
             return done(q, &ev.r, &ev.jac, 0.0, it);
         }
-        let (mut dq, w, factored) = match newton_step(
-            n,
-            &ev.jac,
-            &ev.r,
-            opts.singular_rcond,
-            opts.degenerate_column,
-            lu,
-        ) {
+        let newton = match chord.take() {
+            Some(step) => Ok(step),
+            None => newton_step(
+                n,
+                &ev.jac,
+                &ev.r,
+                opts.singular_rcond,
+                opts.degenerate_column,
+                lu,
+            ),
+        };
+        let (mut dq, w, factored) = match newton {
             Ok(NewtonStep {
                 dq,
                 row_weights,
@@ -609,10 +615,16 @@ fn solve_newton(
             ev.at(&q_try)?;
             let f_try = merit(&ev.r, &w);
             if step > opts.step_rtol && f_try <= f {
-                if let Some(chord) =
-                    converged_by_chord(factored, &ev.r, &w, scale(&q_try), opts.step_rtol)
-                {
-                    return done(q_try.clone(), &ev.r, &ev.jac, chord, it + 1);
+                chord = final_chord_step(factored, &ev.r, &w, scale(&q_try), opts.step_rtol).map(
+                    |dq| NewtonStep {
+                        dq,
+                        row_weights: w.clone(),
+                        lu: false,
+                    },
+                );
+                if chord.is_some() {
+                    q.copy_from_slice(&q_try);
+                    continue;
                 }
             }
             if step <= opts.step_rtol || f_try >= 0.25 * f {
@@ -637,11 +649,12 @@ fn solve_newton(
                     q.copy_from_slice(&q_try);
                     accepted = true;
                     if lambda == 1.0 && step <= CHORD_MAX_STEP {
-                        if let Some(chord) =
-                            converged_by_chord(factored, &ev.r, &w, scale(&q), opts.step_rtol)
-                        {
-                            return done(q, &ev.r, &ev.jac, chord, it + 1);
-                        }
+                        chord = final_chord_step(factored, &ev.r, &w, scale(&q), opts.step_rtol)
+                            .map(|dq| NewtonStep {
+                                dq,
+                                row_weights: w.clone(),
+                                lu: false,
+                            });
                     }
                     break;
                 }
