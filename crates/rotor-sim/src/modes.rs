@@ -1021,17 +1021,24 @@ fn build_modes(
     let a_norm = a.norm();
     let interleaved = is_interleaved(a);
     let rows = vector_rows(info, report_jac);
+    // The previous vector as given (before `normalize`).
+    let mut raw: Vec<c64> = Vec::new();
     for (s, mut v) in vals.into_iter().zip(vecs) {
-        normalize(&mut v);
         // The conjugate twin of the previous mode (a conjugate vector
-        // normalizes to the conjugate) has the same residual.
-        // (Its displacements, `R v̄`, are the conjugates too.)
+        // normalizes to the conjugate, so it is that) has the same
+        // residual. (Its displacements, `R v̄`, are the conjugates too.)
         let twin = modes.last().filter(|p: &&Mode| {
             s.im != 0.0
                 && s == p.s.conj()
-                && p.vector.len() == v.len()
-                && p.vector.iter().zip(&v).all(|(x, y)| *y == x.conj())
+                && raw.len() == v.len()
+                && raw.iter().zip(&v).all(|(x, y)| *y == x.conj())
         });
+        raw.clear();
+        raw.extend_from_slice(&v);
+        match twin {
+            Some(p) => v.iter_mut().zip(&p.vector).for_each(|(y, x)| *y = x.conj()),
+            None => normalize(&mut v),
+        }
         let (residual, displacement) = match twin {
             Some(p) => (
                 p.residual,
