@@ -186,7 +186,7 @@ pub(crate) fn analyze_points(
 /// ([`crate::refine`]); each chunk starts from scratch. The chunks are the
 /// same whether they run in parallel or not, so serial and parallel sweeps
 /// give identical results.
-pub const CHUNK: usize = 64;
+pub const CHUNK: usize = 128;
 
 /// [`analyze_points`], calling `on_point` once per analysed point (from any thread).
 pub(crate) fn analyze_points_with(
