@@ -228,6 +228,8 @@ struct LuWork {
     dc: Vec<f64>,
     piv: Vec<usize>,
     e: Vec<f64>,
+    /// `‖J̃⁻¹‖_F` of the last factorization.
+    inv_norm: f64,
 }
 
 thread_local! {
@@ -245,7 +247,13 @@ fn lu_step_in<const N: usize>(
 ) -> Option<NewtonStep> {
     let n = if N == 0 { n } else { N };
     let (jac, r) = (&jac[..n * n], &r[..n]);
-    let LuWork { a, dc, piv, e } = w;
+    let LuWork {
+        a,
+        dc,
+        piv,
+        e,
+        inv_norm: inv_norm_out,
+    } = w;
     a.clear();
     a.extend_from_slice(jac);
     dc.clear();
@@ -300,6 +308,7 @@ fn lu_step_in<const N: usize>(
     }
     lu_solve_rows::<N, N>(n, a, piv, e, n);
     let inv_norm: f64 = e.iter().map(|x| x * x).sum();
+    *inv_norm_out = inv_norm.sqrt();
     let rcond = 1.0 / (norm * inv_norm.sqrt());
     if !(rcond.is_finite() && rcond >= LU_RCOND.max(1e4 * singular_rcond)) {
         return None;
@@ -318,29 +327,58 @@ fn lu_step_in<const N: usize>(
 }
 
 /// Largest full Newton step (relative) after which the new point's last
-/// step may be the chord step of [`final_chord_step`]: the chord step then
-/// differs from the Newton step at the new point by about this factor, far
-/// from the factor 2 that would hide a step above `step_rtol`.
+/// step may be the chord step of [`final_chord_step`].
 const CHORD_MAX_STEP: f64 = 1e-3;
+
+/// Largest `‖J̃⁻¹‖_F ‖D_r (J₁ − J) D_c‖_F` (the change of the Jacobian from
+/// the factored point to the new one, relative to the factored one's
+/// conditioning) for which [`final_chord_step`] stands in for a Newton step
+/// at the new point: the chord step is then the Newton step to this
+/// relative accuracy, and the new Jacobian is as regular as the factored
+/// one to this factor, so the conditioning checks of a new factorization
+/// would pass too.
+const CHORD_MAX_CHANGE: f64 = 1e-3;
 
 /// The last step from a point just reached by a full Newton step, when the
 /// chord step there ([`chord_step`] with the factors of that Newton step,
 /// which `factored` says are in this thread's [`LU_WORK`]) is at machine
-/// precision (`≤ step_rtol` relative to `scale`): then it is as good as a
-/// Newton step, and the iteration ends after it without another
-/// factorization (the usual end of a continued solve). `None` otherwise.
+/// precision (`≤ step_rtol` relative to `scale`) and the Jacobian `jac`
+/// there differs from the factored one, `jac0`, by at most
+/// [`CHORD_MAX_CHANGE`]: then it is as good as a Newton step, and the
+/// iteration ends after it without another factorization (the usual end
+/// of a continued solve). `None` otherwise.
 fn final_chord_step(
     factored: bool,
     r: &[f64],
     dr: &[f64],
+    (jac0, jac): (&[f64], &[f64]),
     scale: f64,
     step_rtol: f64,
-) -> Option<Vec<f64>> {
+) -> Option<NewtonStep> {
     if !factored {
         return None;
     }
-    let dq = chord_step(r.len(), r, dr)?;
-    (max_abs(&dq) / scale <= step_rtol).then_some(dq)
+    let n = r.len();
+    let change = LU_WORK.with(|w| {
+        let w = w.borrow();
+        let mut sum = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let d = (jac[i * n + j] - jac0[i * n + j]) * dr[i] * w.dc[j];
+                sum += d * d;
+            }
+        }
+        sum.sqrt() * w.inv_norm
+    });
+    if !(change <= CHORD_MAX_CHANGE) {
+        return None;
+    }
+    let dq = chord_step(n, r, dr)?;
+    (max_abs(&dq) / scale <= step_rtol).then(|| NewtonStep {
+        dq,
+        row_weights: dr.to_vec(),
+        lu: false,
+    })
 }
 
 /// The step `−J⁻¹ r` for a new residual `r` with the Jacobian `J` of the
@@ -615,12 +653,13 @@ fn solve_newton(
             ev.at(&q_try)?;
             let f_try = merit(&ev.r, &w);
             if step > opts.step_rtol && f_try <= f {
-                chord = final_chord_step(factored, &ev.r, &w, scale(&q_try), opts.step_rtol).map(
-                    |dq| NewtonStep {
-                        dq,
-                        row_weights: w.clone(),
-                        lu: false,
-                    },
+                chord = final_chord_step(
+                    factored,
+                    &ev.r,
+                    &w,
+                    (&jac_old, &ev.jac),
+                    scale(&q_try),
+                    opts.step_rtol,
                 );
                 if chord.is_some() {
                     q.copy_from_slice(&q_try);
@@ -649,12 +688,14 @@ fn solve_newton(
                     q.copy_from_slice(&q_try);
                     accepted = true;
                     if lambda == 1.0 && step <= CHORD_MAX_STEP {
-                        chord = final_chord_step(factored, &ev.r, &w, scale(&q), opts.step_rtol)
-                            .map(|dq| NewtonStep {
-                                dq,
-                                row_weights: w.clone(),
-                                lu: false,
-                            });
+                        chord = final_chord_step(
+                            factored,
+                            &ev.r,
+                            &w,
+                            (&jac_old, &ev.jac),
+                            scale(&q),
+                            opts.step_rtol,
+                        );
                     }
                     break;
                 }
