@@ -148,7 +148,7 @@ fn bench(c: &mut Criterion) {
             // in the metric of its first point.
             let from = k - k % rotor_sim::campbell::CHUNK;
             let history: Vec<&rotor_sim::Modes> = got[from..].iter().rev().take(3).collect();
-            let hint = (!history.is_empty()).then_some(Hint {
+            let hint = (!history.is_empty()).then(|| Hint {
                 history: &history,
                 whitening: Some(&got[from].energy_whitening),
             });

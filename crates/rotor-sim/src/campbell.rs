@@ -37,6 +37,14 @@
 //! look alike. The rate part `(s/ρ) p` separates a planar mode (where `p` and
 //! `p*` are parallel) from its conjugate twin, increasingly with `|s|/ρ`; for
 //! the slowest modes the eigenvalue term does it.
+//!
+//! Both points of a comparison are taken in one metric, the later point's
+//! `W`. Within a chunk every point carries the `W` of the chunk's first
+//! point ([`crate::modes::Hint::whitening`]): `G = WᵀW` is a fixed
+//! coordinate-free inner product there, the previous point's shapes are
+//! already in it and are compared as they are, and `W` is factored once per
+//! chunk. At a chunk's start the previous displacements are whitened again
+//! with the new `W`.
 
 use rayon::prelude::*;
 

@@ -15,6 +15,13 @@
 //! `‖Δq‖∞ ≤ step_rtol · scale` (machine precision), or when the line search can
 //! no longer reduce ‖r‖ (round-off floor) and the step is already below
 //! `stall_rtol · scale`. Here `scale = max(‖q‖∞, ‖start‖∞, q_floor)`.
+//!
+//! After a full Newton step of at most `10⁻³ · scale`, the next step is the
+//! chord step with the factors just used, instead of a new factorization,
+//! when the Jacobian has changed little relative to the factored one's
+//! conditioning and that step is already at machine precision: it is then
+//! the Newton step to that relative accuracy, and it ends the iteration.
+//! A continued point thus costs one factorization and three evaluations.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -746,7 +753,10 @@ pub fn solve_equilibrium_path(
 
 /// Equilibria along a spin sweep (Hz) by continuation.
 ///
-/// Each point starts from the last good root (the first from `start`). When
+/// Each point starts from the roots at the points just before it,
+/// extrapolated by the Lagrange polynomial through the last two or three
+/// (when the spacing allows, see `predict`), and, if that solve fails, from
+/// the last good root (the first point from `start`). When
 /// a point fails, it is retried from the last good root in 2, 4, …,
 /// `2^path_halvings` equal sub-steps of spin; if that fails too, the point's
 /// original error is returned and the sweep continues from the last good root.

@@ -145,7 +145,9 @@ pub struct Modes {
     /// does not depend on the coordinates (`W` does, up to an orthogonal
     /// factor), so neither do the inner products `(W p)ᴴ(W p')` that
     /// tracking compares. Empty when `R` does not have full column rank (the
-    /// reports do not see every coordinate) or M is unknown.
+    /// reports do not see every coordinate) or M is unknown. In a sweep it
+    /// is the whitening of the first point of the continuation chunk
+    /// ([`Hint::whitening`]), the metric the chunk is tracked in.
     pub energy_whitening: Vec<f64>,
     /// How the eigenpairs were obtained.
     pub eigen_path: EigenPath,
@@ -532,7 +534,7 @@ fn normalize(v: &mut [c64]) {
     }
     // One factor `phase / norm` (conjugation-symmetric, so a conjugate
     // vector still normalizes to exactly the conjugate).
-    let f = v[best].conj() / v[best].norm() / norm;
+    let f = v[best].conj() / best_sq.sqrt() / norm;
     for x in v.iter_mut() {
         *x *= f;
     }
