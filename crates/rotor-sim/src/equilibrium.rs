@@ -377,7 +377,7 @@ fn final_chord_step(
         }
         sum.sqrt() * w.inv_norm
     });
-    if !(change <= CHORD_MAX_CHANGE) {
+    if change.is_nan() || change > CHORD_MAX_CHANGE {
         return None;
     }
     let dq = chord_step(n, r, dr)?;
