@@ -404,28 +404,36 @@ fn sure_assignment(
     if m > taken.len() || !(w >= 0.0 && rho > 0.0) {
         return None;
     }
-    let mut bound = [0.0f64; 64];
+    // The bounds compared on squared distances |s_j − ŝ_i|², against the
+    // square of the distance at which the bound reaches the best cost plus
+    // the margin (no square root or division per entry).
+    let mut d2 = [0.0f64; 64];
+    let reach2 = |best_c: f64| {
+        let d = (best_c + SURE_MARGIN) * rho / w;
+        if w > 0.0 { d * d } else { f64::INFINITY }
+    };
     for (i, &pred) in preds.iter().enumerate() {
         // The column of least bound first, then the others that could beat it.
         let mut first = 0;
         for (j, md) in pt.modes.iter().enumerate() {
-            bound[j] = w * (md.s - pred).norm_sqr().sqrt() / rho;
-            if !bound[j].is_finite() {
-                return None;
-            }
-            if bound[j] < bound[first] {
+            d2[j] = (md.s - pred).norm_sqr();
+            if d2[j] < d2[first] {
                 first = j;
             }
+        }
+        if !d2[..m].iter().all(|x| (w * x).is_finite()) {
+            return None;
         }
         let (mc, c) = entry(i, first, pred);
         if !c.is_finite() {
             return None;
         }
         let (mut best, mut best_c, mut best_mac, mut second) = (first, c, mc, f64::INFINITY);
-        for (j, &b) in bound[..m].iter().enumerate() {
+        let mut reach = reach2(best_c);
+        for (j, &dj) in d2[..m].iter().enumerate() {
             // (Skipped entries cost more than the best so far, and the best
             // only decreases.)
-            if j == first || b > best_c + SURE_MARGIN {
+            if j == first || dj > reach {
                 continue;
             }
             let (mc, c) = entry(i, j, pred);
@@ -435,6 +443,7 @@ fn sure_assignment(
             if c < best_c {
                 second = second.min(best_c);
                 (best, best_c, best_mac) = (j, c, mc);
+                reach = reach2(best_c);
             } else {
                 second = second.min(c);
             }
