@@ -163,7 +163,7 @@ pub struct Hint<'a> {
     /// An energy whitening to use as this point's
     /// [`Modes::energy_whitening`] instead of computing it here (a sweep
     /// passes its chunk's, so that consecutive points are tracked in one
-    /// metric; see [`crate::campbell`]). Ignored unless it is `n × k`.
+    /// metric; see [`crate::campbell`](mod@crate::campbell)). Ignored unless it is `n × k`.
     pub whitening: Option<&'a [f64]>,
 }
 
