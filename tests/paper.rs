@@ -137,6 +137,56 @@ fn ggg_campbell_scissors_six_flat_six_slope_two() {
     assert_eq!((flat, slope2), (6, 6), "flat {flat}, slope-2 {slope2}");
 }
 
+/// Each column of the default Campbell sweep (the README's `rotor campbell`:
+/// 400 spins over 0–10 Hz) follows one eigenvalue: its `s` is where the
+/// linear extrapolation from the column's two previous points puts it, to a
+/// fraction of the change of a slope-one line per step (2π Δν_s). This pins
+/// down the crossing at ν_s ≈ 1.27 Hz, where a mode of constant inertial
+/// frequency (1.2694 Hz) has its rotating-frame eigenvalue
+/// s = 2πi(1.2694 − ν_s) pass through zero across its own conjugate: a
+/// tracking that swapped the two columns there was off by 0.11–0.20 rad/s.
+#[test]
+fn ggg_campbell_columns_follow_continuous_eigenvalues() {
+    let m = model("ggg");
+    let p = m.info().default_params();
+    let spins: Vec<f64> = (0..400).map(|k| 10.0 * k as f64 / 399.0).collect();
+    let c = rotor_sim::campbell(
+        m.as_ref(),
+        &p,
+        &spins,
+        &m.info().initial_guess,
+        &Default::default(),
+    );
+    let step = 2.0 * PI * (spins[1] - spins[0]);
+    let s_at = |col: &rotor_sim::TrackedMode, k: usize| {
+        let im = 2.0 * PI * (col.freq_hz[k] - spins[k]);
+        (col.re[k].is_finite() && im.is_finite()).then(|| (col.re[k], im))
+    };
+    let (mut worst, mut at) = (0.0f64, (0.0, 0));
+    let mut checked = 0;
+    for (j, col) in c.modes.iter().enumerate() {
+        for k in 2..spins.len() {
+            let (Some(a), Some(b), Some(x)) = (s_at(col, k - 2), s_at(col, k - 1), s_at(col, k))
+            else {
+                continue;
+            };
+            let pred = (2.0 * b.0 - a.0, 2.0 * b.1 - a.1);
+            let err = (x.0 - pred.0).hypot(x.1 - pred.1);
+            checked += 1;
+            if err > worst {
+                (worst, at) = (err, (spins[k], j));
+            }
+        }
+    }
+    assert!(checked > 12 * 390, "{checked} points checked");
+    assert!(
+        worst <= 0.3 * step,
+        "column {} at {} Hz is {worst} rad/s off its prediction (step {step})",
+        at.1,
+        at.0
+    );
+}
+
 #[test]
 fn polar_and_tilt_coordinates_agree_where_both_are_regular() {
     let (mp, mt) = (model("ggg"), model("ggg-tilt"));
