@@ -165,7 +165,7 @@ fn ggg_campbell_columns_follow_continuous_eigenvalues() {
     let (mut worst, mut at) = (0.0f64, (0.0, 0));
     let mut checked = 0;
     for (j, col) in c.modes.iter().enumerate() {
-        for k in 2..spins.len() {
+        for (k, &nu) in spins.iter().enumerate().skip(2) {
             let (Some(a), Some(b), Some(x)) = (s_at(col, k - 2), s_at(col, k - 1), s_at(col, k))
             else {
                 continue;
@@ -174,7 +174,7 @@ fn ggg_campbell_columns_follow_continuous_eigenvalues() {
             let err = (x.0 - pred.0).hypot(x.1 - pred.1);
             checked += 1;
             if err > worst {
-                (worst, at) = (err, (spins[k], j));
+                (worst, at) = (err, (nu, j));
             }
         }
     }
