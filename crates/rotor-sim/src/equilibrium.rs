@@ -826,19 +826,10 @@ fn predict(recent: &[(f64, Vec<f64>)], nu: f64, out: &mut [f64]) -> bool {
     if !(h > 0.0 && h <= 2.0 * (nu0 - nu1).abs()) {
         return false;
     }
-    let mut w = [0.0f64; 3];
-    for k in 0..m {
-        let mut p = 1.0;
-        for l in 0..m {
-            if l != k {
-                p *= (nu - recent[l].0) / (recent[k].0 - recent[l].0);
-            }
-        }
-        w[k] = p;
-    }
-    if w.iter().any(|x| !x.is_finite()) {
+    let nodes: [f64; 3] = std::array::from_fn(|k| recent[k.min(m - 1)].0);
+    let Some(w) = crate::lagrange_weights(&nodes[..m], nu) else {
         return false;
-    }
+    };
     for (j, x) in out.iter_mut().enumerate() {
         *x = (0..m).map(|k| w[k] * recent[k].1[j]).sum();
     }

@@ -104,3 +104,21 @@ pub fn omega_of_hz(spin_hz: f64) -> f64 {
 pub fn hz_of_omega(omega: f64) -> f64 {
     error::hz(omega)
 }
+
+/// The weights `w_k` of the Lagrange polynomial through the nodes `x_k`
+/// (up to three) at `x`: a value interpolated or extrapolated there is
+/// `Σ w_k f(x_k)`. `None` when a weight is not finite (repeated nodes).
+pub(crate) fn lagrange_weights(nodes: &[f64], x: f64) -> Option<[f64; 3]> {
+    let m = nodes.len().min(3);
+    let mut w = [0.0f64; 3];
+    for k in 0..m {
+        let mut p = 1.0;
+        for l in 0..m {
+            if l != k {
+                p *= (x - nodes[l]) / (nodes[k] - nodes[l]);
+            }
+        }
+        w[k] = p;
+    }
+    w.iter().all(|x| x.is_finite()).then_some(w)
+}

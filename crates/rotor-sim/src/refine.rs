@@ -259,19 +259,9 @@ impl Newton {
         if m == 1 || h.is_nan() || h > 4.0 * (nus[0] - nus[1]).abs() {
             return Some(s1);
         }
-        let mut w = [0.0f64; 3];
-        for k in 0..m {
-            let mut p = 1.0;
-            for l in 0..m {
-                if l != k {
-                    p *= (spin_hz - nus[l]) / (nus[k] - nus[l]);
-                }
-            }
-            w[k] = p;
-        }
-        if w.iter().any(|x| !x.is_finite()) {
+        let Some(w) = crate::lagrange_weights(&nus[..m], spin_hz) else {
             return Some(s1);
-        }
+        };
         let s: c64 = (0..m).map(|k| ss[k] * w[k]).sum();
         for (j, u) in self.u.iter_mut().enumerate() {
             let mut x = *u * w[0];
