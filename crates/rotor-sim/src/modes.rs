@@ -910,7 +910,7 @@ pub fn modes_of_state_from(
 
 /// Whether `a` has the rows `e_{2j+1}` at rows `2j` of an interleaved state
 /// matrix ([`crate::linear::state_matrix`]).
-fn is_interleaved(a: &DMatrix<f64>) -> bool {
+pub(crate) fn is_interleaved(a: &DMatrix<f64>) -> bool {
     let n2 = a.nrows();
     if n2 % 2 != 0 || a.ncols() != n2 {
         return false;

@@ -59,20 +59,11 @@ pub fn refine(
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
     let prev = history.first()?;
     let n2 = a.nrows();
-    if n2 % 2 != 0 || a.ncols() != n2 || prev.modes.len() != n2 {
+    if !crate::modes::is_interleaved(a) || prev.modes.len() != n2 {
         return None;
     }
     let n = n2 / 2;
     let col = a.as_slice(); // column-major
-    // The structure: row 2j is e_{2j+1}.
-    for c in 0..n2 {
-        for j in 0..n {
-            let want = if c == 2 * j + 1 { 1.0 } else { 0.0 };
-            if col[c * n2 + 2 * j] != want {
-                return None;
-            }
-        }
-    }
     NEWTON.with(|w| {
         let mut w = w.borrow_mut();
         if w.n != n {
