@@ -320,17 +320,28 @@ fn lu_step_in<const N: usize>(
     if !(rcond.is_finite() && rcond >= LU_RCOND.max(1e4 * singular_rcond)) {
         return None;
     }
-    let mut x: Vec<f64> = (0..n).map(|i| -r[i] * dr[i]).collect();
-    lu_solve_rows::<N, 1>(n, a, piv, &mut x, 1);
-    if x.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    x.iter_mut().zip(dc.iter()).for_each(|(x, d)| *x *= d);
     Some(NewtonStep {
-        dq: x,
+        dq: equilibrated_solve::<N>(a, piv, dc, r, &dr)?,
         row_weights: dr,
         lu: true,
     })
+}
+
+/// `−J⁻¹ r = D_c J̃⁻¹ (−D_r r)` from the LU factors `a`, `piv` of
+/// `J̃ = D_r J D_c` (as [`lu_step_in`] leaves them, `dc` holding `D_c`).
+/// `None` when it is not finite.
+fn equilibrated_solve<const N: usize>(
+    a: &[f64],
+    piv: &[usize],
+    dc: &[f64],
+    r: &[f64],
+    dr: &[f64],
+) -> Option<Vec<f64>> {
+    let n = r.len();
+    let mut x: Vec<f64> = (0..n).map(|i| -r[i] * dr[i]).collect();
+    lu_solve_rows::<N, 1>(n, a, piv, &mut x, 1);
+    x.iter_mut().zip(dc).for_each(|(x, d)| *x *= d);
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// Largest full Newton step (relative) after which the new point's last
@@ -397,10 +408,7 @@ fn final_chord_step(
 fn chord_step(n: usize, r: &[f64], dr: &[f64]) -> Option<Vec<f64>> {
     LU_WORK.with(|w| {
         let w = w.borrow();
-        let mut x: Vec<f64> = (0..n).map(|i| -r[i] * dr[i]).collect();
-        small_n!(n, N => lu_solve_rows::<N, 1>(n, &w.a, &w.piv, &mut x, 1));
-        x.iter_mut().zip(&w.dc).for_each(|(x, d)| *x *= d);
-        x.iter().all(|v| v.is_finite()).then_some(x)
+        small_n!(n, N => equilibrated_solve::<N>(&w.a, &w.piv, &w.dc, &r[..n], dr))
     })
 }
 
