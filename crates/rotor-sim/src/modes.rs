@@ -547,8 +547,7 @@ fn normalize(v: &mut [c64]) {
 pub fn vector_displacements(info: &ModelInfo, report_jac: &[f64], v: &[c64]) -> Vec<c64> {
     if info.n() == 0 {
         // No coordinates: every reported vector stands still.
-        let k = 3 * info.reports.iter().filter(|r| r.dim == 3).count();
-        return vec![c64::new(0.0, 0.0); k];
+        return vec![c64::new(0.0, 0.0); vector_len(info)];
     }
     displacements_of_rows(&vector_rows(info, report_jac), v)
 }
@@ -601,14 +600,7 @@ fn whitening_in(
     if report_jac.len() < total * n {
         return None;
     }
-    ws.rr.clear();
-    let mut off = 0;
-    for r in &info.reports {
-        if r.dim == 3 {
-            ws.rr.extend_from_slice(&report_jac[off * n..(off + 3) * n]);
-        }
-        off += r.dim;
-    }
+    vector_rows_into(info, report_jac, &mut ws.rr);
     let k = ws.rr.len() / n;
     if k < n {
         return None;
@@ -892,9 +884,8 @@ pub fn modes_of_state_from(
     if worst > opts.residual_tol {
         return Err(SimError::EigenResidual { spin_hz, worst });
     }
-    let k = 3 * info.reports.iter().filter(|r| r.dim == 3).count();
     let energy_whitening = match hint.and_then(|h| h.whitening) {
-        Some(w) if !w.is_empty() && w.len() == n * k => w.to_vec(),
+        Some(w) if !w.is_empty() && w.len() == n * vector_len(info) => w.to_vec(),
         _ => energy_whitening(info, report_jac, mass),
     };
     Ok(Modes {
@@ -958,8 +949,21 @@ fn residual_interleaved_n<const N: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: 
 /// The rows of the vector reports in the report Jacobian, contiguous
 /// (row-major `k × n`), for [`displacements_of_rows`].
 fn vector_rows(info: &ModelInfo, report_jac: &[f64]) -> Vec<f64> {
-    let n = info.n();
     let mut rows = Vec::new();
+    vector_rows_into(info, report_jac, &mut rows);
+    rows
+}
+
+/// The number `k` of vector-report components (3 per vector report): the
+/// length of a [`Mode::displacement`].
+fn vector_len(info: &ModelInfo) -> usize {
+    3 * info.reports.iter().filter(|r| r.dim == 3).count()
+}
+
+/// [`vector_rows`] into `rows` (cleared first).
+fn vector_rows_into(info: &ModelInfo, report_jac: &[f64], rows: &mut Vec<f64>) {
+    let n = info.n();
+    rows.clear();
     let mut off = 0;
     for r in &info.reports {
         if r.dim == 3 {
@@ -967,7 +971,6 @@ fn vector_rows(info: &ModelInfo, report_jac: &[f64]) -> Vec<f64> {
         }
         off += r.dim;
     }
-    rows
 }
 
 /// [`vector_displacements`] from the rows of [`vector_rows`].
@@ -976,24 +979,18 @@ fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
     if n == 0 {
         return Vec::new();
     }
-    let mut q = [c64::new(0.0, 0.0); 16];
-    if n > q.len() {
-        return rows
-            .chunks_exact(n)
-            .map(|row| {
-                let (mut re, mut im) = (0.0, 0.0);
-                for (d, x) in row.iter().zip(v.iter().step_by(2)) {
-                    re += d * x.re;
-                    im += d * x.im;
-                }
-                c64::new(re, im)
-            })
-            .collect();
-    }
-    for (qj, x) in q.iter_mut().zip(v.iter().step_by(2)) {
-        *qj = *x;
-    }
-    let q = &q[..n];
+    // The coordinate part, contiguous (on the stack when small).
+    let mut stack = [c64::new(0.0, 0.0); 16];
+    let heap: Vec<c64>;
+    let q: &[c64] = if n <= stack.len() {
+        for (qj, x) in stack.iter_mut().zip(v.iter().step_by(2)) {
+            *qj = *x;
+        }
+        &stack[..n]
+    } else {
+        heap = v.iter().step_by(2).copied().collect();
+        &heap
+    };
     rows.chunks_exact(n)
         .map(|row| {
             let (mut re, mut im) = (0.0, 0.0);
