@@ -51,7 +51,8 @@ const STEP_FLOOR: f64 = 1e-12;
 /// is extrapolated (linearly or quadratically in spin) through its
 /// predecessors where those are unambiguous. Complex pairs come as `s`, `s̄`
 /// with conjugate vectors. `None` when `a` is not an interleaved state
-/// matrix or any acceptance test of the module docs fails.
+/// matrix of order `2n` with `n ≤` [`MAX_N`], or any acceptance test of the
+/// module docs fails.
 pub fn refine(
     a: &DMatrix<f64>,
     spin_hz: f64,
@@ -62,37 +63,36 @@ pub fn refine(
     if !crate::modes::is_interleaved(a) || prev.modes.len() != n2 {
         return None;
     }
-    let n = n2 / 2;
-    let col = a.as_slice(); // column-major
-    NEWTON.with(|w| {
-        let mut w = w.borrow_mut();
-        if w.n != n {
-            *w = Newton::new(n);
-        }
-        refine_with(&mut w, col, spin_hz, history)
-    })
+    small_n!(n2 / 2, N => refine_n::<N>(a.as_slice(), spin_hz, history), _ => None)
 }
 
-thread_local! {
-    /// Newton buffers per thread (a sweep allocates them once).
-    static NEWTON: std::cell::RefCell<Newton> = std::cell::RefCell::new(Newton::new(0));
-}
+/// Largest `n` (coordinates) that [`refine`] handles: its Newton solves are
+/// compiled for each size up to this, on the stack, with their loops
+/// unrolled. Larger models get their eigenpairs from scratch at every point.
+pub const MAX_N: usize = 8;
+
+/// Row-major `N × N` real matrix.
+type Real<const N: usize> = [[f64; N]; N];
+
+const ZERO: c64 = c64::new(0.0, 0.0);
+const ONE: c64 = c64::new(1.0, 0.0);
 
 /// [`refine`] for the column-major interleaved state matrix `col` of order
-/// `2 solver.n`, with `solver`'s buffers.
-fn refine_with(
-    solver: &mut Newton,
+/// `2N`.
+fn refine_n<const N: usize>(
     col: &[f64],
     spin_hz: f64,
     history: &[&Modes],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
     let prev = history.first()?;
-    let n = solver.n;
-    let n2 = 2 * n;
-    for i in 0..n {
-        for j in 0..n {
-            solver.kk[i * n + j] = col[(2 * j) * n2 + 2 * i + 1];
-            solver.cc[i * n + j] = col[(2 * j + 1) * n2 + 2 * i + 1];
+    let n2 = 2 * N;
+    let col = &col[..n2 * n2];
+    let mut kk: Real<N> = [[0.0; N]; N];
+    let mut cc: Real<N> = [[0.0; N]; N];
+    for i in 0..N {
+        for j in 0..N {
+            kk[i][j] = col[(2 * j) * n2 + 2 * i + 1];
+            cc[i][j] = col[(2 * j + 1) * n2 + 2 * i + 1];
         }
     }
     let rho_prev = prev
@@ -110,10 +110,10 @@ fn refine_with(
         if v0.len() != n2 {
             return None;
         }
-        let s_start = solver.predict(spin_hz, *s0, v0, history)?;
-        let s = solver.solve(s_start, rho_prev)?;
+        let (s_start, mut u) = predict::<N>(spin_hz, *s0, v0, history)?;
+        let s = solve::<N>(&kk, &cc, &mut u, s_start, rho_prev)?;
         let mut v = Vec::with_capacity(n2);
-        for x in &solver.u {
+        for x in &u {
             v.push(*x);
             v.push(s * x);
         }
@@ -145,7 +145,7 @@ fn refine_with(
             }
         }
     }
-    let trace: f64 = (0..n).map(|j| solver.cc[j * n + j]).sum();
+    let trace: f64 = (0..N).map(|j| cc[j][j]).sum();
     let sum: f64 = vals.iter().map(|s| s.re).sum();
     let trace_ok = (sum - trace).abs() <= 1e-10 * n2 as f64 * rho.max(f64::MIN_POSITIVE);
     if !trace_ok {
@@ -154,225 +154,189 @@ fn refine_with(
     Some((vals, vecs))
 }
 
-/// Newton iteration buffers for one `n`.
-struct Newton {
-    n: usize,
-    /// `K` and `C` (row-major `n × n`).
-    kk: Vec<f64>,
-    cc: Vec<f64>,
-    /// LU factors of the Newton matrix, and its pivots.
-    jac: Vec<c64>,
-    piv: Vec<usize>,
-    rhs: Vec<c64>,
-    /// The current `u` (coordinate part of the eigenvector).
-    u: Vec<c64>,
-    /// `C u` and `K u`.
-    cu: Vec<c64>,
-    ku: Vec<c64>,
-    /// The matched predecessors' `u`, scaled alike (for the predictor).
-    hist: Vec<c64>,
+/// The start for the eigenpair `(s1, v1)` of `history[0]`: `u`, scaled so
+/// that its largest entry is 1, and the eigenvalue, both extrapolated to
+/// `spin_hz` by the Lagrange polynomial through `s1`'s predecessors in the
+/// older points of `history`. A predecessor is the eigenvalue nearest the
+/// one after it, if at most a quarter of the distance to the next nearest
+/// and of the same kind (`Im s` positive, or zero); the chain stops at the
+/// first ambiguous one. `None` when `u1` vanishes.
+fn predict<const N: usize>(
+    spin_hz: f64,
+    s1: c64,
+    v1: &[c64],
+    history: &[&Modes],
+) -> Option<(c64, [c64; N])> {
+    let v1 = &v1[..2 * N];
+    let r = (0..N).max_by(|&i, &j| v1[2 * i].norm_sqr().total_cmp(&v1[2 * j].norm_sqr()))?;
+    if v1[2 * r].norm_sqr() == 0.0 {
+        return None;
+    }
+    let k1 = v1[2 * r].inv();
+    let mut u = [ZERO; N];
+    for (u, x) in u.iter_mut().zip(v1.iter().step_by(2)) {
+        *u = x * k1;
+    }
+    u[r] = ONE;
+    // The chain of predecessors: spins, eigenvalues, scaled u's.
+    let mut nus = [history[0].spin_hz, 0.0, 0.0];
+    let mut ss = [s1, ZERO, ZERO];
+    let mut hist = [[ZERO; N]; 2];
+    let mut m = 1;
+    for pt in history.iter().skip(1).take(2) {
+        let cur = ss[m - 1];
+        let (mut best, mut d1, mut d2) = (usize::MAX, f64::INFINITY, f64::INFINITY);
+        for (j, md) in pt.modes.iter().enumerate() {
+            let d = (md.s - cur).norm_sqr();
+            if d < d1 {
+                d2 = d1;
+                d1 = d;
+                best = j;
+            } else if d < d2 {
+                d2 = d;
+            }
+        }
+        if best == usize::MAX || d1 > d2 / 16.0 {
+            break;
+        }
+        let s0 = pt.modes[best].s;
+        let v0 = pt.modes[best].vector.as_slice();
+        if (s0.im > 0.0) != (cur.im > 0.0)
+            || (s0.im == 0.0) != (cur.im == 0.0)
+            || v0.len() != 2 * N
+            || v0[2 * r].norm_sqr() == 0.0
+        {
+            break;
+        }
+        let k0 = v0[2 * r].inv();
+        for (h, x) in hist[m - 1].iter_mut().zip(v0.iter().step_by(2)) {
+            *h = x * k0;
+        }
+        nus[m] = pt.spin_hz;
+        ss[m] = s0;
+        m += 1;
+    }
+    // Extrapolate only a short way (at most 4 spacings).
+    let h = (spin_hz - nus[0]).abs();
+    if m == 1 || h.is_nan() || h > 4.0 * (nus[0] - nus[1]).abs() {
+        return Some((s1, u));
+    }
+    let Some(w) = crate::lagrange_weights(&nus[..m], spin_hz) else {
+        return Some((s1, u));
+    };
+    let s: c64 = (0..m).map(|k| ss[k] * w[k]).sum();
+    for (j, u) in u.iter_mut().enumerate() {
+        let mut x = *u * w[0];
+        for (k, wk) in w.iter().enumerate().take(m).skip(1) {
+            x += hist[k - 1][j] * wk;
+        }
+        *u = x;
+    }
+    u[r] = ONE;
+    Some((s, u))
 }
 
-impl Newton {
-    fn new(n: usize) -> Self {
-        let z = c64::new(0.0, 0.0);
-        Newton {
-            n,
-            kk: vec![0.0; n * n],
-            cc: vec![0.0; n * n],
-            jac: vec![z; n * n],
-            piv: vec![0; n],
-            rhs: vec![z; n],
-            u: vec![z; n],
-            cu: vec![z; n],
-            ku: vec![z; n],
-            hist: Vec::with_capacity(3 * n),
-        }
+/// Newton on `P(s) u = 0` from `(s0, u)` (see the module docs), with `K`
+/// and `C` the rows of the state matrix, `u[r] = 1` kept fixed for its
+/// largest entry `r`; the converged `u` is left in `u`.
+fn solve<const N: usize>(
+    kk: &Real<N>,
+    cc: &Real<N>,
+    u: &mut [c64; N],
+    s0: c64,
+    rho: f64,
+) -> Option<c64> {
+    let r = (0..N).max_by(|&i, &j| u[i].norm_sqr().total_cmp(&u[j].norm_sqr()))?;
+    let ur = u[r];
+    if ur.norm_sqr() == 0.0 {
+        return None;
     }
-
-    /// The start for the eigenpair `(s1, v1)` of `history[0]`: `self.u`
-    /// receives `u`, scaled so that its largest entry is 1, and the
-    /// eigenvalue is returned; both are extrapolated to `spin_hz` by the
-    /// Lagrange polynomial through `s1`'s predecessors in the older points of
-    /// `history`. A predecessor is the eigenvalue nearest the one after it,
-    /// if at most a quarter of the distance to the next nearest and of the
-    /// same kind (`Im s` positive, or zero); the chain stops at the first
-    /// ambiguous one. `None` when `u1` vanishes.
-    fn predict(&mut self, spin_hz: f64, s1: c64, v1: &[c64], history: &[&Modes]) -> Option<c64> {
-        let n = self.n;
-        let r = (0..n).max_by(|&i, &j| v1[2 * i].norm_sqr().total_cmp(&v1[2 * j].norm_sqr()))?;
-        if v1[2 * r].norm_sqr() == 0.0 {
-            return None;
+    let scale = ur.inv();
+    u.iter_mut().for_each(|x| *x *= scale);
+    u[r] = ONE;
+    let mut jac = [[ZERO; N]; N];
+    let mut piv = [0usize; N];
+    let mut s = s0;
+    let mut last_step = f64::INFINITY;
+    let mut refactor = true;
+    for _ in 0..MAX_ITER {
+        let s2 = s * s;
+        // C u and K u, then F = s² u − s C u − K u and P'(s) u = 2s u − C u.
+        let mut rhs = [ZERO; N];
+        let mut cu_ = [ZERO; N];
+        for i in 0..N {
+            let (mut cu, mut ku) = (ZERO, ZERO);
+            for j in 0..N {
+                cu += u[j] * cc[i][j];
+                ku += u[j] * kk[i][j];
+            }
+            cu_[i] = cu;
+            rhs[i] = -(s2 * u[i] - s * cu - ku);
         }
-        let k1 = v1[2 * r].inv();
-        for (u, x) in self.u.iter_mut().zip(v1.iter().step_by(2)) {
-            *u = x * k1;
-        }
-        self.u[r] = c64::new(1.0, 0.0);
-        // The chain of predecessors: spins, eigenvalues, scaled u's.
-        let mut nus = [history[0].spin_hz, 0.0, 0.0];
-        let mut ss = [s1, c64::new(0.0, 0.0), c64::new(0.0, 0.0)];
-        let mut m = 1;
-        self.hist.clear();
-        for pt in history.iter().skip(1).take(2) {
-            let cur = ss[m - 1];
-            let (mut best, mut d1, mut d2) = (usize::MAX, f64::INFINITY, f64::INFINITY);
-            for (j, md) in pt.modes.iter().enumerate() {
-                let d = (md.s - cur).norm_sqr();
-                if d < d1 {
-                    d2 = d1;
-                    d1 = d;
-                    best = j;
-                } else if d < d2 {
-                    d2 = d;
+        if refactor {
+            // J = P(s) with column r replaced by P'(s) u.
+            for i in 0..N {
+                for j in 0..N {
+                    jac[i][j] = -(s * cc[i][j]) - kk[i][j];
                 }
+                jac[i][i] += s2;
+                jac[i][r] = 2.0 * s * u[i] - cu_[i];
             }
-            if best == usize::MAX || d1 > d2 / 16.0 {
-                break;
-            }
-            let s0 = pt.modes[best].s;
-            let v0 = pt.modes[best].vector.as_slice();
-            if (s0.im > 0.0) != (cur.im > 0.0)
-                || (s0.im == 0.0) != (cur.im == 0.0)
-                || v0.len() != 2 * n
-                || v0[2 * r].norm_sqr() == 0.0
-            {
-                break;
-            }
-            let k0 = v0[2 * r].inv();
-            self.hist.extend(v0.iter().step_by(2).map(|x| x * k0));
-            nus[m] = pt.spin_hz;
-            ss[m] = s0;
-            m += 1;
-        }
-        // Extrapolate only a short way (at most 4 spacings).
-        let h = (spin_hz - nus[0]).abs();
-        if m == 1 || h.is_nan() || h > 4.0 * (nus[0] - nus[1]).abs() {
-            return Some(s1);
-        }
-        let Some(w) = crate::lagrange_weights(&nus[..m], spin_hz) else {
-            return Some(s1);
-        };
-        let s: c64 = (0..m).map(|k| ss[k] * w[k]).sum();
-        for (j, u) in self.u.iter_mut().enumerate() {
-            let mut x = *u * w[0];
-            for (k, wk) in w.iter().enumerate().take(m).skip(1) {
-                x += self.hist[(k - 1) * n + j] * wk;
-            }
-            *u = x;
-        }
-        self.u[r] = c64::new(1.0, 0.0);
-        Some(s)
-    }
-
-    /// Newton on `P(s) u = 0` from `(s0, self.u)` (see the module docs),
-    /// `self.u[r] = 1` kept fixed for its largest entry `r`; the converged
-    /// `u` is left in `self.u`.
-    fn solve(&mut self, s0: c64, rho: f64) -> Option<c64> {
-        small_n!(self.n, N => self.solve_n::<N>(s0, rho))
-    }
-
-    /// [`Newton::solve`] for `n = N` (any `n` when `N = 0`).
-    fn solve_n<const N: usize>(&mut self, s0: c64, rho: f64) -> Option<c64> {
-        let n = if N == 0 { self.n } else { N };
-        let (kk, cc) = (&self.kk[..n * n], &self.cc[..n * n]);
-        let (u, cu_, ku_) = (&mut self.u[..n], &mut self.cu[..n], &mut self.ku[..n]);
-        let (jac, piv, rhs) = (
-            &mut self.jac[..n * n],
-            &mut self.piv[..n],
-            &mut self.rhs[..n],
-        );
-        let r = (0..n).max_by(|&i, &j| u[i].norm_sqr().total_cmp(&u[j].norm_sqr()))?;
-        let ur = u[r];
-        if ur.norm_sqr() == 0.0 {
-            return None;
-        }
-        let scale = ur.inv();
-        u.iter_mut().for_each(|x| *x *= scale);
-        u[r] = c64::new(1.0, 0.0);
-        let mut s = s0;
-        let mut last_step = f64::INFINITY;
-        let mut refactor = true;
-        for _ in 0..MAX_ITER {
-            let s2 = s * s;
-            // C u and K u, then F = s² u − s C u − K u and P'(s) u = 2s u − C u.
-            for i in 0..n {
-                let (mut cu, mut ku) = (c64::new(0.0, 0.0), c64::new(0.0, 0.0));
-                for j in 0..n {
-                    cu += u[j] * cc[i * n + j];
-                    ku += u[j] * kk[i * n + j];
-                }
-                cu_[i] = cu;
-                ku_[i] = ku;
-                rhs[i] = -(s2 * u[i] - s * cu - ku);
-            }
-            if refactor {
-                // J = P(s) (row-major) with column r replaced by P'(s) u.
-                for i in 0..n {
-                    for j in 0..n {
-                        jac[i * n + j] = -(s * cc[i * n + j]) - kk[i * n + j];
-                    }
-                    jac[i * n + i] += s2;
-                    jac[i * n + r] = 2.0 * s * u[i] - cu_[i];
-                }
-                if !lu_factor::<N>(n, jac, piv) {
-                    return None;
-                }
-            }
-            if !lu_solve::<N>(n, jac, piv, rhs) {
+            if !lu_factor(&mut jac, &mut piv) {
                 return None;
             }
-            let ds = rhs[r];
-            let mut du = 0.0f64;
-            for (j, (uj, dj)) in u.iter_mut().zip(&*rhs).enumerate() {
-                if j != r {
-                    *uj += dj;
-                    du = du.max(dj.norm_sqr());
-                }
-            }
-            s += ds;
-            if !(s.re.is_finite() && s.im.is_finite()) {
-                return None;
-            }
-            if s0.im == 0.0 {
-                s.im = 0.0; // a real eigenvalue stays real (its vector too)
-            }
-            // The step, relative, and its contraction q against the last.
-            // The remaining error is about q · step / (1 − q), for Newton
-            // steps (quadratic: q shrinks with the step) and for simplified
-            // ones with the last factorization (linear, q ≈ the error of
-            // the point where J was factored) alike. Converged when that is
-            // below 1e-15 with q ≤ 0.1, or the step is at rounding level.
-            // Near a double root Newton converges only linearly (q ≈ ½),
-            // where a small step alone would stop it early.
-            let step = (ds.norm_sqr().sqrt() / (s.norm_sqr().sqrt() + 1e-3 * rho)).max(du.sqrt());
-            // (No contraction is known after the first step.)
-            let q = step / last_step;
-            let contracting = last_step.is_finite() && q <= 0.1 && step <= 1e-5;
-            if step <= STEP_FLOOR || (contracting && q * step <= 0.9e-15) {
-                return Some(s);
-            }
-            // Reuse the factorization while it contracts well (or, after a
-            // small first step, to learn how well it does).
-            refactor = !(contracting || (!last_step.is_finite() && step <= 1e-5));
-            last_step = step;
         }
-        None
+        if !lu_solve(&jac, &piv, &mut rhs) {
+            return None;
+        }
+        let ds = rhs[r];
+        let mut du = 0.0f64;
+        for (j, (uj, dj)) in u.iter_mut().zip(&rhs).enumerate() {
+            if j != r {
+                *uj += dj;
+                du = du.max(dj.norm_sqr());
+            }
+        }
+        s += ds;
+        if !(s.re.is_finite() && s.im.is_finite()) {
+            return None;
+        }
+        if s0.im == 0.0 {
+            s.im = 0.0; // a real eigenvalue stays real (its vector too)
+        }
+        // The step, relative, and its contraction q against the last.
+        // The remaining error is about q · step / (1 − q), for Newton
+        // steps (quadratic: q shrinks with the step) and for simplified
+        // ones with the last factorization (linear, q ≈ the error of
+        // the point where J was factored) alike. Converged when that is
+        // below 1e-15 with q ≤ 0.1, or the step is at rounding level.
+        // Near a double root Newton converges only linearly (q ≈ ½),
+        // where a small step alone would stop it early.
+        let step = (ds.norm_sqr().sqrt() / (s.norm_sqr().sqrt() + 1e-3 * rho)).max(du.sqrt());
+        // (No contraction is known after the first step.)
+        let q = step / last_step;
+        let contracting = last_step.is_finite() && q <= 0.1 && step <= 1e-5;
+        if step <= STEP_FLOOR || (contracting && q * step <= 0.9e-15) {
+            return Some(s);
+        }
+        // Reuse the factorization while it contracts well (or, after a
+        // small first step, to learn how well it does).
+        refactor = !(contracting || (!last_step.is_finite() && step <= 1e-5));
+        last_step = step;
     }
+    None
 }
 
-/// LU factorization with partial pivoting of the row-major `n × n` `a`, in
-/// place (`piv[k]` the row swapped with `k` at step `k`; the multipliers are
-/// stored below the diagonal, unswapped, and the diagonal holds the inverses
-/// of the pivots). `false` if a pivot vanishes.
-fn lu_factor<const N: usize>(n: usize, a: &mut [c64], piv: &mut [usize]) -> bool {
-    let n = if N == 0 { n } else { N };
-    let (a, piv) = (&mut a[..n * n], &mut piv[..n]);
-    for k in 0..n {
+/// LU factorization with partial pivoting of `a`, in place (`piv[k]` the
+/// row swapped with `k` at step `k`; the multipliers are stored below the
+/// diagonal, unswapped, and the diagonal holds the inverses of the pivots).
+/// `false` if a pivot vanishes.
+fn lu_factor<const N: usize>(a: &mut [[c64; N]; N], piv: &mut [usize; N]) -> bool {
+    for k in 0..N {
         let mut p = k;
-        let mut best = a[k * n + k].norm_sqr();
-        for i in k + 1..n {
-            let v = a[i * n + k].norm_sqr();
+        let mut best = a[k][k].norm_sqr();
+        for (i, row) in a.iter().enumerate().skip(k + 1) {
+            let v = row[k].norm_sqr();
             if v > best {
                 best = v;
                 p = i;
@@ -385,21 +349,20 @@ fn lu_factor<const N: usize>(n: usize, a: &mut [c64], piv: &mut [usize]) -> bool
         if p != k {
             // Only the active columns: the multipliers left of column k stay
             // with the rows they eliminated, as `lu_solve` applies them.
-            for j in k..n {
-                a.swap(k * n + j, p * n + j);
-            }
+            let (top, bottom) = a.split_at_mut(p);
+            top[k][k..].swap_with_slice(&mut bottom[0][k..]);
         }
-        let inv = a[k * n + k].inv();
+        let (top, rest) = a.split_at_mut(k + 1);
+        let pivot_row = &mut top[k];
+        let inv = pivot_row[k].inv();
         // (Kept as the inverse: the solves multiply by it.)
-        a[k * n + k] = inv;
-        for i in k + 1..n {
-            let f = a[i * n + k] * inv;
-            a[i * n + k] = f;
-            if f.norm_sqr() != 0.0 {
-                for j in k + 1..n {
-                    let akj = a[k * n + j];
-                    a[i * n + j] -= f * akj;
-                }
+        pivot_row[k] = inv;
+        let pivot = &pivot_row[k + 1..];
+        for row in rest {
+            let f = row[k] * inv;
+            row[k] = f;
+            for (x, y) in row[k + 1..].iter_mut().zip(pivot) {
+                *x -= f * y;
             }
         }
     }
@@ -407,24 +370,24 @@ fn lu_factor<const N: usize>(n: usize, a: &mut [c64], piv: &mut [usize]) -> bool
 }
 
 /// Solve `A x = b` in place with the factorization of [`lu_factor`].
-fn lu_solve<const N: usize>(n: usize, lu: &[c64], piv: &[usize], b: &mut [c64]) -> bool {
-    let n = if N == 0 { n } else { N };
-    let (lu, piv, b) = (&lu[..n * n], &piv[..n], &mut b[..n]);
-    for k in 0..n {
+fn lu_solve<const N: usize>(lu: &[[c64; N]; N], piv: &[usize; N], b: &mut [c64; N]) -> bool {
+    for k in 0..N {
         if piv[k] != k {
             b.swap(k, piv[k]);
         }
-        let bk = b[k];
-        for i in k + 1..n {
-            b[i] -= lu[i * n + k] * bk;
+        let (head, tail) = b.split_at_mut(k + 1);
+        let bk = head[k];
+        for (x, row) in tail.iter_mut().zip(&lu[k + 1..]) {
+            *x -= row[k] * bk;
         }
     }
-    for i in (0..n).rev() {
-        let mut acc = b[i];
-        for j in i + 1..n {
-            acc -= lu[i * n + j] * b[j];
+    for i in (0..N).rev() {
+        let (head, tail) = b.split_at_mut(i + 1);
+        let mut acc = head[i];
+        for (l, x) in lu[i][i + 1..].iter().zip(&*tail) {
+            acc -= l * x;
         }
-        b[i] = acc * lu[i * n + i];
+        head[i] = acc * lu[i][i];
     }
     b.iter().all(|x| x.re.is_finite() && x.im.is_finite())
 }
