@@ -113,7 +113,7 @@ impl Eval<'_> {
             .residual(q, self.omega, self.p, &mut self.r, &mut self.jac);
         let names = &self.model.info().coordinates;
         let spin_hz = self.spin_hz;
-        if let Some(j) = self.r.iter().position(|x| !x.is_finite()) {
+        if let Some(j) = crate::first_non_finite(&self.r) {
             return Err(SimError::NonFinite {
                 spin_hz,
                 quantity: format!(
@@ -123,7 +123,7 @@ impl Eval<'_> {
             });
         }
         let n = q.len();
-        if let Some(k) = self.jac.iter().position(|x| !x.is_finite()) {
+        if let Some(k) = crate::first_non_finite(&self.jac) {
             return Err(SimError::NonFinite {
                 spin_hz,
                 quantity: format!(

@@ -105,6 +105,32 @@ pub fn hz_of_omega(omega: f64) -> f64 {
     error::hz(omega)
 }
 
+/// The index of the first entry of `x` that is not finite. The common case,
+/// all finite, is one branch-free pass (`v · 0` is 0 for finite `v` and NaN
+/// otherwise, summed in four lanes); only a non-finite sum looks for the entry.
+pub(crate) fn first_non_finite(x: &[f64]) -> Option<usize> {
+    let mut acc = [0.0f64; 4];
+    let chunks = x.chunks_exact(4);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (a, v) in acc.iter_mut().zip(c) {
+            *a += v * 0.0;
+        }
+    }
+    for (a, v) in acc.iter_mut().zip(tail) {
+        *a += v * 0.0;
+    }
+    if acc.iter().sum::<f64>() == 0.0 {
+        return None;
+    }
+    x.iter().position(|v| !v.is_finite())
+}
+
+/// The Frobenius norm of the entries `x`, summed in slice order.
+pub(crate) fn frobenius(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
 /// The weights `w_k` of the Lagrange polynomial through the nodes `x_k`
 /// (up to three) at `x`: a value interpolated or extrapolated there is
 /// `Σ w_k f(x_k)`. `None` when a weight is not finite (repeated nodes).

@@ -65,7 +65,7 @@ pub fn check_finite(info: &ModelInfo, mats: &Matrices, spin_hz: f64) -> Result<(
     };
     for (matrix, v) in named {
         check_len("matrix", &info.name, n * n, v.len())?;
-        if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+        if let Some(k) = crate::first_non_finite(v) {
             let (row, col) = (k / n, k % n);
             return Err(SimError::NonFiniteMatrix {
                 spin_hz,
@@ -307,7 +307,7 @@ pub fn state_matrix(
         }
     }
     let a = DMatrix::from_vec(n2, n2, data);
-    if let Some(k) = a.iter().position(|v| !v.is_finite()) {
+    if let Some(k) = crate::first_non_finite(a.as_slice()) {
         // Column-major index in nalgebra.
         let (row, col) = (k % (2 * n), k / (2 * n));
         return Err(SimError::NonFinite {

@@ -238,7 +238,7 @@ fn eigen_fast_in(ws: &mut EigenWorkspace, a: &DMatrix<f64>) -> Option<(Vec<c64>,
 
 fn check_finite(a: &DMatrix<f64>, spin_hz: f64) -> Result<(), SimError> {
     let n = a.nrows();
-    if let Some(k) = a.iter().position(|v| !v.is_finite()) {
+    if let Some(k) = crate::first_non_finite(a.as_slice()) {
         return Err(SimError::NonFinite {
             spin_hz,
             quantity: format!("state matrix entry A[{}, {}]", k % n, k / n),
@@ -925,17 +925,14 @@ fn residual_interleaved_n<const N: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: 
     if v.iter().any(|x| !(x.re.is_finite() && x.im.is_finite())) {
         return f64::INFINITY;
     }
-    let mut odd = [c64::new(0.0, 0.0); N];
-    for (j, x) in odd.iter_mut().enumerate() {
-        *x = -s * v[2 * j + 1];
-    }
-    for (col, vk) in a.as_slice().chunks_exact(n2).zip(v) {
-        for (j, x) in odd.iter_mut().enumerate() {
-            *x += vk * col[2 * j + 1];
-        }
-    }
+    // Row by row (one accumulator each, summed over the columns in order).
+    let a = &a.as_slice()[..n2 * n2];
     let mut num = 0.0;
-    for (j, o) in odd.iter().enumerate() {
+    for j in 0..N {
+        let mut o = -s * v[2 * j + 1];
+        for (c, vc) in v.iter().enumerate() {
+            o += vc * a[c * n2 + 2 * j + 1];
+        }
         num += (-s * v[2 * j] + v[2 * j + 1]).norm_sqr();
         num += o.norm_sqr();
     }
@@ -947,11 +944,29 @@ fn residual_interleaved_n<const N: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: 
 }
 
 /// The rows of the vector reports in the report Jacobian, contiguous
-/// (row-major `k × n`), for [`displacements_of_rows`].
-fn vector_rows(info: &ModelInfo, report_jac: &[f64]) -> Vec<f64> {
-    let mut rows = Vec::new();
-    vector_rows_into(info, report_jac, &mut rows);
-    rows
+/// (row-major `k × n`), for [`displacements_of_rows`]: borrowed when the
+/// vector reports are adjacent (or the only ones), else gathered.
+fn vector_rows<'a>(info: &ModelInfo, report_jac: &'a [f64]) -> std::borrow::Cow<'a, [f64]> {
+    let n = info.n();
+    let (mut off, mut first, mut end) = (0, None, 0);
+    let mut adjacent = true;
+    for r in &info.reports {
+        if r.dim == 3 {
+            adjacent &= first.is_none() || off == end;
+            first.get_or_insert(off);
+            end = off + 3;
+        }
+        off += r.dim;
+    }
+    match first {
+        Some(a) if adjacent => std::borrow::Cow::Borrowed(&report_jac[a * n..end * n]),
+        None => std::borrow::Cow::Borrowed(&[]),
+        _ => {
+            let mut rows = Vec::new();
+            vector_rows_into(info, report_jac, &mut rows);
+            std::borrow::Cow::Owned(rows)
+        }
+    }
 }
 
 /// The number `k` of vector-report components (3 per vector report): the
@@ -1016,29 +1031,29 @@ fn build_modes(
     let spectral_radius = vals.iter().map(|s| s.norm_sqr()).fold(0.0, f64::max).sqrt();
     let scale_hz = spectral_radius / std::f64::consts::TAU + spin_hz.abs();
     let mut worst = 0.0f64;
-    let mut modes = Vec::with_capacity(vals.len());
-    let a_norm = a.norm();
+    let mut modes: Vec<Mode> = Vec::with_capacity(vals.len());
+    let a_norm = crate::frobenius(a.as_slice());
     let interleaved = is_interleaved(a);
     let rows = vector_rows(info, report_jac);
-    // The previous vector as given (before `normalize`).
-    let mut raw: Vec<c64> = Vec::new();
-    for (s, mut v) in vals.into_iter().zip(vecs) {
-        // The conjugate twin of the previous mode (a conjugate vector
-        // normalizes to the conjugate, so it is that) has the same
-        // residual. (Its displacements, `R v̄`, are the conjugates too.)
-        let twin = modes.last().filter(|p: &&Mode| {
-            s.im != 0.0
-                && s == p.s.conj()
-                && raw.len() == v.len()
-                && raw.iter().zip(&v).all(|(x, y)| *y == x.conj())
-        });
-        raw.clear();
-        raw.extend_from_slice(&v);
-        match twin {
+    let mut vecs = vecs;
+    // Whether this eigenpair is the conjugate twin of the one before.
+    let mut twin = false;
+    for (i, &s) in vals.iter().enumerate() {
+        let mut v = std::mem::take(&mut vecs[i]);
+        // The next one is this one's conjugate twin (checked on the vectors
+        // as given, before `normalize`): a conjugate vector normalizes to
+        // the conjugate, so its vector is that, and its residual and
+        // displacements (`R v̄`) are the same and the conjugates.
+        let next_twin = s.im != 0.0
+            && vals.get(i + 1) == Some(&s.conj())
+            && vecs[i + 1].len() == v.len()
+            && v.iter().zip(&vecs[i + 1]).all(|(x, y)| *y == x.conj());
+        let prev = modes.last().filter(|_| twin);
+        match prev {
             Some(p) => v.iter_mut().zip(&p.vector).for_each(|(y, x)| *y = x.conj()),
             None => normalize(&mut v),
         }
-        let (residual, displacement) = match twin {
+        let (residual, displacement) = match prev {
             Some(p) => (
                 p.residual,
                 p.displacement.iter().map(|x| x.conj()).collect(),
@@ -1052,6 +1067,7 @@ fn build_modes(
                 displacements_of_rows(&rows, &v),
             ),
         };
+        twin = next_twin;
         worst = worst.max(if residual.is_nan() {
             f64::INFINITY
         } else {
@@ -1112,7 +1128,7 @@ pub fn modes_from(
     let mut val = vec![0.0; len];
     let mut jac = vec![0.0; len * n];
     model.report(q, rad(spin_hz), params, &mut val, &mut jac);
-    if let Some(k) = jac.iter().position(|x| !x.is_finite()) {
+    if let Some(k) = crate::first_non_finite(&jac) {
         return Err(SimError::NonFinite {
             spin_hz,
             quantity: format!(
