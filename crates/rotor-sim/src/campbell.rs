@@ -213,6 +213,17 @@ pub(crate) fn analyze_points_with(
     }
 }
 
+/// A placeholder for unused history slots.
+static EMPTY: Modes = Modes {
+    spin_hz: 0.0,
+    modes: Vec::new(),
+    worst_residual: 0.0,
+    spectral_radius: 0.0,
+    mass: Vec::new(),
+    energy_whitening: Vec::new(),
+    eigen_path: crate::modes::EigenPath::Refined,
+};
+
 /// The modes of one chunk of [`analyze_points_with`], each point continued
 /// from the ones before it in the chunk.
 fn analyze_chunk(
@@ -226,14 +237,19 @@ fn analyze_chunk(
     // The chunk's metric: the first energy whitening it computes.
     let mut whitening: Option<Vec<f64>> = None;
     for eq in eqs {
-        let history: Vec<&Modes> = out
-            .iter()
-            .rev()
-            .take(3)
-            .map_while(|r| r.as_ref().ok())
-            .collect();
+        let mut newest: [Option<&Modes>; 3] = [None; 3];
+        for (h, r) in newest.iter_mut().zip(out.iter().rev()) {
+            *h = r.as_ref().ok();
+        }
+        let mut history: [&Modes; 3] = [&EMPTY; 3];
+        let mut len = 0;
+        for m in newest.into_iter().map_while(|m| m) {
+            history[len] = m;
+            len += 1;
+        }
+        let history = &history[..len];
         let hint = (!history.is_empty()).then_some(Hint {
-            history: &history,
+            history,
             whitening: whitening.as_deref(),
         });
         let r = match eq {
@@ -342,7 +358,7 @@ fn shapes(pt: &Modes, metric: TrackingMetric) -> Shapes {
     let energy = matches!(metric, TrackingMetric::Auto | TrackingMetric::Energy)
         && k > 0
         && w.len() == n * k;
-    let mut t = Vec::with_capacity(pt.modes.len() * n.max(k));
+    let mut t: Vec<c64> = Vec::with_capacity(pt.modes.len() * n.max(k));
     // Only the mass metric needs the Cholesky factor of M.
     let chol = (!energy
         && matches!(
@@ -354,10 +370,32 @@ fn shapes(pt: &Modes, metric: TrackingMetric) -> Shapes {
         mass_cholesky(n, &pt.mass, &mut l).then_some(l)
     })
     .flatten();
-    for md in &pt.modes {
+    for (j, md) in pt.modes.iter().enumerate() {
         let q = md.vector.iter().step_by(2);
         if energy {
-            whiten(w, k, &md.displacement, &mut t);
+            // The conjugate twin of an earlier mode: `W p̄` is exactly the
+            // conjugate of `W p` (W is real).
+            let twin = (md.s.im != 0.0)
+                .then(|| {
+                    pt.modes[..j].iter().position(|e| {
+                        e.s == md.s.conj()
+                            && e.displacement.len() == k
+                            && e.displacement
+                                .iter()
+                                .zip(&md.displacement)
+                                .all(|(x, y)| *y == x.conj())
+                    })
+                })
+                .flatten();
+            match twin {
+                Some(i) => {
+                    // (Every earlier shape is `W p`, of length n.)
+                    for idx in i * n..(i + 1) * n {
+                        t.push(t[idx].conj());
+                    }
+                }
+                None => whiten(w, k, &md.displacement, &mut t),
+            }
         } else if metric == TrackingMetric::Reports {
             t.extend_from_slice(&md.displacement);
         } else if let Some(l) = &chol {
