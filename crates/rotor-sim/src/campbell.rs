@@ -233,17 +233,42 @@ fn analyze_chunk(
     opts: &ModeOptions,
     on_point: &(dyn Fn() + Sync),
 ) -> Vec<Result<Modes, SimError>> {
-    let mut out: Vec<Result<Modes, SimError>> = Vec::with_capacity(eqs.len());
+    let mut out = Vec::with_capacity(eqs.len());
+    analyze_chunk_with(
+        model,
+        params,
+        eqs,
+        opts,
+        on_point,
+        &mut |_| {},
+        Some(&mut out),
+    );
+    out
+}
+
+/// [`analyze_chunk`], handing each point's result to `visit` as soon as it
+/// is computed, and to `keep` (in order) once the continuation no longer
+/// needs it; without `keep` it is dropped then, its vector buffers kept for
+/// the next points ([`crate::modes::recycle`]). So a serial sweep that
+/// tracks in `visit` holds only the last few points' modes, in cache.
+fn analyze_chunk_with(
+    model: &dyn Model,
+    params: &[f64],
+    eqs: &[Result<Equilibrium, SimError>],
+    opts: &ModeOptions,
+    on_point: &(dyn Fn() + Sync),
+    visit: &mut dyn FnMut(&Result<Modes, SimError>),
+    mut keep: Option<&mut Vec<Result<Modes, SimError>>>,
+) {
+    // The last three results, oldest first (the continuation's history).
+    let mut recent: std::collections::VecDeque<Result<Modes, SimError>> =
+        std::collections::VecDeque::with_capacity(4);
     // The chunk's metric: the first energy whitening it computes.
     let mut whitening: Option<Vec<f64>> = None;
     for eq in eqs {
-        let mut newest: [Option<&Modes>; 3] = [None; 3];
-        for (h, r) in newest.iter_mut().zip(out.iter().rev()) {
-            *h = r.as_ref().ok();
-        }
         let mut history: [&Modes; 3] = [&EMPTY; 3];
         let mut len = 0;
-        for m in newest.into_iter().map_while(|m| m) {
+        for m in recent.iter().rev().map_while(|r| r.as_ref().ok()) {
             history[len] = m;
             len += 1;
         }
@@ -262,9 +287,19 @@ fn analyze_chunk(
             }
         }
         on_point();
-        out.push(r);
+        visit(&r);
+        if recent.len() == 3 {
+            match (keep.as_deref_mut(), recent.pop_front()) {
+                (Some(k), Some(old)) => k.push(old),
+                (None, Some(Ok(old))) => crate::modes::recycle(old),
+                _ => {}
+            }
+        }
+        recent.push_back(r);
     }
-    out
+    if let Some(k) = keep {
+        k.extend(recent);
+    }
 }
 
 /// Modal assurance criterion `|uᴴv|² / (|u|²|v|²)` (0 for a zero vector).
@@ -390,9 +425,9 @@ fn shapes(pt: &Modes, metric: TrackingMetric) -> Shapes {
             match twin {
                 Some(i) => {
                     // (Every earlier shape is `W p`, of length n.)
-                    for idx in i * n..(i + 1) * n {
-                        t.push(t[idx].conj());
-                    }
+                    let at = t.len();
+                    t.extend_from_within(i * n..(i + 1) * n);
+                    t[at..].iter_mut().for_each(|x| *x = x.conj());
                 }
                 None => whiten(w, k, &md.displacement, &mut t),
             }
@@ -431,7 +466,7 @@ const SURE_MARGIN: f64 = 1e-9;
 fn sure_assignment(
     m: usize,
     preds: &[c64],
-    pt: &Modes,
+    eigenvalues: &[c64],
     rho: f64,
     w: f64,
     entry: &dyn Fn(usize, usize, c64) -> (f64, f64),
@@ -452,15 +487,17 @@ fn sure_assignment(
     };
     for (i, &pred) in preds.iter().enumerate() {
         // The column of least bound first, then the others that could beat it.
-        let mut first = 0;
-        for (j, md) in pt.modes.iter().enumerate() {
-            d2[j] = (md.s - pred).norm_sqr();
-            if d2[j] < d2[first] {
-                first = j;
+        let (mut first, mut least) = (0, f64::INFINITY);
+        let mut finite = 0.0;
+        for (j, (d, s)) in d2.iter_mut().zip(&eigenvalues[..m]).enumerate() {
+            *d = (s - pred).norm_sqr();
+            finite += w * *d * 0.0;
+            if *d < least {
+                (first, least) = (j, *d);
             }
         }
-        if !d2[..m].iter().all(|x| (w * x).is_finite()) {
-            return None;
+        if finite != 0.0 {
+            return None; // (w |s − ŝ|² not finite somewhere)
         }
         let (mc, c) = entry(i, first, pred);
         if !c.is_finite() {
@@ -547,6 +584,8 @@ pub struct Tracker {
     macs: Vec<f64>,
     mapped: Vec<c64>,
     sig_now: Vec<c64>,
+    /// The eigenvalues of the point being pushed, contiguous.
+    eig: Vec<c64>,
     preds: Vec<c64>,
 }
 
@@ -565,6 +604,7 @@ impl Tracker {
             macs: Vec::new(),
             mapped: Vec::new(),
             sig_now: Vec::new(),
+            eig: Vec::new(),
             preds: Vec::new(),
         }
     }
@@ -639,6 +679,9 @@ impl Tracker {
                 self.sig_now
                     .extend(pt.modes.iter().map(|md| sig(md.s, pt.spectral_radius)));
                 let sig_now = &self.sig_now;
+                self.eig.clear();
+                self.eig.extend(pt.modes.iter().map(|md| md.s));
+                let eig = &self.eig;
                 // The entry (i, j) of the cost matrix and its MAC.
                 let entry = |i: usize, j: usize, pred: c64| {
                     let u = &mapped[i * dim..(i + 1) * dim];
@@ -648,8 +691,8 @@ impl Tracker {
                         sig(a.s[i], a.rho),
                         sig_now[j],
                     );
-                    let c = (1.0 - mc)
-                        + eigenvalue_weight * (pt.modes[j].s - pred).norm_sqr().sqrt() / rho;
+                    let c =
+                        (1.0 - mc) + eigenvalue_weight * (eig[j] - pred).norm_sqr().sqrt() / rho;
                     (mc, c)
                 };
                 self.preds.clear();
@@ -669,8 +712,15 @@ impl Tracker {
                     }
                     hungarian(cost, m)
                 };
-                match sure_assignment(m, preds, pt, rho, eigenvalue_weight, &entry, &mut self.macs)
-                {
+                match sure_assignment(
+                    m,
+                    preds,
+                    eig,
+                    rho,
+                    eigenvalue_weight,
+                    &entry,
+                    &mut self.macs,
+                ) {
                     Some(assign) => {
                         // Debug builds (the tests) check the shortcut.
                         if cfg!(debug_assertions) {
@@ -757,33 +807,26 @@ pub fn campbell_with_progress(
 ) -> Campbell {
     let eqs = solve_equilibrium_path_with(model, params, spins_hz, start, &opts.equilibrium);
     let parallel = use_parallel(opts.parallelism, spins_hz.len(), opts.min_parallel_points);
-    // Tracking takes the points in order; a serial sweep feeds it chunk by
-    // chunk, while the chunk's modes are in cache. Same points, same order:
-    // the same result either way.
+    // Tracking takes the points in order; a serial sweep feeds it each point
+    // right after its analysis, while its modes are in cache. Same points,
+    // same order: the same result either way.
     let mut tracker = Tracker::new(spins_hz.len(), opts.eigenvalue_weight, opts.metric);
     let mut failures = Vec::new();
     let mut done = 0;
-    let mut feed = |results: Vec<Result<Modes, SimError>>| {
-        for r in results {
-            match r {
-                Ok(m) => tracker.push(done, spins_hz[done], &m),
-                Err(e) => failures.push(PointFailure::new(spins_hz[done], e)),
-            }
-            done += 1;
+    let mut feed = |r: &Result<Modes, SimError>| {
+        match r {
+            Ok(m) => tracker.push(done, spins_hz[done], m),
+            Err(e) => failures.push(PointFailure::new(spins_hz[done], e.clone())),
         }
+        done += 1;
     };
     if parallel {
-        feed(analyze_points_with(
-            model,
-            params,
-            &eqs,
-            &opts.modes,
-            true,
-            on_point,
-        ));
+        let results = analyze_points_with(model, params, &eqs, &opts.modes, true, on_point);
+        results.iter().for_each(&mut feed);
     } else {
+        // Each point tracked as soon as it is analysed.
         for chunk in eqs.chunks(CHUNK) {
-            feed(analyze_chunk(model, params, chunk, &opts.modes, on_point));
+            analyze_chunk_with(model, params, chunk, &opts.modes, on_point, &mut feed, None);
         }
     }
     let modes = tracker.finish();

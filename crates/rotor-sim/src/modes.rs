@@ -40,6 +40,37 @@ use crate::hessenberg::EigenWorkspace;
 use crate::linear::{LinearOptions, linearize};
 use crate::model::{Model, ModelInfo};
 
+/// Most buffers [`recycle`] keeps per thread.
+const SPARE_MAX: usize = 256;
+
+thread_local! {
+    /// Emptied vector buffers of dropped modes, for the next ones.
+    static SPARE: std::cell::RefCell<Vec<Vec<c64>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// An empty buffer, with the capacity of a recycled one when there is one
+/// ([`recycle`]).
+pub(crate) fn spare_buffer() -> Vec<c64> {
+    SPARE.with(|s| s.borrow_mut().pop()).unwrap_or_default()
+}
+
+/// Drop `modes`, keeping the buffers of its vectors and displacements for
+/// [`spare_buffer`]: a sweep builds the same number of equally long
+/// vectors at every point, so it then allocates almost none of them.
+pub(crate) fn recycle(modes: Modes) {
+    SPARE.with(|s| {
+        let mut s = s.borrow_mut();
+        for m in modes.modes {
+            for mut b in [m.vector, m.displacement] {
+                if s.len() < SPARE_MAX && b.capacity() > 0 {
+                    b.clear();
+                    s.push(b);
+                }
+            }
+        }
+    });
+}
+
 thread_local! {
     /// The eigen workspace of [`modes_of_state`], reused across the points of a sweep.
     static WORKSPACE: std::cell::RefCell<EigenWorkspace> = std::cell::RefCell::new(EigenWorkspace::new());
@@ -1006,16 +1037,16 @@ fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
         heap = v.iter().step_by(2).copied().collect();
         &heap
     };
-    rows.chunks_exact(n)
-        .map(|row| {
-            let (mut re, mut im) = (0.0, 0.0);
-            for (d, x) in row.iter().zip(q) {
-                re += d * x.re;
-                im += d * x.im;
-            }
-            c64::new(re, im)
-        })
-        .collect()
+    let mut out = spare_buffer();
+    out.extend(rows.chunks_exact(n).map(|row| {
+        let (mut re, mut im) = (0.0, 0.0);
+        for (d, x) in row.iter().zip(q) {
+            re += d * x.re;
+            im += d * x.im;
+        }
+        c64::new(re, im)
+    }));
+    out
 }
 
 /// Sorted modes, spectral radius and worst residual of eigenpairs of `a`.
@@ -1054,10 +1085,11 @@ fn build_modes(
             None => normalize(&mut v),
         }
         let (residual, displacement) = match prev {
-            Some(p) => (
-                p.residual,
-                p.displacement.iter().map(|x| x.conj()).collect(),
-            ),
+            Some(p) => (p.residual, {
+                let mut d = spare_buffer();
+                d.extend(p.displacement.iter().map(|x| x.conj()));
+                d
+            }),
             None => (
                 if interleaved {
                     residual_interleaved(a, a_norm, s, &v)

@@ -112,13 +112,15 @@ fn refine_n<const N: usize>(
         }
         let (s_start, mut u) = predict::<N>(spin_hz, *s0, v0, history)?;
         let s = solve::<N>(&kk, &cc, &mut u, s_start, rho_prev)?;
-        let mut v = Vec::with_capacity(n2);
+        let mut v = crate::modes::spare_buffer();
+        v.reserve(n2);
         for x in &u {
             v.push(*x);
             v.push(s * x);
         }
         if s0.im > 0.0 {
-            let conj: Vec<c64> = v.iter().map(|x| x.conj()).collect();
+            let mut conj = crate::modes::spare_buffer();
+            conj.extend(v.iter().map(|x| x.conj()));
             vals.push(s);
             vals.push(s.conj());
             vecs.push(v);
