@@ -67,6 +67,30 @@ macro_rules! small_n {
     };
 }
 
+/// `wide_fn! { fn name<const N: usize>(args) -> T => inner }` defines
+/// `name`, which calls `inner` compiled for AVX2 when the CPU has it (x86-64,
+/// detected at run time) and for the baseline target otherwise. `inner`
+/// should be `#[inline(always)]`, with its helpers, so that its whole body is
+/// compiled for the wider target. AVX2 without FMA: the same operations in
+/// wider registers (Rust never fuses a multiply and an add by itself), so
+/// the results are the same to the bit on every machine.
+macro_rules! wide_fn {
+    ($(#[$m:meta])* $vis:vis fn $name:ident $(<$(const $N:ident: usize),*>)? ($($a:ident: $t:ty),* $(,)?) -> $ret:ty => $inner:ident) => {
+        $(#[$m])* $vis fn $name$(<$(const $N: usize),*>)?($($a: $t),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") {
+                #[target_feature(enable = "avx2")]
+                unsafe fn wide$(<$(const $N: usize),*>)?($($a: $t),*) -> $ret {
+                    $inner$(::<$($N),*>)?($($a),*)
+                }
+                // SAFETY: the CPU has AVX2 (checked just above).
+                return unsafe { wide$(::<$($N),*>)?($($a),*) };
+            }
+            $inner$(::<$($N),*>)?($($a),*)
+        }
+    };
+}
+
 pub mod campbell;
 pub mod equilibrium;
 pub mod error;

@@ -510,6 +510,7 @@ pub fn eigen_residual(a: &DMatrix<f64>, s: c64, v: &[c64]) -> f64 {
 }
 
 /// [`eigen_residual`] with `‖A‖_F` given.
+#[inline(always)]
 fn residual_with_norm(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
     // State matrices have even order 2H: H known at compile time for H ≤ 8.
     let h = if a.nrows() % 2 == 0 { a.nrows() / 2 } else { 0 };
@@ -517,6 +518,7 @@ fn residual_with_norm(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
 }
 
 /// [`residual_with_norm`] for order `2H` (any order when `H = 0`).
+#[inline(always)]
 fn residual_n<const H: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
     let n = if H == 0 { a.nrows() } else { 2 * H };
     let v = &v[..n];
@@ -547,6 +549,7 @@ fn residual_n<const H: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f
 
 /// Scale to unit 2-norm and rotate the phase so the largest entry is real
 /// and positive (the first of equal ones), making eigenvectors deterministic.
+#[inline(always)]
 fn normalize(v: &mut [c64]) {
     let norm: f64 = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
     if norm == 0.0 {
@@ -798,6 +801,7 @@ pub(crate) fn lower_inverse_into(n: usize, l: &[f64], inv: &mut Vec<f64>) {
 /// forward_fraction)`, from the reported vectors' amplitudes `displacement`
 /// ([`vector_displacements`]; empty without vector reports), the eigenvalue
 /// `s`, and `scale_hz`, the frequency scale for "~0".
+#[inline(always)]
 pub fn classify_whirl(
     displacement: &[c64],
     s: c64,
@@ -932,6 +936,7 @@ pub fn modes_of_state_from(
 
 /// Whether `a` has the rows `e_{2j+1}` at rows `2j` of an interleaved state
 /// matrix ([`crate::linear::state_matrix`]).
+#[inline(always)]
 pub(crate) fn is_interleaved(a: &DMatrix<f64>) -> bool {
     let n2 = a.nrows();
     if n2 % 2 != 0 || a.ncols() != n2 {
@@ -946,10 +951,12 @@ pub(crate) fn is_interleaved(a: &DMatrix<f64>) -> bool {
 /// its rows `2j` give `v_{2j+1} − s v_{2j}` (the other terms of those rows
 /// are exact zeros), so only the rows `2j + 1` are multiplied out. The same
 /// sums in the same order: the same value.
+#[inline(always)]
 fn residual_interleaved(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
     small_n!(a.nrows() / 2, N => residual_interleaved_n::<N>(a, an, s, v), _ => residual_with_norm(a, an, s, v))
 }
 
+#[inline(always)]
 fn residual_interleaved_n<const N: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
     let n2 = 2 * N;
     let v = &v[..n2];
@@ -1020,6 +1027,7 @@ fn vector_rows_into(info: &ModelInfo, report_jac: &[f64], rows: &mut Vec<f64>) {
 }
 
 /// [`vector_displacements`] from the rows of [`vector_rows`].
+#[inline(always)]
 fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
     let n = v.len() / 2;
     if n == 0 {
@@ -1049,8 +1057,22 @@ fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
     out
 }
 
+wide_fn! {
+    /// [`build_modes_in`], for AVX2 where the CPU has it.
+    pub(crate) fn build_modes(
+        info: &ModelInfo,
+        a: &DMatrix<f64>,
+        report_jac: &[f64],
+        spin_hz: f64,
+        opts: &ModeOptions,
+        vals: Vec<c64>,
+        vecs: Vec<Vec<c64>>,
+    ) -> (Vec<Mode>, f64, f64) => build_modes_in
+}
+
 /// Sorted modes, spectral radius and worst residual of eigenpairs of `a`.
-fn build_modes(
+#[inline(always)]
+pub(crate) fn build_modes_in(
     info: &ModelInfo,
     a: &DMatrix<f64>,
     report_jac: &[f64],

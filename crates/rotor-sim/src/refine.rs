@@ -63,7 +63,16 @@ pub fn refine(
     if !crate::modes::is_interleaved(a) || prev.modes.len() != n2 {
         return None;
     }
-    small_n!(n2 / 2, N => refine_n::<N>(a.as_slice(), spin_hz, history), _ => None)
+    small_n!(n2 / 2, N => refine_wide::<N>(a.as_slice(), spin_hz, history), _ => None)
+}
+
+wide_fn! {
+    /// [`refine_n`], for AVX2 where the CPU has it.
+    fn refine_wide<const N: usize>(
+        col: &[f64],
+        spin_hz: f64,
+        history: &[&Modes],
+    ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> => refine_n
 }
 
 /// Largest `n` (coordinates) that [`refine`] handles: its Newton solves are
@@ -78,7 +87,8 @@ const ZERO: c64 = c64::new(0.0, 0.0);
 const ONE: c64 = c64::new(1.0, 0.0);
 
 /// [`refine`] for the column-major interleaved state matrix `col` of order
-/// `2N`.
+/// `2N` (inlined into [`refine_wide`]).
+#[inline(always)]
 fn refine_n<const N: usize>(
     col: &[f64],
     spin_hz: f64,
@@ -163,6 +173,7 @@ fn refine_n<const N: usize>(
 /// one after it, if at most a quarter of the distance to the next nearest
 /// and of the same kind (`Im s` positive, or zero); the chain stops at the
 /// first ambiguous one. `None` when `u1` vanishes.
+#[inline(always)]
 fn predict<const N: usize>(
     spin_hz: f64,
     s1: c64,
@@ -241,6 +252,7 @@ fn predict<const N: usize>(
 /// Newton on `P(s) u = 0` from `(s0, u)` (see the module docs), with `K`
 /// and `C` the rows of the state matrix, `u[r] = 1` kept fixed for its
 /// largest entry `r`; the converged `u` is left in `u`.
+#[inline(always)]
 fn solve<const N: usize>(
     kk: &Real<N>,
     cc: &Real<N>,
@@ -333,6 +345,7 @@ fn solve<const N: usize>(
 /// row swapped with `k` at step `k`; the multipliers are stored below the
 /// diagonal, unswapped, and the diagonal holds the inverses of the pivots).
 /// `false` if a pivot vanishes.
+#[inline(always)]
 fn lu_factor<const N: usize>(a: &mut [[c64; N]; N], piv: &mut [usize; N]) -> bool {
     for k in 0..N {
         let mut p = k;
@@ -352,7 +365,9 @@ fn lu_factor<const N: usize>(a: &mut [[c64; N]; N], piv: &mut [usize; N]) -> boo
             // Only the active columns: the multipliers left of column k stay
             // with the rows they eliminated, as `lu_solve` applies them.
             let (top, bottom) = a.split_at_mut(p);
-            top[k][k..].swap_with_slice(&mut bottom[0][k..]);
+            for (x, y) in top[k][k..].iter_mut().zip(&mut bottom[0][k..]) {
+                std::mem::swap(x, y);
+            }
         }
         let (top, rest) = a.split_at_mut(k + 1);
         let pivot_row = &mut top[k];
@@ -372,6 +387,7 @@ fn lu_factor<const N: usize>(a: &mut [[c64; N]; N], piv: &mut [usize; N]) -> boo
 }
 
 /// Solve `A x = b` in place with the factorization of [`lu_factor`].
+#[inline(always)]
 fn lu_solve<const N: usize>(lu: &[[c64; N]; N], piv: &[usize; N], b: &mut [c64; N]) -> bool {
     for k in 0..N {
         if piv[k] != k {
@@ -392,4 +408,97 @@ fn lu_solve<const N: usize>(lu: &[[c64; N]; N], piv: &[usize; N], b: &mut [c64; 
         head[i] = acc * lu[i][i];
     }
     b.iter().all(|x| x.re.is_finite() && x.im.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{ModelInfo, ReportInfo};
+    use crate::modes::{ModeOptions, modes_of_state};
+
+    const N: usize = 4;
+
+    /// An interleaved state matrix with gyroscopic coupling and damping,
+    /// varying with `t` like a spin sweep (complex pairs throughout).
+    fn state(t: f64) -> DMatrix<f64> {
+        let n2 = 2 * N;
+        let mut a = DMatrix::zeros(n2, n2);
+        for i in 0..N {
+            a[(2 * i, 2 * i + 1)] = 1.0;
+            for j in 0..N {
+                let k = if i == j {
+                    -((1 + i) as f64).powi(2) * (1.0 + 0.3 * t)
+                } else {
+                    0.1 + 0.05 * t * (i + 2 * j) as f64
+                };
+                let c = if i == j {
+                    -0.02
+                } else {
+                    0.4 * (1.0 + t) * (i as f64 - j as f64)
+                };
+                a[(2 * i + 1, 2 * j)] = k;
+                a[(2 * i + 1, 2 * j + 1)] = c;
+            }
+        }
+        a
+    }
+
+    fn info() -> ModelInfo {
+        ModelInfo {
+            name: "wide".into(),
+            title: String::new(),
+            coordinates: (0..N).map(|i| format!("q{i}")).collect(),
+            rates: (0..N).map(|i| format!("q{i}_dot")).collect(),
+            spin: "w".into(),
+            params: Vec::new(),
+            derived: Vec::new(),
+            initial_guess: vec![0.0; N],
+            reports: vec![ReportInfo {
+                name: "R".into(),
+                dim: 3,
+            }],
+        }
+    }
+
+    fn bits(v: &[c64]) -> Vec<(u64, u64)> {
+        v.iter().map(|x| (x.re.to_bits(), x.im.to_bits())).collect()
+    }
+
+    /// The AVX2 build of the refinement and of the mode construction (taken
+    /// when the CPU has it) computes exactly what the baseline build does.
+    #[test]
+    fn wide_and_baseline_builds_agree_to_the_bit() {
+        let info = info();
+        let opts = ModeOptions::default();
+        // A report Jacobian (3 × N) that sees every coordinate.
+        let rj: Vec<f64> = (0..3 * N).map(|k| 0.3 + (k * k % 7) as f64 * 0.1).collect();
+        let older = modes_of_state(&info, &state(-0.02), &rj, &[], -0.02, &opts).unwrap();
+        let newer = modes_of_state(&info, &state(-0.01), &rj, &[], -0.01, &opts).unwrap();
+        let history = [&newer, &older];
+        let a = state(0.0);
+        let base = refine_n::<N>(a.as_slice(), 0.0, &history).expect("refined (baseline)");
+        let wide = refine_wide::<N>(a.as_slice(), 0.0, &history).expect("refined (dispatched)");
+        assert!(base.0.iter().any(|s| s.im != 0.0), "complex pairs expected");
+        assert_eq!(bits(&base.0), bits(&wide.0));
+        for (x, y) in base.1.iter().zip(&wide.1) {
+            assert_eq!(bits(x), bits(y));
+        }
+        let (mb, rb, wb) = crate::modes::build_modes_in(
+            &info,
+            &a,
+            &rj,
+            0.0,
+            &opts,
+            base.0.clone(),
+            base.1.clone(),
+        );
+        let (mw, rw, ww) = crate::modes::build_modes(&info, &a, &rj, 0.0, &opts, base.0, base.1);
+        assert_eq!((rb.to_bits(), wb.to_bits()), (rw.to_bits(), ww.to_bits()));
+        assert!(wb <= 1e-13, "residual {wb:e}");
+        for (x, y) in mb.iter().zip(&mw) {
+            assert_eq!(bits(&x.vector), bits(&y.vector));
+            assert_eq!(bits(&x.displacement), bits(&y.displacement));
+            assert_eq!(x.whirl, y.whirl);
+        }
+    }
 }
