@@ -103,17 +103,16 @@ struct Eval<'a> {
     omega: f64,
     spin_hz: f64,
     p: &'a [f64],
-    r: Vec<f64>,
-    jac: Vec<f64>,
+    r: &'a mut [f64],
+    jac: &'a mut [f64],
 }
 
 impl Eval<'_> {
     fn at(&mut self, q: &[f64]) -> Result<(), SimError> {
-        self.model
-            .residual(q, self.omega, self.p, &mut self.r, &mut self.jac);
+        self.model.residual(q, self.omega, self.p, self.r, self.jac);
         let names = &self.model.info().coordinates;
         let spin_hz = self.spin_hz;
-        if let Some(j) = crate::first_non_finite(&self.r) {
+        if let Some(j) = crate::first_non_finite(self.r) {
             return Err(SimError::NonFinite {
                 spin_hz,
                 quantity: format!(
@@ -123,7 +122,7 @@ impl Eval<'_> {
             });
         }
         let n = q.len();
-        if let Some(k) = crate::first_non_finite(&self.jac) {
+        if let Some(k) = crate::first_non_finite(self.jac) {
             return Err(SimError::NonFinite {
                 spin_hz,
                 quantity: format!(
@@ -178,6 +177,20 @@ fn row_equilibrated(n: usize, jac: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let (mut dr, mut col) = (vec![1.0; n], vec![0.0; n]);
     equilibrate_rows(n, &mut a, &mut dr, &mut col);
     (a, dr, col)
+}
+
+/// The max-abs of each column of the row-equilibrated Jacobian (the `col`
+/// of [`equilibrate_rows`]), without a scaled copy.
+fn scaled_column_max(n: usize, jac: &[f64]) -> Vec<f64> {
+    let mut col = vec![0.0f64; n];
+    for row in jac[..n * n].chunks_exact(n) {
+        let m = row.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let d = if m > 0.0 { 1.0 / m } else { 1.0 };
+        for (c, x) in col.iter_mut().zip(row) {
+            *c = c.max((x * d).abs());
+        }
+    }
+    col
 }
 
 /// Coordinates whose scaled Jacobian column is `≤ threshold ·` the largest
@@ -549,7 +562,45 @@ pub(crate) fn solve_at(
         .or_else(|_| solve_newton(model, omega, spin_hz, params, start, opts, false))
 }
 
+/// The buffers of [`solve_newton`], per thread (a path allocates them once).
+#[derive(Default)]
+struct NewtonScratch {
+    r: Vec<f64>,
+    jac: Vec<f64>,
+    q_try: Vec<f64>,
+    r_old: Vec<f64>,
+    jac_old: Vec<f64>,
+}
+
+thread_local! {
+    static NEWTON_SCRATCH: std::cell::RefCell<NewtonScratch> = std::cell::RefCell::default();
+}
+
 fn solve_newton(
+    model: &dyn Model,
+    omega: f64,
+    spin_hz: f64,
+    params: &[f64],
+    start: &[f64],
+    opts: &EquilibriumOptions,
+    lu: bool,
+) -> Result<Equilibrium, SimError> {
+    NEWTON_SCRATCH.with(|cell| {
+        let run = |s: &mut NewtonScratch| {
+            solve_newton_in(s, model, omega, spin_hz, params, start, opts, lu)
+        };
+        match cell.try_borrow_mut() {
+            Ok(mut s) => run(&mut s),
+            // (Not reentrant, but in case: fresh buffers.)
+            Err(_) => run(&mut NewtonScratch::default()),
+        }
+    })
+}
+
+/// [`solve_newton`] with the buffers `scratch`.
+#[allow(clippy::too_many_arguments)]
+fn solve_newton_in(
+    scratch: &mut NewtonScratch,
     model: &dyn Model,
     omega: f64,
     spin_hz: f64,
@@ -573,13 +624,30 @@ fn solve_newton(
             quantity: format!("equilibrium start {} = {}", info.coordinates[j], start[j]),
         });
     }
+    let NewtonScratch {
+        r,
+        jac,
+        q_try,
+        r_old,
+        jac_old,
+    } = scratch;
+    for (b, len) in [
+        (&mut *r, n),
+        (&mut *jac, n * n),
+        (&mut *q_try, n),
+        (&mut *r_old, n),
+        (&mut *jac_old, n * n),
+    ] {
+        b.clear();
+        b.resize(len, 0.0);
+    }
     let mut ev = Eval {
         model,
         omega,
         spin_hz,
         p: params,
-        r: vec![0.0; n],
-        jac: vec![0.0; n * n],
+        r,
+        jac,
     };
     let mut q = start.to_vec();
     let start_scale = max_abs(start);
@@ -590,7 +658,7 @@ fn solve_newton(
     // is returned as given.
     let done = |q: Vec<f64>, r: &[f64], jac: &[f64], step: f64, iterations: usize| {
         if iterations > 0 {
-            let (_, _, col_max) = row_equilibrated(n, jac);
+            let col_max = scaled_column_max(n, jac);
             if let Some(Singular { rcond, null }) = degenerate(&col_max, opts.degenerate_column) {
                 return Err(SimError::SingularJacobian {
                     spin_hz,
@@ -610,22 +678,20 @@ fn solve_newton(
     };
 
     ev.at(&q)?;
-    let mut q_try = vec![0.0; n];
-    let (mut r_old, mut jac_old) = (vec![0.0; n], vec![0.0; n * n]);
     let mut last_step = f64::INFINITY;
     // A chord step to take instead of the next Newton step (see
     // `final_chord_step`).
     let mut chord: Option<NewtonStep> = None;
     for it in 0..opts.max_iter {
         if ev.r.iter().all(|&x| x == 0.0) {
-            return done(q, &ev.r, &ev.jac, 0.0, it);
+            return done(q, ev.r, ev.jac, 0.0, it);
         }
         let newton = match chord.take() {
             Some(step) => Ok(step),
             None => newton_step(
                 n,
-                &ev.jac,
-                &ev.r,
+                ev.jac,
+                ev.r,
                 opts.singular_rcond,
                 opts.degenerate_column,
                 lu,
@@ -646,7 +712,7 @@ fn solve_newton(
                 });
             }
         };
-        let f = merit(&ev.r, &w);
+        let f = merit(ev.r, &w);
         let step = max_abs(&dq) / scale(&q);
         last_step = step;
         if let Some(cap) = opts.max_step {
@@ -655,8 +721,8 @@ fn solve_newton(
                 dq.iter_mut().for_each(|d| *d *= cap / m);
             }
         }
-        r_old.copy_from_slice(&ev.r);
-        jac_old.copy_from_slice(&ev.jac);
+        r_old.copy_from_slice(ev.r);
+        jac_old.copy_from_slice(ev.jac);
 
         if step <= opts.stall_rtol {
             // Near the root: take the full step. Keep iterating only while it
@@ -665,29 +731,29 @@ fn solve_newton(
             for k in 0..n {
                 q_try[k] = q[k] + dq[k];
             }
-            ev.at(&q_try)?;
-            let f_try = merit(&ev.r, &w);
+            ev.at(q_try)?;
+            let f_try = merit(ev.r, &w);
             if step > opts.step_rtol && f_try <= f {
                 chord = final_chord_step(
                     factored,
-                    &ev.r,
+                    ev.r,
                     &w,
-                    (&jac_old, &ev.jac),
-                    scale(&q_try),
+                    (jac_old, ev.jac),
+                    scale(q_try),
                     opts.step_rtol,
                 );
                 if chord.is_some() {
-                    q.copy_from_slice(&q_try);
+                    q.copy_from_slice(q_try);
                     continue;
                 }
             }
             if step <= opts.step_rtol || f_try >= 0.25 * f {
                 if f_try <= f {
-                    return done(q_try.clone(), &ev.r, &ev.jac, step, it + 1);
+                    return done(q_try.to_vec(), ev.r, ev.jac, step, it + 1);
                 }
-                return done(q, &r_old, &jac_old, step, it);
+                return done(q, r_old, jac_old, step, it);
             }
-            q.copy_from_slice(&q_try);
+            q.copy_from_slice(q_try);
             continue;
         }
 
@@ -698,16 +764,16 @@ fn solve_newton(
             for k in 0..n {
                 q_try[k] = q[k] + lambda * dq[k];
             }
-            match ev.at(&q_try) {
-                Ok(_) if merit(&ev.r, &w) <= (1.0 - 2e-4 * lambda) * f => {
-                    q.copy_from_slice(&q_try);
+            match ev.at(q_try) {
+                Ok(_) if merit(ev.r, &w) <= (1.0 - 2e-4 * lambda) * f => {
+                    q.copy_from_slice(q_try);
                     accepted = true;
                     if lambda == 1.0 && step <= CHORD_MAX_STEP {
                         chord = final_chord_step(
                             factored,
-                            &ev.r,
+                            ev.r,
                             &w,
-                            (&jac_old, &ev.jac),
+                            (jac_old, ev.jac),
                             scale(&q),
                             opts.step_rtol,
                         );
@@ -720,11 +786,9 @@ fn solve_newton(
             }
         }
         if !accepted {
-            ev.r = r_old;
-            ev.jac = jac_old;
             return Err(SimError::NotConverged {
                 spin_hz,
-                residual: max_abs(&ev.r),
+                residual: max_abs(r_old),
                 step,
                 iterations: it,
                 reason: "line search could not reduce ‖r‖ along the Newton direction \
@@ -735,7 +799,7 @@ fn solve_newton(
     }
     Err(SimError::NotConverged {
         spin_hz,
-        residual: max_abs(&ev.r),
+        residual: max_abs(ev.r),
         step: last_step,
         iterations: opts.max_iter,
         reason: "iteration limit reached".into(),
