@@ -374,6 +374,7 @@ fn whiten_k<const K: usize>(w: &[f64], p: &[c64], out: &mut Vec<c64>) {
 }
 
 /// The mode shapes that tracking compares at one point (see the module docs).
+#[derive(Default)]
 struct Shapes {
     /// Per mode, the shape `t` in this point's metric (flat, `dim` each).
     t: Vec<c64>,
@@ -386,14 +387,18 @@ struct Shapes {
 }
 
 /// The shapes `t` of every mode of a point in `metric`.
-fn shapes(pt: &Modes, metric: TrackingMetric) -> Shapes {
+/// `spare` lends its buffers (the shapes of an earlier point).
+fn shapes(pt: &Modes, metric: TrackingMetric, spare: Shapes) -> Shapes {
     let n = pt.modes.first().map_or(0, |m| m.vector.len() / 2);
     let k = pt.modes.first().map_or(0, |m| m.displacement.len());
     let w = &pt.energy_whitening;
     let energy = matches!(metric, TrackingMetric::Auto | TrackingMetric::Energy)
         && k > 0
         && w.len() == n * k;
-    let mut t: Vec<c64> = Vec::with_capacity(pt.modes.len() * n.max(k));
+    let (mut t, mut tn) = (spare.t, spare.tn);
+    t.clear();
+    tn.clear();
+    t.reserve(pt.modes.len() * n.max(k));
     // Only the mass metric needs the Cholesky factor of M.
     let chol = (!energy
         && matches!(
@@ -443,7 +448,7 @@ fn shapes(pt: &Modes, metric: TrackingMetric) -> Shapes {
     }
     let m = pt.modes.len();
     let dim = t.len().checked_div(m).unwrap_or(0);
-    let tn = t.chunks(dim.max(1)).map(norm_sqr).collect();
+    tn.extend(t.chunks(dim.max(1)).map(norm_sqr));
     Shapes { t, tn, dim, energy }
 }
 
@@ -587,6 +592,8 @@ pub struct Tracker {
     /// The eigenvalues of the point being pushed, contiguous.
     eig: Vec<c64>,
     preds: Vec<c64>,
+    /// The buffers of the shapes of the anchor before last, for the next point's.
+    spare_shapes: Shapes,
 }
 
 impl Tracker {
@@ -606,6 +613,7 @@ impl Tracker {
             sig_now: Vec::new(),
             eig: Vec::new(),
             preds: Vec::new(),
+            spare_shapes: Shapes::default(),
         }
     }
 
@@ -635,7 +643,7 @@ impl Tracker {
             "all points must have the same number of modes"
         );
         let eigenvalue_weight = self.eigenvalue_weight;
-        let sh = shapes(pt, self.metric);
+        let sh = shapes(pt, self.metric, std::mem::take(&mut self.spare_shapes));
         let assign: Vec<usize> = match &self.last {
             None => (0..m).collect(),
             Some(a) => {
@@ -660,21 +668,30 @@ impl Tracker {
                 let dim = sh.dim;
                 // (In the metric of the anchor's own shapes, those are it.)
                 let same_metric = sh.energy && a.shapes.energy && a.w == pt.energy_whitening;
-                for i in 0..m {
-                    if sh.energy && a.kk == kk && !same_metric {
-                        let d = &a.disp[i * kk..(i + 1) * kk];
-                        whiten(&pt.energy_whitening, kk, d, mapped);
-                    } else {
-                        let o = a.order[i] * a.shapes.dim;
-                        let src = &a.shapes.t[o..o + a.shapes.dim];
-                        if a.shapes.dim == dim {
-                            mapped.extend_from_slice(src);
+                // Column i's previous shape and |t|²: in the anchor's own
+                // shapes (entry `order[i]`) when they are in this metric,
+                // else mapped here.
+                let reuse = (same_metric || !(sh.energy && a.kk == kk)) && a.shapes.dim == dim;
+                if !reuse {
+                    for i in 0..m {
+                        if sh.energy && a.kk == kk && !same_metric {
+                            let d = &a.disp[i * kk..(i + 1) * kk];
+                            whiten(&pt.energy_whitening, kk, d, mapped);
                         } else {
                             mapped.extend(std::iter::repeat_n(c64::new(0.0, 0.0), dim));
                         }
                     }
                 }
                 let mapped = &*mapped;
+                let prev_shape = |i: usize| {
+                    if reuse {
+                        let o = a.order[i] * dim;
+                        (&a.shapes.t[o..o + dim], a.shapes.tn[a.order[i]])
+                    } else {
+                        let u = &mapped[i * dim..(i + 1) * dim];
+                        (u, norm_sqr(u))
+                    }
+                };
                 self.sig_now.clear();
                 self.sig_now
                     .extend(pt.modes.iter().map(|md| sig(md.s, pt.spectral_radius)));
@@ -684,13 +701,10 @@ impl Tracker {
                 let eig = &self.eig;
                 // The entry (i, j) of the cost matrix and its MAC.
                 let entry = |i: usize, j: usize, pred: c64| {
-                    let u = &mapped[i * dim..(i + 1) * dim];
+                    let (u, nu) = prev_shape(i);
                     let v = &sh.t[j * dim..(j + 1) * dim];
-                    let mc = mac_with_rate(
-                        mac_with(u, norm_sqr(u), v, sh.tn[j]),
-                        sig(a.s[i], a.rho),
-                        sig_now[j],
-                    );
+                    let mc =
+                        mac_with_rate(mac_with(u, nu, v, sh.tn[j]), sig(a.s[i], a.rho), sig_now[j]);
                     let c =
                         (1.0 - mc) + eigenvalue_weight * (eig[j] - pred).norm_sqr().sqrt() / rho;
                     (mc, c)
@@ -746,6 +760,7 @@ impl Tracker {
         let (mut s_now, mut disp, mut w) = match self.last.take() {
             Some(a) => {
                 let old = self.before.replace((a.nu, a.s));
+                self.spare_shapes = a.shapes;
                 (old.map(|(_, s)| s).unwrap_or_default(), a.disp, a.w)
             }
             None => (Vec::new(), Vec::new(), Vec::new()),

@@ -872,6 +872,20 @@ pub fn modes_of_state_from(
     opts: &ModeOptions,
     hint: Option<Hint<'_>>,
 ) -> Result<Modes, SimError> {
+    modes_of_state_owned(info, a, report_jac, mass.to_vec(), spin_hz, opts, hint)
+}
+
+/// [`modes_of_state_from`] with the mass matrix given by value (it becomes
+/// [`Modes::mass`]).
+fn modes_of_state_owned(
+    info: &ModelInfo,
+    a: &DMatrix<f64>,
+    report_jac: &[f64],
+    mass: Vec<f64>,
+    spin_hz: f64,
+    opts: &ModeOptions,
+    hint: Option<Hint<'_>>,
+) -> Result<Modes, SimError> {
     let n = info.n();
     if !mass.is_empty() {
         check_len("mass matrix", &info.name, n * n, mass.len())?;
@@ -921,14 +935,14 @@ pub fn modes_of_state_from(
     }
     let energy_whitening = match hint.and_then(|h| h.whitening) {
         Some(w) if !w.is_empty() && w.len() == n * vector_len(info) => w.to_vec(),
-        _ => energy_whitening(info, report_jac, mass),
+        _ => energy_whitening(info, report_jac, &mass),
     };
     Ok(Modes {
         spin_hz,
         modes,
         worst_residual: worst,
         spectral_radius,
-        mass: mass.to_vec(),
+        mass,
         energy_whitening,
         eigen_path,
     })
@@ -1192,7 +1206,7 @@ pub fn modes_from(
             ),
         });
     }
-    modes_of_state_from(info, &a, &jac, &mats.m, spin_hz, opts, hint)
+    modes_of_state_owned(info, &a, &jac, mats.m, spin_hz, opts, hint)
 }
 
 /// Modes at an equilibrium found by [`crate::equilibrium::solve_equilibrium`].
