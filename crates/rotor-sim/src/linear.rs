@@ -336,7 +336,34 @@ pub fn linearize(
         params.len(),
     )?;
     let mut mats = Matrices::zeros(info.n());
-    model.matrices(q, crate::error::rad(spin_hz), params, &mut mats);
-    let a = state_matrix(info, &mats, spin_hz, opts)?;
+    let a = linearize_into(model, q, spin_hz, params, opts, &mut mats)?;
     Ok((mats, a))
+}
+
+/// [`linearize`] into `mats` (zeroed first, as [`Matrices::zeros`] would
+/// give them; resized to the model), returning the state matrix. The
+/// lengths of `q` and `params` are the caller's to check.
+pub(crate) fn linearize_into(
+    model: &dyn Model,
+    q: &[f64],
+    spin_hz: f64,
+    params: &[f64],
+    opts: &LinearOptions,
+    mats: &mut Matrices,
+) -> Result<DMatrix<f64>, SimError> {
+    let info = model.info();
+    let n = info.n();
+    mats.n = n;
+    for v in [
+        &mut mats.m,
+        &mut mats.a2,
+        &mut mats.c2,
+        &mut mats.a1,
+        &mut mats.b1,
+    ] {
+        v.clear();
+        v.resize(n * n, 0.0);
+    }
+    model.matrices(q, crate::error::rad(spin_hz), params, mats);
+    state_matrix(info, mats, spin_hz, opts)
 }

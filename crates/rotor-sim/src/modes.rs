@@ -37,8 +37,8 @@ use nalgebra::DMatrix;
 use crate::equilibrium::Equilibrium;
 use crate::error::{SimError, check_len, rad};
 use crate::hessenberg::EigenWorkspace;
-use crate::linear::{LinearOptions, linearize};
-use crate::model::{Model, ModelInfo};
+use crate::linear::LinearOptions;
+use crate::model::{Matrices, Model, ModelInfo};
 
 /// Most buffers [`recycle`] keeps per thread.
 const SPARE_MAX: usize = 256;
@@ -1190,23 +1190,60 @@ pub fn modes_from(
     hint: Option<Hint<'_>>,
 ) -> Result<Modes, SimError> {
     let info = model.info();
-    let (mats, a) = linearize(model, q, spin_hz, params, &opts.linear)?;
     let n = info.n();
-    let len = info.report_len();
-    let mut val = vec![0.0; len];
-    let mut jac = vec![0.0; len * n];
-    model.report(q, rad(spin_hz), params, &mut val, &mut jac);
-    if let Some(k) = crate::first_non_finite(&jac) {
-        return Err(SimError::NonFinite {
-            spin_hz,
-            quantity: format!(
-                "report Jacobian entry ({}, ∂/∂{})",
-                k / n,
-                info.coordinates[k % n]
-            ),
-        });
+    check_len("coordinate vector", &info.name, n, q.len())?;
+    check_len(
+        "parameter vector",
+        &info.name,
+        info.params.len(),
+        params.len(),
+    )?;
+    // The matrices and the report, in this thread's buffers (zeroed first).
+    let mut s = POINT_SCRATCH.with(|c| std::mem::take(&mut *c.borrow_mut()));
+    let r = (|| {
+        let a =
+            crate::linear::linearize_into(model, q, spin_hz, params, &opts.linear, &mut s.mats)?;
+        let len = info.report_len();
+        for (v, len) in [(&mut s.val, len), (&mut s.jac, len * n)] {
+            v.clear();
+            v.resize(len, 0.0);
+        }
+        model.report(q, rad(spin_hz), params, &mut s.val, &mut s.jac);
+        if let Some(k) = crate::first_non_finite(&s.jac) {
+            return Err(SimError::NonFinite {
+                spin_hz,
+                quantity: format!(
+                    "report Jacobian entry ({}, ∂/∂{})",
+                    k / n,
+                    info.coordinates[k % n]
+                ),
+            });
+        }
+        modes_of_state_owned(info, &a, &s.jac, s.mats.m.clone(), spin_hz, opts, hint)
+    })();
+    POINT_SCRATCH.with(|c| *c.borrow_mut() = s);
+    r
+}
+
+/// The buffers of [`modes_from`]: matrices and report.
+struct PointScratch {
+    mats: Matrices,
+    val: Vec<f64>,
+    jac: Vec<f64>,
+}
+
+impl Default for PointScratch {
+    fn default() -> Self {
+        PointScratch {
+            mats: Matrices::zeros(0),
+            val: Vec::new(),
+            jac: Vec::new(),
+        }
     }
-    modes_of_state_owned(info, &a, &jac, mats.m, spin_hz, opts, hint)
+}
+
+thread_local! {
+    static POINT_SCRATCH: std::cell::RefCell<PointScratch> = std::cell::RefCell::default();
 }
 
 /// Modes at an equilibrium found by [`crate::equilibrium::solve_equilibrium`].
