@@ -170,16 +170,44 @@ pub fn check_mass(
 /// taken 4× stricter), the full eigenvalue check would pass. `false` (and `x` unspecified) when it does not, or the
 /// factorization fails: the caller then runs [`check_mass`].
 fn solve_mass_fast(mats: &Matrices, opts: &LinearOptions, x: &mut [f64]) -> bool {
-    small_n!(mats.n, N => solve_mass_n::<N>(mats, opts, x))
+    MASS_SCRATCH.with(|c| {
+        let mut run =
+            |s: &mut MassScratch| small_n!(mats.n, N => solve_mass_n::<N>(s, mats, opts, x));
+        match c.try_borrow_mut() {
+            Ok(mut s) => run(&mut s),
+            Err(_) => run(&mut MassScratch::default()),
+        }
+    })
+}
+
+/// The buffers of [`solve_mass_fast`] (per thread): `L`, `D`, `L⁻¹`.
+#[derive(Default)]
+struct MassScratch {
+    l: Vec<f64>,
+    d: Vec<f64>,
+    inv: Vec<f64>,
+}
+
+thread_local! {
+    static MASS_SCRATCH: std::cell::RefCell<MassScratch> = std::cell::RefCell::default();
 }
 
 /// [`solve_mass_fast`] for `n = N` (any `n` when `N = 0`).
-fn solve_mass_n<const N: usize>(mats: &Matrices, opts: &LinearOptions, x: &mut [f64]) -> bool {
+fn solve_mass_n<const N: usize>(
+    scratch: &mut MassScratch,
+    mats: &Matrices,
+    opts: &LinearOptions,
+    x: &mut [f64],
+) -> bool {
     let n = if N == 0 { mats.n } else { N };
     let mass = &mats.m[..n * n];
     let x = &mut x[..2 * n * n];
-    let mut l = vec![0.0; n * n];
-    let mut d = vec![1.0; n];
+    let MassScratch { l, d, inv } = scratch;
+    l.clear();
+    l.resize(n * n, 0.0);
+    d.clear();
+    d.resize(n, 1.0);
+    let (l, d) = (&mut l[..n * n], &mut d[..n]);
     if opts.equilibrate_mass {
         let dmax = (0..n).fold(0.0f64, |m, i| m.max(mass[i * n + i].abs()));
         for (i, di) in d.iter_mut().enumerate() {
@@ -198,10 +226,10 @@ fn solve_mass_n<const N: usize>(mats: &Matrices, opts: &LinearOptions, x: &mut [
         }
     }
     let trace: f64 = (0..n).map(|i| l[i * n + i]).sum();
-    if !crate::modes::cholesky_lower(n, &mut l) {
+    if !crate::modes::cholesky_lower(n, l) {
         return false;
     }
-    let inv = crate::modes::lower_inverse(n, &l);
+    crate::modes::lower_inverse_into(n, l, inv);
     let frob: f64 = inv.iter().map(|v| v * v).sum();
     // D here is within √2 of check_mass's 1/√M_jj per entry, so its
     // eigenvalue ratio differs from this one's by at most a factor 4.
