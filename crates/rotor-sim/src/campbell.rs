@@ -5,8 +5,9 @@
 //! 2. Matrices and eigenpairs per point, in chunks of [`CHUNK`] points (in
 //!    parallel with rayon when the sweep is large enough to pay for it):
 //!    within a chunk, each point's eigenpairs are refined from the previous
-//!    point's by Newton's method ([`crate::refine`]), with the QR path
-//!    where that is declined.
+//!    point's by Newton's method ([`crate::refine`], for models of up to
+//!    [`crate::refine::MAX_N`] coordinates), with the QR path where that is
+//!    declined.
 //! 3. Sequential tracking: the modes of each point are assigned to the
 //!    tracked modes of the previous good point by minimizing, with the
 //!    Hungarian algorithm, `Σ (1 − MAC(u, v)) + w |s − ŝ| / ρ`, where
@@ -19,8 +20,9 @@
 //!    and the Hungarian algorithm is skipped (the eigenvalue term bounds the
 //!    cost from below, so most MACs need not be formed); debug builds check
 //!    the shortcut against the full algorithm. A serial sweep tracks each
-//!    chunk right after analysing it ([`Tracker`]), a parallel one after all
-//!    chunks: the same points in the same order, the same result.
+//!    point right after analysing it ([`Tracker`]) and keeps only the last
+//!    three points' modes, a parallel one tracks after all chunks: the same
+//!    points in the same order, the same result.
 //!
 //! # Tracking vectors
 //!
@@ -52,7 +54,7 @@ use crate::equilibrium::{Equilibrium, EquilibriumOptions, solve_equilibrium_path
 use crate::error::SimError;
 use crate::hungarian::hungarian;
 use crate::model::Model;
-use crate::modes::{Hint, ModeOptions, Modes, Whirl, mass_cholesky, modes_from};
+use crate::modes::{Hint, ModeOptions, Modes, Whirl, is_conj_of, mass_cholesky, modes_from};
 use faer::c64;
 
 /// Whether the per-point analyses of a sweep run on rayon's thread pool.
@@ -420,10 +422,7 @@ fn shapes(pt: &Modes, metric: TrackingMetric, spare: Shapes) -> Shapes {
                     pt.modes[..j].iter().position(|e| {
                         e.s == md.s.conj()
                             && e.displacement.len() == k
-                            && e.displacement
-                                .iter()
-                                .zip(&md.displacement)
-                                .all(|(x, y)| *y == x.conj())
+                            && is_conj_of(&md.displacement, &e.displacement)
                     })
                 })
                 .flatten();
@@ -573,9 +572,9 @@ struct Anchor {
     w: Vec<f64>,
 }
 
-/// [`track`] point by point, so a serial sweep can track each chunk of
-/// points while their modes are still in cache: `push` the good points in
-/// order of spin, then `finish`. The result depends only on the sequence of
+/// [`track`] point by point, so a serial sweep can track each point while
+/// its modes are still in cache: `push` the good points in order of spin,
+/// then `finish`. The result depends only on the sequence of
 /// points pushed.
 pub struct Tracker {
     len: usize,

@@ -156,13 +156,18 @@ struct Singular {
     null: Vec<f64>,
 }
 
+/// The weight that scales `row` to max-abs 1 (1 for a zero row).
+fn row_weight(row: &[f64]) -> f64 {
+    let m = row.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if m > 0.0 { 1.0 / m } else { 1.0 }
+}
+
 /// Scales each row of the row-major `n × n` `a` to max-abs 1 in place (a
 /// zero row stays as it is), writing the row weights to `dr` and the max-abs
 /// of each scaled column to `col`.
 fn equilibrate_rows(n: usize, a: &mut [f64], dr: &mut [f64], col: &mut [f64]) {
     for (row, d) in a.chunks_exact_mut(n).zip(dr.iter_mut()) {
-        let m = row.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        *d = if m > 0.0 { 1.0 / m } else { 1.0 };
+        *d = row_weight(row);
         row.iter_mut().for_each(|x| *x *= *d);
     }
     for (k, c) in col.iter_mut().enumerate() {
@@ -184,8 +189,7 @@ fn row_equilibrated(n: usize, jac: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 fn scaled_column_max(n: usize, jac: &[f64]) -> Vec<f64> {
     let mut col = vec![0.0f64; n];
     for row in jac[..n * n].chunks_exact(n) {
-        let m = row.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let d = if m > 0.0 { 1.0 / m } else { 1.0 };
+        let d = row_weight(row);
         for (c, x) in col.iter_mut().zip(row) {
             *c = c.max((x * d).abs());
         }

@@ -44,7 +44,7 @@ use crate::model::{Matrices, Model, ModelInfo};
 const SPARE_MAX: usize = 256;
 
 thread_local! {
-    /// Emptied vector buffers of dropped modes, for the next ones.
+    /// Emptied vector and displacement buffers of dropped modes, for the next ones.
     static SPARE: std::cell::RefCell<Vec<Vec<c64>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
@@ -55,8 +55,9 @@ pub(crate) fn spare_buffer() -> Vec<c64> {
 }
 
 /// Drop `modes`, keeping the buffers of its vectors and displacements for
-/// [`spare_buffer`]: a sweep builds the same number of equally long
-/// vectors at every point, so it then allocates almost none of them.
+/// [`spare_buffer`]: a sweep builds the same number of them at every point,
+/// so it then allocates almost none (one list for both kinds: where their
+/// lengths differ, a buffer may grow once when it changes kind).
 pub(crate) fn recycle(modes: Modes) {
     SPARE.with(|s| {
         let mut s = s.borrow_mut();
@@ -228,7 +229,7 @@ impl Modes {
 pub fn eigen(a: &DMatrix<f64>, spin_hz: f64) -> Result<(Vec<c64>, Vec<Vec<c64>>), SimError> {
     check_finite(a, spin_hz)?;
     if let Some((vals, vecs)) = eigen_fast(a) {
-        let an = a.norm();
+        let an = crate::frobenius(a.as_slice());
         if vals
             .iter()
             .zip(&vecs)
@@ -506,7 +507,7 @@ pub fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
 
 /// `‖A v − s v‖₂ / (‖A‖_F ‖v‖₂)`.
 pub fn eigen_residual(a: &DMatrix<f64>, s: c64, v: &[c64]) -> f64 {
-    residual_with_norm(a, a.norm(), s, v)
+    residual_with_norm(a, crate::frobenius(a.as_slice()), s, v)
 }
 
 /// [`eigen_residual`] with `‖A‖_F` given.
@@ -545,6 +546,12 @@ fn residual_n<const H: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f
         return if num == 0.0 { 0.0 } else { f64::INFINITY };
     }
     num.sqrt() / (an * vn)
+}
+
+/// Whether `b` is exactly the entrywise conjugate of `a` (same length).
+#[inline(always)]
+pub(crate) fn is_conj_of(b: &[c64], a: &[c64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| *y == x.conj())
 }
 
 /// Scale to unit 2-norm and rotate the phase so the largest entry is real
@@ -774,14 +781,8 @@ pub(crate) fn cholesky_lower(n: usize, a: &mut [f64]) -> bool {
     true
 }
 
-/// Inverse of the lower-triangular factor in `l` (row-major, lower part).
-pub(crate) fn lower_inverse(n: usize, l: &[f64]) -> Vec<f64> {
-    let mut inv = Vec::new();
-    lower_inverse_into(n, l, &mut inv);
-    inv
-}
-
-/// [`lower_inverse`] into `inv` (resized to `n × n`).
+/// Inverse of the lower-triangular factor in `l` (row-major, lower part),
+/// into `inv` (resized to `n × n`).
 pub(crate) fn lower_inverse_into(n: usize, l: &[f64], inv: &mut Vec<f64>) {
     inv.clear();
     inv.resize(n * n, 0.0);
@@ -1044,7 +1045,7 @@ fn vector_rows_into(info: &ModelInfo, report_jac: &[f64], rows: &mut Vec<f64>) {
 #[inline(always)]
 fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
     let n = v.len() / 2;
-    if n == 0 {
+    if n == 0 || rows.is_empty() {
         return Vec::new();
     }
     // The coordinate part, contiguous (on the stack when small).
@@ -1105,16 +1106,16 @@ pub(crate) fn build_modes_in(
     let mut vecs = vecs;
     // Whether this eigenpair is the conjugate twin of the one before.
     let mut twin = false;
-    for (i, &s) in vals.iter().enumerate() {
+    // (Pairs beyond the shorter of the two are ignored, as a zip would.)
+    let count = vals.len().min(vecs.len());
+    for (i, &s) in vals[..count].iter().enumerate() {
         let mut v = std::mem::take(&mut vecs[i]);
         // The next one is this one's conjugate twin (checked on the vectors
         // as given, before `normalize`): a conjugate vector normalizes to
         // the conjugate, so its vector is that, and its residual and
         // displacements (`R v̄`) are the same and the conjugates.
-        let next_twin = s.im != 0.0
-            && vals.get(i + 1) == Some(&s.conj())
-            && vecs[i + 1].len() == v.len()
-            && v.iter().zip(&vecs[i + 1]).all(|(x, y)| *y == x.conj());
+        let next_twin =
+            s.im != 0.0 && i + 1 < count && vals[i + 1] == s.conj() && is_conj_of(&vecs[i + 1], &v);
         let prev = modes.last().filter(|_| twin);
         match prev {
             Some(p) => v.iter_mut().zip(&p.vector).for_each(|(y, x)| *y = x.conj()),

@@ -31,6 +31,11 @@
 //!
 //! Distinct roots of `det P(s)`, 2n of them, are all the eigenvalues. The
 //! caller also checks every eigenpair's residual `‖A v − s v‖`.
+//!
+//! The solves run on stack arrays of a size fixed at compile time, for
+//! `n ≤` [`MAX_N`] (larger models are declined, and get their eigenpairs
+//! from scratch at every point), compiled for AVX2 as well where the CPU
+//! has it (the same results to the bit, see `wide_fn!` in lib.rs).
 
 use faer::c64;
 use nalgebra::DMatrix;
