@@ -32,10 +32,11 @@
 //! Distinct roots of `det P(s)`, 2n of them, are all the eigenvalues. The
 //! caller also checks every eigenpair's residual `‖A v − s v‖`.
 //!
-//! The solves run on stack arrays of a size fixed at compile time, for
-//! `n ≤` [`MAX_N`] (larger models are declined, and get their eigenpairs
-//! from scratch at every point), compiled for AVX2 as well where the CPU
-//! has it (the same results to the bit, see `wide_fn!` in lib.rs).
+//! The solves run on stack arrays: of exactly `n` for `n ≤ 8` (loops
+//! unrolled), of capacity 16 or 32 up to [`MAX_N`] (larger models are
+//! declined, and get their eigenpairs from scratch at every point);
+//! compiled for AVX2 as well where the CPU has it (the same results to the
+//! bit, see `wide_fn!` in lib.rs).
 
 use faer::c64;
 use nalgebra::DMatrix;
@@ -68,22 +69,32 @@ pub fn refine(
     if !crate::modes::is_interleaved(a) || prev.modes.len() != n2 {
         return None;
     }
-    small_n!(n2 / 2, N => refine_wide::<N>(a.as_slice(), spin_hz, history), _ => None)
+    let (n, col) = (n2 / 2, a.as_slice());
+    // Exact sizes up to 8 (loops unrolled), then arrays of 16 or MAX_N.
+    match n {
+        0 => None,
+        1..=8 => small_n!(n, N => refine_wide::<N>(col, N, spin_hz, history), _ => None),
+        9..=16 => refine_wide::<16>(col, n, spin_hz, history),
+        _ if n <= MAX_N => refine_wide::<MAX_N>(col, n, spin_hz, history),
+        _ => None,
+    }
 }
 
 wide_fn! {
     /// [`refine_n`], for AVX2 where the CPU has it.
     fn refine_wide<const N: usize>(
         col: &[f64],
+        n: usize,
         spin_hz: f64,
         history: &[&Modes],
     ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> => refine_n
 }
 
-/// Largest `n` (coordinates) that [`refine`] handles: its Newton solves are
-/// compiled for each size up to this, on the stack, with their loops
-/// unrolled. Larger models get their eigenpairs from scratch at every point.
-pub const MAX_N: usize = 8;
+/// Largest `n` (coordinates) that [`refine`] handles: its Newton solves run
+/// on arrays on the stack, compiled for each size up to 8 (with their loops
+/// unrolled) and for capacities 16 and 32. Larger models get their
+/// eigenpairs from scratch at every point.
+pub const MAX_N: usize = 32;
 
 /// Row-major `N × N` real matrix.
 type Real<const N: usize> = [[f64; N]; N];
@@ -92,20 +103,24 @@ const ZERO: c64 = c64::new(0.0, 0.0);
 const ONE: c64 = c64::new(1.0, 0.0);
 
 /// [`refine`] for the column-major interleaved state matrix `col` of order
-/// `2N` (inlined into [`refine_wide`]).
+/// `2n`, on arrays of capacity `N ≥ n` (inlined into [`refine_wide`]).
 #[inline(always)]
 fn refine_n<const N: usize>(
     col: &[f64],
+    n: usize,
     spin_hz: f64,
     history: &[&Modes],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
     let prev = history.first()?;
-    let n2 = 2 * N;
+    if n > N {
+        return None;
+    }
+    let n2 = 2 * n;
     let col = &col[..n2 * n2];
     let mut kk: Real<N> = [[0.0; N]; N];
     let mut cc: Real<N> = [[0.0; N]; N];
-    for i in 0..N {
-        for j in 0..N {
+    for i in 0..n {
+        for j in 0..n {
             kk[i][j] = col[(2 * j) * n2 + 2 * i + 1];
             cc[i][j] = col[(2 * j + 1) * n2 + 2 * i + 1];
         }
@@ -125,11 +140,11 @@ fn refine_n<const N: usize>(
         if v0.len() != n2 {
             return None;
         }
-        let (s_start, mut u) = predict::<N>(spin_hz, *s0, v0, history)?;
-        let s = solve::<N>(&kk, &cc, &mut u, s_start, rho_prev)?;
+        let (s_start, mut u) = predict::<N>(n, spin_hz, *s0, v0, history)?;
+        let s = solve::<N>(n, &kk, &cc, &mut u, s_start, rho_prev)?;
         let mut v = crate::modes::spare_buffer();
         v.reserve(n2);
-        for x in &u {
+        for x in &u[..n] {
             v.push(*x);
             v.push(s * x);
         }
@@ -162,7 +177,7 @@ fn refine_n<const N: usize>(
             }
         }
     }
-    let trace: f64 = (0..N).map(|j| cc[j][j]).sum();
+    let trace: f64 = (0..n).map(|j| cc[j][j]).sum();
     let sum: f64 = vals.iter().map(|s| s.re).sum();
     let trace_ok = (sum - trace).abs() <= 1e-10 * n2 as f64 * rho.max(f64::MIN_POSITIVE);
     if !trace_ok {
@@ -180,13 +195,14 @@ fn refine_n<const N: usize>(
 /// first ambiguous one. `None` when `u1` vanishes.
 #[inline(always)]
 fn predict<const N: usize>(
+    n: usize,
     spin_hz: f64,
     s1: c64,
     v1: &[c64],
     history: &[&Modes],
 ) -> Option<(c64, [c64; N])> {
-    let v1 = &v1[..2 * N];
-    let r = (0..N).max_by(|&i, &j| v1[2 * i].norm_sqr().total_cmp(&v1[2 * j].norm_sqr()))?;
+    let v1 = &v1[..2 * n];
+    let r = (0..n).max_by(|&i, &j| v1[2 * i].norm_sqr().total_cmp(&v1[2 * j].norm_sqr()))?;
     if v1[2 * r].norm_sqr() == 0.0 {
         return None;
     }
@@ -221,7 +237,7 @@ fn predict<const N: usize>(
         let v0 = pt.modes[best].vector.as_slice();
         if (s0.im > 0.0) != (cur.im > 0.0)
             || (s0.im == 0.0) != (cur.im == 0.0)
-            || v0.len() != 2 * N
+            || v0.len() != 2 * n
             || v0[2 * r].norm_sqr() == 0.0
         {
             break;
@@ -243,7 +259,7 @@ fn predict<const N: usize>(
         return Some((s1, u));
     };
     let s: c64 = (0..m).map(|k| ss[k] * w[k]).sum();
-    for (j, u) in u.iter_mut().enumerate() {
+    for (j, u) in u[..n].iter_mut().enumerate() {
         let mut x = *u * w[0];
         for (k, wk) in w.iter().enumerate().take(m).skip(1) {
             x += hist[k - 1][j] * wk;
@@ -259,19 +275,20 @@ fn predict<const N: usize>(
 /// largest entry `r`; the converged `u` is left in `u`.
 #[inline(always)]
 fn solve<const N: usize>(
+    n: usize,
     kk: &Real<N>,
     cc: &Real<N>,
     u: &mut [c64; N],
     s0: c64,
     rho: f64,
 ) -> Option<c64> {
-    let r = (0..N).max_by(|&i, &j| u[i].norm_sqr().total_cmp(&u[j].norm_sqr()))?;
+    let r = (0..n).max_by(|&i, &j| u[i].norm_sqr().total_cmp(&u[j].norm_sqr()))?;
     let ur = u[r];
     if ur.norm_sqr() == 0.0 {
         return None;
     }
     let scale = ur.inv();
-    u.iter_mut().for_each(|x| *x *= scale);
+    u[..n].iter_mut().for_each(|x| *x *= scale);
     u[r] = ONE;
     let mut jac = [[ZERO; N]; N];
     let mut piv = [0usize; N];
@@ -283,9 +300,9 @@ fn solve<const N: usize>(
         // C u and K u, then F = s² u − s C u − K u and P'(s) u = 2s u − C u.
         let mut rhs = [ZERO; N];
         let mut cu_ = [ZERO; N];
-        for i in 0..N {
+        for i in 0..n {
             let (mut cu, mut ku) = (ZERO, ZERO);
-            for j in 0..N {
+            for j in 0..n {
                 cu += u[j] * cc[i][j];
                 ku += u[j] * kk[i][j];
             }
@@ -294,23 +311,23 @@ fn solve<const N: usize>(
         }
         if refactor {
             // J = P(s) with column r replaced by P'(s) u.
-            for i in 0..N {
-                for j in 0..N {
+            for i in 0..n {
+                for j in 0..n {
                     jac[i][j] = -(s * cc[i][j]) - kk[i][j];
                 }
                 jac[i][i] += s2;
                 jac[i][r] = 2.0 * s * u[i] - cu_[i];
             }
-            if !lu_factor(&mut jac, &mut piv) {
+            if !lu_factor(n, &mut jac, &mut piv) {
                 return None;
             }
         }
-        if !lu_solve(&jac, &piv, &mut rhs) {
+        if !lu_solve(n, &jac, &piv, &mut rhs) {
             return None;
         }
         let ds = rhs[r];
         let mut du = 0.0f64;
-        for (j, (uj, dj)) in u.iter_mut().zip(&rhs).enumerate() {
+        for (j, (uj, dj)) in u[..n].iter_mut().zip(&rhs).enumerate() {
             if j != r {
                 *uj += dj;
                 du = du.max(dj.norm_sqr());
@@ -346,13 +363,15 @@ fn solve<const N: usize>(
     None
 }
 
-/// LU factorization with partial pivoting of `a`, in place (`piv[k]` the
+/// LU factorization with partial pivoting of the leading `n × n` block of
+/// `a`, in place (`piv[k]` the
 /// row swapped with `k` at step `k`; the multipliers are stored below the
 /// diagonal, unswapped, and the diagonal holds the inverses of the pivots).
 /// `false` if a pivot vanishes.
 #[inline(always)]
-fn lu_factor<const N: usize>(a: &mut [[c64; N]; N], piv: &mut [usize; N]) -> bool {
-    for k in 0..N {
+fn lu_factor<const N: usize>(n: usize, a: &mut [[c64; N]; N], piv: &mut [usize; N]) -> bool {
+    let a = &mut a[..n];
+    for k in 0..n {
         let mut p = k;
         let mut best = a[k][k].norm_sqr();
         for (i, row) in a.iter().enumerate().skip(k + 1) {
@@ -370,7 +389,7 @@ fn lu_factor<const N: usize>(a: &mut [[c64; N]; N], piv: &mut [usize; N]) -> boo
             // Only the active columns: the multipliers left of column k stay
             // with the rows they eliminated, as `lu_solve` applies them.
             let (top, bottom) = a.split_at_mut(p);
-            for (x, y) in top[k][k..].iter_mut().zip(&mut bottom[0][k..]) {
+            for (x, y) in top[k][k..n].iter_mut().zip(&mut bottom[0][k..n]) {
                 std::mem::swap(x, y);
             }
         }
@@ -379,11 +398,11 @@ fn lu_factor<const N: usize>(a: &mut [[c64; N]; N], piv: &mut [usize; N]) -> boo
         let inv = pivot_row[k].inv();
         // (Kept as the inverse: the solves multiply by it.)
         pivot_row[k] = inv;
-        let pivot = &pivot_row[k + 1..];
+        let pivot = &pivot_row[k + 1..n];
         for row in rest {
             let f = row[k] * inv;
             row[k] = f;
-            for (x, y) in row[k + 1..].iter_mut().zip(pivot) {
+            for (x, y) in row[k + 1..n].iter_mut().zip(pivot) {
                 *x -= f * y;
             }
         }
@@ -391,10 +410,17 @@ fn lu_factor<const N: usize>(a: &mut [[c64; N]; N], piv: &mut [usize; N]) -> boo
     true
 }
 
-/// Solve `A x = b` in place with the factorization of [`lu_factor`].
+/// Solve `A x = b` in place (the first `n` entries) with the factorization
+/// of [`lu_factor`].
 #[inline(always)]
-fn lu_solve<const N: usize>(lu: &[[c64; N]; N], piv: &[usize; N], b: &mut [c64; N]) -> bool {
-    for k in 0..N {
+fn lu_solve<const N: usize>(
+    n: usize,
+    lu: &[[c64; N]; N],
+    piv: &[usize; N],
+    b: &mut [c64; N],
+) -> bool {
+    let (lu, b) = (&lu[..n], &mut b[..n]);
+    for k in 0..n {
         if piv[k] != k {
             b.swap(k, piv[k]);
         }
@@ -404,10 +430,10 @@ fn lu_solve<const N: usize>(lu: &[[c64; N]; N], piv: &[usize; N], b: &mut [c64; 
             *x -= row[k] * bk;
         }
     }
-    for i in (0..N).rev() {
+    for i in (0..n).rev() {
         let (head, tail) = b.split_at_mut(i + 1);
         let mut acc = head[i];
-        for (l, x) in lu[i][i + 1..].iter().zip(&*tail) {
+        for (l, x) in lu[i][i + 1..n].iter().zip(&*tail) {
             acc -= l * x;
         }
         head[i] = acc * lu[i][i];
@@ -423,14 +449,15 @@ mod tests {
 
     const N: usize = 4;
 
-    /// An interleaved state matrix with gyroscopic coupling and damping,
-    /// varying with `t` like a spin sweep (complex pairs throughout).
-    fn state(t: f64) -> DMatrix<f64> {
-        let n2 = 2 * N;
+    /// An interleaved state matrix (n coordinates) with gyroscopic coupling
+    /// and damping, varying with `t` like a spin sweep (complex pairs
+    /// throughout).
+    fn state_n(n: usize, t: f64) -> DMatrix<f64> {
+        let n2 = 2 * n;
         let mut a = DMatrix::zeros(n2, n2);
-        for i in 0..N {
+        for i in 0..n {
             a[(2 * i, 2 * i + 1)] = 1.0;
-            for j in 0..N {
+            for j in 0..n {
                 let k = if i == j {
                     -((1 + i) as f64).powi(2) * (1.0 + 0.3 * t)
                 } else {
@@ -448,16 +475,24 @@ mod tests {
         a
     }
 
+    fn state(t: f64) -> DMatrix<f64> {
+        state_n(N, t)
+    }
+
     fn info() -> ModelInfo {
+        info_n(N)
+    }
+
+    fn info_n(n: usize) -> ModelInfo {
         ModelInfo {
             name: "wide".into(),
             title: String::new(),
-            coordinates: (0..N).map(|i| format!("q{i}")).collect(),
-            rates: (0..N).map(|i| format!("q{i}_dot")).collect(),
+            coordinates: (0..n).map(|i| format!("q{i}")).collect(),
+            rates: (0..n).map(|i| format!("q{i}_dot")).collect(),
             spin: "w".into(),
             params: Vec::new(),
             derived: Vec::new(),
-            initial_guess: vec![0.0; N],
+            initial_guess: vec![0.0; n],
             reports: vec![ReportInfo {
                 name: "R".into(),
                 dim: 3,
@@ -481,8 +516,12 @@ mod tests {
         let newer = modes_of_state(&info, &state(-0.01), &rj, &[], -0.01, &opts).unwrap();
         let history = [&newer, &older];
         let a = state(0.0);
-        let base = refine_n::<N>(a.as_slice(), 0.0, &history).expect("refined (baseline)");
-        let wide = refine_wide::<N>(a.as_slice(), 0.0, &history).expect("refined (dispatched)");
+        let base = refine_n::<N>(a.as_slice(), N, 0.0, &history).expect("refined (baseline)");
+        let wide = refine_wide::<N>(a.as_slice(), N, 0.0, &history).expect("refined (dispatched)");
+        // The same size on larger arrays (as models with n > 8 run): the
+        // same operations, so the same bits.
+        let roomy = refine_n::<16>(a.as_slice(), N, 0.0, &history).expect("refined (capacity 16)");
+        assert_eq!(bits(&base.0), bits(&roomy.0));
         assert!(base.0.iter().any(|s| s.im != 0.0), "complex pairs expected");
         assert_eq!(bits(&base.0), bits(&wide.0));
         for (x, y) in base.1.iter().zip(&wide.1) {
@@ -504,6 +543,32 @@ mod tests {
             assert_eq!(bits(&x.vector), bits(&y.vector));
             assert_eq!(bits(&x.displacement), bits(&y.displacement));
             assert_eq!(x.whirl, y.whirl);
+        }
+    }
+
+    /// Models with more than 8 coordinates are refined too (on arrays of
+    /// capacity 16), to the eigenpairs computed from scratch.
+    #[test]
+    fn larger_models_are_refined_too() {
+        let n = 10;
+        let info = info_n(n);
+        let opts = ModeOptions::default();
+        let rj: Vec<f64> = (0..3 * n).map(|k| 0.3 + (k * k % 7) as f64 * 0.1).collect();
+        let older = modes_of_state(&info, &state_n(n, -0.02), &rj, &[], -0.02, &opts).unwrap();
+        let newer = modes_of_state(&info, &state_n(n, -0.01), &rj, &[], -0.01, &opts).unwrap();
+        let a = state_n(n, 0.0);
+        let (vals, vecs) = refine(&a, 0.0, &[&newer, &older]).expect("refined");
+        let scratch = modes_of_state(&info, &a, &rj, &[], 0.0, &opts).unwrap();
+        let rho = scratch.spectral_radius;
+        assert_eq!(vals.len(), 2 * n);
+        for (s, v) in vals.iter().zip(&vecs) {
+            let near = scratch
+                .modes
+                .iter()
+                .map(|m| (m.s - s).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(near <= 1e-12 * rho, "{s}: {near:e} from the nearest");
+            assert!(crate::modes::eigen_residual(&a, *s, v) <= 1e-14);
         }
     }
 }
