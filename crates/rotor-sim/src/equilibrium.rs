@@ -589,15 +589,8 @@ fn solve_newton(
     opts: &EquilibriumOptions,
     lu: bool,
 ) -> Result<Equilibrium, SimError> {
-    NEWTON_SCRATCH.with(|cell| {
-        let run = |s: &mut NewtonScratch| {
-            solve_newton_in(s, model, omega, spin_hz, params, start, opts, lu)
-        };
-        match cell.try_borrow_mut() {
-            Ok(mut s) => run(&mut s),
-            // (Not reentrant, but in case: fresh buffers.)
-            Err(_) => run(&mut NewtonScratch::default()),
-        }
+    crate::with_scratch(&NEWTON_SCRATCH, |s| {
+        solve_newton_in(s, model, omega, spin_hz, params, start, opts, lu)
     })
 }
 

@@ -129,6 +129,19 @@ pub fn hz_of_omega(omega: f64) -> f64 {
     error::hz(omega)
 }
 
+/// `f` with this thread's buffers in `key` (per-thread scratch, so that a
+/// sweep allocates them once), or with fresh ones when they are already in
+/// use further up the stack.
+pub(crate) fn with_scratch<T: Default + 'static, R>(
+    key: &'static std::thread::LocalKey<std::cell::RefCell<T>>,
+    f: impl FnOnce(&mut T) -> R,
+) -> R {
+    key.with(|c| match c.try_borrow_mut() {
+        Ok(mut s) => f(&mut s),
+        Err(_) => f(&mut T::default()),
+    })
+}
+
 /// The index of the first entry of `x` that is not finite. The common case,
 /// all finite, is one branch-free pass (`v · 0` is 0 for finite `v` and NaN
 /// otherwise, summed in four lanes); only a non-finite sum looks for the entry.

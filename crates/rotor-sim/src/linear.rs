@@ -170,14 +170,10 @@ pub fn check_mass(
 /// taken 4× stricter), the full eigenvalue check would pass. `false` (and `x` unspecified) when it does not, or the
 /// factorization fails: the caller then runs [`check_mass`].
 fn solve_mass_fast(mats: &Matrices, opts: &LinearOptions, x: &mut [f64]) -> bool {
-    MASS_SCRATCH.with(|c| {
-        let mut run =
-            |s: &mut MassScratch| small_n!(mats.n, N => solve_mass_n::<N>(s, mats, opts, x));
-        match c.try_borrow_mut() {
-            Ok(mut s) => run(&mut s),
-            Err(_) => run(&mut MassScratch::default()),
-        }
-    })
+    crate::with_scratch(
+        &MASS_SCRATCH,
+        |s| small_n!(mats.n, N => solve_mass_n::<N>(s, mats, opts, x)),
+    )
 }
 
 /// The buffers of [`solve_mass_fast`] (per thread): `L`, `D`, `L⁻¹`.
@@ -355,22 +351,14 @@ pub fn linearize(
     params: &[f64],
     opts: &LinearOptions,
 ) -> Result<(Matrices, DMatrix<f64>), SimError> {
-    let info = model.info();
-    check_len("coordinate vector", &info.name, info.n(), q.len())?;
-    check_len(
-        "parameter vector",
-        &info.name,
-        info.params.len(),
-        params.len(),
-    )?;
-    let mut mats = Matrices::zeros(info.n());
+    // (Sized and zeroed by `linearize_into`.)
+    let mut mats = Matrices::zeros(0);
     let a = linearize_into(model, q, spin_hz, params, opts, &mut mats)?;
     Ok((mats, a))
 }
 
-/// [`linearize`] into `mats` (zeroed first, as [`Matrices::zeros`] would
-/// give them; resized to the model), returning the state matrix. The
-/// lengths of `q` and `params` are the caller's to check.
+/// [`linearize`] into `mats` (resized to the model and zeroed first, as
+/// [`Matrices::zeros`] would give them), returning the state matrix.
 pub(crate) fn linearize_into(
     model: &dyn Model,
     q: &[f64],
@@ -381,6 +369,13 @@ pub(crate) fn linearize_into(
 ) -> Result<DMatrix<f64>, SimError> {
     let info = model.info();
     let n = info.n();
+    check_len("coordinate vector", &info.name, n, q.len())?;
+    check_len(
+        "parameter vector",
+        &info.name,
+        info.params.len(),
+        params.len(),
+    )?;
     mats.n = n;
     for v in [
         &mut mats.m,

@@ -1192,16 +1192,8 @@ pub fn modes_from(
 ) -> Result<Modes, SimError> {
     let info = model.info();
     let n = info.n();
-    check_len("coordinate vector", &info.name, n, q.len())?;
-    check_len(
-        "parameter vector",
-        &info.name,
-        info.params.len(),
-        params.len(),
-    )?;
     // The matrices and the report, in this thread's buffers (zeroed first).
-    let mut s = POINT_SCRATCH.with(|c| std::mem::take(&mut *c.borrow_mut()));
-    let r = (|| {
+    crate::with_scratch(&POINT_SCRATCH, |s| {
         let a =
             crate::linear::linearize_into(model, q, spin_hz, params, &opts.linear, &mut s.mats)?;
         let len = info.report_len();
@@ -1221,9 +1213,7 @@ pub fn modes_from(
             });
         }
         modes_of_state_owned(info, &a, &s.jac, s.mats.m.clone(), spin_hz, opts, hint)
-    })();
-    POINT_SCRATCH.with(|c| *c.borrow_mut() = s);
-    r
+    })
 }
 
 /// The buffers of [`modes_from`]: matrices and report.
