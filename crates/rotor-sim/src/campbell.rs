@@ -21,7 +21,7 @@
 //!    cost from below, so most MACs need not be formed); debug builds check
 //!    the shortcut against the full algorithm. A serial sweep tracks each
 //!    point right after analysing it ([`Tracker`]) and keeps only the last
-//!    three points' modes, a parallel one tracks after all chunks: the same
+//!    few points' modes (the continuation's history), a parallel one tracks after all chunks: the same
 //!    points in the same order, the same result.
 //!
 //! # Tracking vectors
@@ -55,6 +55,7 @@ use crate::error::SimError;
 use crate::hungarian::hungarian;
 use crate::model::Model;
 use crate::modes::{Hint, ModeOptions, Modes, Whirl, is_conj_of, mass_cholesky, modes_from};
+use crate::refine::HISTORY;
 use faer::c64;
 
 /// Whether the per-point analyses of a sweep run on rayon's thread pool.
@@ -262,13 +263,13 @@ fn analyze_chunk_with(
     visit: &mut dyn FnMut(&Result<Modes, SimError>),
     mut keep: Option<&mut Vec<Result<Modes, SimError>>>,
 ) {
-    // The last three results, oldest first (the continuation's history).
+    // The last HISTORY results, oldest first (the continuation's history).
     let mut recent: std::collections::VecDeque<Result<Modes, SimError>> =
-        std::collections::VecDeque::with_capacity(4);
+        std::collections::VecDeque::with_capacity(HISTORY + 1);
     // The chunk's metric: the first energy whitening it computes.
     let mut whitening: Option<Vec<f64>> = None;
     for eq in eqs {
-        let mut history: [&Modes; 3] = [&EMPTY; 3];
+        let mut history: [&Modes; HISTORY] = [&EMPTY; HISTORY];
         let mut len = 0;
         for m in recent.iter().rev().map_while(|r| r.as_ref().ok()) {
             history[len] = m;
@@ -290,7 +291,7 @@ fn analyze_chunk_with(
         }
         on_point();
         visit(&r);
-        if recent.len() == 3 {
+        if recent.len() == HISTORY {
             match (keep.as_deref_mut(), recent.pop_front()) {
                 (Some(k), Some(old)) => k.push(old),
                 (None, Some(Ok(old))) => crate::modes::recycle(old),

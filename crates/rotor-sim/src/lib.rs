@@ -169,11 +169,11 @@ pub(crate) fn frobenius(x: &[f64]) -> f64 {
 }
 
 /// The weights `w_k` of the Lagrange polynomial through the nodes `x_k`
-/// (up to three) at `x`: a value interpolated or extrapolated there is
+/// (up to [`refine::HISTORY`]) at `x`: a value interpolated or extrapolated there is
 /// `Σ w_k f(x_k)`. `None` when a weight is not finite (repeated nodes).
-pub(crate) fn lagrange_weights(nodes: &[f64], x: f64) -> Option<[f64; 3]> {
-    let m = nodes.len().min(3);
-    let mut w = [0.0f64; 3];
+pub(crate) fn lagrange_weights(nodes: &[f64], x: f64) -> Option<[f64; refine::HISTORY]> {
+    let m = nodes.len().min(refine::HISTORY);
+    let mut w = [0.0f64; refine::HISTORY];
     for k in 0..m {
         let mut p = 1.0;
         for l in 0..m {

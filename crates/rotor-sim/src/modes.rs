@@ -189,8 +189,9 @@ pub struct Modes {
 /// [`modes_of_state_from`] continues.
 #[derive(Debug, Clone, Copy)]
 pub struct Hint<'a> {
-    /// The previous points, newest first (the first three are used: the
-    /// newest is the start, the others give the predictor).
+    /// The previous points, newest first (the first
+    /// [`HISTORY`](crate::refine::HISTORY) are used: the newest is the
+    /// start, the others give the predictor).
     pub history: &'a [&'a Modes],
     /// An energy whitening to use as this point's
     /// [`Modes::energy_whitening`] instead of computing it here (a sweep
@@ -906,7 +907,7 @@ fn modes_of_state_owned(
     let accept =
         |b: (Vec<Mode>, f64, f64), path: EigenPath| (b.2 <= opts.residual_tol).then_some((b, path));
     let refined = hint.and_then(|h| {
-        let history = &h.history[..h.history.len().min(3)];
+        let history = &h.history[..h.history.len().min(crate::refine::HISTORY)];
         let (vals, vecs) = crate::refine::refine(a, spin_hz, history)?;
         let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
         accept(b, EigenPath::Refined)

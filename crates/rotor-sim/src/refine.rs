@@ -9,9 +9,9 @@
 //! `F(s, u) = P(s) u` with the unknowns `s` and `u_j` (`j ≠ r`) solves
 //! `J δ = −F`, `J = P(s)` with column `r` replaced by `P'(s) u = (2s I − C) u`:
 //! an `n × n` complex solve (n = 6 for GGG) instead of a `2n × 2n` QR
-//! iteration. The start is the previous eigenpair, extrapolated (linearly
-//! or quadratically in spin) through its predecessors at the points before
-//! where those are unambiguous. While the steps contract well
+//! iteration. The start is the previous eigenpair, extrapolated (by a
+//! polynomial in spin of degree up to four) through its predecessors at the
+//! [`HISTORY`] points before where those are unambiguous. While the steps contract well
 //! (`q = δ_k / δ_{k−1} ≤ 0.1`) the next step reuses the factorization of `J`
 //! (simplified Newton, about half the work). It stops when a step was below
 //! `1e-12` (relative), or from the second step on, when the estimated
@@ -44,6 +44,59 @@ use nalgebra::DMatrix;
 use crate::hessenberg::CLUSTER_RTOL;
 use crate::modes::Modes;
 
+/// Most points of a sweep's history that the starts are extrapolated
+/// through (a quartic in spin: with spacings of a thousandth of the range,
+/// about half the eigenpairs of GGG then converge in one Newton step).
+pub const HISTORY: usize = 5;
+
+/// The nearest (`best`, at squared distance `d1`) and the second nearest
+/// (`d2`) of the eigenvalues of `modes` to `cur` (`usize::MAX` when there
+/// are none), the first of equally near ones being the nearest. Modes come
+/// sorted by frequency, so by `Im s`: the search starts at index `start`
+/// (the mode's index at the next point, usually its index here too) and
+/// goes each way until `Im s` alone is farther than `d2` (with a margin for
+/// ties of the frequency, where the order is by `Re s`), which finds what a
+/// scan of all would.
+fn nearest_two(modes: &[crate::modes::Mode], cur: c64, start: usize) -> (usize, f64, f64) {
+    // (best, d1, d2) so far, and the next candidate j at squared distance d.
+    let visit = |(best, d1, d2): (usize, f64, f64), j: usize, d: f64| {
+        if d < d1 || (d == d1 && j < best) {
+            (j, d, d1)
+        } else {
+            (best, d1, if d < d2 { d } else { d2 })
+        }
+    };
+    let beyond = |di: f64, d2: f64| di > 0.0 && di * di > d2 * (1.0 + 1e-6);
+    let start = start.min(modes.len());
+    let mut found = (usize::MAX, f64::INFINITY, f64::INFINITY);
+    for (j, md) in modes.iter().enumerate().skip(start) {
+        if beyond(md.s.im - cur.im, found.2) {
+            break;
+        }
+        found = visit(found, j, (md.s - cur).norm_sqr());
+    }
+    for (j, md) in modes.iter().enumerate().take(start).rev() {
+        if beyond(cur.im - md.s.im, found.2) {
+            break;
+        }
+        found = visit(found, j, (md.s - cur).norm_sqr());
+    }
+    // Debug builds (the tests) check it against the scan of all.
+    if cfg!(debug_assertions) {
+        let all = modes
+            .iter()
+            .enumerate()
+            .fold((usize::MAX, f64::INFINITY, f64::INFINITY), |f, (j, md)| {
+                visit(f, j, (md.s - cur).norm_sqr())
+            });
+        assert_eq!(
+            (all.0, all.1.to_bits(), all.2.to_bits()),
+            (found.0, found.1.to_bits(), found.2.to_bits())
+        );
+    }
+    found
+}
+
 /// Most Newton steps per eigenpair.
 pub const MAX_ITER: usize = 12;
 
@@ -52,10 +105,10 @@ pub const MAX_ITER: usize = 12;
 const STEP_FLOOR: f64 = 1e-12;
 
 /// Refine eigenpairs of nearby state matrices to eigenpairs of `a` (at spin
-/// `spin_hz`). `history` holds the modes at one to three previous spins,
-/// newest first (more are ignored): the newest are the starts, and each
-/// is extrapolated (linearly or quadratically in spin) through its
-/// predecessors where those are unambiguous. Complex pairs come as `s`, `s̄`
+/// `spin_hz`). `history` holds the modes at one to [`HISTORY`] previous
+/// spins, newest first (more are ignored): the newest are the starts, and
+/// each is extrapolated (by the polynomial in spin through it and its
+/// predecessors) where those are unambiguous. Complex pairs come as `s`, `s̄`
 /// with conjugate vectors. `None` when `a` is not an interleaved state
 /// matrix of order `2n` with `n ≤` [`MAX_N`], or any acceptance test of the
 /// module docs fails.
@@ -132,7 +185,7 @@ fn refine_n<const N: usize>(
         .sqrt();
     let mut vals = Vec::with_capacity(n2);
     let mut vecs = Vec::with_capacity(n2);
-    for md in &prev.modes {
+    for (at, md) in prev.modes.iter().enumerate() {
         let (s0, v0) = (&md.s, md.vector.as_slice());
         if s0.im < 0.0 {
             continue; // the conjugate of another one
@@ -140,7 +193,7 @@ fn refine_n<const N: usize>(
         if v0.len() != n2 {
             return None;
         }
-        let (s_start, mut u) = predict::<N>(n, spin_hz, *s0, v0, history)?;
+        let (s_start, mut u) = predict::<N>(n, spin_hz, (at, *s0), v0, history)?;
         let s = solve::<N>(n, &kk, &cc, &mut u, s_start, rho_prev)?;
         let mut v = crate::modes::spare_buffer();
         v.reserve(n2);
@@ -197,7 +250,7 @@ fn refine_n<const N: usize>(
 fn predict<const N: usize>(
     n: usize,
     spin_hz: f64,
-    s1: c64,
+    (at1, s1): (usize, c64),
     v1: &[c64],
     history: &[&Modes],
 ) -> Option<(c64, [c64; N])> {
@@ -213,23 +266,15 @@ fn predict<const N: usize>(
     }
     u[r] = ONE;
     // The chain of predecessors: spins, eigenvalues, scaled u's.
-    let mut nus = [history[0].spin_hz, 0.0, 0.0];
-    let mut ss = [s1, ZERO, ZERO];
-    let mut hist = [[ZERO; N]; 2];
+    let mut nus = [history[0].spin_hz; HISTORY];
+    let mut ss = [s1; HISTORY];
+    let mut hist = [[ZERO; N]; HISTORY - 1];
     let mut m = 1;
-    for pt in history.iter().skip(1).take(2) {
+    let mut at = at1;
+    for pt in history.iter().skip(1).take(HISTORY - 1) {
         let cur = ss[m - 1];
-        let (mut best, mut d1, mut d2) = (usize::MAX, f64::INFINITY, f64::INFINITY);
-        for (j, md) in pt.modes.iter().enumerate() {
-            let d = (md.s - cur).norm_sqr();
-            if d < d1 {
-                d2 = d1;
-                d1 = d;
-                best = j;
-            } else if d < d2 {
-                d2 = d;
-            }
-        }
+        let (best, d1, d2) = nearest_two(&pt.modes, cur, at);
+        at = best;
         if best == usize::MAX || d1 > d2 / 16.0 {
             break;
         }
@@ -544,6 +589,75 @@ mod tests {
             assert_eq!(bits(&x.displacement), bits(&y.displacement));
             assert_eq!(x.whirl, y.whirl);
         }
+    }
+
+    /// The pruned nearest search finds what a scan of all finds, from any
+    /// start, with equally near eigenvalues (the first is the nearest) and
+    /// repeated ones among them.
+    #[test]
+    fn nearest_two_matches_the_full_scan() {
+        use crate::modes::{Mode, Whirl};
+        let mode = |re: f64, im: f64| Mode {
+            s: c64::new(re, im),
+            re,
+            im,
+            freq_rot_hz: im / std::f64::consts::TAU,
+            freq_hz: im / std::f64::consts::TAU,
+            whirl: Whirl::Forward,
+            whirl_hz: 0.0,
+            forward_fraction: 1.0,
+            vector: Vec::new(),
+            displacement: Vec::new(),
+            residual: 0.0,
+        };
+        // Sorted by Im s, as modes are: conjugates, a real pair, equal
+        // distances from the probes below, and a repeated eigenvalue.
+        let modes: Vec<Mode> = [
+            (-0.1, -7.0),
+            (-0.2, -3.0),
+            (-1.5, 0.0),
+            (-0.5, 0.0),
+            (0.0, 1.0),
+            (-0.2, 3.0),
+            (-0.2, 3.0),
+            (0.2, 3.0),
+            (-0.1, 7.0),
+        ]
+        .iter()
+        .map(|&(re, im)| mode(re, im))
+        .collect();
+        let full = |cur: c64| {
+            let (mut best, mut d1, mut d2) = (usize::MAX, f64::INFINITY, f64::INFINITY);
+            for (j, md) in modes.iter().enumerate() {
+                let d = (md.s - cur).norm_sqr();
+                if d < d1 {
+                    (d2, d1, best) = (d1, d, j);
+                } else if d < d2 {
+                    d2 = d;
+                }
+            }
+            (best, d1.to_bits(), d2.to_bits())
+        };
+        let probes = [
+            (-1.0, 0.0),
+            (0.0, 3.0),
+            (-0.2, 3.0),
+            (0.0, 2.0),
+            (0.0, -5.0),
+            (9.0, 9.0),
+        ];
+        for (re, im) in probes {
+            let cur = c64::new(re, im);
+            for start in 0..=modes.len() + 1 {
+                let (b, d1, d2) = nearest_two(&modes, cur, start);
+                assert_eq!(
+                    (b, d1.to_bits(), d2.to_bits()),
+                    full(cur),
+                    "{cur} from {start}"
+                );
+            }
+        }
+        assert_eq!(nearest_two(&[], c64::new(0.0, 1.0), 0).0, usize::MAX);
     }
 
     /// Models with more than 8 coordinates are refined too (on arrays of
