@@ -185,6 +185,7 @@ fn refine_n<const N: usize>(
         .sqrt();
     let mut vals = Vec::with_capacity(n2);
     let mut vecs = Vec::with_capacity(n2);
+    let mut weights: Weights = [None; HISTORY + 1];
     for (at, md) in prev.modes.iter().enumerate() {
         let (s0, v0) = (&md.s, md.vector.as_slice());
         if s0.im < 0.0 {
@@ -193,7 +194,7 @@ fn refine_n<const N: usize>(
         if v0.len() != n2 {
             return None;
         }
-        let (s_start, mut u) = predict::<N>(n, spin_hz, (at, *s0), v0, history)?;
+        let (s_start, mut u) = predict::<N>(n, spin_hz, (at, *s0), v0, history, &mut weights)?;
         let s = solve::<N>(n, &kk, &cc, &mut u, s_start, rho_prev)?;
         let mut v = crate::modes::spare_buffer();
         v.reserve(n2);
@@ -239,6 +240,10 @@ fn refine_n<const N: usize>(
     Some((vals, vecs))
 }
 
+/// The Lagrange weights at this point's spin through the first `m` points of
+/// the history, by `m`, as far as computed (`Some(None)`: not finite).
+type Weights = [Option<Option<[f64; HISTORY]>>; HISTORY + 1];
+
 /// The start for the eigenpair `(s1, v1)` of `history[0]`: `u`, scaled so
 /// that its largest entry is 1, and the eigenvalue, both extrapolated to
 /// `spin_hz` by the Lagrange polynomial through `s1`'s predecessors in the
@@ -253,6 +258,7 @@ fn predict<const N: usize>(
     (at1, s1): (usize, c64),
     v1: &[c64],
     history: &[&Modes],
+    weights: &mut Weights,
 ) -> Option<(c64, [c64; N])> {
     let v1 = &v1[..2 * n];
     let r = (0..n).max_by(|&i, &j| v1[2 * i].norm_sqr().total_cmp(&v1[2 * j].norm_sqr()))?;
@@ -300,7 +306,10 @@ fn predict<const N: usize>(
     if m == 1 || h.is_nan() || h > 4.0 * (nus[0] - nus[1]).abs() {
         return Some((s1, u));
     }
-    let Some(w) = crate::lagrange_weights(&nus[..m], spin_hz) else {
+    // (The nodes are the first m points of the history for every
+    // eigenpair, so the weights are computed once per point and length.)
+    let w = *weights[m].get_or_insert_with(|| crate::lagrange_weights(&nus[..m], spin_hz));
+    let Some(w) = w else {
         return Some((s1, u));
     };
     let s: c64 = (0..m).map(|k| ss[k] * w[k]).sum();
