@@ -18,7 +18,7 @@ use rotor::interp::InterpretedModel;
 use rotor_sim::campbell::{campbell_serial, track};
 use rotor_sim::linear::state_matrix;
 use rotor_sim::modes::{Hint, eigen, eigen_schur, modes, modes_of_state_from};
-use rotor_sim::refine::refine;
+use rotor_sim::refine::{HISTORY, refine};
 use rotor_sim::{CampbellOptions, Equilibrium, Matrices, Model, omega_of_hz};
 
 const POINTS: usize = 1000;
@@ -147,7 +147,7 @@ fn bench(c: &mut Criterion) {
             // As the sweep does: each chunk continued from its first point,
             // in the metric of its first point.
             let from = k - k % rotor_sim::campbell::CHUNK;
-            let history: Vec<&rotor_sim::Modes> = got[from..].iter().rev().take(3).collect();
+            let history: Vec<&rotor_sim::Modes> = got[from..].iter().rev().take(HISTORY).collect();
             let hint = (!history.is_empty()).then(|| Hint {
                 history: &history,
                 whitening: Some(&got[from].energy_whitening),
@@ -175,7 +175,7 @@ fn bench(c: &mut Criterion) {
                         continue;
                     }
                     let history: Vec<&rotor_sim::Modes> =
-                        sweep_modes[from..k].iter().rev().take(3).collect();
+                        sweep_modes[from..k].iter().rev().take(HISTORY).collect();
                     black_box(refine(&states[k], eqs[k].spin_hz, &history));
                 }
             })
