@@ -958,9 +958,14 @@ pub(crate) fn is_interleaved(a: &DMatrix<f64>) -> bool {
     if n2 % 2 != 0 || a.ncols() != n2 {
         return false;
     }
-    let col = a.as_slice();
-    (0..n2)
-        .all(|c| (0..n2 / 2).all(|j| col[c * n2 + 2 * j] == if c == 2 * j + 1 { 1.0 } else { 0.0 }))
+    // (One pass without early exits: the common case is interleaved.)
+    let mut same = true;
+    for (c, column) in a.as_slice().chunks_exact(n2).enumerate() {
+        for (j, x) in column.iter().step_by(2).enumerate() {
+            same &= *x == if c == 2 * j + 1 { 1.0 } else { 0.0 };
+        }
+    }
+    same
 }
 
 /// [`residual_with_norm`] of an interleaved state matrix ([`is_interleaved`]):
@@ -1246,4 +1251,39 @@ pub fn modes_at(
     opts: &ModeOptions,
 ) -> Result<Modes, SimError> {
     modes(model, &eq.q, eq.spin_hz, params, opts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An interleaved state matrix is recognized; any change to its rows
+    /// `2j` (a zero that is not, a one that is not, a NaN) or its shape is not.
+    #[test]
+    fn interleaved_state_matrices_are_recognized() {
+        let n = 3;
+        let mut a = DMatrix::from_fn(2 * n, 2 * n, |i, j| (i * 7 + j) as f64 * 0.1 - 1.0);
+        for i in (0..2 * n).step_by(2) {
+            for j in 0..2 * n {
+                a[(i, j)] = if j == i + 1 { 1.0 } else { 0.0 };
+            }
+        }
+        assert!(is_interleaved(&a));
+        for (i, j, x) in [
+            (0, 0, 1e-300),
+            (2, 3, 1.0 + f64::EPSILON),
+            (4, 0, f64::NAN),
+            (4, 5, 0.0),
+        ] {
+            let mut b = a.clone();
+            b[(i, j)] = x;
+            assert!(!is_interleaved(&b), "entry ({i}, {j}) = {x}");
+        }
+        // The odd rows are free.
+        let mut b = a.clone();
+        b[(1, 1)] = f64::NAN;
+        assert!(is_interleaved(&b));
+        assert!(!is_interleaved(&DMatrix::zeros(3, 3)));
+        assert!(!is_interleaved(&DMatrix::zeros(4, 2)));
+    }
 }
