@@ -79,6 +79,8 @@ macro_rules! wide_fn {
         $(#[$m])* $vis fn $name$(<$(const $N: usize),*>)?($($a: $t),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             if std::is_x86_feature_detected!("avx2") {
+                // (Its arguments are the outer function's, linted there.)
+                #[allow(clippy::too_many_arguments)]
                 #[target_feature(enable = "avx2")]
                 unsafe fn wide$(<$(const $N: usize),*>)?($($a: $t),*) -> $ret {
                     $inner$(::<$($N),*>)?($($a),*)

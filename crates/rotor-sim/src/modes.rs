@@ -906,20 +906,22 @@ fn modes_of_state_owned(
     // accurate enough.
     let accept =
         |b: (Vec<Mode>, f64, f64), path: EigenPath| (b.2 <= opts.residual_tol).then_some((b, path));
-    let refined = hint.and_then(|h| {
+    // (Checked once: the refinement needs it, and the residuals use it.)
+    let interleaved = is_interleaved(a);
+    let refined = hint.filter(|_| interleaved).and_then(|h| {
         let history = &h.history[..h.history.len().min(crate::refine::HISTORY)];
-        let (vals, vecs) = crate::refine::refine(a, spin_hz, history)?;
-        let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
+        let (vals, vecs) = crate::refine::refine_interleaved(a, spin_hz, history)?;
+        let b = build_modes(info, a, interleaved, report_jac, spin_hz, opts, vals, vecs);
         accept(b, EigenPath::Refined)
     });
     let fast = refined.or_else(|| {
         let (vals, vecs) = WORKSPACE.with(|ws| eigen_fast_in(&mut ws.borrow_mut(), a))?;
-        let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
+        let b = build_modes(info, a, interleaved, report_jac, spin_hz, opts, vals, vecs);
         accept(b, EigenPath::Hessenberg)
     });
     let built = fast.or_else(|| {
         let (vals, vecs) = eigen_schur(a)?;
-        let b = build_modes(info, a, report_jac, spin_hz, opts, vals, vecs);
+        let b = build_modes(info, a, interleaved, report_jac, spin_hz, opts, vals, vecs);
         accept(b, EigenPath::Schur)
     });
     let ((modes, spectral_radius, worst), eigen_path) = match built {
@@ -927,7 +929,7 @@ fn modes_of_state_owned(
         None => {
             let (vals, vecs) = eigen_faer(a, spin_hz)?;
             (
-                build_modes(info, a, report_jac, spin_hz, opts, vals, vecs),
+                build_modes(info, a, interleaved, report_jac, spin_hz, opts, vals, vecs),
                 EigenPath::Faer,
             )
         }
@@ -1080,9 +1082,11 @@ fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
 
 wide_fn! {
     /// [`build_modes_in`], for AVX2 where the CPU has it.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn build_modes(
         info: &ModelInfo,
         a: &DMatrix<f64>,
+        interleaved: bool,
         report_jac: &[f64],
         spin_hz: f64,
         opts: &ModeOptions,
@@ -1091,11 +1095,14 @@ wide_fn! {
     ) -> (Vec<Mode>, f64, f64) => build_modes_in
 }
 
-/// Sorted modes, spectral radius and worst residual of eigenpairs of `a`.
+/// Sorted modes, spectral radius and worst residual of eigenpairs of `a`
+/// (`interleaved`: whether [`is_interleaved`] holds for `a`).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn build_modes_in(
     info: &ModelInfo,
     a: &DMatrix<f64>,
+    interleaved: bool,
     report_jac: &[f64],
     spin_hz: f64,
     opts: &ModeOptions,
@@ -1107,7 +1114,6 @@ pub(crate) fn build_modes_in(
     let mut worst = 0.0f64;
     let mut modes: Vec<Mode> = Vec::with_capacity(vals.len());
     let a_norm = crate::frobenius(a.as_slice());
-    let interleaved = is_interleaved(a);
     let rows = vector_rows(info, report_jac);
     let mut vecs = vecs;
     // Whether this eigenpair is the conjugate twin of the one before.

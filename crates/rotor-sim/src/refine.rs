@@ -117,9 +117,22 @@ pub fn refine(
     spin_hz: f64,
     history: &[&Modes],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
+    if !crate::modes::is_interleaved(a) {
+        return None;
+    }
+    refine_interleaved(a, spin_hz, history)
+}
+
+/// [`refine`] for a state matrix already known to be interleaved
+/// ([`crate::modes::is_interleaved`]).
+pub(crate) fn refine_interleaved(
+    a: &DMatrix<f64>,
+    spin_hz: f64,
+    history: &[&Modes],
+) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
     let prev = history.first()?;
     let n2 = a.nrows();
-    if !crate::modes::is_interleaved(a) || prev.modes.len() != n2 {
+    if prev.modes.len() != n2 {
         return None;
     }
     let (n, col) = (n2 / 2, a.as_slice());
@@ -584,13 +597,15 @@ mod tests {
         let (mb, rb, wb) = crate::modes::build_modes_in(
             &info,
             &a,
+            true,
             &rj,
             0.0,
             &opts,
             base.0.clone(),
             base.1.clone(),
         );
-        let (mw, rw, ww) = crate::modes::build_modes(&info, &a, &rj, 0.0, &opts, base.0, base.1);
+        let (mw, rw, ww) =
+            crate::modes::build_modes(&info, &a, true, &rj, 0.0, &opts, base.0, base.1);
         assert_eq!((rb.to_bits(), wb.to_bits()), (rw.to_bits(), ww.to_bits()));
         assert!(wb <= 1e-13, "residual {wb:e}");
         for (x, y) in mb.iter().zip(&mw) {
