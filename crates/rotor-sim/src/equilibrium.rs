@@ -137,14 +137,18 @@ impl Eval<'_> {
     }
 }
 
+/// A vector of length `n` (coordinates), on the stack for up to 8: the
+/// per-step vectors of a solve, so a continued path allocates none.
+type Small = smallvec::SmallVec<[f64; 8]>;
+
 fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 /// A Newton step and the row weights of the Jacobian it came from.
 struct NewtonStep {
-    dq: Vec<f64>,
-    row_weights: Vec<f64>,
+    dq: Small,
+    row_weights: Small,
     /// The step came from the LU factors now in this thread's [`LU_WORK`]
     /// (so [`chord_step`] can reuse them).
     lu: bool,
@@ -186,8 +190,8 @@ fn row_equilibrated(n: usize, jac: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 
 /// The max-abs of each column of the row-equilibrated Jacobian (the `col`
 /// of [`equilibrate_rows`]), without a scaled copy.
-fn scaled_column_max(n: usize, jac: &[f64]) -> Vec<f64> {
-    let mut col = vec![0.0f64; n];
+fn scaled_column_max(n: usize, jac: &[f64]) -> Small {
+    let mut col = Small::from_elem(0.0, n);
     for row in jac[..n * n].chunks_exact(n) {
         let d = row_weight(row);
         for (c, x) in col.iter_mut().zip(row) {
@@ -292,7 +296,7 @@ fn lu_step_in<const N: usize>(
         &mut piv[..n],
         &mut e[..n * n],
     );
-    let mut dr = vec![1.0; n];
+    let mut dr = Small::from_elem(1.0, n);
     equilibrate_rows(n, a, &mut dr, dc);
     if degenerate(dc, degenerate_column).is_some() {
         return None;
@@ -353,9 +357,9 @@ fn equilibrated_solve<const N: usize>(
     dc: &[f64],
     r: &[f64],
     dr: &[f64],
-) -> Option<Vec<f64>> {
+) -> Option<Small> {
     let n = r.len();
-    let mut x: Vec<f64> = (0..n).map(|i| -r[i] * dr[i]).collect();
+    let mut x: Small = (0..n).map(|i| -r[i] * dr[i]).collect();
     lu_solve_rows::<N, 1>(n, a, piv, &mut x, 1);
     x.iter_mut().zip(dc).for_each(|(x, d)| *x *= d);
     x.iter().all(|v| v.is_finite()).then_some(x)
@@ -411,7 +415,7 @@ fn final_chord_step(
     let dq = chord_step(n, r, dr)?;
     (max_abs(&dq) / scale <= step_rtol).then(|| NewtonStep {
         dq,
-        row_weights: dr.to_vec(),
+        row_weights: Small::from_slice(dr),
         lu: false,
     })
 }
@@ -422,7 +426,7 @@ fn final_chord_step(
 /// the Newton step at the new point to the relative size of the last step,
 /// so it measures the new point's remaining error. `None` when it is not
 /// finite.
-fn chord_step(n: usize, r: &[f64], dr: &[f64]) -> Option<Vec<f64>> {
+fn chord_step(n: usize, r: &[f64], dr: &[f64]) -> Option<Small> {
     LU_WORK.with(|w| {
         let w = w.borrow();
         small_n!(n, N => equilibrated_solve::<N>(&w.a, &w.piv, &w.dc, &r[..n], dr))
@@ -518,7 +522,7 @@ fn newton_step(
     let x = v_t.transpose() * y;
     Ok(NewtonStep {
         dq: (0..n).map(|k| x[k] * dc[k]).collect(),
-        row_weights: dr,
+        row_weights: Small::from_vec(dr),
         lu: false,
     })
 }
@@ -746,7 +750,8 @@ fn solve_newton_in(
             }
             if step <= opts.step_rtol || f_try >= 0.25 * f {
                 if f_try <= f {
-                    return done(q_try.to_vec(), ev.r, ev.jac, step, it + 1);
+                    q.copy_from_slice(q_try);
+                    return done(q, ev.r, ev.jac, step, it + 1);
                 }
                 return done(q, r_old, jac_old, step, it);
             }
@@ -871,7 +876,15 @@ pub fn solve_equilibrium_path_with(
                 slot.1.clear();
                 slot.1.extend_from_slice(&eq.q);
                 recent.insert(0, slot);
-                last = Some((nu, eq.q.clone()));
+                // (The last root's buffer is reused.)
+                match &mut last {
+                    Some((nu_last, q_last)) => {
+                        *nu_last = nu;
+                        q_last.clear();
+                        q_last.extend_from_slice(&eq.q);
+                    }
+                    None => last = Some((nu, eq.q.clone())),
+                }
             }
             Err(_) => recent.clear(),
         }
