@@ -46,6 +46,37 @@ const SPARE_MAX: usize = 256;
 thread_local! {
     /// Emptied vector and displacement buffers of dropped modes, for the next ones.
     static SPARE: std::cell::RefCell<Vec<Vec<c64>>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Emptied mass and whitening buffers, and lists of modes, of dropped
+    /// modes ([`recycle`]).
+    static SPARE_REAL: std::cell::RefCell<Vec<Vec<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
+    static SPARE_MODES: std::cell::RefCell<Vec<Vec<Mode>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Most real buffers and lists of modes [`recycle`] keeps per thread.
+const SPARE_LISTS: usize = 16;
+
+/// A copy of `x` in a recycled buffer when there is one ([`recycle`]).
+fn spare_copy(x: &[f64]) -> Vec<f64> {
+    let mut b = SPARE_REAL.with(|s| s.borrow_mut().pop()).unwrap_or_default();
+    b.extend_from_slice(x);
+    b
+}
+
+/// An empty list of modes, with the capacity of a recycled one when there
+/// is one ([`recycle`]).
+fn spare_modes() -> Vec<Mode> {
+    SPARE_MODES.with(|s| s.borrow_mut().pop()).unwrap_or_default()
+}
+
+/// Keep the emptied buffer `b` of eigenvalues for [`spare_buffer`].
+pub(crate) fn recycle_buffer(mut b: Vec<c64>) {
+    SPARE.with(|s| {
+        let mut s = s.borrow_mut();
+        if s.len() < SPARE_MAX && b.capacity() > 0 {
+            b.clear();
+            s.push(b);
+        }
+    });
 }
 
 /// An empty buffer, with the capacity of a recycled one when there is one
@@ -59,15 +90,36 @@ pub(crate) fn spare_buffer() -> Vec<c64> {
 /// so it then allocates almost none (one list for both kinds: where their
 /// lengths differ, a buffer may grow once when it changes kind).
 pub(crate) fn recycle(modes: Modes) {
+    let Modes {
+        modes: mut list,
+        mass,
+        energy_whitening,
+        ..
+    } = modes;
     SPARE.with(|s| {
         let mut s = s.borrow_mut();
-        for m in modes.modes {
+        for m in list.drain(..) {
             for mut b in [m.vector, m.displacement] {
                 if s.len() < SPARE_MAX && b.capacity() > 0 {
                     b.clear();
                     s.push(b);
                 }
             }
+        }
+    });
+    SPARE_REAL.with(|s| {
+        let mut s = s.borrow_mut();
+        for mut b in [mass, energy_whitening] {
+            if s.len() < SPARE_LISTS && b.capacity() > 0 {
+                b.clear();
+                s.push(b);
+            }
+        }
+    });
+    SPARE_MODES.with(|s| {
+        let mut s = s.borrow_mut();
+        if s.len() < SPARE_LISTS && list.capacity() > 0 {
+            s.push(list);
         }
     });
 }
@@ -938,7 +990,7 @@ fn modes_of_state_owned(
         return Err(SimError::EigenResidual { spin_hz, worst });
     }
     let energy_whitening = match hint.and_then(|h| h.whitening) {
-        Some(w) if !w.is_empty() && w.len() == n * vector_len(info) => w.to_vec(),
+        Some(w) if !w.is_empty() && w.len() == n * vector_len(info) => spare_copy(w),
         _ => energy_whitening(info, report_jac, &mass),
     };
     Ok(Modes {
@@ -1112,7 +1164,8 @@ pub(crate) fn build_modes_in(
     let spectral_radius = vals.iter().map(|s| s.norm_sqr()).fold(0.0, f64::max).sqrt();
     let scale_hz = spectral_radius / std::f64::consts::TAU + spin_hz.abs();
     let mut worst = 0.0f64;
-    let mut modes: Vec<Mode> = Vec::with_capacity(vals.len());
+    let mut modes: Vec<Mode> = spare_modes();
+    modes.reserve(vals.len());
     let a_norm = crate::frobenius(a.as_slice());
     let rows = vector_rows(info, report_jac);
     let mut vecs = vecs;
@@ -1177,6 +1230,7 @@ pub(crate) fn build_modes_in(
             .then(x.re.total_cmp(&y.re))
             .then(x.im.total_cmp(&y.im))
     });
+    recycle_buffer(vals);
     (modes, spectral_radius, worst)
 }
 
@@ -1224,7 +1278,8 @@ pub fn modes_from(
                 ),
             });
         }
-        modes_of_state_owned(info, &a, &s.jac, s.mats.m.clone(), spin_hz, opts, hint)
+        let mass = spare_copy(&s.mats.m);
+        modes_of_state_owned(info, &a, &s.jac, mass, spin_hz, opts, hint)
     })
 }
 

@@ -196,7 +196,8 @@ fn refine_n<const N: usize>(
         .iter()
         .fold(0.0f64, |m, x| m.max(x.s.norm_sqr()))
         .sqrt();
-    let mut vals = Vec::with_capacity(n2);
+    let mut vals = crate::modes::spare_buffer();
+    vals.reserve(n2);
     let mut vecs = Vec::with_capacity(n2);
     let mut weights: Weights = [None; HISTORY + 1];
     for (at, md) in prev.modes.iter().enumerate() {
