@@ -611,6 +611,30 @@ pub(crate) fn is_conj_of(b: &[c64], a: &[c64]) -> bool {
 /// and positive (the first of equal ones), making eigenvectors deterministic.
 #[inline(always)]
 fn normalize(v: &mut [c64]) {
+    // (The same operations, with the length known at compile time.)
+    match v.len() {
+        2 => normalize_n::<2>(v),
+        4 => normalize_n::<4>(v),
+        6 => normalize_n::<6>(v),
+        8 => normalize_n::<8>(v),
+        10 => normalize_n::<10>(v),
+        12 => normalize_n::<12>(v),
+        14 => normalize_n::<14>(v),
+        16 => normalize_n::<16>(v),
+        _ => normalize_any(v),
+    }
+}
+
+/// [`normalize`] for `v` of length `L`.
+#[inline(always)]
+fn normalize_n<const L: usize>(v: &mut [c64]) {
+    let v: &mut [c64; L] = v.try_into().expect("length L");
+    normalize_any(v)
+}
+
+/// [`normalize`] for any length.
+#[inline(always)]
+fn normalize_any(v: &mut [c64]) {
     let norm: f64 = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
     if norm == 0.0 {
         return;
@@ -1108,6 +1132,12 @@ fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
     if n == 0 || rows.is_empty() {
         return Vec::new();
     }
+    if v.len() == 2 * n {
+        // (The same sums, with the row length known at compile time.)
+        if let Some(out) = small_n!(n, N => Some(displacements_n::<N>(rows, v)), _ => None) {
+            return out;
+        }
+    }
     // The coordinate part, contiguous (on the stack when small).
     let mut stack = [c64::new(0.0, 0.0); 16];
     let heap: Vec<c64>;
@@ -1126,6 +1156,27 @@ fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
         for (d, x) in row.iter().zip(q) {
             re += d * x.re;
             im += d * x.im;
+        }
+        c64::new(re, im)
+    }));
+    out
+}
+
+/// [`displacements_of_rows`] for `n = N` coordinates (`v` of length `2N`).
+#[inline(always)]
+fn displacements_n<const N: usize>(rows: &[f64], v: &[c64]) -> Vec<c64> {
+    let v = &v[..2 * N];
+    let mut q = [c64::new(0.0, 0.0); N];
+    for (j, qj) in q.iter_mut().enumerate() {
+        *qj = v[2 * j];
+    }
+    let mut out = spare_buffer();
+    out.extend(rows.chunks_exact(N).map(|row| {
+        let row: &[f64; N] = row.try_into().expect("rows of length N");
+        let (mut re, mut im) = (0.0, 0.0);
+        for j in 0..N {
+            re += row[j] * q[j].re;
+            im += row[j] * q[j].im;
         }
         c64::new(re, im)
     }));
