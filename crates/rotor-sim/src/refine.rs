@@ -178,9 +178,12 @@ fn refine_n<const N: usize>(
     history: &[&Modes],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
     let prev = history.first()?;
-    if n > N {
+    if n > N || (N <= 8 && n != N) {
         return None;
     }
+    // The exact sizes (up to 8) are the capacity: every loop's trip count
+    // is then known at compile time.
+    let n = if N <= 8 { N } else { n };
     let n2 = 2 * n;
     let col = &col[..n2 * n2];
     let mut kk: Real<N> = [[0.0; N]; N];
@@ -466,13 +469,18 @@ fn lu_factor<const N: usize>(n: usize, a: &mut [[c64; N]; N], piv: &mut [usize; 
         let inv = pivot_row[k].inv();
         // (Kept as the inverse: the solves multiply by it.)
         pivot_row[k] = inv;
-        let pivot = &pivot_row[k + 1..n];
+        let pivot: [c64; N] = *pivot_row;
         for row in rest {
             let f = row[k] * inv;
-            row[k] = f;
-            for (x, y) in row[k + 1..n].iter_mut().zip(pivot) {
-                *x -= f * y;
+            // x_j −= f y_j for k < j < n: computed in every lane (a trip
+            // count known at compile time), kept in those.
+            for j in 0..N {
+                let new = row[j] - f * pivot[j];
+                if j > k && j < n {
+                    row[j] = new;
+                }
             }
+            row[k] = f;
         }
     }
     true
