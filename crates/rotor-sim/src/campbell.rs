@@ -305,6 +305,12 @@ fn analyze_chunk_with(
     }
 }
 
+/// `a == b`, every entry compared without early exits (the common case
+/// is equal).
+fn same_values(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(true, |eq, (x, y)| eq & (x == y))
+}
+
 /// Modal assurance criterion `|uᴴv|² / (|u|²|v|²)` (0 for a zero vector).
 pub fn mac(u: &[c64], v: &[c64]) -> f64 {
     mac_with(u, norm_sqr(u), v, norm_sqr(v))
@@ -312,7 +318,32 @@ pub fn mac(u: &[c64], v: &[c64]) -> f64 {
 
 /// `|u|²`, summed in the order [`mac`] sums it.
 fn norm_sqr(u: &[c64]) -> f64 {
+    // (The same sum, with the length known at compile time when small.)
+    small_n!(u.len(), L => norm_sqr_n::<L>(u), _ => norm_sqr_n::<0>(u))
+}
+
+/// [`norm_sqr`] for `u` of length `L` (any length when `L = 0`).
+#[inline(always)]
+fn norm_sqr_n<const L: usize>(u: &[c64]) -> f64 {
+    let u = if L == 0 { u } else { &u[..L] };
     u.iter().fold(0.0, |acc, a| acc + a.norm_sqr())
+}
+
+/// `uᴴ v` (over the shorter of the two), summed in order.
+fn dot_conj(u: &[c64], v: &[c64]) -> c64 {
+    let len = u.len().min(v.len());
+    small_n!(len, L => dot_conj_n::<L>(u, v), _ => dot_conj_n::<0>(&u[..len], &v[..len]))
+}
+
+/// [`dot_conj`] for `L` entries (all of the equally long `u`, `v` when `L = 0`).
+#[inline(always)]
+fn dot_conj_n<const L: usize>(u: &[c64], v: &[c64]) -> c64 {
+    let (u, v) = if L == 0 { (u, v) } else { (&u[..L], &v[..L]) };
+    let mut dot = c64::new(0.0, 0.0);
+    for (a, b) in u.iter().zip(v) {
+        dot += a.conj() * b;
+    }
+    dot
 }
 
 /// [`mac`] with the squared norms `nu = |u|²`, `nv = |v|²` given (tracking
@@ -321,11 +352,7 @@ fn mac_with(u: &[c64], nu: f64, v: &[c64], nv: f64) -> f64 {
     if nu == 0.0 || nv == 0.0 {
         return 0.0;
     }
-    let mut dot = c64::new(0.0, 0.0);
-    for (a, b) in u.iter().zip(v) {
-        dot += a.conj() * b;
-    }
-    dot.norm_sqr() / (nu * nv)
+    dot_conj(u, v).norm_sqr() / (nu * nv)
 }
 
 /// The MAC of the tracking vectors `(t, σ t)` and `(t', σ' t')`, from the
@@ -490,19 +517,26 @@ fn sure_assignment(
         let d = (best_c + SURE_MARGIN) * rho / w;
         if w > 0.0 { d * d } else { f64::INFINITY }
     };
+    if !w.is_finite() {
+        return None;
+    }
     for (i, &pred) in preds.iter().enumerate() {
         // The column of least bound first, then the others that could beat it.
-        let (mut first, mut least) = (0, f64::INFINITY);
-        let mut finite = 0.0;
-        for (j, (d, s)) in d2.iter_mut().zip(&eigenvalues[..m]).enumerate() {
+        for (d, s) in d2.iter_mut().zip(&eigenvalues[..m]) {
             *d = (s - pred).norm_sqr();
-            finite += w * *d * 0.0;
-            if *d < least {
-                (first, least) = (j, *d);
+        }
+        let (mut first, mut least) = (0, f64::INFINITY);
+        // (A sum that is not finite: some |s − ŝ|² is not, or they are
+        // huge; either way the Hungarian algorithm decides.)
+        let mut sum = 0.0;
+        for (j, &d) in d2[..m].iter().enumerate() {
+            sum += d;
+            if d < least {
+                (first, least) = (j, d);
             }
         }
-        if finite != 0.0 {
-            return None; // (w |s − ŝ|² not finite somewhere)
+        if !sum.is_finite() {
+            return None;
         }
         let (mc, c) = entry(i, first, pred);
         if !c.is_finite() {
@@ -667,7 +701,7 @@ impl Tracker {
                 mapped.clear();
                 let dim = sh.dim;
                 // (In the metric of the anchor's own shapes, those are it.)
-                let same_metric = sh.energy && a.shapes.energy && a.w == pt.energy_whitening;
+                let same_metric = sh.energy && a.shapes.energy && same_values(&a.w, &pt.energy_whitening);
                 // Column i's previous shape and |t|²: in the anchor's own
                 // shapes (entry `order[i]`) when they are in this metric,
                 // else mapped here.
