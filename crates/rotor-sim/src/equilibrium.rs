@@ -310,7 +310,14 @@ fn lu_step_in<const N: usize>(
     let norm: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
     // LU with partial pivoting, in place (multipliers below the diagonal).
     for k in 0..n {
-        let p = (k..n).max_by(|&x, &y| a[x * n + k].abs().total_cmp(&a[y * n + k].abs()))?;
+        // The largest |a_ik| (the last of equal ones, as `max_by` takes).
+        let (mut p, mut best) = (k, a[k * n + k].abs());
+        for i in k + 1..n {
+            let v = a[i * n + k].abs();
+            if v.total_cmp(&best).is_ge() {
+                (p, best) = (i, v);
+            }
+        }
         if a[p * n + k] == 0.0 {
             return None;
         }
@@ -324,8 +331,21 @@ fn lu_step_in<const N: usize>(
         for i in k + 1..n {
             let f = a[i * n + k] * inv;
             a[i * n + k] = f;
-            for j in k + 1..n {
-                a[i * n + j] -= f * a[k * n + j];
+            if N == 0 {
+                for j in k + 1..n {
+                    a[i * n + j] -= f * a[k * n + j];
+                }
+            } else {
+                // Over the whole row (a trip count known at compile time),
+                // kept for the columns right of k: the same operations.
+                let (top, rest) = a.split_at_mut(i * n);
+                let (pivot, row) = (&top[k * n..k * n + N], &mut rest[..N]);
+                for j in 0..N {
+                    let new = row[j] - f * pivot[j];
+                    if j > k {
+                        row[j] = new;
+                    }
+                }
             }
         }
     }
