@@ -950,21 +950,31 @@ pub fn modes_of_state_from(
     opts: &ModeOptions,
     hint: Option<Hint<'_>>,
 ) -> Result<Modes, SimError> {
+    let a = StateMatrix { a, built: false };
     modes_of_state_owned(info, a, report_jac, mass.to_vec(), spin_hz, opts, hint)
+}
+
+/// A state matrix, and whether [`crate::linear::state_matrix`] built it
+/// (then it is interleaved and finite by construction, and neither is
+/// checked again).
+#[derive(Clone, Copy)]
+struct StateMatrix<'a> {
+    a: &'a DMatrix<f64>,
+    built: bool,
 }
 
 /// [`modes_of_state_from`] with the mass matrix given by value (it becomes
 /// [`Modes::mass`]).
 fn modes_of_state_owned(
     info: &ModelInfo,
-    a: &DMatrix<f64>,
+    state: StateMatrix<'_>,
     report_jac: &[f64],
     mass: Vec<f64>,
     spin_hz: f64,
     opts: &ModeOptions,
     hint: Option<Hint<'_>>,
 ) -> Result<Modes, SimError> {
-    let n = info.n();
+    let (n, a) = (info.n(), state.a);
     if !mass.is_empty() {
         check_len("mass matrix", &info.name, n * n, mass.len())?;
     }
@@ -975,7 +985,14 @@ fn modes_of_state_owned(
         info.report_len() * n,
         report_jac.len(),
     )?;
-    check_finite(a, spin_hz)?;
+    if !state.built {
+        check_finite(a, spin_hz)?;
+    }
+    // (Debug builds, the tests, check what construction promises.)
+    debug_assert!(
+        !state.built || (is_interleaved(a) && crate::first_non_finite(a.as_slice()).is_none()),
+        "a state matrix from state_matrix is interleaved and finite"
+    );
     // Continuation from the hint, then the fast path (with a per-thread
     // workspace, so a sweep allocates no eigen buffers per point), then the
     // Schur path, then faer, each only when the one before fails or is not
@@ -983,7 +1000,7 @@ fn modes_of_state_owned(
     let accept =
         |b: (Vec<Mode>, f64, f64), path: EigenPath| (b.2 <= opts.residual_tol).then_some((b, path));
     // (Checked once: the refinement needs it, and the residuals use it.)
-    let interleaved = is_interleaved(a);
+    let interleaved = state.built || is_interleaved(a);
     let refined = hint.filter(|_| interleaved).and_then(|h| {
         let history = &h.history[..h.history.len().min(crate::refine::HISTORY)];
         let (vals, vecs) = crate::refine::refine_interleaved(a, spin_hz, history)?;
@@ -1330,7 +1347,9 @@ pub fn modes_from(
             });
         }
         let mass = spare_copy(&s.mats.m);
-        modes_of_state_owned(info, &a, &s.jac, mass, spin_hz, opts, hint)
+        // (Built by `state_matrix` just now: interleaved, and checked finite.)
+        let a = StateMatrix { a: &a, built: true };
+        modes_of_state_owned(info, a, &s.jac, mass, spin_hz, opts, hint)
     })
 }
 
