@@ -286,16 +286,17 @@ pub fn state_matrix(
     let n = mats.n;
     check_len("matrices", &info.name, info.n(), n)?;
     check_finite(info, mats, spin_hz)?;
-    // S = [A2 + A1 | C2 + B1], n × 2n, row-major.
-    let mut x = vec![0.0; n * 2 * n];
-    for i in 0..n {
-        for k in 0..n {
-            let e = i * n + k;
-            x[i * 2 * n + k] = mats.a2[e] + mats.a1[e];
-            x[i * 2 * n + n + k] = mats.c2[e] + mats.b1[e];
-        }
-    }
-    if !solve_mass_fast(mats, opts, &mut x) {
+    // S = [A2 + A1 | C2 + B1], n × 2n, row-major (on the stack up to n = 8).
+    let mut stack = [0.0; 2 * 8 * 8];
+    let mut heap = Vec::new();
+    let x: &mut [f64] = if n <= 8 {
+        &mut stack[..2 * n * n]
+    } else {
+        heap.resize(2 * n * n, 0.0);
+        &mut heap
+    };
+    small_n!(n, N => stiffness_damping::<N>(n, mats, x));
+    if !solve_mass_fast(mats, opts, x) {
         // Not clearly regular: the full check (its error names the
         // coordinates), then an LU solve if it passes.
         check_mass(info, mats, spin_hz, opts)?;
@@ -331,6 +332,10 @@ pub fn state_matrix(
         }
     }
     let a = DMatrix::from_vec(n2, n2, data);
+    // (Only the entries of M⁻¹S can be other than 0 and 1.)
+    if crate::first_non_finite(x).is_none() {
+        return Ok(a);
+    }
     if let Some(k) = crate::first_non_finite(a.as_slice()) {
         // Column-major index in nalgebra.
         let (row, col) = (k % (2 * n), k / (2 * n));
@@ -340,6 +345,27 @@ pub fn state_matrix(
         });
     }
     Ok(a)
+}
+
+/// `S = [A2 + A1 | C2 + B1]` into `x` (`n × 2n`, row-major), for `n = N`
+/// (any `n` when `N = 0`).
+#[inline(always)]
+fn stiffness_damping<const N: usize>(n: usize, mats: &Matrices, x: &mut [f64]) {
+    let n = if N == 0 { n } else { N };
+    let (a2, a1, c2, b1) = (
+        &mats.a2[..n * n],
+        &mats.a1[..n * n],
+        &mats.c2[..n * n],
+        &mats.b1[..n * n],
+    );
+    for (i, row) in x[..2 * n * n].chunks_exact_mut(2 * n).enumerate() {
+        let (k_part, c_part) = row.split_at_mut(n);
+        for k in 0..n {
+            let e = i * n + k;
+            k_part[k] = a2[e] + a1[e];
+            c_part[k] = c2[e] + b1[e];
+        }
+    }
 }
 
 /// The matrices and state matrix of a model at `(q, q̇ = 0)` and spin
