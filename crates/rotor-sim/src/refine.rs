@@ -203,6 +203,9 @@ fn refine_n<const N: usize>(
     vals.reserve(n2);
     let mut vecs = Vec::with_capacity(n2);
     let mut weights: Weights = [None; HISTORY + 1];
+    // The starts of all eigenpairs (one per conjugate pair), then Newton on
+    // all of them in lockstep, then the vectors.
+    let mut pairs: Vec<Pair<N>> = Vec::with_capacity(n2);
     for (at, md) in prev.modes.iter().enumerate() {
         let (s0, v0) = (&md.s, md.vector.as_slice());
         if s0.im < 0.0 {
@@ -211,8 +214,12 @@ fn refine_n<const N: usize>(
         if v0.len() != n2 {
             return None;
         }
-        let (s_start, mut u) = predict::<N>(n, spin_hz, (at, *s0), v0, history, &mut weights)?;
-        let s = solve::<N>(n, &kk, &cc, &mut u, s_start, rho_prev)?;
+        let (s_start, u) = predict::<N>(n, spin_hz, (at, *s0), v0, history, &mut weights)?;
+        pairs.push(Pair::new(n, u, s_start, *s0)?);
+    }
+    solve_all::<N>(n, &kk, &cc, &mut pairs, rho_prev)?;
+    for pair in &pairs {
+        let (s0, s, u) = (&pair.prev, pair.s, &pair.u);
         let mut v = crate::modes::spare_buffer();
         v.reserve(n2);
         for x in &u[..n] {
@@ -341,35 +348,61 @@ fn predict<const N: usize>(
     Some((s, u))
 }
 
-/// Newton on `P(s) u = 0` from `(s0, u)` (see the module docs), with `K`
-/// and `C` the rows of the state matrix, `u[r] = 1` kept fixed for its
-/// largest entry `r`; the converged `u` is left in `u`.
-#[inline(always)]
-fn solve<const N: usize>(
-    n: usize,
-    kk: &Real<N>,
-    cc: &Real<N>,
-    u: &mut [c64; N],
+/// One eigenpair's Newton iteration on `P(s) u = 0` (see the module docs):
+/// `u[r] = 1` kept fixed for its largest entry `r`, with its factorization
+/// of `J` for the simplified steps.
+struct Pair<const N: usize> {
+    /// The eigenvalue at the previous point (which of a conjugate pair).
+    prev: c64,
+    /// The start's eigenvalue (a real one stays real).
     s0: c64,
-    rho: f64,
-) -> Option<c64> {
-    let r = (0..n).max_by(|&i, &j| u[i].norm_sqr().total_cmp(&u[j].norm_sqr()))?;
-    let ur = u[r];
-    if ur.norm_sqr() == 0.0 {
-        return None;
+    s: c64,
+    u: [c64; N],
+    r: usize,
+    jac: [[c64; N]; N],
+    piv: [usize; N],
+    /// `−F(s, u)`, then the Newton step.
+    rhs: [c64; N],
+    last_step: f64,
+    refactor: bool,
+    converged: bool,
+}
+
+impl<const N: usize> Pair<N> {
+    /// The iteration from `(s0, u)`, `u` scaled so that its largest entry
+    /// is 1 (`None` when `u` vanishes).
+    #[inline(always)]
+    fn new(n: usize, mut u: [c64; N], s0: c64, prev: c64) -> Option<Self> {
+        let r = (0..n).max_by(|&i, &j| u[i].norm_sqr().total_cmp(&u[j].norm_sqr()))?;
+        let ur = u[r];
+        if ur.norm_sqr() == 0.0 {
+            return None;
+        }
+        let scale = ur.inv();
+        u[..n].iter_mut().for_each(|x| *x *= scale);
+        u[r] = ONE;
+        Some(Pair {
+            prev,
+            s0,
+            s: s0,
+            u,
+            r,
+            jac: [[ZERO; N]; N],
+            piv: [0; N],
+            rhs: [ZERO; N],
+            last_step: f64::INFINITY,
+            refactor: true,
+            converged: false,
+        })
     }
-    let scale = ur.inv();
-    u[..n].iter_mut().for_each(|x| *x *= scale);
-    u[r] = ONE;
-    let mut jac = [[ZERO; N]; N];
-    let mut piv = [0usize; N];
-    let mut s = s0;
-    let mut last_step = f64::INFINITY;
-    let mut refactor = true;
-    for _ in 0..MAX_ITER {
+
+    /// The residual `−F` of this step into `rhs`, and `J` when it is
+    /// refactored.
+    #[inline(always)]
+    fn residual(&mut self, n: usize, kk: &Real<N>, cc: &Real<N>) {
+        let (s, u, r) = (self.s, &self.u, self.r);
         let s2 = s * s;
         // C u and K u, then F = s² u − s C u − K u and P'(s) u = 2s u − C u.
-        let mut rhs = [ZERO; N];
         let mut cu_ = [ZERO; N];
         for i in 0..n {
             let (mut cu, mut ku) = (ZERO, ZERO);
@@ -378,10 +411,11 @@ fn solve<const N: usize>(
                 ku += u[j] * kk[i][j];
             }
             cu_[i] = cu;
-            rhs[i] = -(s2 * u[i] - s * cu - ku);
+            self.rhs[i] = -(s2 * u[i] - s * cu - ku);
         }
-        if refactor {
+        if self.refactor {
             // J = P(s) with column r replaced by P'(s) u.
+            let jac = &mut self.jac;
             for i in 0..n {
                 for j in 0..n {
                     jac[i][j] = -(s * cc[i][j]) - kk[i][j];
@@ -389,28 +423,33 @@ fn solve<const N: usize>(
                 jac[i][i] += s2;
                 jac[i][r] = 2.0 * s * u[i] - cu_[i];
             }
-            if !lu_factor(n, &mut jac, &mut piv) {
-                return None;
-            }
         }
-        if !lu_solve(n, &jac, &piv, &mut rhs) {
+    }
+
+    /// Solve for the step with the factors of `J`, take it, and test for
+    /// convergence (`None` when it fails).
+    #[inline(always)]
+    fn update(&mut self, n: usize, rho: f64) -> Option<()> {
+        if !lu_solve(n, &self.jac, &self.piv, &mut self.rhs) {
             return None;
         }
+        let (r, rhs) = (self.r, &self.rhs);
         let ds = rhs[r];
         let mut du = 0.0f64;
-        for (j, (uj, dj)) in u[..n].iter_mut().zip(&rhs).enumerate() {
+        for (j, (uj, dj)) in self.u[..n].iter_mut().zip(rhs).enumerate() {
             if j != r {
                 *uj += dj;
                 du = du.max(dj.norm_sqr());
             }
         }
-        s += ds;
+        let mut s = self.s + ds;
         if !(s.re.is_finite() && s.im.is_finite()) {
             return None;
         }
-        if s0.im == 0.0 {
+        if self.s0.im == 0.0 {
             s.im = 0.0; // a real eigenvalue stays real (its vector too)
         }
+        self.s = s;
         // The step, relative, and its contraction q against the last.
         // The remaining error is about q · step / (1 − q), for Newton
         // steps (quadratic: q shrinks with the step) and for simplified
@@ -421,73 +460,110 @@ fn solve<const N: usize>(
         // where a small step alone would stop it early.
         let step = (ds.norm_sqr().sqrt() / (s.norm_sqr().sqrt() + 1e-3 * rho)).max(du.sqrt());
         // (No contraction is known after the first step.)
+        let last_step = self.last_step;
         let q = step / last_step;
         let contracting = last_step.is_finite() && q <= 0.1 && step <= 1e-5;
         if step <= STEP_FLOOR || (contracting && q * step <= 0.9e-15) {
-            return Some(s);
+            self.converged = true;
+            return Some(());
         }
         // Reuse the factorization while it contracts well (or, after a
         // small first step, to learn how well it does).
-        refactor = !(contracting || (!last_step.is_finite() && step <= 1e-5));
-        last_step = step;
+        self.refactor = !(contracting || (!last_step.is_finite() && step <= 1e-5));
+        self.last_step = step;
+        Some(())
     }
-    None
 }
 
-/// LU factorization with partial pivoting of the leading `n × n` block of
-/// `a`, in place (`piv[k]` the
-/// row swapped with `k` at step `k`; the multipliers are stored below the
-/// diagonal, unswapped, and the diagonal holds the inverses of the pivots).
-/// `false` if a pivot vanishes.
+/// Newton on all `pairs` at once (see [`Pair`]), with `K` and `C` the rows
+/// of the state matrix: each step of every eigenpair still iterating, the
+/// factorizations in lockstep (column by column across the eigenpairs, so
+/// their dependency chains overlap). Each eigenpair takes the same steps,
+/// to the bit, as alone. `None` when any fails or does not converge in
+/// [`MAX_ITER`] steps.
 #[inline(always)]
-fn lu_factor<const N: usize>(n: usize, a: &mut [[c64; N]; N], piv: &mut [usize; N]) -> bool {
-    let a = &mut a[..n];
-    for k in 0..n {
-        let mut p = k;
-        let mut best = a[k][k].norm_sqr();
-        for (i, row) in a.iter().enumerate().skip(k + 1) {
-            let v = row[k].norm_sqr();
-            if v > best {
-                best = v;
-                p = i;
-            }
+fn solve_all<const N: usize>(
+    n: usize,
+    kk: &Real<N>,
+    cc: &Real<N>,
+    pairs: &mut [Pair<N>],
+    rho: f64,
+) -> Option<()> {
+    for _ in 0..MAX_ITER {
+        let mut active = false;
+        for p in pairs.iter_mut().filter(|p| !p.converged) {
+            p.residual(n, kk, cc);
+            active = true;
         }
-        if !(best > 0.0 && best.is_finite()) {
-            return false;
+        if !active {
+            return Some(());
         }
-        piv[k] = p;
-        if p != k {
-            // Only the active columns: the multipliers left of column k stay
-            // with the rows they eliminated, as `lu_solve` applies them.
-            let (top, bottom) = a.split_at_mut(p);
-            for (x, y) in top[k][k..n].iter_mut().zip(&mut bottom[0][k..n]) {
-                std::mem::swap(x, y);
-            }
-        }
-        let (top, rest) = a.split_at_mut(k + 1);
-        let pivot_row = &mut top[k];
-        let inv = pivot_row[k].inv();
-        // (Kept as the inverse: the solves multiply by it.)
-        pivot_row[k] = inv;
-        let pivot: [c64; N] = *pivot_row;
-        for row in rest {
-            let f = row[k] * inv;
-            // x_j −= f y_j for k < j < n: computed in every lane (a trip
-            // count known at compile time), kept in those.
-            for j in 0..N {
-                let new = row[j] - f * pivot[j];
-                if j > k && j < n {
-                    row[j] = new;
+        for k in 0..n {
+            for p in pairs.iter_mut().filter(|p| !p.converged && p.refactor) {
+                if !lu_pivot(n, &mut p.jac, &mut p.piv, k) {
+                    return None;
                 }
             }
-            row[k] = f;
         }
+        for p in pairs.iter_mut().filter(|p| !p.converged) {
+            p.update(n, rho)?;
+        }
+    }
+    pairs.iter().all(|p| p.converged).then_some(())
+}
+
+/// Step `k` of the LU factorization with partial pivoting of the leading
+/// `n × n` block of `a`, in place (steps `0, 1, …, n − 1` in turn: `piv[k]`
+/// the row swapped with `k` at step `k`; the multipliers are stored below
+/// the diagonal, unswapped, and the diagonal holds the inverses of the
+/// pivots). `false` if the pivot vanishes.
+#[inline(always)]
+fn lu_pivot<const N: usize>(n: usize, a: &mut [[c64; N]; N], piv: &mut [usize; N], k: usize) -> bool {
+    let a = &mut a[..n];
+    let mut p = k;
+    let mut best = a[k][k].norm_sqr();
+    for (i, row) in a.iter().enumerate().skip(k + 1) {
+        let v = row[k].norm_sqr();
+        if v > best {
+            best = v;
+            p = i;
+        }
+    }
+    if !(best > 0.0 && best.is_finite()) {
+        return false;
+    }
+    piv[k] = p;
+    if p != k {
+        // Only the active columns: the multipliers left of column k stay
+        // with the rows they eliminated, as `lu_solve` applies them.
+        let (top, bottom) = a.split_at_mut(p);
+        for (x, y) in top[k][k..n].iter_mut().zip(&mut bottom[0][k..n]) {
+            std::mem::swap(x, y);
+        }
+    }
+    let (top, rest) = a.split_at_mut(k + 1);
+    let pivot_row = &mut top[k];
+    let inv = pivot_row[k].inv();
+    // (Kept as the inverse: the solves multiply by it.)
+    pivot_row[k] = inv;
+    let pivot: [c64; N] = *pivot_row;
+    for row in rest {
+        let f = row[k] * inv;
+        // x_j −= f y_j for k < j < n: computed in every lane (a trip
+        // count known at compile time), kept in those.
+        for j in 0..N {
+            let new = row[j] - f * pivot[j];
+            if j > k && j < n {
+                row[j] = new;
+            }
+        }
+        row[k] = f;
     }
     true
 }
 
 /// Solve `A x = b` in place (the first `n` entries) with the factorization
-/// of [`lu_factor`].
+/// of [`lu_pivot`] (all its steps).
 #[inline(always)]
 fn lu_solve<const N: usize>(
     n: usize,
