@@ -426,11 +426,11 @@ impl<const N: usize> Pair<N> {
         }
     }
 
-    /// Solve for the step with the factors of `J`, take it, and test for
-    /// convergence (`None` when it fails).
+    /// Take the step solved for in `rhs` ([`lu_forward`], [`lu_back`]) and
+    /// test for convergence (`None` when it fails).
     #[inline(always)]
     fn update(&mut self, n: usize, rho: f64) -> Option<()> {
-        if !lu_solve(n, &self.jac, &self.piv, &mut self.rhs) {
+        if !self.rhs[..n].iter().all(|x| x.re.is_finite() && x.im.is_finite()) {
             return None;
         }
         let (r, rhs) = (self.r, &self.rhs);
@@ -478,7 +478,7 @@ impl<const N: usize> Pair<N> {
 /// Newton on all `pairs` at once (see [`Pair`]), with `K` and `C` the rows
 /// of the state matrix: each step of every eigenpair still iterating, the
 /// factorizations in lockstep (column by column across the eigenpairs, so
-/// their dependency chains overlap). Each eigenpair takes the same steps,
+/// their dependency chains overlap; the solves too). Each eigenpair takes the same steps,
 /// to the bit, as alone. `None` when any fails or does not converge in
 /// [`MAX_ITER`] steps.
 #[inline(always)]
@@ -503,6 +503,16 @@ fn solve_all<const N: usize>(
                 if !lu_pivot(n, &mut p.jac, &mut p.piv, k) {
                     return None;
                 }
+            }
+        }
+        for k in 0..n {
+            for p in pairs.iter_mut().filter(|p| !p.converged) {
+                lu_forward(n, &p.jac, &p.piv, &mut p.rhs, k);
+            }
+        }
+        for i in (0..n).rev() {
+            for p in pairs.iter_mut().filter(|p| !p.converged) {
+                lu_back(n, &p.jac, &mut p.rhs, i);
             }
         }
         for p in pairs.iter_mut().filter(|p| !p.converged) {
@@ -535,7 +545,7 @@ fn lu_pivot<const N: usize>(n: usize, a: &mut [[c64; N]; N], piv: &mut [usize; N
     piv[k] = p;
     if p != k {
         // Only the active columns: the multipliers left of column k stay
-        // with the rows they eliminated, as `lu_solve` applies them.
+        // with the rows they eliminated, as `lu_forward` applies them.
         let (top, bottom) = a.split_at_mut(p);
         for (x, y) in top[k][k..n].iter_mut().zip(&mut bottom[0][k..n]) {
             std::mem::swap(x, y);
@@ -562,35 +572,39 @@ fn lu_pivot<const N: usize>(n: usize, a: &mut [[c64; N]; N], piv: &mut [usize; N
     true
 }
 
-/// Solve `A x = b` in place (the first `n` entries) with the factorization
-/// of [`lu_pivot`] (all its steps).
+/// Step `k` of the forward substitution of `A x = b` in place (the first
+/// `n` entries) with the factorization of [`lu_pivot`]: steps `0, …, n − 1`,
+/// then those of [`lu_back`].
 #[inline(always)]
-fn lu_solve<const N: usize>(
+fn lu_forward<const N: usize>(
     n: usize,
     lu: &[[c64; N]; N],
     piv: &[usize; N],
     b: &mut [c64; N],
-) -> bool {
+    k: usize,
+) {
     let (lu, b) = (&lu[..n], &mut b[..n]);
-    for k in 0..n {
-        if piv[k] != k {
-            b.swap(k, piv[k]);
-        }
-        let (head, tail) = b.split_at_mut(k + 1);
-        let bk = head[k];
-        for (x, row) in tail.iter_mut().zip(&lu[k + 1..]) {
-            *x -= row[k] * bk;
-        }
+    if piv[k] != k {
+        b.swap(k, piv[k]);
     }
-    for i in (0..n).rev() {
-        let (head, tail) = b.split_at_mut(i + 1);
-        let mut acc = head[i];
-        for (l, x) in lu[i][i + 1..n].iter().zip(&*tail) {
-            acc -= l * x;
-        }
-        head[i] = acc * lu[i][i];
+    let (head, tail) = b.split_at_mut(k + 1);
+    let bk = head[k];
+    for (x, row) in tail.iter_mut().zip(&lu[k + 1..]) {
+        *x -= row[k] * bk;
     }
-    b.iter().all(|x| x.re.is_finite() && x.im.is_finite())
+}
+
+/// Step `i` of the back substitution after [`lu_forward`]: steps
+/// `n − 1, …, 0`.
+#[inline(always)]
+fn lu_back<const N: usize>(n: usize, lu: &[[c64; N]; N], b: &mut [c64; N], i: usize) {
+    let b = &mut b[..n];
+    let (head, tail) = b.split_at_mut(i + 1);
+    let mut acc = head[i];
+    for (l, x) in lu[i][i + 1..n].iter().zip(&*tail) {
+        acc -= l * x;
+    }
+    head[i] = acc * lu[i][i];
 }
 
 #[cfg(test)]
