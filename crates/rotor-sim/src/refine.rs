@@ -215,7 +215,8 @@ fn refine_n<const N: usize>(
             return None;
         }
         let (s_start, u) = predict::<N>(n, spin_hz, (at, *s0), v0, history, &mut weights)?;
-        pairs.push(Pair::new(n, u, s_start, *s0)?);
+        pairs.push(Pair::EMPTY);
+        pairs.last_mut()?.start(n, u, s_start, *s0)?;
     }
     solve_all::<N>(n, &kk, &cc, &mut pairs, rho_prev)?;
     for pair in &pairs {
@@ -369,10 +370,25 @@ struct Pair<const N: usize> {
 }
 
 impl<const N: usize> Pair<N> {
-    /// The iteration from `(s0, u)`, `u` scaled so that its largest entry
-    /// is 1 (`None` when `u` vanishes).
+    /// Before [`Pair::start`] (filled in place: no copies of `J`).
+    const EMPTY: Self = Pair {
+        prev: ZERO,
+        s0: ZERO,
+        s: ZERO,
+        u: [ZERO; N],
+        r: 0,
+        jac: [[ZERO; N]; N],
+        piv: [0; N],
+        rhs: [ZERO; N],
+        last_step: f64::INFINITY,
+        refactor: true,
+        converged: false,
+    };
+
+    /// Start the iteration from `(s0, u)`, `u` scaled so that its largest
+    /// entry is 1 (`None` when `u` vanishes).
     #[inline(always)]
-    fn new(n: usize, mut u: [c64; N], s0: c64, prev: c64) -> Option<Self> {
+    fn start(&mut self, n: usize, mut u: [c64; N], s0: c64, prev: c64) -> Option<()> {
         let r = (0..n).max_by(|&i, &j| u[i].norm_sqr().total_cmp(&u[j].norm_sqr()))?;
         let ur = u[r];
         if ur.norm_sqr() == 0.0 {
@@ -381,19 +397,8 @@ impl<const N: usize> Pair<N> {
         let scale = ur.inv();
         u[..n].iter_mut().for_each(|x| *x *= scale);
         u[r] = ONE;
-        Some(Pair {
-            prev,
-            s0,
-            s: s0,
-            u,
-            r,
-            jac: [[ZERO; N]; N],
-            piv: [0; N],
-            rhs: [ZERO; N],
-            last_step: f64::INFINITY,
-            refactor: true,
-            converged: false,
-        })
+        (self.prev, self.s0, self.s, self.u, self.r) = (prev, s0, s0, u, r);
+        Some(())
     }
 
     /// The residual `−F` of this step into `rhs`, and `J` when it is
