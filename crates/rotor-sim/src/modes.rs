@@ -1237,39 +1237,52 @@ pub(crate) fn build_modes_in(
     let a_norm = crate::frobenius(a.as_slice());
     let rows = vector_rows(info, report_jac);
     let mut vecs = vecs;
-    // Whether this eigenpair is the conjugate twin of the one before.
-    let mut twin = false;
     // (Pairs beyond the shorter of the two are ignored, as a zip would.)
     let count = vals.len().min(vecs.len());
-    for (i, &s) in vals[..count].iter().enumerate() {
-        let mut v = std::mem::take(&mut vecs[i]);
-        // The next one is this one's conjugate twin (checked on the vectors
-        // as given, before `normalize`): a conjugate vector normalizes to
-        // the conjugate, so its vector is that, and its residual and
-        // displacements (`R v̄`) are the same and the conjugates.
-        let next_twin =
-            s.im != 0.0 && i + 1 < count && vals[i + 1] == s.conj() && is_conj_of(&vecs[i + 1], &v);
-        let prev = modes.last().filter(|_| twin);
-        match prev {
-            Some(p) => v.iter_mut().zip(&p.vector).for_each(|(y, x)| *y = x.conj()),
-            None => normalize(&mut v),
+    // In passes over all eigenpairs, each of independent work (so the
+    // eigenpairs' dependency chains overlap), the same operations as one
+    // eigenpair at a time. First, which eigenpair is the conjugate twin of
+    // the one before (checked on the vectors as given, before `normalize`):
+    // a conjugate vector normalizes to the conjugate, so its vector is
+    // that, and its residual and displacements (`R v̄`) are the same and
+    // the conjugates.
+    let mut twin: smallvec::SmallVec<[bool; 32]> = smallvec::smallvec![false; count];
+    for i in 1..count {
+        let s = vals[i - 1];
+        twin[i] = s.im != 0.0 && vals[i] == s.conj() && is_conj_of(&vecs[i], &vecs[i - 1]);
+    }
+    for (v, _) in vecs[..count].iter_mut().zip(&twin).filter(|(_, t)| !**t) {
+        normalize(v);
+    }
+    for i in 1..count {
+        if twin[i] {
+            let (head, tail) = vecs.split_at_mut(i);
+            tail[0].iter_mut().zip(&head[i - 1]).for_each(|(y, x)| *y = x.conj());
         }
-        let (residual, displacement) = match prev {
-            Some(p) => (p.residual, {
-                let mut d = spare_buffer();
-                d.extend(p.displacement.iter().map(|x| x.conj()));
-                d
-            }),
-            None => (
-                if interleaved {
-                    residual_interleaved(a, a_norm, s, &v)
-                } else {
-                    residual_with_norm(a, a_norm, s, &v)
-                },
-                displacements_of_rows(&rows, &v),
-            ),
+    }
+    let mut residuals: smallvec::SmallVec<[f64; 32]> = smallvec::smallvec![0.0; count];
+    for i in (0..count).filter(|&i| !twin[i]) {
+        let (s, v) = (vals[i], &vecs[i]);
+        residuals[i] = if interleaved {
+            residual_interleaved(a, a_norm, s, v)
+        } else {
+            residual_with_norm(a, a_norm, s, v)
         };
-        twin = next_twin;
+    }
+    let mut displacements: smallvec::SmallVec<[Vec<c64>; 32]> = smallvec::SmallVec::new();
+    for i in 0..count {
+        let d = if twin[i] {
+            let mut d = spare_buffer();
+            d.extend(displacements[i - 1].iter().map(|x| x.conj()));
+            residuals[i] = residuals[i - 1];
+            d
+        } else {
+            displacements_of_rows(&rows, &vecs[i])
+        };
+        displacements.push(d);
+    }
+    for (i, (&s, displacement)) in vals[..count].iter().zip(displacements).enumerate() {
+        let residual = residuals[i];
         worst = worst.max(if residual.is_nan() {
             f64::INFINITY
         } else {
@@ -1287,7 +1300,7 @@ pub(crate) fn build_modes_in(
             whirl,
             whirl_hz,
             forward_fraction,
-            vector: v,
+            vector: std::mem::take(&mut vecs[i]),
             displacement,
             residual,
         });
