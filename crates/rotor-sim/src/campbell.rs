@@ -701,7 +701,8 @@ impl Tracker {
                 mapped.clear();
                 let dim = sh.dim;
                 // (In the metric of the anchor's own shapes, those are it.)
-                let same_metric = sh.energy && a.shapes.energy && same_values(&a.w, &pt.energy_whitening);
+                let same_metric =
+                    sh.energy && a.shapes.energy && same_values(&a.w, &pt.energy_whitening);
                 // Column i's previous shape and |t|²: in the anchor's own
                 // shapes (entry `order[i]`) when they are in this metric,
                 // else mapped here.

@@ -57,7 +57,9 @@ const SPARE_LISTS: usize = 16;
 
 /// A copy of `x` in a recycled buffer when there is one ([`recycle`]).
 fn spare_copy(x: &[f64]) -> Vec<f64> {
-    let mut b = SPARE_REAL.with(|s| s.borrow_mut().pop()).unwrap_or_default();
+    let mut b = SPARE_REAL
+        .with(|s| s.borrow_mut().pop())
+        .unwrap_or_default();
     b.extend_from_slice(x);
     b
 }
@@ -65,7 +67,9 @@ fn spare_copy(x: &[f64]) -> Vec<f64> {
 /// An empty list of modes, with the capacity of a recycled one when there
 /// is one ([`recycle`]).
 fn spare_modes() -> Vec<Mode> {
-    SPARE_MODES.with(|s| s.borrow_mut().pop()).unwrap_or_default()
+    SPARE_MODES
+        .with(|s| s.borrow_mut().pop())
+        .unwrap_or_default()
 }
 
 /// Keep the emptied buffer `b` of eigenvalues for [`spare_buffer`].
@@ -1257,7 +1261,10 @@ pub(crate) fn build_modes_in(
     for i in 1..count {
         if twin[i] {
             let (head, tail) = vecs.split_at_mut(i);
-            tail[0].iter_mut().zip(&head[i - 1]).for_each(|(y, x)| *y = x.conj());
+            tail[0]
+                .iter_mut()
+                .zip(&head[i - 1])
+                .for_each(|(y, x)| *y = x.conj());
         }
     }
     let mut residuals: smallvec::SmallVec<[f64; 32]> = smallvec::smallvec![0.0; count];

@@ -435,7 +435,10 @@ impl<const N: usize> Pair<N> {
     /// test for convergence (`None` when it fails).
     #[inline(always)]
     fn update(&mut self, n: usize, rho: f64) -> Option<()> {
-        if !self.rhs[..n].iter().all(|x| x.re.is_finite() && x.im.is_finite()) {
+        if !self.rhs[..n]
+            .iter()
+            .all(|x| x.re.is_finite() && x.im.is_finite())
+        {
             return None;
         }
         let (r, rhs) = (self.r, &self.rhs);
@@ -533,7 +536,12 @@ fn solve_all<const N: usize>(
 /// the diagonal, unswapped, and the diagonal holds the inverses of the
 /// pivots). `false` if the pivot vanishes.
 #[inline(always)]
-fn lu_pivot<const N: usize>(n: usize, a: &mut [[c64; N]; N], piv: &mut [usize; N], k: usize) -> bool {
+fn lu_pivot<const N: usize>(
+    n: usize,
+    a: &mut [[c64; N]; N],
+    piv: &mut [usize; N],
+    k: usize,
+) -> bool {
     let a = &mut a[..n];
     let mut p = k;
     let mut best = a[k][k].norm_sqr();
