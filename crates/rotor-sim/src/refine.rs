@@ -19,6 +19,11 @@
 //! then at rounding level. Near a double root Newton converges only linearly
 //! (`q ≈ ½`), and a small step alone would stop it early.
 //!
+//! All eigenpairs of a point iterate together, step by step (the
+//! factorizations column by column across them, the substitutions too), so
+//! that their dependency chains overlap; each takes exactly the steps it
+//! would take alone.
+//!
 //! The refinement is accepted only as a whole ([`refine`] returns `None`
 //! otherwise, and the caller runs the QR path):
 //! * every eigenpair converged within [`MAX_ITER`] steps;
