@@ -97,6 +97,13 @@ impl Model for InterpretedModel {
         });
     }
 
+    fn residual_value(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64]) {
+        let n = self.info.n();
+        self.run(&self.compiled.residual_value, q, omega, p, |out| {
+            r[..n].copy_from_slice(&out[..n])
+        });
+    }
+
     fn matrices(&self, q: &[f64], omega: f64, p: &[f64], m: &mut Matrices) {
         let nn = self.info.n() * self.info.n();
         self.run(&self.compiled.matrices, q, omega, p, |out| {

@@ -6,6 +6,24 @@ mod common;
 use common::{Rng, interpreted, max_rel_diff};
 use rotor_sim::{Matrices, Model};
 
+/// A model with only the required methods (the trait's defaults for the rest).
+struct TraitDefaults<'a>(&'a dyn Model);
+
+impl Model for TraitDefaults<'_> {
+    fn info(&self) -> &rotor_sim::ModelInfo {
+        self.0.info()
+    }
+    fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
+        self.0.residual(q, omega, p, r, jac)
+    }
+    fn matrices(&self, q: &[f64], omega: f64, p: &[f64], out: &mut Matrices) {
+        self.0.matrices(q, omega, p, out)
+    }
+    fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
+        self.0.report(q, omega, p, val, jac)
+    }
+}
+
 fn compare(name: &str) {
     let gen_model = rotor::bundled_model(name).expect("bundled");
     let int_model = interpreted(name);
@@ -44,6 +62,24 @@ fn compare(name: &str) {
         );
         gen_model.report(&q, omega, &p, &mut v1, &mut vj1);
         int_model.report(&q, omega, &p, &mut v2, &mut vj2);
+        // The residual alone is the residual's first part, to the bit, in
+        // both (the equilibrium's last evaluation relies on it); and the
+        // trait's default (residual with a Jacobian buffer) gives it too.
+        let default = TraitDefaults(gen_model.as_ref());
+        let models: [(&str, &dyn Model, &Vec<f64>); 3] = [
+            ("generated", gen_model.as_ref(), &r1),
+            ("interpreted", &int_model, &r2),
+            ("trait default", &default, &r1),
+        ];
+        for (kind, model, r) in models {
+            let mut rv = vec![f64::NAN; n];
+            model.residual_value(&q, omega, &p, &mut rv);
+            assert_eq!(
+                rv.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                r.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                "{name} trial {trial}: {kind} residual_value differs from residual"
+            );
+        }
         let np = p.len();
         let (mut s1, mut s2) = (vec![0.0; n * np], vec![0.0; n * np]);
         gen_model.residual_params(&q, omega, &p, &mut s1);

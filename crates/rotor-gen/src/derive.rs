@@ -54,6 +54,9 @@ pub struct CompiledModel {
     pub meta: ModelMeta,
     /// Outputs: `r` (n), then `∂r/∂q` (n×n, row-major).
     pub residual: Tape,
+    /// Outputs: `r` (n) alone (the nodes of `residual` that `r` needs, so
+    /// the same values to the bit).
+    pub residual_value: Tape,
     /// Outputs: M, A2, C2, A1, B1 (each n×n, row-major), in that order.
     pub matrices: Tape,
     /// Outputs: report values (flat), then their Jacobian (len × n).
@@ -187,6 +190,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         Tape::build(cx, ins, outs).unwrap_or_else(|e| panic!("rotor-gen internal error: {e}"))
     };
     let residual = build(&inputs, &res_out);
+    let residual_value = build(&inputs, &resid);
     let rp_out: Vec<Id> = resid
         .iter()
         .flat_map(|&rj| m.params.iter().map(move |p| (rj, p.sym)))
@@ -226,6 +230,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
             reports: rep_meta,
         },
         residual,
+        residual_value,
         matrices,
         report,
         derived,

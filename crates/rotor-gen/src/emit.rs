@@ -528,6 +528,10 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
                 assert!(q.len() == #nl && p.len() == #npl && r.len() >= #nl && jac.len() >= #nl * #nl);
             }
 
+            fn residual_value(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64]) {
+                assert!(q.len() == #nl && p.len() == #npl && r.len() >= #nl);
+            }
+
             fn matrices(&self, q: &[f64], omega: f64, p: &[f64], out: &mut ::rotor_sim::Matrices) {
                 assert!(q.len() == #nl && p.len() == #npl && out.n == #nl);
                 let ::rotor_sim::Matrices { m, a2, c2, a1, b1, .. } = out;
@@ -589,6 +593,7 @@ pub fn emit_file(m: &CompiledModel) -> syn::File {
             let syn::ImplItem::Fn(f) = it else { continue };
             let body = match f.sig.ident.to_string().as_str() {
                 "residual" => tape_stmts(&m.residual, &ins, &[("r", n), ("jac", nn)]),
+                "residual_value" => tape_stmts(&m.residual_value, &ins, &[("r", n)]),
                 "matrices" => tape_stmts(
                     &m.matrices,
                     &ins,

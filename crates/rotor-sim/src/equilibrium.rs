@@ -21,7 +21,10 @@
 //! when the Jacobian has changed little relative to the factored one's
 //! conditioning and that step is already at machine precision: it is then
 //! the Newton step to that relative accuracy, and it ends the iteration.
-//! A continued point thus costs one factorization and three evaluations.
+//! A continued point thus costs one factorization and three evaluations,
+//! the last of the residual alone ([`Model::residual_value`]: the Jacobian
+//! whose columns the final check looks at is the one the chord step was
+//! compared against).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -108,8 +111,20 @@ struct Eval<'a> {
 }
 
 impl Eval<'_> {
+    /// The residual and Jacobian at `q`, both checked finite.
     fn at(&mut self, q: &[f64]) -> Result<(), SimError> {
         self.model.residual(q, self.omega, self.p, self.r, self.jac);
+        self.check(q, true)
+    }
+
+    /// The residual alone at `q` (checked finite); the Jacobian is left as
+    /// it was.
+    fn value_at(&mut self, q: &[f64]) -> Result<(), SimError> {
+        self.model.residual_value(q, self.omega, self.p, self.r);
+        self.check(q, false)
+    }
+
+    fn check(&self, q: &[f64], jac: bool) -> Result<(), SimError> {
         let names = &self.model.info().coordinates;
         let spin_hz = self.spin_hz;
         if let Some(j) = crate::first_non_finite(self.r) {
@@ -122,6 +137,9 @@ impl Eval<'_> {
             });
         }
         let n = q.len();
+        if !jac {
+            return Ok(());
+        }
         if let Some(k) = crate::first_non_finite(self.jac) {
             return Err(SimError::NonFinite {
                 spin_hz,
@@ -707,6 +725,7 @@ fn solve_newton_in(
         if ev.r.iter().all(|&x| x == 0.0) {
             return done(q, ev.r, ev.jac, 0.0, it);
         }
+        let is_chord = chord.is_some();
         let newton = match chord.take() {
             Some(step) => Ok(step),
             None => newton_step(
@@ -752,7 +771,16 @@ fn solve_newton_in(
             for k in 0..n {
                 q_try[k] = q[k] + dq[k];
             }
-            ev.at(q_try)?;
+            if is_chord && step <= opts.step_rtol {
+                // The last step (it ends the iteration below): the residual
+                // alone. The Jacobian left in `ev.jac` is the one at the
+                // point the chord step started from, which differs from
+                // the one here by far less than its conditioning allows
+                // (`final_chord_step`); `done` checks its columns.
+                ev.value_at(q_try)?;
+            } else {
+                ev.at(q_try)?;
+            }
             let f_try = merit(ev.r, &w);
             if step > opts.step_rtol && f_try <= f {
                 chord = final_chord_step(

@@ -135,6 +135,17 @@ pub trait Model: Send + Sync {
     /// Jacobian `∂r/∂q` (= A2 + A1), row-major `n×n`.
     fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]);
 
+    /// The residual `r` of [`Model::residual`] alone, the same values to the
+    /// bit (the equilibrium's last evaluation, where the Jacobian is not
+    /// needed). Generated models compute only `r`; the default calls
+    /// [`Model::residual`] with a Jacobian buffer of its own (on the stack
+    /// up to `n = 8`).
+    fn residual_value(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64]) {
+        let nn = q.len() * q.len();
+        let mut jac: smallvec::SmallVec<[f64; 64]> = smallvec::smallvec![0.0; nn];
+        self.residual(q, omega, p, r, &mut jac);
+    }
+
     /// The five matrices of [`Matrices`] at `(q, q̇ = 0)`.
     fn matrices(&self, q: &[f64], omega: f64, p: &[f64], out: &mut Matrices);
 
