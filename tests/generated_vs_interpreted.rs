@@ -3,26 +3,8 @@
 
 mod common;
 
-use common::{Rng, interpreted, max_rel_diff};
+use common::{Rng, TraitDefaults, interpreted, max_rel_diff};
 use rotor_sim::{Matrices, Model};
-
-/// A model with only the required methods (the trait's defaults for the rest).
-struct TraitDefaults<'a>(&'a dyn Model);
-
-impl Model for TraitDefaults<'_> {
-    fn info(&self) -> &rotor_sim::ModelInfo {
-        self.0.info()
-    }
-    fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
-        self.0.residual(q, omega, p, r, jac)
-    }
-    fn matrices(&self, q: &[f64], omega: f64, p: &[f64], out: &mut Matrices) {
-        self.0.matrices(q, omega, p, out)
-    }
-    fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
-        self.0.report(q, omega, p, val, jac)
-    }
-}
 
 fn compare(name: &str) {
     let gen_model = rotor::bundled_model(name).expect("bundled");

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{Rng, interpreted};
+use common::{Rng, TraitDefaults, interpreted};
 use rotor_sim::{Matrices, Model};
 
 /// Evaluates [T, U, L, D, F_1..F_n] of the interpreted Lagrangian tape.
@@ -166,25 +166,6 @@ fn one_cylinder_matrices_match_finite_differences() {
     check("one-cylinder");
 }
 
-/// Delegates everything but `residual_params`, which falls back to the
-/// trait's finite differences.
-struct FdOnly<'a>(&'a dyn Model);
-
-impl Model for FdOnly<'_> {
-    fn info(&self) -> &rotor_sim::ModelInfo {
-        self.0.info()
-    }
-    fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
-        self.0.residual(q, omega, p, r, jac)
-    }
-    fn matrices(&self, q: &[f64], omega: f64, p: &[f64], out: &mut Matrices) {
-        self.0.matrices(q, omega, p, out)
-    }
-    fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
-        self.0.report(q, omega, p, val, jac)
-    }
-}
-
 #[test]
 fn residual_parameter_sensitivities_match_finite_differences() {
     for name in rotor::bundled_names() {
@@ -196,7 +177,7 @@ fn residual_parameter_sensitivities_match_finite_differences() {
         let p = info.default_params();
         let (mut exact, mut fd) = (vec![0.0; n * np], vec![0.0; n * np]);
         m.residual_params(&q, 12.0, &p, &mut exact);
-        FdOnly(m.as_ref()).residual_params(&q, 12.0, &p, &mut fd);
+        TraitDefaults(m.as_ref()).residual_params(&q, 12.0, &p, &mut fd);
         // Finite differences with step h_k = 1e-4 max(|p_k|, 1) carry a
         // round-off error of about ε·|r|/h_k; allow that plus 1e-6 relative.
         let (mut r, mut jac) = (vec![0.0; n], vec![0.0; n * n]);

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use rotor::interp::InterpretedModel;
-use rotor_sim::{EquilibriumOptions, ModeOptions, Model, Modes, omega_of_hz};
+use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes, omega_of_hz};
 
 /// Path of a bundled model file.
 pub fn model_path(name: &str) -> PathBuf {
@@ -88,4 +88,24 @@ pub fn modes(m: &dyn Model, p: &[f64], nu: f64) -> Modes {
 /// |a − b| relative to the larger magnitude.
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / a.abs().max(b.abs())
+}
+
+/// A model that delegates only the required methods of [`Model`], so the
+/// trait's defaults (`residual_value`, the finite-difference
+/// `residual_params`) stand for the rest.
+pub struct TraitDefaults<'a>(pub &'a dyn Model);
+
+impl Model for TraitDefaults<'_> {
+    fn info(&self) -> &rotor_sim::ModelInfo {
+        self.0.info()
+    }
+    fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
+        self.0.residual(q, omega, p, r, jac)
+    }
+    fn matrices(&self, q: &[f64], omega: f64, p: &[f64], out: &mut Matrices) {
+        self.0.matrices(q, omega, p, out)
+    }
+    fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
+        self.0.report(q, omega, p, val, jac)
+    }
 }

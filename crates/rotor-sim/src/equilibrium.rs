@@ -114,35 +114,12 @@ impl Eval<'_> {
     /// The residual and Jacobian at `q`, both checked finite.
     fn at(&mut self, q: &[f64]) -> Result<(), SimError> {
         self.model.residual(q, self.omega, self.p, self.r, self.jac);
-        self.check(q, true)
-    }
-
-    /// The residual alone at `q` (checked finite); the Jacobian is left as
-    /// it was.
-    fn value_at(&mut self, q: &[f64]) -> Result<(), SimError> {
-        self.model.residual_value(q, self.omega, self.p, self.r);
-        self.check(q, false)
-    }
-
-    fn check(&self, q: &[f64], jac: bool) -> Result<(), SimError> {
+        self.check_residual(q)?;
         let names = &self.model.info().coordinates;
-        let spin_hz = self.spin_hz;
-        if let Some(j) = crate::first_non_finite(self.r) {
-            return Err(SimError::NonFinite {
-                spin_hz,
-                quantity: format!(
-                    "equilibrium residual r[{}] = {} at q = {q:?}",
-                    names[j], self.r[j]
-                ),
-            });
-        }
         let n = q.len();
-        if !jac {
-            return Ok(());
-        }
         if let Some(k) = crate::first_non_finite(self.jac) {
             return Err(SimError::NonFinite {
-                spin_hz,
+                spin_hz: self.spin_hz,
                 quantity: format!(
                     "equilibrium Jacobian ∂r[{}]/∂{} = {} at q = {q:?}",
                     names[k / n],
@@ -152,6 +129,27 @@ impl Eval<'_> {
             });
         }
         Ok(())
+    }
+
+    /// The residual alone at `q` (checked finite); the Jacobian is left as
+    /// it was.
+    fn value_at(&mut self, q: &[f64]) -> Result<(), SimError> {
+        self.model.residual_value(q, self.omega, self.p, self.r);
+        self.check_residual(q)
+    }
+
+    fn check_residual(&self, q: &[f64]) -> Result<(), SimError> {
+        match crate::first_non_finite(self.r) {
+            Some(j) => Err(SimError::NonFinite {
+                spin_hz: self.spin_hz,
+                quantity: format!(
+                    "equilibrium residual r[{}] = {} at q = {q:?}",
+                    self.model.info().coordinates[j],
+                    self.r[j]
+                ),
+            }),
+            None => Ok(()),
+        }
     }
 }
 
