@@ -2,18 +2,50 @@
 //!
 //! A spin is unstable when `max Re s > growth_rtol · max|s|`: the threshold is
 //! relative to the spectral radius so that the round-off real parts of an
-//! undamped (purely imaginary) spectrum do not count. The regions are found by
-//! a uniform scan of `max Re s` (equilibria by continuation, modes per point)
-//! followed by bisection of each edge between consecutive scan points down to
-//! `edge_tol_hz` (or the round-off of the spin itself). Regions narrower than
-//! the scan step can be missed; the [`Stability::method`] string states the
-//! step used.
+//! undamped (purely imaginary) spectrum do not count.
+//!
+//! The regions are found in three steps.
+//!
+//! 1. **Scan.** `max Re s` on a uniform grid (equilibria by continuation,
+//!    modes per point).
+//! 2. **Collision refinement.** A region opens and closes where eigenvalues
+//!    meet: two eigenvalues collide and leave the imaginary axis (flutter), or
+//!    a conjugate pair meets at `s = 0` (divergence, `Im s` crossing zero in the
+//!    rotating frame). Between two scan points, a pair of eigenvalues can meet
+//!    only if their distances at the two ends add up to no more than their
+//!    relative speed times the step. The speed is bounded from the eigenvalue
+//!    motion between neighbouring scan points (times a safety factor), so an
+//!    interval where no pair can meet is skipped, and one where a pair can is
+//!    bisected, each half tested again, down to [`StabilityOptions::resolution_hz`].
+//!    A region narrower than the scan step but wider than the resolution is
+//!    therefore found whatever the step. When more than
+//!    [`MAX_BRANCHES`] sub-intervals of one scan interval stay close at one
+//!    level, two eigenvalues are close throughout (a persistent near-double
+//!    eigenvalue, not a meeting point); that interval is reported in
+//!    [`Stability::unresolved`] instead of being refined further.
+//! 3. **Edges.** Each edge between a stable and an unstable point is bisected
+//!    down to `edge_tol_hz`. Where the stable side is damped (`max Re s`
+//!    clearly negative), the edge is the zero of `max Re s`, a root of a
+//!    smooth function, so it does not depend on the detection threshold;
+//!    where it is not (an undamped spectrum, `Re s = 0` up to round-off), the
+//!    edge is the branch point where the threshold is first exceeded.
+
+use faer::c64;
 
 use crate::campbell::{Parallelism, PointFailure, analyze_points, use_parallel};
 use crate::equilibrium::{Equilibrium, EquilibriumOptions, solve_at, solve_equilibrium_path_with};
 use crate::error::{SimError, rad};
+use crate::hungarian::hungarian;
 use crate::model::Model;
 use crate::modes::{ModeOptions, Modes, Whirl, modes_at};
+
+/// At most this many sub-intervals of one scan interval are refined at one
+/// level of the collision refinement (see the module docs).
+pub const MAX_BRANCHES: usize = 8;
+
+/// The eigenvalue speed bound used by the collision refinement is this many
+/// times the largest speed seen between neighbouring scan points.
+const SPEED_SAFETY: f64 = 2.0;
 
 /// What kind of eigenvalue makes a spin unstable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -44,6 +76,10 @@ pub struct StabilityOptions {
     pub growth_rtol: f64,
     /// Bisection steps per edge at most.
     pub max_bisections: usize,
+    /// The collision refinement bisects a scan interval down to
+    /// sub-intervals of this width (Hz): regions at least twice as wide are
+    /// found whatever the scan step.
+    pub resolution_hz: f64,
     /// Newton and continuation options.
     pub equilibrium: EquilibriumOptions,
     /// Modal analysis options.
@@ -61,6 +97,7 @@ impl Default for StabilityOptions {
             edge_tol_hz: 1e-9,
             growth_rtol: 1e-9,
             max_bisections: 200,
+            resolution_hz: 1e-9,
             equilibrium: EquilibriumOptions::default(),
             modes: ModeOptions::default(),
             parallelism: Parallelism::Auto,
@@ -91,15 +128,22 @@ pub struct Growth {
 }
 
 impl Growth {
-    fn of(modes: &Modes, rtol: f64) -> Growth {
-        let worst = modes.max_growth().expect("at least one mode");
+    /// The verdict on `modes`: unstable when `max Re s > rtol · max|s|`.
+    /// Fails on an empty spectrum (a model without coordinates).
+    pub fn of(modes: &Modes, rtol: f64) -> Result<Growth, SimError> {
+        let worst = modes.max_growth().ok_or_else(|| {
+            SimError::InvalidArgument(format!(
+                "no modes at {} Hz: the model has no coordinates",
+                modes.spin_hz
+            ))
+        })?;
         let threshold = rtol * modes.spectral_radius;
         let kind = if worst.im.abs() <= rtol * modes.spectral_radius {
             InstabilityKind::Divergence
         } else {
             InstabilityKind::Flutter
         };
-        Growth {
+        Ok(Growth {
             spin_hz: modes.spin_hz,
             max_re: worst.re,
             threshold,
@@ -108,15 +152,17 @@ impl Growth {
             freq_hz: worst.freq_hz,
             whirl: worst.whirl,
             whirl_hz: worst.whirl_hz,
-        }
+        })
+    }
+
+    /// `Re s` clamped to 0 where it is below the round-off threshold
+    /// `rtol · |s|`, as plots show growth rates.
+    pub fn clamp(re: f64, abs_s: f64, rtol: f64) -> f64 {
+        if re.abs() <= rtol * abs_s { 0.0 } else { re }
     }
 }
 
 /// One instability region.
-///
-/// Its edges are where `max Re s` crosses the threshold `growth_rtol · max|s|`;
-/// where damping makes `Re s` cross zero with slope `dRe/dν`, that lies
-/// `threshold / slope` (typically 10⁻⁸–10⁻⁷ Hz) inside the zero crossing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Region {
     /// Lower edge (Hz): the middle of the final bisection bracket.
@@ -151,12 +197,23 @@ pub struct Region {
 pub struct Stability {
     /// Instability regions, in increasing spin.
     pub regions: Vec<Region>,
-    /// How they were found: scan step, threshold, bisection tolerance.
+    /// How they were found: scan step, refinement, threshold, bisection tolerance.
     pub method: String,
-    /// The scan itself (good points only).
+    /// The scan itself and the collision refinement's points (good points
+    /// only, in increasing spin).
     pub scan: Vec<Growth>,
-    /// Spins where the equilibrium or the modes failed (scan and bisection).
+    /// Points added by the collision refinement.
+    pub refined_points: usize,
+    /// Scan intervals `(from, to)` (Hz) where two eigenvalues stay close
+    /// throughout, so that the collision refinement could not resolve them
+    /// (see the module docs); a region narrower than the scan step could
+    /// hide there.
+    pub unresolved: Vec<(f64, f64)>,
+    /// Spins where the equilibrium or the modes failed (scan, refinement and
+    /// bisection).
     pub failures: Vec<PointFailure>,
+    /// Points attempted in all (scan, refinement, bisection).
+    pub attempted: usize,
 }
 
 /// Parameters with some entries overridden, e.g. to switch damping off
@@ -184,6 +241,39 @@ pub fn growth_at(
     start: &[f64],
     opts: &StabilityOptions,
 ) -> Result<(Growth, Equilibrium), SimError> {
+    let (s, eq) = sample_at(model, params, spin_hz, start, opts)?;
+    Ok((s.growth, eq))
+}
+
+/// A good point of the analysis: its verdict, equilibrium and eigenvalues.
+#[derive(Debug, Clone)]
+struct Sample {
+    growth: Growth,
+    q: Vec<f64>,
+    eigenvalues: Vec<c64>,
+}
+
+impl Sample {
+    fn of(modes: &Modes, q: &[f64], rtol: f64) -> Result<Sample, SimError> {
+        Ok(Sample {
+            growth: Growth::of(modes, rtol)?,
+            q: q.to_vec(),
+            eigenvalues: modes.modes.iter().map(|m| m.s).collect(),
+        })
+    }
+
+    fn spin(&self) -> f64 {
+        self.growth.spin_hz
+    }
+}
+
+fn sample_at(
+    model: &dyn Model,
+    params: &[f64],
+    spin_hz: f64,
+    start: &[f64],
+    opts: &StabilityOptions,
+) -> Result<(Sample, Equilibrium), SimError> {
     let eq = solve_at(
         model,
         rad(spin_hz),
@@ -193,7 +283,142 @@ pub fn growth_at(
         &opts.equilibrium,
     )?;
     let modes = modes_at(model, &eq, params, &opts.modes)?;
-    Ok((Growth::of(&modes, opts.growth_rtol), eq))
+    Ok((Sample::of(&modes, &eq.q, opts.growth_rtol)?, eq))
+}
+
+/// Each eigenvalue's movement from `a` to `b`, the eigenvalues paired by
+/// least total squared movement (indexed like `a`).
+fn movements(a: &[c64], b: &[c64]) -> Vec<f64> {
+    let n = a.len();
+    if b.len() != n {
+        return vec![f64::INFINITY; n];
+    }
+    let cost: Vec<f64> = (0..n * n)
+        .map(|k| (a[k / n] - b[k % n]).norm_sqr())
+        .collect();
+    let pairing = hungarian(&cost, n);
+    (0..n).map(|i| (a[i] - b[pairing[i]]).norm()).collect()
+}
+
+/// Eigenvalue speeds (1/s per Hz) near one scan interval: each eigenvalue
+/// of its two ends with the largest speed it has in the intervals next to it.
+struct Speeds(Vec<(c64, f64)>);
+
+impl Speeds {
+    /// The speed bound for an eigenvalue at `s`: that of the nearest listed
+    /// eigenvalue, times the safety factor.
+    fn at(&self, s: c64) -> f64 {
+        let nearest = self
+            .0
+            .iter()
+            .min_by(|x, y| (x.0 - s).norm_sqr().total_cmp(&(y.0 - s).norm_sqr()));
+        SPEED_SAFETY * nearest.map_or(f64::INFINITY, |n| n.1)
+    }
+}
+
+/// Smallest distance between two eigenvalues of one spectrum.
+fn closest_pair(s: &[c64]) -> f64 {
+    let mut d = f64::INFINITY;
+    for i in 0..s.len() {
+        for j in i + 1..s.len() {
+            d = d.min((s[i] - s[j]).norm());
+        }
+    }
+    d
+}
+
+/// Whether two eigenvalues can meet between `a` and `b` and reach the
+/// right half-plane there: some pair's distances at the two ends add up to
+/// at most the distance `reach` their speeds let them cover together, and
+/// the pair is within `reach` of `Re s = 0`.
+fn may_meet(a: &Sample, b: &Sample, speeds: &Speeds) -> bool {
+    let dnu = b.spin() - a.spin();
+    let (sa, sb) = (&a.eigenvalues, &b.eigenvalues);
+    let fastest = speeds.0.iter().fold(0.0f64, |m, v| m.max(v.1)) * SPEED_SAFETY;
+    // Every pair is at least as far apart as the closest one.
+    if closest_pair(sa) + closest_pair(sb) > 2.0 * fastest * dnu {
+        return false;
+    }
+    let n = sa.len();
+    if sb.len() != n {
+        return true;
+    }
+    let cost: Vec<f64> = (0..n * n)
+        .map(|k| (sa[k / n] - sb[k % n]).norm_sqr())
+        .collect();
+    let pairing = hungarian(&cost, n);
+    let v: Vec<f64> = sa.iter().map(|&s| speeds.at(s)).collect();
+    (0..n).any(|i| {
+        (i + 1..n).any(|j| {
+            let reach = (v[i] + v[j]) * dnu;
+            let (bi, bj) = (sb[pairing[i]], sb[pairing[j]]);
+            let near_axis = sa[i].re.max(sa[j].re).max(bi.re).max(bj.re) >= -reach;
+            near_axis && (sa[i] - sa[j]).norm() + (bi - bj).norm() <= reach
+        })
+    })
+}
+
+/// What the collision refinement of one scan interval found.
+struct Refined {
+    samples: Vec<Sample>,
+    unresolved: bool,
+    attempted: usize,
+}
+
+/// Bisect the stable scan interval `[a, b]` wherever two eigenvalues may
+/// meet (see the module docs), keeping every point evaluated.
+fn refine_interval(
+    model: &dyn Model,
+    params: &[f64],
+    a: &Sample,
+    b: &Sample,
+    speeds: &Speeds,
+    opts: &StabilityOptions,
+    failures: &mut Vec<PointFailure>,
+) -> Refined {
+    let mut out = Refined {
+        samples: Vec::new(),
+        unresolved: false,
+        attempted: 0,
+    };
+    let mut level: Vec<(Sample, Sample)> = vec![(a.clone(), b.clone())];
+    while !level.is_empty() {
+        let close: Vec<(Sample, Sample)> = level
+            .into_iter()
+            .filter(|(lo, hi)| !lo.growth.unstable && !hi.growth.unstable)
+            .filter(|(lo, hi)| may_meet(lo, hi, speeds))
+            .collect();
+        if close.len() > MAX_BRANCHES {
+            out.unresolved = true;
+            break;
+        }
+        let mut next = Vec::with_capacity(2 * close.len());
+        for (lo, hi) in close {
+            let floor = opts
+                .resolution_hz
+                .max(4.0 * f64::EPSILON * lo.spin().abs().max(hi.spin().abs()));
+            let mid = 0.5 * (lo.spin() + hi.spin());
+            if hi.spin() - lo.spin() <= floor || mid <= lo.spin() || mid >= hi.spin() {
+                continue;
+            }
+            let start = if mid - lo.spin() <= hi.spin() - mid {
+                &lo.q
+            } else {
+                &hi.q
+            };
+            out.attempted += 1;
+            match sample_at(model, params, mid, start, opts) {
+                Ok((m, _)) => {
+                    out.samples.push(m.clone());
+                    next.push((lo, m.clone()));
+                    next.push((m, hi));
+                }
+                Err(e) => failures.push(PointFailure::new(mid, e)),
+            }
+        }
+        level = next;
+    }
+    out
 }
 
 struct Edge {
@@ -203,20 +428,59 @@ struct Edge {
     seen: Vec<Growth>,
 }
 
-/// Bisect between a stable and an unstable point. `a` and `b` are
-/// (spin, unstable, equilibrium) with `a.0 < b.0` and different verdicts.
+/// Points walked back from an edge, through `0 < max Re s ≤ threshold`, to
+/// find the damped side of a zero of `max Re s`.
+const EDGE_WALK: usize = 8;
+
+/// The stable end of the bracket of the edge next to the unstable
+/// `points[unstable]` on the side `step` (±1): its neighbour, or, where
+/// `max Re s` is positive but under the threshold there, the first point
+/// farther out where it is clearly negative (within [`EDGE_WALK`] points).
+fn stable_end(points: &[Sample], unstable: usize, step: isize) -> usize {
+    let next = |i: usize| i.checked_add_signed(step).filter(|&j| j < points.len());
+    let Some(mut j) = next(unstable) else {
+        return unstable;
+    };
+    let neighbour = j;
+    for _ in 0..EDGE_WALK {
+        let g = &points[j].growth;
+        if g.unstable || g.max_re < -g.threshold {
+            break;
+        }
+        if g.max_re <= 0.0 {
+            return neighbour;
+        }
+        match next(j) {
+            Some(k) => j = k,
+            None => return neighbour,
+        }
+    }
+    let g = &points[j].growth;
+    if !g.unstable && g.max_re < -g.threshold {
+        j
+    } else {
+        neighbour
+    }
+}
+
+/// Bisect between a stable and an unstable point, `a.spin() < b.spin()`.
+/// Where the stable one is damped the edge is the zero of `max Re s`, else
+/// the point where `max Re s` first exceeds the threshold.
 fn bisect(
     model: &dyn Model,
     params: &[f64],
-    a: (f64, bool, &[f64]),
-    b: (f64, bool, &[f64]),
+    a: &Sample,
+    b: &Sample,
     opts: &StabilityOptions,
     failures: &mut Vec<PointFailure>,
+    attempted: &mut usize,
 ) -> Edge {
-    let (mut lo, lo_unstable, q_lo) = a;
-    let (mut hi, _, q_hi) = b;
-    let mut q_lo = q_lo.to_vec();
-    let mut q_hi = q_hi.to_vec();
+    let stable = if a.growth.unstable { b } else { a };
+    let damped = stable.growth.max_re < -stable.growth.threshold;
+    let side = |g: &Growth| if damped { g.max_re > 0.0 } else { g.unstable };
+    let lo_side = side(&a.growth);
+    let (mut lo, mut hi) = (a.spin(), b.spin());
+    let (mut q_lo, mut q_hi) = (a.q.clone(), b.q.clone());
     let mut seen = Vec::new();
     for _ in 0..opts.max_bisections {
         let limit = opts
@@ -230,17 +494,18 @@ fn bisect(
             break;
         }
         let start = if mid - lo <= hi - mid { &q_lo } else { &q_hi };
-        match growth_at(model, params, mid, start, opts) {
-            Ok((g, eq)) => {
-                if g.unstable {
-                    seen.push(g.clone());
+        *attempted += 1;
+        match sample_at(model, params, mid, start, opts) {
+            Ok((m, _)) => {
+                if m.growth.unstable {
+                    seen.push(m.growth.clone());
                 }
-                if g.unstable == lo_unstable {
+                if side(&m.growth) == lo_side {
                     lo = mid;
-                    q_lo = eq.q;
+                    q_lo = m.q;
                 } else {
                     hi = mid;
-                    q_hi = eq.q;
+                    q_hi = m.q;
                 }
             }
             Err(e) => {
@@ -256,6 +521,29 @@ fn bisect(
     }
 }
 
+/// The spins of a uniform scan of `[from_hz, to_hz]` in steps of at most
+/// `step_hz`, both ends included.
+fn scan_spins(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<Vec<f64>, SimError> {
+    let steps = ((to_hz - from_hz) / step_hz).ceil().max(1.0);
+    if !(steps <= 1e8) {
+        return Err(SimError::InvalidArgument(format!(
+            "scan of {from_hz}..{to_hz} Hz in steps of {step_hz} Hz needs {steps} points; \
+             use a coarser step"
+        )));
+    }
+    let steps = steps as usize;
+    let h = (to_hz - from_hz) / steps as f64;
+    Ok((0..=steps)
+        .map(|k| {
+            if k == steps {
+                to_hz
+            } else {
+                from_hz + h * k as f64
+            }
+        })
+        .collect())
+}
+
 /// Instability regions of a model over `[from_hz, to_hz]` (see the module
 /// docs), the continuation starting at `start`. For the regions of the
 /// undamped model, pass [`undamped`] parameters.
@@ -267,103 +555,158 @@ pub fn instability_regions(
     start: &[f64],
     opts: &StabilityOptions,
 ) -> Result<Stability, SimError> {
-    if !(from_hz.is_finite() && to_hz.is_finite() && from_hz < to_hz) {
+    if !(from_hz.is_finite()
+        && to_hz.is_finite()
+        && from_hz < to_hz
+        && (to_hz - from_hz).is_finite())
+    {
         return Err(SimError::InvalidArgument(format!(
             "spin range {from_hz}..{to_hz} Hz must be finite and increasing"
         )));
     }
-    if !(opts.step_hz > 0.0 && opts.edge_tol_hz >= 0.0 && opts.growth_rtol >= 0.0) {
+    if !(opts.step_hz > 0.0
+        && opts.edge_tol_hz >= 0.0
+        && opts.growth_rtol >= 0.0
+        && opts.resolution_hz >= 0.0)
+    {
         return Err(SimError::InvalidArgument(format!(
-            "scan step {} Hz must be positive, edge tolerance {} Hz and growth tolerance {} \
-             non-negative",
-            opts.step_hz, opts.edge_tol_hz, opts.growth_rtol
+            "scan step {} Hz must be positive; edge tolerance {} Hz, resolution {} Hz and \
+             growth tolerance {} non-negative",
+            opts.step_hz, opts.edge_tol_hz, opts.resolution_hz, opts.growth_rtol
         )));
     }
-    let steps = ((to_hz - from_hz) / opts.step_hz).ceil().max(1.0);
-    if steps > 1e8 {
-        return Err(SimError::InvalidArgument(format!(
-            "scan of {from_hz}..{to_hz} Hz in steps of {} Hz needs {steps} points; \
-             use a coarser step",
-            opts.step_hz
-        )));
-    }
-    let steps = steps as usize;
-    let h = (to_hz - from_hz) / steps as f64;
-    let spins: Vec<f64> = (0..=steps)
-        .map(|k| {
-            if k == steps {
-                to_hz
-            } else {
-                from_hz + h * k as f64
-            }
-        })
-        .collect();
+    let spins = scan_spins(from_hz, to_hz, opts.step_hz)?;
+    let steps = spins.len() - 1;
     let eqs = solve_equilibrium_path_with(model, params, &spins, start, &opts.equilibrium);
     let parallel = use_parallel(opts.parallelism, spins.len(), opts.min_parallel_points);
     let results = analyze_points(model, params, &eqs, &opts.modes, parallel);
 
     let mut failures = Vec::new();
-    // Good scan points: (growth, equilibrium).
-    let mut good: Vec<(Growth, &Equilibrium)> = Vec::new();
+    let mut attempted = spins.len();
+    let mut scan: Vec<Sample> = Vec::new();
     for (k, r) in results.iter().enumerate() {
-        match (r, &eqs[k]) {
-            (Ok(m), Ok(eq)) => good.push((Growth::of(m, opts.growth_rtol), eq)),
-            (Err(e), _) | (Ok(_), Err(e)) => failures.push(PointFailure::new(spins[k], e.clone())),
+        let sample = match (r, &eqs[k]) {
+            (Ok(m), Ok(eq)) => Sample::of(m, &eq.q, opts.growth_rtol),
+            (Err(e), _) | (Ok(_), Err(e)) => Err(e.clone()),
+        };
+        match sample {
+            Ok(s) => scan.push(s),
+            Err(e) => failures.push(PointFailure::new(spins[k], e)),
         }
     }
 
+    // Collision refinement of each stable scan interval.
+    let moves: Vec<Vec<f64>> = scan
+        .windows(2)
+        .map(|w| {
+            let h = w[1].spin() - w[0].spin();
+            movements(&w[0].eigenvalues, &w[1].eigenvalues)
+                .into_iter()
+                .map(|m| m / h)
+                .collect()
+        })
+        .collect();
+    // Speed of each eigenvalue of scan point k: the larger of its intervals'.
+    let speed_of = |k: usize| -> Vec<(c64, f64)> {
+        let s = &scan[k].eigenvalues;
+        (0..s.len())
+            .map(|i| {
+                let before = k.checked_sub(1).map_or(0.0, |j| {
+                    let back = movements(&scan[k].eigenvalues, &scan[j].eigenvalues);
+                    back[i] / (scan[k].spin() - scan[j].spin())
+                });
+                let after = moves.get(k).map_or(0.0, |m| m[i]);
+                (s[i], before.max(after))
+            })
+            .collect()
+    };
+    let mut points: Vec<Sample> = Vec::with_capacity(scan.len());
+    let mut unresolved = Vec::new();
+    let mut refined_points = 0;
+    for k in 0..scan.len() {
+        points.push(scan[k].clone());
+        if k + 1 == scan.len() {
+            break;
+        }
+        let (a, b) = (&scan[k], &scan[k + 1]);
+        if a.growth.unstable || b.growth.unstable {
+            continue;
+        }
+        let near = k.saturating_sub(1)..(k + 2).min(moves.len());
+        let fastest = moves[near].iter().flatten().fold(0.0f64, |m, v| m.max(*v));
+        let reach = 2.0 * SPEED_SAFETY * fastest * (b.spin() - a.spin());
+        if closest_pair(&a.eigenvalues) + closest_pair(&b.eigenvalues) > reach {
+            continue;
+        }
+        let mut list = speed_of(k);
+        list.extend(speed_of(k + 1));
+        let speeds = Speeds(list);
+        if !may_meet(a, b, &speeds) {
+            continue;
+        }
+        let r = refine_interval(model, params, a, b, &speeds, opts, &mut failures);
+        attempted += r.attempted;
+        refined_points += r.samples.len();
+        if r.unresolved {
+            unresolved.push((a.spin(), b.spin()));
+        }
+        points.extend(r.samples);
+    }
+    points.sort_by(|x, y| x.spin().total_cmp(&y.spin()));
+
     let mut regions = Vec::new();
     let mut k = 0;
-    while k < good.len() {
-        if !good[k].0.unstable {
+    while k < points.len() {
+        if !points[k].growth.unstable {
             k += 1;
             continue;
         }
         let first = k;
-        while k + 1 < good.len() && good[k + 1].0.unstable {
+        while k + 1 < points.len() && points[k + 1].growth.unstable {
             k += 1;
         }
         let last = k;
-        let mut seen: Vec<Growth> = good[first..=last].iter().map(|g| g.0.clone()).collect();
-        let (from_hz_e, from_err, from_lim) = if first == 0 {
-            (good[0].0.spin_hz, 0.0, true)
-        } else {
-            let (ga, ea) = &good[first - 1];
-            let (gb, eb) = &good[first];
-            let e = bisect(
-                model,
-                params,
-                (ga.spin_hz, false, &ea.q),
-                (gb.spin_hz, true, &eb.q),
-                opts,
-                &mut failures,
-            );
-            seen.extend(e.seen);
-            (e.at, e.err, false)
-        };
-        let (to_hz_e, to_err, to_lim) = if last + 1 == good.len() {
-            (good[last].0.spin_hz, 0.0, true)
-        } else {
-            let (ga, ea) = &good[last];
-            let (gb, eb) = &good[last + 1];
-            let e = bisect(
-                model,
-                params,
-                (ga.spin_hz, true, &ea.q),
-                (gb.spin_hz, false, &eb.q),
-                opts,
-                &mut failures,
-            );
-            seen.extend(e.seen);
-            (e.at, e.err, false)
-        };
-        let peak = seen
+        let mut seen: Vec<Growth> = points[first..=last]
             .iter()
-            .max_by(|a, b| a.max_re.total_cmp(&b.max_re))
-            .expect("a region has an unstable point");
+            .map(|p| p.growth.clone())
+            .collect();
+        let (from_e, from_err, from_lim) = if first == 0 {
+            (points[0].spin(), 0.0, true)
+        } else {
+            let e = bisect(
+                model,
+                params,
+                &points[stable_end(&points, first, -1)],
+                &points[first],
+                opts,
+                &mut failures,
+                &mut attempted,
+            );
+            seen.extend(e.seen);
+            (e.at, e.err, false)
+        };
+        let (to_e, to_err, to_lim) = if last + 1 == points.len() {
+            (points[last].spin(), 0.0, true)
+        } else {
+            let e = bisect(
+                model,
+                params,
+                &points[last],
+                &points[stable_end(&points, last, 1)],
+                opts,
+                &mut failures,
+                &mut attempted,
+            );
+            seen.extend(e.seen);
+            (e.at, e.err, false)
+        };
+        let Some(peak) = seen.iter().max_by(|a, b| a.max_re.total_cmp(&b.max_re)) else {
+            k += 1;
+            continue;
+        };
         regions.push(Region {
-            from_hz: from_hz_e,
-            to_hz: to_hz_e,
+            from_hz: from_e,
+            to_hz: to_e,
             from_err_hz: from_err,
             to_err_hz: to_err,
             from_is_range_limit: from_lim,
@@ -378,20 +721,33 @@ pub fn instability_regions(
         k += 1;
     }
     failures.sort_by(|a, b| a.spin_hz.total_cmp(&b.spin_hz));
-    let method = format!(
+    let h = (to_hz - from_hz) / steps as f64;
+    let mut method = format!(
         "uniform scan of max Re s over {from_hz}..{to_hz} Hz in {steps} steps of {h:e} Hz \
-         (equilibria by continuation); unstable where max Re s > {:e}·max|s|; each edge \
-         bisected to a bracket of {:e} Hz (or 4 ulp of the spin, at most {} bisections); \
-         regions narrower than the scan step can be missed; {} point(s) failed",
+         (equilibria by continuation); each stable interval where two eigenvalues can meet \
+         bisected down to {:e} Hz ({refined_points} point(s) added); unstable where \
+         max Re s > {:e}·max|s|; each edge bisected to a bracket of {:e} Hz (or 4 ulp of the \
+         spin, at most {} bisections), at the zero of max Re s where the stable side is \
+         damped; {} of {attempted} point(s) failed",
+        opts.resolution_hz,
         opts.growth_rtol,
         opts.edge_tol_hz,
         opts.max_bisections,
         failures.len()
     );
+    if !unresolved.is_empty() {
+        method.push_str(&format!(
+            "; {} interval(s) with eigenvalues close throughout not resolved",
+            unresolved.len()
+        ));
+    }
     Ok(Stability {
         regions,
         method,
-        scan: good.into_iter().map(|g| g.0).collect(),
+        scan: points.into_iter().map(|p| p.growth).collect(),
+        refined_points,
+        unresolved,
         failures,
+        attempted,
     })
 }
