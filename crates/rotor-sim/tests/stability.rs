@@ -39,13 +39,14 @@ fn anisotropic_rotor_unstable_between_its_natural_frequencies() {
         "{}",
         st.method
     );
-    assert_eq!(st.scan.len(), 301);
+    // The scan's 301 points and those the collision refinement added.
+    assert_eq!(st.scan.len(), 301 + st.refined_points);
 }
 
 /// Rotating + non-rotating damping: the forward whirl is unstable above
 /// ω_n (1 + c_n/c_r), exactly (the neutral root is s = i(ω_n − ω_s)).
-/// The edge sits where max Re s crosses the 1e-9·max|s| threshold, within
-/// ~1e-7 Hz of the analytic point. It is flutter and reaches the range end.
+/// The edge is the zero of max Re s, bisected to 1e-9 Hz. It is flutter and
+/// reaches the range end.
 #[test]
 fn damped_rotor_threshold_and_kind() {
     let model = Jeffcott::new();
@@ -64,7 +65,7 @@ fn damped_rotor_threshold_and_kind() {
     let r = &st.regions[0];
     let threshold = 1.0 + p[CN] / p[CR];
     assert!(
-        (r.from_hz - threshold).abs() <= 1e-7,
+        (r.from_hz - threshold).abs() <= 2e-9,
         "{} vs {threshold}",
         r.from_hz
     );
@@ -78,7 +79,8 @@ fn damped_rotor_threshold_and_kind() {
 
 /// Undamped isotropic rotor: a purely imaginary spectrum, so no region at all
 /// (round-off real parts are below the relative threshold), while the
-/// critical-speed point fails and is listed.
+/// critical-speed point fails and is listed (with the points next to it
+/// that the collision refinement tried: the pair crossing 0 there).
 #[test]
 fn undamped_helper_and_no_false_regions() {
     let model = Jeffcott::new();
@@ -95,13 +97,17 @@ fn undamped_helper_and_no_false_regions() {
     };
     let st = instability_regions(&model, &p0, 0.0, 3.0, &[p[EPS], 0.0], &opts).unwrap();
     assert!(st.regions.is_empty(), "{:?}", st.regions);
-    assert_eq!(st.failures.len(), 1);
-    assert_eq!(st.failures[0].spin_hz, 1.0);
-    assert!(st.method.contains("1 point(s) failed"));
+    assert!(!st.failures.is_empty());
+    assert!(st.failures.iter().any(|f| f.spin_hz == 1.0));
+    for f in &st.failures {
+        assert!((f.spin_hz - 1.0).abs() < 1e-6, "{:?}", st.failures);
+    }
+    let failed = format!("{} of {} point(s) failed", st.failures.len(), st.attempted);
+    assert!(st.method.contains(&failed), "{}", st.method);
     // With damping it is unstable above 1.25 Hz.
     let st = instability_regions(&model, &p, 0.0, 3.0, &[p[EPS], 0.0], &opts).unwrap();
     assert_eq!(st.regions.len(), 1);
-    assert!((st.regions[0].from_hz - 1.25).abs() < 1e-7);
+    assert!((st.regions[0].from_hz - 1.25).abs() < 2e-9);
 
     let e = undamped(&p, &[(17, 0.0)]).unwrap_err();
     assert!(matches!(e, SimError::InvalidArgument(_)));
