@@ -1,6 +1,7 @@
-//! The results of MODEL.md §8 (and the analytic rotor benchmarks of issue 4),
-//! each computed by the generated models and checked against the paper's
-//! numbers, its closed forms, or a second coordinate choice.
+//! The results of docs/physics.md §8 and the analytic rotor benchmarks
+//! (Jeffcott rotor, one cylinder), each computed by the generated models and
+//! checked against the paper's numbers, its closed forms, a linearization by
+//! hand, or a second coordinate choice.
 
 mod common;
 
@@ -26,6 +27,71 @@ fn rot_freqs(ms: &Modes) -> Vec<f64> {
     f
 }
 
+/// The zero-spin lines of the GGG rotor from a linearization done by hand
+/// (Hz, sorted): at ν_s = 0 the rest state is L̂_λ = −Ẑ' for every body
+/// (gravity does not see ε), and with L̂_λ ≈ (x_λ, y_λ, −1 + (x_λ² + y_λ²)/2)
+/// the energies of docs/physics.md §2 are, to second order, decoupled
+/// between the X' and Y' motions:
+///
+/// - T = ½ q̇ᵀ M q̇ with q = (x_a, x_o, x_i), M_aa = m_a ΔL²/4 +
+///   m_o (L_a + ΔL)² + m_i L_a² + I_aξ, M_oo = m_o L_o² + I_oξ,
+///   M_ii = m_i L_i² + I_iξ, M_ao = −m_o (L_a + ΔL) L_o, M_ai = m_i L_a L_i;
+/// - U = ½ qᵀ K q with the gravity terms g Σ m c (c the coefficient of L̂ in
+///   the centre of mass), the two suspensions K_λ l² on x_a − x_λ and the
+///   central one K_X' L_a² (K_Y' = Λ K_X' for y).
+///
+/// The frequencies are √eig(K, M)/2π, solved by nalgebra's symmetric
+/// eigensolver after a Cholesky split of M: a path that shares nothing with
+/// the model file, the generator or rotor-sim's eigensolver.
+fn ggg_zero_spin_lines_by_hand(get: impl Fn(&str) -> f64) -> Vec<f64> {
+    use nalgebra::{Matrix3, SymmetricEigen};
+    let (g, l, la, dl, li) = (get("g"), get("l"), get("L_a"), get("dL"), get("L_i"));
+    let (ma, mo, mi) = (get("m_a"), get("m_o"), get("m_i"));
+    let lo = 2.0 * la + li + dl;
+    let ix = |m: f64, ri: f64, re: f64, h: f64| m * (3.0 * ri * ri + 3.0 * re * re + h * h) / 12.0;
+    let ixa = ix(ma, get("R_aI"), get("R_aE"), 2.0 * la + dl);
+    let ixo = ix(mo, get("R_oI"), get("R_oE"), get("R_oH"));
+    let ixi = ix(mi, get("R_iI"), get("R_iE"), get("R_iH"));
+    let mass = Matrix3::new(
+        ma * dl * dl / 4.0 + mo * (la + dl).powi(2) + mi * la * la + ixa,
+        -mo * (la + dl) * lo,
+        mi * la * li,
+        -mo * (la + dl) * lo,
+        mo * lo * lo + ixo,
+        0.0,
+        mi * la * li,
+        0.0,
+        mi * li * li + ixi,
+    );
+    let (ko, ki) = (get("K_o") * l * l, get("K_i") * l * l);
+    let k_x = get("K_c") * (l / la).powi(2);
+    let stiffness = |k_central: f64| {
+        Matrix3::new(
+            g * (-ma * dl / 2.0 - mo * (la + dl) + mi * la) + ko + ki + k_central * la * la,
+            -ko,
+            -ki,
+            -ko,
+            mo * g * lo + ko,
+            0.0,
+            -ki,
+            0.0,
+            mi * g * li + ki,
+        )
+    };
+    let chol = mass.cholesky().expect("M is positive definite");
+    let l_inv = chol.l().try_inverse().expect("Cholesky factor");
+    let mut f = Vec::new();
+    for k_central in [k_x, get("Lambda") * k_x] {
+        let a = l_inv * stiffness(k_central) * l_inv.transpose();
+        let sym = 0.5 * (a + a.transpose());
+        for w2 in SymmetricEigen::new(sym).eigenvalues.iter() {
+            f.push(w2.sqrt() / (2.0 * PI));
+        }
+    }
+    f.sort_by(f64::total_cmp);
+    f
+}
+
 #[test]
 fn ggg_zero_spin_frequencies_and_differential_period() {
     // Regular coordinates at rest, ν_s = 0 exactly.
@@ -34,13 +100,30 @@ fn ggg_zero_spin_frequencies_and_differential_period() {
     let ms = modes(m.as_ref(), &p, 0.0);
     let f = rot_freqs(&ms);
     assert_eq!(f.len(), 6, "{f:?}");
-    // ν_D split by the anisotropy (X' and Y'), ν_C1 ≈ 0.91, ν_C2 ≈ 1.26–1.27 (MODEL.md §8).
+    let info = m.info();
+    let g = |n: &str| p[info.param_index(n).expect("param")];
+    // The six lines against the hand linearization. Both solve the same
+    // linear problem exactly, so they differ only by rounding: backward
+    // errors of ~1e-16 of the spectral radius (8 rad/s) are ~1e-15 of the
+    // smallest line (0.54 rad/s); they agree to 5e-15, and 1e-12 leaves a
+    // margin for other compilers and CPUs. A missing or wrong term (an
+    // inertia, a lever, the unbalance) moves a line by far more.
+    let want = ggg_zero_spin_lines_by_hand(g);
+    for (k, (got, want)) in f.iter().zip(&want).enumerate() {
+        assert!(
+            rel(*got, *want) < 1e-12,
+            "line {k}: {got} Hz, by hand {want} Hz"
+        );
+    }
+    // The paper's values (docs/physics.md §8), to the digits it prints:
+    // ν_D ≈ 0.09 Hz split by the anisotropy (X' and Y'), ν_C1 ≈ 0.91 Hz,
+    // ν_C2 ≈ 1.26–1.27 Hz.
     assert!(
-        (0.080..0.1).contains(&f[0]) && (0.080..0.1).contains(&f[1]),
+        (f[0] - 0.09).abs() < 0.005 && (f[1] - 0.09).abs() < 0.005,
         "{f:?}"
     );
     assert!(
-        (f[0] - 0.9).abs() > 0.0 && (f[2] - 0.91).abs() < 0.005 && (f[3] - 0.91).abs() < 0.005,
+        (f[2] - 0.91).abs() < 0.005 && (f[3] - 0.91).abs() < 0.005,
         "{f:?}"
     );
     assert!(
@@ -58,8 +141,6 @@ fn ggg_zero_spin_frequencies_and_differential_period() {
         (tx - 11.7).abs() < 0.05 && (10.65..10.85).contains(&ty),
         "T_D = {tx} s, {ty} s"
     );
-    let info = m.info();
-    let g = |n: &str| p[info.param_index(n).expect("param")];
     let (l, la, dl) = (g("l"), g("L_a"), g("dL"));
     let k = g("K_c") * (l / la).powi(2);
     let t_formula = |kc: f64| {
@@ -74,8 +155,10 @@ fn ggg_zero_spin_frequencies_and_differential_period() {
         (fx - 11.7).abs() < 0.05 && (fy - 10.7).abs() < 0.05,
         "formula: {fx} s, {fy} s"
     );
+    // The formula treats the cylinders as point masses at the arm's ends
+    // whose beams stay vertical, and drops the arm's inertia: 0.2 % off.
     assert!(
-        rel(tx, fx) < 0.01 && rel(ty, fy) < 0.01,
+        rel(tx, fx) < 3e-3 && rel(ty, fy) < 3e-3,
         "model {tx}/{ty} vs formula {fx}/{fy}"
     );
 
@@ -109,7 +192,7 @@ fn ggg_zero_spin_frequencies_and_differential_period() {
 #[test]
 fn ggg_campbell_scissors_six_flat_six_slope_two() {
     // With s_cor = −1 the spin has no gyroscopic effect: 6 lines constant, 6
-    // rising at slope 2 (MODEL.md §2, §8). Undamped, in the polar coordinates.
+    // rising at slope 2 (docs/physics.md §2, §8). Undamped, in the polar coordinates.
     let m = model("ggg");
     let p = params(m.as_ref(), &[("Q", f64::INFINITY)]);
     let (a, b) = (6.0, 8.0);
@@ -437,7 +520,7 @@ fn one_cylinder_equilibrium_and_self_centering_closed_forms() {
 
 #[test]
 fn one_cylinder_low_spin_limit_is_the_compound_pendulum() {
-    // MODEL.md §8: not the paper's ν̃⁰ L/L', but √((m g L + K l²)/(m L² + I_ξ)) / 2π.
+    // docs/physics.md §8: not the paper's ν̃⁰ L/L', but √((m g L + K l²)/(m L² + I_ξ)) / 2π.
     let c = one_cylinder(&[("Q", f64::INFINITY)]);
     let want = ((c.mass * 981.0 * c.len + 1e6 * 0.25) / (c.mass * c.len * c.len + c.i_xi)).sqrt()
         / (2.0 * PI);
