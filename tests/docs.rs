@@ -310,3 +310,124 @@ fn cli_reference_matches_the_real_help() {
         want.lines().nth(first)
     );
 }
+
+// ---- docs/physics.md: its sections and the links to them -------------------
+
+/// GitHub's anchor of a heading: lower case, punctuation dropped, spaces as `-`.
+fn anchor(heading: &str) -> String {
+    heading
+        .chars()
+        .filter(|c| c.is_alphanumeric() || matches!(c, ' ' | '-' | '_'))
+        .flat_map(char::to_lowercase)
+        .map(|c| if c == ' ' { '-' } else { c })
+        .collect()
+}
+
+fn headings(doc: &str) -> Vec<String> {
+    doc.lines()
+        .filter_map(|l| l.strip_prefix('#'))
+        .map(|l| l.trim_start_matches('#').trim().to_string())
+        .collect()
+}
+
+/// The section numbers of physics.md (`## 2b. …` → `2b`), in order.
+fn physics_sections() -> Vec<String> {
+    let doc = std::fs::read_to_string(root().join("docs/physics.md")).expect("docs/physics.md");
+    doc.lines()
+        .filter_map(|l| l.strip_prefix("## "))
+        .filter_map(|h| h.split_once(". ").map(|(n, _)| n.to_string()))
+        .collect()
+}
+
+#[test]
+fn physics_page_keeps_the_section_numbers_the_code_cites() {
+    let want = ["1", "2", "2b", "3", "4", "5", "6", "7", "8", "9"];
+    assert_eq!(physics_sections(), want);
+}
+
+/// Files of the repository that may cite the physics page (not target/, .git/).
+fn repo_text_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).expect("read dir").flatten() {
+        let p = e.path();
+        let name = e.file_name().to_string_lossy().into_owned();
+        if p.is_dir() {
+            if !name.starts_with('.') && name != "target" {
+                repo_text_files(&p, out);
+            }
+        } else if [".rs", ".md", ".rotor", ".toml"]
+            .iter()
+            .any(|x| name.ends_with(x))
+        {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn every_physics_citation_names_a_section_that_exists() {
+    let sections = physics_sections();
+    let mut files = Vec::new();
+    repo_text_files(&root(), &mut files);
+    let mut cited = 0;
+    for f in &files {
+        let Ok(text) = std::fs::read_to_string(f) else {
+            continue;
+        };
+        for (at, _) in text.match_indices("physics.md §") {
+            let rest = &text[at + "physics.md §".len()..];
+            let n: String = rest
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric())
+                .collect();
+            if !n.starts_with(|c: char| c.is_ascii_digit()) {
+                continue; // `physics.md §N` as a pattern, not a citation
+            }
+            assert!(
+                sections.contains(&n),
+                "{}: cites physics.md §{n}, which does not exist (sections {sections:?})",
+                f.display()
+            );
+            cited += 1;
+        }
+    }
+    assert!(cited > 5, "{cited} citations found");
+}
+
+#[test]
+fn links_between_doc_pages_point_to_headings_that_exist() {
+    let dir = root().join("docs");
+    let mut checked = 0;
+    for e in std::fs::read_dir(&dir).expect("docs/").flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !name.ends_with(".md") {
+            continue;
+        }
+        let doc = std::fs::read_to_string(e.path()).expect("page");
+        assert!(
+            !doc.contains("MODEL.md"),
+            "docs/{name} cites MODEL.md, which is not part of the repository"
+        );
+        for (at, _) in doc.match_indices("](") {
+            let target: String = doc[at + 2..].chars().take_while(|c| *c != ')').collect();
+            let Some((page, frag)) = target.split_once('#') else {
+                continue;
+            };
+            if page.contains('/') || !page.ends_with(".md") {
+                continue;
+            }
+            let page_text = if page.is_empty() {
+                doc.clone()
+            } else {
+                std::fs::read_to_string(dir.join(page))
+                    .unwrap_or_else(|_| panic!("docs/{name} links to a missing page {page}"))
+            };
+            let anchors: Vec<String> = headings(&page_text).iter().map(|h| anchor(h)).collect();
+            assert!(
+                anchors.iter().any(|a| a == frag),
+                "docs/{name}: the link {target} has no heading (anchors: {anchors:?})"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 5, "{checked} links checked");
+}
