@@ -364,7 +364,9 @@ def main():
         best = None
         for _ in range(args.repeat):
             times = {}
+            c0 = time.process_time()
             states, _, _ = sweep(be, times)
+            times["cpu"] = time.process_time() - c0
             if best is None or times["total"] < best["total"]:
                 best = times
         check = ""
@@ -374,8 +376,8 @@ def main():
         ver = md.version(name)
         rows.append((f"{name} {ver}", be.variant, t1 - t0, t2 - t1, best, check))
         print(f"{name} {ver}: derive {t1 - t0:.3f} s, compile {t2 - t1:.3f} s, "
-              f"sweep {best['total'] * 1e3:.1f} ms, {best['failures']} failed Newton solves. {check}",
-              flush=True)
+              f"sweep {best['total'] * 1e3:.1f} ms ({best['cpu'] * 1e3:.1f} ms CPU), "
+              f"{best['failures']} failed Newton solves. {check}", flush=True)
 
     # python-control: the eigenvalue step only, on the same state matrices.
     try:
@@ -397,13 +399,14 @@ def main():
         pass
 
     print()
-    print("| tool | variant | derive (s) | compile (s) | sweep, 1000 spins (ms) | Newton | matrices + state matrix | eig | tracking |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("Wall-clock times, except the CPU column (process time of the whole sweep).")
+    print("| tool | variant | derive (s) | compile (s) | sweep, 1000 spins (ms) | CPU (ms) | Newton | matrices + state matrix | eig | tracking |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name, variant, td, tc, t, _ in rows:
         if td is None:
-            print(f"| {name} | {variant} | — | — | — | — | — | {t['eig'] * 1e3:.1f} | — |")
+            print(f"| {name} | {variant} | — | — | — | — | — | — | {t['eig'] * 1e3:.1f} | — |")
             continue
-        print(f"| {name} | {variant} | {td:.3f} | {tc:.3f} | {t['total'] * 1e3:.1f} | "
+        print(f"| {name} | {variant} | {td:.3f} | {tc:.3f} | {t['total'] * 1e3:.1f} | {t['cpu'] * 1e3:.1f} | "
               f"{t['newton'] * 1e3:.1f} | {t['matrices'] * 1e3:.1f} | {t['eig'] * 1e3:.1f} | "
               f"{t['tracking'] * 1e3:.1f} |")
     return 0
