@@ -10,18 +10,27 @@ impl Ctx {
     /// `∂e/∂x` for a symbol `x`. Memoized on (node, variable), so derivatives
     /// of shared subexpressions are built once and shared.
     pub fn diff(&self, e: Id, x: Id) -> Id {
-        assert!(
-            matches!(self.node(x), Node::Sym(_)),
-            "symlag: diff with respect to a non-symbol"
-        );
-        self.diff_rec(e, x)
+        let Node::Sym(i) = self.node(x) else {
+            panic!("symlag: diff with respect to a non-symbol");
+        };
+        if let Some(&d) = self.a.borrow().diff_memo.get(&(e, x)) {
+            return d;
+        }
+        // The dependency mask is exact for the first 127 symbols; for a
+        // later one the exact set of the nodes that depend on it keeps the
+        // walk to them (a long sum of such symbols is then differentiated
+        // in time proportional to its depth, not its length). The walk
+        // below only visits `e` and its descendants, which all existed
+        // before this call, so the set stays exact throughout.
+        let exact = (i >= 127).then(|| self.dependents(x));
+        self.diff_rec(e, x, exact.as_ref())
     }
 
-    fn diff_rec(&self, e: Id, x: Id) -> Id {
+    fn diff_rec(&self, e: Id, x: Id, exact: Option<&std::collections::HashSet<Id>>) -> Id {
         if e == x {
             return self.one();
         }
-        if !self.depends_on(e, x) {
+        if !self.depends_on(e, x) || exact.is_some_and(|d| !d.contains(&e)) {
             return self.zero();
         }
         if let Some(&d) = self.a.borrow().diff_memo.get(&(e, x)) {
@@ -30,27 +39,27 @@ impl Ctx {
         let d = match self.node(e) {
             Node::Const(_) | Node::Sym(_) => self.zero(),
             Node::Add(a, b) => {
-                let (da, db) = (self.diff_rec(a, x), self.diff_rec(b, x));
+                let (da, db) = (self.diff_rec(a, x, exact), self.diff_rec(b, x, exact));
                 self.add(da, db)
             }
             Node::Mul(a, b) => {
-                let (da, db) = (self.diff_rec(a, x), self.diff_rec(b, x));
+                let (da, db) = (self.diff_rec(a, x, exact), self.diff_rec(b, x, exact));
                 let (l, r) = (self.mul(da, b), self.mul(a, db));
                 self.add(l, r)
             }
             Node::Neg(a) => {
-                let da = self.diff_rec(a, x);
+                let da = self.diff_rec(a, x, exact);
                 self.neg(da)
             }
             Node::Inv(a) => {
                 // d(1/a) = −a' / a²
-                let da = self.diff_rec(a, x);
+                let da = self.diff_rec(a, x, exact);
                 let p = self.powi(a, -2);
                 let m = self.mul(da, p);
                 self.neg(m)
             }
             Node::Powi(a, k) => {
-                let da = self.diff_rec(a, x);
+                let da = self.diff_rec(a, x, exact);
                 let p = self.powi(a, k - 1);
                 let c = self.constant(f64::from(k));
                 let cp = self.mul(c, p);
@@ -58,7 +67,7 @@ impl Ctx {
             }
             Node::Powf(a, b) => {
                 // d(a^b) = a^b (b' ln a + b a'/a)
-                let (da, db) = (self.diff_rec(a, x), self.diff_rec(b, x));
+                let (da, db) = (self.diff_rec(a, x, exact), self.diff_rec(b, x, exact));
                 let la = self.ln(a);
                 let t1 = self.mul(db, la);
                 let ba = self.div(b, a);
@@ -67,37 +76,37 @@ impl Ctx {
                 self.mul(e, s)
             }
             Node::Sin(a) => {
-                let da = self.diff_rec(a, x);
+                let da = self.diff_rec(a, x, exact);
                 let c = self.cos(a);
                 self.mul(c, da)
             }
             Node::Cos(a) => {
-                let da = self.diff_rec(a, x);
+                let da = self.diff_rec(a, x, exact);
                 let s = self.sin(a);
                 let m = self.mul(s, da);
                 self.neg(m)
             }
             Node::Sqrt(a) => {
                 // d√a = a' / (2√a)
-                let da = self.diff_rec(a, x);
+                let da = self.diff_rec(a, x, exact);
                 let two = self.constant(0.5);
                 let i = self.inv(e);
                 let h = self.mul(two, i);
                 self.mul(h, da)
             }
             Node::Exp(a) => {
-                let da = self.diff_rec(a, x);
+                let da = self.diff_rec(a, x, exact);
                 self.mul(e, da)
             }
             Node::Ln(a) => {
-                let da = self.diff_rec(a, x);
+                let da = self.diff_rec(a, x, exact);
                 self.div(da, a)
             }
             Node::Recip0(a) => {
                 // −a'/a² written as −recip0(a²/a'), which is 0 wherever
                 // recip0(a) switches off (a zero, infinite or NaN) even where
                 // a' is infinite or NaN, as −a'·recip0(a)² would not be.
-                let da = self.diff_rec(a, x);
+                let da = self.diff_rec(a, x, exact);
                 if da == self.zero() {
                     da
                 } else {

@@ -85,6 +85,9 @@ fn sym_mask(i: u32) -> DepMask {
     1u128 << i.min(127)
 }
 
+/// The bit shared by every symbol from index 127 on.
+pub(crate) const HIGH_SYMBOLS: DepMask = 1u128 << 127;
+
 #[derive(Default)]
 pub(crate) struct Arena {
     pub(crate) nodes: Vec<Node>,
@@ -93,6 +96,11 @@ pub(crate) struct Arena {
     pub(crate) sym_names: Vec<String>,
     pub(crate) sym_lookup: HashMap<String, Id>,
     pub(crate) diff_memo: HashMap<(Id, Id), Id>,
+    /// For each node that depends on a symbol past the mask's exact range
+    /// ([`HIGH_SYMBOLS`]), the nodes built on it that do too: the upward
+    /// links that make dependence on such a symbol exact (see
+    /// [`Ctx::dependents`]). Empty for expressions in fewer than 127 symbols.
+    pub(crate) high_parents: HashMap<Id, Vec<Id>>,
 }
 
 /// An expression arena. All methods take `&self` (interior mutability), so
@@ -154,6 +162,16 @@ impl Ctx {
         a.nodes.push(n);
         a.deps.push(mask);
         a.lookup.insert(n, id);
+        if mask & HIGH_SYMBOLS != 0 {
+            for c in n.children() {
+                if a.deps[c.index()] & HIGH_SYMBOLS != 0 {
+                    let ps = a.high_parents.entry(c).or_default();
+                    if ps.last() != Some(&id) {
+                        ps.push(id);
+                    }
+                }
+            }
+        }
         id
     }
 
@@ -220,6 +238,25 @@ impl Ctx {
             return false;
         };
         self.deps(e) & sym_mask(i) != 0
+    }
+
+    /// Every node that depends on the symbol `s`, `s` included, as a set
+    /// (exact; the walk visits only those nodes). For a symbol past the
+    /// first 127 the dependency mask cannot tell it from the others, and
+    /// this is what keeps derivatives with respect to it from visiting every
+    /// node that depends on any of them.
+    pub(crate) fn dependents(&self, s: Id) -> std::collections::HashSet<Id> {
+        let a = self.a.borrow();
+        let mut seen = std::collections::HashSet::from([s]);
+        let mut todo = vec![s];
+        while let Some(id) = todo.pop() {
+            for &p in a.high_parents.get(&id).into_iter().flatten() {
+                if seen.insert(p) {
+                    todo.push(p);
+                }
+            }
+        }
+        seen
     }
 
     /// Canonical operand order of a commutative node: constants first, then by id.

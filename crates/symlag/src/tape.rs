@@ -73,7 +73,8 @@ impl Op {
 /// Operation counts of a tape.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct OpCounts {
-    /// Operations if each output were expanded as a tree (no sharing).
+    /// Operations if each output were expanded as a tree (no sharing),
+    /// saturating at `u64::MAX`.
     pub tree: u64,
     /// Arithmetic operations on the tape after CSE.
     pub tape: usize,
@@ -83,10 +84,17 @@ pub struct OpCounts {
 
 impl fmt::Display for OpCounts {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // The tree count saturates: a DAG of shared subexpressions can
+        // stand for more tree operations than a u64 holds.
+        if self.tree == u64::MAX {
+            write!(f, "more than 1.8e19 ops as trees")?;
+        } else {
+            write!(f, "{} ops as trees", self.tree)?;
+        }
         write!(
             f,
-            "{} ops as trees, {} after CSE ({} transcendental)",
-            self.tree, self.tape, self.transcendental
+            ", {} after CSE ({} transcendental)",
+            self.tape, self.transcendental
         )
     }
 }
@@ -178,6 +186,12 @@ impl Tape {
                 }
             }
         }
+        let input_index: std::collections::HashMap<Id, u32> = inputs
+            .iter()
+            .enumerate()
+            .rev()
+            .map(|(k, &x)| (x, k as u32))
+            .collect();
         let mut slot = vec![u32::MAX; n];
         let mut ops = Vec::new();
         for i in 0..n {
@@ -193,8 +207,8 @@ impl Tape {
                     Node::Const(b) => Op::Const(f64::from_bits(b)),
                     Node::Sym(_) => {
                         let id = Id(i as u32);
-                        match inputs.iter().position(|&x| x == id) {
-                            Some(k) => Op::Input(k as u32),
+                        match input_index.get(&id) {
+                            Some(&k) => Op::Input(k),
                             None => {
                                 return Err(TapeError::UnboundSymbol(
                                     ctx.symbol_name(id).unwrap_or_default(),
