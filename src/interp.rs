@@ -6,6 +6,7 @@ use std::cell::RefCell;
 use std::path::Path;
 
 use rotor_gen::{CompiledModel, ModelError};
+use rotor_sim::model::ParamRange;
 use rotor_sim::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
 use symlag::Tape;
 
@@ -33,10 +34,17 @@ impl InterpretedModel {
             params: m
                 .params
                 .iter()
-                .map(|(name, default, unit)| ParamInfo {
+                .zip(&m.param_ranges)
+                .map(|((name, default, unit), range)| ParamInfo {
                     name: name.clone(),
                     default: *default,
                     unit: unit.clone(),
+                    range: range.map(|r| ParamRange {
+                        lo: r.lo,
+                        lo_closed: r.lo_closed,
+                        hi: r.hi,
+                        hi_closed: r.hi_closed,
+                    }),
                 })
                 .collect(),
             derived: m.derived.clone(),

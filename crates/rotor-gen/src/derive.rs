@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use symlag::{Id, OpCounts, Tape};
 
-use crate::lower::{SymModel, Val};
+use crate::lower::{ParamRange, SymModel, Val};
 
 /// Names, defaults and layout of a compiled model (mirrors `rotor_sim::ModelInfo`
 /// without linking it).
@@ -25,6 +25,8 @@ pub struct ModelMeta {
     pub spin: String,
     /// Free parameters: name, default, unit.
     pub params: Vec<(String, f64, String)>,
+    /// The valid range of each free parameter, if its `param` line declares one.
+    pub param_ranges: Vec<Option<ParamRange>>,
     /// Derived parameters: name, formula.
     pub derived: Vec<(String, String)>,
     /// Equilibrium start.
@@ -72,6 +74,10 @@ pub struct CompiledModel {
     pub lagrangian: Tape,
     /// Where the time went.
     pub timings: Timings,
+    /// Warnings about the model file (it compiled): suspicious statements.
+    pub warnings: Vec<crate::Diag>,
+    /// The warnings rendered as a terminal shows them (empty if none).
+    pub warnings_text: String,
 }
 
 impl CompiledModel {
@@ -221,6 +227,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
                 .iter()
                 .map(|p| (p.name.clone(), p.default, p.unit.clone()))
                 .collect(),
+            param_ranges: m.params.iter().map(|p| p.range).collect(),
             derived: m
                 .derived
                 .iter()
@@ -241,5 +248,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
             derive: derive_time,
             cse: cse_time,
         },
+        warnings: m.warnings.clone(),
+        warnings_text: String::new(),
     }
 }

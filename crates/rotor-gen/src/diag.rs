@@ -46,6 +46,8 @@ pub struct Diag {
     pub secondary: Vec<(Span, String)>,
     /// What would be valid.
     pub help: Option<String>,
+    /// A warning (the model still compiles) rather than an error.
+    pub warning: bool,
 }
 
 impl Diag {
@@ -62,6 +64,20 @@ impl Diag {
             primary: (span, label.into()),
             secondary: Vec::new(),
             help: None,
+            warning: false,
+        }
+    }
+
+    /// A new warning at `span`: something suspicious that still compiles.
+    pub fn warning(
+        code: &'static str,
+        message: impl Into<String>,
+        span: Span,
+        label: impl Into<String>,
+    ) -> Self {
+        Diag {
+            warning: true,
+            ..Diag::error(code, message, span, label)
         }
     }
 
@@ -85,8 +101,61 @@ pub struct ModelError {
     pub file: String,
     /// The source text.
     pub source: String,
-    /// Every problem found, in source order.
+    /// Every problem found, in source order (at most [`MAX_ERRORS`]).
     pub diags: Vec<Diag>,
+    /// More errors were found (or the file was not read to its end) than
+    /// the [`MAX_ERRORS`] in `diags`.
+    pub truncated: bool,
+}
+
+/// At most this many errors of a file are reported; then the compilation
+/// stops ("aborting after N errors"), as a compiler does.
+pub const MAX_ERRORS: usize = 50;
+
+/// Render diagnostics (errors or warnings) of `source` as plain text, each
+/// with its snippet; no summary line.
+pub fn render_diags(file: &str, source: &str, diags: &[Diag]) -> String {
+    let config = term::Config::default();
+    let mut out = String::new();
+    for d in diags {
+        // Each diagnostic cuts long lines around its own labels only, so a
+        // line with thousands of errors is not shown whole for each of them.
+        let mut points: Vec<usize> = Vec::new();
+        for (s, _) in std::iter::once(&d.primary).chain(&d.secondary) {
+            points.push(s.start);
+            points.push(s.end);
+        }
+        let view = View::new(file, source, &points);
+        let mut labels =
+            vec![Label::primary((), view.range(d.primary.0)).with_message(&d.primary.1)];
+        labels.extend(
+            d.secondary
+                .iter()
+                .map(|(s, m)| Label::secondary((), view.range(*s)).with_message(m)),
+        );
+        let diag = if d.warning {
+            Diagnostic::warning()
+        } else {
+            Diagnostic::error()
+        };
+        let mut diag = diag
+            .with_message(&d.message)
+            .with_code(d.code)
+            .with_labels(labels);
+        if let Some(h) = &d.help {
+            diag = diag.with_notes(vec![format!("help: {h}")]);
+        }
+        match term::emit_into_string(&config, &view, &diag) {
+            Ok(s) => out.push_str(&s),
+            Err(e) => out.push_str(&format!(
+                "{}[{}]: {} (could not render snippet: {e})\n",
+                if d.warning { "warning" } else { "error" },
+                d.code,
+                d.message
+            )),
+        }
+    }
+    out
 }
 
 impl ModelError {
@@ -98,40 +167,13 @@ impl ModelError {
     /// around the labels (`…` marks what is left out). Line and column
     /// numbers are always those of the real file.
     pub fn render(&self) -> String {
-        let mut points: Vec<usize> = Vec::new();
-        for d in &self.diags {
-            for (s, _) in std::iter::once(&d.primary).chain(&d.secondary) {
-                points.push(s.start);
-                points.push(s.end);
-            }
-        }
-        let view = View::new(self.file.as_str(), self.source.as_str(), &points);
-        let config = term::Config::default();
-        let mut out = String::new();
-        for d in &self.diags {
-            let mut labels =
-                vec![Label::primary((), view.range(d.primary.0)).with_message(&d.primary.1)];
-            labels.extend(
-                d.secondary
-                    .iter()
-                    .map(|(s, m)| Label::secondary((), view.range(*s)).with_message(m)),
-            );
-            let mut diag = Diagnostic::error()
-                .with_message(&d.message)
-                .with_code(d.code)
-                .with_labels(labels);
-            if let Some(h) = &d.help {
-                diag = diag.with_notes(vec![format!("help: {h}")]);
-            }
-            match term::emit_into_string(&config, &view, &diag) {
-                Ok(s) => out.push_str(&s),
-                Err(e) => out.push_str(&format!(
-                    "error[{}]: {} (could not render snippet: {e})\n",
-                    d.code, d.message
-                )),
-            }
-        }
+        let mut out = render_diags(&self.file, &self.source, &self.diags);
         let n = self.diags.len();
+        if self.truncated {
+            out.push_str(&format!(
+                "error: aborting after {n} errors; fix these and check again for more\n"
+            ));
+        }
         out.push_str(&format!(
             "{n} error{} in {}\n",
             if n == 1 { "" } else { "s" },

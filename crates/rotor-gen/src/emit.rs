@@ -398,9 +398,17 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
     let params: Vec<TokenStream> = meta
         .params
         .iter()
-        .map(|(pn, d, u)| {
+        .zip(&meta.param_ranges)
+        .map(|((pn, d, u), r)| {
             let d = lit(*d);
-            quote!(::rotor_sim::ParamInfo { name: #pn.to_string(), default: #d, unit: #u.to_string() })
+            let range = match r {
+                Some(r) => {
+                    let (lo, hi, lc, hc) = (lit(r.lo), lit(r.hi), r.lo_closed, r.hi_closed);
+                    quote!(Some(::rotor_sim::model::ParamRange { lo: #lo, lo_closed: #lc, hi: #hi, hi_closed: #hc }))
+                }
+                None => quote!(None),
+            };
+            quote!(::rotor_sim::ParamInfo { name: #pn.to_string(), default: #d, unit: #u.to_string(), range: #range })
         })
         .collect();
     let derived: Vec<TokenStream> = meta

@@ -30,7 +30,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub use derive::{CompiledModel, ModelMeta, Timings};
-pub use diag::{Diag, ModelError, Span};
+pub use diag::{Diag, MAX_ERRORS, ModelError, Span, render_diags};
+pub use lower::ParamRange;
 
 /// Version written into every generated file's header.
 pub const GENERATOR_VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -42,34 +43,33 @@ pub const MAX_SOURCE_LEN: usize = 4 << 20;
 /// `name` is the model's name (normally the file stem).
 pub fn compile_str(name: &str, file: &str, source: &str) -> Result<CompiledModel, ModelError> {
     let t0 = Instant::now();
-    let fail = |diags| ModelError {
-        file: file.to_string(),
-        source: source.to_string(),
-        diags,
+    let fail = |mut diags: Vec<Diag>| {
+        diags.retain(|d| !d.warning);
+        let truncated = diags.len() > MAX_ERRORS;
+        diags.truncate(MAX_ERRORS);
+        ModelError {
+            file: file.to_string(),
+            source: source.to_string(),
+            diags,
+            truncated,
+        }
     };
     if source.len() > MAX_SOURCE_LEN {
-        return Err(fail(vec![
-            Diag::error(
-                "E0006",
-                format!(
-                    "model file is {} bytes; the limit is {MAX_SOURCE_LEN}",
-                    source.len()
-                ),
-                Span::new(0, 0),
-                "file starts here",
-            )
-            .with_help("model files are small text files; is this the right file?"),
-        ]));
+        return Err(fail(vec![too_large(&format!("{} bytes", source.len()))]));
     }
     let mut diags = Vec::new();
     let stmts = syntax::parse(source, &mut diags);
+    if diags.len() > MAX_ERRORS {
+        // The parser gave up early: lowering the rest would only add noise.
+        return Err(fail(diags));
+    }
     let whole = Span::new(
         0,
         source.len().min(source.find('\n').unwrap_or(source.len())),
     );
     let lowered = lower::lower(&stmts, source, whole);
     let sym = match lowered {
-        Ok(m) if diags.is_empty() => m,
+        Ok(m) if diags.iter().all(|d| d.warning) => m,
         Ok(_) => return Err(fail(diags)),
         Err(more) => {
             diags.extend(more);
@@ -77,25 +77,148 @@ pub fn compile_str(name: &str, file: &str, source: &str) -> Result<CompiledModel
             return Err(fail(diags));
         }
     };
-    Ok(derive::derive(&sym, name, t0.elapsed()))
+    let mut m = derive::derive(&sym, name, t0.elapsed());
+    m.warnings_text = render_diags(file, source, &m.warnings);
+    Ok(m)
+}
+
+/// The "file too large" error; `size` says how large, e.g. `5000000 bytes`.
+fn too_large(size: &str) -> Diag {
+    Diag::error(
+        "E0006",
+        format!("model file is {size}; the limit is {MAX_SOURCE_LEN} bytes"),
+        Span::new(0, 0),
+        "file starts here",
+    )
+    .with_help("model files are small text files; is this the right file?")
+}
+
+/// Why a model file could not be read.
+#[derive(Debug)]
+pub enum ReadError {
+    /// Opening or reading failed.
+    Io(std::io::Error),
+    /// The path is not a regular file (a directory, a FIFO, a device, a
+    /// socket): it is refused before it is opened for reading, so that a
+    /// FIFO without a writer or `/dev/zero` cannot hang or exhaust memory.
+    NotRegular(&'static str),
+    /// The file is larger than [`MAX_SOURCE_LEN`] (its size, as read or as
+    /// the file system reports it).
+    TooLarge(u64),
+}
+
+impl std::fmt::Display for ReadError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ReadError::Io(e) => write!(f, "{e}"),
+            ReadError::NotRegular(kind) => write!(f, "it is {kind}, not a regular file"),
+            ReadError::TooLarge(n) if *n > MAX_SOURCE_LEN as u64 + 1 => {
+                write!(f, "it is {n} bytes; the limit is {MAX_SOURCE_LEN} bytes")
+            }
+            ReadError::TooLarge(_) => {
+                write!(f, "it is larger than the limit of {MAX_SOURCE_LEN} bytes")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ReadError {}
+
+/// What kind of file system object `t` is, unless it is a regular file.
+fn special_kind(t: std::fs::FileType) -> Option<&'static str> {
+    if t.is_file() {
+        return None;
+    }
+    if t.is_dir() {
+        return Some("a directory");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return Some("a FIFO (named pipe)");
+        }
+        if t.is_char_device() {
+            return Some("a character device");
+        }
+        if t.is_block_device() {
+            return Some("a block device");
+        }
+        if t.is_socket() {
+            return Some("a socket");
+        }
+    }
+    Some("not a regular file")
+}
+
+/// Read a model file: a regular file (symbolic links are followed) of at
+/// most [`MAX_SOURCE_LEN`] bytes. Special files are refused before they are
+/// opened (and the file is opened without blocking, then checked again, so
+/// a FIFO swapped in meanwhile cannot hang the read); at most the limit plus
+/// one byte is read, whatever the file system claims.
+pub fn read_model_file(path: &Path) -> Result<Vec<u8>, ReadError> {
+    use std::io::Read as _;
+    let meta = std::fs::metadata(path).map_err(ReadError::Io)?;
+    if let Some(kind) = special_kind(meta.file_type()) {
+        return Err(ReadError::NotRegular(kind));
+    }
+    let mut opts = std::fs::OpenOptions::new();
+    opts.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        opts.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = opts.open(path).map_err(ReadError::Io)?;
+    let meta = file.metadata().map_err(ReadError::Io)?;
+    if let Some(kind) = special_kind(meta.file_type()) {
+        return Err(ReadError::NotRegular(kind));
+    }
+    if meta.len() > MAX_SOURCE_LEN as u64 {
+        return Err(ReadError::TooLarge(meta.len()));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(MAX_SOURCE_LEN as u64 + 1)
+        .read_to_end(&mut bytes)
+        .map_err(ReadError::Io)?;
+    if bytes.len() > MAX_SOURCE_LEN {
+        return Err(ReadError::TooLarge(bytes.len() as u64));
+    }
+    Ok(bytes)
 }
 
 /// Read and compile a model file. Non-UTF-8 bytes are reported as errors at
-/// their place rather than refused wholesale.
+/// their place rather than refused wholesale; a file that is not a regular
+/// file, or is larger than [`MAX_SOURCE_LEN`], is refused unread.
 pub fn compile_file(path: &Path) -> Result<CompiledModel, ModelError> {
     let file = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| ModelError {
+    let fail = |d: Diag| ModelError {
         file: file.clone(),
         source: String::new(),
-        diags: vec![
-            Diag::error(
+        diags: vec![d],
+        truncated: false,
+    };
+    let bytes = read_model_file(path).map_err(|e| {
+        fail(match e {
+            ReadError::TooLarge(n) if n > MAX_SOURCE_LEN as u64 + 1 => {
+                too_large(&format!("{n} bytes"))
+            }
+            ReadError::TooLarge(_) => too_large(&format!("more than {MAX_SOURCE_LEN} bytes")),
+            ReadError::NotRegular(_) => Diag::error(
+                "E0000",
+                format!("cannot read the model file: {e}"),
+                Span::new(0, 0),
+                "",
+            )
+            .with_help("a model file is a regular text file (`*.rotor`); give its path"),
+            ReadError::Io(_) => Diag::error(
                 "E0000",
                 format!("cannot read the model file: {e}"),
                 Span::new(0, 0),
                 "",
             )
             .with_help("check the path"),
-        ],
+        })
     })?;
     let source = String::from_utf8_lossy(&bytes).into_owned();
     compile_str(&model_name(path), &file, &source)
@@ -259,7 +382,7 @@ impl Builder {
         for p in &paths {
             println!("cargo:rerun-if-changed={}", p.display());
             let display = p.display().to_string();
-            let bytes = match std::fs::read(p) {
+            let bytes = match read_model_file(p) {
                 Ok(b) => b,
                 Err(e) => {
                     return Err(BuildError::Io(format!(
@@ -277,6 +400,9 @@ impl Builder {
             }
             match compile_str(&name, &display, &source) {
                 Ok(m) => {
+                    for line in m.warnings_text.lines() {
+                        println!("cargo:warning={line}");
+                    }
                     let src = generate_source(&m, &display.replace('\\', "/"), &source);
                     outputs.push((name, module, src, m));
                 }
@@ -308,7 +434,7 @@ impl Builder {
         }
         let _ = writeln!(
             registry,
-            "/// A constructor of a model.\npub type ModelCtor = fn() -> Box<dyn ::rotor_sim::Model>;\n\n/// Every model of this build: its name and a constructor.\npub fn bundled() -> Vec<(&'static str, ModelCtor)> {{\n    vec![{}]\n}}",
+            "/// A constructor of a model.\n#[allow(dead_code)]\npub type ModelCtor = fn() -> Box<dyn ::rotor_sim::Model>;\n\n/// Every model of this build: its name and a constructor. (A crate that\n/// names its models directly need not use it: no dead-code warning.)\n#[allow(dead_code)]\npub fn bundled() -> Vec<(&'static str, ModelCtor)> {{\n    vec![{}]\n}}",
             generated
                 .iter()
                 .map(|g| format!(

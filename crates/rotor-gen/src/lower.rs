@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use symlag::{Ctx, Id, Mat3, Vec3};
 
 use crate::diag::{Diag, Span};
-use crate::syntax::{BinOp, Expr, ExprKind, KEYWORDS, Stmt, StmtKind, suggest};
+use crate::syntax::{BinOp, Expr, ExprKind, KEYWORDS, RangeDecl, Stmt, StmtKind, suggest};
 
 /// A lowered value: scalar, vector or matrix.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,8 +38,69 @@ pub struct ParamDecl {
     pub default: f64,
     /// Unit comment.
     pub unit: String,
+    /// Declared valid range (`None`: any number).
+    pub range: Option<ParamRange>,
     /// Its symbol.
     pub sym: Id,
+}
+
+/// The valid range of a parameter (`param Q = 510 in (0, inf]`): an
+/// interval whose ends may be open or closed and infinite. Mirrors
+/// `rotor_sim::model::ParamRange`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamRange {
+    /// Lower end (may be `-inf`).
+    pub lo: f64,
+    /// Whether `lo` is itself valid (`[`).
+    pub lo_closed: bool,
+    /// Upper end (may be `inf`).
+    pub hi: f64,
+    /// Whether `hi` is itself valid (`]`).
+    pub hi_closed: bool,
+}
+
+impl ParamRange {
+    /// Whether `x` lies in the range (NaN never does).
+    pub fn contains(&self, x: f64) -> bool {
+        (if self.lo_closed {
+            x >= self.lo
+        } else {
+            x > self.lo
+        }) && (if self.hi_closed {
+            x <= self.hi
+        } else {
+            x < self.hi
+        })
+    }
+
+    /// Whether no number lies in the range.
+    pub fn is_empty(&self) -> bool {
+        !(self.lo < self.hi || (self.lo == self.hi && self.lo_closed && self.hi_closed))
+    }
+}
+
+/// A number as model files write it: `inf`, `-inf`, `0.5`, `1e-12`.
+fn fmt_number(x: f64) -> String {
+    let (plain, sci) = (format!("{x}"), format!("{x:e}"));
+    if x.is_infinite() || plain.len() <= sci.len() + 1 {
+        plain
+    } else {
+        sci
+    }
+}
+
+/// The model file's notation: `(0, inf]`.
+impl std::fmt::Display for ParamRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}{}, {}{}",
+            if self.lo_closed { '[' } else { '(' },
+            fmt_number(self.lo),
+            fmt_number(self.hi),
+            if self.hi_closed { ']' } else { ')' }
+        )
+    }
 }
 
 /// A generalized force contribution: a force vector at a point.
@@ -82,6 +143,8 @@ pub struct SymModel {
     pub dissipation: Id,
     /// Reported quantities.
     pub reports: Vec<(String, Val)>,
+    /// Warnings: suspicious but valid statements.
+    pub warnings: Vec<Diag>,
 }
 
 const FUNCTIONS: &[(&str, &str)] = &[
@@ -236,7 +299,12 @@ fn has_placeholder(s: &Stmt) -> bool {
     let mut exprs: Vec<&Expr> = Vec::new();
     match &s.kind {
         StmtKind::Model(_) => return false,
-        StmtKind::Param { value, .. } => exprs.push(value),
+        StmtKind::Param { value, range, .. } => {
+            exprs.push(value);
+            if let Some(r) = range {
+                exprs.extend([&r.lo, &r.hi]);
+            }
+        }
         StmtKind::Coord { rate, start } => {
             if rate.text.is_empty() {
                 return true;
@@ -892,6 +960,62 @@ impl Lower<'_> {
         None
     }
 
+    /// The valid range of parameter `name`, or `None` (reported) if an end
+    /// is not a constant or the range is empty.
+    fn range(&mut self, r: &RangeDecl, name: &str) -> Option<ParamRange> {
+        let mut end = |e: &Expr, what: &'static str| match e.kind {
+            ExprKind::Num(x) if x.is_infinite() => Some(x),
+            _ => self.constant(e, what, name),
+        };
+        let lo = end(&r.lo, "lower end of the valid range");
+        let hi = end(&r.hi, "upper end of the valid range");
+        let range = ParamRange {
+            lo: lo?,
+            lo_closed: r.lo_closed,
+            hi: hi?,
+            hi_closed: r.hi_closed,
+        };
+        if range.is_empty() {
+            let why = if range.lo > range.hi {
+                "the lower end is above the upper end"
+            } else {
+                "an open end excludes the only value"
+            };
+            self.diags.push(
+                Diag::error(
+                    "E0114",
+                    format!(
+                        "the valid range {} of `{name}` is empty: {why}",
+                        &self.src[r.span.start..r.span.end]
+                    ),
+                    r.span,
+                    "no value lies in this range",
+                )
+                .with_help(
+                    "write the lower end first, e.g. `(0, inf]`; `[a, a]` is the single value a",
+                ),
+            );
+            return None;
+        }
+        Some(range)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn default_outside(&mut self, name: &str, at: Span, range: &str, range_span: Span) {
+        let default = &self.src[at.start..at.end];
+        self.diags.push(
+            Diag::error(
+                "E0115",
+                format!("the default of `{name}`, {default}, is outside its valid range {range}"),
+                at,
+                "not in the valid range",
+            )
+            .with_secondary(range_span, format!("valid range of `{name}`"))
+            .with_help("give a default inside the range, or correct the range"),
+        );
+    }
+
     /// Report every unknown name once, at its first use, with its other uses.
     fn report_unknown(&mut self) {
         let cands: Vec<&str> = self
@@ -904,6 +1028,7 @@ impl Lower<'_> {
             uses.sort_by_key(|s| s.start);
             uses.dedup();
             let help = match suggest(&name, cands.iter().copied()) {
+                None if name == "inf" => "`inf` may only be a whole end of a parameter's valid range, as in `in (0, inf]`; infinite values are set at run time with --set".to_string(),
                 Some(s) => format!("did you mean `{s}`?"),
                 None if FUNCTIONS.iter().any(|(f, _)| *f == name) => {
                     format!("`{name}` is a function: call it as `{name}(...)`")
@@ -917,13 +1042,49 @@ impl Lower<'_> {
                 "not declared",
             )
             .with_help(help);
-            for &u in &uses[1..] {
+            for &u in uses[1..].iter().take(MAX_OTHER_USES) {
                 d = d.with_secondary(u, "also used here");
+            }
+            if uses.len() > MAX_OTHER_USES + 1 {
+                d.message = format!("{} (used {} times)", d.message, uses.len());
             }
             self.diags.push(d);
         }
     }
 }
+
+/// A `potential` term that depends on a rate: an error.
+#[cold]
+fn potential_with_rate(name: &str, rate: &str, span: Span) -> Diag {
+    Diag::error(
+        "E0116",
+        format!("the potential term `{name}` depends on the rate `{rate}`"),
+        span,
+        format!("depends on `{rate}`"),
+    )
+    .with_help(
+        "a potential energy is a function of the coordinates (and the spin and parameters) only; \
+         energy in the rates belongs in `kinetic`, velocity-dependent forces in `force` or `dissipation`",
+    )
+}
+
+/// A `kinetic` term that depends on no rate: a warning.
+#[cold]
+fn kinetic_without_rates(name: &str, span: Span) -> Diag {
+    Diag::warning(
+        "W0001",
+        format!("the kinetic term `{name}` does not depend on any rate"),
+        span,
+        "no rate in this term",
+    )
+    .with_help(
+        "a kinetic energy depends on the rates; a term in the coordinates only acts as a potential \
+         with the opposite sign: if that is meant, write it as `potential` with its sign changed",
+    )
+}
+
+/// How many further uses of an unknown name its error shows.
+const MAX_OTHER_USES: usize = 8;
 
 /// `a → b → c`, shortened to its ends when long.
 fn abbreviated_chain(chain: &[&str]) -> String {
@@ -1076,24 +1237,31 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         }
     }
     // Pass 2: parameters, coordinates.
-    let mut params = Vec::new();
+    let mut params: Vec<ParamDecl> = Vec::new();
+    let mut ranges = Vec::new();
     let mut coords = Vec::new();
     let mut rates = Vec::new();
     let mut start = Vec::new();
     for s in stmts {
         match &s.kind {
-            StmtKind::Param { value, unit } => match lw.constant(value, "default", &s.name.text) {
-                Some(x) => {
-                    let sym = lw.cx.symbol(&s.name.text);
-                    params.push(ParamDecl {
-                        name: s.name.text.clone(),
-                        default: x,
-                        unit: unit.clone(),
-                        sym,
-                    });
+            StmtKind::Param { value, range, unit } => {
+                match lw.constant(value, "default", &s.name.text) {
+                    Some(x) => {
+                        if let Some(r) = range {
+                            ranges.push((params.len(), s, value, r));
+                        }
+                        let sym = lw.cx.symbol(&s.name.text);
+                        params.push(ParamDecl {
+                            name: s.name.text.clone(),
+                            default: x,
+                            unit: unit.clone(),
+                            range: None,
+                            sym,
+                        });
+                    }
+                    None => lw.ensure_reported(s),
                 }
-                None => lw.ensure_reported(s),
-            },
+            }
             StmtKind::Coord { rate, start: st } => {
                 let q = lw.cx.symbol(&s.name.text);
                 let u = lw.cx.symbol(&rate.text);
@@ -1144,6 +1312,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
     let mut forces = Vec::new();
     let mut derived = Vec::new();
     let mut reports = Vec::new();
+    let mut warnings = Vec::new();
     let forbidden_in_derived: Vec<(Id, String)> = coords
         .iter()
         .chain(rates.iter())
@@ -1174,13 +1343,31 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
                 _ => lw.ensure_reported(s),
             },
             StmtKind::Let(_) if lw.stmt_value(i, None).is_none() => lw.ensure_reported(s),
-            StmtKind::Kinetic(_) | StmtKind::Potential(_) | StmtKind::Dissipation(_) => {
+            StmtKind::Kinetic(e) | StmtKind::Potential(e) | StmtKind::Dissipation(e) => {
                 match lw.stmt_value(i, None) {
-                    Some(Val::S(v)) => match s.kind {
-                        StmtKind::Kinetic(_) => kinetic.push(v),
-                        StmtKind::Potential(_) => potential.push(v),
-                        _ => dissipation.push(v),
-                    },
+                    Some(Val::S(v)) => {
+                        let rate = lw
+                            .rate_syms
+                            .iter()
+                            .find(|&&r| lw.cx.depends_on(v, r))
+                            .copied();
+                        match s.kind {
+                            StmtKind::Kinetic(_) => {
+                                if rate.is_none() && !lw.rate_syms.is_empty() {
+                                    warnings.push(kinetic_without_rates(name, e.span));
+                                }
+                                kinetic.push(v)
+                            }
+                            StmtKind::Potential(_) => match rate {
+                                Some(r) => {
+                                    let rn = lw.cx.symbol_name(r).unwrap_or_default();
+                                    lw.diags.push(potential_with_rate(name, &rn, e.span));
+                                }
+                                None => potential.push(v),
+                            },
+                            _ => dissipation.push(v),
+                        }
+                    }
                     _ => lw.ensure_reported(s),
                 }
             }
@@ -1254,6 +1441,21 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
             ),
         );
     }
+    // The parameters' valid ranges, last: their constants then come after
+    // every node of the model in the arena, and so leave its order alone.
+    for (k, s, value, r) in ranges {
+        let name = &s.name.text;
+        match lw.range(r, name) {
+            Some(range) => {
+                if !range.contains(params[k].default) {
+                    let shown = &src[r.span.start..r.span.end];
+                    lw.default_outside(name, value.span, shown, r.span);
+                }
+                params[k].range = Some(range);
+            }
+            None => lw.ensure_reported(s),
+        }
+    }
     lw.report_unknown();
     if !lw.diags.is_empty() || lw.saw_placeholder {
         let mut d = lw.diags;
@@ -1276,5 +1478,6 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         forces,
         dissipation: dd,
         reports,
+        warnings,
     })
 }

@@ -7,7 +7,7 @@
 //! statement-level error recovery (every error of a file in one run) with no
 //! dependencies, and the grammar is small.
 
-use crate::diag::{Diag, Span};
+use crate::diag::{Diag, MAX_ERRORS, Span};
 
 /// A token kind.
 #[derive(Debug, Clone, PartialEq)]
@@ -162,19 +162,27 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
     let mut comments = Vec::new();
     let mut unexpected = 0usize;
     let mut first_unshown = Span::default();
-    let mut depth: Vec<(char, Span)> = Vec::new();
+    // Open brackets: the character, where, and whether it opens the valid
+    // range of a parameter (`in (0, inf]`), which either closer closes.
+    let mut depth: Vec<(char, Span, bool)> = Vec::new();
     let mut line_start = 0;
     let mut i = 0;
     while i < bytes.len() {
+        if diags.len() > MAX_ERRORS {
+            // Enough for one reading: the compilation aborts.
+            break;
+        }
         let c = src[i..].chars().next().unwrap_or('\0');
         let len = c.len_utf8();
         match c {
+            // A byte-order mark at the start of the file is not text.
+            '\u{feff}' if i == 0 => i += len,
             '\n' => {
                 // Inside brackets a newline continues the statement, unless
                 // the next line starts a new statement: a keyword can never
                 // appear inside an expression, so the brackets were left open.
                 if !depth.is_empty() && starts_statement(&src[i + 1..]) {
-                    for (c, sp) in depth.drain(..).rev() {
+                    for (c, sp, _) in depth.drain(..).rev().take(MAX_ERRORS + 1) {
                         diags.push(
                             Diag::error(
                                 "E0003",
@@ -220,7 +228,9 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
                 i = end;
             }
             '(' | '[' => {
-                depth.push((c, Span::new(i, i + 1)));
+                let range =
+                    matches!(toks.last(), Some(Token { tok: Tok::Ident(w), .. }) if w == "in");
+                depth.push((c, Span::new(i, i + 1), range));
                 toks.push(Token {
                     tok: Tok::Punct(c),
                     span: Span::new(i, i + 1),
@@ -230,10 +240,10 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
             ')' | ']' => {
                 let open = if c == ')' { '(' } else { '[' };
                 match depth.last() {
-                    Some((o, _)) if *o == open => {
+                    Some((o, _, range)) if *o == open || *range => {
                         depth.pop();
                     }
-                    Some((o, sp)) => {
+                    Some((o, sp, _)) => {
                         diags.push(
                             Diag::error(
                                 "E0003",
@@ -348,7 +358,23 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
                     );
                     toks.push(poison(Span::new(start, end)));
                 } else {
+                    let mantissa = text.split(['e', 'E']).next().unwrap_or("");
+                    let nonzero = mantissa.bytes().any(|b| (b'1'..=b'9').contains(&b));
                     match value {
+                        Ok(x) if x == 0.0 && nonzero => {
+                            diags.push(
+                                Diag::error(
+                                    "E0004",
+                                    format!("number `{text}` is too small"),
+                                    Span::new(start, j),
+                                    "out of range",
+                                )
+                                .with_help(
+                                    "numbers are 64-bit floats: the smallest above 0 is about 4.9e-324; write 0 for zero",
+                                ),
+                            );
+                            toks.push(poison(Span::new(start, j)));
+                        }
                         Ok(x) if x.is_finite() => toks.push(Token {
                             tok: Tok::Num(x),
                             span: Span::new(start, j),
@@ -462,7 +488,7 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
             .with_help("is this a model file? Model files are small UTF-8 text files"),
         );
     }
-    for (c, sp) in depth {
+    for (c, sp, _) in depth.into_iter().take(MAX_ERRORS + 1) {
         diags.push(
             Diag::error(
                 "E0003",
@@ -552,10 +578,12 @@ pub struct Name {
 pub enum StmtKind {
     /// `model "title"`.
     Model(String),
-    /// `param NAME = value  # unit`.
+    /// `param NAME = value [in RANGE]  # unit`.
     Param {
         /// Constant default.
         value: Expr,
+        /// Valid range, if declared.
+        range: Option<RangeDecl>,
         /// Trailing comment.
         unit: String,
     },
@@ -587,6 +615,23 @@ pub enum StmtKind {
     Dissipation(Expr),
     /// `report NAME [= expr]`.
     Report(Option<Expr>),
+}
+
+/// The valid range of a parameter, `in (LO, HI]`: each end open `( )` or
+/// closed `[ ]`; a bare `inf` or `-inf` end is a number expression holding
+/// the infinity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RangeDecl {
+    /// Lower end.
+    pub lo: Expr,
+    /// `[`: the lower end is a valid value.
+    pub lo_closed: bool,
+    /// Upper end.
+    pub hi: Expr,
+    /// `]`: the upper end is a valid value.
+    pub hi_closed: bool,
+    /// From the opening bracket to the closing one.
+    pub span: Span,
 }
 
 /// One statement.
@@ -923,9 +968,17 @@ impl Parser<'_> {
                 self.declared(kw, &name);
                 self.expect_punct('=', help)?;
                 let value = self.expr()?;
+                let range = match &self.peek().tok {
+                    Tok::Ident(s) if s == "in" => {
+                        self.bump();
+                        Some(self.range()?)
+                    }
+                    _ => None,
+                };
                 (
                     StmtKind::Param {
                         value,
+                        range,
                         unit: String::new(),
                     },
                     name,
@@ -1047,6 +1100,60 @@ impl Parser<'_> {
 
     fn expr(&mut self) -> PResult<Expr> {
         Ok(self.sum()?.e)
+    }
+
+    // range := ('(' | '[') bound ',' bound (')' | ']')
+    fn range(&mut self) -> PResult<RangeDecl> {
+        let help = "write the valid range as an interval after `in`: `(0, inf]`, `[0, 1)`, `[-inf, inf]` (`(` `)` exclude the end, `[` `]` include it)";
+        let open = self.peek().clone();
+        let lo_closed = match open.tok {
+            Tok::Punct('(') => false,
+            Tok::Punct('[') => true,
+            _ => return self.expected("`(` or `[` opening the valid range", help),
+        };
+        self.bump();
+        let lo = self.bound()?;
+        self.expect_punct(',', help)?;
+        let hi = self.bound()?;
+        let close = self.peek().clone();
+        let hi_closed = match close.tok {
+            Tok::Punct(')') => false,
+            Tok::Punct(']') => true,
+            _ => return self.expected("`)` or `]` closing the valid range", help),
+        };
+        self.bump();
+        Ok(RangeDecl {
+            lo,
+            lo_closed,
+            hi,
+            hi_closed,
+            span: open.span.to(close.span),
+        })
+    }
+
+    /// An end of a range: `inf`, `-inf`, `+inf` or a constant expression.
+    fn bound(&mut self) -> PResult<Expr> {
+        let at = |k: usize| self.toks.get(self.pos + k).map(|t| &t.tok);
+        let is_inf = |t: Option<&Tok>| matches!(t, Some(Tok::Ident(s)) if s == "inf");
+        let ends = |t: Option<&Tok>| matches!(t, Some(Tok::Punct(',' | ')' | ']')));
+        let sign = match at(0) {
+            Some(Tok::Punct('-')) => Some(-1.0),
+            Some(Tok::Punct('+')) => Some(1.0),
+            _ => None,
+        };
+        let k = usize::from(sign.is_some());
+        if is_inf(at(k)) && ends(at(k + 1)) {
+            let start = self.peek().span;
+            if sign.is_some() {
+                self.bump();
+            }
+            let end = self.bump().span;
+            return Ok(Expr {
+                kind: ExprKind::Num(sign.unwrap_or(1.0) * f64::INFINITY),
+                span: start.to(end),
+            });
+        }
+        self.expr()
     }
 
     /// A node over `children`, failing if the tree gets too deep.
@@ -1394,6 +1501,7 @@ fn placeholder_stmt(p: Partial) -> Option<Stmt> {
     let kind = match p.keyword.text.as_str() {
         "param" => StmtKind::Param {
             value: ph(),
+            range: None,
             unit: String::new(),
         },
         "derived" => StmtKind::Derived(ph()),
@@ -1452,6 +1560,32 @@ pub fn parse(src: &str, diags: &mut Vec<Diag>) -> Vec<Stmt> {
             },
         }];
     }
+    if let Some(at) = src.find('\r').filter(|_| !src.contains('\n')) {
+        // Lines ended by CR alone (classic Mac OS): the whole file would
+        // read as one line.
+        let span = Span::new(at, at + 1);
+        diags.push(
+            Diag::error(
+                "E0008",
+                "this file's line endings are CR alone (classic Mac OS); model files end lines with LF or CR LF",
+                span,
+                "the first line ends here",
+            )
+            .with_help("convert the line endings to LF (Unix) or CR LF (Windows), e.g. with `tr '\\r' '\\n'`"),
+        );
+        return vec![Stmt {
+            name: Name {
+                text: String::new(),
+                span,
+            },
+            kind: StmtKind::Let(Expr::placeholder(span)),
+            span,
+            keyword: Name {
+                text: String::new(),
+                span,
+            },
+        }];
+    }
     let n0 = diags.len();
     let (toks, comments) = lex(src, diags);
     let lex_errors = diags[n0..].iter().map(|d| d.primary.0.start).collect();
@@ -1468,7 +1602,7 @@ pub fn parse(src: &str, diags: &mut Vec<Diag>) -> Vec<Stmt> {
         trailing_junk: false,
     };
     let mut stmts = Vec::new();
-    while p.peek().tok != Tok::Eof {
+    while p.peek().tok != Tok::Eof && p.diags.len() <= MAX_ERRORS {
         if p.peek().tok == Tok::Newline {
             p.bump();
             continue;
@@ -1477,8 +1611,9 @@ pub fn parse(src: &str, diags: &mut Vec<Diag>) -> Vec<Stmt> {
             Ok(mut s) => {
                 if let StmtKind::Param { unit, .. } = &mut s.kind {
                     let ls = src[..s.span.start].rfind('\n').map_or(0, |i| i + 1);
-                    if let Some(c) = comments.iter().find(|c| c.line_start == ls) {
-                        *unit = c.text.clone();
+                    // Comments are in file order.
+                    if let Ok(k) = comments.binary_search_by_key(&ls, |c| c.line_start) {
+                        *unit = comments[k].text.clone();
                     }
                 }
                 stmts.push(s);

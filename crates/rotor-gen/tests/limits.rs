@@ -144,3 +144,25 @@ fn chains_of_definitions() {
     );
     assert_eq!(compile_small_stack(model(&cycle)), Err(vec!["E0103"]));
 }
+
+#[test]
+fn a_potential_summing_thousands_of_parameters_compiles() {
+    // U = ½ (Σ p_k) x²: r = −(Σ p_k) x, ∂r/∂p_k = −x for every k.
+    let n = 5000;
+    let params = join(n, |k| format!("param p{k} = {k}"), "\n");
+    let sum = join(n, |k| format!("p{k}"), " + ");
+    let src = format!(
+        "spin w\ncoord x rate dx\nparam m = 1\n{params}\nkinetic T = 0.5*m*dx^2\npotential U = 0.5*({sum})*x^2\n"
+    );
+    let m = rotor_gen::compile_str("sum", "sum.rotor", &src).unwrap_or_else(|e| panic!("{e}"));
+    let x = 0.25;
+    let mut inputs = vec![x, 0.0, 1.0];
+    inputs.extend((1..=n).map(|k| k as f64));
+    let r = m.residual.eval_vec(&inputs);
+    let total: f64 = (1..=n).map(|k| k as f64).sum();
+    assert!((r[0] + total * x).abs() <= 1e-12 * total * x, "{}", r[0]);
+    let rp = m.residual_params.eval_vec(&inputs);
+    assert_eq!(rp.len(), n + 1);
+    assert_eq!(rp[0], 0.0, "∂r/∂m at rest");
+    assert!(rp[1..].iter().all(|&v| v == -x));
+}

@@ -21,6 +21,7 @@ pub fn info(
                 name: n.to_string(),
                 default: *d,
                 unit: String::new(),
+                range: None,
             })
             .collect(),
         derived: Vec::new(),
