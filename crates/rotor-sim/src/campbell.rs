@@ -50,11 +50,12 @@
 
 use rayon::prelude::*;
 
+use crate::dense;
 use crate::equilibrium::{Equilibrium, EquilibriumOptions, solve_equilibrium_path_with};
 use crate::error::SimError;
 use crate::hungarian::hungarian;
 use crate::model::Model;
-use crate::modes::{Hint, ModeOptions, Modes, Whirl, is_conj_of, mass_cholesky, modes_from};
+use crate::modes::{Hint, ModeOptions, Modes, Whirl, is_conj_of, modes_from};
 use crate::refine::HISTORY;
 use faer::c64;
 
@@ -319,26 +320,27 @@ pub fn mac(u: &[c64], v: &[c64]) -> f64 {
 /// `|u|²`, summed in the order [`mac`] sums it.
 fn norm_sqr(u: &[c64]) -> f64 {
     // (The same sum, with the length known at compile time when small.)
-    small_n!(u.len(), L => norm_sqr_n::<L>(u), _ => norm_sqr_n::<0>(u))
+    with_size!(u.len(), len => norm_sqr_sized(len, u))
 }
 
-/// [`norm_sqr`] for `u` of length `L` (any length when `L = 0`).
+/// [`norm_sqr`] of the first `len` entries.
 #[inline(always)]
-fn norm_sqr_n<const L: usize>(u: &[c64]) -> f64 {
-    let u = if L == 0 { u } else { &u[..L] };
+fn norm_sqr_sized(len: impl crate::Size, u: &[c64]) -> f64 {
+    let u = &u[..len.get()];
     u.iter().fold(0.0, |acc, a| acc + a.norm_sqr())
 }
 
 /// `uᴴ v` (over the shorter of the two), summed in order.
 fn dot_conj(u: &[c64], v: &[c64]) -> c64 {
     let len = u.len().min(v.len());
-    small_n!(len, L => dot_conj_n::<L>(u, v), _ => dot_conj_n::<0>(&u[..len], &v[..len]))
+    with_size!(len, len => dot_conj_sized(len, u, v))
 }
 
-/// [`dot_conj`] for `L` entries (all of the equally long `u`, `v` when `L = 0`).
+/// [`dot_conj`] over the first `len` entries.
 #[inline(always)]
-fn dot_conj_n<const L: usize>(u: &[c64], v: &[c64]) -> c64 {
-    let (u, v) = if L == 0 { (u, v) } else { (&u[..L], &v[..L]) };
+fn dot_conj_sized(len: impl crate::Size, u: &[c64], v: &[c64]) -> c64 {
+    let len = len.get();
+    let (u, v) = (&u[..len], &v[..len]);
     let mut dot = c64::new(0.0, 0.0);
     for (a, b) in u.iter().zip(v) {
         dot += a.conj() * b;
@@ -368,36 +370,24 @@ fn mac_with_rate(shape_mac: f64, sigma: c64, sigma2: c64) -> f64 {
 /// `W p`: a displacement `p` (length `k`) through the row-major `n × k`
 /// whitening `w` (see [`Modes::energy_whitening`]), appended to `out`.
 fn whiten(w: &[f64], k: usize, p: &[c64], out: &mut Vec<c64>) {
-    // Sizes known at compile time unroll the loop over `k`.
-    match k {
-        3 => whiten_k::<3>(w, p, out),
-        6 => whiten_k::<6>(w, p, out),
-        9 => whiten_k::<9>(w, p, out),
-        12 => whiten_k::<12>(w, p, out),
-        15 => whiten_k::<15>(w, p, out),
-        18 => whiten_k::<18>(w, p, out),
-        _ => {
-            for row in w.chunks_exact(k) {
-                let (mut re, mut im) = (0.0, 0.0);
-                for (wij, pj) in row.iter().zip(p) {
-                    re += wij * pj.re;
-                    im += wij * pj.im;
-                }
-                out.push(c64::new(re, im));
-            }
-        }
+    // (k is 3 per vector report: known at compile time for up to 8 of them.)
+    if k % 3 == 0 {
+        with_size!(k / 3, r => whiten_sized(crate::Times::<3, _>(r), w, p, out))
+    } else {
+        whiten_sized(k, w, p, out)
     }
 }
 
-/// [`whiten`] for `k = K` (the same sums).
-fn whiten_k<const K: usize>(w: &[f64], p: &[c64], out: &mut Vec<c64>) {
-    let p: &[c64; K] = p[..K].try_into().expect("length K");
-    for row in w.chunks_exact(K) {
-        let row: &[f64; K] = row.try_into().expect("length K");
+/// [`whiten`] for `p` of length `k`.
+#[inline(always)]
+fn whiten_sized(k: impl crate::Size, w: &[f64], p: &[c64], out: &mut Vec<c64>) {
+    let k = k.get();
+    let p = &p[..k];
+    for row in w.chunks_exact(k) {
         let (mut re, mut im) = (0.0, 0.0);
-        for j in 0..K {
-            re += row[j] * p[j].re;
-            im += row[j] * p[j].im;
+        for (wij, pj) in row[..k].iter().zip(p) {
+            re += wij * pj.re;
+            im += wij * pj.im;
         }
         out.push(c64::new(re, im));
     }
@@ -437,7 +427,7 @@ fn shapes(pt: &Modes, metric: TrackingMetric, spare: Shapes) -> Shapes {
         ))
     .then(|| {
         let mut l = Vec::new();
-        mass_cholesky(n, &pt.mass, &mut l).then_some(l)
+        dense::cholesky_symmetrized(n, &pt.mass, &mut l).then_some(l)
     })
     .flatten();
     for (j, md) in pt.modes.iter().enumerate() {

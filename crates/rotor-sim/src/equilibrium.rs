@@ -30,6 +30,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::error::{SimError, check_len, dominant_coordinates, hz, rad};
 use crate::model::Model;
+use crate::{Size, dense};
 
 /// Options of the Newton solve and of continuation.
 #[derive(Debug, Clone, PartialEq)]
@@ -261,7 +262,7 @@ fn lu_step(
     LU_WORK.with(|w| {
         let mut w = w.borrow_mut();
         let w = &mut *w;
-        small_n!(n, N => lu_step_in::<N>(w, n, jac, r, singular_rcond, degenerate_column))
+        with_size!(n, n => lu_step_in(w, n, jac, r, singular_rcond, degenerate_column))
     })
 }
 
@@ -280,16 +281,16 @@ thread_local! {
     static LU_WORK: std::cell::RefCell<LuWork> = std::cell::RefCell::default();
 }
 
-/// [`lu_step`] for `n = N` (any `n` when `N = 0`).
-fn lu_step_in<const N: usize>(
+/// [`lu_step`] with the buffers `w`.
+fn lu_step_in(
     w: &mut LuWork,
-    n: usize,
+    n: impl crate::Size,
     jac: &[f64],
     r: &[f64],
     singular_rcond: f64,
     degenerate_column: f64,
 ) -> Option<NewtonStep> {
-    let n = if N == 0 { n } else { N };
+    let n = n.get();
     let (jac, r) = (&jac[..n * n], &r[..n]);
     let LuWork {
         a,
@@ -324,53 +325,15 @@ fn lu_step_in<const N: usize>(
     }
     dc.iter_mut().for_each(|d| *d = 1.0 / *d);
     let norm: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
-    // LU with partial pivoting, in place (multipliers below the diagonal).
-    for k in 0..n {
-        // The largest |a_ik| (the last of equal ones, as `max_by` takes).
-        let (mut p, mut best) = (k, a[k * n + k].abs());
-        for i in k + 1..n {
-            let v = a[i * n + k].abs();
-            if v.total_cmp(&best).is_ge() {
-                (p, best) = (i, v);
-            }
-        }
-        if a[p * n + k] == 0.0 {
-            return None;
-        }
-        piv[k] = p;
-        if p != k {
-            for j in k..n {
-                a.swap(k * n + j, p * n + j);
-            }
-        }
-        let inv = 1.0 / a[k * n + k];
-        for i in k + 1..n {
-            let f = a[i * n + k] * inv;
-            a[i * n + k] = f;
-            if N == 0 {
-                for j in k + 1..n {
-                    a[i * n + j] -= f * a[k * n + j];
-                }
-            } else {
-                // Over the whole row (a trip count known at compile time),
-                // kept for the columns right of k: the same operations.
-                let (top, rest) = a.split_at_mut(i * n);
-                let (pivot, row) = (&top[k * n..k * n + N], &mut rest[..N]);
-                for j in 0..N {
-                    let new = row[j] - f * pivot[j];
-                    if j > k {
-                        row[j] = new;
-                    }
-                }
-            }
-        }
+    if !dense::lu_factor(n, a, piv) {
+        return None;
     }
     // ‖J̃⁻¹‖_F: the solves of all n unit vectors at once, by rows.
     e.iter_mut().for_each(|x| *x = 0.0);
     for c in 0..n {
         e[c * n + c] = 1.0;
     }
-    lu_solve_rows::<N, N>(n, a, piv, e, n);
+    dense::lu_solve(n, a, piv, e, n);
     let inv_norm: f64 = e.iter().map(|x| x * x).sum();
     *inv_norm_out = inv_norm.sqrt();
     let rcond = 1.0 / (norm * inv_norm.sqrt());
@@ -378,7 +341,7 @@ fn lu_step_in<const N: usize>(
         return None;
     }
     Some(NewtonStep {
-        dq: equilibrated_solve::<N>(a, piv, dc, r, &dr)?,
+        dq: equilibrated_solve(n, a, piv, dc, r, &dr)?,
         row_weights: dr,
         lu: true,
     })
@@ -387,16 +350,17 @@ fn lu_step_in<const N: usize>(
 /// `−J⁻¹ r = D_c J̃⁻¹ (−D_r r)` from the LU factors `a`, `piv` of
 /// `J̃ = D_r J D_c` (as [`lu_step_in`] leaves them, `dc` holding `D_c`).
 /// `None` when it is not finite.
-fn equilibrated_solve<const N: usize>(
+#[inline(always)]
+fn equilibrated_solve(
+    n: usize,
     a: &[f64],
     piv: &[usize],
     dc: &[f64],
     r: &[f64],
     dr: &[f64],
 ) -> Option<Small> {
-    let n = r.len();
     let mut x: Small = (0..n).map(|i| -r[i] * dr[i]).collect();
-    lu_solve_rows::<N, 1>(n, a, piv, &mut x, 1);
+    dense::lu_solve(n, a, piv, &mut x, 1);
     x.iter_mut().zip(dc).for_each(|(x, d)| *x *= d);
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
@@ -465,50 +429,8 @@ fn final_chord_step(
 fn chord_step(n: usize, r: &[f64], dr: &[f64]) -> Option<Small> {
     LU_WORK.with(|w| {
         let w = w.borrow();
-        small_n!(n, N => equilibrated_solve::<N>(&w.a, &w.piv, &w.dc, &r[..n], dr))
+        with_size!(n, n => equilibrated_solve(n.get(), &w.a, &w.piv, &w.dc, &r[..n.get()], dr))
     })
-}
-
-/// Solve `J̃ X = B` in place for the row-major `n × w` block `b`, with the
-/// LU factors of [`lu_step_in`] (multipliers below the diagonal, unswapped;
-/// `piv[k]` the row swapped with `k` at step `k`): the elimination with the
-/// swaps in the order they were made, then back substitution. `N` and `W`
-/// give `n` and `w` at compile time (0: as passed).
-fn lu_solve_rows<const N: usize, const W: usize>(
-    n: usize,
-    a: &[f64],
-    piv: &[usize],
-    b: &mut [f64],
-    w: usize,
-) {
-    let n = if N == 0 { n } else { N };
-    let w = if W == 0 { w } else { W };
-    let (a, piv, b) = (&a[..n * n], &piv[..n], &mut b[..n * w]);
-    for k in 0..n {
-        if piv[k] != k {
-            for c in 0..w {
-                b.swap(k * w + c, piv[k] * w + c);
-            }
-        }
-        for i in k + 1..n {
-            let f = a[i * n + k];
-            for c in 0..w {
-                b[i * w + c] -= f * b[k * w + c];
-            }
-        }
-    }
-    for i in (0..n).rev() {
-        for j in i + 1..n {
-            let f = a[i * n + j];
-            for c in 0..w {
-                b[i * w + c] -= f * b[j * w + c];
-            }
-        }
-        let d = a[i * n + i];
-        for c in 0..w {
-            b[i * w + c] /= d;
-        }
-    }
 }
 
 /// Newton step `Δq = −J⁻¹ r` through the SVD of the equilibrated Jacobian

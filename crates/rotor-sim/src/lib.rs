@@ -16,58 +16,90 @@
 //! the model does ([`omega_of_hz`] converts).
 #![warn(missing_docs)]
 
-/// `small_n!(n, N => body)`: `body` with the constant `N` equal to `n` for
-/// `n` in 1..=8 and 0 (the any-size instance) otherwise, so that small
-/// kernels written `fn f<const N: usize>` get their loop bounds at compile
-/// time (unrolled, without bounds checks). `small_n!(n, N => body, _ =>
-/// other)` takes `other` outside 1..=8 instead.
-macro_rules! small_n {
-    ($n:expr, $N:ident => $body:expr) => {
-        small_n!($n, $N => $body, _ => {
-            const $N: usize = 0;
-            $body
-        })
-    };
-    ($n:expr, $N:ident => $body:expr, _ => $other:expr) => {
+/// A matrix or vector size, known at compile time ([`Fixed`]) or at run
+/// time (`usize`). Kernels generic over it take the same steps either way;
+/// with a [`Fixed`] size their loop bounds are constants (unrolled, without
+/// bounds checks). [`with_size!`] picks one.
+pub(crate) trait Size: Copy {
+    /// The size.
+    fn get(self) -> usize;
+}
+
+/// The size `N`, known at compile time.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Fixed<const N: usize>;
+
+impl<const N: usize> Size for Fixed<N> {
+    #[inline(always)]
+    fn get(self) -> usize {
+        N
+    }
+}
+
+impl Size for usize {
+    #[inline(always)]
+    fn get(self) -> usize {
+        self
+    }
+}
+
+/// `M` times the size `S` (the length of `M` entries per item).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Times<const M: usize, S>(pub S);
+
+impl<const M: usize, S: Size> Size for Times<M, S> {
+    #[inline(always)]
+    fn get(self) -> usize {
+        M * self.0.get()
+    }
+}
+
+/// `with_size!(n, s => body)`: `body` with `s` the size `n` as a [`Fixed`]
+/// for `n` in 1..=8 and as `n` itself otherwise (see [`Size`]).
+macro_rules! with_size {
+    ($n:expr, $s:ident => $body:expr) => {
         match $n {
             1 => {
-                const $N: usize = 1;
+                let $s = crate::Fixed::<1>;
                 $body
             }
             2 => {
-                const $N: usize = 2;
+                let $s = crate::Fixed::<2>;
                 $body
             }
             3 => {
-                const $N: usize = 3;
+                let $s = crate::Fixed::<3>;
                 $body
             }
             4 => {
-                const $N: usize = 4;
+                let $s = crate::Fixed::<4>;
                 $body
             }
             5 => {
-                const $N: usize = 5;
+                let $s = crate::Fixed::<5>;
                 $body
             }
             6 => {
-                const $N: usize = 6;
+                let $s = crate::Fixed::<6>;
                 $body
             }
             7 => {
-                const $N: usize = 7;
+                let $s = crate::Fixed::<7>;
                 $body
             }
             8 => {
-                const $N: usize = 8;
+                let $s = crate::Fixed::<8>;
                 $body
             }
-            _ => $other,
+            n => {
+                let $s: usize = n;
+                $body
+            }
         }
     };
 }
 
-/// `wide_fn! { fn name<const N: usize>(args) -> T => inner }` defines
+/// `wide_fn! { fn name<const CAP: usize>(args) -> T => inner }` defines
 /// `name`, which calls `inner` compiled for AVX2 when the CPU has it (x86-64,
 /// detected at run time) and for the baseline target otherwise. `inner`
 /// should be `#[inline(always)]`, with its helpers, so that its whole body is
@@ -94,6 +126,7 @@ macro_rules! wide_fn {
 }
 
 pub mod campbell;
+mod dense;
 pub mod equilibrium;
 pub mod error;
 pub mod hessenberg;

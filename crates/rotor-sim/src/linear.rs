@@ -7,6 +7,7 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
+use crate::dense;
 use crate::error::{SimError, check_len, dominant_coordinates};
 use crate::model::{Matrices, Model, ModelInfo};
 
@@ -172,7 +173,7 @@ pub fn check_mass(
 fn solve_mass_fast(mats: &Matrices, opts: &LinearOptions, x: &mut [f64]) -> bool {
     crate::with_scratch(
         &MASS_SCRATCH,
-        |s| small_n!(mats.n, N => solve_mass_n::<N>(s, mats, opts, x)),
+        |s| with_size!(mats.n, n => solve_mass_n(s, n, mats, opts, x)),
     )
 }
 
@@ -188,14 +189,15 @@ thread_local! {
     static MASS_SCRATCH: std::cell::RefCell<MassScratch> = std::cell::RefCell::default();
 }
 
-/// [`solve_mass_fast`] for `n = N` (any `n` when `N = 0`).
-fn solve_mass_n<const N: usize>(
+/// [`solve_mass_fast`] for the `n` coordinates of `mats`.
+fn solve_mass_n(
     scratch: &mut MassScratch,
+    n: impl crate::Size,
     mats: &Matrices,
     opts: &LinearOptions,
     x: &mut [f64],
 ) -> bool {
-    let n = if N == 0 { mats.n } else { N };
+    let n = n.get();
     let mass = &mats.m[..n * n];
     let x = &mut x[..2 * n * n];
     let MassScratch { l, d, inv } = scratch;
@@ -222,10 +224,10 @@ fn solve_mass_n<const N: usize>(
         }
     }
     let trace: f64 = (0..n).map(|i| l[i * n + i]).sum();
-    if !crate::modes::cholesky_lower(n, l) {
+    if !dense::cholesky(n, l) {
         return false;
     }
-    crate::modes::lower_inverse_into(n, l, inv);
+    dense::lower_inverse(n, l, inv);
     let frob: f64 = inv.iter().map(|v| v * v).sum();
     // D here is within √2 of check_mass's 1/√M_jj per entry, so its
     // eigenvalue ratio differs from this one's by at most a factor 4.
@@ -241,30 +243,8 @@ fn solve_mass_n<const N: usize>(
             x[i * w + c] *= d[i];
         }
     }
-    for i in 0..n {
-        for k in 0..i {
-            let lik = l[i * n + k];
-            for c in 0..w {
-                x[i * w + c] -= lik * x[k * w + c];
-            }
-        }
-        let inv = 1.0 / l[i * n + i];
-        for c in 0..w {
-            x[i * w + c] *= inv;
-        }
-    }
-    for i in (0..n).rev() {
-        for k in i + 1..n {
-            let lki = l[k * n + i];
-            for c in 0..w {
-                x[i * w + c] -= lki * x[k * w + c];
-            }
-        }
-        let inv = 1.0 / l[i * n + i];
-        for c in 0..w {
-            x[i * w + c] *= inv;
-        }
-    }
+    dense::lower_solve(n, l, x, w);
+    dense::lower_transpose_solve(n, l, x, w);
     for i in 0..n {
         for c in 0..w {
             x[i * w + c] *= d[i];
@@ -295,7 +275,7 @@ pub fn state_matrix(
         heap.resize(2 * n * n, 0.0);
         &mut heap
     };
-    small_n!(n, N => stiffness_damping::<N>(n, mats, x));
+    with_size!(n, n => stiffness_damping(n, mats, x));
     if !solve_mass_fast(mats, opts, x) {
         // Not clearly regular: the full check (its error names the
         // coordinates), then an LU solve if it passes.
@@ -347,11 +327,10 @@ pub fn state_matrix(
     Ok(a)
 }
 
-/// `S = [A2 + A1 | C2 + B1]` into `x` (`n × 2n`, row-major), for `n = N`
-/// (any `n` when `N = 0`).
+/// `S = [A2 + A1 | C2 + B1]` into `x` (`n × 2n`, row-major).
 #[inline(always)]
-fn stiffness_damping<const N: usize>(n: usize, mats: &Matrices, x: &mut [f64]) {
-    let n = if N == 0 { n } else { N };
+fn stiffness_damping(n: impl crate::Size, mats: &Matrices, x: &mut [f64]) {
+    let n = n.get();
     let (a2, a1, c2, b1) = (
         &mats.a2[..n * n],
         &mats.a1[..n * n],

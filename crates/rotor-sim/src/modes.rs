@@ -34,6 +34,7 @@ use faer::linalg::evd::{self, ComputeEigenvectors};
 use faer::{Mat, Par, c64, diag::Diag};
 use nalgebra::DMatrix;
 
+use crate::dense;
 use crate::equilibrium::Equilibrium;
 use crate::error::{SimError, check_len, rad};
 use crate::hessenberg::EigenWorkspace;
@@ -570,15 +571,19 @@ pub fn eigen_residual(a: &DMatrix<f64>, s: c64, v: &[c64]) -> f64 {
 /// [`eigen_residual`] with `‖A‖_F` given.
 #[inline(always)]
 fn residual_with_norm(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
-    // State matrices have even order 2H: H known at compile time for H ≤ 8.
-    let h = if a.nrows() % 2 == 0 { a.nrows() / 2 } else { 0 };
-    small_n!(h, H => residual_n::<H>(a, an, s, v))
+    // State matrices have even order 2h: known at compile time for h ≤ 8.
+    let n = a.nrows();
+    if n % 2 == 0 {
+        with_size!(n / 2, h => residual_sized(crate::Times::<2, _>(h), a, an, s, v))
+    } else {
+        residual_sized(n, a, an, s, v)
+    }
 }
 
-/// [`residual_with_norm`] for order `2H` (any order when `H = 0`).
+/// [`residual_with_norm`] for `a` of order `n`.
 #[inline(always)]
-fn residual_n<const H: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
-    let n = if H == 0 { a.nrows() } else { 2 * H };
+fn residual_sized(n: impl crate::Size, a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
+    let n = n.get();
     let v = &v[..n];
     // A v by columns of the column-major storage.
     let mut stack = [c64::new(0.0, 0.0); 32];
@@ -615,30 +620,19 @@ pub(crate) fn is_conj_of(b: &[c64], a: &[c64]) -> bool {
 /// and positive (the first of equal ones), making eigenvectors deterministic.
 #[inline(always)]
 fn normalize(v: &mut [c64]) {
-    // (The same operations, with the length known at compile time.)
-    match v.len() {
-        2 => normalize_n::<2>(v),
-        4 => normalize_n::<4>(v),
-        6 => normalize_n::<6>(v),
-        8 => normalize_n::<8>(v),
-        10 => normalize_n::<10>(v),
-        12 => normalize_n::<12>(v),
-        14 => normalize_n::<14>(v),
-        16 => normalize_n::<16>(v),
-        _ => normalize_any(v),
+    // (State vectors have even length 2h: known at compile time for h ≤ 8.)
+    let len = v.len();
+    if len % 2 == 0 {
+        with_size!(len / 2, h => normalize_sized(crate::Times::<2, _>(h), v))
+    } else {
+        normalize_sized(len, v)
     }
 }
 
-/// [`normalize`] for `v` of length `L`.
+/// [`normalize`] for `v` of length `len`.
 #[inline(always)]
-fn normalize_n<const L: usize>(v: &mut [c64]) {
-    let v: &mut [c64; L] = v.try_into().expect("length L");
-    normalize_any(v)
-}
-
-/// [`normalize`] for any length.
-#[inline(always)]
-fn normalize_any(v: &mut [c64]) {
+fn normalize_sized(len: impl crate::Size, v: &mut [c64]) {
+    let v = &mut v[..len.get()];
     let norm: f64 = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
     if norm == 0.0 {
         return;
@@ -727,18 +721,17 @@ fn whitening_in(
     if k < n {
         return None;
     }
-    small_n!(n, N => whitening_core::<N>(ws, n, k, mass))
+    with_size!(n, n => whitening_core(ws, n, k, mass))
 }
 
-/// [`energy_whitening`] from `R` in `ws.rr` (`k × n`), for `n = N` (any
-/// `n` when `N = 0`).
-fn whitening_core<const N: usize>(
+/// [`energy_whitening`] from `R` in `ws.rr` (`k × n`).
+fn whitening_core(
     ws: &mut WhitenScratch,
-    n: usize,
+    n: impl crate::Size,
     k: usize,
     mass: &[f64],
 ) -> Option<Vec<f64>> {
-    let n = if N == 0 { n } else { N };
+    let n = n.get();
     let WhitenScratch {
         rr,
         d,
@@ -779,17 +772,17 @@ fn whitening_core<const N: usize>(
             nn[i * n + j] /= d[i] * d[j];
         }
     }
-    if !cholesky_lower(n, nn) {
+    if !dense::cholesky(n, nn) {
         return None;
     }
-    lower_inverse_into(n, nn, ninv);
+    dense::lower_inverse(n, nn, ninv);
     let ninv = &ninv[..n * n];
     let frob: f64 = ninv.iter().map(|x| x * x).sum();
     if !(frob.is_finite() && frob <= 1e20) {
         return None;
     }
     // The mass matrix's Cholesky factor L (symmetrized M).
-    if !mass_cholesky(n, mass, l) {
+    if !dense::cholesky_symmetrized(n, mass, l) {
         return None;
     }
     let l = &l[..n * n];
@@ -818,65 +811,6 @@ fn whitening_core<const N: usize>(
         }
     }
     w.iter().all(|x| x.is_finite()).then_some(w)
-}
-
-/// The Cholesky factor `L` of the symmetrized mass matrix `(M + Mᵀ)/2`
-/// (row-major `n × n`) into `l` (lower triangle; zeros above). `false` when
-/// `mass` is not `n × n` (`n > 0`) or not positive definite.
-pub(crate) fn mass_cholesky(n: usize, mass: &[f64], l: &mut Vec<f64>) -> bool {
-    if n == 0 || mass.len() != n * n {
-        return false;
-    }
-    l.clear();
-    l.resize(n * n, 0.0);
-    for i in 0..n {
-        for j in 0..=i {
-            l[i * n + j] = 0.5 * (mass[i * n + j] + mass[j * n + i]);
-        }
-    }
-    cholesky_lower(n, l)
-}
-
-/// In-place Cholesky `A = L Lᵀ` of the lower triangle of a row-major
-/// `n × n` matrix (the strict upper triangle is ignored and left as is).
-/// `false` when `A` is not (numerically) positive definite.
-pub(crate) fn cholesky_lower(n: usize, a: &mut [f64]) -> bool {
-    for j in 0..n {
-        let mut djj = a[j * n + j];
-        for k in 0..j {
-            djj -= a[j * n + k] * a[j * n + k];
-        }
-        if !(djj > 0.0 && djj.is_finite()) {
-            return false;
-        }
-        let ljj = djj.sqrt();
-        a[j * n + j] = ljj;
-        for i in j + 1..n {
-            let mut v = a[i * n + j];
-            for k in 0..j {
-                v -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = v / ljj;
-        }
-    }
-    true
-}
-
-/// Inverse of the lower-triangular factor in `l` (row-major, lower part),
-/// into `inv` (resized to `n × n`).
-pub(crate) fn lower_inverse_into(n: usize, l: &[f64], inv: &mut Vec<f64>) {
-    inv.clear();
-    inv.resize(n * n, 0.0);
-    for c in 0..n {
-        // Solve L x = e_c by forward substitution (x_i = 0 for i < c).
-        for i in c..n {
-            let mut v = if i == c { 1.0 } else { 0.0 };
-            for k in c..i {
-                v -= l[i * n + k] * inv[k * n + c];
-            }
-            inv[i * n + c] = v / l[i * n + i];
-        }
-    }
 }
 
 /// Whirl of one eigenpair (see the module docs): `(whirl, whirl_hz,
@@ -1073,12 +1007,20 @@ pub(crate) fn is_interleaved(a: &DMatrix<f64>) -> bool {
 /// sums in the same order: the same value.
 #[inline(always)]
 fn residual_interleaved(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
-    small_n!(a.nrows() / 2, N => residual_interleaved_n::<N>(a, an, s, v), _ => residual_with_norm(a, an, s, v))
+    with_size!(a.nrows() / 2, n => residual_interleaved_sized(n, a, an, s, v))
 }
 
+/// [`residual_interleaved`] for `n` coordinates.
 #[inline(always)]
-fn residual_interleaved_n<const N: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
-    let n2 = 2 * N;
+fn residual_interleaved_sized(
+    n: impl crate::Size,
+    a: &DMatrix<f64>,
+    an: f64,
+    s: c64,
+    v: &[c64],
+) -> f64 {
+    let n = n.get();
+    let n2 = 2 * n;
     let v = &v[..n2];
     if v.iter().any(|x| !(x.re.is_finite() && x.im.is_finite())) {
         return f64::INFINITY;
@@ -1086,7 +1028,7 @@ fn residual_interleaved_n<const N: usize>(a: &DMatrix<f64>, an: f64, s: c64, v: 
     // Row by row (one accumulator each, summed over the columns in order).
     let a = &a.as_slice()[..n2 * n2];
     let mut num = 0.0;
-    for j in 0..N {
+    for j in 0..n {
         let mut o = -s * v[2 * j + 1];
         for (c, vc) in v.iter().enumerate() {
             o += vc * a[c * n2 + 2 * j + 1];
@@ -1153,12 +1095,13 @@ fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
     if n == 0 || rows.is_empty() {
         return Vec::new();
     }
-    if v.len() == 2 * n {
-        // (The same sums, with the row length known at compile time.)
-        if let Some(out) = small_n!(n, N => Some(displacements_n::<N>(rows, v)), _ => None) {
-            return out;
-        }
-    }
+    with_size!(n, n => displacements_sized(n, rows, v))
+}
+
+/// [`displacements_of_rows`] for `n` coordinates.
+#[inline(always)]
+fn displacements_sized(n: impl crate::Size, rows: &[f64], v: &[c64]) -> Vec<c64> {
+    let n = n.get();
     // The coordinate part, contiguous (on the stack when small).
     let mut stack = [c64::new(0.0, 0.0); 16];
     let heap: Vec<c64>;
@@ -1177,27 +1120,6 @@ fn displacements_of_rows(rows: &[f64], v: &[c64]) -> Vec<c64> {
         for (d, x) in row.iter().zip(q) {
             re += d * x.re;
             im += d * x.im;
-        }
-        c64::new(re, im)
-    }));
-    out
-}
-
-/// [`displacements_of_rows`] for `n = N` coordinates (`v` of length `2N`).
-#[inline(always)]
-fn displacements_n<const N: usize>(rows: &[f64], v: &[c64]) -> Vec<c64> {
-    let v = &v[..2 * N];
-    let mut q = [c64::new(0.0, 0.0); N];
-    for (j, qj) in q.iter_mut().enumerate() {
-        *qj = v[2 * j];
-    }
-    let mut out = spare_buffer();
-    out.extend(rows.chunks_exact(N).map(|row| {
-        let row: &[f64; N] = row.try_into().expect("rows of length N");
-        let (mut re, mut im) = (0.0, 0.0);
-        for j in 0..N {
-            re += row[j] * q[j].re;
-            im += row[j] * q[j].im;
         }
         c64::new(re, im)
     }));

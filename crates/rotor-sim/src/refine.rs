@@ -141,10 +141,16 @@ pub(crate) fn refine_interleaved(
         return None;
     }
     let (n, col) = (n2 / 2, a.as_slice());
-    // Exact sizes up to 8 (loops unrolled), then arrays of 16 or MAX_N.
+    // Arrays of exactly n up to 8 (loops unrolled), then of 16 or MAX_N.
     match n {
-        0 => None,
-        1..=8 => small_n!(n, N => refine_wide::<N>(col, N, spin_hz, history), _ => None),
+        1 => refine_wide::<1>(col, n, spin_hz, history),
+        2 => refine_wide::<2>(col, n, spin_hz, history),
+        3 => refine_wide::<3>(col, n, spin_hz, history),
+        4 => refine_wide::<4>(col, n, spin_hz, history),
+        5 => refine_wide::<5>(col, n, spin_hz, history),
+        6 => refine_wide::<6>(col, n, spin_hz, history),
+        7 => refine_wide::<7>(col, n, spin_hz, history),
+        8 => refine_wide::<8>(col, n, spin_hz, history),
         9..=16 => refine_wide::<16>(col, n, spin_hz, history),
         _ if n <= MAX_N => refine_wide::<MAX_N>(col, n, spin_hz, history),
         _ => None,
@@ -153,7 +159,7 @@ pub(crate) fn refine_interleaved(
 
 wide_fn! {
     /// [`refine_n`], for AVX2 where the CPU has it.
-    fn refine_wide<const N: usize>(
+    fn refine_wide<const CAP: usize>(
         col: &[f64],
         n: usize,
         spin_hz: f64,
@@ -167,32 +173,32 @@ wide_fn! {
 /// eigenpairs from scratch at every point.
 pub const MAX_N: usize = 32;
 
-/// Row-major `N × N` real matrix.
-type Real<const N: usize> = [[f64; N]; N];
+/// Row-major `CAP × CAP` real matrix.
+type Real<const CAP: usize> = [[f64; CAP]; CAP];
 
 const ZERO: c64 = c64::new(0.0, 0.0);
 const ONE: c64 = c64::new(1.0, 0.0);
 
 /// [`refine`] for the column-major interleaved state matrix `col` of order
-/// `2n`, on arrays of capacity `N ≥ n` (inlined into [`refine_wide`]).
+/// `2n`, on arrays of capacity `CAP ≥ n` (inlined into [`refine_wide`]).
 #[inline(always)]
-fn refine_n<const N: usize>(
+fn refine_n<const CAP: usize>(
     col: &[f64],
     n: usize,
     spin_hz: f64,
     history: &[&Modes],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
     let prev = history.first()?;
-    if n > N || (N <= 8 && n != N) {
+    if n > CAP || (CAP <= 8 && n != CAP) {
         return None;
     }
     // The exact sizes (up to 8) are the capacity: every loop's trip count
     // is then known at compile time.
-    let n = if N <= 8 { N } else { n };
+    let n = if CAP <= 8 { CAP } else { n };
     let n2 = 2 * n;
     let col = &col[..n2 * n2];
-    let mut kk: Real<N> = [[0.0; N]; N];
-    let mut cc: Real<N> = [[0.0; N]; N];
+    let mut kk: Real<CAP> = [[0.0; CAP]; CAP];
+    let mut cc: Real<CAP> = [[0.0; CAP]; CAP];
     for i in 0..n {
         for j in 0..n {
             kk[i][j] = col[(2 * j) * n2 + 2 * i + 1];
@@ -210,7 +216,7 @@ fn refine_n<const N: usize>(
     let mut weights: Weights = [None; HISTORY + 1];
     // The starts of all eigenpairs (one per conjugate pair), then Newton on
     // all of them in lockstep, then the vectors.
-    let mut pairs: Vec<Pair<N>> = Vec::with_capacity(n2);
+    let mut pairs: Vec<Pair<CAP>> = Vec::with_capacity(n2);
     for (at, md) in prev.modes.iter().enumerate() {
         let (s0, v0) = (&md.s, md.vector.as_slice());
         if s0.im < 0.0 {
@@ -219,11 +225,11 @@ fn refine_n<const N: usize>(
         if v0.len() != n2 {
             return None;
         }
-        let (s_start, u) = predict::<N>(n, spin_hz, (at, *s0), v0, history, &mut weights)?;
+        let (s_start, u) = predict::<CAP>(n, spin_hz, (at, *s0), v0, history, &mut weights)?;
         pairs.push(Pair::EMPTY);
         pairs.last_mut()?.start(n, u, s_start, *s0)?;
     }
-    solve_all::<N>(n, &kk, &cc, &mut pairs, rho_prev)?;
+    solve_all::<CAP>(n, &kk, &cc, &mut pairs, rho_prev)?;
     for pair in &pairs {
         let (s0, s, u) = (&pair.prev, pair.s, &pair.u);
         let mut v = crate::modes::spare_buffer();
@@ -282,21 +288,21 @@ type Weights = [Option<Option<[f64; HISTORY]>>; HISTORY + 1];
 /// and of the same kind (`Im s` positive, or zero); the chain stops at the
 /// first ambiguous one. `None` when `u1` vanishes.
 #[inline(always)]
-fn predict<const N: usize>(
+fn predict<const CAP: usize>(
     n: usize,
     spin_hz: f64,
     (at1, s1): (usize, c64),
     v1: &[c64],
     history: &[&Modes],
     weights: &mut Weights,
-) -> Option<(c64, [c64; N])> {
+) -> Option<(c64, [c64; CAP])> {
     let v1 = &v1[..2 * n];
     let r = (0..n).max_by(|&i, &j| v1[2 * i].norm_sqr().total_cmp(&v1[2 * j].norm_sqr()))?;
     if v1[2 * r].norm_sqr() == 0.0 {
         return None;
     }
     let k1 = v1[2 * r].inv();
-    let mut u = [ZERO; N];
+    let mut u = [ZERO; CAP];
     for (u, x) in u.iter_mut().zip(v1.iter().step_by(2)) {
         *u = x * k1;
     }
@@ -304,7 +310,7 @@ fn predict<const N: usize>(
     // The chain of predecessors: spins, eigenvalues, scaled u's.
     let mut nus = [history[0].spin_hz; HISTORY];
     let mut ss = [s1; HISTORY];
-    let mut hist = [[ZERO; N]; HISTORY - 1];
+    let mut hist = [[ZERO; CAP]; HISTORY - 1];
     let mut m = 1;
     let mut at = at1;
     for pt in history.iter().skip(1).take(HISTORY - 1) {
@@ -357,34 +363,34 @@ fn predict<const N: usize>(
 /// One eigenpair's Newton iteration on `P(s) u = 0` (see the module docs):
 /// `u[r] = 1` kept fixed for its largest entry `r`, with its factorization
 /// of `J` for the simplified steps.
-struct Pair<const N: usize> {
+struct Pair<const CAP: usize> {
     /// The eigenvalue at the previous point (which of a conjugate pair).
     prev: c64,
     /// The start's eigenvalue (a real one stays real).
     s0: c64,
     s: c64,
-    u: [c64; N],
+    u: [c64; CAP],
     r: usize,
-    jac: [[c64; N]; N],
-    piv: [usize; N],
+    jac: [[c64; CAP]; CAP],
+    piv: [usize; CAP],
     /// `−F(s, u)`, then the Newton step.
-    rhs: [c64; N],
+    rhs: [c64; CAP],
     last_step: f64,
     refactor: bool,
     converged: bool,
 }
 
-impl<const N: usize> Pair<N> {
+impl<const CAP: usize> Pair<CAP> {
     /// Before [`Pair::start`] (filled in place: no copies of `J`).
     const EMPTY: Self = Pair {
         prev: ZERO,
         s0: ZERO,
         s: ZERO,
-        u: [ZERO; N],
+        u: [ZERO; CAP],
         r: 0,
-        jac: [[ZERO; N]; N],
-        piv: [0; N],
-        rhs: [ZERO; N],
+        jac: [[ZERO; CAP]; CAP],
+        piv: [0; CAP],
+        rhs: [ZERO; CAP],
         last_step: f64::INFINITY,
         refactor: true,
         converged: false,
@@ -393,7 +399,7 @@ impl<const N: usize> Pair<N> {
     /// Start the iteration from `(s0, u)`, `u` scaled so that its largest
     /// entry is 1 (`None` when `u` vanishes).
     #[inline(always)]
-    fn start(&mut self, n: usize, mut u: [c64; N], s0: c64, prev: c64) -> Option<()> {
+    fn start(&mut self, n: usize, mut u: [c64; CAP], s0: c64, prev: c64) -> Option<()> {
         let r = (0..n).max_by(|&i, &j| u[i].norm_sqr().total_cmp(&u[j].norm_sqr()))?;
         let ur = u[r];
         if ur.norm_sqr() == 0.0 {
@@ -409,11 +415,11 @@ impl<const N: usize> Pair<N> {
     /// The residual `−F` of this step into `rhs`, and `J` when it is
     /// refactored.
     #[inline(always)]
-    fn residual(&mut self, n: usize, kk: &Real<N>, cc: &Real<N>) {
+    fn residual(&mut self, n: usize, kk: &Real<CAP>, cc: &Real<CAP>) {
         let (s, u, r) = (self.s, &self.u, self.r);
         let s2 = s * s;
         // C u and K u, then F = s² u − s C u − K u and P'(s) u = 2s u − C u.
-        let mut cu_ = [ZERO; N];
+        let mut cu_ = [ZERO; CAP];
         for i in 0..n {
             let (mut cu, mut ku) = (ZERO, ZERO);
             for j in 0..n {
@@ -495,11 +501,11 @@ impl<const N: usize> Pair<N> {
 /// to the bit, as alone. `None` when any fails or does not converge in
 /// [`MAX_ITER`] steps.
 #[inline(always)]
-fn solve_all<const N: usize>(
+fn solve_all<const CAP: usize>(
     n: usize,
-    kk: &Real<N>,
-    cc: &Real<N>,
-    pairs: &mut [Pair<N>],
+    kk: &Real<CAP>,
+    cc: &Real<CAP>,
+    pairs: &mut [Pair<CAP>],
     rho: f64,
 ) -> Option<()> {
     for _ in 0..MAX_ITER {
@@ -541,10 +547,10 @@ fn solve_all<const N: usize>(
 /// the diagonal, unswapped, and the diagonal holds the inverses of the
 /// pivots). `false` if the pivot vanishes.
 #[inline(always)]
-fn lu_pivot<const N: usize>(
+fn lu_pivot<const CAP: usize>(
     n: usize,
-    a: &mut [[c64; N]; N],
-    piv: &mut [usize; N],
+    a: &mut [[c64; CAP]; CAP],
+    piv: &mut [usize; CAP],
     k: usize,
 ) -> bool {
     let a = &mut a[..n];
@@ -574,12 +580,12 @@ fn lu_pivot<const N: usize>(
     let inv = pivot_row[k].inv();
     // (Kept as the inverse: the solves multiply by it.)
     pivot_row[k] = inv;
-    let pivot: [c64; N] = *pivot_row;
+    let pivot: [c64; CAP] = *pivot_row;
     for row in rest {
         let f = row[k] * inv;
         // x_j −= f y_j for k < j < n: computed in every lane (a trip
         // count known at compile time), kept in those.
-        for j in 0..N {
+        for j in 0..CAP {
             let new = row[j] - f * pivot[j];
             if j > k && j < n {
                 row[j] = new;
@@ -594,11 +600,11 @@ fn lu_pivot<const N: usize>(
 /// `n` entries) with the factorization of [`lu_pivot`]: steps `0, …, n − 1`,
 /// then those of [`lu_back`].
 #[inline(always)]
-fn lu_forward<const N: usize>(
+fn lu_forward<const CAP: usize>(
     n: usize,
-    lu: &[[c64; N]; N],
-    piv: &[usize; N],
-    b: &mut [c64; N],
+    lu: &[[c64; CAP]; CAP],
+    piv: &[usize; CAP],
+    b: &mut [c64; CAP],
     k: usize,
 ) {
     let (lu, b) = (&lu[..n], &mut b[..n]);
@@ -615,7 +621,7 @@ fn lu_forward<const N: usize>(
 /// Step `i` of the back substitution after [`lu_forward`]: steps
 /// `n − 1, …, 0`.
 #[inline(always)]
-fn lu_back<const N: usize>(n: usize, lu: &[[c64; N]; N], b: &mut [c64; N], i: usize) {
+fn lu_back<const CAP: usize>(n: usize, lu: &[[c64; CAP]; CAP], b: &mut [c64; CAP], i: usize) {
     let b = &mut b[..n];
     let (head, tail) = b.split_at_mut(i + 1);
     let mut acc = head[i];
