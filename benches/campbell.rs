@@ -15,10 +15,12 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rotor::interp::InterpretedModel;
-use rotor_sim::campbell::{campbell_serial, track};
+use rotor_sim::campbell::campbell_serial;
+use rotor_sim::eigen::{eigen, eigen_schur};
 use rotor_sim::linear::state_matrix;
-use rotor_sim::modes::{Hint, eigen, eigen_schur, modes, modes_of_state_from};
+use rotor_sim::modes::{Hint, modes, modes_of_state_from};
 use rotor_sim::refine::{HISTORY, refine};
+use rotor_sim::tracking::track;
 use rotor_sim::{CampbellOptions, Equilibrium, Matrices, Model, omega_of_hz};
 
 const POINTS: usize = 1000;

@@ -8,7 +8,10 @@
 //! * [`equilibrium`]: Newton with line search, continuation in spin.
 //! * [`linear`]: checks of the five matrices and the `2n × 2n` state matrix.
 //! * [`modes`]: eigenpairs, frequencies, whirl direction.
-//! * [`mod@campbell`]: sweeps with mode tracking (MAC + Hungarian assignment).
+//! * [`mod@campbell`]: sweeps: equilibria, modes by continuation, tracking.
+//! * [`tracking`]: mode tracking (MAC + Hungarian assignment).
+//! * [`refine`]: eigenpairs continued from the previous points of a sweep.
+//! * [`eigen`]: eigenpairs of a dense matrix from scratch.
 //! * [`stability`]: instability regions by scan and edge bisection.
 //!
 //! Spins are in Hz (ν_s) at this crate's interface, except
@@ -127,20 +130,21 @@ macro_rules! wide_fn {
 
 pub mod campbell;
 mod dense;
+pub mod eigen;
 pub mod equilibrium;
 pub mod error;
-pub mod hessenberg;
 pub mod hungarian;
 pub mod linear;
 pub mod model;
 pub mod modes;
+mod pool;
 pub mod refine;
 pub mod response;
 pub mod stability;
+pub mod tracking;
 
 pub use campbell::{
-    Campbell, CampbellOptions, Parallelism, PointFailure, TrackedMode, TrackingMetric, campbell,
-    campbell_with_progress,
+    Campbell, CampbellOptions, Parallelism, PointFailure, campbell, campbell_with_progress,
 };
 pub use equilibrium::{
     Equilibrium, EquilibriumOptions, solve_equilibrium, solve_equilibrium_path,
@@ -153,6 +157,7 @@ pub use model::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
 pub use modes::{Mode, ModeOptions, Modes, Whirl};
 pub use response::{Forcing, LinearSystem, Response, linear_system};
 pub use stability::{InstabilityKind, Region, Stability, StabilityOptions, instability_regions};
+pub use tracking::{TrackedMode, TrackingMetric};
 
 /// ω_s (rad/s) of a spin ν_s in Hz: `2π ν_s`.
 pub fn omega_of_hz(spin_hz: f64) -> f64 {

@@ -395,3 +395,56 @@ pub(crate) fn linearize_into(
     model.matrices(q, crate::error::rad(spin_hz), params, mats);
     state_matrix(info, mats, spin_hz, opts)
 }
+
+/// Whether `a` has the rows `e_{2j+1}` at rows `2j` of an interleaved state
+/// matrix ([`state_matrix`]).
+#[inline(always)]
+pub(crate) fn is_interleaved(a: &DMatrix<f64>) -> bool {
+    let n2 = a.nrows();
+    if n2 % 2 != 0 || a.ncols() != n2 {
+        return false;
+    }
+    // (One pass without early exits: the common case is interleaved.)
+    let mut same = true;
+    for (c, column) in a.as_slice().chunks_exact(n2).enumerate() {
+        for (j, x) in column.iter().step_by(2).enumerate() {
+            same &= *x == if c == 2 * j + 1 { 1.0 } else { 0.0 };
+        }
+    }
+    same
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An interleaved state matrix is recognized; any change to its rows
+    /// `2j` (a zero that is not, a one that is not, a NaN) or its shape is not.
+    #[test]
+    fn interleaved_state_matrices_are_recognized() {
+        let n = 3;
+        let mut a = DMatrix::from_fn(2 * n, 2 * n, |i, j| (i * 7 + j) as f64 * 0.1 - 1.0);
+        for i in (0..2 * n).step_by(2) {
+            for j in 0..2 * n {
+                a[(i, j)] = if j == i + 1 { 1.0 } else { 0.0 };
+            }
+        }
+        assert!(is_interleaved(&a));
+        for (i, j, x) in [
+            (0, 0, 1e-300),
+            (2, 3, 1.0 + f64::EPSILON),
+            (4, 0, f64::NAN),
+            (4, 5, 0.0),
+        ] {
+            let mut b = a.clone();
+            b[(i, j)] = x;
+            assert!(!is_interleaved(&b), "entry ({i}, {j}) = {x}");
+        }
+        // The odd rows are free.
+        let mut b = a.clone();
+        b[(1, 1)] = f64::NAN;
+        assert!(is_interleaved(&b));
+        assert!(!is_interleaved(&DMatrix::zeros(3, 3)));
+        assert!(!is_interleaved(&DMatrix::zeros(4, 2)));
+    }
+}

@@ -29,41 +29,25 @@
 //! Without vector reports (or when the mode moves none of them
 //! horizontally) the sign of `freq_hz` decides, with Static for ~0.
 
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::evd::{self, ComputeEigenvectors};
-use faer::{Mat, Par, c64, diag::Diag};
+use faer::c64;
 use nalgebra::DMatrix;
 
-use crate::dense;
+use crate::eigen::{
+    EigenWorkspace, check_finite, eigen_faer, eigen_fast_in, eigen_schur, residual_with_norm,
+};
 use crate::equilibrium::Equilibrium;
 use crate::error::{SimError, check_len, rad};
-use crate::hessenberg::EigenWorkspace;
-use crate::linear::LinearOptions;
+use crate::linear::{LinearOptions, is_interleaved};
 use crate::model::{Matrices, Model, ModelInfo};
-
-/// Most buffers [`recycle`] keeps per thread.
-const SPARE_MAX: usize = 256;
+use crate::{dense, pool};
 
 thread_local! {
-    /// Emptied vector and displacement buffers of dropped modes, for the next ones.
-    static SPARE: std::cell::RefCell<Vec<Vec<c64>>> = const { std::cell::RefCell::new(Vec::new()) };
-    /// Emptied mass and whitening buffers, and lists of modes, of dropped
-    /// modes ([`recycle`]).
-    static SPARE_REAL: std::cell::RefCell<Vec<Vec<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Emptied lists of modes of dropped modes ([`recycle`]).
     static SPARE_MODES: std::cell::RefCell<Vec<Vec<Mode>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// Most real buffers and lists of modes [`recycle`] keeps per thread.
+/// Most lists of modes [`recycle`] keeps per thread.
 const SPARE_LISTS: usize = 16;
-
-/// A copy of `x` in a recycled buffer when there is one ([`recycle`]).
-fn spare_copy(x: &[f64]) -> Vec<f64> {
-    let mut b = SPARE_REAL
-        .with(|s| s.borrow_mut().pop())
-        .unwrap_or_default();
-    b.extend_from_slice(x);
-    b
-}
 
 /// An empty list of modes, with the capacity of a recycled one when there
 /// is one ([`recycle`]).
@@ -73,27 +57,10 @@ fn spare_modes() -> Vec<Mode> {
         .unwrap_or_default()
 }
 
-/// Keep the emptied buffer `b` of eigenvalues for [`spare_buffer`].
-pub(crate) fn recycle_buffer(mut b: Vec<c64>) {
-    SPARE.with(|s| {
-        let mut s = s.borrow_mut();
-        if s.len() < SPARE_MAX && b.capacity() > 0 {
-            b.clear();
-            s.push(b);
-        }
-    });
-}
-
-/// An empty buffer, with the capacity of a recycled one when there is one
-/// ([`recycle`]).
-pub(crate) fn spare_buffer() -> Vec<c64> {
-    SPARE.with(|s| s.borrow_mut().pop()).unwrap_or_default()
-}
-
 /// Drop `modes`, keeping the buffers of its vectors and displacements for
-/// [`spare_buffer`]: a sweep builds the same number of them at every point,
-/// so it then allocates almost none (one list for both kinds: where their
-/// lengths differ, a buffer may grow once when it changes kind).
+/// [`pool::spare_buffer`]: a sweep builds the same number of them at every
+/// point, so it then allocates almost none (one list for both kinds: where
+/// their lengths differ, a buffer may grow once when it changes kind).
 pub(crate) fn recycle(modes: Modes) {
     let Modes {
         modes: mut list,
@@ -101,26 +68,12 @@ pub(crate) fn recycle(modes: Modes) {
         energy_whitening,
         ..
     } = modes;
-    SPARE.with(|s| {
-        let mut s = s.borrow_mut();
-        for m in list.drain(..) {
-            for mut b in [m.vector, m.displacement] {
-                if s.len() < SPARE_MAX && b.capacity() > 0 {
-                    b.clear();
-                    s.push(b);
-                }
-            }
-        }
-    });
-    SPARE_REAL.with(|s| {
-        let mut s = s.borrow_mut();
-        for mut b in [mass, energy_whitening] {
-            if s.len() < SPARE_LISTS && b.capacity() > 0 {
-                b.clear();
-                s.push(b);
-            }
-        }
-    });
+    for m in list.drain(..) {
+        pool::recycle_buffer(m.vector);
+        pool::recycle_buffer(m.displacement);
+    }
+    pool::recycle_real(mass);
+    pool::recycle_real(energy_whitening);
     SPARE_MODES.with(|s| {
         let mut s = s.borrow_mut();
         if s.len() < SPARE_LISTS && list.capacity() > 0 {
@@ -263,12 +216,27 @@ pub struct Hint<'a> {
 pub enum EigenPath {
     /// Newton refinement of a nearby point's eigenpairs ([`crate::refine`]).
     Refined,
-    /// Hessenberg QR eigenvalues + inverse iteration ([`crate::hessenberg`]).
+    /// Hessenberg QR eigenvalues + inverse iteration ([`crate::eigen::hessenberg`]).
     Hessenberg,
-    /// Real Schur form + back-substitution ([`eigen_schur`]).
+    /// Real Schur form + back-substitution ([`crate::eigen::eigen_schur`]).
     Schur,
-    /// faer's `evd_real` ([`eigen_faer`]).
+    /// faer's `evd_real` ([`crate::eigen::eigen_faer`]).
     Faer,
+}
+
+impl crate::refine::Eigenpairs for Modes {
+    fn spin_hz(&self) -> f64 {
+        self.spin_hz
+    }
+    fn count(&self) -> usize {
+        self.modes.len()
+    }
+    fn value(&self, i: usize) -> c64 {
+        self.modes[i].s
+    }
+    fn vector(&self, i: usize) -> &[c64] {
+        &self.modes[i].vector
+    }
 }
 
 impl Modes {
@@ -276,338 +244,6 @@ impl Modes {
     pub fn max_growth(&self) -> Option<&Mode> {
         self.modes.iter().max_by(|a, b| a.re.total_cmp(&b.re))
     }
-}
-
-/// Eigenvalues and right eigenvectors of a real square matrix: the fast
-/// Hessenberg path ([`eigen_fast`]) when it succeeds with every residual
-/// `‖A v − s v‖ / (‖A‖_F ‖v‖) ≤ 1e-10`, else the real Schur form
-/// ([`eigen_schur`]), else faer's `evd_real` ([`eigen_faer`]) when the QR
-/// iteration does not converge (sequentially: callers parallelize over
-/// spins).
-pub fn eigen(a: &DMatrix<f64>, spin_hz: f64) -> Result<(Vec<c64>, Vec<Vec<c64>>), SimError> {
-    check_finite(a, spin_hz)?;
-    if let Some((vals, vecs)) = eigen_fast(a) {
-        let an = crate::frobenius(a.as_slice());
-        if vals
-            .iter()
-            .zip(&vecs)
-            .all(|(s, v)| residual_with_norm(a, an, *s, v) <= 1e-10)
-        {
-            return Ok((vals, vecs));
-        }
-    }
-    match eigen_schur(a) {
-        Some(r) => Ok(r),
-        None => eigen_faer(a, spin_hz),
-    }
-}
-
-/// Eigenpairs by [`crate::hessenberg`]: balancing, Hessenberg reduction,
-/// eigenvalues by the double-shift QR iteration, eigenvectors by inverse
-/// iteration. `None` when it declines (no convergence, or an eigenvalue
-/// cluster that inverse iteration cannot resolve). Complex pairs come as
-/// `s`, `s̄` with conjugate vectors, like [`eigen_schur`]. The residuals are
-/// the caller's to check.
-pub fn eigen_fast(a: &DMatrix<f64>) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
-    eigen_fast_in(&mut EigenWorkspace::new(), a)
-}
-
-/// [`eigen_fast`] with the buffers of `ws`.
-fn eigen_fast_in(ws: &mut EigenWorkspace, a: &DMatrix<f64>) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
-    let n = a.nrows();
-    if !ws.solve(n, |i, j| a[(i, j)]) {
-        return None;
-    }
-    let vecs = ws
-        .vectors
-        .chunks_exact(n.max(1))
-        .map(|v| v.to_vec())
-        .collect();
-    Some((ws.values.clone(), vecs))
-}
-
-fn check_finite(a: &DMatrix<f64>, spin_hz: f64) -> Result<(), SimError> {
-    let n = a.nrows();
-    if let Some(k) = crate::first_non_finite(a.as_slice()) {
-        return Err(SimError::NonFinite {
-            spin_hz,
-            quantity: format!("state matrix entry A[{}, {}]", k % n, k / n),
-        });
-    }
-    Ok(())
-}
-
-/// [`eigen`] by faer's `evd_real` of the balanced matrix.
-pub fn eigen_faer(a: &DMatrix<f64>, spin_hz: f64) -> Result<(Vec<c64>, Vec<Vec<c64>>), SimError> {
-    let n = a.nrows();
-    check_finite(a, spin_hz)?;
-    let (b, d) = balance(a);
-    let fa = Mat::<f64>::from_fn(n, n, |i, j| b[(i, j)]);
-    let mut u = Mat::<f64>::zeros(n, n);
-    let mut s_re = Diag::<f64>::zeros(n);
-    let mut s_im = Diag::<f64>::zeros(n);
-    let par = Par::Seq;
-    let mut mem = MemBuffer::new(evd::evd_scratch::<f64>(
-        n,
-        ComputeEigenvectors::No,
-        ComputeEigenvectors::Yes,
-        par,
-        Default::default(),
-    ));
-    evd::evd_real(
-        fa.as_ref(),
-        s_re.as_mut(),
-        s_im.as_mut(),
-        None,
-        Some(u.as_mut()),
-        par,
-        MemStack::new(&mut mem),
-        Default::default(),
-    )
-    .map_err(|_| SimError::EigenFailed { spin_hz })?;
-    let re = s_re.column_vector();
-    let im = s_im.column_vector();
-    let mut vals = Vec::with_capacity(n);
-    let mut vecs = Vec::with_capacity(n);
-    // Undo the balancing: eigenvectors of A are D times those of D⁻¹AD.
-    let u = Mat::<f64>::from_fn(n, n, |i, j| u[(i, j)] * d[i]);
-    let mut j = 0;
-    while j < n {
-        if im[j] == 0.0 || j + 1 == n {
-            vals.push(c64::new(re[j], im[j]));
-            vecs.push((0..n).map(|i| c64::new(u[(i, j)], 0.0)).collect());
-            j += 1;
-        } else {
-            // A complex pair: columns j, j+1 hold Re v and Im v of s = re + i im.
-            vals.push(c64::new(re[j], im[j]));
-            vals.push(c64::new(re[j], -im[j]));
-            vecs.push((0..n).map(|i| c64::new(u[(i, j)], u[(i, j + 1)])).collect());
-            vecs.push(
-                (0..n)
-                    .map(|i| c64::new(u[(i, j)], -u[(i, j + 1)]))
-                    .collect(),
-            );
-            j += 2;
-        }
-    }
-    Ok((vals, vecs))
-}
-
-/// Eigenvalues and right eigenvectors of a real square matrix by the real
-/// Schur form: nalgebra's Hessenberg + Francis double-shift QR gives
-/// `B = Q T Qᵀ` (`B` the balanced matrix), the eigenvectors of the
-/// quasi-triangular `T` come by back-substitution (1×1 and 2×2 diagonal
-/// blocks, complex arithmetic for complex pairs, as LAPACK's `dtrevc`), and
-/// `v = D Q y`. `None` when the QR iteration does not converge.
-///
-/// Complex pairs come as `s`, `s̄` with conjugate vectors, like [`eigen`].
-pub fn eigen_schur(a: &DMatrix<f64>) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
-    let n = a.nrows();
-    if n == 0 {
-        return Some((Vec::new(), Vec::new()));
-    }
-    let (b, d) = balance(a);
-    let (q, t) = b.try_schur(f64::EPSILON, 10_000 * n.max(1))?.unpack();
-    if t.iter().any(|x| !x.is_finite()) {
-        return None;
-    }
-    // Size of the smallest pivot accepted in the back-substitution.
-    let tnorm = t.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let smin = (f64::EPSILON * tnorm).max(f64::MIN_POSITIVE);
-    // Diagonal block starts: a 2×2 block where T[k+1, k] ≠ 0.
-    let mut blocks = Vec::with_capacity(n);
-    let mut k = 0;
-    while k < n {
-        if k + 1 < n && t[(k + 1, k)] != 0.0 {
-            blocks.push((k, 2));
-            k += 2;
-        } else {
-            blocks.push((k, 1));
-            k += 1;
-        }
-    }
-    let mut vals = Vec::with_capacity(n);
-    let mut vecs = Vec::with_capacity(n);
-    let mut y = vec![c64::new(0.0, 0.0); n];
-    let zero = c64::new(0.0, 0.0);
-    let div = |num: c64, den: c64| {
-        let den = if den.norm() < smin {
-            c64::new(smin, 0.0)
-        } else {
-            den
-        };
-        num / den
-    };
-    for (bi, &(k, size)) in blocks.iter().enumerate() {
-        // Eigenvalue(s) of this block and the block's own eigenvector part.
-        let mut pair: [(c64, c64, c64); 2] = [(zero, zero, zero); 2];
-        let count;
-        if size == 1 {
-            pair[0] = (c64::new(t[(k, k)], 0.0), c64::new(1.0, 0.0), zero);
-            count = 1;
-        } else {
-            let (a11, a12, a21, a22) = (t[(k, k)], t[(k, k + 1)], t[(k + 1, k)], t[(k + 1, k + 1)]);
-            let p = 0.5 * (a11 - a22);
-            let disc = p * p + a12 * a21;
-            let half = 0.5 * (a11 + a22);
-            let (l1, l2) = if disc < 0.0 {
-                let w = (-disc).sqrt();
-                (c64::new(half, w), c64::new(half, -w))
-            } else {
-                let w = disc.sqrt();
-                (c64::new(half + w, 0.0), c64::new(half - w, 0.0))
-            };
-            let vec_of = |l: c64| {
-                // (B − λI) z = 0: z = (a12, λ − a11) or (λ − a22, a21).
-                let z1 = (c64::new(a12, 0.0), l - a11);
-                let z2 = (l - a22, c64::new(a21, 0.0));
-                if z1.0.norm_sqr() + z1.1.norm_sqr() >= z2.0.norm_sqr() + z2.1.norm_sqr() {
-                    z1
-                } else {
-                    z2
-                }
-            };
-            let z = vec_of(l1);
-            pair[0] = (l1, z.0, z.1);
-            if disc < 0.0 {
-                count = 1; // the conjugate follows
-            } else {
-                let z = vec_of(l2);
-                pair[1] = (l2, z.0, z.1);
-                count = 2;
-            }
-        }
-        for &(lambda, z0, z1) in &pair[..count] {
-            y.iter_mut().for_each(|x| *x = zero);
-            y[k] = z0;
-            if size == 2 {
-                y[k + 1] = z1;
-            }
-            // Back-substitution over the blocks above.
-            for &(i, si) in blocks[..bi].iter().rev() {
-                let rhs = |r: usize, y: &[c64]| {
-                    let mut acc = zero;
-                    for j in i + si..k + size {
-                        acc -= y[j] * t[(r, j)];
-                    }
-                    acc
-                };
-                if si == 1 {
-                    let r = rhs(i, &y);
-                    y[i] = div(r, c64::new(t[(i, i)], 0.0) - lambda);
-                } else {
-                    let (r0, r1) = (rhs(i, &y), rhs(i + 1, &y));
-                    let m00 = c64::new(t[(i, i)], 0.0) - lambda;
-                    let m01 = c64::new(t[(i, i + 1)], 0.0);
-                    let m10 = c64::new(t[(i + 1, i)], 0.0);
-                    let m11 = c64::new(t[(i + 1, i + 1)], 0.0) - lambda;
-                    // Gaussian elimination with partial pivoting.
-                    let (p0, p1, q0, q1, s0, s1) = if m00.norm() >= m10.norm() {
-                        (m00, m01, m10, m11, r0, r1)
-                    } else {
-                        (m10, m11, m00, m01, r1, r0)
-                    };
-                    let f = div(q0, p0);
-                    let y1 = div(s1 - f * s0, q1 - f * p1);
-                    let y0 = div(s0 - p1 * y1, p0);
-                    y[i] = y0;
-                    y[i + 1] = y1;
-                }
-            }
-            // v = D Q y (only the first k + size entries of y are nonzero).
-            let m = k + size;
-            let v: Vec<c64> = (0..n)
-                .map(|r| {
-                    let mut acc = zero;
-                    for (j, yj) in y[..m].iter().enumerate() {
-                        acc += *yj * q[(r, j)];
-                    }
-                    acc * d[r]
-                })
-                .collect();
-            vals.push(lambda);
-            if size == 2 && count == 1 {
-                let conj = v.iter().map(|x| x.conj()).collect();
-                vecs.push(v);
-                vals.push(lambda.conj());
-                vecs.push(conj);
-            } else {
-                vecs.push(v);
-            }
-        }
-    }
-    if vecs
-        .iter()
-        .flatten()
-        .any(|x| !(x.re.is_finite() && x.im.is_finite()))
-    {
-        return None;
-    }
-    Some((vals, vecs))
-}
-
-/// Balance `A` by a diagonal similarity `B = D⁻¹ A D` (`D` powers of 2, so
-/// exact) that makes each row and column of similar 1-norm (Parlett–Reinsch,
-/// as LAPACK's `gebal` without permutations). Returns `(B, diag D)`.
-///
-/// Coordinates in very different scales (an azimuth φ at tilt θ ≈ 10⁻⁵, whose
-/// rows and columns of `A` scale as 1/θ and θ) otherwise inflate `‖A‖` and the
-/// round-off of every eigenvalue; balancing brings `A` back to the scale of
-/// regular coordinates.
-pub fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
-    let n = a.nrows();
-    let mut b = a.clone();
-    let mut d = vec![1.0f64; n];
-    // DMatrix is column-major, as the flat version expects.
-    crate::hessenberg::balance_flat(n, b.as_mut_slice(), &mut d);
-    (b, d)
-}
-
-/// `‖A v − s v‖₂ / (‖A‖_F ‖v‖₂)`.
-pub fn eigen_residual(a: &DMatrix<f64>, s: c64, v: &[c64]) -> f64 {
-    residual_with_norm(a, crate::frobenius(a.as_slice()), s, v)
-}
-
-/// [`eigen_residual`] with `‖A‖_F` given.
-#[inline(always)]
-fn residual_with_norm(a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
-    // State matrices have even order 2h: known at compile time for h ≤ 8.
-    let n = a.nrows();
-    if n % 2 == 0 {
-        with_size!(n / 2, h => residual_sized(crate::Times::<2, _>(h), a, an, s, v))
-    } else {
-        residual_sized(n, a, an, s, v)
-    }
-}
-
-/// [`residual_with_norm`] for `a` of order `n`.
-#[inline(always)]
-fn residual_sized(n: impl crate::Size, a: &DMatrix<f64>, an: f64, s: c64, v: &[c64]) -> f64 {
-    let n = n.get();
-    let v = &v[..n];
-    // A v by columns of the column-major storage.
-    let mut stack = [c64::new(0.0, 0.0); 32];
-    let mut heap;
-    let acc: &mut [c64] = if n <= stack.len() {
-        &mut stack[..n]
-    } else {
-        heap = vec![c64::new(0.0, 0.0); n];
-        &mut heap
-    };
-    for (i, x) in acc.iter_mut().enumerate() {
-        *x = -s * v[i];
-    }
-    for (col, vk) in a.as_slice().chunks_exact(n.max(1)).zip(v) {
-        for (x, aik) in acc.iter_mut().zip(&col[..n]) {
-            *x += vk * *aik;
-        }
-    }
-    let num: f64 = acc.iter().map(|x| x.norm_sqr()).sum();
-    let vn: f64 = v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt();
-    if an == 0.0 || vn == 0.0 {
-        return if num == 0.0 { 0.0 } else { f64::INFINITY };
-    }
-    num.sqrt() / (an * vn)
 }
 
 /// Whether `b` is exactly the entrywise conjugate of `a` (same length).
@@ -969,7 +605,7 @@ fn modes_of_state_owned(
         return Err(SimError::EigenResidual { spin_hz, worst });
     }
     let energy_whitening = match hint.and_then(|h| h.whitening) {
-        Some(w) if !w.is_empty() && w.len() == n * vector_len(info) => spare_copy(w),
+        Some(w) if !w.is_empty() && w.len() == n * vector_len(info) => pool::spare_copy(w),
         _ => energy_whitening(info, report_jac, &mass),
     };
     Ok(Modes {
@@ -981,24 +617,6 @@ fn modes_of_state_owned(
         energy_whitening,
         eigen_path,
     })
-}
-
-/// Whether `a` has the rows `e_{2j+1}` at rows `2j` of an interleaved state
-/// matrix ([`crate::linear::state_matrix`]).
-#[inline(always)]
-pub(crate) fn is_interleaved(a: &DMatrix<f64>) -> bool {
-    let n2 = a.nrows();
-    if n2 % 2 != 0 || a.ncols() != n2 {
-        return false;
-    }
-    // (One pass without early exits: the common case is interleaved.)
-    let mut same = true;
-    for (c, column) in a.as_slice().chunks_exact(n2).enumerate() {
-        for (j, x) in column.iter().step_by(2).enumerate() {
-            same &= *x == if c == 2 * j + 1 { 1.0 } else { 0.0 };
-        }
-    }
-    same
 }
 
 /// [`residual_with_norm`] of an interleaved state matrix ([`is_interleaved`]):
@@ -1114,7 +732,7 @@ fn displacements_sized(n: impl crate::Size, rows: &[f64], v: &[c64]) -> Vec<c64>
         heap = v.iter().step_by(2).copied().collect();
         &heap
     };
-    let mut out = spare_buffer();
+    let mut out = pool::spare_buffer();
     out.extend(rows.chunks_exact(n).map(|row| {
         let (mut re, mut im) = (0.0, 0.0);
         for (d, x) in row.iter().zip(q) {
@@ -1201,7 +819,7 @@ pub(crate) fn build_modes_in(
     let mut displacements: smallvec::SmallVec<[Vec<c64>; 32]> = smallvec::SmallVec::new();
     for i in 0..count {
         let d = if twin[i] {
-            let mut d = spare_buffer();
+            let mut d = pool::spare_buffer();
             d.extend(displacements[i - 1].iter().map(|x| x.conj()));
             residuals[i] = residuals[i - 1];
             d
@@ -1240,7 +858,7 @@ pub(crate) fn build_modes_in(
             .then(x.re.total_cmp(&y.re))
             .then(x.im.total_cmp(&y.im))
     });
-    recycle_buffer(vals);
+    pool::recycle_buffer(vals);
     (modes, spectral_radius, worst)
 }
 
@@ -1288,7 +906,7 @@ pub fn modes_from(
                 ),
             });
         }
-        let mass = spare_copy(&s.mats.m);
+        let mass = pool::spare_copy(&s.mats.m);
         // (Built by `state_matrix` just now: interleaved, and checked finite.)
         let a = StateMatrix { a: &a, built: true };
         modes_of_state_owned(info, a, &s.jac, mass, spin_hz, opts, hint)
@@ -1324,39 +942,4 @@ pub fn modes_at(
     opts: &ModeOptions,
 ) -> Result<Modes, SimError> {
     modes(model, &eq.q, eq.spin_hz, params, opts)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// An interleaved state matrix is recognized; any change to its rows
-    /// `2j` (a zero that is not, a one that is not, a NaN) or its shape is not.
-    #[test]
-    fn interleaved_state_matrices_are_recognized() {
-        let n = 3;
-        let mut a = DMatrix::from_fn(2 * n, 2 * n, |i, j| (i * 7 + j) as f64 * 0.1 - 1.0);
-        for i in (0..2 * n).step_by(2) {
-            for j in 0..2 * n {
-                a[(i, j)] = if j == i + 1 { 1.0 } else { 0.0 };
-            }
-        }
-        assert!(is_interleaved(&a));
-        for (i, j, x) in [
-            (0, 0, 1e-300),
-            (2, 3, 1.0 + f64::EPSILON),
-            (4, 0, f64::NAN),
-            (4, 5, 0.0),
-        ] {
-            let mut b = a.clone();
-            b[(i, j)] = x;
-            assert!(!is_interleaved(&b), "entry ({i}, {j}) = {x}");
-        }
-        // The odd rows are free.
-        let mut b = a.clone();
-        b[(1, 1)] = f64::NAN;
-        assert!(is_interleaved(&b));
-        assert!(!is_interleaved(&DMatrix::zeros(3, 3)));
-        assert!(!is_interleaved(&DMatrix::zeros(4, 2)));
-    }
 }

@@ -30,7 +30,7 @@
 //! * complex eigenvalues stayed complex (`|Im s| > CLUSTER_RTOL ρ`), so a pair
 //!   that has just become two real eigenvalues is not followed on one of them;
 //! * the 2n eigenvalues (with conjugates) are pairwise separated by more than
-//!   [`crate::hessenberg::CLUSTER_RTOL`]` · ρ`: two starts that converged to
+//!   [`crate::eigen::CLUSTER_RTOL`]` · ρ`: two starts that converged to
 //!   the same eigenvalue would leave another one missing;
 //! * their sum equals `trace A` to `1e-10 · 2n · ρ`.
 //!
@@ -46,8 +46,22 @@
 use faer::c64;
 use nalgebra::DMatrix;
 
-use crate::hessenberg::CLUSTER_RTOL;
-use crate::modes::Modes;
+use crate::eigen::CLUSTER_RTOL;
+use crate::linear::is_interleaved;
+use crate::pool;
+
+/// The eigenpairs of an earlier point of a sweep, as the continuation reads
+/// them ([`crate::modes::Modes`] is one), sorted by `Im s`.
+pub trait Eigenpairs {
+    /// The spin (Hz) of the point.
+    fn spin_hz(&self) -> f64;
+    /// The number of eigenpairs.
+    fn count(&self) -> usize;
+    /// Eigenvalue `i`.
+    fn value(&self, i: usize) -> c64;
+    /// Right eigenvector `i` (interleaved state).
+    fn vector(&self, i: usize) -> &[c64];
+}
 
 /// Most points of a sweep's history that the starts are extrapolated
 /// through (a quartic in spin: with spacings of a thousandth of the range,
@@ -62,7 +76,7 @@ pub const HISTORY: usize = 5;
 /// goes each way until `Im s` alone is farther than `d2` (with a margin for
 /// ties of the frequency, where the order is by `Re s`), which finds what a
 /// scan of all would.
-fn nearest_two(modes: &[crate::modes::Mode], cur: c64, start: usize) -> (usize, f64, f64) {
+fn nearest_two<P: Eigenpairs + ?Sized>(modes: &P, cur: c64, start: usize) -> (usize, f64, f64) {
     // (best, d1, d2) so far, and the next candidate j at squared distance d.
     let visit = |(best, d1, d2): (usize, f64, f64), j: usize, d: f64| {
         if d < d1 || (d == d1 && j < best) {
@@ -72,28 +86,27 @@ fn nearest_two(modes: &[crate::modes::Mode], cur: c64, start: usize) -> (usize, 
         }
     };
     let beyond = |di: f64, d2: f64| di > 0.0 && di * di > d2 * (1.0 + 1e-6);
-    let start = start.min(modes.len());
+    let start = start.min(modes.count());
     let mut found = (usize::MAX, f64::INFINITY, f64::INFINITY);
-    for (j, md) in modes.iter().enumerate().skip(start) {
-        if beyond(md.s.im - cur.im, found.2) {
+    for j in start..modes.count() {
+        let s = modes.value(j);
+        if beyond(s.im - cur.im, found.2) {
             break;
         }
-        found = visit(found, j, (md.s - cur).norm_sqr());
+        found = visit(found, j, (s - cur).norm_sqr());
     }
-    for (j, md) in modes.iter().enumerate().take(start).rev() {
-        if beyond(cur.im - md.s.im, found.2) {
+    for j in (0..start).rev() {
+        let s = modes.value(j);
+        if beyond(cur.im - s.im, found.2) {
             break;
         }
-        found = visit(found, j, (md.s - cur).norm_sqr());
+        found = visit(found, j, (s - cur).norm_sqr());
     }
     // Debug builds (the tests) check it against the scan of all.
     if cfg!(debug_assertions) {
-        let all = modes
-            .iter()
-            .enumerate()
-            .fold((usize::MAX, f64::INFINITY, f64::INFINITY), |f, (j, md)| {
-                visit(f, j, (md.s - cur).norm_sqr())
-            });
+        let all = (0..modes.count()).fold((usize::MAX, f64::INFINITY, f64::INFINITY), |f, j| {
+            visit(f, j, (modes.value(j) - cur).norm_sqr())
+        });
         assert_eq!(
             (all.0, all.1.to_bits(), all.2.to_bits()),
             (found.0, found.1.to_bits(), found.2.to_bits())
@@ -117,54 +130,69 @@ const STEP_FLOOR: f64 = 1e-12;
 /// with conjugate vectors. `None` when `a` is not an interleaved state
 /// matrix of order `2n` with `n ≤` [`MAX_N`], or any acceptance test of the
 /// module docs fails.
-pub fn refine(
+pub fn refine<P: Eigenpairs>(
     a: &DMatrix<f64>,
     spin_hz: f64,
-    history: &[&Modes],
+    history: &[&P],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
-    if !crate::modes::is_interleaved(a) {
+    if !is_interleaved(a) {
         return None;
     }
     refine_interleaved(a, spin_hz, history)
 }
 
 /// [`refine`] for a state matrix already known to be interleaved
-/// ([`crate::modes::is_interleaved`]).
-pub(crate) fn refine_interleaved(
+/// ([`is_interleaved`]).
+pub(crate) fn refine_interleaved<P: Eigenpairs>(
     a: &DMatrix<f64>,
     spin_hz: f64,
-    history: &[&Modes],
+    history: &[&P],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
     let prev = history.first()?;
     let n2 = a.nrows();
-    if prev.modes.len() != n2 {
+    if prev.count() != n2 {
         return None;
     }
     let (n, col) = (n2 / 2, a.as_slice());
     // Arrays of exactly n up to 8 (loops unrolled), then of 16 or MAX_N.
     match n {
-        1 => refine_wide::<1>(col, n, spin_hz, history),
-        2 => refine_wide::<2>(col, n, spin_hz, history),
-        3 => refine_wide::<3>(col, n, spin_hz, history),
-        4 => refine_wide::<4>(col, n, spin_hz, history),
-        5 => refine_wide::<5>(col, n, spin_hz, history),
-        6 => refine_wide::<6>(col, n, spin_hz, history),
-        7 => refine_wide::<7>(col, n, spin_hz, history),
-        8 => refine_wide::<8>(col, n, spin_hz, history),
-        9..=16 => refine_wide::<16>(col, n, spin_hz, history),
-        _ if n <= MAX_N => refine_wide::<MAX_N>(col, n, spin_hz, history),
+        1 => refine_wide::<1, P>(col, n, spin_hz, history),
+        2 => refine_wide::<2, P>(col, n, spin_hz, history),
+        3 => refine_wide::<3, P>(col, n, spin_hz, history),
+        4 => refine_wide::<4, P>(col, n, spin_hz, history),
+        5 => refine_wide::<5, P>(col, n, spin_hz, history),
+        6 => refine_wide::<6, P>(col, n, spin_hz, history),
+        7 => refine_wide::<7, P>(col, n, spin_hz, history),
+        8 => refine_wide::<8, P>(col, n, spin_hz, history),
+        9..=16 => refine_wide::<16, P>(col, n, spin_hz, history),
+        _ if n <= MAX_N => refine_wide::<MAX_N, P>(col, n, spin_hz, history),
         _ => None,
     }
 }
 
-wide_fn! {
-    /// [`refine_n`], for AVX2 where the CPU has it.
-    fn refine_wide<const CAP: usize>(
-        col: &[f64],
-        n: usize,
-        spin_hz: f64,
-        history: &[&Modes],
-    ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> => refine_n
+/// [`refine_n`], compiled for AVX2 as well and run so where the CPU has it
+/// (the same results to the bit, see `wide_fn!` in lib.rs).
+fn refine_wide<const CAP: usize, P: Eigenpairs>(
+    col: &[f64],
+    n: usize,
+    spin_hz: f64,
+    history: &[&P],
+) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        unsafe fn wide<const CAP: usize, P: Eigenpairs>(
+            col: &[f64],
+            n: usize,
+            spin_hz: f64,
+            history: &[&P],
+        ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
+            refine_n::<CAP, P>(col, n, spin_hz, history)
+        }
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { wide::<CAP, P>(col, n, spin_hz, history) };
+    }
+    refine_n::<CAP, P>(col, n, spin_hz, history)
 }
 
 /// Largest `n` (coordinates) that [`refine`] handles: its Newton solves run
@@ -182,11 +210,11 @@ const ONE: c64 = c64::new(1.0, 0.0);
 /// [`refine`] for the column-major interleaved state matrix `col` of order
 /// `2n`, on arrays of capacity `CAP ≥ n` (inlined into [`refine_wide`]).
 #[inline(always)]
-fn refine_n<const CAP: usize>(
+fn refine_n<const CAP: usize, P: Eigenpairs>(
     col: &[f64],
     n: usize,
     spin_hz: f64,
-    history: &[&Modes],
+    history: &[&P],
 ) -> Option<(Vec<c64>, Vec<Vec<c64>>)> {
     let prev = history.first()?;
     if n > CAP || (CAP <= 8 && n != CAP) {
@@ -205,41 +233,39 @@ fn refine_n<const CAP: usize>(
             cc[i][j] = col[(2 * j + 1) * n2 + 2 * i + 1];
         }
     }
-    let rho_prev = prev
-        .modes
-        .iter()
-        .fold(0.0f64, |m, x| m.max(x.s.norm_sqr()))
+    let rho_prev = (0..prev.count())
+        .fold(0.0f64, |m, i| m.max(prev.value(i).norm_sqr()))
         .sqrt();
-    let mut vals = crate::modes::spare_buffer();
+    let mut vals = pool::spare_buffer();
     vals.reserve(n2);
     let mut vecs = Vec::with_capacity(n2);
     let mut weights: Weights = [None; HISTORY + 1];
     // The starts of all eigenpairs (one per conjugate pair), then Newton on
     // all of them in lockstep, then the vectors.
     let mut pairs: Vec<Pair<CAP>> = Vec::with_capacity(n2);
-    for (at, md) in prev.modes.iter().enumerate() {
-        let (s0, v0) = (&md.s, md.vector.as_slice());
+    for at in 0..prev.count() {
+        let (s0, v0) = (&prev.value(at), prev.vector(at));
         if s0.im < 0.0 {
             continue; // the conjugate of another one
         }
         if v0.len() != n2 {
             return None;
         }
-        let (s_start, u) = predict::<CAP>(n, spin_hz, (at, *s0), v0, history, &mut weights)?;
+        let (s_start, u) = predict::<CAP, P>(n, spin_hz, (at, *s0), v0, history, &mut weights)?;
         pairs.push(Pair::EMPTY);
         pairs.last_mut()?.start(n, u, s_start, *s0)?;
     }
     solve_all::<CAP>(n, &kk, &cc, &mut pairs, rho_prev)?;
     for pair in &pairs {
         let (s0, s, u) = (&pair.prev, pair.s, &pair.u);
-        let mut v = crate::modes::spare_buffer();
+        let mut v = pool::spare_buffer();
         v.reserve(n2);
         for x in &u[..n] {
             v.push(*x);
             v.push(s * x);
         }
         if s0.im > 0.0 {
-            let mut conj = crate::modes::spare_buffer();
+            let mut conj = pool::spare_buffer();
             conj.extend(v.iter().map(|x| x.conj()));
             vals.push(s);
             vals.push(s.conj());
@@ -288,12 +314,12 @@ type Weights = [Option<Option<[f64; HISTORY]>>; HISTORY + 1];
 /// and of the same kind (`Im s` positive, or zero); the chain stops at the
 /// first ambiguous one. `None` when `u1` vanishes.
 #[inline(always)]
-fn predict<const CAP: usize>(
+fn predict<const CAP: usize, P: Eigenpairs>(
     n: usize,
     spin_hz: f64,
     (at1, s1): (usize, c64),
     v1: &[c64],
-    history: &[&Modes],
+    history: &[&P],
     weights: &mut Weights,
 ) -> Option<(c64, [c64; CAP])> {
     let v1 = &v1[..2 * n];
@@ -308,20 +334,20 @@ fn predict<const CAP: usize>(
     }
     u[r] = ONE;
     // The chain of predecessors: spins, eigenvalues, scaled u's.
-    let mut nus = [history[0].spin_hz; HISTORY];
+    let mut nus = [history[0].spin_hz(); HISTORY];
     let mut ss = [s1; HISTORY];
     let mut hist = [[ZERO; CAP]; HISTORY - 1];
     let mut m = 1;
     let mut at = at1;
     for pt in history.iter().skip(1).take(HISTORY - 1) {
         let cur = ss[m - 1];
-        let (best, d1, d2) = nearest_two(&pt.modes, cur, at);
+        let (best, d1, d2) = nearest_two(*pt, cur, at);
         at = best;
         if best == usize::MAX || d1 > d2 / 16.0 {
             break;
         }
-        let s0 = pt.modes[best].s;
-        let v0 = pt.modes[best].vector.as_slice();
+        let s0 = pt.value(best);
+        let v0 = pt.vector(best);
         if (s0.im > 0.0) != (cur.im > 0.0)
             || (s0.im == 0.0) != (cur.im == 0.0)
             || v0.len() != 2 * n
@@ -333,7 +359,7 @@ fn predict<const CAP: usize>(
         for (h, x) in hist[m - 1].iter_mut().zip(v0.iter().step_by(2)) {
             *h = x * k0;
         }
-        nus[m] = pt.spin_hz;
+        nus[m] = pt.spin_hz();
         ss[m] = s0;
         m += 1;
     }
@@ -706,11 +732,13 @@ mod tests {
         let newer = modes_of_state(&info, &state(-0.01), &rj, &[], -0.01, &opts).unwrap();
         let history = [&newer, &older];
         let a = state(0.0);
-        let base = refine_n::<N>(a.as_slice(), N, 0.0, &history).expect("refined (baseline)");
-        let wide = refine_wide::<N>(a.as_slice(), N, 0.0, &history).expect("refined (dispatched)");
+        let base = refine_n::<N, _>(a.as_slice(), N, 0.0, &history).expect("refined (baseline)");
+        let wide =
+            refine_wide::<N, _>(a.as_slice(), N, 0.0, &history).expect("refined (dispatched)");
         // The same size on larger arrays (as models with n > 8 run): the
         // same operations, so the same bits.
-        let roomy = refine_n::<16>(a.as_slice(), N, 0.0, &history).expect("refined (capacity 16)");
+        let roomy =
+            refine_n::<16, _>(a.as_slice(), N, 0.0, &history).expect("refined (capacity 16)");
         assert_eq!(bits(&base.0), bits(&roomy.0));
         assert!(base.0.iter().any(|s| s.im != 0.0), "complex pairs expected");
         assert_eq!(bits(&base.0), bits(&wide.0));
@@ -743,7 +771,16 @@ mod tests {
     /// repeated ones among them.
     #[test]
     fn nearest_two_matches_the_full_scan() {
-        use crate::modes::{Mode, Whirl};
+        use crate::modes::{EigenPath, Mode, Modes, Whirl};
+        let point = |modes: Vec<Mode>| Modes {
+            spin_hz: 0.0,
+            modes,
+            worst_residual: 0.0,
+            spectral_radius: 0.0,
+            mass: Vec::new(),
+            energy_whitening: Vec::new(),
+            eigen_path: EigenPath::Refined,
+        };
         let mode = |re: f64, im: f64| Mode {
             s: c64::new(re, im),
             re,
@@ -785,6 +822,7 @@ mod tests {
             }
             (best, d1.to_bits(), d2.to_bits())
         };
+        let pt = point(modes.clone());
         let probes = [
             (-1.0, 0.0),
             (0.0, 3.0),
@@ -796,7 +834,7 @@ mod tests {
         for (re, im) in probes {
             let cur = c64::new(re, im);
             for start in 0..=modes.len() + 1 {
-                let (b, d1, d2) = nearest_two(&modes, cur, start);
+                let (b, d1, d2) = nearest_two(&pt, cur, start);
                 assert_eq!(
                     (b, d1.to_bits(), d2.to_bits()),
                     full(cur),
@@ -804,7 +842,10 @@ mod tests {
                 );
             }
         }
-        assert_eq!(nearest_two(&[], c64::new(0.0, 1.0), 0).0, usize::MAX);
+        assert_eq!(
+            nearest_two(&point(Vec::new()), c64::new(0.0, 1.0), 0).0,
+            usize::MAX
+        );
     }
 
     /// Models with more than 8 coordinates are refined too (on arrays of
@@ -829,7 +870,7 @@ mod tests {
                 .map(|m| (m.s - s).norm())
                 .fold(f64::INFINITY, f64::min);
             assert!(near <= 1e-12 * rho, "{s}: {near:e} from the nearest");
-            assert!(crate::modes::eigen_residual(&a, *s, v) <= 1e-14);
+            assert!(crate::eigen::eigen_residual(&a, *s, v) <= 1e-14);
         }
     }
 }

@@ -3,8 +3,9 @@
 mod common;
 
 use common::*;
-use rotor_sim::campbell::{campbell_serial, mac, track};
+use rotor_sim::campbell::campbell_serial;
 use rotor_sim::modes::{EigenPath, Hint, modes, modes_from};
+use rotor_sim::tracking::{mac, track};
 use rotor_sim::{CampbellOptions, Model, Parallelism, SimError, TrackingMetric, Whirl, campbell};
 
 /// (d) Isotropic Jeffcott: the four lines ν_n, −ν_n, 2ν_s ± ν_n are straight

@@ -3,7 +3,7 @@
 //! same eigenvalues to 1e-10 relative, tiny residuals.
 use nalgebra::DMatrix;
 use rotor_sim::c64;
-use rotor_sim::modes::{eigen_faer, eigen_fast, eigen_residual, eigen_schur};
+use rotor_sim::eigen::{eigen_faer, eigen_fast, eigen_residual, eigen_schur};
 
 fn rng(seed: u64) -> impl FnMut() -> f64 {
     let mut state = seed;
@@ -38,7 +38,7 @@ fn compare(a: &DMatrix<f64>, scale: f64, res_tol: f64, balanced: bool) -> bool {
             assert!(vs.iter().any(|t| *t == s.conj()), "conjugate of {s}");
         }
     }
-    let (bal, dd) = rotor_sim::modes::balance(a);
+    let (bal, dd) = rotor_sim::eigen::balance(a);
     let mut pairs: Vec<(c64, Vec<c64>)> = vs.iter().cloned().zip(xs).collect();
     let mut fast = false;
     // The fast path: same eigenvalues, small residuals (or it declines).

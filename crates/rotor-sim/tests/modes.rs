@@ -3,8 +3,9 @@
 mod common;
 
 use common::*;
+use rotor_sim::eigen::{eigen, eigen_residual};
 use rotor_sim::linear::{LinearOptions, check_mass, linearize, state_matrix};
-use rotor_sim::modes::{ModeOptions, eigen, eigen_residual, modes};
+use rotor_sim::modes::{ModeOptions, modes};
 use rotor_sim::{Matrices, Model, SimError, Whirl, omega_of_hz, solve_equilibrium};
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -383,7 +384,7 @@ fn balancing_keeps_badly_scaled_spectra_accurate() {
         assert!((x - y).norm() <= 1e-13 * rho, "{x} vs {y}");
     }
     // Residuals against the unbalanced matrix stay small in the balanced scale.
-    let (bal, dd) = rotor_sim::modes::balance(&b);
+    let (bal, dd) = rotor_sim::eigen::balance(&b);
     assert!(
         bal.norm() < 1e3 * a.norm(),
         "balancing must undo the scaling"

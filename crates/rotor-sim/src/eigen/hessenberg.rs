@@ -1,8 +1,8 @@
 //! Eigenpairs of small dense real matrices, fast: the path every modal
-//! analysis takes first ([`crate::modes::eigen`]).
+//! analysis takes first ([`crate::eigen::eigen`]).
 //!
 //! 1. Balancing by a diagonal similarity of powers of two
-//!    ([`crate::modes::balance`], here on a flat buffer).
+//!    ([`super::balance`], here on a flat buffer).
 //! 2. Householder reduction to upper Hessenberg form `B = Q H Qᵀ`, with `Q`
 //!    accumulated.
 //! 3. Eigenvalues of `H` by the Francis double-shift QR iteration without
@@ -15,7 +15,7 @@
 //!    (so it is dominated by the eigenvector); then `v = D Q y`.
 //!
 //! This is O(n²) per eigenvector instead of the O(n³) Schur-vector
-//! accumulation and back-substitution of [`crate::modes::eigen_schur`]. Inverse
+//! accumulation and back-substitution of [`super::eigen_schur`]. Inverse
 //! iteration cannot separate (nearly) repeated eigenvalues: it would return
 //! the same vector for both. So when two eigenvalues that are not a conjugate
 //! pair are closer than [`CLUSTER_RTOL`] `· ρ`, or the QR iteration does not
@@ -254,7 +254,7 @@ impl EigenWorkspace {
     }
 }
 
-/// [`crate::modes::balance`] on a column-major buffer; `d` receives `D`.
+/// [`super::balance`] on a column-major buffer; `d` receives `D`.
 pub(crate) fn balance_flat(n: usize, b: &mut [f64], d: &mut [f64]) {
     d.iter_mut().for_each(|x| *x = 1.0);
     for _sweep in 0..100 {

@@ -1,0 +1,596 @@
+//! Mode tracking along a sweep: the modes of each point are assigned to the
+//! tracked modes of the previous good point by minimizing, with the
+//! Hungarian algorithm, `Σ (1 − MAC(u, v)) + w |s − ŝ| / ρ`, where
+//! `MAC(u, v) = |uᴴv|² / (|u|²|v|²)`, `ŝ` is the previous eigenvalue
+//! linearly extrapolated from the two previous good points, `ρ` the
+//! spectral radius and `w` the eigenvalue weight
+//! ([`crate::campbell::CampbellOptions::eigenvalue_weight`]). So each output
+//! column follows one mode through crossings and veerings, not the n-th
+//! lowest frequency. When each row's cheapest column beats all others by a
+//! margin and the columns differ, that is the unique optimum and the
+//! Hungarian algorithm is skipped (the eigenvalue term bounds the cost from
+//! below, so most MACs need not be formed).
+//!
+//! # Tracking vectors
+//!
+//! The MAC compares `(p, (s/ρ) p)` per mode (the shape and its rate, in
+//! units of the spectral radius ρ), where `p` is the mode shape in the
+//! metric of [`TrackingMetric`]. The default is physical: the displacements
+//! of the reported vectors ([`crate::modes::Mode::displacement`]) weighted by
+//! the kinetic-energy metric ([`Modes::energy_whitening`]), so it depends neither
+//! on the coordinates nor on which body is light. Coordinates will not do in
+//! general: in the paper's (θ, φ) an eigenvector's φ part scales as 1/θ⁰
+//! and flips its sense where θ⁰ changes sign, so a MAC on coordinates swaps
+//! forward and backward lines there; unweighted report displacements let a
+//! light body (the 300 g arm beside two 10 kg cylinders) make distinct modes
+//! look alike. The rate part `(s/ρ) p` separates a planar mode (where `p` and
+//! `p*` are parallel) from its conjugate twin, increasingly with `|s|/ρ`; for
+//! the slowest modes the eigenvalue term does it.
+//!
+//! Both points of a comparison are taken in one metric, the later point's
+//! `W`. Within a chunk every point carries the `W` of the chunk's first
+//! point ([`crate::modes::Hint::whitening`]): `G = WᵀW` is a fixed
+//! coordinate-free inner product there, the previous point's shapes are
+//! already in it and are compared as they are, and `W` is factored once per
+//! chunk. At a chunk's start the previous displacements are whitened again
+//! with the new `W`.
+
+use faer::c64;
+
+use crate::dense;
+use crate::hungarian::hungarian;
+use crate::modes::{Modes, Whirl, is_conj_of};
+
+/// The mode shapes compared by the tracking MAC (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackingMetric {
+    /// [`TrackingMetric::Energy`] at points where the vector reports see
+    /// every coordinate, else [`TrackingMetric::Mass`].
+    Auto,
+    /// The reported vectors' displacements `p` in the kinetic-energy metric
+    /// `G` of the current point: the previous point's displacements `p'`
+    /// and this point's `p` are compared as `p'ᴴ G p = (W p')ᴴ (W p)`
+    /// ([`Modes::energy_whitening`]): physical, weighted by inertia, and
+    /// independent of the coordinates.
+    Energy,
+    /// The reported vectors' amplitudes: coordinate independent; modes that
+    /// move no reported vector are then told apart by eigenvalue only.
+    Reports,
+    /// The coordinate part whitened by the mass matrix at each point
+    /// (`Lᵀ v_q`, `M = L Lᵀ`): kinetic-energy metric.
+    Mass,
+    /// The coordinate part as it is (Euclidean in the coordinates).
+    Coordinates,
+}
+
+/// One tracked mode (one column of the Campbell diagram). Vectors have one
+/// entry per spin; at failed points the numbers are NaN and the whirl `None`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackedMode {
+    /// Non-rotating frequency `Im s / 2π + ν_s` (Hz, signed).
+    pub freq_hz: Vec<f64>,
+    /// Growth rate `Re s` (1/s).
+    pub re: Vec<f64>,
+    /// Whirl direction.
+    pub whirl: Vec<Option<Whirl>>,
+    /// MAC of the tracking vectors with the same column at the previous good
+    /// point (1 at the first; low values flag an uncertain assignment, as
+    /// where two modes coalesce in an instability region).
+    pub mac: Vec<f64>,
+}
+
+/// `a == b`, every entry compared without early exits (the common case
+/// is equal).
+fn same_values(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(true, |eq, (x, y)| eq & (x == y))
+}
+
+/// Modal assurance criterion `|uᴴv|² / (|u|²|v|²)` (0 for a zero vector).
+pub fn mac(u: &[c64], v: &[c64]) -> f64 {
+    mac_with(u, norm_sqr(u), v, norm_sqr(v))
+}
+
+/// `|u|²`, summed in the order [`mac`] sums it.
+fn norm_sqr(u: &[c64]) -> f64 {
+    // (The same sum, with the length known at compile time when small.)
+    with_size!(u.len(), len => norm_sqr_sized(len, u))
+}
+
+/// [`norm_sqr`] of the first `len` entries.
+#[inline(always)]
+fn norm_sqr_sized(len: impl crate::Size, u: &[c64]) -> f64 {
+    let u = &u[..len.get()];
+    u.iter().fold(0.0, |acc, a| acc + a.norm_sqr())
+}
+
+/// `uᴴ v` (over the shorter of the two), summed in order.
+fn dot_conj(u: &[c64], v: &[c64]) -> c64 {
+    let len = u.len().min(v.len());
+    with_size!(len, len => dot_conj_sized(len, u, v))
+}
+
+/// [`dot_conj`] over the first `len` entries.
+#[inline(always)]
+fn dot_conj_sized(len: impl crate::Size, u: &[c64], v: &[c64]) -> c64 {
+    let len = len.get();
+    let (u, v) = (&u[..len], &v[..len]);
+    let mut dot = c64::new(0.0, 0.0);
+    for (a, b) in u.iter().zip(v) {
+        dot += a.conj() * b;
+    }
+    dot
+}
+
+/// [`mac`] with the squared norms `nu = |u|²`, `nv = |v|²` given (tracking
+/// compares every vector with every other, so it computes them once).
+fn mac_with(u: &[c64], nu: f64, v: &[c64], nv: f64) -> f64 {
+    if nu == 0.0 || nv == 0.0 {
+        return 0.0;
+    }
+    dot_conj(u, v).norm_sqr() / (nu * nv)
+}
+
+/// The MAC of the tracking vectors `(t, σ t)` and `(t', σ' t')`, from the
+/// MAC of `t` and `t'` and the rates `σ = s/ρ`: `(t, σt)ᴴ(t', σ't') =
+/// (1 + σ̄σ') tᴴt'`, so the rate part only rescales the shape MAC by
+/// `|1 + σ̄σ'|² / ((1 + |σ|²)(1 + |σ'|²))`.
+fn mac_with_rate(shape_mac: f64, sigma: c64, sigma2: c64) -> f64 {
+    let f = (c64::new(1.0, 0.0) + sigma.conj() * sigma2).norm_sqr()
+        / ((1.0 + sigma.norm_sqr()) * (1.0 + sigma2.norm_sqr()));
+    shape_mac * f
+}
+
+/// `W p`: a displacement `p` (length `k`) through the row-major `n × k`
+/// whitening `w` (see [`Modes::energy_whitening`]), appended to `out`.
+fn whiten(w: &[f64], k: usize, p: &[c64], out: &mut Vec<c64>) {
+    // (k is 3 per vector report: known at compile time for up to 8 of them.)
+    if k % 3 == 0 {
+        with_size!(k / 3, r => whiten_sized(crate::Times::<3, _>(r), w, p, out))
+    } else {
+        whiten_sized(k, w, p, out)
+    }
+}
+
+/// [`whiten`] for `p` of length `k`.
+#[inline(always)]
+fn whiten_sized(k: impl crate::Size, w: &[f64], p: &[c64], out: &mut Vec<c64>) {
+    let k = k.get();
+    let p = &p[..k];
+    for row in w.chunks_exact(k) {
+        let (mut re, mut im) = (0.0, 0.0);
+        for (wij, pj) in row[..k].iter().zip(p) {
+            re += wij * pj.re;
+            im += wij * pj.im;
+        }
+        out.push(c64::new(re, im));
+    }
+}
+
+/// The mode shapes that tracking compares at one point (see the module docs).
+#[derive(Default)]
+struct Shapes {
+    /// Per mode, the shape `t` in this point's metric (flat, `dim` each).
+    t: Vec<c64>,
+    /// `|t|²` per mode.
+    tn: Vec<f64>,
+    dim: usize,
+    /// The energy whitening was used: the previous point's modes must be
+    /// compared through this point's `W` applied to their displacements.
+    energy: bool,
+}
+
+/// The shapes `t` of every mode of a point in `metric`.
+/// `spare` lends its buffers (the shapes of an earlier point).
+fn shapes(pt: &Modes, metric: TrackingMetric, spare: Shapes) -> Shapes {
+    let n = pt.modes.first().map_or(0, |m| m.vector.len() / 2);
+    let k = pt.modes.first().map_or(0, |m| m.displacement.len());
+    let w = &pt.energy_whitening;
+    let energy = matches!(metric, TrackingMetric::Auto | TrackingMetric::Energy)
+        && k > 0
+        && w.len() == n * k;
+    let (mut t, mut tn) = (spare.t, spare.tn);
+    t.clear();
+    tn.clear();
+    t.reserve(pt.modes.len() * n.max(k));
+    // Only the mass metric needs the Cholesky factor of M.
+    let chol = (!energy
+        && matches!(
+            metric,
+            TrackingMetric::Auto | TrackingMetric::Energy | TrackingMetric::Mass
+        ))
+    .then(|| {
+        let mut l = Vec::new();
+        dense::cholesky_symmetrized(n, &pt.mass, &mut l).then_some(l)
+    })
+    .flatten();
+    for (j, md) in pt.modes.iter().enumerate() {
+        let q = md.vector.iter().step_by(2);
+        if energy {
+            // The conjugate twin of an earlier mode: `W p̄` is exactly the
+            // conjugate of `W p` (W is real).
+            let twin = (md.s.im != 0.0)
+                .then(|| {
+                    pt.modes[..j].iter().position(|e| {
+                        e.s == md.s.conj()
+                            && e.displacement.len() == k
+                            && is_conj_of(&md.displacement, &e.displacement)
+                    })
+                })
+                .flatten();
+            match twin {
+                Some(i) => {
+                    // (Every earlier shape is `W p`, of length n.)
+                    let at = t.len();
+                    t.extend_from_within(i * n..(i + 1) * n);
+                    t[at..].iter_mut().for_each(|x| *x = x.conj());
+                }
+                None => whiten(w, k, &md.displacement, &mut t),
+            }
+        } else if metric == TrackingMetric::Reports {
+            t.extend_from_slice(&md.displacement);
+        } else if let Some(l) = &chol {
+            // (Lᵀ q)_j = Σ_{i ≥ j} L_ij q_i
+            let qv: Vec<c64> = q.cloned().collect();
+            t.extend((0..n).map(|j| (j..n).map(|i| qv[i] * l[i * n + j]).sum::<c64>()));
+        } else {
+            t.extend(q.cloned());
+        }
+    }
+    let m = pt.modes.len();
+    let dim = t.len().checked_div(m).unwrap_or(0);
+    tn.extend(t.chunks(dim.max(1)).map(norm_sqr));
+    Shapes { t, tn, dim, energy }
+}
+
+/// Margin by which the assignment of [`sure_assignment`] beats every other
+/// (far above the rounding of costs of order one, far below any real
+/// difference between two assignments).
+const SURE_MARGIN: f64 = 1e-9;
+
+/// The optimal assignment when it is evident without the Hungarian
+/// algorithm: when each row's cheapest column is cheaper by
+/// [`SURE_MARGIN`] than every other column of the row and those columns are
+/// all different, they are the unique optimum (any assignment costs at
+/// least the sum of the row minima). Entry `(i, j)` costs at least
+/// `w |s_j − ŝ_i| / ρ` (the MAC term is in [0, 1]), so only the entries
+/// whose bound is within the margin of the row's best are evaluated (`entry`
+/// gives the MAC and the cost; the MACs of the assigned entries are written
+/// to `macs`). `None` when it is not evident: then the caller builds the
+/// whole matrix for the Hungarian algorithm, which gives the same answer
+/// whenever this one is `Some`.
+fn sure_assignment(
+    m: usize,
+    preds: &[c64],
+    eigenvalues: &[c64],
+    rho: f64,
+    w: f64,
+    entry: &dyn Fn(usize, usize, c64) -> (f64, f64),
+    macs: &mut [f64],
+) -> Option<Vec<usize>> {
+    let mut assign = Vec::with_capacity(m);
+    let mut taken = [false; 64];
+    if m > taken.len() || !(w >= 0.0 && rho > 0.0) {
+        return None;
+    }
+    // The bounds compared on squared distances |s_j − ŝ_i|², against the
+    // square of the distance at which the bound reaches the best cost plus
+    // the margin (no square root or division per entry).
+    let mut d2 = [0.0f64; 64];
+    let reach2 = |best_c: f64| {
+        let d = (best_c + SURE_MARGIN) * rho / w;
+        if w > 0.0 { d * d } else { f64::INFINITY }
+    };
+    if !w.is_finite() {
+        return None;
+    }
+    for (i, &pred) in preds.iter().enumerate() {
+        // The column of least bound first, then the others that could beat it.
+        for (d, s) in d2.iter_mut().zip(&eigenvalues[..m]) {
+            *d = (s - pred).norm_sqr();
+        }
+        let (mut first, mut least) = (0, f64::INFINITY);
+        // (A sum that is not finite: some |s − ŝ|² is not, or they are
+        // huge; either way the Hungarian algorithm decides.)
+        let mut sum = 0.0;
+        for (j, &d) in d2[..m].iter().enumerate() {
+            sum += d;
+            if d < least {
+                (first, least) = (j, d);
+            }
+        }
+        if !sum.is_finite() {
+            return None;
+        }
+        let (mc, c) = entry(i, first, pred);
+        if !c.is_finite() {
+            return None;
+        }
+        let (mut best, mut best_c, mut best_mac, mut second) = (first, c, mc, f64::INFINITY);
+        let mut reach = reach2(best_c);
+        for (j, &dj) in d2[..m].iter().enumerate() {
+            // (Skipped entries cost more than the best so far, and the best
+            // only decreases.)
+            if j == first || dj > reach {
+                continue;
+            }
+            let (mc, c) = entry(i, j, pred);
+            if !c.is_finite() {
+                return None;
+            }
+            if c < best_c {
+                second = second.min(best_c);
+                (best, best_c, best_mac) = (j, c, mc);
+                reach = reach2(best_c);
+            } else {
+                second = second.min(c);
+            }
+        }
+        if second <= best_c + SURE_MARGIN || taken[best] {
+            return None;
+        }
+        taken[best] = true;
+        macs[i * m + best] = best_mac;
+        assign.push(best);
+    }
+    Some(assign)
+}
+
+/// Track the modes of a sweep (see the module docs). `points[k]` is `None`
+/// where the analysis failed; all good points must have the same number of
+/// modes.
+pub fn track(
+    spins_hz: &[f64],
+    points: &[Option<&Modes>],
+    eigenvalue_weight: f64,
+    metric: TrackingMetric,
+) -> Vec<TrackedMode> {
+    assert_eq!(spins_hz.len(), points.len());
+    let mut t = Tracker::new(spins_hz.len(), eigenvalue_weight, metric);
+    for (k, pt) in points.iter().enumerate() {
+        if let Some(pt) = pt {
+            t.push(k, spins_hz[k], pt);
+        }
+    }
+    t.finish()
+}
+
+/// The last good point as tracking remembers it: spin, eigenvalues and
+/// displacements in column order, its shapes, and its spectral radius.
+struct Anchor {
+    nu: f64,
+    s: Vec<c64>,
+    /// The displacements of the modes, in column order (`kk` each).
+    disp: Vec<c64>,
+    kk: usize,
+    shapes: Shapes,
+    /// Column `i`'s mode is `shapes` entry `order[i]`.
+    order: Vec<usize>,
+    rho: f64,
+    /// The point's energy whitening (the metric of `shapes` when energy).
+    w: Vec<f64>,
+}
+
+/// [`track`] point by point, so a serial sweep can track each point while
+/// its modes are still in cache: `push` the good points in order of spin,
+/// then `finish`. The result depends only on the sequence of
+/// points pushed.
+pub struct Tracker {
+    len: usize,
+    eigenvalue_weight: f64,
+    metric: TrackingMetric,
+    m: usize,
+    cols: Vec<TrackedMode>,
+    last: Option<Anchor>,
+    before: Option<(f64, Vec<c64>)>,
+    cost: Vec<f64>,
+    macs: Vec<f64>,
+    mapped: Vec<c64>,
+    sig_now: Vec<c64>,
+    /// The eigenvalues of the point being pushed, contiguous.
+    eig: Vec<c64>,
+    preds: Vec<c64>,
+    /// The buffers of the shapes of the anchor before last, for the next point's.
+    spare_shapes: Shapes,
+}
+
+impl Tracker {
+    /// A tracker for a sweep of `len` points.
+    pub fn new(len: usize, eigenvalue_weight: f64, metric: TrackingMetric) -> Self {
+        Tracker {
+            len,
+            eigenvalue_weight,
+            metric,
+            m: 0,
+            cols: Vec::new(),
+            last: None,
+            before: None,
+            cost: Vec::new(),
+            macs: Vec::new(),
+            mapped: Vec::new(),
+            sig_now: Vec::new(),
+            eig: Vec::new(),
+            preds: Vec::new(),
+            spare_shapes: Shapes::default(),
+        }
+    }
+
+    /// The good point `k` (of the `len`) at spin `nu`. Panics if `k` is out
+    /// of range or the point has a different number of modes than the first.
+    pub fn push(&mut self, k: usize, nu: f64, pt: &Modes) {
+        assert!(k < self.len, "point {k} of a sweep of {}", self.len);
+        if self.last.is_none() {
+            let m = pt.modes.len();
+            self.m = m;
+            let len = self.len;
+            self.cols = (0..m)
+                .map(|_| TrackedMode {
+                    freq_hz: vec![f64::NAN; len],
+                    re: vec![f64::NAN; len],
+                    whirl: vec![None; len],
+                    mac: vec![f64::NAN; len],
+                })
+                .collect();
+            self.cost = vec![0.0; m * m];
+            self.macs = vec![0.0; m * m];
+        }
+        let m = self.m;
+        assert_eq!(
+            pt.modes.len(),
+            m,
+            "all points must have the same number of modes"
+        );
+        let eigenvalue_weight = self.eigenvalue_weight;
+        let sh = shapes(pt, self.metric, std::mem::take(&mut self.spare_shapes));
+        let assign: Vec<usize> = match &self.last {
+            None => (0..m).collect(),
+            Some(a) => {
+                let ratio = match &self.before {
+                    Some((nu0, _)) if a.nu != *nu0 => (nu - a.nu) / (a.nu - nu0),
+                    _ => 0.0,
+                };
+                let ratio = if ratio.is_finite() && ratio.abs() <= 4.0 {
+                    ratio
+                } else {
+                    0.0
+                };
+                let rho = a.rho.max(pt.spectral_radius).max(f64::MIN_POSITIVE);
+                let sig = |s: c64, r: f64| {
+                    if r > 0.0 { s / r } else { c64::new(0.0, 0.0) }
+                };
+                // The previous modes' shapes, in this point's metric when it
+                // is the energy whitening (whose W belongs to this point).
+                let kk = pt.modes[0].displacement.len();
+                let mapped = &mut self.mapped;
+                mapped.clear();
+                let dim = sh.dim;
+                // (In the metric of the anchor's own shapes, those are it.)
+                let same_metric =
+                    sh.energy && a.shapes.energy && same_values(&a.w, &pt.energy_whitening);
+                // Column i's previous shape and |t|²: in the anchor's own
+                // shapes (entry `order[i]`) when they are in this metric,
+                // else mapped here.
+                let reuse = (same_metric || !(sh.energy && a.kk == kk)) && a.shapes.dim == dim;
+                if !reuse {
+                    for i in 0..m {
+                        if sh.energy && a.kk == kk && !same_metric {
+                            let d = &a.disp[i * kk..(i + 1) * kk];
+                            whiten(&pt.energy_whitening, kk, d, mapped);
+                        } else {
+                            mapped.extend(std::iter::repeat_n(c64::new(0.0, 0.0), dim));
+                        }
+                    }
+                }
+                let mapped = &*mapped;
+                let prev_shape = |i: usize| {
+                    if reuse {
+                        let o = a.order[i] * dim;
+                        (&a.shapes.t[o..o + dim], a.shapes.tn[a.order[i]])
+                    } else {
+                        let u = &mapped[i * dim..(i + 1) * dim];
+                        (u, norm_sqr(u))
+                    }
+                };
+                self.sig_now.clear();
+                self.sig_now
+                    .extend(pt.modes.iter().map(|md| sig(md.s, pt.spectral_radius)));
+                let sig_now = &self.sig_now;
+                self.eig.clear();
+                self.eig.extend(pt.modes.iter().map(|md| md.s));
+                let eig = &self.eig;
+                // The entry (i, j) of the cost matrix and its MAC.
+                let entry = |i: usize, j: usize, pred: c64| {
+                    let (u, nu) = prev_shape(i);
+                    let v = &sh.t[j * dim..(j + 1) * dim];
+                    let mc =
+                        mac_with_rate(mac_with(u, nu, v, sh.tn[j]), sig(a.s[i], a.rho), sig_now[j]);
+                    let c =
+                        (1.0 - mc) + eigenvalue_weight * (eig[j] - pred).norm_sqr().sqrt() / rho;
+                    (mc, c)
+                };
+                self.preds.clear();
+                self.preds.extend((0..m).map(|i| match &self.before {
+                    Some((_, s0)) => a.s[i] + (a.s[i] - s0[i]) * ratio,
+                    None => a.s[i],
+                }));
+                let preds = &self.preds;
+                let cost = &mut self.cost;
+                let mut full = |macs: &mut [f64]| {
+                    for i in 0..m {
+                        for j in 0..m {
+                            let (mc, c) = entry(i, j, preds[i]);
+                            macs[i * m + j] = mc;
+                            cost[i * m + j] = c;
+                        }
+                    }
+                    hungarian(cost, m)
+                };
+                match sure_assignment(
+                    m,
+                    preds,
+                    eig,
+                    rho,
+                    eigenvalue_weight,
+                    &entry,
+                    &mut self.macs,
+                ) {
+                    Some(assign) => {
+                        // Debug builds (the tests) check the shortcut.
+                        if cfg!(debug_assertions) {
+                            let mut check = vec![0.0; m * m];
+                            assert_eq!(full(&mut check), assign, "sure assignment at {nu} Hz");
+                        }
+                        assign
+                    }
+                    None => full(&mut self.macs),
+                }
+            }
+        };
+        let first = self.last.is_none();
+        for (i, &j) in assign.iter().enumerate() {
+            let md = &pt.modes[j];
+            let col = &mut self.cols[i];
+            col.freq_hz[k] = md.freq_hz;
+            col.re[k] = md.re;
+            col.whirl[k] = Some(md.whirl);
+            col.mac[k] = if first { 1.0 } else { self.macs[i * m + j] };
+        }
+        // Reuse the old anchor's buffers for the new one.
+        let (mut s_now, mut disp, mut w) = match self.last.take() {
+            Some(a) => {
+                let old = self.before.replace((a.nu, a.s));
+                self.spare_shapes = a.shapes;
+                (old.map(|(_, s)| s).unwrap_or_default(), a.disp, a.w)
+            }
+            None => (Vec::new(), Vec::new(), Vec::new()),
+        };
+        w.clear();
+        w.extend_from_slice(&pt.energy_whitening);
+        s_now.clear();
+        s_now.extend(assign.iter().map(|&j| pt.modes[j].s));
+        let kk = pt.modes.first().map_or(0, |md| md.displacement.len());
+        disp.clear();
+        for &j in &assign {
+            let d = &pt.modes[j].displacement;
+            if d.len() == kk {
+                disp.extend_from_slice(d);
+            } else {
+                disp.extend(std::iter::repeat_n(c64::new(0.0, 0.0), kk));
+            }
+        }
+        self.last = Some(Anchor {
+            nu,
+            s: s_now,
+            disp,
+            kk,
+            shapes: sh,
+            order: assign,
+            rho: pt.spectral_radius,
+            w,
+        });
+    }
+
+    /// The tracked modes (none when no point was pushed).
+    pub fn finish(self) -> Vec<TrackedMode> {
+        self.cols
+    }
+}
