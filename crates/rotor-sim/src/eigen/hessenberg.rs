@@ -379,12 +379,11 @@ fn hessenberg(n: usize, a: &mut [f64], q: &mut [f64], w: &mut [f64]) {
 /// 30 iterations per eigenvalue.
 fn hqr(n: usize, h: &mut [f64], wr: &mut [f64], wi: &mut [f64]) -> bool {
     assert!(h.len() >= n * n && wr.len() >= n && wi.len() >= n);
-    // Entry (i, j) of the n × n column-major `h`. Every index below is
-    // < n (rows and columns of the active block), so i + j n < h.len().
+    // Entry (i, j) of the n × n column-major `h` (every index below is a
+    // row or column of the active block).
     macro_rules! h {
         ($i:expr, $j:expr) => {
-            // SAFETY: `at` checks i, j < n in debug builds; h.len() ≥ n².
-            *unsafe { h.get_unchecked_mut(at(n, $i, $j)) }
+            h[$i + $j * n]
         };
     }
     let eps = f64::EPSILON;
@@ -559,13 +558,6 @@ fn hqr(n: usize, h: &mut [f64], wr: &mut [f64], wi: &mut [f64]) -> bool {
         }
     }
     wr.iter().chain(wi.iter()).all(|x| x.is_finite())
-}
-
-/// Column-major index of `(i, j)` in an `n × n` buffer.
-#[inline(always)]
-fn at(n: usize, i: usize, j: usize) -> usize {
-    debug_assert!(i < n && j < n, "({i}, {j}) outside {n} × {n}");
-    i + j * n
 }
 
 #[cfg(test)]
