@@ -1,8 +1,8 @@
 //! Eigenpairs of small dense real matrices, fast: the path every modal
-//! analysis takes first ([`crate::modes::eigen`]).
+//! analysis takes first ([`crate::eigen::eigen`]).
 //!
 //! 1. Balancing by a diagonal similarity of powers of two
-//!    ([`crate::modes::balance`], here on a flat buffer).
+//!    ([`super::balance`], here on a flat buffer).
 //! 2. Householder reduction to upper Hessenberg form `B = Q H Qᵀ`, with `Q`
 //!    accumulated.
 //! 3. Eigenvalues of `H` by the Francis double-shift QR iteration without
@@ -15,7 +15,7 @@
 //!    (so it is dominated by the eigenvector); then `v = D Q y`.
 //!
 //! This is O(n²) per eigenvector instead of the O(n³) Schur-vector
-//! accumulation and back-substitution of [`crate::modes::eigen_schur`]. Inverse
+//! accumulation and back-substitution of [`super::eigen_schur`]. Inverse
 //! iteration cannot separate (nearly) repeated eigenvalues: it would return
 //! the same vector for both. So when two eigenvalues that are not a conjugate
 //! pair are closer than [`CLUSTER_RTOL`] `· ρ`, or the QR iteration does not
@@ -254,7 +254,7 @@ impl EigenWorkspace {
     }
 }
 
-/// [`crate::modes::balance`] on a column-major buffer; `d` receives `D`.
+/// [`super::balance`] on a column-major buffer; `d` receives `D`.
 pub(crate) fn balance_flat(n: usize, b: &mut [f64], d: &mut [f64]) {
     d.iter_mut().for_each(|x| *x = 1.0);
     for _sweep in 0..100 {
@@ -379,12 +379,11 @@ fn hessenberg(n: usize, a: &mut [f64], q: &mut [f64], w: &mut [f64]) {
 /// 30 iterations per eigenvalue.
 fn hqr(n: usize, h: &mut [f64], wr: &mut [f64], wi: &mut [f64]) -> bool {
     assert!(h.len() >= n * n && wr.len() >= n && wi.len() >= n);
-    // Entry (i, j) of the n × n column-major `h`. Every index below is
-    // < n (rows and columns of the active block), so i + j n < h.len().
+    // Entry (i, j) of the n × n column-major `h` (every index below is a
+    // row or column of the active block).
     macro_rules! h {
         ($i:expr, $j:expr) => {
-            // SAFETY: `at` checks i, j < n in debug builds; h.len() ≥ n².
-            *unsafe { h.get_unchecked_mut(at(n, $i, $j)) }
+            h[$i + $j * n]
         };
     }
     let eps = f64::EPSILON;
@@ -559,13 +558,6 @@ fn hqr(n: usize, h: &mut [f64], wr: &mut [f64], wi: &mut [f64]) -> bool {
         }
     }
     wr.iter().chain(wi.iter()).all(|x| x.is_finite())
-}
-
-/// Column-major index of `(i, j)` in an `n × n` buffer.
-#[inline(always)]
-fn at(n: usize, i: usize, j: usize) -> usize {
-    debug_assert!(i < n && j < n, "({i}, {j}) outside {n} × {n}");
-    i + j * n
 }
 
 #[cfg(test)]
