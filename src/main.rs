@@ -1,8 +1,13 @@
 //! The `rotor` command line (see `rotor --help`).
 
 mod cli;
+mod cmd;
+mod growth;
+mod json;
+mod load;
 mod output;
 mod plot;
+mod sweep;
 
 use clap::Parser;
 

@@ -140,7 +140,7 @@ pub fn unstable_spans(c: &Campbell, rtol: f64) -> Vec<(f64, f64)> {
 /// static grey), the lines ν = ν_s and ν = 2ν_s, unstable spans shaded; a
 /// second panel with the growth rates Re s.
 pub fn campbell_plot(path: &Path, option: &str, c: &Campbell, title: &str) -> Result<()> {
-    let spans = unstable_spans(c, 1e-9);
+    let spans = unstable_spans(c, crate::growth::rtol());
     render!(path, option, (1200, 1100), |root| draw_campbell(
         &root, c, &spans, title
     ))
@@ -321,20 +321,50 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
-/// Line plot of several series with labelled axes; `log_y` plots |y| on a
-/// log scale.
-pub fn line_plot(
-    path: &Path,
-    option: &str,
-    title: &str,
-    x_desc: &str,
-    y_desc: &str,
-    series: &[Series],
+/// A line plot of several series with labelled axes: built with
+/// [`LinePlot::new`] and [`LinePlot::series`], then written.
+pub struct LinePlot {
+    title: String,
+    x_desc: String,
+    y_desc: String,
     log_y: bool,
-) -> Result<()> {
-    render!(path, option, (1100, 700), |root| draw_lines(
-        &root, title, x_desc, y_desc, series, log_y
-    ))
+    series: Vec<Series>,
+}
+
+impl LinePlot {
+    /// An empty plot with a title and axis descriptions.
+    pub fn new(title: String, x_desc: &str, y_desc: &str) -> Self {
+        LinePlot {
+            title,
+            x_desc: x_desc.to_string(),
+            y_desc: y_desc.to_string(),
+            log_y: false,
+            series: Vec::new(),
+        }
+    }
+
+    /// Plot |y| on a log scale.
+    pub fn log_y(mut self) -> Self {
+        self.log_y = true;
+        self
+    }
+
+    /// Add a curve.
+    pub fn series(&mut self, label: String, points: Vec<(f64, f64)>) {
+        self.series.push(Series { label, points });
+    }
+
+    /// Render to `path` (PNG or SVG by its extension), atomically.
+    pub fn write(&self, path: &Path, option: &str) -> Result<()> {
+        render!(path, option, (1100, 700), |root| draw_lines(
+            &root,
+            &self.title,
+            &self.x_desc,
+            &self.y_desc,
+            &self.series,
+            self.log_y
+        ))
+    }
 }
 
 const PALETTE: [RGBColor; 6] = [

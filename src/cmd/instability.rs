@@ -1,0 +1,120 @@
+//! `rotor instability`: instability regions over a spin range.
+
+use anyhow::{Result, anyhow, bail};
+use clap::Args;
+use rotor_sim::StabilityOptions;
+use serde_json::{Value, json};
+
+use super::whirl_str;
+use crate::load::{ModelArgs, load};
+use crate::sweep::{report_failures, spinner};
+
+#[derive(Debug, Args)]
+pub struct InstabilityArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Lowest spin (Hz).
+    #[arg(long, value_name = "HZ", default_value_t = 0.001)]
+    pub from: f64,
+    /// Highest spin (Hz).
+    #[arg(long, value_name = "HZ", default_value_t = 10.0)]
+    pub to: f64,
+    /// Scan step (Hz).
+    #[arg(long, value_name = "HZ", default_value_t = 1e-3)]
+    pub step: f64,
+    /// Switch damping off first: parameters named Q set to inf, Gamma* to 0.
+    #[arg(long)]
+    pub undamped: bool,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: InstabilityArgs) -> Result<()> {
+    let (from, to, step) = (a.from, a.to, a.step);
+    let mut l = load(&a.model)?;
+    if !(from.is_finite() && to.is_finite() && from < to) {
+        bail!("--from {from} --to {to}: the range must be finite and increasing");
+    }
+    if !(step > 0.0 && step.is_finite()) {
+        bail!("--step {step}: the scan step must be a positive number of Hz");
+    }
+    let info = l.model.info().clone();
+    let mut switched = Vec::new();
+    if a.undamped {
+        for (k, p) in info.params.iter().enumerate() {
+            if p.name == "Q" || p.name.starts_with("Q_") {
+                l.params[k] = f64::INFINITY;
+                switched.push(format!("{}=inf", p.name));
+            } else if p.name.starts_with("Gamma") {
+                l.params[k] = 0.0;
+                switched.push(format!("{}=0", p.name));
+            }
+        }
+    }
+    let opts = StabilityOptions {
+        step_hz: step,
+        ..Default::default()
+    };
+    let bar = spinner(&format!(
+        "stability scan of {} over {from}..{to} Hz",
+        info.name
+    ));
+    let st = rotor_sim::instability_regions(
+        l.model.as_ref(),
+        &l.params,
+        from,
+        to,
+        &info.initial_guess,
+        &opts,
+    )
+    .map_err(|e| anyhow!("{e}"))?;
+    bar.finish_and_clear();
+    report_failures(&st.failures);
+    let damping = if a.undamped {
+        format!("off ({})", switched.join(", "))
+    } else {
+        "as set".to_string()
+    };
+    if a.json {
+        let regions: Vec<Value> = st
+            .regions
+            .iter()
+            .map(|r| {
+                json!({"from_hz": r.from_hz, "to_hz": r.to_hz, "max_growth": r.max_growth,
+                       "max_growth_at_hz": r.max_growth_at_hz, "kind": r.kind.to_string(),
+                       "freq_hz": r.freq_hz, "whirl": whirl_str(r.whirl),
+                       "from_err_hz": r.from_err_hz, "to_err_hz": r.to_err_hz,
+                       "from_is_range_limit": r.from_is_range_limit, "to_is_range_limit": r.to_is_range_limit})
+            })
+            .collect();
+        let failures: Vec<Value> = st
+            .failures
+            .iter()
+            .map(|f| json!({"spin_hz": f.spin_hz, "error": f.message}))
+            .collect();
+        let obj = json!({"model": info.name, "damping": damping, "regions": regions,
+                         "method": st.method, "failures": failures});
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+        return Ok(());
+    }
+    println!(
+        "{}: {} instability region(s) in {from}..{to} Hz, damping {damping}",
+        info.name,
+        st.regions.len()
+    );
+    for r in &st.regions {
+        println!(
+            "  {:.9} .. {:.9} Hz  max Re s = {:.3e} 1/s at {:.6} Hz  ({}, {} whirl at {:.6} Hz)",
+            r.from_hz,
+            r.to_hz,
+            r.max_growth,
+            r.max_growth_at_hz,
+            r.kind,
+            whirl_str(r.whirl),
+            r.freq_hz
+        );
+    }
+    println!("method: {}", st.method);
+    Ok(())
+}

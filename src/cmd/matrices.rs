@@ -1,0 +1,71 @@
+//! `rotor matrices`: M, A2, C2, A1, B1 and the state matrix A at the
+//! equilibrium of one spin.
+
+use anyhow::{Result, anyhow, bail};
+use clap::Args;
+use rotor_sim::linear;
+use serde_json::{Value, json};
+
+use crate::json::rows;
+use crate::load::{ModelArgs, equilibrium_at, hint_for, load};
+
+#[derive(Debug, Args)]
+pub struct MatricesArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin frequency ν_s (Hz).
+    #[arg(long, value_name = "HZ")]
+    pub spin: f64,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: MatricesArgs) -> Result<()> {
+    let spin = a.spin;
+    let l = load(&a.model)?;
+    if !spin.is_finite() {
+        bail!("--spin {spin}: the spin must be a finite number of Hz");
+    }
+    let eq = equilibrium_at(&l, spin)?;
+    let info = l.model.info();
+    let n = info.n();
+    let (mats, am) = linear::linearize(
+        l.model.as_ref(),
+        &eq.q,
+        spin,
+        &l.params,
+        &Default::default(),
+    )
+    .map_err(|e| anyhow!("{e}{}", hint_for(&l, &e)))?;
+    if a.json {
+        let a_rows: Vec<Value> = (0..2 * n)
+            .map(|i| json!((0..2 * n).map(|j| am[(i, j)]).collect::<Vec<_>>()))
+            .collect();
+        let obj = json!({
+            "model": info.name, "spin_hz": spin, "coordinates": info.coordinates, "equilibrium": eq.q,
+            "M": rows(n, &mats.m), "A2": rows(n, &mats.a2), "C2": rows(n, &mats.c2),
+            "A1": rows(n, &mats.a1), "B1": rows(n, &mats.b1), "A": a_rows,
+        });
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+        return Ok(());
+    }
+    println!("{} at ν_s = {spin} Hz, q0 = {:?}", info.name, eq.q);
+    for (name, v) in [
+        ("M", &mats.m),
+        ("A2", &mats.a2),
+        ("C2", &mats.c2),
+        ("A1", &mats.a1),
+        ("B1", &mats.b1),
+    ] {
+        println!("{name}:");
+        for i in 0..n {
+            let row: Vec<String> = v[i * n..(i + 1) * n]
+                .iter()
+                .map(|x| format!("{x:>13.5e}"))
+                .collect();
+            println!("  {}", row.join(" "));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,21 @@
+//! One module per subcommand; each has its options (`Args`) and `run`.
+
+pub mod campbell;
+pub mod check;
+pub mod instability;
+pub mod matrices;
+pub mod models;
+pub mod modes;
+pub mod selfcenter;
+pub mod simulate;
+
+use rotor_sim::Whirl;
+
+/// The whirl direction as written in tables and JSON.
+pub fn whirl_str(w: Whirl) -> &'static str {
+    match w {
+        Whirl::Forward => "forward",
+        Whirl::Backward => "backward",
+        Whirl::Static => "static",
+    }
+}

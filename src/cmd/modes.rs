@@ -1,0 +1,96 @@
+//! `rotor modes`: the equilibrium and the normal modes at one spin.
+
+use anyhow::Result;
+use clap::Args;
+use rotor_sim::InstabilityKind;
+use serde_json::{Value, json};
+
+use super::whirl_str;
+use crate::growth;
+use crate::json::param_map;
+use crate::load::{ModelArgs, load, modes_at_spin};
+
+#[derive(Debug, Args)]
+pub struct ModesArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin frequency ν_s (Hz).
+    #[arg(long, value_name = "HZ")]
+    pub spin: f64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: ModesArgs) -> Result<()> {
+    let spin = a.spin;
+    let l = load(&a.model)?;
+    let (eq, modes) = modes_at_spin(&l, spin)?;
+    let info = l.model.info();
+    let verdict = growth::verdict(&modes);
+    let unstable = verdict.as_ref().filter(|v| v.unstable);
+    if a.json {
+        let (p, d) = param_map(info, &l.params, &l.derived);
+        let ms: Vec<Value> = modes
+            .modes
+            .iter()
+            .map(|m| {
+                json!({"re": m.re, "im": m.im, "freq_rot_hz": m.freq_rot_hz, "freq_hz": m.freq_hz,
+                       "whirl": whirl_str(m.whirl)})
+            })
+            .collect();
+        let max_growth = verdict.as_ref().map_or(0.0, |v| v.worst.re);
+        let obj = json!({
+            "model": info.name, "spin_hz": spin, "coordinates": info.coordinates,
+            "params": p, "derived": d, "equilibrium": eq.q, "residual_norm": eq.residual,
+            "newton_iterations": eq.iterations, "stable": unstable.is_none(),
+            "max_growth": max_growth, "instability": unstable.map(|v| v.kind.to_string()),
+            "modes": ms,
+        });
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+        return Ok(());
+    }
+    println!("{} ({}) at ν_s = {spin} Hz", info.name, l.source);
+    println!(
+        "equilibrium (residual {:.3e}, {} Newton iterations):",
+        eq.residual, eq.iterations
+    );
+    for (c, q) in info.coordinates.iter().zip(&eq.q) {
+        println!("  {c:>10} = {q:+.12e}");
+    }
+    println!(
+        "{:>16} {:>16} {:>14} {:>14}  whirl",
+        "Re s (1/s)", "Im s (1/s)", "ν_rot (Hz)", "ν (Hz)"
+    );
+    for m in &modes.modes {
+        println!(
+            "{:>16.6e} {:>16.9} {:>14.9} {:>14.9}  {}",
+            m.re,
+            m.im,
+            m.freq_rot_hz,
+            m.freq_hz,
+            whirl_str(m.whirl)
+        );
+    }
+    if let Some(v) = unstable {
+        let g = v.worst;
+        println!(
+            "UNSTABLE: max Re s = {:.3e} 1/s (ν = {:.6} Hz, {} whirl)",
+            g.re,
+            g.freq_hz,
+            whirl_str(g.whirl)
+        );
+        match v.kind {
+            InstabilityKind::Divergence => println!(
+                "  a real positive eigenvalue: the equilibrium is statically unstable (divergence) — \
+                 the net restoring stiffness of a mode is negative here (e.g. dL past its maximum, \
+                 or between the two critical speeds of an anisotropic suspension)"
+            ),
+            InstabilityKind::Flutter => println!(
+                "  a complex pair with Re s > 0: a growing whirl (flutter), e.g. rotating damping \
+                 in supercritical rotation, or coalescing modes"
+            ),
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,175 @@
+//! `rotor selfcenter`: each reported centre of mass's distance from the
+//! spin axis at equilibrium, over a spin sweep (with Appendix C's closed
+//! form for the one-cylinder model).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, bail};
+use clap::Args;
+
+use crate::load::{Loaded, ModelArgs, load, vector_reports};
+use crate::output::{check_target, staged};
+use crate::plot;
+use crate::sweep::{SweepArgs, report_failures, spinner};
+
+#[derive(Debug, Args)]
+pub struct SelfcenterArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub sweep: SweepArgs,
+    /// CSV output: nu_s and the distance (cm) of each vector report from the axis.
+    #[arg(long, value_name = "FILE", default_value = "selfcenter.csv")]
+    pub csv: PathBuf,
+    /// Plot output (.png or .svg), distances on a log scale.
+    #[arg(long, value_name = "FILE", default_value = "selfcenter.png")]
+    pub plot: PathBuf,
+}
+
+pub fn run(a: SelfcenterArgs) -> Result<()> {
+    let l = load(&a.model)?;
+    let spins = a.sweep.spins()?;
+    plot::format_of(&a.plot, "--plot")?;
+    check_target(&a.csv, "--csv")?;
+    check_target(&a.plot, "--plot")?;
+    selfcenter(&l, &spins, &a.csv, &a.plot)
+}
+
+/// Appendix C's closed form for one cylinder (MODEL.md §8, s_cor = +1):
+/// ΔX = ε − ε / ((L'/L)² − (ω_n/ω_s)²) with L'² = L² + (I_ξ − 2 I_ζ)/m and
+/// ω_n² = g/L + K l²/(m L²).
+struct ClosedForm {
+    eps: f64,
+    ratio2: f64,
+    wn2: f64,
+    /// L' (cm).
+    l_prime: f64,
+    /// L̃ = L'²/L (cm): the point along the beam that self-centers perfectly.
+    l_tilde: f64,
+}
+
+impl ClosedForm {
+    fn of(l: &Loaded) -> Option<ClosedForm> {
+        let info = l.model.info();
+        let get = |n: &str| info.param_index(n).map(|k| l.params[k]);
+        let (m, ri, re, rh, len) = (get("m")?, get("R_I")?, get("R_E")?, get("R_H")?, get("L")?);
+        let (k, ll, eps, g) = (get("K")?, get("l")?, get("eps")?, get("g")?);
+        let i_xi = m * (3.0 * ri * ri + 3.0 * re * re + rh * rh) / 12.0;
+        let i_zeta = m * (ri * ri + re * re) / 2.0;
+        let lp2 = len * len + (i_xi - 2.0 * i_zeta) / m;
+        (lp2 > 0.0).then(|| ClosedForm {
+            eps,
+            ratio2: lp2 / (len * len),
+            wn2: g / len + k * ll * ll / (m * len * len),
+            l_prime: lp2.sqrt(),
+            l_tilde: lp2 / len,
+        })
+    }
+
+    /// ΔX at spin ν_s (Hz).
+    fn dx(&self, nu: f64) -> f64 {
+        let ws = 2.0 * std::f64::consts::PI * nu;
+        self.eps - self.eps / (self.ratio2 - self.wn2 / (ws * ws))
+    }
+}
+
+fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result<()> {
+    let info = l.model.info();
+    let vectors = vector_reports(info);
+    if vectors.is_empty() {
+        bail!(
+            "model {} reports no vector (e.g. `report R_i`): nothing to measure from the axis",
+            info.name
+        );
+    }
+    let bar = spinner(&format!(
+        "equilibria of {} over {} spins",
+        info.name,
+        spins.len()
+    ));
+    let eqs =
+        rotor_sim::solve_equilibrium_path(l.model.as_ref(), &l.params, spins, &info.initial_guess);
+    bar.finish_and_clear();
+    let (n, len) = (info.n(), info.report_len());
+    let (mut val, mut jac) = (vec![0.0; len], vec![0.0; len * n]);
+    let mut dist: Vec<Vec<f64>> = vec![Vec::with_capacity(spins.len()); vectors.len()];
+    let mut failures = Vec::new();
+    for (k, eq) in eqs.iter().enumerate() {
+        match eq {
+            Ok(eq) => {
+                l.model.report(
+                    &eq.q,
+                    rotor_sim::omega_of_hz(spins[k]),
+                    &l.params,
+                    &mut val,
+                    &mut jac,
+                );
+                for (j, (_, o)) in vectors.iter().enumerate() {
+                    dist[j].push(val[*o].hypot(val[o + 1]));
+                }
+            }
+            Err(e) => {
+                failures.push(rotor_sim::PointFailure {
+                    spin_hz: spins[k],
+                    message: e.to_string(),
+                    error: e.clone(),
+                });
+                for d in &mut dist {
+                    d.push(f64::NAN);
+                }
+            }
+        }
+    }
+    report_failures(&failures);
+    let closed = if info.name == "one-cylinder" {
+        ClosedForm::of(l)
+    } else {
+        None
+    };
+    let mut out = String::from("nu_s");
+    for (name, _) in &vectors {
+        let _ = write!(out, ",{name}_r");
+    }
+    if closed.is_some() {
+        out.push_str(",closed_form_r");
+    }
+    out.push('\n');
+    for (k, nu) in spins.iter().enumerate() {
+        let _ = write!(out, "{nu}");
+        for d in &dist {
+            let _ = write!(out, ",{}", d[k]);
+        }
+        if let Some(cf) = &closed {
+            let _ = write!(out, ",{}", cf.dx(*nu).abs());
+        }
+        out.push('\n');
+    }
+    let csv_file = staged(csv, "--csv", out.as_bytes())?;
+    let mut fig = plot::LinePlot::new(
+        format!("Self-centering: {}", info.name),
+        "spin frequency ν_s (Hz)",
+        "distance from the spin axis (cm)",
+    )
+    .log_y();
+    for ((name, _), d) in vectors.iter().zip(&dist) {
+        fig.series(
+            format!("|{name}| from the axis"),
+            spins.iter().copied().zip(d.iter().copied()).collect(),
+        );
+    }
+    if let Some(cf) = &closed {
+        fig.series(
+            "Appendix C closed form".into(),
+            spins.iter().map(|&nu| (nu, cf.dx(nu).abs())).collect(),
+        );
+        println!(
+            "one cylinder: L' = {:.9} cm; the point L~ = L'^2/L = {:.9} cm along the beam self-centers perfectly",
+            cf.l_prime, cf.l_tilde
+        );
+    }
+    fig.write(plot_path, "--plot")?;
+    csv_file.commit()?;
+    eprintln!("wrote {} and {}", csv.display(), plot_path.display());
+    Ok(())
+}

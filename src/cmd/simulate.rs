@@ -1,0 +1,236 @@
+//! `rotor simulate`: the linear time response at constant spin (exact
+//! propagator exp(A Δt)) from an offset or an impulse, or under a force.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, anyhow, bail};
+use clap::Args;
+
+use crate::load::{ModelArgs, equilibrium_at, hint_for, load, vector_reports};
+use crate::output::{check_target, staged};
+use crate::plot;
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin frequency ν_s (Hz).
+    #[arg(long, value_name = "HZ")]
+    pub spin: f64,
+    /// Length of the run (s).
+    #[arg(long, value_name = "S")]
+    pub duration: f64,
+    /// Output step (s); default duration/2000.
+    #[arg(long, value_name = "S")]
+    pub dt: Option<f64>,
+    /// Initial offset of a coordinate from the equilibrium (repeatable), e.g. `theta_i=1e-5`.
+    #[arg(long, value_name = "COORD=VALUE")]
+    pub offset: Vec<String>,
+    /// Initial value of a coordinate itself (repeatable), e.g. `theta=0` to start hanging straight.
+    #[arg(long = "at", value_name = "COORD=VALUE")]
+    pub at: Vec<String>,
+    /// Initial rate of a coordinate (an impulse), e.g. `dtheta=1e-4`.
+    #[arg(long, value_name = "RATE=VALUE")]
+    pub impulse: Vec<String>,
+    /// Constant input: a parameter (e.g. a force amplitude) stepped by VALUE at t = 0.
+    #[arg(long, value_name = "PARAM=VALUE")]
+    pub force: Vec<String>,
+    /// A force of magnitude F fixed in the non-rotating frame along X, given by
+    /// the parameters of its rotating-frame components: `F_x,F_y=1e-3`.
+    #[arg(long, value_name = "PX,PY=F")]
+    pub inertial_force: Option<String>,
+    /// CSV output: t, each coordinate's deviation, each vector report in the
+    /// rotating (x', y') and non-rotating (X, Y) frames.
+    #[arg(long, value_name = "FILE", default_value = "simulate.csv")]
+    pub csv: PathBuf,
+    /// Orbit plot (rotating frame X'–Y', .png or .svg); the time series go to FILE-time.png/.svg.
+    #[arg(long, value_name = "FILE", default_value = "simulate.png")]
+    pub plot: PathBuf,
+}
+
+fn name_value<'a>(option: &str, s: &'a str) -> Result<(&'a str, f64)> {
+    let (n, v) = s
+        .split_once('=')
+        .ok_or_else(|| anyhow!("{option} {s}: expected NAME=VALUE"))?;
+    let v: f64 = v
+        .trim()
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .ok_or_else(|| anyhow!("{option} {s}: `{}` is not a finite number", v.trim()))?;
+    Ok((n.trim(), v))
+}
+
+fn index_of(option: &str, s: &str, name: &str, names: &[String], what: &str) -> Result<usize> {
+    names.iter().position(|c| c == name).ok_or_else(|| {
+        anyhow!(
+            "{option} {s}: `{name}` is not a {what}; valid: {}",
+            names.join(", ")
+        )
+    })
+}
+
+pub fn run(a: SimulateArgs) -> Result<()> {
+    let l = load(&a.model)?;
+    let info = l.model.info();
+    let (n, np) = (info.n(), info.params.len());
+    if !a.spin.is_finite() {
+        bail!("--spin {}: the spin must be a finite number of Hz", a.spin);
+    }
+    if !(a.duration.is_finite() && a.duration > 0.0) {
+        bail!(
+            "--duration {}: must be a positive number of seconds",
+            a.duration
+        );
+    }
+    let dt = a.dt.unwrap_or(a.duration / 2000.0);
+    if !(dt.is_finite() && dt > 0.0) {
+        bail!("--dt {dt}: must be a positive number of seconds");
+    }
+    let steps = (a.duration / dt).round() as usize;
+    if steps == 0 || steps > 5_000_000 {
+        bail!(
+            "--duration {} --dt {dt}: {steps} steps; use between 1 and 5000000",
+            a.duration
+        );
+    }
+    let plot_path = &a.plot;
+    plot::format_of(plot_path, "--plot")?;
+    check_target(&a.csv, "--csv")?;
+    check_target(plot_path, "--plot")?;
+    let eq = equilibrium_at(&l, a.spin)?;
+    let sys = rotor_sim::linear_system(
+        l.model.as_ref(),
+        &eq.q,
+        a.spin,
+        &l.params,
+        &Default::default(),
+    )
+    .map_err(|e| anyhow!("{e}{}", hint_for(&l, &e)))?;
+    let mut x0 = vec![0.0; 2 * n];
+    for s in &a.offset {
+        let (c, v) = name_value("--offset", s)?;
+        x0[2 * index_of("--offset", s, c, &info.coordinates, "coordinate")?] += v;
+    }
+    for s in &a.at {
+        let (c, v) = name_value("--at", s)?;
+        let j = index_of("--at", s, c, &info.coordinates, "coordinate")?;
+        x0[2 * j] = v - eq.q[j];
+    }
+    for s in &a.impulse {
+        let (c, v) = name_value("--impulse", s)?;
+        x0[2 * index_of("--impulse", s, c, &info.rates, "rate")? + 1] += v;
+    }
+    let pnames: Vec<String> = info.params.iter().map(|p| p.name.clone()).collect();
+    let mut forcing = rotor_sim::Forcing::none(np);
+    for s in &a.force {
+        let (p, v) = name_value("--force", s)?;
+        forcing.u_cos[index_of("--force", s, p, &pnames, "parameter")?] += v;
+    }
+    if let Some(s) = &a.inertial_force {
+        if !a.force.is_empty() {
+            bail!("--inertial-force and --force cannot be combined (they differ in frequency)");
+        }
+        let (pair, f) = name_value("--inertial-force", s)?;
+        let (px, py) = pair
+            .split_once(',')
+            .ok_or_else(|| anyhow!("--inertial-force {s}: expected PX,PY=F, e.g. F_x,F_y=1e-3"))?;
+        let (ix, iy) = (
+            index_of("--inertial-force", s, px.trim(), &pnames, "parameter")?,
+            index_of("--inertial-force", s, py.trim(), &pnames, "parameter")?,
+        );
+        // Fixed along inertial X: rotating components (F cos ω t, −F sin ω t).
+        forcing.omega = rotor_sim::omega_of_hz(a.spin);
+        forcing.u_cos[ix] = f;
+        forcing.u_sin[iy] = -f;
+    }
+    let resp = sys
+        .simulate(&x0, &forcing, dt, steps)
+        .map_err(|e| anyhow!("{e}"))?;
+    // Reported positions, linearized about the equilibrium.
+    let len = info.report_len();
+    let (mut p0, mut jac) = (vec![0.0; len], vec![0.0; len * n]);
+    l.model.report(
+        &eq.q,
+        rotor_sim::omega_of_hz(a.spin),
+        &l.params,
+        &mut p0,
+        &mut jac,
+    );
+    let vectors = vector_reports(info);
+    let w = rotor_sim::omega_of_hz(a.spin);
+    let mut out = String::from("t");
+    for c in &info.coordinates {
+        let _ = write!(out, ",d{c}");
+    }
+    for (nm, _) in &vectors {
+        let _ = write!(out, ",{nm}_x',{nm}_y',{nm}_X,{nm}_Y");
+    }
+    out.push('\n');
+    let mut orbit: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
+    let mut series: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
+    for (t, x) in resp.t.iter().zip(&resp.x) {
+        let _ = write!(out, "{t}");
+        for j in 0..n {
+            let _ = write!(out, ",{}", x[2 * j]);
+        }
+        for (k, (_, o)) in vectors.iter().enumerate() {
+            let pos =
+                |c: usize| p0[o + c] + (0..n).map(|j| jac[(o + c) * n + j] * x[2 * j]).sum::<f64>();
+            let (xr, yr) = (pos(0), pos(1));
+            let (c, s) = ((w * t).cos(), (w * t).sin());
+            let (xi, yi) = (xr * c - yr * s, xr * s + yr * c);
+            let _ = write!(out, ",{xr},{yr},{xi},{yi}");
+            orbit[k].push((xr, yr));
+            series[k].push((*t, xr.hypot(yr)));
+        }
+        out.push('\n');
+    }
+    let csv_file = staged(&a.csv, "--csv", out.as_bytes())?;
+    let mut orbit_fig = plot::LinePlot::new(
+        format!(
+            "{}: orbit in the rotating frame at ν_s = {} Hz",
+            info.name, a.spin
+        ),
+        "x' (cm)",
+        "y' (cm)",
+    );
+    let mut time_fig = plot::LinePlot::new(
+        format!(
+            "{}: distance from the spin axis, ν_s = {} Hz",
+            info.name, a.spin
+        ),
+        "time (s)",
+        "distance (cm)",
+    );
+    for (((nm, _), o), d) in vectors.iter().zip(orbit).zip(series) {
+        orbit_fig.series(format!("{nm} (x', y')"), o);
+        time_fig.series(format!("|{nm}| from the axis"), d);
+    }
+    let time_path = with_suffix(plot_path, "-time");
+    orbit_fig.write(plot_path, "--plot")?;
+    time_fig.write(&time_path, "--plot")?;
+    csv_file.commit()?;
+    eprintln!(
+        "wrote {}, {} and {} ({} steps of {dt} s)",
+        a.csv.display(),
+        plot_path.display(),
+        time_path.display(),
+        steps
+    );
+    Ok(())
+}
+
+/// `dir/name.png` → `dir/name-time.png`.
+fn with_suffix(p: &Path, suffix: &str) -> PathBuf {
+    let stem = p
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = p
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    p.with_file_name(format!("{stem}{suffix}{ext}"))
+}

@@ -1,0 +1,42 @@
+//! The stability verdict of the modes at one spin, by rotor-sim's rule:
+//! unstable when `max Re s > growth_rtol · max|s|` (the threshold relative
+//! to the spectral radius, so that the round-off real parts of an undamped
+//! spectrum do not count), divergence when that eigenvalue is real to the
+//! same tolerance, flutter otherwise.
+//!
+//! `rotor_sim::stability::Growth` carries this verdict but is built only
+//! inside the stability scan; this module applies the same rule, with the
+//! same tolerance (`StabilityOptions::default().growth_rtol`), to modes the
+//! CLI already has.
+
+use rotor_sim::{InstabilityKind, Mode, Modes, StabilityOptions};
+
+/// The relative growth tolerance of rotor-sim's stability analysis.
+pub fn rtol() -> f64 {
+    StabilityOptions::default().growth_rtol
+}
+
+/// The verdict at one spin.
+pub struct Verdict<'a> {
+    /// The mode with the largest `Re s`.
+    pub worst: &'a Mode,
+    /// `worst.re > rtol · max|s|`.
+    pub unstable: bool,
+    /// Divergence (real eigenvalue) or flutter (complex pair).
+    pub kind: InstabilityKind,
+}
+
+/// The verdict of `modes`; `None` for a model without coordinates.
+pub fn verdict(modes: &Modes) -> Option<Verdict<'_>> {
+    let worst = modes.max_growth()?;
+    let tol = rtol() * modes.spectral_radius;
+    Some(Verdict {
+        worst,
+        unstable: worst.re > tol,
+        kind: if worst.im.abs() <= tol {
+            InstabilityKind::Divergence
+        } else {
+            InstabilityKind::Flutter
+        },
+    })
+}

@@ -1,0 +1,286 @@
+//! Model selection and loading: a bundled model or a model file, the
+//! `--set` overrides, the sanity checks of a parameter set, and the
+//! equilibrium and modes at one spin with the hints the errors carry.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, anyhow, bail};
+use clap::Args;
+use rotor::interp::InterpretedModel;
+use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes};
+
+/// Which model, with which parameters.
+#[derive(Debug, Args)]
+pub struct ModelArgs {
+    /// A bundled model (see `rotor models`).
+    #[arg(
+        long,
+        value_name = "NAME",
+        default_value = "ggg",
+        conflicts_with = "model_file"
+    )]
+    pub model: String,
+    /// Any model file, compiled and interpreted at run time (no rebuild).
+    #[arg(long, value_name = "PATH")]
+    pub model_file: Option<PathBuf>,
+    /// Override a parameter (repeatable), e.g. `--set Q=inf --set eps=1e-3`.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// A model ready to analyse, with its parameter vector.
+pub struct Loaded {
+    /// The model (generated, or interpreted from a file).
+    pub model: Box<dyn Model>,
+    /// Parameters, defaults with the `--set` overrides applied.
+    pub params: Vec<f64>,
+    /// Derived parameter values for `params`.
+    pub derived: Vec<(String, f64)>,
+    /// Where it came from (for messages).
+    pub source: String,
+}
+
+/// Load the model named by the options and apply `--set`.
+pub fn load(args: &ModelArgs) -> Result<Loaded> {
+    let (model, source, interp): (Box<dyn Model>, String, Option<InterpretedModel>) = match &args
+        .model_file
+    {
+        Some(path) => {
+            let m = InterpretedModel::from_file(path)
+                .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
+            (Box::new(m.clone()), path.display().to_string(), Some(m))
+        }
+        None => match rotor::bundled_model(&args.model) {
+            Some(m) => (m, format!("bundled model `{}`", args.model), None),
+            None => bail!(
+                "--model {}: no such bundled model; valid: {} (or --model-file PATH for any model file)",
+                args.model,
+                rotor::bundled_names().join(", ")
+            ),
+        },
+    };
+    let info = model.info().clone();
+    let mut params = info.default_params();
+    for s in &args.set {
+        let (name, value) = s
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--set {s}: expected NAME=VALUE, e.g. --set Q=inf"))?;
+        let (name, value) = (name.trim(), value.trim());
+        let Some(k) = info.param_index(name) else {
+            if let Some((_, formula)) = info.derived.iter().find(|(d, _)| d == name) {
+                bail!(
+                    "--set {s}: `{name}` is derived ({name} = {formula}); set the parameters it is computed from"
+                );
+            }
+            let valid: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
+            bail!(
+                "--set {s}: `{name}` is not a parameter of {}; valid: {}",
+                info.name,
+                valid.join(", ")
+            );
+        };
+        let v: f64 = match value.to_ascii_lowercase().as_str() {
+            "inf" | "+inf" | "infinity" => f64::INFINITY,
+            "-inf" | "-infinity" => f64::NEG_INFINITY,
+            _ => value.parse().ok().filter(|v: &f64| v.is_finite()).ok_or_else(|| {
+                anyhow!("--set {s}: `{value}` is not a number; write a decimal like 510, 2e-3, or inf")
+            })?,
+        };
+        params[k] = v;
+    }
+    let derived = match &interp {
+        Some(m) => m.derived_values(&params),
+        None => derived_of(&args.model, &params)?,
+    };
+    let derived: Vec<(String, f64)> = info
+        .derived
+        .iter()
+        .map(|(n, _)| n.clone())
+        .zip(derived)
+        .collect();
+    let loaded = Loaded {
+        model,
+        params,
+        derived,
+        source,
+    };
+    validate(&loaded, &args.set)?;
+    Ok(loaded)
+}
+
+/// Derived values of a bundled model (through its interpreted twin's
+/// derived tape, which is tiny; the generated code has the same numbers).
+fn derived_of(name: &str, params: &[f64]) -> Result<Vec<f64>> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("models")
+        .join(format!("{name}.rotor"));
+    match rotor_gen::compile_file(&path) {
+        Ok(m) => Ok(m.derived.eval_vec(params)),
+        // The bundled model's source is not beside the binary: derived
+        // values are then reported empty rather than failing the run.
+        Err(_) => Ok(Vec::new()),
+    }
+}
+
+/// Reject parameter sets that make the model meaningless: the kinetic
+/// energy must stay positive definite (masses, lengths and moments of
+/// inertia positive) at the model's start point.
+fn validate(l: &Loaded, set: &[String]) -> Result<()> {
+    let info = l.model.info();
+    // A parameter whose unit is grams is a mass.
+    for (p, &v) in info.params.iter().zip(&l.params) {
+        let unit = p.unit.split([',', ' ']).next().unwrap_or("");
+        if unit == "g" && !(v > 0.0 && v.is_finite()) {
+            bail!(
+                "--set {}={v}: {} is a mass (g) and must be positive and finite",
+                p.name,
+                p.name
+            );
+        }
+    }
+    if let Some((d, v)) = l.derived.iter().find(|(_, v)| !v.is_finite()) {
+        bail!(
+            "the parameters make the derived parameter {d} = {v}; check --set {}",
+            set.join(" --set ")
+        );
+    }
+    let n = info.n();
+    let mut mats = Matrices::zeros(n);
+    l.model
+        .matrices(&info.initial_guess, 0.0, &l.params, &mut mats);
+    let m = nalgebra::DMatrix::from_row_slice(n, n, &mats.m);
+    if m.iter().any(|x| !x.is_finite()) {
+        bail!(
+            "the parameters make the mass matrix non-finite (a zero length or a division by zero?){}",
+            set_hint(set)
+        );
+    }
+    // Scale-free test: D M D with D = diag(1/sqrt|M_jj|).
+    let d: Vec<f64> = (0..n)
+        .map(|j| 1.0 / m[(j, j)].abs().sqrt().max(f64::MIN_POSITIVE))
+        .collect();
+    let dm = nalgebra::DMatrix::from_fn(n, n, |i, j| m[(i, j)] * d[i] * d[j]);
+    let eig = dm.symmetric_eigen();
+    let min = eig
+        .eigenvalues
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    if (0..n).any(|j| m[(j, j)] <= 0.0) || min <= 1e-12 {
+        let bad: Vec<&str> = (0..n)
+            .filter(|&j| m[(j, j)] <= 0.0)
+            .map(|j| info.coordinates[j].as_str())
+            .collect();
+        bail!(
+            "the parameters make the kinetic energy not positive definite (coordinates {:?}): a mass, \
+             length or moment of inertia is zero or negative{}",
+            if bad.is_empty() {
+                info.coordinates.iter().map(String::as_str).collect()
+            } else {
+                bad
+            },
+            set_hint(set)
+        );
+    }
+    Ok(())
+}
+
+fn set_hint(set: &[String]) -> String {
+    if set.is_empty() {
+        String::new()
+    } else {
+        format!("; you set: {}", set.join(", "))
+    }
+}
+
+/// The equilibrium at one spin: Newton from the model's start; if that
+/// fails, continuation from a low spin in small steps.
+pub fn equilibrium_at(l: &Loaded, spin_hz: f64) -> Result<rotor_sim::Equilibrium> {
+    let info = l.model.info();
+    let opts = EquilibriumOptions::default();
+    let direct = rotor_sim::solve_equilibrium(
+        l.model.as_ref(),
+        rotor_sim::omega_of_hz(spin_hz),
+        &l.params,
+        &info.initial_guess,
+        &opts,
+    );
+    match direct {
+        Ok(eq) => Ok(eq),
+        Err(first) => {
+            let k = 200;
+            let spins: Vec<f64> = (1..=k).map(|i| spin_hz * i as f64 / k as f64).collect();
+            let path = rotor_sim::solve_equilibrium_path_with(
+                l.model.as_ref(),
+                &l.params,
+                &spins,
+                &info.initial_guess,
+                &opts,
+            );
+            match path.into_iter().last() {
+                Some(Ok(eq)) => Ok(eq),
+                _ => Err(anyhow!("{first}{}", hint_for(l, &first))),
+            }
+        }
+    }
+}
+
+/// A chart singularity (mass matrix or Jacobian singular): the model's
+/// coordinates cannot describe the state there.
+pub fn is_chart_singularity(e: &rotor_sim::SimError) -> bool {
+    matches!(
+        e,
+        rotor_sim::SimError::SingularMass { .. } | rotor_sim::SimError::SingularJacobian { .. }
+    )
+}
+
+/// For a chart singularity, the bundled models with the same physics in
+/// regular coordinates, as a hint line (empty otherwise).
+pub fn hint_for(l: &Loaded, e: &rotor_sim::SimError) -> String {
+    if !is_chart_singularity(e) {
+        return String::new();
+    }
+    let regular = regular_twins(l);
+    if regular.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "\nhint: the same physics in coordinates regular at rest: --model {}",
+            regular.join(" or --model ")
+        )
+    }
+}
+
+/// Bundled models named after this one (e.g. `ggg-tilt` for `ggg`).
+pub fn regular_twins(l: &Loaded) -> Vec<&'static str> {
+    let info = l.model.info();
+    rotor::bundled_names()
+        .into_iter()
+        .filter(|n| n.starts_with(&info.name) && *n != info.name)
+        .collect()
+}
+
+/// Equilibrium and modes at one spin (the `--spin` option).
+pub fn modes_at_spin(l: &Loaded, spin_hz: f64) -> Result<(rotor_sim::Equilibrium, Modes)> {
+    if !spin_hz.is_finite() {
+        bail!("--spin {spin_hz}: the spin must be a finite number of Hz");
+    }
+    let eq = equilibrium_at(l, spin_hz)?;
+    let modes =
+        rotor_sim::modes::modes_at(l.model.as_ref(), &eq, &l.params, &ModeOptions::default())
+            .map_err(|e| anyhow!("{e}{}", hint_for(l, &e)))?;
+    Ok((eq, modes))
+}
+
+/// The vector reports of a model with their offsets in the flat report output.
+pub fn vector_reports(info: &rotor_sim::ModelInfo) -> Vec<(String, usize)> {
+    let mut off = 0;
+    let mut out = Vec::new();
+    for r in &info.reports {
+        if r.dim == 3 {
+            out.push((r.name.clone(), off));
+        }
+        off += r.dim;
+    }
+    out
+}
