@@ -1,98 +1,233 @@
-//! Output files written atomically: to a temporary name in the same folder,
-//! then renamed over the target, so a failed or interrupted run leaves no
-//! partial file and never clobbers an existing one.
+//! Output files, all or none: every path is checked before any work
+//! ([`Outputs::plan`]), each output is written to a temporary file beside its
+//! target ([`Outputs::stage`]), and the temporary files are renamed over
+//! their targets only once all of them are written ([`Outputs::commit`]). A
+//! failed or interrupted run leaves no partial file and replaces none.
+//!
+//! Only regular files (or names not yet taken) are replaced, keeping their
+//! permissions; a symbolic link is followed and its target replaced the same
+//! way. Directories, devices, FIFOs and sockets are refused up front.
 
+use std::fs;
+use std::io::Write as _;
+use std::os::unix::fs::{FileTypeExt, MetadataExt};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 
-/// A temporary sibling of `target` whose name keeps the extension (plotters
-/// picks the image encoder from it). Removed on drop unless committed.
-pub struct TempFile {
-    tmp: PathBuf,
+use crate::signals;
+
+/// A planned output, by its index in [`Outputs`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutputId(usize);
+
+struct Item {
+    /// The option that named it (for messages).
+    option: String,
+    /// The path as given.
+    given: PathBuf,
+    /// The file that will be replaced (symbolic links resolved).
     target: PathBuf,
-    done: bool,
+    /// `target` with its folder canonicalized, to recognise two names of one file.
+    identity: PathBuf,
+    /// The existing target's metadata, to carry its permissions and owner over.
+    existing: Option<fs::Metadata>,
+    /// The written temporary file, once staged.
+    staged: Option<PathBuf>,
 }
 
-impl TempFile {
-    /// Reserve a temporary name next to `target`. Fails early when the folder
-    /// does not exist, naming the option.
-    pub fn new(target: &Path, option: &str) -> Result<Self> {
-        let dir = match target.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
+/// The outputs of one run.
+#[derive(Default)]
+pub struct Outputs {
+    items: Vec<Item>,
+}
+
+impl Outputs {
+    /// No outputs yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Check an output path before any work: its folder exists, it is a
+    /// regular file or a new name (after following symbolic links), and no
+    /// other output of the run names the same file.
+    pub fn plan(&mut self, path: &Path, option: &str) -> Result<OutputId> {
+        let shown = || format!("{option} {}", path.display());
+        if path.file_name().is_none() {
+            bail!("{}: not a file name", shown());
+        }
+        let target = resolve_links(path).with_context(shown)?;
+        let existing = match fs::metadata(&target) {
+            Ok(m) => Some(m),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => return Err(e).with_context(|| format!("{}: cannot inspect it", shown())),
         };
+        if let Some(m) = &existing {
+            let ft = m.file_type();
+            if ft.is_dir() {
+                bail!("{}: is a directory; give a file name", shown());
+            }
+            if !ft.is_file() {
+                let kind = if ft.is_char_device() {
+                    "a character device"
+                } else if ft.is_block_device() {
+                    "a block device"
+                } else if ft.is_fifo() {
+                    "a FIFO (named pipe)"
+                } else if ft.is_socket() {
+                    "a socket"
+                } else {
+                    "not a regular file"
+                };
+                bail!(
+                    "{}: is {kind}; outputs are written to a temporary file and renamed \
+                     over the target, so only regular files (or new names) can be outputs",
+                    shown()
+                );
+            }
+        }
+        let dir = folder_of(&target);
         if !dir.is_dir() {
+            bail!("{}: the folder {} does not exist", shown(), dir.display());
+        }
+        let name = target.file_name().unwrap_or_default();
+        let identity = fs::canonicalize(&dir)
+            .with_context(|| format!("{}: cannot resolve the folder {}", shown(), dir.display()))?
+            .join(name);
+        if let Some(other) = self.items.iter().find(|i| i.identity == identity) {
             bail!(
-                "{option} {}: the folder {} does not exist",
-                target.display(),
-                dir.display()
+                "{} and {} {} name the same file; give each output its own name",
+                shown(),
+                other.option,
+                other.given.display()
             );
         }
-        let name = target
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        if name.is_empty() {
-            bail!("{option} {}: not a file name", target.display());
-        }
-        let ext = target
-            .extension()
-            .map(|e| format!(".{}", e.to_string_lossy()))
-            .unwrap_or_default();
-        let tmp = dir.join(format!(".{name}.{}.tmp{ext}", std::process::id()));
-        Ok(TempFile {
-            tmp,
-            target: target.to_path_buf(),
-            done: false,
+        self.items.push(Item {
+            option: option.to_string(),
+            given: path.to_path_buf(),
+            target,
+            identity,
+            existing,
+            staged: None,
+        });
+        Ok(OutputId(self.items.len() - 1))
+    }
+
+    /// Write an output's contents to its temporary file (committed later).
+    pub fn stage(&mut self, id: OutputId, contents: &[u8]) -> Result<()> {
+        let item = &mut self.items[id.0];
+        let tmp = temp_name(&item.target);
+        item.staged = Some(tmp.clone());
+        let existing = item.existing.as_ref();
+        let write = || -> std::io::Result<()> {
+            let mut file = {
+                let mut live = signals::lock();
+                live.register(&tmp);
+                fs::File::create(&tmp)?
+            };
+            file.write_all(contents)?;
+            if let Some(m) = existing {
+                fs::set_permissions(&tmp, m.permissions())?;
+                // Keep the owner where we may (as root); otherwise the file
+                // becomes ours, as any rewrite by this user would.
+                let _ = std::os::unix::fs::chown(&tmp, Some(m.uid()), Some(m.gid()));
+            }
+            Ok(())
+        };
+        write().with_context(|| {
+            format!(
+                "{} {}: cannot write the temporary file {}",
+                item.option,
+                item.given.display(),
+                tmp.display()
+            )
         })
     }
 
-    /// The temporary path to write to.
-    pub fn path(&self) -> &Path {
-        &self.tmp
-    }
-
-    /// Move the finished temporary file onto the target.
+    /// Move every staged output onto its target (a signal waits until all
+    /// are moved). Fails, replacing nothing, when an output was planned but
+    /// not staged.
     pub fn commit(mut self) -> Result<()> {
-        std::fs::rename(&self.tmp, &self.target).with_context(|| {
-            format!(
-                "cannot move {} to {}",
-                self.tmp.display(),
-                self.target.display()
-            )
-        })?;
-        self.done = true;
+        if let Some(i) = self.items.iter().find(|i| i.staged.is_none()) {
+            bail!(
+                "{} {}: nothing was written for this output",
+                i.option,
+                i.given.display()
+            );
+        }
+        let mut live = signals::lock();
+        for item in &mut self.items {
+            let Some(tmp) = item.staged.take() else {
+                continue;
+            };
+            let moved = fs::rename(&tmp, &item.target);
+            if moved.is_err() {
+                let _ = fs::remove_file(&tmp);
+            }
+            live.unregister(&tmp);
+            moved.with_context(|| {
+                format!(
+                    "{} {}: cannot move {} onto it",
+                    item.option,
+                    item.given.display(),
+                    tmp.display()
+                )
+            })?;
+        }
         Ok(())
     }
 }
 
-impl Drop for TempFile {
+impl Drop for Outputs {
     fn drop(&mut self) {
-        if !self.done {
-            let _ = std::fs::remove_file(&self.tmp);
+        let mut live = signals::lock();
+        for item in &mut self.items {
+            if let Some(tmp) = item.staged.take() {
+                let _ = fs::remove_file(&tmp);
+                live.unregister(&tmp);
+            }
         }
     }
 }
 
-/// Write `contents` to `target` atomically.
-pub fn write_atomic(target: &Path, option: &str, contents: &[u8]) -> Result<()> {
-    let tmp = TempFile::new(target, option)?;
-    std::fs::write(tmp.path(), contents)
-        .with_context(|| format!("cannot write {}", tmp.path().display()))?;
-    tmp.commit()
+/// The folder of a path (`.` for a bare file name).
+fn folder_of(p: &Path) -> PathBuf {
+    match p.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
 }
 
-/// Write `contents` to a temporary sibling of `target`, to be committed
-/// once everything else of the run has succeeded (dropped otherwise).
-pub fn staged(target: &Path, option: &str, contents: &[u8]) -> Result<TempFile> {
-    let tmp = TempFile::new(target, option)?;
-    std::fs::write(tmp.path(), contents)
-        .with_context(|| format!("cannot write {}", tmp.path().display()))?;
-    Ok(tmp)
+/// Follow symbolic links (relative ones from the link's folder) to the file
+/// they name, which need not exist yet.
+fn resolve_links(path: &Path) -> Result<PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        match fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let to = fs::read_link(&p).context("cannot read the symbolic link")?;
+                p = if to.is_absolute() {
+                    to
+                } else {
+                    folder_of(&p).join(to)
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    bail!("too many levels of symbolic links")
 }
 
-/// Fail early, before any work, when an output's folder does not exist.
-pub fn check_target(target: &Path, option: &str) -> Result<()> {
-    TempFile::new(target, option).map(drop)
+/// A temporary sibling of `target` that keeps its extension:
+/// `dir/name.csv` → `dir/.name.csv.PID.tmp.csv`.
+fn temp_name(target: &Path) -> PathBuf {
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = target
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    folder_of(target).join(format!(".{name}.{}.tmp{ext}", std::process::id()))
 }

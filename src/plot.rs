@@ -1,5 +1,6 @@
 //! Plots (PNG or SVG by the file extension), drawn with plotters and the
-//! embedded DejaVu Sans font, so no system fonts are needed.
+//! embedded DejaVu Sans font, so no system fonts are needed. Each plot is
+//! rendered to bytes; writing them is the caller's (see `output`).
 
 use std::path::Path;
 use std::sync::Once;
@@ -9,7 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use rotor_sim::{Campbell, Whirl};
 
-use crate::output::{TempFile, write_atomic};
+use crate::growth;
 
 static FONT: Once = Once::new();
 
@@ -44,43 +45,63 @@ pub fn format_of(path: &Path, option: &str) -> Result<Format> {
         Some("png") => Ok(Format::Png),
         Some("svg") => Ok(Format::Svg),
         _ => bail!(
-            "{option} {}: unknown plot format; use a .png or .svg file name",
+            "{option} {}: unknown plot format; use a .png or .svg file name, or `none` for no plot",
             path.display()
         ),
     }
 }
 
-/// Render `$draw(&root)` onto a PNG or SVG of `$size` pixels, written
-/// atomically to `$path` (one closure body, instantiated for both backends).
+/// `--plot none`: no plot.
+pub fn is_none(path: &Path) -> bool {
+    path == Path::new("none")
+}
+
+/// Render `$draw(&root)` onto a PNG or SVG of `$size` pixels and return the
+/// file's bytes (one closure body, instantiated for both backends).
 macro_rules! render {
-    ($path:expr, $option:expr, $size:expr, |$root:ident| $draw:expr) => {{
+    ($format:expr, $size:expr, |$root:ident| $draw:expr) => {{
         register_font();
-        let (path, option): (&Path, &str) = ($path, $option);
-        match format_of(path, option)? {
+        let (w, h): (u32, u32) = $size;
+        match $format {
             Format::Png => {
-                let tmp = TempFile::new(path, option)?;
+                // White already: filling through the backend goes pixel by pixel.
+                let mut rgb = vec![255u8; 3 * w as usize * h as usize];
                 {
-                    let $root = BitMapBackend::new(tmp.path(), $size).into_drawing_area();
+                    let $root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
                     $draw?;
-                    $root
-                        .present()
-                        .map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
+                    $root.present().map_err(|e| anyhow!("plot: {e}"))?;
                 }
-                tmp.commit()
+                encode_png(&rgb, w, h)
             }
             Format::Svg => {
                 let mut svg = String::new();
                 {
-                    let $root = SVGBackend::with_string(&mut svg, $size).into_drawing_area();
+                    let $root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+                    $root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
                     $draw?;
-                    $root
-                        .present()
-                        .map_err(|e| anyhow!("cannot render {}: {e}", path.display()))?;
+                    $root.present().map_err(|e| anyhow!("plot: {e}"))?;
                 }
-                write_atomic(path, option, svg.as_bytes())
+                Ok(svg.into_bytes())
             }
         }
     }};
+}
+
+/// An RGB buffer as PNG, with the fast deflate level and the Paeth filter:
+/// about a tenth of the time of the default level, for files about three
+/// times larger (a few hundred kB).
+fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>> {
+    let mut out = Vec::with_capacity(rgb.len() / 8);
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Fast);
+        enc.set_filter(png::FilterType::Paeth);
+        let mut wr = enc.write_header().map_err(|e| anyhow!("PNG: {e}"))?;
+        wr.write_image_data(rgb).map_err(|e| anyhow!("PNG: {e}"))?;
+    }
+    Ok(out)
 }
 
 fn whirl_color(w: Option<Whirl>) -> RGBColor {
@@ -91,238 +112,520 @@ fn whirl_color(w: Option<Whirl>) -> RGBColor {
     }
 }
 
-/// Spin intervals where the sweep is unstable (`max Re s` above
-/// `rtol · max|s|` at consecutive points), as (from, to) in Hz, with the
-/// region edges at midpoints between sweep points.
-pub fn unstable_spans(c: &Campbell, rtol: f64) -> Vec<(f64, f64)> {
-    let n = c.spins_hz.len();
-    let unstable: Vec<bool> = (0..n)
+const UNSTABLE: RGBColor = RGBColor(255, 150, 0);
+
+/// A finite, non-empty axis range, padded when it is a single value.
+fn axis(lo: f64, hi: f64, what: &str) -> Result<(f64, f64)> {
+    let (lo, hi) = if hi > lo {
+        (lo, hi)
+    } else {
+        let d = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+        (lo - d, hi + d)
+    };
+    if !(lo.is_finite() && hi.is_finite() && (hi - lo).is_finite() && hi > lo) {
+        bail!("plot: the {what} axis range {lo}..{hi} is not finite");
+    }
+    Ok((lo, hi))
+}
+
+/// Tick labels for an axis spanning `lo..hi`: plain decimals when the
+/// axis reaches 0.01 in magnitude, a short mantissa and exponent otherwise
+/// (`-5e-4`, `1.5e-3`); `0` for a tick at zero up to round-off.
+fn ticker(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    let big = lo.abs().max(hi.abs());
+    let zero = 1e-9 * (hi - lo).abs();
+    move |&v: &f64| {
+        if v.abs() <= zero {
+            return "0".into();
+        }
+        if (1e-2..1e5).contains(&big) {
+            let s = format!("{v:.4}");
+            return s.trim_end_matches('0').trim_end_matches('.').to_string();
+        }
+        let s = format!("{v:.2e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        let m = m.trim_end_matches('0').trim_end_matches('.');
+        format!("{m}e{e}")
+    }
+}
+
+/// Options of the Campbell plot.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CampbellStyle {
+    /// Upper limit of the frequency axis (Hz); automatic when `None`.
+    pub fmax: Option<f64>,
+    /// Upper limit of the low-frequency panel (Hz); automatic when `None`,
+    /// no such panel when 0.
+    pub zoom: Option<f64>,
+}
+
+/// Per point: the spectral radius max|s| of the good modes.
+fn spectral_radii(c: &Campbell) -> Vec<f64> {
+    (0..c.spins_hz.len())
         .map(|k| {
             let nu = c.spins_hz[k];
-            let (mut max_re, mut rho) = (f64::NEG_INFINITY, 0.0f64);
-            for m in &c.modes {
-                let (re, f) = (m.re[k], m.freq_hz[k]);
-                if re.is_finite() && f.is_finite() {
-                    max_re = max_re.max(re);
-                    let im = 2.0 * std::f64::consts::PI * (f - nu);
-                    rho = rho.max(re.hypot(im));
+            c.modes
+                .iter()
+                .filter(|m| m.re[k].is_finite() && m.freq_hz[k].is_finite())
+                .map(|m| m.re[k].hypot(2.0 * std::f64::consts::PI * (m.freq_hz[k] - nu)))
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+/// The largest "nice" number (1, 2 or 5 × 10^k) not above `x`.
+fn nice_below(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|&v| v <= x)
+        .unwrap_or(p)
+}
+
+/// One drawn curve: a polyline in one colour.
+struct Run {
+    color: RGBColor,
+    points: Vec<(f64, f64)>,
+}
+
+/// The curves y_k(x_k) of one tracked mode as polylines, split where a
+/// point is missing (NaN) and where the colour changes (segment k−1 → k
+/// takes the colour of point k); `keep` selects the segments to draw.
+fn runs(
+    x: &[f64],
+    y: &[f64],
+    color: impl Fn(usize) -> RGBColor,
+    keep: impl Fn(usize) -> bool,
+) -> Vec<Run> {
+    let mut out: Vec<Run> = Vec::new();
+    let mut open = false;
+    for k in 1..x.len() {
+        let ok = y[k - 1].is_finite() && y[k].is_finite() && keep(k);
+        if !ok {
+            open = false;
+            continue;
+        }
+        let col = color(k);
+        match out.last_mut() {
+            Some(r) if open && r.color == col => r.points.push((x[k], y[k])),
+            _ => out.push(Run {
+                color: col,
+                points: vec![(x[k - 1], y[k - 1]), (x[k], y[k])],
+            }),
+        }
+        open = true;
+    }
+    out
+}
+
+/// Pixels per data unit of a chart's plotting area along x and y.
+fn pixel_scale(dim: (u32, u32), x: (f64, f64), y: (f64, f64)) -> (f64, f64) {
+    (
+        f64::from(dim.0.max(1)) / (x.1 - x.0),
+        f64::from(dim.1.max(1)) / (y.1 - y.0),
+    )
+}
+
+/// The parts of a polyline inside `lo ≤ y ≤ hi`, cut where it crosses the
+/// bounds (plotters would clamp the points outside onto the edge instead).
+fn clip_y(points: &[(f64, f64)], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
+    let inside = |p: &(f64, f64)| (lo..=hi).contains(&p.1);
+    let cut = |a: (f64, f64), b: (f64, f64), y: f64| {
+        let t = (y - a.1) / (b.1 - a.1);
+        (a.0 + t * (b.0 - a.0), y)
+    };
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for (k, &p) in points.iter().enumerate() {
+        if k == 0 {
+            if inside(&p) {
+                cur.push(p);
+            }
+            continue;
+        }
+        let a = points[k - 1];
+        match (inside(&a), inside(&p)) {
+            (true, true) => cur.push(p),
+            (true, false) => {
+                cur.push(cut(a, p, if p.1 > hi { hi } else { lo }));
+                out.push(std::mem::take(&mut cur));
+            }
+            (false, true) => {
+                cur.push(cut(a, p, if a.1 > hi { hi } else { lo }));
+                cur.push(p);
+            }
+            (false, false) => {
+                // Through the whole band in one step.
+                if (a.1 < lo && p.1 > hi) || (a.1 > hi && p.1 < lo) {
+                    let (y0, y1) = if a.1 < lo { (lo, hi) } else { (hi, lo) };
+                    out.push(vec![cut(a, p, y0), cut(a, p, y1)]);
                 }
             }
-            max_re > rtol * rho
-        })
-        .collect();
-    let mut spans = Vec::new();
-    let mut k = 0;
-    while k < n {
-        if unstable[k] {
-            let s = k;
-            while k + 1 < n && unstable[k + 1] {
-                k += 1;
-            }
-            let lo = if s == 0 {
-                c.spins_hz[0]
-            } else {
-                0.5 * (c.spins_hz[s - 1] + c.spins_hz[s])
-            };
-            let hi = if k + 1 >= n {
-                c.spins_hz[n - 1]
-            } else {
-                0.5 * (c.spins_hz[k] + c.spins_hz[k + 1])
-            };
-            spans.push((lo, hi));
         }
-        k += 1;
     }
-    spans
+    if cur.len() > 1 {
+        out.push(cur);
+    }
+    out.retain(|r| r.len() > 1);
+    out
 }
 
-/// The Campbell diagram: |ν| against ν_s (forward whirl blue, backward red,
-/// static grey), the lines ν = ν_s and ν = 2ν_s, unstable spans shaded; a
-/// second panel with the growth rates Re s.
-pub fn campbell_plot(path: &Path, option: &str, c: &Campbell, title: &str) -> Result<()> {
-    let spans = unstable_spans(c, crate::growth::rtol());
-    render!(path, option, (1200, 1100), |root| draw_campbell(
-        &root, c, &spans, title
-    ))
+/// A polyline with the points dropped that move it by less than a third
+/// of a pixel (Ramer–Douglas–Peucker in pixel units, after merging points
+/// that fall on one pixel): a sweep of a million spins draws as fast as one
+/// of a thousand, and looks the same.
+fn simplify(points: &[(f64, f64)], scale: (f64, f64)) -> Vec<(f64, f64)> {
+    let px = |p: &(f64, f64)| (p.0 * scale.0, p.1 * scale.1);
+    let mut pts: Vec<(f64, f64)> = Vec::with_capacity(points.len().min(4096));
+    for p in points {
+        let keep = match pts.last() {
+            Some(q) => {
+                let (a, b) = (px(q), px(p));
+                (a.0 - b.0).abs() >= 0.5 || (a.1 - b.1).abs() >= 0.5
+            }
+            None => true,
+        };
+        if keep {
+            pts.push(*p);
+        }
+    }
+    if let (Some(&last), Some(&kept)) = (points.last(), pts.last()) {
+        if kept != last {
+            pts.push(last);
+        }
+    }
+    let n = pts.len();
+    if n <= 2 {
+        return pts;
+    }
+    let q: Vec<(f64, f64)> = pts.iter().map(px).collect();
+    let mut keep = vec![false; n];
+    keep[0] = true;
+    keep[n - 1] = true;
+    let mut stack = vec![(0, n - 1)];
+    while let Some((a, b)) = stack.pop() {
+        let (ax, ay) = q[a];
+        let (dx, dy) = (q[b].0 - ax, q[b].1 - ay);
+        let len = dx.hypot(dy);
+        let (mut worst, mut at) = (0.0, a);
+        for (i, &(x, y)) in q.iter().enumerate().take(b).skip(a + 1) {
+            let d = if len > 0.0 {
+                ((x - ax) * dy - (y - ay) * dx).abs() / len
+            } else {
+                (x - ax).hypot(y - ay)
+            };
+            if d > worst {
+                worst = d;
+                at = i;
+            }
+        }
+        if worst > 1.0 / 3.0 {
+            keep[at] = true;
+            stack.push((a, at));
+            stack.push((at, b));
+        }
+    }
+    pts.into_iter()
+        .zip(keep)
+        .filter_map(|(p, k)| k.then_some(p))
+        .collect()
 }
 
-fn draw_campbell<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    c: &Campbell,
-    spans: &[(f64, f64)],
-    title: &str,
+/// Draw polylines (clipped to the y range, simplified to the pixel grid)
+/// in one style each.
+fn draw_runs<DB: DrawingBackend>(
+    ch: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    runs: Vec<Run>,
+    y: (f64, f64),
+    width: u32,
+    alpha: f64,
 ) -> Result<()> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
-    root.fill(&WHITE).map_err(err)?;
-    let (top, bottom) = root.split_vertically(700);
-    let (x0, x1) = match (c.spins_hz.first(), c.spins_hz.last()) {
-        (Some(&a), Some(&b)) if b > a => (a, b),
-        (Some(&a), _) => (a, a + 1.0),
-        _ => bail!("empty sweep"),
-    };
-    let finite = |v: &f64| v.is_finite();
-    let ymax = c
-        .modes
-        .iter()
-        .flat_map(|m| m.freq_hz.iter())
-        .filter(|v| finite(v))
-        .fold(0.0f64, |a, v| a.max(v.abs()));
-    let ymax = if ymax > 0.0 { ymax * 1.05 } else { 1.0 };
-
-    let mut ch = ChartBuilder::on(&top)
-        .caption(title, ("sans-serif", 26))
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, 0.0..ymax)
-        .map_err(err)?;
-    ch.configure_mesh()
-        .x_desc("spin frequency ν_s (Hz)")
-        .y_desc("|ν| non-rotating frame (Hz)")
-        .label_style(("sans-serif", 16))
-        .axis_desc_style(("sans-serif", 18))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(err)?;
-    let shade = RGBColor(255, 190, 70).mix(0.22);
-    for (k, &(a, b)) in spans.iter().enumerate() {
-        let s = ch
-            .draw_series(std::iter::once(Rectangle::new(
-                [(a, 0.0), (b, ymax)],
-                shade.filled(),
+    let (xr, yr) = (ch.x_range(), ch.y_range());
+    let scale = pixel_scale(
+        ch.plotting_area().dim_in_pixel(),
+        (xr.start, xr.end),
+        (yr.start, yr.end),
+    );
+    for r in runs {
+        let style = r.color.mix(alpha).stroke_width(width);
+        for part in clip_y(&r.points, y.0, y.1) {
+            ch.draw_series(std::iter::once(PathElement::new(
+                simplify(&part, scale),
+                style,
             )))
             .map_err(err)?;
-        if k == 0 {
-            s.label("unstable (max Re s > 0)").legend(move |(x, y)| {
-                Rectangle::new([(x, y - 6), (x + 20, y + 6)], shade.filled())
-            });
         }
-    }
-    let grey = RGBColor(90, 90, 90);
-    ch.draw_series(DashedLineSeries::new(
-        [(x0, x0), (x1, x1)],
-        8,
-        6,
-        grey.stroke_width(1),
-    ))
-    .map_err(err)?
-    .label("ν = ν_s")
-    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], grey.stroke_width(1)));
-    let dark = RGBColor(40, 40, 40);
-    ch.draw_series(DashedLineSeries::new(
-        [(x0, 2.0 * x0), (x1, 2.0 * x1)],
-        3,
-        4,
-        dark.stroke_width(1),
-    ))
-    .map_err(err)?
-    .label("ν = 2ν_s")
-    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], dark.stroke_width(1)));
-    let n = c.spins_hz.len();
-    for m in &c.modes {
-        let segs = (1..n).filter_map(|k| {
-            let (a, b) = (m.freq_hz[k - 1], m.freq_hz[k]);
-            (a.is_finite() && b.is_finite()).then(|| {
-                PathElement::new(
-                    [(c.spins_hz[k - 1], a.abs()), (c.spins_hz[k], b.abs())],
-                    whirl_color(m.whirl[k]).stroke_width(2),
-                )
-            })
-        });
-        ch.draw_series(segs).map_err(err)?;
-    }
-    for (w, label) in [
-        (Whirl::Forward, "forward whirl"),
-        (Whirl::Backward, "backward whirl"),
-        (Whirl::Static, "static / planar"),
-    ] {
-        let col = whirl_color(Some(w));
-        ch.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
-            .map_err(err)?
-            .label(label)
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3)));
-    }
-    ch.configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(err)?;
-
-    // Growth rates.
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in c
-        .modes
-        .iter()
-        .flat_map(|m| m.re.iter())
-        .filter(|v| finite(v))
-    {
-        lo = lo.min(*v);
-        hi = hi.max(*v);
-    }
-    if !(lo.is_finite() && hi.is_finite()) || hi - lo <= 0.0 {
-        let a = if lo.is_finite() {
-            lo.abs().max(1e-12)
-        } else {
-            1.0
-        };
-        lo = -a;
-        hi = a;
-    }
-    let pad = 0.05 * (hi - lo);
-    let mut ch2 = ChartBuilder::on(&bottom)
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, (lo - pad)..(hi + pad))
-        .map_err(err)?;
-    ch2.configure_mesh()
-        .x_desc("spin frequency ν_s (Hz)")
-        .y_desc("growth rate Re s (1/s)")
-        .y_label_formatter(&|v| format!("{v:.1e}"))
-        .label_style(("sans-serif", 16))
-        .axis_desc_style(("sans-serif", 18))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(err)?;
-    for &(a, b) in spans {
-        ch2.draw_series(std::iter::once(Rectangle::new(
-            [(a, lo - pad), (b, hi + pad)],
-            shade.filled(),
-        )))
-        .map_err(err)?;
-    }
-    ch2.draw_series(LineSeries::new(
-        [(x0, 0.0), (x1, 0.0)],
-        BLACK.stroke_width(1),
-    ))
-    .map_err(err)?;
-    for m in &c.modes {
-        let segs = (1..n).filter_map(|k| {
-            let (a, b) = (m.re[k - 1], m.re[k]);
-            (a.is_finite() && b.is_finite()).then(|| {
-                PathElement::new(
-                    [(c.spins_hz[k - 1], a), (c.spins_hz[k], b)],
-                    whirl_color(m.whirl[k]).stroke_width(2),
-                )
-            })
-        });
-        ch2.draw_series(segs).map_err(err)?;
     }
     Ok(())
 }
 
-/// A set of curves y(x) on one panel, for time series and self-centering.
-pub struct Series {
-    /// Legend label.
-    pub label: String,
-    /// Points.
-    pub points: Vec<(f64, f64)>,
+/// The Campbell diagram: |ν| against ν_s (forward whirl blue, backward red,
+/// static grey), the lines ν = ν_s and ν = 2ν_s, and each mode's unstable
+/// stretches (Re s above rotor-sim's round-off threshold) underlaid in
+/// orange; below it the same curves over low frequencies, then the growth
+/// rates Re s (round-off values shown as 0).
+pub fn campbell_plot(
+    format: Format,
+    c: &Campbell,
+    title: &str,
+    style: &CampbellStyle,
+) -> Result<Vec<u8>> {
+    let fig = CampbellFigure::new(c, style)?;
+    let (w, h) = (1200, if fig.zoom.is_some() { 1350 } else { 1050 });
+    render!(format, (w, h), |root| fig.draw(&root, title))
+}
+
+struct CampbellFigure<'a> {
+    c: &'a Campbell,
+    x: (f64, f64),
+    fmax: f64,
+    zoom: Option<f64>,
+    /// Re s per mode with round-off values set to 0.
+    re: Vec<Vec<f64>>,
+    /// |ν| per mode.
+    abs_f: Vec<Vec<f64>>,
+    /// Whether each mode is unstable at each point.
+    unstable: Vec<Vec<bool>>,
+}
+
+impl<'a> CampbellFigure<'a> {
+    fn new(c: &'a Campbell, style: &CampbellStyle) -> Result<Self> {
+        let (Some(&a), Some(&b)) = (c.spins_hz.first(), c.spins_hz.last()) else {
+            bail!("plot: empty sweep");
+        };
+        let x = axis(a, b, "spin")?;
+        let rho = spectral_radii(c);
+        let tol = growth::rtol();
+        let re: Vec<Vec<f64>> = c
+            .modes
+            .iter()
+            .map(|m| {
+                m.re.iter()
+                    .zip(&rho)
+                    .map(|(&r, &p)| if r.abs() <= tol * p { 0.0 } else { r })
+                    .collect()
+            })
+            .collect();
+        let unstable = re
+            .iter()
+            .map(|r| r.iter().zip(&rho).map(|(&v, &p)| v > tol * p).collect())
+            .collect();
+        let abs_f: Vec<Vec<f64>> = c
+            .modes
+            .iter()
+            .map(|m| m.freq_hz.iter().map(|v| v.abs()).collect())
+            .collect();
+        let top = abs_f
+            .iter()
+            .flatten()
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, |a, &v| a.max(v));
+        let fmax = match style.fmax {
+            Some(f) => f,
+            None if top > 0.0 => top * 1.05,
+            None => 1.0,
+        };
+        let (_, fmax) = axis(0.0, fmax, "frequency")?;
+        let zoom = match style.zoom {
+            Some(z) if z <= 0.0 => None,
+            Some(z) => Some(z),
+            // A tenth of the frequency axis, where the low lines crowd.
+            None => Some(nice_below(0.1 * fmax)),
+        }
+        .filter(|&z| z < fmax);
+        Ok(CampbellFigure {
+            c,
+            x,
+            fmax,
+            zoom,
+            re,
+            abs_f,
+            unstable,
+        })
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, title: &str) -> Result<()> {
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
+        let root = root.titled(title, ("sans-serif", 26)).map_err(err)?;
+        let (top, rest) = root.split_vertically(620);
+        self.frequency_panel(&top, self.fmax, true)?;
+        let bottom = match self.zoom {
+            Some(z) => {
+                let (mid, bottom) = rest.split_vertically(300);
+                self.frequency_panel(&mid, z, false)?;
+                bottom
+            }
+            None => rest,
+        };
+        self.growth_panel(&bottom)
+    }
+
+    fn frequency_panel<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        fmax: f64,
+        main: bool,
+    ) -> Result<()> {
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
+        let c = self.c;
+        let (x0, x1) = self.x;
+        let mut b = ChartBuilder::on(area);
+        b.margin(15).x_label_area_size(50).y_label_area_size(90);
+        if !main {
+            b.caption(
+                format!("low frequencies: |ν| ≤ {} Hz", ticker(0.0, fmax)(&fmax)),
+                ("sans-serif", 17),
+            );
+        }
+        let mut ch = b.build_cartesian_2d(x0..x1, 0.0..fmax).map_err(err)?;
+        ch.configure_mesh()
+            .x_desc("spin frequency ν_s (Hz)")
+            .y_desc("|ν| non-rotating frame (Hz)")
+            .x_label_formatter(&ticker(x0, x1))
+            .y_label_formatter(&ticker(0.0, fmax))
+            .y_labels(if main { 10 } else { 5 })
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .light_line_style(RGBColor(238, 238, 238))
+            .draw()
+            .map_err(err)?;
+        // Unstable stretches, under the curves.
+        let halo = UNSTABLE.mix(0.45);
+        let mut any = false;
+        for (f, u) in self.abs_f.iter().zip(&self.unstable) {
+            let rs = runs(&c.spins_hz, f, |_| UNSTABLE, |k| u[k - 1] && u[k]);
+            any |= !rs.is_empty();
+            draw_runs(&mut ch, rs, (0.0, fmax), 6, 0.45)?;
+        }
+        let grey = RGBColor(90, 90, 90);
+        let dark = RGBColor(40, 40, 40);
+        let ref1 = ch
+            .draw_series(DashedLineSeries::new(
+                [(x0, x0), (x1, x1)],
+                8,
+                6,
+                grey.stroke_width(1),
+            ))
+            .map_err(err)?;
+        if main {
+            ref1.label("ν = ν_s").legend(move |(x, y)| {
+                PathElement::new([(x, y), (x + 20, y)], grey.stroke_width(1))
+            });
+        }
+        let ref2 = ch
+            .draw_series(DashedLineSeries::new(
+                [(x0, 2.0 * x0), (x1, 2.0 * x1)],
+                3,
+                4,
+                dark.stroke_width(1),
+            ))
+            .map_err(err)?;
+        if main {
+            ref2.label("ν = 2ν_s").legend(move |(x, y)| {
+                PathElement::new([(x, y), (x + 20, y)], dark.stroke_width(1))
+            });
+        }
+        for (m, f) in c.modes.iter().zip(&self.abs_f) {
+            let rs = runs(&c.spins_hz, f, |k| whirl_color(m.whirl[k]), |_| true);
+            draw_runs(&mut ch, rs, (0.0, fmax), 2, 1.0)?;
+        }
+        if !main {
+            return Ok(());
+        }
+        for (w, label) in [
+            (Whirl::Forward, "forward whirl"),
+            (Whirl::Backward, "backward whirl"),
+            (Whirl::Static, "static / planar"),
+        ] {
+            let col = whirl_color(Some(w));
+            ch.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                .map_err(err)?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3)));
+        }
+        if any {
+            ch.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                .map_err(err)?
+                .label("unstable mode (Re s > 0)")
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], halo.stroke_width(6))
+                });
+        }
+        ch.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(err)?;
+        Ok(())
+    }
+
+    fn growth_panel<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()> {
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
+        let c = self.c;
+        let (x0, x1) = self.x;
+        let (mut lo, mut hi) = (0.0f64, 0.0f64);
+        for &v in self.re.iter().flatten().filter(|v| v.is_finite()) {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        let (lo, hi) = if hi > lo {
+            let pad = 0.05 * (hi - lo);
+            (lo - pad, hi + pad)
+        } else {
+            (-1.0, 1.0)
+        };
+        let (lo, hi) = axis(lo, hi, "growth rate")?;
+        let mut ch = ChartBuilder::on(area)
+            .margin(15)
+            .x_label_area_size(50)
+            .y_label_area_size(90)
+            .build_cartesian_2d(x0..x1, lo..hi)
+            .map_err(err)?;
+        ch.configure_mesh()
+            .x_desc("spin frequency ν_s (Hz)")
+            .y_desc("growth rate Re s (1/s)")
+            .x_label_formatter(&ticker(x0, x1))
+            .y_label_formatter(&ticker(lo, hi))
+            .y_labels(8)
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .light_line_style(RGBColor(238, 238, 238))
+            .draw()
+            .map_err(err)?;
+        for (r, u) in self.re.iter().zip(&self.unstable) {
+            let rs = runs(&c.spins_hz, r, |_| UNSTABLE, |k| u[k - 1] && u[k]);
+            draw_runs(&mut ch, rs, (lo, hi), 6, 0.45)?;
+        }
+        ch.draw_series(LineSeries::new(
+            [(x0, 0.0), (x1, 0.0)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(err)?;
+        for (m, r) in c.modes.iter().zip(&self.re) {
+            let rs = runs(&c.spins_hz, r, |k| whirl_color(m.whirl[k]), |_| true);
+            draw_runs(&mut ch, rs, (lo, hi), 2, 1.0)?;
+        }
+        Ok(())
+    }
+}
+
+/// A curve y(x) of a line plot.
+struct Series {
+    label: String,
+    points: Vec<(f64, f64)>,
+    dashed: bool,
 }
 
 /// A line plot of several series with labelled axes: built with
-/// [`LinePlot::new`] and [`LinePlot::series`], then written.
+/// [`LinePlot::new`] and [`LinePlot::series`], then rendered.
 pub struct LinePlot {
     title: String,
     x_desc: String,
@@ -330,6 +633,15 @@ pub struct LinePlot {
     log_y: bool,
     series: Vec<Series>,
 }
+
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 94, 200),
+    RGBColor(214, 50, 40),
+    RGBColor(40, 150, 60),
+    RGBColor(150, 60, 170),
+    RGBColor(230, 140, 20),
+    RGBColor(60, 60, 60),
+];
 
 impl LinePlot {
     /// An empty plot with a title and axis descriptions.
@@ -343,7 +655,7 @@ impl LinePlot {
         }
     }
 
-    /// Plot |y| on a log scale.
+    /// Plot |y| on a log scale (whole decades).
     pub fn log_y(mut self) -> Self {
         self.log_y = true;
         self
@@ -351,132 +663,236 @@ impl LinePlot {
 
     /// Add a curve.
     pub fn series(&mut self, label: String, points: Vec<(f64, f64)>) {
-        self.series.push(Series { label, points });
+        self.series.push(Series {
+            label,
+            points,
+            dashed: false,
+        });
     }
 
-    /// Render to `path` (PNG or SVG by its extension), atomically.
-    pub fn write(&self, path: &Path, option: &str) -> Result<()> {
-        render!(path, option, (1100, 700), |root| draw_lines(
-            &root,
-            &self.title,
-            &self.x_desc,
-            &self.y_desc,
-            &self.series,
-            self.log_y
-        ))
+    /// Add a dashed curve (drawn over the solid ones, e.g. a reference).
+    pub fn series_dashed(&mut self, label: String, points: Vec<(f64, f64)>) {
+        self.series.push(Series {
+            label,
+            points,
+            dashed: true,
+        });
     }
-}
 
-const PALETTE: [RGBColor; 6] = [
-    RGBColor(31, 94, 200),
-    RGBColor(214, 50, 40),
-    RGBColor(40, 150, 60),
-    RGBColor(150, 60, 170),
-    RGBColor(230, 140, 20),
-    RGBColor(60, 60, 60),
-];
+    /// The plot as a PNG or SVG file's bytes.
+    pub fn render(&self, format: Format) -> Result<Vec<u8>> {
+        render!(format, (1100, 700), |root| self.draw(&root))
+    }
 
-fn draw_lines<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    title: &str,
-    x_desc: &str,
-    y_desc: &str,
-    series: &[Series],
-    log_y: bool,
-) -> Result<()> {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
-    root.fill(&WHITE).map_err(err)?;
-    let pts = || {
-        series
-            .iter()
-            .flat_map(|s| s.points.iter())
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
-    };
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for &(x, y) in pts() {
-        let y = if log_y { y.abs() } else { y };
-        if log_y && y <= 0.0 {
-            continue;
-        }
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    if !(x0.is_finite() && y0.is_finite()) {
-        bail!("nothing to plot: no finite points");
-    }
-    if x1 <= x0 {
-        x1 = x0 + 1.0;
-    }
-    if y1 <= y0 {
-        let d = if y0 == 0.0 { 1.0 } else { y0.abs() * 0.1 };
-        y0 -= d;
-        y1 += d;
-    }
-    let label_points = |s: &Series| -> Vec<(f64, f64)> {
+    /// The points drawn of a series: finite, and positive on a log axis.
+    fn drawn(&self, s: &Series) -> Vec<(f64, f64)> {
         s.points
             .iter()
             .filter(|p| p.0.is_finite() && p.1.is_finite())
-            .map(|&(x, y)| (x, if log_y { y.abs() } else { y }))
+            .map(|&(x, y)| (x, if self.log_y { y.abs() } else { y }))
+            .filter(|p| !self.log_y || p.1 > 0.0)
             .collect()
-    };
-    macro_rules! body {
-        ($ch:expr) => {{
-            let mut ch = $ch;
-            ch.configure_mesh()
-                .x_desc(x_desc)
-                .y_desc(y_desc)
-                .y_label_formatter(&|v: &f64| format!("{v:.2e}"))
-                .label_style(("sans-serif", 16))
-                .axis_desc_style(("sans-serif", 18))
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(err)?;
-            for (k, s) in series.iter().enumerate() {
-                let col = PALETTE[k % PALETTE.len()];
-                let pts = label_points(s);
-                let pts: Vec<(f64, f64)> = if log_y {
-                    pts.into_iter().filter(|p| p.1 > 0.0).collect()
-                } else {
-                    pts
-                };
-                ch.draw_series(LineSeries::new(pts, col.stroke_width(2)))
-                    .map_err(err)?
-                    .label(s.label.clone())
-                    .legend(move |(x, y)| {
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
+        let drawn: Vec<Vec<(f64, f64)>> = self.series.iter().map(|s| self.drawn(s)).collect();
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for &(x, y) in drawn.iter().flatten() {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        if !(x0.is_finite() && y0.is_finite()) {
+            bail!("nothing to plot: no finite points");
+        }
+        let (x0, x1) = axis(x0, x1, "x")?;
+        let mut b = ChartBuilder::on(root);
+        b.caption(&self.title, ("sans-serif", 24))
+            .margin(15)
+            .x_label_area_size(50)
+            .y_label_area_size(95);
+        macro_rules! body {
+            ($ch:expr, $ylo:expr, $yhi:expr) => {{
+                let mut ch = $ch;
+                ch.configure_mesh()
+                    .x_desc(self.x_desc.as_str())
+                    .y_desc(self.y_desc.as_str())
+                    .x_label_formatter(&ticker(x0, x1))
+                    .y_label_formatter(&ticker($ylo, $yhi))
+                    .label_style(("sans-serif", 16))
+                    .axis_desc_style(("sans-serif", 18))
+                    .light_line_style(RGBColor(238, 238, 238))
+                    .draw()
+                    .map_err(err)?;
+                let (xr, yr) = (ch.x_range(), ch.y_range());
+                let scale = pixel_scale(
+                    ch.plotting_area().dim_in_pixel(),
+                    (xr.start, xr.end),
+                    (yr.start, yr.end),
+                );
+                for (k, (s, pts)) in self.series.iter().zip(drawn).enumerate() {
+                    let col = PALETTE[k % PALETTE.len()];
+                    let pts = if self.log_y {
+                        pts
+                    } else {
+                        simplify(&pts, scale)
+                    };
+                    let legend = move |(x, y): (i32, i32)| {
                         PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3))
-                    });
+                    };
+                    if s.dashed {
+                        ch.draw_series(DashedLineSeries::new(pts, 10, 6, col.stroke_width(2)))
+                            .map_err(err)?
+                            .label(s.label.clone())
+                            .legend(legend);
+                    } else {
+                        ch.draw_series(LineSeries::new(pts, col.stroke_width(3)))
+                            .map_err(err)?
+                            .label(s.label.clone())
+                            .legend(legend);
+                    }
+                }
+                ch.configure_series_labels()
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 15))
+                    .draw()
+                    .map_err(err)?;
+            }};
+        }
+        if self.log_y {
+            // Whole decades, so that the ticks are the decades and never repeat.
+            let lo = 10f64.powf(y0.log10().floor());
+            let hi = 10f64.powf(y1.log10().ceil());
+            let hi = if hi > lo { hi } else { lo * 10.0 };
+            if !(lo > 0.0 && hi.is_finite()) {
+                bail!("plot: the y axis range {y0}..{y1} cannot be drawn on a log scale");
             }
-            ch.configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 15))
-                .draw()
-                .map_err(err)?;
-        }};
+            body!(
+                b.build_cartesian_2d(x0..x1, (lo..hi).log_scale())
+                    .map_err(err)?,
+                lo,
+                hi
+            );
+        } else {
+            let (y0, y1) = axis(y0, y1, "y")?;
+            let pad = 0.05 * (y1 - y0);
+            let (y0, y1) = axis(y0 - pad, y1 + pad, "y")?;
+            body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?, y0, y1);
+        }
+        Ok(())
     }
-    let mut b = ChartBuilder::on(root);
-    b.caption(title, ("sans-serif", 24))
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(80);
-    if log_y {
-        body!(
-            b.build_cartesian_2d(x0..x1, (y0 * 0.8..y1 * 1.25).log_scale())
-                .map_err(err)?
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn campbell(spins: Vec<f64>, f: f64, re: f64) -> Campbell {
+        let n = spins.len();
+        Campbell {
+            spins_hz: spins,
+            modes: vec![rotor_sim::campbell::TrackedMode {
+                freq_hz: vec![f; n],
+                re: vec![re; n],
+                whirl: vec![Some(Whirl::Forward); n],
+                mac: vec![1.0; n],
+            }],
+            equilibria: vec![None; n],
+            failures: Vec::new(),
+        }
+    }
+
+    /// Ranges whose width overflows, or values near the largest float, give
+    /// an error, not a panic inside plotters.
+    #[test]
+    fn non_finite_ranges_are_errors_not_panics() {
+        for c in [
+            campbell(vec![-1e308, 1e308], 1.0, 0.0),
+            campbell(vec![0.0, 1.0], 1.7e308, 0.0),
+            campbell(vec![0.0, 1.0], 1.0, 1.7e308),
+            campbell(vec![0.0, 1.0], 1.0, -1.7e308),
+            campbell(vec![f64::NAN, 1.0], 1.0, 0.0),
+        ] {
+            for format in [Format::Png, Format::Svg] {
+                let r = campbell_plot(format, &c, "t", &CampbellStyle::default());
+                if let Err(e) = r {
+                    assert!(e.to_string().contains("not finite"), "{e}");
+                }
+            }
+        }
+        let mut p = LinePlot::new("t".into(), "x", "y");
+        p.series("s".into(), vec![(-1e308, 1.0), (1e308, 2.0)]);
+        assert!(p.render(Format::Svg).is_err());
+        let mut p = LinePlot::new("t".into(), "x", "y").log_y();
+        p.series("s".into(), vec![(0.0, 1e-320), (1.0, 1.7e308)]);
+        let _ = p.render(Format::Svg);
+    }
+
+    #[test]
+    fn ticks_are_short() {
+        let t = ticker(-0.02, 0.02);
+        assert_eq!(t(&3.47e-18), "0");
+        assert_eq!(t(&-0.009999999999999998), "-0.01");
+        assert_eq!(t(&0.02), "0.02");
+        let t = ticker(-3e-3, 2e-4);
+        assert_eq!(t(&-0.0005), "-5e-4");
+        assert_eq!(t(&1.5e-3), "1.5e-3");
+        let t = ticker(0.0, 21.0);
+        assert_eq!(t(&2.5), "2.5");
+        assert_eq!(t(&20.0), "20");
+    }
+
+    /// Growth rates below rotor-sim's round-off threshold are drawn as 0,
+    /// and only the modes above it are marked unstable.
+    #[test]
+    fn round_off_growth_is_zero_and_not_unstable() {
+        let mut c = campbell(vec![0.0, 1.0, 2.0], 1.0, 0.0);
+        let mut other = c.modes[0].clone();
+        c.modes[0].re = vec![1e-13, -1e-13, 1e-13];
+        other.freq_hz = vec![-1.0, -0.0, 1.0];
+        other.re = vec![1e-3, 1e-3, -1e-3];
+        c.modes.push(other);
+        let fig = CampbellFigure::new(&c, &CampbellStyle::default()).expect("figure");
+        assert_eq!(fig.re[0], [0.0, 0.0, 0.0]);
+        assert_eq!(fig.re[1], [1e-3, 1e-3, -1e-3]);
+        assert_eq!(fig.unstable[0], [false, false, false]);
+        assert_eq!(fig.unstable[1], [true, true, false]);
+    }
+
+    #[test]
+    fn clipping_cuts_at_the_bounds_and_simplifying_keeps_the_shape() {
+        let parts = clip_y(
+            &[(0.0, 0.0), (1.0, 2.0), (2.0, 0.0), (3.0, -2.0), (4.0, 5.0)],
+            -1.0,
+            1.0,
         );
-    } else {
-        let pad = 0.05 * (y1 - y0);
-        body!(
-            b.build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
-                .map_err(err)?
+        assert_eq!(
+            parts,
+            vec![
+                vec![(0.0, 0.0), (0.5, 1.0)],
+                vec![(1.5, 1.0), (2.0, 0.0), (2.5, -1.0)],
+                vec![(3.0 + 1.0 / 7.0, -1.0), (3.0 + 3.0 / 7.0, 1.0)],
+            ]
+        );
+        // A straight line of many points becomes its two ends; a corner stays.
+        let line: Vec<(f64, f64)> = (0..1000).map(|k| (k as f64, 2.0 * k as f64)).collect();
+        assert_eq!(
+            simplify(&line, (1.0, 1.0)),
+            vec![(0.0, 0.0), (999.0, 1998.0)]
+        );
+        let mut vee: Vec<(f64, f64)> = (0..=100).map(|k| (k as f64, -(k as f64))).collect();
+        vee.extend((101..=200).map(|k| (k as f64, k as f64 - 200.0)));
+        assert_eq!(
+            simplify(&vee, (1.0, 1.0)),
+            vec![(0.0, 0.0), (100.0, -100.0), (200.0, 0.0)]
         );
     }
-    Ok(())
 }

@@ -5,37 +5,76 @@ use std::time::Duration;
 
 use anyhow::{Result, bail};
 use clap::Args;
+use rotor_sim::{PointFailure, SimError};
+
+use crate::csv;
+use crate::load::{Loaded, is_chart_singularity, regular_twins};
 
 /// A spin sweep.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
     /// First spin (Hz).
-    #[arg(long, value_name = "HZ", default_value_t = 0.0)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub from: f64,
     /// Last spin (Hz).
-    #[arg(long, value_name = "HZ", default_value_t = 10.0)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 10.0,
+        allow_negative_numbers = true
+    )]
     pub to: f64,
-    /// Number of spins, evenly spaced, ends included.
+    /// Number of spins, evenly spaced, ends included (at most 100000).
     #[arg(long, value_name = "N", default_value_t = 400)]
     pub points: usize,
+}
+
+/// The most spins of one sweep: every point's modes and equilibrium are
+/// kept in memory until the sweep is tracked (about 8 kB per point for the
+/// 6-coordinate GGG model, so 0.8 GB at the limit).
+pub const MAX_POINTS: usize = 100_000;
+
+/// Check a spin range given by `--from` and `--to`: both finite, `from <
+/// to`, and the width itself finite.
+pub fn check_range(from: f64, to: f64) -> Result<()> {
+    let (f, t) = (csv::short(from), csv::short(to));
+    for (opt, v, s) in [("--from", from, &f), ("--to", to, &t)] {
+        if !v.is_finite() {
+            bail!("{opt} {s}: the spin must be a finite number of Hz");
+        }
+    }
+    if from >= to {
+        bail!("--from {f} --to {t}: --from must be below --to");
+    }
+    if !(to - from).is_finite() {
+        bail!(
+            "--from {f} --to {t}: the range is wider than the largest number ({:e}); \
+             use spins of physical size",
+            f64::MAX
+        );
+    }
+    Ok(())
 }
 
 impl SweepArgs {
     /// The spins of the sweep (Hz).
     pub fn spins(&self) -> Result<Vec<f64>> {
         let s = self;
-        if !(s.from.is_finite() && s.to.is_finite()) || s.to < s.from {
-            bail!(
-                "--from {} --to {}: the spin range must be finite with --from ≤ --to",
-                s.from,
-                s.to
-            );
-        }
+        check_range(s.from, s.to)?;
         if s.points < 2 {
             bail!("--points {}: a sweep needs at least 2 points", s.points);
         }
-        if s.points > 10_000_000 {
-            bail!("--points {}: at most 10000000", s.points);
+        if s.points > MAX_POINTS {
+            bail!(
+                "--points {}: at most {MAX_POINTS} (each point's modes are kept in memory); \
+                 split the range into several runs",
+                s.points
+            );
         }
         let n = s.points;
         Ok((0..n)
@@ -44,8 +83,44 @@ impl SweepArgs {
     }
 }
 
+/// What to do with the spins that failed: an error when all of them
+/// failed, or any of them with `--strict`; otherwise a warning that names
+/// them. `hint` adds advice for an error (e.g. a regular model).
+pub fn check_failures(
+    failures: &[PointFailure],
+    all_failed: bool,
+    total: usize,
+    strict: bool,
+    hint: impl Fn(&SimError) -> String,
+) -> Result<()> {
+    let Some(first) = failures.first() else {
+        return Ok(());
+    };
+    if all_failed {
+        bail!(
+            "every spin failed ({} of {total}), nothing was written; the first, at ν_s = {} Hz: {}{}",
+            failures.len(),
+            first.spin_hz,
+            first.message,
+            hint(&first.error)
+        );
+    }
+    if strict {
+        report_failures(failures);
+        bail!(
+            "{} of {total} spin(s) failed and --strict is set, nothing was written; the first, at ν_s = {} Hz: {}{}",
+            failures.len(),
+            first.spin_hz,
+            first.message,
+            hint(&first.error)
+        );
+    }
+    report_failures(failures);
+    Ok(())
+}
+
 /// Say on stderr which spins failed (the first five with their reasons).
-pub fn report_failures(failures: &[rotor_sim::PointFailure]) {
+pub fn report_failures(failures: &[PointFailure]) {
     if failures.is_empty() {
         return;
     }
@@ -59,6 +134,43 @@ pub fn report_failures(failures: &[rotor_sim::PointFailure]) {
     if failures.len() > 5 {
         eprintln!("  … and {} more", failures.len() - 5);
     }
+}
+
+/// How many leading spins of a sweep failed only because the model's
+/// coordinates are singular there (as ν_s = 0 is for the paper's polar
+/// angles at zero tilt). `failures` are in spin order.
+pub fn leading_singular(spins: &[f64], failures: &[PointFailure]) -> usize {
+    spins
+        .iter()
+        .zip(failures)
+        .take_while(|(s, f)| f.spin_hz == **s && is_chart_singularity(&f.error))
+        .count()
+}
+
+/// The one line that says a sweep starts past its singular first spins.
+pub fn note_singular_start(l: &Loaded, spins: &[f64], skipped: usize, first: &PointFailure) {
+    let coords = match &first.error {
+        SimError::SingularMass { coordinates, .. }
+        | SimError::SingularJacobian { coordinates, .. } => coordinates.join(", "),
+        _ => String::new(),
+    };
+    let twins = regular_twins(l);
+    let alt = if twins.is_empty() {
+        String::new()
+    } else {
+        format!("; --model {} is regular there", twins.join(" or --model "))
+    };
+    let what = if skipped == 1 {
+        format!("ν_s = {} Hz is", spins[0])
+    } else {
+        format!("ν_s = {}..{} Hz are", spins[0], spins[skipped - 1])
+    };
+    eprintln!(
+        "note: {what} singular in the coordinates of {} ({coords}); the sweep starts at the \
+         first regular spin, {} Hz{alt}",
+        l.model.info().name,
+        spins[skipped]
+    );
 }
 
 /// A progress bar over `len` points on stderr (hidden when it is not a terminal).

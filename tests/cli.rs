@@ -144,7 +144,8 @@ fn bad_parameters_are_clear_errors() {
         &["modes", "--spin", "2", "--set", "Q=inf", "--json"],
         &d,
     ));
-    assert_eq!(v["params"]["Q"], "inf");
+    assert_eq!(v["params"]["Q"], serde_json::Value::Null);
+    assert_eq!(v["nonfinite"]["Q"], "inf");
     assert!(
         v["modes"]
             .as_array()
@@ -165,10 +166,14 @@ fn campbell_writes_csv_and_plots_and_reports_failed_points() {
         &d,
     );
     assert!(o.status.success(), "{}", stderr(&o));
+    // ν_s = 0 is singular in the paper's polar angles: the sweep starts at
+    // the next spin, saying so in one line, with no warning.
+    let e = stderr(&o);
     assert!(
-        stderr(&o).contains("ν_s = 0 Hz"),
-        "the singular point at 0 Hz is reported: {}",
-        stderr(&o)
+        e.contains("note: ν_s = 0 Hz is singular")
+            && e.contains("0.1 Hz")
+            && !e.contains("warning"),
+        "{e}"
     );
     let csv = std::fs::read_to_string(d.join("c.csv")).expect("csv");
     let mut lines = csv.lines();
@@ -178,7 +183,7 @@ fn campbell_writes_csv_and_plots_and_reports_failed_points() {
         (header[0], header[1], header[12], header[13], header[24]),
         ("nu_s", "nu_1", "nu_12", "re_1", "re_12")
     );
-    assert_eq!(lines.count(), 31);
+    assert_eq!(lines.count(), 30);
     let svg = std::fs::read_to_string(d.join("c.svg")).expect("svg");
     assert!(svg.starts_with("<svg") && svg.contains("spin frequency"));
     // The PNG default names.
@@ -411,4 +416,565 @@ fn unbalanced_arm_is_reported_as_unstable_not_as_a_solver_failure() {
     ));
     assert_eq!(v["stable"], true);
     assert_eq!(v["instability"], serde_json::Value::Null);
+}
+
+fn names_in(d: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(d)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+fn no_temporary_files(d: &Path) {
+    let tmp: Vec<String> = names_in(d)
+        .into_iter()
+        .filter(|n| n.contains(".tmp"))
+        .collect();
+    assert!(tmp.is_empty(), "temporary files left: {tmp:?}");
+}
+
+#[test]
+fn special_files_are_refused_symlinks_followed_and_permissions_kept() {
+    use std::os::unix::fs::{FileTypeExt, PermissionsExt};
+    let d = scratch("special");
+    let fast = [
+        "campbell", "--model", "jeffcott", "--from", "1", "--to", "60",
+    ];
+    let run = |extra: &[&str]| {
+        let mut args = fast.to_vec();
+        args.extend_from_slice(&["--points", "5"]);
+        args.extend_from_slice(extra);
+        rotor(&args, &d)
+    };
+    // A FIFO, and (as root) a character device: refused, left as they are.
+    assert!(
+        Command::new("mkfifo")
+            .arg(d.join("fifo.csv"))
+            .status()
+            .expect("mkfifo")
+            .success()
+    );
+    let o = run(&["--csv", "fifo.csv", "--plot", "none"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--csv fifo.csv") && stderr(&o).contains("FIFO"),
+        "{}",
+        stderr(&o)
+    );
+    let meta = std::fs::symlink_metadata(d.join("fifo.csv")).expect("fifo");
+    assert!(meta.file_type().is_fifo());
+    let made_device = Command::new("mknod")
+        .arg(d.join("null.csv"))
+        .args(["c", "1", "3"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if made_device {
+        let o = run(&["--csv", "null.csv", "--plot", "none"]);
+        assert!(
+            !o.status.success() && stderr(&o).contains("character device"),
+            "{}",
+            stderr(&o)
+        );
+        let meta = std::fs::symlink_metadata(d.join("null.csv")).expect("device");
+        assert!(meta.file_type().is_char_device());
+        std::fs::remove_file(d.join("null.csv")).expect("rm");
+    }
+    // A symbolic link: its target is replaced, the link stays a link.
+    std::fs::create_dir(d.join("real")).expect("dir");
+    std::fs::write(d.join("real/target.csv"), "old").expect("write");
+    std::os::unix::fs::symlink("real/target.csv", d.join("link.csv")).expect("symlink");
+    // A dangling one: its target is created.
+    std::os::unix::fs::symlink("real/new.png", d.join("dangling.png")).expect("symlink");
+    let o = run(&["--csv", "link.csv", "--plot", "dangling.png"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        std::fs::symlink_metadata(d.join("link.csv"))
+            .expect("link")
+            .file_type()
+            .is_symlink()
+    );
+    let csv = std::fs::read_to_string(d.join("real/target.csv")).expect("target");
+    assert!(csv.starts_with("nu_s,"), "{csv}");
+    let png = std::fs::read(d.join("real/new.png")).expect("png");
+    assert_eq!(&png[..4], b"\x89PNG");
+    // Permissions of a replaced file are kept.
+    std::fs::write(d.join("private.csv"), "old").expect("write");
+    std::fs::set_permissions(
+        d.join("private.csv"),
+        std::fs::Permissions::from_mode(0o600),
+    )
+    .expect("chmod");
+    let o = run(&["--csv", "private.csv", "--plot", "none"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let meta = std::fs::metadata(d.join("private.csv")).expect("meta");
+    assert_eq!(meta.permissions().mode() & 0o777, 0o600);
+    assert!(
+        std::fs::read_to_string(d.join("private.csv"))
+            .expect("read")
+            .starts_with("nu_s")
+    );
+    no_temporary_files(&d);
+    no_temporary_files(&d.join("real"));
+}
+
+#[test]
+fn a_failed_run_replaces_none_of_its_outputs() {
+    let d = scratch("allornone");
+    std::fs::create_dir(d.join("isdir.csv")).expect("dir");
+    let keep = |name: &str| std::fs::write(d.join(name), "precious").expect("write");
+    let runs: [&[&str]; 3] = [
+        &[
+            "campbell",
+            "--model",
+            "jeffcott",
+            "--from",
+            "1",
+            "--to",
+            "60",
+            "--points",
+            "5",
+            "--csv",
+            "isdir.csv",
+            "--plot",
+            "keep.png",
+        ],
+        &[
+            "selfcenter",
+            "--model",
+            "one-cylinder",
+            "--from",
+            "0.1",
+            "--to",
+            "10",
+            "--points",
+            "5",
+            "--csv",
+            "isdir.csv",
+            "--plot",
+            "keep.png",
+        ],
+        &[
+            "simulate",
+            "--model",
+            "jeffcott",
+            "--spin",
+            "1",
+            "--duration",
+            "0.1",
+            "--csv",
+            "isdir.csv",
+            "--plot",
+            "keep.png",
+        ],
+    ];
+    for args in runs {
+        keep("keep.png");
+        keep("keep-time.png");
+        let o = rotor(args, &d);
+        assert!(!o.status.success(), "{args:?} should fail");
+        assert!(
+            stderr(&o).contains("--csv isdir.csv") && stderr(&o).contains("directory"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+        for f in ["keep.png", "keep-time.png"] {
+            assert_eq!(
+                std::fs::read_to_string(d.join(f)).expect("read"),
+                "precious",
+                "{args:?} replaced {f}"
+            );
+        }
+        no_temporary_files(&d);
+    }
+}
+
+#[test]
+fn outputs_that_name_the_same_file_are_refused() {
+    let d = scratch("collide");
+    std::fs::create_dir(d.join("sub")).expect("dir");
+    std::os::unix::fs::symlink("x.svg", d.join("alias.svg")).expect("symlink");
+    let cases: [&[&str]; 4] = [
+        &["campbell", "--csv", "same.png", "--plot", "same.png"],
+        &["campbell", "--csv", "x.svg", "--plot", "sub/../x.svg"],
+        &["campbell", "--csv", "alias.svg", "--plot", "x.svg"],
+        &[
+            "simulate",
+            "--spin",
+            "1",
+            "--duration",
+            "1",
+            "--csv",
+            "o-time.svg",
+            "--plot",
+            "o.svg",
+        ],
+    ];
+    for args in cases {
+        let o = rotor(args, &d);
+        assert!(!o.status.success(), "{args:?} should fail");
+        assert!(
+            stderr(&o).contains("the same file"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+    }
+    assert_eq!(names_in(&d), ["alias.svg", "sub"]);
+}
+
+#[test]
+fn termination_signals_remove_the_temporary_files() {
+    // A long time response: its CSV is staged while the plots are drawn.
+    let d = scratch("signals");
+    for sig in ["TERM", "INT", "HUP"] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rotor"))
+            .args([
+                "simulate",
+                "--model",
+                "jeffcott",
+                "--spin",
+                "1",
+                "--duration",
+                "200",
+                "--dt",
+                "1e-4",
+            ])
+            .current_dir(&d)
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn");
+        let t0 = std::time::Instant::now();
+        let mut seen = false;
+        while t0.elapsed() < std::time::Duration::from_secs(120) {
+            if names_in(&d).iter().any(|n| n.contains(".tmp")) {
+                seen = true;
+                break;
+            }
+            if child.try_wait().expect("wait").is_some() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        assert!(seen, "no temporary file appeared");
+        let pid = child.id().to_string();
+        assert!(
+            Command::new("kill")
+                .args([&format!("-{sig}"), &pid])
+                .status()
+                .expect("kill")
+                .success()
+        );
+        let status = child.wait().expect("wait");
+        let want = match sig {
+            "INT" => 130,
+            "TERM" => 143,
+            _ => 129,
+        };
+        assert_eq!(status.code(), Some(want), "SIG{sig}: {status:?}");
+        no_temporary_files(&d);
+        assert!(names_in(&d).is_empty(), "{:?}", names_in(&d));
+    }
+}
+
+#[test]
+fn sweep_sizes_and_ranges_are_checked_before_any_work() {
+    let d = scratch("limits");
+    let o = rotor(&["campbell", "--points", "10000000"], &d);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("--points 10000000") && e.contains("at most 100000 "),
+        "{e}"
+    );
+    // A range whose width overflows: an error naming the options, no panic.
+    for cmd in ["campbell", "selfcenter"] {
+        let o = rotor(
+            &[
+                cmd,
+                "--model",
+                "ggg-tilt",
+                "--from=-1e308",
+                "--to",
+                "1e308",
+                "--points",
+                "5",
+            ],
+            &d,
+        );
+        assert_eq!(o.status.code(), Some(1), "{cmd}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("--from -1e308 --to 1e308"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    let o = rotor(
+        &[
+            "instability",
+            "--model",
+            "ggg-tilt",
+            "--from=-1e308",
+            "--to",
+            "1e308",
+        ],
+        &d,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--from -1e308 --to 1e308"),
+        "{}",
+        stderr(&o)
+    );
+    for (opt, v) in [("--from", "inf"), ("--to", "nan")] {
+        let o = rotor(&["campbell", opt, v], &d);
+        assert!(!o.status.success());
+        let e = stderr(&o).to_lowercase();
+        assert!(e.contains(&format!("{opt} {v}")), "{e}");
+    }
+    assert!(names_in(&d).is_empty(), "{:?}", names_in(&d));
+}
+
+#[test]
+fn negative_numbers_are_values() {
+    let d = scratch("negative");
+    let v = json(&rotor(
+        &["modes", "--model", "ggg-tilt", "--spin", "-1", "--json"],
+        &d,
+    ));
+    assert_eq!(v["spin_hz"], -1.0);
+    // The counter-rotating spin gives the mirrored frequencies.
+    let w = json(&rotor(
+        &["modes", "--model", "ggg-tilt", "--spin", "1", "--json"],
+        &d,
+    ));
+    let freqs = |v: &serde_json::Value| {
+        let mut f: Vec<f64> = v["modes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["freq_hz"].as_f64().unwrap().abs())
+            .collect();
+        f.sort_by(f64::total_cmp);
+        f
+    };
+    for (a, b) in freqs(&v).iter().zip(freqs(&w)) {
+        assert!((a - b).abs() < 1e-9 * b.max(1.0), "{a} vs {b}");
+    }
+    let o = rotor(
+        &["instability", "--from", "-1", "--to", "1", "--step", "-1"],
+        &d,
+    );
+    assert!(
+        !o.status.success() && stderr(&o).contains("--step -1"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn a_sweep_where_every_point_fails_is_an_error_and_some_failing_is_said() {
+    let d = scratch("failures");
+    // g = inf: no equilibrium anywhere.
+    let o = rotor(
+        &[
+            "instability",
+            "--model",
+            "ggg-tilt",
+            "--from",
+            "1",
+            "--to",
+            "2",
+            "--step",
+            "0.5",
+            "--set",
+            "g=inf",
+        ],
+        &d,
+    );
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("every spin failed"), "{}", stderr(&o));
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("region"));
+    for cmd in ["campbell", "selfcenter"] {
+        let o = rotor(
+            &[
+                cmd, "--model", "ggg-tilt", "--points", "5", "--set", "g=inf",
+            ],
+            &d,
+        );
+        assert!(!o.status.success(), "{cmd}");
+        assert!(
+            stderr(&o).contains("every spin failed (5 of 5)"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    assert!(names_in(&d).is_empty(), "{:?}", names_in(&d));
+    // One bad spin in the middle (a model whose inertia vanishes at 1 Hz):
+    // said on stderr, a NaN row in the CSV; --strict fails.
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/massless-at-1hz.rotor");
+    let model = model.to_str().expect("UTF-8 path");
+    let args = [
+        "campbell",
+        "--model-file",
+        model,
+        "--from",
+        "0.5",
+        "--to",
+        "1.5",
+        "--points",
+        "5",
+        "--plot",
+        "none",
+    ];
+    let o = rotor(&args, &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("1 spin(s) failed") && e.contains("ν_s = 1 Hz: singular mass"),
+        "{e}"
+    );
+    let csv = std::fs::read_to_string(d.join("campbell.csv")).expect("csv");
+    assert_eq!(csv.lines().nth(3), Some("1,NaN,NaN,NaN,NaN"), "{csv}");
+    std::fs::remove_file(d.join("campbell.csv")).expect("rm");
+    let mut strict = args.to_vec();
+    strict.push("--strict");
+    let o = rotor(&strict, &d);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--strict"), "{}", stderr(&o));
+    assert!(names_in(&d).is_empty(), "{:?}", names_in(&d));
+}
+
+#[test]
+fn a_failed_json_run_prints_a_json_error() {
+    let d = scratch("jsonerr");
+    let cases: [&[&str]; 3] = [
+        &["modes", "--spin", "1", "--set", "q=1", "--json"],
+        &[
+            "instability",
+            "--model",
+            "ggg-tilt",
+            "--from",
+            "1",
+            "--to",
+            "2",
+            "--step",
+            "0.5",
+            "--set",
+            "g=inf",
+            "--json",
+        ],
+        &["matrices", "--spin", "x", "--json"],
+    ];
+    for args in cases {
+        let o = rotor(args, &d);
+        assert!(!o.status.success(), "{args:?}");
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+        let msg = v["error"].as_str().expect("error string");
+        assert!(!msg.is_empty() && stderr(&o).contains(msg.lines().next().unwrap()));
+    }
+}
+
+#[test]
+fn csv_numbers_are_short_and_read_back_exactly() {
+    let d = scratch("csvnum");
+    let (from, to, n) = (0.3f64, 7.1f64, 41usize);
+    let o = rotor(
+        &[
+            "campbell", "--model", "ggg-tilt", "--from", "0.3", "--to", "7.1", "--points", "41",
+            "--plot", "none",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(d.join("campbell.csv")).expect("csv");
+    for (k, line) in csv.lines().skip(1).enumerate() {
+        let fields: Vec<&str> = line.split(',').collect();
+        // The spins, computed here the way the sweep does, bit for bit.
+        let nu: f64 = fields[0].parse().expect("number");
+        let want = from + (to - from) * k as f64 / (n - 1) as f64;
+        assert_eq!(nu.to_bits(), want.to_bits(), "{} vs {want}", fields[0]);
+        for f in fields {
+            let v: f64 = f.parse().expect("number");
+            let (plain, sci) = (format!("{v}"), format!("{v:e}"));
+            assert!(f.len() <= plain.len().min(sci.len()), "{f}");
+            assert!(f == plain || f == sci, "{f}: neither {plain} nor {sci}");
+        }
+    }
+    // Tiny growth rates carry an exponent instead of 16 leading zeros.
+    assert!(!csv.contains("0.0000000"), "{}", &csv[..400]);
+}
+
+#[test]
+fn plot_none_writes_only_the_csv() {
+    let d = scratch("plotnone");
+    let o = rotor(
+        &[
+            "campbell", "--model", "jeffcott", "--from", "1", "--to", "60", "--points", "5",
+            "--plot", "none",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = rotor(
+        &[
+            "simulate",
+            "--model",
+            "jeffcott",
+            "--spin",
+            "1",
+            "--duration",
+            "0.1",
+            "--plot",
+            "none",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(names_in(&d), ["campbell.csv", "simulate.csv"]);
+}
+
+#[test]
+fn models_lists_each_parameter_with_its_unit() {
+    let d = scratch("models");
+    let o = rotor(&["models"], &d);
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    let line = |name: &str| {
+        out.lines()
+            .find(|l| l.trim_start().starts_with(&format!("{name} ")))
+            .unwrap_or_else(|| panic!("no line for {name}: {out}"))
+            .to_string()
+    };
+    assert!(
+        line("m_a").contains("= 300") && line("m_a").ends_with(" g"),
+        "{}",
+        line("m_a")
+    );
+    assert!(
+        line("L_a").contains("cm, half length of the arm"),
+        "{}",
+        line("L_a")
+    );
+    assert!(line("k").contains("= 40000000") && line("k").contains("dyne/cm"));
+}
+
+#[test]
+fn the_readme_first_command_runs_clean() {
+    // `cargo run --release -- campbell`: the default sweep says in one line
+    // that it starts past the singular ν_s = 0, and warns of nothing.
+    let d = scratch("firstrun");
+    let o = rotor(&["campbell"], &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(!e.contains("warning") && !e.contains("error"), "{e}");
+    assert_eq!(
+        e.lines().filter(|l| l.starts_with("note:")).count(),
+        1,
+        "{e}"
+    );
+    let csv = std::fs::read_to_string(d.join("campbell.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 400);
+    assert!(!csv.contains("NaN"));
+    assert_eq!(names_in(&d), ["campbell.csv", "campbell.png"]);
 }

@@ -1,16 +1,16 @@
 //! `rotor campbell`: modes tracked over a spin sweep, as CSV and a plot.
 
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use rotor_sim::CampbellOptions;
+use rotor_sim::{Campbell, CampbellOptions};
 
+use crate::csv;
 use crate::load::{ModelArgs, hint_for, load};
-use crate::output::{check_target, staged};
+use crate::output::Outputs;
 use crate::plot;
-use crate::sweep::{SweepArgs, progress, report_failures};
+use crate::sweep::{SweepArgs, check_failures, leading_singular, note_singular_start, progress};
 
 #[derive(Debug, Args)]
 pub struct CampbellArgs {
@@ -21,26 +21,47 @@ pub struct CampbellArgs {
     /// CSV output: nu_s, the signed non-rotating frequency and Re s of each tracked mode.
     #[arg(long, value_name = "FILE", default_value = "campbell.csv")]
     pub csv: PathBuf,
-    /// Plot output (.png or .svg): |ν| against ν_s, with growth rates in a second panel.
+    /// Plot output (.png or .svg, or `none`): |ν| against ν_s, a low-frequency panel,
+    /// and the growth rates; unstable stretches of the curves are underlaid in orange.
     #[arg(long, value_name = "FILE", default_value = "campbell.png")]
     pub plot: PathBuf,
-    /// Stop at the first spin whose analysis fails, instead of reporting it and going on.
-    #[arg(long)]
-    pub fail_fast: bool,
+    /// Upper limit of the plot's frequency axis (Hz); default: the highest line.
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub fmax: Option<f64>,
+    /// Upper limit of the plot's low-frequency panel (Hz), 0 for none; default: a tenth of
+    /// the frequency axis.
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub zoom: Option<f64>,
+    /// Fail, writing nothing, if the analysis fails at any spin (by default such spins are
+    /// reported and left out).
+    #[arg(long, alias = "fail-fast")]
+    pub strict: bool,
 }
 
 pub fn run(a: CampbellArgs) -> Result<()> {
     let l = load(&a.model)?;
     let spins = a.sweep.spins()?;
-    plot::format_of(&a.plot, "--plot")?;
-    check_target(&a.csv, "--csv")?;
-    check_target(&a.plot, "--plot")?;
+    for (opt, v) in [("--fmax", a.fmax), ("--zoom", a.zoom)] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v >= 0.0) || (opt == "--fmax" && v == 0.0) {
+                bail!("{opt} {v}: must be a positive number of Hz");
+            }
+        }
+    }
+    let mut outputs = Outputs::new();
+    let csv_out = outputs.plan(&a.csv, "--csv")?;
+    let plot_out = if plot::is_none(&a.plot) {
+        None
+    } else {
+        let format = plot::format_of(&a.plot, "--plot")?;
+        Some((outputs.plan(&a.plot, "--plot")?, format))
+    };
     let info = l.model.info();
     let bar = progress(
         spins.len() as u64,
         &format!("Campbell sweep of {}", info.name),
     );
-    let c = rotor_sim::campbell_with_progress(
+    let mut c = rotor_sim::campbell_with_progress(
         l.model.as_ref(),
         &l.params,
         &spins,
@@ -49,51 +70,69 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         &|| bar.inc(1),
     );
     bar.finish_and_clear();
-    if let Some(f) = c.failures.first() {
-        if a.fail_fast {
-            bail!(
-                "at ν_s = {} Hz: {}{}",
-                f.spin_hz,
-                f.message,
-                hint_for(&l, &f.error)
-            );
-        }
+    let skip = leading_singular(&c.spins_hz, &c.failures);
+    if skip > 0 && skip < spins.len() {
+        note_singular_start(&l, &spins, skip, &c.failures[0]);
+        drop_leading(&mut c, skip);
     }
-    report_failures(&c.failures);
-    let csv_file = staged(&a.csv, "--csv", csv(&c).as_bytes())?;
-    let title = format!("Campbell diagram: {} ({})", info.name, info.title);
-    plot::campbell_plot(&a.plot, "--plot", &c, &title)?;
-    csv_file.commit()?;
+    check_failures(
+        &c.failures,
+        c.failures.len() == c.spins_hz.len(),
+        c.spins_hz.len(),
+        a.strict,
+        |e| hint_for(&l, e),
+    )?;
+    outputs.stage(csv_out, table(&c).as_bytes())?;
+    let mut wrote = a.csv.display().to_string();
+    if let Some((id, format)) = plot_out {
+        let title = format!("Campbell diagram: {} ({})", info.name, info.title);
+        let style = plot::CampbellStyle {
+            fmax: a.fmax,
+            zoom: a.zoom,
+        };
+        outputs.stage(id, &plot::campbell_plot(format, &c, &title, &style)?)?;
+        wrote = format!("{wrote} and {}", a.plot.display());
+    }
+    outputs.commit()?;
     eprintln!(
-        "wrote {} and {} ({} spins, {} tracked modes, {} failed points)",
-        a.csv.display(),
-        a.plot.display(),
-        spins.len(),
+        "wrote {wrote} ({} spins, {} tracked modes, {} failed points)",
+        c.spins_hz.len(),
         c.modes.len(),
         c.failures.len()
     );
     Ok(())
 }
 
+/// Remove the first `k` points of a sweep (and their failures, which
+/// come first).
+fn drop_leading(c: &mut Campbell, k: usize) {
+    c.spins_hz.drain(..k);
+    c.equilibria.drain(..k);
+    c.failures.drain(..k);
+    for m in &mut c.modes {
+        m.freq_hz.drain(..k);
+        m.re.drain(..k);
+        m.whirl.drain(..k);
+        m.mac.drain(..k);
+    }
+}
+
 /// The CSV: `nu_s`, then `nu_k` and `re_k` of each tracked mode.
-fn csv(c: &rotor_sim::Campbell) -> String {
+fn table(c: &Campbell) -> String {
     let m = c.modes.len();
-    let mut out = String::from("nu_s");
+    let mut out = String::with_capacity(24 * (2 * m + 1) * (c.spins_hz.len() + 1));
+    out.push_str("nu_s");
     for k in 1..=m {
-        let _ = write!(out, ",nu_{k}");
+        out.push_str(&format!(",nu_{k}"));
     }
     for k in 1..=m {
-        let _ = write!(out, ",re_{k}");
+        out.push_str(&format!(",re_{k}"));
     }
     out.push('\n');
-    for (i, nu) in c.spins_hz.iter().enumerate() {
-        let _ = write!(out, "{nu}");
-        for md in &c.modes {
-            let _ = write!(out, ",{}", md.freq_hz[i]);
-        }
-        for md in &c.modes {
-            let _ = write!(out, ",{}", md.re[i]);
-        }
+    for (i, &nu) in c.spins_hz.iter().enumerate() {
+        csv::push(&mut out, nu);
+        csv::push_fields(&mut out, c.modes.iter().map(|md| md.freq_hz[i]));
+        csv::push_fields(&mut out, c.modes.iter().map(|md| md.re[i]));
         out.push('\n');
     }
     out

@@ -6,36 +6,52 @@ use rotor_sim::StabilityOptions;
 use serde_json::{Value, json};
 
 use super::whirl_str;
-use crate::load::{ModelArgs, load};
-use crate::sweep::{report_failures, spinner};
+use crate::load::{ModelArgs, hint_for, load};
+use crate::sweep::{check_failures, check_range, spinner};
 
 #[derive(Debug, Args)]
 pub struct InstabilityArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Lowest spin (Hz).
-    #[arg(long, value_name = "HZ", default_value_t = 0.001)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 0.001,
+        allow_negative_numbers = true
+    )]
     pub from: f64,
     /// Highest spin (Hz).
-    #[arg(long, value_name = "HZ", default_value_t = 10.0)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 10.0,
+        allow_negative_numbers = true
+    )]
     pub to: f64,
     /// Scan step (Hz).
-    #[arg(long, value_name = "HZ", default_value_t = 1e-3)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 1e-3,
+        allow_negative_numbers = true
+    )]
     pub step: f64,
     /// Switch damping off first: parameters named Q set to inf, Gamma* to 0.
     #[arg(long)]
     pub undamped: bool,
-    /// Print one JSON object instead of a table.
+    /// Fail if the analysis fails at any spin (by default such spins are reported and
+    /// skipped).
     #[arg(long)]
+    pub strict: bool,
+    #[arg(long, help = crate::json::HELP)]
     pub json: bool,
 }
 
 pub fn run(a: InstabilityArgs) -> Result<()> {
     let (from, to, step) = (a.from, a.to, a.step);
     let mut l = load(&a.model)?;
-    if !(from.is_finite() && to.is_finite() && from < to) {
-        bail!("--from {from} --to {to}: the range must be finite and increasing");
-    }
+    check_range(from, to)?;
     if !(step > 0.0 && step.is_finite()) {
         bail!("--step {step}: the scan step must be a positive number of Hz");
     }
@@ -70,7 +86,13 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
     )
     .map_err(|e| anyhow!("{e}"))?;
     bar.finish_and_clear();
-    report_failures(&st.failures);
+    check_failures(
+        &st.failures,
+        st.scan.is_empty(),
+        st.scan.len() + st.failures.len(),
+        a.strict,
+        |e| hint_for(&l, e),
+    )?;
     let damping = if a.undamped {
         format!("off ({})", switched.join(", "))
     } else {

@@ -14,10 +14,9 @@ pub struct MatricesArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin frequency ν_s (Hz).
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub spin: f64,
-    /// Print one JSON object instead of text.
-    #[arg(long)]
+    #[arg(long, help = crate::json::HELP)]
     pub json: bool,
 }
 

@@ -1,4 +1,5 @@
-//! `rotor models`: the bundled models with their coordinates and parameters.
+//! `rotor models`: the bundled models with their coordinates, parameters
+//! (default and unit) and derived parameters.
 
 use std::fmt::Write as _;
 
@@ -12,12 +13,19 @@ pub fn run() -> Result<()> {
         let i = m.info();
         let _ = writeln!(out, "{name}: {}", i.title);
         let _ = writeln!(out, "  coordinates: {}", i.coordinates.join(", "));
-        let ps: Vec<String> = i
-            .params
-            .iter()
-            .map(|p| format!("{}={}", p.name, p.default))
-            .collect();
-        let _ = writeln!(out, "  parameters:  {}", ps.join(" "));
+        let _ = writeln!(out, "  parameters (default, unit):");
+        let defaults: Vec<String> = i.params.iter().map(|p| p.default.to_string()).collect();
+        let wn = i.params.iter().map(|p| p.name.len()).max().unwrap_or(0);
+        let wd = defaults.iter().map(String::len).max().unwrap_or(0);
+        for (p, d) in i.params.iter().zip(&defaults) {
+            let unit = if p.unit.is_empty() {
+                "-"
+            } else {
+                p.unit.as_str()
+            };
+            let line = format!("    {:<wn$} = {d:<wd$}  {unit}", p.name);
+            let _ = writeln!(out, "{}", line.trim_end());
+        }
         if !i.derived.is_empty() {
             let ds: Vec<String> = i
                 .derived

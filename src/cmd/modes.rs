@@ -15,10 +15,9 @@ pub struct ModesArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin frequency ν_s (Hz).
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub spin: f64,
-    /// Print one JSON object instead of a table.
-    #[arg(long)]
+    #[arg(long, help = crate::json::HELP)]
     pub json: bool,
 }
 
@@ -30,7 +29,7 @@ pub fn run(a: ModesArgs) -> Result<()> {
     let verdict = growth::verdict(&modes);
     let unstable = verdict.as_ref().filter(|v| v.unstable);
     if a.json {
-        let (p, d) = param_map(info, &l.params, &l.derived);
+        let (p, d, nonfinite) = param_map(info, &l.params, &l.derived);
         let ms: Vec<Value> = modes
             .modes
             .iter()
@@ -42,7 +41,7 @@ pub fn run(a: ModesArgs) -> Result<()> {
         let max_growth = verdict.as_ref().map_or(0.0, |v| v.worst.re);
         let obj = json!({
             "model": info.name, "spin_hz": spin, "coordinates": info.coordinates,
-            "params": p, "derived": d, "equilibrium": eq.q, "residual_norm": eq.residual,
+            "params": p, "derived": d, "nonfinite": nonfinite, "equilibrium": eq.q, "residual_norm": eq.residual,
             "newton_iterations": eq.iterations, "stable": unstable.is_none(),
             "max_growth": max_growth, "instability": unstable.map(|v| v.kind.to_string()),
             "modes": ms,

@@ -2,16 +2,16 @@
 //! spin axis at equilibrium, over a spin sweep (with Appendix C's closed
 //! form for the one-cylinder model).
 
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
 
-use crate::load::{Loaded, ModelArgs, load, vector_reports};
-use crate::output::{check_target, staged};
+use crate::csv;
+use crate::load::{Loaded, ModelArgs, hint_for, load, vector_reports};
+use crate::output::Outputs;
 use crate::plot;
-use crate::sweep::{SweepArgs, report_failures, spinner};
+use crate::sweep::{SweepArgs, check_failures, leading_singular, note_singular_start, spinner};
 
 #[derive(Debug, Args)]
 pub struct SelfcenterArgs {
@@ -22,18 +22,13 @@ pub struct SelfcenterArgs {
     /// CSV output: nu_s and the distance (cm) of each vector report from the axis.
     #[arg(long, value_name = "FILE", default_value = "selfcenter.csv")]
     pub csv: PathBuf,
-    /// Plot output (.png or .svg), distances on a log scale.
+    /// Plot output (.png or .svg, or `none`), distances on a log scale.
     #[arg(long, value_name = "FILE", default_value = "selfcenter.png")]
     pub plot: PathBuf,
-}
-
-pub fn run(a: SelfcenterArgs) -> Result<()> {
-    let l = load(&a.model)?;
-    let spins = a.sweep.spins()?;
-    plot::format_of(&a.plot, "--plot")?;
-    check_target(&a.csv, "--csv")?;
-    check_target(&a.plot, "--plot")?;
-    selfcenter(&l, &spins, &a.csv, &a.plot)
+    /// Fail, writing nothing, if the equilibrium fails at any spin (by default such spins
+    /// are reported and left out).
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// Appendix C's closed form for one cylinder (MODEL.md §8, s_cor = +1):
@@ -74,7 +69,18 @@ impl ClosedForm {
     }
 }
 
-fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result<()> {
+pub fn run(a: SelfcenterArgs) -> Result<()> {
+    let l = load(&a.model)?;
+    let l = &l;
+    let spins = a.sweep.spins()?;
+    let mut outputs = Outputs::new();
+    let csv_out = outputs.plan(&a.csv, "--csv")?;
+    let plot_out = if plot::is_none(&a.plot) {
+        None
+    } else {
+        let format = plot::format_of(&a.plot, "--plot")?;
+        Some((outputs.plan(&a.plot, "--plot")?, format))
+    };
     let info = l.model.info();
     let vectors = vector_reports(info);
     if vectors.is_empty() {
@@ -89,7 +95,7 @@ fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result
         spins.len()
     ));
     let eqs =
-        rotor_sim::solve_equilibrium_path(l.model.as_ref(), &l.params, spins, &info.initial_guess);
+        rotor_sim::solve_equilibrium_path(l.model.as_ref(), &l.params, &spins, &info.initial_guess);
     bar.finish_and_clear();
     let (n, len) = (info.n(), info.report_len());
     let (mut val, mut jac) = (vec![0.0; len], vec![0.0; len * n]);
@@ -121,7 +127,23 @@ fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result
             }
         }
     }
-    report_failures(&failures);
+    let mut spins = spins;
+    let skip = leading_singular(&spins, &failures);
+    if skip > 0 && skip < spins.len() {
+        note_singular_start(l, &spins, skip, &failures[0]);
+        spins.drain(..skip);
+        failures.drain(..skip);
+        for d in &mut dist {
+            d.drain(..skip);
+        }
+    }
+    check_failures(
+        &failures,
+        failures.len() == spins.len(),
+        spins.len(),
+        a.strict,
+        |e| hint_for(l, e),
+    )?;
     let closed = if info.name == "one-cylinder" {
         ClosedForm::of(l)
     } else {
@@ -129,23 +151,21 @@ fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result
     };
     let mut out = String::from("nu_s");
     for (name, _) in &vectors {
-        let _ = write!(out, ",{name}_r");
+        out.push_str(&format!(",{name}_r"));
     }
     if closed.is_some() {
         out.push_str(",closed_form_r");
     }
     out.push('\n');
-    for (k, nu) in spins.iter().enumerate() {
-        let _ = write!(out, "{nu}");
-        for d in &dist {
-            let _ = write!(out, ",{}", d[k]);
-        }
+    for (k, &nu) in spins.iter().enumerate() {
+        csv::push(&mut out, nu);
+        csv::push_fields(&mut out, dist.iter().map(|d| d[k]));
         if let Some(cf) = &closed {
-            let _ = write!(out, ",{}", cf.dx(*nu).abs());
+            csv::push_fields(&mut out, [cf.dx(nu).abs()]);
         }
         out.push('\n');
     }
-    let csv_file = staged(csv, "--csv", out.as_bytes())?;
+    outputs.stage(csv_out, out.as_bytes())?;
     let mut fig = plot::LinePlot::new(
         format!("Self-centering: {}", info.name),
         "spin frequency ν_s (Hz)",
@@ -159,7 +179,7 @@ fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result
         );
     }
     if let Some(cf) = &closed {
-        fig.series(
+        fig.series_dashed(
             "Appendix C closed form".into(),
             spins.iter().map(|&nu| (nu, cf.dx(nu).abs())).collect(),
         );
@@ -168,8 +188,12 @@ fn selfcenter(l: &Loaded, spins: &[f64], csv: &Path, plot_path: &Path) -> Result
             cf.l_prime, cf.l_tilde
         );
     }
-    fig.write(plot_path, "--plot")?;
-    csv_file.commit()?;
-    eprintln!("wrote {} and {}", csv.display(), plot_path.display());
+    let mut wrote = a.csv.display().to_string();
+    if let Some((id, format)) = plot_out {
+        outputs.stage(id, &fig.render(format)?)?;
+        wrote = format!("{wrote} and {}", a.plot.display());
+    }
+    outputs.commit()?;
+    eprintln!("wrote {wrote}");
     Ok(())
 }

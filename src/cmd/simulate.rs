@@ -1,14 +1,14 @@
 //! `rotor simulate`: the linear time response at constant spin (exact
 //! propagator exp(A Δt)) from an offset or an impulse, or under a force.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
 
+use crate::csv;
 use crate::load::{ModelArgs, equilibrium_at, hint_for, load, vector_reports};
-use crate::output::{check_target, staged};
+use crate::output::Outputs;
 use crate::plot;
 
 #[derive(Debug, Args)]
@@ -16,13 +16,13 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin frequency ν_s (Hz).
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub spin: f64,
     /// Length of the run (s).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub duration: f64,
     /// Output step (s); default duration/2000.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub dt: Option<f64>,
     /// Initial offset of a coordinate from the equilibrium (repeatable), e.g. `theta_i=1e-5`.
     #[arg(long, value_name = "COORD=VALUE")]
@@ -44,7 +44,8 @@ pub struct SimulateArgs {
     /// rotating (x', y') and non-rotating (X, Y) frames.
     #[arg(long, value_name = "FILE", default_value = "simulate.csv")]
     pub csv: PathBuf,
-    /// Orbit plot (rotating frame X'–Y', .png or .svg); the time series go to FILE-time.png/.svg.
+    /// Orbit plot (rotating frame X'–Y', .png or .svg, or `none`); the time series go to
+    /// FILE-time.png/.svg.
     #[arg(long, value_name = "FILE", default_value = "simulate.png")]
     pub plot: PathBuf,
 }
@@ -96,9 +97,19 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         );
     }
     let plot_path = &a.plot;
-    plot::format_of(plot_path, "--plot")?;
-    check_target(&a.csv, "--csv")?;
-    check_target(plot_path, "--plot")?;
+    let time_path = with_suffix(plot_path, "-time");
+    let mut outputs = Outputs::new();
+    let csv_out = outputs.plan(&a.csv, "--csv")?;
+    let plot_out = if plot::is_none(plot_path) {
+        None
+    } else {
+        let format = plot::format_of(plot_path, "--plot")?;
+        Some((
+            outputs.plan(plot_path, "--plot")?,
+            outputs.plan(&time_path, "--plot (its time series)")?,
+            format,
+        ))
+    };
     let eq = equilibrium_at(&l, a.spin)?;
     let sys = rotor_sim::linear_system(
         l.model.as_ref(),
@@ -162,32 +173,30 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let w = rotor_sim::omega_of_hz(a.spin);
     let mut out = String::from("t");
     for c in &info.coordinates {
-        let _ = write!(out, ",d{c}");
+        out.push_str(&format!(",d{c}"));
     }
     for (nm, _) in &vectors {
-        let _ = write!(out, ",{nm}_x',{nm}_y',{nm}_X,{nm}_Y");
+        out.push_str(&format!(",{nm}_x',{nm}_y',{nm}_X,{nm}_Y"));
     }
     out.push('\n');
     let mut orbit: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
     let mut series: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
     for (t, x) in resp.t.iter().zip(&resp.x) {
-        let _ = write!(out, "{t}");
-        for j in 0..n {
-            let _ = write!(out, ",{}", x[2 * j]);
-        }
+        csv::push(&mut out, *t);
+        csv::push_fields(&mut out, (0..n).map(|j| x[2 * j]));
         for (k, (_, o)) in vectors.iter().enumerate() {
             let pos =
                 |c: usize| p0[o + c] + (0..n).map(|j| jac[(o + c) * n + j] * x[2 * j]).sum::<f64>();
             let (xr, yr) = (pos(0), pos(1));
             let (c, s) = ((w * t).cos(), (w * t).sin());
             let (xi, yi) = (xr * c - yr * s, xr * s + yr * c);
-            let _ = write!(out, ",{xr},{yr},{xi},{yi}");
+            csv::push_fields(&mut out, [xr, yr, xi, yi]);
             orbit[k].push((xr, yr));
             series[k].push((*t, xr.hypot(yr)));
         }
         out.push('\n');
     }
-    let csv_file = staged(&a.csv, "--csv", out.as_bytes())?;
+    outputs.stage(csv_out, out.as_bytes())?;
     let mut orbit_fig = plot::LinePlot::new(
         format!(
             "{}: orbit in the rotating frame at ν_s = {} Hz",
@@ -208,17 +217,21 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         orbit_fig.series(format!("{nm} (x', y')"), o);
         time_fig.series(format!("|{nm}| from the axis"), d);
     }
-    let time_path = with_suffix(plot_path, "-time");
-    orbit_fig.write(plot_path, "--plot")?;
-    time_fig.write(&time_path, "--plot")?;
-    csv_file.commit()?;
-    eprintln!(
-        "wrote {}, {} and {} ({} steps of {dt} s)",
-        a.csv.display(),
-        plot_path.display(),
-        time_path.display(),
-        steps
-    );
+    let wrote = match plot_out {
+        Some((orbit_out, time_out, format)) => {
+            outputs.stage(orbit_out, &orbit_fig.render(format)?)?;
+            outputs.stage(time_out, &time_fig.render(format)?)?;
+            format!(
+                "{}, {} and {}",
+                a.csv.display(),
+                plot_path.display(),
+                time_path.display()
+            )
+        }
+        None => a.csv.display().to_string(),
+    };
+    outputs.commit()?;
+    eprintln!("wrote {wrote} ({steps} steps of {dt} s)");
     Ok(())
 }
 
