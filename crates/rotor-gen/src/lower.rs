@@ -222,6 +222,8 @@ struct Lower<'a> {
     saw_placeholder: bool,
     /// Unknown names: each name's uses, reported once at the end.
     unknown: Vec<(String, Vec<Span>)>,
+    /// Position of each unknown name in `unknown`.
+    unknown_at: HashMap<String, usize>,
     /// Current recursion depth of [`Lower::expr`].
     depth: usize,
     /// The "too deep" error was reported (once is enough).
@@ -557,9 +559,12 @@ impl Lower<'_> {
 
     #[inline(never)]
     fn note_unknown(&mut self, name: &str, span: Span) {
-        match self.unknown.iter_mut().find(|(n, _)| n == name) {
-            Some((_, uses)) => uses.push(span),
-            None => self.unknown.push((name.to_string(), vec![span])),
+        match self.unknown_at.get(name) {
+            Some(&k) => self.unknown[k].1.push(span),
+            None => {
+                self.unknown_at.insert(name.to_string(), self.unknown.len());
+                self.unknown.push((name.to_string(), vec![span]));
+            }
         }
     }
 
@@ -1145,6 +1150,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         const_of: None,
         saw_placeholder: false,
         unknown: Vec::new(),
+        unknown_at: HashMap::new(),
         depth: 0,
         too_deep: false,
         node_depth: HashMap::new(),
