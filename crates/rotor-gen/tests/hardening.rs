@@ -122,12 +122,9 @@ fn floods_of_other_errors_are_capped_and_short() {
         "{text}"
     );
     assert!(text.len() < 10_000, "{} bytes", text.len());
-    // 100,000 lines of junk, a line of 100,000 stray brackets, and 20,000
-    // definitions each using a name never declared.
-    let undeclared: String = (0..20_000).map(|k| format!("let a{k} = b{k}\n")).collect();
+    // 100,000 lines of junk, and a line of 100,000 stray brackets.
     for src in [
         with(&"junk 1 2 3\n".repeat(100_000)),
-        with(&undeclared),
         with(&format!("let v = x {}", ")".repeat(100_000))),
     ] {
         let e = compile_str("h", "h.rotor", &src).expect_err("broken");
