@@ -447,4 +447,54 @@ mod tests {
         assert!(!is_interleaved(&DMatrix::zeros(3, 3)));
         assert!(!is_interleaved(&DMatrix::zeros(4, 2)));
     }
+
+    /// A state matrix built by `state_matrix` is interleaved and finite (the
+    /// modal analysis skips both checks for it), on the fast Cholesky path
+    /// and on the checked LU path alike, for sizes with and without a
+    /// compile-time specialization.
+    #[test]
+    fn built_state_matrices_are_interleaved_and_finite() {
+        for n in [1, 3, 6, 9, 12] {
+            let info = ModelInfo {
+                name: "chain".into(),
+                title: String::new(),
+                coordinates: (0..n).map(|i| format!("q{i}")).collect(),
+                rates: (0..n).map(|i| format!("q{i}_dot")).collect(),
+                spin: "w".into(),
+                params: Vec::new(),
+                derived: Vec::new(),
+                initial_guess: vec![0.0; n],
+                reports: Vec::new(),
+            };
+            let mut mats = Matrices::zeros(n);
+            for i in 0..n {
+                for j in 0..n {
+                    let e = i * n + j;
+                    let near = (i as f64 - j as f64).abs();
+                    mats.m[e] = if i == j {
+                        2.0 + i as f64
+                    } else {
+                        0.3 / (1.0 + near)
+                    };
+                    mats.a2[e] = -(((i * 7 + j * 3) % 5) as f64) - if i == j { 4.0 } else { 0.0 };
+                    mats.c2[e] = (i as f64 - j as f64) * 0.25;
+                    mats.a1[e] = 0.01 * (i + j) as f64;
+                    mats.b1[e] = if i == j { -0.1 } else { 0.0 };
+                }
+            }
+            for equilibrate in [true, false] {
+                // Without equilibration and with a strict threshold the fast
+                // path declines and the LU path runs.
+                let opts = LinearOptions {
+                    equilibrate_mass: equilibrate,
+                    mass_rcond: if equilibrate { 1e-10 } else { 0.1 },
+                    ..LinearOptions::default()
+                };
+                let a = state_matrix(&info, &mats, 0.0, &opts)
+                    .unwrap_or_else(|e| panic!("n = {n}: {e}"));
+                assert!(is_interleaved(&a), "n = {n}");
+                assert!(crate::first_non_finite(a.as_slice()).is_none(), "n = {n}");
+            }
+        }
+    }
 }
