@@ -600,180 +600,262 @@ fn solve_newton_in(
         b.clear();
         b.resize(len, 0.0);
     }
-    let mut ev = Eval {
-        model,
-        omega,
-        spin_hz,
-        p: params,
-        r,
-        jac,
-    };
-    let mut q = start.to_vec();
-    let start_scale = max_abs(start);
-    let scale = |q: &[f64]| max_abs(q).max(start_scale).max(opts.q_floor);
-    // A root reached by iterating, where the residual does not see some
-    // coordinate, is not isolated: those coordinates hold whatever the steps
-    // left in them (noise), so say so. A start that is already an exact root
-    // is returned as given.
-    let done = |q: Vec<f64>, r: &[f64], jac: &[f64], step: f64, iterations: usize| {
-        if iterations > 0 {
-            let col_max = scaled_column_max(n, jac);
-            if let Some(Singular { rcond, null }) = degenerate(&col_max, opts.degenerate_column) {
-                return Err(SimError::SingularJacobian {
-                    spin_hz,
-                    iteration: iterations,
-                    rcond,
-                    coordinates: dominant_coordinates(&info.coordinates, &null),
-                });
-            }
-        }
-        Ok(Equilibrium {
+    let mut newton = Newton {
+        ev: Eval {
+            model,
+            omega,
             spin_hz,
-            q,
-            residual: max_abs(r),
-            step,
-            iterations,
-        })
+            p: params,
+            r,
+            jac,
+        },
+        opts,
+        lu,
+        q: start.to_vec(),
+        q_try,
+        r_old,
+        jac_old,
+        start_scale: max_abs(start),
+        chord: None,
+        last_step: f64::INFINITY,
     };
-
-    ev.at(&q)?;
-    let mut last_step = f64::INFINITY;
-    // A chord step to take instead of the next Newton step (see
-    // `final_chord_step`).
-    let mut chord: Option<NewtonStep> = None;
+    newton.ev.at(&newton.q)?;
     for it in 0..opts.max_iter {
-        if ev.r.iter().all(|&x| x == 0.0) {
-            return done(q, ev.r, ev.jac, 0.0, it);
+        if let Next::Done(eq) = newton.iterate(it)? {
+            return Ok(eq);
         }
-        let is_chord = chord.is_some();
-        let newton = match chord.take() {
-            Some(step) => Ok(step),
-            None => newton_step(
-                n,
-                ev.jac,
-                ev.r,
-                opts.singular_rcond,
-                opts.degenerate_column,
-                lu,
-            ),
-        };
-        let (mut dq, w, factored) = match newton {
-            Ok(NewtonStep {
-                dq,
-                row_weights,
-                lu,
-            }) => (dq, row_weights, lu),
-            Err(Singular { rcond, null }) => {
-                return Err(SimError::SingularJacobian {
-                    spin_hz,
-                    iteration: it,
-                    rcond,
-                    coordinates: dominant_coordinates(&info.coordinates, &null),
-                });
-            }
-        };
-        let f = merit(ev.r, &w);
-        let step = max_abs(&dq) / scale(&q);
-        last_step = step;
-        if let Some(cap) = opts.max_step {
+    }
+    Err(SimError::NotConverged {
+        spin_hz,
+        residual: max_abs(newton.ev.r),
+        step: newton.last_step,
+        iterations: opts.max_iter,
+        reason: "iteration limit reached".into(),
+    })
+}
+
+/// One Newton solve (see the module docs): the iterate `q`, the residual
+/// and Jacobian there (in `ev`), those of the point before the last step,
+/// and the chord step to take next, if any.
+struct Newton<'a> {
+    ev: Eval<'a>,
+    opts: &'a EquilibriumOptions,
+    /// LU steps where the Jacobian is well conditioned (else SVD only).
+    lu: bool,
+    q: Vec<f64>,
+    q_try: &'a mut [f64],
+    r_old: &'a mut [f64],
+    jac_old: &'a mut [f64],
+    /// `‖start‖∞`, part of the coordinate scale.
+    start_scale: f64,
+    /// A chord step to take instead of the next Newton step
+    /// ([`final_chord_step`]).
+    chord: Option<NewtonStep>,
+    /// The last step, relative to the scale.
+    last_step: f64,
+}
+
+/// How an iteration ended.
+enum Next {
+    /// Converged (or at the round-off floor): the root.
+    Done(Equilibrium),
+    /// Another iteration follows.
+    Continue,
+}
+
+impl Newton<'_> {
+    /// `max(‖q‖∞, ‖start‖∞, q_floor)`.
+    fn scale(&self, q: &[f64]) -> f64 {
+        max_abs(q).max(self.start_scale).max(self.opts.q_floor)
+    }
+
+    /// Iteration `it`: a Newton (or chord) step from `q`, taken whole near
+    /// the root, else along a line search.
+    fn iterate(&mut self, it: usize) -> Result<Next, SimError> {
+        if self.ev.r.iter().all(|&x| x == 0.0) {
+            return self.done(false, 0.0, it).map(Next::Done);
+        }
+        let is_chord = self.chord.is_some();
+        let NewtonStep {
+            mut dq,
+            row_weights: w,
+            lu: factored,
+        } = self.direction(it)?;
+        let f = merit(self.ev.r, &w);
+        let step = max_abs(&dq) / self.scale(&self.q);
+        self.last_step = step;
+        if let Some(cap) = self.opts.max_step {
             let m = max_abs(&dq);
             if m > cap {
                 dq.iter_mut().for_each(|d| *d *= cap / m);
             }
         }
-        r_old.copy_from_slice(ev.r);
-        jac_old.copy_from_slice(ev.jac);
-
-        if step <= opts.stall_rtol {
-            // Near the root: take the full step. Keep iterating only while it
-            // still reduces the merit substantially; otherwise we are at the
-            // round-off floor and the better of the two points is the root.
-            for k in 0..n {
-                q_try[k] = q[k] + dq[k];
-            }
-            if is_chord && step <= opts.step_rtol {
-                // The last step (it ends the iteration below): the residual
-                // alone. The Jacobian left in `ev.jac` is the one at the
-                // point the chord step started from, which differs from
-                // the one here by far less than its conditioning allows
-                // (`final_chord_step`); `done` checks its columns.
-                ev.value_at(q_try)?;
-            } else {
-                ev.at(q_try)?;
-            }
-            let f_try = merit(ev.r, &w);
-            if step > opts.step_rtol && f_try <= f {
-                chord = final_chord_step(
-                    factored,
-                    ev.r,
-                    &w,
-                    (jac_old, ev.jac),
-                    scale(q_try),
-                    opts.step_rtol,
-                );
-                if chord.is_some() {
-                    q.copy_from_slice(q_try);
-                    continue;
-                }
-            }
-            if step <= opts.step_rtol || f_try >= 0.25 * f {
-                if f_try <= f {
-                    q.copy_from_slice(q_try);
-                    return done(q, ev.r, ev.jac, step, it + 1);
-                }
-                return done(q, r_old, jac_old, step, it);
-            }
-            q.copy_from_slice(q_try);
-            continue;
+        self.r_old.copy_from_slice(self.ev.r);
+        self.jac_old.copy_from_slice(self.ev.jac);
+        let step = Step {
+            dq,
+            w,
+            f,
+            size: step,
+            factored,
+        };
+        if step.size <= self.opts.stall_rtol {
+            self.full_step(it, &step, is_chord)
+        } else {
+            self.line_search(it, &step)
         }
+    }
 
-        // Backtracking line search (Armijo) on the weighted ‖D r‖².
-        let mut lambda = 1.0;
-        let mut accepted = false;
-        while lambda >= 1.0 / (1u64 << 30) as f64 {
-            for k in 0..n {
-                q_try[k] = q[k] + lambda * dq[k];
+    /// The chord step when one is due, else the Newton step at `q`.
+    fn direction(&mut self, it: usize) -> Result<NewtonStep, SimError> {
+        let step = match self.chord.take() {
+            Some(step) => Ok(step),
+            None => newton_step(
+                self.q.len(),
+                self.ev.jac,
+                self.ev.r,
+                self.opts.singular_rcond,
+                self.opts.degenerate_column,
+                self.lu,
+            ),
+        };
+        step.map_err(|Singular { rcond, null }| SimError::SingularJacobian {
+            spin_hz: self.ev.spin_hz,
+            iteration: it,
+            rcond,
+            coordinates: dominant_coordinates(&self.ev.model.info().coordinates, &null),
+        })
+    }
+
+    /// Near the root: take the full step. Keep iterating only while it
+    /// still reduces the merit substantially; otherwise we are at the
+    /// round-off floor and the better of the two points is the root.
+    fn full_step(&mut self, it: usize, step: &Step, is_chord: bool) -> Result<Next, SimError> {
+        let opts = self.opts;
+        for ((t, q), d) in self.q_try.iter_mut().zip(&self.q).zip(&step.dq) {
+            *t = q + d;
+        }
+        if is_chord && step.size <= opts.step_rtol {
+            // The last step (it ends the iteration below): the residual
+            // alone. The Jacobian left in `ev.jac` is the one at the point
+            // the chord step started from, which differs from the one here
+            // by far less than its conditioning allows (`final_chord_step`);
+            // `done` checks its columns.
+            self.ev.value_at(self.q_try)?;
+        } else {
+            self.ev.at(self.q_try)?;
+        }
+        let f_try = merit(self.ev.r, &step.w);
+        if step.size > opts.step_rtol && f_try <= step.f {
+            self.chord = final_chord_step(
+                step.factored,
+                self.ev.r,
+                &step.w,
+                (self.jac_old, self.ev.jac),
+                self.scale(self.q_try),
+                opts.step_rtol,
+            );
+            if self.chord.is_some() {
+                self.q.copy_from_slice(self.q_try);
+                return Ok(Next::Continue);
             }
-            match ev.at(q_try) {
-                Ok(_) if merit(ev.r, &w) <= (1.0 - 2e-4 * lambda) * f => {
-                    q.copy_from_slice(q_try);
-                    accepted = true;
-                    if lambda == 1.0 && step <= CHORD_MAX_STEP {
-                        chord = final_chord_step(
-                            factored,
-                            ev.r,
-                            &w,
-                            (jac_old, ev.jac),
-                            scale(&q),
-                            opts.step_rtol,
+        }
+        if step.size <= opts.step_rtol || f_try >= 0.25 * step.f {
+            if f_try <= step.f {
+                self.q.copy_from_slice(self.q_try);
+                return self.done(false, step.size, it + 1).map(Next::Done);
+            }
+            return self.done(true, step.size, it).map(Next::Done);
+        }
+        self.q.copy_from_slice(self.q_try);
+        Ok(Next::Continue)
+    }
+
+    /// Backtracking line search (Armijo) on the weighted ‖D r‖² along the
+    /// step; after a full step of at most [`CHORD_MAX_STEP`], the chord step
+    /// there may follow.
+    fn line_search(&mut self, it: usize, step: &Step) -> Result<Next, SimError> {
+        let mut lambda = 1.0;
+        while lambda >= 1.0 / (1u64 << 30) as f64 {
+            for ((t, q), d) in self.q_try.iter_mut().zip(&self.q).zip(&step.dq) {
+                *t = q + lambda * d;
+            }
+            match self.ev.at(self.q_try) {
+                Ok(_) if merit(self.ev.r, &step.w) <= (1.0 - 2e-4 * lambda) * step.f => {
+                    self.q.copy_from_slice(self.q_try);
+                    if lambda == 1.0 && step.size <= CHORD_MAX_STEP {
+                        self.chord = final_chord_step(
+                            step.factored,
+                            self.ev.r,
+                            &step.w,
+                            (self.jac_old, self.ev.jac),
+                            self.scale(&self.q),
+                            self.opts.step_rtol,
                         );
                     }
-                    break;
+                    return Ok(Next::Continue);
                 }
                 // A NaN far out along the step is a reason to shorten it.
                 Ok(_) | Err(SimError::NonFinite { .. }) => lambda *= 0.5,
                 Err(e) => return Err(e),
             }
         }
-        if !accepted {
-            return Err(SimError::NotConverged {
-                spin_hz,
-                residual: max_abs(r_old),
-                step,
-                iterations: it,
-                reason: "line search could not reduce ‖r‖ along the Newton direction \
-                         (a local minimum of ‖r‖ that is not a root)"
-                    .into(),
-            });
-        }
+        Err(SimError::NotConverged {
+            spin_hz: self.ev.spin_hz,
+            residual: max_abs(self.r_old),
+            step: step.size,
+            iterations: it,
+            reason: "line search could not reduce ‖r‖ along the Newton direction \
+                     (a local minimum of ‖r‖ that is not a root)"
+                .into(),
+        })
     }
-    Err(SimError::NotConverged {
-        spin_hz,
-        residual: max_abs(ev.r),
-        step: last_step,
-        iterations: opts.max_iter,
-        reason: "iteration limit reached".into(),
-    })
+
+    /// The root `q` with the residual and Jacobian there (those before the
+    /// last step when `old`). A root reached by iterating, where the
+    /// residual does not see some coordinate, is not isolated: those
+    /// coordinates hold whatever the steps left in them (noise), so say so.
+    /// A start that is already an exact root is returned as given.
+    fn done(&mut self, old: bool, step: f64, iterations: usize) -> Result<Equilibrium, SimError> {
+        let (r, jac): (&[f64], &[f64]) = if old {
+            (&*self.r_old, &*self.jac_old)
+        } else {
+            (&*self.ev.r, &*self.ev.jac)
+        };
+        let n = r.len();
+        let residual = max_abs(r);
+        if iterations > 0 {
+            let col_max = scaled_column_max(n, jac);
+            if let Some(Singular { rcond, null }) =
+                degenerate(&col_max, self.opts.degenerate_column)
+            {
+                return Err(SimError::SingularJacobian {
+                    spin_hz: self.ev.spin_hz,
+                    iteration: iterations,
+                    rcond,
+                    coordinates: dominant_coordinates(&self.ev.model.info().coordinates, &null),
+                });
+            }
+        }
+        Ok(Equilibrium {
+            spin_hz: self.ev.spin_hz,
+            q: std::mem::take(&mut self.q),
+            residual,
+            step,
+            iterations,
+        })
+    }
+}
+
+/// A step of [`Newton::iterate`]: the direction, the row weights of the
+/// merit, the merit at its start, its size relative to the scale, and
+/// whether it came from new LU factors.
+struct Step {
+    dq: Small,
+    w: Small,
+    f: f64,
+    size: f64,
+    factored: bool,
 }
 
 /// Equilibria along a spin sweep (Hz) by continuation, with default options.

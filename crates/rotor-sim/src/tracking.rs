@@ -418,134 +418,109 @@ impl Tracker {
     /// of range or the point has a different number of modes than the first.
     pub fn push(&mut self, k: usize, nu: f64, pt: &Modes) {
         assert!(k < self.len, "point {k} of a sweep of {}", self.len);
-        if self.last.is_none() {
-            let m = pt.modes.len();
-            self.m = m;
-            let len = self.len;
-            self.cols = (0..m)
-                .map(|_| TrackedMode {
-                    freq_hz: vec![f64::NAN; len],
-                    re: vec![f64::NAN; len],
-                    whirl: vec![None; len],
-                    mac: vec![f64::NAN; len],
-                })
-                .collect();
-            self.cost = vec![0.0; m * m];
-            self.macs = vec![0.0; m * m];
+        let last = self.last.take();
+        if last.is_none() {
+            self.start(pt.modes.len());
         }
-        let m = self.m;
         assert_eq!(
             pt.modes.len(),
-            m,
+            self.m,
             "all points must have the same number of modes"
         );
-        let eigenvalue_weight = self.eigenvalue_weight;
-        let sh = shapes(pt, self.metric, std::mem::take(&mut self.spare_shapes));
-        let assign: Vec<usize> = match &self.last {
-            None => (0..m).collect(),
-            Some(a) => {
-                let ratio = match &self.before {
-                    Some((nu0, _)) if a.nu != *nu0 => (nu - a.nu) / (a.nu - nu0),
-                    _ => 0.0,
-                };
-                let ratio = if ratio.is_finite() && ratio.abs() <= 4.0 {
-                    ratio
-                } else {
-                    0.0
-                };
-                let rho = a.rho.max(pt.spectral_radius).max(f64::MIN_POSITIVE);
-                let sig = |s: c64, r: f64| {
-                    if r > 0.0 { s / r } else { c64::new(0.0, 0.0) }
-                };
-                // The previous modes' shapes, in this point's metric when it
-                // is the energy whitening (whose W belongs to this point).
-                let kk = pt.modes[0].displacement.len();
-                let mapped = &mut self.mapped;
-                mapped.clear();
-                let dim = sh.dim;
-                // (In the metric of the anchor's own shapes, those are it.)
-                let same_metric =
-                    sh.energy && a.shapes.energy && same_values(&a.w, &pt.energy_whitening);
-                // Column i's previous shape and |t|²: in the anchor's own
-                // shapes (entry `order[i]`) when they are in this metric,
-                // else mapped here.
-                let reuse = (same_metric || !(sh.energy && a.kk == kk)) && a.shapes.dim == dim;
-                if !reuse {
-                    for i in 0..m {
-                        if sh.energy && a.kk == kk && !same_metric {
-                            let d = &a.disp[i * kk..(i + 1) * kk];
-                            whiten(&pt.energy_whitening, kk, d, mapped);
-                        } else {
-                            mapped.extend(std::iter::repeat_n(c64::new(0.0, 0.0), dim));
-                        }
-                    }
-                }
-                let mapped = &*mapped;
-                let prev_shape = |i: usize| {
-                    if reuse {
-                        let o = a.order[i] * dim;
-                        (&a.shapes.t[o..o + dim], a.shapes.tn[a.order[i]])
-                    } else {
-                        let u = &mapped[i * dim..(i + 1) * dim];
-                        (u, norm_sqr(u))
-                    }
-                };
-                self.sig_now.clear();
-                self.sig_now
-                    .extend(pt.modes.iter().map(|md| sig(md.s, pt.spectral_radius)));
-                let sig_now = &self.sig_now;
-                self.eig.clear();
-                self.eig.extend(pt.modes.iter().map(|md| md.s));
-                let eig = &self.eig;
-                // The entry (i, j) of the cost matrix and its MAC.
-                let entry = |i: usize, j: usize, pred: c64| {
-                    let (u, nu) = prev_shape(i);
-                    let v = &sh.t[j * dim..(j + 1) * dim];
-                    let mc =
-                        mac_with_rate(mac_with(u, nu, v, sh.tn[j]), sig(a.s[i], a.rho), sig_now[j]);
-                    let c =
-                        (1.0 - mc) + eigenvalue_weight * (eig[j] - pred).norm_sqr().sqrt() / rho;
-                    (mc, c)
-                };
-                self.preds.clear();
-                self.preds.extend((0..m).map(|i| match &self.before {
-                    Some((_, s0)) => a.s[i] + (a.s[i] - s0[i]) * ratio,
-                    None => a.s[i],
-                }));
-                let preds = &self.preds;
-                let cost = &mut self.cost;
-                let mut full = |macs: &mut [f64]| {
-                    for i in 0..m {
-                        for j in 0..m {
-                            let (mc, c) = entry(i, j, preds[i]);
-                            macs[i * m + j] = mc;
-                            cost[i * m + j] = c;
-                        }
-                    }
-                    hungarian(cost, m)
-                };
-                match sure_assignment(
-                    m,
-                    preds,
-                    eig,
-                    rho,
-                    eigenvalue_weight,
-                    &entry,
-                    &mut self.macs,
-                ) {
-                    Some(assign) => {
-                        // Debug builds (the tests) check the shortcut.
-                        if cfg!(debug_assertions) {
-                            let mut check = vec![0.0; m * m];
-                            assert_eq!(full(&mut check), assign, "sure assignment at {nu} Hz");
-                        }
-                        assign
-                    }
-                    None => full(&mut self.macs),
-                }
-            }
+        let now = shapes(pt, self.metric, std::mem::take(&mut self.spare_shapes));
+        let assign = match &last {
+            None => (0..self.m).collect(),
+            Some(a) => self.assign(a, nu, pt, &now),
         };
-        let first = self.last.is_none();
+        self.record(k, pt, &assign, last.is_none());
+        self.remember(last, nu, pt, now, assign);
+    }
+
+    /// Columns for a sweep whose points have `m` modes.
+    fn start(&mut self, m: usize) {
+        self.m = m;
+        let len = self.len;
+        self.cols = (0..m)
+            .map(|_| TrackedMode {
+                freq_hz: vec![f64::NAN; len],
+                re: vec![f64::NAN; len],
+                whirl: vec![None; len],
+                mac: vec![f64::NAN; len],
+            })
+            .collect();
+        self.cost = vec![0.0; m * m];
+        self.macs = vec![0.0; m * m];
+    }
+
+    /// The column of each of the modes of `pt` (at spin `nu`, with the
+    /// shapes `now`), after the anchor `a`; the MACs of the assigned
+    /// entries in `self.macs`.
+    fn assign(&mut self, a: &Anchor, nu: f64, pt: &Modes, now: &Shapes) -> Vec<usize> {
+        let m = self.m;
+        self.predict(a, nu);
+        let prev = previous_shapes(a, pt, now, &mut self.mapped);
+        self.sig_now.clear();
+        self.sig_now
+            .extend(pt.modes.iter().map(|md| rate(md.s, pt.spectral_radius)));
+        self.eig.clear();
+        self.eig.extend(pt.modes.iter().map(|md| md.s));
+        let costs = Costs {
+            prev,
+            now,
+            anchor: a,
+            sig_now: &self.sig_now,
+            eig: &self.eig,
+            rho: a.rho.max(pt.spectral_radius).max(f64::MIN_POSITIVE),
+            weight: self.eigenvalue_weight,
+        };
+        let entry = |i: usize, j: usize, pred: c64| costs.entry(i, j, pred);
+        let (preds, cost) = (&self.preds, &mut self.cost);
+        let sure = sure_assignment(
+            m,
+            preds,
+            costs.eig,
+            costs.rho,
+            costs.weight,
+            &entry,
+            &mut self.macs,
+        );
+        match sure {
+            Some(assign) => {
+                // Debug builds (the tests) check the shortcut.
+                if cfg!(debug_assertions) {
+                    let mut check = vec![0.0; m * m];
+                    let full = costs.hungarian(preds, &mut check, cost);
+                    assert_eq!(full, assign, "sure assignment at {nu} Hz");
+                }
+                assign
+            }
+            None => costs.hungarian(preds, &mut self.macs, cost),
+        }
+    }
+
+    /// The predicted eigenvalue of each column at spin `nu` into
+    /// `self.preds`: the anchor's, linearly extrapolated from the point
+    /// before it (by at most four spacings).
+    fn predict(&mut self, a: &Anchor, nu: f64) {
+        let ratio = match &self.before {
+            Some((nu0, _)) if a.nu != *nu0 => (nu - a.nu) / (a.nu - nu0),
+            _ => 0.0,
+        };
+        let ratio = if ratio.is_finite() && ratio.abs() <= 4.0 {
+            ratio
+        } else {
+            0.0
+        };
+        self.preds.clear();
+        self.preds.extend((0..self.m).map(|i| match &self.before {
+            Some((_, s0)) => a.s[i] + (a.s[i] - s0[i]) * ratio,
+            None => a.s[i],
+        }));
+    }
+
+    /// Write the assigned modes of point `k` into the columns.
+    fn record(&mut self, k: usize, pt: &Modes, assign: &[usize], first: bool) {
+        let m = self.m;
         for (i, &j) in assign.iter().enumerate() {
             let md = &pt.modes[j];
             let col = &mut self.cols[i];
@@ -554,8 +529,19 @@ impl Tracker {
             col.whirl[k] = Some(md.whirl);
             col.mac[k] = if first { 1.0 } else { self.macs[i * m + j] };
         }
-        // Reuse the old anchor's buffers for the new one.
-        let (mut s_now, mut disp, mut w) = match self.last.take() {
+    }
+
+    /// Make `pt` the anchor (in column order `assign`, with its shapes
+    /// `now`), reusing the buffers of the old anchor `last`.
+    fn remember(
+        &mut self,
+        last: Option<Anchor>,
+        nu: f64,
+        pt: &Modes,
+        now: Shapes,
+        assign: Vec<usize>,
+    ) {
+        let (mut s_now, mut disp, mut w) = match last {
             Some(a) => {
                 let old = self.before.replace((a.nu, a.s));
                 self.spare_shapes = a.shapes;
@@ -582,7 +568,7 @@ impl Tracker {
             s: s_now,
             disp,
             kk,
-            shapes: sh,
+            shapes: now,
             order: assign,
             rho: pt.spectral_radius,
             w,
@@ -592,5 +578,193 @@ impl Tracker {
     /// The tracked modes (none when no point was pushed).
     pub fn finish(self) -> Vec<TrackedMode> {
         self.cols
+    }
+}
+
+/// `s / ρ` (0 when `ρ` is not positive): the rate part of a tracking vector.
+fn rate(s: c64, rho: f64) -> c64 {
+    if rho > 0.0 {
+        s / rho
+    } else {
+        c64::new(0.0, 0.0)
+    }
+}
+
+/// The anchor's shapes as the current point compares them: its own, when
+/// they are in the current point's metric, else its displacements mapped
+/// into it (zeros where there is no common metric).
+enum Previous<'a> {
+    Own {
+        shapes: &'a Shapes,
+        order: &'a [usize],
+    },
+    Mapped {
+        t: &'a [c64],
+        dim: usize,
+    },
+}
+
+impl Previous<'_> {
+    /// Column `i`'s previous shape and its `|t|²`.
+    fn shape(&self, i: usize) -> (&[c64], f64) {
+        match self {
+            Previous::Own { shapes, order } => {
+                let (o, dim) = (order[i], shapes.dim);
+                (&shapes.t[o * dim..(o + 1) * dim], shapes.tn[o])
+            }
+            Previous::Mapped { t, dim } => {
+                let u = &t[i * dim..(i + 1) * dim];
+                (u, norm_sqr(u))
+            }
+        }
+    }
+}
+
+/// The shapes of the anchor `a` for the comparison with `pt` (whose shapes
+/// are `now`), mapped into `mapped` when they are not the anchor's own.
+fn previous_shapes<'a>(
+    a: &'a Anchor,
+    pt: &Modes,
+    now: &Shapes,
+    mapped: &'a mut Vec<c64>,
+) -> Previous<'a> {
+    let kk = pt.modes[0].displacement.len();
+    let dim = now.dim;
+    // The previous modes' shapes, in this point's metric when it is the
+    // energy whitening (whose W belongs to this point); in the anchor's own
+    // metric, those are its shapes.
+    let same_metric = now.energy && a.shapes.energy && same_values(&a.w, &pt.energy_whitening);
+    let remap = now.energy && a.kk == kk && !same_metric;
+    if !remap && a.shapes.dim == dim {
+        return Previous::Own {
+            shapes: &a.shapes,
+            order: &a.order,
+        };
+    }
+    mapped.clear();
+    for i in 0..a.s.len() {
+        if remap {
+            let d = &a.disp[i * kk..(i + 1) * kk];
+            whiten(&pt.energy_whitening, kk, d, mapped);
+        } else {
+            mapped.extend(std::iter::repeat_n(c64::new(0.0, 0.0), dim));
+        }
+    }
+    Previous::Mapped { t: mapped, dim }
+}
+
+/// The cost of assigning mode `j` of the current point to column `i`:
+/// `(1 − MAC) + w |s_j − ŝ_i| / ρ`.
+struct Costs<'a> {
+    prev: Previous<'a>,
+    now: &'a Shapes,
+    anchor: &'a Anchor,
+    /// `s / ρ` of the current point's modes.
+    sig_now: &'a [c64],
+    /// The current point's eigenvalues.
+    eig: &'a [c64],
+    rho: f64,
+    weight: f64,
+}
+
+impl Costs<'_> {
+    /// The MAC and the cost of entry `(i, j)`, with `pred` column `i`'s
+    /// predicted eigenvalue.
+    fn entry(&self, i: usize, j: usize, pred: c64) -> (f64, f64) {
+        let (u, nu) = self.prev.shape(i);
+        let dim = self.now.dim;
+        let v = &self.now.t[j * dim..(j + 1) * dim];
+        let a = self.anchor;
+        let mc = mac_with_rate(
+            mac_with(u, nu, v, self.now.tn[j]),
+            rate(a.s[i], a.rho),
+            self.sig_now[j],
+        );
+        let c = (1.0 - mc) + self.weight * (self.eig[j] - pred).norm_sqr().sqrt() / self.rho;
+        (mc, c)
+    }
+
+    /// The optimal assignment by the Hungarian algorithm on the whole cost
+    /// matrix (into `cost`), with every MAC in `macs`.
+    fn hungarian(&self, preds: &[c64], macs: &mut [f64], cost: &mut [f64]) -> Vec<usize> {
+        let m = preds.len();
+        for i in 0..m {
+            for j in 0..m {
+                let (mc, c) = self.entry(i, j, preds[i]);
+                macs[i * m + j] = mc;
+                cost[i * m + j] = c;
+            }
+        }
+        hungarian(cost, m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Whenever the shortcut assignment gives an answer, it is the
+    /// Hungarian algorithm's on the whole cost matrix (a property the sweep
+    /// relies on in every build), over eigenvalue sets from well separated
+    /// to nearly coincident, with MAC terms of every size.
+    #[test]
+    fn sure_assignment_agrees_with_the_hungarian_algorithm() {
+        let m = 8;
+        let (mut sure, mut declined) = (0, 0);
+        for case in 0..400u64 {
+            // A small deterministic generator (splitmix64).
+            let mut state = case.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0x2545_f491_4f6c_dd1d;
+            let mut next = || {
+                state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+                let mut z = state;
+                z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+                z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+                (z ^ (z >> 31)) as f64 / u64::MAX as f64
+            };
+            let spread = [1e-3, 0.05, 0.5, 3.0][(case % 4) as usize];
+            let eig: Vec<c64> = (0..m)
+                .map(|j| c64::new(-0.1 * next(), j as f64 * spread + 0.1 * next()))
+                .collect();
+            let preds: Vec<c64> = eig
+                .iter()
+                .map(|s| s + c64::new(0.02 * next(), 0.3 * spread * (next() - 0.5)))
+                .collect();
+            // MACs near 1 on the diagonal, off it small to as large.
+            let off = [0.05, 0.3, 0.9][(case % 3) as usize];
+            let shape: Vec<f64> = (0..m * m)
+                .map(|e| {
+                    if e / m == e % m {
+                        0.8 + 0.2 * next()
+                    } else {
+                        off * next()
+                    }
+                })
+                .collect();
+            let (rho, w) = (
+                m as f64 * spread + 1.0,
+                [0.0, 0.5, 1.0, 4.0][(case / 4 % 4) as usize],
+            );
+            let entry = |i: usize, j: usize, pred: c64| {
+                let mc = shape[i * m + j];
+                (mc, (1.0 - mc) + w * (eig[j] - pred).norm() / rho)
+            };
+            let mut macs = vec![0.0; m * m];
+            let Some(assign) = sure_assignment(m, &preds, &eig, rho, w, &entry, &mut macs) else {
+                declined += 1;
+                continue;
+            };
+            sure += 1;
+            let cost: Vec<f64> = (0..m * m)
+                .map(|e| entry(e / m, e % m, preds[e / m]).1)
+                .collect();
+            assert_eq!(assign, hungarian(&cost, m), "case {case}");
+            for (i, &j) in assign.iter().enumerate() {
+                assert_eq!(macs[i * m + j], shape[i * m + j]);
+            }
+        }
+        assert!(
+            sure > 50 && declined > 20,
+            "{sure} sure, {declined} declined"
+        );
     }
 }
