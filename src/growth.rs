@@ -3,12 +3,8 @@
 //! to the spectral radius, so that the round-off real parts of an undamped
 //! spectrum do not count), divergence when that eigenvalue is real to the
 //! same tolerance, flutter otherwise.
-//!
-//! `rotor_sim::stability::Growth` carries this verdict but is built only
-//! inside the stability scan; this module applies the same rule, with the
-//! same tolerance (`StabilityOptions::default().growth_rtol`), to modes the
-//! CLI already has.
 
+use rotor_sim::stability::Growth;
 use rotor_sim::{InstabilityKind, Mode, Modes, StabilityOptions};
 
 /// The relative growth tolerance of rotor-sim's stability analysis.
@@ -29,14 +25,10 @@ pub struct Verdict<'a> {
 /// The verdict of `modes`; `None` for a model without coordinates.
 pub fn verdict(modes: &Modes) -> Option<Verdict<'_>> {
     let worst = modes.max_growth()?;
-    let tol = rtol() * modes.spectral_radius;
+    let g = Growth::of(modes, rtol()).ok()?;
     Some(Verdict {
         worst,
-        unstable: worst.re > tol,
-        kind: if worst.im.abs() <= tol {
-            InstabilityKind::Divergence
-        } else {
-            InstabilityKind::Flutter
-        },
+        unstable: g.unstable,
+        kind: g.kind,
     })
 }

@@ -86,6 +86,8 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
                 anyhow!("--set {s}: `{value}` is not a number; write a decimal like 510, 2e-3, or inf")
             })?,
         };
+        info.check_param(k, v)
+            .map_err(|e| anyhow!("--set {s}: {e}"))?;
         params[k] = v;
     }
     let derived = match &interp {

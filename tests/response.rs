@@ -1,5 +1,5 @@
-//! Time response at constant spin by the exact propagator exp(A Δt)
-//! (issue 5): Appendix C's spiral, energy conservation, agreement with an
+//! Time response at constant spin by the exact propagator exp(A Δt):
+//! Appendix C's spiral, energy conservation, agreement with an
 //! independent ODE integration, frame transforms, and the paper's last point
 //! (a force fixed in the non-rotating frame is not reduced by self-centering).
 

@@ -1,4 +1,4 @@
-//! The exact rigid-body models (MODEL.md §2b, issue 5): `one-cylinder-rigid`
+//! The exact rigid-body models (docs/physics.md §2b): `one-cylinder-rigid`
 //! and `ggg-rigid`. Each body co-rotates with the shaft, its orientation built
 //! from twist-free rotations, its rotational energy ½ W·I W. Checked against
 //! the classic gyroscopic split of one cylinder, against the paper's model at
@@ -300,7 +300,7 @@ fn ggg_rigid_vs_paper_campbell() {
 #[test]
 fn ggg_rigid_equals_the_literal_matrix_form() {
     // The bundled ggg-rigid writes W through the body axes (small generated
-    // code); the literal MODEL.md §2b form, W = ω + vee(dt(Rot) Rotᵀ) and
+    // code); the literal docs/physics.md §2b form, W = ω + vee(dt(Rot) Rotᵀ) and
     // ½ W·(Rot I Rotᵀ) W, interpreted, gives the same matrices.
     let root = env!("CARGO_MANIFEST_DIR");
     let path = format!("{root}/models/ggg-rigid.rotor");

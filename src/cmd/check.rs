@@ -16,6 +16,9 @@ pub struct CheckArgs {
 pub fn run(a: CheckArgs) -> Result<()> {
     let file = a.file;
     let m = rotor_gen::compile_file(&file).map_err(|e| anyhow!("{}", e.render().trim_end()))?;
+    if !m.warnings_text.is_empty() {
+        eprintln!("{}", m.warnings_text.trim_end());
+    }
     println!(
         "{}: ok — {} coordinates, {} parameters, {} derived, {} reports",
         file.display(),

@@ -115,8 +115,14 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
             .iter()
             .map(|f| json!({"spin_hz": f.spin_hz, "error": f.message}))
             .collect();
+        let unresolved: Vec<Value> = st
+            .unresolved
+            .iter()
+            .map(|(a, b)| json!({"from_hz": a, "to_hz": b}))
+            .collect();
         let obj = json!({"model": info.name, "damping": damping, "regions": regions,
-                         "method": st.method, "failures": failures});
+                         "method": st.method, "refined_points": st.refined_points,
+                         "unresolved": unresolved, "failures": failures});
         println!("{}", serde_json::to_string_pretty(&obj)?);
         return Ok(());
     }

@@ -31,7 +31,7 @@ pub struct SelfcenterArgs {
     pub strict: bool,
 }
 
-/// Appendix C's closed form for one cylinder (MODEL.md §8, s_cor = +1):
+/// Appendix C's closed form for one cylinder (docs/physics.md §8, s_cor = +1):
 /// ΔX = ε − ε / ((L'/L)² − (ω_n/ω_s)²) with L'² = L² + (I_ξ − 2 I_ζ)/m and
 /// ω_n² = g/L + K l²/(m L²).
 struct ClosedForm {

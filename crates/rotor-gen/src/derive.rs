@@ -1,6 +1,6 @@
 //! The derivation: from the symbolic model to the equilibrium residual, its
 //! Jacobian, the five linearized matrices and the reported quantities, each
-//! as a CSE tape (MODEL.md §4).
+//! as a CSE tape (docs/physics.md §4).
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};

@@ -1,4 +1,4 @@
-//! Equilibrium: the root q⁰ of `r(q) = ∂L/∂q + 𝓕 = 0` at `q̇ = 0` (MODEL.md §4).
+//! Equilibrium: the root q⁰ of `r(q) = ∂L/∂q + 𝓕 = 0` at `q̇ = 0` (docs/physics.md §4).
 //!
 //! Newton's method on [`Model::residual`] with a backtracking (Armijo) line
 //! search on ‖D r‖², and continuation in spin for sweeps. `D` is the row

@@ -65,7 +65,7 @@ pub enum SimError {
     },
 
     /// The mass matrix is (nearly) singular: the coordinates cannot describe
-    /// the motion here (MODEL.md §6), so modes would be noise.
+    /// the motion here (docs/physics.md §6), so modes would be noise.
     #[error(
         "singular mass matrix at ν_s = {spin_hz} Hz (conditioning {ratio:e}); \
          the coordinates {coordinates:?} are singular here (e.g. an azimuth φ undefined \

@@ -144,7 +144,8 @@ pub mod stability;
 pub mod tracking;
 
 pub use campbell::{
-    Campbell, CampbellOptions, Parallelism, PointFailure, campbell, campbell_with_progress,
+    Campbell, CampbellOptions, Parallelism, PointFailure, campbell, campbell_serial,
+    campbell_with_progress,
 };
 pub use equilibrium::{
     Equilibrium, EquilibriumOptions, solve_equilibrium, solve_equilibrium_path,
@@ -154,9 +155,11 @@ pub use error::SimError;
 pub use faer::c64;
 pub use linear::{LinearOptions, state_matrix};
 pub use model::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
-pub use modes::{Mode, ModeOptions, Modes, Whirl};
+pub use modes::{Mode, ModeOptions, Modes, Whirl, modes_at};
 pub use response::{Forcing, LinearSystem, Response, linear_system};
-pub use stability::{InstabilityKind, Region, Stability, StabilityOptions, instability_regions};
+pub use stability::{
+    Growth, InstabilityKind, Region, Stability, StabilityOptions, instability_regions,
+};
 pub use tracking::{TrackedMode, TrackingMetric};
 
 /// ω_s (rad/s) of a spin ν_s in Hz: `2π ν_s`.

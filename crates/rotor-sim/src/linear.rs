@@ -1,4 +1,4 @@
-//! Linearization: the first-order state matrix of MODEL.md §4.
+//! Linearization: the first-order state matrix of docs/physics.md §4.
 //!
 //! With the interleaved state `X_{2j−1} = q_j`, `X_{2j} = q̇_j` (here 0-based:
 //! `X[2j] = q_j`, `X[2j+1] = q̇_j`), `Ẋ = A X` where the odd rows (1-based)

@@ -3,7 +3,7 @@
 //! A model is a Lagrangian system with `n` generalized coordinates `q`, their
 //! rates `q̇`, a spin rate `ω_s` (rad/s) and a vector of free parameters `p`.
 //! Everything numeric is evaluated at `q̇ = 0` (the linearization point), as
-//! `MODEL.md` §4 defines it.
+//! `docs/physics.md` §4 defines it.
 
 /// One free parameter of a model, as declared in its model file.
 #[derive(Debug, Clone, PartialEq)]

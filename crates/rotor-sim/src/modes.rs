@@ -1,5 +1,5 @@
 //! Normal modes: eigenvalues and right eigenvectors of the state matrix,
-//! with frequencies and whirl direction (MODEL.md §5).
+//! with frequencies and whirl direction (docs/physics.md §5).
 //!
 //! For an eigenvalue `s` of `A` (rotating frame):
 //! `freq_rot_hz = Im s / 2π` and `freq_hz = Im s / 2π + ν_s` (signed; the

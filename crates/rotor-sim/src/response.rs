@@ -1,7 +1,7 @@
 //! Linear time response at constant spin, by the exact propagator.
 //!
 //! About an equilibrium q⁰ the motion obeys `Ẋ = A X + G δp(t)` (interleaved
-//! state, MODEL.md §4), where `G`'s even rows are `M⁻¹ ∂r/∂p`: a parameter
+//! state, docs/physics.md §4), where `G`'s even rows are `M⁻¹ ∂r/∂p`: a parameter
 //! that is the amplitude of an applied force is an input. Inputs here are
 //! harmonic at one frequency Ω (0 for constant): `δp(t) = u_c cos Ωt + u_s sin Ωt`.
 //! They are generated exactly by the exosystem `ż = [[0, −Ω], [Ω, 0]] z`,

@@ -1,4 +1,4 @@
-//! Instability regions over spin (MODEL.md §5).
+//! Instability regions over spin (docs/physics.md §5).
 //!
 //! A spin is unstable when `max Re s > growth_rtol · max|s|`: the threshold is
 //! relative to the spectral radius so that the round-off real parts of an

@@ -1,4 +1,4 @@
-//! Time the GGG rotor pipeline of shared/MODEL.md §4 in a fresh arena: build
+//! Time the GGG rotor pipeline of shared/docs/physics.md §4 in a fresh arena: build
 //! L, take M = ∂²L/∂q̇∂q̇, A2 = ∂²L/∂q∂q, C2 = C − Cᵀ with C = ∂²L/∂q∂q̇, all
 //! at q̇ = 0 (by `subs`), the residual ∂L/∂q at q̇ = 0 and its Jacobian, and
 //! build one CSE tape over all 150 outputs. Target: under 20 ms. Also the

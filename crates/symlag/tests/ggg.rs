@@ -1,4 +1,4 @@
-//! The GGG rotor Lagrangian of shared/MODEL.md §2, built through the symlag
+//! The GGG rotor Lagrangian of shared/docs/physics.md §2, built through the symlag
 //! API (`common/ggg.rs`), against a plain `f64` implementation of the same
 //! formulas written out here by hand (vectors as `[f64; 3]`, the beam
 //! velocities differentiated by hand); and the linearisation pipeline the

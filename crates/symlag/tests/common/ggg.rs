@@ -1,4 +1,4 @@
-//! The GGG rotor Lagrangian (shared/MODEL.md §1, §2, §7) written directly
+//! The GGG rotor Lagrangian (shared/docs/physics.md §1, §2, §7) written directly
 //! against the symlag API, and the linearisation pipeline of §4 on it.
 //!
 //! Shared by the integration tests and the `ggg` bench (through `#[path]`).
@@ -16,7 +16,7 @@ pub const N: usize = 6;
 /// Coordinate names, q = (θ_a, φ_a, θ_o, φ_o, θ_i, φ_i).
 pub const COORDS: [&str; N] = ["theta_a", "phi_a", "theta_o", "phi_o", "theta_i", "phi_i"];
 
-/// Model parameters in cgs units (MODEL.md §7). Bodies are indexed
+/// Model parameters in cgs units (docs/physics.md §7). Bodies are indexed
 /// `0 = a` (arm), `1 = o` (outer), `2 = i` (inner).
 #[derive(Clone, Debug)]
 pub struct Params {
@@ -118,7 +118,7 @@ pub struct Ggg {
     pub lagrangian: Id,
 }
 
-/// Build L for `p` in `cx`, term by term as MODEL.md §2 writes it.
+/// Build L for `p` in `cx`, term by term as docs/physics.md §2 writes it.
 pub fn build(cx: &Ctx, p: &Params) -> Ggg {
     let q = COORDS.map(|n| cx.symbol(n));
     let qd = COORDS.map(|n| cx.symbol(&format!("{n}_dot")));
@@ -216,7 +216,7 @@ pub fn build(cx: &Ctx, p: &Params) -> Ggg {
     }
 }
 
-/// The linearisation of MODEL.md §4 at q̇ = 0, as expressions: each matrix
+/// The linearisation of docs/physics.md §4 at q̇ = 0, as expressions: each matrix
 /// row-major N×N.
 pub struct Linearised {
     /// M = ∂²L/∂q̇∂q̇.
