@@ -228,7 +228,7 @@ fn main() {
                 } else {
                     (x - y).abs() / x.abs().max(y.abs()).max(f64::MIN_POSITIVE)
                 };
-                if !(rel <= worst) {
+                if rel.is_nan() || rel > worst {
                     (worst, at) = (rel, i);
                 }
             }

@@ -525,7 +525,7 @@ fn bisect(
 /// `step_hz`, both ends included.
 fn scan_spins(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<Vec<f64>, SimError> {
     let steps = ((to_hz - from_hz) / step_hz).ceil().max(1.0);
-    if !(steps <= 1e8) {
+    if steps > 1e8 {
         return Err(SimError::InvalidArgument(format!(
             "scan of {from_hz}..{to_hz} Hz in steps of {step_hz} Hz needs {steps} points; \
              use a coarser step"
