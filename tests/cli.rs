@@ -124,7 +124,10 @@ fn bad_parameters_are_clear_errors() {
         ),
         (&["--set", "Q=abc"], &["--set Q=abc", "not a number"]),
         (&["--set", "K=1"], &["derived", "K_c*(l/L_a)^2"]),
-        (&["--set", "m_i=-10000"], &["m_i", "mass", "positive"]),
+        (
+            &["--set", "m_i=-10000"],
+            &["m_i", "valid range", "(0, inf)"],
+        ),
         (&["--set", "Q"], &["NAME=VALUE"]),
     ];
     for (extra, want) in cases {
@@ -775,7 +778,8 @@ fn negative_numbers_are_values() {
 #[test]
 fn a_sweep_where_every_point_fails_is_an_error_and_some_failing_is_said() {
     let d = scratch("failures");
-    // g = inf: no equilibrium anywhere.
+    // eps = 1e308: the centrifugal forces overflow, no equilibrium anywhere
+    // above rest.
     let o = rotor(
         &[
             "instability",
@@ -788,7 +792,7 @@ fn a_sweep_where_every_point_fails_is_an_error_and_some_failing_is_said() {
             "--step",
             "0.5",
             "--set",
-            "g=inf",
+            "eps=1e308",
         ],
         &d,
     );
@@ -798,7 +802,17 @@ fn a_sweep_where_every_point_fails_is_an_error_and_some_failing_is_said() {
     for cmd in ["campbell", "selfcenter"] {
         let o = rotor(
             &[
-                cmd, "--model", "ggg-tilt", "--points", "5", "--set", "g=inf",
+                cmd,
+                "--model",
+                "ggg-tilt",
+                "--from",
+                "0.5",
+                "--to",
+                "2",
+                "--points",
+                "5",
+                "--set",
+                "eps=1e308",
             ],
             &d,
         );
