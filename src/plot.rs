@@ -8,9 +8,10 @@ use std::sync::Once;
 use anyhow::{Result, anyhow, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use rotor_sim::{Campbell, Whirl};
+use rotor_sim::{Campbell, Growth, Whirl};
 
 use crate::growth;
+use crate::output::{OutputId, Outputs};
 
 static FONT: Once = Once::new();
 
@@ -52,8 +53,18 @@ pub fn format_of(path: &Path, option: &str) -> Result<Format> {
 }
 
 /// `--plot none`: no plot.
-pub fn is_none(path: &Path) -> bool {
+fn is_none(path: &Path) -> bool {
     path == Path::new("none")
+}
+
+/// Plan the `--plot` output at `path` with its format, or `None` for
+/// `--plot none`.
+pub fn plan(outputs: &mut Outputs, path: &Path) -> Result<Option<(OutputId, Format)>> {
+    if is_none(path) {
+        return Ok(None);
+    }
+    let format = format_of(path, "--plot")?;
+    Ok(Some((outputs.plan(path, "--plot")?, format)))
 }
 
 /// Render `$draw(&root)` onto a PNG or SVG of `$size` pixels and return the
@@ -408,7 +419,7 @@ impl<'a> CampbellFigure<'a> {
             .map(|m| {
                 m.re.iter()
                     .zip(&rho)
-                    .map(|(&r, &p)| if r.abs() <= tol * p { 0.0 } else { r })
+                    .map(|(&r, &p)| Growth::clamp(r, p, tol))
                     .collect()
             })
             .collect();

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use rotor_sim::InstabilityKind;
+use rotor_sim::{Growth, InstabilityKind};
 use serde_json::{Value, json};
 
 use super::whirl_str;
@@ -26,7 +26,7 @@ pub fn run(a: ModesArgs) -> Result<()> {
     let l = load(&a.model)?;
     let (eq, modes) = modes_at_spin(&l, spin)?;
     let info = l.model.info();
-    let verdict = growth::verdict(&modes);
+    let verdict = Growth::of(&modes, growth::rtol()).ok();
     let unstable = verdict.as_ref().filter(|v| v.unstable);
     if a.json {
         let (p, d, nonfinite) = param_map(info, &l.params, &l.derived);
@@ -38,7 +38,7 @@ pub fn run(a: ModesArgs) -> Result<()> {
                        "whirl": whirl_str(m.whirl)})
             })
             .collect();
-        let max_growth = verdict.as_ref().map_or(0.0, |v| v.worst.re);
+        let max_growth = verdict.as_ref().map_or(0.0, |v| v.max_re);
         let obj = json!({
             "model": info.name, "spin_hz": spin, "coordinates": info.coordinates,
             "params": p, "derived": d, "nonfinite": nonfinite, "equilibrium": eq.q, "residual_norm": eq.residual,
@@ -72,12 +72,11 @@ pub fn run(a: ModesArgs) -> Result<()> {
         );
     }
     if let Some(v) = unstable {
-        let g = v.worst;
         println!(
             "UNSTABLE: max Re s = {:.3e} 1/s (ν = {:.6} Hz, {} whirl)",
-            g.re,
-            g.freq_hz,
-            whirl_str(g.whirl)
+            v.max_re,
+            v.freq_hz,
+            whirl_str(v.whirl)
         );
         match v.kind {
             InstabilityKind::Divergence => println!(

@@ -75,12 +75,7 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
     let spins = a.sweep.spins()?;
     let mut outputs = Outputs::new();
     let csv_out = outputs.plan(&a.csv, "--csv")?;
-    let plot_out = if plot::is_none(&a.plot) {
-        None
-    } else {
-        let format = plot::format_of(&a.plot, "--plot")?;
-        Some((outputs.plan(&a.plot, "--plot")?, format))
-    };
+    let plot_out = plot::plan(&mut outputs, &a.plot)?;
     let info = l.model.info();
     let vectors = vector_reports(info);
     if vectors.is_empty() {

@@ -100,15 +100,13 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let time_path = with_suffix(plot_path, "-time");
     let mut outputs = Outputs::new();
     let csv_out = outputs.plan(&a.csv, "--csv")?;
-    let plot_out = if plot::is_none(plot_path) {
-        None
-    } else {
-        let format = plot::format_of(plot_path, "--plot")?;
-        Some((
-            outputs.plan(plot_path, "--plot")?,
+    let plot_out = match plot::plan(&mut outputs, plot_path)? {
+        None => None,
+        Some((orbit, format)) => Some((
+            orbit,
             outputs.plan(&time_path, "--plot (its time series)")?,
             format,
-        ))
+        )),
     };
     let eq = equilibrium_at(&l, a.spin)?;
     let sys = rotor_sim::linear_system(

@@ -286,18 +286,45 @@ fn sample_at(
     Ok((Sample::of(&modes, &eq.q, opts.growth_rtol)?, eq))
 }
 
-/// Each eigenvalue's movement from `a` to `b`, the eigenvalues paired by
-/// least total squared movement (indexed like `a`).
-fn movements(a: &[c64], b: &[c64]) -> Vec<f64> {
+/// The eigenvalues of `b` paired with those of `a` by least total squared
+/// movement: `b[pairing[i]]` is where `a[i]` went. `None` when the spectra
+/// differ in size.
+fn pairing(a: &[c64], b: &[c64]) -> Option<Vec<usize>> {
     let n = a.len();
     if b.len() != n {
-        return vec![f64::INFINITY; n];
+        return None;
     }
     let cost: Vec<f64> = (0..n * n)
         .map(|k| (a[k / n] - b[k % n]).norm_sqr())
         .collect();
-    let pairing = hungarian(&cost, n);
-    (0..n).map(|i| (a[i] - b[pairing[i]]).norm()).collect()
+    Some(hungarian(&cost, n))
+}
+
+/// Each scan point's eigenvalue speeds (1/s per Hz): for each eigenvalue,
+/// the larger of its movements per Hz to the previous and the next point.
+fn point_speeds(scan: &[Sample]) -> Vec<Vec<f64>> {
+    let mut speeds: Vec<Vec<f64>> = scan
+        .iter()
+        .map(|s| vec![0.0; s.eigenvalues.len()])
+        .collect();
+    for k in 0..scan.len().saturating_sub(1) {
+        let (a, b) = (&scan[k].eigenvalues, &scan[k + 1].eigenvalues);
+        let h = scan[k + 1].spin() - scan[k].spin();
+        match pairing(a, b) {
+            Some(p) => {
+                for (i, &j) in p.iter().enumerate() {
+                    let v = (a[i] - b[j]).norm() / h;
+                    speeds[k][i] = speeds[k][i].max(v);
+                    speeds[k + 1][j] = speeds[k + 1][j].max(v);
+                }
+            }
+            None => {
+                speeds[k].fill(f64::INFINITY);
+                speeds[k + 1].fill(f64::INFINITY);
+            }
+        }
+    }
+    speeds
 }
 
 /// Eigenvalue speeds (1/s per Hz) near one scan interval: each eigenvalue
@@ -339,14 +366,10 @@ fn may_meet(a: &Sample, b: &Sample, speeds: &Speeds) -> bool {
     if closest_pair(sa) + closest_pair(sb) > 2.0 * fastest * dnu {
         return false;
     }
-    let n = sa.len();
-    if sb.len() != n {
+    let Some(pairing) = pairing(sa, sb) else {
         return true;
-    }
-    let cost: Vec<f64> = (0..n * n)
-        .map(|k| (sa[k / n] - sb[k % n]).norm_sqr())
-        .collect();
-    let pairing = hungarian(&cost, n);
+    };
+    let n = sa.len();
     let v: Vec<f64> = sa.iter().map(|&s| speeds.at(s)).collect();
     (0..n).any(|i| {
         (i + 1..n).any(|j| {
@@ -596,30 +619,7 @@ pub fn instability_regions(
     }
 
     // Collision refinement of each stable scan interval.
-    let moves: Vec<Vec<f64>> = scan
-        .windows(2)
-        .map(|w| {
-            let h = w[1].spin() - w[0].spin();
-            movements(&w[0].eigenvalues, &w[1].eigenvalues)
-                .into_iter()
-                .map(|m| m / h)
-                .collect()
-        })
-        .collect();
-    // Speed of each eigenvalue of scan point k: the larger of its intervals'.
-    let speed_of = |k: usize| -> Vec<(c64, f64)> {
-        let s = &scan[k].eigenvalues;
-        (0..s.len())
-            .map(|i| {
-                let before = k.checked_sub(1).map_or(0.0, |j| {
-                    let back = movements(&scan[k].eigenvalues, &scan[j].eigenvalues);
-                    back[i] / (scan[k].spin() - scan[j].spin())
-                });
-                let after = moves.get(k).map_or(0.0, |m| m[i]);
-                (s[i], before.max(after))
-            })
-            .collect()
-    };
+    let speeds_at = point_speeds(&scan);
     let mut points: Vec<Sample> = Vec::with_capacity(scan.len());
     let mut unresolved = Vec::new();
     let mut refined_points = 0;
@@ -632,15 +632,18 @@ pub fn instability_regions(
         if a.growth.unstable || b.growth.unstable {
             continue;
         }
-        let near = k.saturating_sub(1)..(k + 2).min(moves.len());
-        let fastest = moves[near].iter().flatten().fold(0.0f64, |m, v| m.max(*v));
-        let reach = 2.0 * SPEED_SAFETY * fastest * (b.spin() - a.spin());
-        if closest_pair(&a.eigenvalues) + closest_pair(&b.eigenvalues) > reach {
-            continue;
-        }
-        let mut list = speed_of(k);
-        list.extend(speed_of(k + 1));
-        let speeds = Speeds(list);
+        let speeds = Speeds(
+            [k, k + 1]
+                .iter()
+                .flat_map(|&j| {
+                    scan[j]
+                        .eigenvalues
+                        .iter()
+                        .copied()
+                        .zip(speeds_at[j].iter().copied())
+                })
+                .collect(),
+        );
         if !may_meet(a, b, &speeds) {
             continue;
         }
