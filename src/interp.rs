@@ -57,6 +57,8 @@ impl InterpretedModel {
                     dim: *dim,
                 })
                 .collect(),
+            inputs: m.inputs.clone(),
+            damping: m.damping.clone(),
         };
         InterpretedModel { compiled, info }
     }
@@ -127,6 +129,13 @@ impl Model for InterpretedModel {
     fn residual_params(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
         let len = self.info.n() * self.info.params.len();
         self.run(&self.compiled.residual_params, q, omega, p, |o| {
+            out[..len].copy_from_slice(&o[..len])
+        });
+    }
+
+    fn damping_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+        let len = self.info.damping.len() * self.info.n() * self.info.n();
+        self.run(&self.compiled.damping, q, omega, p, |o| {
             out[..len].copy_from_slice(&o[..len])
         });
     }

@@ -27,6 +27,11 @@ pub fn run(a: CheckArgs) -> Result<()> {
         m.meta.derived.len(),
         m.meta.reports.len()
     );
+    println!("  inputs:  {}", super::models::list_or_none(&m.meta.inputs));
+    println!(
+        "  damping: {}",
+        super::models::list_or_none(&m.meta.damping)
+    );
     println!("  residual + Jacobian: {}", m.residual.counts);
     println!("  five matrices:       {}", m.matrices.counts);
     println!(

@@ -1,5 +1,6 @@
 //! `rotor models`: the bundled models with their coordinates, parameters
-//! (default and unit) and derived parameters.
+//! (default and unit), inputs, damping sources, outputs (reports) and derived
+//! parameters.
 
 use std::fmt::Write as _;
 
@@ -26,6 +27,10 @@ pub fn run() -> Result<()> {
             let line = format!("    {:<wn$} = {d:<wd$}  {unit}", p.name);
             let _ = writeln!(out, "{}", line.trim_end());
         }
+        let _ = writeln!(out, "  inputs:      {}", list_or_none(&i.inputs));
+        let _ = writeln!(out, "  damping:     {}", list_or_none(&i.damping));
+        let reports: Vec<String> = i.reports.iter().map(|r| r.name.clone()).collect();
+        let _ = writeln!(out, "  outputs:     {}", list_or_none(&reports));
         if !i.derived.is_empty() {
             let ds: Vec<String> = i
                 .derived
@@ -37,4 +42,13 @@ pub fn run() -> Result<()> {
     }
     print!("{out}");
     Ok(())
+}
+
+/// A comma-separated list, or `none`.
+pub fn list_or_none(names: &[String]) -> String {
+    if names.is_empty() {
+        "none".to_string()
+    } else {
+        names.join(", ")
+    }
 }

@@ -33,6 +33,14 @@ pub struct ModelMeta {
     pub start: Vec<f64>,
     /// Reports: name, dimension.
     pub reports: Vec<(String, usize)>,
+    /// The parameters that are inputs: they enter only `force` values,
+    /// linearly, as amplitudes (their coefficient is free of the rates), and
+    /// nothing else (docs/physics.md §9).
+    pub inputs: Vec<String>,
+    /// The damping sources, in file order: each `force` that depends on the
+    /// rates and each `dissipation` term. Their parts of B1 are the `damping`
+    /// tape's outputs.
+    pub damping: Vec<String>,
 }
 
 /// Time spent in each stage of a compilation.
@@ -68,6 +76,9 @@ pub struct CompiledModel {
     /// Outputs: `∂r/∂p` (n × params, row-major): the residual's sensitivity
     /// to each parameter (the input matrix of force amplitudes).
     pub residual_params: Tape,
+    /// Outputs: each damping source's part of B1 (n×n, row-major), in the
+    /// order of `meta.damping`; they add up to B1.
+    pub damping: Tape,
     /// Inputs `[q, q̇, ω_s, p]`; outputs: T, U, L = T − U, D, then the
     /// generalized forces 𝓕_1..𝓕_n (applied forces and −∂D/∂q̇). For checks
     /// (finite differences, energy) and time-domain work, not the hot path.
@@ -213,6 +224,10 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let mut lag_out = vec![m.kinetic, m.potential, lag, m.dissipation];
     lag_out.extend(&gen_force);
     let lagrangian = build(&full_inputs, &lag_out);
+    // Built last, so that the nodes above keep their order in the arena.
+    let (damping_names, damping_out) = damping_parts(m, &mut at_rest);
+    let damping = build(&inputs, &damping_out);
+    let input_names = input_params(m);
     let cse_time = t1.elapsed();
 
     CompiledModel {
@@ -235,6 +250,8 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
                 .collect(),
             start: m.start.clone(),
             reports: rep_meta,
+            inputs: input_names,
+            damping: damping_names,
         },
         residual,
         residual_value,
@@ -242,6 +259,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         report,
         derived,
         residual_params,
+        damping,
         lagrangian,
         timings: Timings {
             lower: lower_time,
@@ -251,4 +269,72 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         warnings: m.warnings.clone(),
         warnings_text: String::new(),
     }
+}
+
+/// Each damping source's part of B1 at rest: `∂𝓕_j/∂q̇_k` of the forces that
+/// depend on the rates, and `−∂²D/∂q̇_j∂q̇_k` of each dissipation term. A source
+/// whose part is identically zero is left out.
+fn damping_parts(m: &SymModel, at_rest: &mut impl FnMut(Id) -> Id) -> (Vec<String>, Vec<Id>) {
+    let cx = &m.ctx;
+    let q: Vec<Id> = m.coords.iter().map(|c| c.1).collect();
+    let u: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
+    let n = q.len();
+    let mut names = Vec::new();
+    let mut out = Vec::new();
+    let mut keep = |name: &str, part: Vec<Id>, out: &mut Vec<Id>| {
+        if part.iter().any(|&e| cx.as_const(e) != Some(0.0)) {
+            names.push(name.to_string());
+            out.extend(part);
+        }
+    };
+    for f in &m.forces {
+        let force_j: Vec<Id> = q
+            .iter()
+            .map(|&qj| cx.dot(f.value, cx.vdiff(f.at, qj)))
+            .collect();
+        let part = (0..n * n)
+            .map(|jk| at_rest(cx.diff(force_j[jk / n], u[jk % n])))
+            .collect();
+        keep(&f.name, part, &mut out);
+    }
+    for (name, d) in &m.dissipation_terms {
+        let du: Vec<Id> = u.iter().map(|&uj| cx.diff(*d, uj)).collect();
+        let part = (0..n * n)
+            .map(|jk| at_rest(cx.neg(cx.diff(du[jk / n], u[jk % n]))))
+            .collect();
+        keep(name, part, &mut out);
+    }
+    (names, out)
+}
+
+/// The parameters that are force amplitudes: each appears in some `force`
+/// value, linearly with a coefficient free of the rates, and in nothing else
+/// (energies, dissipation, points of application, reports). The linearized
+/// system then has them as inputs with B = ∂𝓕/∂p and no feedthrough.
+fn input_params(m: &SymModel) -> Vec<String> {
+    let cx = &m.ctx;
+    let rates: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
+    let mut elsewhere = vec![m.kinetic, m.potential, m.dissipation];
+    elsewhere.extend(m.forces.iter().flat_map(|f| f.at.0));
+    for (_, v) in &m.reports {
+        match v {
+            Val::S(s) => elsewhere.push(*s),
+            Val::V(v) => elsewhere.extend(v.0),
+            Val::M(_) => {}
+        }
+    }
+    m.params
+        .iter()
+        .filter(|p| {
+            let values = || m.forces.iter().flat_map(|f| f.value.0);
+            !elsewhere.iter().any(|&e| cx.depends_on(e, p.sym))
+                && values().any(|c| cx.depends_on(c, p.sym))
+                && values().all(|c| {
+                    let dc = cx.diff(c, p.sym);
+                    cx.as_const(cx.diff(dc, p.sym)) == Some(0.0)
+                        && !rates.iter().any(|&r| cx.depends_on(dc, r))
+                })
+        })
+        .map(|p| p.name.clone())
+        .collect()
 }

@@ -425,6 +425,9 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
             quote!(::rotor_sim::ReportInfo { name: #rn.to_string(), dim: #d })
         })
         .collect();
+    let inputs = strs(meta.inputs.iter().cloned());
+    let damping = strs(meta.damping.iter().cloned());
+    let ndamp = Literal::usize_unsuffixed(meta.damping.len());
     let pfields: Vec<Ident> = meta
         .params
         .iter()
@@ -483,6 +486,8 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
                         derived: Vec::from([#(#derived),*]),
                         initial_guess: Vec::from([#(#start),*]),
                         reports: Vec::from([#(#reports),*]),
+                        inputs: Vec::from([#(#inputs),*]),
+                        damping: Vec::from([#(#damping),*]),
                     },
                 }
             }
@@ -553,6 +558,10 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
             fn residual_params(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
                 assert!(q.len() == #nl && p.len() == #npl && out.len() >= #nl * #npl);
             }
+
+            fn damping_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+                assert!(q.len() == #nl && p.len() == #npl && out.len() >= #ndamp * #nl * #nl);
+            }
         }
     }
 }
@@ -610,6 +619,9 @@ pub fn emit_file(m: &CompiledModel) -> syn::File {
                 "report" => tape_stmts(&m.report, &ins, &[("val", nrep), ("jac", nrep * n)]),
                 "derived_values" => tape_stmts(&m.derived, &pins, &[("out", meta.derived.len())]),
                 "residual_params" => tape_stmts(&m.residual_params, &ins, &[("out", n * np)]),
+                "damping_terms" => {
+                    tape_stmts(&m.damping, &ins, &[("out", meta.damping.len() * nn)])
+                }
                 _ => continue,
             };
             f.block.stmts.extend(body);

@@ -139,8 +139,10 @@ pub struct SymModel {
     pub potential: Id,
     /// Applied forces.
     pub forces: Vec<ForceDecl>,
-    /// Dissipation function D.
+    /// Dissipation function D (the sum of `dissipation_terms`).
     pub dissipation: Id,
+    /// The `dissipation` statements: name, expression.
+    pub dissipation_terms: Vec<(String, Id)>,
     /// Reported quantities.
     pub reports: Vec<(String, Val)>,
     /// Warnings: suspicious but valid statements.
@@ -1371,7 +1373,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
                                 }
                                 None => potential.push(v),
                             },
-                            _ => dissipation.push(v),
+                            _ => dissipation.push((name.to_string(), v)),
                         }
                     }
                     _ => lw.ensure_reported(s),
@@ -1469,7 +1471,8 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         return Err(d);
     }
     let cx = lw.cx;
-    let (t, u, dd) = (cx.sum(kinetic), cx.sum(potential), cx.sum(dissipation));
+    let (t, u) = (cx.sum(kinetic), cx.sum(potential));
+    let dd = cx.sum(dissipation.iter().map(|d| d.1));
     Ok(SymModel {
         ctx: cx,
         title,
@@ -1483,6 +1486,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         potential: u,
         forces,
         dissipation: dd,
+        dissipation_terms: dissipation,
         reports,
         warnings,
     })

@@ -1,10 +1,48 @@
-//! Dense kernels on small row-major buffers: real LU, Cholesky, triangular
-//! solves.
+//! Dense kernels on small row-major buffers: LU (real or complex), Cholesky,
+//! triangular solves.
 //!
 //! Matrices are flat row-major slices, entry `(i, j)` of an `n × n` matrix
 //! at `i n + j`; right-hand sides are `n × w` blocks, row-major. The kernels
 //! are `#[inline(always)]`: a caller that knows `n` at compile time (a
 //! [`crate::Fixed`] size) gets their loops unrolled.
+
+use std::ops::{Mul, SubAssign};
+
+use faer::c64;
+
+/// The entries the LU kernels work on: `f64` and `c64`.
+pub(crate) trait Scalar: Copy + PartialEq + Mul<Output = Self> + SubAssign {
+    /// Zero.
+    const ZERO: Self;
+    /// The size used to choose a pivot (`|x|`).
+    fn magnitude(self) -> f64;
+    /// `1 / x`.
+    fn recip(self) -> Self;
+}
+
+impl Scalar for f64 {
+    const ZERO: Self = 0.0;
+    #[inline(always)]
+    fn magnitude(self) -> f64 {
+        self.abs()
+    }
+    #[inline(always)]
+    fn recip(self) -> Self {
+        1.0 / self
+    }
+}
+
+impl Scalar for c64 {
+    const ZERO: Self = c64::new(0.0, 0.0);
+    #[inline(always)]
+    fn magnitude(self) -> f64 {
+        self.norm()
+    }
+    #[inline(always)]
+    fn recip(self) -> Self {
+        self.inv()
+    }
+}
 
 /// LU factorization with partial pivoting of the `n × n` matrix `a`, in
 /// place: `U` on and above the diagonal, the multipliers of `L` (unit
@@ -13,17 +51,17 @@
 /// at step `k`. The pivot is the largest `|a_ik|`, the last of equal ones.
 /// `false` when a pivot is zero.
 #[inline(always)]
-pub(crate) fn lu_factor(n: usize, a: &mut [f64], piv: &mut [usize]) -> bool {
+pub(crate) fn lu_factor<T: Scalar>(n: usize, a: &mut [T], piv: &mut [usize]) -> bool {
     let (a, piv) = (&mut a[..n * n], &mut piv[..n]);
     for k in 0..n {
-        let (mut p, mut best) = (k, a[k * n + k].abs());
+        let (mut p, mut best) = (k, a[k * n + k].magnitude());
         for i in k + 1..n {
-            let v = a[i * n + k].abs();
+            let v = a[i * n + k].magnitude();
             if v.total_cmp(&best).is_ge() {
                 (p, best) = (i, v);
             }
         }
-        if a[p * n + k] == 0.0 {
+        if a[p * n + k] == T::ZERO {
             return false;
         }
         piv[k] = p;
@@ -32,12 +70,13 @@ pub(crate) fn lu_factor(n: usize, a: &mut [f64], piv: &mut [usize]) -> bool {
                 a.swap(k * n + j, p * n + j);
             }
         }
-        let inv = 1.0 / a[k * n + k];
+        let inv = a[k * n + k].recip();
         for i in k + 1..n {
             let f = a[i * n + k] * inv;
             a[i * n + k] = f;
             for j in k + 1..n {
-                a[i * n + j] -= f * a[k * n + j];
+                let u = a[k * n + j];
+                a[i * n + j] -= f * u;
             }
         }
     }
@@ -48,7 +87,13 @@ pub(crate) fn lu_factor(n: usize, a: &mut [f64], piv: &mut [usize]) -> bool {
 /// [`lu_factor`]: the row swaps and eliminations in the order they were
 /// made, then back substitution.
 #[inline(always)]
-pub(crate) fn lu_solve(n: usize, a: &[f64], piv: &[usize], b: &mut [f64], w: usize) {
+pub(crate) fn lu_solve<T: Scalar + std::ops::DivAssign>(
+    n: usize,
+    a: &[T],
+    piv: &[usize],
+    b: &mut [T],
+    w: usize,
+) {
     let (a, piv, b) = (&a[..n * n], &piv[..n], &mut b[..n * w]);
     for k in 0..n {
         if piv[k] != k {
@@ -59,7 +104,8 @@ pub(crate) fn lu_solve(n: usize, a: &[f64], piv: &[usize], b: &mut [f64], w: usi
         for i in k + 1..n {
             let f = a[i * n + k];
             for c in 0..w {
-                b[i * w + c] -= f * b[k * w + c];
+                let v = b[k * w + c];
+                b[i * w + c] -= f * v;
             }
         }
     }
@@ -67,7 +113,8 @@ pub(crate) fn lu_solve(n: usize, a: &[f64], piv: &[usize], b: &mut [f64], w: usi
         for j in i + 1..n {
             let f = a[i * n + j];
             for c in 0..w {
-                b[i * w + c] -= f * b[j * w + c];
+                let v = b[j * w + c];
+                b[i * w + c] -= f * v;
             }
         }
         let d = a[i * n + i];

@@ -13,6 +13,8 @@
 //! * [`refine`]: eigenpairs continued from the previous points of a sweep.
 //! * [`eigen`]: eigenpairs of a dense matrix from scratch.
 //! * [`stability`]: instability regions by scan and edge bisection.
+//! * [`forced`]: transfer functions, common-mode rejection, thermal noise.
+//! * [`response`]: the time response under harmonic inputs.
 //!
 //! Spins are in Hz (ν_s) at this crate's interface, except
 //! [`equilibrium::solve_equilibrium`], which takes ω_s = 2π ν_s in rad/s as
@@ -133,6 +135,7 @@ mod dense;
 pub mod eigen;
 pub mod equilibrium;
 pub mod error;
+pub mod forced;
 pub mod hungarian;
 pub mod linear;
 pub mod model;
@@ -153,6 +156,10 @@ pub use equilibrium::{
 };
 pub use error::SimError;
 pub use faer::c64;
+pub use forced::{
+    CmrrPoint, CmrrSetup, InertialKind, InertialResponse, InertialTerm, MinimumSkipped, NoisePoint,
+    Plant, StateSpace, cmrr_minima, cmrr_sweep,
+};
 pub use linear::{LinearOptions, state_matrix};
 pub use model::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
 pub use modes::{Mode, ModeOptions, Modes, Whirl, modes_at};

@@ -465,6 +465,8 @@ mod tests {
                 derived: Vec::new(),
                 initial_guess: vec![0.0; n],
                 reports: Vec::new(),
+                inputs: Vec::new(),
+                damping: Vec::new(),
             };
             let mut mats = Matrices::zeros(n);
             for i in 0..n {

@@ -158,6 +158,12 @@ pub struct ModelInfo {
     pub initial_guess: Vec<f64>,
     /// Reported quantities, in the order of [`Model::report`]'s output.
     pub reports: Vec<ReportInfo>,
+    /// The parameters that are inputs (force amplitudes: they enter only
+    /// `force` values, linearly; docs/physics.md §9), in parameter order.
+    pub inputs: Vec<String>,
+    /// The damping sources (each rate-dependent `force` and each
+    /// `dissipation` term), in the order of [`Model::damping_terms`].
+    pub damping: Vec<String>,
 }
 
 impl ModelInfo {
@@ -200,6 +206,11 @@ impl ModelInfo {
             .iter()
             .zip(p)
             .try_for_each(|(info, &v)| info.check(v))
+    }
+
+    /// Whether the parameter `name` is an input (see [`ModelInfo::inputs`]).
+    pub fn is_input(&self, name: &str) -> bool {
+        self.inputs.iter().any(|i| i == name)
     }
 
     /// Offset of a report in the flat report output, with its dimension.
@@ -310,6 +321,15 @@ pub trait Model: Send + Sync {
             }
         }
     }
+
+    /// Each damping source's part of B1 at `(q, q̇ = 0)`, in the order of
+    /// [`ModelInfo::damping`]: `damping.len()` blocks of `n×n`, row-major.
+    /// They add up to [`Matrices::b1`]; the thermal-noise budget splits by
+    /// them. The default is for models that declare no damping source (it
+    /// writes nothing).
+    fn damping_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+        let _ = (q, omega, p, out);
+    }
 }
 
 #[cfg(test)]
@@ -341,6 +361,8 @@ mod tests {
             coordinates: Vec::new(),
             rates: Vec::new(),
             spin: "w".into(),
+            inputs: Vec::new(),
+            damping: Vec::new(),
             params: vec![
                 p("Q", 510.0, Some(q)),
                 p("Gamma", 0.0, Some(g)),

@@ -713,6 +713,8 @@ mod tests {
                 name: "R".into(),
                 dim: 3,
             }],
+            inputs: Vec::new(),
+            damping: Vec::new(),
         }
     }
 

@@ -33,6 +33,8 @@ pub fn info(
                 dim: *d,
             })
             .collect(),
+        inputs: Vec::new(),
+        damping: Vec::new(),
     }
 }
 

@@ -1,0 +1,804 @@
+//! Forced response about an equilibrium (docs/physics.md §9): transfer
+//! functions, the state-space form, inputs fixed in the non-rotating frame,
+//! common-mode rejection and thermal noise.
+//!
+//! Inputs `u` are parameters that are force amplitudes
+//! ([`crate::ModelInfo::inputs`]), outputs `y` are the components of reports.
+//! About the equilibrium q⁰ at spin ω_s,
+//! `M q̈ = (A2 + A1) q + (C2 + B1) q̇ + B u`, `y = C q`, with `B = ∂𝓕/∂u` and
+//! `C = ∂y/∂q` at `(q⁰, q̇ = 0)`. For `u = Re[û e^{iΩt}]` the steady state is
+//! `y = Re[H(f) û e^{iΩt}]`, `Ω = 2π f`, with the rotating-frame transfer
+//! function
+//!
+//! `H(f) = C Z(Ω)⁻¹ B`, `Z(Ω) = −Ω² M − iΩ (C2 + B1) − (A2 + A1)`,
+//!
+//! solved directly (one complex LU of `Z` per frequency), so it is exact
+//! also where modes nearly coincide.
+
+use faer::c64;
+
+use crate::dense::{lu_factor, lu_solve};
+use crate::error::{SimError, rad};
+use crate::linear::check_finite;
+use crate::model::{Matrices, Model, ModelInfo};
+
+/// Boltzmann's constant in the models' cgs units (erg/K).
+pub const K_B: f64 = 1.380649e-16;
+
+/// The linear plant about one equilibrium, with chosen inputs and outputs.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    /// Spin ν_s (Hz).
+    pub spin_hz: f64,
+    /// Equilibrium coordinates q⁰.
+    pub q0: Vec<f64>,
+    /// The five matrices at q⁰.
+    pub matrices: Matrices,
+    /// Input names (parameters), the columns of `b`.
+    pub inputs: Vec<String>,
+    /// Output names (`REPORT.x`, or `REPORT` for a scalar), the rows of `c`.
+    pub outputs: Vec<String>,
+    /// `B = ∂𝓕/∂u` (n × inputs, row-major): generalized force per unit input.
+    pub b: Vec<f64>,
+    /// `C = ∂y/∂q` (outputs × n, row-major).
+    pub c: Vec<f64>,
+    /// The damping sources' parts of B1 (name, n × n row-major), in the
+    /// order of [`ModelInfo::damping`]; they add up to B1.
+    pub damping: Vec<(String, Vec<f64>)>,
+}
+
+/// The names of a report's components: `R.x`, `R.y`, `R.z`, or `R`.
+pub fn component_names(name: &str, dim: usize) -> Vec<String> {
+    match dim {
+        3 => ["x", "y", "z"]
+            .iter()
+            .map(|c| format!("{name}.{c}"))
+            .collect(),
+        _ => vec![name.to_string()],
+    }
+}
+
+/// The index of each named input parameter, or an error that lists the inputs.
+pub fn input_indices(info: &ModelInfo, names: &[&str]) -> Result<Vec<usize>, SimError> {
+    names
+        .iter()
+        .map(|&name| match info.param_index(name) {
+            Some(k) if info.is_input(name) => Ok(k),
+            found => Err(SimError::InvalidArgument(format!(
+                "`{name}` is {} of model `{}`; its inputs (force amplitudes) are: {}",
+                if found.is_some() {
+                    "a parameter but not an input"
+                } else {
+                    "not a parameter"
+                },
+                info.name,
+                list(&info.inputs)
+            ))),
+        })
+        .collect()
+}
+
+/// The flat report rows of each named report (all its components), or an
+/// error that lists the reports.
+pub fn output_rows(info: &ModelInfo, names: &[&str]) -> Result<Vec<(usize, String)>, SimError> {
+    let mut rows = Vec::new();
+    for &name in names {
+        let (off, dim) = info.report_offset(name).ok_or_else(|| {
+            let reports: Vec<String> = info.reports.iter().map(|r| r.name.clone()).collect();
+            SimError::InvalidArgument(format!(
+                "`{name}` is not a report of model `{}`; its outputs (reports) are: {}",
+                info.name,
+                list(&reports)
+            ))
+        })?;
+        rows.extend(
+            component_names(name, dim)
+                .into_iter()
+                .enumerate()
+                .map(|(k, c)| (off + k, c)),
+        );
+    }
+    Ok(rows)
+}
+
+fn list(names: &[String]) -> String {
+    if names.is_empty() {
+        "none".to_string()
+    } else {
+        names.join(", ")
+    }
+}
+
+impl Plant {
+    /// The plant of `model` at the equilibrium `q0` (spin in Hz), with the
+    /// input parameters `inputs` (indices into the parameters; each must be
+    /// an input) and the report rows `outputs` (as from [`output_rows`]).
+    pub fn new(
+        model: &dyn Model,
+        q0: &[f64],
+        spin_hz: f64,
+        params: &[f64],
+        inputs: &[usize],
+        outputs: &[(usize, String)],
+    ) -> Result<Plant, SimError> {
+        let info = model.info();
+        let (n, np) = (info.n(), info.params.len());
+        if q0.len() != n || params.len() != np {
+            return Err(SimError::BadLength {
+                what: if q0.len() != n {
+                    "equilibrium"
+                } else {
+                    "parameter vector"
+                },
+                model: info.name.clone(),
+                expected: if q0.len() != n { n } else { np },
+                got: if q0.len() != n {
+                    q0.len()
+                } else {
+                    params.len()
+                },
+            });
+        }
+        if let Some(&k) = inputs
+            .iter()
+            .find(|&&k| k >= np || !info.is_input(&info.params[k].name))
+        {
+            return Err(SimError::InvalidArgument(format!(
+                "parameter index {k} is not an input of model `{}` (inputs: {})",
+                info.name,
+                list(&info.inputs)
+            )));
+        }
+        let omega = rad(spin_hz);
+        let mut matrices = Matrices::zeros(n);
+        model.matrices(q0, omega, params, &mut matrices);
+        check_finite(info, &matrices, spin_hz)?;
+
+        let mut rp = vec![0.0; n * np];
+        model.residual_params(q0, omega, params, &mut rp);
+        let mut b = Vec::with_capacity(n * inputs.len());
+        for j in 0..n {
+            b.extend(inputs.iter().map(|&k| rp[j * np + k]));
+        }
+
+        let len = info.report_len();
+        let (mut val, mut jac) = (vec![0.0; len], vec![0.0; len * n]);
+        model.report(q0, omega, params, &mut val, &mut jac);
+        let mut c = Vec::with_capacity(outputs.len() * n);
+        for (row, name) in outputs {
+            if *row >= len {
+                return Err(SimError::InvalidArgument(format!(
+                    "output `{name}` is report row {row}, but model `{}` has {len}",
+                    info.name
+                )));
+            }
+            c.extend_from_slice(&jac[row * n..(row + 1) * n]);
+        }
+
+        let nd = info.damping.len();
+        let mut parts = vec![0.0; nd * n * n];
+        model.damping_terms(q0, omega, params, &mut parts);
+        let damping = info
+            .damping
+            .iter()
+            .zip(parts.chunks(n * n.max(1)))
+            .map(|(name, part)| (name.clone(), part.to_vec()))
+            .collect();
+
+        let plant = Plant {
+            spin_hz,
+            q0: q0.to_vec(),
+            matrices,
+            inputs: inputs
+                .iter()
+                .map(|&k| info.params[k].name.clone())
+                .collect(),
+            outputs: outputs.iter().map(|o| o.1.clone()).collect(),
+            b,
+            c,
+            damping,
+        };
+        let named = [("B", &plant.b), ("C", &plant.c)];
+        for (what, v) in named {
+            if let Some(k) = crate::first_non_finite(v) {
+                return Err(SimError::NonFinite {
+                    spin_hz,
+                    quantity: format!("entry {k} of the {what} matrix"),
+                });
+            }
+        }
+        Ok(plant)
+    }
+
+    /// Number of coordinates.
+    pub fn n(&self) -> usize {
+        self.matrices.n
+    }
+
+    /// The dynamic stiffness `Z(Ω) = −Ω² M − iΩ (C2 + B1) − (A2 + A1)` at
+    /// `f_hz`, into `z` (n × n, row-major).
+    fn dynamic_stiffness(&self, f_hz: f64, z: &mut Vec<c64>) {
+        let mt = &self.matrices;
+        let w = rad(f_hz);
+        z.clear();
+        z.extend((0..mt.m.len()).map(|e| {
+            c64::new(
+                -w * w * mt.m[e] - (mt.a2[e] + mt.a1[e]),
+                -w * (mt.c2[e] + mt.b1[e]),
+            )
+        }));
+    }
+
+    /// `Z(Ω)⁻¹ R` for the real `n × w` block `rhs`, into `x` (complex, n × w).
+    fn solve(&self, f_hz: f64, rhs: &[f64], w: usize, ws: &mut Workspace) -> Result<(), SimError> {
+        let n = self.n();
+        self.dynamic_stiffness(f_hz, &mut ws.z);
+        ws.piv.resize(n, 0);
+        if !lu_factor(n, &mut ws.z, &mut ws.piv) {
+            return Err(SimError::InvalidArgument(format!(
+                "the dynamic stiffness is singular at f = {f_hz} Hz (ν_s = {} Hz): \
+                 an undamped mode sits exactly at this frequency",
+                self.spin_hz
+            )));
+        }
+        ws.x.clear();
+        ws.x.extend(rhs.iter().map(|&v| c64::new(v, 0.0)));
+        lu_solve(n, &ws.z, &ws.piv, &mut ws.x, w);
+        if ws.x.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())) {
+            return Err(SimError::NonFinite {
+                spin_hz: self.spin_hz,
+                quantity: format!("the response at f = {f_hz} Hz"),
+            });
+        }
+        Ok(())
+    }
+
+    /// `H(f) = C Z(Ω)⁻¹ B` (outputs × inputs, row-major) into `h`.
+    pub fn transfer_into(
+        &self,
+        f_hz: f64,
+        ws: &mut Workspace,
+        h: &mut Vec<c64>,
+    ) -> Result<(), SimError> {
+        let (n, m, p) = (self.n(), self.inputs.len(), self.outputs.len());
+        self.solve(f_hz, &self.b, m, ws)?;
+        h.clear();
+        for r in 0..p {
+            for k in 0..m {
+                let mut s = c64::new(0.0, 0.0);
+                for j in 0..n {
+                    s += ws.x[j * m + k] * self.c[r * n + j];
+                }
+                h.push(s);
+            }
+        }
+        Ok(())
+    }
+
+    /// `H(f)` (outputs × inputs, row-major).
+    pub fn transfer(&self, f_hz: f64) -> Result<Vec<c64>, SimError> {
+        let mut h = Vec::new();
+        self.transfer_into(f_hz, &mut Workspace::default(), &mut h)?;
+        Ok(h)
+    }
+
+    /// `H(f)` at each frequency: one block of outputs × inputs per frequency.
+    pub fn frequency_response(&self, freqs_hz: &[f64]) -> Result<Vec<Vec<c64>>, SimError> {
+        let mut ws = Workspace::default();
+        freqs_hz
+            .iter()
+            .map(|&f| {
+                let mut h = Vec::new();
+                self.transfer_into(f, &mut ws, &mut h).map(|()| h)
+            })
+            .collect()
+    }
+
+    /// The state-space form `Ẋ = A X + B u`, `y = C X + D u` in the
+    /// interleaved state of docs/physics.md §4 (`X = [q_1, q̇_1, q_2, …]`).
+    pub fn state_space(&self, info: &ModelInfo) -> Result<StateSpace, SimError> {
+        let (n, m, p) = (self.n(), self.inputs.len(), self.outputs.len());
+        let a = crate::linear::state_matrix(
+            info,
+            &self.matrices,
+            self.spin_hz,
+            &crate::LinearOptions::default(),
+        )?;
+        // B's even rows are M⁻¹ B.
+        let mut mass = self.matrices.m.clone();
+        let mut piv = vec![0; n];
+        let mut minv_b = self.b.clone();
+        if !lu_factor(n, &mut mass, &mut piv) {
+            return Err(SimError::SingularMass {
+                spin_hz: self.spin_hz,
+                coordinates: Vec::new(),
+                ratio: 0.0,
+            });
+        }
+        lu_solve(n, &mass, &piv, &mut minv_b, m);
+        let mut b = vec![0.0; 2 * n * m];
+        for j in 0..n {
+            b[(2 * j + 1) * m..(2 * j + 2) * m].copy_from_slice(&minv_b[j * m..(j + 1) * m]);
+        }
+        let mut c = vec![0.0; p * 2 * n];
+        for r in 0..p {
+            for j in 0..n {
+                c[r * 2 * n + 2 * j] = self.c[r * n + j];
+            }
+        }
+        let states = info
+            .coordinates
+            .iter()
+            .zip(&info.rates)
+            .flat_map(|(q, u)| [q.clone(), u.clone()])
+            .collect();
+        Ok(StateSpace {
+            a: (0..2 * n)
+                .flat_map(|i| (0..2 * n).map(move |j| (i, j)))
+                .map(|(i, j)| a[(i, j)])
+                .collect(),
+            b,
+            c,
+            d: vec![0.0; p * m],
+            states,
+            inputs: self.inputs.clone(),
+            outputs: self.outputs.clone(),
+        })
+    }
+
+    /// The response to an input fixed in the non-rotating frame: the input
+    /// pair `(x, y)` (indices into [`Plant::inputs`]) are the rotating-frame
+    /// components of a unit vector along the non-rotating X, harmonic at
+    /// `f_hz` (`cos 2πf t`; 0 for a static input), and the output pair
+    /// `(x, y)` (indices into [`Plant::outputs`]) the rotating-frame
+    /// components of a vector read in the non-rotating frame (X, Y).
+    ///
+    /// The input reaches the rotor at the rotating frequencies `f − ν_s` and
+    /// `f + ν_s`; read back in the non-rotating frame the response has a term
+    /// at `f` and images at `|f − 2ν_s|` and `f + 2ν_s` (docs/physics.md §9).
+    /// Terms at the same frequency are added (at `f = 0` both images are at
+    /// `2ν_s`; at `f = ν_s` one image is at `f`).
+    pub fn inertial(
+        &self,
+        f_hz: f64,
+        input: (usize, usize),
+        output: (usize, usize),
+    ) -> Result<InertialResponse, SimError> {
+        let (m, p) = (self.inputs.len(), self.outputs.len());
+        if input.0 >= m || input.1 >= m || output.0 >= p || output.1 >= p {
+            return Err(SimError::InvalidArgument(format!(
+                "input pair {input:?} or output pair {output:?} out of range \
+                 ({m} inputs, {p} outputs)"
+            )));
+        }
+        if !(f_hz.is_finite() && f_hz >= 0.0) {
+            return Err(SimError::InvalidArgument(format!(
+                "the frequency of an input fixed in the non-rotating frame is {f_hz} Hz; \
+                 it must be ≥ 0 (0 for a static input)"
+            )));
+        }
+        let nu = self.spin_hz;
+        let i = c64::new(0.0, 1.0);
+        let half = 0.5;
+        let mut ws = Workspace::default();
+        let mut h = Vec::new();
+        // The rotating-frame response to û at the (signed) frequency ν, as
+        // the complex amplitudes of the output pair.
+        let mut pair = |nu_rot: f64, sign: f64| -> Result<(c64, c64), SimError> {
+            self.transfer_into(nu_rot, &mut ws, &mut h)?;
+            let at = |r: usize| (h[r * m + input.0] + i * sign * h[r * m + input.1]) * half;
+            Ok((at(output.0), at(output.1)))
+        };
+        // u' = ½ Re[(1, −i) e^{i(Ω−ω)t}] + ½ Re[(1, i) e^{i(Ω+ω)t}].
+        let (a1x, a1y) = pair(f_hz - nu, -1.0)?;
+        let (a2x, a2y) = pair(f_hz + nu, 1.0)?;
+        // Read in the non-rotating frame, X + iY = e^{iωt} (x' + i y').
+        let c1 = (a1x + i * a1y) * half; // e^{iΩt}
+        let c3 = (a1x.conj() + i * a1y.conj()) * half; // e^{i(2ω−Ω)t}
+        let c4 = (a2x + i * a2y) * half; // e^{i(2ω+Ω)t}
+        let c2 = (a2x.conj() + i * a2y.conj()) * half; // e^{−iΩt}
+        // Each exponential c e^{iθt} as the phasors of X = Re and Y = Im.
+        let phasors = |c: c64| [c, -i * c];
+        let direct = {
+            let [x1, y1] = phasors(c1);
+            let [x2, y2] = phasors(c2);
+            [x1 + x2.conj(), y1 + y2.conj()]
+        };
+        let mut terms = vec![InertialTerm {
+            f_hz,
+            kind: InertialKind::Direct,
+            h: direct,
+        }];
+        let lower = 2.0 * nu - f_hz;
+        let [qx, qy] = phasors(c3);
+        let image_lower = if lower < 0.0 {
+            [qx.conj(), qy.conj()]
+        } else {
+            [qx, qy]
+        };
+        for (f, kind, h) in [
+            (lower.abs(), InertialKind::ImageLower, image_lower),
+            (f_hz + 2.0 * nu, InertialKind::ImageUpper, phasors(c4)),
+        ] {
+            match terms.iter_mut().find(|t| t.f_hz == f) {
+                Some(t) => {
+                    t.h[0] += h[0];
+                    t.h[1] += h[1];
+                }
+                None => terms.push(InertialTerm { f_hz: f, kind, h }),
+            }
+        }
+        Ok(InertialResponse {
+            spin_hz: nu,
+            f_hz,
+            terms,
+        })
+    }
+
+    /// The one-sided thermal-noise PSD of output `row` at `f_hz` and
+    /// temperature `kelvin`, by fluctuation–dissipation: each damping source
+    /// `d` drives the generalized forces with `S_F = −4 k_B T sym(B1_d)`, and
+    /// `S_y = h S_F h^†` with `h` the output's row of `C Z(Ω)⁻¹`.
+    pub fn thermal_noise(
+        &self,
+        f_hz: f64,
+        kelvin: f64,
+        row: usize,
+        ws: &mut Workspace,
+    ) -> Result<NoisePoint, SimError> {
+        let n = self.n();
+        if row >= self.outputs.len() {
+            return Err(SimError::InvalidArgument(format!(
+                "output row {row} out of range ({} outputs)",
+                self.outputs.len()
+            )));
+        }
+        // hᵀ = Z⁻ᵀ cᵀ: solve with the identity and take the row.
+        let eye: Vec<f64> = (0..n * n)
+            .map(|e| if e / n == e % n { 1.0 } else { 0.0 })
+            .collect();
+        self.solve(f_hz, &eye, n, ws)?;
+        let h: Vec<c64> = (0..n)
+            .map(|k| (0..n).map(|j| ws.x[j * n + k] * self.c[row * n + j]).sum())
+            .collect();
+        let terms: Vec<f64> = self
+            .damping
+            .iter()
+            .map(|(_, b1)| {
+                let mut s = 0.0;
+                for j in 0..n {
+                    for k in 0..n {
+                        let sym = 0.5 * (b1[j * n + k] + b1[k * n + j]);
+                        s += (h[j] * h[k].conj()).re * sym;
+                    }
+                }
+                -4.0 * K_B * kelvin * s
+            })
+            .collect();
+        Ok(NoisePoint {
+            f_hz,
+            psd: terms.iter().sum(),
+            terms,
+        })
+    }
+}
+
+/// Reusable buffers for the per-frequency solves.
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    z: Vec<c64>,
+    piv: Vec<usize>,
+    x: Vec<c64>,
+}
+
+/// A state-space realization, row-major, with the names of its states,
+/// inputs and outputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateSpace {
+    /// A (2n × 2n).
+    pub a: Vec<f64>,
+    /// B (2n × inputs).
+    pub b: Vec<f64>,
+    /// C (outputs × 2n).
+    pub c: Vec<f64>,
+    /// D (outputs × inputs), zero: inputs do not enter the reports.
+    pub d: Vec<f64>,
+    /// State names (coordinate, rate, coordinate, …).
+    pub states: Vec<String>,
+    /// Input names.
+    pub inputs: Vec<String>,
+    /// Output names.
+    pub outputs: Vec<String>,
+}
+
+/// Which term of the response to an input fixed in the non-rotating frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InertialKind {
+    /// At the input's frequency f.
+    Direct,
+    /// The image at |f − 2ν_s|.
+    ImageLower,
+    /// The image at f + 2ν_s.
+    ImageUpper,
+}
+
+impl InertialKind {
+    /// The name used in tables and JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            InertialKind::Direct => "direct",
+            InertialKind::ImageLower => "image_lower",
+            InertialKind::ImageUpper => "image_upper",
+        }
+    }
+}
+
+/// One frequency of the non-rotating-frame response.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InertialTerm {
+    /// Frequency (Hz, ≥ 0).
+    pub f_hz: f64,
+    /// Which term (the first, when terms at one frequency were added).
+    pub kind: InertialKind,
+    /// The phasors of the output's X and Y per unit input: the signal is
+    /// `Re[h e^{2πi f t}]` (only the real part counts at `f = 0`).
+    pub h: [c64; 2],
+}
+
+/// The non-rotating-frame response to an input fixed in that frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InertialResponse {
+    /// Spin ν_s (Hz).
+    pub spin_hz: f64,
+    /// The input's frequency (Hz).
+    pub f_hz: f64,
+    /// The terms, by frequency: the direct term first.
+    pub terms: Vec<InertialTerm>,
+}
+
+impl InertialResponse {
+    /// The output pair (X, Y) at time `t` (s).
+    pub fn at(&self, t: f64) -> [f64; 2] {
+        let mut y = [0.0; 2];
+        for term in &self.terms {
+            let e = c64::cis(rad(term.f_hz) * t);
+            y[0] += (term.h[0] * e).re;
+            y[1] += (term.h[1] * e).re;
+        }
+        y
+    }
+}
+
+/// The thermal noise of one output at one frequency.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NoisePoint {
+    /// Frequency (Hz).
+    pub f_hz: f64,
+    /// Total one-sided PSD (output unit² / Hz).
+    pub psd: f64,
+    /// Each damping source's part, in the order of [`Plant::damping`].
+    pub terms: Vec<f64>,
+}
+
+/// One spin of a common-mode rejection sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CmrrPoint {
+    /// Spin ν_s (Hz).
+    pub spin_hz: f64,
+    /// The rotating-frame frequency the ratio is taken at (Hz).
+    pub f_hz: f64,
+    /// `‖H_common‖ / ‖H_differential‖`.
+    pub cmrr: f64,
+    /// The common-mode input's response, one entry per output component.
+    pub common: Vec<c64>,
+    /// The differential input's response, one entry per output component.
+    pub differential: Vec<c64>,
+    /// The equilibrium q⁰ at this spin.
+    pub equilibrium: Vec<f64>,
+}
+
+/// What a common-mode rejection sweep compares.
+#[derive(Debug, Clone)]
+pub struct CmrrSetup {
+    /// The common-mode input (parameter index).
+    pub common: usize,
+    /// The differential input (parameter index).
+    pub differential: usize,
+    /// The output components the norms run over (report rows and names).
+    pub outputs: Vec<(usize, String)>,
+    /// The rotating-frame frequency: `None` for `f = ν_s` at each spin.
+    pub f_rot_hz: Option<f64>,
+}
+
+/// The common-mode rejection at the equilibrium `q0` of spin `spin_hz`.
+pub fn cmrr_at(
+    model: &dyn Model,
+    params: &[f64],
+    setup: &CmrrSetup,
+    spin_hz: f64,
+    q0: &[f64],
+) -> Result<CmrrPoint, SimError> {
+    let plant = Plant::new(
+        model,
+        q0,
+        spin_hz,
+        params,
+        &[setup.common, setup.differential],
+        &setup.outputs,
+    )?;
+    let f_hz = setup.f_rot_hz.unwrap_or(spin_hz);
+    let h = plant.transfer(f_hz)?;
+    let common: Vec<c64> = h.iter().step_by(2).copied().collect();
+    let differential: Vec<c64> = h.iter().skip(1).step_by(2).copied().collect();
+    let norm = |v: &[c64]| v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+    Ok(CmrrPoint {
+        spin_hz,
+        f_hz,
+        cmrr: norm(&common) / norm(&differential),
+        common,
+        differential,
+        equilibrium: q0.to_vec(),
+    })
+}
+
+/// The common-mode rejection over a spin sweep, the equilibria continued
+/// from spin to spin ([`crate::solve_equilibrium_path`]).
+pub fn cmrr_sweep(
+    model: &dyn Model,
+    params: &[f64],
+    setup: &CmrrSetup,
+    spins_hz: &[f64],
+) -> Vec<Result<CmrrPoint, SimError>> {
+    let start = model.info().initial_guess.clone();
+    crate::solve_equilibrium_path(model, params, spins_hz, &start)
+        .into_iter()
+        .zip(spins_hz)
+        .map(|(eq, &spin)| eq.and_then(|eq| cmrr_at(model, params, setup, spin, &eq.q)))
+        .collect()
+}
+
+/// A local minimum of a CMRR sweep that could not be refined.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MinimumSkipped {
+    /// The bracketing grid spins (Hz).
+    pub between: (f64, f64),
+    /// Why: the refinement left the bracket, or an equilibrium failed in it.
+    pub reason: String,
+}
+
+/// The local minima of a CMRR sweep, each refined by golden-section search
+/// between its neighbours to `tol_hz`: a grid point lower than both
+/// neighbours brackets one. Each trial spin's equilibrium starts from the
+/// nearest spin already solved.
+///
+/// A bracket is skipped (with the reason) when an equilibrium in it fails,
+/// when the equilibrium changes branch in it or between its grid points (a
+/// coordinate of the static deflection, or the sign of `det ∂r/∂q`, flips:
+/// a critical speed, where the CMRR jumps), or when the refined point is not
+/// lower than its neighbours at `± tol_hz`.
+pub fn cmrr_minima(
+    model: &dyn Model,
+    params: &[f64],
+    setup: &CmrrSetup,
+    sweep: &[Result<CmrrPoint, SimError>],
+    tol_hz: f64,
+) -> Vec<Result<CmrrPoint, MinimumSkipped>> {
+    let mut out = Vec::new();
+    for k in 1..sweep.len().saturating_sub(1) {
+        let (Ok(a), Ok(b), Ok(c)) = (&sweep[k - 1], &sweep[k], &sweep[k + 1]) else {
+            continue;
+        };
+        if !(b.cmrr < a.cmrr && b.cmrr <= c.cmrr) {
+            continue;
+        }
+        let between = (a.spin_hz, c.spin_hz);
+        let branch = |pt: &CmrrPoint| stiffness_sign(model, &pt.equilibrium, pt.spin_hz, params);
+        let jumps = |x: &CmrrPoint, y: &CmrrPoint| {
+            flips(&x.equilibrium, &y.equilibrium) || branch(x) != branch(y)
+        };
+        if jumps(a, b) || jumps(b, c) {
+            out.push(Err(MinimumSkipped {
+                between,
+                reason: "the equilibrium changes branch in this interval (a critical speed): \
+                         the CMRR jumps here"
+                    .to_string(),
+            }));
+            continue;
+        }
+        out.push(
+            golden_minimum(model, params, setup, between, b, tol_hz)
+                .map_err(|reason| MinimumSkipped { between, reason }),
+        );
+    }
+    out
+}
+
+/// Whether a coordinate of the equilibrium changes sign between `qa` and
+/// `qb` while staying well away from zero at both (more than 1e-6 of the
+/// largest coordinate): the static deflection flips across a critical speed.
+fn flips(qa: &[f64], qb: &[f64]) -> bool {
+    let scale = qa.iter().chain(qb).fold(0.0f64, |m, v| m.max(v.abs()));
+    qa.iter()
+        .zip(qb)
+        .any(|(x, y)| x * y < 0.0 && x.abs().min(y.abs()) > 1e-6 * scale)
+}
+
+/// The sign of `det(∂r/∂q)` at `q`: it changes where the equilibrium
+/// folds (a critical speed), and with it the branch the root is on.
+fn stiffness_sign(model: &dyn Model, q: &[f64], spin_hz: f64, params: &[f64]) -> f64 {
+    let n = q.len();
+    let (mut r, mut jac, mut piv) = (vec![0.0; n], vec![0.0; n * n], vec![0; n]);
+    model.residual(q, rad(spin_hz), params, &mut r, &mut jac);
+    if !lu_factor(n, &mut jac, &mut piv) {
+        return 0.0;
+    }
+    let swaps = piv.iter().enumerate().filter(|(k, p)| k != *p).count();
+    let mut sign = if swaps % 2 == 0 { 1.0 } else { -1.0 };
+    for k in 0..n {
+        sign *= jac[k * n + k].signum();
+    }
+    sign
+}
+
+/// Golden-section search for the minimum of the CMRR in the bracket, on
+/// the equilibrium branch of the grid point `grid`; then a check that the
+/// CMRR rises on both sides of it.
+fn golden_minimum(
+    model: &dyn Model,
+    params: &[f64],
+    setup: &CmrrSetup,
+    (mut lo, mut hi): (f64, f64),
+    grid: &CmrrPoint,
+    tol_hz: f64,
+) -> Result<CmrrPoint, String> {
+    let opts = crate::EquilibriumOptions::default();
+    let branch = stiffness_sign(model, &grid.equilibrium, grid.spin_hz, params);
+    let mut solved: Vec<CmrrPoint> = vec![grid.clone()];
+    let mut eval = |spin: f64| -> Result<CmrrPoint, String> {
+        let near = solved
+            .iter()
+            .min_by(|a, b| {
+                (a.spin_hz - spin)
+                    .abs()
+                    .total_cmp(&(b.spin_hz - spin).abs())
+            })
+            .map(|pt| pt.equilibrium.clone())
+            .unwrap_or_default();
+        let pt = crate::solve_equilibrium(model, rad(spin), params, &near, &opts)
+            .and_then(|eq| cmrr_at(model, params, setup, spin, &eq.q))
+            .map_err(|e| format!("at ν_s = {spin} Hz: {e}"))?;
+        if stiffness_sign(model, &pt.equilibrium, spin, params) != branch
+            || flips(&pt.equilibrium, &grid.equilibrium)
+        {
+            return Err(format!(
+                "the equilibrium changes branch near ν_s = {spin} Hz (a critical speed):                  the CMRR is not smooth there"
+            ));
+        }
+        solved.push(pt.clone());
+        Ok(pt)
+    };
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    let mut x1 = hi - r * (hi - lo);
+    let mut x2 = lo + r * (hi - lo);
+    let (mut f1, mut f2) = (eval(x1)?, eval(x2)?);
+    while hi - lo > tol_hz {
+        if f1.cmrr <= f2.cmrr {
+            (hi, x2, f2) = (x2, x1, f1);
+            x1 = hi - r * (hi - lo);
+            f1 = eval(x1)?;
+        } else {
+            (lo, x1, f1) = (x1, x2, f2);
+            x2 = lo + r * (hi - lo);
+            f2 = eval(x2)?;
+        }
+    }
+    let best = if f1.cmrr <= f2.cmrr { f1 } else { f2 };
+    let (left, right) = (eval(best.spin_hz - tol_hz)?, eval(best.spin_hz + tol_hz)?);
+    if !(left.cmrr > best.cmrr && right.cmrr > best.cmrr) {
+        return Err(format!(
+            "the CMRR does not rise on both sides of ν_s = {} Hz ({:e} | {:e} | {:e})",
+            best.spin_hz, left.cmrr, best.cmrr, right.cmrr
+        ));
+    }
+    Ok(best)
+}
