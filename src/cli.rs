@@ -5,12 +5,14 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 use crate::cmd::{
-    campbell::CampbellArgs, check::CheckArgs, instability::InstabilityArgs, matrices::MatricesArgs,
-    modes::ModesArgs, selfcenter::SelfcenterArgs, simulate::SimulateArgs,
+    campbell::CampbellArgs, check::CheckArgs, cmrr::CmrrArgs, instability::InstabilityArgs,
+    matrices::MatricesArgs, modes::ModesArgs, noise::NoiseArgs, response::ResponseArgs,
+    selfcenter::SelfcenterArgs, simulate::SimulateArgs, statespace::StatespaceArgs,
 };
 
 /// Small-oscillation dynamics of supercritical rotors: equilibrium, normal
-/// modes, Campbell diagrams and instability regions of a model file.
+/// modes, Campbell diagrams, instability regions, forced response,
+/// common-mode rejection and thermal noise of a model file.
 #[derive(Debug, Parser)]
 #[command(name = "rotor", version, about, long_about = None, max_term_width = 100)]
 pub struct Cli {
@@ -39,6 +41,15 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Instability regions over a spin range: fine scan, then bisection of each edge.
     Instability(InstabilityArgs),
+    /// The state-space form (A, B, C, D with names) at one spin, for python-control or MATLAB.
+    Statespace(StatespaceArgs),
+    /// Frequency response (Bode) of an output to an input at one spin, in the rotating
+    /// frame or for an input fixed in the non-rotating frame.
+    Response(ResponseArgs),
+    /// Common-mode rejection over a spin sweep: common against differential input.
+    Cmrr(CmrrArgs),
+    /// Thermal noise of an output by fluctuation–dissipation, split by damping source.
+    Noise(NoiseArgs),
 }
 
 /// Run a parsed command line; output goes to stdout, files are written atomically.
@@ -53,5 +64,9 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Selfcenter(a) => selfcenter::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Instability(a) => instability::run(a),
+        Command::Statespace(a) => statespace::run(a),
+        Command::Response(a) => response::run(a),
+        Command::Cmrr(a) => cmrr::run(a),
+        Command::Noise(a) => noise::run(a),
     }
 }

@@ -53,6 +53,11 @@ pub fn rows(n: usize, v: &[f64]) -> Value {
     Value::Array((0..n).map(|i| json!(v[i * n..(i + 1) * n])).collect())
 }
 
+/// A row-major `r × c` matrix as an array of `r` rows.
+pub fn matrix(r: usize, c: usize, v: &[f64]) -> Value {
+    Value::Array((0..r).map(|i| json!(v[i * c..(i + 1) * c])).collect())
+}
+
 /// The object a failed `--json` run prints.
 pub fn error(message: &str) -> String {
     json!({ "error": message }).to_string()

@@ -160,6 +160,20 @@ fn ticker(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
     }
 }
 
+/// Tick labels for a log axis: each value on its own, plain decimals from
+/// 0.01 to 1e5, a short mantissa and exponent otherwise (`1e-8`).
+fn log_ticker(v: &f64) -> String {
+    let v = *v;
+    if (1e-2..1e5).contains(&v.abs()) {
+        let s = format!("{v:.4}");
+        return s.trim_end_matches('0').trim_end_matches('.').to_string();
+    }
+    let s = format!("{v:.2e}");
+    let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+    let m = m.trim_end_matches('0').trim_end_matches('.');
+    format!("{m}e{e}")
+}
+
 /// Options of the Campbell plot.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CampbellStyle {
@@ -633,6 +647,8 @@ struct Series {
     label: String,
     points: Vec<(f64, f64)>,
     dashed: bool,
+    /// Drawn as separate dots, not joined.
+    dots: bool,
 }
 
 /// A line plot of several series with labelled axes: built with
@@ -641,8 +657,11 @@ pub struct LinePlot {
     title: String,
     x_desc: String,
     y_desc: String,
+    log_x: bool,
     log_y: bool,
     series: Vec<Series>,
+    /// Vertical marker lines (x values) with their legend label.
+    markers: Option<(String, Vec<f64>)>,
 }
 
 const PALETTE: [RGBColor; 6] = [
@@ -661,8 +680,10 @@ impl LinePlot {
             title,
             x_desc: x_desc.to_string(),
             y_desc: y_desc.to_string(),
+            log_x: false,
             log_y: false,
             series: Vec::new(),
+            markers: None,
         }
     }
 
@@ -672,12 +693,48 @@ impl LinePlot {
         self
     }
 
+    /// Plot x on a log scale (whole decades; points at x ≤ 0 are left out).
+    pub fn log_x(mut self) -> Self {
+        self.log_x = true;
+        self
+    }
+
+    /// Mark the abscissas `xs` with thin vertical lines, labelled `label`
+    /// once in the legend (those outside the data's x range are left out).
+    pub fn markers(&mut self, label: String, xs: Vec<f64>) {
+        self.markers = Some((label, xs));
+    }
+
+    /// Several plots stacked vertically in one picture (e.g. a Bode plot's
+    /// magnitude over its phase).
+    pub fn render_stack(plots: &[LinePlot], format: Format) -> Result<Vec<u8>> {
+        let k = plots.len().max(1);
+        render!(format, (1100, 420 * k as u32 + 40), |root| {
+            let panels = root.split_evenly((k, 1));
+            plots
+                .iter()
+                .zip(&panels)
+                .try_for_each(|(p, area)| p.draw(area))
+        })
+    }
+
     /// Add a curve.
     pub fn series(&mut self, label: String, points: Vec<(f64, f64)>) {
         self.series.push(Series {
             label,
             points,
             dashed: false,
+            dots: false,
+        });
+    }
+
+    /// Add points drawn as dots (e.g. refined extrema).
+    pub fn dots(&mut self, label: String, points: Vec<(f64, f64)>) {
+        self.series.push(Series {
+            label,
+            points,
+            dashed: false,
+            dots: true,
         });
     }
 
@@ -687,6 +744,7 @@ impl LinePlot {
             label,
             points,
             dashed: true,
+            dots: false,
         });
     }
 
@@ -695,26 +753,35 @@ impl LinePlot {
         render!(format, (1100, 700), |root| self.draw(&root))
     }
 
-    /// The points drawn of a series: finite, and positive on a log axis.
-    fn drawn(&self, s: &Series) -> Vec<(f64, f64)> {
-        s.points
-            .iter()
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
-            .map(|&(x, y)| (x, if self.log_y { y.abs() } else { y }))
-            .filter(|p| !self.log_y || p.1 > 0.0)
-            .collect()
+    /// The points drawn of a series, in runs: finite, and positive on a log
+    /// axis; a point that is not (a NaN the caller put in, say at a phase
+    /// wrap) ends a run, so the line breaks there.
+    fn drawn(&self, s: &Series) -> Vec<Vec<(f64, f64)>> {
+        let mut runs = vec![Vec::new()];
+        for &(x, y) in &s.points {
+            let y = if self.log_y { y.abs() } else { y };
+            let ok = x.is_finite() && y.is_finite();
+            if ok && (!self.log_y || y > 0.0) && (!self.log_x || x > 0.0) {
+                runs.last_mut().map(|r: &mut Vec<_>| r.push((x, y)));
+            } else if !ok && runs.last().is_some_and(|r| !r.is_empty()) {
+                runs.push(Vec::new());
+            }
+        }
+        runs.retain(|r| !r.is_empty());
+        runs
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
-        let drawn: Vec<Vec<(f64, f64)>> = self.series.iter().map(|s| self.drawn(s)).collect();
+        let drawn: Vec<Vec<Vec<(f64, f64)>>> =
+            self.series.iter().map(|s| self.drawn(s)).collect();
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,
             f64::INFINITY,
             f64::NEG_INFINITY,
         );
-        for &(x, y) in drawn.iter().flatten() {
+        for &(x, y) in drawn.iter().flatten().flatten() {
             x0 = x0.min(x);
             x1 = x1.max(x);
             y0 = y0.min(y);
@@ -723,20 +790,45 @@ impl LinePlot {
         if !(x0.is_finite() && y0.is_finite()) {
             bail!("nothing to plot: no finite points");
         }
-        let (x0, x1) = axis(x0, x1, "x")?;
+        let (x0, x1) = if self.log_x {
+            decades(x0, x1, "x")?
+        } else {
+            axis(x0, x1, "x")?
+        };
+        let (y0, y1) = if self.log_y {
+            decades(y0, y1, "y")?
+        } else {
+            let (y0, y1) = axis(y0, y1, "y")?;
+            let pad = 0.05 * (y1 - y0);
+            axis(y0 - pad, y1 + pad, "y")?
+        };
+        let markers: Vec<f64> = self.markers.as_ref().map_or_else(Vec::new, |(_, xs)| {
+            xs.iter()
+                .copied()
+                .filter(|x| x.is_finite() && (x0..=x1).contains(x))
+                .collect()
+        });
         let mut b = ChartBuilder::on(root);
         b.caption(&self.title, ("sans-serif", 24))
             .margin(15)
             .x_label_area_size(50)
             .y_label_area_size(95);
+        let ticks = |log: bool, lo: f64, hi: f64| -> Box<dyn Fn(&f64) -> String> {
+            if log {
+                Box::new(log_ticker)
+            } else {
+                Box::new(ticker(lo, hi))
+            }
+        };
+        let (x_ticks, y_ticks) = (ticks(self.log_x, x0, x1), ticks(self.log_y, y0, y1));
         macro_rules! body {
-            ($ch:expr, $ylo:expr, $yhi:expr) => {{
+            ($ch:expr) => {{
                 let mut ch = $ch;
                 ch.configure_mesh()
                     .x_desc(self.x_desc.as_str())
                     .y_desc(self.y_desc.as_str())
-                    .x_label_formatter(&ticker(x0, x1))
-                    .y_label_formatter(&ticker($ylo, $yhi))
+                    .x_label_formatter(&*x_ticks)
+                    .y_label_formatter(&*y_ticks)
                     .label_style(("sans-serif", 16))
                     .axis_desc_style(("sans-serif", 18))
                     .light_line_style(RGBColor(238, 238, 238))
@@ -748,26 +840,52 @@ impl LinePlot {
                     (xr.start, xr.end),
                     (yr.start, yr.end),
                 );
-                for (k, (s, pts)) in self.series.iter().zip(drawn).enumerate() {
+                if let (Some((label, _)), false) = (&self.markers, markers.is_empty()) {
+                    let grey = RGBColor(150, 150, 150);
+                    for (k, &x) in markers.iter().enumerate() {
+                        let line = DashedLineSeries::new([(x, y0), (x, y1)], 4, 4, grey.stroke_width(1));
+                        let drawn = ch.draw_series(line).map_err(err)?;
+                        if k == 0 {
+                            drawn.label(label.clone()).legend(move |(x, y): (i32, i32)| {
+                                PathElement::new([(x, y), (x + 20, y)], grey.stroke_width(1))
+                            });
+                        }
+                    }
+                }
+                for (k, (s, runs)) in self.series.iter().zip(drawn).enumerate() {
                     let col = PALETTE[k % PALETTE.len()];
-                    let pts = if self.log_y {
-                        pts
-                    } else {
-                        simplify(&pts, scale)
-                    };
                     let legend = move |(x, y): (i32, i32)| {
                         PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3))
                     };
-                    if s.dashed {
-                        ch.draw_series(DashedLineSeries::new(pts, 10, 6, col.stroke_width(2)))
+                    if s.dots {
+                        let dots = runs.iter().flatten().map(|&p| Circle::new(p, 5, col.filled()));
+                        ch.draw_series(dots)
                             .map_err(err)?
                             .label(s.label.clone())
-                            .legend(legend);
-                    } else {
-                        ch.draw_series(LineSeries::new(pts, col.stroke_width(3)))
-                            .map_err(err)?
-                            .label(s.label.clone())
-                            .legend(legend);
+                            .legend(move |(x, y): (i32, i32)| Circle::new((x + 10, y), 5, col.filled()));
+                        continue;
+                    }
+                    let mut labelled = false;
+                    for pts in runs {
+                        let pts = if self.log_y || self.log_x {
+                            pts
+                        } else {
+                            simplify(&pts, scale)
+                        };
+                        // Clipped to the axes: plotters does not clip lines.
+                        for piece in clip_y(&pts, y0, y1) {
+                            let drawn = if s.dashed {
+                                ch.draw_series(DashedLineSeries::new(piece, 10, 6, col.stroke_width(2)))
+                                    .map_err(err)?
+                            } else {
+                                ch.draw_series(LineSeries::new(piece, col.stroke_width(3)))
+                                    .map_err(err)?
+                            };
+                            if !labelled {
+                                drawn.label(s.label.clone()).legend(legend);
+                                labelled = true;
+                            }
+                        }
                     }
                 }
                 ch.configure_series_labels()
@@ -778,28 +896,35 @@ impl LinePlot {
                     .map_err(err)?;
             }};
         }
-        if self.log_y {
-            // Whole decades, so that the ticks are the decades and never repeat.
-            let lo = 10f64.powf(y0.log10().floor());
-            let hi = 10f64.powf(y1.log10().ceil());
-            let hi = if hi > lo { hi } else { lo * 10.0 };
-            if !(lo > 0.0 && hi.is_finite()) {
-                bail!("plot: the y axis range {y0}..{y1} cannot be drawn on a log scale");
-            }
-            body!(
-                b.build_cartesian_2d(x0..x1, (lo..hi).log_scale())
-                    .map_err(err)?,
-                lo,
-                hi
-            );
-        } else {
-            let (y0, y1) = axis(y0, y1, "y")?;
-            let pad = 0.05 * (y1 - y0);
-            let (y0, y1) = axis(y0 - pad, y1 + pad, "y")?;
-            body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?, y0, y1);
+        match (self.log_x, self.log_y) {
+            (false, false) => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?),
+            (false, true) => body!(
+                b.build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                    .map_err(err)?
+            ),
+            (true, false) => body!(
+                b.build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                    .map_err(err)?
+            ),
+            (true, true) => body!(
+                b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                    .map_err(err)?
+            ),
         }
         Ok(())
     }
+}
+
+/// A log axis over whole decades covering `lo..hi` (both > 0), so that the
+/// ticks are the decades and never repeat.
+fn decades(lo: f64, hi: f64, what: &str) -> Result<(f64, f64)> {
+    let a = 10f64.powf(lo.log10().floor());
+    let b = 10f64.powf(hi.log10().ceil());
+    let b = if b > a { b } else { a * 10.0 };
+    if !(a > 0.0 && b.is_finite()) {
+        bail!("plot: the {what} axis range {lo}..{hi} cannot be drawn on a log scale");
+    }
+    Ok((a, b))
 }
 
 #[cfg(test)]

@@ -2,12 +2,16 @@
 
 pub mod campbell;
 pub mod check;
+pub mod cmrr;
 pub mod instability;
 pub mod matrices;
 pub mod models;
 pub mod modes;
+pub mod noise;
+pub mod response;
 pub mod selfcenter;
 pub mod simulate;
+pub mod statespace;
 
 use rotor_sim::Whirl;
 

@@ -472,7 +472,8 @@ impl Plant {
                         s += (h[j] * h[k].conj()).re * sym;
                     }
                 }
-                -4.0 * K_B * kelvin * s
+                // (+ 0.0: a source that does not act gives 0, not −0.)
+                -4.0 * K_B * kelvin * s + 0.0
             })
             .collect();
         Ok(NoisePoint {

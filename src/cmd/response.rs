@@ -1,0 +1,355 @@
+//! `rotor response`: the frequency response (Bode) of one output to one
+//! input at one spin, in the rotating frame, or for an input fixed in the
+//! non-rotating frame read back in that frame (docs/physics.md §9).
+
+use std::path::PathBuf;
+
+use anyhow::{Result, anyhow};
+use clap::{Args, ValueEnum};
+use rotor_sim::c64;
+use serde_json::{Value, json};
+
+use crate::csv;
+use crate::forced::{FreqArgs, complex, complex_header, mode_freqs, plant_at, push_complex, y_twin};
+use crate::load::{ModelArgs, load};
+use crate::output::Outputs;
+use crate::plot::{self, LinePlot};
+
+/// The frame the input is fixed in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum InputFrame {
+    /// Fixed in the rotating frame: the input's own components, harmonic at f.
+    Rotating,
+    /// Fixed in the non-rotating frame along X, harmonic at f (0 = static);
+    /// the output is read in the non-rotating frame.
+    Inertial,
+}
+
+#[derive(Debug, Args)]
+pub struct ResponseArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin frequency ν_s (Hz).
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub spin: f64,
+    /// The input: a parameter that is a force amplitude (`rotor models` lists them).
+    #[arg(long, value_name = "NAME")]
+    pub input: String,
+    /// The output: a report (all its components).
+    #[arg(long, value_name = "REPORT")]
+    pub output: String,
+    #[command(flatten)]
+    pub freqs: FreqArgs,
+    /// The frame the input is fixed in; `inertial` pairs the input with its Y' twin
+    /// (`a_x` with `a_y`) and reads the output in the non-rotating frame.
+    #[arg(long, value_enum, default_value = "rotating")]
+    pub input_frame: InputFrame,
+    #[arg(long, help = crate::json::HELP)]
+    pub json: bool,
+    /// CSV output: f_hz, then |H|, phase (degrees), Re and Im per output component.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Bode plot (.png or .svg): magnitude (log–log) over phase, the modes marked.
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+}
+
+pub fn run(a: ResponseArgs) -> Result<()> {
+    let l = load(&a.model)?;
+    let info = l.model.info();
+    let freqs = a.freqs.freqs()?;
+    let mut outputs = Outputs::new();
+    let csv_out = a
+        .csv
+        .as_ref()
+        .map(|p| outputs.plan(p, "--csv"))
+        .transpose()?;
+    let plot_out = match &a.plot {
+        Some(p) => plot::plan(&mut outputs, p)?,
+        None => None,
+    };
+    let (_, dim) = info.report_offset(&a.output).ok_or_else(|| {
+        let names: Vec<&str> = info.reports.iter().map(|r| r.name.as_str()).collect();
+        anyhow!(
+            "--output {}: not a report of model {}; its reports are: {}",
+            a.output,
+            info.name,
+            names.join(", ")
+        )
+    })?;
+    match a.input_frame {
+        InputFrame::Rotating => rotating(&a, &l, &freqs, dim, outputs, csv_out, plot_out),
+        InputFrame::Inertial => inertial(&a, &l, &freqs, dim, outputs, csv_out, plot_out),
+    }
+}
+
+fn component_names(dim: usize) -> Vec<&'static str> {
+    if dim == 3 { vec!["x", "y", "z"] } else { vec!["value"] }
+}
+
+type PlotOut = Option<(crate::output::OutputId, plot::Format)>;
+
+fn rotating(
+    a: &ResponseArgs,
+    l: &crate::load::Loaded,
+    freqs: &[f64],
+    dim: usize,
+    mut outputs: Outputs,
+    csv_out: Option<crate::output::OutputId>,
+    plot_out: PlotOut,
+) -> Result<()> {
+    let info = l.model.info();
+    let plant = plant_at(l, a.spin, &[&a.input], &[&a.output], ("--input", "--output"))?;
+    let h = plant
+        .frequency_response(freqs)
+        .map_err(|e| anyhow!("{e}"))?;
+    let comps = component_names(dim);
+    if a.json {
+        let points: Vec<Value> = freqs
+            .iter()
+            .zip(&h)
+            .map(|(f, h)| json!({"f_hz": f, "H": h.iter().map(|z| complex(*z)).collect::<Vec<_>>()}))
+            .collect();
+        let obj = json!({
+            "model": info.name, "spin_hz": a.spin, "frame": "rotating", "input": a.input,
+            "output": a.output, "components": comps, "points": points,
+        });
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+    }
+    if let Some(id) = csv_out {
+        let mut out = String::from("f_hz");
+        for c in &comps {
+            out.push(',');
+            out.push_str(&complex_header(c));
+        }
+        out.push('\n');
+        for (f, hf) in freqs.iter().zip(&h) {
+            csv::push(&mut out, *f);
+            for z in hf {
+                push_complex(&mut out, *z);
+            }
+            out.push('\n');
+        }
+        outputs.stage(id, out.as_bytes())?;
+    }
+    if let Some((id, format)) = plot_out {
+        let series: Vec<(String, Vec<c64>)> = comps
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (format!("{}.{c}", a.output), h.iter().map(|hf| hf[k]).collect()))
+            .collect();
+        let title = format!(
+            "{} at ν_s = {} Hz: {} / {} (rotating frame)",
+            info.name, a.spin, a.output, a.input
+        );
+        let modes = mode_freqs(l, &plant);
+        outputs.stage(id, &bode(&title, freqs, &series, &modes, format)?)?;
+    }
+    if !a.json && a.csv.is_none() && a.plot.is_none() {
+        let ps = &l.source;
+        println!(
+            "{} ({ps}) at ν_s = {} Hz: {} per unit {} in the rotating frame",
+            info.name, a.spin, a.output, a.input
+        );
+        print_table(freqs, &comps, &h);
+    }
+    outputs.commit()?;
+    wrote(a);
+    Ok(())
+}
+
+fn inertial(
+    a: &ResponseArgs,
+    l: &crate::load::Loaded,
+    freqs: &[f64],
+    dim: usize,
+    mut outputs: Outputs,
+    csv_out: Option<crate::output::OutputId>,
+    plot_out: PlotOut,
+) -> Result<()> {
+    let info = l.model.info();
+    if dim != 3 {
+        anyhow::bail!(
+            "--output {} --input-frame inertial: the output must be a vector report \
+             (its X and Y are read in the non-rotating frame)",
+            a.output
+        );
+    }
+    let twin = y_twin(info, &a.input)?;
+    let plant = plant_at(
+        l,
+        a.spin,
+        &[&a.input, &twin],
+        &[&a.output],
+        ("--input", "--output"),
+    )?;
+    let resp: Vec<_> = freqs
+        .iter()
+        .map(|&f| plant.inertial(f, (0, 1), (0, 1)))
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow!("{e}"))?;
+    if a.json {
+        let points: Vec<Value> = resp
+            .iter()
+            .map(|r| {
+                let terms: Vec<Value> = r
+                    .terms
+                    .iter()
+                    .map(|t| {
+                        json!({"kind": t.kind.as_str(), "f_hz": t.f_hz,
+                               "H": [complex(t.h[0]), complex(t.h[1])]})
+                    })
+                    .collect();
+                json!({"f_hz": r.f_hz, "terms": terms})
+            })
+            .collect();
+        let obj = json!({
+            "model": info.name, "spin_hz": a.spin, "frame": "inertial", "input": a.input,
+            "input_pair": [a.input, twin], "output": a.output, "components": ["X", "Y"],
+            "points": points,
+        });
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+    }
+    if let Some(id) = csv_out {
+        let mut out = format!(
+            "f_hz,term,term_f_hz,{},{}\n",
+            complex_header("X"),
+            complex_header("Y")
+        );
+        for r in &resp {
+            for t in &r.terms {
+                csv::push(&mut out, r.f_hz);
+                out.push(',');
+                out.push_str(t.kind.as_str());
+                csv::push_fields(&mut out, [t.f_hz]);
+                push_complex(&mut out, t.h[0]);
+                push_complex(&mut out, t.h[1]);
+                out.push('\n');
+            }
+        }
+        outputs.stage(id, out.as_bytes())?;
+    }
+    if let Some((id, format)) = plot_out {
+        let mut series = Vec::new();
+        for kind in [
+            rotor_sim::InertialKind::Direct,
+            rotor_sim::InertialKind::ImageLower,
+            rotor_sim::InertialKind::ImageUpper,
+        ] {
+            for (c, name) in ["X", "Y"].iter().enumerate() {
+                let zs: Vec<c64> = resp
+                    .iter()
+                    .map(|r| {
+                        r.terms
+                            .iter()
+                            .find(|t| t.kind == kind)
+                            .map_or(c64::new(f64::NAN, f64::NAN), |t| t.h[c])
+                    })
+                    .collect();
+                series.push((format!("{}.{name} {}", a.output, kind.as_str()), zs));
+            }
+        }
+        let title = format!(
+            "{} at ν_s = {} Hz: {} (non-rotating) / {} fixed in the non-rotating frame",
+            info.name, a.spin, a.output, a.input
+        );
+        outputs.stage(id, &bode(&title, freqs, &series, &[], format)?)?;
+    }
+    if !a.json && a.csv.is_none() && a.plot.is_none() {
+        println!(
+            "{} ({}) at ν_s = {} Hz: {} in the non-rotating frame per unit {} fixed there \
+             (along X, with {twin})",
+            info.name, l.source, a.spin, a.output, a.input
+        );
+        println!(
+            "{:>14} {:>12} {:>14} {:>13} {:>10} {:>13} {:>10}",
+            "f (Hz)", "term", "at (Hz)", "|H_X|", "∠H_X (°)", "|H_Y|", "∠H_Y (°)"
+        );
+        for r in &resp {
+            for t in &r.terms {
+                println!(
+                    "{:>14.9} {:>12} {:>14.9} {:>13.6e} {:>10.3} {:>13.6e} {:>10.3}",
+                    r.f_hz,
+                    t.kind.as_str(),
+                    t.f_hz,
+                    t.h[0].norm(),
+                    t.h[0].arg().to_degrees(),
+                    t.h[1].norm(),
+                    t.h[1].arg().to_degrees()
+                );
+            }
+        }
+    }
+    outputs.commit()?;
+    wrote(a);
+    Ok(())
+}
+
+/// Name the files written on stderr (the table is printed only without files).
+fn wrote(a: &ResponseArgs) {
+    let files: Vec<String> = [&a.csv, &a.plot]
+        .into_iter()
+        .flatten()
+        .map(|p| p.display().to_string())
+        .collect();
+    if !files.is_empty() && !a.json {
+        eprintln!("wrote {}", files.join(" and "));
+    }
+}
+
+fn print_table(freqs: &[f64], comps: &[&str], h: &[Vec<c64>]) {
+    let mut head = format!("{:>14}", "f (Hz)");
+    for c in comps {
+        head.push_str(&format!(" {:>13} {:>10}", format!("|H_{c}|"), format!("∠H_{c} (°)")));
+    }
+    println!("{head}");
+    for (f, hf) in freqs.iter().zip(h) {
+        let mut line = format!("{f:>14.9}");
+        for z in hf {
+            line.push_str(&format!(" {:>13.6e} {:>10.3}", z.norm(), z.arg().to_degrees()));
+        }
+        println!("{line}");
+    }
+}
+
+/// A Bode plot: |H| (log–log) over the phase (degrees, log f), one curve
+/// per series, the frequencies `marks` drawn as vertical lines.
+pub fn bode(
+    title: &str,
+    freqs: &[f64],
+    series: &[(String, Vec<c64>)],
+    marks: &[f64],
+    format: plot::Format,
+) -> Result<Vec<u8>> {
+    let log_f = freqs.iter().any(|f| *f > 0.0) && freqs.len() > 1;
+    let mut mag = LinePlot::new(title.to_string(), "frequency f (Hz)", "|H|").log_y();
+    let mut phase = LinePlot::new(String::new(), "frequency f (Hz)", "phase (degrees)");
+    if log_f {
+        mag = mag.log_x();
+        phase = phase.log_x();
+    }
+    for (name, zs) in series {
+        if zs.iter().all(|z| !(z.norm() > 0.0)) {
+            continue;
+        }
+        mag.series(
+            name.clone(),
+            freqs.iter().zip(zs).map(|(f, z)| (*f, z.norm())).collect(),
+        );
+        // The phase breaks where it wraps (a jump of more than 180°).
+        let mut pts: Vec<(f64, f64)> = Vec::with_capacity(zs.len());
+        for (f, z) in freqs.iter().zip(zs) {
+            let deg = z.arg().to_degrees();
+            if pts.last().is_some_and(|p| (p.1 - deg).abs() > 180.0) {
+                pts.push((f64::NAN, f64::NAN));
+            }
+            pts.push((*f, deg));
+        }
+        phase.series(name.clone(), pts);
+    }
+    if !marks.is_empty() {
+        mag.markers("modes (rotating frame)".into(), marks.to_vec());
+        phase.markers("modes (rotating frame)".into(), marks.to_vec());
+    }
+    LinePlot::render_stack(&[mag, phase], format)
+}

@@ -1,0 +1,196 @@
+//! What the forced-response commands (`statespace`, `response`, `cmrr`,
+//! `noise`) share: the frequency options, the plant at one spin, the input
+//! twins of the non-rotating frame, complex numbers in JSON and CSV.
+
+use anyhow::{Result, anyhow, bail};
+use clap::{Args, ValueEnum};
+use rotor_sim::forced::{input_indices, output_rows};
+use rotor_sim::{Plant, c64};
+use serde_json::{Value, json};
+
+use crate::csv;
+use crate::load::{Loaded, equilibrium_at, hint_for};
+
+/// The most frequencies of one run.
+pub const MAX_FREQS: usize = 100_000;
+
+/// How `--from … --to` is divided.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Spacing {
+    /// Evenly on a log scale (needs `--from` > 0).
+    Log,
+    /// Evenly.
+    Linear,
+}
+
+/// The frequencies of a response: `--from/--to/--points` or `--freq`.
+#[derive(Debug, Args)]
+pub struct FreqArgs {
+    /// Lowest frequency (Hz).
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true, conflicts_with = "freq")]
+    pub from: Option<f64>,
+    /// Highest frequency (Hz).
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true, conflicts_with = "freq")]
+    pub to: Option<f64>,
+    /// Number of frequencies, ends included.
+    #[arg(long, value_name = "N", default_value_t = 1000, conflicts_with = "freq")]
+    pub points: usize,
+    /// Spacing of `--from … --to`: log (the default when --from > 0) or linear.
+    #[arg(long, value_enum, conflicts_with = "freq")]
+    pub spacing: Option<Spacing>,
+    /// Explicit frequencies instead of a range: `--freq 0.5,1,2` (Hz).
+    #[arg(long, value_name = "F1,F2,…", value_delimiter = ',', allow_negative_numbers = true)]
+    pub freq: Option<Vec<f64>>,
+}
+
+impl FreqArgs {
+    /// The frequencies (Hz, ≥ 0, finite).
+    pub fn freqs(&self) -> Result<Vec<f64>> {
+        if let Some(list) = &self.freq {
+            if list.is_empty() || list.len() > MAX_FREQS {
+                bail!("--freq: give 1 to {MAX_FREQS} frequencies");
+            }
+            if let Some(f) = list.iter().find(|f| !(f.is_finite() && **f >= 0.0)) {
+                bail!(
+                    "--freq {}: frequencies must be finite and ≥ 0 Hz",
+                    csv::short(*f)
+                );
+            }
+            return Ok(list.clone());
+        }
+        let (Some(from), Some(to)) = (self.from, self.to) else {
+            bail!("give the frequencies: --from HZ --to HZ [--points N], or --freq F1,F2,…");
+        };
+        let (fs, ts) = (csv::short(from), csv::short(to));
+        if !(from.is_finite() && from >= 0.0) {
+            bail!("--from {fs}: the frequency must be finite and ≥ 0 Hz");
+        }
+        if !(to.is_finite() && to > from) {
+            bail!("--from {fs} --to {ts}: --to must be finite and above --from");
+        }
+        let n = self.points;
+        if !(2..=MAX_FREQS).contains(&n) {
+            bail!("--points {n}: give 2 to {MAX_FREQS} frequencies");
+        }
+        let spacing = self.spacing.unwrap_or(if from > 0.0 {
+            Spacing::Log
+        } else {
+            Spacing::Linear
+        });
+        let t = |k: usize| k as f64 / (n - 1) as f64;
+        Ok(match spacing {
+            Spacing::Linear => (0..n).map(|k| from + (to - from) * t(k)).collect(),
+            Spacing::Log => {
+                if from <= 0.0 {
+                    bail!("--spacing log --from {fs}: a log scale needs --from > 0");
+                }
+                let (a, b) = (from.ln(), to.ln());
+                (0..n)
+                    .map(|k| match k {
+                        0 => from,
+                        k if k == n - 1 => to,
+                        k => (a + (b - a) * t(k)).exp(),
+                    })
+                    .collect()
+            }
+        })
+    }
+}
+
+/// A comma-separated option's names, trimmed, empty ones dropped.
+pub fn names(list: &[String]) -> Vec<&str> {
+    list.iter()
+        .map(|s| s.trim())
+        .filter(|s| !s.is_empty())
+        .collect()
+}
+
+/// The plant of the loaded model at `spin_hz` with the named inputs and
+/// output reports; `option` names the options for errors.
+pub fn plant_at(
+    l: &Loaded,
+    spin_hz: f64,
+    inputs: &[&str],
+    outputs: &[&str],
+    (input_opt, output_opt): (&str, &str),
+) -> Result<Plant> {
+    if !spin_hz.is_finite() {
+        bail!("--spin {spin_hz}: the spin must be a finite number of Hz");
+    }
+    let info = l.model.info();
+    let ins = input_indices(info, inputs).map_err(|e| anyhow!("{input_opt}: {}", plain(&e)))?;
+    let outs = output_rows(info, outputs).map_err(|e| anyhow!("{output_opt}: {}", plain(&e)))?;
+    let eq = equilibrium_at(l, spin_hz)?;
+    Plant::new(l.model.as_ref(), &eq.q, spin_hz, &l.params, &ins, &outs)
+        .map_err(|e| anyhow!("{e}{}", hint_for(l, &e)))
+}
+
+/// An error's message without the "invalid argument: " prefix.
+pub fn plain(e: &rotor_sim::SimError) -> String {
+    match e {
+        rotor_sim::SimError::InvalidArgument(m) => m.clone(),
+        e => e.to_string(),
+    }
+}
+
+/// The y twin of an x-polarized input, by name: `a_x` → `a_y`, `F_x` → `F_y`.
+pub fn y_twin(info: &rotor_sim::ModelInfo, x: &str) -> Result<String> {
+    let twin = x
+        .strip_suffix("_x")
+        .map(|stem| format!("{stem}_y"))
+        .or_else(|| x.strip_suffix('x').map(|stem| format!("{stem}y")));
+    match twin {
+        Some(t) if info.is_input(&t) => Ok(t),
+        _ => bail!(
+            "--input {x} --input-frame inertial: the input must be the X' component of a pair \
+             whose Y' twin is also an input (`a_x` with `a_y`); the inputs of model {} are: {}",
+            info.name,
+            info.inputs.join(", ")
+        ),
+    }
+}
+
+/// A complex number as `[re, im]`.
+pub fn complex(z: c64) -> Value {
+    json!([z.re, z.im])
+}
+
+/// `|z|`, its phase in degrees, `re`, `im` as CSV fields.
+pub fn push_complex(out: &mut String, z: c64) {
+    csv::push_fields(out, [z.norm(), z.arg().to_degrees(), z.re, z.im]);
+}
+
+/// CSV header fields for a complex column `name`.
+pub fn complex_header(name: &str) -> String {
+    format!("{name}_mag,{name}_phase_deg,{name}_re,{name}_im")
+}
+
+/// The positive rotating-frame frequencies (Hz) of the modes at the plant's
+/// spin, for marking resonances on a plot.
+pub fn mode_freqs(l: &Loaded, plant: &Plant) -> Vec<f64> {
+    let eq = rotor_sim::Equilibrium {
+        spin_hz: plant.spin_hz,
+        q: plant.q0.clone(),
+        residual: 0.0,
+        step: 0.0,
+        iterations: 0,
+    };
+    let modes = rotor_sim::modes::modes_at(
+        l.model.as_ref(),
+        &eq,
+        &l.params,
+        &rotor_sim::ModeOptions::default(),
+    );
+    let mut f: Vec<f64> = modes
+        .map(|m| {
+            m.modes
+                .iter()
+                .map(|m| m.freq_rot_hz.abs())
+                .filter(|f| *f > 0.0)
+                .collect()
+        })
+        .unwrap_or_default();
+    f.sort_by(f64::total_cmp);
+    f.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs());
+    f
+}
