@@ -1,0 +1,323 @@
+//! The forced-response commands end to end: `statespace`, `response`, `cmrr`
+//! and `noise` print the documented JSON, agree with the library and with
+//! each other, and refuse bad options by name.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn rotor(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rotor"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run rotor")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-forced-{name}"));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn json(o: &Output) -> Value {
+    assert!(o.status.success(), "{}", stderr(o));
+    serde_json::from_slice(&o.stdout).expect("valid JSON")
+}
+
+fn keys(v: &Value) -> Vec<String> {
+    let mut k: Vec<String> = v.as_object().expect("object").keys().cloned().collect();
+    k.sort();
+    k
+}
+
+fn c(v: &Value) -> (f64, f64) {
+    (v[0].as_f64().expect("re"), v[1].as_f64().expect("im"))
+}
+
+#[test]
+fn models_list_inputs_damping_and_outputs() {
+    let d = scratch("models");
+    let o = rotor(&["models"], &d);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("inputs:      F_x, F_y, a_x, a_y, d_x, d_y"), "{text}");
+    assert!(text.contains("damping:     F_NR, D_R"), "{text}");
+    let o = rotor(
+        &["check", &format!("{}/models/jeffcott.rotor", env!("CARGO_MANIFEST_DIR"))],
+        &d,
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("inputs:  F_x, F_y"), "{text}");
+}
+
+#[test]
+fn response_json_has_exactly_the_documented_keys_and_matches_statespace() {
+    let d = scratch("response");
+    let v = json(&rotor(
+        &[
+            "response", "--model", "ggg-tilt", "--spin", "2", "--input", "a_x", "--output",
+            "dR_io", "--freq", "0.3,1.7", "--json",
+        ],
+        &d,
+    ));
+    assert_eq!(
+        keys(&v),
+        ["components", "frame", "input", "model", "output", "points", "spin_hz"]
+    );
+    assert_eq!(v["frame"], "rotating");
+    assert_eq!(v["components"], serde_json::json!(["x", "y", "z"]));
+    let pts = v["points"].as_array().expect("points");
+    assert_eq!(pts.len(), 2);
+    assert_eq!(keys(&pts[0]), ["H", "f_hz"]);
+
+    // The same H from the state-space form: C (iΩ − A)⁻¹ B, here by a
+    // real 2n × 2n solve of [[−A, −Ω], [Ω, −A]] [x_re; x_im] = [B; 0].
+    let ss = json(&rotor(
+        &[
+            "statespace", "--model", "ggg-tilt", "--spin", "2", "--inputs", "a_x", "--outputs",
+            "dR_io", "--json",
+        ],
+        &d,
+    ));
+    let mat = |k: &str| -> Vec<Vec<f64>> {
+        ss[k]
+            .as_array()
+            .expect("matrix")
+            .iter()
+            .map(|r| r.as_array().expect("row").iter().map(|x| x.as_f64().expect("f64")).collect())
+            .collect()
+    };
+    let (a, b, cm) = (mat("A"), mat("B"), mat("C"));
+    let nx = a.len();
+    assert_eq!(nx, 12);
+    assert_eq!(ss["states"].as_array().map(Vec::len), Some(12));
+    for (pt, f) in pts.iter().zip([0.3, 1.7]) {
+        let w = std::f64::consts::TAU * f;
+        let mut big = nalgebra::DMatrix::<f64>::zeros(2 * nx, 2 * nx);
+        let mut rhs = nalgebra::DVector::<f64>::zeros(2 * nx);
+        for i in 0..nx {
+            for j in 0..nx {
+                big[(i, j)] = -a[i][j];
+                big[(nx + i, nx + j)] = -a[i][j];
+            }
+            big[(i, nx + i)] = -w;
+            big[(nx + i, i)] = w;
+            rhs[i] = b[i][0];
+        }
+        let x = big.lu().solve(&rhs).expect("regular");
+        for (r, h) in pt["H"].as_array().expect("H").iter().enumerate() {
+            let (re, im) = c(h);
+            let want_re: f64 = (0..nx).map(|j| cm[r][j] * x[j]).sum();
+            let want_im: f64 = (0..nx).map(|j| cm[r][j] * x[nx + j]).sum();
+            let size = want_re.hypot(want_im);
+            assert!(
+                (re - want_re).hypot(im - want_im) <= 1e-9 * size,
+                "f {f} row {r}: ({re}, {im}) vs state space ({want_re}, {want_im})"
+            );
+        }
+    }
+}
+
+#[test]
+fn inertial_response_json_has_the_direct_term_and_the_images() {
+    let d = scratch("inertial");
+    let v = json(&rotor(
+        &[
+            "response", "--model", "ggg-tilt", "--spin", "2", "--input", "a_x", "--output",
+            "dR_io", "--freq", "0,0.5", "--input-frame", "inertial", "--json",
+        ],
+        &d,
+    ));
+    assert_eq!(v["frame"], "inertial");
+    assert_eq!(v["input_pair"], serde_json::json!(["a_x", "a_y"]));
+    let pts = v["points"].as_array().expect("points");
+    // f = 0: the direct (static) term and one image at 2ν_s.
+    let t0: Vec<(String, f64)> = pts[0]["terms"]
+        .as_array()
+        .expect("terms")
+        .iter()
+        .map(|t| (t["kind"].as_str().expect("kind").to_string(), t["f_hz"].as_f64().expect("f")))
+        .collect();
+    assert_eq!(t0, [("direct".into(), 0.0), ("image_lower".into(), 4.0)]);
+    let t1: Vec<f64> = pts[1]["terms"]
+        .as_array()
+        .expect("terms")
+        .iter()
+        .map(|t| t["f_hz"].as_f64().expect("f"))
+        .collect();
+    assert_eq!(t1, [0.5, 3.5, 4.5]);
+    let o = rotor(
+        &[
+            "response", "--model", "ggg-tilt", "--spin", "2", "--input", "d_y", "--output",
+            "dR_io", "--freq", "0", "--input-frame", "inertial",
+        ],
+        &d,
+    );
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--input d_y --input-frame inertial"), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_inputs_and_outputs_are_named_with_what_is_valid() {
+    let d = scratch("bad");
+    for (args, want) in [
+        (
+            vec!["--input", "Q", "--output", "dR_io", "--freq", "1"],
+            "--input: `Q` is a parameter but not an input of model `ggg-tilt`; its inputs (force amplitudes) are: F_x, F_y, a_x, a_y, d_x, d_y",
+        ),
+        (
+            vec!["--input", "a_x", "--output", "nope", "--freq", "1"],
+            "--output nope: not a report of model ggg-tilt; its reports are: R_a, R_o, R_i, dR_io",
+        ),
+        (
+            vec!["--input", "a_x", "--output", "dR_io", "--from", "-1", "--to", "2"],
+            "--from -1: the frequency must be finite and ≥ 0 Hz",
+        ),
+        (
+            vec!["--input", "a_x", "--output", "dR_io"],
+            "give the frequencies: --from HZ --to HZ [--points N], or --freq F1,F2,…",
+        ),
+    ] {
+        let mut full = vec!["response", "--model", "ggg-tilt", "--spin", "2"];
+        full.extend(args.iter().copied());
+        let o = rotor(&full, &d);
+        assert!(!o.status.success(), "{full:?} succeeded");
+        assert!(stderr(&o).contains(want), "{full:?}: {}", stderr(&o));
+    }
+    let o = rotor(
+        &[
+            "noise", "--model", "ggg-tilt", "--spin", "2", "--output", "dR_io", "--component",
+            "w", "--freq", "1",
+        ],
+        &d,
+    );
+    assert!(stderr(&o).contains("--component w: output dR_io has the components x, y, z"));
+    let o = rotor(
+        &[
+            "cmrr", "--model", "ggg-tilt", "--common", "a_x", "--differential", "m_i",
+            "--output", "dR_io", "--spins", "1",
+        ],
+        &d,
+    );
+    assert!(stderr(&o).contains("--differential: `m_i` is a parameter but not an input"));
+}
+
+#[test]
+fn cmrr_json_and_its_minima() {
+    let d = scratch("cmrr");
+    let v = json(&rotor(
+        &[
+            "cmrr", "--model", "ggg-tilt", "--common", "a_x", "--differential", "d_x",
+            "--output", "dR_io", "--from", "0.2", "--to", "0.7", "--points", "101", "--json",
+        ],
+        &d,
+    ));
+    assert_eq!(keys(&v), ["minima", "model", "output", "points"]);
+    let pts = v["points"].as_array().expect("points");
+    assert_eq!(pts.len(), 101);
+    assert_eq!(keys(&pts[0]), ["cmrr", "common", "differential", "spin_hz"]);
+    // The ratio is the ratio of the norms it is printed with.
+    for p in pts {
+        let norm = |k: &str| {
+            p[k].as_array()
+                .expect("vector")
+                .iter()
+                .map(|z| {
+                    let (re, im) = c(z);
+                    re * re + im * im
+                })
+                .sum::<f64>()
+                .sqrt()
+        };
+        let r = p["cmrr"].as_f64().expect("cmrr");
+        assert!((r - norm("common") / norm("differential")).abs() <= 1e-14 * r);
+    }
+    let minima: Vec<f64> = v["minima"]
+        .as_array()
+        .expect("minima")
+        .iter()
+        .map(|m| m.as_f64().expect("spin"))
+        .collect();
+    assert_eq!(minima.len(), 2, "{minima:?}");
+    // The sweep of the library test (0.01 Hz grid) refines to the same spins.
+    for (m, want) in minima.iter().zip([0.357445, 0.603023]) {
+        assert!((m - want).abs() < 2e-6, "minimum at {m}, expected near {want}");
+    }
+}
+
+#[test]
+fn noise_json_splits_by_source_and_refers_to_the_input() {
+    let d = scratch("noise");
+    let v = json(&rotor(
+        &[
+            "noise", "--model", "ggg-tilt", "--spin", "2", "--output", "dR_io", "--component",
+            "x", "--temperature", "300", "--freq", "1,2", "--set", "Gamma_NR=30", "--refer-to",
+            "d_x", "--json",
+        ],
+        &d,
+    ));
+    let pts = v["points"].as_array().expect("points");
+    for p in pts {
+        let psd = p["psd"].as_f64().expect("psd");
+        let terms = p["terms"].as_object().expect("terms");
+        // The sources in model-file order.
+        assert_eq!(terms.keys().collect::<Vec<_>>(), ["F_NR", "D_R"]);
+        let sum: f64 = terms.values().map(|t| t.as_f64().expect("term")).sum();
+        assert!((sum - psd).abs() <= 1e-12 * psd);
+        assert!((p["asd"].as_f64().expect("asd") - psd.sqrt()).abs() <= 1e-15 * psd.sqrt());
+        // Referred to d_x: ASD / |H(dR_io.x ← d_x)|, with H from `response`.
+        let f = p["f_hz"].as_f64().expect("f").to_string();
+        let r = json(&rotor(
+            &[
+                "response", "--model", "ggg-tilt", "--spin", "2", "--input", "d_x", "--output",
+                "dR_io", "--freq", &f, "--set", "Gamma_NR=30", "--json",
+            ],
+            &d,
+        ));
+        let (re, im) = c(&r["points"][0]["H"][0]);
+        let want = psd.sqrt() / re.hypot(im);
+        let got = p["referred_asd"].as_f64().expect("referred");
+        assert!((got - want).abs() <= 1e-12 * want, "{got} vs {want}");
+    }
+}
+
+#[test]
+fn plots_and_csv_are_written_together() {
+    let d = scratch("files");
+    let o = rotor(
+        &[
+            "response", "--model", "jeffcott", "--spin", "3", "--input", "F_x", "--output", "r",
+            "--from", "1", "--to", "100", "--points", "200", "--csv", "r.csv", "--plot", "r.svg",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(d.join("r.csv")).expect("csv");
+    assert!(csv.starts_with("f_hz,x_mag,x_phase_deg,x_re,x_im,y_mag"), "{csv}");
+    assert_eq!(csv.lines().count(), 201);
+    assert!(std::fs::read_to_string(d.join("r.svg")).expect("svg").contains("<svg"));
+    for cmd in [
+        vec![
+            "noise", "--model", "jeffcott", "--spin", "3", "--output", "r", "--from", "1", "--to",
+            "100", "--plot", "n.png", "--csv", "n.csv",
+        ],
+        vec![
+            "cmrr", "--model", "ggg-tilt", "--common", "a_x", "--differential", "d_x",
+            "--output", "dR_io", "--from", "0.2", "--to", "0.7", "--points", "50", "--plot",
+            "c.png", "--csv", "c.csv",
+        ],
+    ] {
+        let o = rotor(&cmd, &d);
+        assert!(o.status.success(), "{cmd:?}: {}", stderr(&o));
+    }
+    for f in ["n.png", "n.csv", "c.png", "c.csv"] {
+        assert!(d.join(f).metadata().expect(f).len() > 100, "{f}");
+    }
+}
