@@ -57,7 +57,12 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             freqs
                 .iter()
-                .map(|&f| plant.thermal_noise(f, 300.0, 0, &mut ws).expect("noise").psd)
+                .map(|&f| {
+                    plant
+                        .thermal_noise(f, 300.0, 0, &mut ws)
+                        .expect("noise")
+                        .psd
+                })
                 .sum::<f64>()
         })
     });

@@ -27,19 +27,39 @@ pub enum Spacing {
 #[derive(Debug, Args)]
 pub struct FreqArgs {
     /// Lowest frequency (Hz).
-    #[arg(long, value_name = "HZ", allow_negative_numbers = true, conflicts_with = "freq")]
+    #[arg(
+        long,
+        value_name = "HZ",
+        allow_negative_numbers = true,
+        conflicts_with = "freq"
+    )]
     pub from: Option<f64>,
     /// Highest frequency (Hz).
-    #[arg(long, value_name = "HZ", allow_negative_numbers = true, conflicts_with = "freq")]
+    #[arg(
+        long,
+        value_name = "HZ",
+        allow_negative_numbers = true,
+        conflicts_with = "freq"
+    )]
     pub to: Option<f64>,
     /// Number of frequencies, ends included.
-    #[arg(long, value_name = "N", default_value_t = 1000, conflicts_with = "freq")]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 1000,
+        conflicts_with = "freq"
+    )]
     pub points: usize,
     /// Spacing of `--from … --to`: log (the default when --from > 0) or linear.
     #[arg(long, value_enum, conflicts_with = "freq")]
     pub spacing: Option<Spacing>,
     /// Explicit frequencies instead of a range: `--freq 0.5,1,2` (Hz).
-    #[arg(long, value_name = "F1,F2,…", value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "F1,F2,…",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
     pub freq: Option<Vec<f64>>,
 }
 
@@ -165,9 +185,8 @@ pub fn complex_header(name: &str) -> String {
     format!("{name}_mag,{name}_phase_deg,{name}_re,{name}_im")
 }
 
-/// The positive rotating-frame frequencies (Hz) of the modes at the plant's
-/// spin, for marking resonances on a plot.
-pub fn mode_freqs(l: &Loaded, plant: &Plant) -> Vec<f64> {
+/// The modes at the plant's equilibrium.
+fn modes(l: &Loaded, plant: &Plant) -> Option<rotor_sim::Modes> {
     let eq = rotor_sim::Equilibrium {
         spin_hz: plant.spin_hz,
         q: plant.q0.clone(),
@@ -175,13 +194,35 @@ pub fn mode_freqs(l: &Loaded, plant: &Plant) -> Vec<f64> {
         step: 0.0,
         iterations: 0,
     };
-    let modes = rotor_sim::modes::modes_at(
+    rotor_sim::modes::modes_at(
         l.model.as_ref(),
         &eq,
         &l.params,
         &rotor_sim::ModeOptions::default(),
-    );
-    let mut f: Vec<f64> = modes
+    )
+    .ok()
+}
+
+/// Say on stderr when the rotor is unstable at the plant's spin: the
+/// response (and the thermal noise) is then the formal steady state, which
+/// a real rotor reaches only under whirl control.
+pub fn note_if_unstable(l: &Loaded, plant: &Plant) {
+    let Some(m) = modes(l, plant) else { return };
+    if let Ok(g) = rotor_sim::Growth::of(&m, crate::growth::rtol()) {
+        if g.unstable {
+            eprintln!(
+                "note: the rotor is unstable at ν_s = {} Hz (max Re s = {:.3e} 1/s at ν = {:.6} Hz): \
+                 this is the formal steady state, reached only with the whirl controlled",
+                plant.spin_hz, g.max_re, g.freq_hz
+            );
+        }
+    }
+}
+
+/// The positive rotating-frame frequencies (Hz) of the modes at the plant's
+/// spin, for marking resonances on a plot.
+pub fn mode_freqs(l: &Loaded, plant: &Plant) -> Vec<f64> {
+    let mut f: Vec<f64> = modes(l, plant)
         .map(|m| {
             m.modes
                 .iter()

@@ -773,8 +773,7 @@ impl LinePlot {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
-        let drawn: Vec<Vec<Vec<(f64, f64)>>> =
-            self.series.iter().map(|s| self.drawn(s)).collect();
+        let drawn: Vec<Vec<Vec<(f64, f64)>>> = self.series.iter().map(|s| self.drawn(s)).collect();
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,
@@ -843,12 +842,15 @@ impl LinePlot {
                 if let (Some((label, _)), false) = (&self.markers, markers.is_empty()) {
                     let grey = RGBColor(150, 150, 150);
                     for (k, &x) in markers.iter().enumerate() {
-                        let line = DashedLineSeries::new([(x, y0), (x, y1)], 4, 4, grey.stroke_width(1));
+                        let line =
+                            DashedLineSeries::new([(x, y0), (x, y1)], 4, 4, grey.stroke_width(1));
                         let drawn = ch.draw_series(line).map_err(err)?;
                         if k == 0 {
-                            drawn.label(label.clone()).legend(move |(x, y): (i32, i32)| {
-                                PathElement::new([(x, y), (x + 20, y)], grey.stroke_width(1))
-                            });
+                            drawn
+                                .label(label.clone())
+                                .legend(move |(x, y): (i32, i32)| {
+                                    PathElement::new([(x, y), (x + 20, y)], grey.stroke_width(1))
+                                });
                         }
                     }
                 }
@@ -858,11 +860,16 @@ impl LinePlot {
                         PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3))
                     };
                     if s.dots {
-                        let dots = runs.iter().flatten().map(|&p| Circle::new(p, 5, col.filled()));
+                        let dots = runs
+                            .iter()
+                            .flatten()
+                            .map(|&p| Circle::new(p, 5, col.filled()));
                         ch.draw_series(dots)
                             .map_err(err)?
                             .label(s.label.clone())
-                            .legend(move |(x, y): (i32, i32)| Circle::new((x + 10, y), 5, col.filled()));
+                            .legend(move |(x, y): (i32, i32)| {
+                                Circle::new((x + 10, y), 5, col.filled())
+                            });
                         continue;
                     }
                     let mut labelled = false;
@@ -875,8 +882,13 @@ impl LinePlot {
                         // Clipped to the axes: plotters does not clip lines.
                         for piece in clip_y(&pts, y0, y1) {
                             let drawn = if s.dashed {
-                                ch.draw_series(DashedLineSeries::new(piece, 10, 6, col.stroke_width(2)))
-                                    .map_err(err)?
+                                ch.draw_series(DashedLineSeries::new(
+                                    piece,
+                                    10,
+                                    6,
+                                    col.stroke_width(2),
+                                ))
+                                .map_err(err)?
                             } else {
                                 ch.draw_series(LineSeries::new(piece, col.stroke_width(3)))
                                     .map_err(err)?

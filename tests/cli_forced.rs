@@ -47,10 +47,16 @@ fn models_list_inputs_damping_and_outputs() {
     let o = rotor(&["models"], &d);
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("inputs:      F_x, F_y, a_x, a_y, d_x, d_y"), "{text}");
+    assert!(
+        text.contains("inputs:      F_x, F_y, a_x, a_y, d_x, d_y"),
+        "{text}"
+    );
     assert!(text.contains("damping:     F_NR, D_R"), "{text}");
     let o = rotor(
-        &["check", &format!("{}/models/jeffcott.rotor", env!("CARGO_MANIFEST_DIR"))],
+        &[
+            "check",
+            &format!("{}/models/jeffcott.rotor", env!("CARGO_MANIFEST_DIR")),
+        ],
         &d,
     );
     let text = String::from_utf8_lossy(&o.stdout);
@@ -69,7 +75,15 @@ fn response_json_has_exactly_the_documented_keys_and_matches_statespace() {
     ));
     assert_eq!(
         keys(&v),
-        ["components", "frame", "input", "model", "output", "points", "spin_hz"]
+        [
+            "components",
+            "frame",
+            "input",
+            "model",
+            "output",
+            "points",
+            "spin_hz"
+        ]
     );
     assert_eq!(v["frame"], "rotating");
     assert_eq!(v["components"], serde_json::json!(["x", "y", "z"]));
@@ -81,8 +95,16 @@ fn response_json_has_exactly_the_documented_keys_and_matches_statespace() {
     // real 2n × 2n solve of [[−A, −Ω], [Ω, −A]] [x_re; x_im] = [B; 0].
     let ss = json(&rotor(
         &[
-            "statespace", "--model", "ggg-tilt", "--spin", "2", "--inputs", "a_x", "--outputs",
-            "dR_io", "--json",
+            "statespace",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--inputs",
+            "a_x",
+            "--outputs",
+            "dR_io",
+            "--json",
         ],
         &d,
     ));
@@ -91,7 +113,13 @@ fn response_json_has_exactly_the_documented_keys_and_matches_statespace() {
             .as_array()
             .expect("matrix")
             .iter()
-            .map(|r| r.as_array().expect("row").iter().map(|x| x.as_f64().expect("f64")).collect())
+            .map(|r| {
+                r.as_array()
+                    .expect("row")
+                    .iter()
+                    .map(|x| x.as_f64().expect("f64"))
+                    .collect()
+            })
             .collect()
     };
     let (a, b, cm) = (mat("A"), mat("B"), mat("C"));
@@ -130,8 +158,20 @@ fn inertial_response_json_has_the_direct_term_and_the_images() {
     let d = scratch("inertial");
     let v = json(&rotor(
         &[
-            "response", "--model", "ggg-tilt", "--spin", "2", "--input", "a_x", "--output",
-            "dR_io", "--freq", "0,0.5", "--input-frame", "inertial", "--json",
+            "response",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--input",
+            "a_x",
+            "--output",
+            "dR_io",
+            "--freq",
+            "0,0.5",
+            "--input-frame",
+            "inertial",
+            "--json",
         ],
         &d,
     ));
@@ -143,7 +183,12 @@ fn inertial_response_json_has_the_direct_term_and_the_images() {
         .as_array()
         .expect("terms")
         .iter()
-        .map(|t| (t["kind"].as_str().expect("kind").to_string(), t["f_hz"].as_f64().expect("f")))
+        .map(|t| {
+            (
+                t["kind"].as_str().expect("kind").to_string(),
+                t["f_hz"].as_f64().expect("f"),
+            )
+        })
         .collect();
     assert_eq!(t0, [("direct".into(), 0.0), ("image_lower".into(), 4.0)]);
     let t1: Vec<f64> = pts[1]["terms"]
@@ -155,13 +200,28 @@ fn inertial_response_json_has_the_direct_term_and_the_images() {
     assert_eq!(t1, [0.5, 3.5, 4.5]);
     let o = rotor(
         &[
-            "response", "--model", "ggg-tilt", "--spin", "2", "--input", "d_y", "--output",
-            "dR_io", "--freq", "0", "--input-frame", "inertial",
+            "response",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--input",
+            "d_y",
+            "--output",
+            "dR_io",
+            "--freq",
+            "0",
+            "--input-frame",
+            "inertial",
         ],
         &d,
     );
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("--input d_y --input-frame inertial"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--input d_y --input-frame inertial"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -177,7 +237,9 @@ fn bad_inputs_and_outputs_are_named_with_what_is_valid() {
             "--output nope: not a report of model ggg-tilt; its reports are: R_a, R_o, R_i, dR_io",
         ),
         (
-            vec!["--input", "a_x", "--output", "dR_io", "--from", "-1", "--to", "2"],
+            vec![
+                "--input", "a_x", "--output", "dR_io", "--from", "-1", "--to", "2",
+            ],
             "--from -1: the frequency must be finite and ≥ 0 Hz",
         ),
         (
@@ -193,16 +255,34 @@ fn bad_inputs_and_outputs_are_named_with_what_is_valid() {
     }
     let o = rotor(
         &[
-            "noise", "--model", "ggg-tilt", "--spin", "2", "--output", "dR_io", "--component",
-            "w", "--freq", "1",
+            "noise",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--output",
+            "dR_io",
+            "--component",
+            "w",
+            "--freq",
+            "1",
         ],
         &d,
     );
     assert!(stderr(&o).contains("--component w: output dR_io has the components x, y, z"));
     let o = rotor(
         &[
-            "cmrr", "--model", "ggg-tilt", "--common", "a_x", "--differential", "m_i",
-            "--output", "dR_io", "--spins", "1",
+            "cmrr",
+            "--model",
+            "ggg-tilt",
+            "--common",
+            "a_x",
+            "--differential",
+            "m_i",
+            "--output",
+            "dR_io",
+            "--spins",
+            "1",
         ],
         &d,
     );
@@ -214,8 +294,22 @@ fn cmrr_json_and_its_minima() {
     let d = scratch("cmrr");
     let v = json(&rotor(
         &[
-            "cmrr", "--model", "ggg-tilt", "--common", "a_x", "--differential", "d_x",
-            "--output", "dR_io", "--from", "0.2", "--to", "0.7", "--points", "101", "--json",
+            "cmrr",
+            "--model",
+            "ggg-tilt",
+            "--common",
+            "a_x",
+            "--differential",
+            "d_x",
+            "--output",
+            "dR_io",
+            "--from",
+            "0.2",
+            "--to",
+            "0.7",
+            "--points",
+            "101",
+            "--json",
         ],
         &d,
     ));
@@ -248,7 +342,10 @@ fn cmrr_json_and_its_minima() {
     assert_eq!(minima.len(), 2, "{minima:?}");
     // The sweep of the library test (0.01 Hz grid) refines to the same spins.
     for (m, want) in minima.iter().zip([0.357445, 0.603023]) {
-        assert!((m - want).abs() < 2e-6, "minimum at {m}, expected near {want}");
+        assert!(
+            (m - want).abs() < 2e-6,
+            "minimum at {m}, expected near {want}"
+        );
     }
 }
 
@@ -257,9 +354,24 @@ fn noise_json_splits_by_source_and_refers_to_the_input() {
     let d = scratch("noise");
     let v = json(&rotor(
         &[
-            "noise", "--model", "ggg-tilt", "--spin", "2", "--output", "dR_io", "--component",
-            "x", "--temperature", "300", "--freq", "1,2", "--set", "Gamma_NR=30", "--refer-to",
-            "d_x", "--json",
+            "noise",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--output",
+            "dR_io",
+            "--component",
+            "x",
+            "--temperature",
+            "300",
+            "--freq",
+            "1,2",
+            "--set",
+            "Gamma_NR=30",
+            "--refer-to",
+            "d_x",
+            "--json",
         ],
         &d,
     ));
@@ -276,8 +388,20 @@ fn noise_json_splits_by_source_and_refers_to_the_input() {
         let f = p["f_hz"].as_f64().expect("f").to_string();
         let r = json(&rotor(
             &[
-                "response", "--model", "ggg-tilt", "--spin", "2", "--input", "d_x", "--output",
-                "dR_io", "--freq", &f, "--set", "Gamma_NR=30", "--json",
+                "response",
+                "--model",
+                "ggg-tilt",
+                "--spin",
+                "2",
+                "--input",
+                "d_x",
+                "--output",
+                "dR_io",
+                "--freq",
+                &f,
+                "--set",
+                "Gamma_NR=30",
+                "--json",
             ],
             &d,
         ));
@@ -300,18 +424,41 @@ fn plots_and_csv_are_written_together() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(d.join("r.csv")).expect("csv");
-    assert!(csv.starts_with("f_hz,x_mag,x_phase_deg,x_re,x_im,y_mag"), "{csv}");
+    assert!(
+        csv.starts_with("f_hz,x_mag,x_phase_deg,x_re,x_im,y_mag"),
+        "{csv}"
+    );
     assert_eq!(csv.lines().count(), 201);
-    assert!(std::fs::read_to_string(d.join("r.svg")).expect("svg").contains("<svg"));
+    assert!(
+        std::fs::read_to_string(d.join("r.svg"))
+            .expect("svg")
+            .contains("<svg")
+    );
     for cmd in [
         vec![
             "noise", "--model", "jeffcott", "--spin", "3", "--output", "r", "--from", "1", "--to",
             "100", "--plot", "n.png", "--csv", "n.csv",
         ],
         vec![
-            "cmrr", "--model", "ggg-tilt", "--common", "a_x", "--differential", "d_x",
-            "--output", "dR_io", "--from", "0.2", "--to", "0.7", "--points", "50", "--plot",
-            "c.png", "--csv", "c.csv",
+            "cmrr",
+            "--model",
+            "ggg-tilt",
+            "--common",
+            "a_x",
+            "--differential",
+            "d_x",
+            "--output",
+            "dR_io",
+            "--from",
+            "0.2",
+            "--to",
+            "0.7",
+            "--points",
+            "50",
+            "--plot",
+            "c.png",
+            "--csv",
+            "c.csv",
         ],
     ] {
         let o = rotor(&cmd, &d);

@@ -34,7 +34,12 @@ pub struct CmrrArgs {
     #[command(flatten)]
     pub sweep: SweepArgs,
     /// Explicit spins instead of the sweep: `--spins 0.5,1,2` (Hz).
-    #[arg(long, value_name = "S1,S2,…", value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S1,S2,…",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
     pub spins: Option<Vec<f64>>,
     /// The rotating-frame frequency (Hz) of the comparison; default: f = ν_s at each
     /// spin (a signal fixed in the non-rotating frame).
@@ -73,16 +78,22 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         None => a.sweep.spins()?,
     };
     if let Some(f) = a.f_rot.filter(|f| !(f.is_finite() && *f >= 0.0)) {
-        bail!("--f-rot {}: the frequency must be finite and ≥ 0 Hz", csv::short(f));
+        bail!(
+            "--f-rot {}: the frequency must be finite and ≥ 0 Hz",
+            csv::short(f)
+        );
     }
     let mut outputs = Outputs::new();
-    let csv_out = a.csv.as_ref().map(|p| outputs.plan(p, "--csv")).transpose()?;
+    let csv_out = a
+        .csv
+        .as_ref()
+        .map(|p| outputs.plan(p, "--csv"))
+        .transpose()?;
     let plot_out = match &a.plot {
         Some(p) => plot::plan(&mut outputs, p)?,
         None => None,
     };
-    let ins = input_indices(info, &[&a.common])
-        .map_err(|e| anyhow!("--common: {}", plain(&e)))?;
+    let ins = input_indices(info, &[&a.common]).map_err(|e| anyhow!("--common: {}", plain(&e)))?;
     let ind = input_indices(info, &[&a.differential])
         .map_err(|e| anyhow!("--differential: {}", plain(&e)))?;
     let rows = output_rows(info, &[&a.output]).map_err(|e| anyhow!("--output: {}", plain(&e)))?;
@@ -210,10 +221,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
     outputs.commit()?;
     if !a.json {
         for m in &found {
-            println!(
-                "minimum: ν_s = {:.9} Hz, CMRR = {:.6e}",
-                m.spin_hz, m.cmrr
-            );
+            println!("minimum: ν_s = {:.9} Hz, CMRR = {:.6e}", m.spin_hz, m.cmrr);
         }
         let files: Vec<String> = [&a.csv, &a.plot]
             .into_iter()

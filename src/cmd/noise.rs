@@ -29,7 +29,12 @@ pub struct NoiseArgs {
     #[arg(long, value_name = "C", default_value = "x")]
     pub component: String,
     /// Temperature (K).
-    #[arg(long, value_name = "K", default_value_t = 300.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "K",
+        default_value_t = 300.0,
+        allow_negative_numbers = true
+    )]
     pub temperature: f64,
     #[command(flatten)]
     pub freqs: FreqArgs,
@@ -58,17 +63,31 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         );
     }
     let mut outputs = Outputs::new();
-    let csv_out = a.csv.as_ref().map(|p| outputs.plan(p, "--csv")).transpose()?;
+    let csv_out = a
+        .csv
+        .as_ref()
+        .map(|p| outputs.plan(p, "--csv"))
+        .transpose()?;
     let plot_out = match &a.plot {
         Some(p) => plot::plan(&mut outputs, p)?,
         None => None,
     };
     let inputs: Vec<&str> = a.refer_to.iter().map(String::as_str).collect();
-    let plant = plant_at(&l, a.spin, &inputs, &[&a.output], ("--refer-to", "--output"))?;
+    let plant = plant_at(
+        &l,
+        a.spin,
+        &inputs,
+        &[&a.output],
+        ("--refer-to", "--output"),
+    )?;
+    crate::forced::note_if_unstable(&l, &plant);
     let row = plant
         .outputs
         .iter()
-        .position(|o| *o == format!("{}.{}", a.output, a.component) || (*o == a.output && plant.outputs.len() == 1))
+        .position(|o| {
+            *o == format!("{}.{}", a.output, a.component)
+                || (*o == a.output && plant.outputs.len() == 1)
+        })
         .ok_or_else(|| {
             anyhow!(
                 "--component {}: output {} has the components {}",
@@ -117,7 +136,8 @@ pub fn run(a: NoiseArgs) -> Result<()> {
                     .zip(&p.terms)
                     .map(|(n, v)| (n.to_string(), json!(v)))
                     .collect();
-                let mut o = json!({"f_hz": p.f_hz, "psd": p.psd, "asd": p.psd.sqrt(), "terms": terms});
+                let mut o =
+                    json!({"f_hz": p.f_hz, "psd": p.psd, "asd": p.psd.sqrt(), "terms": terms});
                 if let Some(r) = referred.get(k) {
                     o["referred_asd"] = json!(r);
                 }

@@ -10,7 +10,9 @@ use rotor_sim::c64;
 use serde_json::{Value, json};
 
 use crate::csv;
-use crate::forced::{FreqArgs, complex, complex_header, mode_freqs, plant_at, push_complex, y_twin};
+use crate::forced::{
+    FreqArgs, complex, complex_header, mode_freqs, plant_at, push_complex, y_twin,
+};
 use crate::load::{ModelArgs, load};
 use crate::output::Outputs;
 use crate::plot::{self, LinePlot};
@@ -84,7 +86,11 @@ pub fn run(a: ResponseArgs) -> Result<()> {
 }
 
 fn component_names(dim: usize) -> Vec<&'static str> {
-    if dim == 3 { vec!["x", "y", "z"] } else { vec!["value"] }
+    if dim == 3 {
+        vec!["x", "y", "z"]
+    } else {
+        vec!["value"]
+    }
 }
 
 type PlotOut = Option<(crate::output::OutputId, plot::Format)>;
@@ -99,7 +105,14 @@ fn rotating(
     plot_out: PlotOut,
 ) -> Result<()> {
     let info = l.model.info();
-    let plant = plant_at(l, a.spin, &[&a.input], &[&a.output], ("--input", "--output"))?;
+    let plant = plant_at(
+        l,
+        a.spin,
+        &[&a.input],
+        &[&a.output],
+        ("--input", "--output"),
+    )?;
+    crate::forced::note_if_unstable(l, &plant);
     let h = plant
         .frequency_response(freqs)
         .map_err(|e| anyhow!("{e}"))?;
@@ -108,7 +121,9 @@ fn rotating(
         let points: Vec<Value> = freqs
             .iter()
             .zip(&h)
-            .map(|(f, h)| json!({"f_hz": f, "H": h.iter().map(|z| complex(*z)).collect::<Vec<_>>()}))
+            .map(
+                |(f, h)| json!({"f_hz": f, "H": h.iter().map(|z| complex(*z)).collect::<Vec<_>>()}),
+            )
             .collect();
         let obj = json!({
             "model": info.name, "spin_hz": a.spin, "frame": "rotating", "input": a.input,
@@ -136,7 +151,12 @@ fn rotating(
         let series: Vec<(String, Vec<c64>)> = comps
             .iter()
             .enumerate()
-            .map(|(k, c)| (format!("{}.{c}", a.output), h.iter().map(|hf| hf[k]).collect()))
+            .map(|(k, c)| {
+                (
+                    format!("{}.{c}", a.output),
+                    h.iter().map(|hf| hf[k]).collect(),
+                )
+            })
             .collect();
         let title = format!(
             "{} at ν_s = {} Hz: {} / {} (rotating frame)",
@@ -183,6 +203,7 @@ fn inertial(
         &[&a.output],
         ("--input", "--output"),
     )?;
+    crate::forced::note_if_unstable(l, &plant);
     let resp: Vec<_> = freqs
         .iter()
         .map(|&f| plant.inertial(f, (0, 1), (0, 1)))
@@ -300,13 +321,21 @@ fn wrote(a: &ResponseArgs) {
 fn print_table(freqs: &[f64], comps: &[&str], h: &[Vec<c64>]) {
     let mut head = format!("{:>14}", "f (Hz)");
     for c in comps {
-        head.push_str(&format!(" {:>13} {:>10}", format!("|H_{c}|"), format!("∠H_{c} (°)")));
+        head.push_str(&format!(
+            " {:>13} {:>10}",
+            format!("|H_{c}|"),
+            format!("∠H_{c} (°)")
+        ));
     }
     println!("{head}");
     for (f, hf) in freqs.iter().zip(h) {
         let mut line = format!("{f:>14.9}");
         for z in hf {
-            line.push_str(&format!(" {:>13.6e} {:>10.3}", z.norm(), z.arg().to_degrees()));
+            line.push_str(&format!(
+                " {:>13.6e} {:>10.3}",
+                z.norm(),
+                z.arg().to_degrees()
+            ));
         }
         println!("{line}");
     }

@@ -14,7 +14,7 @@ use faer::c64;
 pub(crate) trait Scalar: Copy + PartialEq + Mul<Output = Self> + SubAssign {
     /// Zero.
     const ZERO: Self;
-    /// The size used to choose a pivot (`|x|`).
+    /// The size used to choose a pivot.
     fn magnitude(self) -> f64;
     /// `1 / x`.
     fn recip(self) -> Self;
@@ -34,9 +34,11 @@ impl Scalar for f64 {
 
 impl Scalar for c64 {
     const ZERO: Self = c64::new(0.0, 0.0);
+    /// `|re| + |im|`, as LAPACK's zgetrf chooses complex pivots: no square
+    /// root, and within a factor √2 of `|z|`.
     #[inline(always)]
     fn magnitude(self) -> f64 {
-        self.norm()
+        self.re.abs() + self.im.abs()
     }
     #[inline(always)]
     fn recip(self) -> Self {

@@ -17,6 +17,7 @@
 
 use faer::c64;
 
+use crate::Size;
 use crate::dense::{lu_factor, lu_solve};
 use crate::error::{SimError, rad};
 use crate::linear::check_finite;
@@ -121,6 +122,20 @@ impl Plant {
         inputs: &[usize],
         outputs: &[(usize, String)],
     ) -> Result<Plant, SimError> {
+        Plant::build(model, q0, spin_hz, params, inputs, outputs, true)
+    }
+
+    /// [`Plant::new`]; without `with_damping` the damping parts are left
+    /// empty (for transfer functions alone, as in the CMRR sweep).
+    fn build(
+        model: &dyn Model,
+        q0: &[f64],
+        spin_hz: f64,
+        params: &[f64],
+        inputs: &[usize],
+        outputs: &[(usize, String)],
+        with_damping: bool,
+    ) -> Result<Plant, SimError> {
         let info = model.info();
         let (n, np) = (info.n(), info.params.len());
         if q0.len() != n || params.len() != np {
@@ -175,13 +190,16 @@ impl Plant {
             c.extend_from_slice(&jac[row * n..(row + 1) * n]);
         }
 
-        let nd = info.damping.len();
+        let nd = if with_damping { info.damping.len() } else { 0 };
         let mut parts = vec![0.0; nd * n * n];
-        model.damping_terms(q0, omega, params, &mut parts);
+        if nd > 0 {
+            model.damping_terms(q0, omega, params, &mut parts);
+        }
         let damping = info
             .damping
             .iter()
             .zip(parts.chunks(n * n.max(1)))
+            .take(nd)
             .map(|(name, part)| (name.clone(), part.to_vec()))
             .collect();
 
@@ -234,16 +252,18 @@ impl Plant {
         let n = self.n();
         self.dynamic_stiffness(f_hz, &mut ws.z);
         ws.piv.resize(n, 0);
-        if !lu_factor(n, &mut ws.z, &mut ws.piv) {
+        ws.x.clear();
+        ws.x.extend(rhs.iter().map(|&v| c64::new(v, 0.0)));
+        // (With the size known at compile time for small models: unrolled.)
+        let regular =
+            with_size!(n, s => factor_solve(s.get(), &mut ws.z, &mut ws.piv, &mut ws.x, w));
+        if !regular {
             return Err(SimError::InvalidArgument(format!(
                 "the dynamic stiffness is singular at f = {f_hz} Hz (ν_s = {} Hz): \
                  an undamped mode sits exactly at this frequency",
                 self.spin_hz
             )));
         }
-        ws.x.clear();
-        ws.x.extend(rhs.iter().map(|&v| c64::new(v, 0.0)));
-        lu_solve(n, &ws.z, &ws.piv, &mut ws.x, w);
         if ws.x.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())) {
             return Err(SimError::NonFinite {
                 spin_hz: self.spin_hz,
@@ -484,6 +504,16 @@ impl Plant {
     }
 }
 
+/// Factor `z` and solve `z X = x` in place; `false` when `z` is singular.
+#[inline(always)]
+fn factor_solve(n: usize, z: &mut [c64], piv: &mut [usize], x: &mut [c64], w: usize) -> bool {
+    if !lu_factor(n, z, piv) {
+        return false;
+    }
+    lu_solve(n, z, piv, x, w);
+    true
+}
+
 /// Reusable buffers for the per-frequency solves.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
@@ -619,13 +649,14 @@ pub fn cmrr_at(
     spin_hz: f64,
     q0: &[f64],
 ) -> Result<CmrrPoint, SimError> {
-    let plant = Plant::new(
+    let plant = Plant::build(
         model,
         q0,
         spin_hz,
         params,
         &[setup.common, setup.differential],
         &setup.outputs,
+        false,
     )?;
     let f_hz = setup.f_rot_hz.unwrap_or(spin_hz);
     let h = plant.transfer(f_hz)?;
