@@ -74,6 +74,12 @@ fn bench(c: &mut Criterion) {
         f_rot_hz: None,
     };
     let spins: Vec<f64> = (0..1000).map(|k| 0.05 + 3.95 * k as f64 / 999.0).collect();
+    g.bench_function("CMRR sweep's equilibrium path alone, 1000 spins", |b| {
+        b.iter(|| {
+            rotor_sim::solve_equilibrium_path(model, black_box(&p), &spins, &info.initial_guess)
+                .len()
+        })
+    });
     g.bench_function("CMRR sweep, 1000 spins", |b| {
         b.iter(|| cmrr_sweep(model, black_box(&p), &setup, &spins).len())
     });

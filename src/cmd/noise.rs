@@ -183,10 +183,6 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         if freqs.iter().all(|f| *f > 0.0) {
             fig = fig.log_x();
         }
-        fig.series(
-            "total".into(),
-            points.iter().map(|p| (p.f_hz, p.psd.sqrt())).collect(),
-        );
         for (k, n) in names.iter().enumerate() {
             if points.iter().any(|p| p.terms[k] > 0.0) {
                 fig.series(
@@ -195,6 +191,11 @@ pub fn run(a: NoiseArgs) -> Result<()> {
                 );
             }
         }
+        // Last and dashed, so that it shows over the source that dominates.
+        fig.series_dashed(
+            "total".into(),
+            points.iter().map(|p| (p.f_hz, p.psd.sqrt())).collect(),
+        );
         fig.markers("modes (rotating frame)".into(), mode_freqs(&l, &plant));
         outputs.stage(id, &fig.render(format)?)?;
     }

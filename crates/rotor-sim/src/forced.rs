@@ -46,6 +46,19 @@ pub struct Plant {
     /// The damping sources' parts of B1 (name, n × n row-major), in the
     /// order of [`ModelInfo::damping`]; they add up to B1.
     pub damping: Vec<(String, Vec<f64>)>,
+    /// The inputs' parameter indices and the outputs' report rows.
+    input_index: Vec<usize>,
+    output_rows: Vec<usize>,
+    scratch: Scratch,
+}
+
+/// The model's full outputs, from which a plant picks its entries.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    rp: Vec<f64>,
+    val: Vec<f64>,
+    jac: Vec<f64>,
+    parts: Vec<f64>,
 }
 
 /// The names of a report's components: `R.x`, `R.y`, `R.z`, or `R`.
@@ -137,23 +150,7 @@ impl Plant {
         with_damping: bool,
     ) -> Result<Plant, SimError> {
         let info = model.info();
-        let (n, np) = (info.n(), info.params.len());
-        if q0.len() != n || params.len() != np {
-            return Err(SimError::BadLength {
-                what: if q0.len() != n {
-                    "equilibrium"
-                } else {
-                    "parameter vector"
-                },
-                model: info.name.clone(),
-                expected: if q0.len() != n { n } else { np },
-                got: if q0.len() != n {
-                    q0.len()
-                } else {
-                    params.len()
-                },
-            });
-        }
+        let (n, np, len) = (info.n(), info.params.len(), info.report_len());
         if let Some(&k) = inputs
             .iter()
             .find(|&&k| k >= np || !info.is_input(&info.params[k].name))
@@ -164,60 +161,97 @@ impl Plant {
                 list(&info.inputs)
             )));
         }
-        let omega = rad(spin_hz);
-        let mut matrices = Matrices::zeros(n);
-        model.matrices(q0, omega, params, &mut matrices);
-        check_finite(info, &matrices, spin_hz)?;
-
-        let mut rp = vec![0.0; n * np];
-        model.residual_params(q0, omega, params, &mut rp);
-        let mut b = Vec::with_capacity(n * inputs.len());
-        for j in 0..n {
-            b.extend(inputs.iter().map(|&k| rp[j * np + k]));
+        if let Some((row, name)) = outputs.iter().find(|o| o.0 >= len) {
+            return Err(SimError::InvalidArgument(format!(
+                "output `{name}` is report row {row}, but model `{}` has {len}",
+                info.name
+            )));
         }
-
-        let len = info.report_len();
-        let (mut val, mut jac) = (vec![0.0; len], vec![0.0; len * n]);
-        model.report(q0, omega, params, &mut val, &mut jac);
-        let mut c = Vec::with_capacity(outputs.len() * n);
-        for (row, name) in outputs {
-            if *row >= len {
-                return Err(SimError::InvalidArgument(format!(
-                    "output `{name}` is report row {row}, but model `{}` has {len}",
-                    info.name
-                )));
-            }
-            c.extend_from_slice(&jac[row * n..(row + 1) * n]);
-        }
-
         let nd = if with_damping { info.damping.len() } else { 0 };
-        let mut parts = vec![0.0; nd * n * n];
-        if nd > 0 {
-            model.damping_terms(q0, omega, params, &mut parts);
-        }
-        let damping = info
-            .damping
-            .iter()
-            .zip(parts.chunks(n * n.max(1)))
-            .take(nd)
-            .map(|(name, part)| (name.clone(), part.to_vec()))
-            .collect();
-
-        let plant = Plant {
+        let mut plant = Plant {
             spin_hz,
             q0: q0.to_vec(),
-            matrices,
+            matrices: Matrices::zeros(n),
             inputs: inputs
                 .iter()
                 .map(|&k| info.params[k].name.clone())
                 .collect(),
             outputs: outputs.iter().map(|o| o.1.clone()).collect(),
-            b,
-            c,
-            damping,
+            b: vec![0.0; n * inputs.len()],
+            c: vec![0.0; outputs.len() * n],
+            damping: info
+                .damping
+                .iter()
+                .take(nd)
+                .map(|name| (name.clone(), vec![0.0; n * n]))
+                .collect(),
+            input_index: inputs.to_vec(),
+            output_rows: outputs.iter().map(|o| o.0).collect(),
+            scratch: Scratch::default(),
         };
-        let named = [("B", &plant.b), ("C", &plant.c)];
-        for (what, v) in named {
+        plant.update(model, q0, spin_hz, params)?;
+        Ok(plant)
+    }
+
+    /// The same plant (inputs, outputs, and damping parts if it has them)
+    /// at another equilibrium: every matrix evaluated anew, in place.
+    pub fn update(
+        &mut self,
+        model: &dyn Model,
+        q0: &[f64],
+        spin_hz: f64,
+        params: &[f64],
+    ) -> Result<(), SimError> {
+        let info = model.info();
+        let (n, np, len) = (info.n(), info.params.len(), info.report_len());
+        if q0.len() != n || params.len() != np || self.matrices.n != n {
+            let (what, expected, got) = if params.len() != np {
+                ("parameter vector", np, params.len())
+            } else {
+                ("equilibrium", self.matrices.n, q0.len())
+            };
+            return Err(SimError::BadLength {
+                what,
+                model: info.name.clone(),
+                expected,
+                got,
+            });
+        }
+        let omega = rad(spin_hz);
+        self.spin_hz = spin_hz;
+        self.q0.clear();
+        self.q0.extend_from_slice(q0);
+        model.matrices(q0, omega, params, &mut self.matrices);
+        check_finite(info, &self.matrices, spin_hz)?;
+
+        let Scratch {
+            rp,
+            val,
+            jac,
+            parts,
+        } = &mut self.scratch;
+        rp.resize(n * np, 0.0);
+        model.residual_params(q0, omega, params, rp);
+        let m = self.input_index.len();
+        for j in 0..n {
+            for (c, &k) in self.input_index.iter().enumerate() {
+                self.b[j * m + c] = rp[j * np + k];
+            }
+        }
+        val.resize(len, 0.0);
+        jac.resize(len * n, 0.0);
+        model.report(q0, omega, params, val, jac);
+        for (r, &row) in self.output_rows.iter().enumerate() {
+            self.c[r * n..(r + 1) * n].copy_from_slice(&jac[row * n..(row + 1) * n]);
+        }
+        if !self.damping.is_empty() {
+            parts.resize(info.damping.len() * n * n, 0.0);
+            model.damping_terms(q0, omega, params, parts);
+            for (d, part) in self.damping.iter_mut().zip(parts.chunks(n * n)) {
+                d.1.copy_from_slice(part);
+            }
+        }
+        for (what, v) in [("B", &self.b), ("C", &self.c)] {
             if let Some(k) = crate::first_non_finite(v) {
                 return Err(SimError::NonFinite {
                     spin_hz,
@@ -225,7 +259,7 @@ impl Plant {
                 });
             }
         }
-        Ok(plant)
+        Ok(())
     }
 
     /// Number of coordinates.
@@ -249,8 +283,31 @@ impl Plant {
 
     /// `Z(Ω)⁻¹ R` for the real `n × w` block `rhs`, into `x` (complex, n × w).
     fn solve(&self, f_hz: f64, rhs: &[f64], w: usize, ws: &mut Workspace) -> Result<(), SimError> {
+        self.dynamic_stiffness(f_hz, &mut ws.z);
+        self.factor_into_x(f_hz, rhs, w, ws)
+    }
+
+    /// `Z(Ω)⁻ᵀ r` for one real right-hand side `r`, into `ws.x`.
+    fn solve_transposed(&self, f_hz: f64, rhs: &[f64], ws: &mut Workspace) -> Result<(), SimError> {
         let n = self.n();
         self.dynamic_stiffness(f_hz, &mut ws.z);
+        for j in 0..n {
+            for k in j + 1..n {
+                ws.z.swap(j * n + k, k * n + j);
+            }
+        }
+        self.factor_into_x(f_hz, rhs, 1, ws)
+    }
+
+    /// Factor `ws.z` and solve it for the real `n × w` block `rhs`, into `ws.x`.
+    fn factor_into_x(
+        &self,
+        f_hz: f64,
+        rhs: &[f64],
+        w: usize,
+        ws: &mut Workspace,
+    ) -> Result<(), SimError> {
+        let n = self.n();
         ws.piv.resize(n, 0);
         ws.x.clear();
         ws.x.extend(rhs.iter().map(|&v| c64::new(v, 0.0)));
@@ -473,14 +530,9 @@ impl Plant {
                 self.outputs.len()
             )));
         }
-        // hᵀ = Z⁻ᵀ cᵀ: solve with the identity and take the row.
-        let eye: Vec<f64> = (0..n * n)
-            .map(|e| if e / n == e % n { 1.0 } else { 0.0 })
-            .collect();
-        self.solve(f_hz, &eye, n, ws)?;
-        let h: Vec<c64> = (0..n)
-            .map(|k| (0..n).map(|j| ws.x[j * n + k] * self.c[row * n + j]).sum())
-            .collect();
+        // The output's row of C Z⁻¹ is h with Zᵀ hᵀ = cᵀ (one right-hand side).
+        self.solve_transposed(f_hz, &self.c[row * n..(row + 1) * n], ws)?;
+        let h = &ws.x;
         let terms: Vec<f64> = self
             .damping
             .iter()
@@ -649,17 +701,39 @@ pub fn cmrr_at(
     spin_hz: f64,
     q0: &[f64],
 ) -> Result<CmrrPoint, SimError> {
-    let plant = Plant::build(
-        model,
-        q0,
-        spin_hz,
-        params,
-        &[setup.common, setup.differential],
-        &setup.outputs,
-        false,
-    )?;
+    let mut ws = Workspace::default();
+    cmrr_with(&mut None, &mut ws, model, params, setup, spin_hz, q0)
+}
+
+/// [`cmrr_at`] with the plant of an earlier spin, updated in place (made
+/// on the first call), and reused solver buffers.
+fn cmrr_with(
+    plant: &mut Option<Plant>,
+    ws: &mut Workspace,
+    model: &dyn Model,
+    params: &[f64],
+    setup: &CmrrSetup,
+    spin_hz: f64,
+    q0: &[f64],
+) -> Result<CmrrPoint, SimError> {
+    let plant = match plant {
+        Some(p) => {
+            p.update(model, q0, spin_hz, params)?;
+            p
+        }
+        None => plant.insert(Plant::build(
+            model,
+            q0,
+            spin_hz,
+            params,
+            &[setup.common, setup.differential],
+            &setup.outputs,
+            false,
+        )?),
+    };
     let f_hz = setup.f_rot_hz.unwrap_or(spin_hz);
-    let h = plant.transfer(f_hz)?;
+    let mut h = Vec::with_capacity(2 * setup.outputs.len());
+    plant.transfer_into(f_hz, ws, &mut h)?;
     let common: Vec<c64> = h.iter().step_by(2).copied().collect();
     let differential: Vec<c64> = h.iter().skip(1).step_by(2).copied().collect();
     let norm = |v: &[c64]| v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
@@ -682,10 +756,13 @@ pub fn cmrr_sweep(
     spins_hz: &[f64],
 ) -> Vec<Result<CmrrPoint, SimError>> {
     let start = model.info().initial_guess.clone();
+    let (mut plant, mut ws) = (None, Workspace::default());
     crate::solve_equilibrium_path(model, params, spins_hz, &start)
         .into_iter()
         .zip(spins_hz)
-        .map(|(eq, &spin)| eq.and_then(|eq| cmrr_at(model, params, setup, spin, &eq.q)))
+        .map(|(eq, &spin)| {
+            eq.and_then(|eq| cmrr_with(&mut plant, &mut ws, model, params, setup, spin, &eq.q))
+        })
         .collect()
 }
 
