@@ -757,12 +757,14 @@ impl LinePlot {
     /// axis; a point that is not (a NaN the caller put in, say at a phase
     /// wrap) ends a run, so the line breaks there.
     fn drawn(&self, s: &Series) -> Vec<Vec<(f64, f64)>> {
-        let mut runs = vec![Vec::new()];
+        let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
         for &(x, y) in &s.points {
             let y = if self.log_y { y.abs() } else { y };
             let ok = x.is_finite() && y.is_finite();
             if ok && (!self.log_y || y > 0.0) && (!self.log_x || x > 0.0) {
-                runs.last_mut().map(|r: &mut Vec<_>| r.push((x, y)));
+                if let Some(r) = runs.last_mut() {
+                    r.push((x, y));
+                }
             } else if !ok && runs.last().is_some_and(|r| !r.is_empty()) {
                 runs.push(Vec::new());
             }

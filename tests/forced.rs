@@ -158,17 +158,10 @@ fn integral(g: &dyn Fn(f64) -> f64, scale: f64, tol: f64) -> f64 {
         let c = t.cos();
         g(scale * t.tan()) * scale / (c * c)
     };
-    fn simpson(
-        h: &dyn Fn(f64) -> f64,
-        a: f64,
-        b: f64,
-        fa: f64,
-        fm: f64,
-        fb: f64,
-        tol: f64,
-        depth: u32,
-    ) -> f64 {
-        let m = 0.5 * (a + b);
+    /// Simpson on the panel of the three (x, h(x)) points, halved until the
+    /// estimate settles.
+    fn simpson(h: &dyn Fn(f64) -> f64, pts: [(f64, f64); 3], tol: f64, depth: u32) -> f64 {
+        let [(a, fa), (m, fm), (b, fb)] = pts;
         let (lm, rm) = (0.5 * (a + m), 0.5 * (m + b));
         let (flm, frm) = (h(lm), h(rm));
         let whole = (b - a) / 6.0 * (fa + 4.0 * fm + fb);
@@ -177,12 +170,12 @@ fn integral(g: &dyn Fn(f64) -> f64, scale: f64, tol: f64) -> f64 {
         if depth == 0 || (left + right - whole).abs() <= 15.0 * tol {
             return left + right + (left + right - whole) / 15.0;
         }
-        simpson(h, a, m, fa, flm, fm, tol / 2.0, depth - 1)
-            + simpson(h, m, b, fm, frm, fb, tol / 2.0, depth - 1)
+        simpson(h, [(a, fa), (lm, flm), (m, fm)], tol / 2.0, depth - 1)
+            + simpson(h, [(m, fm), (rm, frm), (b, fb)], tol / 2.0, depth - 1)
     }
     let (a, b) = (0.0, std::f64::consts::FRAC_PI_2);
     let m = 0.5 * (a + b);
-    simpson(&h, a, b, h(a), h(m), h(b), tol, 40)
+    simpson(&h, [(a, h(a)), (m, h(m)), (b, h(b))], tol, 40)
 }
 
 #[test]

@@ -358,7 +358,7 @@ pub fn bode(
         phase = phase.log_x();
     }
     for (name, zs) in series {
-        if zs.iter().all(|z| !(z.norm() > 0.0)) {
+        if !zs.iter().any(|z| z.norm() > 0.0) {
             continue;
         }
         mag.series(
