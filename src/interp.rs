@@ -59,6 +59,7 @@ impl InterpretedModel {
                 .collect(),
             inputs: m.inputs.clone(),
             damping: m.damping.clone(),
+            kinetic: m.kinetic.clone(),
         };
         InterpretedModel { compiled, info }
     }
@@ -136,6 +137,13 @@ impl Model for InterpretedModel {
     fn damping_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
         let len = self.info.damping.len() * self.info.n() * self.info.n();
         self.run(&self.compiled.damping, q, omega, p, |o| {
+            out[..len].copy_from_slice(&o[..len])
+        });
+    }
+
+    fn kinetic_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+        let len = self.info.kinetic.len() * self.info.n() * self.info.n();
+        self.run(&self.compiled.kinetic, q, omega, p, |o| {
             out[..len].copy_from_slice(&o[..len])
         });
     }

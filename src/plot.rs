@@ -953,6 +953,7 @@ mod tests {
                 freq_hz: vec![f; n],
                 re: vec![re; n],
                 whirl: vec![Some(Whirl::Forward); n],
+                label: vec![None; n],
                 mac: vec![1.0; n],
             }],
             equilibria: vec![None; n],

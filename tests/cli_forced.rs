@@ -468,3 +468,64 @@ fn plots_and_csv_are_written_together() {
         assert!(d.join(f).metadata().expect(f).len() > 100, "{f}");
     }
 }
+
+#[test]
+fn inertial_response_is_the_steady_state_of_rotor_simulate() {
+    // ggg-tilt at 2 Hz, damped by a non-rotating damper (slowest mode decays
+    // at 0.066 1/s, so after 500 s the transient is e^-33 of its start), a
+    // unit common-mode acceleration fixed along the laboratory's X from t = 0.
+    let d = scratch("steady");
+    let set = ["--set", "Q=inf", "--set", "Gamma_NR=2e4"];
+    let mut sim = vec![
+        "simulate", "--model", "ggg-tilt", "--spin", "2", "--duration", "500", "--dt", "0.05",
+        "--inertial-force", "a_x,a_y=1", "--csv", "sim.csv", "--plot", "none",
+    ];
+    sim.extend(set);
+    let o = rotor(&sim, &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(d.join("sim.csv")).expect("csv");
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).expect(name);
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
+        .collect();
+    let (cx, cy) = (col("dR_io_x'"), col("dR_io_y'"));
+    let (cbx, cby) = (col("dR_io_X"), col("dR_io_Y"));
+    // The equilibrium's separation, constant in the rotating frame.
+    let (ex, ey) = (rows[0][cx], rows[0][cy]);
+
+    let mut resp = vec![
+        "response", "--model", "ggg-tilt", "--spin", "2", "--input", "a_x", "--output", "dR_io",
+        "--input-frame", "inertial", "--freq", "0", "--json",
+    ];
+    resp.extend(set);
+    let v = json(&rotor(&resp, &d));
+    let terms = v["points"][0]["terms"].as_array().expect("terms").clone();
+    let at = |t: f64| {
+        let mut y = [0.0; 2];
+        for term in &terms {
+            let w = std::f64::consts::TAU * term["f_hz"].as_f64().expect("f");
+            for (k, yk) in y.iter_mut().enumerate() {
+                let (re, im) = c(&term["H"][k]);
+                *yk += re * (w * t).cos() - im * (w * t).sin();
+            }
+        }
+        y
+    };
+    let size = at(0.0)[0].abs();
+    for row in &rows[rows.len() - 40..] {
+        let t = row[0];
+        let w = std::f64::consts::TAU * 2.0 * t;
+        // Subtract the equilibrium, turning with the rotor.
+        let fx = row[cbx] - (ex * w.cos() - ey * w.sin());
+        let fy = row[cby] - (ex * w.sin() + ey * w.cos());
+        let want = at(t);
+        assert!(
+            (fx - want[0]).abs() <= 1e-9 * size && (fy - want[1]).abs() <= 1e-9 * size,
+            "t = {t}: simulate ({fx:e}, {fy:e}) vs response ({:e}, {:e})",
+            want[0],
+            want[1]
+        );
+    }
+}

@@ -25,6 +25,11 @@ pub struct CampbellArgs {
     /// and the growth rates; unstable stretches of the curves are underlaid in orange.
     #[arg(long, value_name = "FILE", default_value = "campbell.png")]
     pub plot: PathBuf,
+    /// Also write the whirl and the label (differential or common, for models that
+    /// report R_i and R_o) of each tracked mode at each spin, the columns in the
+    /// order of the CSV's modes: nu_s, whirl_1…, label_1….
+    #[arg(long, value_name = "FILE")]
+    pub modes_csv: Option<PathBuf>,
     /// Upper limit of the plot's frequency axis (Hz); default: the highest line.
     #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
     pub fmax: Option<f64>,
@@ -51,6 +56,11 @@ pub fn run(a: CampbellArgs) -> Result<()> {
     let mut outputs = Outputs::new();
     let csv_out = outputs.plan(&a.csv, "--csv")?;
     let plot_out = plot::plan(&mut outputs, &a.plot)?;
+    let modes_out = a
+        .modes_csv
+        .as_ref()
+        .map(|p| outputs.plan(p, "--modes-csv"))
+        .transpose()?;
     let info = l.model.info();
     let bar = progress(
         spins.len() as u64,
@@ -79,6 +89,10 @@ pub fn run(a: CampbellArgs) -> Result<()> {
     )?;
     outputs.stage(csv_out, table(&c).as_bytes())?;
     let mut wrote = a.csv.display().to_string();
+    if let (Some(id), Some(path)) = (modes_out, &a.modes_csv) {
+        outputs.stage(id, mode_table(&c).as_bytes())?;
+        wrote = format!("{wrote}, {}", path.display());
+    }
     if let Some((id, format)) = plot_out {
         let title = format!("Campbell diagram: {} ({})", info.name, info.title);
         let style = plot::CampbellStyle {
@@ -108,6 +122,7 @@ fn drop_leading(c: &mut Campbell, k: usize) {
         m.freq_hz.drain(..k);
         m.re.drain(..k);
         m.whirl.drain(..k);
+        m.label.drain(..k);
         m.mac.drain(..k);
     }
 }
@@ -128,6 +143,33 @@ fn table(c: &Campbell) -> String {
         csv::push(&mut out, nu);
         csv::push_fields(&mut out, c.modes.iter().map(|md| md.freq_hz[i]));
         csv::push_fields(&mut out, c.modes.iter().map(|md| md.re[i]));
+        out.push('\n');
+    }
+    out
+}
+
+/// The `--modes-csv` table: `nu_s`, then `whirl_k` and `label_k` of each
+/// tracked mode (empty where the point failed or no label applies).
+fn mode_table(c: &Campbell) -> String {
+    let m = c.modes.len();
+    let mut out = String::from("nu_s");
+    for k in 1..=m {
+        out.push_str(&format!(",whirl_{k}"));
+    }
+    for k in 1..=m {
+        out.push_str(&format!(",label_{k}"));
+    }
+    out.push('\n');
+    for (i, &nu) in c.spins_hz.iter().enumerate() {
+        csv::push(&mut out, nu);
+        for md in &c.modes {
+            out.push(',');
+            out.push_str(md.whirl[i].map_or("", super::whirl_str));
+        }
+        for md in &c.modes {
+            out.push(',');
+            out.push_str(md.label[i].map_or("", |l| l.as_str()));
+        }
         out.push('\n');
     }
     out

@@ -27,15 +27,24 @@ pub fn run(a: ModesArgs) -> Result<()> {
     let (eq, modes) = modes_at_spin(&l, spin)?;
     let info = l.model.info();
     let verdict = Growth::of(&modes, growth::rtol()).ok();
+    let named = rotor_sim::naming::characterize(l.model.as_ref(), &eq.q, &l.params, &modes);
     let unstable = verdict.as_ref().filter(|v| v.unstable);
     if a.json {
         let (p, d, nonfinite) = param_map(info, &l.params, &l.derived);
         let ms: Vec<Value> = modes
             .modes
             .iter()
-            .map(|m| {
+            .zip(&named)
+            .map(|(m, c)| {
+                let shape: Vec<Value> = c.shape.iter().map(|z| json!([z.re, z.im])).collect();
+                let shares: serde_json::Map<String, Value> = c
+                    .energy_shares
+                    .iter()
+                    .map(|(b, v)| (b.clone(), json!(v)))
+                    .collect();
                 json!({"re": m.re, "im": m.im, "freq_rot_hz": m.freq_rot_hz, "freq_hz": m.freq_hz,
-                       "whirl": whirl_str(m.whirl)})
+                       "whirl": whirl_str(m.whirl), "label": c.label.map(|l| l.as_str()),
+                       "shape": shape, "energy_shares": shares})
             })
             .collect();
         let max_growth = verdict.as_ref().map_or(0.0, |v| v.max_re);
@@ -58,18 +67,36 @@ pub fn run(a: ModesArgs) -> Result<()> {
         println!("  {c:>10} = {q:+.12e}");
     }
     println!(
-        "{:>16} {:>16} {:>14} {:>14}  whirl",
-        "Re s (1/s)", "Im s (1/s)", "ν_rot (Hz)", "ν (Hz)"
+        "{:>5} {:>16} {:>16} {:>14} {:>14}  {:<8} {:<12} kinetic energy by body",
+        "mode", "Re s (1/s)", "Im s (1/s)", "ν_rot (Hz)", "ν (Hz)", "whirl", "label"
     );
-    for m in &modes.modes {
+    for (k, (m, c)) in modes.modes.iter().zip(&named).enumerate() {
+        let shares: Vec<String> = c
+            .energy_shares
+            .iter()
+            .map(|(b, v)| format!("{b} {:.0}%", 100.0 * v))
+            .collect();
         println!(
-            "{:>16.6e} {:>16.9} {:>14.9} {:>14.9}  {}",
+            "{:>5} {:>16.6e} {:>16.9} {:>14.9} {:>14.9}  {:<8} {:<12} {}",
+            k + 1,
             m.re,
             m.im,
             m.freq_rot_hz,
             m.freq_hz,
-            whirl_str(m.whirl)
+            whirl_str(m.whirl),
+            c.label.map_or("-", |l| l.as_str()),
+            shares.join(" ")
         );
+    }
+    println!("mode shapes (coordinate amplitudes, largest = 1; |q| and phase in degrees):");
+    for (k, c) in named.iter().enumerate() {
+        let amps: Vec<String> = info
+            .coordinates
+            .iter()
+            .zip(&c.shape)
+            .map(|(name, z)| format!("{name} {:.4}∠{:.1}", z.norm(), z.arg().to_degrees()))
+            .collect();
+        println!("{:>5}  {}", k + 1, amps.join("  "));
     }
     if let Some(v) = unstable {
         println!(

@@ -41,6 +41,9 @@ pub struct ModelMeta {
     /// rates and each `dissipation` term. Their parts of B1 are the `damping`
     /// tape's outputs.
     pub damping: Vec<String>,
+    /// The `kinetic` statements with a part of the mass matrix, in file
+    /// order: their parts of M are the `kinetic` tape's outputs.
+    pub kinetic: Vec<String>,
 }
 
 /// Time spent in each stage of a compilation.
@@ -79,6 +82,9 @@ pub struct CompiledModel {
     /// Outputs: each damping source's part of B1 (n×n, row-major), in the
     /// order of `meta.damping`; they add up to B1.
     pub damping: Tape,
+    /// Outputs: each `kinetic` statement's part of M (n×n, row-major), in
+    /// the order of `meta.kinetic`; they add up to M.
+    pub kinetic: Tape,
     /// Inputs `[q, q̇, ω_s, p]`; outputs: T, U, L = T − U, D, then the
     /// generalized forces 𝓕_1..𝓕_n (applied forces and −∂D/∂q̇). For checks
     /// (finite differences, energy) and time-domain work, not the hot path.
@@ -227,6 +233,8 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     // Built last, so that the nodes above keep their order in the arena.
     let (damping_names, damping_out) = damping_parts(m, &mut at_rest);
     let damping = build(&inputs, &damping_out);
+    let (kinetic_names, kinetic_out) = mass_parts(m, &mut at_rest);
+    let kinetic = build(&inputs, &kinetic_out);
     let input_names = input_params(m);
     let cse_time = t1.elapsed();
 
@@ -252,6 +260,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
             reports: rep_meta,
             inputs: input_names,
             damping: damping_names,
+            kinetic: kinetic_names,
         },
         residual,
         residual_value,
@@ -260,6 +269,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         derived,
         residual_params,
         damping,
+        kinetic,
         lagrangian,
         timings: Timings {
             lower: lower_time,
@@ -337,4 +347,26 @@ fn input_params(m: &SymModel) -> Vec<String> {
         })
         .map(|p| p.name.clone())
         .collect()
+}
+
+/// Each `kinetic` statement's part of the mass matrix at rest,
+/// `∂²T_t/∂q̇_j∂q̇_k`. A statement without one (linear in the rates, as a
+/// Coriolis coupling) is left out.
+fn mass_parts(m: &SymModel, at_rest: &mut impl FnMut(Id) -> Id) -> (Vec<String>, Vec<Id>) {
+    let cx = &m.ctx;
+    let u: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
+    let n = u.len();
+    let mut names = Vec::new();
+    let mut out = Vec::new();
+    for (name, t) in &m.kinetic_terms {
+        let tu: Vec<Id> = u.iter().map(|&uj| cx.diff(*t, uj)).collect();
+        let part: Vec<Id> = (0..n * n)
+            .map(|jk| at_rest(cx.diff(tu[jk / n], u[jk % n])))
+            .collect();
+        if part.iter().any(|&e| cx.as_const(e) != Some(0.0)) {
+            names.push(name.clone());
+            out.extend(part);
+        }
+    }
+    (names, out)
 }

@@ -427,6 +427,8 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
         .collect();
     let inputs = strs(meta.inputs.iter().cloned());
     let damping = strs(meta.damping.iter().cloned());
+    let kinetic = strs(meta.kinetic.iter().cloned());
+    let nkin = Literal::usize_unsuffixed(meta.kinetic.len());
     let ndamp = Literal::usize_unsuffixed(meta.damping.len());
     let pfields: Vec<Ident> = meta
         .params
@@ -488,6 +490,7 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
                         reports: Vec::from([#(#reports),*]),
                         inputs: Vec::from([#(#inputs),*]),
                         damping: Vec::from([#(#damping),*]),
+                        kinetic: Vec::from([#(#kinetic),*]),
                     },
                 }
             }
@@ -562,6 +565,10 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
             fn damping_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
                 assert!(q.len() == #nl && p.len() == #npl && out.len() >= #ndamp * #nl * #nl);
             }
+
+            fn kinetic_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+                assert!(q.len() == #nl && p.len() == #npl && out.len() >= #nkin * #nl * #nl);
+            }
         }
     }
 }
@@ -621,6 +628,9 @@ pub fn emit_file(m: &CompiledModel) -> syn::File {
                 "residual_params" => tape_stmts(&m.residual_params, &ins, &[("out", n * np)]),
                 "damping_terms" => {
                     tape_stmts(&m.damping, &ins, &[("out", meta.damping.len() * nn)])
+                }
+                "kinetic_terms" => {
+                    tape_stmts(&m.kinetic, &ins, &[("out", meta.kinetic.len() * nn)])
                 }
                 _ => continue,
             };

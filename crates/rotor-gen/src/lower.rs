@@ -133,8 +133,10 @@ pub struct SymModel {
     pub derived: Vec<(String, Id, String)>,
     /// Equilibrium start.
     pub start: Vec<f64>,
-    /// Kinetic energy T.
+    /// Kinetic energy T (the sum of `kinetic_terms`).
     pub kinetic: Id,
+    /// The `kinetic` statements: name, expression.
+    pub kinetic_terms: Vec<(String, Id)>,
     /// Potential energy U.
     pub potential: Id,
     /// Applied forces.
@@ -1364,7 +1366,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
                                 if rate.is_none() && !lw.rate_syms.is_empty() {
                                     warnings.push(kinetic_without_rates(name, e.span));
                                 }
-                                kinetic.push(v)
+                                kinetic.push((name.to_string(), v))
                             }
                             StmtKind::Potential(_) => match rate {
                                 Some(r) => {
@@ -1471,7 +1473,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         return Err(d);
     }
     let cx = lw.cx;
-    let (t, u) = (cx.sum(kinetic), cx.sum(potential));
+    let (t, u) = (cx.sum(kinetic.iter().map(|k| k.1)), cx.sum(potential));
     let dd = cx.sum(dissipation.iter().map(|d| d.1));
     Ok(SymModel {
         ctx: cx,
@@ -1483,6 +1485,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         derived,
         start,
         kinetic: t,
+        kinetic_terms: kinetic,
         potential: u,
         forces,
         dissipation: dd,

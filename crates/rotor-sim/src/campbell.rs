@@ -262,6 +262,7 @@ pub fn campbell_with_progress(
     // right after its analysis, while its modes are in cache. Same points,
     // same order: the same result either way.
     let mut tracker = Tracker::new(spins_hz.len(), opts.eigenvalue_weight, opts.metric);
+    tracker.label_cylinders(crate::naming::cylinder_offsets(model.info()));
     let mut failures = Vec::new();
     let mut done = 0;
     let mut feed = |r: &Result<Modes, SimError>| {

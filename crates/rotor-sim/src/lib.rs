@@ -14,6 +14,7 @@
 //! * [`eigen`]: eigenpairs of a dense matrix from scratch.
 //! * [`stability`]: instability regions by scan and edge bisection.
 //! * [`forced`]: transfer functions, common-mode rejection, thermal noise.
+//! * [`naming`]: mode shapes, kinetic-energy shares by body, differential or common.
 //! * [`response`]: the time response under harmonic inputs.
 //!
 //! Spins are in Hz (ν_s) at this crate's interface, except
@@ -140,6 +141,7 @@ pub mod hungarian;
 pub mod linear;
 pub mod model;
 pub mod modes;
+pub mod naming;
 mod pool;
 pub mod refine;
 pub mod response;

@@ -467,6 +467,7 @@ mod tests {
                 reports: Vec::new(),
                 inputs: Vec::new(),
                 damping: Vec::new(),
+                kinetic: Vec::new(),
             };
             let mut mats = Matrices::zeros(n);
             for i in 0..n {

@@ -164,6 +164,10 @@ pub struct ModelInfo {
     /// The damping sources (each rate-dependent `force` and each
     /// `dissipation` term), in the order of [`Model::damping_terms`].
     pub damping: Vec<String>,
+    /// The `kinetic` statements that have a part of the mass matrix, in the
+    /// order of [`Model::kinetic_terms`] (written one per body, they give
+    /// each body's share of a mode's kinetic energy).
+    pub kinetic: Vec<String>,
 }
 
 impl ModelInfo {
@@ -330,6 +334,14 @@ pub trait Model: Send + Sync {
     fn damping_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
         let _ = (q, omega, p, out);
     }
+
+    /// Each `kinetic` statement's part of M at `(q, q̇ = 0)`, in the order of
+    /// [`ModelInfo::kinetic`]: `kinetic.len()` blocks of `n×n`, row-major;
+    /// they add up to [`Matrices::m`]. The default is for models that name
+    /// no kinetic statement (it writes nothing).
+    fn kinetic_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+        let _ = (q, omega, p, out);
+    }
 }
 
 #[cfg(test)]
@@ -363,6 +375,7 @@ mod tests {
             spin: "w".into(),
             inputs: Vec::new(),
             damping: Vec::new(),
+            kinetic: Vec::new(),
             params: vec![
                 p("Q", 510.0, Some(q)),
                 p("Gamma", 0.0, Some(g)),

@@ -715,6 +715,7 @@ mod tests {
             }],
             inputs: Vec::new(),
             damping: Vec::new(),
+            kinetic: Vec::new(),
         }
     }
 

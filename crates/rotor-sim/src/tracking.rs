@@ -73,6 +73,10 @@ pub struct TrackedMode {
     pub re: Vec<f64>,
     /// Whirl direction.
     pub whirl: Vec<Option<Whirl>>,
+    /// Differential or common ([`crate::naming::label`]), when the model
+    /// reports the test cylinders and the tracker was told where
+    /// ([`Tracker::label_cylinders`]).
+    pub label: Vec<Option<crate::naming::Label>>,
     /// MAC of the tracking vectors with the same column at the previous good
     /// point (1 at the first; low values flag an uncertain assignment, as
     /// where two modes coalesce in an instability region).
@@ -391,6 +395,8 @@ pub struct Tracker {
     preds: Vec<c64>,
     /// The buffers of the shapes of the anchor before last, for the next point's.
     spare_shapes: Shapes,
+    /// Where the test cylinders are among the displacements, for labels.
+    cylinders: Option<(usize, usize)>,
 }
 
 impl Tracker {
@@ -411,7 +417,14 @@ impl Tracker {
             eig: Vec::new(),
             preds: Vec::new(),
             spare_shapes: Shapes::default(),
+            cylinders: None,
         }
+    }
+
+    /// Label the modes differential or common from the test cylinders'
+    /// displacements at these offsets ([`crate::naming::cylinder_offsets`]).
+    pub fn label_cylinders(&mut self, offsets: Option<(usize, usize)>) {
+        self.cylinders = offsets;
     }
 
     /// The good point `k` (of the `len`) at spin `nu`. Panics if `k` is out
@@ -445,6 +458,7 @@ impl Tracker {
                 freq_hz: vec![f64::NAN; len],
                 re: vec![f64::NAN; len],
                 whirl: vec![None; len],
+                label: vec![None; len],
                 mac: vec![f64::NAN; len],
             })
             .collect();
@@ -527,6 +541,9 @@ impl Tracker {
             col.freq_hz[k] = md.freq_hz;
             col.re[k] = md.re;
             col.whirl[k] = Some(md.whirl);
+            col.label[k] = self
+                .cylinders
+                .and_then(|c| crate::naming::label(&md.displacement, c));
             col.mac[k] = if first { 1.0 } else { self.macs[i * m + j] };
         }
     }

@@ -35,6 +35,7 @@ pub fn info(
             .collect(),
         inputs: Vec::new(),
         damping: Vec::new(),
+        kinetic: Vec::new(),
     }
 }
 
