@@ -477,8 +477,21 @@ fn inertial_response_is_the_steady_state_of_rotor_simulate() {
     let d = scratch("steady");
     let set = ["--set", "Q=inf", "--set", "Gamma_NR=2e4"];
     let mut sim = vec![
-        "simulate", "--model", "ggg-tilt", "--spin", "2", "--duration", "500", "--dt", "0.05",
-        "--inertial-force", "a_x,a_y=1", "--csv", "sim.csv", "--plot", "none",
+        "simulate",
+        "--model",
+        "ggg-tilt",
+        "--spin",
+        "2",
+        "--duration",
+        "500",
+        "--dt",
+        "0.05",
+        "--inertial-force",
+        "a_x,a_y=1",
+        "--csv",
+        "sim.csv",
+        "--plot",
+        "none",
     ];
     sim.extend(set);
     let o = rotor(&sim, &d);
@@ -496,8 +509,20 @@ fn inertial_response_is_the_steady_state_of_rotor_simulate() {
     let (ex, ey) = (rows[0][cx], rows[0][cy]);
 
     let mut resp = vec![
-        "response", "--model", "ggg-tilt", "--spin", "2", "--input", "a_x", "--output", "dR_io",
-        "--input-frame", "inertial", "--freq", "0", "--json",
+        "response",
+        "--model",
+        "ggg-tilt",
+        "--spin",
+        "2",
+        "--input",
+        "a_x",
+        "--output",
+        "dR_io",
+        "--input-frame",
+        "inertial",
+        "--freq",
+        "0",
+        "--json",
     ];
     resp.extend(set);
     let v = json(&rotor(&resp, &d));

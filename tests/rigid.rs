@@ -305,14 +305,18 @@ fn ggg_rigid_equals_the_literal_matrix_form() {
     let root = env!("CARGO_MANIFEST_DIR");
     let path = format!("{root}/models/ggg-rigid.rotor");
     let src = std::fs::read_to_string(&path).expect("model file");
-    let start = src.find("kinetic T_rot").expect("T_rot");
-    let end = start + src[start..].find("\n\n").expect("end of T_rot");
+    // The three bodies' kinetic statements, translation and rotation each.
+    let start = src.find("kinetic T_a").expect("T_a");
+    let end = start + src[start..].find("\n\n").expect("end of T_i");
     let literal = "let Wm_a = omega + vee(dt(Rot_a)*transpose(Rot_a))\n\
         let Wm_o = omega + vee(dt(Rot_o)*transpose(Rot_o))\n\
         let Wm_i = omega + vee(dt(Rot_i)*transpose(Rot_i))\n\
-        kinetic T_rot = 0.5*(dot(Wm_a, Rot_a*I_a*transpose(Rot_a)*Wm_a)\n\
-        + dot(Wm_o, Rot_o*I_o*transpose(Rot_o)*Wm_o)\n\
-        + dot(Wm_i, Rot_i*I_i*transpose(Rot_i)*Wm_i))";
+        kinetic T_a = (0.5*m_a*norm2(V_a + cross(omega, R_a))\n\
+        + 0.5*dot(Wm_a, Rot_a*I_a*transpose(Rot_a)*Wm_a))\n\
+        kinetic T_o = (0.5*m_o*norm2(V_o + cross(omega, R_o))\n\
+        + 0.5*dot(Wm_o, Rot_o*I_o*transpose(Rot_o)*Wm_o))\n\
+        kinetic T_i = (0.5*m_i*norm2(V_i + cross(omega, R_i))\n\
+        + 0.5*dot(Wm_i, Rot_i*I_i*transpose(Rot_i)*Wm_i))";
     let src = format!("{}{literal}{}", &src[..start], &src[end..]);
     let lit = rotor::interp::InterpretedModel::new(
         rotor_gen::compile_str("ggg-rigid", &path, &src)

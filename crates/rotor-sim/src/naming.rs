@@ -85,7 +85,12 @@ pub fn label(displacement: &[c64], (i, o): (usize, usize)) -> Option<Label> {
 
 /// The character of each mode of `modes` (same order), at the equilibrium
 /// `q0` of the model with parameters `params`.
-pub fn characterize(model: &dyn Model, q0: &[f64], params: &[f64], modes: &Modes) -> Vec<ModeCharacter> {
+pub fn characterize(
+    model: &dyn Model,
+    q0: &[f64],
+    params: &[f64],
+    modes: &Modes,
+) -> Vec<ModeCharacter> {
     let info = model.info();
     let n = info.n();
     let mut parts = vec![0.0; info.kinetic.len() * n * n];
@@ -104,7 +109,11 @@ pub fn characterize(model: &dyn Model, q0: &[f64], params: &[f64], modes: &Modes
         .collect()
 }
 
-fn character(m: &Mode, terms: &[(&str, &[f64])], cylinders: Option<(usize, usize)>) -> ModeCharacter {
+fn character(
+    m: &Mode,
+    terms: &[(&str, &[f64])],
+    cylinders: Option<(usize, usize)>,
+) -> ModeCharacter {
     let q: Vec<c64> = m.vector.iter().step_by(2).copied().collect();
     let n = q.len();
     let big = q
