@@ -1033,10 +1033,37 @@ impl Lower<'_> {
             .map(String::as_str)
             .chain(BUILTIN_CONSTS.iter().copied())
             .collect();
-        for (name, mut uses) in std::mem::take(&mut self.unknown) {
-            uses.sort_by_key(|s| s.start);
-            uses.dedup();
-            let help = match suggest(&name, cands.iter().copied()) {
+        let mut unknown: Vec<(String, Vec<Span>)> = std::mem::take(&mut self.unknown)
+            .into_iter()
+            .map(|(name, mut uses)| {
+                uses.sort_by_key(|s| s.start);
+                uses.dedup();
+                (name, uses)
+            })
+            .collect();
+        // Only the first MAX_ERRORS diagnostics (by position) are shown: a
+        // spelling suggestion, which compares with every declared name, is
+        // worked out only for the unknown names among them.
+        let mut starts: Vec<usize> = self
+            .diags
+            .iter()
+            .map(|d| d.primary.0.start)
+            .chain(unknown.iter().map(|u| u.1[0].start))
+            .collect();
+        starts.sort_unstable();
+        let shown_until = starts
+            .get(crate::diag::MAX_ERRORS)
+            .copied()
+            .unwrap_or(usize::MAX);
+        unknown.sort_by_key(|u| u.1[0].start);
+        for (name, uses) in unknown {
+            let shown = uses[0].start < shown_until;
+            let suggestion = if shown {
+                suggest(&name, cands.iter().copied())
+            } else {
+                None
+            };
+            let help = match suggestion {
                 None if name == "inf" => "`inf` may only be a whole end of a parameter's valid range, as in `in (0, inf]`; infinite values are set at run time with --set".to_string(),
                 Some(s) => format!("did you mean `{s}`?"),
                 None if FUNCTIONS.iter().any(|(f, _)| *f == name) => {
