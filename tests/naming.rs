@@ -7,7 +7,10 @@
 use rotor_sim::naming::{Label, characterize};
 use rotor_sim::{EquilibriumOptions, ModeOptions, Model, modes_at, omega_of_hz};
 
-fn named(name: &str, nu: f64) -> Vec<(f64, Option<Label>, Vec<(String, f64)>)> {
+/// A mode's signed laboratory frequency, label and kinetic-energy shares.
+type Named = (f64, Option<Label>, Vec<(String, f64)>);
+
+fn named(name: &str, nu: f64) -> Vec<Named> {
     let model: Box<dyn Model> = rotor::bundled_model(name).expect("bundled");
     let m = model.as_ref();
     let p = m.info().default_params();
