@@ -132,9 +132,9 @@ fn jeffcott_non_rotating_frame_receptance_is_the_plain_oscillator() {
             } else {
                 (hx, hy)
             };
-            assert!(close(dx, hx, 1e-11), "ν_s {nu} f {f}: X {dx} vs {hx}");
+            assert!(close(dx, hx, 1e-12), "ν_s {nu} f {f}: X {dx} vs {hx}");
             assert!(
-                (dy - hy).norm() <= 1e-11 * hx.norm().max(hy.norm()),
+                (dy - hy).norm() <= 1e-12 * hx.norm().max(hy.norm()),
                 "ν_s {nu} f {f}: Y {dy} vs {hy}"
             );
             for t in &resp.terms[1..] {
