@@ -3,7 +3,7 @@
 //! compiled, and the CLI's analyses.
 #![warn(missing_docs)]
 
-pub mod interp;
+pub use rotor_cli::interp;
 
 /// The models generated from `models/*.rotor` by `build.rs`.
 pub mod models {

@@ -8,9 +8,9 @@ use anyhow::{Result, anyhow};
 
 pub fn run() -> Result<()> {
     let mut out = String::new();
-    for name in rotor::bundled_names() {
+    for name in crate::registry::names() {
         let m =
-            rotor::bundled_model(name).ok_or_else(|| anyhow!("bundled model {name} vanished"))?;
+            crate::registry::model(name).ok_or_else(|| anyhow!("bundled model {name} vanished"))?;
         let i = m.info();
         let _ = writeln!(out, "{name}: {}", i.title);
         let _ = writeln!(out, "  coordinates: {}", i.coordinates.join(", "));

@@ -4,9 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::interp::InterpretedModel;
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rotor::interp::InterpretedModel;
 use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes};
 
 /// Which model, with which parameters.
@@ -50,12 +50,12 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
                 .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
             (Box::new(m.clone()), path.display().to_string(), Some(m))
         }
-        None => match rotor::bundled_model(&args.model) {
+        None => match crate::registry::model(&args.model) {
             Some(m) => (m, format!("bundled model `{}`", args.model), None),
             None => bail!(
                 "--model {}: no such bundled model; valid: {} (or --model-file PATH for any model file)",
                 args.model,
-                rotor::bundled_names().join(", ")
+                crate::registry::names().join(", ")
             ),
         },
     };
@@ -113,9 +113,7 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
 /// Derived values of a bundled model (through its interpreted twin's
 /// derived tape, which is tiny; the generated code has the same numbers).
 fn derived_of(name: &str, params: &[f64]) -> Result<Vec<f64>> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("models")
-        .join(format!("{name}.rotor"));
+    let path = Path::new(crate::registry::sources()).join(format!("{name}.rotor"));
     match rotor_gen::compile_file(&path) {
         Ok(m) => Ok(m.derived.eval_vec(params)),
         // The bundled model's source is not beside the binary: derived
@@ -256,7 +254,7 @@ pub fn hint_for(l: &Loaded, e: &rotor_sim::SimError) -> String {
 /// Bundled models named after this one (e.g. `ggg-tilt` for `ggg`).
 pub fn regular_twins(l: &Loaded) -> Vec<&'static str> {
     let info = l.model.info();
-    rotor::bundled_names()
+    crate::registry::names()
         .into_iter()
         .filter(|n| n.starts_with(&info.name) && *n != info.name)
         .collect()

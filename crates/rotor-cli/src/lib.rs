@@ -1,0 +1,84 @@
+//! The `rotor` command line (see `rotor --help`): the subcommands, their
+//! options and outputs, and the interpreted path for model files.
+//!
+//! This crate does not depend on the generated models: the `rotor` binary
+//! hands them over at start ([`main`]), so that editing a model file
+//! rebuilds only the models and the small binary, not the command line.
+
+mod cli;
+mod cmd;
+mod csv;
+mod forced;
+mod growth;
+pub mod interp;
+mod json;
+mod load;
+mod output;
+mod plot;
+pub mod registry;
+mod signals;
+mod sweep;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+pub use registry::ModelCtor;
+
+/// Run the command line with the bundled models `bundled` (name and
+/// constructor, as the generated registry lists them) whose model files
+/// are in the folder `model_sources`; returns the process's exit code.
+pub fn main(bundled: Vec<(&'static str, ModelCtor)>, model_sources: &'static str) -> ExitCode {
+    registry::set(bundled, model_sources);
+    signals::install();
+    // A `--json` run answers in JSON on stdout even when it fails.
+    let json = std::env::args_os().any(|a| a == "--json");
+    let args = match cli::Cli::try_parse() {
+        Ok(a) => a,
+        Err(e) => {
+            if json && e.use_stderr() {
+                let msg = e.render().to_string();
+                let msg = msg.trim().trim_start_matches("error: ");
+                println!("{}", json::error(msg));
+            }
+            e.exit()
+        }
+    };
+    // A reader that stops early (`rotor instability | head`) closes stdout:
+    // printing then panics inside std. That is the reader's choice, not a
+    // failure: end quietly, as a pipe's writer does (128 + SIGPIPE), after
+    // unwinding, so that staged output files are removed.
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !is_broken_pipe(info.payload()) {
+            default_hook(info);
+        }
+    }));
+    let outcome = std::panic::catch_unwind(|| cli::run(args));
+    let outcome = match outcome {
+        Ok(r) => r,
+        Err(payload) if is_broken_pipe(payload.as_ref()) => return ExitCode::from(141),
+        Err(payload) => std::panic::resume_unwind(payload),
+    };
+    match outcome {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let msg = format!("{e:#}");
+            if json {
+                println!("{}", json::error(&msg));
+            }
+            eprintln!("error: {msg}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Whether a panic is std's "failed printing to stdout" on a closed pipe.
+fn is_broken_pipe(payload: &(dyn std::any::Any + Send)) -> bool {
+    let msg = payload
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| payload.downcast_ref::<&str>().copied())
+        .unwrap_or("");
+    msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe")
+}
