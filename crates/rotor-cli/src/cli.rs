@@ -14,7 +14,14 @@ use crate::cmd::{
 /// modes, Campbell diagrams, instability regions, forced response,
 /// common-mode rejection and thermal noise of a model file.
 #[derive(Debug, Parser)]
-#[command(name = "rotor", version, about, long_about = None, max_term_width = 100)]
+#[command(
+    name = "rotor",
+    version,
+    about = "Small-oscillation dynamics of supercritical rotors: equilibrium, normal modes, Campbell \
+             diagrams, instability regions, forced response, common-mode rejection, thermal noise",
+    long_about = None,
+    max_term_width = 100
+)]
 pub struct Cli {
     /// What to compute.
     #[command(subcommand)]
