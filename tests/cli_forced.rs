@@ -554,3 +554,79 @@ fn inertial_response_is_the_steady_state_of_rotor_simulate() {
         );
     }
 }
+
+#[test]
+fn campbell_modes_csv_has_a_whirl_and_a_label_per_tracked_mode() {
+    let d = scratch("modes-csv");
+    let o = rotor(
+        &[
+            "campbell",
+            "--model",
+            "ggg-tilt",
+            "--from",
+            "1.5",
+            "--to",
+            "2.5",
+            "--points",
+            "5",
+            "--csv",
+            "c.csv",
+            "--plot",
+            "none",
+            "--modes-csv",
+            "m.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(d.join("m.csv")).expect("modes csv");
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    assert_eq!(head.len(), 1 + 2 * 12);
+    assert_eq!((head[1], head[13]), ("whirl_1", "label_1"));
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        assert!(
+            f[1..13]
+                .iter()
+                .all(|w| ["forward", "backward", "static"].contains(w))
+        );
+        // Four of the twelve lines are the differential pair (and their mirrors).
+        assert_eq!(
+            f[13..].iter().filter(|l| **l == "differential").count(),
+            4,
+            "{line}"
+        );
+        assert_eq!(
+            f[13..].iter().filter(|l| **l == "common").count(),
+            8,
+            "{line}"
+        );
+    }
+}
+
+#[test]
+fn a_reader_that_stops_early_ends_the_run_quietly() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let d = scratch("pipe");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rotor"))
+        .args(["modes", "--model", "ggg-tilt", "--spin", "2"])
+        .current_dir(&d)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    // Close our end of stdout before rotor writes its table.
+    drop(child.stdout.take());
+    let status = child.wait().expect("wait");
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .expect("stderr")
+        .read_to_string(&mut err)
+        .expect("read stderr");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(status.code(), Some(141), "{err}");
+}
