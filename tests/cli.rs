@@ -1,32 +1,11 @@
 //! The `rotor` binary end to end: machine-readable outputs, errors that name
 //! the option and what is valid, and no partial or clobbered files.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn rotor(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rotor"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run rotor")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn json(o: &Output) -> serde_json::Value {
-    assert!(o.status.success(), "{}", stderr(o));
-    serde_json::from_slice(&o.stdout).expect("valid JSON")
-}
+use common::cli::{json, rotor, scratch, stderr};
+use std::path::Path;
+use std::process::Command;
 
 #[test]
 fn modes_json_has_the_documented_shape() {

@@ -2,34 +2,13 @@
 //! and `noise` print the documented JSON, agree with the library and with
 //! each other, and refuse bad options by name.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use serde_json::Value;
 
-fn rotor(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rotor"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run rotor")
-}
+mod common;
 
-fn scratch(name: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-forced-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn json(o: &Output) -> Value {
-    assert!(o.status.success(), "{}", stderr(o));
-    serde_json::from_slice(&o.stdout).expect("valid JSON")
-}
+use common::cli::{json, rotor, scratch, stderr};
 
 fn keys(v: &Value) -> Vec<String> {
     let mut k: Vec<String> = v.as_object().expect("object").keys().cloned().collect();
@@ -43,7 +22,7 @@ fn c(v: &Value) -> (f64, f64) {
 
 #[test]
 fn models_list_inputs_damping_and_outputs() {
-    let d = scratch("models");
+    let d = scratch("forced-models");
     let o = rotor(&["models"], &d);
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
@@ -65,7 +44,7 @@ fn models_list_inputs_damping_and_outputs() {
 
 #[test]
 fn response_json_has_exactly_the_documented_keys_and_matches_statespace() {
-    let d = scratch("response");
+    let d = scratch("forced-response");
     let v = json(&rotor(
         &[
             "response", "--model", "ggg-tilt", "--spin", "2", "--input", "a_x", "--output",
@@ -155,7 +134,7 @@ fn response_json_has_exactly_the_documented_keys_and_matches_statespace() {
 
 #[test]
 fn inertial_response_json_has_the_direct_term_and_the_images() {
-    let d = scratch("inertial");
+    let d = scratch("forced-inertial");
     let v = json(&rotor(
         &[
             "response",
@@ -226,7 +205,7 @@ fn inertial_response_json_has_the_direct_term_and_the_images() {
 
 #[test]
 fn bad_inputs_and_outputs_are_named_with_what_is_valid() {
-    let d = scratch("bad");
+    let d = scratch("forced-bad");
     for (args, want) in [
         (
             vec!["--input", "Q", "--output", "dR_io", "--freq", "1"],
@@ -291,7 +270,7 @@ fn bad_inputs_and_outputs_are_named_with_what_is_valid() {
 
 #[test]
 fn cmrr_json_and_its_minima() {
-    let d = scratch("cmrr");
+    let d = scratch("forced-cmrr");
     let v = json(&rotor(
         &[
             "cmrr",
@@ -351,7 +330,7 @@ fn cmrr_json_and_its_minima() {
 
 #[test]
 fn noise_json_splits_by_source_and_refers_to_the_input() {
-    let d = scratch("noise");
+    let d = scratch("forced-noise");
     let v = json(&rotor(
         &[
             "noise",
@@ -414,7 +393,7 @@ fn noise_json_splits_by_source_and_refers_to_the_input() {
 
 #[test]
 fn plots_and_csv_are_written_together() {
-    let d = scratch("files");
+    let d = scratch("forced-files");
     let o = rotor(
         &[
             "response", "--model", "jeffcott", "--spin", "3", "--input", "F_x", "--output", "r",
@@ -474,7 +453,7 @@ fn inertial_response_is_the_steady_state_of_rotor_simulate() {
     // ggg-tilt at 2 Hz, damped by a non-rotating damper (slowest mode decays
     // at 0.066 1/s, so after 500 s the transient is e^-33 of its start), a
     // unit common-mode acceleration fixed along the laboratory's X from t = 0.
-    let d = scratch("steady");
+    let d = scratch("forced-steady");
     let set = ["--set", "Q=inf", "--set", "Gamma_NR=2e4"];
     let mut sim = vec![
         "simulate",
@@ -557,7 +536,7 @@ fn inertial_response_is_the_steady_state_of_rotor_simulate() {
 
 #[test]
 fn campbell_modes_csv_has_a_whirl_and_a_label_per_tracked_mode() {
-    let d = scratch("modes-csv");
+    let d = scratch("forced-modes-csv");
     let o = rotor(
         &[
             "campbell",
@@ -609,7 +588,7 @@ fn campbell_modes_csv_has_a_whirl_and_a_label_per_tracked_mode() {
 fn a_reader_that_stops_early_ends_the_run_quietly() {
     use std::io::Read;
     use std::process::Stdio;
-    let d = scratch("pipe");
+    let d = scratch("forced-pipe");
     let mut child = Command::new(env!("CARGO_BIN_EXE_rotor"))
         .args(["modes", "--model", "ggg-tilt", "--spin", "2"])
         .current_dir(&d)

@@ -1,6 +1,8 @@
 //! Helpers shared by the workspace tests.
 #![allow(dead_code)]
 
+pub mod cli;
+
 use std::path::PathBuf;
 
 use rotor::interp::InterpretedModel;
