@@ -8,8 +8,12 @@ use rotor_sim::forced::{input_indices, output_rows};
 use rotor_sim::{Plant, c64};
 use serde_json::{Value, json};
 
+use std::path::Path;
+
 use crate::csv;
 use crate::load::{Loaded, equilibrium_at, hint_for};
+use crate::output::{OutputId, Outputs};
+use crate::plot;
 
 /// The most frequencies of one run.
 pub const MAX_FREQS: usize = 100_000;
@@ -185,8 +189,9 @@ pub fn complex_header(name: &str) -> String {
     format!("{name}_mag,{name}_phase_deg,{name}_re,{name}_im")
 }
 
-/// The modes at the plant's equilibrium.
-fn modes(l: &Loaded, plant: &Plant) -> Option<rotor_sim::Modes> {
+/// The modes at the plant's equilibrium (`None` when they cannot be found:
+/// then nothing is marked or noted).
+pub fn plant_modes(l: &Loaded, plant: &Plant) -> Option<rotor_sim::Modes> {
     let eq = rotor_sim::Equilibrium {
         spin_hz: plant.spin_hz,
         q: plant.q0.clone(),
@@ -203,26 +208,26 @@ fn modes(l: &Loaded, plant: &Plant) -> Option<rotor_sim::Modes> {
     .ok()
 }
 
-/// Say on stderr when the rotor is unstable at the plant's spin: the
+/// Say on stderr when the rotor is unstable at the spin of `modes`: the
 /// response (and the thermal noise) is then the formal steady state, which
 /// a real rotor reaches only under whirl control.
-pub fn note_if_unstable(l: &Loaded, plant: &Plant) {
-    let Some(m) = modes(l, plant) else { return };
-    if let Ok(g) = rotor_sim::Growth::of(&m, crate::growth::rtol()) {
+pub fn note_if_unstable(modes: Option<&rotor_sim::Modes>) {
+    let Some(m) = modes else { return };
+    if let Ok(g) = rotor_sim::Growth::of(m, crate::growth::rtol()) {
         if g.unstable {
             eprintln!(
                 "note: the rotor is unstable at ν_s = {} Hz (max Re s = {:.3e} 1/s at ν = {:.6} Hz): \
                  this is the formal steady state, reached only with the whirl controlled",
-                plant.spin_hz, g.max_re, g.freq_hz
+                m.spin_hz, g.max_re, g.freq_hz
             );
         }
     }
 }
 
-/// The positive rotating-frame frequencies (Hz) of the modes at the plant's
-/// spin, for marking resonances on a plot.
-pub fn mode_freqs(l: &Loaded, plant: &Plant) -> Vec<f64> {
-    let mut f: Vec<f64> = modes(l, plant)
+/// The positive rotating-frame frequencies (Hz) of `modes`, for marking
+/// resonances on a plot.
+pub fn mode_freqs(modes: Option<&rotor_sim::Modes>) -> Vec<f64> {
+    let mut f: Vec<f64> = modes
         .map(|m| {
             m.modes
                 .iter()
@@ -234,4 +239,51 @@ pub fn mode_freqs(l: &Loaded, plant: &Plant) -> Vec<f64> {
     f.sort_by(f64::total_cmp);
     f.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs());
     f
+}
+
+/// The optional `--csv FILE` and `--plot FILE` of the forced-response
+/// commands, planned before any work.
+pub struct Files {
+    /// The CSV output, if asked for.
+    pub csv: Option<OutputId>,
+    /// The plot output and its format, if asked for (and not `none`).
+    pub plot: Option<(OutputId, plot::Format)>,
+    names: Vec<String>,
+}
+
+impl Files {
+    /// Plan the files named by `--csv` and `--plot` in `outputs`.
+    pub fn plan(
+        outputs: &mut Outputs,
+        csv: Option<&Path>,
+        plot_path: Option<&Path>,
+    ) -> Result<Files> {
+        let csv_id = csv.map(|p| outputs.plan(p, "--csv")).transpose()?;
+        let plot_id = match plot_path {
+            Some(p) => plot::plan(outputs, p)?,
+            None => None,
+        };
+        let names = csv
+            .into_iter()
+            .chain(plot_path)
+            .map(|p| p.display().to_string())
+            .collect();
+        Ok(Files {
+            csv: csv_id,
+            plot: plot_id,
+            names,
+        })
+    }
+
+    /// Whether any file was named (then the table is not printed).
+    pub fn named(&self) -> bool {
+        !self.names.is_empty()
+    }
+
+    /// Name the files written on stderr, once they are committed.
+    pub fn note_written(&self) {
+        if self.named() {
+            eprintln!("wrote {}", self.names.join(" and "));
+        }
+    }
 }

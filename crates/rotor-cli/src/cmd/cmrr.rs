@@ -12,10 +12,10 @@ use rotor_sim::{CmrrSetup, PointFailure};
 use serde_json::{Value, json};
 
 use crate::csv;
-use crate::forced::{complex, complex_header, plain, push_complex};
+use crate::forced::{Files, complex, complex_header, plain, push_complex};
 use crate::load::{ModelArgs, hint_for, load};
 use crate::output::Outputs;
-use crate::plot::{self, LinePlot};
+use crate::plot::LinePlot;
 use crate::sweep::{SweepArgs, check_failures};
 
 #[derive(Debug, Args)]
@@ -84,15 +84,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         );
     }
     let mut outputs = Outputs::new();
-    let csv_out = a
-        .csv
-        .as_ref()
-        .map(|p| outputs.plan(p, "--csv"))
-        .transpose()?;
-    let plot_out = match &a.plot {
-        Some(p) => plot::plan(&mut outputs, p)?,
-        None => None,
-    };
+    let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
     let ins = input_indices(info, &[&a.common]).map_err(|e| anyhow!("--common: {}", plain(&e)))?;
     let ind = input_indices(info, &[&a.differential])
         .map_err(|e| anyhow!("--differential: {}", plain(&e)))?;
@@ -156,7 +148,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         });
         println!("{}", serde_json::to_string_pretty(&obj)?);
     }
-    if let Some(id) = csv_out {
+    if let Some(id) = files.csv {
         let mut out = format!(
             "spin_hz,cmrr,{},{},{},{}\n",
             complex_header("common_x"),
@@ -180,7 +172,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         }
         outputs.stage(id, out.as_bytes())?;
     }
-    if let Some((id, format)) = plot_out {
+    if let Some((id, format)) = files.plot {
         let what = match a.f_rot {
             Some(f) => format!("f = {f} Hz"),
             None => "f = ν_s".to_string(),
@@ -208,7 +200,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         }
         outputs.stage(id, &fig.render(format)?)?;
     }
-    if !a.json && a.csv.is_none() && a.plot.is_none() {
+    if !a.json && !files.named() {
         println!(
             "{} ({}): CMRR of {} for {} against {}",
             info.name, l.source, a.output, a.common, a.differential
@@ -223,14 +215,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         for m in &found {
             println!("minimum: ν_s = {:.9} Hz, CMRR = {:.6e}", m.spin_hz, m.cmrr);
         }
-        let files: Vec<String> = [&a.csv, &a.plot]
-            .into_iter()
-            .flatten()
-            .map(|p| p.display().to_string())
-            .collect();
-        if !files.is_empty() {
-            eprintln!("wrote {}", files.join(" and "));
-        }
+        files.note_written();
     }
     Ok(())
 }

@@ -10,10 +10,10 @@ use rotor_sim::forced::Workspace;
 use serde_json::{Map, Value, json};
 
 use crate::csv;
-use crate::forced::{FreqArgs, mode_freqs, plant_at};
+use crate::forced::{Files, FreqArgs, mode_freqs, note_if_unstable, plant_at, plant_modes};
 use crate::load::{ModelArgs, load};
 use crate::output::Outputs;
-use crate::plot::{self, LinePlot};
+use crate::plot::LinePlot;
 
 #[derive(Debug, Args)]
 pub struct NoiseArgs {
@@ -63,15 +63,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         );
     }
     let mut outputs = Outputs::new();
-    let csv_out = a
-        .csv
-        .as_ref()
-        .map(|p| outputs.plan(p, "--csv"))
-        .transpose()?;
-    let plot_out = match &a.plot {
-        Some(p) => plot::plan(&mut outputs, p)?,
-        None => None,
-    };
+    let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
     let inputs: Vec<&str> = a.refer_to.iter().map(String::as_str).collect();
     let plant = plant_at(
         &l,
@@ -80,7 +72,8 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         &[&a.output],
         ("--refer-to", "--output"),
     )?;
-    crate::forced::note_if_unstable(&l, &plant);
+    let modes = plant_modes(&l, &plant);
+    note_if_unstable(modes.as_ref());
     let row = plant
         .outputs
         .iter()
@@ -150,7 +143,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         });
         println!("{}", serde_json::to_string_pretty(&obj)?);
     }
-    if let Some(id) = csv_out {
+    if let Some(id) = files.csv {
         let mut out = String::from("f_hz,psd,asd");
         for n in &names {
             out.push_str(&format!(",psd_{n}"));
@@ -170,7 +163,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         }
         outputs.stage(id, out.as_bytes())?;
     }
-    if let Some((id, format)) = plot_out {
+    if let Some((id, format)) = files.plot {
         let mut fig = LinePlot::new(
             format!(
                 "{}: thermal noise of {out_name} at ν_s = {} Hz, T = {} K",
@@ -196,10 +189,10 @@ pub fn run(a: NoiseArgs) -> Result<()> {
             "total".into(),
             points.iter().map(|p| (p.f_hz, p.psd.sqrt())).collect(),
         );
-        fig.markers("modes (rotating frame)".into(), mode_freqs(&l, &plant));
+        fig.markers("modes (rotating frame)".into(), mode_freqs(modes.as_ref()));
         outputs.stage(id, &fig.render(format)?)?;
     }
-    if !a.json && a.csv.is_none() && a.plot.is_none() {
+    if !a.json && !files.named() {
         println!(
             "{} ({}) at ν_s = {} Hz: thermal noise of {out_name} at T = {} K (one-sided)",
             info.name, l.source, a.spin, a.temperature
@@ -224,13 +217,8 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         }
     }
     outputs.commit()?;
-    let files: Vec<String> = [&a.csv, &a.plot]
-        .into_iter()
-        .flatten()
-        .map(|p| p.display().to_string())
-        .collect();
-    if !files.is_empty() && !a.json {
-        eprintln!("wrote {}", files.join(" and "));
+    if !a.json {
+        files.note_written();
     }
     Ok(())
 }

@@ -11,7 +11,8 @@ use serde_json::{Value, json};
 
 use crate::csv;
 use crate::forced::{
-    FreqArgs, complex, complex_header, mode_freqs, plant_at, push_complex, y_twin,
+    Files, FreqArgs, complex, complex_header, mode_freqs, note_if_unstable, plant_at, plant_modes,
+    push_complex, y_twin,
 };
 use crate::load::{ModelArgs, load};
 use crate::output::Outputs;
@@ -61,15 +62,7 @@ pub fn run(a: ResponseArgs) -> Result<()> {
     let info = l.model.info();
     let freqs = a.freqs.freqs()?;
     let mut outputs = Outputs::new();
-    let csv_out = a
-        .csv
-        .as_ref()
-        .map(|p| outputs.plan(p, "--csv"))
-        .transpose()?;
-    let plot_out = match &a.plot {
-        Some(p) => plot::plan(&mut outputs, p)?,
-        None => None,
-    };
+    let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
     let (_, dim) = info.report_offset(&a.output).ok_or_else(|| {
         let names: Vec<&str> = info.reports.iter().map(|r| r.name.as_str()).collect();
         anyhow!(
@@ -80,8 +73,8 @@ pub fn run(a: ResponseArgs) -> Result<()> {
         )
     })?;
     match a.input_frame {
-        InputFrame::Rotating => rotating(&a, &l, &freqs, dim, outputs, csv_out, plot_out),
-        InputFrame::Inertial => inertial(&a, &l, &freqs, dim, outputs, csv_out, plot_out),
+        InputFrame::Rotating => rotating(&a, &l, &freqs, dim, outputs, files),
+        InputFrame::Inertial => inertial(&a, &l, &freqs, dim, outputs, files),
     }
 }
 
@@ -93,16 +86,13 @@ fn component_names(dim: usize) -> Vec<&'static str> {
     }
 }
 
-type PlotOut = Option<(crate::output::OutputId, plot::Format)>;
-
 fn rotating(
     a: &ResponseArgs,
     l: &crate::load::Loaded,
     freqs: &[f64],
     dim: usize,
     mut outputs: Outputs,
-    csv_out: Option<crate::output::OutputId>,
-    plot_out: PlotOut,
+    files: Files,
 ) -> Result<()> {
     let info = l.model.info();
     let plant = plant_at(
@@ -112,7 +102,8 @@ fn rotating(
         &[&a.output],
         ("--input", "--output"),
     )?;
-    crate::forced::note_if_unstable(l, &plant);
+    let modes = plant_modes(l, &plant);
+    note_if_unstable(modes.as_ref());
     let h = plant
         .frequency_response(freqs)
         .map_err(|e| anyhow!("{e}"))?;
@@ -131,7 +122,7 @@ fn rotating(
         });
         println!("{}", serde_json::to_string_pretty(&obj)?);
     }
-    if let Some(id) = csv_out {
+    if let Some(id) = files.csv {
         let mut out = String::from("f_hz");
         for c in &comps {
             out.push(',');
@@ -147,7 +138,7 @@ fn rotating(
         }
         outputs.stage(id, out.as_bytes())?;
     }
-    if let Some((id, format)) = plot_out {
+    if let Some((id, format)) = files.plot {
         let series: Vec<(String, Vec<c64>)> = comps
             .iter()
             .enumerate()
@@ -162,10 +153,10 @@ fn rotating(
             "{} at ν_s = {} Hz: {} / {} (rotating frame)",
             info.name, a.spin, a.output, a.input
         );
-        let modes = mode_freqs(l, &plant);
-        outputs.stage(id, &bode(&title, freqs, &series, &modes, format)?)?;
+        let marks = mode_freqs(modes.as_ref());
+        outputs.stage(id, &bode(&title, freqs, &series, &marks, format)?)?;
     }
-    if !a.json && a.csv.is_none() && a.plot.is_none() {
+    if !a.json && !files.named() {
         let ps = &l.source;
         println!(
             "{} ({ps}) at ν_s = {} Hz: {} per unit {} in the rotating frame",
@@ -174,7 +165,9 @@ fn rotating(
         print_table(freqs, &comps, &h);
     }
     outputs.commit()?;
-    wrote(a);
+    if !a.json {
+        files.note_written();
+    }
     Ok(())
 }
 
@@ -184,8 +177,7 @@ fn inertial(
     freqs: &[f64],
     dim: usize,
     mut outputs: Outputs,
-    csv_out: Option<crate::output::OutputId>,
-    plot_out: PlotOut,
+    files: Files,
 ) -> Result<()> {
     let info = l.model.info();
     if dim != 3 {
@@ -203,7 +195,8 @@ fn inertial(
         &[&a.output],
         ("--input", "--output"),
     )?;
-    crate::forced::note_if_unstable(l, &plant);
+    let modes = plant_modes(l, &plant);
+    note_if_unstable(modes.as_ref());
     let resp: Vec<_> = freqs
         .iter()
         .map(|&f| plant.inertial(f, (0, 1), (0, 1)))
@@ -231,7 +224,7 @@ fn inertial(
         });
         println!("{}", serde_json::to_string_pretty(&obj)?);
     }
-    if let Some(id) = csv_out {
+    if let Some(id) = files.csv {
         let mut out = format!(
             "f_hz,term,term_f_hz,{},{}\n",
             complex_header("X"),
@@ -250,7 +243,7 @@ fn inertial(
         }
         outputs.stage(id, out.as_bytes())?;
     }
-    if let Some((id, format)) = plot_out {
+    if let Some((id, format)) = files.plot {
         let mut series = Vec::new();
         for kind in [
             rotor_sim::InertialKind::Direct,
@@ -276,7 +269,7 @@ fn inertial(
         );
         outputs.stage(id, &bode(&title, freqs, &series, &[], format)?)?;
     }
-    if !a.json && a.csv.is_none() && a.plot.is_none() {
+    if !a.json && !files.named() {
         println!(
             "{} ({}) at ν_s = {} Hz: {} in the non-rotating frame per unit {} fixed there \
              (along X, with {twin})",
@@ -302,20 +295,10 @@ fn inertial(
         }
     }
     outputs.commit()?;
-    wrote(a);
-    Ok(())
-}
-
-/// Name the files written on stderr (the table is printed only without files).
-fn wrote(a: &ResponseArgs) {
-    let files: Vec<String> = [&a.csv, &a.plot]
-        .into_iter()
-        .flatten()
-        .map(|p| p.display().to_string())
-        .collect();
-    if !files.is_empty() && !a.json {
-        eprintln!("wrote {}", files.join(" and "));
+    if !a.json {
+        files.note_written();
     }
+    Ok(())
 }
 
 fn print_table(freqs: &[f64], comps: &[&str], h: &[Vec<c64>]) {
