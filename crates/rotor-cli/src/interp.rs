@@ -148,6 +148,33 @@ impl Model for InterpretedModel {
         });
     }
 
+    fn matrices_tangent(
+        &self,
+        q: &[f64],
+        omega: f64,
+        p: &[f64],
+        dq: &[f64],
+        dp: &[f64],
+        m: &mut Matrices,
+    ) {
+        let nn = self.info.n() * self.info.n();
+        let ins: Vec<f64> = q
+            .iter()
+            .chain([&omega])
+            .chain(p)
+            .chain(dq)
+            .chain(dp)
+            .copied()
+            .collect();
+        let out = self.compiled.matrices_tangent.eval_vec(&ins);
+        for (k, dst) in [&mut m.m, &mut m.a2, &mut m.c2, &mut m.a1, &mut m.b1]
+            .into_iter()
+            .enumerate()
+        {
+            dst[..nn].copy_from_slice(&out[k * nn..(k + 1) * nn]);
+        }
+    }
+
     fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
         let (len, n) = (self.info.report_len(), self.info.n());
         self.run(&self.compiled.report, q, omega, p, |out| {

@@ -85,6 +85,11 @@ pub struct CompiledModel {
     /// Outputs: each `kinetic` statement's part of M (n×n, row-major), in
     /// the order of `meta.kinetic`; they add up to M.
     pub kinetic: Tape,
+    /// Inputs `[q, ω_s, p, δq, δp]`; outputs: the directional derivative of
+    /// M, A2, C2, A1, B1 (as in `matrices`) along `(δq, δp)`: the first-order
+    /// change of each matrix when the coordinates move by `δq` and the
+    /// parameters by `δp` (forward mode, one pass over the matrix graph).
+    pub matrices_tangent: Tape,
     /// Inputs `[q, q̇, ω_s, p]`; outputs: T, U, L = T − U, D, then the
     /// generalized forces 𝓕_1..𝓕_n (applied forces and −∂D/∂q̇). For checks
     /// (finite differences, energy) and time-domain work, not the hot path.
@@ -235,6 +240,8 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let damping = build(&inputs, &damping_out);
     let (kinetic_names, kinetic_out) = mass_parts(m, &mut at_rest);
     let kinetic = build(&inputs, &kinetic_out);
+    let (tangent_inputs, tangent_out) = matrices_tangent(m, &inputs, &mat_out);
+    let matrices_tangent = build(&tangent_inputs, &tangent_out);
     let input_names = input_params(m);
     let cse_time = t1.elapsed();
 
@@ -270,6 +277,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         residual_params,
         damping,
         kinetic,
+        matrices_tangent,
         lagrangian,
         timings: Timings {
             lower: lower_time,
@@ -279,6 +287,35 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         warnings: m.warnings.clone(),
         warnings_text: String::new(),
     }
+}
+
+/// The inputs `[q, ω_s, p, δq, δp]` and outputs of the `matrices_tangent`
+/// tape: the tangent of every matrix entry when each coordinate `q_j` moves
+/// by the new symbol `δq_j` and each parameter `p_k` by `δp_k`.
+fn matrices_tangent(m: &SymModel, inputs: &[Id], mat_out: &[Id]) -> (Vec<Id>, Vec<Id>) {
+    let cx = &m.ctx;
+    // Names no model file can write (`#` is not an identifier character).
+    let dq: Vec<Id> = m
+        .coords
+        .iter()
+        .map(|c| cx.symbol(&format!("#d{}", c.0)))
+        .collect();
+    let dp: Vec<Id> = m
+        .params
+        .iter()
+        .map(|p| cx.symbol(&format!("#d{}", p.name)))
+        .collect();
+    let seeds: HashMap<Id, Id> = m
+        .coords
+        .iter()
+        .map(|c| c.1)
+        .zip(dq.iter().copied())
+        .chain(m.params.iter().map(|p| p.sym).zip(dp.iter().copied()))
+        .collect();
+    let mut ins = inputs.to_vec();
+    ins.extend(&dq);
+    ins.extend(&dp);
+    (ins, cx.tangent(mat_out, &seeds))
 }
 
 /// Each damping source's part of B1 at rest: `∂𝓕_j/∂q̇_k` of the forces that

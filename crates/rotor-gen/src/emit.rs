@@ -569,6 +569,12 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
             fn kinetic_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
                 assert!(q.len() == #nl && p.len() == #npl && out.len() >= #nkin * #nl * #nl);
             }
+
+            fn matrices_tangent(&self, q: &[f64], omega: f64, p: &[f64], dq: &[f64], dp: &[f64], out: &mut ::rotor_sim::Matrices) {
+                assert!(q.len() == #nl && p.len() == #npl && dq.len() == #nl && dp.len() == #npl && out.n == #nl);
+                let ::rotor_sim::Matrices { m, a2, c2, a1, b1, .. } = out;
+                let (m, a2, c2, a1, b1) = (&mut m[..], &mut a2[..], &mut c2[..], &mut a1[..], &mut b1[..]);
+            }
         }
     }
 }
@@ -610,6 +616,9 @@ pub fn emit_file(m: &CompiledModel) -> syn::File {
     let nrep: usize = meta.reports.iter().map(|r| r.1).sum();
     let ins = model_inputs(n, np);
     let pins: Vec<syn::Expr> = (0..np).map(|j| ast::index("p", j)).collect();
+    let mut tangent_ins = ins.clone();
+    tangent_ins.extend((0..n).map(|j| ast::index("dq", j)));
+    tangent_ins.extend((0..np).map(|j| ast::index("dp", j)));
     let nn = n * n;
     for item in &mut file.items {
         let syn::Item::Impl(imp) = item else { continue };
@@ -632,6 +641,11 @@ pub fn emit_file(m: &CompiledModel) -> syn::File {
                 "kinetic_terms" => {
                     tape_stmts(&m.kinetic, &ins, &[("out", meta.kinetic.len() * nn)])
                 }
+                "matrices_tangent" => tape_stmts(
+                    &m.matrices_tangent,
+                    &tangent_ins,
+                    &[("m", nn), ("a2", nn), ("c2", nn), ("a1", nn), ("b1", nn)],
+                ),
                 _ => continue,
             };
             f.block.stmts.extend(body);

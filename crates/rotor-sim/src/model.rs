@@ -326,6 +326,49 @@ pub trait Model: Send + Sync {
         }
     }
 
+    /// The directional derivative of [`Model::matrices`] along `(δq, δp)`:
+    /// `out = Σ_j ∂(matrices)/∂q_j δq_j + Σ_k ∂(matrices)/∂p_k δp_k`, the
+    /// first-order change of M, A2, C2, A1, B1 when the coordinates move by
+    /// `dq` and the parameters by `dp` (the spin is held). Parameter
+    /// sensitivities are built on it.
+    ///
+    /// Generated models compute it exactly (forward mode on the matrix
+    /// graph); the default takes central finite differences of
+    /// [`Model::matrices`] (for hand-written models).
+    fn matrices_tangent(
+        &self,
+        q: &[f64],
+        omega: f64,
+        p: &[f64],
+        dq: &[f64],
+        dp: &[f64],
+        out: &mut Matrices,
+    ) {
+        let size = dq.iter().chain(dp).fold(0.0f64, |m, d| m.max(d.abs()));
+        let scale = q.iter().chain(p).fold(1.0f64, |m, x| m.max(x.abs()));
+        let h = if size > 0.0 { 1e-5 * scale / size } else { 0.0 };
+        let step = |sign: f64| {
+            let qs: Vec<f64> = q.iter().zip(dq).map(|(x, d)| x + sign * h * d).collect();
+            let ps: Vec<f64> = p.iter().zip(dp).map(|(x, d)| x + sign * h * d).collect();
+            let mut m = Matrices::zeros(q.len());
+            self.matrices(&qs, omega, &ps, &mut m);
+            m
+        };
+        let (plus, minus) = (step(1.0), step(-1.0));
+        let mut pairs = [
+            (&mut out.m, &plus.m, &minus.m),
+            (&mut out.a2, &plus.a2, &minus.a2),
+            (&mut out.c2, &plus.c2, &minus.c2),
+            (&mut out.a1, &plus.a1, &minus.a1),
+            (&mut out.b1, &plus.b1, &minus.b1),
+        ];
+        for (dst, a, b) in &mut pairs {
+            for ((d, x), y) in dst.iter_mut().zip(a.iter()).zip(b.iter()) {
+                *d = if h > 0.0 { (x - y) / (2.0 * h) } else { 0.0 };
+            }
+        }
+    }
+
     /// Each damping source's part of B1 at `(q, q̇ = 0)`, in the order of
     /// [`ModelInfo::damping`]: `damping.len()` blocks of `n×n`, row-major.
     /// They add up to [`Matrices::b1`]; the thermal-noise budget splits by

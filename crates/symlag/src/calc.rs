@@ -36,30 +36,39 @@ impl Ctx {
         if let Some(&d) = self.a.borrow().diff_memo.get(&(e, x)) {
             return d;
         }
-        let d = match self.node(e) {
+        let d = self.chain_rule(e, |c| self.diff_rec(c, x, exact));
+        self.a.borrow_mut().diff_memo.insert((e, x), d);
+        d
+    }
+
+    /// The derivative of `e` from the derivatives of its children, `d(child)`
+    /// (called in the order the rule needs them): the chain rule of every
+    /// node kind, shared by [`Ctx::diff`] and [`Ctx::tangent`].
+    fn chain_rule(&self, e: Id, mut d: impl FnMut(Id) -> Id) -> Id {
+        match self.node(e) {
             Node::Const(_) | Node::Sym(_) => self.zero(),
             Node::Add(a, b) => {
-                let (da, db) = (self.diff_rec(a, x, exact), self.diff_rec(b, x, exact));
+                let (da, db) = (d(a), d(b));
                 self.add(da, db)
             }
             Node::Mul(a, b) => {
-                let (da, db) = (self.diff_rec(a, x, exact), self.diff_rec(b, x, exact));
+                let (da, db) = (d(a), d(b));
                 let (l, r) = (self.mul(da, b), self.mul(a, db));
                 self.add(l, r)
             }
             Node::Neg(a) => {
-                let da = self.diff_rec(a, x, exact);
+                let da = d(a);
                 self.neg(da)
             }
             Node::Inv(a) => {
                 // d(1/a) = −a' / a²
-                let da = self.diff_rec(a, x, exact);
+                let da = d(a);
                 let p = self.powi(a, -2);
                 let m = self.mul(da, p);
                 self.neg(m)
             }
             Node::Powi(a, k) => {
-                let da = self.diff_rec(a, x, exact);
+                let da = d(a);
                 let p = self.powi(a, k - 1);
                 let c = self.constant(f64::from(k));
                 let cp = self.mul(c, p);
@@ -67,7 +76,7 @@ impl Ctx {
             }
             Node::Powf(a, b) => {
                 // d(a^b) = a^b (b' ln a + b a'/a)
-                let (da, db) = (self.diff_rec(a, x, exact), self.diff_rec(b, x, exact));
+                let (da, db) = (d(a), d(b));
                 let la = self.ln(a);
                 let t1 = self.mul(db, la);
                 let ba = self.div(b, a);
@@ -76,37 +85,37 @@ impl Ctx {
                 self.mul(e, s)
             }
             Node::Sin(a) => {
-                let da = self.diff_rec(a, x, exact);
+                let da = d(a);
                 let c = self.cos(a);
                 self.mul(c, da)
             }
             Node::Cos(a) => {
-                let da = self.diff_rec(a, x, exact);
+                let da = d(a);
                 let s = self.sin(a);
                 let m = self.mul(s, da);
                 self.neg(m)
             }
             Node::Sqrt(a) => {
                 // d√a = a' / (2√a)
-                let da = self.diff_rec(a, x, exact);
+                let da = d(a);
                 let two = self.constant(0.5);
                 let i = self.inv(e);
                 let h = self.mul(two, i);
                 self.mul(h, da)
             }
             Node::Exp(a) => {
-                let da = self.diff_rec(a, x, exact);
+                let da = d(a);
                 self.mul(e, da)
             }
             Node::Ln(a) => {
-                let da = self.diff_rec(a, x, exact);
+                let da = d(a);
                 self.div(da, a)
             }
             Node::Recip0(a) => {
                 // −a'/a² written as −recip0(a²/a'), which is 0 wherever
                 // recip0(a) switches off (a zero, infinite or NaN) even where
                 // a' is infinite or NaN, as −a'·recip0(a)² would not be.
-                let da = self.diff_rec(a, x, exact);
+                let da = d(a);
                 if da == self.zero() {
                     da
                 } else {
@@ -116,9 +125,45 @@ impl Ctx {
                     self.neg(r)
                 }
             }
+        }
+    }
+
+    /// Forward-mode directional derivative: for each expression `e`, the
+    /// tangent `Σ_x ∂e/∂x · ẋ`, where `seeds` maps each symbol `x` that moves
+    /// to its tangent expression `ẋ` (symbols not in `seeds` are held fixed).
+    /// One pass over the graph, children before parents, so its cost is that
+    /// of the expressions themselves, however many symbols move.
+    pub fn tangent(&self, es: &[Id], seeds: &HashMap<Id, Id>) -> Vec<Id> {
+        let mask = seeds.keys().fold(0u128, |m, &s| m | self.deps(s));
+        let Some(top) = es.iter().max() else {
+            return Vec::new();
         };
-        self.a.borrow_mut().diff_memo.insert((e, x), d);
-        d
+        let n = top.index() + 1;
+        let mut need = vec![false; n];
+        for e in es {
+            need[e.index()] = true;
+        }
+        let nodes: Vec<Node> = self.a.borrow().nodes[..n].to_vec();
+        for i in (0..n).rev() {
+            if need[i] && self.deps(Id(i as u32)) & mask != 0 {
+                for c in nodes[i].children() {
+                    need[c.index()] = true;
+                }
+            }
+        }
+        let zero = self.zero();
+        let mut dot = vec![zero; n];
+        for i in 0..n {
+            let e = Id(i as u32);
+            if !need[i] || self.deps(e) & mask == 0 {
+                continue;
+            }
+            dot[i] = match nodes[i] {
+                Node::Sym(_) => seeds.get(&e).copied().unwrap_or(zero),
+                _ => self.chain_rule(e, |c| dot[c.index()]),
+            };
+        }
+        es.iter().map(|e| dot[e.index()]).collect()
     }
 
     /// Gradient `[∂e/∂x_j]`.

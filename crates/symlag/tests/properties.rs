@@ -142,6 +142,53 @@ fn derivatives_match_hyper_duals() {
     );
 }
 
+/// The forward-mode tangent along a direction (x, z move, with tangents a
+/// symbol `t` and the constant 0.5; y and w are held) agrees with the
+/// hyper-dual first derivatives combined along that direction.
+#[test]
+fn tangent_matches_hyper_duals_along_a_direction() {
+    let (checked, ran) = run(256, cases_and_points(), |(t, pts)| {
+        let cx = Ctx::new();
+        let s = tree::symbols(&cx);
+        let e = t.build(&cx, &s);
+        if tree::has_extreme_constant(&cx, e) {
+            return Ok(0);
+        }
+        let dir = cx.symbol("t");
+        let seeds = HashMap::from([(s[0], dir), (s[2], cx.constant(0.5))]);
+        let de = cx.tangent(&[e], &seeds)[0];
+        let mut n = 0;
+        for x in &pts {
+            let tv = 3.0;
+            let got = cx.eval(de, &|id| {
+                if id == dir {
+                    tv
+                } else {
+                    s.iter().position(|&si| si == id).map_or(f64::NAN, |k| x[k])
+                }
+            });
+            let (hx, ex) = t.eval_hd(x, 0, 0);
+            let (hz, ez) = t.eval_hd(x, 2, 2);
+            let (want, err) = (tv * hx.a + 0.5 * hz.a, tv * ex.a + 0.5 * ez.a);
+            if !want.is_finite() || !err.is_finite() || err > HUGE {
+                continue;
+            }
+            check_close(
+                "tangent",
+                got,
+                want,
+                TOL_ULPS * (EPS * err + f64::MIN_POSITIVE),
+            )?;
+            n += 1;
+        }
+        Ok(n)
+    });
+    assert!(
+        checked > ran,
+        "too few points compared ({checked} over {ran} cases)"
+    );
+}
+
 /// Central differences of `f` at `x0` with steps `h`, `h/2`, `h/4`,
 /// Richardson-extrapolated twice (error O(h⁶)): the estimate and an estimate
 /// of its error (the distance between the two once-extrapolated values,
