@@ -115,6 +115,17 @@ pub enum SimError {
         quantity: String,
     },
 
+    /// A sensitivity does not exist at this point: the equilibrium does not
+    /// move smoothly with the parameters (a singular Jacobian, a critical
+    /// speed), or a mode is defective (two eigenvalues coalesce).
+    #[error("not differentiable at ν_s = {spin_hz} Hz: {reason}")]
+    NotDifferentiable {
+        /// Spin (Hz).
+        spin_hz: f64,
+        /// Why, in words.
+        reason: String,
+    },
+
     /// The eigenvalue iteration itself failed.
     #[error(
         "eigenvalue iteration did not converge at ν_s = {spin_hz} Hz; \
@@ -148,6 +159,7 @@ impl SimError {
             | SimError::SingularMass { spin_hz, .. }
             | SimError::NonFiniteMatrix { spin_hz, .. }
             | SimError::NonFinite { spin_hz, .. }
+            | SimError::NotDifferentiable { spin_hz, .. }
             | SimError::EigenFailed { spin_hz }
             | SimError::EigenResidual { spin_hz, .. } => Some(*spin_hz),
             SimError::BadLength { .. } | SimError::InvalidArgument(_) => None,

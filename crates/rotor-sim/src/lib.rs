@@ -16,6 +16,7 @@
 //! * [`forced`]: transfer functions, common-mode rejection, thermal noise.
 //! * [`naming`]: mode shapes, kinetic-energy shares by body, differential or common.
 //! * [`response`]: the time response under harmonic inputs.
+//! * [`sensitivity`]: how each mode moves with each parameter.
 //!
 //! Spins are in Hz (ν_s) at this crate's interface, except
 //! [`equilibrium::solve_equilibrium`], which takes ω_s = 2π ν_s in rad/s as
@@ -145,6 +146,7 @@ pub mod naming;
 mod pool;
 pub mod refine;
 pub mod response;
+pub mod sensitivity;
 pub mod stability;
 pub mod tracking;
 
@@ -166,6 +168,7 @@ pub use linear::{LinearOptions, state_matrix};
 pub use model::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
 pub use modes::{Mode, ModeOptions, Modes, Whirl, modes_at};
 pub use response::{Forcing, LinearSystem, Response, linear_system};
+pub use sensitivity::{ModeSensitivity, Sensitivities, sensitivities};
 pub use stability::{
     Growth, InstabilityKind, Region, Stability, StabilityOptions, instability_regions,
 };
