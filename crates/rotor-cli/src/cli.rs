@@ -5,9 +5,19 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 use crate::cmd::{
-    campbell::CampbellArgs, check::CheckArgs, cmrr::CmrrArgs, instability::InstabilityArgs,
-    matrices::MatricesArgs, modes::ModesArgs, noise::NoiseArgs, response::ResponseArgs,
-    selfcenter::SelfcenterArgs, simulate::SimulateArgs, statespace::StatespaceArgs,
+    campbell::CampbellArgs,
+    check::CheckArgs,
+    cmrr::CmrrArgs,
+    instability::InstabilityArgs,
+    matrices::MatricesArgs,
+    modes::ModesArgs,
+    noise::NoiseArgs,
+    response::ResponseArgs,
+    scan::{ScanArgs, ScanMergeArgs},
+    selfcenter::SelfcenterArgs,
+    sensitivity::SensitivityArgs,
+    simulate::SimulateArgs,
+    statespace::StatespaceArgs,
 };
 
 /// Small-oscillation dynamics of supercritical rotors: equilibrium, normal
@@ -57,6 +67,13 @@ pub enum Command {
     Cmrr(CmrrArgs),
     /// Thermal noise of an output by fluctuation–dissipation, split by damping source.
     Noise(NoiseArgs),
+    /// Which parameter moves which mode: exact ∂ν/∂p and ∂(Re s)/∂p of every mode at one spin.
+    Sensitivity(SensitivityArgs),
+    /// A parameter study: an analysis over a grid of parameter values, in parallel, in
+    /// chunks that survive an interruption, in shards for a cluster.
+    Scan(ScanArgs),
+    /// Join the shards of a scan, checking that every grid point is there exactly once.
+    ScanMerge(ScanMergeArgs),
 }
 
 /// Run a parsed command line; output goes to stdout, files are written atomically.
@@ -75,5 +92,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Response(a) => response::run(a),
         Command::Cmrr(a) => cmrr::run(a),
         Command::Noise(a) => noise::run(a),
+        Command::Sensitivity(a) => sensitivity::run(a),
+        Command::Scan(a) => scan::run(a),
+        Command::ScanMerge(a) => scan::merge(a),
     }
 }

@@ -17,6 +17,7 @@
 //! * [`naming`]: mode shapes, kinetic-energy shares by body, differential or common.
 //! * [`response`]: the time response under harmonic inputs.
 //! * [`sensitivity`]: how each mode moves with each parameter.
+//! * [`scan`]: an analysis over a grid of parameter values, in slices.
 //!
 //! Spins are in Hz (ν_s) at this crate's interface, except
 //! [`equilibrium::solve_equilibrium`], which takes ω_s = 2π ν_s in rad/s as
@@ -146,6 +147,7 @@ pub mod naming;
 mod pool;
 pub mod refine;
 pub mod response;
+pub mod scan;
 pub mod sensitivity;
 pub mod stability;
 pub mod tracking;

@@ -207,9 +207,8 @@ impl Pencil {
     fn new(m: &Matrices, s0: c64) -> Self {
         let n = m.n;
         let mut s = s0;
-        let (mut v, mut w) = (Vec::new(), Vec::new());
         for _ in 0..REFINE_STEPS {
-            (v, w) = null_vectors(m, s);
+            let (v, w) = null_vectors(m, s);
             let step =
                 -bilinear(n, &w, &pencil(m, s), &v) / bilinear(n, &w, &pencil_derivative(m, s), &v);
             if !(step.re.is_finite() && step.im.is_finite()) {
@@ -220,7 +219,7 @@ impl Pencil {
                 break;
             }
         }
-        (v, w) = null_vectors(m, s);
+        let (v, w) = null_vectors(m, s);
         let dp = pencil_derivative(m, s);
         let denominator = bilinear(n, &w, &dp, &v);
         // Componentwise, so that the test does not depend on the scales of
@@ -231,7 +230,8 @@ impl Pencil {
                 bound += w[i].norm() * dp[i * n + j].norm() * v[j].norm();
             }
         }
-        let defective = !(denominator.norm() > DEFECTIVE_RTOL * bound);
+        let size = denominator.norm();
+        let defective = size.is_nan() || size <= DEFECTIVE_RTOL * bound;
         Pencil {
             s,
             v,

@@ -9,7 +9,9 @@ pub mod models;
 pub mod modes;
 pub mod noise;
 pub mod response;
+pub mod scan;
 pub mod selfcenter;
+pub mod sensitivity;
 pub mod simulate;
 pub mod statespace;
 

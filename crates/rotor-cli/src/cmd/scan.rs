@@ -1,0 +1,861 @@
+//! `rotor scan` and `rotor scan-merge`: an analysis over a cartesian grid of
+//! parameter values (rotor-sim's `scan`), written in chunks so that an
+//! interrupted scan keeps what it finished, in shards that any machine can
+//! compute on its own and `scan-merge` joins.
+//!
+//! The scan's CSV starts with two comment lines: the scan's definition
+//! (model, analysis, grid, overrides, number of points), which `--resume`
+//! and `scan-merge` check, and the shard's index range. Then a header and
+//! one row per grid point: `index`, the grid parameters, the analysis's
+//! values and `status` (`ok`, or why the point failed). Rows are written to
+//! `FILE.part` as they complete; the file is renamed to `FILE` when the
+//! shard is complete.
+
+use std::fs;
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::{Args, ValueEnum};
+use rotor_sim::forced::{input_indices, output_rows};
+use rotor_sim::scan::{Analysis, Axis, Grid, Outcome};
+use rotor_sim::{CmrrSetup, Model};
+
+use crate::csv;
+use crate::forced::plain;
+use crate::load::{Loaded, ModelArgs, load, vector_reports};
+use crate::output::Outputs;
+use crate::plot;
+
+/// The analyses a scan can run at each point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ScanAnalysis {
+    /// Modes at --spin: signed non-rotating frequencies (ascending) and growth rates.
+    Modes,
+    /// Modes at rest (ν_s = 0).
+    ZeroSpin,
+    /// Instability regions over --from..--to: count, widest region, largest growth.
+    Instability,
+    /// Common-mode rejection at --spin (--common, --differential, --output).
+    Cmrr,
+    /// Each vector report's distance from the spin axis at --spin.
+    Selfcenter,
+}
+
+#[derive(Debug, Args)]
+pub struct ScanArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// A grid axis (repeatable; the grid is their cartesian product, the last
+    /// fastest): `NAME=FROM:TO:COUNT` (ends included) or `NAME=V1,V2,…`.
+    #[arg(long = "grid", value_name = "NAME=SPEC", required = true)]
+    pub grid: Vec<String>,
+    /// Space the axis of NAME logarithmically (repeatable).
+    #[arg(long = "log", value_name = "NAME")]
+    pub log: Vec<String>,
+    /// What to compute at each point.
+    #[arg(long, value_enum, default_value_t = ScanAnalysis::Modes)]
+    pub analysis: ScanAnalysis,
+    /// Spin ν_s (Hz) of the modes, cmrr and selfcenter analyses.
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub spin: Option<f64>,
+    /// Instability analysis: first spin (Hz).
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 0.05,
+        allow_negative_numbers = true
+    )]
+    pub from: f64,
+    /// Instability analysis: last spin (Hz).
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 4.0,
+        allow_negative_numbers = true
+    )]
+    pub to: f64,
+    /// Instability analysis: scan step (Hz).
+    #[arg(long, value_name = "HZ", default_value_t = 1e-3)]
+    pub step: f64,
+    /// Cmrr analysis: the common-mode input.
+    #[arg(long, value_name = "NAME")]
+    pub common: Option<String>,
+    /// Cmrr analysis: the differential input.
+    #[arg(long, value_name = "NAME")]
+    pub differential: Option<String>,
+    /// Cmrr analysis: the output (a vector report).
+    #[arg(long, value_name = "REPORT")]
+    pub output: Option<String>,
+    /// CSV output (rows go to FILE.part as they complete).
+    #[arg(long, value_name = "FILE", default_value = "scan.csv")]
+    pub csv: PathBuf,
+    /// Compute only shard K of N (1 ≤ K ≤ N): a deterministic slice of the grid.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Complete an interrupted scan from its FILE.part.
+    #[arg(long)]
+    pub resume: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Heat map of a 2-D grid (.png or .svg), colored by --color.
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+    /// The column the heat map shows (e.g. nu_1).
+    #[arg(long, value_name = "COLUMN")]
+    pub color: Option<String>,
+    /// Fail (exit nonzero) if any point fails; by default failed points are
+    /// rows with their reason.
+    #[arg(long)]
+    pub strict: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ScanMergeArgs {
+    /// The shards' CSV files (from `rotor scan --shard K/N`).
+    #[arg(value_name = "PARTS", required = true)]
+    pub parts: Vec<PathBuf>,
+    /// The merged CSV.
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    pub output: PathBuf,
+    /// Heat map of a 2-D grid (.png or .svg), colored by --color.
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+    /// The column the heat map shows (e.g. nu_1).
+    #[arg(long, value_name = "COLUMN")]
+    pub color: Option<String>,
+}
+
+/// The most grid points of one scan.
+const MAX_GRID: usize = 1_000_000_000;
+
+/// Points per chunk written to the CSV.
+const CHUNK: usize = 16 * rotor_sim::scan::BLOCK;
+
+/// The first comment line's prefix.
+const MAGIC: &str = "# rotor scan";
+
+/// One axis from `NAME=FROM:TO:COUNT` or `NAME=V1,V2,…`.
+fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
+    let info = l.model.info();
+    let (name, values) = spec
+        .split_once('=')
+        .ok_or_else(|| anyhow!("--grid {spec}: expected NAME=FROM:TO:COUNT or NAME=V1,V2,…"))?;
+    let name = name.trim();
+    let param = info.param_index(name).ok_or_else(|| {
+        let valid: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
+        anyhow!(
+            "--grid {spec}: `{name}` is not a parameter of {}; valid: {}",
+            info.name,
+            valid.join(", ")
+        )
+    })?;
+    let number = |s: &str| -> Result<f64> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "inf" | "+inf" => Ok(f64::INFINITY),
+            "-inf" => Ok(f64::NEG_INFINITY),
+            t => t
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    anyhow!(
+                        "--grid {spec}: `{}` is not a number (write 510, 2e-3 or inf)",
+                        s.trim()
+                    )
+                }),
+        }
+    };
+    let is_log = log.iter().any(|n| n == name);
+    let axis = match values.split(':').collect::<Vec<_>>()[..] {
+        [from, to, count] => {
+            let count: usize = count.trim().parse().map_err(|_| {
+                anyhow!(
+                    "--grid {spec}: COUNT `{}` is not a whole number",
+                    count.trim()
+                )
+            })?;
+            Axis::range(param, name, number(from)?, number(to)?, count, is_log)
+                .map_err(|e| anyhow!("--grid {}", plain(&e)))?
+        }
+        [_] => {
+            if is_log {
+                bail!(
+                    "--log {name}: a list of values has no spacing; --log applies to FROM:TO:COUNT"
+                );
+            }
+            let values = values.split(',').map(number).collect::<Result<Vec<_>>>()?;
+            Axis {
+                param,
+                name: name.to_string(),
+                values,
+            }
+        }
+        _ => bail!("--grid {spec}: expected NAME=FROM:TO:COUNT or NAME=V1,V2,…"),
+    };
+    for &v in &axis.values {
+        info.check_param(param, v)
+            .map_err(|e| anyhow!("--grid {spec}: {e}"))?;
+    }
+    Ok(axis)
+}
+
+/// `K/N`.
+fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let bad = || anyhow!("--shard {s}: expected K/N with 1 ≤ K ≤ N, e.g. --shard 3/8");
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (usize, usize) = (
+        k.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if k == 0 || k > n {
+        return Err(bad());
+    }
+    Ok((k, n))
+}
+
+/// The analysis with its settings, and its definition for the CSV.
+fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
+    let info = l.model.info();
+    let spin = || -> Result<f64> {
+        let s = a
+            .spin
+            .ok_or_else(|| anyhow!("--analysis {:?} needs --spin HZ", a.analysis))?;
+        if !s.is_finite() {
+            bail!("--spin {s}: the spin must be a finite number of Hz");
+        }
+        Ok(s)
+    };
+    Ok(match a.analysis {
+        ScanAnalysis::Modes => {
+            let spin_hz = spin()?;
+            (
+                Analysis::Modes { spin_hz },
+                format!("modes spin_hz={spin_hz}"),
+            )
+        }
+        ScanAnalysis::ZeroSpin => (Analysis::Modes { spin_hz: 0.0 }, "zero-spin".into()),
+        ScanAnalysis::Instability => {
+            crate::sweep::check_range(a.from, a.to)?;
+            if !(a.step > 0.0 && a.step.is_finite()) {
+                bail!(
+                    "--step {}: the scan step must be a positive number of Hz",
+                    a.step
+                );
+            }
+            (
+                Analysis::Instability {
+                    from_hz: a.from,
+                    to_hz: a.to,
+                    step_hz: a.step,
+                },
+                format!(
+                    "instability from_hz={} to_hz={} step_hz={}",
+                    a.from, a.to, a.step
+                ),
+            )
+        }
+        ScanAnalysis::Cmrr => {
+            let spin_hz = spin()?;
+            let need = |v: &Option<String>, opt: &str, what: &str| {
+                v.clone()
+                    .ok_or_else(|| anyhow!("--analysis cmrr needs {opt} ({what})"))
+            };
+            let common = need(&a.common, "--common NAME", "the common-mode input")?;
+            let differential = need(
+                &a.differential,
+                "--differential NAME",
+                "the differential input",
+            )?;
+            let output = need(&a.output, "--output REPORT", "a vector report")?;
+            let c =
+                input_indices(info, &[&common]).map_err(|e| anyhow!("--common: {}", plain(&e)))?;
+            let d = input_indices(info, &[&differential])
+                .map_err(|e| anyhow!("--differential: {}", plain(&e)))?;
+            let rows =
+                output_rows(info, &[&output]).map_err(|e| anyhow!("--output: {}", plain(&e)))?;
+            if rows.len() != 3 {
+                bail!(
+                    "--output {output}: the CMRR's norms run over a vector's x and y; give a vector report"
+                );
+            }
+            let setup = CmrrSetup {
+                common: c[0],
+                differential: d[0],
+                outputs: rows[..2].to_vec(),
+                f_rot_hz: None,
+            };
+            (
+                Analysis::Cmrr { spin_hz, setup },
+                format!(
+                    "cmrr spin_hz={spin_hz} common={common} differential={differential} output={output}"
+                ),
+            )
+        }
+        ScanAnalysis::Selfcenter => {
+            let spin_hz = spin()?;
+            let vectors = vector_reports(info);
+            if vectors.is_empty() {
+                bail!(
+                    "--analysis selfcenter: model {} reports no vector",
+                    info.name
+                );
+            }
+            (
+                Analysis::Selfcenter { spin_hz, vectors },
+                format!("selfcenter spin_hz={spin_hz}"),
+            )
+        }
+    })
+}
+
+/// The whole scan's definition: the first comment line of every shard.
+fn definition(a: &ScanArgs, l: &Loaded, analysis: &str, points: usize) -> String {
+    let grid: Vec<String> = a.grid.iter().map(|g| g.trim().to_string()).collect();
+    format!(
+        "{MAGIC}: model={} analysis={analysis} grid={} log={} set={} points={points}",
+        l.model.info().name,
+        grid.join(";"),
+        a.log.join(","),
+        a.model.set.join(",")
+    )
+}
+
+/// The header row.
+fn header(grid: &Grid, columns: &[String]) -> String {
+    let mut h = String::from("index");
+    for axis in &grid.axes {
+        h.push(',');
+        h.push_str(&axis.name);
+    }
+    for c in columns {
+        h.push(',');
+        h.push_str(c);
+    }
+    h.push_str(",status");
+    h
+}
+
+/// One row, with a newline. A failure's values are empty cells and its
+/// status the reason (commas and quotes escaped as CSV does).
+fn row(out: &mut String, grid: &Grid, ncols: usize, o: &Outcome) {
+    out.push_str(&o.index.to_string());
+    csv::push_fields(out, grid.point(o.index));
+    match &o.failure {
+        None => {
+            for &v in &o.values {
+                out.push(',');
+                // An undefined value (no instability region: no widest one)
+                // is an empty cell.
+                if !v.is_nan() {
+                    csv::push(out, v);
+                }
+            }
+            out.push_str(",ok\n");
+        }
+        Some(why) => {
+            out.push_str(&",".repeat(ncols));
+            out.push_str(",\"");
+            out.push_str(&why.replace('"', "\"\"").replace('\n', " "));
+            out.push_str("\"\n");
+        }
+    }
+}
+
+/// `FILE.part`.
+fn part_path(csv: &Path) -> PathBuf {
+    let mut s = csv.as_os_str().to_owned();
+    s.push(".part");
+    PathBuf::from(s)
+}
+
+/// The rows already in a partial file, after checking that it is this
+/// scan's. Only whole continuation blocks are kept (the rows of a block
+/// continue from each other, so a block is redone from its start), and a
+/// torn last line is cut off: the number of rows kept.
+fn resume_from(part: &Path, first_lines: &[String; 3], start: usize) -> Result<usize> {
+    let shown = part.display();
+    let file = fs::File::open(part).with_context(|| {
+        format!("--resume: cannot open {shown} (is there an interrupted scan?)")
+    })?;
+    let mut reader = BufReader::new(file);
+    let mut line = String::new();
+    let mut offset = 0u64;
+    for expected in first_lines {
+        line.clear();
+        offset += reader.read_line(&mut line)? as u64;
+        if line.trim_end_matches('\n') != expected {
+            bail!(
+                "--resume: {shown} is not this scan's partial file:\n  it has: {}\n  this scan: {expected}",
+                line.trim_end()
+            );
+        }
+    }
+    // The offset after each complete row.
+    let mut ends = vec![offset];
+    loop {
+        line.clear();
+        let got = reader.read_line(&mut line)?;
+        if got == 0 || !line.ends_with('\n') {
+            break;
+        }
+        offset += got as u64;
+        ends.push(offset);
+    }
+    let complete = ends.len() - 1;
+    let block = rotor_sim::scan::BLOCK;
+    let keep = ((start + complete) / block * block)
+        .saturating_sub(start)
+        .min(complete);
+    fs::OpenOptions::new()
+        .write(true)
+        .open(part)?
+        .set_len(ends[keep])?;
+    Ok(keep)
+}
+
+pub fn run(a: ScanArgs) -> Result<()> {
+    let l = load(&a.model)?;
+    let model: &dyn Model = l.model.as_ref();
+    for name in &a.log {
+        if !a
+            .grid
+            .iter()
+            .any(|g| g.split('=').next().map(str::trim) == Some(name))
+        {
+            bail!("--log {name}: no --grid axis of that name");
+        }
+    }
+    let axes = a
+        .grid
+        .iter()
+        .map(|g| parse_axis(&l, g, &a.log))
+        .collect::<Result<Vec<_>>>()?;
+    for (k, axis) in axes.iter().enumerate() {
+        if axes[..k].iter().any(|b| b.param == axis.param) {
+            bail!(
+                "--grid {}: the parameter has two axes; give each parameter one --grid",
+                axis.name
+            );
+        }
+    }
+    let grid = Grid { axes };
+    let points = grid.len().filter(|&n| n <= MAX_GRID).ok_or_else(|| {
+        anyhow!("--grid: the grid has more than {MAX_GRID} points; scan it in parts")
+    })?;
+    let (analysis, what) = analysis_of(&a, &l)?;
+    let columns = analysis.columns(model.info().n());
+    let (k, n) = match &a.shard {
+        Some(s) => parse_shard(s)?,
+        None => (1, 1),
+    };
+    let range = grid
+        .shard(k, n)
+        .map_err(|e| anyhow!("--shard {}", plain(&e)))?;
+    let plot = heat_plan(&grid, &columns, a.plot.as_deref(), a.color.as_deref(), n)?;
+    // Check the outputs before any work: the CSV's target, the partial file
+    // beside it, the plot.
+    let mut outputs = Outputs::new();
+    let csv_id = outputs.plan(&a.csv, "--csv")?;
+    let plot_id = match &plot {
+        Some((path, format, _)) => Some((outputs.plan(path, "--plot")?, *format)),
+        None => None,
+    };
+    let part = part_path(&a.csv);
+    let first_lines = [
+        definition(&a, &l, &what, points),
+        format!("# shard {k}/{n}: indices {}..{}", range.start, range.end),
+        header(&grid, &columns),
+    ];
+    let done = if a.resume {
+        resume_from(&part, &first_lines, range.start)?
+    } else {
+        if part.exists() {
+            bail!(
+                "--csv {}: a partial scan {} is there; add --resume to complete it, or remove it",
+                a.csv.display(),
+                part.display()
+            );
+        }
+        let mut f = fs::File::create(&part).with_context(|| {
+            format!(
+                "--csv {}: cannot create {}",
+                a.csv.display(),
+                part.display()
+            )
+        })?;
+        writeln!(f, "{}", first_lines.join("\n"))?;
+        0
+    };
+    let mut file = fs::OpenOptions::new()
+        .append(true)
+        .open(&part)
+        .with_context(|| format!("cannot append to {}", part.display()))?;
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if jobs == 0 {
+        bail!("--jobs 0: give at least one thread");
+    }
+    let todo = range.start + done..range.end;
+    let bar = crate::sweep::progress(
+        range.len() as u64,
+        &format!("{} scan of {}", what, l.model.info().name),
+    );
+    bar.set_position(done as u64);
+    let (mut failed, mut first_failure) = (0usize, None::<String>);
+    let mut start = todo.start;
+    while start < todo.end {
+        let end = (start + CHUNK).min(todo.end);
+        let base = bar.position();
+        let outcomes =
+            rotor_sim::scan::scan(model, &l.params, &grid, &analysis, start..end, jobs, &|d| {
+                bar.set_position(base + d as u64)
+            });
+        let mut text = String::new();
+        for o in &outcomes {
+            row(&mut text, &grid, columns.len(), o);
+            if let Some(why) = &o.failure {
+                failed += 1;
+                first_failure.get_or_insert_with(|| format!("point {}: {why}", o.index));
+            }
+        }
+        file.write_all(text.as_bytes())
+            .with_context(|| format!("cannot write to {}", part.display()))?;
+        if a.strict && failed > 0 {
+            bar.finish_and_clear();
+            bail!(
+                "--strict: {} (the rows so far are in {}; --resume continues)",
+                first_failure.unwrap_or_default(),
+                part.display()
+            );
+        }
+        start = end;
+    }
+    file.sync_all()?;
+    drop(file);
+    bar.finish_and_clear();
+    let computed = todo.len();
+    if computed > 0 && failed == computed {
+        bail!(
+            "every point failed ({computed} points; the first: {}); the rows are in {}",
+            first_failure.unwrap_or_default(),
+            part.display()
+        );
+    }
+    if let (Some((id, format)), Some((_, _, c))) = (plot_id, &plot) {
+        let values = read_column(&part, grid.axes.len() + 1 + c)?;
+        let png = heat_map(&grid, &columns[*c], &values, format, &l.model.info().name)?;
+        outputs.stage(id, &png)?;
+    }
+    // The CSV's target is replaced by the complete partial file.
+    outputs.stage(csv_id, &fs::read(&part)?)?;
+    outputs.commit()?;
+    fs::remove_file(&part).with_context(|| format!("cannot remove {}", part.display()))?;
+    println!(
+        "scanned {} points of {points} (shard {k}/{n}){}: wrote {}{}",
+        range.len(),
+        if done > 0 {
+            format!(", {done} of them before --resume")
+        } else {
+            String::new()
+        },
+        a.csv.display(),
+        plot.as_ref()
+            .map_or(String::new(), |p| format!(" and {}", p.0.display()))
+    );
+    if failed > 0 {
+        eprintln!(
+            "{failed} of {computed} points failed (rows with status ≠ ok; --strict fails the run); {}",
+            first_failure.unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+/// The heat map's path, format and column, after checking that it can be
+/// drawn: a 2-D grid (two axes of more than one value), one shard, and a
+/// column of the analysis.
+fn heat_plan(
+    grid: &Grid,
+    columns: &[String],
+    plot: Option<&Path>,
+    color: Option<&str>,
+    shards: usize,
+) -> Result<Option<(PathBuf, plot::Format, usize)>> {
+    let Some(path) = plot else {
+        if color.is_some() {
+            bail!("--color: give --plot FILE for the heat map it colors");
+        }
+        return Ok(None);
+    };
+    let format = plot::format_of(path, "--plot")?;
+    if shards > 1 {
+        bail!(
+            "--plot with --shard: a shard has part of the grid; draw the heat map with `rotor scan-merge … --plot`"
+        );
+    }
+    let wide = grid.axes.iter().filter(|a| a.values.len() > 1).count();
+    if grid.axes.len() != 2 || wide != 2 {
+        bail!(
+            "--plot: a heat map needs a 2-D grid (exactly two --grid axes of more than one value)"
+        );
+    }
+    let color = color
+        .ok_or_else(|| anyhow!("--plot: give --color COLUMN, one of {}", columns.join(", ")))?;
+    let c = columns.iter().position(|c| c == color).ok_or_else(|| {
+        anyhow!(
+            "--color {color}: not a column of this analysis; valid: {}",
+            columns.join(", ")
+        )
+    })?;
+    Ok(Some((path.to_path_buf(), format, c)))
+}
+
+/// `(index, value)` of one column of a scan CSV (empty or failed: NaN).
+fn read_column(path: &Path, col: usize) -> Result<Vec<(usize, f64)>> {
+    let text =
+        fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .filter_map(|l| {
+            let mut cells = l.split(',');
+            let index = cells.next()?.parse().ok()?;
+            let v = l
+                .split(',')
+                .nth(col)
+                .and_then(|c| c.parse().ok())
+                .unwrap_or(f64::NAN);
+            Some((index, v))
+        })
+        .collect())
+}
+
+/// The heat map of a 2-D grid: the first axis across, the second up.
+fn heat_map(
+    grid: &Grid,
+    column: &str,
+    values: &[(usize, f64)],
+    format: plot::Format,
+    model: &str,
+) -> Result<Vec<u8>> {
+    let (x, y) = (&grid.axes[0], &grid.axes[1]);
+    let mut z = vec![f64::NAN; x.values.len() * y.values.len()];
+    for &(i, v) in values {
+        if let Some(slot) = z.get_mut(i) {
+            *slot = v;
+        }
+    }
+    plot::heat_map(
+        format!("{model}: {column}"),
+        (&x.name, &x.values),
+        (&y.name, &y.values),
+        &z,
+        column,
+        format,
+    )
+}
+
+/// A shard file: its definition line, header and rows by index.
+struct Shard {
+    definition: String,
+    header: String,
+    rows: Vec<(usize, String)>,
+}
+
+fn read_shard(path: &Path) -> Result<Shard> {
+    let shown = path.display();
+    let text = fs::read_to_string(path).with_context(|| format!("{shown}: cannot read it"))?;
+    let mut lines = text.lines();
+    let definition = lines
+        .next()
+        .filter(|l| l.starts_with(MAGIC))
+        .ok_or_else(|| {
+            anyhow!("{shown}: not a `rotor scan` CSV (its first line should start with `{MAGIC}`)")
+        })?
+        .to_string();
+    let _shard = lines
+        .next()
+        .filter(|l| l.starts_with("# shard "))
+        .ok_or_else(|| anyhow!("{shown}: line 2 should be the `# shard K/N` line"))?;
+    let header = lines
+        .next()
+        .ok_or_else(|| anyhow!("{shown}: no header line"))?
+        .to_string();
+    let rows = lines
+        .enumerate()
+        .map(|(k, l)| {
+            let index = l
+                .split(',')
+                .next()
+                .and_then(|i| i.parse().ok())
+                .ok_or_else(|| {
+                    anyhow!(
+                        "{shown}:{}: the row does not start with a grid index",
+                        k + 4
+                    )
+                })?;
+            Ok((index, l.to_string()))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Shard {
+        definition,
+        header,
+        rows,
+    })
+}
+
+/// `points=N` of a definition line.
+fn points_of(definition: &str) -> Option<usize> {
+    definition.rsplit(" points=").next()?.trim().parse().ok()
+}
+
+pub fn merge(a: ScanMergeArgs) -> Result<()> {
+    let mut outputs = Outputs::new();
+    let out_id = outputs.plan(&a.output, "-o")?;
+    let shards = a
+        .parts
+        .iter()
+        .map(|p| read_shard(p))
+        .collect::<Result<Vec<_>>>()?;
+    let first = &shards[0];
+    for (s, path) in shards.iter().zip(&a.parts).skip(1) {
+        if s.definition != first.definition || s.header != first.header {
+            bail!(
+                "{} is from another scan than {}:\n  {}\n  {}",
+                path.display(),
+                a.parts[0].display(),
+                s.definition,
+                first.definition
+            );
+        }
+    }
+    let points = points_of(&first.definition).ok_or_else(|| {
+        anyhow!(
+            "{}: the definition line has no points=N",
+            a.parts[0].display()
+        )
+    })?;
+    let mut seen: Vec<Option<usize>> = vec![None; points];
+    let mut rows: Vec<Option<&str>> = vec![None; points];
+    for (p, s) in shards.iter().enumerate() {
+        for (index, line) in &s.rows {
+            let slot = seen.get_mut(*index).ok_or_else(|| {
+                anyhow!(
+                    "{}: grid index {index} is beyond the grid's {points} points",
+                    a.parts[p].display()
+                )
+            })?;
+            if let Some(q) = *slot {
+                bail!(
+                    "grid point {index} is in both {} and {}: give each shard once",
+                    a.parts[q].display(),
+                    a.parts[p].display()
+                );
+            }
+            *slot = Some(p);
+            rows[*index] = Some(line);
+        }
+    }
+    let missing: Vec<usize> = (0..points).filter(|&i| seen[i].is_none()).collect();
+    if let Some(&m) = missing.first() {
+        bail!(
+            "{} of the {points} grid points are in no part (the first: index {m}); \
+             add the missing shards, or complete them with `rotor scan --shard K/N --resume`",
+            missing.len()
+        );
+    }
+    let mut text = format!(
+        "{}\n# shard 1/1: indices 0..{points}\n{}\n",
+        first.definition, first.header
+    );
+    for line in rows.into_iter().flatten() {
+        text.push_str(line);
+        text.push('\n');
+    }
+    if let Some(path) = &a.plot {
+        let (grid, columns) = grid_of(&first.definition, &first.header)?;
+        let (_, format, c) = heat_plan(&grid, &columns, Some(path), a.color.as_deref(), 1)?
+            .ok_or_else(|| anyhow!("--plot {}: nothing to draw", path.display()))?;
+        let plot_id = outputs.plan(path, "--plot")?;
+        let col = grid.axes.len() + 1 + c;
+        let values: Vec<(usize, f64)> = text
+            .lines()
+            .skip(3)
+            .filter_map(|l| {
+                let index = l.split(',').next()?.parse().ok()?;
+                Some((
+                    index,
+                    l.split(',')
+                        .nth(col)
+                        .and_then(|v| v.parse().ok())
+                        .unwrap_or(f64::NAN),
+                ))
+            })
+            .collect();
+        let name = first
+            .definition
+            .split(" model=")
+            .nth(1)
+            .and_then(|s| s.split(' ').next())
+            .unwrap_or("scan");
+        let bytes = heat_map(&grid, &columns[c], &values, format, name)?;
+        outputs.stage(plot_id, &bytes)?;
+    }
+    outputs.stage(out_id, text.as_bytes())?;
+    outputs.commit()?;
+    println!(
+        "merged {} parts: {points} grid points, each once: wrote {}",
+        a.parts.len(),
+        a.output.display()
+    );
+    Ok(())
+}
+
+/// The grid (axis names and values) and the value columns of a merged
+/// scan, from its definition line and header, for the heat map.
+fn grid_of(definition: &str, header: &str) -> Result<(Grid, Vec<String>)> {
+    let field = |key: &str| {
+        definition
+            .split(' ')
+            .find_map(|f| f.strip_prefix(key))
+            .unwrap_or("")
+            .to_string()
+    };
+    let (grid, log) = (field("grid="), field("log="));
+    let log: Vec<String> = log
+        .split(',')
+        .filter(|s| !s.is_empty())
+        .map(String::from)
+        .collect();
+    let mut axes = Vec::new();
+    for spec in grid.split(';') {
+        let (name, values) = spec
+            .split_once('=')
+            .ok_or_else(|| anyhow!("bad grid in the definition line"))?;
+        let values: Vec<f64> = match values.split(':').collect::<Vec<_>>()[..] {
+            [f, t, c] => {
+                let (f, t): (f64, f64) = (f.parse()?, t.parse()?);
+                Axis::range(0, name, f, t, c.parse()?, log.iter().any(|n| n == name))
+                    .map_err(|e| anyhow!("{}", plain(&e)))?
+                    .values
+            }
+            _ => values
+                .split(',')
+                .map(|v| v.trim().parse())
+                .collect::<Result<_, _>>()?,
+        };
+        axes.push(Axis {
+            param: axes.len(),
+            name: name.to_string(),
+            values,
+        });
+    }
+    let skip = 1 + axes.len();
+    let cols: Vec<String> = header.split(',').skip(skip).map(String::from).collect();
+    let columns = cols[..cols.len().saturating_sub(1)].to_vec();
+    Ok((Grid { axes }, columns))
+}

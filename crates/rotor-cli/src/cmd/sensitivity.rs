@@ -1,0 +1,182 @@
+//! `rotor sensitivity`: which parameter moves which mode. Exact first-order
+//! sensitivities of every mode's frequency and growth rate to the
+//! parameters, the equilibrium's shift included (rotor-sim's
+//! `sensitivity`).
+
+use anyhow::{Result, anyhow, bail};
+use clap::Args;
+use rotor_sim::ModeSensitivity;
+use serde_json::{Map, Value, json};
+
+use super::whirl_str;
+use crate::load::{Loaded, ModelArgs, load, modes_at_spin};
+
+#[derive(Debug, Args)]
+pub struct SensitivityArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Spin frequency ν_s (Hz).
+    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    pub spin: f64,
+    /// The parameters to differentiate by, comma-separated (default: every
+    /// free parameter of the model).
+    #[arg(long, value_name = "NAME,…", value_delimiter = ',')]
+    pub params: Vec<String>,
+    /// In the table, show only the K most influential parameters of each
+    /// mode (the JSON always has all).
+    #[arg(long, value_name = "K")]
+    pub top: Option<usize>,
+    #[arg(long, help = crate::json::HELP)]
+    pub json: bool,
+}
+
+/// The indices of the parameters named by `--params`, or all.
+fn chosen_params(l: &Loaded, names: &[String]) -> Result<Vec<usize>> {
+    let info = l.model.info();
+    if names.is_empty() {
+        return Ok((0..info.params.len()).collect());
+    }
+    let mut out = Vec::new();
+    for name in names {
+        let name = name.trim();
+        let k = info.param_index(name).ok_or_else(|| {
+            let valid: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
+            anyhow!(
+                "--params {name}: `{name}` is not a parameter of {}; valid: {}",
+                info.name,
+                valid.join(", ")
+            )
+        })?;
+        if out.contains(&k) {
+            bail!("--params: `{name}` is named twice");
+        }
+        out.push(k);
+    }
+    Ok(out)
+}
+
+/// A number for JSON: finite, or null.
+fn num(v: f64) -> Value {
+    if v.is_finite() { json!(v) } else { Value::Null }
+}
+
+pub fn run(a: SensitivityArgs) -> Result<()> {
+    let l = load(&a.model)?;
+    let which = chosen_params(&l, &a.params)?;
+    if a.top == Some(0) {
+        bail!("--top 0: show at least one parameter per mode (K ≥ 1), or leave --top out for all");
+    }
+    let (eq, modes) = modes_at_spin(&l, a.spin)?;
+    let info = l.model.info();
+    let sens = rotor_sim::sensitivities(l.model.as_ref(), &eq.q, a.spin, &l.params, &modes, &which)
+        .map_err(|e| anyhow!("{e}"))?;
+    let names: Vec<&str> = which
+        .iter()
+        .map(|&j| info.params[j].name.as_str())
+        .collect();
+    if a.json {
+        let ms: Vec<Value> = modes
+            .modes
+            .iter()
+            .zip(&sens.modes)
+            .map(|(m, s)| {
+                let by_name = |f: &dyn Fn(usize) -> f64| -> Map<String, Value> {
+                    names
+                        .iter()
+                        .enumerate()
+                        .map(|(c, n)| (n.to_string(), num(f(c))))
+                        .collect()
+                };
+                let value = |c: usize| l.params[which[c]];
+                json!({
+                    "re": m.re, "im": m.im, "freq_hz": m.freq_hz,
+                    "d_freq_hz": by_name(&|c| s.d_freq_hz(c)),
+                    "d_re": by_name(&|c| s.d_re(c)),
+                    "p_d_freq_hz": by_name(&|c| value(c) * s.d_freq_hz(c)),
+                    "p_d_re": by_name(&|c| value(c) * s.d_re(c)),
+                    "defective": s.defective,
+                })
+            })
+            .collect();
+        let obj = json!({
+            "model": info.name, "spin_hz": a.spin, "params": names,
+            "equilibrium": eq.q, "modes": ms,
+        });
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+        return Ok(());
+    }
+    println!(
+        "{} ({}) at ν_s = {} Hz: sensitivities of {} modes to {} parameters",
+        info.name,
+        l.source,
+        a.spin,
+        modes.modes.len(),
+        which.len()
+    );
+    println!(
+        "∂ν/∂p in Hz and ∂Re s/∂p in 1/s per unit of p; sorted by influence |p·∂ν/∂p| \
+         (the frequency change for a 100 % change of p), then |∂ν/∂p|"
+    );
+    for (k, (m, s)) in modes.modes.iter().zip(&sens.modes).enumerate() {
+        println!();
+        println!(
+            "mode {}: ν = {:.9} Hz, Re s = {:.6e} 1/s, {} whirl",
+            k + 1,
+            m.freq_hz,
+            m.re,
+            whirl_str(m.whirl)
+        );
+        if s.defective {
+            println!(
+                "  defective (two eigenvalues coalesce here): no derivative exists at this spin"
+            );
+            continue;
+        }
+        print_mode_table(&l, &which, s, a.top);
+    }
+    Ok(())
+}
+
+/// One mode's table, most influential parameter first.
+fn print_mode_table(l: &Loaded, which: &[usize], s: &ModeSensitivity, top: Option<usize>) {
+    let info = l.model.info();
+    let influence = |c: usize| {
+        let p = l.params[which[c]];
+        let rel = (p * s.d_freq_hz(c)).abs();
+        (
+            if rel.is_finite() { rel } else { 0.0 },
+            s.d_freq_hz(c).abs(),
+        )
+    };
+    let mut order: Vec<usize> = (0..which.len()).collect();
+    order.sort_by(|&x, &y| {
+        let (a, b) = (influence(x), influence(y));
+        b.0.total_cmp(&a.0).then(b.1.total_cmp(&a.1))
+    });
+    let width = which
+        .iter()
+        .map(|&j| info.params[j].name.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(9);
+    println!(
+        "  {:<width$} {:>13} {:>15} {:>16} {:>15} {:>17}",
+        "parameter", "value", "∂ν/∂p", "p·∂ν/∂p (Hz)", "∂Re s/∂p", "p·∂Re s/∂p (1/s)"
+    );
+    for &c in order.iter().take(top.unwrap_or(usize::MAX)) {
+        let j = which[c];
+        let p = l.params[j];
+        println!(
+            "  {:<width$} {:>13.6e} {:>15.6e} {:>16.6e} {:>15.6e} {:>17.6e}",
+            info.params[j].name,
+            p,
+            s.d_freq_hz(c),
+            p * s.d_freq_hz(c),
+            s.d_re(c),
+            p * s.d_re(c)
+        );
+    }
+    if let Some(k) = top.filter(|&k| k < which.len()) {
+        println!("  … {} more (--top {k})", which.len() - k);
+    }
+}

@@ -1,0 +1,393 @@
+//! The design-study commands end to end: `sensitivity` prints the documented
+//! JSON in the order of `modes`, its derivatives agree with differences of
+//! `modes` runs, and bad options are refused by name.
+
+use serde_json::Value;
+
+mod common;
+
+use common::cli::{json, rotor, scratch, stderr};
+
+fn keys(v: &Value) -> Vec<String> {
+    let mut k: Vec<String> = v.as_object().expect("object").keys().cloned().collect();
+    k.sort();
+    k
+}
+
+/// The modes' non-rotating frequencies from `rotor modes --json`.
+fn freqs(dir: &std::path::Path, set: &[String]) -> Vec<f64> {
+    let mut args = vec!["modes", "--model", "ggg-tilt", "--spin", "2", "--json"];
+    for s in set {
+        args.extend(["--set", s.as_str()]);
+    }
+    let v = json(&rotor(&args, dir));
+    v["modes"]
+        .as_array()
+        .expect("modes")
+        .iter()
+        .map(|m| m["freq_hz"].as_f64().expect("freq"))
+        .collect()
+}
+
+#[test]
+fn sensitivity_json_follows_modes_and_matches_differences_of_modes_runs() {
+    let dir = scratch("sensitivity");
+    let out = rotor(
+        &[
+            "sensitivity",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--params",
+            "L_i,m_o",
+            "--json",
+        ],
+        &dir,
+    );
+    let v = json(&out);
+    assert_eq!(
+        keys(&v),
+        ["equilibrium", "model", "modes", "params", "spin_hz"]
+    );
+    assert_eq!(v["params"], serde_json::json!(["L_i", "m_o"]));
+    let modes = json(&rotor(
+        &["modes", "--model", "ggg-tilt", "--spin", "2", "--json"],
+        &dir,
+    ));
+    let (sm, mm) = (
+        v["modes"].as_array().expect("modes"),
+        modes["modes"].as_array().expect("modes"),
+    );
+    assert_eq!(sm.len(), mm.len());
+    for (s, m) in sm.iter().zip(mm) {
+        assert_eq!(
+            keys(s),
+            [
+                "d_freq_hz",
+                "d_re",
+                "defective",
+                "freq_hz",
+                "im",
+                "p_d_freq_hz",
+                "p_d_re",
+                "re"
+            ]
+        );
+        for k in ["re", "im", "freq_hz"] {
+            assert_eq!(s[k], m[k], "{k}");
+        }
+    }
+    // ∂ν/∂L_i against differences of `modes` runs at L_i = 4.5 ± h and
+    // ± h/2, Richardson-extrapolated.
+    let (l, h) = (4.5, 1e-3);
+    let at = |x: f64| freqs(&dir, &[format!("L_i={x:.17e}")]);
+    let (up, down, up2, down2) = (at(l + h), at(l - h), at(l + h / 2.0), at(l - h / 2.0));
+    let exact: Vec<f64> = sm
+        .iter()
+        .map(|s| s["d_freq_hz"]["L_i"].as_f64().expect("number"))
+        .collect();
+    let scale = exact.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    assert!(scale > 1e-3, "L_i moves the modes: {exact:?}");
+    for k in 0..exact.len() {
+        let d1 = (up[k] - down[k]) / (2.0 * h);
+        let d2 = (up2[k] - down2[k]) / h;
+        let fd = (4.0 * d2 - d1) / 3.0;
+        assert!(
+            (fd - exact[k]).abs() <= 1e-6 * scale,
+            "mode {}: ∂ν/∂L_i = {} but differences of `modes` give {fd}",
+            k + 1,
+            exact[k]
+        );
+        let rel = sm[k]["p_d_freq_hz"]["L_i"].as_f64().expect("number");
+        assert!((rel - l * exact[k]).abs() <= 1e-12 * scale * l);
+    }
+}
+
+#[test]
+fn sensitivity_table_is_sorted_by_influence_and_bad_options_are_named() {
+    let dir = scratch("sensitivity-table");
+    let out = rotor(
+        &[
+            "sensitivity",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--top",
+            "3",
+        ],
+        &dir,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    // Each mode's rows: the influence column (p·∂ν/∂p) falls in magnitude.
+    let mut tables = 0;
+    for block in text.split("\nmode ").skip(1) {
+        let influence: Vec<f64> = block
+            .lines()
+            .skip(2)
+            .take_while(|l| !l.trim_start().starts_with('…'))
+            .map(|l| {
+                let cols: Vec<&str> = l.split_whitespace().collect();
+                cols[3].parse::<f64>().expect("p·∂ν/∂p").abs()
+            })
+            .collect();
+        assert_eq!(influence.len(), 3, "{block}");
+        assert!(influence.windows(2).all(|w| w[0] >= w[1]), "{block}");
+        tables += 1;
+    }
+    assert_eq!(tables, 12);
+    let bad = rotor(
+        &[
+            "sensitivity",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--params",
+            "L_i,nope",
+        ],
+        &dir,
+    );
+    assert!(!bad.status.success());
+    let err = stderr(&bad);
+    assert!(err.contains("--params nope") && err.contains("valid:") && err.contains("Lambda"));
+}
+
+/// A scan's data rows (after the two comment lines and the header).
+fn rows(text: &str) -> Vec<Vec<String>> {
+    text.lines()
+        .skip(3)
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect()
+}
+
+fn read(path: &std::path::Path) -> String {
+    std::fs::read_to_string(path).expect("read")
+}
+
+const GRID: [&str; 4] = ["--grid", "Lambda=1:4:7", "--grid", "dL=-0.2:0:20"];
+
+fn scan(dir: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["scan", "--model", "ggg-tilt", "--spin", "2"];
+    args.extend(GRID);
+    args.extend(extra);
+    rotor(&args, dir)
+}
+
+#[test]
+fn scan_rows_are_the_modes_of_each_point_and_shards_merge_to_the_whole() {
+    let dir = scratch("scan");
+    let whole = scan(&dir, &["--csv", "whole.csv", "--jobs", "2"]);
+    assert!(whole.status.success(), "{}", stderr(&whole));
+    let text = read(&dir.join("whole.csv"));
+    let header: Vec<&str> = text.lines().nth(2).expect("header").split(',').collect();
+    assert_eq!(header[..3], ["index", "Lambda", "dL"]);
+    assert_eq!(header[3], "nu_1");
+    assert_eq!(header[15], "re_1");
+    assert_eq!(*header.last().expect("status"), "status");
+    let data = rows(&text);
+    assert_eq!(data.len(), 140);
+    // A block's first point (index 0) and points continued from their
+    // neighbours agree with `rotor modes` at the same parameters.
+    for index in [0usize, 1, 37, 139] {
+        let r = &data[index];
+        assert_eq!(r[0], index.to_string());
+        assert_eq!(r.last().expect("status"), "ok");
+        let set = [format!("Lambda={}", r[1]), format!("dL={}", r[2])];
+        let mut args = vec!["modes", "--model", "ggg-tilt", "--spin", "2", "--json"];
+        for s in &set {
+            args.extend(["--set", s.as_str()]);
+        }
+        let m = json(&rotor(&args, &dir));
+        let modes = m["modes"].as_array().expect("modes");
+        for (k, md) in modes.iter().enumerate() {
+            let (nu, re) = (
+                md["freq_hz"].as_f64().expect("nu"),
+                md["re"].as_f64().expect("re"),
+            );
+            let (snu, sre): (f64, f64) = (
+                r[3 + k].parse().expect("nu"),
+                r[15 + k].parse().expect("re"),
+            );
+            assert!(
+                (snu - nu).abs() <= 1e-12 * nu.abs().max(1.0),
+                "point {index} nu_{}: {snu} vs {nu}",
+                k + 1
+            );
+            assert!(
+                (sre - re).abs() <= 1e-9 * nu.abs().max(1.0),
+                "point {index} re_{}: {sre} vs {re}",
+                k + 1
+            );
+        }
+    }
+    // Three shards, merged, are the whole scan to the byte.
+    let mut parts = Vec::new();
+    for k in 1..=3 {
+        let name = format!("part{k}.csv");
+        let shard = format!("{k}/3");
+        let o = scan(&dir, &["--csv", &name, "--shard", &shard, "--jobs", "1"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        parts.push(name);
+    }
+    let mut args = vec!["scan-merge"];
+    args.extend(parts.iter().map(String::as_str));
+    args.extend(["-o", "merged.csv"]);
+    let o = rotor(&args, &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read(&dir.join("merged.csv")), text);
+    // A shard twice, or one missing, is refused and writes nothing.
+    let twice = rotor(
+        &[
+            "scan-merge",
+            "part1.csv",
+            "part1.csv",
+            "part2.csv",
+            "part3.csv",
+            "-o",
+            "bad.csv",
+        ],
+        &dir,
+    );
+    assert!(!twice.status.success());
+    assert!(stderr(&twice).contains("is in both"), "{}", stderr(&twice));
+    let missing = rotor(
+        &["scan-merge", "part1.csv", "part3.csv", "-o", "bad.csv"],
+        &dir,
+    );
+    assert!(!missing.status.success());
+    assert!(
+        stderr(&missing).contains("are in no part"),
+        "{}",
+        stderr(&missing)
+    );
+    assert!(!dir.join("bad.csv").exists());
+}
+
+#[test]
+fn an_interrupted_scan_resumes_to_the_same_file() {
+    let dir = scratch("scan-resume");
+    let o = scan(&dir, &["--csv", "full.csv"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let full = read(&dir.join("full.csv"));
+    // What an interruption leaves: the first rows, and a torn last line.
+    let lines: Vec<&str> = full.lines().collect();
+    let mut partial = lines[..3 + 50].join("\n");
+    partial.push('\n');
+    partial.push_str(&lines[53][..10]);
+    std::fs::write(dir.join("again.csv.part"), partial).expect("write");
+    let fresh = scan(&dir, &["--csv", "again.csv"]);
+    assert!(!fresh.status.success(), "a partial scan is not overwritten");
+    assert!(stderr(&fresh).contains("--resume"), "{}", stderr(&fresh));
+    let resumed = scan(&dir, &["--csv", "again.csv", "--resume"]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert_eq!(read(&dir.join("again.csv")), full);
+    assert!(!dir.join("again.csv.part").exists());
+    // A partial file of another scan is refused.
+    std::fs::write(
+        dir.join("other.csv.part"),
+        full.replace("dL=-0.2:0:20", "dL=-0.3:0:20"),
+    )
+    .expect("write");
+    let other = scan(&dir, &["--csv", "other.csv", "--resume"]);
+    assert!(!other.status.success());
+    assert!(
+        stderr(&other).contains("not this scan's"),
+        "{}",
+        stderr(&other)
+    );
+}
+
+#[test]
+fn failed_points_are_rows_with_their_reason_and_all_failed_fails() {
+    let dir = scratch("scan-failures");
+    // In ggg's polar chart the tilt vanishes with the offset eps: singular.
+    let args = [
+        "scan",
+        "--model",
+        "ggg",
+        "--spin",
+        "2",
+        "--grid",
+        "eps=0,2e-3",
+        "--csv",
+        "f.csv",
+    ];
+    let o = rotor(&args, &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("1 of 2 points failed"),
+        "{}",
+        stderr(&o)
+    );
+    let text = read(&dir.join("f.csv"));
+    let lines: Vec<&str> = text.lines().skip(3).collect();
+    assert_eq!(lines.len(), 2);
+    // The failed point: its index and parameter, empty values, and the
+    // reason quoted (it has commas).
+    let empty = ",".repeat(24);
+    assert!(
+        lines[0].starts_with(&format!("0,0{empty},\"singular")),
+        "{}",
+        lines[0]
+    );
+    assert!(lines[0].ends_with('"'));
+    assert!(
+        lines[1].starts_with("1,2e-3,") && lines[1].ends_with(",ok"),
+        "{}",
+        lines[1]
+    );
+    let mut strict = args.to_vec();
+    strict.extend(["--csv", "s.csv", "--strict"]);
+    assert!(!rotor(&strict, &dir).status.success());
+    let all = rotor(
+        &[
+            "scan", "--model", "ggg", "--spin", "2", "--grid", "eps=0,0", "--csv", "a.csv",
+        ],
+        &dir,
+    );
+    assert!(!all.status.success());
+    assert!(
+        stderr(&all).contains("every point failed"),
+        "{}",
+        stderr(&all)
+    );
+    assert!(!dir.join("a.csv").exists());
+}
+
+#[test]
+fn scan_heat_map_and_bad_options_are_named() {
+    let dir = scratch("scan-options");
+    let o = scan(
+        &dir,
+        &["--csv", "h.csv", "--plot", "h.png", "--color", "nu_2"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = std::fs::read(dir.join("h.png")).expect("png");
+    assert_eq!(&png[1..4], b"PNG");
+    for (args, says) in [
+        (vec!["--grid", "nope=1:2:3"], "valid:"),
+        (vec!["--grid", "Q=-1,5"], "Q"),
+        (vec!["--grid", "Lambda=1:2:0"], "at least 2"),
+        (vec!["--shard", "0/3"], "--shard 0/3"),
+        (vec!["--plot", "p.png", "--color", "nope"], "--color nope"),
+        (
+            vec!["--log", "Lambda", "--grid", "Lambda=-1:1:3"],
+            "one sign",
+        ),
+    ] {
+        let mut a = vec![
+            "scan", "--model", "ggg-tilt", "--spin", "2", "--csv", "x.csv",
+        ];
+        if !args.contains(&"--grid") {
+            a.extend(GRID);
+        }
+        a.extend(args.iter());
+        let o = rotor(&a, &dir);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+    }
+    assert!(!dir.join("x.csv").exists());
+}
