@@ -25,10 +25,12 @@
 mod calc;
 mod display;
 mod expr;
+mod simplify;
 mod tape;
 mod vector;
 
 pub use display::Display;
 pub use expr::{Ctx, Ex, Id, Node, recip0};
+pub use simplify::{Form, latex_symbol};
 pub use tape::{Op, OpCounts, Tape, TapeError};
 pub use vector::{Mat3, Vec3};
