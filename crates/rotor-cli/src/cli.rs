@@ -8,6 +8,7 @@ use crate::cmd::{
     campbell::CampbellArgs, check::CheckArgs, cmrr::CmrrArgs, instability::InstabilityArgs,
     matrices::MatricesArgs, modes::ModesArgs, noise::NoiseArgs, response::ResponseArgs,
     selfcenter::SelfcenterArgs, simulate::SimulateArgs, statespace::StatespaceArgs,
+    symbolic::SymbolicArgs,
 };
 
 /// Small-oscillation dynamics of supercritical rotors: equilibrium, normal
@@ -57,6 +58,9 @@ pub enum Command {
     Cmrr(CmrrArgs),
     /// Thermal noise of an output by fluctuation–dissipation, split by damping source.
     Noise(NoiseArgs),
+    /// A derived quantity (L, T, U, the residual, M, A2, C2, A1, B1, B, C) in closed form,
+    /// simplified, in the model-file syntax or as LaTeX.
+    Symbolic(SymbolicArgs),
 }
 
 /// Run a parsed command line; output goes to stdout, files are written atomically.
@@ -75,5 +79,6 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Response(a) => response::run(a),
         Command::Cmrr(a) => cmrr::run(a),
         Command::Noise(a) => noise::run(a),
+        Command::Symbolic(a) => symbolic::run(a),
     }
 }

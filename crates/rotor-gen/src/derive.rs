@@ -321,7 +321,7 @@ fn damping_parts(m: &SymModel, at_rest: &mut impl FnMut(Id) -> Id) -> (Vec<Strin
 /// value, linearly with a coefficient free of the rates, and in nothing else
 /// (energies, dissipation, points of application, reports). The linearized
 /// system then has them as inputs with B = ∂𝓕/∂p and no feedthrough.
-fn input_params(m: &SymModel) -> Vec<String> {
+pub fn input_params(m: &SymModel) -> Vec<String> {
     let cx = &m.ctx;
     let rates: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
     let mut elsewhere = vec![m.kinetic, m.potential, m.dissipation];

@@ -23,6 +23,7 @@ pub mod derive;
 pub mod diag;
 pub mod emit;
 pub mod lower;
+pub mod symbolic;
 pub mod syntax;
 
 use std::fmt::Write as _;
@@ -43,6 +44,21 @@ pub const MAX_SOURCE_LEN: usize = 4 << 20;
 /// `name` is the model's name (normally the file stem).
 pub fn compile_str(name: &str, file: &str, source: &str) -> Result<CompiledModel, ModelError> {
     let t0 = Instant::now();
+    let sym = front(file, source, false)?;
+    let mut m = derive::derive(&sym, name, t0.elapsed());
+    m.warnings_text = render_diags(file, source, &m.warnings);
+    Ok(m)
+}
+
+/// Parse and lower a model for reading its expressions (`rotor symbolic`):
+/// as [`compile_str`] up to the derivation; with `keep_names`, the
+/// parameter-only definitions stay names ([`lower::lower_named`]).
+pub fn lower_str(file: &str, source: &str, keep_names: bool) -> Result<lower::SymModel, ModelError> {
+    front(file, source, keep_names)
+}
+
+/// Parse, validate and lower.
+fn front(file: &str, source: &str, named: bool) -> Result<lower::SymModel, ModelError> {
     let fail = |mut diags: Vec<Diag>| {
         diags.retain(|d| !d.warning);
         let truncated = diags.len() > MAX_ERRORS;
@@ -67,19 +83,20 @@ pub fn compile_str(name: &str, file: &str, source: &str) -> Result<CompiledModel
         0,
         source.len().min(source.find('\n').unwrap_or(source.len())),
     );
-    let lowered = lower::lower(&stmts, source, whole);
-    let sym = match lowered {
-        Ok(m) if diags.iter().all(|d| d.warning) => m,
-        Ok(_) => return Err(fail(diags)),
+    let lowered = if named {
+        lower::lower_named(&stmts, source, whole)
+    } else {
+        lower::lower(&stmts, source, whole)
+    };
+    match lowered {
+        Ok(m) if diags.iter().all(|d| d.warning) => Ok(m),
+        Ok(_) => Err(fail(diags)),
         Err(more) => {
             diags.extend(more);
             diags.sort_by_key(|d| d.primary.0.start);
-            return Err(fail(diags));
+            Err(fail(diags))
         }
-    };
-    let mut m = derive::derive(&sym, name, t0.elapsed());
-    m.warnings_text = render_diags(file, source, &m.warnings);
-    Ok(m)
+    }
 }
 
 /// The "file too large" error; `size` says how large, e.g. `5000000 bytes`.

@@ -149,6 +149,12 @@ pub struct SymModel {
     pub reports: Vec<(String, Val)>,
     /// Warnings: suspicious but valid statements.
     pub warnings: Vec<Diag>,
+    /// Lowered by [`lower_named`] only (empty otherwise): the scalar `let`s
+    /// and `derived` parameters that are functions of the parameters alone,
+    /// kept as symbols of their own name in the expressions above. Each is
+    /// (name, its symbol, its value), the value in the parameters and the
+    /// names before it; dependencies come first.
+    pub named: Vec<(String, Id, Id)>,
 }
 
 const FUNCTIONS: &[(&str, &str)] = &[
@@ -234,6 +240,13 @@ struct Lower<'a> {
     too_deep: bool,
     /// Depth of the arena nodes met so far.
     node_depth: HashMap<Id, u32>,
+    /// Keep parameter-only scalar definitions as named symbols
+    /// ([`lower_named`]).
+    keep_names: bool,
+    /// The spin's symbol, once declared (for `keep_names`).
+    spin_sym: Option<Id>,
+    /// The definitions kept as names: (statement, name, symbol, value).
+    named: Vec<(usize, String, Id, Id)>,
 }
 
 fn expect_kind(d: &mut Vec<Diag>, v: Val, want: &str, span: Span, ctx: &str) -> Option<()> {
@@ -413,7 +426,39 @@ impl Lower<'_> {
             DeclKind::Force => return self.force_used(name, span, idx),
             DeclKind::Derived | DeclKind::Let | DeclKind::Term => {}
         }
-        self.stmt_value(idx, Some(span))
+        let v = self.stmt_value(idx, Some(span));
+        if self.keep_names && matches!(kind, DeclKind::Derived | DeclKind::Let) {
+            if let Some(Val::S(value)) = v {
+                if let Some(sym) = self.kept_name(idx, name, value) {
+                    return Some(Val::S(sym));
+                }
+            }
+        }
+        v
+    }
+
+    /// The symbol standing for definition `idx` (a scalar of the
+    /// parameters only, not a constant), recorded on first use; `None` if
+    /// it must be written out.
+    fn kept_name(&mut self, idx: usize, name: &str, value: Id) -> Option<Id> {
+        if let Some(k) = self.named.iter().find(|k| k.0 == idx) {
+            return Some(k.2);
+        }
+        let spin = self.spin_sym?;
+        let cx = &self.cx;
+        let varies = cx.as_const(value).is_some()
+            || self
+                .coords
+                .iter()
+                .flat_map(|&(q, u)| [q, u])
+                .chain([spin])
+                .any(|s| cx.depends_on(value, s));
+        if varies {
+            return None;
+        }
+        let sym = cx.symbol(name);
+        self.named.push((idx, name.to_string(), sym, value));
+        Some(sym)
     }
 
     /// The value of statement `idx`'s definition, lowered on first use.
@@ -1168,6 +1213,24 @@ fn reserved_because(name: &str) -> Option<String> {
 /// diagnostics when `stmts` holds parse placeholders (the statements of
 /// syntax errors, already reported by [`crate::syntax::parse`]).
 pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec<Diag>> {
+    lower_with(stmts, src, file_span, false)
+}
+
+/// [`lower`] for reading the expressions: every scalar `let` and `derived`
+/// parameter that is a function of the parameters alone (a moment of
+/// inertia, a stiffness) stays a symbol of its own name, listed with its
+/// value in [`SymModel::named`]. Not for code generation: the tapes take
+/// the parameters, not these names.
+pub fn lower_named(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec<Diag>> {
+    lower_with(stmts, src, file_span, true)
+}
+
+fn lower_with(
+    stmts: &[Stmt],
+    src: &str,
+    file_span: Span,
+    keep_names: bool,
+) -> Result<SymModel, Vec<Diag>> {
     let mut lw = Lower {
         cx: Ctx::new(),
         src,
@@ -1185,6 +1248,9 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         depth: 0,
         too_deep: false,
         node_depth: HashMap::new(),
+        keep_names,
+        spin_sym: None,
+        named: Vec::new(),
     };
     lw.saw_placeholder = stmts.iter().any(has_placeholder);
     let mut title = String::new();
@@ -1340,6 +1406,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
     }
     let spin_name = spin.map_or_else(|| "omega_s".to_string(), |(n, _)| n);
     let spin_sym = lw.cx.symbol(&spin_name);
+    lw.spin_sym = Some(spin_sym);
     // Pass 3: everything, in file order; a definition is lowered where it
     // is first used (this order fixes the arena's node order, and so the
     // generated code).
@@ -1499,6 +1566,7 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         d.sort_by_key(|d| d.primary.0.start);
         return Err(d);
     }
+    let named = lw.named.into_iter().map(|k| (k.1, k.2, k.3)).collect();
     let cx = lw.cx;
     let (t, u) = (cx.sum(kinetic.iter().map(|k| k.1)), cx.sum(potential));
     let dd = cx.sum(dissipation.iter().map(|d| d.1));
@@ -1519,5 +1587,6 @@ pub fn lower(stmts: &[Stmt], src: &str, file_span: Span) -> Result<SymModel, Vec
         dissipation_terms: dissipation,
         reports,
         warnings,
+        named,
     })
 }

@@ -12,6 +12,7 @@ pub mod response;
 pub mod selfcenter;
 pub mod simulate;
 pub mod statespace;
+pub mod symbolic;
 
 use rotor_sim::Whirl;
 

@@ -1,0 +1,414 @@
+//! `rotor symbolic`: a derived quantity (an energy, the residual, one of
+//! the linearized matrices, B or C) as closed-form expressions, in the
+//! model-file syntax or as LaTeX.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, anyhow, bail};
+use clap::{Args, ValueEnum};
+use rotor_gen::lower::SymModel;
+use rotor_gen::symbolic::{What, quantity};
+use serde_json::{Map, Value, json};
+use symlag::{Form, Id, latex_symbol};
+
+use crate::load::ModelArgs;
+
+/// The quantity to print.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum WhatArg {
+    /// The Lagrangian T − U (with the rates)
+    #[value(name = "L")]
+    L,
+    /// The kinetic energy (with the rates)
+    #[value(name = "T")]
+    T,
+    /// The potential energy
+    #[value(name = "U")]
+    U,
+    /// The equilibrium residual ∂L/∂q + 𝓕 at q̇ = 0 (n × 1)
+    #[value(name = "residual")]
+    Residual,
+    /// Mass matrix ∂²L/∂q̇∂q̇
+    #[value(name = "M")]
+    M,
+    /// Stiffness part ∂²L/∂q∂q
+    #[value(name = "A2")]
+    A2,
+    /// Gyroscopic part C − Cᵀ, C_jk = ∂²L/∂q_j∂q̇_k
+    #[value(name = "C2")]
+    C2,
+    /// Circulatory part ∂𝓕/∂q
+    #[value(name = "A1")]
+    A1,
+    /// Damping part ∂𝓕/∂q̇
+    #[value(name = "B1")]
+    B1,
+    /// Input matrix ∂𝓕/∂u of the input parameters (n × inputs)
+    #[value(name = "B")]
+    B,
+    /// Output matrix: the reports' Jacobian ∂(report)/∂q
+    #[value(name = "C")]
+    C,
+}
+
+impl WhatArg {
+    fn what(self) -> What {
+        match self {
+            WhatArg::L => What::L,
+            WhatArg::T => What::T,
+            WhatArg::U => What::U,
+            WhatArg::Residual => What::Residual,
+            WhatArg::M => What::M,
+            WhatArg::A2 => What::A2,
+            WhatArg::C2 => What::C2,
+            WhatArg::A1 => What::A1,
+            WhatArg::B1 => What::B1,
+            WhatArg::B => What::B,
+            WhatArg::C => What::C,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            WhatArg::L => "L",
+            WhatArg::T => "T",
+            WhatArg::U => "U",
+            WhatArg::Residual => "residual",
+            WhatArg::M => "M",
+            WhatArg::A2 => "A2",
+            WhatArg::C2 => "C2",
+            WhatArg::A1 => "A1",
+            WhatArg::B1 => "B1",
+            WhatArg::B => "B",
+            WhatArg::C => "C",
+        }
+    }
+
+    fn latex(self) -> &'static str {
+        match self {
+            WhatArg::Residual => "r",
+            WhatArg::A2 => "A_{2}",
+            WhatArg::C2 => "C_{2}",
+            WhatArg::A1 => "A_{1}",
+            WhatArg::B1 => "B_{1}",
+            other => other.name(),
+        }
+    }
+}
+
+/// How the entries are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// The model-file expression syntax (entries paste back into the model file)
+    Infix,
+    /// LaTeX, a pmatrix for a matrix
+    Latex,
+}
+
+#[derive(Debug, Args)]
+pub struct SymbolicArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// The quantity. The matrices, the residual, B and C are taken at
+    /// q̇ = 0, as the linearization does; L, T and U keep the rates.
+    #[arg(long, value_enum, value_name = "WHAT")]
+    pub what: WhatArg,
+    /// Substitute a number for a coordinate, a rate, the spin or a
+    /// parameter (repeatable), e.g. `--at x=0 --at w=10`. Parameters not
+    /// named by `--at` or `--set` stay symbols.
+    #[arg(long, value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub at: Vec<String>,
+    /// Set every coordinate to 0 (the rest state; meaningful for
+    /// coordinates that are regular there, as the tilt models' x, y).
+    #[arg(long)]
+    pub at_rest: bool,
+    /// Write the model's named definitions (scalar `let`s and `derived`
+    /// parameters of the parameters alone, e.g. I_xi) out in the
+    /// parameters instead of by name.
+    #[arg(long)]
+    pub expand: bool,
+    /// How entries are written.
+    #[arg(long, value_enum, default_value = "infix")]
+    pub format: Format,
+    /// Print one JSON object {"model", "what", "at", "rows", "columns",
+    /// "entries", "definitions"}; entries (rows of strings) and definitions
+    /// are in the model-file syntax (with --format latex, "latex" has the
+    /// entries as LaTeX). A failed run prints {"error": MESSAGE} and exits
+    /// nonzero
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The model's source file and name.
+fn source_of(m: &ModelArgs) -> Result<(PathBuf, String)> {
+    match &m.model_file {
+        Some(p) => {
+            let name = p
+                .file_stem()
+                .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
+            Ok((p.clone(), name))
+        }
+        None => {
+            let names = crate::registry::names();
+            if !names.contains(&m.model.as_str()) {
+                bail!(
+                    "--model {}: no such bundled model; valid: {} (or --model-file PATH for any model file)",
+                    m.model,
+                    names.join(", ")
+                );
+            }
+            let p = Path::new(crate::registry::sources()).join(format!("{}.rotor", m.model));
+            Ok((p, m.model.clone()))
+        }
+    }
+}
+
+fn read_source(path: &Path) -> Result<String> {
+    let bytes = rotor_gen::read_model_file(path)
+        .map_err(|e| anyhow!("cannot read {}: {e}", path.display()))?;
+    String::from_utf8(bytes).map_err(|_| anyhow!("{} is not UTF-8 text", path.display()))
+}
+
+/// A value of `--at`/`--set`: a decimal number, or `inf`/`-inf`.
+fn number(opt: &str, s: &str, value: &str) -> Result<f64> {
+    match value.to_ascii_lowercase().as_str() {
+        "inf" | "+inf" | "infinity" => Ok(f64::INFINITY),
+        "-inf" | "-infinity" => Ok(f64::NEG_INFINITY),
+        _ => value.parse().ok().filter(|v: &f64| v.is_finite()).ok_or_else(|| {
+            anyhow!("{opt} {s}: `{value}` is not a number; write a decimal like 0, 2e-3, or inf")
+        }),
+    }
+}
+
+/// The substitutions of `--at-rest`, `--at` and `--set`, by symbol, with
+/// their names and values in the order given.
+fn substitutions(a: &SymbolicArgs, m: &SymModel) -> Result<(HashMap<Id, f64>, Vec<(String, f64)>)> {
+    let mut subs = HashMap::new();
+    let mut shown = Vec::new();
+    if a.at_rest {
+        for (name, s) in &m.coords {
+            subs.insert(*s, 0.0);
+            shown.push((name.clone(), 0.0));
+        }
+    }
+    let params: Vec<&str> = m.params.iter().map(|p| p.name.as_str()).collect();
+    let mut symbols: Vec<&str> = m.coords.iter().map(|c| c.0.as_str()).collect();
+    symbols.extend(m.rates.iter().map(|c| c.0.as_str()));
+    symbols.push(m.spin.0.as_str());
+    symbols.extend(&params);
+    let given = a
+        .at
+        .iter()
+        .map(|s| ("--at", s))
+        .chain(a.model.set.iter().map(|s| ("--set", s)));
+    let mut seen: HashMap<String, String> = HashMap::new();
+    for (opt, s) in given {
+        let (name, value) = s
+            .split_once('=')
+            .ok_or_else(|| anyhow!("{opt} {s}: expected NAME=VALUE, e.g. {opt} eps=0"))?;
+        let (name, value) = (name.trim(), value.trim());
+        let valid = if opt == "--set" { &params } else { &symbols };
+        if !valid.contains(&name) {
+            if let Some(d) = m.named.iter().find(|d| d.0 == name) {
+                let formula = m.ctx.simplify(d.2, &[]).to_infix();
+                bail!(
+                    "{opt} {s}: `{name}` is defined by the model ({name} = {formula}); set the parameters it is computed from"
+                );
+            }
+            let what = if opt == "--set" {
+                "a parameter"
+            } else {
+                "a coordinate, rate, spin or parameter"
+            };
+            bail!(
+                "{opt} {s}: `{name}` is not {what} of {}; valid: {}",
+                a.model.model_file.as_ref().map_or_else(
+                    || a.model.model.clone(),
+                    |p| p.display().to_string()
+                ),
+                valid.join(", ")
+            );
+        }
+        if let Some(prev) = seen.get(name) {
+            bail!("{opt} {s}: `{name}` is already given ({prev})");
+        }
+        if a.at_rest && m.coords.iter().any(|c| c.0 == name) {
+            bail!("{opt} {s}: --at-rest sets every coordinate to 0 already; drop one of them");
+        }
+        let v = number(opt, s, value)?;
+        if let Some(p) = m.params.iter().find(|p| p.name == name) {
+            if let Some(r) = p.range.filter(|r| !r.contains(v)) {
+                bail!("{opt} {s}: {name} = {v} is outside its valid range {r}");
+            }
+        }
+        seen.insert(name.to_string(), format!("{opt} {s}"));
+        subs.insert(m.ctx.symbol(name), v);
+        shown.push((name.to_string(), v));
+    }
+    Ok((subs, shown))
+}
+
+/// The printed result.
+struct Printed {
+    rows: Vec<String>,
+    cols: Vec<String>,
+    entries: Vec<Form>,
+    /// The named definitions the entries use (dependencies first).
+    definitions: Vec<(String, Form)>,
+}
+
+fn compute(a: &SymbolicArgs, m: &SymModel, source: &str, file: &str) -> Result<(Printed, Vec<(String, f64)>)> {
+    let cx = &m.ctx;
+    let inputs = if a.what == WhatArg::B {
+        // The inputs as the compiled model has them (the plain lowering,
+        // where definitions are written out).
+        let plain = rotor_gen::lower_str(file, source, false)
+            .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
+        rotor_gen::derive::input_params(&plain)
+    } else {
+        Vec::new()
+    };
+    let (subs, shown) = substitutions(a, m)?;
+    let q = quantity(m, a.what.what(), &inputs);
+    // The substitution: the numbers, and every named definition whose value
+    // they change (or all of them, with --expand) by its value.
+    let mut map: HashMap<Id, Id> = subs.iter().map(|(&s, &v)| (s, cx.constant(v))).collect();
+    let mut memo = HashMap::new();
+    for &(_, s, v) in &m.named {
+        let nv = cx.subs_many(&[v], &map, &mut memo)[0];
+        if a.expand || nv != v {
+            map.insert(s, nv);
+            memo.clear();
+        }
+    }
+    let entries = cx.subs_many(&q.entries, &map, &mut memo);
+    // Collect terms by the powers of the spin, as the physics is read.
+    let collect = [m.spin.1];
+    let forms = cx.simplify_many(&entries, &collect);
+    // The definitions used, directly or through another one.
+    let mut used: Vec<bool> = m
+        .named
+        .iter()
+        .map(|d| !map.contains_key(&d.1) && entries.iter().any(|&e| cx.depends_on(e, d.1)))
+        .collect();
+    for i in (0..m.named.len()).rev() {
+        if used[i] {
+            for j in 0..i {
+                if !map.contains_key(&m.named[j].1) && cx.depends_on(m.named[i].2, m.named[j].1) {
+                    used[j] = true;
+                }
+            }
+        }
+    }
+    let definitions = m
+        .named
+        .iter()
+        .zip(&used)
+        .filter(|(_, u)| **u)
+        .map(|(d, _)| (d.0.clone(), cx.simplify(d.2, &collect)))
+        .collect();
+    Ok((
+        Printed {
+            rows: q.rows,
+            cols: q.cols,
+            entries: forms,
+            definitions,
+        },
+        shown,
+    ))
+}
+
+pub fn run(a: SymbolicArgs) -> Result<()> {
+    let (path, name) = source_of(&a.model)?;
+    let source = read_source(&path)?;
+    let file = path.display().to_string();
+    let m = rotor_gen::lower_str(&file, &source, true).map_err(|e| anyhow!("{}", e.render().trim_end()))?;
+    let (p, shown) = compute(&a, &m, &source, &file)?;
+    let ncols = p.cols.len().max(1);
+    let rows_of = |f: &dyn Fn(&Form) -> String| -> Vec<Vec<String>> {
+        p.entries
+            .chunks(ncols)
+            .map(|r| r.iter().map(f).collect())
+            .collect()
+    };
+    if a.json {
+        let mut at = Map::new();
+        let mut nonfinite = Map::new();
+        for (k, v) in &shown {
+            if v.is_finite() {
+                at.insert(k.clone(), json!(v));
+            } else {
+                at.insert(k.clone(), Value::Null);
+                nonfinite.insert(k.clone(), json!(if *v > 0.0 { "inf" } else { "-inf" }));
+            }
+        }
+        let defs: Map<String, Value> = p
+            .definitions
+            .iter()
+            .map(|(n, f)| (n.clone(), json!(f.to_infix())))
+            .collect();
+        let mut obj = json!({
+            "model": name, "what": a.what.name(), "at": at, "nonfinite": nonfinite,
+            "rows": p.rows, "columns": p.cols,
+            "entries": rows_of(&|f| f.to_infix()), "definitions": defs,
+        });
+        if a.format == Format::Latex {
+            obj["latex"] = json!(rows_of(&|f| f.to_latex()));
+        }
+        println!("{}", serde_json::to_string_pretty(&obj)?);
+        return Ok(());
+    }
+    let at: Vec<String> = shown.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+    let at = if at.is_empty() {
+        String::new()
+    } else {
+        format!(" at {}", at.join(", "))
+    };
+    match a.format {
+        Format::Infix => {
+            println!("{} of {name}{at}:", a.what.name());
+            let w = a.what.name();
+            for (i, f) in p.entries.iter().enumerate() {
+                let (r, c) = (i / ncols, i % ncols);
+                let label = match (p.rows.get(r), p.cols.get(c)) {
+                    (Some(r), Some(c)) => format!("{w}[{r}, {c}]"),
+                    (Some(r), None) => format!("{w}[{r}]"),
+                    _ => w.to_string(),
+                };
+                println!("  {label} = {}", f.to_infix());
+            }
+            if !p.definitions.is_empty() {
+                println!("where");
+                for (n, f) in &p.definitions {
+                    println!("  {n} = {}", f.to_infix());
+                }
+            }
+        }
+        Format::Latex => {
+            println!("% {} of {name}{at}", a.what.name());
+            let body = rows_of(&|f| f.to_latex());
+            if p.rows.is_empty() {
+                println!("{} = {}", a.what.latex(), body[0][0]);
+            } else {
+                if !p.cols.is_empty() {
+                    let cols: Vec<String> = p.cols.iter().map(|c| latex_symbol(c)).collect();
+                    println!("% columns: {}", cols.join(", "));
+                }
+                let rows: Vec<String> = p.rows.iter().map(|c| latex_symbol(c)).collect();
+                println!("% rows: {}", rows.join(", "));
+                println!("{} = \\begin{{pmatrix}}", a.what.latex());
+                let lines: Vec<String> = body.iter().map(|r| format!("  {}", r.join(" & "))).collect();
+                println!("{}", lines.join(" \\\\\n"));
+                println!("\\end{{pmatrix}}");
+            }
+            if !p.definitions.is_empty() {
+                println!("% where");
+                for (n, f) in &p.definitions {
+                    println!("{} = {}", latex_symbol(n), f.to_latex());
+                }
+            }
+        }
+    }
+    Ok(())
+}
