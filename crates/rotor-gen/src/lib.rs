@@ -53,7 +53,11 @@ pub fn compile_str(name: &str, file: &str, source: &str) -> Result<CompiledModel
 /// Parse and lower a model for reading its expressions (`rotor symbolic`):
 /// as [`compile_str`] up to the derivation; with `keep_names`, the
 /// parameter-only definitions stay names ([`lower::lower_named`]).
-pub fn lower_str(file: &str, source: &str, keep_names: bool) -> Result<lower::SymModel, ModelError> {
+pub fn lower_str(
+    file: &str,
+    source: &str,
+    keep_names: bool,
+) -> Result<lower::SymModel, ModelError> {
     front(file, source, keep_names)
 }
 

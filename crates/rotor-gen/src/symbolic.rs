@@ -124,7 +124,11 @@ pub fn quantity(m: &SymModel, what: What, inputs: &[String]) -> Quantity {
         What::M => {
             let lag = lag();
             let lu: Vec<Id> = u.iter().map(|&uk| cx.diff(lag, uk)).collect();
-            square(pairs().map(|(j, k)| at_rest(cx.diff(lu[j], u[k]))).collect())
+            square(
+                pairs()
+                    .map(|(j, k)| at_rest(cx.diff(lu[j], u[k])))
+                    .collect(),
+            )
         }
         What::A2 => {
             let l0 = at_rest(lag());

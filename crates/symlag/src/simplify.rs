@@ -205,7 +205,11 @@ fn content(cs: &[f64]) -> f64 {
     let mut den = 1i64;
     for &c in cs {
         let Some((p, q)) = rational(c) else {
-            return if cs.iter().all(|&c| c < 0.0) { -1.0 } else { 1.0 };
+            return if cs.iter().all(|&c| c < 0.0) {
+                -1.0
+            } else {
+                1.0
+            };
         };
         num = gcd(num, p);
         let Some(l) = (den / gcd(den, q)).checked_mul(q) else {
@@ -279,7 +283,8 @@ impl Simplifier<'_> {
                     Some(c) => Poly::constant(c),
                     None => {
                         let (fa, fb) = (self.form_of(&pa), self.form_of(&pb));
-                        self.atoms.insert(id, Form::Powf(Box::new(fa), Box::new(fb)));
+                        self.atoms
+                            .insert(id, Form::Powf(Box::new(fa), Box::new(fb)));
                         Poly::atom(id, 1)
                     }
                 }
@@ -318,7 +323,11 @@ impl Simplifier<'_> {
         // exp(ln x) → x): take its result through the normal form again
         // unless it is still this call.
         match self.cx.node(id) {
-            Node::Sin(x) | Node::Cos(x) | Node::Sqrt(x) | Node::Exp(x) | Node::Ln(x)
+            Node::Sin(x)
+            | Node::Cos(x)
+            | Node::Sqrt(x)
+            | Node::Exp(x)
+            | Node::Ln(x)
             | Node::Recip0(x)
                 if x == ea =>
             {
@@ -386,17 +395,16 @@ impl Simplifier<'_> {
     /// polynomial always gives the same id).
     fn expr_of(&self, p: &Poly) -> Id {
         let cx = self.cx;
-        let terms: Vec<Id> = p
-            .0
-            .iter()
-            .map(|(m, &c)| {
-                let f = m.iter().fold(cx.constant(c), |acc, &(x, k)| {
-                    let xk = cx.powi(x, k);
-                    cx.mul(acc, xk)
-                });
-                f
-            })
-            .collect();
+        let terms: Vec<Id> =
+            p.0.iter()
+                .map(|(m, &c)| {
+                    let f = m.iter().fold(cx.constant(c), |acc, &(x, k)| {
+                        let xk = cx.powi(x, k);
+                        cx.mul(acc, xk)
+                    });
+                    f
+                })
+                .collect();
         cx.sum(terms)
     }
 

@@ -115,8 +115,9 @@ pub struct SymbolicArgs {
     #[arg(long, value_enum, value_name = "WHAT")]
     pub what: WhatArg,
     /// Substitute a number for a coordinate, a rate, the spin or a
-    /// parameter (repeatable), e.g. `--at x=0 --at w=10`. Parameters not
-    /// named by `--at` or `--set` stay symbols.
+    /// parameter (repeatable), e.g. `--at x=0 --at w=10`; `--set`
+    /// substitutes parameters the same way. Parameter values are checked
+    /// against their declared ranges; every name not given stays a symbol.
     #[arg(long, value_name = "NAME=VALUE", allow_hyphen_values = true)]
     pub at: Vec<String>,
     /// Set every coordinate to 0 (the rest state; meaningful for
@@ -175,9 +176,15 @@ fn number(opt: &str, s: &str, value: &str) -> Result<f64> {
     match value.to_ascii_lowercase().as_str() {
         "inf" | "+inf" | "infinity" => Ok(f64::INFINITY),
         "-inf" | "-infinity" => Ok(f64::NEG_INFINITY),
-        _ => value.parse().ok().filter(|v: &f64| v.is_finite()).ok_or_else(|| {
-            anyhow!("{opt} {s}: `{value}` is not a number; write a decimal like 0, 2e-3, or inf")
-        }),
+        _ => value
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite())
+            .ok_or_else(|| {
+                anyhow!(
+                    "{opt} {s}: `{value}` is not a number; write a decimal like 0, 2e-3, or inf"
+                )
+            }),
     }
 }
 
@@ -197,11 +204,10 @@ fn substitutions(a: &SymbolicArgs, m: &SymModel) -> Result<(HashMap<Id, f64>, Ve
     symbols.extend(m.rates.iter().map(|c| c.0.as_str()));
     symbols.push(m.spin.0.as_str());
     symbols.extend(&params);
-    let given = a
-        .at
-        .iter()
-        .map(|s| ("--at", s))
-        .chain(a.model.set.iter().map(|s| ("--set", s)));
+    let given =
+        a.at.iter()
+            .map(|s| ("--at", s))
+            .chain(a.model.set.iter().map(|s| ("--set", s)));
     let mut seen: HashMap<String, String> = HashMap::new();
     for (opt, s) in given {
         let (name, value) = s
@@ -223,10 +229,10 @@ fn substitutions(a: &SymbolicArgs, m: &SymModel) -> Result<(HashMap<Id, f64>, Ve
             };
             bail!(
                 "{opt} {s}: `{name}` is not {what} of {}; valid: {}",
-                a.model.model_file.as_ref().map_or_else(
-                    || a.model.model.clone(),
-                    |p| p.display().to_string()
-                ),
+                a.model
+                    .model_file
+                    .as_ref()
+                    .map_or_else(|| a.model.model.clone(), |p| p.display().to_string()),
                 valid.join(", ")
             );
         }
@@ -258,7 +264,12 @@ struct Printed {
     definitions: Vec<(String, Form)>,
 }
 
-fn compute(a: &SymbolicArgs, m: &SymModel, source: &str, file: &str) -> Result<(Printed, Vec<(String, f64)>)> {
+fn compute(
+    a: &SymbolicArgs,
+    m: &SymModel,
+    source: &str,
+    file: &str,
+) -> Result<(Printed, Vec<(String, f64)>)> {
     let cx = &m.ctx;
     let inputs = if a.what == WhatArg::B {
         // The inputs as the compiled model has them (the plain lowering,
@@ -323,7 +334,8 @@ pub fn run(a: SymbolicArgs) -> Result<()> {
     let (path, name) = source_of(&a.model)?;
     let source = read_source(&path)?;
     let file = path.display().to_string();
-    let m = rotor_gen::lower_str(&file, &source, true).map_err(|e| anyhow!("{}", e.render().trim_end()))?;
+    let m = rotor_gen::lower_str(&file, &source, true)
+        .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
     let (p, shown) = compute(&a, &m, &source, &file)?;
     let ncols = p.cols.len().max(1);
     let rows_of = |f: &dyn Fn(&Form) -> String| -> Vec<Vec<String>> {
@@ -398,7 +410,10 @@ pub fn run(a: SymbolicArgs) -> Result<()> {
                 let rows: Vec<String> = p.rows.iter().map(|c| latex_symbol(c)).collect();
                 println!("% rows: {}", rows.join(", "));
                 println!("{} = \\begin{{pmatrix}}", a.what.latex());
-                let lines: Vec<String> = body.iter().map(|r| format!("  {}", r.join(" & "))).collect();
+                let lines: Vec<String> = body
+                    .iter()
+                    .map(|r| format!("  {}", r.join(" & ")))
+                    .collect();
                 println!("{}", lines.join(" \\\\\n"));
                 println!("\\end{{pmatrix}}");
             }
