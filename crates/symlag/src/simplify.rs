@@ -398,11 +398,10 @@ impl Simplifier<'_> {
         let terms: Vec<Id> =
             p.0.iter()
                 .map(|(m, &c)| {
-                    let f = m.iter().fold(cx.constant(c), |acc, &(x, k)| {
+                    m.iter().fold(cx.constant(c), |acc, &(x, k)| {
                         let xk = cx.powi(x, k);
                         cx.mul(acc, xk)
-                    });
-                    f
+                    })
                 })
                 .collect();
         cx.sum(terms)

@@ -188,9 +188,12 @@ fn number(opt: &str, s: &str, value: &str) -> Result<f64> {
     }
 }
 
+/// The substituted values by symbol, and by name in the order given.
+type Substitutions = (HashMap<Id, f64>, Vec<(String, f64)>);
+
 /// The substitutions of `--at-rest`, `--at` and `--set`, by symbol, with
 /// their names and values in the order given.
-fn substitutions(a: &SymbolicArgs, m: &SymModel) -> Result<(HashMap<Id, f64>, Vec<(String, f64)>)> {
+fn substitutions(a: &SymbolicArgs, m: &SymModel) -> Result<Substitutions> {
     let mut subs = HashMap::new();
     let mut shown = Vec::new();
     if a.at_rest {
@@ -305,9 +308,10 @@ fn compute(
         .collect();
     for i in (0..m.named.len()).rev() {
         if used[i] {
-            for j in 0..i {
-                if !map.contains_key(&m.named[j].1) && cx.depends_on(m.named[i].2, m.named[j].1) {
-                    used[j] = true;
+            let value = m.named[i].2;
+            for (j, u) in used.iter_mut().enumerate().take(i) {
+                if !map.contains_key(&m.named[j].1) && cx.depends_on(value, m.named[j].1) {
+                    *u = true;
                 }
             }
         }
