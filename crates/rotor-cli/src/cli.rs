@@ -18,6 +18,7 @@ use crate::cmd::{
     sensitivity::SensitivityArgs,
     simulate::SimulateArgs,
     statespace::StatespaceArgs,
+    symbolic::SymbolicArgs,
 };
 
 /// Small-oscillation dynamics of supercritical rotors: equilibrium, normal
@@ -74,6 +75,9 @@ pub enum Command {
     Scan(ScanArgs),
     /// Join the shards of a scan, checking that every grid point is there exactly once.
     ScanMerge(ScanMergeArgs),
+    /// A derived quantity (L, T, U, the residual, M, A2, C2, A1, B1, B, C) in closed form,
+    /// simplified, in the model-file syntax or as LaTeX.
+    Symbolic(SymbolicArgs),
 }
 
 /// Run a parsed command line; output goes to stdout, files are written atomically.
@@ -95,5 +99,6 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Sensitivity(a) => sensitivity::run(a),
         Command::Scan(a) => scan::run(a),
         Command::ScanMerge(a) => scan::merge(a),
+        Command::Symbolic(a) => symbolic::run(a),
     }
 }

@@ -14,6 +14,7 @@ pub mod selfcenter;
 pub mod sensitivity;
 pub mod simulate;
 pub mod statespace;
+pub mod symbolic;
 
 use rotor_sim::Whirl;
 
