@@ -236,6 +236,104 @@ fn binary_runs_the_ring_model_file() {
     }
 }
 
+/// The `text` block of how-to section `heading` (its first).
+fn howto_block(heading: &str) -> String {
+    let doc = std::fs::read_to_string(root().join("docs/howto.md")).expect("howto.md");
+    let section = doc.split(heading).nth(1).expect("section");
+    let block = section.split("```text\n").nth(1).expect("a text block");
+    block.split("```").next().expect("closed").to_string()
+}
+
+fn run_rotor(args: &[&str], dir: &Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_rotor"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run rotor");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn howto_sensitivity_table_is_what_the_tool_prints() {
+    let block = howto_block("## 9. Which parameter moves which GGG mode");
+    let printed = run_rotor(
+        &[
+            "sensitivity",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--top",
+            "4",
+        ],
+        &root(),
+    );
+    for line in block.lines().filter(|l| !l.trim().is_empty()) {
+        assert!(printed.lines().any(|p| p == line), "not printed: {line}");
+    }
+}
+
+#[test]
+fn howto_scan_gives_the_differential_frequencies_quoted() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("howto-scan");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("dir");
+    run_rotor(
+        &[
+            "scan",
+            "--model",
+            "ggg-tilt",
+            "--grid",
+            "Lambda=1:4:31",
+            "--grid",
+            "dL=-0.2:0:41",
+            "--analysis",
+            "zero-spin",
+            "--csv",
+            "d.csv",
+        ],
+        &dir,
+    );
+    let text = std::fs::read_to_string(dir.join("d.csv")).expect("csv");
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(3)
+        .map(|l| {
+            l.split(',')
+                .take(11)
+                .map(|c| c.parse().expect("number"))
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 31 * 41);
+    // (Λ, ΔL, ν_8 as quoted, ν_7 at Λ = 1 and at Λ = 4 equal: X′ only).
+    for (index, lambda, dl, nu8) in [
+        (0, 1.0, -0.2, 0.0979),
+        (1230, 4.0, -0.2, 0.1103),
+        (40, 1.0, 0.0, 0.0510),
+        (1270, 4.0, 0.0, 0.0721),
+    ] {
+        let r = &rows[index];
+        assert_eq!((r[1], r[2]), (lambda, dl));
+        assert!(
+            (r[10] - nu8).abs() < 5e-5,
+            "ν_8 at Λ = {lambda}, ΔL = {dl}: {}",
+            r[10]
+        );
+    }
+    for k in 0..41 {
+        assert!(
+            rel(rows[k][9], rows[1230 + k][9]) < 1e-9,
+            "ν_7 depends on ΔL alone"
+        );
+    }
+}
+
 // ---- docs/cli.md is the real --help ------------------------------------------
 
 const BEGIN: &str = "<!-- BEGIN GENERATED: rotor --help (BLESS=1 cargo test --test docs) -->";
@@ -341,7 +439,7 @@ fn physics_sections() -> Vec<String> {
 
 #[test]
 fn physics_page_keeps_the_section_numbers_the_code_cites() {
-    let want = ["1", "2", "2b", "3", "4", "5", "6", "7", "8", "9"];
+    let want = ["1", "2", "2b", "3", "4", "5", "6", "7", "8", "9", "10"];
     assert_eq!(physics_sections(), want);
 }
 

@@ -93,7 +93,9 @@ pub struct ScanArgs {
     /// Compute only shard K of N (1 ≤ K ≤ N): a deterministic slice of the grid.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
-    /// Complete an interrupted scan from its FILE.part.
+    /// Complete an interrupted scan from its FILE.part (checked to be this
+    /// scan's); without one, start from the first point (so a requeued job
+    /// can always pass it).
     #[arg(long)]
     pub resume: bool,
     /// Worker threads (default: all cores).
@@ -468,7 +470,14 @@ pub fn run(a: ScanArgs) -> Result<()> {
         format!("# shard {k}/{n}: indices {}..{}", range.start, range.end),
         header(&grid, &columns),
     ];
-    let done = if a.resume {
+    let resume = a.resume && part.exists();
+    if a.resume && !resume {
+        eprintln!(
+            "--resume: no partial scan {} yet; starting from the first point",
+            part.display()
+        );
+    }
+    let done = if resume {
         resume_from(&part, &first_lines, range.start)?
     } else {
         if part.exists() {

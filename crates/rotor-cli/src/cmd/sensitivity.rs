@@ -117,14 +117,17 @@ pub fn run(a: SensitivityArgs) -> Result<()> {
         "∂ν/∂p in Hz and ∂Re s/∂p in 1/s per unit of p; sorted by influence |p·∂ν/∂p| \
          (the frequency change for a 100 % change of p), then |∂ν/∂p|"
     );
-    for (k, (m, s)) in modes.modes.iter().zip(&sens.modes).enumerate() {
+    let named = rotor_sim::naming::characterize(l.model.as_ref(), &eq.q, &l.params, &modes);
+    for (k, ((m, s), c)) in modes.modes.iter().zip(&sens.modes).zip(&named).enumerate() {
         println!();
         println!(
-            "mode {}: ν = {:.9} Hz, Re s = {:.6e} 1/s, {} whirl",
+            "mode {}: ν = {:.9} Hz, Re s = {:.6e} 1/s, {} whirl{}",
             k + 1,
             m.freq_hz,
             m.re,
-            whirl_str(m.whirl)
+            whirl_str(m.whirl),
+            c.label
+                .map_or(String::new(), |l| format!(", {}", l.as_str()))
         );
         if s.defective {
             println!(
