@@ -391,3 +391,156 @@ fn scan_heat_map_and_bad_options_are_named() {
     }
     assert!(!dir.join("x.csv").exists());
 }
+
+/// The last data row of a one-point scan, as numbers (status dropped).
+fn one_row(dir: &std::path::Path, args: &[&str]) -> Vec<f64> {
+    let mut a = vec![
+        "scan",
+        "--model",
+        "ggg-tilt",
+        "--grid",
+        "Lambda=2.6",
+        "--csv",
+        "one.csv",
+    ];
+    a.extend(args);
+    let o = rotor(&a, dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = read(&dir.join("one.csv"));
+    let line = text.lines().last().expect("row");
+    assert!(line.ends_with(",ok"), "{line}");
+    line.split(',')
+        .skip(2)
+        .filter(|c| *c != "ok")
+        .map(|c| c.parse().expect("number"))
+        .collect()
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
+}
+
+#[test]
+fn scan_analyses_agree_with_their_own_commands() {
+    let dir = scratch("scan-analyses");
+    // instability: the count, the widest region and the largest growth.
+    let set = ["--set", "Q=inf", "--set", "eps=0"];
+    let mut args = vec!["--analysis", "instability", "--from", "0.05", "--to", "4"];
+    args.extend(set);
+    let row = one_row(&dir, &args);
+    let mut inst = vec![
+        "instability",
+        "--model",
+        "ggg-tilt",
+        "--from",
+        "0.05",
+        "--to",
+        "4",
+        "--json",
+    ];
+    inst.extend(set);
+    let v = json(&rotor(&inst, &dir));
+    let regions = v["regions"].as_array().expect("regions");
+    assert_eq!(row[0], regions.len() as f64);
+    let f = |r: &serde_json::Value, k: &str| r[k].as_f64().expect(k);
+    let widest = regions
+        .iter()
+        .max_by(|a, b| {
+            (f(a, "to_hz") - f(a, "from_hz")).total_cmp(&(f(b, "to_hz") - f(b, "from_hz")))
+        })
+        .expect("a region");
+    assert!(close(row[1], f(widest, "from_hz")) && close(row[2], f(widest, "to_hz")));
+    let top = regions
+        .iter()
+        .map(|r| f(r, "max_growth"))
+        .fold(0.0, f64::max);
+    assert!(close(row[3], top));
+    // cmrr at 2 Hz.
+    let row = one_row(
+        &dir,
+        &[
+            "--analysis",
+            "cmrr",
+            "--spin",
+            "2",
+            "--common",
+            "a_x",
+            "--differential",
+            "d_x",
+            "--output",
+            "dR_io",
+        ],
+    );
+    let v = json(&rotor(
+        &[
+            "cmrr",
+            "--model",
+            "ggg-tilt",
+            "--common",
+            "a_x",
+            "--differential",
+            "d_x",
+            "--output",
+            "dR_io",
+            "--spins",
+            "2",
+            "--json",
+        ],
+        &dir,
+    ));
+    assert!(close(
+        row[0],
+        v["points"][0]["cmrr"].as_f64().expect("cmrr")
+    ));
+    // selfcenter at 2 Hz: one distance per vector report.
+    let row = one_row(&dir, &["--analysis", "selfcenter", "--spin", "2"]);
+    let o = rotor(
+        &[
+            "selfcenter",
+            "--model",
+            "ggg-tilt",
+            "--from",
+            "2",
+            "--to",
+            "3",
+            "--points",
+            "2",
+            "--csv",
+            "s.csv",
+            "--plot",
+            "none",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let sc = read(&dir.join("s.csv"));
+    let at2: Vec<f64> = sc
+        .lines()
+        .nth(1)
+        .expect("row")
+        .split(',')
+        .skip(1)
+        .map(|c| c.parse().expect("n"))
+        .collect();
+    assert_eq!(row.len(), at2.len());
+    assert!(
+        row.iter().zip(&at2).all(|(a, b)| close(*a, *b)),
+        "{row:?} vs {at2:?}"
+    );
+    // zero-spin: the modes at rest.
+    let row = one_row(&dir, &["--analysis", "zero-spin"]);
+    let v = json(&rotor(
+        &["modes", "--model", "ggg-tilt", "--spin", "0", "--json"],
+        &dir,
+    ));
+    let modes = v["modes"].as_array().expect("modes");
+    for (k, m) in modes.iter().enumerate() {
+        let nu = m["freq_hz"].as_f64().expect("nu");
+        assert!(
+            (row[k] - nu).abs() <= 1e-12 * nu.abs().max(1.0),
+            "nu_{}: {} vs {nu}",
+            k + 1,
+            row[k]
+        );
+    }
+}
