@@ -20,9 +20,13 @@ use rayon::prelude::*;
 
 use crate::forced::{CmrrSetup, cmrr_at};
 use crate::modes::{Hint, ModeOptions, Modes, modes_from};
-use crate::refine::HISTORY;
 use crate::stability::{StabilityOptions, instability_regions};
 use crate::{EquilibriumOptions, Model, Parallelism, SimError, omega_of_hz, solve_equilibrium};
+
+/// Previous points whose modes a point's eigenpairs continue from. The
+/// refinement's predictor extrapolates in spin, and a scan's points share
+/// one spin, so only the newest is used.
+const SCAN_HISTORY: usize = 1;
 
 /// Points per continuation block (see the module docs).
 pub const BLOCK: usize = 64;
@@ -355,7 +359,13 @@ fn evaluate(
             } else {
                 whitening
             };
-            older.truncate(HISTORY - 1);
+            // The oldest modes' buffers go back to the pool for the next
+            // point's (as in a Campbell sweep).
+            while older.len() >= SCAN_HISTORY {
+                if let Some(old) = older.pop() {
+                    crate::modes::recycle(old);
+                }
+            }
             older.insert(0, m);
             let carry = Carry {
                 q,
