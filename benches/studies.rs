@@ -1,7 +1,8 @@
 //! The design studies on the bundled (generated) `ggg-tilt` model, one
 //! core: a 10,000-point `modes` scan (Λ × ΔL, 100 × 100, at ν_s = 2 Hz;
 //! target ≤ 0.1 s) and all parameter sensitivities of all modes at one
-//! spin (target ≤ 1 ms).
+//! spin (target ≤ 1 ms); and `rotor symbolic` on ggg (the model file read,
+//! lowered, the quantity derived, simplified and printed; target ≤ 50 ms).
 //!
 //! `cargo bench --bench studies`
 
@@ -63,6 +64,17 @@ fn bench(c: &mut Criterion) {
                 .len()
         })
     });
+    let ggg = format!("{}/models/ggg.rotor", env!("CARGO_MANIFEST_DIR"));
+    g.sample_size(20).measurement_time(Duration::from_secs(5));
+    for what in ["M", "A2", "B1"] {
+        g.bench_function(format!("symbolic ggg {what}"), |b| {
+            b.iter(|| {
+                rotor_cli::symbolic(&["--model-file", &ggg, "--what", black_box(what)])
+                    .expect("symbolic")
+                    .len()
+            })
+        });
+    }
     g.finish();
 }
 

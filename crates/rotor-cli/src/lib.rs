@@ -82,3 +82,17 @@ fn is_broken_pipe(payload: &(dyn std::any::Any + Send)) -> bool {
         .unwrap_or("");
     msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe")
 }
+
+/// What `rotor symbolic ARGS` prints, as text (for benchmarks and tools):
+/// `args` are the options after `symbolic`, e.g.
+/// `["--model-file", "models/ggg.rotor", "--what", "A2"]`.
+pub fn symbolic(args: &[&str]) -> anyhow::Result<String> {
+    let argv = ["rotor", "symbolic"]
+        .into_iter()
+        .chain(args.iter().copied());
+    let cli = cli::Cli::try_parse_from(argv)?;
+    let cli::Command::Symbolic(a) = cli.command else {
+        anyhow::bail!("not a `rotor symbolic` command line");
+    };
+    cmd::symbolic::render(&a)
+}

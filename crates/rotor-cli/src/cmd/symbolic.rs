@@ -335,12 +335,20 @@ fn compute(
 }
 
 pub fn run(a: SymbolicArgs) -> Result<()> {
+    print!("{}", render(&a)?);
+    Ok(())
+}
+
+/// What `run` prints, as text.
+pub fn render(a: &SymbolicArgs) -> Result<String> {
+    use std::fmt::Write as _;
+    let mut out = String::new();
     let (path, name) = source_of(&a.model)?;
     let source = read_source(&path)?;
     let file = path.display().to_string();
     let m = rotor_gen::lower_str(&file, &source, true)
         .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
-    let (p, shown) = compute(&a, &m, &source, &file)?;
+    let (p, shown) = compute(a, &m, &source, &file)?;
     let ncols = p.cols.len().max(1);
     let rows_of = |f: &dyn Fn(&Form) -> String| -> Vec<Vec<String>> {
         p.entries
@@ -372,8 +380,8 @@ pub fn run(a: SymbolicArgs) -> Result<()> {
         if a.format == Format::Latex {
             obj["latex"] = json!(rows_of(&|f| f.to_latex()));
         }
-        println!("{}", serde_json::to_string_pretty(&obj)?);
-        return Ok(());
+        writeln!(out, "{}", serde_json::to_string_pretty(&obj)?)?;
+        return Ok(out);
     }
     let at: Vec<String> = shown.iter().map(|(k, v)| format!("{k} = {v}")).collect();
     let at = if at.is_empty() {
@@ -383,7 +391,7 @@ pub fn run(a: SymbolicArgs) -> Result<()> {
     };
     match a.format {
         Format::Infix => {
-            println!("{} of {name}{at}:", a.what.name());
+            writeln!(out, "{} of {name}{at}:", a.what.name())?;
             let w = a.what.name();
             for (i, f) in p.entries.iter().enumerate() {
                 let (r, c) = (i / ncols, i % ncols);
@@ -392,42 +400,42 @@ pub fn run(a: SymbolicArgs) -> Result<()> {
                     (Some(r), None) => format!("{w}[{r}]"),
                     _ => w.to_string(),
                 };
-                println!("  {label} = {}", f.to_infix());
+                writeln!(out, "  {label} = {}", f.to_infix())?;
             }
             if !p.definitions.is_empty() {
-                println!("where");
+                writeln!(out, "where")?;
                 for (n, f) in &p.definitions {
-                    println!("  {n} = {}", f.to_infix());
+                    writeln!(out, "  {n} = {}", f.to_infix())?;
                 }
             }
         }
         Format::Latex => {
-            println!("% {} of {name}{at}", a.what.name());
+            writeln!(out, "% {} of {name}{at}", a.what.name())?;
             let body = rows_of(&|f| f.to_latex());
             if p.rows.is_empty() {
-                println!("{} = {}", a.what.latex(), body[0][0]);
+                writeln!(out, "{} = {}", a.what.latex(), body[0][0])?;
             } else {
                 if !p.cols.is_empty() {
                     let cols: Vec<String> = p.cols.iter().map(|c| latex_symbol(c)).collect();
-                    println!("% columns: {}", cols.join(", "));
+                    writeln!(out, "% columns: {}", cols.join(", "))?;
                 }
                 let rows: Vec<String> = p.rows.iter().map(|c| latex_symbol(c)).collect();
-                println!("% rows: {}", rows.join(", "));
-                println!("{} = \\begin{{pmatrix}}", a.what.latex());
+                writeln!(out, "% rows: {}", rows.join(", "))?;
+                writeln!(out, "{} = \\begin{{pmatrix}}", a.what.latex())?;
                 let lines: Vec<String> = body
                     .iter()
                     .map(|r| format!("  {}", r.join(" & ")))
                     .collect();
-                println!("{}", lines.join(" \\\\\n"));
-                println!("\\end{{pmatrix}}");
+                writeln!(out, "{}", lines.join(" \\\\\n"))?;
+                writeln!(out, "\\end{{pmatrix}}")?;
             }
             if !p.definitions.is_empty() {
-                println!("% where");
+                writeln!(out, "% where")?;
                 for (n, f) in &p.definitions {
-                    println!("{} = {}", latex_symbol(n), f.to_latex());
+                    writeln!(out, "{} = {}", latex_symbol(n), f.to_latex())?;
                 }
             }
         }
     }
-    Ok(())
+    Ok(out)
 }
