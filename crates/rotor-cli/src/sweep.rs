@@ -173,16 +173,17 @@ pub fn note_singular_start(l: &Loaded, spins: &[f64], skipped: usize, first: &Po
     );
 }
 
-/// A progress bar over `len` points on stderr (hidden when it is not a terminal).
-pub fn progress(len: u64, msg: &str) -> indicatif::ProgressBar {
+/// A progress bar over `len` items (`unit`: "spins", "points") on stderr
+/// (hidden when it is not a terminal).
+pub fn progress(len: u64, unit: &str, msg: &str) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::with_draw_target(
         Some(len),
         indicatif::ProgressDrawTarget::stderr(),
     );
     bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg} [{bar:40}] {pos}/{len} spins, {elapsed} (eta {eta})",
-        )
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed}} (eta {{eta}})"
+        ))
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.set_message(msg.to_string());

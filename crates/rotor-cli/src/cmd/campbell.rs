@@ -64,6 +64,7 @@ pub fn run(a: CampbellArgs) -> Result<()> {
     let info = l.model.info();
     let bar = progress(
         spins.len() as u64,
+        "spins",
         &format!("Campbell sweep of {}", info.name),
     );
     let mut c = rotor_sim::campbell_with_progress(

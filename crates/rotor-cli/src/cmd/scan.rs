@@ -510,6 +510,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
     let todo = range.start + done..range.end;
     let bar = crate::sweep::progress(
         range.len() as u64,
+        "points",
         &format!("{} scan of {}", what, l.model.info().name),
     );
     bar.set_position(done as u64);
