@@ -33,6 +33,12 @@ fn compare(name: &str) {
         );
         gen_model.residual(&q, omega, &p, &mut r1, &mut j1);
         int_model.residual(&q, omega, &p, &mut r2, &mut j2);
+        let nd = info.derived.len();
+        let (mut d1, mut d2) = (vec![0.0; nd], vec![0.0; nd]);
+        gen_model.derived(&p, &mut d1);
+        int_model.derived(&p, &mut d2);
+        assert_eq!(d1, d2, "{name}: derived parameters differ");
+        assert!(d1.iter().all(|v| v.is_finite()), "{name}: derived {d1:?}");
         let (mut m1, mut m2) = (Matrices::zeros(n), Matrices::zeros(n));
         gen_model.matrices(&q, omega, &p, &mut m1);
         int_model.matrices(&q, omega, &p, &mut m2);

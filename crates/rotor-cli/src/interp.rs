@@ -100,6 +100,11 @@ impl Model for InterpretedModel {
         &self.info
     }
 
+    fn derived(&self, p: &[f64], out: &mut [f64]) {
+        let v = self.derived_values(p);
+        out[..v.len()].copy_from_slice(&v);
+    }
+
     fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
         let n = self.info.n();
         self.run(&self.compiled.residual, q, omega, p, |out| {

@@ -2,7 +2,7 @@
 //! `--set` overrides, the sanity checks of a parameter set, and the
 //! equilibrium and modes at one spin with the hints the errors carry.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use crate::interp::InterpretedModel;
 use anyhow::{Result, anyhow, bail};
@@ -42,16 +42,14 @@ pub struct Loaded {
 
 /// Load the model named by the options and apply `--set`.
 pub fn load(args: &ModelArgs) -> Result<Loaded> {
-    let (model, source, interp): (Box<dyn Model>, String, Option<InterpretedModel>) = match &args
-        .model_file
-    {
+    let (model, source): (Box<dyn Model>, String) = match &args.model_file {
         Some(path) => {
             let m = InterpretedModel::from_file(path)
                 .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
-            (Box::new(m.clone()), path.display().to_string(), Some(m))
+            (Box::new(m), path.display().to_string())
         }
         None => match crate::registry::model(&args.model) {
-            Some(m) => (m, format!("bundled model `{}`", args.model), None),
+            Some(m) => (m, format!("bundled model `{}`", args.model)),
             None => bail!(
                 "--model {}: no such bundled model; valid: {} (or --model-file PATH for any model file)",
                 args.model,
@@ -90,10 +88,8 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
             .map_err(|e| anyhow!("--set {s}: {e}"))?;
         params[k] = v;
     }
-    let derived = match &interp {
-        Some(m) => m.derived_values(&params),
-        None => derived_of(&args.model, &params)?,
-    };
+    let mut derived = vec![0.0; info.derived.len()];
+    model.derived(&params, &mut derived);
     let derived: Vec<(String, f64)> = info
         .derived
         .iter()
@@ -108,18 +104,6 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
     };
     validate(&loaded, &args.set)?;
     Ok(loaded)
-}
-
-/// Derived values of a bundled model (through its interpreted twin's
-/// derived tape, which is tiny; the generated code has the same numbers).
-fn derived_of(name: &str, params: &[f64]) -> Result<Vec<f64>> {
-    let path = Path::new(crate::registry::sources()).join(format!("{name}.rotor"));
-    match rotor_gen::compile_file(&path) {
-        Ok(m) => Ok(m.derived.eval_vec(params)),
-        // The bundled model's source is not beside the binary: derived
-        // values are then reported empty rather than failing the run.
-        Err(_) => Ok(Vec::new()),
-    }
 }
 
 /// Reject parameter sets that make the model meaningless: the kinetic

@@ -540,6 +540,10 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
                 &self.info
             }
 
+            fn derived(&self, p: &[f64], out: &mut [f64]) {
+                Self::derived_values(p, out)
+            }
+
             fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
                 assert!(q.len() == #nl && p.len() == #npl && r.len() >= #nl && jac.len() >= #nl * #nl);
             }

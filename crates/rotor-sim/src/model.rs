@@ -279,6 +279,15 @@ pub trait Model: Send + Sync {
     /// Names, defaults and the equilibrium start.
     fn info(&self) -> &ModelInfo;
 
+    /// The derived parameters' values for the free parameters `p`, in the
+    /// order of [`ModelInfo::derived`], into `out` (`derived.len()`
+    /// entries). Generated and interpreted models compute them; the default
+    /// (for hand-written models, which declare none) writes NaN: unknown.
+    fn derived(&self, p: &[f64], out: &mut [f64]) {
+        let _ = p;
+        out.iter_mut().for_each(|v| *v = f64::NAN);
+    }
+
     /// Equilibrium residual `r_j = ∂L/∂q_j + 𝓕_j` at `(q, q̇ = 0)` and its
     /// Jacobian `∂r/∂q` (= A2 + A1), row-major `n×n`.
     fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]);
