@@ -590,13 +590,18 @@ fn a_reader_that_stops_early_ends_the_run_quietly() {
     use std::process::Stdio;
     let d = scratch("forced-pipe");
     let mut child = Command::new(env!("CARGO_BIN_EXE_rotor"))
-        .args(["modes", "--model", "ggg-tilt", "--spin", "2"])
+        // About 650 kB of JSON: more than a pipe holds, so rotor is still
+        // writing when the reader is gone, however fast it runs.
+        .args([
+            "response", "--model", "ggg-tilt", "--spin", "2", "--input", "a_x", "--output",
+            "dR_io", "--from", "0.01", "--to", "10", "--points", "2000", "--json",
+        ])
         .current_dir(&d)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn");
-    // Close our end of stdout before rotor writes its table.
+    // Close our end of stdout.
     drop(child.stdout.take());
     let status = child.wait().expect("wait");
     let mut err = String::new();

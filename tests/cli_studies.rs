@@ -191,7 +191,9 @@ fn scan_rows_are_the_modes_of_each_point_and_shards_merge_to_the_whole() {
     assert_eq!(data.len(), 140);
     // A block's first point (index 0) and points continued from their
     // neighbours agree with `rotor modes` at the same parameters.
-    for index in [0usize, 1, 37, 139] {
+    // (Index 20 and 60 start lines of the last axis, 63 and 64 end and
+    // start a continuation block.)
+    for index in [0usize, 1, 20, 37, 60, 63, 64, 139] {
         let r = &data[index];
         assert_eq!(r[0], index.to_string());
         assert_eq!(r.last().expect("status"), "ok");
@@ -272,11 +274,12 @@ fn an_interrupted_scan_resumes_to_the_same_file() {
     let o = scan(&dir, &["--csv", "full.csv"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let full = read(&dir.join("full.csv"));
-    // What an interruption leaves: the first rows, and a torn last line.
+    // What an interruption leaves: the first rows, and a torn last line
+    // (the first 64-point block is kept, the second redone).
     let lines: Vec<&str> = full.lines().collect();
-    let mut partial = lines[..3 + 50].join("\n");
+    let mut partial = lines[..3 + 100].join("\n");
     partial.push('\n');
-    partial.push_str(&lines[53][..10]);
+    partial.push_str(&lines[103][..10]);
     std::fs::write(dir.join("again.csv.part"), partial).expect("write");
     let fresh = scan(&dir, &["--csv", "again.csv"]);
     assert!(!fresh.status.success(), "a partial scan is not overwritten");

@@ -353,9 +353,15 @@ pub trait Model: Send + Sync {
         dp: &[f64],
         out: &mut Matrices,
     ) {
-        let size = dq.iter().chain(dp).fold(0.0f64, |m, d| m.max(d.abs()));
-        let scale = q.iter().chain(p).fold(1.0f64, |m, x| m.max(x.abs()));
-        let h = if size > 0.0 { 1e-5 * scale / size } else { 0.0 };
+        // The step moves no variable by more than 1e-5 of its own size
+        // (or of 1, for a variable near 0).
+        let speed = q
+            .iter()
+            .zip(dq)
+            .chain(p.iter().zip(dp))
+            .filter(|(x, _)| x.is_finite())
+            .fold(0.0f64, |m, (x, d)| m.max(d.abs() / x.abs().max(1.0)));
+        let h = if speed > 0.0 { 1e-5 / speed } else { 0.0 };
         let step = |sign: f64| {
             let qs: Vec<f64> = q.iter().zip(dq).map(|(x, d)| x + sign * h * d).collect();
             let ps: Vec<f64> = p.iter().zip(dp).map(|(x, d)| x + sign * h * d).collect();

@@ -5,10 +5,10 @@
 //! * A [`Grid`] is the cartesian product of its axes, flattened with the
 //!   last axis fastest: point `i` has a fixed place whatever computes it.
 //! * Points are evaluated in [`BLOCK`]s of consecutive indices. The first
-//!   point of a block starts its equilibrium search from the model's start
-//!   (as `rotor modes` does); each next point of the block starts from its
-//!   neighbour's equilibrium (continuation), falling back to the model's
-//!   start if that fails. Blocks are independent, so a result does not
+//!   point of a block, and the first of each line of the last axis, starts
+//!   its equilibrium search from the model's start (as `rotor modes`
+//!   does); each other point starts from its neighbour's equilibrium
+//!   (continuation), falling back to the model's start if that fails. Blocks are independent, so a result does not
 //!   depend on how the grid is split over threads or shards.
 //! * [`Grid::shard`] gives shard `k` of `n` (1-based) a contiguous run of
 //!   whole blocks.
@@ -129,7 +129,14 @@ impl Grid {
             )));
         }
         let blocks = len.div_ceil(BLOCK);
-        let edge = |j: usize| (blocks * j / n * BLOCK).min(len);
+        if n > blocks {
+            return Err(SimError::InvalidArgument(format!(
+                "shard {k}/{n}: the grid's {len} points make {blocks} blocks of {BLOCK}, \
+                 so N can be at most {blocks}"
+            )));
+        }
+        // (u128: blocks · j cannot overflow.)
+        let edge = |j: usize| ((blocks as u128 * j as u128 / n as u128) as usize * BLOCK).min(len);
         Ok(edge(k - 1)..edge(k))
     }
 }
@@ -205,6 +212,9 @@ pub struct Outcome {
     pub values: Vec<f64>,
     /// `None` if the point was computed, else why it failed, in words.
     pub failure: Option<String>,
+    /// For a point computed from incomplete data (an instability search
+    /// where some spins of the range failed), what is missing, in words.
+    pub incomplete: Option<String>,
 }
 
 /// Evaluate `analysis` at the grid points `range` (any run of indices), the
@@ -230,12 +240,15 @@ pub fn scan(
         i = end;
     }
     let done = AtomicUsize::new(0);
+    // A line of the last axis: its first point has no neighbour before it.
+    let line = grid.axes.last().map_or(1, |a| a.values.len().max(1));
     let run_block = |block: &Range<usize>| -> Vec<Outcome> {
         let mut prev: Option<Carry> = None;
         let rows: Vec<Outcome> = block
             .clone()
             .map(|index| {
-                let (row, carry) = point(model, base, grid, analysis, index, prev.take());
+                let start = if index % line == 0 { None } else { prev.take() };
+                let (row, carry) = point(model, base, grid, analysis, index, start);
                 prev = carry;
                 row
             })
@@ -283,19 +296,25 @@ fn point(
     }
     let result = evaluate(model, &p, analysis, start);
     match result {
-        Ok((values, q)) => (
+        Ok(Evaluated {
+            values,
+            incomplete,
+            carry,
+        }) => (
             Outcome {
                 index,
                 values,
                 failure: None,
+                incomplete,
             },
-            q,
+            carry,
         ),
         Err(e) => (
             Outcome {
                 index,
                 values: Vec::new(),
                 failure: Some(e.to_string()),
+                incomplete: None,
             },
             None,
         ),
@@ -320,6 +339,23 @@ fn equilibrium(
     solve_equilibrium(model, omega, p, initial, &opts).map(|eq| eq.q)
 }
 
+/// What [`evaluate`] gives at one point.
+struct Evaluated {
+    values: Vec<f64>,
+    incomplete: Option<String>,
+    carry: Option<Carry>,
+}
+
+impl Evaluated {
+    fn complete(values: Vec<f64>, carry: Option<Carry>) -> Self {
+        Evaluated {
+            values,
+            incomplete: None,
+            carry,
+        }
+    }
+}
+
 /// The analysis's values at the parameters `p`, with the equilibrium found
 /// (if the analysis has one spin).
 fn evaluate(
@@ -327,7 +363,7 @@ fn evaluate(
     p: &[f64],
     analysis: &Analysis,
     carry: Option<Carry>,
-) -> Result<(Vec<f64>, Option<Carry>), SimError> {
+) -> Result<Evaluated, SimError> {
     let info = model.info();
     let start = carry.as_ref().map(|c| c.q.as_slice());
     let keep = |q: Vec<f64>| {
@@ -372,12 +408,12 @@ fn evaluate(
                 modes: older,
                 whitening,
             };
-            Ok((values, Some(carry)))
+            Ok(Evaluated::complete(values, Some(carry)))
         }
         Analysis::Cmrr { spin_hz, setup } => {
             let q = equilibrium(model, p, *spin_hz, start)?;
             let values = vec![cmrr_at(model, p, setup, *spin_hz, &q)?.cmrr];
-            Ok((values, keep(q)))
+            Ok(Evaluated::complete(values, keep(q)))
         }
         Analysis::Selfcenter { spin_hz, vectors } => {
             let q = equilibrium(model, p, *spin_hz, start)?;
@@ -388,7 +424,7 @@ fn evaluate(
                 .iter()
                 .map(|(_, o)| val[*o].hypot(val[o + 1]))
                 .collect();
-            Ok((values, keep(q)))
+            Ok(Evaluated::complete(values, keep(q)))
         }
         Analysis::Instability {
             from_hz,
@@ -424,7 +460,22 @@ fn evaluate(
                 growth.map_or(f64::NAN, |r| r.max_growth),
                 growth.map_or(f64::NAN, |r| r.max_growth_at_hz),
             ];
-            Ok((values, None))
+            // Spins that failed leave the search incomplete: said in the
+            // point's status, beside the values found.
+            let incomplete = st.failures.first().map(|f| {
+                format!(
+                    "incomplete: {} of {} spins failed (the first at {} Hz: {})",
+                    st.failures.len(),
+                    st.attempted,
+                    f.spin_hz,
+                    f.message
+                )
+            });
+            Ok(Evaluated {
+                values,
+                incomplete,
+                carry: None,
+            })
         }
     }
 }

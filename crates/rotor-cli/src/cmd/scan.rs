@@ -132,7 +132,7 @@ pub struct ScanMergeArgs {
 /// The most grid points of one scan.
 const MAX_GRID: usize = 1_000_000_000;
 
-/// Points per chunk written to the CSV.
+/// Points per chunk written to the CSV (at least; more with many threads).
 const CHUNK: usize = 16 * rotor_sim::scan::BLOCK;
 
 /// The first comment line's prefix.
@@ -314,14 +314,62 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
 
 /// The whole scan's definition: the first comment line of every shard.
 fn definition(a: &ScanArgs, l: &Loaded, analysis: &str, points: usize) -> String {
-    let grid: Vec<String> = a.grid.iter().map(|g| g.trim().to_string()).collect();
+    let grid: Vec<String> = a
+        .grid
+        .iter()
+        .map(|g| g.split_whitespace().collect())
+        .collect();
+    let set: Vec<String> = a
+        .model
+        .set
+        .iter()
+        .map(|g| g.split_whitespace().collect())
+        .collect();
     format!(
-        "{MAGIC}: model={} analysis={analysis} grid={} log={} set={} points={points}",
+        "{MAGIC}: model={} fingerprint={:016x} analysis={analysis} grid={} log={} set={} points={points}",
         l.model.info().name,
+        fingerprint(l),
         grid.join(";"),
         a.log.join(","),
-        a.model.set.join(",")
+        set.join(",")
     )
+}
+
+/// A fingerprint of the model: FNV-1a over its description (names,
+/// defaults, ranges) and its residual, Jacobian and matrices at the start,
+/// so that shards of an edited model file do not merge with the old ones.
+fn fingerprint(l: &Loaded) -> u64 {
+    let model = l.model.as_ref();
+    let info = model.info();
+    let n = info.n();
+    let (mut r, mut jac, mut m) = (
+        vec![0.0; n],
+        vec![0.0; n * n],
+        rotor_sim::Matrices::zeros(n),
+    );
+    let q = &info.initial_guess;
+    let p = info.default_params();
+    model.residual(q, 1.0, &p, &mut r, &mut jac);
+    model.matrices(q, 1.0, &p, &mut m);
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    eat(format!("{info:?}").as_bytes());
+    for v in r
+        .iter()
+        .chain(&jac)
+        .chain(&m.m)
+        .chain(&m.a2)
+        .chain(&m.c2)
+        .chain(&m.a1)
+        .chain(&m.b1)
+    {
+        eat(&v.to_bits().to_le_bytes());
+    }
+    h
 }
 
 /// The header row.
@@ -340,11 +388,12 @@ fn header(grid: &Grid, columns: &[String]) -> String {
 }
 
 /// One row, with a newline. A failure's values are empty cells and its
-/// status the reason (commas and quotes escaped as CSV does).
+/// status the reason; an incomplete point has its values and says what is
+/// missing (quoted as CSV quotes: commas and quotes escaped).
 fn row(out: &mut String, grid: &Grid, ncols: usize, o: &Outcome) {
     out.push_str(&o.index.to_string());
     csv::push_fields(out, grid.point(o.index));
-    match &o.failure {
+    let status = match &o.failure {
         None => {
             for &v in &o.values {
                 out.push(',');
@@ -354,10 +403,16 @@ fn row(out: &mut String, grid: &Grid, ncols: usize, o: &Outcome) {
                     csv::push(out, v);
                 }
             }
-            out.push_str(",ok\n");
+            o.incomplete.as_deref()
         }
         Some(why) => {
             out.push_str(&",".repeat(ncols));
+            Some(why.as_str())
+        }
+    };
+    match status {
+        None => out.push_str(",ok\n"),
+        Some(why) => {
             out.push_str(",\"");
             out.push_str(&why.replace('"', "\"\"").replace('\n', " "));
             out.push_str("\"\n");
@@ -375,12 +430,19 @@ fn part_path(csv: &Path) -> PathBuf {
 /// The rows already in a partial file, after checking that it is this
 /// scan's. Only whole continuation blocks are kept (the rows of a block
 /// continue from each other, so a block is redone from its start), and a
-/// torn last line is cut off: the number of rows kept.
-fn resume_from(part: &Path, first_lines: &[String; 3], start: usize) -> Result<usize> {
+/// torn last line is cut off.
+struct Resumed {
+    /// Rows kept.
+    rows: usize,
+    /// Of those, the failed ones (status not `ok`, values empty).
+    failed: usize,
+    /// The first failed row's index and reason.
+    first_failure: Option<String>,
+}
+
+fn resume_from(part: &Path, first_lines: &[String; 3], start: usize) -> Result<Resumed> {
     let shown = part.display();
-    let file = fs::File::open(part).with_context(|| {
-        format!("--resume: cannot open {shown} (is there an interrupted scan?)")
-    })?;
+    let file = fs::File::open(part).with_context(|| format!("--resume: cannot open {shown}"))?;
     let mut reader = BufReader::new(file);
     let mut line = String::new();
     let mut offset = 0u64;
@@ -394,8 +456,9 @@ fn resume_from(part: &Path, first_lines: &[String; 3], start: usize) -> Result<u
             );
         }
     }
-    // The offset after each complete row.
+    // The offset after each complete row, and which rows failed.
     let mut ends = vec![offset];
+    let mut failures: Vec<(usize, String)> = Vec::new();
     loop {
         line.clear();
         let got = reader.read_line(&mut line)?;
@@ -403,6 +466,13 @@ fn resume_from(part: &Path, first_lines: &[String; 3], start: usize) -> Result<u
             break;
         }
         offset += got as u64;
+        let row = line.trim_end();
+        if !row.ends_with(",ok") && !row.contains(",\"incomplete: ") {
+            let why = row
+                .split_once(",\"")
+                .map_or("", |(_, w)| w.trim_end_matches('"'));
+            failures.push((ends.len() - 1, why.to_string()));
+        }
         ends.push(offset);
     }
     let complete = ends.len() - 1;
@@ -414,7 +484,14 @@ fn resume_from(part: &Path, first_lines: &[String; 3], start: usize) -> Result<u
         .write(true)
         .open(part)?
         .set_len(ends[keep])?;
-    Ok(keep)
+    let kept: Vec<&(usize, String)> = failures.iter().filter(|f| f.0 < keep).collect();
+    Ok(Resumed {
+        rows: keep,
+        failed: kept.len(),
+        first_failure: kept
+            .first()
+            .map(|(k, why)| format!("point {}: {why}", start + k)),
+    })
 }
 
 pub fn run(a: ScanArgs) -> Result<()> {
@@ -464,6 +541,12 @@ pub fn run(a: ScanArgs) -> Result<()> {
         Some((path, format, _)) => Some((outputs.plan(path, "--plot")?, *format)),
         None => None,
     };
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if jobs == 0 {
+        bail!("--jobs 0: give at least one thread");
+    }
     let part = part_path(&a.csv);
     let first_lines = [
         definition(&a, &l, &what, points),
@@ -477,7 +560,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
             part.display()
         );
     }
-    let done = if resume {
+    let before = if resume {
         resume_from(&part, &first_lines, range.start)?
     } else {
         if part.exists() {
@@ -495,18 +578,17 @@ pub fn run(a: ScanArgs) -> Result<()> {
             )
         })?;
         writeln!(f, "{}", first_lines.join("\n"))?;
-        0
+        Resumed {
+            rows: 0,
+            failed: 0,
+            first_failure: None,
+        }
     };
+    let done = before.rows;
     let mut file = fs::OpenOptions::new()
         .append(true)
         .open(&part)
         .with_context(|| format!("cannot append to {}", part.display()))?;
-    let jobs = a
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if jobs == 0 {
-        bail!("--jobs 0: give at least one thread");
-    }
     let todo = range.start + done..range.end;
     let bar = crate::sweep::progress(
         range.len() as u64,
@@ -514,10 +596,20 @@ pub fn run(a: ScanArgs) -> Result<()> {
         &format!("{} scan of {}", what, l.model.info().name),
     );
     bar.set_position(done as u64);
-    let (mut failed, mut first_failure) = (0usize, None::<String>);
+    let (mut failed, mut first_failure) = (before.failed, before.first_failure);
+    let mut incomplete = 0usize;
+    if a.strict && failed > 0 {
+        bail!(
+            "--strict: {} (in the rows kept from {})",
+            first_failure.unwrap_or_default(),
+            part.display()
+        );
+    }
+    // A chunk gives every thread several blocks.
+    let chunk = CHUNK.max(4 * jobs * rotor_sim::scan::BLOCK);
     let mut start = todo.start;
     while start < todo.end {
-        let end = (start + CHUNK).min(todo.end);
+        let end = (start + chunk).min(todo.end);
         let base = bar.position();
         let outcomes =
             rotor_sim::scan::scan(model, &l.params, &grid, &analysis, start..end, jobs, &|d| {
@@ -530,6 +622,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
                 failed += 1;
                 first_failure.get_or_insert_with(|| format!("point {}: {why}", o.index));
             }
+            incomplete += usize::from(o.incomplete.is_some());
         }
         file.write_all(text.as_bytes())
             .with_context(|| format!("cannot write to {}", part.display()))?;
@@ -546,7 +639,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
     file.sync_all()?;
     drop(file);
     bar.finish_and_clear();
-    let computed = todo.len();
+    let computed = range.len();
     if computed > 0 && failed == computed {
         bail!(
             "every point failed ({computed} points; the first: {}); the rows are in {}",
@@ -555,7 +648,9 @@ pub fn run(a: ScanArgs) -> Result<()> {
         );
     }
     if let (Some((id, format)), Some((_, _, c))) = (plot_id, &plot) {
-        let values = read_column(&part, grid.axes.len() + 1 + c)?;
+        let text =
+            fs::read_to_string(&part).with_context(|| format!("cannot read {}", part.display()))?;
+        let values = column_of(&text, grid.axes.len() + 1 + c);
         let png = heat_map(&grid, &columns[*c], &values, format, &l.model.info().name)?;
         outputs.stage(id, &png)?;
     }
@@ -575,6 +670,12 @@ pub fn run(a: ScanArgs) -> Result<()> {
         plot.as_ref()
             .map_or(String::new(), |p| format!(" and {}", p.0.display()))
     );
+    if incomplete > 0 {
+        eprintln!(
+            "{incomplete} points were computed from an incomplete spin range (status \
+             `incomplete: …`)"
+        );
+    }
     if failed > 0 {
         eprintln!(
             "{failed} of {computed} points failed (rows with status ≠ ok; --strict fails the run); {}",
@@ -612,6 +713,19 @@ fn heat_plan(
             "--plot: a heat map needs a 2-D grid (exactly two --grid axes of more than one value)"
         );
     }
+    for axis in &grid.axes {
+        let v = &axis.values;
+        let finite = v.iter().all(|x| x.is_finite());
+        let up = v.windows(2).all(|w| w[0] < w[1]);
+        let down = v.windows(2).all(|w| w[0] > w[1]);
+        if !finite || !(up || down) {
+            bail!(
+                "--plot: the axis {} needs finite values in increasing or decreasing order to \
+                 be drawn (the CSV has every point); drop --plot, or list the values in order",
+                axis.name
+            );
+        }
+    }
     let color = color
         .ok_or_else(|| anyhow!("--plot: give --color COLUMN, one of {}", columns.join(", ")))?;
     let c = columns.iter().position(|c| c == color).ok_or_else(|| {
@@ -623,17 +737,14 @@ fn heat_plan(
     Ok(Some((path.to_path_buf(), format, c)))
 }
 
-/// `(index, value)` of one column of a scan CSV (empty or failed: NaN).
-fn read_column(path: &Path, col: usize) -> Result<Vec<(usize, f64)>> {
-    let text =
-        fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    Ok(text
-        .lines()
+/// `(index, value)` of one column of a scan CSV's rows (a failed point or
+/// an empty cell: NaN).
+fn column_of(text: &str, col: usize) -> Vec<(usize, f64)> {
+    text.lines()
         .filter(|l| !l.starts_with('#'))
         .skip(1)
         .filter_map(|l| {
-            let mut cells = l.split(',');
-            let index = cells.next()?.parse().ok()?;
+            let index = l.split(',').next()?.parse().ok()?;
             let v = l
                 .split(',')
                 .nth(col)
@@ -641,7 +752,7 @@ fn read_column(path: &Path, col: usize) -> Result<Vec<(usize, f64)>> {
                 .unwrap_or(f64::NAN);
             Some((index, v))
         })
-        .collect())
+        .collect()
 }
 
 /// The heat map of a 2-D grid: the first axis across, the second up.
@@ -749,40 +860,46 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
             a.parts[0].display()
         )
     })?;
-    let mut seen: Vec<Option<usize>> = vec![None; points];
-    let mut rows: Vec<Option<&str>> = vec![None; points];
-    for (p, s) in shards.iter().enumerate() {
-        for (index, line) in &s.rows {
-            let slot = seen.get_mut(*index).ok_or_else(|| {
-                anyhow!(
-                    "{}: grid index {index} is beyond the grid's {points} points",
-                    a.parts[p].display()
-                )
-            })?;
-            if let Some(q) = *slot {
-                bail!(
-                    "grid point {index} is in both {} and {}: give each shard once",
-                    a.parts[q].display(),
-                    a.parts[p].display()
-                );
-            }
-            *slot = Some(p);
-            rows[*index] = Some(line);
-        }
-    }
-    let missing: Vec<usize> = (0..points).filter(|&i| seen[i].is_none()).collect();
-    if let Some(&m) = missing.first() {
+    // Every row with its part, in grid order: then a duplicate is two
+    // neighbours with one index, and a gap a missing point.
+    let mut rows: Vec<(usize, usize, &str)> = shards
+        .iter()
+        .enumerate()
+        .flat_map(|(p, s)| s.rows.iter().map(move |(i, l)| (*i, p, l.as_str())))
+        .collect();
+    rows.sort_by_key(|r| (r.0, r.1));
+    if let Some(r) = rows.iter().find(|r| r.0 >= points) {
         bail!(
-            "{} of the {points} grid points are in no part (the first: index {m}); \
+            "{}: grid index {} is beyond the grid's {points} points",
+            a.parts[r.1].display(),
+            r.0
+        );
+    }
+    if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
+        bail!(
+            "grid point {} is in both {} and {}: give each shard once",
+            w[0].0,
+            a.parts[w[0].1].display(),
+            a.parts[w[1].1].display()
+        );
+    }
+    if rows.len() < points {
+        let first = rows
+            .iter()
+            .enumerate()
+            .find(|(k, r)| r.0 != *k)
+            .map_or(rows.len(), |(k, _)| k);
+        bail!(
+            "{} of the {points} grid points are in no part (the first: index {first}); \
              add the missing shards, or complete them with `rotor scan --shard K/N --resume`",
-            missing.len()
+            points - rows.len()
         );
     }
     let mut text = format!(
         "{}\n# shard 1/1: indices 0..{points}\n{}\n",
         first.definition, first.header
     );
-    for line in rows.into_iter().flatten() {
+    for (_, _, line) in rows {
         text.push_str(line);
         text.push('\n');
     }
@@ -791,21 +908,7 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
         let (_, format, c) = heat_plan(&grid, &columns, Some(path), a.color.as_deref(), 1)?
             .ok_or_else(|| anyhow!("--plot {}: nothing to draw", path.display()))?;
         let plot_id = outputs.plan(path, "--plot")?;
-        let col = grid.axes.len() + 1 + c;
-        let values: Vec<(usize, f64)> = text
-            .lines()
-            .skip(3)
-            .filter_map(|l| {
-                let index = l.split(',').next()?.parse().ok()?;
-                Some((
-                    index,
-                    l.split(',')
-                        .nth(col)
-                        .and_then(|v| v.parse().ok())
-                        .unwrap_or(f64::NAN),
-                ))
-            })
-            .collect();
+        let values = column_of(&text, grid.axes.len() + 1 + c);
         let name = first
             .definition
             .split(" model=")

@@ -349,6 +349,16 @@ pub fn render(a: &SymbolicArgs) -> Result<String> {
     let m = rotor_gen::lower_str(&file, &source, true)
         .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
     let (p, shown) = compute(a, &m, &source, &file)?;
+    if p.entries.is_empty() {
+        let why = match a.what {
+            WhatArg::B => {
+                "has no inputs (parameters that enter only `force` values, linearly), so B has no columns"
+            }
+            WhatArg::C => "reports nothing, so C has no rows",
+            _ => "gives no entries for it",
+        };
+        bail!("--what {}: model {name} {why}", a.what.name());
+    }
     let ncols = p.cols.len().max(1);
     let rows_of = |f: &dyn Fn(&Form) -> String| -> Vec<Vec<String>> {
         p.entries
