@@ -110,9 +110,9 @@ fn finite_difference(
 }
 
 /// Every parameter's sensitivity of every mode agrees with the finite
-/// differences to 1e-6 of the largest effect of that parameter on any mode,
-/// above the differences' own rounding floor (eigenvalues rounded at
-/// 1e3·ε·ρ(A), divided by the step).
+/// differences to 1e-6 relative, above the differences' own rounding floor
+/// (eigenvalues rounded at 1e3·ε·ρ(A), divided by the step: what no
+/// difference can resolve).
 fn check_against_finite_differences(name: &str, set: &[(&str, f64)], nu: f64) {
     let m = rotor::bundled_model(name).expect("bundled model");
     let info = m.info();
@@ -122,20 +122,17 @@ fn check_against_finite_differences(name: &str, set: &[(&str, f64)], nu: f64) {
     let which: Vec<usize> = (0..p.len()).filter(|&j| p[j].is_finite()).collect();
     let sens = rotor_sim::sensitivities(m.as_ref(), &q0, nu, &p, &modes, &which).expect("sens");
     let mut worst = 0.0f64;
-    let mut compared = 0;
+    let (mut compared, mut resolved) = (0, 0);
     for (col, &j) in which.iter().enumerate() {
-        let scale = sens
-            .modes
-            .iter()
-            .map(|s| s.ds[col].norm())
-            .fold(0.0, f64::max);
         let (fd, h) = finite_difference(m.as_ref(), &p, nu, &q0, &modes, j);
         let floor = 1e3 * f64::EPSILON * modes.spectral_radius / h;
         for (k, (s, d)) in sens.modes.iter().zip(&fd).enumerate() {
             assert!(!s.defective, "{name}: mode {} is defective", k + 1);
             let err = (s.ds[col] - d).norm();
-            let tol = 1e-6 * scale + floor;
+            let tol = 1e-6 * s.ds[col].norm() + floor;
             worst = worst.max(err / tol);
+            // Held to 1e-6 relative, not to the floor.
+            resolved += usize::from(1e-6 * s.ds[col].norm() > floor);
             assert!(
                 err <= tol,
                 "{name} at {nu} Hz: ∂s_{}/∂{} = {} but finite differences (step {h:e}) give {d} \
@@ -147,8 +144,11 @@ fn check_against_finite_differences(name: &str, set: &[(&str, f64)], nu: f64) {
             compared += 1;
         }
     }
-    eprintln!("{name}: {compared} sensitivities, worst error {worst:.3} of its tolerance");
-    assert!(compared >= modes.modes.len() * 3);
+    eprintln!(
+        "{name}: {compared} sensitivities ({resolved} above the differences' rounding), \
+         worst error {worst:.3} of its tolerance"
+    );
+    assert!(resolved >= modes.modes.len() * 3, "{resolved} resolved");
 }
 
 /// In regular charts only: in ggg's polar chart (θ, φ) near the pole the
