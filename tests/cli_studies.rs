@@ -218,8 +218,10 @@ fn scan_rows_are_the_modes_of_each_point_and_shards_merge_to_the_whole() {
                 "point {index} nu_{}: {snu} vs {nu}",
                 k + 1
             );
+            // Re s to rounding of |s| (continued against from scratch).
+            let abs_s = re.hypot(md["im"].as_f64().expect("im"));
             assert!(
-                (sre - re).abs() <= 1e-9 * nu.abs().max(1.0),
+                (sre - re).abs() <= 1e-12 * abs_s,
                 "point {index} re_{}: {sre} vs {re}",
                 k + 1
             );
