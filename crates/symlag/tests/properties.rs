@@ -169,10 +169,15 @@ fn tangent_matches_hyper_duals_along_a_direction() {
             });
             let (hx, ex) = t.eval_hd(x, 0, 0);
             let (hz, ez) = t.eval_hd(x, 2, 2);
-            let (want, err) = (tv * hx.a + 0.5 * hz.a, tv * ex.a + 0.5 * ez.a);
-            if !want.is_finite() || !err.is_finite() || err > HUGE {
+            // Skipped as the hyper-dual test skips: non-finite or huge
+            // values or error bounds mean nothing relative.
+            let usable = |h: &tree::Hd, e: &tree::Hd| {
+                h.is_finite() && e.is_finite() && e.max_abs() <= HUGE && h.max_abs() <= HUGE
+            };
+            if !usable(&hx, &ex) || !usable(&hz, &ez) {
                 continue;
             }
+            let (want, err) = (tv * hx.a + 0.5 * hz.a, tv * ex.a + 0.5 * ez.a);
             check_close(
                 "tangent",
                 got,
