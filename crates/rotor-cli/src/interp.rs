@@ -121,15 +121,7 @@ impl Model for InterpretedModel {
     }
 
     fn matrices(&self, q: &[f64], omega: f64, p: &[f64], m: &mut Matrices) {
-        let nn = self.info.n() * self.info.n();
-        self.run(&self.compiled.matrices, q, omega, p, |out| {
-            for (k, dst) in [&mut m.m, &mut m.a2, &mut m.c2, &mut m.a1, &mut m.b1]
-                .into_iter()
-                .enumerate()
-            {
-                dst[..nn].copy_from_slice(&out[k * nn..(k + 1) * nn]);
-            }
-        });
+        self.run(&self.compiled.matrices, q, omega, p, |out| unpack(out, m));
     }
 
     fn residual_params(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
@@ -162,7 +154,6 @@ impl Model for InterpretedModel {
         dp: &[f64],
         m: &mut Matrices,
     ) {
-        let nn = self.info.n() * self.info.n();
         let ins: Vec<f64> = q
             .iter()
             .chain([&omega])
@@ -171,13 +162,7 @@ impl Model for InterpretedModel {
             .chain(dp)
             .copied()
             .collect();
-        let out = self.compiled.matrices_tangent.eval_vec(&ins);
-        for (k, dst) in [&mut m.m, &mut m.a2, &mut m.c2, &mut m.a1, &mut m.b1]
-            .into_iter()
-            .enumerate()
-        {
-            dst[..nn].copy_from_slice(&out[k * nn..(k + 1) * nn]);
-        }
+        unpack(&self.compiled.matrices_tangent.eval_vec(&ins), m);
     }
 
     fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
@@ -186,5 +171,13 @@ impl Model for InterpretedModel {
             val[..len].copy_from_slice(&out[..len]);
             jac[..len * n].copy_from_slice(&out[len..len + len * n]);
         });
+    }
+}
+
+/// The outputs of a five-matrix tape (M, A2, C2, A1, B1, each n × n) into `m`.
+fn unpack(out: &[f64], m: &mut Matrices) {
+    let nn = m.n * m.n;
+    for (dst, src) in m.parts_mut().into_iter().zip(out.chunks_exact(nn.max(1))) {
+        dst[..nn].copy_from_slice(src);
     }
 }

@@ -19,6 +19,7 @@
 use faer::c64;
 
 use crate::dense::{lu_factor, lu_solve};
+use crate::error::check_len;
 use crate::{Matrices, Model, Modes, SimError, omega_of_hz};
 
 /// The sensitivities of all modes at one spin.
@@ -82,18 +83,8 @@ pub fn sensitivities(
 ) -> Result<Sensitivities, SimError> {
     let info = model.info();
     let (n, np) = (info.n(), info.params.len());
-    if q0.len() != n || p.len() != np {
-        return Err(SimError::BadLength {
-            what: if q0.len() != n {
-                "equilibrium"
-            } else {
-                "parameter vector"
-            },
-            model: info.name.clone(),
-            expected: if q0.len() != n { n } else { np },
-            got: if q0.len() != n { q0.len() } else { p.len() },
-        });
-    }
+    check_len("equilibrium", &info.name, n, q0.len())?;
+    check_len("parameter vector", &info.name, np, p.len())?;
     if let Some(&bad) = params.iter().find(|&&j| j >= np) {
         return Err(SimError::InvalidArgument(format!(
             "parameter index {bad} is out of range: model `{}` has {np} parameters",
@@ -246,12 +237,9 @@ impl Pencil {
         if self.defective {
             return c64::new(f64::NAN, f64::NAN);
         }
-        let (n, s) = (d.n, self.s);
-        let s2 = s * s;
-        let dp: Vec<c64> = (0..n * n)
-            .map(|i| s2 * d.m[i] - s * (d.c2[i] + d.b1[i]) - c64::new(d.a2[i] + d.a1[i], 0.0))
-            .collect();
-        -bilinear(n, &self.w, &dp, &self.v) / self.denominator
+        // The pencil is linear in the matrices: its change is the pencil of
+        // the matrices' changes, at the same s.
+        -bilinear(d.n, &self.w, &pencil(d, self.s), &self.v) / self.denominator
     }
 }
 

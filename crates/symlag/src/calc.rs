@@ -135,25 +135,11 @@ impl Ctx {
     /// of the expressions themselves, however many symbols move.
     pub fn tangent(&self, es: &[Id], seeds: &HashMap<Id, Id>) -> Vec<Id> {
         let mask = seeds.keys().fold(0u128, |m, &s| m | self.deps(s));
-        let Some(top) = es.iter().max() else {
-            return Vec::new();
-        };
-        let n = top.index() + 1;
-        let mut need = vec![false; n];
-        for e in es {
-            need[e.index()] = true;
-        }
-        let nodes: Vec<Node> = self.a.borrow().nodes[..n].to_vec();
-        for i in (0..n).rev() {
-            if need[i] && self.deps(Id(i as u32)) & mask != 0 {
-                for c in nodes[i].children() {
-                    need[c.index()] = true;
-                }
-            }
-        }
+        // Only nodes that depend on a moving symbol have a tangent to build.
+        let (nodes, need) = self.needed(es, |e| self.deps(e) & mask != 0);
         let zero = self.zero();
-        let mut dot = vec![zero; n];
-        for i in 0..n {
+        let mut dot = vec![zero; nodes.len()];
+        for i in 0..nodes.len() {
             let e = Id(i as u32);
             if !need[i] || self.deps(e) & mask == 0 {
                 continue;
@@ -255,6 +241,27 @@ impl Ctx {
         r
     }
 
+    /// The nodes up to the largest of `es`, and which of them a pass over
+    /// `es` needs: `es` themselves and, below each needed node for which
+    /// `descend` holds, its children (children have smaller ids, so one
+    /// sweep down the arena marks them all).
+    fn needed(&self, es: &[Id], descend: impl Fn(Id) -> bool) -> (Vec<Node>, Vec<bool>) {
+        let n = es.iter().max().map_or(0, |top| top.index() + 1);
+        let mut need = vec![false; n];
+        for e in es {
+            need[e.index()] = true;
+        }
+        let nodes: Vec<Node> = self.a.borrow().nodes[..n].to_vec();
+        for i in (0..n).rev() {
+            if need[i] && descend(Id(i as u32)) {
+                for c in nodes[i].children() {
+                    need[c.index()] = true;
+                }
+            }
+        }
+        (nodes, need)
+    }
+
     /// Evaluate `e` with symbol values given by `value(symbol id)`.
     /// Nodes are visited once each (children before parents).
     pub fn eval(&self, e: Id, value: &dyn Fn(Id) -> f64) -> f64 {
@@ -263,24 +270,9 @@ impl Ctx {
 
     /// Evaluate several expressions at once, sharing common subexpressions.
     pub fn eval_many(&self, es: &[Id], value: &dyn Fn(Id) -> f64) -> Vec<f64> {
-        let Some(top) = es.iter().max() else {
-            return Vec::new();
-        };
-        let n = top.index() + 1;
-        let mut need = vec![false; n];
-        for e in es {
-            need[e.index()] = true;
-        }
-        let nodes: Vec<Node> = self.a.borrow().nodes[..n].to_vec();
-        for i in (0..n).rev() {
-            if need[i] {
-                for c in nodes[i].children() {
-                    need[c.index()] = true;
-                }
-            }
-        }
-        let mut v = vec![0.0; n];
-        for i in 0..n {
+        let (nodes, need) = self.needed(es, |_| true);
+        let mut v = vec![0.0; nodes.len()];
+        for i in 0..nodes.len() {
             if need[i] {
                 v[i] = eval_node(&nodes[i], &v, || value(Id(i as u32)));
             }
