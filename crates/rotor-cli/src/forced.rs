@@ -157,6 +157,33 @@ pub fn plain(e: &rotor_sim::SimError) -> String {
     }
 }
 
+/// What a common-mode rejection compares, by the options' names: the
+/// common and differential inputs and the output, a vector report whose x
+/// and y the norms run over; `f_rot_hz` as [`rotor_sim::CmrrSetup`] has it.
+pub fn cmrr_setup(
+    info: &rotor_sim::ModelInfo,
+    common: &str,
+    differential: &str,
+    output: &str,
+    f_rot_hz: Option<f64>,
+) -> Result<rotor_sim::CmrrSetup> {
+    let c = input_indices(info, &[common]).map_err(|e| anyhow!("--common: {}", plain(&e)))?;
+    let d = input_indices(info, &[differential])
+        .map_err(|e| anyhow!("--differential: {}", plain(&e)))?;
+    let rows = output_rows(info, &[output]).map_err(|e| anyhow!("--output: {}", plain(&e)))?;
+    if rows.len() != 3 {
+        bail!(
+            "--output {output}: the CMRR's norms run over a vector's x and y; give a vector report"
+        );
+    }
+    Ok(rotor_sim::CmrrSetup {
+        common: c[0],
+        differential: d[0],
+        outputs: rows[..2].to_vec(),
+        f_rot_hz,
+    })
+}
+
 /// The y twin of an x-polarized input, by name: `a_x` → `a_y`, `F_x` → `F_y`.
 pub fn y_twin(info: &rotor_sim::ModelInfo, x: &str) -> Result<String> {
     let twin = x

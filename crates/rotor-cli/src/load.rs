@@ -64,26 +64,15 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
             .split_once('=')
             .ok_or_else(|| anyhow!("--set {s}: expected NAME=VALUE, e.g. --set Q=inf"))?;
         let (name, value) = (name.trim(), value.trim());
-        let Some(k) = info.param_index(name) else {
-            if let Some((_, formula)) = info.derived.iter().find(|(d, _)| d == name) {
-                bail!(
-                    "--set {s}: `{name}` is derived ({name} = {formula}); set the parameters it is computed from"
-                );
-            }
-            let valid: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
+        if let Some((_, formula)) = info.derived.iter().find(|(d, _)| d == name) {
             bail!(
-                "--set {s}: `{name}` is not a parameter of {}; valid: {}",
-                info.name,
-                valid.join(", ")
+                "--set {s}: `{name}` is derived ({name} = {formula}); set the parameters it is computed from"
             );
-        };
-        let v: f64 = match value.to_ascii_lowercase().as_str() {
-            "inf" | "+inf" | "infinity" => f64::INFINITY,
-            "-inf" | "-infinity" => f64::NEG_INFINITY,
-            _ => value.parse().ok().filter(|v: &f64| v.is_finite()).ok_or_else(|| {
-                anyhow!("--set {s}: `{value}` is not a number; write a decimal like 510, 2e-3, or inf")
-            })?,
-        };
+        }
+        let k = param_index(&info, name).map_err(|why| anyhow!("--set {s}: {why}"))?;
+        let v = parse_number(value).ok_or_else(|| {
+            anyhow!("--set {s}: `{value}` is not a number; write a decimal like 510, 2e-3, or inf")
+        })?;
         info.check_param(k, v)
             .map_err(|e| anyhow!("--set {s}: {e}"))?;
         params[k] = v;
@@ -104,6 +93,30 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
     };
     validate(&loaded, &args.set)?;
     Ok(loaded)
+}
+
+/// A number as the options write it: a decimal, or `inf`, `+inf`,
+/// `infinity`, `-inf`, `-infinity` (any case); `None` for anything else
+/// (NaN and decimals that overflow included).
+pub fn parse_number(text: &str) -> Option<f64> {
+    match text.trim().to_ascii_lowercase().as_str() {
+        "inf" | "+inf" | "infinity" => Some(f64::INFINITY),
+        "-inf" | "-infinity" => Some(f64::NEG_INFINITY),
+        t => t.parse().ok().filter(|v: &f64| v.is_finite()),
+    }
+}
+
+/// The index of the free parameter `name`, or why there is none, with the
+/// valid names (for an option's error message).
+pub fn param_index(info: &rotor_sim::ModelInfo, name: &str) -> std::result::Result<usize, String> {
+    info.param_index(name).ok_or_else(|| {
+        let valid: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
+        format!(
+            "`{name}` is not a parameter of {}; valid: {}",
+            info.name,
+            valid.join(", ")
+        )
+    })
 }
 
 /// Reject parameter sets that make the model meaningless: the kinetic

@@ -5,14 +5,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Result, bail};
 use clap::Args;
-use rotor_sim::forced::{input_indices, output_rows};
-use rotor_sim::{CmrrSetup, PointFailure};
+use rotor_sim::PointFailure;
 use serde_json::{Value, json};
 
 use crate::csv;
-use crate::forced::{Files, complex, complex_header, plain, push_complex};
+use crate::forced::{Files, cmrr_setup, complex, complex_header, push_complex};
 use crate::load::{ModelArgs, hint_for, load};
 use crate::output::Outputs;
 use crate::plot::LinePlot;
@@ -85,22 +84,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
     }
     let mut outputs = Outputs::new();
     let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
-    let ins = input_indices(info, &[&a.common]).map_err(|e| anyhow!("--common: {}", plain(&e)))?;
-    let ind = input_indices(info, &[&a.differential])
-        .map_err(|e| anyhow!("--differential: {}", plain(&e)))?;
-    let rows = output_rows(info, &[&a.output]).map_err(|e| anyhow!("--output: {}", plain(&e)))?;
-    if rows.len() != 3 {
-        bail!(
-            "--output {}: the CMRR's norms run over a vector's x and y; give a vector report",
-            a.output
-        );
-    }
-    let setup = CmrrSetup {
-        common: ins[0],
-        differential: ind[0],
-        outputs: rows[..2].to_vec(),
-        f_rot_hz: a.f_rot,
-    };
+    let setup = cmrr_setup(info, &a.common, &a.differential, &a.output, a.f_rot)?;
     let sweep = rotor_sim::cmrr_sweep(l.model.as_ref(), &l.params, &setup, &spins);
     let failures: Vec<PointFailure> = sweep
         .iter()

@@ -17,13 +17,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, ValueEnum};
-use rotor_sim::forced::{input_indices, output_rows};
+use rotor_sim::Model;
 use rotor_sim::scan::{Analysis, Axis, Grid, Outcome};
-use rotor_sim::{CmrrSetup, Model};
 
 use crate::csv;
-use crate::forced::plain;
-use crate::load::{Loaded, ModelArgs, load, vector_reports};
+use crate::forced::{cmrr_setup, plain};
+use crate::load::{Loaded, ModelArgs, load, param_index, parse_number, vector_reports};
 use crate::output::Outputs;
 use crate::plot;
 
@@ -145,29 +144,14 @@ fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
         .split_once('=')
         .ok_or_else(|| anyhow!("--grid {spec}: expected NAME=FROM:TO:COUNT or NAME=V1,V2,…"))?;
     let name = name.trim();
-    let param = info.param_index(name).ok_or_else(|| {
-        let valid: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
-        anyhow!(
-            "--grid {spec}: `{name}` is not a parameter of {}; valid: {}",
-            info.name,
-            valid.join(", ")
-        )
-    })?;
+    let param = param_index(info, name).map_err(|why| anyhow!("--grid {spec}: {why}"))?;
     let number = |s: &str| -> Result<f64> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "inf" | "+inf" => Ok(f64::INFINITY),
-            "-inf" => Ok(f64::NEG_INFINITY),
-            t => t
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    anyhow!(
-                        "--grid {spec}: `{}` is not a number (write 510, 2e-3 or inf)",
-                        s.trim()
-                    )
-                }),
-        }
+        parse_number(s).ok_or_else(|| {
+            anyhow!(
+                "--grid {spec}: `{}` is not a number (write 510, 2e-3 or inf)",
+                s.trim()
+            )
+        })
     };
     let is_log = log.iter().any(|n| n == name);
     let axis = match values.split(':').collect::<Vec<_>>()[..] {
@@ -271,23 +255,7 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
                 "the differential input",
             )?;
             let output = need(&a.output, "--output REPORT", "a vector report")?;
-            let c =
-                input_indices(info, &[&common]).map_err(|e| anyhow!("--common: {}", plain(&e)))?;
-            let d = input_indices(info, &[&differential])
-                .map_err(|e| anyhow!("--differential: {}", plain(&e)))?;
-            let rows =
-                output_rows(info, &[&output]).map_err(|e| anyhow!("--output: {}", plain(&e)))?;
-            if rows.len() != 3 {
-                bail!(
-                    "--output {output}: the CMRR's norms run over a vector's x and y; give a vector report"
-                );
-            }
-            let setup = CmrrSetup {
-                common: c[0],
-                differential: d[0],
-                outputs: rows[..2].to_vec(),
-                f_rot_hz: None,
-            };
+            let setup = cmrr_setup(info, &common, &differential, &output, None)?;
             (
                 Analysis::Cmrr { spin_hz, setup },
                 format!(
@@ -647,15 +615,16 @@ pub fn run(a: ScanArgs) -> Result<()> {
             part.display()
         );
     }
+    // The complete partial file, read once: the heat map's column, and the
+    // CSV's target replaced by it.
+    let text =
+        fs::read_to_string(&part).with_context(|| format!("cannot read {}", part.display()))?;
     if let (Some((id, format)), Some((_, _, c))) = (plot_id, &plot) {
-        let text =
-            fs::read_to_string(&part).with_context(|| format!("cannot read {}", part.display()))?;
         let values = column_of(&text, grid.axes.len() + 1 + c);
         let png = heat_map(&grid, &columns[*c], &values, format, &l.model.info().name)?;
         outputs.stage(id, &png)?;
     }
-    // The CSV's target is replaced by the complete partial file.
-    outputs.stage(csv_id, &fs::read(&part)?)?;
+    outputs.stage(csv_id, text.as_bytes())?;
     outputs.commit()?;
     fs::remove_file(&part).with_context(|| format!("cannot remove {}", part.display()))?;
     println!(

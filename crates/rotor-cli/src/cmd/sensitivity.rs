@@ -9,7 +9,7 @@ use rotor_sim::ModeSensitivity;
 use serde_json::{Map, Value, json};
 
 use super::whirl_str;
-use crate::load::{Loaded, ModelArgs, load, modes_at_spin};
+use crate::load::{Loaded, ModelArgs, load, modes_at_spin, param_index};
 
 #[derive(Debug, Args)]
 pub struct SensitivityArgs {
@@ -39,14 +39,7 @@ fn chosen_params(l: &Loaded, names: &[String]) -> Result<Vec<usize>> {
     let mut out = Vec::new();
     for name in names {
         let name = name.trim();
-        let k = info.param_index(name).ok_or_else(|| {
-            let valid: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
-            anyhow!(
-                "--params {name}: `{name}` is not a parameter of {}; valid: {}",
-                info.name,
-                valid.join(", ")
-            )
-        })?;
+        let k = param_index(info, name).map_err(|why| anyhow!("--params {name}: {why}"))?;
         if out.contains(&k) {
             bail!("--params: `{name}` is named twice");
         }

@@ -173,19 +173,9 @@ fn read_source(path: &Path) -> Result<String> {
 
 /// A value of `--at`/`--set`: a decimal number, or `inf`/`-inf`.
 fn number(opt: &str, s: &str, value: &str) -> Result<f64> {
-    match value.to_ascii_lowercase().as_str() {
-        "inf" | "+inf" | "infinity" => Ok(f64::INFINITY),
-        "-inf" | "-infinity" => Ok(f64::NEG_INFINITY),
-        _ => value
-            .parse()
-            .ok()
-            .filter(|v: &f64| v.is_finite())
-            .ok_or_else(|| {
-                anyhow!(
-                    "{opt} {s}: `{value}` is not a number; write a decimal like 0, 2e-3, or inf"
-                )
-            }),
-    }
+    crate::load::parse_number(value).ok_or_else(|| {
+        anyhow!("{opt} {s}: `{value}` is not a number; write a decimal like 0, 2e-3, or inf")
+    })
 }
 
 /// The substituted values by symbol, and by name in the order given.
