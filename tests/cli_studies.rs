@@ -6,7 +6,7 @@ use serde_json::Value;
 
 mod common;
 
-use common::cli::{json, rotor, scratch, stderr};
+use common::cli::{fails_saying, json, rotor, scratch, stderr};
 
 fn keys(v: &Value) -> Vec<String> {
     let mut k: Vec<String> = v.as_object().expect("object").keys().cloned().collect();
@@ -255,18 +255,12 @@ fn scan_rows_are_the_modes_of_each_point_and_shards_merge_to_the_whole() {
         ],
         &dir,
     );
-    assert!(!twice.status.success());
-    assert!(stderr(&twice).contains("is in both"), "{}", stderr(&twice));
+    fails_saying(&twice, "is in both");
     let missing = rotor(
         &["scan-merge", "part1.csv", "part3.csv", "-o", "bad.csv"],
         &dir,
     );
-    assert!(!missing.status.success());
-    assert!(
-        stderr(&missing).contains("are in no part"),
-        "{}",
-        stderr(&missing)
-    );
+    fails_saying(&missing, "are in no part");
     assert!(!dir.join("bad.csv").exists());
 }
 
@@ -297,12 +291,7 @@ fn an_interrupted_scan_resumes_to_the_same_file() {
     )
     .expect("write");
     let other = scan(&dir, &["--csv", "other.csv", "--resume"]);
-    assert!(!other.status.success());
-    assert!(
-        stderr(&other).contains("not this scan's"),
-        "{}",
-        stderr(&other)
-    );
+    fails_saying(&other, "not this scan's");
 }
 
 #[test]
@@ -353,12 +342,7 @@ fn failed_points_are_rows_with_their_reason_and_all_failed_fails() {
         ],
         &dir,
     );
-    assert!(!all.status.success());
-    assert!(
-        stderr(&all).contains("every point failed"),
-        "{}",
-        stderr(&all)
-    );
+    fails_saying(&all, "every point failed");
     assert!(!dir.join("a.csv").exists());
 }
 

@@ -5,6 +5,7 @@
 
 mod common;
 
+use common::cli::{rotor, scratch, stdout};
 use common::{equilibrium, modes, params, rel};
 
 use std::f64::consts::PI;
@@ -244,24 +245,10 @@ fn howto_block(heading: &str) -> String {
     block.split("```").next().expect("closed").to_string()
 }
 
-fn run_rotor(args: &[&str], dir: &Path) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_rotor"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run rotor");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
 #[test]
 fn howto_sensitivity_table_is_what_the_tool_prints() {
     let block = howto_block("## 9. Which parameter moves which GGG mode");
-    let printed = run_rotor(
+    let printed = stdout(&rotor(
         &[
             "sensitivity",
             "--model",
@@ -272,7 +259,7 @@ fn howto_sensitivity_table_is_what_the_tool_prints() {
             "4",
         ],
         &root(),
-    );
+    ));
     for line in block.lines().filter(|l| !l.trim().is_empty()) {
         assert!(printed.lines().any(|p| p == line), "not printed: {line}");
     }
@@ -280,10 +267,8 @@ fn howto_sensitivity_table_is_what_the_tool_prints() {
 
 #[test]
 fn howto_scan_gives_the_differential_frequencies_quoted() {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("howto-scan");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("dir");
-    run_rotor(
+    let dir = scratch("howto-scan");
+    stdout(&rotor(
         &[
             "scan",
             "--model",
@@ -298,7 +283,7 @@ fn howto_scan_gives_the_differential_frequencies_quoted() {
             "d.csv",
         ],
         &dir,
-    );
+    ));
     let text = std::fs::read_to_string(dir.join("d.csv")).expect("csv");
     let rows: Vec<Vec<f64>> = text
         .lines()

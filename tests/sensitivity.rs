@@ -3,17 +3,10 @@
 //! solved again at p ± h), and the generated forward-mode matrix tangent
 //! against the interpreted one and against finite differences.
 
-use rotor::interp::InterpretedModel;
-use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes, c64, omega_of_hz};
+mod common;
 
-fn params(m: &dyn Model, set: &[(&str, f64)]) -> Vec<f64> {
-    let info = m.info();
-    let mut p = info.default_params();
-    for (n, v) in set {
-        p[info.param_index(n).expect("param")] = *v;
-    }
-    p
-}
+use common::{TraitDefaults, interpreted, params};
+use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes, c64, omega_of_hz};
 
 fn try_solve(m: &dyn Model, p: &[f64], nu: f64, start: &[f64]) -> Option<(Vec<f64>, Modes)> {
     let omega = omega_of_hz(nu);
@@ -166,39 +159,15 @@ fn one_cylinder_and_jeffcott_sensitivities_match_finite_differences() {
     check_against_finite_differences("jeffcott", &[("c_nr", 400.0)], 20.0);
 }
 
-/// The same model without its own `matrices_tangent`: the trait's default,
-/// central finite differences of `matrices`.
-struct Differenced<'a>(&'a dyn Model);
-
-impl Model for Differenced<'_> {
-    fn info(&self) -> &rotor_sim::ModelInfo {
-        self.0.info()
-    }
-    fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
-        self.0.residual(q, omega, p, r, jac)
-    }
-    fn matrices(&self, q: &[f64], omega: f64, p: &[f64], out: &mut Matrices) {
-        self.0.matrices(q, omega, p, out)
-    }
-    fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
-        self.0.report(q, omega, p, val, jac)
-    }
-}
-
 fn all_entries(m: &Matrices) -> Vec<f64> {
-    [&m.m, &m.a2, &m.c2, &m.a1, &m.b1]
-        .into_iter()
-        .flatten()
-        .copied()
-        .collect()
+    m.parts().into_iter().flatten().copied().collect()
 }
 
 #[test]
 fn generated_matrix_tangent_matches_interpreted_and_finite_differences() {
     for name in ["ggg", "ggg-tilt", "ggg-rigid", "one-cylinder-tilt"] {
         let gen_model = rotor::bundled_model(name).expect("bundled");
-        let path = format!("{}/models/{name}.rotor", env!("CARGO_MANIFEST_DIR"));
-        let interp = InterpretedModel::from_file(path.as_ref()).expect("compiles");
+        let interp = interpreted(name);
         let info = gen_model.info();
         let n = info.n();
         let p = info.default_params();
@@ -220,7 +189,8 @@ fn generated_matrix_tangent_matches_interpreted_and_finite_differences() {
         let mut out = [Matrices::zeros(n), Matrices::zeros(n), Matrices::zeros(n)];
         gen_model.matrices_tangent(&q0, omega, &p, &dq, &dp, &mut out[0]);
         interp.matrices_tangent(&q0, omega, &p, &dq, &dp, &mut out[1]);
-        Differenced(gen_model.as_ref()).matrices_tangent(&q0, omega, &p, &dq, &dp, &mut out[2]);
+        // (The trait's default: central differences of `matrices`.)
+        TraitDefaults(gen_model.as_ref()).matrices_tangent(&q0, omega, &p, &dq, &dp, &mut out[2]);
         let [g, i, f] = out.map(|m| all_entries(&m));
         let scale = g.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         assert!(scale > 0.0, "{name}: the tangent is zero");

@@ -25,6 +25,25 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// A run that failed, saying `text` on stderr.
+pub fn fails_saying(o: &Output, text: &str) {
+    assert!(
+        !o.status.success(),
+        "succeeded; expected an error saying {text:?}"
+    );
+    assert!(
+        stderr(o).contains(text),
+        "expected {text:?} in: {}",
+        stderr(o)
+    );
+}
+
+/// A successful run's stdout as text.
+pub fn stdout(o: &Output) -> String {
+    assert!(o.status.success(), "{}", stderr(o));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
 /// A successful run's stdout as JSON.
 pub fn json(o: &Output) -> serde_json::Value {
     assert!(o.status.success(), "{}", stderr(o));
