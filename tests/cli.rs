@@ -378,6 +378,53 @@ fn simulate_and_selfcenter_write_their_files() {
 }
 
 #[test]
+fn a_root_outside_the_models_chart_is_an_error() {
+    // A 1e5 km offset pulls Newton's method to a root of ggg's equations
+    // where every polar angle is wound by about 1592 turns (θ ≈ 1.0e4 rad):
+    // ggg declares its angles in [-pi, pi], so that root is refused.
+    let d = scratch("far-root");
+    let args = [
+        "modes", "--model", "ggg", "--spin", "1", "--set", "eps=1e10",
+    ];
+    let o = rotor(&args, &d);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    for w in [
+        "theta_a = 1.000126",
+        "e4",
+        "outside the range [-3.14159",
+        "far root",
+    ] {
+        assert!(e.contains(w), "{e}");
+    }
+    let mut with_json = args.to_vec();
+    with_json.push("--json");
+    let o = rotor(&with_json, &d);
+    assert!(!o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("a JSON error");
+    assert!(v["error"].as_str().unwrap().contains("theta_a"), "{v}");
+    // Every spin of a sweep fails the same way: the sweep fails.
+    let o = rotor(
+        &[
+            "campbell", "--model", "ggg", "--set", "eps=1e10", "--points", "5", "--plot", "none",
+            "--csv", "c.csv",
+        ],
+        &d,
+    );
+    assert!(!o.status.success() && stderr(&o).contains("outside the range"));
+    assert!(!d.join("c.csv").exists());
+    // A translation declares no range: the Jeffcott rotor's root at the
+    // same offset is a point of its chart (x ≈ 1e7 cm at 1 Hz).
+    let v = json(&rotor(
+        &[
+            "modes", "--model", "jeffcott", "--spin", "1", "--set", "eps=1e10", "--json",
+        ],
+        &d,
+    ));
+    assert!(v["equilibrium"][0].as_f64().unwrap() > 1e6, "{v}");
+}
+
+#[test]
 fn unbalanced_arm_is_reported_as_unstable_not_as_a_solver_failure() {
     // dL past its maximum 2(K L_a² + (K_i + K_o) l²)/((m_i + m_o) g) ≈ 0.0765 cm:
     // the differential mode's net stiffness is negative at rest.

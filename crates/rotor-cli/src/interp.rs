@@ -39,16 +39,12 @@ impl InterpretedModel {
                     name: name.clone(),
                     default: *default,
                     unit: unit.clone(),
-                    range: range.map(|r| ParamRange {
-                        lo: r.lo,
-                        lo_closed: r.lo_closed,
-                        hi: r.hi,
-                        hi_closed: r.hi_closed,
-                    }),
+                    range: range.map(sim_range),
                 })
                 .collect(),
             derived: m.derived.clone(),
             initial_guess: m.start.clone(),
+            coordinate_ranges: m.coord_ranges.iter().map(|r| r.map(sim_range)).collect(),
             reports: m
                 .reports
                 .iter()
@@ -179,5 +175,15 @@ fn unpack(out: &[f64], m: &mut Matrices) {
     let nn = m.n * m.n;
     for (dst, src) in m.parts_mut().into_iter().zip(out.chunks_exact(nn.max(1))) {
         dst[..nn].copy_from_slice(src);
+    }
+}
+
+/// rotor-gen's range as the runtime's.
+fn sim_range(r: rotor_gen::lower::ParamRange) -> ParamRange {
+    ParamRange {
+        lo: r.lo,
+        lo_closed: r.lo_closed,
+        hi: r.hi,
+        hi_closed: r.hi_closed,
     }
 }

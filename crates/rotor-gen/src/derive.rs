@@ -31,6 +31,9 @@ pub struct ModelMeta {
     pub derived: Vec<(String, String)>,
     /// Equilibrium start.
     pub start: Vec<f64>,
+    /// The range each coordinate's equilibrium must lie in, if its `coord`
+    /// line declares one.
+    pub coord_ranges: Vec<Option<ParamRange>>,
     /// Reports: name, dimension.
     pub reports: Vec<(String, usize)>,
     /// The parameters that are inputs: they enter only `force` values,
@@ -264,6 +267,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
                 .map(|d| (d.0.clone(), d.2.clone()))
                 .collect(),
             start: m.start.clone(),
+            coord_ranges: m.coord_ranges.clone(),
             reports: rep_meta,
             inputs: input_names,
             damping: damping_names,

@@ -40,6 +40,17 @@ pub fn type_name(model: &str) -> String {
     out
 }
 
+/// `Some(ParamRange { .. })` or `None`, as a `rotor_sim` value.
+fn range_tokens(r: &Option<crate::lower::ParamRange>) -> TokenStream {
+    match r {
+        Some(r) => {
+            let (lo, hi, lc, hc) = (lit(r.lo), lit(r.hi), r.lo_closed, r.hi_closed);
+            quote!(Some(::rotor_sim::model::ParamRange { lo: #lo, lo_closed: #lc, hi: #hi, hi_closed: #hc }))
+        }
+        None => quote!(None),
+    }
+}
+
 fn lit(x: f64) -> TokenStream {
     if x.is_nan() {
         quote!(f64::NAN)
@@ -401,13 +412,7 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
         .zip(&meta.param_ranges)
         .map(|((pn, d, u), r)| {
             let d = lit(*d);
-            let range = match r {
-                Some(r) => {
-                    let (lo, hi, lc, hc) = (lit(r.lo), lit(r.hi), r.lo_closed, r.hi_closed);
-                    quote!(Some(::rotor_sim::model::ParamRange { lo: #lo, lo_closed: #lc, hi: #hi, hi_closed: #hc }))
-                }
-                None => quote!(None),
-            };
+            let range = range_tokens(r);
             quote!(::rotor_sim::ParamInfo { name: #pn.to_string(), default: #d, unit: #u.to_string(), range: #range })
         })
         .collect();
@@ -417,6 +422,7 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
         .map(|(dn, f)| quote!((#dn.to_string(), #f.to_string())))
         .collect();
     let start: Vec<TokenStream> = meta.start.iter().map(|x| lit(*x)).collect();
+    let coord_ranges: Vec<TokenStream> = meta.coord_ranges.iter().map(range_tokens).collect();
     let reports: Vec<TokenStream> = meta
         .reports
         .iter()
@@ -487,6 +493,7 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
                         params: Vec::from([#(#params),*]),
                         derived: Vec::from([#(#derived),*]),
                         initial_guess: Vec::from([#(#start),*]),
+                        coordinate_ranges: Vec::from([#(#coord_ranges),*]),
                         reports: Vec::from([#(#reports),*]),
                         inputs: Vec::from([#(#inputs),*]),
                         damping: Vec::from([#(#damping),*]),

@@ -133,6 +133,9 @@ pub struct SymModel {
     pub derived: Vec<(String, Id, String)>,
     /// Equilibrium start.
     pub start: Vec<f64>,
+    /// The declared range of each coordinate's equilibrium (`None`: any
+    /// number), one per coordinate.
+    pub coord_ranges: Vec<Option<ParamRange>>,
     /// Kinetic energy T (the sum of `kinetic_terms`).
     pub kinetic: Id,
     /// The `kinetic` statements: name, expression.
@@ -324,11 +327,14 @@ fn has_placeholder(s: &Stmt) -> bool {
                 exprs.extend([&r.lo, &r.hi]);
             }
         }
-        StmtKind::Coord { rate, start } => {
+        StmtKind::Coord { rate, start, range } => {
             if rate.text.is_empty() {
                 return true;
             }
             exprs.extend(start);
+            if let Some(r) = range {
+                exprs.extend([&r.lo, &r.hi]);
+            }
         }
         StmtKind::Force { at, value } => exprs.extend([at, value]),
         StmtKind::Spin | StmtKind::Report(None) => {}
@@ -1070,6 +1076,33 @@ impl Lower<'_> {
         );
     }
 
+    #[cold]
+    #[inline(never)]
+    fn start_outside(
+        &mut self,
+        name: &str,
+        at: Span,
+        written: bool,
+        range: &str,
+        range_span: Span,
+    ) {
+        let start = if written {
+            self.src[at.start..at.end].to_string()
+        } else {
+            "0 (no `start` given)".to_string()
+        };
+        self.diags.push(
+            Diag::error(
+                "E0117",
+                format!("the start of `{name}`, {start}, is outside its valid range {range}"),
+                at,
+                "not in the valid range",
+            )
+            .with_secondary(range_span, format!("valid range of `{name}`"))
+            .with_help("give a start inside the range (`start VALUE`), or correct the range"),
+        );
+    }
+
     /// Report every unknown name once, at its first use, with its other uses.
     fn report_unknown(&mut self) {
         let cands: Vec<&str> = self
@@ -1345,6 +1378,7 @@ fn lower_with(
     let mut coords = Vec::new();
     let mut rates = Vec::new();
     let mut start = Vec::new();
+    let mut coord_ranges_decl = Vec::new();
     for s in stmts {
         match &s.kind {
             StmtKind::Param { value, range, unit } => {
@@ -1365,7 +1399,14 @@ fn lower_with(
                     None => lw.ensure_reported(s),
                 }
             }
-            StmtKind::Coord { rate, start: st } => {
+            StmtKind::Coord {
+                rate,
+                start: st,
+                range,
+            } => {
+                if let Some(r) = range {
+                    coord_ranges_decl.push((coords.len(), s, st.as_ref(), r));
+                }
                 let q = lw.cx.symbol(&s.name.text);
                 let u = lw.cx.symbol(&rate.text);
                 coords.push((s.name.text.clone(), q));
@@ -1560,6 +1601,21 @@ fn lower_with(
             None => lw.ensure_reported(s),
         }
     }
+    let mut coord_ranges = vec![None; coords.len()];
+    for (k, s, st, r) in coord_ranges_decl {
+        let name = &s.name.text;
+        match lw.range(r, name) {
+            Some(range) => {
+                if !range.contains(start[k]) {
+                    let shown = &src[r.span.start..r.span.end];
+                    let at = st.map_or(s.name.span, |e| e.span);
+                    lw.start_outside(name, at, st.is_some(), shown, r.span);
+                }
+                coord_ranges[k] = Some(range);
+            }
+            None => lw.ensure_reported(s),
+        }
+    }
     lw.report_unknown();
     if !lw.diags.is_empty() || lw.saw_placeholder {
         let mut d = lw.diags;
@@ -1579,6 +1635,7 @@ fn lower_with(
         params,
         derived,
         start,
+        coord_ranges,
         kinetic: t,
         kinetic_terms: kinetic,
         potential: u,

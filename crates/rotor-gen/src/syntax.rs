@@ -163,7 +163,7 @@ fn lex(src: &str, diags: &mut Vec<Diag>) -> (Vec<Token>, Vec<Comment>) {
     let mut unexpected = 0usize;
     let mut first_unshown = Span::default();
     // Open brackets: the character, where, and whether it opens the valid
-    // range of a parameter (`in (0, inf]`), which either closer closes.
+    // range (`in (0, inf]`), which either closer closes.
     let mut depth: Vec<(char, Span, bool)> = Vec::new();
     let mut line_start = 0;
     let mut i = 0;
@@ -591,12 +591,15 @@ pub enum StmtKind {
     Derived(Expr),
     /// `spin NAME`: the spin rate ω_s in rad/s.
     Spin,
-    /// `coord NAME rate RATE [start value]`.
+    /// `coord NAME rate RATE [start value] [in RANGE]`.
     Coord {
         /// The rate symbol.
         rate: Name,
         /// Equilibrium start.
         start: Option<Expr>,
+        /// The interval an equilibrium of this coordinate must lie in, if
+        /// declared (e.g. one turn of an angle, `in [-pi, pi]`).
+        range: Option<RangeDecl>,
     },
     /// `let NAME = expr`.
     Let(Expr),
@@ -617,7 +620,7 @@ pub enum StmtKind {
     Report(Option<Expr>),
 }
 
-/// The valid range of a parameter, `in (LO, HI]`: each end open `( )` or
+/// The valid range of a parameter or of a coordinate's equilibrium, `in (LO, HI]`: each end open `( )` or
 /// closed `[ ]`; a bare `inf` or `-inf` end is a number expression holding
 /// the infinity.
 #[derive(Debug, Clone, PartialEq)]
@@ -992,7 +995,7 @@ impl Parser<'_> {
                 (StmtKind::Spin, name)
             }
             "coord" => {
-                let help = "write `coord NAME rate RATE_NAME [start VALUE]`";
+                let help = "write `coord NAME rate RATE_NAME [start VALUE] [in RANGE]`";
                 let name = self.name("a coordinate name", help)?;
                 self.declared(kw, &name);
                 match self.peek().tok.clone() {
@@ -1032,7 +1035,14 @@ impl Parser<'_> {
                     }
                     _ => None,
                 };
-                (StmtKind::Coord { rate, start }, name)
+                let range = match &self.peek().tok {
+                    Tok::Ident(s) if s == "in" => {
+                        self.bump();
+                        Some(self.range()?)
+                    }
+                    _ => None,
+                };
+                (StmtKind::Coord { rate, start, range }, name)
             }
             "force" => {
                 let help = "write `force NAME at POINT = FORCE_VECTOR`";
@@ -1511,6 +1521,7 @@ fn placeholder_stmt(p: Partial) -> Option<Stmt> {
                 span: p.name.span,
             }),
             start: None,
+            range: None,
         },
         "kinetic" => StmtKind::Kinetic(ph()),
         "potential" => StmtKind::Potential(ph()),

@@ -165,3 +165,65 @@ fn every_bundled_model_declares_a_range_for_every_parameter() {
     }
     assert!(n >= 7);
 }
+
+/// The model of [`model`] with its coordinate line replaced by `coord`.
+fn with_coord(coord: &str) -> String {
+    model("param m = 1\nparam k = 2").replace("coord x rate dx", coord)
+}
+
+#[test]
+fn a_coordinate_range_is_carried_into_the_model() {
+    let m = compile_str(
+        "r",
+        "r.rotor",
+        &with_coord("coord x rate dx start 0.5 in [-pi, pi]"),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let pi = std::f64::consts::PI;
+    assert_eq!(m.meta.coord_ranges, [range(-pi, true, pi, true)]);
+    assert_eq!(m.meta.start, [0.5]);
+    let free = compile_str("r", "r.rotor", &with_coord("coord x rate dx start 0.5")).unwrap();
+    assert_eq!(free.meta.coord_ranges, [None]);
+}
+
+#[test]
+fn a_start_outside_its_coordinate_range_names_the_line_and_column() {
+    let e = compile_str(
+        "r",
+        "r.rotor",
+        &with_coord("coord x rate dx start 2 in (-1, 1)"),
+    )
+    .expect_err("start outside");
+    let text = e.render();
+    assert_eq!(
+        e.diags.iter().map(|d| d.code).collect::<Vec<_>>(),
+        ["E0117"]
+    );
+    assert!(
+        text.contains("the start of `x`, 2, is outside its valid range (-1, 1)"),
+        "{text}"
+    );
+    assert!(text.contains("r.rotor:2:23"), "{text}");
+    // Without `start` the search starts at 0, which must then be in range.
+    let e = compile_str("r", "r.rotor", &with_coord("coord x rate dx in (0, 1)"))
+        .expect_err("0 outside");
+    assert!(
+        e.render()
+            .contains("the start of `x`, 0 (no `start` given), is outside"),
+        "{}",
+        e.render()
+    );
+    for (bad, code) in [
+        ("coord x rate dx in (1, -1)", "E0114"),
+        ("coord x rate dx start 0 in -1, 1", "E0010"),
+        ("coord x rate dx in (0, m)", "E0102"),
+    ] {
+        let e = compile_str("r", "r.rotor", &with_coord(bad)).expect_err(bad);
+        let c: Vec<_> = e.diags.iter().map(|d| d.code).collect();
+        assert!(
+            c.contains(&code),
+            "{bad}: expected {code}, got {c:?}\n{}",
+            e.render()
+        );
+    }
+}

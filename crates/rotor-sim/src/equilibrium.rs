@@ -524,8 +524,18 @@ pub(crate) fn solve_at(
     // solve is repeated with SVD steps only, so errors (singular Jacobians,
     // non-convergence) are those of the SVD iteration, whose round-off noise
     // the diagnostics of exactly singular points depend on.
-    solve_newton(model, omega, spin_hz, params, start, opts, true)
-        .or_else(|_| solve_newton(model, omega, spin_hz, params, start, opts, false))
+    let eq = solve_newton(model, omega, spin_hz, params, start, opts, true)
+        .or_else(|_| solve_newton(model, omega, spin_hz, params, start, opts, false))?;
+    let info = model.info();
+    match info.outside_range(&eq.q) {
+        None => Ok(eq),
+        Some((j, range)) => Err(SimError::OutsideRange {
+            spin_hz,
+            coordinate: info.coordinates[j].clone(),
+            value: eq.q[j],
+            range: range.to_string(),
+        }),
+    }
 }
 
 /// The buffers of [`solve_newton`], per thread (a path allocates them once).

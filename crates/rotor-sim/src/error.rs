@@ -115,6 +115,27 @@ pub enum SimError {
         quantity: String,
     },
 
+    /// The equilibrium solver converged to a root with a coordinate outside
+    /// the range the model file declares for it (e.g. an angle wound by
+    /// thousands of turns): a root of the equations, but not a point of the
+    /// chart the model is written in.
+    #[error(
+        "the equilibrium found at ν_s = {spin_hz} Hz has {coordinate} = {value:e}, outside \
+         the range {range} the model declares for it: Newton's method reached a root of \
+         the equilibrium equations that is not a point of the model's chart (a far root, \
+         e.g. an angle wound by many turns); check the parameters"
+    )]
+    OutsideRange {
+        /// Spin (Hz).
+        spin_hz: f64,
+        /// The coordinate's name.
+        coordinate: String,
+        /// Its value at the root.
+        value: f64,
+        /// Its declared range, in the model file's notation.
+        range: String,
+    },
+
     /// A sensitivity does not exist at this point: the equilibrium does not
     /// move smoothly with the parameters (a singular Jacobian, a critical
     /// speed), or a mode is defective (two eigenvalues coalesce).
@@ -159,6 +180,7 @@ impl SimError {
             | SimError::SingularMass { spin_hz, .. }
             | SimError::NonFiniteMatrix { spin_hz, .. }
             | SimError::NonFinite { spin_hz, .. }
+            | SimError::OutsideRange { spin_hz, .. }
             | SimError::NotDifferentiable { spin_hz, .. }
             | SimError::EigenFailed { spin_hz }
             | SimError::EigenResidual { spin_hz, .. } => Some(*spin_hz),

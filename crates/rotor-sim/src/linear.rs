@@ -464,6 +464,7 @@ mod tests {
                 params: Vec::new(),
                 derived: Vec::new(),
                 initial_guess: vec![0.0; n],
+                coordinate_ranges: Vec::new(),
                 reports: Vec::new(),
                 inputs: Vec::new(),
                 damping: Vec::new(),

@@ -36,7 +36,8 @@ impl ParamInfo {
     }
 }
 
-/// An interval of valid parameter values, each end open or closed; the ends
+/// An interval of valid values (of a parameter, or of a coordinate at
+/// equilibrium), each end open or closed; the ends
 /// may be infinite (`[0, inf]` admits +inf, `[0, inf)` does not).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParamRange {
@@ -68,7 +69,7 @@ impl ParamRange {
 }
 
 /// A number as model files write it: `inf`, `-inf`, `0.5`, `1e-12`.
-fn fmt_bound(x: f64) -> String {
+pub(crate) fn fmt_bound(x: f64) -> String {
     let (plain, sci) = (format!("{x}"), format!("{x:e}"));
     if x.is_infinite() || plain.len() <= sci.len() + 1 {
         plain
@@ -156,6 +157,12 @@ pub struct ModelInfo {
     pub derived: Vec<(String, String)>,
     /// Start of the equilibrium search (one value per coordinate).
     pub initial_guess: Vec<f64>,
+    /// The range each coordinate's equilibrium must lie in, as the model
+    /// file declares it (`coord theta rate dtheta in [-pi, pi]`: one turn of
+    /// an angle, the chart the model is written in), one per coordinate;
+    /// `None`, or an empty list, admits any finite value. The equilibrium
+    /// solver refuses a root outside it ([`crate::SimError::OutsideRange`]).
+    pub coordinate_ranges: Vec<Option<ParamRange>>,
     /// Reported quantities, in the order of [`Model::report`]'s output.
     pub reports: Vec<ReportInfo>,
     /// The parameters that are inputs (force amplitudes: they enter only
@@ -210,6 +217,16 @@ impl ModelInfo {
             .iter()
             .zip(p)
             .try_for_each(|(info, &v)| info.check(v))
+    }
+
+    /// The first coordinate of `q` outside its declared range (see
+    /// [`ModelInfo::coordinate_ranges`]), with its range.
+    pub fn outside_range(&self, q: &[f64]) -> Option<(usize, ParamRange)> {
+        self.coordinate_ranges
+            .iter()
+            .zip(q)
+            .enumerate()
+            .find_map(|(j, (r, &x))| r.filter(|r| !r.contains(x)).map(|r| (j, r)))
     }
 
     /// Whether the parameter `name` is an input (see [`ModelInfo::inputs`]).
@@ -456,6 +473,7 @@ mod tests {
             ],
             derived: Vec::new(),
             initial_guess: Vec::new(),
+            coordinate_ranges: Vec::new(),
             reports: Vec::new(),
         }
     }

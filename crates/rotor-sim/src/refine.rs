@@ -709,6 +709,7 @@ mod tests {
             params: Vec::new(),
             derived: Vec::new(),
             initial_guess: vec![0.0; n],
+            coordinate_ranges: Vec::new(),
             reports: vec![ReportInfo {
                 name: "R".into(),
                 dim: 3,

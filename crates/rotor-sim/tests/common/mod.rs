@@ -26,6 +26,7 @@ pub fn info(
             .collect(),
         derived: Vec::new(),
         initial_guess: vec![0.0; coords.len()],
+        coordinate_ranges: Vec::new(),
         reports: reports
             .iter()
             .map(|(n, d)| ReportInfo {
