@@ -5,7 +5,9 @@
 //! the sweep gets them, and from scratch for comparison), the modes (eigen +
 //! residuals + whirl + whitening, continued), and tracking. Then the same sweep
 //! of the interpreted model (`models/ggg.rotor` through its tapes) for the
-//! generated/interpreted ratio. Target for the generated sweep: under 10 ms.
+//! generated/interpreted ratio. Target for the generated sweep: 12 ms or
+//! less. Then the command as `rotor campbell` runs it: the sweep on every
+//! core, and its CSV and plot, which should cost less than the sweep.
 //!
 //! `cargo bench --bench campbell`
 
@@ -71,6 +73,25 @@ fn bench(c: &mut Criterion) {
         c0.failures.len()
     );
     sweep(c, "ggg generated", model);
+
+    // The command as users run it: the sweep on every core, as `rotor
+    // campbell` runs it, and the command's own output of it (the CSV is
+    // formatted while the plot is drawn).
+    let mut g = c.benchmark_group("ggg command (1000 points)");
+    g.sample_size(30).measurement_time(Duration::from_secs(4));
+    g.bench_function("analysis: campbell (all cores)", |b| {
+        b.iter(|| rotor_sim::campbell(model, black_box(&p), &spins, &start, &opts))
+    });
+    for (label, plot) in [
+        ("output: CSV", None),
+        ("output: CSV + PNG", Some("png")),
+        ("output: CSV + SVG", Some("svg")),
+    ] {
+        g.bench_function(label, |b| {
+            b.iter(|| rotor_cli::campbell_outputs(black_box(&c0), info, plot).expect("outputs"))
+        });
+    }
+    g.finish();
 
     let eqs = equilibria(model, &p, &spins);
     let iters: usize = eqs.iter().map(|e| e.iterations).sum();

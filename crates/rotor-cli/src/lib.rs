@@ -96,3 +96,19 @@ pub fn symbolic(args: &[&str]) -> anyhow::Result<String> {
     };
     cmd::symbolic::render(&a)
 }
+
+/// What `rotor campbell` writes for the sweep `c` of the model `info`: the
+/// CSV text and, with `plot` = `"png"` or `"svg"`, the plot's bytes with the
+/// default axes (for benchmarks: the command's own output, next to the
+/// analysis).
+pub fn campbell_outputs(
+    c: &rotor_sim::Campbell,
+    info: &rotor_sim::ModelInfo,
+    plot: Option<&str>,
+) -> anyhow::Result<(String, Option<Vec<u8>>)> {
+    let format = plot
+        .map(|ext| plot::format_of(std::path::Path::new(&format!("plot.{ext}")), "--plot"))
+        .transpose()?;
+    let (csv, picture) = cmd::campbell::render(c, info, format, &Default::default());
+    Ok((csv, picture?))
+}

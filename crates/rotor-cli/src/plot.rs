@@ -82,7 +82,7 @@ macro_rules! render {
                     $draw?;
                     $root.present().map_err(|e| anyhow!("plot: {e}"))?;
                 }
-                encode_png(&rgb, w, h)
+                encode_png(&[rgb], w, h)
             }
             Format::Svg => {
                 let mut svg = String::new();
@@ -98,19 +98,86 @@ macro_rules! render {
     }};
 }
 
-/// An RGB buffer as PNG, with the fast deflate level and the Paeth filter:
-/// about a tenth of the time of the default level, for files about three
-/// times larger (a few hundred kB).
-fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>> {
-    let mut out = Vec::with_capacity(rgb.len() / 8);
+/// A figure made of horizontal bands, each drawn on a drawing area of its
+/// own: a PNG's bands are rasterized in parallel (each into its own rows),
+/// an SVG's one after the other.
+trait Bands: Sync {
+    /// The band heights in pixels, top to bottom.
+    fn heights(&self) -> Vec<u32>;
+    /// Draw band `k` on `area`.
+    fn draw_band<DB: DrawingBackend>(&self, k: usize, area: &DrawingArea<DB, Shift>) -> Result<()>;
+}
+
+/// Render `fig`, `w` pixels wide, as PNG or SVG bytes.
+fn render_bands(format: Format, w: u32, fig: &impl Bands) -> Result<Vec<u8>> {
+    use rayon::prelude::*;
+    register_font();
+    let heights = fig.heights();
+    let h = heights.iter().sum();
+    match format {
+        Format::Png => {
+            let rows = heights
+                .par_iter()
+                .enumerate()
+                .map(|(k, &bh)| {
+                    let mut rgb = vec![255u8; 3 * w as usize * bh as usize];
+                    {
+                        let area =
+                            BitMapBackend::with_buffer(&mut rgb, (w, bh)).into_drawing_area();
+                        fig.draw_band(k, &area)?;
+                        area.present().map_err(|e| anyhow!("plot: {e}"))?;
+                    }
+                    Ok(rgb)
+                })
+                .collect::<Result<Vec<_>>>()?;
+            encode_png(&rows, w, h)
+        }
+        Format::Svg => {
+            let mut svg = String::new();
+            {
+                let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+                root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
+                let mut y = 0;
+                let breaks: Vec<i32> = heights[..heights.len() - 1]
+                    .iter()
+                    .map(|&bh| {
+                        y += bh as i32;
+                        y
+                    })
+                    .collect();
+                for (k, area) in root
+                    .split_by_breakpoints::<i32, i32, _, _>([], breaks)
+                    .iter()
+                    .enumerate()
+                {
+                    fig.draw_band(k, area)?;
+                }
+                root.present().map_err(|e| anyhow!("plot: {e}"))?;
+            }
+            Ok(svg.into_bytes())
+        }
+    }
+}
+
+/// RGB rows, in bands top to bottom, as PNG: fdeflate's fast mode with the
+/// Paeth filter, about a tenth of the time of the default level for files
+/// about three times larger (a few hundred kB); the adaptive filter costs
+/// 12 % more time and Up or Sub make the file 2.5–3 times larger.
+fn encode_png(bands: &[Vec<u8>], w: u32, h: u32) -> Result<Vec<u8>> {
+    use std::io::Write as _;
+    let mut out = Vec::with_capacity(bands.iter().map(Vec::len).sum::<usize>() / 8);
     {
         let mut enc = png::Encoder::new(&mut out, w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_compression(png::Compression::Fast);
-        enc.set_filter(png::FilterType::Paeth);
+        enc.set_filter(png::Filter::Paeth);
         let mut wr = enc.write_header().map_err(|e| anyhow!("PNG: {e}"))?;
-        wr.write_image_data(rgb).map_err(|e| anyhow!("PNG: {e}"))?;
+        let mut rows = wr.stream_writer().map_err(|e| anyhow!("PNG: {e}"))?;
+        for band in bands {
+            rows.write_all(band).map_err(|e| anyhow!("PNG: {e}"))?;
+        }
+        rows.finish().map_err(|e| anyhow!("PNG: {e}"))?;
     }
     Ok(out)
 }
@@ -123,7 +190,10 @@ fn whirl_color(w: Option<Whirl>) -> RGBColor {
     }
 }
 
-const UNSTABLE: RGBColor = RGBColor(255, 150, 0);
+/// The halo under a mode's unstable stretches: orange (255, 150, 0) at 45 %
+/// on white, drawn opaque (blending each pixel of a wide line costs as much
+/// as drawing it).
+const UNSTABLE: RGBColor = RGBColor(255, 208, 140);
 
 /// A finite, non-empty axis range, padded when it is a single value.
 fn axis(lo: f64, hi: f64, what: &str) -> Result<(f64, f64)> {
@@ -401,13 +471,12 @@ pub fn campbell_plot(
     title: &str,
     style: &CampbellStyle,
 ) -> Result<Vec<u8>> {
-    let fig = CampbellFigure::new(c, style)?;
-    let (w, h) = (1200, if fig.zoom.is_some() { 1350 } else { 1050 });
-    render!(format, (w, h), |root| fig.draw(&root, title))
+    render_bands(format, 1200, &CampbellFigure::new(c, title, style)?)
 }
 
 struct CampbellFigure<'a> {
     c: &'a Campbell,
+    title: &'a str,
     x: (f64, f64),
     fmax: f64,
     zoom: Option<f64>,
@@ -420,7 +489,7 @@ struct CampbellFigure<'a> {
 }
 
 impl<'a> CampbellFigure<'a> {
-    fn new(c: &'a Campbell, style: &CampbellStyle) -> Result<Self> {
+    fn new(c: &'a Campbell, title: &'a str, style: &CampbellStyle) -> Result<Self> {
         let (Some(&a), Some(&b)) = (c.spins_hz.first(), c.spins_hz.last()) else {
             bail!("plot: empty sweep");
         };
@@ -466,6 +535,7 @@ impl<'a> CampbellFigure<'a> {
         .filter(|&z| z < fmax);
         Ok(CampbellFigure {
             c,
+            title,
             x,
             fmax,
             zoom,
@@ -474,23 +544,32 @@ impl<'a> CampbellFigure<'a> {
             unstable,
         })
     }
+}
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, title: &str) -> Result<()> {
-        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
-        let root = root.titled(title, ("sans-serif", 26)).map_err(err)?;
-        let (top, rest) = root.split_vertically(620);
-        self.frequency_panel(&top, self.fmax, true)?;
-        let bottom = match self.zoom {
-            Some(z) => {
-                let (mid, bottom) = rest.split_vertically(300);
-                self.frequency_panel(&mid, z, false)?;
-                bottom
-            }
-            None => rest,
-        };
-        self.growth_panel(&bottom)
+/// Three bands: the title over the Campbell diagram, the low-frequency
+/// panel (unless `--zoom 0`), the growth rates.
+impl Bands for CampbellFigure<'_> {
+    fn heights(&self) -> Vec<u32> {
+        match self.zoom {
+            Some(_) => vec![660, 300, 390],
+            None => vec![660, 390],
+        }
     }
 
+    fn draw_band<DB: DrawingBackend>(&self, k: usize, area: &DrawingArea<DB, Shift>) -> Result<()> {
+        match (k, self.zoom) {
+            (0, _) => {
+                let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
+                let rest = area.titled(self.title, ("sans-serif", 26)).map_err(err)?;
+                self.frequency_panel(&rest, self.fmax, true)
+            }
+            (1, Some(z)) => self.frequency_panel(area, z, false),
+            _ => self.growth_panel(area),
+        }
+    }
+}
+
+impl CampbellFigure<'_> {
     fn frequency_panel<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, Shift>,
@@ -521,12 +600,12 @@ impl<'a> CampbellFigure<'a> {
             .draw()
             .map_err(err)?;
         // Unstable stretches, under the curves.
-        let halo = UNSTABLE.mix(0.45);
+        let halo = UNSTABLE;
         let mut any = false;
         for (f, u) in self.abs_f.iter().zip(&self.unstable) {
             let rs = runs(&c.spins_hz, f, |_| UNSTABLE, |k| u[k - 1] && u[k]);
             any |= !rs.is_empty();
-            draw_runs(&mut ch, rs, (0.0, fmax), 6, 0.45)?;
+            draw_runs(&mut ch, rs, (0.0, fmax), 6, 1.0)?;
         }
         let grey = RGBColor(90, 90, 90);
         let dark = RGBColor(40, 40, 40);
@@ -627,7 +706,7 @@ impl<'a> CampbellFigure<'a> {
             .map_err(err)?;
         for (r, u) in self.re.iter().zip(&self.unstable) {
             let rs = runs(&c.spins_hz, r, |_| UNSTABLE, |k| u[k - 1] && u[k]);
-            draw_runs(&mut ch, rs, (lo, hi), 6, 0.45)?;
+            draw_runs(&mut ch, rs, (lo, hi), 6, 1.0)?;
         }
         ch.draw_series(LineSeries::new(
             [(x0, 0.0), (x1, 0.0)],
@@ -1167,7 +1246,7 @@ mod tests {
         other.freq_hz = vec![-1.0, -0.0, 1.0];
         other.re = vec![1e-3, 1e-3, -1e-3];
         c.modes.push(other);
-        let fig = CampbellFigure::new(&c, &CampbellStyle::default()).expect("figure");
+        let fig = CampbellFigure::new(&c, "title", &CampbellStyle::default()).expect("figure");
         assert_eq!(fig.re[0], [0.0, 0.0, 0.0]);
         assert_eq!(fig.re[1], [1e-3, 1e-3, -1e-3]);
         assert_eq!(fig.unstable[0], [false, false, false]);

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use rotor_sim::{Campbell, CampbellOptions};
+use rotor_sim::{Campbell, CampbellOptions, ModelInfo};
 
 use crate::csv;
 use crate::load::{ModelArgs, hint_for, load};
@@ -88,19 +88,19 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         a.strict,
         |e| hint_for(&l, e),
     )?;
-    outputs.stage(csv_out, table(&c).as_bytes())?;
+    let style = plot::CampbellStyle {
+        fmax: a.fmax,
+        zoom: a.zoom,
+    };
+    let (csv_text, picture) = render(&c, info, plot_out.map(|p| p.1), &style);
+    outputs.stage(csv_out, csv_text.as_bytes())?;
     let mut wrote = a.csv.display().to_string();
     if let (Some(id), Some(path)) = (modes_out, &a.modes_csv) {
         outputs.stage(id, mode_table(&c).as_bytes())?;
         wrote = format!("{wrote}, {}", path.display());
     }
-    if let Some((id, format)) = plot_out {
-        let title = format!("Campbell diagram: {} ({})", info.name, info.title);
-        let style = plot::CampbellStyle {
-            fmax: a.fmax,
-            zoom: a.zoom,
-        };
-        outputs.stage(id, &plot::campbell_plot(format, &c, &title, &style)?)?;
+    if let (Some((id, _)), Some(bytes)) = (plot_out, picture?) {
+        outputs.stage(id, &bytes)?;
         wrote = format!("{wrote} and {}", a.plot.display());
     }
     outputs.commit()?;
@@ -111,6 +111,25 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         c.failures.len()
     );
     Ok(())
+}
+
+/// The CSV text and, for a format, the plot's bytes: the CSV is formatted
+/// while the plot is drawn.
+pub fn render(
+    c: &Campbell,
+    info: &ModelInfo,
+    format: Option<plot::Format>,
+    style: &plot::CampbellStyle,
+) -> (String, Result<Option<Vec<u8>>>) {
+    let title = format!("Campbell diagram: {} ({})", info.name, info.title);
+    rayon::join(
+        || table(c),
+        || {
+            format
+                .map(|f| plot::campbell_plot(f, c, &title, style))
+                .transpose()
+        },
+    )
 }
 
 /// Remove the first `k` points of a sweep (and their failures, which
