@@ -21,6 +21,8 @@ use rotor_sim::{CampbellOptions, Matrices, Model, c64, omega_of_hz};
 struct Fingerprint {
     hash: u64,
     values: Vec<u64>,
+    /// Where each part of the values starts, and what it holds.
+    parts: Vec<(usize, String)>,
 }
 
 impl Fingerprint {
@@ -28,6 +30,19 @@ impl Fingerprint {
         Fingerprint {
             hash: 0xcbf2_9ce4_8422_2325,
             values: Vec::new(),
+            parts: Vec::new(),
+        }
+    }
+    /// Start a part of the values called `what` (for `--compare`'s report).
+    fn part(&mut self, what: String) {
+        self.parts.push((self.values.len(), what));
+    }
+    /// The part value `i` belongs to, and its offset in it.
+    fn locate(&self, i: usize) -> (String, usize) {
+        let k = self.parts.partition_point(|p| p.0 <= i);
+        match k.checked_sub(1).map(|k| &self.parts[k]) {
+            Some((start, what)) => (what.clone(), i - start),
+            None => ("start".into(), i),
         }
     }
     fn word(&mut self, w: u64) {
@@ -100,14 +115,20 @@ fn fingerprint(fp: &mut Fingerprint, name: &str, points: usize, a: f64, b: f64) 
     fp.s(name);
     c.spins_hz.iter().for_each(|x| fp.f(*x));
     fp.n(c.modes.len());
-    for m in &c.modes {
+    for (k, m) in c.modes.iter().enumerate() {
+        fp.part(format!("{name} campbell: ν of mode {}, by spin", k + 1));
         m.freq_hz.iter().for_each(|x| fp.f(*x));
+        fp.part(format!("{name} campbell: Re s of mode {}, by spin", k + 1));
         m.re.iter().for_each(|x| fp.f(*x));
+        fp.part(format!("{name} campbell: MAC of mode {}, by spin", k + 1));
         m.mac.iter().for_each(|x| fp.f(*x));
         for w in &m.whirl {
             fp.s(&format!("{w:?}"));
         }
     }
+    fp.part(format!(
+        "{name} campbell: equilibria (spin, q, residual, step)"
+    ));
     for e in &c.equilibria {
         match e {
             Some(e) => {
@@ -125,6 +146,9 @@ fn fingerprint(fp: &mut Fingerprint, name: &str, points: usize, a: f64, b: f64) 
         fp.s(&f.message);
     }
     let campbell_hash = fp.hash;
+    fp.part(format!(
+        "{name}: the path, the continued modes and the rest"
+    ));
 
     let path = rotor_sim::solve_equilibrium_path(model, &p, &spins, &start);
     let mut eqs = Vec::new();
@@ -234,5 +258,36 @@ fn main() {
             }
         }
         println!("{differ} values differ; largest relative difference {worst:e} (value {at})");
+        // Near-zero values (a growth rate of ±1e-22 1/s) differ relatively
+        // by O(1) under any change of rounding: measure each difference
+        // against the largest value in its neighbourhood (±8 values: the
+        // same mode and point).
+        let new: Vec<f64> = fp.values.iter().map(|&b| f64::from_bits(b)).collect();
+        let (mut worst, mut at, mut above) = (0.0f64, 0, [0usize; 3]);
+        for (i, (x, y)) in old.iter().zip(&new).enumerate() {
+            if x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()) {
+                continue;
+            }
+            let near = &old[i.saturating_sub(8)..(i + 9).min(old.len())];
+            let scale = near
+                .iter()
+                .filter(|v| v.is_finite())
+                .fold(x.abs().max(y.abs()), |m, v| m.max(v.abs()));
+            let rel = (x - y).abs() / scale.max(f64::MIN_POSITIVE);
+            for (k, tol) in [1e-12, 1e-10, 1e-8].iter().enumerate() {
+                if rel.is_nan() || rel > *tol {
+                    above[k] += 1;
+                }
+            }
+            if rel.is_nan() || rel > worst {
+                (worst, at) = (rel, i);
+            }
+        }
+        let (what, offset) = fp.locate(at);
+        println!(
+            "against the neighbourhood's scale: largest {worst:e} (value {at}: {what}, entry {offset}, \
+             {:e} then {:e}); above 1e-12: {}, 1e-10: {}, 1e-8: {}",
+            old[at], new[at], above[0], above[1], above[2]
+        );
     }
 }

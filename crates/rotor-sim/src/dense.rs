@@ -1,5 +1,5 @@
-//! Dense kernels on small row-major buffers: LU (real or complex), Cholesky,
-//! triangular solves.
+//! Dense kernels on small row-major buffers: LU (real or complex, whole or
+//! step by step), Cholesky, triangular solves.
 //!
 //! Matrices are flat row-major slices, entry `(i, j)` of an `n × n` matrix
 //! at `i n + j`; right-hand sides are `n × w` blocks, row-major. The kernels
@@ -54,32 +54,45 @@ impl Scalar for c64 {
 /// `false` when a pivot is zero.
 #[inline(always)]
 pub(crate) fn lu_factor<T: Scalar>(n: usize, a: &mut [T], piv: &mut [usize]) -> bool {
-    let (a, piv) = (&mut a[..n * n], &mut piv[..n]);
-    for k in 0..n {
-        let (mut p, mut best) = (k, a[k * n + k].magnitude());
-        for i in k + 1..n {
-            let v = a[i * n + k].magnitude();
-            if v.total_cmp(&best).is_ge() {
-                (p, best) = (i, v);
-            }
+    (0..n).all(|k| lu_factor_step(n, n, a, piv, k))
+}
+
+/// Step `k` of [`lu_factor`] on the leading `n × n` block of `a`, whose rows
+/// are `ld ≥ n` entries apart: steps `0, 1, …, n − 1` in turn factor it. A
+/// caller with several matrices can take the steps of all of them in
+/// lockstep, so that their dependency chains overlap.
+#[inline(always)]
+pub(crate) fn lu_factor_step<T: Scalar>(
+    n: usize,
+    ld: usize,
+    a: &mut [T],
+    piv: &mut [usize],
+    k: usize,
+) -> bool {
+    let (a, piv) = (&mut a[..(n - 1) * ld + n], &mut piv[..n]);
+    let (mut p, mut best) = (k, a[k * ld + k].magnitude());
+    for i in k + 1..n {
+        let v = a[i * ld + k].magnitude();
+        if v.total_cmp(&best).is_ge() {
+            (p, best) = (i, v);
         }
-        if a[p * n + k] == T::ZERO {
-            return false;
+    }
+    if a[p * ld + k] == T::ZERO {
+        return false;
+    }
+    piv[k] = p;
+    if p != k {
+        for j in k..n {
+            a.swap(k * ld + j, p * ld + j);
         }
-        piv[k] = p;
-        if p != k {
-            for j in k..n {
-                a.swap(k * n + j, p * n + j);
-            }
-        }
-        let inv = a[k * n + k].recip();
-        for i in k + 1..n {
-            let f = a[i * n + k] * inv;
-            a[i * n + k] = f;
-            for j in k + 1..n {
-                let u = a[k * n + j];
-                a[i * n + j] -= f * u;
-            }
+    }
+    let inv = a[k * ld + k].recip();
+    for i in k + 1..n {
+        let f = a[i * ld + k] * inv;
+        a[i * ld + k] = f;
+        for j in k + 1..n {
+            let u = a[k * ld + j];
+            a[i * ld + j] -= f * u;
         }
     }
     true
@@ -96,33 +109,63 @@ pub(crate) fn lu_solve<T: Scalar + std::ops::DivAssign>(
     b: &mut [T],
     w: usize,
 ) {
-    let (a, piv, b) = (&a[..n * n], &piv[..n], &mut b[..n * w]);
     for k in 0..n {
-        if piv[k] != k {
-            for c in 0..w {
-                b.swap(k * w + c, piv[k] * w + c);
-            }
-        }
-        for i in k + 1..n {
-            let f = a[i * n + k];
-            for c in 0..w {
-                let v = b[k * w + c];
-                b[i * w + c] -= f * v;
-            }
-        }
+        lu_forward_step(n, n, a, piv, b, w, k);
     }
     for i in (0..n).rev() {
-        for j in i + 1..n {
-            let f = a[i * n + j];
-            for c in 0..w {
-                let v = b[j * w + c];
-                b[i * w + c] -= f * v;
-            }
-        }
-        let d = a[i * n + i];
+        lu_back_step(n, n, a, b, w, i);
+    }
+}
+
+/// Step `k` of the forward substitution of [`lu_solve`] (rows of `a` `ld`
+/// apart, as in [`lu_factor_step`]): steps `0, …, n − 1`, then those of
+/// [`lu_back_step`].
+#[inline(always)]
+pub(crate) fn lu_forward_step<T: Scalar>(
+    n: usize,
+    ld: usize,
+    a: &[T],
+    piv: &[usize],
+    b: &mut [T],
+    w: usize,
+    k: usize,
+) {
+    let (a, b) = (&a[..(n - 1) * ld + n], &mut b[..n * w]);
+    if piv[k] != k {
         for c in 0..w {
-            b[i * w + c] /= d;
+            b.swap(k * w + c, piv[k] * w + c);
         }
+    }
+    for i in k + 1..n {
+        let f = a[i * ld + k];
+        for c in 0..w {
+            let v = b[k * w + c];
+            b[i * w + c] -= f * v;
+        }
+    }
+}
+
+/// Step `i` of the back substitution of [`lu_solve`]: steps `n − 1, …, 0`.
+#[inline(always)]
+pub(crate) fn lu_back_step<T: Scalar + std::ops::DivAssign>(
+    n: usize,
+    ld: usize,
+    a: &[T],
+    b: &mut [T],
+    w: usize,
+    i: usize,
+) {
+    let (a, b) = (&a[..(n - 1) * ld + n], &mut b[..n * w]);
+    for j in i + 1..n {
+        let f = a[i * ld + j];
+        for c in 0..w {
+            let v = b[j * w + c];
+            b[i * w + c] -= f * v;
+        }
+    }
+    let d = a[i * ld + i];
+    for c in 0..w {
+        b[i * w + c] /= d;
     }
 }
 

@@ -46,6 +46,7 @@
 use faer::c64;
 use nalgebra::DMatrix;
 
+use crate::dense::{lu_back_step, lu_factor_step, lu_forward_step};
 use crate::eigen::CLUSTER_RTOL;
 use crate::linear::is_interleaved;
 use crate::pool;
@@ -468,7 +469,7 @@ impl<const CAP: usize> Pair<CAP> {
         }
     }
 
-    /// Take the step solved for in `rhs` ([`lu_forward`], [`lu_back`]) and
+    /// Take the step solved for in `rhs` (by `crate::dense`'s LU) and
     /// test for convergence (`None` when it fails).
     #[inline(always)]
     fn update(&mut self, n: usize, rho: f64) -> Option<()> {
@@ -522,9 +523,10 @@ impl<const CAP: usize> Pair<CAP> {
 
 /// Newton on all `pairs` at once (see [`Pair`]), with `K` and `C` the rows
 /// of the state matrix: each step of every eigenpair still iterating, the
-/// factorizations in lockstep (column by column across the eigenpairs, so
-/// their dependency chains overlap; the solves too). Each eigenpair takes the same steps,
-/// to the bit, as alone. `None` when any fails or does not converge in
+/// factorizations in lockstep (the steps of `crate::dense`'s LU, column by
+/// column across the eigenpairs, so that their dependency chains overlap;
+/// the solves too). Each eigenpair takes the same steps, to the bit, as
+/// alone. `None` when any fails or does not converge in
 /// [`MAX_ITER`] steps.
 #[inline(always)]
 fn solve_all<const CAP: usize>(
@@ -545,19 +547,19 @@ fn solve_all<const CAP: usize>(
         }
         for k in 0..n {
             for p in pairs.iter_mut().filter(|p| !p.converged && p.refactor) {
-                if !lu_pivot(n, &mut p.jac, &mut p.piv, k) {
+                if !lu_factor_step(n, CAP, p.jac.as_flattened_mut(), &mut p.piv, k) {
                     return None;
                 }
             }
         }
         for k in 0..n {
             for p in pairs.iter_mut().filter(|p| !p.converged) {
-                lu_forward(n, &p.jac, &p.piv, &mut p.rhs, k);
+                lu_forward_step(n, CAP, p.jac.as_flattened(), &p.piv, &mut p.rhs, 1, k);
             }
         }
         for i in (0..n).rev() {
             for p in pairs.iter_mut().filter(|p| !p.converged) {
-                lu_back(n, &p.jac, &mut p.rhs, i);
+                lu_back_step(n, CAP, p.jac.as_flattened(), &mut p.rhs, 1, i);
             }
         }
         for p in pairs.iter_mut().filter(|p| !p.converged) {
@@ -565,96 +567,6 @@ fn solve_all<const CAP: usize>(
         }
     }
     pairs.iter().all(|p| p.converged).then_some(())
-}
-
-/// Step `k` of the LU factorization with partial pivoting of the leading
-/// `n × n` block of `a`, in place (steps `0, 1, …, n − 1` in turn: `piv[k]`
-/// the row swapped with `k` at step `k`; the multipliers are stored below
-/// the diagonal, unswapped, and the diagonal holds the inverses of the
-/// pivots). `false` if the pivot vanishes.
-#[inline(always)]
-fn lu_pivot<const CAP: usize>(
-    n: usize,
-    a: &mut [[c64; CAP]; CAP],
-    piv: &mut [usize; CAP],
-    k: usize,
-) -> bool {
-    let a = &mut a[..n];
-    let mut p = k;
-    let mut best = a[k][k].norm_sqr();
-    for (i, row) in a.iter().enumerate().skip(k + 1) {
-        let v = row[k].norm_sqr();
-        if v > best {
-            best = v;
-            p = i;
-        }
-    }
-    if !(best > 0.0 && best.is_finite()) {
-        return false;
-    }
-    piv[k] = p;
-    if p != k {
-        // Only the active columns: the multipliers left of column k stay
-        // with the rows they eliminated, as `lu_forward` applies them.
-        let (top, bottom) = a.split_at_mut(p);
-        for (x, y) in top[k][k..n].iter_mut().zip(&mut bottom[0][k..n]) {
-            std::mem::swap(x, y);
-        }
-    }
-    let (top, rest) = a.split_at_mut(k + 1);
-    let pivot_row = &mut top[k];
-    let inv = pivot_row[k].inv();
-    // (Kept as the inverse: the solves multiply by it.)
-    pivot_row[k] = inv;
-    let pivot: [c64; CAP] = *pivot_row;
-    for row in rest {
-        let f = row[k] * inv;
-        // x_j −= f y_j for k < j < n: computed in every lane (a trip
-        // count known at compile time), kept in those.
-        for j in 0..CAP {
-            let new = row[j] - f * pivot[j];
-            if j > k && j < n {
-                row[j] = new;
-            }
-        }
-        row[k] = f;
-    }
-    true
-}
-
-/// Step `k` of the forward substitution of `A x = b` in place (the first
-/// `n` entries) with the factorization of [`lu_pivot`]: steps `0, …, n − 1`,
-/// then those of [`lu_back`].
-#[inline(always)]
-fn lu_forward<const CAP: usize>(
-    n: usize,
-    lu: &[[c64; CAP]; CAP],
-    piv: &[usize; CAP],
-    b: &mut [c64; CAP],
-    k: usize,
-) {
-    let (lu, b) = (&lu[..n], &mut b[..n]);
-    if piv[k] != k {
-        b.swap(k, piv[k]);
-    }
-    let (head, tail) = b.split_at_mut(k + 1);
-    let bk = head[k];
-    for (x, row) in tail.iter_mut().zip(&lu[k + 1..]) {
-        *x -= row[k] * bk;
-    }
-}
-
-/// Step `i` of the back substitution after [`lu_forward`]: steps
-/// `n − 1, …, 0`.
-#[inline(always)]
-fn lu_back<const CAP: usize>(n: usize, lu: &[[c64; CAP]; CAP], b: &mut [c64; CAP], i: usize) {
-    let b = &mut b[..n];
-    let (head, tail) = b.split_at_mut(i + 1);
-    let mut acc = head[i];
-    for (l, x) in lu[i][i + 1..n].iter().zip(&*tail) {
-        acc -= l * x;
-    }
-    head[i] = acc * lu[i][i];
 }
 
 #[cfg(test)]

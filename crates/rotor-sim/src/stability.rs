@@ -451,14 +451,15 @@ struct Edge {
     seen: Vec<Growth>,
 }
 
-/// Points walked back from an edge, through `0 < max Re s ≤ threshold`, to
+/// Points walked back from an edge, through `|max Re s| ≤ threshold`, to
 /// find the damped side of a zero of `max Re s`.
 const EDGE_WALK: usize = 8;
 
 /// The stable end of the bracket of the edge next to the unstable
 /// `points[unstable]` on the side `step` (±1): its neighbour, or, where
-/// `max Re s` is positive but under the threshold there, the first point
-/// farther out where it is clearly negative (within [`EDGE_WALK`] points).
+/// `max Re s` is within round-off of 0 there (either sign: a scan point on
+/// the edge itself), the first point farther out where it is clearly
+/// negative (within [`EDGE_WALK`] points).
 fn stable_end(points: &[Sample], unstable: usize, step: isize) -> usize {
     let next = |i: usize| i.checked_add_signed(step).filter(|&j| j < points.len());
     let Some(mut j) = next(unstable) else {
@@ -469,9 +470,6 @@ fn stable_end(points: &[Sample], unstable: usize, step: isize) -> usize {
         let g = &points[j].growth;
         if g.unstable || g.max_re < -g.threshold {
             break;
-        }
-        if g.max_re <= 0.0 {
-            return neighbour;
         }
         match next(j) {
             Some(k) => j = k,
@@ -753,4 +751,46 @@ pub fn instability_regions(
         failures,
         attempted,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(spin_hz: f64, max_re: f64) -> Sample {
+        let threshold = 1e-9;
+        Sample {
+            growth: Growth {
+                spin_hz,
+                max_re,
+                threshold,
+                unstable: max_re > threshold,
+                kind: InstabilityKind::Flutter,
+                freq_hz: 1.0,
+                whirl: Whirl::Forward,
+                whirl_hz: 1.0,
+            },
+            q: Vec::new(),
+            eigenvalues: Vec::new(),
+        }
+    }
+
+    /// A scan point on the edge itself has `max Re s` within round-off of
+    /// 0, of either sign: the bracket reaches past it to the damped point,
+    /// so that the edge is the zero of `max Re s` in either case.
+    #[test]
+    fn a_scan_point_on_the_edge_is_walked_past_whatever_its_sign() {
+        for on_edge in [7e-16, -7e-16, 0.0] {
+            let points = [sample(1.2, -1e-2), sample(1.25, on_edge), sample(1.3, 1e-2)];
+            assert_eq!(stable_end(&points, 2, -1), 0, "max Re s = {on_edge:e}");
+        }
+        // Clearly damped next to the unstable point: the neighbour.
+        let points = [sample(1.2, -2e-2), sample(1.25, -1e-2), sample(1.3, 1e-2)];
+        assert_eq!(stable_end(&points, 2, -1), 1);
+        // Undamped on the stable side (Re s = 0 throughout): the neighbour.
+        let points: Vec<Sample> = (0..12)
+            .map(|k| sample(k as f64, if k == 11 { 1e-2 } else { -1e-16 }))
+            .collect();
+        assert_eq!(stable_end(&points, 11, -1), 10);
+    }
 }

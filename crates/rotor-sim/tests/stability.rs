@@ -107,7 +107,11 @@ fn undamped_helper_and_no_false_regions() {
     // With damping it is unstable above 1.25 Hz.
     let st = instability_regions(&model, &p, 0.0, 3.0, &[p[EPS], 0.0], &opts).unwrap();
     assert_eq!(st.regions.len(), 1);
-    assert!((st.regions[0].from_hz - 1.25).abs() < 2e-9);
+    assert!(
+        (st.regions[0].from_hz - 1.25).abs() < 2e-9,
+        "{:?}",
+        st.regions
+    );
 
     let e = undamped(&p, &[(17, 0.0)]).unwrap_err();
     assert!(matches!(e, SimError::InvalidArgument(_)));
