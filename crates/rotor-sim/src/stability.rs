@@ -576,6 +576,59 @@ pub fn instability_regions(
     start: &[f64],
     opts: &StabilityOptions,
 ) -> Result<Stability, SimError> {
+    check_search(from_hz, to_hz, opts)?;
+    let spins = scan_spins(from_hz, to_hz, opts.step_hz)?;
+    let mut search = Search {
+        model,
+        params,
+        opts,
+        failures: Vec::new(),
+        attempted: spins.len(),
+    };
+    let scan = search.scan(&spins, start);
+    let refined = search.refine_collisions(&scan);
+    let regions = search.regions(&refined.points);
+    let Search {
+        mut failures,
+        attempted,
+        ..
+    } = search;
+    failures.sort_by(|a, b| a.spin_hz.total_cmp(&b.spin_hz));
+    let steps = spins.len() - 1;
+    let h = (to_hz - from_hz) / steps as f64;
+    let mut method = format!(
+        "uniform scan of max Re s over {from_hz}..{to_hz} Hz in {steps} steps of {h:e} Hz \
+         (equilibria by continuation); each stable interval where two eigenvalues can meet \
+         bisected down to {:e} Hz ({} point(s) added); unstable where \
+         max Re s > {:e}·max|s|; each edge bisected to a bracket of {:e} Hz (or 4 ulp of the \
+         spin, at most {} bisections), at the zero of max Re s where the stable side is \
+         damped; {} of {attempted} point(s) failed",
+        opts.resolution_hz,
+        refined.added,
+        opts.growth_rtol,
+        opts.edge_tol_hz,
+        opts.max_bisections,
+        failures.len()
+    );
+    if !refined.unresolved.is_empty() {
+        method.push_str(&format!(
+            "; {} interval(s) with eigenvalues close throughout not resolved",
+            refined.unresolved.len()
+        ));
+    }
+    Ok(Stability {
+        regions,
+        method,
+        scan: refined.points.into_iter().map(|p| p.growth).collect(),
+        refined_points: refined.added,
+        unresolved: refined.unresolved,
+        failures,
+        attempted,
+    })
+}
+
+/// The spin range and the options of a search, checked.
+fn check_search(from_hz: f64, to_hz: f64, opts: &StabilityOptions) -> Result<(), SimError> {
     if !(from_hz.is_finite()
         && to_hz.is_finite()
         && from_hz < to_hz
@@ -596,161 +649,168 @@ pub fn instability_regions(
             opts.step_hz, opts.edge_tol_hz, opts.resolution_hz, opts.growth_rtol
         )));
     }
-    let spins = scan_spins(from_hz, to_hz, opts.step_hz)?;
-    let steps = spins.len() - 1;
-    let eqs = solve_equilibrium_path_with(model, params, &spins, start, &opts.equilibrium);
-    let parallel = use_parallel(opts.parallelism, spins.len(), opts.min_parallel_points);
-    let results = analyze_points(model, params, &eqs, &opts.modes, parallel);
+    Ok(())
+}
 
-    let mut failures = Vec::new();
-    let mut attempted = spins.len();
-    let mut scan: Vec<Sample> = Vec::new();
-    for (k, r) in results.iter().enumerate() {
-        let sample = match (r, &eqs[k]) {
-            (Ok(m), Ok(eq)) => Sample::of(m, &eq.q, opts.growth_rtol),
-            (Err(e), _) | (Ok(_), Err(e)) => Err(e.clone()),
+/// One instability search: the model and options, and the points that
+/// failed and were tried so far, in its three steps (the scan, the
+/// collision refinement, the regions and their edges).
+struct Search<'a> {
+    model: &'a dyn Model,
+    params: &'a [f64],
+    opts: &'a StabilityOptions,
+    failures: Vec<PointFailure>,
+    attempted: usize,
+}
+
+/// The scan's points with those the collision refinement added, in
+/// increasing spin.
+struct RefinedScan {
+    points: Vec<Sample>,
+    /// How many the refinement added.
+    added: usize,
+    /// Intervals with eigenvalues close throughout, left unresolved.
+    unresolved: Vec<(f64, f64)>,
+}
+
+impl Search<'_> {
+    /// The uniform scan: the equilibrium path by continuation and the
+    /// verdict at each good point (failed points are recorded).
+    fn scan(&mut self, spins: &[f64], start: &[f64]) -> Vec<Sample> {
+        let (model, params, opts) = (self.model, self.params, self.opts);
+        let eqs = solve_equilibrium_path_with(model, params, spins, start, &opts.equilibrium);
+        let parallel = use_parallel(opts.parallelism, spins.len(), opts.min_parallel_points);
+        let results = analyze_points(model, params, &eqs, &opts.modes, parallel);
+        let mut scan = Vec::new();
+        for (k, r) in results.iter().enumerate() {
+            let sample = match (r, &eqs[k]) {
+                (Ok(m), Ok(eq)) => Sample::of(m, &eq.q, opts.growth_rtol),
+                (Err(e), _) | (Ok(_), Err(e)) => Err(e.clone()),
+            };
+            match sample {
+                Ok(s) => scan.push(s),
+                Err(e) => self.failures.push(PointFailure::new(spins[k], e)),
+            }
+        }
+        scan
+    }
+
+    /// Each stable scan interval where two eigenvalues can meet, bisected
+    /// ([`refine_interval`]).
+    fn refine_collisions(&mut self, scan: &[Sample]) -> RefinedScan {
+        let speeds_at = point_speeds(scan);
+        let mut out = RefinedScan {
+            points: Vec::with_capacity(scan.len()),
+            added: 0,
+            unresolved: Vec::new(),
         };
-        match sample {
-            Ok(s) => scan.push(s),
-            Err(e) => failures.push(PointFailure::new(spins[k], e)),
+        for (k, pair) in scan.windows(2).enumerate() {
+            out.points.push(pair[0].clone());
+            let (a, b) = (&pair[0], &pair[1]);
+            if a.growth.unstable || b.growth.unstable {
+                continue;
+            }
+            let speeds = Speeds(
+                [k, k + 1]
+                    .iter()
+                    .flat_map(|&j| {
+                        scan[j]
+                            .eigenvalues
+                            .iter()
+                            .copied()
+                            .zip(speeds_at[j].iter().copied())
+                    })
+                    .collect(),
+            );
+            if !may_meet(a, b, &speeds) {
+                continue;
+            }
+            let (model, params, opts) = (self.model, self.params, self.opts);
+            let r = refine_interval(model, params, a, b, &speeds, opts, &mut self.failures);
+            self.attempted += r.attempted;
+            out.added += r.samples.len();
+            if r.unresolved {
+                out.unresolved.push((a.spin(), b.spin()));
+            }
+            out.points.extend(r.samples);
         }
+        out.points.extend(scan.last().cloned());
+        out.points.sort_by(|x, y| x.spin().total_cmp(&y.spin()));
+        out
     }
 
-    // Collision refinement of each stable scan interval.
-    let speeds_at = point_speeds(&scan);
-    let mut points: Vec<Sample> = Vec::with_capacity(scan.len());
-    let mut unresolved = Vec::new();
-    let mut refined_points = 0;
-    for k in 0..scan.len() {
-        points.push(scan[k].clone());
-        if k + 1 == scan.len() {
-            break;
+    /// The regions: each run of unstable points, its edges bisected.
+    fn regions(&mut self, points: &[Sample]) -> Vec<Region> {
+        let mut regions = Vec::new();
+        let mut k = 0;
+        while k < points.len() {
+            if !points[k].growth.unstable {
+                k += 1;
+                continue;
+            }
+            let first = k;
+            while k + 1 < points.len() && points[k + 1].growth.unstable {
+                k += 1;
+            }
+            regions.extend(self.region(points, first, k));
+            k += 1;
         }
-        let (a, b) = (&scan[k], &scan[k + 1]);
-        if a.growth.unstable || b.growth.unstable {
-            continue;
-        }
-        let speeds = Speeds(
-            [k, k + 1]
-                .iter()
-                .flat_map(|&j| {
-                    scan[j]
-                        .eigenvalues
-                        .iter()
-                        .copied()
-                        .zip(speeds_at[j].iter().copied())
-                })
-                .collect(),
-        );
-        if !may_meet(a, b, &speeds) {
-            continue;
-        }
-        let r = refine_interval(model, params, a, b, &speeds, opts, &mut failures);
-        attempted += r.attempted;
-        refined_points += r.samples.len();
-        if r.unresolved {
-            unresolved.push((a.spin(), b.spin()));
-        }
-        points.extend(r.samples);
+        regions
     }
-    points.sort_by(|x, y| x.spin().total_cmp(&y.spin()));
 
-    let mut regions = Vec::new();
-    let mut k = 0;
-    while k < points.len() {
-        if !points[k].growth.unstable {
-            k += 1;
-            continue;
-        }
-        let first = k;
-        while k + 1 < points.len() && points[k + 1].growth.unstable {
-            k += 1;
-        }
-        let last = k;
+    /// The region of the unstable run `points[first..=last]`, with its
+    /// worst verdict (`None` if none was seen).
+    fn region(&mut self, points: &[Sample], first: usize, last: usize) -> Option<Region> {
         let mut seen: Vec<Growth> = points[first..=last]
             .iter()
             .map(|p| p.growth.clone())
             .collect();
-        let (from_e, from_err, from_lim) = if first == 0 {
+        let (from_hz, from_err_hz, from_is_range_limit) = if first == 0 {
             (points[0].spin(), 0.0, true)
         } else {
-            let e = bisect(
-                model,
-                params,
-                &points[stable_end(&points, first, -1)],
-                &points[first],
-                opts,
-                &mut failures,
-                &mut attempted,
-            );
+            let stable = &points[stable_end(points, first, -1)];
+            let e = self.bisect(stable, &points[first]);
             seen.extend(e.seen);
             (e.at, e.err, false)
         };
-        let (to_e, to_err, to_lim) = if last + 1 == points.len() {
+        let (to_hz, to_err_hz, to_is_range_limit) = if last + 1 == points.len() {
             (points[last].spin(), 0.0, true)
         } else {
-            let e = bisect(
-                model,
-                params,
-                &points[last],
-                &points[stable_end(&points, last, 1)],
-                opts,
-                &mut failures,
-                &mut attempted,
-            );
+            let stable = &points[stable_end(points, last, 1)];
+            let e = self.bisect(&points[last], stable);
             seen.extend(e.seen);
             (e.at, e.err, false)
         };
-        let Some(peak) = seen.iter().max_by(|a, b| a.max_re.total_cmp(&b.max_re)) else {
-            k += 1;
-            continue;
-        };
-        regions.push(Region {
-            from_hz: from_e,
-            to_hz: to_e,
-            from_err_hz: from_err,
-            to_err_hz: to_err,
-            from_is_range_limit: from_lim,
-            to_is_range_limit: to_lim,
+        let peak = seen.iter().max_by(|a, b| a.max_re.total_cmp(&b.max_re))?;
+        Some(Region {
+            from_hz,
+            to_hz,
+            from_err_hz,
+            to_err_hz,
+            from_is_range_limit,
+            to_is_range_limit,
             max_growth: peak.max_re,
             max_growth_at_hz: peak.spin_hz,
             kind: peak.kind,
             freq_hz: peak.freq_hz,
             whirl: peak.whirl,
             whirl_hz: peak.whirl_hz,
-        });
-        k += 1;
+        })
     }
-    failures.sort_by(|a, b| a.spin_hz.total_cmp(&b.spin_hz));
-    let h = (to_hz - from_hz) / steps as f64;
-    let mut method = format!(
-        "uniform scan of max Re s over {from_hz}..{to_hz} Hz in {steps} steps of {h:e} Hz \
-         (equilibria by continuation); each stable interval where two eigenvalues can meet \
-         bisected down to {:e} Hz ({refined_points} point(s) added); unstable where \
-         max Re s > {:e}·max|s|; each edge bisected to a bracket of {:e} Hz (or 4 ulp of the \
-         spin, at most {} bisections), at the zero of max Re s where the stable side is \
-         damped; {} of {attempted} point(s) failed",
-        opts.resolution_hz,
-        opts.growth_rtol,
-        opts.edge_tol_hz,
-        opts.max_bisections,
-        failures.len()
-    );
-    if !unresolved.is_empty() {
-        method.push_str(&format!(
-            "; {} interval(s) with eigenvalues close throughout not resolved",
-            unresolved.len()
-        ));
+
+    /// [`bisect`] with this search's model, options and records.
+    fn bisect(&mut self, a: &Sample, b: &Sample) -> Edge {
+        let (model, params, opts) = (self.model, self.params, self.opts);
+        bisect(
+            model,
+            params,
+            a,
+            b,
+            opts,
+            &mut self.failures,
+            &mut self.attempted,
+        )
     }
-    Ok(Stability {
-        regions,
-        method,
-        scan: points.into_iter().map(|p| p.growth).collect(),
-        refined_points,
-        unresolved,
-        failures,
-        attempted,
-    })
 }
 
 #[cfg(test)]
