@@ -374,16 +374,23 @@ pub fn input_params(m: &SymModel) -> Vec<String> {
             Val::M(_) => {}
         }
     }
+    // The symbols of the energies, points and reports, and of the force
+    // values, each found once (a model may have thousands of parameters).
+    let symbols = |es: &mut dyn Iterator<Item = Id>| -> std::collections::HashSet<Id> {
+        es.flat_map(|e| cx.symbols_in(e)).collect()
+    };
+    let in_elsewhere = symbols(&mut elsewhere.iter().copied());
+    let in_values = symbols(&mut m.forces.iter().flat_map(|f| f.value.0));
     m.params
         .iter()
         .filter(|p| {
             let values = || m.forces.iter().flat_map(|f| f.value.0);
-            !elsewhere.iter().any(|&e| cx.depends_on(e, p.sym))
-                && values().any(|c| cx.depends_on(c, p.sym))
+            !in_elsewhere.contains(&p.sym)
+                && in_values.contains(&p.sym)
                 && values().all(|c| {
                     let dc = cx.diff(c, p.sym);
                     cx.as_const(cx.diff(dc, p.sym)) == Some(0.0)
-                        && !rates.iter().any(|&r| cx.depends_on(dc, r))
+                        && !rates.iter().any(|&r| cx.depends_on_exact(dc, r))
                 })
         })
         .map(|p| p.name.clone())

@@ -458,7 +458,7 @@ impl Lower<'_> {
                 .iter()
                 .flat_map(|&(q, u)| [q, u])
                 .chain([spin])
-                .any(|s| cx.depends_on(value, s));
+                .any(|s| cx.depends_on_exact(value, s));
         if varies {
             return None;
         }
@@ -968,7 +968,7 @@ impl Lower<'_> {
                 if let Some(r) = self
                     .rate_syms
                     .iter()
-                    .find(|&&r| ids.iter().any(|&i| cx.depends_on(i, r)))
+                    .find(|&&r| ids.iter().any(|&i| cx.depends_on_exact(i, r)))
                 {
                     let rn = cx.symbol_name(*r).unwrap_or_default();
                     return self.err(
@@ -1471,7 +1471,7 @@ fn lower_with(
                 Some(Val::S(v)) => {
                     if let Some((_, dep)) = forbidden_in_derived
                         .iter()
-                        .find(|(sym, _)| lw.cx.depends_on(v, *sym))
+                        .find(|(sym, _)| lw.cx.depends_on_exact(v, *sym))
                     {
                         lw.diags.push(
                             Diag::error("E0109", format!("derived parameter `{name}` depends on `{dep}`"), e.span, "not a function of parameters only")
@@ -1494,7 +1494,7 @@ fn lower_with(
                         let rate = lw
                             .rate_syms
                             .iter()
-                            .find(|&&r| lw.cx.depends_on(v, r))
+                            .find(|&&r| lw.cx.depends_on_exact(v, r))
                             .copied();
                         match s.kind {
                             StmtKind::Kinetic(_) => {
@@ -1523,7 +1523,7 @@ fn lower_with(
                     if let Some(r) = lw
                         .rate_syms
                         .iter()
-                        .find(|&&r| p.0.iter().any(|&c| lw.cx.depends_on(c, r)))
+                        .find(|&&r| p.0.iter().any(|&c| lw.cx.depends_on_exact(c, r)))
                     {
                         let rn = lw.cx.symbol_name(*r).unwrap_or_default();
                         lw.diags.push(

@@ -166,3 +166,48 @@ fn a_potential_summing_thousands_of_parameters_compiles() {
     assert_eq!(rp[0], 0.0, "∂r/∂m at rest");
     assert!(rp[1..].iter().all(|&v| v == -x));
 }
+
+/// The codes of a model file's diagnostics, warnings included (empty: it
+/// compiles cleanly).
+fn codes_of(src: &str) -> Vec<&'static str> {
+    match rotor_gen::compile_str("many", "many.rotor", src) {
+        Ok(m) => m.warnings.iter().map(|d| d.code).collect(),
+        Err(e) => e.diags.iter().map(|d| d.code).collect(),
+    }
+}
+
+#[test]
+fn checks_on_rates_and_spin_hold_past_127_symbols() {
+    // Symbols past the first 127 share one dependency bit: the checks that
+    // an expression is free of the rates or the spin must not take one of
+    // them for another. 200 parameters (k1 … k200) come first, so the coordinates,
+    // rates and spin are all past 127.
+    let params = join(200, |k| format!("param k{k} = 1"), "\n");
+    let head = format!(
+        "model \"many\"\nparam m = 1\n{params}\nspin w\ncoord x rate dx start 1e-4\ncoord y rate dy\n"
+    );
+    let good =
+        format!("{head}kinetic T = 0.5*m*(dx^2 + dy^2)\npotential U = 0.5*k1*x^2 + 0.5*k200*y^2\n");
+    assert_eq!(codes_of(&good), Vec::<&str>::new());
+    let derived = format!(
+        "{head}derived K = 2*k200\nkinetic T = 0.5*m*(dx^2 + dy^2)\npotential U = 0.5*K*x^2\n"
+    );
+    assert_eq!(codes_of(&derived), Vec::<&str>::new());
+    // And they still see the rates and the spin that are there.
+    let rate_in_u = format!("{good}potential U2 = k2*dx*x\n");
+    assert!(
+        codes_of(&rate_in_u).contains(&"E0116"),
+        "{:?}",
+        codes_of(&rate_in_u)
+    );
+    let spin_in_derived = format!(
+        "{head}derived K = 2*k200*w\nkinetic T = 0.5*m*(dx^2 + dy^2)\npotential U = 0.5*K*x^2\n"
+    );
+    assert!(codes_of(&spin_in_derived).contains(&"E0109"));
+    let no_rates = format!("{good}kinetic T2 = 0.5*m*x^2\n");
+    assert!(
+        codes_of(&no_rates).contains(&"W0001"),
+        "{:?}",
+        codes_of(&no_rates)
+    );
+}

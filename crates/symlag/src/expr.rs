@@ -231,13 +231,61 @@ impl Ctx {
         }
     }
 
-    /// Whether `e` depends on symbol `s` (exact for the first 127 symbols,
-    /// conservative after).
+    /// Whether `e` may depend on symbol `s`, by the dependency masks: exact
+    /// for the first 127 symbols, conservative after (they share one bit);
+    /// [`Ctx::depends_on_exact`] is exact for all.
     pub fn depends_on(&self, e: Id, s: Id) -> bool {
         let Node::Sym(i) = self.node(s) else {
             return false;
         };
         self.deps(e) & sym_mask(i) != 0
+    }
+
+    /// Whether `e` depends on symbol `s`, exactly: [`Ctx::depends_on`], and
+    /// for a symbol past the first 127 a search of `e`'s nodes that hold
+    /// one of them. (To test many symbols against one expression,
+    /// [`Ctx::symbols_in`].)
+    pub fn depends_on_exact(&self, e: Id, s: Id) -> bool {
+        let Node::Sym(i) = self.node(s) else {
+            return false;
+        };
+        if !self.depends_on(e, s) {
+            return false;
+        }
+        if sym_mask(i) != HIGH_SYMBOLS {
+            return true;
+        }
+        let mut seen = std::collections::HashSet::from([e]);
+        let mut todo = vec![e];
+        while let Some(id) = todo.pop() {
+            if id == s {
+                return true;
+            }
+            for c in self.node(id).children() {
+                if self.deps(c) & HIGH_SYMBOLS != 0 && seen.insert(c) {
+                    todo.push(c);
+                }
+            }
+        }
+        false
+    }
+
+    /// The symbols `e` depends on, exactly (one walk of `e`).
+    pub fn symbols_in(&self, e: Id) -> std::collections::HashSet<Id> {
+        let mut seen = std::collections::HashSet::from([e]);
+        let (mut todo, mut out) = (vec![e], std::collections::HashSet::new());
+        while let Some(id) = todo.pop() {
+            let node = self.node(id);
+            if matches!(node, Node::Sym(_)) {
+                out.insert(id);
+            }
+            for c in node.children() {
+                if self.deps(c) != 0 && seen.insert(c) {
+                    todo.push(c);
+                }
+            }
+        }
+        out
     }
 
     /// Every node that depends on the symbol `s`, `s` included, as a set
