@@ -802,6 +802,55 @@ fn negative_numbers_are_values() {
 }
 
 #[test]
+fn numbers_beyond_an_f64_are_errors_both_ways() {
+    // 1e400 would be read as inf and 1e-400 as 0: both are refused, naming
+    // the option and the value, for plain options and for --set alike.
+    let d = scratch("f64-range");
+    for (args, want) in [
+        (vec!["modes", "--spin", "1e-400"], "too small"),
+        (vec!["modes", "--spin", "1e400"], "too large"),
+        (
+            vec!["campbell", "--to=-1e-400", "--plot", "none"],
+            "too small",
+        ),
+        (
+            vec!["modes", "--spin", "1", "--set", "eps=1e-400"],
+            "not a number",
+        ),
+        (
+            vec!["modes", "--spin", "1", "--set", "eps=1e400"],
+            "not a number",
+        ),
+    ] {
+        let o = rotor(&args, &d);
+        let e = stderr(&o);
+        assert!(!o.status.success(), "{args:?}");
+        let value = args
+            .iter()
+            .find(|a| a.contains("e400") || a.contains("e-400"))
+            .unwrap();
+        let value = value.rsplit(['=', ' ']).next().unwrap();
+        assert!(e.contains(want) && e.contains(value), "{args:?}: {e}");
+    }
+    // The smallest subnormal is still a number.
+    let o = rotor(
+        &[
+            "modes",
+            "--model",
+            "jeffcott",
+            "--spin",
+            "1",
+            "--set",
+            "eps=5e-324",
+            "--json",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!d.join("campbell.csv").exists());
+}
+
+#[test]
 fn a_sweep_where_every_point_fails_is_an_error_and_some_failing_is_said() {
     let d = scratch("failures");
     // eps = 1e308: the centrifugal forces overflow, no equilibrium anywhere

@@ -80,6 +80,36 @@ pub enum Command {
     Symbolic(SymbolicArgs),
 }
 
+/// A number option's value (clap's parser for every `f64` option): what
+/// Rust's `f64` reads, except that a decimal beyond the range of an `f64`
+/// is an error instead of silently becoming `inf` or 0. (`inf` written as
+/// such is read; each option then checks its own range.)
+pub(crate) fn number(text: &str) -> std::result::Result<f64, String> {
+    let t = text.trim().to_ascii_lowercase();
+    let v: f64 = t
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number (write e.g. 2, -0.5, 1e-3)"))?;
+    let unsigned = t.trim_start_matches(['+', '-']);
+    if v.is_infinite() && !unsigned.starts_with("inf") {
+        return Err(format!(
+            "`{text}` is too large for a 64-bit number (the largest is about 1.8e308)"
+        ));
+    }
+    if v == 0.0 && underflows(unsigned) {
+        return Err(format!(
+            "`{text}` is too small for a 64-bit number: it would be read as 0 (the smallest is about 4.9e-324)"
+        ));
+    }
+    Ok(v)
+}
+
+/// Whether the decimal `t` (no sign) has a nonzero digit before its exponent.
+pub(crate) fn underflows(t: &str) -> bool {
+    t.split(['e', 'E'])
+        .next()
+        .is_some_and(|m| m.bytes().any(|b| (b'1'..=b'9').contains(&b)))
+}
+
 /// Run a parsed command line; output goes to stdout, files are written atomically.
 pub fn run(cli: Cli) -> Result<()> {
     use crate::cmd::*;

@@ -32,6 +32,7 @@ pub enum Spacing {
 pub struct FreqArgs {
     /// Lowest frequency (Hz).
     #[arg(
+        value_parser = crate::cli::number,
         long,
         value_name = "HZ",
         allow_negative_numbers = true,
@@ -40,6 +41,7 @@ pub struct FreqArgs {
     pub from: Option<f64>,
     /// Highest frequency (Hz).
     #[arg(
+        value_parser = crate::cli::number,
         long,
         value_name = "HZ",
         allow_negative_numbers = true,

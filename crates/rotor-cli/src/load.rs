@@ -97,12 +97,17 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
 
 /// A number as the options write it: a decimal, or `inf`, `+inf`,
 /// `infinity`, `-inf`, `-infinity` (any case); `None` for anything else
-/// (NaN and decimals that overflow included).
+/// (NaN, and decimals beyond the range of an `f64`: `1e400`, `1e-400`).
 pub fn parse_number(text: &str) -> Option<f64> {
     match text.trim().to_ascii_lowercase().as_str() {
         "inf" | "+inf" | "infinity" => Some(f64::INFINITY),
         "-inf" | "-infinity" => Some(f64::NEG_INFINITY),
-        t => t.parse().ok().filter(|v: &f64| v.is_finite()),
+        // A decimal beyond an f64's range (1e400, 1e-400) is not read as
+        // inf or 0.
+        t => t
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite() && (*v != 0.0 || !crate::cli::underflows(t))),
     }
 }
 

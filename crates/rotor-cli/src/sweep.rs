@@ -15,6 +15,7 @@ use crate::load::{Loaded, is_chart_singularity, regular_twins};
 pub struct SweepArgs {
     /// First spin (Hz).
     #[arg(
+        value_parser = crate::cli::number,
         long,
         value_name = "HZ",
         default_value_t = 0.0,
@@ -23,6 +24,7 @@ pub struct SweepArgs {
     pub from: f64,
     /// Last spin (Hz).
     #[arg(
+        value_parser = crate::cli::number,
         long,
         value_name = "HZ",
         default_value_t = 10.0,

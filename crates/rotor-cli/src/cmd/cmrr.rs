@@ -42,7 +42,7 @@ pub struct CmrrArgs {
     pub spins: Option<Vec<f64>>,
     /// The rotating-frame frequency (Hz) of the comparison; default: f = ν_s at each
     /// spin (a signal fixed in the non-rotating frame).
-    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
     pub f_rot: Option<f64>,
     #[arg(long, help = crate::json::HELP)]
     pub json: bool,

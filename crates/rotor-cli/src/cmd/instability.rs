@@ -15,6 +15,7 @@ pub struct InstabilityArgs {
     pub model: ModelArgs,
     /// Lowest spin (Hz).
     #[arg(
+        value_parser = crate::cli::number,
         long,
         value_name = "HZ",
         default_value_t = 0.001,
@@ -23,6 +24,7 @@ pub struct InstabilityArgs {
     pub from: f64,
     /// Highest spin (Hz).
     #[arg(
+        value_parser = crate::cli::number,
         long,
         value_name = "HZ",
         default_value_t = 10.0,
@@ -31,6 +33,7 @@ pub struct InstabilityArgs {
     pub to: f64,
     /// Scan step (Hz).
     #[arg(
+        value_parser = crate::cli::number,
         long,
         value_name = "HZ",
         default_value_t = 1e-3,

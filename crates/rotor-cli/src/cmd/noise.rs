@@ -20,7 +20,7 @@ pub struct NoiseArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin frequency ν_s (Hz).
-    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
     pub spin: f64,
     /// The output: a report.
     #[arg(long, value_name = "REPORT")]
@@ -30,6 +30,7 @@ pub struct NoiseArgs {
     pub component: String,
     /// Temperature (K).
     #[arg(
+        value_parser = crate::cli::number,
         long,
         value_name = "K",
         default_value_t = 300.0,

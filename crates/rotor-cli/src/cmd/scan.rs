@@ -56,10 +56,11 @@ pub struct ScanArgs {
     #[arg(long, value_enum, default_value_t = ScanAnalysis::Modes)]
     pub analysis: ScanAnalysis,
     /// Spin ν_s (Hz) of the modes, cmrr and selfcenter analyses.
-    #[arg(long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
     pub spin: Option<f64>,
     /// Instability analysis: first spin (Hz).
     #[arg(
+        value_parser = crate::cli::number,
         long,
         value_name = "HZ",
         default_value_t = 0.05,
@@ -68,6 +69,7 @@ pub struct ScanArgs {
     pub from: f64,
     /// Instability analysis: last spin (Hz).
     #[arg(
+        value_parser = crate::cli::number,
         long,
         value_name = "HZ",
         default_value_t = 4.0,
@@ -75,7 +77,7 @@ pub struct ScanArgs {
     )]
     pub to: f64,
     /// Instability analysis: scan step (Hz).
-    #[arg(long, value_name = "HZ", default_value_t = 1e-3)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", default_value_t = 1e-3)]
     pub step: f64,
     /// Cmrr analysis: the common-mode input.
     #[arg(long, value_name = "NAME")]
