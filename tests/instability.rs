@@ -251,3 +251,35 @@ fn the_default_ggg_tilt_run_finds_the_two_narrow_divergence_regions() {
         assert!((fine.regions[0].to_hz - r.to_hz).abs() < 1e-8);
     }
 }
+
+#[test]
+fn a_region_behind_a_failed_scan_point_is_found() {
+    // ggg-tilt undamped with its offset ε = 2e-3: the scan point 1.268 Hz
+    // fails (the equilibrium, continued from 1.267 Hz, leaves its branch
+    // at a critical speed there), and the divergence region around it,
+    // 0.85 mHz wide, lies between two good scan points. The points the
+    // search adds inside that gap find it, as a scan 100 times finer does.
+    let model = rotor::bundled_model("ggg-tilt").expect("bundled");
+    let p = params(model.as_ref(), &[("Q", f64::INFINITY)]);
+    let st = regions(model.as_ref(), &p, 1.0, 1.5, &StabilityOptions::default());
+    assert!(
+        st.failures.iter().any(|f| (f.spin_hz - 1.268).abs() < 1e-9),
+        "{:?}",
+        st.failures
+    );
+    let in_gap = |s: &Stability| {
+        s.regions
+            .iter()
+            .find(|r| r.from_hz < 1.2683 && 1.2683 < r.to_hz)
+            .cloned()
+    };
+    let r = in_gap(&st).unwrap_or_else(|| panic!("missed: {:?}", st.regions));
+    let fine = regions(model.as_ref(), &p, 1.26, 1.28, &brute_force(1e-5));
+    let f = in_gap(&fine).unwrap_or_else(|| panic!("fine scan: {:?}", fine.regions));
+    // The upper edge is a smooth crossing; the lower one is where the
+    // continued equilibrium stops (Newton fails on the far side), found
+    // to within the fine scan's step.
+    assert!((r.to_hz - f.to_hz).abs() < 1e-8, "{r:?} against {f:?}");
+    assert!((r.from_hz - f.from_hz).abs() < 1e-5, "{r:?} against {f:?}");
+    assert_eq!(r.kind, InstabilityKind::Divergence);
+}

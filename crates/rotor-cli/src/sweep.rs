@@ -93,6 +93,7 @@ pub fn check_failures(
     all_failed: bool,
     total: usize,
     strict: bool,
+    in_csv: bool,
     hint: impl Fn(&SimError) -> String,
 ) -> Result<()> {
     let Some(first) = failures.first() else {
@@ -108,7 +109,7 @@ pub fn check_failures(
         );
     }
     if strict {
-        report_failures(failures);
+        report_failures(failures, in_csv);
         bail!(
             "{} of {total} spin(s) failed and --strict is set, nothing was written; the first, at ν_s = {} Hz: {}{}",
             failures.len(),
@@ -117,18 +118,20 @@ pub fn check_failures(
             hint(&first.error)
         );
     }
-    report_failures(failures);
+    report_failures(failures, in_csv);
     Ok(())
 }
 
-/// Say on stderr which spins failed (the first five with their reasons).
-pub fn report_failures(failures: &[PointFailure]) {
+/// Say on stderr which spins failed (the first five with their reasons);
+/// `in_csv`: their rows are in the CSV, with NaN values.
+pub fn report_failures(failures: &[PointFailure], in_csv: bool) {
     if failures.is_empty() {
         return;
     }
     eprintln!(
-        "warning: {} spin(s) failed and are left out (NaN in the CSV):",
-        failures.len()
+        "warning: {} spin(s) failed and are left out{}:",
+        failures.len(),
+        if in_csv { " (NaN in the CSV)" } else { "" }
     );
     for f in failures.iter().take(5) {
         eprintln!("  ν_s = {} Hz: {}", f.spin_hz, f.message);

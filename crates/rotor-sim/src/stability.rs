@@ -444,6 +444,14 @@ fn refine_interval(
     out
 }
 
+/// Gaps between good scan points at most this many scan steps wide are
+/// searched ([`Search::fill_gaps`]); wider ones (a whole stretch where the
+/// coordinates are singular) are left as failed.
+const GAP_STEPS: usize = 8;
+
+/// Levels of the search of a gap: `2^GAP_LEVELS − 1` spins at most.
+const GAP_LEVELS: u32 = 4;
+
 struct Edge {
     at: f64,
     err: f64,
@@ -510,29 +518,36 @@ fn bisect(
         if hi - lo <= limit {
             break;
         }
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
+        // The midpoint; where it fails (the equilibrium jumps at a critical
+        // speed), a point a quarter of the way from either end instead.
+        let mut sampled = None;
+        for t in [0.5, 0.25, 0.75] {
+            let mid = lo + t * (hi - lo);
+            if mid <= lo || mid >= hi {
+                continue;
+            }
+            let start = if mid - lo <= hi - mid { &q_lo } else { &q_hi };
+            *attempted += 1;
+            match sample_at(model, params, mid, start, opts) {
+                Ok((m, _)) => {
+                    sampled = Some((mid, m));
+                    break;
+                }
+                Err(e) => failures.push(PointFailure::new(mid, e)),
+            }
         }
-        let start = if mid - lo <= hi - mid { &q_lo } else { &q_hi };
-        *attempted += 1;
-        match sample_at(model, params, mid, start, opts) {
-            Ok((m, _)) => {
-                if m.growth.unstable {
-                    seen.push(m.growth.clone());
-                }
-                if side(&m.growth) == lo_side {
-                    lo = mid;
-                    q_lo = m.q;
-                } else {
-                    hi = mid;
-                    q_hi = m.q;
-                }
-            }
-            Err(e) => {
-                failures.push(PointFailure::new(mid, e));
-                break;
-            }
+        let Some((mid, m)) = sampled else {
+            break;
+        };
+        if m.growth.unstable {
+            seen.push(m.growth.clone());
+        }
+        if side(&m.growth) == lo_side {
+            lo = mid;
+            q_lo = m.q;
+        } else {
+            hi = mid;
+            q_hi = m.q;
         }
     }
     Edge {
@@ -585,7 +600,8 @@ pub fn instability_regions(
         failures: Vec::new(),
         attempted: spins.len(),
     };
-    let scan = search.scan(&spins, start);
+    let mut scan = search.scan(&spins, start);
+    search.fill_gaps(&mut scan, (to_hz - from_hz) / (spins.len() - 1) as f64);
     let refined = search.refine_collisions(&scan);
     let regions = search.regions(&refined.points);
     let Search {
@@ -693,6 +709,45 @@ impl Search<'_> {
             }
         }
         scan
+    }
+
+    /// Points inside the gaps that failed scan points leave (a critical
+    /// speed, where the equilibrium jumps, may hide a region): in each gap
+    /// between two good points at most [`GAP_STEPS`] scan steps apart,
+    /// spins at 1/2, then 1/4 and 3/4, … of it, [`GAP_LEVELS`] levels deep,
+    /// each solved from the nearest good point's equilibrium. The good ones
+    /// join the scan, in order.
+    fn fill_gaps(&mut self, scan: &mut Vec<Sample>, step_hz: f64) {
+        let mut added = Vec::new();
+        for pair in scan.windows(2) {
+            let (a, b) = (&pair[0], &pair[1]);
+            let width = b.spin() - a.spin();
+            if width <= 1.5 * step_hz || width > GAP_STEPS as f64 * step_hz {
+                continue;
+            }
+            let mut known = vec![a.clone(), b.clone()];
+            for level in 1..=GAP_LEVELS {
+                let parts = 1usize << level;
+                for j in (1..parts).step_by(2) {
+                    let nu = a.spin() + width * j as f64 / parts as f64;
+                    let near = known
+                        .iter()
+                        .min_by(|x, y| (x.spin() - nu).abs().total_cmp(&(y.spin() - nu).abs()))
+                        .map(|k| k.q.clone())
+                        .unwrap_or_default();
+                    self.attempted += 1;
+                    match sample_at(self.model, self.params, nu, &near, self.opts) {
+                        Ok((m, _)) => known.push(m),
+                        Err(e) => self.failures.push(PointFailure::new(nu, e)),
+                    }
+                }
+            }
+            added.extend(known.drain(2..));
+        }
+        if !added.is_empty() {
+            scan.extend(added);
+            scan.sort_by(|x, y| x.spin().total_cmp(&y.spin()));
+        }
     }
 
     /// Each stable scan interval where two eigenvalues can meet, bisected

@@ -86,6 +86,7 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         c.failures.len() == c.spins_hz.len(),
         c.spins_hz.len(),
         a.strict,
+        true,
         |e| hint_for(&l, e),
     )?;
     let style = plot::CampbellStyle {

@@ -102,6 +102,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         failures.len() == spins.len(),
         spins.len(),
         a.strict,
+        true,
         |e| hint_for(&l, e),
     )?;
     let minima = if a.spins.is_some() {

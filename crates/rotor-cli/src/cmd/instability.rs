@@ -94,6 +94,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
         st.scan.is_empty(),
         st.scan.len() + st.failures.len(),
         a.strict,
+        false,
         |e| hint_for(&l, e),
     )?;
     let damping = if a.undamped {
@@ -134,11 +135,20 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
         info.name,
         st.regions.len()
     );
+    // An edge whose bisection stopped at failed points is as uncertain as
+    // its bracket: say so.
+    let edge = |at: f64, err: f64| {
+        if err > 10.0 * opts.edge_tol_hz.max(1e-12) {
+            format!("{at:.9} (±{err:.1e})")
+        } else {
+            format!("{at:.9}")
+        }
+    };
     for r in &st.regions {
         println!(
-            "  {:.9} .. {:.9} Hz  max Re s = {:.3e} 1/s at {:.6} Hz  ({}, {} whirl at {:.6} Hz)",
-            r.from_hz,
-            r.to_hz,
+            "  {} .. {} Hz  max Re s = {:.3e} 1/s at {:.6} Hz  ({}, {} whirl at {:.6} Hz)",
+            edge(r.from_hz, r.from_err_hz),
+            edge(r.to_hz, r.to_err_hz),
             r.max_growth,
             r.max_growth_at_hz,
             r.kind,

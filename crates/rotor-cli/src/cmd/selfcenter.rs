@@ -137,6 +137,7 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
         failures.len() == spins.len(),
         spins.len(),
         a.strict,
+        true,
         |e| hint_for(l, e),
     )?;
     let closed = if info.name == "one-cylinder" {
