@@ -305,6 +305,10 @@ fn a_broken_model_file_is_reported_with_file_line_and_column() {
         e.contains("bad.rotor:3:") && e.contains("bad.rotor:4:") && e.contains("help"),
         "{e}"
     );
+    // Each diagnostic says `error[E…]` once, with no `error: ` before it.
+    assert!(e.starts_with("error[") && !e.contains("error: error"), "{e}");
+    let o = rotor(&["check", "bad.rotor"], &d);
+    assert!(!o.status.success() && stderr(&o).starts_with("error["), "{}", stderr(&o));
 }
 
 #[test]

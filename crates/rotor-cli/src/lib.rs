@@ -67,7 +67,12 @@ pub fn main(bundled: Vec<(&'static str, ModelCtor)>, model_sources: &'static str
             if json {
                 println!("{}", json::error(&msg));
             }
-            eprintln!("error: {msg}");
+            // A model file's diagnostics already say `error[E…]:` each.
+            if msg.starts_with("error[") || msg.starts_with("warning[") {
+                eprintln!("{msg}");
+            } else {
+                eprintln!("error: {msg}");
+            }
             ExitCode::FAILURE
         }
     }
