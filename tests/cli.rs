@@ -306,9 +306,16 @@ fn a_broken_model_file_is_reported_with_file_line_and_column() {
         "{e}"
     );
     // Each diagnostic says `error[E…]` once, with no `error: ` before it.
-    assert!(e.starts_with("error[") && !e.contains("error: error"), "{e}");
+    assert!(
+        e.starts_with("error[") && !e.contains("error: error"),
+        "{e}"
+    );
     let o = rotor(&["check", "bad.rotor"], &d);
-    assert!(!o.status.success() && stderr(&o).starts_with("error["), "{}", stderr(&o));
+    assert!(
+        !o.status.success() && stderr(&o).starts_with("error["),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -467,29 +467,7 @@ fn resume_from(part: &Path, first_lines: &[String; 3], start: usize) -> Result<R
 pub fn run(a: ScanArgs) -> Result<()> {
     let l = load(&a.model)?;
     let model: &dyn Model = l.model.as_ref();
-    for name in &a.log {
-        if !a
-            .grid
-            .iter()
-            .any(|g| g.split('=').next().map(str::trim) == Some(name))
-        {
-            bail!("--log {name}: no --grid axis of that name");
-        }
-    }
-    let axes = a
-        .grid
-        .iter()
-        .map(|g| parse_axis(&l, g, &a.log))
-        .collect::<Result<Vec<_>>>()?;
-    for (k, axis) in axes.iter().enumerate() {
-        if axes[..k].iter().any(|b| b.param == axis.param) {
-            bail!(
-                "--grid {}: the parameter has two axes; give each parameter one --grid",
-                axis.name
-            );
-        }
-    }
-    let grid = Grid { axes };
+    let grid = grid_of_args(&a, &l)?;
     let points = grid.len().filter(|&n| n <= MAX_GRID).ok_or_else(|| {
         anyhow!("--grid: the grid has more than {MAX_GRID} points; scan it in parts")
     })?;
@@ -523,97 +501,38 @@ pub fn run(a: ScanArgs) -> Result<()> {
         format!("# shard {k}/{n}: indices {}..{}", range.start, range.end),
         header(&grid, &columns),
     ];
-    let resume = a.resume && part.exists();
-    if a.resume && !resume {
-        eprintln!(
-            "--resume: no partial scan {} yet; starting from the first point",
+    let before = open_partial(&a, &part, &first_lines, range.start)?;
+    let done = before.rows;
+    if a.strict && before.failed > 0 {
+        bail!(
+            "--strict: {} (in the rows kept from {})",
+            before.first_failure.unwrap_or_default(),
             part.display()
         );
     }
-    let before = if resume {
-        resume_from(&part, &first_lines, range.start)?
-    } else {
-        if part.exists() {
-            bail!(
-                "--csv {}: a partial scan {} is there; add --resume to complete it, or remove it",
-                a.csv.display(),
-                part.display()
-            );
-        }
-        let mut f = fs::File::create(&part).with_context(|| {
-            format!(
-                "--csv {}: cannot create {}",
-                a.csv.display(),
-                part.display()
-            )
-        })?;
-        writeln!(f, "{}", first_lines.join("\n"))?;
-        Resumed {
-            rows: 0,
-            failed: 0,
-            first_failure: None,
-        }
+    let run = Run {
+        model,
+        params: &l.params,
+        grid: &grid,
+        analysis: &analysis,
+        columns: columns.len(),
+        jobs,
+        strict: a.strict,
     };
-    let done = before.rows;
-    let mut file = fs::OpenOptions::new()
-        .append(true)
-        .open(&part)
-        .with_context(|| format!("cannot append to {}", part.display()))?;
-    let todo = range.start + done..range.end;
     let bar = crate::sweep::progress(
         range.len() as u64,
         "points",
         &format!("{} scan of {}", what, l.model.info().name),
     );
     bar.set_position(done as u64);
-    let (mut failed, mut first_failure) = (before.failed, before.first_failure);
-    let mut incomplete = 0usize;
-    if a.strict && failed > 0 {
-        bail!(
-            "--strict: {} (in the rows kept from {})",
-            first_failure.unwrap_or_default(),
-            part.display()
-        );
-    }
-    // A chunk gives every thread several blocks.
-    let chunk = CHUNK.max(4 * jobs * rotor_sim::scan::BLOCK);
-    let mut start = todo.start;
-    while start < todo.end {
-        let end = (start + chunk).min(todo.end);
-        let base = bar.position();
-        let outcomes =
-            rotor_sim::scan::scan(model, &l.params, &grid, &analysis, start..end, jobs, &|d| {
-                bar.set_position(base + d as u64)
-            });
-        let mut text = String::new();
-        for o in &outcomes {
-            row(&mut text, &grid, columns.len(), o);
-            if let Some(why) = &o.failure {
-                failed += 1;
-                first_failure.get_or_insert_with(|| format!("point {}: {why}", o.index));
-            }
-            incomplete += usize::from(o.incomplete.is_some());
-        }
-        file.write_all(text.as_bytes())
-            .with_context(|| format!("cannot write to {}", part.display()))?;
-        if a.strict && failed > 0 {
-            bar.finish_and_clear();
-            bail!(
-                "--strict: {} (the rows so far are in {}; --resume continues)",
-                first_failure.unwrap_or_default(),
-                part.display()
-            );
-        }
-        start = end;
-    }
-    file.sync_all()?;
-    drop(file);
+    let tally = run.rows(&part, range.start + done..range.end, before, &bar);
     bar.finish_and_clear();
+    let tally = tally?;
     let computed = range.len();
-    if computed > 0 && failed == computed {
+    if computed > 0 && tally.failed == computed {
         bail!(
             "every point failed ({computed} points; the first: {}); the rows are in {}",
-            first_failure.unwrap_or_default(),
+            tally.first_failure.unwrap_or_default(),
             part.display()
         );
     }
@@ -641,19 +560,168 @@ pub fn run(a: ScanArgs) -> Result<()> {
         plot.as_ref()
             .map_or(String::new(), |p| format!(" and {}", p.0.display()))
     );
-    if incomplete > 0 {
+    if tally.incomplete > 0 {
         eprintln!(
-            "{incomplete} points were computed from an incomplete spin range (status \
-             `incomplete: …`)"
+            "{} points were computed from an incomplete spin range (status \
+             `incomplete: …`)",
+            tally.incomplete
         );
     }
-    if failed > 0 {
+    if tally.failed > 0 {
         eprintln!(
-            "{failed} of {computed} points failed (rows with status ≠ ok; --strict fails the run); {}",
-            first_failure.unwrap_or_default()
+            "{} of {computed} points failed (rows with status ≠ ok; --strict fails the run); {}",
+            tally.failed,
+            tally.first_failure.unwrap_or_default()
         );
     }
     Ok(())
+}
+
+/// The grid of the `--grid` axes (with `--log`), each parameter on one axis.
+fn grid_of_args(a: &ScanArgs, l: &Loaded) -> Result<Grid> {
+    for name in &a.log {
+        if !a
+            .grid
+            .iter()
+            .any(|g| g.split('=').next().map(str::trim) == Some(name))
+        {
+            bail!("--log {name}: no --grid axis of that name");
+        }
+    }
+    let axes = a
+        .grid
+        .iter()
+        .map(|g| parse_axis(l, g, &a.log))
+        .collect::<Result<Vec<_>>>()?;
+    for (k, axis) in axes.iter().enumerate() {
+        if axes[..k].iter().any(|b| b.param == axis.param) {
+            bail!(
+                "--grid {}: the parameter has two axes; give each parameter one --grid",
+                axis.name
+            );
+        }
+    }
+    Ok(Grid { axes })
+}
+
+/// The partial file `part` made ready for appending rows: with `--resume`,
+/// the rows it keeps (checked against `first_lines`, the scan's own); else
+/// created with `first_lines` (refused if one is already there).
+fn open_partial(
+    a: &ScanArgs,
+    part: &Path,
+    first_lines: &[String; 3],
+    start: usize,
+) -> Result<Resumed> {
+    if a.resume && part.exists() {
+        return resume_from(part, first_lines, start);
+    }
+    if a.resume {
+        eprintln!(
+            "--resume: no partial scan {} yet; starting from the first point",
+            part.display()
+        );
+    } else if part.exists() {
+        bail!(
+            "--csv {}: a partial scan {} is there; add --resume to complete it, or remove it",
+            a.csv.display(),
+            part.display()
+        );
+    }
+    let mut f = fs::File::create(part).with_context(|| {
+        format!(
+            "--csv {}: cannot create {}",
+            a.csv.display(),
+            part.display()
+        )
+    })?;
+    writeln!(f, "{}", first_lines.join("\n"))?;
+    Ok(Resumed {
+        rows: 0,
+        failed: 0,
+        first_failure: None,
+    })
+}
+
+/// What a scan computes its rows with.
+struct Run<'a> {
+    model: &'a dyn Model,
+    params: &'a [f64],
+    grid: &'a Grid,
+    analysis: &'a Analysis,
+    columns: usize,
+    jobs: usize,
+    strict: bool,
+}
+
+/// The rows of a scan that failed, the first failure, and the rows computed
+/// from an incomplete spin range.
+struct Tally {
+    failed: usize,
+    first_failure: Option<String>,
+    incomplete: usize,
+}
+
+impl Run<'_> {
+    /// Compute the points `todo` and append their rows to `part`, one chunk
+    /// at a time (each chunk gives every thread several blocks), counting
+    /// from the rows kept `before`; with `strict`, stop at the first
+    /// failure.
+    fn rows(
+        &self,
+        part: &Path,
+        todo: std::ops::Range<usize>,
+        before: Resumed,
+        bar: &indicatif::ProgressBar,
+    ) -> Result<Tally> {
+        let mut file = fs::OpenOptions::new()
+            .append(true)
+            .open(part)
+            .with_context(|| format!("cannot append to {}", part.display()))?;
+        let mut tally = Tally {
+            failed: before.failed,
+            first_failure: before.first_failure,
+            incomplete: 0,
+        };
+        let chunk = CHUNK.max(4 * self.jobs * rotor_sim::scan::BLOCK);
+        let mut start = todo.start;
+        while start < todo.end {
+            let end = (start + chunk).min(todo.end);
+            let base = bar.position();
+            let outcomes = rotor_sim::scan::scan(
+                self.model,
+                self.params,
+                self.grid,
+                self.analysis,
+                start..end,
+                self.jobs,
+                &|d| bar.set_position(base + d as u64),
+            );
+            let mut text = String::new();
+            for o in &outcomes {
+                row(&mut text, self.grid, self.columns, o);
+                if let Some(why) = &o.failure {
+                    tally.failed += 1;
+                    tally
+                        .first_failure
+                        .get_or_insert_with(|| format!("point {}: {why}", o.index));
+                }
+                tally.incomplete += usize::from(o.incomplete.is_some());
+            }
+            file.write_all(text.as_bytes())
+                .with_context(|| format!("cannot write to {}", part.display()))?;
+            if self.strict && tally.failed > 0 {
+                bail!(
+                    "--strict: {} (the rows so far are in {}; --resume continues)",
+                    tally.first_failure.unwrap_or_default(),
+                    part.display()
+                );
+            }
+            start = end;
+        }
+        file.sync_all()?;
+        Ok(tally)
+    }
 }
 
 /// The heat map's path, format and column, after checking that it can be
