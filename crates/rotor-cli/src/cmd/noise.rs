@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rotor_sim::forced::Workspace;
+use rotor_sim::forced::{NoisePoint, Workspace};
 use serde_json::{Map, Value, json};
 
 use crate::csv;
@@ -118,58 +118,108 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         }
         points.push(pt);
     }
-    let names: Vec<&str> = plant.damping.iter().map(|d| d.0.as_str()).collect();
-    let out_name = &plant.outputs[row];
+    let budget = Budget {
+        names: plant.damping.iter().map(|d| d.0.as_str()).collect(),
+        output: &plant.outputs[row],
+        points,
+        referred,
+    };
     if a.json {
-        let pts: Vec<Value> = points
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&budget.json(&a, &info.name))?
+        );
+    }
+    if let Some(id) = files.csv {
+        outputs.stage(id, budget.csv(a.refer_to.as_deref()).as_bytes())?;
+    }
+    if let Some((id, format)) = files.plot {
+        let title = format!(
+            "{}: thermal noise of {} at ν_s = {} Hz, T = {} K",
+            info.name, budget.output, a.spin, a.temperature
+        );
+        let fig = budget.plot(title, &freqs, mode_freqs(modes.as_ref()));
+        outputs.stage(id, &fig.render(format)?)?;
+    }
+    if !a.json && !files.named() {
+        println!(
+            "{} ({}) at ν_s = {} Hz: thermal noise of {} at T = {} K (one-sided)",
+            info.name, l.source, a.spin, budget.output, a.temperature
+        );
+        budget.print_table(a.refer_to.as_deref());
+    }
+    outputs.commit()?;
+    if !a.json {
+        files.note_written();
+    }
+    Ok(())
+}
+
+/// A noise budget: the thermal noise of one output at each frequency, by
+/// damping source, and referred to an input where asked.
+struct Budget<'a> {
+    /// The damping sources, in the order of each point's terms.
+    names: Vec<&'a str>,
+    /// The output (a report's component).
+    output: &'a str,
+    points: Vec<NoisePoint>,
+    /// The ASD referred to the `--refer-to` input, per point (or empty).
+    referred: Vec<f64>,
+}
+
+impl Budget<'_> {
+    fn json(&self, a: &NoiseArgs, model: &str) -> Value {
+        let pts: Vec<Value> = self
+            .points
             .iter()
             .enumerate()
             .map(|(k, p)| {
-                let terms: Map<String, Value> = names
+                let terms: Map<String, Value> = self
+                    .names
                     .iter()
                     .zip(&p.terms)
                     .map(|(n, v)| (n.to_string(), json!(v)))
                     .collect();
                 let mut o =
                     json!({"f_hz": p.f_hz, "psd": p.psd, "asd": p.psd.sqrt(), "terms": terms});
-                if let Some(r) = referred.get(k) {
+                if let Some(r) = self.referred.get(k) {
                     o["referred_asd"] = json!(r);
                 }
                 o
             })
             .collect();
-        let obj = json!({
-            "model": info.name, "spin_hz": a.spin, "output": out_name,
+        json!({
+            "model": model, "spin_hz": a.spin, "output": self.output,
             "temperature_k": a.temperature, "refer_to": a.refer_to, "points": pts,
-        });
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        })
     }
-    if let Some(id) = files.csv {
+
+    fn csv(&self, refer_to: Option<&str>) -> String {
         let mut out = String::from("f_hz,psd,asd");
-        for n in &names {
+        for n in &self.names {
             out.push_str(&format!(",psd_{n}"));
         }
-        if let Some(r) = &a.refer_to {
+        if let Some(r) = refer_to {
             out.push_str(&format!(",asd_referred_to_{r}"));
         }
         out.push('\n');
-        for (k, p) in points.iter().enumerate() {
+        for (k, p) in self.points.iter().enumerate() {
             csv::push(&mut out, p.f_hz);
             csv::push_fields(&mut out, [p.psd, p.psd.sqrt()]);
             csv::push_fields(&mut out, p.terms.iter().copied());
-            if let Some(r) = referred.get(k) {
+            if let Some(r) = self.referred.get(k) {
                 csv::push_fields(&mut out, [*r]);
             }
             out.push('\n');
         }
-        outputs.stage(id, out.as_bytes())?;
+        out
     }
-    if let Some((id, format)) = files.plot {
+
+    /// The ASD of each source that contributes, the total dashed on top, and
+    /// the modes' frequencies marked.
+    fn plot(&self, title: String, freqs: &[f64], modes: Vec<f64>) -> LinePlot {
         let mut fig = LinePlot::new(
-            format!(
-                "{}: thermal noise of {out_name} at ν_s = {} Hz, T = {} K",
-                info.name, a.spin, a.temperature
-            ),
+            title,
             "frequency f (Hz, rotating frame)",
             "amplitude spectral density (output unit / √Hz)",
         )
@@ -177,49 +227,44 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         if freqs.iter().all(|f| *f > 0.0) {
             fig = fig.log_x();
         }
-        for (k, n) in names.iter().enumerate() {
-            if points.iter().any(|p| p.terms[k] > 0.0) {
+        for (k, n) in self.names.iter().enumerate() {
+            if self.points.iter().any(|p| p.terms[k] > 0.0) {
                 fig.series(
                     n.to_string(),
-                    points.iter().map(|p| (p.f_hz, p.terms[k].sqrt())).collect(),
+                    self.points
+                        .iter()
+                        .map(|p| (p.f_hz, p.terms[k].sqrt()))
+                        .collect(),
                 );
             }
         }
         // Last and dashed, so that it shows over the source that dominates.
         fig.series_dashed(
             "total".into(),
-            points.iter().map(|p| (p.f_hz, p.psd.sqrt())).collect(),
+            self.points.iter().map(|p| (p.f_hz, p.psd.sqrt())).collect(),
         );
-        fig.markers("modes (rotating frame)".into(), mode_freqs(modes.as_ref()));
-        outputs.stage(id, &fig.render(format)?)?;
+        fig.markers("modes (rotating frame)".into(), modes);
+        fig
     }
-    if !a.json && !files.named() {
-        println!(
-            "{} ({}) at ν_s = {} Hz: thermal noise of {out_name} at T = {} K (one-sided)",
-            info.name, l.source, a.spin, a.temperature
-        );
+
+    fn print_table(&self, refer_to: Option<&str>) {
         let mut head = format!("{:>14} {:>13}", "f (Hz)", "ASD (/√Hz)");
-        for n in &names {
+        for n in &self.names {
             head.push_str(&format!(" {:>13}", format!("ASD {n}")));
         }
-        if let Some(r) = &a.refer_to {
+        if let Some(r) = refer_to {
             head.push_str(&format!(" {:>16}", format!("referred to {r}")));
         }
         println!("{head}");
-        for (k, p) in points.iter().enumerate() {
+        for (k, p) in self.points.iter().enumerate() {
             let mut line = format!("{:>14.9} {:>13.6e}", p.f_hz, p.psd.sqrt());
             for t in &p.terms {
                 line.push_str(&format!(" {:>13.6e}", t.sqrt()));
             }
-            if let Some(r) = referred.get(k) {
+            if let Some(r) = self.referred.get(k) {
                 line.push_str(&format!(" {r:>16.6e}"));
             }
             println!("{line}");
         }
     }
-    outputs.commit()?;
-    if !a.json {
-        files.note_written();
-    }
-    Ok(())
 }
