@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
+use rotor_sim::ModelInfo;
 
 use crate::csv;
 use crate::load::{ModelArgs, equilibrium_at, hint_for, load, vector_reports};
@@ -75,27 +76,11 @@ fn index_of(option: &str, s: &str, name: &str, names: &[String], what: &str) -> 
 pub fn run(a: SimulateArgs) -> Result<()> {
     let l = load(&a.model)?;
     let info = l.model.info();
-    let (n, np) = (info.n(), info.params.len());
+    let n = info.n();
     if !a.spin.is_finite() {
         bail!("--spin {}: the spin must be a finite number of Hz", a.spin);
     }
-    if !(a.duration.is_finite() && a.duration > 0.0) {
-        bail!(
-            "--duration {}: must be a positive number of seconds",
-            a.duration
-        );
-    }
-    let dt = a.dt.unwrap_or(a.duration / 2000.0);
-    if !(dt.is_finite() && dt > 0.0) {
-        bail!("--dt {dt}: must be a positive number of seconds");
-    }
-    let steps = (a.duration / dt).round() as usize;
-    if steps == 0 || steps > 5_000_000 {
-        bail!(
-            "--duration {} --dt {dt}: {steps} steps; use between 1 and 5000000",
-            a.duration
-        );
-    }
+    let (dt, steps) = time_grid(&a)?;
     let plot_path = &a.plot;
     let time_path = with_suffix(plot_path, "-time");
     let mut outputs = Outputs::new();
@@ -117,43 +102,8 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         &Default::default(),
     )
     .map_err(|e| anyhow!("{e}{}", hint_for(&l, &e)))?;
-    let mut x0 = vec![0.0; 2 * n];
-    for s in &a.offset {
-        let (c, v) = name_value("--offset", s)?;
-        x0[2 * index_of("--offset", s, c, &info.coordinates, "coordinate")?] += v;
-    }
-    for s in &a.at {
-        let (c, v) = name_value("--at", s)?;
-        let j = index_of("--at", s, c, &info.coordinates, "coordinate")?;
-        x0[2 * j] = v - eq.q[j];
-    }
-    for s in &a.impulse {
-        let (c, v) = name_value("--impulse", s)?;
-        x0[2 * index_of("--impulse", s, c, &info.rates, "rate")? + 1] += v;
-    }
-    let pnames: Vec<String> = info.params.iter().map(|p| p.name.clone()).collect();
-    let mut forcing = rotor_sim::Forcing::none(np);
-    for s in &a.force {
-        let (p, v) = name_value("--force", s)?;
-        forcing.u_cos[index_of("--force", s, p, &pnames, "parameter")?] += v;
-    }
-    if let Some(s) = &a.inertial_force {
-        if !a.force.is_empty() {
-            bail!("--inertial-force and --force cannot be combined (they differ in frequency)");
-        }
-        let (pair, f) = name_value("--inertial-force", s)?;
-        let (px, py) = pair
-            .split_once(',')
-            .ok_or_else(|| anyhow!("--inertial-force {s}: expected PX,PY=F, e.g. F_x,F_y=1e-3"))?;
-        let (ix, iy) = (
-            index_of("--inertial-force", s, px.trim(), &pnames, "parameter")?,
-            index_of("--inertial-force", s, py.trim(), &pnames, "parameter")?,
-        );
-        // Fixed along inertial X: rotating components (F cos ω t, −F sin ω t).
-        forcing.omega = rotor_sim::omega_of_hz(a.spin);
-        forcing.u_cos[ix] = f;
-        forcing.u_sin[iy] = -f;
-    }
+    let x0 = initial_state(&a, info, &eq.q)?;
+    let forcing = forcing_of(&a, info)?;
     let resp = sys
         .simulate(&x0, &forcing, dt, steps)
         .map_err(|e| anyhow!("{e}"))?;
@@ -168,32 +118,15 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         &mut jac,
     );
     let vectors = vector_reports(info);
-    let w = rotor_sim::omega_of_hz(a.spin);
-    let mut out = String::from("t");
-    for c in &info.coordinates {
-        out.push_str(&format!(",d{c}"));
-    }
-    for (nm, _) in &vectors {
-        out.push_str(&format!(",{nm}_x',{nm}_y',{nm}_X,{nm}_Y"));
-    }
-    out.push('\n');
-    let mut orbit: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
-    let mut series: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
-    for (t, x) in resp.t.iter().zip(&resp.x) {
-        csv::push(&mut out, *t);
-        csv::push_fields(&mut out, (0..n).map(|j| x[2 * j]));
-        for (k, (_, o)) in vectors.iter().enumerate() {
-            let pos =
-                |c: usize| p0[o + c] + (0..n).map(|j| jac[(o + c) * n + j] * x[2 * j]).sum::<f64>();
-            let (xr, yr) = (pos(0), pos(1));
-            let (c, s) = ((w * t).cos(), (w * t).sin());
-            let (xi, yi) = (xr * c - yr * s, xr * s + yr * c);
-            csv::push_fields(&mut out, [xr, yr, xi, yi]);
-            orbit[k].push((xr, yr));
-            series[k].push((*t, xr.hypot(yr)));
-        }
-        out.push('\n');
-    }
+    let (out, orbit, series) = paths(
+        &resp,
+        &vectors,
+        &p0,
+        &jac,
+        n,
+        rotor_sim::omega_of_hz(a.spin),
+        info,
+    );
     outputs.stage(csv_out, out.as_bytes())?;
     let mut orbit_fig = plot::LinePlot::new(
         format!(
@@ -231,6 +164,121 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     outputs.commit()?;
     eprintln!("wrote {wrote} ({steps} steps of {dt} s)");
     Ok(())
+}
+
+/// The time step and the number of steps of `--duration` and `--dt`.
+fn time_grid(a: &SimulateArgs) -> Result<(f64, usize)> {
+    if !(a.duration.is_finite() && a.duration > 0.0) {
+        bail!(
+            "--duration {}: must be a positive number of seconds",
+            a.duration
+        );
+    }
+    let dt = a.dt.unwrap_or(a.duration / 2000.0);
+    if !(dt.is_finite() && dt > 0.0) {
+        bail!("--dt {dt}: must be a positive number of seconds");
+    }
+    let steps = (a.duration / dt).round() as usize;
+    if steps == 0 || steps > 5_000_000 {
+        bail!(
+            "--duration {} --dt {dt}: {steps} steps; use between 1 and 5000000",
+            a.duration
+        );
+    }
+    Ok((dt, steps))
+}
+
+/// The start, as a deviation from the equilibrium `q0`: `--offset`, `--at`
+/// and `--impulse`.
+fn initial_state(a: &SimulateArgs, info: &ModelInfo, q0: &[f64]) -> Result<Vec<f64>> {
+    let n = info.n();
+    let mut x0 = vec![0.0; 2 * n];
+    for s in &a.offset {
+        let (c, v) = name_value("--offset", s)?;
+        x0[2 * index_of("--offset", s, c, &info.coordinates, "coordinate")?] += v;
+    }
+    for s in &a.at {
+        let (c, v) = name_value("--at", s)?;
+        let j = index_of("--at", s, c, &info.coordinates, "coordinate")?;
+        x0[2 * j] = v - q0[j];
+    }
+    for s in &a.impulse {
+        let (c, v) = name_value("--impulse", s)?;
+        x0[2 * index_of("--impulse", s, c, &info.rates, "rate")? + 1] += v;
+    }
+    Ok(x0)
+}
+
+/// The forcing of `--force` (fixed in the rotating frame) or
+/// `--inertial-force` (fixed along inertial X).
+fn forcing_of(a: &SimulateArgs, info: &ModelInfo) -> Result<rotor_sim::Forcing> {
+    let np = info.params.len();
+    let pnames: Vec<String> = info.params.iter().map(|p| p.name.clone()).collect();
+    let mut forcing = rotor_sim::Forcing::none(np);
+    for s in &a.force {
+        let (p, v) = name_value("--force", s)?;
+        forcing.u_cos[index_of("--force", s, p, &pnames, "parameter")?] += v;
+    }
+    if let Some(s) = &a.inertial_force {
+        if !a.force.is_empty() {
+            bail!("--inertial-force and --force cannot be combined (they differ in frequency)");
+        }
+        let (pair, f) = name_value("--inertial-force", s)?;
+        let (px, py) = pair
+            .split_once(',')
+            .ok_or_else(|| anyhow!("--inertial-force {s}: expected PX,PY=F, e.g. F_x,F_y=1e-3"))?;
+        let (ix, iy) = (
+            index_of("--inertial-force", s, px.trim(), &pnames, "parameter")?,
+            index_of("--inertial-force", s, py.trim(), &pnames, "parameter")?,
+        );
+        // Fixed along inertial X: rotating components (F cos ω t, −F sin ω t).
+        forcing.omega = rotor_sim::omega_of_hz(a.spin);
+        forcing.u_cos[ix] = f;
+        forcing.u_sin[iy] = -f;
+    }
+    Ok(forcing)
+}
+
+/// The CSV of the trajectory (each coordinate's deviation; each vector
+/// report in the rotating and the inertial frame, linearized about the
+/// equilibrium by the report's value `p0` and Jacobian `jac`), and each
+/// vector report's orbit (x', y') and distance from the axis against time.
+#[allow(clippy::type_complexity)]
+fn paths(
+    resp: &rotor_sim::Response,
+    vectors: &[(String, usize)],
+    p0: &[f64],
+    jac: &[f64],
+    n: usize,
+    w: f64,
+    info: &ModelInfo,
+) -> (String, Vec<Vec<(f64, f64)>>, Vec<Vec<(f64, f64)>>) {
+    let mut out = String::from("t");
+    for c in &info.coordinates {
+        out.push_str(&format!(",d{c}"));
+    }
+    for (nm, _) in vectors {
+        out.push_str(&format!(",{nm}_x',{nm}_y',{nm}_X,{nm}_Y"));
+    }
+    out.push('\n');
+    let mut orbit: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
+    let mut series: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
+    for (t, x) in resp.t.iter().zip(&resp.x) {
+        csv::push(&mut out, *t);
+        csv::push_fields(&mut out, (0..n).map(|j| x[2 * j]));
+        for (k, (_, o)) in vectors.iter().enumerate() {
+            let pos =
+                |c: usize| p0[o + c] + (0..n).map(|j| jac[(o + c) * n + j] * x[2 * j]).sum::<f64>();
+            let (xr, yr) = (pos(0), pos(1));
+            let (c, s) = ((w * t).cos(), (w * t).sin());
+            let (xi, yi) = (xr * c - yr * s, xr * s + yr * c);
+            csv::push_fields(&mut out, [xr, yr, xi, yi]);
+            orbit[k].push((xr, yr));
+            series[k].push((*t, xr.hypot(yr)));
+        }
+        out.push('\n');
+    }
+    (out, orbit, series)
 }
 
 /// `dir/name.png` → `dir/name-time.png`.
