@@ -64,18 +64,7 @@ const MINIMUM_TOL_HZ: f64 = 1e-6;
 pub fn run(a: CmrrArgs) -> Result<()> {
     let l = load(&a.model)?;
     let info = l.model.info();
-    let spins = match &a.spins {
-        Some(list) => {
-            if list.is_empty() || list.len() > crate::sweep::MAX_POINTS {
-                bail!("--spins: give 1 to {} spins", crate::sweep::MAX_POINTS);
-            }
-            if let Some(s) = list.iter().find(|s| !s.is_finite()) {
-                bail!("--spins {}: spins must be finite (Hz)", csv::short(*s));
-            }
-            list.clone()
-        }
-        None => a.sweep.spins()?,
-    };
+    let spins = spins_of(&a)?;
     if let Some(f) = a.f_rot.filter(|f| !(f.is_finite() && *f >= 0.0)) {
         bail!(
             "--f-rot {}: the frequency must be finite and ≥ 0 Hz",
@@ -134,55 +123,11 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&obj)?);
     }
     if let Some(id) = files.csv {
-        let mut out = format!(
-            "spin_hz,cmrr,{},{},{},{}\n",
-            complex_header("common_x"),
-            complex_header("common_y"),
-            complex_header("differential_x"),
-            complex_header("differential_y")
-        );
-        for (r, spin) in sweep.iter().zip(&spins) {
-            csv::push(&mut out, *spin);
-            match r {
-                Ok(p) => {
-                    csv::push_fields(&mut out, [p.cmrr]);
-                    for z in p.common.iter().chain(&p.differential) {
-                        push_complex(&mut out, *z);
-                    }
-                }
-                // A failed spin is a row of NaN (the warning names it).
-                Err(_) => csv::push_fields(&mut out, [f64::NAN; 17]),
-            }
-            out.push('\n');
-        }
-        outputs.stage(id, out.as_bytes())?;
+        outputs.stage(id, table(&sweep, &spins).as_bytes())?;
     }
     if let Some((id, format)) = files.plot {
-        let what = match a.f_rot {
-            Some(f) => format!("f = {f} Hz"),
-            None => "f = ν_s".to_string(),
-        };
-        let mut fig = LinePlot::new(
-            format!(
-                "{}: common-mode rejection |{} / {}| at {what} ({} / {})",
-                info.name, a.output, a.output, a.common, a.differential
-            ),
-            "spin frequency ν_s (Hz)",
-            "CMRR = ‖H_common‖ / ‖H_differential‖",
-        )
-        .log_y();
-        fig.series(
-            "CMRR".into(),
-            ok.iter().map(|p| (p.spin_hz, p.cmrr)).collect(),
-        );
         let crossings = mode_crossings(&l, &spins, a.f_rot);
-        fig.markers(format!("a mode at {what}"), crossings);
-        if !found.is_empty() {
-            fig.dots(
-                "refined minima".into(),
-                found.iter().map(|m| (m.spin_hz, m.cmrr)).collect(),
-            );
-        }
+        let fig = figure(&a, &info.name, &ok, &found, crossings);
         outputs.stage(id, &fig.render(format)?)?;
     }
     if !a.json && !files.named() {
@@ -203,6 +148,85 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         files.note_written();
     }
     Ok(())
+}
+
+/// The spins of `--spins`, or of the sweep options.
+fn spins_of(a: &CmrrArgs) -> Result<Vec<f64>> {
+    Ok(match &a.spins {
+        Some(list) => {
+            if list.is_empty() || list.len() > crate::sweep::MAX_POINTS {
+                bail!("--spins: give 1 to {} spins", crate::sweep::MAX_POINTS);
+            }
+            if let Some(s) = list.iter().find(|s| !s.is_finite()) {
+                bail!("--spins {}: spins must be finite (Hz)", csv::short(*s));
+            }
+            list.clone()
+        }
+        None => a.sweep.spins()?,
+    })
+}
+
+/// The CSV: `spin_hz`, `cmrr`, then each input's x and y response as |H|,
+/// phase, Re, Im; a failed spin is a row of NaN (the warning names it).
+fn table(sweep: &[Result<rotor_sim::CmrrPoint, rotor_sim::SimError>], spins: &[f64]) -> String {
+    let mut out = format!(
+        "spin_hz,cmrr,{},{},{},{}\n",
+        complex_header("common_x"),
+        complex_header("common_y"),
+        complex_header("differential_x"),
+        complex_header("differential_y")
+    );
+    for (r, spin) in sweep.iter().zip(spins) {
+        csv::push(&mut out, *spin);
+        match r {
+            Ok(p) => {
+                csv::push_fields(&mut out, [p.cmrr]);
+                for z in p.common.iter().chain(&p.differential) {
+                    push_complex(&mut out, *z);
+                }
+            }
+            // A failed spin is a row of NaN (the warning names it).
+            Err(_) => csv::push_fields(&mut out, [f64::NAN; 17]),
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// The CMRR against spin (log scale), the spins where a mode resonates at
+/// the comparison frequency marked, and the refined minima as dots.
+fn figure(
+    a: &CmrrArgs,
+    model: &str,
+    ok: &[&rotor_sim::CmrrPoint],
+    found: &[&rotor_sim::CmrrPoint],
+    crossings: Vec<f64>,
+) -> LinePlot {
+    let what = match a.f_rot {
+        Some(f) => format!("f = {f} Hz"),
+        None => "f = ν_s".to_string(),
+    };
+    let mut fig = LinePlot::new(
+        format!(
+            "{}: common-mode rejection |{} / {}| at {what} ({} / {})",
+            model, a.output, a.output, a.common, a.differential
+        ),
+        "spin frequency ν_s (Hz)",
+        "CMRR = ‖H_common‖ / ‖H_differential‖",
+    )
+    .log_y();
+    fig.series(
+        "CMRR".into(),
+        ok.iter().map(|p| (p.spin_hz, p.cmrr)).collect(),
+    );
+    fig.markers(format!("a mode at {what}"), crossings);
+    if !found.is_empty() {
+        fig.dots(
+            "refined minima".into(),
+            found.iter().map(|m| (m.spin_hz, m.cmrr)).collect(),
+        );
+    }
+    fig
 }
 
 /// The spins where a mode's rotating-frame frequency crosses the comparison
