@@ -48,9 +48,36 @@ fn sensitivity_json_follows_modes_and_matches_differences_of_modes_runs() {
     let v = json(&out);
     assert_eq!(
         keys(&v),
-        ["equilibrium", "model", "modes", "params", "spin_hz"]
+        [
+            "equilibrium",
+            "model",
+            "modes",
+            "nonfinite",
+            "params",
+            "spin_hz"
+        ]
     );
     assert_eq!(v["params"], serde_json::json!(["L_i", "m_o"]));
+    assert_eq!(v["nonfinite"], serde_json::json!({}));
+    // A parameter set to inf is named in `nonfinite`; its p·∂/∂p is null.
+    let inf = json(&rotor(
+        &[
+            "sensitivity",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--set",
+            "Q=inf",
+            "--params",
+            "Q,L_i",
+            "--json",
+        ],
+        &dir,
+    ));
+    assert_eq!(inf["nonfinite"], serde_json::json!({"Q": "inf"}));
+    assert!(inf["modes"][0]["p_d_freq_hz"]["Q"].is_null());
+    assert!(inf["modes"][0]["p_d_freq_hz"]["L_i"].is_number());
     let modes = json(&rotor(
         &["modes", "--model", "ggg-tilt", "--spin", "2", "--json"],
         &dir,

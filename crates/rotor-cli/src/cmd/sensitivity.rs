@@ -91,9 +91,11 @@ pub fn run(a: SensitivityArgs) -> Result<()> {
                 })
             })
             .collect();
+        // The parameters set to ±inf, by name (their p·∂/∂p are null).
+        let (_, _, nonfinite) = crate::json::param_map(info, &l.params, &l.derived);
         let obj = json!({
             "model": info.name, "spin_hz": a.spin, "params": names,
-            "equilibrium": eq.q, "modes": ms,
+            "nonfinite": nonfinite, "equilibrium": eq.q, "modes": ms,
         });
         println!("{}", serde_json::to_string_pretty(&obj)?);
         return Ok(());
