@@ -92,6 +92,58 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
     let eqs =
         rotor_sim::solve_equilibrium_path(l.model.as_ref(), &l.params, &spins, &info.initial_guess);
     bar.finish_and_clear();
+    let (mut dist, mut failures) = distances(l, &spins, &eqs, &vectors);
+    let mut spins = spins;
+    let skip = leading_singular(&spins, &failures);
+    if skip > 0 && skip < spins.len() {
+        note_singular_start(l, &spins, skip, &failures[0]);
+        spins.drain(..skip);
+        failures.drain(..skip);
+        for d in &mut dist {
+            d.drain(..skip);
+        }
+    }
+    check_failures(
+        &failures,
+        failures.len() == spins.len(),
+        spins.len(),
+        a.strict,
+        true,
+        |e| hint_for(l, e),
+    )?;
+    let closed = if info.name == "one-cylinder" {
+        ClosedForm::of(l)
+    } else {
+        None
+    };
+    let out = table(&spins, &vectors, &dist, closed.as_ref());
+    outputs.stage(csv_out, out.as_bytes())?;
+    let fig = figure(&info.name, &spins, &vectors, &dist, closed.as_ref());
+    if let Some(cf) = &closed {
+        println!(
+            "one cylinder: L' = {:.9} cm; the point L~ = L'^2/L = {:.9} cm along the beam self-centers perfectly",
+            cf.l_prime, cf.l_tilde
+        );
+    }
+    let mut wrote = a.csv.display().to_string();
+    if let Some((id, format)) = plot_out {
+        outputs.stage(id, &fig.render(format)?)?;
+        wrote = format!("{wrote} and {}", a.plot.display());
+    }
+    outputs.commit()?;
+    eprintln!("wrote {wrote}");
+    Ok(())
+}
+
+/// The distance of each vector report from the spin axis at each
+/// equilibrium (NaN where it failed), and the failures.
+fn distances(
+    l: &Loaded,
+    spins: &[f64],
+    eqs: &[Result<rotor_sim::Equilibrium, rotor_sim::SimError>],
+    vectors: &[(String, usize)],
+) -> (Vec<Vec<f64>>, Vec<rotor_sim::PointFailure>) {
+    let info = l.model.info();
     let (n, len) = (info.n(), info.report_len());
     let (mut val, mut jac) = (vec![0.0; len], vec![0.0; len * n]);
     let mut dist: Vec<Vec<f64>> = vec![Vec::with_capacity(spins.len()); vectors.len()];
@@ -122,31 +174,19 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
             }
         }
     }
-    let mut spins = spins;
-    let skip = leading_singular(&spins, &failures);
-    if skip > 0 && skip < spins.len() {
-        note_singular_start(l, &spins, skip, &failures[0]);
-        spins.drain(..skip);
-        failures.drain(..skip);
-        for d in &mut dist {
-            d.drain(..skip);
-        }
-    }
-    check_failures(
-        &failures,
-        failures.len() == spins.len(),
-        spins.len(),
-        a.strict,
-        true,
-        |e| hint_for(l, e),
-    )?;
-    let closed = if info.name == "one-cylinder" {
-        ClosedForm::of(l)
-    } else {
-        None
-    };
+    (dist, failures)
+}
+
+/// The CSV: `nu_s`, each vector report's distance from the axis, and the
+/// closed form's where there is one.
+fn table(
+    spins: &[f64],
+    vectors: &[(String, usize)],
+    dist: &[Vec<f64>],
+    closed: Option<&ClosedForm>,
+) -> String {
     let mut out = String::from("nu_s");
-    for (name, _) in &vectors {
+    for (name, _) in vectors {
         out.push_str(&format!(",{name}_r"));
     }
     if closed.is_some() {
@@ -156,40 +196,39 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
     for (k, &nu) in spins.iter().enumerate() {
         csv::push(&mut out, nu);
         csv::push_fields(&mut out, dist.iter().map(|d| d[k]));
-        if let Some(cf) = &closed {
+        if let Some(cf) = closed {
             csv::push_fields(&mut out, [cf.dx(nu).abs()]);
         }
         out.push('\n');
     }
-    outputs.stage(csv_out, out.as_bytes())?;
+    out
+}
+
+/// The distances against spin (log scale), the closed form dashed.
+fn figure(
+    model: &str,
+    spins: &[f64],
+    vectors: &[(String, usize)],
+    dist: &[Vec<f64>],
+    closed: Option<&ClosedForm>,
+) -> plot::LinePlot {
     let mut fig = plot::LinePlot::new(
-        format!("Self-centering: {}", info.name),
+        format!("Self-centering: {model}"),
         "spin frequency ν_s (Hz)",
         "distance from the spin axis (cm)",
     )
     .log_y();
-    for ((name, _), d) in vectors.iter().zip(&dist) {
+    for ((name, _), d) in vectors.iter().zip(dist) {
         fig.series(
             format!("|{name}| from the axis"),
             spins.iter().copied().zip(d.iter().copied()).collect(),
         );
     }
-    if let Some(cf) = &closed {
+    if let Some(cf) = closed {
         fig.series_dashed(
             "Appendix C closed form".into(),
             spins.iter().map(|&nu| (nu, cf.dx(nu).abs())).collect(),
         );
-        println!(
-            "one cylinder: L' = {:.9} cm; the point L~ = L'^2/L = {:.9} cm along the beam self-centers perfectly",
-            cf.l_prime, cf.l_tilde
-        );
     }
-    let mut wrote = a.csv.display().to_string();
-    if let Some((id, format)) = plot_out {
-        outputs.stage(id, &fig.render(format)?)?;
-        wrote = format!("{wrote} and {}", a.plot.display());
-    }
-    outputs.commit()?;
-    eprintln!("wrote {wrote}");
-    Ok(())
+    fig
 }
