@@ -203,66 +203,14 @@ fn inertial(
         .collect::<Result<_, _>>()
         .map_err(|e| anyhow!("{e}"))?;
     if a.json {
-        let points: Vec<Value> = resp
-            .iter()
-            .map(|r| {
-                let terms: Vec<Value> = r
-                    .terms
-                    .iter()
-                    .map(|t| {
-                        json!({"kind": t.kind.as_str(), "f_hz": t.f_hz,
-                               "H": [complex(t.h[0]), complex(t.h[1])]})
-                    })
-                    .collect();
-                json!({"f_hz": r.f_hz, "terms": terms})
-            })
-            .collect();
-        let obj = json!({
-            "model": info.name, "spin_hz": a.spin, "frame": "inertial", "input": a.input,
-            "input_pair": [a.input, twin], "output": a.output, "components": ["X", "Y"],
-            "points": points,
-        });
+        let obj = inertial_json(a, &info.name, &twin, &resp);
         println!("{}", serde_json::to_string_pretty(&obj)?);
     }
     if let Some(id) = files.csv {
-        let mut out = format!(
-            "f_hz,term,term_f_hz,{},{}\n",
-            complex_header("X"),
-            complex_header("Y")
-        );
-        for r in &resp {
-            for t in &r.terms {
-                csv::push(&mut out, r.f_hz);
-                out.push(',');
-                out.push_str(t.kind.as_str());
-                csv::push_fields(&mut out, [t.f_hz]);
-                push_complex(&mut out, t.h[0]);
-                push_complex(&mut out, t.h[1]);
-                out.push('\n');
-            }
-        }
-        outputs.stage(id, out.as_bytes())?;
+        outputs.stage(id, inertial_csv(&resp).as_bytes())?;
     }
     if let Some((id, format)) = files.plot {
-        let mut series = Vec::new();
-        for kind in [
-            rotor_sim::InertialKind::Direct,
-            rotor_sim::InertialKind::ImageLower,
-            rotor_sim::InertialKind::ImageUpper,
-        ] {
-            for (c, name) in ["X", "Y"].iter().enumerate() {
-                let zs: Vec<c64> = resp
-                    .iter()
-                    .map(|r| {
-                        r.terms
-                            .iter()
-                            .find(|t| t.kind == kind)
-                            .map_or(c64::new(f64::NAN, f64::NAN), |t| t.h[c])
-                    })
-                    .collect();
-                series.push((format!("{}.{name} {}", a.output, kind.as_str()), zs));
-            }
-        }
+        let series = inertial_series(&a.output, &resp);
         let title = format!(
             "{} at ν_s = {} Hz: {} (non-rotating) / {} fixed in the non-rotating frame",
             info.name, a.spin, a.output, a.input
@@ -275,30 +223,108 @@ fn inertial(
              (along X, with {twin})",
             info.name, l.source, a.spin, a.output, a.input
         );
-        println!(
-            "{:>14} {:>12} {:>14} {:>13} {:>10} {:>13} {:>10}",
-            "f (Hz)", "term", "at (Hz)", "|H_X|", "∠H_X (°)", "|H_Y|", "∠H_Y (°)"
-        );
-        for r in &resp {
-            for t in &r.terms {
-                println!(
-                    "{:>14.9} {:>12} {:>14.9} {:>13.6e} {:>10.3} {:>13.6e} {:>10.3}",
-                    r.f_hz,
-                    t.kind.as_str(),
-                    t.f_hz,
-                    t.h[0].norm(),
-                    t.h[0].arg().to_degrees(),
-                    t.h[1].norm(),
-                    t.h[1].arg().to_degrees()
-                );
-            }
-        }
+        print_inertial(&resp);
     }
     outputs.commit()?;
     if !a.json {
         files.note_written();
     }
     Ok(())
+}
+
+/// The `--json` object of an inertial-frame response.
+fn inertial_json(
+    a: &ResponseArgs,
+    model: &str,
+    twin: &str,
+    resp: &[rotor_sim::InertialResponse],
+) -> Value {
+    let points: Vec<Value> = resp
+        .iter()
+        .map(|r| {
+            let terms: Vec<Value> = r
+                .terms
+                .iter()
+                .map(|t| {
+                    json!({"kind": t.kind.as_str(), "f_hz": t.f_hz,
+                           "H": [complex(t.h[0]), complex(t.h[1])]})
+                })
+                .collect();
+            json!({"f_hz": r.f_hz, "terms": terms})
+        })
+        .collect();
+    json!({
+        "model": model, "spin_hz": a.spin, "frame": "inertial", "input": a.input,
+        "input_pair": [a.input, twin], "output": a.output, "components": ["X", "Y"],
+        "points": points,
+    })
+}
+
+/// The CSV of an inertial-frame response: one row per frequency and term.
+fn inertial_csv(resp: &[rotor_sim::InertialResponse]) -> String {
+    let mut out = format!(
+        "f_hz,term,term_f_hz,{},{}\n",
+        complex_header("X"),
+        complex_header("Y")
+    );
+    for r in resp {
+        for t in &r.terms {
+            csv::push(&mut out, r.f_hz);
+            out.push(',');
+            out.push_str(t.kind.as_str());
+            csv::push_fields(&mut out, [t.f_hz]);
+            push_complex(&mut out, t.h[0]);
+            push_complex(&mut out, t.h[1]);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// The Bode series of each term and component (NaN where a term is absent).
+fn inertial_series(output: &str, resp: &[rotor_sim::InertialResponse]) -> Vec<(String, Vec<c64>)> {
+    let mut series = Vec::new();
+    for kind in [
+        rotor_sim::InertialKind::Direct,
+        rotor_sim::InertialKind::ImageLower,
+        rotor_sim::InertialKind::ImageUpper,
+    ] {
+        for (c, name) in ["X", "Y"].iter().enumerate() {
+            let zs: Vec<c64> = resp
+                .iter()
+                .map(|r| {
+                    r.terms
+                        .iter()
+                        .find(|t| t.kind == kind)
+                        .map_or(c64::new(f64::NAN, f64::NAN), |t| t.h[c])
+                })
+                .collect();
+            series.push((format!("{output}.{name} {}", kind.as_str()), zs));
+        }
+    }
+    series
+}
+
+/// The text table of an inertial-frame response.
+fn print_inertial(resp: &[rotor_sim::InertialResponse]) {
+    println!(
+        "{:>14} {:>12} {:>14} {:>13} {:>10} {:>13} {:>10}",
+        "f (Hz)", "term", "at (Hz)", "|H_X|", "∠H_X (°)", "|H_Y|", "∠H_Y (°)"
+    );
+    for r in resp {
+        for t in &r.terms {
+            println!(
+                "{:>14.9} {:>12} {:>14.9} {:>13.6e} {:>10.3} {:>13.6e} {:>10.3}",
+                r.f_hz,
+                t.kind.as_str(),
+                t.f_hz,
+                t.h[0].norm(),
+                t.h[0].arg().to_degrees(),
+                t.h[1].norm(),
+                t.h[1].arg().to_degrees()
+            );
+        }
+    }
 }
 
 fn print_table(freqs: &[f64], comps: &[&str], h: &[Vec<c64>]) {
