@@ -85,12 +85,11 @@ impl SweepArgs {
     }
 }
 
-/// What to do with the spins that failed: an error when all of them
-/// failed, or any of them with `--strict`; otherwise a warning that names
-/// them. `hint` adds advice for an error (e.g. a regular model).
+/// What to do with the spins that failed, of `total` tried: an error when
+/// all of them failed, or any of them with `--strict`; otherwise a warning
+/// that names them. `hint` adds advice for an error (e.g. a regular model).
 pub fn check_failures(
     failures: &[PointFailure],
-    all_failed: bool,
     total: usize,
     strict: bool,
     in_csv: bool,
@@ -99,7 +98,7 @@ pub fn check_failures(
     let Some(first) = failures.first() else {
         return Ok(());
     };
-    if all_failed {
+    if failures.len() == total {
         bail!(
             "every spin failed ({} of {total}), nothing was written; the first, at ν_s = {} Hz: {}{}",
             failures.len(),

@@ -81,14 +81,9 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         note_singular_start(&l, &spins, skip, &c.failures[0]);
         drop_leading(&mut c, skip);
     }
-    check_failures(
-        &c.failures,
-        c.failures.len() == c.spins_hz.len(),
-        c.spins_hz.len(),
-        a.strict,
-        true,
-        |e| hint_for(&l, e),
-    )?;
+    check_failures(&c.failures, c.spins_hz.len(), a.strict, true, |e| {
+        hint_for(&l, e)
+    })?;
     let style = plot::CampbellStyle {
         fmax: a.fmax,
         zoom: a.zoom,

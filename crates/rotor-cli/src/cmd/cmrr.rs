@@ -86,14 +86,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
             })
         })
         .collect();
-    check_failures(
-        &failures,
-        failures.len() == spins.len(),
-        spins.len(),
-        a.strict,
-        true,
-        |e| hint_for(&l, e),
-    )?;
+    check_failures(&failures, spins.len(), a.strict, true, |e| hint_for(&l, e))?;
     let minima = if a.spins.is_some() {
         Vec::new()
     } else {

@@ -91,7 +91,6 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
     bar.finish_and_clear();
     check_failures(
         &st.failures,
-        st.scan.is_empty(),
         st.scan.len() + st.failures.len(),
         a.strict,
         false,

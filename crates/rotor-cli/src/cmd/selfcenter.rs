@@ -103,14 +103,7 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
             d.drain(..skip);
         }
     }
-    check_failures(
-        &failures,
-        failures.len() == spins.len(),
-        spins.len(),
-        a.strict,
-        true,
-        |e| hint_for(l, e),
-    )?;
+    check_failures(&failures, spins.len(), a.strict, true, |e| hint_for(l, e))?;
     let closed = if info.name == "one-cylinder" {
         ClosedForm::of(l)
     } else {
