@@ -104,7 +104,7 @@ pub(crate) fn number(text: &str) -> std::result::Result<f64, String> {
 }
 
 /// Whether the decimal `t` (no sign) has a nonzero digit before its exponent.
-pub(crate) fn underflows(t: &str) -> bool {
+fn underflows(t: &str) -> bool {
     t.split(['e', 'E'])
         .next()
         .is_some_and(|m| m.bytes().any(|b| (b'1'..=b'9').contains(&b)))

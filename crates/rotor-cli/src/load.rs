@@ -99,16 +99,7 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
 /// `infinity`, `-inf`, `-infinity` (any case); `None` for anything else
 /// (NaN, and decimals beyond the range of an `f64`: `1e400`, `1e-400`).
 pub fn parse_number(text: &str) -> Option<f64> {
-    match text.trim().to_ascii_lowercase().as_str() {
-        "inf" | "+inf" | "infinity" => Some(f64::INFINITY),
-        "-inf" | "-infinity" => Some(f64::NEG_INFINITY),
-        // A decimal beyond an f64's range (1e400, 1e-400) is not read as
-        // inf or 0.
-        t => t
-            .parse()
-            .ok()
-            .filter(|v: &f64| v.is_finite() && (*v != 0.0 || !crate::cli::underflows(t))),
-    }
+    crate::cli::number(text).ok().filter(|v| !v.is_nan())
 }
 
 /// The index of the free parameter `name`, or why there is none, with the

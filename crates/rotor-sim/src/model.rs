@@ -69,7 +69,7 @@ impl ParamRange {
 }
 
 /// A number as model files write it: `inf`, `-inf`, `0.5`, `1e-12`.
-pub(crate) fn fmt_bound(x: f64) -> String {
+fn fmt_bound(x: f64) -> String {
     let (plain, sci) = (format!("{x}"), format!("{x:e}"));
     if x.is_infinite() || plain.len() <= sci.len() + 1 {
         plain
