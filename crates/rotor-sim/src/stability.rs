@@ -600,8 +600,12 @@ pub fn instability_regions(
         failures: Vec::new(),
         attempted: spins.len(),
     };
+    let steps = spins.len() - 1;
+    let h = (to_hz - from_hz) / steps as f64;
     let mut scan = search.scan(&spins, start);
-    search.fill_gaps(&mut scan, (to_hz - from_hz) / (spins.len() - 1) as f64);
+    let scanned = scan.len();
+    search.fill_gaps(&mut scan, h);
+    let gap_points = scan.len() - scanned;
     let refined = search.refine_collisions(&scan);
     let regions = search.regions(&refined.points);
     let Search {
@@ -610,12 +614,11 @@ pub fn instability_regions(
         ..
     } = search;
     failures.sort_by(|a, b| a.spin_hz.total_cmp(&b.spin_hz));
-    let steps = spins.len() - 1;
-    let h = (to_hz - from_hz) / steps as f64;
     let mut method = format!(
         "uniform scan of max Re s over {from_hz}..{to_hz} Hz in {steps} steps of {h:e} Hz \
-         (equilibria by continuation); each stable interval where two eigenvalues can meet \
-         bisected down to {:e} Hz ({} point(s) added); unstable where \
+         (equilibria by continuation); each gap of failed scan points up to {GAP_STEPS} steps \
+         wide searched at finer spins ({gap_points} point(s) added); each stable interval \
+         where two eigenvalues can meet bisected down to {:e} Hz ({} point(s) added); unstable where \
          max Re s > {:e}·max|s|; each edge bisected to a bracket of {:e} Hz (or 4 ulp of the \
          spin, at most {} bisections), at the zero of max Re s where the stable side is \
          damped; {} of {attempted} point(s) failed",
