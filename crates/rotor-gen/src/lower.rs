@@ -1060,46 +1060,34 @@ impl Lower<'_> {
         Some(range)
     }
 
+    /// A parameter's default (`what` = "default", E0115) or a coordinate's
+    /// start ("start", E0117) outside its valid range: `value` as shown,
+    /// `at` where it is written (or the name, for an implicit start), `how`
+    /// how to write one.
     #[cold]
     #[inline(never)]
-    fn default_outside(&mut self, name: &str, at: Span, range: &str, range_span: Span) {
-        let default = &self.src[at.start..at.end];
-        self.diags.push(
-            Diag::error(
-                "E0115",
-                format!("the default of `{name}`, {default}, is outside its valid range {range}"),
-                at,
-                "not in the valid range",
-            )
-            .with_secondary(range_span, format!("valid range of `{name}`"))
-            .with_help("give a default inside the range, or correct the range"),
-        );
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn start_outside(
+    #[allow(clippy::too_many_arguments)]
+    fn value_outside(
         &mut self,
+        code: &'static str,
+        (what, how): (&str, &str),
         name: &str,
+        value: &str,
         at: Span,
-        written: bool,
         range: &str,
         range_span: Span,
     ) {
-        let start = if written {
-            self.src[at.start..at.end].to_string()
-        } else {
-            "0 (no `start` given)".to_string()
-        };
         self.diags.push(
             Diag::error(
-                "E0117",
-                format!("the start of `{name}`, {start}, is outside its valid range {range}"),
+                code,
+                format!("the {what} of `{name}`, {value}, is outside its valid range {range}"),
                 at,
                 "not in the valid range",
             )
             .with_secondary(range_span, format!("valid range of `{name}`"))
-            .with_help("give a start inside the range (`start VALUE`), or correct the range"),
+            .with_help(format!(
+                "give a {what} inside the range{how}, or correct the range"
+            )),
         );
     }
 
@@ -1594,7 +1582,16 @@ fn lower_with(
             Some(range) => {
                 if !range.contains(params[k].default) {
                     let shown = &src[r.span.start..r.span.end];
-                    lw.default_outside(name, value.span, shown, r.span);
+                    let default = &src[value.span.start..value.span.end];
+                    lw.value_outside(
+                        "E0115",
+                        ("default", ""),
+                        name,
+                        default,
+                        value.span,
+                        shown,
+                        r.span,
+                    );
                 }
                 params[k].range = Some(range);
             }
@@ -1608,8 +1605,19 @@ fn lower_with(
             Some(range) => {
                 if !range.contains(start[k]) {
                     let shown = &src[r.span.start..r.span.end];
-                    let at = st.map_or(s.name.span, |e| e.span);
-                    lw.start_outside(name, at, st.is_some(), shown, r.span);
+                    let (value, at) = match st {
+                        Some(e) => (&src[e.span.start..e.span.end], e.span),
+                        None => ("0 (no `start` given)", s.name.span),
+                    };
+                    lw.value_outside(
+                        "E0117",
+                        ("start", " (`start VALUE`)"),
+                        name,
+                        value,
+                        at,
+                        shown,
+                        r.span,
+                    );
                 }
                 coord_ranges[k] = Some(range);
             }
