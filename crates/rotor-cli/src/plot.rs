@@ -67,40 +67,9 @@ pub fn plan(outputs: &mut Outputs, path: &Path) -> Result<Option<(OutputId, Form
     Ok(Some((outputs.plan(path, "--plot")?, format)))
 }
 
-/// Render `$draw(&root)` onto a PNG or SVG of `$size` pixels and return the
-/// file's bytes (one closure body, instantiated for both backends).
-macro_rules! render {
-    ($format:expr, $size:expr, |$root:ident| $draw:expr) => {{
-        register_font();
-        let (w, h): (u32, u32) = $size;
-        match $format {
-            Format::Png => {
-                // White already: filling through the backend goes pixel by pixel.
-                let mut rgb = vec![255u8; 3 * w as usize * h as usize];
-                {
-                    let $root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-                    $draw?;
-                    $root.present().map_err(|e| anyhow!("plot: {e}"))?;
-                }
-                encode_png(&[rgb], w, h)
-            }
-            Format::Svg => {
-                let mut svg = String::new();
-                {
-                    let $root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
-                    $root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
-                    $draw?;
-                    $root.present().map_err(|e| anyhow!("plot: {e}"))?;
-                }
-                Ok(svg.into_bytes())
-            }
-        }
-    }};
-}
-
-/// A figure made of horizontal bands, each drawn on a drawing area of its
-/// own: a PNG's bands are rasterized in parallel (each into its own rows),
-/// an SVG's one after the other.
+/// A figure made of horizontal bands (one, or several panels), each drawn on
+/// a drawing area of its own: a PNG's bands are rasterized in parallel
+/// (each into its own rows), an SVG's one after the other.
 trait Bands: Sync {
     /// The band heights in pixels, top to bottom.
     fn heights(&self) -> Vec<u32>;
@@ -120,6 +89,7 @@ fn render_bands(format: Format, w: u32, fig: &impl Bands) -> Result<Vec<u8>> {
                 .par_iter()
                 .enumerate()
                 .map(|(k, &bh)| {
+                    // White already: filling through the backend goes pixel by pixel.
                     let mut rgb = vec![255u8; 3 * w as usize * bh as usize];
                     {
                         let area =
@@ -787,14 +757,7 @@ impl LinePlot {
     /// Several plots stacked vertically in one picture (e.g. a Bode plot's
     /// magnitude over its phase).
     pub fn render_stack(plots: &[LinePlot], format: Format) -> Result<Vec<u8>> {
-        let k = plots.len().max(1);
-        render!(format, (1100, 420 * k as u32 + 40), |root| {
-            let panels = root.split_evenly((k, 1));
-            plots
-                .iter()
-                .zip(&panels)
-                .try_for_each(|(p, area)| p.draw(area))
-        })
+        render_bands(format, 1100, &Stack(plots))
     }
 
     /// Add a curve.
@@ -829,7 +792,7 @@ impl LinePlot {
 
     /// The plot as a PNG or SVG file's bytes.
     pub fn render(&self, format: Format) -> Result<Vec<u8>> {
-        render!(format, (1100, 700), |root| self.draw(&root))
+        render_bands(format, 1100, self)
     }
 
     /// The points drawn of a series, in runs: finite, and positive on a log
@@ -1008,6 +971,33 @@ impl LinePlot {
     }
 }
 
+/// A plot alone is one band.
+impl Bands for LinePlot {
+    fn heights(&self) -> Vec<u32> {
+        vec![700]
+    }
+
+    fn draw_band<DB: DrawingBackend>(&self, _: usize, area: &DrawingArea<DB, Shift>) -> Result<()> {
+        self.draw(area)
+    }
+}
+
+/// Plots stacked vertically, 420 pixels each and 40 more shared out, as
+/// plotters' `split_evenly` divides a picture.
+struct Stack<'a>(&'a [LinePlot]);
+
+impl Bands for Stack<'_> {
+    fn heights(&self) -> Vec<u32> {
+        let k = self.0.len().max(1) as u32;
+        let h = 420 * k + 40;
+        (0..k).map(|i| h / k + u32::from(i < h % k)).collect()
+    }
+
+    fn draw_band<DB: DrawingBackend>(&self, k: usize, area: &DrawingArea<DB, Shift>) -> Result<()> {
+        self.0.get(k).map_or(Ok(()), |p| p.draw(area))
+    }
+}
+
 /// A log axis over whole decades covering `lo..hi` (both > 0), so that the
 /// ticks are the decades and never repeat.
 fn decades(lo: f64, hi: f64, what: &str) -> Result<(f64, f64)> {
@@ -1073,7 +1063,18 @@ pub fn heat_map(
         ny: ys.len(),
         ranges: (x0, x1, y0, y1),
     };
-    render!(format, (1200, 800), |root| heat.draw(&root))
+    render_bands(format, 1200, &heat)
+}
+
+/// The heat map is one band.
+impl Bands for Heat<'_> {
+    fn heights(&self) -> Vec<u32> {
+        vec![800]
+    }
+
+    fn draw_band<DB: DrawingBackend>(&self, _: usize, area: &DrawingArea<DB, Shift>) -> Result<()> {
+        self.draw(area)
+    }
 }
 
 /// What [`heat_map`] draws.
