@@ -281,28 +281,58 @@ fn derivatives_match_finite_differences() {
 /// graph and the CSE tape agree to rounding.
 #[test]
 fn eval_and_tape_match_plain_evaluation() {
-    let (checked, ran) = run(512, cases_and_points(), |(t, pts)| {
-        let cx = Ctx::new();
-        let s = tree::symbols(&cx);
-        let e = t.build(&cx, &s);
-        let tape = Tape::build(&cx, &s, &[e]).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        let mut n = 0;
-        for x in &pts {
-            let (v, err) = t.eval_err(x);
-            if !fits(v) || !fits(err) {
-                continue;
-            }
-            let tol = 16.0 * EPS * (err + v.abs());
-            check_close("Ctx::eval", tree::ctx_eval(&cx, e, &s, x), v, tol)?;
-            check_close("Tape::eval", tape.eval_vec(x)[0], v, tol)?;
-            n += 1;
-        }
-        Ok(n)
-    });
+    let (checked, ran) = run(512, cases_and_points(), |(t, pts)| eval_matches(&t, &pts));
     assert!(
         checked > ran * 2,
         "too few points compared ({checked} over {ran} cases)"
     );
+}
+
+/// Cases the random search once found, kept as they were found.
+#[test]
+fn eval_matches_plain_evaluation_on_found_cases() {
+    use T::{Add, Const, Div, Powf, Powi, Sub, Sym};
+    let b = Box::new;
+    // x / (c + x²)^(d / (x − w)) near x = w: a quotient of about 1e-259 by a
+    // power of about 1e258 whose exponent (about 520) carries the rounding
+    // of x − w; the two evaluations differ by 1.3e-13 relative.
+    let t = Div(
+        b(Sym(0)),
+        b(Powf(
+            b(Add(b(Const(0.6984835556450839)), b(Powi(b(Sym(0)), 2)))),
+            b(Div(
+                b(Const(-1.8022835440782166)),
+                b(Sub(b(Sym(0)), b(Sym(3)))),
+            )),
+        )),
+    );
+    let pts = [[-1.5610563374473367, 0.0, 0.0, -1.5575945310328085]];
+    match eval_matches(&t, &pts) {
+        Ok(n) => assert_eq!(n, 1, "the point was skipped, not compared"),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// Compare `Ctx::eval` and `Tape::eval` of `t` with its plain evaluation at
+/// `pts`, within the plain evaluation's rounding-error bound; returns how
+/// many points were compared.
+fn eval_matches(t: &T, pts: &[[f64; NSYM]]) -> Result<usize, TestCaseError> {
+    let cx = Ctx::new();
+    let s = tree::symbols(&cx);
+    let e = t.build(&cx, &s);
+    let tape = Tape::build(&cx, &s, &[e]).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let mut n = 0;
+    for x in pts {
+        let (v, err) = t.eval_err(x);
+        if !fits(v) || !fits(err) {
+            continue;
+        }
+        let tol = 16.0 * EPS * (err + v.abs());
+        check_close("Ctx::eval", tree::ctx_eval(&cx, e, &s, x), v, tol)?;
+        check_close("Tape::eval", tape.eval_vec(x)[0], v, tol)?;
+        n += 1;
+    }
+    Ok(n)
 }
 
 /// What symbol `k` is replaced by in the substitution test.

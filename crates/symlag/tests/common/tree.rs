@@ -183,7 +183,8 @@ impl T {
                 if near_zero(v, ev) {
                     return (r, f64::NAN);
                 }
-                (r, eu / v.abs() + (r / v).abs() * ev + 2.0 * r.abs())
+                // |r|·(ev/|v|), not |r/v|·ev: r/v underflows to 0 when r is tiny and v huge
+                (r, eu / v.abs() + r.abs() * (ev / v.abs()) + 2.0 * r.abs())
             }
             T::Neg(a) => {
                 let (u, e) = a.eval_err(x);
