@@ -5,7 +5,7 @@
 use anyhow::{Result, anyhow, bail};
 use clap::{Args, ValueEnum};
 use rotor_sim::forced::{input_indices, output_rows};
-use rotor_sim::{Plant, c64};
+use rotor_sim::{Num, Plant, c64};
 use serde_json::{Value, json};
 
 use std::path::Path;
@@ -77,17 +77,14 @@ impl FreqArgs {
                 bail!("--freq: give 1 to {MAX_FREQS} frequencies");
             }
             if let Some(f) = list.iter().find(|f| !(f.is_finite() && **f >= 0.0)) {
-                bail!(
-                    "--freq {}: frequencies must be finite and ≥ 0 Hz",
-                    csv::short(*f)
-                );
+                bail!("--freq {}: frequencies must be finite and ≥ 0 Hz", Num(*f));
             }
             return Ok(list.clone());
         }
         let (Some(from), Some(to)) = (self.from, self.to) else {
             bail!("give the frequencies: --from HZ --to HZ [--points N], or --freq F1,F2,…");
         };
-        let (fs, ts) = (csv::short(from), csv::short(to));
+        let (fs, ts) = (Num(from), Num(to));
         if !(from.is_finite() && from >= 0.0) {
             bail!("--from {fs}: the frequency must be finite and ≥ 0 Hz");
         }
@@ -247,7 +244,9 @@ pub fn note_if_unstable(modes: Option<&rotor_sim::Modes>) {
             eprintln!(
                 "note: the rotor is unstable at ν_s = {} Hz (max Re s = {:.3e} 1/s at ν = {:.6} Hz): \
                  this is the formal steady state, reached only with the whirl controlled",
-                m.spin_hz, g.max_re, g.freq_hz
+                Num(m.spin_hz),
+                g.max_re,
+                g.freq_hz
             );
         }
     }

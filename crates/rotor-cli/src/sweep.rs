@@ -5,9 +5,8 @@ use std::time::Duration;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use rotor_sim::{PointFailure, SimError};
+use rotor_sim::{Num, PointFailure, SimError};
 
-use crate::csv;
 use crate::load::{Loaded, is_chart_singularity, regular_twins};
 
 /// A spin sweep.
@@ -44,8 +43,8 @@ pub const MAX_POINTS: usize = 100_000;
 /// Check a spin range given by `--from` and `--to`: both finite, `from <
 /// to`, and the width itself finite.
 pub fn check_range(from: f64, to: f64) -> Result<()> {
-    let (f, t) = (csv::short(from), csv::short(to));
-    for (opt, v, s) in [("--from", from, &f), ("--to", to, &t)] {
+    let (f, t) = (Num(from), Num(to));
+    for (opt, v, s) in [("--from", from, f), ("--to", to, t)] {
         if !v.is_finite() {
             bail!("{opt} {s}: the spin must be a finite number of Hz");
         }
@@ -102,7 +101,7 @@ pub fn check_failures(
         bail!(
             "every spin failed ({} of {total}), nothing was written; the first, at ν_s = {} Hz: {}{}",
             failures.len(),
-            first.spin_hz,
+            Num(first.spin_hz),
             first.message,
             hint(&first.error)
         );
@@ -112,7 +111,7 @@ pub fn check_failures(
         bail!(
             "{} of {total} spin(s) failed and --strict is set, nothing was written; the first, at ν_s = {} Hz: {}{}",
             failures.len(),
-            first.spin_hz,
+            Num(first.spin_hz),
             first.message,
             hint(&first.error)
         );
@@ -133,7 +132,7 @@ pub fn report_failures(failures: &[PointFailure], in_csv: bool) {
         if in_csv { " (NaN in the CSV)" } else { "" }
     );
     for f in failures.iter().take(5) {
-        eprintln!("  ν_s = {} Hz: {}", f.spin_hz, f.message);
+        eprintln!("  ν_s = {} Hz: {}", Num(f.spin_hz), f.message);
     }
     if failures.len() > 5 {
         eprintln!("  … and {} more", failures.len() - 5);
@@ -165,15 +164,19 @@ pub fn note_singular_start(l: &Loaded, spins: &[f64], skipped: usize, first: &Po
         format!("; --model {} is regular there", twins.join(" or --model "))
     };
     let what = if skipped == 1 {
-        format!("ν_s = {} Hz is", spins[0])
+        format!("ν_s = {} Hz is", Num(spins[0]))
     } else {
-        format!("ν_s = {}..{} Hz are", spins[0], spins[skipped - 1])
+        format!(
+            "ν_s = {}..{} Hz are",
+            Num(spins[0]),
+            Num(spins[skipped - 1])
+        )
     };
     eprintln!(
         "note: {what} singular in the coordinates of {} ({coords}); the sweep starts at the \
          first regular spin, {} Hz{alt}",
         l.model.info().name,
-        spins[skipped]
+        Num(spins[skipped])
     );
 }
 

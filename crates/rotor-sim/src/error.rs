@@ -5,6 +5,8 @@
 
 use thiserror::Error;
 
+use crate::number::Num;
+
 /// Everything that can go wrong in an analysis.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SimError {
@@ -27,10 +29,11 @@ pub enum SimError {
 
     /// Newton's method did not reach the equilibrium.
     #[error(
-        "equilibrium not converged at ν_s = {spin_hz} Hz after {iterations} iterations: \
+        "equilibrium not converged at ν_s = {spin} Hz after {iterations} iterations: \
          residual max|r| = {residual:e}, last Newton step |Δq|/|q| = {step:e} ({reason}); \
          try a finer spin sweep (continuation from a nearby root), a start closer to the root, \
-         or coordinates that are regular here"
+         or coordinates that are regular here",
+        spin = Num(*.spin_hz)
     )]
     NotConverged {
         /// Spin (Hz).
@@ -48,10 +51,11 @@ pub enum SimError {
     /// The equilibrium Jacobian `∂r/∂q = A2 + A1` is singular (after row and
     /// column equilibration) so the Newton step is undefined.
     #[error(
-        "singular equilibrium Jacobian at ν_s = {spin_hz} Hz (iteration {iteration}): \
+        "singular equilibrium Jacobian at ν_s = {spin} Hz (iteration {iteration}): \
          reciprocal condition {rcond:e}, null direction mostly along {coordinates:?}; \
          this is a critical speed or a coordinate singularity: step around this spin, \
-         or use coordinates that are regular here"
+         or use coordinates that are regular here",
+        spin = Num(*.spin_hz)
     )]
     SingularJacobian {
         /// Spin (Hz).
@@ -67,10 +71,11 @@ pub enum SimError {
     /// The mass matrix is (nearly) singular: the coordinates cannot describe
     /// the motion here (docs/physics.md §6), so modes would be noise.
     #[error(
-        "singular mass matrix at ν_s = {spin_hz} Hz (conditioning {ratio:e}); \
+        "singular mass matrix at ν_s = {spin} Hz (conditioning {ratio:e}); \
          the coordinates {coordinates:?} are singular here (e.g. an azimuth φ undefined \
          at tilt θ = 0); use coordinates that are regular here (e.g. the horizontal \
-         components of each beam's unit vector) or a spin where the tilt is not zero"
+         components of each beam's unit vector) or a spin where the tilt is not zero",
+        spin = Num(*.spin_hz)
     )]
     SingularMass {
         /// Spin (Hz).
@@ -86,8 +91,9 @@ pub enum SimError {
     /// A matrix entry returned by the model is NaN or infinite.
     #[error(
         "non-finite {matrix}[{row_name}, {col_name}] (entry ({row}, {col})) = {value} \
-         at ν_s = {spin_hz} Hz; check the parameters (division by zero, Q or a stiffness \
-         of 0) and whether the coordinates are singular here"
+         at ν_s = {spin} Hz; check the parameters (division by zero, Q or a stiffness \
+         of 0) and whether the coordinates are singular here",
+        spin = Num(*.spin_hz)
     )]
     NonFiniteMatrix {
         /// Spin (Hz).
@@ -107,7 +113,7 @@ pub enum SimError {
     },
 
     /// Some other computed quantity is NaN or infinite.
-    #[error("non-finite {quantity} at ν_s = {spin_hz} Hz; check the parameters and the start")]
+    #[error("non-finite {quantity} at ν_s = {spin} Hz; check the parameters and the start", spin = Num(*.spin_hz))]
     NonFinite {
         /// Spin (Hz).
         spin_hz: f64,
@@ -120,10 +126,11 @@ pub enum SimError {
     /// thousands of turns): a root of the equations, but not a point of the
     /// chart the model is written in.
     #[error(
-        "the equilibrium found at ν_s = {spin_hz} Hz has {coordinate} = {value:e}, outside \
+        "the equilibrium found at ν_s = {spin} Hz has {coordinate} = {value:e}, outside \
          the range {range} the model declares for it: Newton's method reached a root of \
          the equilibrium equations that is not a point of the model's chart (a far root, \
-         e.g. an angle wound by many turns); check the parameters"
+         e.g. an angle wound by many turns); check the parameters",
+        spin = Num(*.spin_hz)
     )]
     OutsideRange {
         /// Spin (Hz).
@@ -139,7 +146,7 @@ pub enum SimError {
     /// A sensitivity does not exist at this point: the equilibrium does not
     /// move smoothly with the parameters (a singular Jacobian, a critical
     /// speed), or a mode is defective (two eigenvalues coalesce).
-    #[error("not differentiable at ν_s = {spin_hz} Hz: {reason}")]
+    #[error("not differentiable at ν_s = {spin} Hz: {reason}", spin = Num(*.spin_hz))]
     NotDifferentiable {
         /// Spin (Hz).
         spin_hz: f64,
@@ -149,8 +156,9 @@ pub enum SimError {
 
     /// The eigenvalue iteration itself failed.
     #[error(
-        "eigenvalue iteration did not converge at ν_s = {spin_hz} Hz; \
-         the state matrix may be badly scaled or contain huge entries"
+        "eigenvalue iteration did not converge at ν_s = {spin} Hz; \
+         the state matrix may be badly scaled or contain huge entries",
+        spin = Num(*.spin_hz)
     )]
     EigenFailed {
         /// Spin (Hz).
@@ -159,9 +167,10 @@ pub enum SimError {
 
     /// An eigenpair does not satisfy `A v = s v` to the required accuracy.
     #[error(
-        "eigenpair residual ||A v − s v|| / (||A|| ||v||) = {worst:e} at ν_s = {spin_hz} Hz \
+        "eigenpair residual ||A v − s v|| / (||A|| ||v||) = {worst:e} at ν_s = {spin} Hz \
          exceeds the tolerance; the spectrum is ill-conditioned here (near-defective \
-         eigenvalues, badly scaled coordinates): try a nearby spin or rescaled coordinates"
+         eigenvalues, badly scaled coordinates): try a nearby spin or rescaled coordinates",
+        spin = Num(*.spin_hz)
     )]
     EigenResidual {
         /// Spin (Hz).

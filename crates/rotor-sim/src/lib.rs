@@ -144,6 +144,7 @@ pub mod linear;
 pub mod model;
 pub mod modes;
 pub mod naming;
+pub mod number;
 mod pool;
 pub mod refine;
 pub mod response;
@@ -169,6 +170,7 @@ pub use forced::{
 pub use linear::{LinearOptions, state_matrix};
 pub use model::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
 pub use modes::{Mode, ModeOptions, Modes, Whirl, modes_at};
+pub use number::Num;
 pub use response::{Forcing, LinearSystem, Response, linear_system};
 pub use sensitivity::{ModeSensitivity, Sensitivities, sensitivities};
 pub use stability::{

@@ -5,6 +5,8 @@
 //! Everything numeric is evaluated at `q̇ = 0` (the linearization point), as
 //! `docs/physics.md` §4 defines it.
 
+use crate::number::Num;
+
 /// One free parameter of a model, as declared in its model file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamInfo {
@@ -68,16 +70,6 @@ impl ParamRange {
     }
 }
 
-/// A number as model files write it: `inf`, `-inf`, `0.5`, `1e-12`.
-fn fmt_bound(x: f64) -> String {
-    let (plain, sci) = (format!("{x}"), format!("{x:e}"));
-    if x.is_infinite() || plain.len() <= sci.len() + 1 {
-        plain
-    } else {
-        sci
-    }
-}
-
 /// The model file's notation: `(0, inf]`, `[-1, 1]`.
 impl std::fmt::Display for ParamRange {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -85,8 +77,8 @@ impl std::fmt::Display for ParamRange {
             f,
             "{}{}, {}{}",
             if self.lo_closed { '[' } else { '(' },
-            fmt_bound(self.lo),
-            fmt_bound(self.hi),
+            Num(self.lo),
+            Num(self.hi),
             if self.hi_closed { ']' } else { ')' }
         )
     }
@@ -113,7 +105,7 @@ impl std::fmt::Display for ParamError {
             (false, Some(r)) => write!(
                 f,
                 "parameter `{name}` = {} is outside its valid range {r}",
-                fmt_bound(self.value)
+                Num(self.value)
             ),
             (true, Some(r)) => write!(
                 f,

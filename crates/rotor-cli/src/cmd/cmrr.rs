@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
+use rotor_sim::Num;
 use rotor_sim::PointFailure;
 use serde_json::{Value, json};
 
@@ -68,7 +69,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
     if let Some(f) = a.f_rot.filter(|f| !(f.is_finite() && *f >= 0.0)) {
         bail!(
             "--f-rot {}: the frequency must be finite and ≥ 0 Hz",
-            csv::short(f)
+            Num(f)
         );
     }
     let mut outputs = Outputs::new();
@@ -151,7 +152,7 @@ fn spins_of(a: &CmrrArgs) -> Result<Vec<f64>> {
                 bail!("--spins: give 1 to {} spins", crate::sweep::MAX_POINTS);
             }
             if let Some(s) = list.iter().find(|s| !s.is_finite()) {
-                bail!("--spins {}: spins must be finite (Hz)", csv::short(*s));
+                bail!("--spins {}: spins must be finite (Hz)", Num(*s));
             }
             list.clone()
         }
@@ -196,7 +197,7 @@ fn figure(
     crossings: Vec<f64>,
 ) -> LinePlot {
     let what = match a.f_rot {
-        Some(f) => format!("f = {f} Hz"),
+        Some(f) => format!("f = {} Hz", Num(f)),
         None => "f = ν_s".to_string(),
     };
     let mut fig = LinePlot::new(

@@ -2,6 +2,7 @@
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
+use rotor_sim::Num;
 use rotor_sim::StabilityOptions;
 use serde_json::{Value, json};
 
@@ -76,8 +77,10 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
         ..Default::default()
     };
     let bar = spinner(&format!(
-        "stability scan of {} over {from}..{to} Hz",
-        info.name
+        "stability scan of {} over {}..{} Hz",
+        info.name,
+        Num(from),
+        Num(to)
     ));
     let st = rotor_sim::instability_regions(
         l.model.as_ref(),
@@ -130,9 +133,11 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
         return Ok(());
     }
     println!(
-        "{}: {} instability region(s) in {from}..{to} Hz, damping {damping}",
+        "{}: {} instability region(s) in {}..{} Hz, damping {damping}",
         info.name,
-        st.regions.len()
+        st.regions.len(),
+        Num(from),
+        Num(to)
     );
     // An edge whose bisection stopped at failed points is as uncertain as
     // its bracket: say so.

@@ -3,6 +3,7 @@
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
+use rotor_sim::Num;
 use rotor_sim::linear;
 use serde_json::{Value, json};
 
@@ -49,7 +50,7 @@ pub fn run(a: MatricesArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&obj)?);
         return Ok(());
     }
-    println!("{} at ν_s = {spin} Hz, q0 = {:?}", info.name, eq.q);
+    println!("{} at ν_s = {} Hz, q0 = {:?}", info.name, Num(spin), eq.q);
     for (name, v) in [
         ("M", &mats.m),
         ("A2", &mats.a2),

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use rotor_sim::{Growth, InstabilityKind};
+use rotor_sim::{Growth, InstabilityKind, Num};
 use serde_json::{Value, json};
 
 use super::whirl_str;
@@ -58,7 +58,7 @@ pub fn run(a: ModesArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&obj)?);
         return Ok(());
     }
-    println!("{} ({}) at ν_s = {spin} Hz", info.name, l.source);
+    println!("{} ({}) at ν_s = {} Hz", info.name, l.source, Num(spin));
     println!(
         "equilibrium (residual {:.3e}, {} Newton iterations):",
         eq.residual, eq.iterations

@@ -14,6 +14,7 @@ use crate::forced::{Files, FreqArgs, mode_freqs, note_if_unstable, plant_at, pla
 use crate::load::{ModelArgs, load};
 use crate::output::Outputs;
 use crate::plot::LinePlot;
+use rotor_sim::Num;
 
 #[derive(Debug, Args)]
 pub struct NoiseArgs {
@@ -60,7 +61,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     if !(a.temperature.is_finite() && a.temperature >= 0.0) {
         bail!(
             "--temperature {}: give a finite temperature ≥ 0 K",
-            csv::short(a.temperature)
+            Num(a.temperature)
         );
     }
     let mut outputs = Outputs::new();
@@ -136,7 +137,10 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     if let Some((id, format)) = files.plot {
         let title = format!(
             "{}: thermal noise of {} at ν_s = {} Hz, T = {} K",
-            info.name, budget.output, a.spin, a.temperature
+            info.name,
+            budget.output,
+            Num(a.spin),
+            Num(a.temperature)
         );
         let fig = budget.plot(title, &freqs, mode_freqs(modes.as_ref()));
         outputs.stage(id, &fig.render(format)?)?;
@@ -144,7 +148,11 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     if !a.json && !files.named() {
         println!(
             "{} ({}) at ν_s = {} Hz: thermal noise of {} at T = {} K (one-sided)",
-            info.name, l.source, a.spin, budget.output, a.temperature
+            info.name,
+            l.source,
+            Num(a.spin),
+            budget.output,
+            Num(a.temperature)
         );
         budget.print_table(a.refer_to.as_deref());
     }

@@ -17,6 +17,7 @@ use crate::forced::{
 use crate::load::{ModelArgs, load};
 use crate::output::Outputs;
 use crate::plot::{self, LinePlot};
+use rotor_sim::Num;
 
 /// The frame the input is fixed in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -151,7 +152,10 @@ fn rotating(
             .collect();
         let title = format!(
             "{} at ν_s = {} Hz: {} / {} (rotating frame)",
-            info.name, a.spin, a.output, a.input
+            info.name,
+            Num(a.spin),
+            a.output,
+            a.input
         );
         let marks = mode_freqs(modes.as_ref());
         outputs.stage(id, &bode(&title, freqs, &series, &marks, format)?)?;
@@ -160,7 +164,10 @@ fn rotating(
         let ps = &l.source;
         println!(
             "{} ({ps}) at ν_s = {} Hz: {} per unit {} in the rotating frame",
-            info.name, a.spin, a.output, a.input
+            info.name,
+            Num(a.spin),
+            a.output,
+            a.input
         );
         print_table(freqs, &comps, &h);
     }
@@ -213,7 +220,10 @@ fn inertial(
         let series = inertial_series(&a.output, &resp);
         let title = format!(
             "{} at ν_s = {} Hz: {} (non-rotating) / {} fixed in the non-rotating frame",
-            info.name, a.spin, a.output, a.input
+            info.name,
+            Num(a.spin),
+            a.output,
+            a.input
         );
         outputs.stage(id, &bode(&title, freqs, &series, &[], format)?)?;
     }
@@ -221,7 +231,11 @@ fn inertial(
         println!(
             "{} ({}) at ν_s = {} Hz: {} in the non-rotating frame per unit {} fixed there \
              (along X, with {twin})",
-            info.name, l.source, a.spin, a.output, a.input
+            info.name,
+            l.source,
+            Num(a.spin),
+            a.output,
+            a.input
         );
         print_inertial(&resp);
     }

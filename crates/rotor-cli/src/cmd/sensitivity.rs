@@ -6,6 +6,7 @@
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
 use rotor_sim::ModeSensitivity;
+use rotor_sim::Num;
 use serde_json::{Map, Value, json};
 
 use super::whirl_str;
@@ -104,7 +105,7 @@ pub fn run(a: SensitivityArgs) -> Result<()> {
         "{} ({}) at ν_s = {} Hz: sensitivities of {} modes to {} parameters",
         info.name,
         l.source,
-        a.spin,
+        Num(a.spin),
         modes.modes.len(),
         which.len()
     );

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
 use rotor_sim::ModelInfo;
+use rotor_sim::Num;
 
 use crate::csv;
 use crate::load::{ModelArgs, equilibrium_at, hint_for, load, vector_reports};
@@ -131,7 +132,8 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let mut orbit_fig = plot::LinePlot::new(
         format!(
             "{}: orbit in the rotating frame at ν_s = {} Hz",
-            info.name, a.spin
+            info.name,
+            Num(a.spin)
         ),
         "x' (cm)",
         "y' (cm)",
@@ -139,7 +141,8 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let mut time_fig = plot::LinePlot::new(
         format!(
             "{}: distance from the spin axis, ν_s = {} Hz",
-            info.name, a.spin
+            info.name,
+            Num(a.spin)
         ),
         "time (s)",
         "distance (cm)",

@@ -9,6 +9,7 @@ use serde_json::json;
 use crate::forced::{names, plant_at};
 use crate::json::matrix;
 use crate::load::{ModelArgs, load};
+use rotor_sim::Num;
 
 #[derive(Debug, Args)]
 pub struct StatespaceArgs {
@@ -64,7 +65,9 @@ pub fn run(a: StatespaceArgs) -> Result<()> {
     }
     println!(
         "{} ({}) at ν_s = {} Hz: {nx} states, {m} inputs, {p} outputs",
-        info.name, l.source, a.spin
+        info.name,
+        l.source,
+        Num(a.spin)
     );
     println!("states:  {}", ss.states.join(", "));
     println!("inputs:  {}", ss.inputs.join(", "));
