@@ -291,7 +291,7 @@ fn eval_and_tape_match_plain_evaluation() {
 /// Cases the random search once found, kept as they were found.
 #[test]
 fn eval_matches_plain_evaluation_on_found_cases() {
-    use T::{Add, Const, Div, Powf, Powi, Sub, Sym};
+    use T::{Add, Const, Div, Mul, Powf, Powi, Recip0, Sub, Sym};
     let b = Box::new;
     // x / (c + x²)^(d / (x − w)) near x = w: a quotient of about 1e-259 by a
     // power of about 1e258 whose exponent (about 520) carries the rounding
@@ -307,8 +307,34 @@ fn eval_matches_plain_evaluation_on_found_cases() {
         )),
     );
     let pts = [[-1.5610563374473367, 0.0, 0.0, -1.5575945310328085]];
-    match eval_matches(&t, &pts) {
-        Ok(n) => assert_eq!(n, 1, "the point was skipped, not compared"),
+    assert_eval_matches(&t, &pts);
+    // x · ((w + 0.7) + 0.0025) near w = −0.7: normalisation folds the
+    // constants into w + 0.7025, which rounds at the scale of 0.7 where the
+    // tree's own order cancels exactly; 1.7e-14 relative apart.
+    let t = Mul(
+        b(Sym(0)),
+        b(Add(b(Sub(b(Sym(3)), b(Const(-0.7)))), b(Const(0.0025)))),
+    );
+    assert_eval_matches(&t, &[[0.5801695312980231, 0.0, 0.0, -0.6994167055648028]]);
+    // (2 − z) − 0.0025 near z = 2, as 1.9975 − z: 2.3e-13 relative apart.
+    let t = Sub(b(Sub(b(Const(2.0)), b(Sym(2)))), b(Const(0.0025)));
+    assert_eval_matches(&t, &[[0.0, 0.0, 1.9972649831566156, 0.0]]);
+    // ((1/4 + x²)^(x/z))⁻¹ with x = recip0(z) at z = −0.087: a power of
+    // about 1e279 with exponent 132, inverted; 1.4e-13 relative apart.
+    let x = || b(Recip0(b(Mul(b(Const(1.0)), b(Sym(2))))));
+    let t = Powi(
+        b(Powf(
+            b(Add(b(Const(0.25)), b(Powi(x(), 2)))),
+            b(Div(x(), b(Sym(2)))),
+        )),
+        -1,
+    );
+    assert_eval_matches(&t, &[[0.0, 0.0, -0.08709953001695338, 0.0]]);
+}
+
+fn assert_eval_matches(t: &T, pts: &[[f64; NSYM]]) {
+    match eval_matches(t, pts) {
+        Ok(n) => assert_eq!(n, pts.len(), "a point was skipped, not compared"),
         Err(e) => panic!("{e}"),
     }
 }

@@ -144,7 +144,11 @@ impl T {
 
     /// Value and a running first-order bound on its rounding error, in units
     /// of [`EPS`] (each elementary operation and libm call is taken to round
-    /// within one unit, the propagated errors of the operands are added).
+    /// within one unit, the propagated errors of the operands are added). A
+    /// sum is bounded by its operands' magnitudes, not its own: normalisation
+    /// reorders sums and folds their constants together, and a reordered sum
+    /// rounds at the scale of its terms (`(w + 0.7) + 0.0025` is evaluated as
+    /// `w + 0.7025`, which is 1e-16 off however much `w + 0.7` cancels).
     /// Every operation adds `f64::MIN_POSITIVE` units (the spacing of
     /// subnormals) for gradual underflow. A division by, or `recip0` of, a
     /// value within its error bound of zero gives a NaN bound: the result
@@ -170,7 +174,7 @@ impl T {
                 } else {
                     u - v
                 };
-                (r, eu + ev + r.abs())
+                (r, eu + ev + u.abs() + v.abs())
             }
             T::Mul(a, b) => {
                 let ((u, eu), (v, ev)) = (a.eval_err(x), b.eval_err(x));
@@ -196,9 +200,15 @@ impl T {
                 if *k < 0 && near_zero(u, e) {
                     return (r, f64::NAN);
                 }
-                let d = f64::from(*k) * u.powi(*k - 1);
+                // |k u^(k−1)|·e as |k|·|r|·(e/|u|): u^(k−1) alone underflows
+                // (or overflows) where r does not, e.g. u = 1e279, k = −1.
+                let propagated = if u != 0.0 {
+                    f64::from(k.unsigned_abs()) * r.abs() * (e / u.abs())
+                } else {
+                    (f64::from(*k) * u.powi(*k - 1)).abs() * e
+                };
                 let steps = 2.0 * (32 - k.unsigned_abs().leading_zeros()) as f64 + 1.0;
-                (r, d.abs() * e + steps * r.abs())
+                (r, propagated + steps * r.abs())
             }
             T::Powf(a, b) => {
                 // a^b = exp(b ln a)
