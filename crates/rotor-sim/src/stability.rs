@@ -38,6 +38,7 @@ use crate::error::{SimError, rad};
 use crate::hungarian::hungarian;
 use crate::model::Model;
 use crate::modes::{ModeOptions, Modes, Whirl, modes_at};
+use crate::number::Num;
 
 /// At most this many sub-intervals of one scan interval are refined at one
 /// level of the collision refinement (see the module docs).
@@ -563,8 +564,11 @@ fn scan_spins(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<Vec<f64>, SimErr
     let steps = ((to_hz - from_hz) / step_hz).ceil().max(1.0);
     if steps > 1e8 {
         return Err(SimError::InvalidArgument(format!(
-            "scan of {from_hz}..{to_hz} Hz in steps of {step_hz} Hz needs {steps} points; \
-             use a coarser step"
+            "scan of {}..{} Hz in steps of {} Hz needs {} points; use a coarser step",
+            Num(from_hz),
+            Num(to_hz),
+            Num(step_hz),
+            Num(steps)
         )));
     }
     let steps = steps as usize;
@@ -615,13 +619,15 @@ pub fn instability_regions(
     } = search;
     failures.sort_by(|a, b| a.spin_hz.total_cmp(&b.spin_hz));
     let mut method = format!(
-        "uniform scan of max Re s over {from_hz}..{to_hz} Hz in {steps} steps of {h:e} Hz \
+        "uniform scan of max Re s over {}..{} Hz in {steps} steps of {h:e} Hz \
          (equilibria by continuation); each gap of failed scan points up to {GAP_STEPS} steps \
          wide searched at finer spins ({gap_points} point(s) added); each stable interval \
          where two eigenvalues can meet bisected down to {:e} Hz ({} point(s) added); unstable where \
          max Re s > {:e}·max|s|; each edge bisected to a bracket of {:e} Hz (or 4 ulp of the \
          spin, at most {} bisections), at the zero of max Re s where the stable side is \
          damped; {} of {attempted} point(s) failed",
+        Num(from_hz),
+        Num(to_hz),
         opts.resolution_hz,
         refined.added,
         opts.growth_rtol,

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use rotor_sim::{Campbell, CampbellOptions, ModelInfo};
+use rotor_sim::{Campbell, CampbellOptions, ModelInfo, Num};
 
 use crate::csv;
 use crate::load::{ModelArgs, hint_for, load};
@@ -49,7 +49,7 @@ pub fn run(a: CampbellArgs) -> Result<()> {
     for (opt, v) in [("--fmax", a.fmax), ("--zoom", a.zoom)] {
         if let Some(v) = v {
             if !(v.is_finite() && v >= 0.0) || (opt == "--fmax" && v == 0.0) {
-                bail!("{opt} {v}: must be a positive number of Hz");
+                bail!("{opt} {}: must be a positive number of Hz", Num(v));
             }
         }
     }

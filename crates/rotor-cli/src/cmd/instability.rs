@@ -57,7 +57,10 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
     let mut l = load(&a.model)?;
     check_range(from, to)?;
     if !(step > 0.0 && step.is_finite()) {
-        bail!("--step {step}: the scan step must be a positive number of Hz");
+        bail!(
+            "--step {}: the scan step must be a positive number of Hz",
+            Num(step)
+        );
     }
     let info = l.model.info().clone();
     let mut switched = Vec::new();

@@ -165,7 +165,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         None => a.csv.display().to_string(),
     };
     outputs.commit()?;
-    eprintln!("wrote {wrote} ({steps} steps of {dt} s)");
+    eprintln!("wrote {wrote} ({steps} steps of {} s)", Num(dt));
     Ok(())
 }
 
@@ -179,7 +179,7 @@ fn time_grid(a: &SimulateArgs) -> Result<(f64, usize)> {
     }
     let dt = a.dt.unwrap_or(a.duration / 2000.0);
     if !(dt.is_finite() && dt > 0.0) {
-        bail!("--dt {dt}: must be a positive number of seconds");
+        bail!("--dt {}: must be a positive number of seconds", Num(dt));
     }
     let steps = (a.duration / dt).round() as usize;
     if steps == 0 || steps > 5_000_000 {
