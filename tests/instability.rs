@@ -283,3 +283,46 @@ fn a_region_behind_a_failed_scan_point_is_found() {
     assert!((r.from_hz - f.from_hz).abs() < 1e-5, "{r:?} against {f:?}");
     assert_eq!(r.kind, InstabilityKind::Divergence);
 }
+
+#[test]
+fn an_edge_beyond_which_every_spin_failed_is_a_bracket_to_the_range_limit() {
+    // ggg is unstable (flutter) at 1 Hz, and its equilibrium residual is
+    // not finite at spins of 1e307 Hz and more: the region's far edge is
+    // somewhere in what failed, not at the last good point.
+    let model = rotor::bundled_model("ggg").expect("bundled");
+    let p = params(model.as_ref(), &[]);
+    let opts = StabilityOptions {
+        step_hz: 1e307,
+        ..StabilityOptions::default()
+    };
+    let st = regions(model.as_ref(), &p, 1.0, 1e308, &opts);
+    assert_eq!(st.failures.len(), 10, "{:?}", st.failures);
+    let [r] = &st.regions[..] else {
+        panic!("{:?}", st.regions)
+    };
+    assert!(
+        r.from_is_range_limit && r.from_hz == 1.0 && r.from_err_hz == 0.0,
+        "{r:?}"
+    );
+    assert!(!r.to_is_range_limit, "{r:?}");
+    let (lo, hi) = (r.to_hz - r.to_err_hz, r.to_hz + r.to_err_hz);
+    assert!(
+        (lo - 1.0).abs() < 1e292 && (hi - 1e308).abs() < 1e292,
+        "{r:?}"
+    );
+    // The mirror image: everything below the last spin failed.
+    let st = regions(model.as_ref(), &p, -1e308, 1.0, &opts);
+    let [r] = &st.regions[..] else {
+        panic!("{:?}", st.regions)
+    };
+    assert!(
+        r.to_is_range_limit && r.to_hz == 1.0 && r.to_err_hz == 0.0,
+        "{r:?}"
+    );
+    assert!(!r.from_is_range_limit, "{r:?}");
+    let (lo, hi) = (r.from_hz - r.from_err_hz, r.from_hz + r.from_err_hz);
+    assert!(
+        (lo + 1e308).abs() < 1e292 && (hi - 1.0).abs() < 1e292,
+        "{r:?}"
+    );
+}

@@ -171,12 +171,17 @@ pub struct Region {
     /// Upper edge (Hz).
     pub to_hz: f64,
     /// Half-width of the lower edge's final bracket (Hz); 0 at a range limit.
+    /// Where the region runs into failed spins that reach the range's lower
+    /// end, the bracket spans from that end to the first good spin.
     pub from_err_hz: f64,
-    /// Half-width of the upper edge's final bracket (Hz); 0 at a range limit.
+    /// Half-width of the upper edge's final bracket (Hz); 0 at a range
+    /// limit. As `from_err_hz`, mirrored.
     pub to_err_hz: f64,
-    /// The region starts at (and may extend below) the scanned range.
+    /// The region starts at (and may extend below) the scanned range, whose
+    /// lower end was computed.
     pub from_is_range_limit: bool,
-    /// The region ends at (and may extend above) the scanned range.
+    /// The region ends at (and may extend above) the scanned range, whose
+    /// upper end was computed.
     pub to_is_range_limit: bool,
     /// Largest `max Re s` seen in the region (1/s).
     pub max_growth: f64,
@@ -601,6 +606,7 @@ pub fn instability_regions(
         model,
         params,
         opts,
+        range: (from_hz, to_hz),
         failures: Vec::new(),
         attempted: spins.len(),
     };
@@ -684,6 +690,8 @@ struct Search<'a> {
     model: &'a dyn Model,
     params: &'a [f64],
     opts: &'a StabilityOptions,
+    /// The scanned range (Hz).
+    range: (f64, f64),
     failures: Vec<PointFailure>,
     attempted: usize,
 }
@@ -829,8 +837,9 @@ impl Search<'_> {
             .iter()
             .map(|p| p.growth.clone())
             .collect();
+        let (lo, hi) = self.range;
         let (from_hz, from_err_hz, from_is_range_limit) = if first == 0 {
-            (points[0].spin(), 0.0, true)
+            open_edge(lo, points[0].spin())
         } else {
             let stable = &points[stable_end(points, first, -1)];
             let e = self.bisect(stable, &points[first]);
@@ -838,7 +847,7 @@ impl Search<'_> {
             (e.at, e.err, false)
         };
         let (to_hz, to_err_hz, to_is_range_limit) = if last + 1 == points.len() {
-            (points[last].spin(), 0.0, true)
+            open_edge(hi, points[last].spin())
         } else {
             let stable = &points[stable_end(points, last, 1)];
             let e = self.bisect(&points[last], stable);
@@ -874,6 +883,19 @@ impl Search<'_> {
             &mut self.failures,
             &mut self.attempted,
         )
+    }
+}
+
+/// The edge of an unstable run that reaches the outermost computed point,
+/// `spin`, on the side of the range limit `limit`: the limit itself, or,
+/// when the spins out to it failed, a bracket reaching to it (the
+/// instability may end anywhere there). Returns `(at, half-width,
+/// at the range limit)`.
+fn open_edge(limit: f64, spin: f64) -> (f64, f64, bool) {
+    if spin == limit {
+        (spin, 0.0, true)
+    } else {
+        (0.5 * limit + 0.5 * spin, 0.5 * (limit - spin).abs(), false)
     }
 }
 

@@ -142,13 +142,19 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
         Num(from),
         Num(to)
     );
-    // An edge whose bisection stopped at failed points is as uncertain as
-    // its bracket: say so.
+    // An edge whose bisection stopped at failed points, or that reaches
+    // failed points at the end of the range, is as uncertain as its
+    // bracket: say so.
     let edge = |at: f64, err: f64| {
-        if err > 10.0 * opts.edge_tol_hz.max(1e-12) {
-            format!("{at:.9} (±{err:.1e})")
-        } else {
+        let at = if at.abs() < 1e9 {
             format!("{at:.9}")
+        } else {
+            Num(at).to_string()
+        };
+        if err > 10.0 * opts.edge_tol_hz.max(1e-12) {
+            format!("{at} (±{err:.1e})")
+        } else {
+            at
         }
     };
     for r in &st.regions {
