@@ -330,6 +330,16 @@ fn eval_matches_plain_evaluation_on_found_cases() {
         -1,
     );
     assert_eval_matches(&t, &[[0.0, 0.0, -0.08709953001695338, 0.0]]);
+    // ((z·w)/z − w)², which normalises to a product whose rounding leaves
+    // 4.9e-32 where the tree gives 0: the square's error is second order.
+    let t = Powi(
+        b(Sub(
+            b(Div(b(Mul(b(Sym(2)), b(Sym(3)))), b(Sym(2)))),
+            b(Sym(3)),
+        )),
+        2,
+    );
+    assert_eval_matches(&t, &[[0.0, 0.0, 0.3810128400271412, 1.7850281371169838]]);
 }
 
 fn assert_eval_matches(t: &T, pts: &[[f64; NSYM]]) {

@@ -200,12 +200,18 @@ impl T {
                 if *k < 0 && near_zero(u, e) {
                     return (r, f64::NAN);
                 }
-                // |k u^(k−1)|·e as |k|·|r|·(e/|u|): u^(k−1) alone underflows
-                // (or overflows) where r does not, e.g. u = 1e279, k = −1.
+                // The propagated error to all orders, |(|u| ± δ)^k − |u|^k|
+                // with δ = EPS·e (the sign that grows it), in units of EPS:
+                // to first order k·u^(k−1)·e, which is 0 at u = 0 where the
+                // error is δ^k. Written as |r|·expm1(k·ln1p(±δ/|u|)) since
+                // u^(k−1) alone underflows where r does not (u = 1e279,
+                // k = −1); δ/|u| ≤ 1/16 for k < 0 by the check above.
+                let delta = EPS * e;
                 let propagated = if u != 0.0 {
-                    f64::from(k.unsigned_abs()) * r.abs() * (e / u.abs())
+                    let t = if *k < 0 { -delta } else { delta } / u.abs();
+                    r.abs() * (f64::from(*k) * t.ln_1p()).exp_m1() / EPS
                 } else {
-                    (f64::from(*k) * u.powi(*k - 1)).abs() * e
+                    delta.powi(*k) / EPS
                 };
                 let steps = 2.0 * (32 - k.unsigned_abs().leading_zeros()) as f64 + 1.0;
                 (r, propagated + steps * r.abs())
@@ -258,10 +264,16 @@ impl T {
     /// of [`EPS`].
     /// Points with an intermediate part above [`HD_LIMIT`] (or NaN) get a NaN
     /// error bound (to be skipped): there the hyper-dual parts overflow or
-    /// underflow where the symbolic form may not.
+    /// underflow where the symbolic form may not. So do points with a
+    /// non-zero part below `1/HD_LIMIT`, the mirror case: there the
+    /// symbolic form may overflow where the hyper-dual parts do not (the
+    /// derivative of `recip0(a)` is `−recip0(a²/a')`, whose `a²/a'` is
+    /// 1e170 for `a' = 1e-170`, and its square overflows).
     pub fn eval_hd(&self, x: &[f64], i: usize, j: usize) -> (Hd, Hd) {
         let (h, e) = self.eval_hd_node(x, i, j);
-        if !(h.max_abs() <= HD_LIMIT && e.max_abs() <= HD_LIMIT) {
+        if !(h.max_abs() <= HD_LIMIT && e.max_abs() <= HD_LIMIT)
+            || h.min_nonzero_abs() < 1.0 / HD_LIMIT
+        {
             (h, Hd::cst(f64::NAN))
         } else {
             let u = match self {
@@ -469,6 +481,14 @@ impl Hd {
             .max(self.a.abs())
             .max(self.b.abs())
             .max(self.ab.abs())
+    }
+
+    /// The smallest magnitude among the non-zero parts (∞ if all are 0).
+    pub fn min_nonzero_abs(&self) -> f64 {
+        [self.v, self.a, self.b, self.ab]
+            .into_iter()
+            .filter(|p| *p != 0.0)
+            .fold(f64::INFINITY, |m, p| m.min(p.abs()))
     }
 }
 
