@@ -263,9 +263,9 @@ fn instability_json_on_the_jeffcott_rotor() {
     assert_eq!(regions.len(), 1, "{v}");
     let r = &regions[0];
     let nu_n = (4e7f64 / 1000.0).sqrt() / (2.0 * std::f64::consts::PI);
-    // The threshold is ν_n to first order in 1/Q (here 1/Q = 0.01).
+    // Shaft damping alone: the threshold is ν_n exactly.
     assert!(
-        (r["from_hz"].as_f64().unwrap() - nu_n).abs() < 1e-5 * nu_n,
+        (r["from_hz"].as_f64().unwrap() - nu_n).abs() < 1e-9 * nu_n,
         "{r}"
     );
     assert_eq!(r["to_hz"], 60.0);

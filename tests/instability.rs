@@ -122,6 +122,42 @@ fn the_damped_jeffcott_edge_is_crandalls_threshold_speed() {
     }
 }
 
+#[test]
+fn the_undamped_at_rest_jeffcott_edge_is_the_critical_speed_at_any_step() {
+    // Shaft damping alone destabilizes the forward whirl from ν_n exactly.
+    // Its Re s crosses 0 there with a slope of 0.03 /s per Hz and passes
+    // the threshold 1e-9·|s| ≈ 4e-7 /s only 1.3e-5 Hz later. At ν_s = 0 the
+    // rotor is undamped (a coarse scan bisects from there), and a fine scan
+    // refines the eigenvalue collision at ν_n with points close to the
+    // edge: on both sides of it |max Re s| is below the threshold, and
+    // the edge is still the zero of max Re s.
+    let model = rotor::bundled_model("jeffcott").expect("bundled");
+    let p = params(model.as_ref(), &[]);
+    let nu_n = critical_hz(p[1], p[0]);
+    for (from, to, step) in [
+        (0.0, 100.0, 50.0),
+        (0.0, 100.0, 7.0),
+        (0.0, 100.0, 1e-3),
+        (31.82, 31.84, 1e-3),
+    ] {
+        let opts = StabilityOptions {
+            step_hz: step,
+            ..StabilityOptions::default()
+        };
+        let st = regions(model.as_ref(), &p, from, to, &opts);
+        let [r] = &st.regions[..] else {
+            panic!("step {step}: {:?}", st.regions)
+        };
+        let off = (r.from_hz - nu_n).abs();
+        assert!(
+            off <= r.from_err_hz + 1e-9 && r.from_err_hz <= 1e-9,
+            "step {step}: edge {} ± {:e} vs ν_n = {nu_n} ({off:e} off)",
+            r.from_hz,
+            r.from_err_hz
+        );
+    }
+}
+
 /// Every region the default scan finds at small anisotropy agrees with a
 /// brute-force scan of its neighbourhood at a step of 2e-8 Hz, which finds
 /// that one region and no other there.

@@ -24,11 +24,15 @@
 //!    eigenvalue, not a meeting point); that interval is reported in
 //!    [`Stability::unresolved`] instead of being refined further.
 //! 3. **Edges.** Each edge between a stable and an unstable point is bisected
-//!    down to `edge_tol_hz`. Where the stable side is damped (`max Re s`
-//!    clearly negative), the edge is the zero of `max Re s`, a root of a
-//!    smooth function, so it does not depend on the detection threshold;
-//!    where it is not (an undamped spectrum, `Re s = 0` up to round-off), the
-//!    edge is the branch point where the threshold is first exceeded.
+//!    down to `edge_tol_hz`, each spin continued from the nearer end of
+//!    the bracket (the lower one at the midpoint). Where the stable side is
+//!    damped (`max Re s` clearly negative), the edge is the zero of
+//!    `max Re s`, a root of a smooth function, so it does not depend on the
+//!    detection threshold. Where it is not, the edge is first the point
+//!    where the threshold is exceeded, then the zero of `max Re s` if that
+//!    falls steadily below 0 on the stable side (a damped mode whose `Re s`
+//!    is within the threshold of 0 at the scan points); in an undamped
+//!    spectrum (`Re s = 0` up to round-off) it stays at the branch point.
 
 use faer::c64;
 
@@ -465,6 +469,14 @@ struct Edge {
     seen: Vec<Growth>,
 }
 
+/// The final bracket of a bisection, `lo.spin() < hi.spin()`.
+struct Bracket {
+    lo: Sample,
+    hi: Sample,
+    /// Unstable verdicts seen on the way.
+    seen: Vec<Growth>,
+}
+
 /// Points walked back from an edge, through `|max Re s| ≤ threshold`, to
 /// find the damped side of a zero of `max Re s`.
 const EDGE_WALK: usize = 8;
@@ -495,71 +507,6 @@ fn stable_end(points: &[Sample], unstable: usize, step: isize) -> usize {
         j
     } else {
         neighbour
-    }
-}
-
-/// Bisect between a stable and an unstable point, `a.spin() < b.spin()`.
-/// Where the stable one is damped the edge is the zero of `max Re s`, else
-/// the point where `max Re s` first exceeds the threshold.
-fn bisect(
-    model: &dyn Model,
-    params: &[f64],
-    a: &Sample,
-    b: &Sample,
-    opts: &StabilityOptions,
-    failures: &mut Vec<PointFailure>,
-    attempted: &mut usize,
-) -> Edge {
-    let stable = if a.growth.unstable { b } else { a };
-    let damped = stable.growth.max_re < -stable.growth.threshold;
-    let side = |g: &Growth| if damped { g.max_re > 0.0 } else { g.unstable };
-    let lo_side = side(&a.growth);
-    let (mut lo, mut hi) = (a.spin(), b.spin());
-    let (mut q_lo, mut q_hi) = (a.q.clone(), b.q.clone());
-    let mut seen = Vec::new();
-    for _ in 0..opts.max_bisections {
-        let limit = opts
-            .edge_tol_hz
-            .max(4.0 * f64::EPSILON * lo.abs().max(hi.abs()));
-        if hi - lo <= limit {
-            break;
-        }
-        // The midpoint; where it fails (the equilibrium jumps at a critical
-        // speed), a point a quarter of the way from either end instead.
-        let mut sampled = None;
-        for t in [0.5, 0.25, 0.75] {
-            let mid = lo + t * (hi - lo);
-            if mid <= lo || mid >= hi {
-                continue;
-            }
-            let start = if mid - lo <= hi - mid { &q_lo } else { &q_hi };
-            *attempted += 1;
-            match sample_at(model, params, mid, start, opts) {
-                Ok((m, _)) => {
-                    sampled = Some((mid, m));
-                    break;
-                }
-                Err(e) => failures.push(PointFailure::new(mid, e)),
-            }
-        }
-        let Some((mid, m)) = sampled else {
-            break;
-        };
-        if m.growth.unstable {
-            seen.push(m.growth.clone());
-        }
-        if side(&m.growth) == lo_side {
-            lo = mid;
-            q_lo = m.q;
-        } else {
-            hi = mid;
-            q_hi = m.q;
-        }
-    }
-    Edge {
-        at: 0.5 * (lo + hi),
-        err: 0.5 * (hi - lo),
-        seen,
     }
 }
 
@@ -630,8 +577,8 @@ pub fn instability_regions(
          wide searched at finer spins ({gap_points} point(s) added); each stable interval \
          where two eigenvalues can meet bisected down to {:e} Hz ({} point(s) added); unstable where \
          max Re s > {:e}·max|s|; each edge bisected to a bracket of {:e} Hz (or 4 ulp of the \
-         spin, at most {} bisections), at the zero of max Re s where the stable side is \
-         damped; {} of {attempted} point(s) failed",
+         spin, at most {} bisections), at the zero of max Re s where it falls below 0 on the \
+         stable side; {} of {attempted} point(s) failed",
         Num(from_hz),
         Num(to_hz),
         opts.resolution_hz,
@@ -871,18 +818,127 @@ impl Search<'_> {
         })
     }
 
-    /// [`bisect`] with this search's model, options and records.
+    /// The sample at `spin_hz`, its equilibrium continued from `start`; a
+    /// failure is recorded and gives `None`.
+    fn sample(&mut self, spin_hz: f64, start: &[f64]) -> Option<Sample> {
+        self.attempted += 1;
+        match sample_at(self.model, self.params, spin_hz, start, self.opts) {
+            Ok((m, _)) => Some(m),
+            Err(e) => {
+                self.failures.push(PointFailure::new(spin_hz, e));
+                None
+            }
+        }
+    }
+
+    /// The edge between a stable and an unstable point, `a.spin() <
+    /// b.spin()`. Where the stable one is damped it is the zero of
+    /// `max Re s`. Else it is first the point where `max Re s` exceeds the
+    /// threshold, and then, if `max Re s` falls steadily below 0 on the
+    /// stable side of it, the zero found there
+    /// ([`Search::zero_past_threshold`]).
     fn bisect(&mut self, a: &Sample, b: &Sample) -> Edge {
-        let (model, params, opts) = (self.model, self.params, self.opts);
-        bisect(
-            model,
-            params,
-            a,
-            b,
-            opts,
-            &mut self.failures,
-            &mut self.attempted,
-        )
+        let stable_is_lo = !a.growth.unstable;
+        let stable = if stable_is_lo { a } else { b };
+        let bracket = if stable.growth.max_re < -stable.growth.threshold {
+            self.bisect_by(a, b, |g| g.max_re > 0.0)
+        } else {
+            let at_threshold = self.bisect_by(a, b, |g| g.unstable);
+            match self.zero_past_threshold(&at_threshold, stable_is_lo) {
+                Some(mut zero) => {
+                    zero.seen.extend(at_threshold.seen);
+                    zero
+                }
+                None => at_threshold,
+            }
+        };
+        let (lo, hi) = (bracket.lo.spin(), bracket.hi.spin());
+        Edge {
+            at: 0.5 * (lo + hi),
+            err: 0.5 * (hi - lo),
+            seen: bracket.seen,
+        }
+    }
+
+    /// Bisect `[a, b]` on `side` until the bracket is `edge_tol_hz` wide
+    /// (or 4 ulp of the spin), stepping to a quarter point where the
+    /// midpoint fails; stops early where those fail too.
+    fn bisect_by(&mut self, a: &Sample, b: &Sample, side: impl Fn(&Growth) -> bool) -> Bracket {
+        let lo_side = side(&a.growth);
+        let (mut lo, mut hi) = (a.clone(), b.clone());
+        let mut seen = Vec::new();
+        for _ in 0..self.opts.max_bisections {
+            let width = hi.spin() - lo.spin();
+            let limit = self
+                .opts
+                .edge_tol_hz
+                .max(4.0 * f64::EPSILON * lo.spin().abs().max(hi.spin().abs()));
+            if width <= limit {
+                break;
+            }
+            // The midpoint; where it fails (the equilibrium jumps at a
+            // critical speed), a point a quarter of the way from either end.
+            let sampled = [0.5, 0.25, 0.75].into_iter().find_map(|t| {
+                let mid = lo.spin() + t * width;
+                if mid <= lo.spin() || mid >= hi.spin() {
+                    return None;
+                }
+                // Continued from the nearer end; from the lower one at the
+                // midpoint, as a rotor spun up follows its branch.
+                let start = if t <= 0.5 { &lo.q } else { &hi.q };
+                self.sample(mid, start)
+            });
+            let Some(m) = sampled else {
+                break;
+            };
+            if m.growth.unstable {
+                seen.push(m.growth.clone());
+            }
+            if side(&m.growth) == lo_side {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        Bracket { lo, hi, seen }
+    }
+
+    /// The zero of `max Re s` beyond an edge found at the threshold θ, when
+    /// the stable side was not damped at the scan's resolution. A damped
+    /// mode whose `Re s` crosses 0 with slope σ exceeds θ only θ/σ later
+    /// (1.3e-5 Hz for the bundled Jeffcott rotor); where the scan point on
+    /// the stable side has `|max Re s| ≤ θ` (undamped at ν_s = 0, or close
+    /// to the edge) that bias would stay. So where the bracket's stable end
+    /// has `0 < max Re s ≤ θ`, probe outward from it in doubling steps, no
+    /// farther than one scan step, while `max Re s` falls; at the first
+    /// negative value, bisect on its sign.
+    /// The round-off of an undamped stretch does not fall steadily, so
+    /// there the edge stays at the threshold.
+    fn zero_past_threshold(&mut self, edge: &Bracket, stable_is_lo: bool) -> Option<Bracket> {
+        let near = if stable_is_lo { &edge.lo } else { &edge.hi };
+        if near.growth.max_re <= 0.0 {
+            return None; // the zero is inside the bracket already
+        }
+        let outward = if stable_is_lo { -1.0 } else { 1.0 };
+        let mut step = (edge.hi.spin() - edge.lo.spin()).max(self.opts.edge_tol_hz);
+        let mut prev = near.clone();
+        while step <= self.opts.step_hz {
+            let probe = self.sample(near.spin() + outward * step, &prev.q)?;
+            if probe.growth.unstable || probe.growth.max_re >= prev.growth.max_re {
+                return None;
+            }
+            if probe.growth.max_re < 0.0 {
+                let (lo, hi) = if stable_is_lo {
+                    (probe, prev)
+                } else {
+                    (prev, probe)
+                };
+                return Some(self.bisect_by(&lo, &hi, |g| g.max_re > 0.0));
+            }
+            prev = probe;
+            step *= 2.0;
+        }
+        None
     }
 }
 
