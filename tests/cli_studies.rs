@@ -360,9 +360,10 @@ fn failed_points_are_rows_with_their_reason_and_all_failed_fails() {
         "{}",
         lines[1]
     );
-    let mut strict = args.to_vec();
+    let mut strict = args[..args.len() - 2].to_vec();
     strict.extend(["--csv", "s.csv", "--strict"]);
-    assert!(!rotor(&strict, &dir).status.success());
+    fails_saying(&rotor(&strict, &dir), "--strict: point 0: singular");
+    assert!(!dir.join("s.csv").exists());
     let all = rotor(
         &[
             "scan", "--model", "ggg", "--spin", "2", "--grid", "eps=0,0", "--csv", "a.csv",
@@ -371,6 +372,52 @@ fn failed_points_are_rows_with_their_reason_and_all_failed_fails() {
     );
     fails_saying(&all, "every point failed");
     assert!(!dir.join("a.csv").exists());
+    // An instability search whose spin range was computed only in part
+    // (the undamped ggg-tilt's fold near 1.268 Hz) is a row marked
+    // incomplete, and with --strict a failure.
+    let args = [
+        "scan",
+        "--model",
+        "ggg-tilt",
+        "--grid",
+        "Q=inf",
+        "--analysis",
+        "instability",
+        "--from",
+        "1.26",
+        "--to",
+        "1.28",
+        "--csv",
+        "i.csv",
+    ];
+    let o = rotor(&args, &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(read(&dir.join("i.csv")).contains(",\"incomplete: "));
+    let mut strict = args[..args.len() - 2].to_vec();
+    strict.extend(["--csv", "is.csv", "--strict"]);
+    fails_saying(&rotor(&strict, &dir), "--strict: point 0: incomplete: ");
+    assert!(!dir.join("is.csv").exists());
+}
+
+#[test]
+fn scan_merge_refuses_to_write_over_a_part() {
+    let dir = scratch("scan-merge-over");
+    for k in 1..=2 {
+        let shard = format!("{k}/2");
+        let csv = format!("s{k}.csv");
+        let o = scan(&dir, &["--shard", &shard, "--csv", &csv]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let before = read(&dir.join("s1.csv"));
+    let o = rotor(&["scan-merge", "-o", "s1.csv", "s1.csv", "s2.csv"], &dir);
+    fails_saying(&o, "part s1.csv is also the output -o s1.csv");
+    // A hard link to a part is the same file.
+    std::fs::hard_link(dir.join("s2.csv"), dir.join("link.csv")).expect("link");
+    let o = rotor(&["scan-merge", "-o", "link.csv", "s1.csv", "s2.csv"], &dir);
+    fails_saying(&o, "is also the output -o link.csv");
+    assert_eq!(read(&dir.join("s1.csv")), before);
+    let o = rotor(&["scan-merge", "-o", "all.csv", "s1.csv", "s2.csv"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
 }
 
 #[test]
@@ -393,6 +440,12 @@ fn scan_heat_map_and_bad_options_are_named() {
             vec!["--log", "Lambda", "--grid", "Lambda=-1:1:3"],
             "one sign",
         ),
+        // One axis past the grid's limit is refused before it is built.
+        (
+            vec!["--grid", "Lambda=1:2:99999999999"],
+            "COUNT 99999999999 is more than",
+        ),
+        (vec!["--jobs", "100000"], "--jobs 100000: give 1 to 1024"),
     ] {
         let mut a = vec![
             "scan", "--model", "ggg-tilt", "--spin", "2", "--csv", "x.csv",

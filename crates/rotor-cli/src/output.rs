@@ -94,7 +94,11 @@ impl Outputs {
         let identity = fs::canonicalize(&dir)
             .with_context(|| format!("{}: cannot resolve the folder {}", shown(), dir.display()))?
             .join(name);
-        if let Some(other) = self.items.iter().find(|i| i.identity == identity) {
+        let same_file = |i: &Item| {
+            i.identity == identity
+                || matches!((&i.existing, &existing), (Some(a), Some(b)) if same_inode(a, b))
+        };
+        if let Some(other) = self.items.iter().find(|i| same_file(i)) {
             bail!(
                 "{} and {} {} name the same file; give each output its own name",
                 shown(),
@@ -111,6 +115,28 @@ impl Outputs {
             staged: None,
         });
         Ok(OutputId(self.items.len() - 1))
+    }
+
+    /// Refuse an input (`option path`, e.g. a part to merge) that is one of
+    /// the planned outputs: replacing it would destroy what is read.
+    pub fn refuse_input(&self, path: &Path, option: &str) -> Result<()> {
+        let Ok(meta) = fs::metadata(path) else {
+            return Ok(()); // reading it will say what is wrong
+        };
+        if let Some(out) = self
+            .items
+            .iter()
+            .find(|i| i.existing.as_ref().is_some_and(|m| same_inode(m, &meta)))
+        {
+            bail!(
+                "{option} {} is also the output {} {}: it would be replaced while read; \
+                 write the result to another file",
+                path.display(),
+                out.option,
+                out.given.display()
+            );
+        }
+        Ok(())
     }
 
     /// Write an output's contents to its temporary file (committed later).
@@ -230,4 +256,9 @@ fn temp_name(target: &Path) -> PathBuf {
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
     folder_of(target).join(format!(".{name}.{}.tmp{ext}", std::process::id()))
+}
+
+/// Whether two metadata are of one file (one inode: also hard links).
+fn same_inode(a: &fs::Metadata, b: &fs::Metadata) -> bool {
+    a.dev() == b.dev() && a.ino() == b.ino()
 }

@@ -133,6 +133,9 @@ pub struct ScanMergeArgs {
 /// The most grid points of one scan.
 const MAX_GRID: usize = 1_000_000_000;
 
+/// The most worker threads `--jobs` takes.
+const MAX_JOBS: usize = 1024;
+
 /// Points per chunk written to the CSV (at least; more with many threads).
 const CHUNK: usize = 16 * rotor_sim::scan::BLOCK;
 
@@ -164,6 +167,11 @@ fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
                     count.trim()
                 )
             })?;
+            if count > MAX_GRID {
+                bail!(
+                    "--grid {spec}: COUNT {count} is more than the {MAX_GRID} points a scan takes"
+                );
+            }
             Axis::range(param, name, number(from)?, number(to)?, count, is_log)
                 .map_err(|e| anyhow!("--grid {}", plain(&e)))?
         }
@@ -404,13 +412,19 @@ fn part_path(csv: &Path) -> PathBuf {
 struct Resumed {
     /// Rows kept.
     rows: usize,
-    /// Of those, the failed ones (status not `ok`, values empty).
+    /// Of those, the failed ones (status not `ok`, values empty; with
+    /// --strict also the incomplete ones).
     failed: usize,
     /// The first failed row's index and reason.
     first_failure: Option<String>,
 }
 
-fn resume_from(part: &Path, first_lines: &[String; 3], start: usize) -> Result<Resumed> {
+fn resume_from(
+    part: &Path,
+    first_lines: &[String; 3],
+    start: usize,
+    strict: bool,
+) -> Result<Resumed> {
     let shown = part.display();
     let file = fs::File::open(part).with_context(|| format!("--resume: cannot open {shown}"))?;
     let mut reader = BufReader::new(file);
@@ -437,7 +451,8 @@ fn resume_from(part: &Path, first_lines: &[String; 3], start: usize) -> Result<R
         }
         offset += got as u64;
         let row = line.trim_end();
-        if !row.ends_with(",ok") && !row.contains(",\"incomplete: ") {
+        // An incomplete point is a failure only with --strict.
+        if !row.ends_with(",ok") && (strict || !row.contains(",\"incomplete: ")) {
             let why = row
                 .split_once(",\"")
                 .map_or("", |(_, w)| w.trim_end_matches('"'));
@@ -492,9 +507,11 @@ pub fn run(a: ScanArgs) -> Result<()> {
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if jobs == 0 {
-        bail!("--jobs 0: give at least one thread");
+    if !(1..=MAX_JOBS).contains(&jobs) {
+        bail!("--jobs {jobs}: give 1 to {MAX_JOBS} threads");
     }
+    // More threads than blocks of points would only wait.
+    let jobs = jobs.min(points.div_ceil(rotor_sim::scan::BLOCK).max(1));
     let part = part_path(&a.csv);
     let first_lines = [
         definition(&a, &l, &what, points),
@@ -614,7 +631,7 @@ fn open_partial(
     start: usize,
 ) -> Result<Resumed> {
     if a.resume && part.exists() {
-        return resume_from(part, first_lines, start);
+        return resume_from(part, first_lines, start, a.strict);
     }
     if a.resume {
         eprintln!(
@@ -706,11 +723,16 @@ impl Run<'_> {
                         .first_failure
                         .get_or_insert_with(|| format!("point {}: {why}", o.index));
                 }
+                if let Some(why) = o.incomplete.as_ref().filter(|_| self.strict) {
+                    tally
+                        .first_failure
+                        .get_or_insert_with(|| format!("point {}: {why}", o.index));
+                }
                 tally.incomplete += usize::from(o.incomplete.is_some());
             }
             file.write_all(text.as_bytes())
                 .with_context(|| format!("cannot write to {}", part.display()))?;
-            if self.strict && tally.failed > 0 {
+            if self.strict && (tally.failed > 0 || tally.incomplete > 0) {
                 bail!(
                     "--strict: {} (the rows so far are in {}; --resume continues)",
                     tally.first_failure.unwrap_or_default(),
@@ -876,6 +898,9 @@ fn points_of(definition: &str) -> Option<usize> {
 pub fn merge(a: ScanMergeArgs) -> Result<()> {
     let mut outputs = Outputs::new();
     let out_id = outputs.plan(&a.output, "-o")?;
+    for p in &a.parts {
+        outputs.refuse_input(p, "part")?;
+    }
     let shards = a
         .parts
         .iter()
