@@ -88,7 +88,7 @@ pub(crate) fn number(text: &str) -> std::result::Result<f64, String> {
     let t = text.trim().to_ascii_lowercase();
     let v: f64 = t
         .parse()
-        .map_err(|_| format!("`{text}` is not a number (write e.g. 2, -0.5, 1e-3)"))?;
+        .map_err(|_| format!("`{text}` is not a number (write e.g. 2, -0.5, 1e-3 or inf)"))?;
     let unsigned = t.trim_start_matches(['+', '-']);
     if v.is_infinite() && !unsigned.starts_with("inf") {
         return Err(format!(

@@ -70,9 +70,7 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
             );
         }
         let k = param_index(&info, name).map_err(|why| anyhow!("--set {s}: {why}"))?;
-        let v = parse_number(value).ok_or_else(|| {
-            anyhow!("--set {s}: `{value}` is not a number; write a decimal like 510, 2e-3, or inf")
-        })?;
+        let v = parse_number(value).map_err(|why| anyhow!("--set {s}: {why}"))?;
         info.check_param(k, v)
             .map_err(|e| anyhow!("--set {s}: {e}"))?;
         params[k] = v;
@@ -98,8 +96,11 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
 /// A number as the options write it: a decimal, or `inf`, `+inf`,
 /// `infinity`, `-inf`, `-infinity` (any case); `None` for anything else
 /// (NaN, and decimals beyond the range of an `f64`: `1e400`, `1e-400`).
-pub fn parse_number(text: &str) -> Option<f64> {
-    crate::cli::number(text).ok().filter(|v| !v.is_nan())
+pub fn parse_number(text: &str) -> std::result::Result<f64, String> {
+    match crate::cli::number(text)? {
+        v if v.is_nan() => Err(format!("`{text}` is not a number; write a decimal or inf")),
+        v => Ok(v),
+    }
 }
 
 /// The index of the free parameter `name`, or why there is none, with the

@@ -20,6 +20,7 @@ use rayon::prelude::*;
 
 use crate::forced::{CmrrSetup, cmrr_at};
 use crate::modes::{Hint, ModeOptions, Modes, modes_from};
+use crate::number::Num;
 use crate::stability::{StabilityOptions, instability_regions};
 use crate::{EquilibriumOptions, Model, Parallelism, SimError, omega_of_hz, solve_equilibrium};
 
@@ -55,7 +56,9 @@ impl Axis {
     ) -> Result<Axis, SimError> {
         let bad = |why: &str| {
             Err(SimError::InvalidArgument(format!(
-                "{name}={from}:{to}:{count}: {why}"
+                "{name}={}:{}:{count}: {why}",
+                Num(from),
+                Num(to)
             )))
         };
         if !(from.is_finite() && to.is_finite()) {

@@ -49,7 +49,12 @@ pub fn run(a: CampbellArgs) -> Result<()> {
     for (opt, v) in [("--fmax", a.fmax), ("--zoom", a.zoom)] {
         if let Some(v) = v {
             if !(v.is_finite() && v >= 0.0) || (opt == "--fmax" && v == 0.0) {
-                bail!("{opt} {}: must be a positive number of Hz", Num(v));
+                let valid = if opt == "--zoom" {
+                    "≥ 0 Hz (0 for none)"
+                } else {
+                    "a positive number of Hz"
+                };
+                bail!("{opt} {}: must be {valid}", Num(v));
             }
         }
     }

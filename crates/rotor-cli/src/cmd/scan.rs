@@ -151,12 +151,7 @@ fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
     let name = name.trim();
     let param = param_index(info, name).map_err(|why| anyhow!("--grid {spec}: {why}"))?;
     let number = |s: &str| -> Result<f64> {
-        parse_number(s).ok_or_else(|| {
-            anyhow!(
-                "--grid {spec}: `{}` is not a number (write 510, 2e-3 or inf)",
-                s.trim()
-            )
-        })
+        parse_number(s.trim()).map_err(|why| anyhow!("--grid {spec}: {why}"))
     };
     let is_log = log.iter().any(|n| n == name);
     let axis = match values.split(':').collect::<Vec<_>>()[..] {
@@ -212,12 +207,18 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 }
 
 /// The analysis with its settings, and its definition for the CSV.
+/// The name `--analysis` takes for `a`.
+fn analysis_name(a: ScanAnalysis) -> String {
+    a.to_possible_value()
+        .map_or_else(|| format!("{a:?}"), |v| v.get_name().to_string())
+}
+
 fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
     let info = l.model.info();
     let spin = || -> Result<f64> {
         let s = a
             .spin
-            .ok_or_else(|| anyhow!("--analysis {:?} needs --spin HZ", a.analysis))?;
+            .ok_or_else(|| anyhow!("--analysis {} needs --spin HZ", analysis_name(a.analysis)))?;
         if !s.is_finite() {
             bail!("--spin {s}: the spin must be a finite number of Hz");
         }
@@ -492,9 +493,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
         Some(s) => parse_shard(s)?,
         None => (1, 1),
     };
-    let range = grid
-        .shard(k, n)
-        .map_err(|e| anyhow!("--shard {}", plain(&e)))?;
+    let range = grid.shard(k, n).map_err(|e| anyhow!("--{}", plain(&e)))?;
     let plot = heat_plan(&grid, &columns, a.plot.as_deref(), a.color.as_deref(), n)?;
     // Check the outputs before any work: the CSV's target, the partial file
     // beside it, the plot.

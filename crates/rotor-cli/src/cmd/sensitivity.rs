@@ -40,6 +40,12 @@ fn chosen_params(l: &Loaded, names: &[String]) -> Result<Vec<usize>> {
     let mut out = Vec::new();
     for name in names {
         let name = name.trim();
+        if name.is_empty() {
+            bail!(
+                "--params {}: an empty name; give NAME,NAME,…",
+                names.join(",")
+            );
+        }
         let k = param_index(info, name).map_err(|why| anyhow!("--params {name}: {why}"))?;
         if out.contains(&k) {
             bail!("--params: `{name}` is named twice");
@@ -169,13 +175,18 @@ fn print_mode_table(l: &Loaded, which: &[usize], s: &ModeSensitivity, top: Optio
             "  {:<width$} {:>13.6e} {:>15.6e} {:>16.6e} {:>15.6e} {:>17.6e}",
             info.params[j].name,
             p,
-            s.d_freq_hz(c),
-            p * s.d_freq_hz(c),
-            s.d_re(c),
-            p * s.d_re(c)
+            unsigned_zero(s.d_freq_hz(c)),
+            unsigned_zero(p * s.d_freq_hz(c)),
+            unsigned_zero(s.d_re(c)),
+            unsigned_zero(p * s.d_re(c))
         );
     }
     if let Some(k) = top.filter(|&k| k < which.len()) {
         println!("  … {} more (--top {k})", which.len() - k);
     }
+}
+
+/// `x`, with −0 as 0 (a table shows no sign on a zero).
+fn unsigned_zero(x: f64) -> f64 {
+    if x == 0.0 { 0.0 } else { x }
 }

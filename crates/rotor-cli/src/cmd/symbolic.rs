@@ -173,9 +173,7 @@ fn read_source(path: &Path) -> Result<String> {
 
 /// A value of `--at`/`--set`: a decimal number, or `inf`/`-inf`.
 fn number(opt: &str, s: &str, value: &str) -> Result<f64> {
-    crate::load::parse_number(value).ok_or_else(|| {
-        anyhow!("{opt} {s}: `{value}` is not a number; write a decimal like 0, 2e-3, or inf")
-    })
+    crate::load::parse_number(value).map_err(|why| anyhow!("{opt} {s}: {why}"))
 }
 
 /// The substituted values by symbol, and by name in the order given.
