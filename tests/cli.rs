@@ -826,11 +826,11 @@ fn numbers_beyond_an_f64_are_errors_both_ways() {
         ),
         (
             vec!["modes", "--spin", "1", "--set", "eps=1e-400"],
-            "not a number",
+            "too small",
         ),
         (
             vec!["modes", "--spin", "1", "--set", "eps=1e400"],
-            "not a number",
+            "too large",
         ),
     ] {
         let o = rotor(&args, &d);
