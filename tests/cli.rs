@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{json, rotor, scratch, stderr};
+use common::cli::{fails_saying, json, rotor, scratch, stderr, stdout};
 use std::path::Path;
 use std::process::Command;
 
@@ -1077,4 +1077,32 @@ fn the_readme_first_command_runs_clean() {
     assert_eq!(csv.lines().count(), 400);
     assert!(!csv.contains("NaN"));
     assert_eq!(names_in(&d), ["campbell.csv", "campbell.png"]);
+}
+
+#[test]
+fn undamped_never_reports_damping_off_while_a_source_damps() {
+    let d = scratch("undamped");
+    let base = [
+        "instability",
+        "--model",
+        "jeffcott",
+        "--from",
+        "0",
+        "--to",
+        "100",
+        "--step",
+        "1",
+        "--undamped",
+    ];
+    // The non-rotating damper's coefficient is not named Q or Gamma….
+    let mut a = base.to_vec();
+    a.extend(["--set", "c_nr=5"]);
+    fails_saying(&rotor(&a, &d), "the damping source(s) F_nr of jeffcott still damp");
+    // --set of a parameter --undamped switches is a conflict, not dropped.
+    let mut a = base.to_vec();
+    a.extend(["--set", "Q=5"]);
+    fails_saying(&rotor(&a, &d), "--undamped sets Q=inf, and --set Q=5 sets it too");
+    let o = rotor(&base, &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("0 instability region(s) in 0..100 Hz, damping off (Q=inf)"));
 }

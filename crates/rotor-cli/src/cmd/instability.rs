@@ -7,7 +7,7 @@ use rotor_sim::StabilityOptions;
 use serde_json::{Value, json};
 
 use super::whirl_str;
-use crate::load::{ModelArgs, hint_for, load};
+use crate::load::{Loaded, ModelArgs, hint_for, load};
 use crate::sweep::{check_failures, check_range, spinner};
 
 #[derive(Debug, Args)]
@@ -41,7 +41,8 @@ pub struct InstabilityArgs {
         allow_negative_numbers = true
     )]
     pub step: f64,
-    /// Switch damping off first: parameters named Q set to inf, Gamma* to 0.
+    /// Switch damping off first: parameters named Q or Q_… set to inf, Gamma… to 0
+    /// (refused if a damping source still damps then, or if --set gives one of them).
     #[arg(long)]
     pub undamped: bool,
     /// Fail if the analysis fails at any spin (by default such spins are reported and
@@ -63,18 +64,11 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
         );
     }
     let info = l.model.info().clone();
-    let mut switched = Vec::new();
-    if a.undamped {
-        for (k, p) in info.params.iter().enumerate() {
-            if p.name == "Q" || p.name.starts_with("Q_") {
-                l.params[k] = f64::INFINITY;
-                switched.push(format!("{}=inf", p.name));
-            } else if p.name.starts_with("Gamma") {
-                l.params[k] = 0.0;
-                switched.push(format!("{}=0", p.name));
-            }
-        }
-    }
+    let switched = if a.undamped {
+        switch_damping_off(&mut l, &a.model.set, [0.5 * (from + to), to])?
+    } else {
+        Vec::new()
+    };
     let opts = StabilityOptions {
         step_hz: step,
         ..Default::default()
@@ -171,4 +165,65 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
     }
     println!("method: {}", st.method);
     Ok(())
+}
+
+/// `--undamped`: every parameter named `Q` or `Q_…` to inf and every one
+/// named `Gamma…` to 0; returns what it set (`Q=inf`). Refused where `--set`
+/// gives one of them too, and where a damping source still damps at the
+/// start's coordinates at one of `spins` (Hz) afterwards (its damping is
+/// set by parameters named otherwise), so that damping is never reported
+/// off while it is on.
+fn switch_damping_off(l: &mut Loaded, set: &[String], spins: [f64; 2]) -> Result<Vec<String>> {
+    let info = l.model.info().clone();
+    let given = |name: &str| {
+        set.iter()
+            .find(|s| s.split_once('=').is_some_and(|(n, _)| n.trim() == name))
+    };
+    let mut switched = Vec::new();
+    for (k, p) in info.params.iter().enumerate() {
+        let off = if p.name == "Q" || p.name.starts_with("Q_") {
+            f64::INFINITY
+        } else if p.name.starts_with("Gamma") {
+            0.0
+        } else {
+            continue;
+        };
+        if let Some(s) = given(&p.name) {
+            bail!(
+                "--undamped sets {}={}, and --set {s} sets it too: give one of them",
+                p.name,
+                Num(off)
+            );
+        }
+        l.params[k] = off;
+        switched.push(format!("{}={}", p.name, Num(off)));
+    }
+    let n = info.n();
+    let mut terms = vec![0.0; info.damping.len() * n * n];
+    let mut still = Vec::new();
+    for spin in spins {
+        let omega = rotor_sim::omega_of_hz(spin);
+        l.model
+            .damping_terms(&info.initial_guess, omega, &l.params, &mut terms);
+        for (name, block) in info.damping.iter().zip(terms.chunks(n * n)) {
+            if block.iter().any(|&v| v != 0.0) && !still.contains(name) {
+                still.push(name.clone());
+            }
+        }
+    }
+    if !still.is_empty() {
+        let set_by = if switched.is_empty() {
+            "the model has no parameter named Q, Q_… or Gamma…".to_string()
+        } else {
+            format!("after {}", switched.join(", "))
+        };
+        bail!(
+            "--undamped: the damping source(s) {} of {} still damp ({set_by}; --undamped switches \
+             only those); give their parameters undamped values with --set (e.g. a damper's \
+             coefficient 0) instead",
+            still.join(", "),
+            info.name
+        );
+    }
+    Ok(switched)
 }
