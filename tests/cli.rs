@@ -1097,11 +1097,17 @@ fn undamped_never_reports_damping_off_while_a_source_damps() {
     // The non-rotating damper's coefficient is not named Q or Gamma….
     let mut a = base.to_vec();
     a.extend(["--set", "c_nr=5"]);
-    fails_saying(&rotor(&a, &d), "the damping source(s) F_nr of jeffcott still damp");
+    fails_saying(
+        &rotor(&a, &d),
+        "the damping source(s) F_nr of jeffcott still damp",
+    );
     // --set of a parameter --undamped switches is a conflict, not dropped.
     let mut a = base.to_vec();
     a.extend(["--set", "Q=5"]);
-    fails_saying(&rotor(&a, &d), "--undamped sets Q=inf, and --set Q=5 sets it too");
+    fails_saying(
+        &rotor(&a, &d),
+        "--undamped sets Q=inf, and --set Q=5 sets it too",
+    );
     let o = rotor(&base, &d);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("0 instability region(s) in 0..100 Hz, damping off (Q=inf)"));

@@ -400,7 +400,7 @@ fn failed_points_are_rows_with_their_reason_and_all_failed_fails() {
 }
 
 #[test]
-fn scan_merge_refuses_to_write_over_a_part() {
+fn scan_merge_refuses_an_output_over_a_part_and_rows_not_written_by_scan() {
     let dir = scratch("scan-merge-over");
     for k in 1..=2 {
         let shard = format!("{k}/2");
@@ -418,6 +418,25 @@ fn scan_merge_refuses_to_write_over_a_part() {
     assert_eq!(read(&dir.join("s1.csv")), before);
     let o = rotor(&["scan-merge", "-o", "all.csv", "s1.csv", "s2.csv"], &dir);
     assert!(o.status.success(), "{}", stderr(&o));
+    // A part edited by hand: a field too many, a cell that is not a number.
+    let s2 = read(&dir.join("s2.csv"));
+    let fourth = s2.lines().nth(3).expect("a row").to_string();
+    for (edited, says) in [
+        (fourth.replacen(",ok", ",1,ok", 1), "s2x.csv:4: the row has"),
+        (
+            {
+                let mut cells: Vec<&str> = fourth.split(',').collect();
+                cells[3] = "abc";
+                cells.join(",")
+            },
+            "s2x.csv:4: `abc` is not a number",
+        ),
+    ] {
+        std::fs::write(dir.join("s2x.csv"), s2.replacen(&fourth, &edited, 1)).expect("write");
+        let o = rotor(&["scan-merge", "-o", "bad.csv", "s1.csv", "s2x.csv"], &dir);
+        fails_saying(&o, says);
+        assert!(!dir.join("bad.csv").exists());
+    }
 }
 
 #[test]

@@ -866,19 +866,17 @@ fn read_shard(path: &Path) -> Result<Shard> {
         .next()
         .ok_or_else(|| anyhow!("{shown}: no header line"))?
         .to_string();
+    let columns = header.split(',').count();
     let rows = lines
         .enumerate()
         .map(|(k, l)| {
+            let at = format!("{shown}:{}", k + 4);
             let index = l
                 .split(',')
                 .next()
                 .and_then(|i| i.parse().ok())
-                .ok_or_else(|| {
-                    anyhow!(
-                        "{shown}:{}: the row does not start with a grid index",
-                        k + 4
-                    )
-                })?;
+                .ok_or_else(|| anyhow!("{at}: the row does not start with a grid index"))?;
+            check_row(l, columns).map_err(|why| anyhow!("{at}: {why}"))?;
             Ok((index, l.to_string()))
         })
         .collect::<Result<Vec<_>>>()?;
@@ -887,6 +885,33 @@ fn read_shard(path: &Path) -> Result<Shard> {
         header,
         rows,
     })
+}
+
+/// Whether `row` is a row as `scan` writes them under a header of
+/// `columns` names: numbers (or empty cells) and a last status, `ok` or a
+/// quoted reason; else why not.
+fn check_row(row: &str, columns: usize) -> std::result::Result<(), String> {
+    let values = match row.strip_suffix(",ok") {
+        Some(v) => v,
+        None => match row.split_once(",\"") {
+            Some((v, status)) if status.ends_with('"') => v,
+            _ => return Err("the row does not end with a status (ok or a quoted reason)".into()),
+        },
+    };
+    let cells: Vec<&str> = values.split(',').collect();
+    if cells.len() + 1 != columns {
+        return Err(format!(
+            "the row has {} fields where the header names {columns}",
+            cells.len() + 1
+        ));
+    }
+    match cells
+        .iter()
+        .find(|c| !c.is_empty() && c.parse::<f64>().is_err())
+    {
+        Some(c) => Err(format!("`{c}` is not a number")),
+        None => Ok(()),
+    }
 }
 
 /// `points=N` of a definition line.
