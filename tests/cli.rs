@@ -1035,7 +1035,7 @@ fn plot_none_writes_only_the_csv() {
 }
 
 #[test]
-fn models_lists_each_parameter_with_its_unit() {
+fn models_lists_each_parameter_with_its_range_and_unit() {
     let d = scratch("models");
     let o = rotor(&["models"], &d);
     assert!(o.status.success());
@@ -1056,7 +1056,14 @@ fn models_lists_each_parameter_with_its_unit() {
         "{}",
         line("L_a")
     );
-    assert!(line("k").contains("= 40000000") && line("k").contains("dyne/cm"));
+    assert!(line("k").contains("= 4e7") && line("k").contains("dyne/cm"));
+    // Each parameter's valid range, in the model file's notation.
+    assert!(
+        line("Q").contains("= 510 ") && line("Q").contains(" (0, inf] "),
+        "{}",
+        line("Q")
+    );
+    assert!(line("eps").contains("(-inf, inf)"), "{}", line("eps"));
 }
 
 #[test]

@@ -192,9 +192,9 @@ fn set_hint(set: &[String]) -> String {
 pub fn equilibrium_at(l: &Loaded, spin_hz: f64) -> Result<rotor_sim::Equilibrium> {
     let info = l.model.info();
     let opts = EquilibriumOptions::default();
-    let direct = rotor_sim::solve_equilibrium(
+    let direct = rotor_sim::solve_equilibrium_hz(
         l.model.as_ref(),
-        rotor_sim::omega_of_hz(spin_hz),
+        spin_hz,
         &l.params,
         &info.initial_guess,
         &opts,

@@ -511,6 +511,19 @@ pub fn solve_equilibrium(
     solve_at(model, omega, hz(omega), params, start, opts)
 }
 
+/// [`solve_equilibrium`] at the spin `spin_hz` (Hz), which the result and
+/// its errors carry as given (not as ω_s / 2π, which may read
+/// 29.999999999999996 for 30).
+pub fn solve_equilibrium_hz(
+    model: &dyn Model,
+    spin_hz: f64,
+    params: &[f64],
+    start: &[f64],
+    opts: &EquilibriumOptions,
+) -> Result<Equilibrium, SimError> {
+    solve_at(model, rad(spin_hz), spin_hz, params, start, opts)
+}
+
 /// [`solve_equilibrium`] with the spin in Hz given exactly (for labels).
 pub(crate) fn solve_at(
     model: &dyn Model,

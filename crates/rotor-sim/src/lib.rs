@@ -158,8 +158,8 @@ pub use campbell::{
     campbell_with_progress,
 };
 pub use equilibrium::{
-    Equilibrium, EquilibriumOptions, solve_equilibrium, solve_equilibrium_path,
-    solve_equilibrium_path_with,
+    Equilibrium, EquilibriumOptions, solve_equilibrium, solve_equilibrium_hz,
+    solve_equilibrium_path, solve_equilibrium_path_with,
 };
 pub use error::SimError;
 pub use faer::c64;

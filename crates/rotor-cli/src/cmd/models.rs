@@ -1,10 +1,11 @@
 //! `rotor models`: the bundled models with their coordinates, parameters
-//! (default and unit), inputs, damping sources, outputs (reports) and derived
+//! (default, valid range and unit), inputs, damping sources, outputs (reports) and derived
 //! parameters.
 
 use std::fmt::Write as _;
 
 use anyhow::{Result, anyhow};
+use rotor_sim::Num;
 
 pub fn run() -> Result<()> {
     let mut out = String::new();
@@ -14,17 +15,31 @@ pub fn run() -> Result<()> {
         let i = m.info();
         let _ = writeln!(out, "{name}: {}", i.title);
         let _ = writeln!(out, "  coordinates: {}", i.coordinates.join(", "));
-        let _ = writeln!(out, "  parameters (default, unit):");
-        let defaults: Vec<String> = i.params.iter().map(|p| p.default.to_string()).collect();
+        let _ = writeln!(out, "  parameters (default, valid range, unit):");
+        let defaults: Vec<String> = i
+            .params
+            .iter()
+            .map(|p| Num(p.default).to_string())
+            .collect();
+        let ranges: Vec<String> = i
+            .params
+            .iter()
+            .map(|p| {
+                p.range
+                    .as_ref()
+                    .map_or("any".to_string(), |r| r.to_string())
+            })
+            .collect();
         let wn = i.params.iter().map(|p| p.name.len()).max().unwrap_or(0);
         let wd = defaults.iter().map(String::len).max().unwrap_or(0);
-        for (p, d) in i.params.iter().zip(&defaults) {
+        let wr = ranges.iter().map(String::len).max().unwrap_or(0);
+        for ((p, d), r) in i.params.iter().zip(&defaults).zip(&ranges) {
             let unit = if p.unit.is_empty() {
                 "-"
             } else {
                 p.unit.as_str()
             };
-            let line = format!("    {:<wn$} = {d:<wd$}  {unit}", p.name);
+            let line = format!("    {:<wn$} = {d:<wd$}  {r:<wr$}  {unit}", p.name);
             let _ = writeln!(out, "{}", line.trim_end());
         }
         let _ = writeln!(out, "  inputs:      {}", list_or_none(&i.inputs));
