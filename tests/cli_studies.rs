@@ -408,6 +408,12 @@ fn scan_merge_refuses_an_output_over_a_part_and_rows_not_written_by_scan() {
         let o = scan(&dir, &["--shard", &shard, "--csv", &csv]);
         assert!(o.status.success(), "{}", stderr(&o));
     }
+    // A partial file that is not a file is named, not read.
+    std::fs::create_dir(dir.join("d.csv.part")).expect("mkdir");
+    fails_saying(
+        &scan(&dir, &["--csv", "d.csv", "--resume"]),
+        "--resume: d.csv.part is not a regular file",
+    );
     let before = read(&dir.join("s1.csv"));
     let o = rotor(&["scan-merge", "-o", "s1.csv", "s1.csv", "s2.csv"], &dir);
     fails_saying(&o, "part s1.csv is also the output -o s1.csv");

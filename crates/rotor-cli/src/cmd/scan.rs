@@ -427,13 +427,18 @@ fn resume_from(
     strict: bool,
 ) -> Result<Resumed> {
     let shown = part.display();
+    if !part.is_file() {
+        bail!("--resume: {shown} is not a regular file, so not a partial scan; remove it");
+    }
     let file = fs::File::open(part).with_context(|| format!("--resume: cannot open {shown}"))?;
     let mut reader = BufReader::new(file);
     let mut line = String::new();
     let mut offset = 0u64;
     for expected in first_lines {
         line.clear();
-        offset += reader.read_line(&mut line)? as u64;
+        offset += reader
+            .read_line(&mut line)
+            .with_context(|| format!("--resume: cannot read {shown}"))? as u64;
         if line.trim_end_matches('\n') != expected {
             bail!(
                 "--resume: {shown} is not this scan's partial file:\n  it has: {}\n  this scan: {expected}",
@@ -446,7 +451,9 @@ fn resume_from(
     let mut failures: Vec<(usize, String)> = Vec::new();
     loop {
         line.clear();
-        let got = reader.read_line(&mut line)?;
+        let got = reader
+            .read_line(&mut line)
+            .with_context(|| format!("--resume: cannot read {shown}"))?;
         if got == 0 || !line.ends_with('\n') {
             break;
         }
@@ -468,8 +475,9 @@ fn resume_from(
         .min(complete);
     fs::OpenOptions::new()
         .write(true)
-        .open(part)?
-        .set_len(ends[keep])?;
+        .open(part)
+        .and_then(|f| f.set_len(ends[keep]))
+        .with_context(|| format!("--resume: cannot cut {shown} to its whole blocks"))?;
     let kept: Vec<&(usize, String)> = failures.iter().filter(|f| f.0 < keep).collect();
     Ok(Resumed {
         rows: keep,
@@ -651,7 +659,8 @@ fn open_partial(
             part.display()
         )
     })?;
-    writeln!(f, "{}", first_lines.join("\n"))?;
+    writeln!(f, "{}", first_lines.join("\n"))
+        .with_context(|| format!("cannot write to {}", part.display()))?;
     Ok(Resumed {
         rows: 0,
         failed: 0,
