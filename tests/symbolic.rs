@@ -473,6 +473,27 @@ fn user_errors_name_the_option_the_value_and_what_is_valid() {
     assert!(e.contains("already given"), "{e}");
     let e = fail(&["--at", "eps"]);
     assert!(e.contains("expected NAME=VALUE"), "{e}");
+    // An infinite constant in the result would print as 1e999, which no
+    // model file reads: refused, naming the entry and the values.
+    let o = rotor(
+        &[
+            "symbolic",
+            "--model",
+            "one-cylinder-tilt",
+            "--what",
+            "A2",
+            "--at",
+            "w=inf",
+        ],
+        &d,
+    );
+    let e = stderr(&o);
+    assert!(!o.status.success());
+    assert!(
+        e.contains("A2[x, x] of model one-cylinder-tilt holds an infinite")
+            && e.contains("(w = inf)"),
+        "{e}"
+    );
     let o = rotor(&["symbolic", "--model", "nope", "--what", "M"], &d);
     assert!(
         stderr(&o).contains("no such bundled model"),

@@ -64,6 +64,7 @@ pub struct FreqArgs {
         long,
         value_name = "F1,F2,…",
         value_delimiter = ',',
+        value_parser = crate::cli::number,
         allow_negative_numbers = true
     )]
     pub freq: Option<Vec<f64>>,

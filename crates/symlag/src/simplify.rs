@@ -605,6 +605,21 @@ fn number(c: f64) -> String {
 }
 
 impl Form {
+    /// Whether every constant in it is finite (an infinite one prints as
+    /// `1e999`, which no model file reads).
+    pub fn constants_finite(&self) -> bool {
+        match self {
+            Form::Num(c) => c.is_finite(),
+            Form::Sym(_) => true,
+            Form::Call(_, a) => a.constants_finite(),
+            Form::Powf(a, b) => a.constants_finite() && b.constants_finite(),
+            Form::Sum(ts) => ts.iter().all(Form::constants_finite),
+            Form::Prod { coef, factors } => {
+                coef.is_finite() && factors.iter().all(|(f, _)| f.constants_finite())
+            }
+        }
+    }
+
     /// Whether this is the number 0.
     pub fn is_zero(&self) -> bool {
         matches!(self, Form::Num(c) if *c == 0.0)

@@ -38,6 +38,7 @@ pub struct CmrrArgs {
         long,
         value_name = "S1,S2,…",
         value_delimiter = ',',
+        value_parser = crate::cli::number,
         allow_negative_numbers = true
     )]
     pub spins: Option<Vec<f64>>,

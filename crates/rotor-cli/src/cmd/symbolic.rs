@@ -348,6 +348,32 @@ pub fn render(a: &SymbolicArgs) -> Result<String> {
         bail!("--what {}: model {name} {why}", a.what.name());
     }
     let ncols = p.cols.len().max(1);
+    let named = p.definitions.iter().map(|(_, f)| f);
+    let label = |i: usize| {
+        let w = a.what.name();
+        match (p.rows.get(i / ncols), p.cols.get(i % ncols)) {
+            (Some(r), Some(c)) => format!("{w}[{r}, {c}]"),
+            (Some(r), None) => format!("{w}[{r}]"),
+            _ => w.to_string(),
+        }
+    };
+    if let Some(k) = p.entries.iter().position(|f| !f.constants_finite()) {
+        bail!(
+            "--what {}: {} of model {name} holds an infinite or undefined constant at the \
+             values given ({}); a closed form needs finite values there",
+            a.what.name(),
+            label(k),
+            shown_values(&shown)
+        );
+    }
+    if named.clone().any(|f| !f.constants_finite()) {
+        bail!(
+            "--what {}: a definition of model {name} holds an infinite or undefined constant \
+             at the values given ({}); a closed form needs finite values there",
+            a.what.name(),
+            shown_values(&shown)
+        );
+    }
     let rows_of = |f: &dyn Fn(&Form) -> String| -> Vec<Vec<String>> {
         p.entries
             .chunks(ncols)
@@ -381,24 +407,16 @@ pub fn render(a: &SymbolicArgs) -> Result<String> {
         writeln!(out, "{}", serde_json::to_string_pretty(&obj)?)?;
         return Ok(out);
     }
-    let at: Vec<String> = shown.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-    let at = if at.is_empty() {
+    let at = if shown.is_empty() {
         String::new()
     } else {
-        format!(" at {}", at.join(", "))
+        format!(" at {}", shown_values(&shown))
     };
     match a.format {
         Format::Infix => {
             writeln!(out, "{} of {name}{at}:", a.what.name())?;
-            let w = a.what.name();
             for (i, f) in p.entries.iter().enumerate() {
-                let (r, c) = (i / ncols, i % ncols);
-                let label = match (p.rows.get(r), p.cols.get(c)) {
-                    (Some(r), Some(c)) => format!("{w}[{r}, {c}]"),
-                    (Some(r), None) => format!("{w}[{r}]"),
-                    _ => w.to_string(),
-                };
-                writeln!(out, "  {label} = {}", f.to_infix())?;
+                writeln!(out, "  {} = {}", label(i), f.to_infix())?;
             }
             if !p.definitions.is_empty() {
                 writeln!(out, "where")?;
@@ -436,4 +454,16 @@ pub fn render(a: &SymbolicArgs) -> Result<String> {
         }
     }
     Ok(out)
+}
+
+/// `name = value, …` of the substituted values, or `none`.
+fn shown_values(shown: &[(String, f64)]) -> String {
+    if shown.is_empty() {
+        return "none substituted".to_string();
+    }
+    let v: Vec<String> = shown
+        .iter()
+        .map(|(k, v)| format!("{k} = {}", rotor_sim::Num(*v)))
+        .collect();
+    v.join(", ")
 }
