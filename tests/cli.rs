@@ -555,6 +555,21 @@ fn special_files_are_refused_symlinks_followed_and_permissions_kept() {
             .expect("read")
             .starts_with("nu_s")
     );
+    // A read-only file is not replaced (as `cp` would not), even by root.
+    std::fs::write(d.join("frozen.csv"), "old").expect("write");
+    std::fs::set_permissions(d.join("frozen.csv"), std::fs::Permissions::from_mode(0o444))
+        .expect("chmod");
+    let o = run(&["--csv", "frozen.csv", "--plot", "none"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--csv frozen.csv: is read-only"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("frozen.csv")).expect("read"),
+        "old"
+    );
     no_temporary_files(&d);
     no_temporary_files(&d.join("real"));
 }
@@ -1118,4 +1133,30 @@ fn undamped_never_reports_damping_off_while_a_source_damps() {
     let o = rotor(&base, &d);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("0 instability region(s) in 0..100 Hz, damping off (Q=inf)"));
+}
+
+#[test]
+fn options_that_would_be_ignored_or_meaningless_are_refused() {
+    let d = scratch("conflicts");
+    let cmrr = ["cmrr", "--model", "ggg-tilt", "--output", "x"];
+    let mut a = cmrr.to_vec();
+    a.extend(["--common", "d_x", "--differential", "d_x"]);
+    fails_saying(
+        &rotor(&a, &d),
+        "--common d_x --differential d_x: the same input",
+    );
+    let mut a = cmrr.to_vec();
+    a.extend([
+        "--common",
+        "a_x",
+        "--differential",
+        "d_x",
+        "--spins",
+        "1",
+        "--from",
+        "3",
+    ]);
+    fails_saying(&rotor(&a, &d), "cannot be used with '--from <HZ>'");
+    let o = rotor(&["campbell", "--zoom", "20", "--fmax", "10"], &d);
+    fails_saying(&o, "--zoom 20 --fmax 10: the low-frequency panel");
 }

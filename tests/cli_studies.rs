@@ -471,6 +471,15 @@ fn scan_heat_map_and_bad_options_are_named() {
             "COUNT 99999999999 is more than",
         ),
         (vec!["--jobs", "100000"], "--jobs 100000: give 1 to 1024"),
+        // Options that would be ignored are refused.
+        (
+            vec!["--set", "Lambda=2"],
+            "the grid gives Lambda its values",
+        ),
+        (
+            vec!["--analysis", "zero-spin"],
+            "--spin 2: the zero-spin analysis",
+        ),
     ] {
         let mut a = vec![
             "scan", "--model", "ggg-tilt", "--spin", "2", "--csv", "x.csv",

@@ -170,6 +170,12 @@ pub fn cmrr_setup(
     let c = input_indices(info, &[common]).map_err(|e| anyhow!("--common: {}", plain(&e)))?;
     let d = input_indices(info, &[differential])
         .map_err(|e| anyhow!("--differential: {}", plain(&e)))?;
+    if c == d {
+        bail!(
+            "--common {common} --differential {differential}: the same input; the CMRR compares \
+             two inputs"
+        );
+    }
     let rows = output_rows(info, &[output]).map_err(|e| anyhow!("--output: {}", plain(&e)))?;
     if rows.len() != 3 {
         bail!(

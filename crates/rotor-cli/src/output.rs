@@ -86,6 +86,15 @@ impl Outputs {
                 );
             }
         }
+        if existing
+            .as_ref()
+            .is_some_and(|m| m.permissions().readonly())
+        {
+            bail!(
+                "{}: is read-only; it is not replaced (make it writable, or give another name)",
+                shown()
+            );
+        }
         let dir = folder_of(&target);
         if !dir.is_dir() {
             bail!("{}: the folder {} does not exist", shown(), dir.display());

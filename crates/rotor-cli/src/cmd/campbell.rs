@@ -58,6 +58,16 @@ pub fn run(a: CampbellArgs) -> Result<()> {
             }
         }
     }
+    if let (Some(z), Some(f)) = (a.zoom, a.fmax) {
+        if z >= f {
+            bail!(
+                "--zoom {} --fmax {}: the low-frequency panel shows |ν| ≤ --zoom, which must be \
+                 below --fmax (or 0 for no panel)",
+                Num(z),
+                Num(f)
+            );
+        }
+    }
     let mut outputs = Outputs::new();
     let csv_out = outputs.plan(&a.csv, "--csv")?;
     let plot_out = plot::plan(&mut outputs, &a.plot)?;

@@ -39,7 +39,8 @@ pub struct CmrrArgs {
         value_name = "S1,S2,…",
         value_delimiter = ',',
         value_parser = crate::cli::number,
-        allow_negative_numbers = true
+        allow_negative_numbers = true,
+        conflicts_with_all = ["from", "to", "points"]
     )]
     pub spins: Option<Vec<f64>>,
     /// The rotating-frame frequency (Hz) of the comparison; default: f = ν_s at each

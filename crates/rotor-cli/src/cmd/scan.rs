@@ -232,7 +232,15 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
                 format!("modes spin_hz={spin_hz}"),
             )
         }
-        ScanAnalysis::ZeroSpin => (Analysis::Modes { spin_hz: 0.0 }, "zero-spin".into()),
+        ScanAnalysis::ZeroSpin => {
+            if let Some(s) = a.spin {
+                bail!(
+                    "--spin {}: the zero-spin analysis is at ν_s = 0; drop --spin (or use --analysis modes)",
+                    rotor_sim::Num(s)
+                );
+            }
+            (Analysis::Modes { spin_hz: 0.0 }, "zero-spin".into())
+        }
         ScanAnalysis::Instability => {
             crate::sweep::check_range(a.from, a.to)?;
             if !(a.step > 0.0 && a.step.is_finite()) {
@@ -621,6 +629,19 @@ fn grid_of_args(a: &ScanArgs, l: &Loaded) -> Result<Grid> {
         if axes[..k].iter().any(|b| b.param == axis.param) {
             bail!(
                 "--grid {}: the parameter has two axes; give each parameter one --grid",
+                axis.name
+            );
+        }
+    }
+    for axis in &axes {
+        let set = a.model.set.iter().find(|s| {
+            s.split_once('=')
+                .is_some_and(|(n, _)| n.trim() == axis.name)
+        });
+        if let Some(s) = set {
+            bail!(
+                "--grid {} and --set {s}: the grid gives {} its values; drop the --set",
+                axis.name,
                 axis.name
             );
         }
