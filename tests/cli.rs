@@ -1159,4 +1159,40 @@ fn options_that_would_be_ignored_or_meaningless_are_refused() {
     fails_saying(&rotor(&a, &d), "cannot be used with '--from <HZ>'");
     let o = rotor(&["campbell", "--zoom", "20", "--fmax", "10"], &d);
     fails_saying(&o, "--zoom 20 --fmax 10: the low-frequency panel");
+    let sim = [
+        "simulate",
+        "--model",
+        "jeffcott",
+        "--spin",
+        "5",
+        "--duration",
+        "1",
+        "--plot",
+        "none",
+        "--csv",
+        "s.csv",
+    ];
+    for (extra, says) in [
+        (
+            &["--offset", "x=1e-4", "--offset", "x=3e-4"][..],
+            "--offset x=3e-4: --offset x=1e-4 gives that start already",
+        ),
+        (
+            &["--offset", "x=1e-4", "--at", "x=2e-4"][..],
+            "--at x=2e-4: --offset x=1e-4 gives that start already",
+        ),
+        (
+            &["--dt", "2"][..],
+            "--dt 2 --duration 1: the step is longer than the run",
+        ),
+        (
+            &["--inertial-force", "F_x,F_x=1"][..],
+            "PX and PY must be two parameters",
+        ),
+    ] {
+        let mut a = sim.to_vec();
+        a.extend(extra);
+        fails_saying(&rotor(&a, &d), says);
+    }
+    assert!(!d.join("s.csv").exists());
 }

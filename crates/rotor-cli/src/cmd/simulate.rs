@@ -181,6 +181,13 @@ fn time_grid(a: &SimulateArgs) -> Result<(f64, usize)> {
     if !(dt.is_finite() && dt > 0.0) {
         bail!("--dt {}: must be a positive number of seconds", Num(dt));
     }
+    if dt > a.duration {
+        bail!(
+            "--dt {} --duration {}: the step is longer than the run",
+            Num(dt),
+            Num(a.duration)
+        );
+    }
     let steps = (a.duration / dt).round() as usize;
     if steps == 0 || steps > 5_000_000 {
         bail!(
@@ -196,18 +203,32 @@ fn time_grid(a: &SimulateArgs) -> Result<(f64, usize)> {
 fn initial_state(a: &SimulateArgs, info: &ModelInfo, q0: &[f64]) -> Result<Vec<f64>> {
     let n = info.n();
     let mut x0 = vec![0.0; 2 * n];
+    // Which option gave each state component, so that none is given twice.
+    let mut given: Vec<Option<String>> = vec![None; 2 * n];
+    let mut give = |k: usize, opt: &str, s: &str| -> Result<()> {
+        if let Some(first) = &given[k] {
+            bail!("{opt} {s}: {first} gives that start already; give each once");
+        }
+        given[k] = Some(format!("{opt} {s}"));
+        Ok(())
+    };
     for s in &a.offset {
         let (c, v) = name_value("--offset", s)?;
-        x0[2 * index_of("--offset", s, c, &info.coordinates, "coordinate")?] += v;
+        let j = index_of("--offset", s, c, &info.coordinates, "coordinate")?;
+        give(2 * j, "--offset", s)?;
+        x0[2 * j] = v;
     }
     for s in &a.at {
         let (c, v) = name_value("--at", s)?;
         let j = index_of("--at", s, c, &info.coordinates, "coordinate")?;
+        give(2 * j, "--at", s)?;
         x0[2 * j] = v - q0[j];
     }
     for s in &a.impulse {
         let (c, v) = name_value("--impulse", s)?;
-        x0[2 * index_of("--impulse", s, c, &info.rates, "rate")? + 1] += v;
+        let j = index_of("--impulse", s, c, &info.rates, "rate")?;
+        give(2 * j + 1, "--impulse", s)?;
+        x0[2 * j + 1] = v;
     }
     Ok(x0)
 }
@@ -220,7 +241,11 @@ fn forcing_of(a: &SimulateArgs, info: &ModelInfo) -> Result<rotor_sim::Forcing> 
     let mut forcing = rotor_sim::Forcing::none(np);
     for s in &a.force {
         let (p, v) = name_value("--force", s)?;
-        forcing.u_cos[index_of("--force", s, p, &pnames, "parameter")?] += v;
+        let k = index_of("--force", s, p, &pnames, "parameter")?;
+        if forcing.u_cos[k] != 0.0 {
+            bail!("--force {s}: {p} is stepped by another --force already; give it once");
+        }
+        forcing.u_cos[k] = v;
     }
     if let Some(s) = &a.inertial_force {
         if !a.force.is_empty() {
@@ -234,6 +259,11 @@ fn forcing_of(a: &SimulateArgs, info: &ModelInfo) -> Result<rotor_sim::Forcing> 
             index_of("--inertial-force", s, px.trim(), &pnames, "parameter")?,
             index_of("--inertial-force", s, py.trim(), &pnames, "parameter")?,
         );
+        if ix == iy {
+            bail!(
+                "--inertial-force {s}: PX and PY must be two parameters (the x' and y' components)"
+            );
+        }
         // Fixed along inertial X: rotating components (F cos ω t, −F sin ω t).
         forcing.omega = rotor_sim::omega_of_hz(a.spin);
         forcing.u_cos[ix] = f;
