@@ -373,20 +373,20 @@ fn failed_points_are_rows_with_their_reason_and_all_failed_fails() {
     fails_saying(&all, "every point failed");
     assert!(!dir.join("a.csv").exists());
     // An instability search whose spin range was computed only in part
-    // (the undamped ggg-tilt's fold near 1.268 Hz) is a row marked
+    // (ν_s = 0 is singular in ggg's polar chart) is a row marked
     // incomplete, and with --strict a failure.
     let args = [
         "scan",
         "--model",
-        "ggg-tilt",
+        "ggg",
         "--grid",
-        "Q=inf",
+        "Q=510",
         "--analysis",
         "instability",
         "--from",
-        "1.26",
+        "0",
         "--to",
-        "1.28",
+        "0.2",
         "--csv",
         "i.csv",
     ];

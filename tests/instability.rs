@@ -362,3 +362,29 @@ fn an_edge_beyond_which_every_spin_failed_is_a_bracket_to_the_range_limit() {
         "{r:?}"
     );
 }
+
+#[test]
+fn a_fold_edge_is_found_in_both_charts_and_its_skipped_spins_are_not_failures() {
+    // The undamped GGG's divergence region near 1.268 Hz opens where the
+    // equilibrium continued up in spin reaches a fold and ends. Both charts
+    // put the edge there to the bisection's tolerance; the spins past the
+    // fold that the bisection tried are skipped, not failed points of the
+    // search (the polar chart's scan has none).
+    let mut edges = Vec::new();
+    for name in ["ggg", "ggg-tilt"] {
+        let model = rotor::bundled_model(name).expect("bundled");
+        let p = params(model.as_ref(), &[("Q", f64::INFINITY), ("Gamma_NR", 0.0)]);
+        let st = regions(model.as_ref(), &p, 1.2, 1.3, &StabilityOptions::default());
+        let [r] = &st.regions[..] else {
+            panic!("{name}: {:?}", st.regions)
+        };
+        assert!(r.from_err_hz <= 1e-9, "{name}: {r:?}");
+        assert!(!st.skipped.is_empty(), "{name}");
+        if name == "ggg" {
+            assert!(st.failures.is_empty(), "{:?}", st.failures);
+        }
+        edges.push((r.from_hz, r.to_hz));
+    }
+    assert!((edges[0].0 - edges[1].0).abs() < 2e-9, "{edges:?}");
+    assert!((edges[0].1 - edges[1].1).abs() < 2e-9, "{edges:?}");
+}

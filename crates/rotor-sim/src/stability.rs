@@ -219,9 +219,15 @@ pub struct Stability {
     /// (see the module docs); a region narrower than the scan step could
     /// hide there.
     pub unresolved: Vec<(f64, f64)>,
-    /// Spins where the equilibrium or the modes failed (scan, refinement and
-    /// bisection).
+    /// Spins of the scan, the gap search and the collision refinement where
+    /// the equilibrium or the modes failed: spins the search has no verdict
+    /// for.
     pub failures: Vec<PointFailure>,
+    /// Spins an edge bisection tried where the equilibrium did not continue
+    /// (past a fold, where the branch it follows ends); the bisection steps
+    /// around them, and an edge they kept from converging says so in its
+    /// bracket ([`Region::from_err_hz`]).
+    pub skipped: Vec<PointFailure>,
     /// Points attempted in all (scan, refinement, bisection).
     pub attempted: usize,
 }
@@ -555,6 +561,7 @@ pub fn instability_regions(
         opts,
         range: (from_hz, to_hz),
         failures: Vec::new(),
+        skipped: Vec::new(),
         attempted: spins.len(),
     };
     let steps = spins.len() - 1;
@@ -567,10 +574,12 @@ pub fn instability_regions(
     let regions = search.regions(&refined.points);
     let Search {
         mut failures,
+        mut skipped,
         attempted,
         ..
     } = search;
     failures.sort_by(|a, b| a.spin_hz.total_cmp(&b.spin_hz));
+    skipped.sort_by(|a, b| a.spin_hz.total_cmp(&b.spin_hz));
     let mut method = format!(
         "uniform scan of max Re s over {}..{} Hz in {steps} steps of {h:e} Hz \
          (equilibria by continuation); each gap of failed scan points up to {GAP_STEPS} steps \
@@ -588,6 +597,13 @@ pub fn instability_regions(
         opts.max_bisections,
         failures.len()
     );
+    if !skipped.is_empty() {
+        method.push_str(&format!(
+            "; the edge bisections stepped around {} spin(s) where the continued equilibrium \
+             does not exist (past a fold)",
+            skipped.len()
+        ));
+    }
     if !refined.unresolved.is_empty() {
         method.push_str(&format!(
             "; {} interval(s) with eigenvalues close throughout not resolved",
@@ -601,6 +617,7 @@ pub fn instability_regions(
         refined_points: refined.added,
         unresolved: refined.unresolved,
         failures,
+        skipped,
         attempted,
     })
 }
@@ -640,6 +657,8 @@ struct Search<'a> {
     /// The scanned range (Hz).
     range: (f64, f64),
     failures: Vec<PointFailure>,
+    /// Spins the edge bisections could not solve.
+    skipped: Vec<PointFailure>,
     attempted: usize,
 }
 
@@ -818,14 +837,15 @@ impl Search<'_> {
         })
     }
 
-    /// The sample at `spin_hz`, its equilibrium continued from `start`; a
-    /// failure is recorded and gives `None`.
+    /// The sample at `spin_hz` for an edge bisection, its equilibrium
+    /// continued from `start`; a failure is recorded as skipped and gives
+    /// `None`.
     fn sample(&mut self, spin_hz: f64, start: &[f64]) -> Option<Sample> {
         self.attempted += 1;
         match sample_at(self.model, self.params, spin_hz, start, self.opts) {
             Ok((m, _)) => Some(m),
             Err(e) => {
-                self.failures.push(PointFailure::new(spin_hz, e));
+                self.skipped.push(PointFailure::new(spin_hz, e));
                 None
             }
         }

@@ -118,6 +118,11 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
             .iter()
             .map(|f| json!({"spin_hz": f.spin_hz, "error": f.message}))
             .collect();
+        let skipped: Vec<Value> = st
+            .skipped
+            .iter()
+            .map(|f| json!({"spin_hz": f.spin_hz, "error": f.message}))
+            .collect();
         let unresolved: Vec<Value> = st
             .unresolved
             .iter()
@@ -125,7 +130,8 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
             .collect();
         let obj = json!({"model": info.name, "damping": damping, "regions": regions,
                          "method": st.method, "refined_points": st.refined_points,
-                         "unresolved": unresolved, "failures": failures});
+                         "unresolved": unresolved, "failures": failures,
+                         "skipped": skipped});
         println!("{}", serde_json::to_string_pretty(&obj)?);
         return Ok(());
     }
