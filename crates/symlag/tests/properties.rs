@@ -85,61 +85,85 @@ fn cases_and_points() -> impl Strategy<Value = (T, Vec<[f64; NSYM]>)> {
 #[test]
 fn derivatives_match_hyper_duals() {
     let (checked, ran) = run(256, cases_and_points(), |(t, pts)| {
-        let cx = Ctx::new();
-        let s = tree::symbols(&cx);
-        let e = t.build(&cx, &s);
-        if tree::has_extreme_constant(&cx, e) {
-            // Say a literal 1/0: whether ∞ meets a 0 (giving NaN) depends on
-            // the form of the expression, so the two sides rightly differ.
-            return Ok(0);
-        }
-        let d1: Vec<Id> = s.iter().map(|&x| cx.diff(e, x)).collect();
-        let d2: Vec<Vec<Id>> = d1
-            .iter()
-            .map(|&d| s.iter().map(|&y| cx.diff(d, y)).collect())
-            .collect();
-        let mut outs = vec![e];
-        outs.extend(&d1);
-        outs.extend(d2.iter().flatten());
-        let tape = Tape::build(&cx, &s, &outs).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        let mut n = 0;
-        for x in &pts {
-            let vals = tree::ctx_eval_many(&cx, &outs, &s, x);
-            let taped = tape.eval_vec(x);
-            for i in 0..NSYM {
-                for j in 0..NSYM {
-                    let (h, err) = t.eval_hd(x, i, j);
-                    if !h.is_finite() || !err.is_finite() || err.max_abs() > HUGE {
-                        continue;
-                    }
-                    let tol = |e: f64| TOL_ULPS * (EPS * e + f64::MIN_POSITIVE);
-                    let (v, vi, vij) = (vals[0], vals[1 + i], vals[1 + NSYM + i * NSYM + j]);
-                    check_close("value", v, h.v, tol(err.v))?;
-                    check_close(&format!("d/d{}", tree::NAMES[i]), vi, h.a, tol(err.a))?;
-                    check_close(
-                        &format!("d2/d{}d{}", tree::NAMES[i], tree::NAMES[j]),
-                        vij,
-                        h.ab,
-                        tol(err.ab),
-                    )?;
-                    // The tape computes the same graph (only `a/b` for `a·(1/b)`).
-                    for (k, e) in [
-                        (0, err.v),
-                        (1 + i, err.a),
-                        (1 + NSYM + i * NSYM + j, err.ab),
-                    ] {
-                        check_close("tape", taped[k], vals[k], tol(e))?;
-                    }
-                    n += 1;
-                }
-            }
-        }
-        Ok(n)
+        derivatives_match(&t, &pts)
     });
     assert!(
         checked > ran * 8,
         "too few points compared ({checked} over {ran} cases)"
     );
+}
+
+/// Cases the random search once found, kept as they were found.
+#[test]
+fn derivatives_match_hyper_duals_on_found_cases() {
+    use T::{Add, Const, Sub, Sym};
+    let b = Box::new;
+    // (y + 1.769) − 0.0025 near y = −1.769, as y + 1.7666: the folded
+    // constant rounds at the scale of 1.77; 2.7e-14 relative apart.
+    let t = Sub(
+        b(Add(b(Sym(1)), b(Const(1.7690977193357815)))),
+        b(Const(0.0025)),
+    );
+    match derivatives_match(&t, &[[0.0, -1.7685940432926985, 0.0, 0.0]]) {
+        Ok(n) => assert!(n > 0, "no comparison made"),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// Compare the symbolic value, first and second derivatives of `t` (and
+/// their tape) with hyper-dual numbers at `pts`; returns how many points
+/// and direction pairs were compared.
+fn derivatives_match(t: &T, pts: &[[f64; NSYM]]) -> Result<usize, TestCaseError> {
+    let cx = Ctx::new();
+    let s = tree::symbols(&cx);
+    let e = t.build(&cx, &s);
+    if tree::has_extreme_constant(&cx, e) {
+        // Say a literal 1/0: whether ∞ meets a 0 (giving NaN) depends on
+        // the form of the expression, so the two sides rightly differ.
+        return Ok(0);
+    }
+    let d1: Vec<Id> = s.iter().map(|&x| cx.diff(e, x)).collect();
+    let d2: Vec<Vec<Id>> = d1
+        .iter()
+        .map(|&d| s.iter().map(|&y| cx.diff(d, y)).collect())
+        .collect();
+    let mut outs = vec![e];
+    outs.extend(&d1);
+    outs.extend(d2.iter().flatten());
+    let tape = Tape::build(&cx, &s, &outs).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let mut n = 0;
+    for x in pts {
+        let vals = tree::ctx_eval_many(&cx, &outs, &s, x);
+        let taped = tape.eval_vec(x);
+        for i in 0..NSYM {
+            for j in 0..NSYM {
+                let (h, err) = t.eval_hd(x, i, j);
+                if !h.is_finite() || !err.is_finite() || err.max_abs() > HUGE {
+                    continue;
+                }
+                let tol = |e: f64| TOL_ULPS * (EPS * e + f64::MIN_POSITIVE);
+                let (v, vi, vij) = (vals[0], vals[1 + i], vals[1 + NSYM + i * NSYM + j]);
+                check_close("value", v, h.v, tol(err.v))?;
+                check_close(&format!("d/d{}", tree::NAMES[i]), vi, h.a, tol(err.a))?;
+                check_close(
+                    &format!("d2/d{}d{}", tree::NAMES[i], tree::NAMES[j]),
+                    vij,
+                    h.ab,
+                    tol(err.ab),
+                )?;
+                // The tape computes the same graph (only `a/b` for `a·(1/b)`).
+                for (k, e) in [
+                    (0, err.v),
+                    (1 + i, err.a),
+                    (1 + NSYM + i * NSYM + j, err.ab),
+                ] {
+                    check_close("tape", taped[k], vals[k], tol(e))?;
+                }
+                n += 1;
+            }
+        }
+    }
+    Ok(n)
 }
 
 /// The forward-mode tangent along a direction (x, z move, with tangents a

@@ -305,15 +305,17 @@ impl T {
                 (h, Hd::cst(0.0))
             }
             T::Const(c) => (Hd::cst(*c), Hd::cst(0.0)),
+            // A sum's rounding at its operands' scale, as in `eval_err`:
+            // normalisation reorders sums and folds their constants.
             T::Add(a, b) => {
                 let ((u, eu), (v, ev)) = (r(a), r(b));
                 let h = u.add(v);
-                (h, eu.add(ev).add(h.abs()))
+                (h, eu.add(ev).add(u.abs()).add(v.abs()))
             }
             T::Sub(a, b) => {
                 let ((u, eu), (v, ev)) = (r(a), r(b));
                 let h = u.add(v.neg());
-                (h, eu.add(ev).add(h.abs()))
+                (h, eu.add(ev).add(u.abs()).add(v.abs()))
             }
             T::Mul(a, b) => {
                 let ((u, eu), (v, ev)) = (r(a), r(b));
