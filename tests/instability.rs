@@ -388,3 +388,48 @@ fn a_fold_edge_is_found_in_both_charts_and_its_skipped_spins_are_not_failures() 
     assert!((edges[0].0 - edges[1].0).abs() < 2e-9, "{edges:?}");
     assert!((edges[0].1 - edges[1].1).abs() < 2e-9, "{edges:?}");
 }
+
+#[test]
+fn edges_next_to_a_jump_lie_on_the_scans_branch_and_a_region_can_reach_the_range_start() {
+    // Damped GGG: the divergence region opens at 0.08553266 Hz, where the
+    // equilibrium continued up in spin jumps (a scan 1e-9 Hz fine, on the
+    // scan's own path, puts it there). Bisection spins continued by the
+    // path's rules land on that branch at any step.
+    let model = rotor::bundled_model("ggg-tilt").expect("bundled");
+    let p = params(model.as_ref(), &[]);
+    let fine = regions(
+        model.as_ref(),
+        &p,
+        0.0855326,
+        0.0855327,
+        &brute_force(1e-10),
+    );
+    let edge = fine.regions[0].from_hz;
+    for step in [1e-3, 1e-2] {
+        let opts = StabilityOptions {
+            step_hz: step,
+            ..StabilityOptions::default()
+        };
+        let st = regions(model.as_ref(), &p, 0.05, 0.2, &opts);
+        let r = &st.regions[0];
+        assert!(
+            (r.from_hz - edge).abs() < 2e-9,
+            "step {step}: {r:?} vs {edge}"
+        );
+    }
+    // The Jeffcott rotor is unstable (max Re s > 0, below the threshold)
+    // at 31.830995 Hz: a range starting there starts inside the region.
+    let model = rotor::bundled_model("jeffcott").expect("bundled");
+    let p = params(model.as_ref(), &[]);
+    let st = regions(
+        model.as_ref(),
+        &p,
+        31.830995,
+        31.84,
+        &StabilityOptions::default(),
+    );
+    let [r] = &st.regions[..] else {
+        panic!("{:?}", st.regions)
+    };
+    assert!(r.from_is_range_limit && r.from_hz == 31.830995, "{r:?}");
+}

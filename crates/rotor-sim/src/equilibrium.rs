@@ -991,6 +991,34 @@ fn predict(recent: &[(f64, Vec<f64>)], nu: f64, out: &mut [f64]) -> bool {
     out.iter().all(|x| x.is_finite())
 }
 
+/// The root at `nu` continued from the root `q0` at `nu0` as one step of
+/// [`solve_equilibrium_path_with`] takes it (without the predictor): from
+/// `q0`, else in sub-steps from it, and, with
+/// [`EquilibriumOptions::prefer_small_root`], the small root from `start`
+/// where the continued one is large or missing. So a spin between two
+/// points of a path is solved on the branch the path would follow.
+pub(crate) fn continue_to(
+    model: &dyn Model,
+    params: &[f64],
+    (nu0, q0): (f64, &[f64]),
+    nu: f64,
+    start: &[f64],
+    opts: &EquilibriumOptions,
+) -> Result<Equilibrium, SimError> {
+    let mut res = solve_at(model, rad(nu), nu, params, q0, opts);
+    if let Err(e) = &res {
+        if !matches!(e, SimError::BadLength { .. }) {
+            if let Some(eq) = substeps(model, params, nu0, q0, nu, opts) {
+                res = Ok(eq);
+            }
+        }
+    }
+    if opts.prefer_small_root {
+        res = prefer_small(model, params, nu, start, res, opts);
+    }
+    res
+}
+
 /// The smaller of the continued root and a fresh solve from `start`, when the
 /// continued root is large or missing (see [`EquilibriumOptions::prefer_small_root`]).
 fn prefer_small(

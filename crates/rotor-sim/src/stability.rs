@@ -25,7 +25,8 @@
 //!    [`Stability::unresolved`] instead of being refined further.
 //! 3. **Edges.** Each edge between a stable and an unstable point is bisected
 //!    down to `edge_tol_hz`, each spin continued from the nearer end of
-//!    the bracket (the lower one at the midpoint). Where the stable side is
+//!    the bracket (the lower one at the midpoint) by the scan's rules of
+//!    continuation, so that it lies on the scan's branch. Where the stable side is
 //!    damped (`max Re s` clearly negative), the edge is the zero of
 //!    `max Re s`, a root of a smooth function, so it does not depend on the
 //!    detection threshold. Where it is not, the edge is first the point
@@ -37,7 +38,9 @@
 use faer::c64;
 
 use crate::campbell::{Parallelism, PointFailure, analyze_points, use_parallel};
-use crate::equilibrium::{Equilibrium, EquilibriumOptions, solve_at, solve_equilibrium_path_with};
+use crate::equilibrium::{
+    Equilibrium, EquilibriumOptions, continue_to, solve_at, solve_equilibrium_path_with,
+};
 use crate::error::{SimError, rad};
 use crate::hungarian::hungarian;
 use crate::model::Model;
@@ -224,9 +227,9 @@ pub struct Stability {
     /// for.
     pub failures: Vec<PointFailure>,
     /// Spins an edge bisection tried where the equilibrium did not continue
-    /// (past a fold, where the branch it follows ends); the bisection steps
-    /// around them, and an edge they kept from converging says so in its
-    /// bracket ([`Region::from_err_hz`]).
+    /// (past a fold, where the branch it follows ends, or at a critical
+    /// speed); the bisection steps around them, and an edge they kept from
+    /// converging says so in its bracket ([`Region::from_err_hz`]).
     pub skipped: Vec<PointFailure>,
     /// Points attempted in all (scan, refinement, bisection).
     pub attempted: usize,
@@ -475,7 +478,14 @@ struct Edge {
     seen: Vec<Growth>,
 }
 
-/// The final bracket of a bisection, `lo.spin() < hi.spin()`.
+/// Probes past a threshold edge at most (in doubling steps, so from 1 nHz
+/// to well past any range).
+const ZERO_PROBES: usize = 64;
+
+/// Halvings of a probe step whose equilibrium does not converge.
+const PROBE_RETRIES: usize = 3;
+
+/// The final bracket of a bisection, `lo.spin() ≤ hi.spin()`.
 struct Bracket {
     lo: Sample,
     hi: Sample,
@@ -559,6 +569,7 @@ pub fn instability_regions(
         model,
         params,
         opts,
+        start,
         range: (from_hz, to_hz),
         failures: Vec::new(),
         skipped: Vec::new(),
@@ -600,7 +611,7 @@ pub fn instability_regions(
     if !skipped.is_empty() {
         method.push_str(&format!(
             "; the edge bisections stepped around {} spin(s) where the continued equilibrium \
-             does not exist (past a fold)",
+             did not converge (past a fold, or at a critical speed)",
             skipped.len()
         ));
     }
@@ -654,6 +665,8 @@ struct Search<'a> {
     model: &'a dyn Model,
     params: &'a [f64],
     opts: &'a StabilityOptions,
+    /// The scan's start (the model's start, or the caller's).
+    start: &'a [f64],
     /// The scanned range (Hz).
     range: (f64, f64),
     failures: Vec<PointFailure>,
@@ -698,8 +711,8 @@ impl Search<'_> {
     /// speed, where the equilibrium jumps, may hide a region): in each gap
     /// between two good points at most [`GAP_STEPS`] scan steps apart,
     /// spins at 1/2, then 1/4 and 3/4, … of it, [`GAP_LEVELS`] levels deep,
-    /// each solved from the nearest good point's equilibrium. The good ones
-    /// join the scan, in order.
+    /// each continued from the nearest good point as the scan's path would
+    /// ([`Search::sample_from`]). The good ones join the scan, in order.
     fn fill_gaps(&mut self, scan: &mut Vec<Sample>, step_hz: f64) {
         let mut added = Vec::new();
         for pair in scan.windows(2) {
@@ -713,14 +726,15 @@ impl Search<'_> {
                 let parts = 1usize << level;
                 for j in (1..parts).step_by(2) {
                     let nu = a.spin() + width * j as f64 / parts as f64;
-                    let near = known
+                    let Some(near) = known
                         .iter()
                         .min_by(|x, y| (x.spin() - nu).abs().total_cmp(&(y.spin() - nu).abs()))
-                        .map(|k| k.q.clone())
-                        .unwrap_or_default();
-                    self.attempted += 1;
-                    match sample_at(self.model, self.params, nu, &near, self.opts) {
-                        Ok((m, _)) => known.push(m),
+                        .cloned()
+                    else {
+                        continue;
+                    };
+                    match self.sample_from(nu, &near) {
+                        Ok(m) => known.push(m),
                         Err(e) => self.failures.push(PointFailure::new(nu, e)),
                     }
                 }
@@ -810,7 +824,7 @@ impl Search<'_> {
             let stable = &points[stable_end(points, first, -1)];
             let e = self.bisect(stable, &points[first]);
             seen.extend(e.seen);
-            (e.at, e.err, false)
+            (e.at, e.err, e.err == 0.0 && e.at == lo)
         };
         let (to_hz, to_err_hz, to_is_range_limit) = if last + 1 == points.len() {
             open_edge(hi, points[last].spin())
@@ -818,7 +832,7 @@ impl Search<'_> {
             let stable = &points[stable_end(points, last, 1)];
             let e = self.bisect(&points[last], stable);
             seen.extend(e.seen);
-            (e.at, e.err, false)
+            (e.at, e.err, e.err == 0.0 && e.at == hi)
         };
         let peak = seen.iter().max_by(|a, b| a.max_re.total_cmp(&b.max_re))?;
         Some(Region {
@@ -837,13 +851,29 @@ impl Search<'_> {
         })
     }
 
-    /// The sample at `spin_hz` for an edge bisection, its equilibrium
-    /// continued from `start`; a failure is recorded as skipped and gives
-    /// `None`.
-    fn sample(&mut self, spin_hz: f64, start: &[f64]) -> Option<Sample> {
+    /// The sample at `spin_hz`, its equilibrium continued from `from` as
+    /// the scan's path would continue it (see [`continue_to`]), so that it
+    /// lies on the branch of the scan's points.
+    fn sample_from(&mut self, spin_hz: f64, from: &Sample) -> Result<Sample, SimError> {
         self.attempted += 1;
-        match sample_at(self.model, self.params, spin_hz, start, self.opts) {
-            Ok((m, _)) => Some(m),
+        let (model, params, opts) = (self.model, self.params, self.opts);
+        let eq = continue_to(
+            model,
+            params,
+            (from.spin(), &from.q),
+            spin_hz,
+            self.start,
+            &opts.equilibrium,
+        )?;
+        let modes = modes_at(model, &eq, params, &opts.modes)?;
+        Sample::of(&modes, &eq.q, opts.growth_rtol)
+    }
+
+    /// [`Search::sample_from`] for an edge bisection: a failure is recorded
+    /// as skipped and gives `None`.
+    fn sample(&mut self, spin_hz: f64, from: &Sample) -> Option<Sample> {
+        match self.sample_from(spin_hz, from) {
+            Ok(m) => Some(m),
             Err(e) => {
                 self.skipped.push(PointFailure::new(spin_hz, e));
                 None
@@ -905,8 +935,8 @@ impl Search<'_> {
                 }
                 // Continued from the nearer end; from the lower one at the
                 // midpoint, as a rotor spun up follows its branch.
-                let start = if t <= 0.5 { &lo.q } else { &hi.q };
-                self.sample(mid, start)
+                let from = if t <= 0.5 { &lo } else { &hi };
+                self.sample(mid, from)
             });
             let Some(m) = sampled else {
                 break;
@@ -930,8 +960,9 @@ impl Search<'_> {
     /// the stable side has `|max Re s| ≤ θ` (undamped at ν_s = 0, or close
     /// to the edge) that bias would stay. So where the bracket's stable end
     /// has `0 < max Re s ≤ θ`, probe outward from it in doubling steps, no
-    /// farther than one scan step, while `max Re s` falls; at the first
-    /// negative value, bisect on its sign.
+    /// farther than the range, while `max Re s` falls; at the first
+    /// negative value, bisect on its sign. Still above 0 at the range's
+    /// end, the region reaches it: the edge is that end.
     /// The round-off of an undamped stretch does not fall steadily, so
     /// there the edge stays at the threshold.
     fn zero_past_threshold(&mut self, edge: &Bracket, stable_is_lo: bool) -> Option<Bracket> {
@@ -939,11 +970,35 @@ impl Search<'_> {
         if near.growth.max_re <= 0.0 {
             return None; // the zero is inside the bracket already
         }
-        let outward = if stable_is_lo { -1.0 } else { 1.0 };
+        let (outward, limit) = if stable_is_lo {
+            (-1.0, self.range.0)
+        } else {
+            (1.0, self.range.1)
+        };
         let mut step = (edge.hi.spin() - edge.lo.spin()).max(self.opts.edge_tol_hz);
         let mut prev = near.clone();
-        while step <= self.opts.step_hz {
-            let probe = self.sample(near.spin() + outward * step, &prev.q)?;
+        for _ in 0..ZERO_PROBES {
+            let x = near.spin() + outward * step;
+            let at_limit = (x - limit) * outward >= 0.0;
+            let x = if at_limit { limit } else { x };
+            // Where the equilibrium does not continue that far in one step,
+            // a probe halfway back, and again.
+            let (probe, at_limit) = match self.sample(x, &prev) {
+                Some(p) => (p, at_limit),
+                None => {
+                    let mut x = x;
+                    let mut found = None;
+                    for _ in 0..PROBE_RETRIES {
+                        x = 0.5 * (x + prev.spin());
+                        if let Some(p) = self.sample(x, &prev) {
+                            found = Some(p);
+                            break;
+                        }
+                    }
+                    (found?, false)
+                }
+            };
+            step = (probe.spin() - near.spin()).abs();
             if probe.growth.unstable || probe.growth.max_re >= prev.growth.max_re {
                 return None;
             }
@@ -954,6 +1009,14 @@ impl Search<'_> {
                     (prev, probe)
                 };
                 return Some(self.bisect_by(&lo, &hi, |g| g.max_re > 0.0));
+            }
+            if at_limit {
+                // Still above 0 at the end of the range: the region reaches it.
+                return Some(Bracket {
+                    lo: probe.clone(),
+                    hi: probe,
+                    seen: Vec::new(),
+                });
             }
             prev = probe;
             step *= 2.0;
