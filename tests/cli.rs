@@ -1159,6 +1159,13 @@ fn options_that_would_be_ignored_or_meaningless_are_refused() {
     fails_saying(&rotor(&a, &d), "cannot be used with '--from <HZ>'");
     let o = rotor(&["campbell", "--zoom", "20", "--fmax", "10"], &d);
     fails_saying(&o, "--zoom 20 --fmax 10: the low-frequency panel");
+    // Against the default frequency axis too (about 3.4 Hz up to 1 Hz spin).
+    let o = rotor(
+        &["campbell", "--to", "1", "--zoom", "5", "--plot", "z.png"],
+        &d,
+    );
+    fails_saying(&o, "--zoom 5: the frequency axis reaches only");
+    assert!(!d.join("z.png").exists() && !d.join("campbell.csv").exists());
     let sim = [
         "simulate",
         "--model",

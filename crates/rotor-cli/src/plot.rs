@@ -496,6 +496,14 @@ impl<'a> CampbellFigure<'a> {
             None => 1.0,
         };
         let (_, fmax) = axis(0.0, fmax, "frequency")?;
+        if let Some(z) = style.zoom.filter(|&z| z > 0.0 && z >= fmax) {
+            bail!(
+                "--zoom {}: the frequency axis reaches only {} Hz, so the low-frequency panel \
+                 would show all of it; give a smaller --zoom (0 for none) or a larger --fmax",
+                rotor_sim::Num(z),
+                rotor_sim::Num(fmax)
+            );
+        }
         let zoom = match style.zoom {
             Some(z) if z <= 0.0 => None,
             Some(z) => Some(z),

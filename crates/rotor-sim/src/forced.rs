@@ -316,15 +316,16 @@ impl Plant {
             with_size!(n, s => factor_solve(s.get(), &mut ws.z, &mut ws.piv, &mut ws.x, w));
         if !regular {
             return Err(SimError::InvalidArgument(format!(
-                "the dynamic stiffness is singular at f = {f_hz} Hz (ν_s = {} Hz): \
+                "the dynamic stiffness is singular at f = {} Hz (ν_s = {} Hz): \
                  an undamped mode sits exactly at this frequency",
-                self.spin_hz
+                crate::Num(f_hz),
+                crate::Num(self.spin_hz)
             )));
         }
         if ws.x.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())) {
             return Err(SimError::NonFinite {
                 spin_hz: self.spin_hz,
-                quantity: format!("the response at f = {f_hz} Hz"),
+                quantity: format!("the response at f = {} Hz", crate::Num(f_hz)),
             });
         }
         Ok(())

@@ -172,7 +172,8 @@ impl LinearSystem {
             return Err(SimError::NonFinite {
                 spin_hz: self.spin_hz,
                 quantity: format!(
-                    "propagator exp(A Δt) for Δt = {dt} s (the response grows too fast: shorten Δt)"
+                    "propagator exp(A Δt) for Δt = {} s (the response grows too fast: shorten Δt)",
+                    crate::Num(dt)
                 ),
             });
         }

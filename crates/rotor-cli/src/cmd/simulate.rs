@@ -174,7 +174,7 @@ fn time_grid(a: &SimulateArgs) -> Result<(f64, usize)> {
     if !(a.duration.is_finite() && a.duration > 0.0) {
         bail!(
             "--duration {}: must be a positive number of seconds",
-            a.duration
+            Num(a.duration)
         );
     }
     let dt = a.dt.unwrap_or(a.duration / 2000.0);
@@ -191,8 +191,9 @@ fn time_grid(a: &SimulateArgs) -> Result<(f64, usize)> {
     let steps = (a.duration / dt).round() as usize;
     if steps == 0 || steps > 5_000_000 {
         bail!(
-            "--duration {} --dt {dt}: {steps} steps; use between 1 and 5000000",
-            a.duration
+            "--duration {} --dt {}: {steps} steps; use between 1 and 5000000",
+            Num(a.duration),
+            Num(dt)
         );
     }
     Ok((dt, steps))
