@@ -200,21 +200,8 @@ impl T {
                 if *k < 0 && near_zero(u, e) {
                     return (r, f64::NAN);
                 }
-                // The propagated error to all orders, |(|u| ± δ)^k − |u|^k|
-                // with δ = EPS·e (the sign that grows it), in units of EPS:
-                // to first order k·u^(k−1)·e, which is 0 at u = 0 where the
-                // error is δ^k. Written as |r|·expm1(k·ln1p(±δ/|u|)) since
-                // u^(k−1) alone underflows where r does not (u = 1e279,
-                // k = −1); δ/|u| ≤ 1/16 for k < 0 by the check above.
-                let delta = EPS * e;
-                let propagated = if u != 0.0 {
-                    let t = if *k < 0 { -delta } else { delta } / u.abs();
-                    r.abs() * (f64::from(*k) * t.ln_1p()).exp_m1() / EPS
-                } else {
-                    delta.powi(*k) / EPS
-                };
                 let steps = 2.0 * (32 - k.unsigned_abs().leading_zeros()) as f64 + 1.0;
-                (r, propagated + steps * r.abs())
+                (r, powi_propagated(u, e, *k) + steps * r.abs())
             }
             T::Powf(a, b) => {
                 // a^b = exp(b ln a)
@@ -344,7 +331,29 @@ impl T {
                 ];
                 // repeated squaring rounds about 2 log2 |k| times
                 let steps = 2.0 * f64::from(32 - k.unsigned_abs().leading_zeros());
-                chain(u, e, f, steps)
+                let (h, mut eh) = chain(u, e, f, steps);
+                // Each part's error from those of u and of its derivatives,
+                // to all orders in u's (the chain's bound is of second
+                // order, 0 for a cube at u = 0). The parts are k u^(k−1) u'
+                // and k(k−1) u^(k−2) u'u' + k u^(k−1) u''; each derivative
+                // of u is taken with its own error, as both may be 0.
+                let p = |c: f64, j: i32| {
+                    if c == 0.0 {
+                        0.0
+                    } else {
+                        c.abs() * powi_propagated(u.v, e.v, j)
+                    }
+                };
+                let (ua, ub, uab) = (
+                    u.a.abs() + EPS * e.a,
+                    u.b.abs() + EPS * e.b,
+                    u.ab.abs() + EPS * e.ab,
+                );
+                eh.v += p(1.0, *k);
+                eh.a += p(kf, *k - 1) * ua;
+                eh.b += p(kf, *k - 1) * ub;
+                eh.ab += p(kf * (kf - 1.0), *k - 2) * ua * ub + p(kf, *k - 1) * uab;
+                (h, eh)
             }
             T::Powf(a, b) => {
                 // a^b = exp(b ln a)
@@ -417,6 +426,24 @@ impl T {
 /// for rounding (never for an exact zero with a zero bound).
 fn near_zero(v: f64, e: f64) -> bool {
     e > 0.0 && v.abs() <= 16.0 * EPS * e
+}
+
+/// The error of `u^k` propagated from an error bound `e` of `u` (both in
+/// units of [`EPS`]), to all orders: |(|u| ± δ)^k − |u|^k| with δ = EPS·e
+/// and the sign that grows it. To first order it is k·u^(k−1)·e, which is
+/// 0 at u = 0, where the error is δ^k. Written as |u^k|·expm1(k·ln1p(±δ/|u|))
+/// since u^(k−1) alone underflows where u^k does not (u = 1e279, k = −1);
+/// for k < 0 the callers have checked that δ/|u| ≤ 1/16.
+fn powi_propagated(u: f64, e: f64, k: i32) -> f64 {
+    let delta = EPS * e;
+    if k == 0 {
+        0.0 // u^0 = 1 whatever u
+    } else if u != 0.0 {
+        let t = if k < 0 { -delta } else { delta } / u.abs();
+        u.powi(k).abs() * (f64::from(k) * t.ln_1p()).exp_m1() / EPS
+    } else {
+        delta.powi(k) / EPS
+    }
 }
 
 /// Largest intermediate part [`T::eval_hd`] accepts.
