@@ -471,13 +471,6 @@ const GAP_STEPS: usize = 8;
 /// Levels of the search of a gap: `2^GAP_LEVELS − 1` spins at most.
 const GAP_LEVELS: u32 = 4;
 
-struct Edge {
-    at: f64,
-    err: f64,
-    /// Unstable-side verdicts seen during the bisection.
-    seen: Vec<Growth>,
-}
-
 /// Probes past a threshold edge at most (in doubling steps, so from 1 nHz
 /// to well past any range).
 const ZERO_PROBES: usize = 64;
@@ -491,6 +484,18 @@ struct Bracket {
     hi: Sample,
     /// Unstable verdicts seen on the way.
     seen: Vec<Growth>,
+}
+
+impl Bracket {
+    /// The edge: the middle of the bracket (Hz).
+    fn at(&self) -> f64 {
+        0.5 * (self.lo.spin() + self.hi.spin())
+    }
+
+    /// Its uncertainty: half the bracket's width (Hz).
+    fn err(&self) -> f64 {
+        0.5 * (self.hi.spin() - self.lo.spin())
+    }
 }
 
 /// Points walked back from an edge, through `|max Re s| ≤ threshold`, to
@@ -823,16 +828,18 @@ impl Search<'_> {
         } else {
             let stable = &points[stable_end(points, first, -1)];
             let e = self.bisect(stable, &points[first]);
+            let (at, err) = (e.at(), e.err());
             seen.extend(e.seen);
-            (e.at, e.err, e.err == 0.0 && e.at == lo)
+            (at, err, err == 0.0 && at == lo)
         };
         let (to_hz, to_err_hz, to_is_range_limit) = if last + 1 == points.len() {
             open_edge(hi, points[last].spin())
         } else {
             let stable = &points[stable_end(points, last, 1)];
             let e = self.bisect(&points[last], stable);
+            let (at, err) = (e.at(), e.err());
             seen.extend(e.seen);
-            (e.at, e.err, e.err == 0.0 && e.at == hi)
+            (at, err, err == 0.0 && at == hi)
         };
         let peak = seen.iter().max_by(|a, b| a.max_re.total_cmp(&b.max_re))?;
         Some(Region {
@@ -887,26 +894,19 @@ impl Search<'_> {
     /// threshold, and then, if `max Re s` falls steadily below 0 on the
     /// stable side of it, the zero found there
     /// ([`Search::zero_past_threshold`]).
-    fn bisect(&mut self, a: &Sample, b: &Sample) -> Edge {
+    fn bisect(&mut self, a: &Sample, b: &Sample) -> Bracket {
         let stable_is_lo = !a.growth.unstable;
         let stable = if stable_is_lo { a } else { b };
-        let bracket = if stable.growth.max_re < -stable.growth.threshold {
-            self.bisect_by(a, b, |g| g.max_re > 0.0)
-        } else {
-            let at_threshold = self.bisect_by(a, b, |g| g.unstable);
-            match self.zero_past_threshold(&at_threshold, stable_is_lo) {
-                Some(mut zero) => {
-                    zero.seen.extend(at_threshold.seen);
-                    zero
-                }
-                None => at_threshold,
+        if stable.growth.max_re < -stable.growth.threshold {
+            return self.bisect_by(a, b, |g| g.max_re > 0.0);
+        }
+        let at_threshold = self.bisect_by(a, b, |g| g.unstable);
+        match self.zero_past_threshold(&at_threshold, stable_is_lo) {
+            Some(mut zero) => {
+                zero.seen.extend(at_threshold.seen);
+                zero
             }
-        };
-        let (lo, hi) = (bracket.lo.spin(), bracket.hi.spin());
-        Edge {
-            at: 0.5 * (lo + hi),
-            err: 0.5 * (hi - lo),
-            seen: bracket.seen,
+            None => at_threshold,
         }
     }
 
@@ -983,21 +983,11 @@ impl Search<'_> {
             let x = if at_limit { limit } else { x };
             // Where the equilibrium does not continue that far in one step,
             // a probe halfway back, and again.
-            let (probe, at_limit) = match self.sample(x, &prev) {
-                Some(p) => (p, at_limit),
-                None => {
-                    let mut x = x;
-                    let mut found = None;
-                    for _ in 0..PROBE_RETRIES {
-                        x = 0.5 * (x + prev.spin());
-                        if let Some(p) = self.sample(x, &prev) {
-                            found = Some(p);
-                            break;
-                        }
-                    }
-                    (found?, false)
-                }
-            };
+            let back = prev.spin();
+            let probe = std::iter::successors(Some(x), |&x| Some(0.5 * (x + back)))
+                .take(1 + PROBE_RETRIES)
+                .find_map(|x| self.sample(x, &prev))?;
+            let at_limit = at_limit && probe.spin() == limit;
             step = (probe.spin() - near.spin()).abs();
             if probe.growth.unstable || probe.growth.max_re >= prev.growth.max_re {
                 return None;
