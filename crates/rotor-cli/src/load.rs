@@ -28,6 +28,16 @@ pub struct ModelArgs {
     pub set: Vec<String>,
 }
 
+impl ModelArgs {
+    /// The `--set NAME=VALUE` that names `name`, as given, if any.
+    pub fn set_of(&self, name: &str) -> Option<&str> {
+        self.set
+            .iter()
+            .find(|s| s.split_once('=').is_some_and(|(n, _)| n.trim() == name))
+            .map(String::as_str)
+    }
+}
+
 /// A model ready to analyse, with its parameter vector.
 pub struct Loaded {
     /// The model (generated, or interpreted from a file).

@@ -65,7 +65,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
     }
     let info = l.model.info().clone();
     let switched = if a.undamped {
-        switch_damping_off(&mut l, &a.model.set, [0.5 * (from + to), to])?
+        switch_damping_off(&mut l, &a.model, [0.5 * (from + to), to])?
     } else {
         Vec::new()
     };
@@ -175,16 +175,12 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
 
 /// `--undamped`: every parameter named `Q` or `Q_…` to inf and every one
 /// named `Gamma…` to 0; returns what it set (`Q=inf`). Refused where `--set`
-/// gives one of them too, and where a damping source still damps at the
+/// (in `args`) gives one of them too, and where a damping source still damps at the
 /// start's coordinates at one of `spins` (Hz) afterwards (its damping is
 /// set by parameters named otherwise), so that damping is never reported
 /// off while it is on.
-fn switch_damping_off(l: &mut Loaded, set: &[String], spins: [f64; 2]) -> Result<Vec<String>> {
+fn switch_damping_off(l: &mut Loaded, args: &ModelArgs, spins: [f64; 2]) -> Result<Vec<String>> {
     let info = l.model.info().clone();
-    let given = |name: &str| {
-        set.iter()
-            .find(|s| s.split_once('=').is_some_and(|(n, _)| n.trim() == name))
-    };
     let mut switched = Vec::new();
     for (k, p) in info.params.iter().enumerate() {
         let off = if p.name == "Q" || p.name.starts_with("Q_") {
@@ -194,7 +190,7 @@ fn switch_damping_off(l: &mut Loaded, set: &[String], spins: [f64; 2]) -> Result
         } else {
             continue;
         };
-        if let Some(s) = given(&p.name) {
+        if let Some(s) = args.set_of(&p.name) {
             bail!(
                 "--undamped sets {}={}, and --set {s} sets it too: give one of them",
                 p.name,

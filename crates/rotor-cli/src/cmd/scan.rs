@@ -634,11 +634,7 @@ fn grid_of_args(a: &ScanArgs, l: &Loaded) -> Result<Grid> {
         }
     }
     for axis in &axes {
-        let set = a.model.set.iter().find(|s| {
-            s.split_once('=')
-                .is_some_and(|(n, _)| n.trim() == axis.name)
-        });
-        if let Some(s) = set {
+        if let Some(s) = a.model.set_of(&axis.name) {
             bail!(
                 "--grid {} and --set {s}: the grid gives {} its values; drop the --set",
                 axis.name,
