@@ -348,7 +348,6 @@ pub fn render(a: &SymbolicArgs) -> Result<String> {
         bail!("--what {}: model {name} {why}", a.what.name());
     }
     let ncols = p.cols.len().max(1);
-    let named = p.definitions.iter().map(|(_, f)| f);
     let label = |i: usize| {
         let w = a.what.name();
         match (p.rows.get(i / ncols), p.cols.get(i % ncols)) {
@@ -357,19 +356,22 @@ pub fn render(a: &SymbolicArgs) -> Result<String> {
             _ => w.to_string(),
         }
     };
-    if let Some(k) = p.entries.iter().position(|f| !f.constants_finite()) {
+    // An infinite constant prints as 1e999, which no model file reads.
+    let infinite = p
+        .entries
+        .iter()
+        .position(|f| !f.constants_finite())
+        .map(label)
+        .or_else(|| {
+            p.definitions
+                .iter()
+                .any(|(_, f)| !f.constants_finite())
+                .then(|| "a definition".to_string())
+        });
+    if let Some(what) = infinite {
         bail!(
-            "--what {}: {} of model {name} holds an infinite or undefined constant at the \
+            "--what {}: {what} of model {name} holds an infinite or undefined constant at the \
              values given ({}); a closed form needs finite values there",
-            a.what.name(),
-            label(k),
-            shown_values(&shown)
-        );
-    }
-    if named.clone().any(|f| !f.constants_finite()) {
-        bail!(
-            "--what {}: a definition of model {name} holds an infinite or undefined constant \
-             at the values given ({}); a closed form needs finite values there",
             a.what.name(),
             shown_values(&shown)
         );
