@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rotor_sim::forced::{Workspace, input_indices, output_rows};
-use rotor_sim::{CmrrSetup, EquilibriumOptions, Plant, cmrr_sweep, omega_of_hz};
+use rotor_sim::{CmrrSetup, CmrrSignal, EquilibriumOptions, Plant, cmrr_sweep, omega_of_hz};
 
 fn bench(c: &mut Criterion) {
     let model = rotor::bundled_model("ggg-tilt").expect("bundled ggg-tilt");
@@ -66,12 +66,16 @@ fn bench(c: &mut Criterion) {
                 .sum::<f64>()
         })
     });
-    let both = input_indices(info, &["a_x", "d_x"]).expect("inputs");
+    let ins = input_indices(info, &["a_x", "d_x", "a_y", "d_y"]).expect("inputs");
     let setup = CmrrSetup {
-        common: both[0],
-        differential: both[1],
+        common: ins[0],
+        differential: ins[1],
         outputs: outs[..2].to_vec(),
-        f_rot_hz: None,
+        signal: CmrrSignal::Lab {
+            common_y: ins[2],
+            differential_y: ins[3],
+            f_lab_hz: 0.0,
+        },
     };
     let spins: Vec<f64> = (0..1000).map(|k| 0.05 + 3.95 * k as f64 / 999.0).collect();
     g.bench_function("CMRR sweep's equilibrium path alone, 1000 spins", |b| {

@@ -268,49 +268,75 @@ fn bad_inputs_and_outputs_are_named_with_what_is_valid() {
     assert!(stderr(&o).contains("--differential: `m_i` is a parameter but not an input"));
 }
 
+/// `rotor cmrr --json` on ggg-tilt over the spins `range` (`--from`,
+/// `--to`, `--points`), with `extra` options.
+fn cmrr_json(d: &std::path::Path, range: [&str; 3], extra: &[&str]) -> Value {
+    let mut args = vec![
+        "cmrr",
+        "--model",
+        "ggg-tilt",
+        "--common",
+        "a_x",
+        "--differential",
+        "d_x",
+        "--output",
+        "dR_io",
+        "--from",
+        range[0],
+        "--to",
+        range[1],
+        "--points",
+        range[2],
+        "--json",
+    ];
+    args.extend(extra);
+    json(&rotor(&args, d))
+}
+
+/// The 2-norm of a JSON vector of phasors `[[re, im], …]`.
+fn phasor_norm(v: &Value) -> f64 {
+    v.as_array()
+        .expect("vector")
+        .iter()
+        .map(|z| {
+            let (re, im) = c(z);
+            re * re + im * im
+        })
+        .sum::<f64>()
+        .sqrt()
+}
+
 #[test]
-fn cmrr_json_and_its_minima() {
+fn rotor_fixed_cmrr_json_and_its_minima() {
     let d = scratch("forced-cmrr");
-    let v = json(&rotor(
-        &[
-            "cmrr",
-            "--model",
-            "ggg-tilt",
-            "--common",
-            "a_x",
-            "--differential",
-            "d_x",
-            "--output",
-            "dR_io",
-            "--from",
-            "0.2",
-            "--to",
-            "0.7",
-            "--points",
-            "101",
-            "--json",
-        ],
-        &d,
-    ));
-    assert_eq!(keys(&v), ["minima", "model", "output", "points"]);
+    let v = cmrr_json(&d, ["0.2", "0.7", "101"], &["--signal", "rotor"]);
+    assert_eq!(
+        keys(&v),
+        [
+            "common",
+            "differential",
+            "f_lab_hz",
+            "f_rot_hz",
+            "minima",
+            "model",
+            "output",
+            "points",
+            "signal"
+        ]
+    );
+    assert_eq!(v["signal"], "rotor");
     let pts = v["points"].as_array().expect("points");
     assert_eq!(pts.len(), 101);
-    assert_eq!(keys(&pts[0]), ["cmrr", "common", "differential", "spin_hz"]);
+    assert_eq!(
+        keys(&pts[0]),
+        ["cmrr", "common", "differential", "lines", "spin_hz"]
+    );
     // The ratio is the ratio of the norms it is printed with.
     for p in pts {
-        let norm = |k: &str| {
-            p[k].as_array()
-                .expect("vector")
-                .iter()
-                .map(|z| {
-                    let (re, im) = c(z);
-                    re * re + im * im
-                })
-                .sum::<f64>()
-                .sqrt()
-        };
         let r = p["cmrr"].as_f64().expect("cmrr");
-        assert!((r - norm("common") / norm("differential")).abs() <= 1e-14 * r);
+        assert!(
+            (r - phasor_norm(&p["common"]) / phasor_norm(&p["differential"])).abs() <= 1e-14 * r
+        );
     }
     let minima: Vec<f64> = v["minima"]
         .as_array()
@@ -328,10 +354,398 @@ fn cmrr_json_and_its_minima() {
     }
 }
 
+/// `rotor response --json`'s H (one phasor per component of dR_io) of
+/// ggg-tilt at `spin` and `f` for `input`, with `extra` options.
+fn response_h(
+    d: &std::path::Path,
+    spin: f64,
+    f: f64,
+    input: &str,
+    extra: &[&str],
+) -> Vec<(f64, f64)> {
+    let (spin, f) = (spin.to_string(), f.to_string());
+    let mut args = vec![
+        "response", "--model", "ggg-tilt", "--spin", &spin, "--input", input, "--output", "dR_io",
+        "--freq", &f, "--json",
+    ];
+    args.extend(extra);
+    let v = json(&rotor(&args, d));
+    v["points"][0]["H"]
+        .as_array()
+        .expect("H")
+        .iter()
+        .map(c)
+        .collect()
+}
+
+#[test]
+fn rotor_fixed_cmrr_is_the_ratio_of_the_x_polarized_responses() {
+    // Independent of the CMRR code: the norms over dR_io's x' and y' of
+    // `response`'s H for a_x and d_x alone at f = ν_s.
+    let d = scratch("forced-cmrr-rotor");
+    let v = cmrr_json(&d, ["0.3", "3.3", "4"], &["--signal", "rotor"]);
+    for p in v["points"].as_array().expect("points") {
+        let spin = p["spin_hz"].as_f64().expect("spin");
+        let norm = |input: &str| {
+            let h = response_h(&d, spin, spin, input, &[]);
+            h[..2]
+                .iter()
+                .map(|(re, im)| re * re + im * im)
+                .sum::<f64>()
+                .sqrt()
+        };
+        let want = norm("a_x") / norm("d_x");
+        let got = p["cmrr"].as_f64().expect("cmrr");
+        assert!(
+            (got - want).abs() <= 1e-12 * want,
+            "ν_s {spin}: {got} vs {want}"
+        );
+    }
+}
+
+#[test]
+fn lab_cmrr_is_that_of_the_circular_pair_from_the_state_space_form() {
+    // (H_ax + i H_ay)(ν_s) / (H_dx + i H_dy)(ν_s), with H = C (iΩ − A)⁻¹ B
+    // from `statespace`, by a real 2n × 2n solve.
+    let d = scratch("forced-cmrr-lab");
+    let v = cmrr_json(&d, ["0.3", "3.7", "5"], &[]);
+    assert_eq!(v["signal"], "lab");
+    assert_eq!(v["f_lab_hz"], 0.0);
+    for p in v["points"].as_array().expect("points") {
+        let spin = p["spin_hz"].as_f64().expect("spin");
+        let spin_s = spin.to_string();
+        let ss = json(&rotor(
+            &[
+                "statespace",
+                "--model",
+                "ggg-tilt",
+                "--spin",
+                &spin_s,
+                "--inputs",
+                "a_x,a_y,d_x,d_y",
+                "--outputs",
+                "dR_io",
+                "--json",
+            ],
+            &d,
+        ));
+        let mat = |k: &str| -> nalgebra::DMatrix<f64> {
+            let rows: Vec<Vec<f64>> = ss[k]
+                .as_array()
+                .expect("matrix")
+                .iter()
+                .map(|r| {
+                    r.as_array()
+                        .expect("row")
+                        .iter()
+                        .map(|x| x.as_f64().expect("f64"))
+                        .collect()
+                })
+                .collect();
+            nalgebra::DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+        };
+        let (a, b, cm) = (mat("A"), mat("B"), mat("C"));
+        let nx = a.nrows();
+        let w = std::f64::consts::TAU * spin;
+        let mut big = nalgebra::DMatrix::<f64>::zeros(2 * nx, 2 * nx);
+        big.view_mut((0, 0), (nx, nx)).copy_from(&(-&a));
+        big.view_mut((nx, nx), (nx, nx)).copy_from(&(-&a));
+        for i in 0..nx {
+            big[(i, nx + i)] = -w;
+            big[(nx + i, i)] = w;
+        }
+        let lu = big.lu();
+        // The response of the output rows x', y' to input column k.
+        let h = |k: usize| -> Vec<(f64, f64)> {
+            let mut rhs = nalgebra::DVector::<f64>::zeros(2 * nx);
+            rhs.rows_mut(0, nx).copy_from(&b.column(k));
+            let x = lu.solve(&rhs).expect("regular");
+            (0..2)
+                .map(|r| {
+                    let re: f64 = (0..nx).map(|j| cm[(r, j)] * x[j]).sum();
+                    let im: f64 = (0..nx).map(|j| cm[(r, j)] * x[nx + j]).sum();
+                    (re, im)
+                })
+                .collect()
+        };
+        // x + i y for phasors x, y: (x.re − y.im, x.im + y.re).
+        let pair = |kx: usize, ky: usize| -> f64 {
+            let (hx, hy) = (h(kx), h(ky));
+            hx.iter()
+                .zip(&hy)
+                .map(|(x, y)| (x.0 - y.1).powi(2) + (x.1 + y.0).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let want = pair(0, 1) / pair(2, 3);
+        let got = p["cmrr"].as_f64().expect("cmrr");
+        assert!(
+            (got - want).abs() <= 1e-6 * want,
+            "ν_s {spin}: {got} vs {want}"
+        );
+        // A lab-static signal appears at f = ν_s alone.
+        let lines = p["lines"].as_array().expect("lines");
+        assert_eq!(lines.len(), 1);
+        assert_eq!(lines[0]["f_hz"].as_f64(), Some(spin));
+    }
+}
+
+#[test]
+fn lab_cmrr_matches_the_steady_state_of_a_simulated_static_lab_force() {
+    // `simulate --inertial-force a_x,a_y=1` (a common acceleration fixed
+    // along lab X) and likewise for d: after the transient, the rotating-
+    // frame output is a tone at ν_s whose amplitudes, fitted over whole
+    // periods, give the rejection. Non-rotating damping makes the rotor
+    // stable and the transient short (slowest decay 0.066 1/s).
+    let d = scratch("forced-cmrr-simulate");
+    let (spin, damping) = ("2", "Gamma_NR=2e4");
+    let amplitude = |pair: &str, csv: &str| -> f64 {
+        let o = rotor(
+            &[
+                "simulate",
+                "--model",
+                "ggg-tilt",
+                "--set",
+                damping,
+                "--spin",
+                spin,
+                "--duration",
+                "400",
+                "--dt",
+                "0.01",
+                "--inertial-force",
+                pair,
+                "--csv",
+                csv,
+                "--plot",
+                "none",
+            ],
+            &d,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = std::fs::read_to_string(d.join(csv)).expect("csv");
+        let mut lines = text.lines();
+        let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+        let col = |name: &str| head.iter().position(|h| *h == name).expect(name);
+        let (cx, cy) = (col("dR_io_x'"), col("dR_io_y'"));
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|x| x.parse().expect("number")).collect())
+            .collect();
+        // The last 100 s: 200 whole periods of ν_s = 2 Hz.
+        let tail: Vec<&Vec<f64>> = rows
+            .iter()
+            .filter(|r| r[0] >= 300.0 - 1e-9)
+            .skip(1)
+            .collect();
+        assert_eq!(tail.len(), 10_000);
+        let w = std::f64::consts::TAU * 2.0;
+        let mut total = 0.0;
+        for c in [cx, cy] {
+            // Least squares for y = a + b cos ωt + s sin ωt.
+            let basis = nalgebra::DMatrix::from_fn(tail.len(), 3, |i, j| {
+                let t = tail[i][0];
+                [1.0, (w * t).cos(), (w * t).sin()][j]
+            });
+            let y = nalgebra::DVector::from_fn(tail.len(), |i, _| tail[i][c]);
+            let coef = (basis.transpose() * &basis)
+                .lu()
+                .solve(&(basis.transpose() * y))
+                .expect("regular");
+            total += coef[1] * coef[1] + coef[2] * coef[2];
+        }
+        total.sqrt()
+    };
+    let simulated = amplitude("a_x,a_y=1", "a.csv") / amplitude("d_x,d_y=1", "d.csv");
+    let v = json(&rotor(
+        &[
+            "cmrr",
+            "--model",
+            "ggg-tilt",
+            "--set",
+            damping,
+            "--common",
+            "a_x",
+            "--differential",
+            "d_x",
+            "--output",
+            "dR_io",
+            "--spins",
+            spin,
+            "--json",
+        ],
+        &d,
+    ));
+    let cmrr = v["points"][0]["cmrr"].as_f64().expect("cmrr");
+    assert!(
+        (simulated - cmrr).abs() <= 1e-6 * cmrr,
+        "simulated {simulated} vs cmrr {cmrr}"
+    );
+}
+
+#[test]
+fn lab_cmrr_of_a_harmonic_lab_signal_has_two_lines() {
+    // a cos(2π f_lab t) X is half the pair (1, i) at ν_s + f_lab and half at
+    // ν_s − f_lab: each line is ½ (H_x + i H_y) there. At ν_s = 0.3 Hz the
+    // lower line is at −0.2 Hz, read at 0.2 Hz: with H(−f) = conj H(f) it
+    // is ½ (H_x − i H_y)(0.2 Hz). H from `response`.
+    let d = scratch("forced-cmrr-harmonic");
+    let v = json(&rotor(
+        &[
+            "cmrr",
+            "--model",
+            "ggg-tilt",
+            "--common",
+            "a_x",
+            "--differential",
+            "d_x",
+            "--output",
+            "dR_io",
+            "--spins",
+            "0.3,2",
+            "--f-lab",
+            "0.5",
+            "--json",
+        ],
+        &d,
+    ));
+    assert_eq!(v["f_lab_hz"], 0.5);
+    for p in v["points"].as_array().expect("points") {
+        let spin = p["spin_hz"].as_f64().expect("spin");
+        let lines = p["lines"].as_array().expect("lines");
+        assert_eq!(lines.len(), 2);
+        let mut power = [0.0; 2];
+        for (line, f) in lines.iter().zip([spin + 0.5, spin - 0.5]) {
+            assert_eq!(line["f_hz"].as_f64(), Some(f.abs()));
+            let sign = f.signum();
+            for (k, (key, x, y)) in [("common", "a_x", "a_y"), ("differential", "d_x", "d_y")]
+                .into_iter()
+                .enumerate()
+            {
+                let hx = response_h(&d, spin, f.abs(), x, &[]);
+                let hy = response_h(&d, spin, f.abs(), y, &[]);
+                let got = line[key].as_array().expect("phasors");
+                assert_eq!(got.len(), 2);
+                for r in 0..2 {
+                    // ½ (x ± i y) for phasors x, y.
+                    let want = (
+                        0.5 * (hx[r].0 - sign * hy[r].1),
+                        0.5 * (hx[r].1 + sign * hy[r].0),
+                    );
+                    let (re, im) = c(&got[r]);
+                    let size = want.0.hypot(want.1);
+                    assert!(
+                        (re - want.0).hypot(im - want.1) <= 1e-9 * size,
+                        "ν_s {spin} f {f} {key} row {r}: ({re}, {im}) vs {want:?}"
+                    );
+                    power[k] += re * re + im * im;
+                }
+            }
+        }
+        // The two lines are at different frequencies: their powers add.
+        let want = (power[0] / power[1]).sqrt();
+        let got = p["cmrr"].as_f64().expect("cmrr");
+        assert!((got - want).abs() <= 1e-12 * want, "{got} vs {want}");
+    }
+}
+
 #[test]
 fn noise_json_splits_by_source_and_refers_to_the_input() {
     let d = scratch("forced-noise");
-    let v = json(&rotor(
+    let noise = |signal: &str| {
+        json(&rotor(
+            &[
+                "noise",
+                "--model",
+                "ggg-tilt",
+                "--spin",
+                "2",
+                "--output",
+                "dR_io",
+                "--component",
+                "x",
+                "--temperature",
+                "300",
+                "--freq",
+                "1,2",
+                "--set",
+                "Gamma_NR=30",
+                "--refer-to",
+                "d_x",
+                "--signal",
+                signal,
+                "--json",
+            ],
+            &d,
+        ))
+    };
+    let (lab, fixed) = (noise("lab"), noise("rotor"));
+    assert_eq!(lab["signal"], "lab");
+    assert_eq!(fixed["signal"], "rotor");
+    assert_eq!(lab["referred_unit"], "cm/s^2");
+    for (p, q) in lab["points"]
+        .as_array()
+        .expect("points")
+        .iter()
+        .zip(fixed["points"].as_array().expect("points"))
+    {
+        let psd = p["psd"].as_f64().expect("psd");
+        assert_eq!(q["psd"].as_f64(), Some(psd));
+        let terms = p["terms"].as_object().expect("terms");
+        // The sources in model-file order.
+        assert_eq!(terms.keys().collect::<Vec<_>>(), ["F_NR", "D_R"]);
+        let sum: f64 = terms.values().map(|t| t.as_f64().expect("term")).sum();
+        assert!((sum - psd).abs() <= 1e-12 * psd);
+        assert!((p["asd"].as_f64().expect("asd") - psd.sqrt()).abs() <= 1e-15 * psd.sqrt());
+        // Referred to a rotor-fixed d_x: ASD / |H(dR_io.x ← d_x)|; to a
+        // lab-fixed one: ASD / |H(dR_io.x ← d_x) + i H(dR_io.x ← d_y)|,
+        // with H from `response`.
+        let f = p["f_hz"].as_f64().expect("f");
+        let set = ["--set", "Gamma_NR=30"];
+        let (hx, hy) = (
+            response_h(&d, 2.0, f, "d_x", &set)[0],
+            response_h(&d, 2.0, f, "d_y", &set)[0],
+        );
+        for (got, want) in [
+            (q, psd.sqrt() / hx.0.hypot(hx.1)),
+            (p, psd.sqrt() / (hx.0 - hy.1).hypot(hx.1 + hy.0)),
+        ] {
+            let got = got["referred_asd"].as_f64().expect("referred");
+            assert!((got - want).abs() <= 1e-12 * want, "{got} vs {want}");
+        }
+    }
+}
+
+#[test]
+fn noise_referred_to_a_lab_fixed_differential_acceleration_at_the_spin() {
+    // With the defaults at ν_s = f = 2 Hz: |(H_dx + i H_dy)_x| = 3.146 cm
+    // per cm/s², twice the x-polarized 1.572, so the floor is 1.83e-11.
+    let d = scratch("forced-noise-floor");
+    let floor = |signal: &str| {
+        let v = json(&rotor(
+            &[
+                "noise",
+                "--model",
+                "ggg-tilt",
+                "--spin",
+                "2",
+                "--output",
+                "dR_io",
+                "--freq",
+                "2",
+                "--refer-to",
+                "d_x",
+                "--signal",
+                signal,
+                "--json",
+            ],
+            &d,
+        ));
+        v["points"][0]["referred_asd"].as_f64().expect("referred")
+    };
+    let (lab, fixed) = (floor("lab"), floor("rotor"));
+    assert!((lab / 1.834e-11 - 1.0).abs() < 1e-3, "{lab}");
+    assert!((fixed / 3.670e-11 - 1.0).abs() < 1e-3, "{fixed}");
+    let o = rotor(
         &[
             "noise",
             "--model",
@@ -340,55 +754,18 @@ fn noise_json_splits_by_source_and_refers_to_the_input() {
             "2",
             "--output",
             "dR_io",
-            "--component",
-            "x",
-            "--temperature",
-            "300",
             "--freq",
-            "1,2",
-            "--set",
-            "Gamma_NR=30",
+            "2",
             "--refer-to",
-            "d_x",
-            "--json",
+            "F_y",
         ],
         &d,
-    ));
-    let pts = v["points"].as_array().expect("points");
-    for p in pts {
-        let psd = p["psd"].as_f64().expect("psd");
-        let terms = p["terms"].as_object().expect("terms");
-        // The sources in model-file order.
-        assert_eq!(terms.keys().collect::<Vec<_>>(), ["F_NR", "D_R"]);
-        let sum: f64 = terms.values().map(|t| t.as_f64().expect("term")).sum();
-        assert!((sum - psd).abs() <= 1e-12 * psd);
-        assert!((p["asd"].as_f64().expect("asd") - psd.sqrt()).abs() <= 1e-15 * psd.sqrt());
-        // Referred to d_x: ASD / |H(dR_io.x ← d_x)|, with H from `response`.
-        let f = p["f_hz"].as_f64().expect("f").to_string();
-        let r = json(&rotor(
-            &[
-                "response",
-                "--model",
-                "ggg-tilt",
-                "--spin",
-                "2",
-                "--input",
-                "d_x",
-                "--output",
-                "dR_io",
-                "--freq",
-                &f,
-                "--set",
-                "Gamma_NR=30",
-                "--json",
-            ],
-            &d,
-        ));
-        let (re, im) = c(&r["points"][0]["H"][0]);
-        let want = psd.sqrt() / re.hypot(im);
-        let got = p["referred_asd"].as_f64().expect("referred");
-        assert!((got - want).abs() <= 1e-12 * want, "{got} vs {want}");
-    }
+    );
+    assert!(
+        stderr(&o).contains("--refer-to F_y: a lab-fixed signal drives the input with its Y' twin"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

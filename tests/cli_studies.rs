@@ -595,6 +595,28 @@ fn scan_analyses_agree_with_their_own_commands() {
         row[0],
         v["points"][0]["cmrr"].as_f64().expect("cmrr")
     ));
+    // The same for a signal fixed in the rotor, which differs from the lab's.
+    let cmrr_args = [
+        "--common",
+        "a_x",
+        "--differential",
+        "d_x",
+        "--output",
+        "dR_io",
+        "--signal",
+        "rotor",
+    ];
+    let mut args = vec!["--analysis", "cmrr", "--spin", "2"];
+    args.extend(cmrr_args);
+    let rotor_row = one_row(&dir, &args);
+    let mut args = vec!["cmrr", "--model", "ggg-tilt", "--spins", "2", "--json"];
+    args.extend(cmrr_args);
+    let v = json(&rotor(&args, &dir));
+    assert!(close(
+        rotor_row[0],
+        v["points"][0]["cmrr"].as_f64().expect("cmrr")
+    ));
+    assert!(!close(rotor_row[0], row[0]));
     // selfcenter at 2 Hz: one distance per vector report.
     let row = one_row(&dir, &["--analysis", "selfcenter", "--spin", "2"]);
     let o = rotor(

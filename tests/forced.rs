@@ -7,7 +7,7 @@
 
 use std::f64::consts::TAU;
 
-use rotor_sim::forced::{self, K_B, Plant, Workspace, input_indices, output_rows};
+use rotor_sim::forced::{K_B, Plant, Workspace, input_indices, output_rows};
 use rotor_sim::{EquilibriumOptions, Forcing, Model, c64, omega_of_hz};
 
 fn params(m: &dyn Model, set: &[(&str, f64)]) -> Vec<f64> {
@@ -352,7 +352,7 @@ fn the_interpreted_models_give_the_same_response_and_noise() {
 }
 
 #[test]
-fn ggg_cmrr_minima_are_where_the_derivative_changes_sign() {
+fn ggg_rotor_fixed_cmrr_minima_are_where_the_derivative_changes_sign() {
     let model = rotor::bundled_model("ggg-tilt").expect("ggg-tilt");
     let m = model.as_ref();
     let info = m.info();
@@ -363,16 +363,16 @@ fn ggg_cmrr_minima_are_where_the_derivative_changes_sign() {
         common: ins[0],
         differential: ins[1],
         outputs,
-        f_rot_hz: None,
+        signal: rotor_sim::CmrrSignal::Rotor { f_rot_hz: None },
     };
     let spins: Vec<f64> = (0..400).map(|k| 0.05 + 0.01 * k as f64).collect();
-    let sweep = forced::cmrr_sweep(m, &p, &setup, &spins);
+    let sweep = rotor_sim::cmrr::cmrr_sweep(m, &p, &setup, &spins);
     assert!(sweep.iter().all(Result::is_ok));
-    let minima = forced::cmrr_minima(m, &p, &setup, &sweep, 1e-7);
+    let minima = rotor_sim::cmrr::cmrr_minima(m, &p, &setup, &sweep, 1e-7);
     let (found, skipped): (Vec<_>, Vec<_>) = minima.iter().partition(|m| m.is_ok());
     assert!(
         found.len() >= 2,
-        "the GGG CMRR has sharp minima below 1 Hz: {minima:?}"
+        "the GGG rotor-fixed CMRR has sharp minima below 1 Hz: {minima:?}"
     );
     // A grid minimum that is not refined sits where the equilibrium jumps to
     // another branch (a critical speed): x_a changes sign across it.
@@ -403,7 +403,7 @@ fn ggg_cmrr_minima_are_where_the_derivative_changes_sign() {
             )
             .expect("equilibrium")
             .q;
-            forced::cmrr_at(m, &p, &setup, spin, &q0)
+            rotor_sim::cmrr::cmrr_at(m, &p, &setup, spin, &q0)
                 .expect("cmrr")
                 .cmrr
         };

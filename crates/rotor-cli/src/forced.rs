@@ -157,15 +157,28 @@ pub fn plain(e: &rotor_sim::SimError) -> String {
     }
 }
 
+/// The signal a rejection is taken for, as the CLI names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SignalArg {
+    /// Fixed in the laboratory (a terrain tilt, an EP signal of a fixed
+    /// source): each input driven with its Y′ twin.
+    Lab,
+    /// Fixed in the rotor: the X′ inputs alone.
+    Rotor,
+}
+
 /// What a common-mode rejection compares, by the options' names: the
 /// common and differential inputs and the output, a vector report whose x
-/// and y the norms run over; `f_rot_hz` as [`rotor_sim::CmrrSetup`] has it.
+/// and y the norms run over. For a lab signal each input's Y′ twin is
+/// found by name and `f_hz` is its lab frequency (`--f-lab`); for a rotor
+/// signal `f_hz` is the rotating-frame one (`--f-rot`, `None`: ν_s).
 pub fn cmrr_setup(
     info: &rotor_sim::ModelInfo,
     common: &str,
     differential: &str,
     output: &str,
-    f_rot_hz: Option<f64>,
+    signal: SignalArg,
+    f_hz: Option<f64>,
 ) -> Result<rotor_sim::CmrrSetup> {
     let c = input_indices(info, &[common]).map_err(|e| anyhow!("--common: {}", plain(&e)))?;
     let d = input_indices(info, &[differential])
@@ -182,29 +195,55 @@ pub fn cmrr_setup(
             "--output {output}: the CMRR's norms run over a vector's x and y; give a vector report"
         );
     }
+    let signal = match signal {
+        SignalArg::Rotor => rotor_sim::CmrrSignal::Rotor { f_rot_hz: f_hz },
+        SignalArg::Lab => {
+            let twin = |opt: &str, x: &str| -> Result<usize> {
+                let t = lab_twin(info, opt, x)?;
+                Ok(input_indices(info, &[t.as_str()])
+                    .map_err(|e| anyhow!("{opt}: {}", plain(&e)))?[0])
+            };
+            rotor_sim::CmrrSignal::Lab {
+                common_y: twin("--common", common)?,
+                differential_y: twin("--differential", differential)?,
+                f_lab_hz: f_hz.unwrap_or(0.0),
+            }
+        }
+    };
     Ok(rotor_sim::CmrrSetup {
         common: c[0],
         differential: d[0],
         outputs: rows[..2].to_vec(),
-        f_rot_hz,
+        signal,
     })
 }
 
-/// The y twin of an x-polarized input, by name: `a_x` → `a_y`, `F_x` → `F_y`.
-pub fn y_twin(info: &rotor_sim::ModelInfo, x: &str) -> Result<String> {
-    let twin = x
-        .strip_suffix("_x")
-        .map(|stem| format!("{stem}_y"))
-        .or_else(|| x.strip_suffix('x').map(|stem| format!("{stem}y")));
-    match twin {
-        Some(t) if info.is_input(&t) => Ok(t),
-        _ => bail!(
-            "--input {x} --input-frame inertial: the input must be the X' component of a pair \
-             whose Y' twin is also an input (`a_x` with `a_y`); the inputs of model {} are: {}",
+/// The Y′ twin of the input `x` given to option `opt`, for a lab-fixed
+/// signal, or an error that says what would be valid.
+pub fn lab_twin(info: &rotor_sim::ModelInfo, opt: &str, x: &str) -> Result<String> {
+    input_indices(info, &[x]).map_err(|e| anyhow!("{opt}: {}", plain(&e)))?;
+    y_twin(info, x).ok_or_else(|| {
+        anyhow!(
+            "{opt} {x}: a lab-fixed signal drives the input with its Y' twin, and model {} has \
+             no input `{}`; give the X' component of a pair (`a_x` with `a_y`) or use \
+             --signal rotor; the inputs are: {}",
             info.name,
+            twin_name(x).unwrap_or_else(|| format!("{x}_y")),
             info.inputs.join(", ")
-        ),
-    }
+        )
+    })
+}
+
+/// The Y′ twin's name of an X′ name: `a_x` → `a_y`, `Fx` → `Fy`.
+fn twin_name(x: &str) -> Option<String> {
+    x.strip_suffix("_x")
+        .map(|stem| format!("{stem}_y"))
+        .or_else(|| x.strip_suffix('x').map(|stem| format!("{stem}y")))
+}
+
+/// The Y′ twin of an X′-polarized input, when the model has it as an input.
+pub fn y_twin(info: &rotor_sim::ModelInfo, x: &str) -> Option<String> {
+    twin_name(x).filter(|t| info.is_input(t))
 }
 
 /// A complex number as `[re, im]`.

@@ -1,6 +1,6 @@
 //! Forced response about an equilibrium (docs/physics.md §9): transfer
-//! functions, the state-space form, inputs fixed in the non-rotating frame,
-//! common-mode rejection and thermal noise.
+//! functions, the state-space form, inputs fixed in the non-rotating frame
+//! and thermal noise (the common-mode rejection is [`crate::cmrr`]).
 //!
 //! Inputs `u` are parameters that are force amplitudes
 //! ([`crate::ModelInfo::inputs`]), outputs `y` are the components of reports.
@@ -138,8 +138,21 @@ impl Plant {
         Plant::build(model, q0, spin_hz, params, inputs, outputs, true)
     }
 
+    /// [`Plant::new`] with the damping parts left empty: for transfer
+    /// functions alone, as in the CMRR sweep.
+    pub(crate) fn without_damping(
+        model: &dyn Model,
+        q0: &[f64],
+        spin_hz: f64,
+        params: &[f64],
+        inputs: &[usize],
+        outputs: &[(usize, String)],
+    ) -> Result<Plant, SimError> {
+        Plant::build(model, q0, spin_hz, params, inputs, outputs, false)
+    }
+
     /// [`Plant::new`]; without `with_damping` the damping parts are left
-    /// empty (for transfer functions alone, as in the CMRR sweep).
+    /// empty.
     fn build(
         model: &dyn Model,
         q0: &[f64],
@@ -662,253 +675,4 @@ pub struct NoisePoint {
     pub psd: f64,
     /// Each damping source's part, in the order of [`Plant::damping`].
     pub terms: Vec<f64>,
-}
-
-/// One spin of a common-mode rejection sweep.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CmrrPoint {
-    /// Spin ν_s (Hz).
-    pub spin_hz: f64,
-    /// The rotating-frame frequency the ratio is taken at (Hz).
-    pub f_hz: f64,
-    /// `‖H_common‖ / ‖H_differential‖`.
-    pub cmrr: f64,
-    /// The common-mode input's response, one entry per output component.
-    pub common: Vec<c64>,
-    /// The differential input's response, one entry per output component.
-    pub differential: Vec<c64>,
-    /// The equilibrium q⁰ at this spin.
-    pub equilibrium: Vec<f64>,
-}
-
-/// What a common-mode rejection sweep compares.
-#[derive(Debug, Clone)]
-pub struct CmrrSetup {
-    /// The common-mode input (parameter index).
-    pub common: usize,
-    /// The differential input (parameter index).
-    pub differential: usize,
-    /// The output components the norms run over (report rows and names).
-    pub outputs: Vec<(usize, String)>,
-    /// The rotating-frame frequency: `None` for `f = ν_s` at each spin.
-    pub f_rot_hz: Option<f64>,
-}
-
-/// The common-mode rejection at the equilibrium `q0` of spin `spin_hz`.
-pub fn cmrr_at(
-    model: &dyn Model,
-    params: &[f64],
-    setup: &CmrrSetup,
-    spin_hz: f64,
-    q0: &[f64],
-) -> Result<CmrrPoint, SimError> {
-    let mut ws = Workspace::default();
-    cmrr_with(&mut None, &mut ws, model, params, setup, spin_hz, q0)
-}
-
-/// [`cmrr_at`] with the plant of an earlier spin, updated in place (made
-/// on the first call), and reused solver buffers.
-fn cmrr_with(
-    plant: &mut Option<Plant>,
-    ws: &mut Workspace,
-    model: &dyn Model,
-    params: &[f64],
-    setup: &CmrrSetup,
-    spin_hz: f64,
-    q0: &[f64],
-) -> Result<CmrrPoint, SimError> {
-    let plant = match plant {
-        Some(p) => {
-            p.update(model, q0, spin_hz, params)?;
-            p
-        }
-        None => plant.insert(Plant::build(
-            model,
-            q0,
-            spin_hz,
-            params,
-            &[setup.common, setup.differential],
-            &setup.outputs,
-            false,
-        )?),
-    };
-    let f_hz = setup.f_rot_hz.unwrap_or(spin_hz);
-    let mut h = Vec::with_capacity(2 * setup.outputs.len());
-    plant.transfer_into(f_hz, ws, &mut h)?;
-    let common: Vec<c64> = h.iter().step_by(2).copied().collect();
-    let differential: Vec<c64> = h.iter().skip(1).step_by(2).copied().collect();
-    let norm = |v: &[c64]| v.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
-    Ok(CmrrPoint {
-        spin_hz,
-        f_hz,
-        cmrr: norm(&common) / norm(&differential),
-        common,
-        differential,
-        equilibrium: q0.to_vec(),
-    })
-}
-
-/// The common-mode rejection over a spin sweep, the equilibria continued
-/// from spin to spin ([`crate::solve_equilibrium_path`]).
-pub fn cmrr_sweep(
-    model: &dyn Model,
-    params: &[f64],
-    setup: &CmrrSetup,
-    spins_hz: &[f64],
-) -> Vec<Result<CmrrPoint, SimError>> {
-    let start = model.info().initial_guess.clone();
-    let (mut plant, mut ws) = (None, Workspace::default());
-    crate::solve_equilibrium_path(model, params, spins_hz, &start)
-        .into_iter()
-        .zip(spins_hz)
-        .map(|(eq, &spin)| {
-            eq.and_then(|eq| cmrr_with(&mut plant, &mut ws, model, params, setup, spin, &eq.q))
-        })
-        .collect()
-}
-
-/// A local minimum of a CMRR sweep that could not be refined.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MinimumSkipped {
-    /// The bracketing grid spins (Hz).
-    pub between: (f64, f64),
-    /// Why: the refinement left the bracket, or an equilibrium failed in it.
-    pub reason: String,
-}
-
-/// The local minima of a CMRR sweep, each refined by golden-section search
-/// between its neighbours to `tol_hz`: a grid point lower than both
-/// neighbours brackets one. Each trial spin's equilibrium starts from the
-/// nearest spin already solved.
-///
-/// A bracket is skipped (with the reason) when an equilibrium in it fails,
-/// when the equilibrium changes branch in it or between its grid points (a
-/// coordinate of the static deflection, or the sign of `det ∂r/∂q`, flips:
-/// a critical speed, where the CMRR jumps), or when the refined point is not
-/// lower than its neighbours at `± tol_hz`.
-pub fn cmrr_minima(
-    model: &dyn Model,
-    params: &[f64],
-    setup: &CmrrSetup,
-    sweep: &[Result<CmrrPoint, SimError>],
-    tol_hz: f64,
-) -> Vec<Result<CmrrPoint, MinimumSkipped>> {
-    let mut out = Vec::new();
-    for k in 1..sweep.len().saturating_sub(1) {
-        let (Ok(a), Ok(b), Ok(c)) = (&sweep[k - 1], &sweep[k], &sweep[k + 1]) else {
-            continue;
-        };
-        if !(b.cmrr < a.cmrr && b.cmrr <= c.cmrr) {
-            continue;
-        }
-        let between = (a.spin_hz, c.spin_hz);
-        let branch = |pt: &CmrrPoint| stiffness_sign(model, &pt.equilibrium, pt.spin_hz, params);
-        let jumps = |x: &CmrrPoint, y: &CmrrPoint| {
-            flips(&x.equilibrium, &y.equilibrium) || branch(x) != branch(y)
-        };
-        if jumps(a, b) || jumps(b, c) {
-            out.push(Err(MinimumSkipped {
-                between,
-                reason: "the equilibrium changes branch in this interval (a critical speed): \
-                         the CMRR jumps here"
-                    .to_string(),
-            }));
-            continue;
-        }
-        out.push(
-            golden_minimum(model, params, setup, between, b, tol_hz)
-                .map_err(|reason| MinimumSkipped { between, reason }),
-        );
-    }
-    out
-}
-
-/// Whether a coordinate of the equilibrium changes sign between `qa` and
-/// `qb` while staying well away from zero at both (more than 1e-6 of the
-/// largest coordinate): the static deflection flips across a critical speed.
-fn flips(qa: &[f64], qb: &[f64]) -> bool {
-    let scale = qa.iter().chain(qb).fold(0.0f64, |m, v| m.max(v.abs()));
-    qa.iter()
-        .zip(qb)
-        .any(|(x, y)| x * y < 0.0 && x.abs().min(y.abs()) > 1e-6 * scale)
-}
-
-/// The sign of `det(∂r/∂q)` at `q`: it changes where the equilibrium
-/// folds (a critical speed), and with it the branch the root is on.
-fn stiffness_sign(model: &dyn Model, q: &[f64], spin_hz: f64, params: &[f64]) -> f64 {
-    let n = q.len();
-    let (mut r, mut jac, mut piv) = (vec![0.0; n], vec![0.0; n * n], vec![0; n]);
-    model.residual(q, rad(spin_hz), params, &mut r, &mut jac);
-    if !lu_factor(n, &mut jac, &mut piv) {
-        return 0.0;
-    }
-    let swaps = piv.iter().enumerate().filter(|(k, p)| k != *p).count();
-    let mut sign = if swaps % 2 == 0 { 1.0 } else { -1.0 };
-    for k in 0..n {
-        sign *= jac[k * n + k].signum();
-    }
-    sign
-}
-
-/// Golden-section search for the minimum of the CMRR in the bracket, on
-/// the equilibrium branch of the grid point `grid`; then a check that the
-/// CMRR rises on both sides of it.
-fn golden_minimum(
-    model: &dyn Model,
-    params: &[f64],
-    setup: &CmrrSetup,
-    (mut lo, mut hi): (f64, f64),
-    grid: &CmrrPoint,
-    tol_hz: f64,
-) -> Result<CmrrPoint, String> {
-    let opts = crate::EquilibriumOptions::default();
-    let branch = stiffness_sign(model, &grid.equilibrium, grid.spin_hz, params);
-    let mut solved: Vec<CmrrPoint> = vec![grid.clone()];
-    let mut eval = |spin: f64| -> Result<CmrrPoint, String> {
-        let near = solved
-            .iter()
-            .min_by(|a, b| {
-                (a.spin_hz - spin)
-                    .abs()
-                    .total_cmp(&(b.spin_hz - spin).abs())
-            })
-            .map(|pt| pt.equilibrium.clone())
-            .unwrap_or_default();
-        let pt = crate::solve_equilibrium(model, rad(spin), params, &near, &opts)
-            .and_then(|eq| cmrr_at(model, params, setup, spin, &eq.q))
-            .map_err(|e| format!("at ν_s = {spin} Hz: {e}"))?;
-        if stiffness_sign(model, &pt.equilibrium, spin, params) != branch
-            || flips(&pt.equilibrium, &grid.equilibrium)
-        {
-            return Err(format!(
-                "the equilibrium changes branch near ν_s = {spin} Hz (a critical speed):                  the CMRR is not smooth there"
-            ));
-        }
-        solved.push(pt.clone());
-        Ok(pt)
-    };
-    let r = 0.5 * (5f64.sqrt() - 1.0);
-    let mut x1 = hi - r * (hi - lo);
-    let mut x2 = lo + r * (hi - lo);
-    let (mut f1, mut f2) = (eval(x1)?, eval(x2)?);
-    while hi - lo > tol_hz {
-        if f1.cmrr <= f2.cmrr {
-            (hi, x2, f2) = (x2, x1, f1);
-            x1 = hi - r * (hi - lo);
-            f1 = eval(x1)?;
-        } else {
-            (lo, x1, f1) = (x1, x2, f2);
-            x2 = lo + r * (hi - lo);
-            f2 = eval(x2)?;
-        }
-    }
-    let best = if f1.cmrr <= f2.cmrr { f1 } else { f2 };
-    let (left, right) = (eval(best.spin_hz - tol_hz)?, eval(best.spin_hz + tol_hz)?);
-    if !(left.cmrr > best.cmrr && right.cmrr > best.cmrr) {
-        return Err(format!(
-            "the CMRR does not rise on both sides of ν_s = {} Hz ({:e} | {:e} | {:e})",
-            best.spin_hz, left.cmrr, best.cmrr, right.cmrr
-        ));
-    }
-    Ok(best)
 }

@@ -13,7 +13,8 @@
 //! * [`refine`]: eigenpairs continued from the previous points of a sweep.
 //! * [`eigen`]: eigenpairs of a dense matrix from scratch.
 //! * [`stability`]: instability regions by scan and edge bisection.
-//! * [`forced`]: transfer functions, common-mode rejection, thermal noise.
+//! * [`forced`]: transfer functions, the state-space form, thermal noise.
+//! * [`cmrr`]: common-mode rejection of lab-fixed and rotor-fixed signals.
 //! * [`naming`]: mode shapes, kinetic-energy shares by body, differential or common.
 //! * [`response`]: the time response under harmonic inputs.
 //! * [`sensitivity`]: how each mode moves with each parameter.
@@ -134,6 +135,7 @@ macro_rules! wide_fn {
 }
 
 pub mod campbell;
+pub mod cmrr;
 mod dense;
 pub mod eigen;
 pub mod equilibrium;
@@ -157,16 +159,16 @@ pub use campbell::{
     Campbell, CampbellOptions, Parallelism, PointFailure, campbell, campbell_serial,
     campbell_with_progress,
 };
+pub use cmrr::{
+    CmrrLine, CmrrPoint, CmrrSetup, CmrrSignal, MinimumSkipped, cmrr_minima, cmrr_sweep,
+};
 pub use equilibrium::{
     Equilibrium, EquilibriumOptions, solve_equilibrium, solve_equilibrium_hz,
     solve_equilibrium_path, solve_equilibrium_path_with,
 };
 pub use error::SimError;
 pub use faer::c64;
-pub use forced::{
-    CmrrPoint, CmrrSetup, InertialKind, InertialResponse, InertialTerm, MinimumSkipped, NoisePoint,
-    Plant, StateSpace, cmrr_minima, cmrr_sweep,
-};
+pub use forced::{InertialKind, InertialResponse, InertialTerm, NoisePoint, Plant, StateSpace};
 pub use linear::{LinearOptions, state_matrix};
 pub use model::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
 pub use modes::{Mode, ModeOptions, Modes, Whirl, modes_at};

@@ -18,7 +18,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use crate::forced::{CmrrSetup, cmrr_at};
+use crate::cmrr::{CmrrSetup, cmrr_at};
 use crate::modes::{Hint, ModeOptions, Modes, modes_from};
 use crate::number::Num;
 use crate::stability::{StabilityOptions, instability_regions};

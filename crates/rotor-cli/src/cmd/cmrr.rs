@@ -1,18 +1,18 @@
 //! `rotor cmrr`: the common-mode rejection over a spin sweep (the Part II
 //! picture, docs/physics.md §9): at each spin, how much of a common-mode
-//! input reaches the output, relative to a differential one, at the
-//! rotating-frame frequency of a signal fixed in the non-rotating frame.
+//! input reaches the output, relative to a differential one, for a signal
+//! fixed in the laboratory (by default) or fixed in the rotor.
 
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use rotor_sim::Num;
 use rotor_sim::PointFailure;
+use rotor_sim::{CmrrSignal, Num};
 use serde_json::{Value, json};
 
 use crate::csv;
-use crate::forced::{Files, cmrr_setup, complex, complex_header, push_complex};
+use crate::forced::{Files, SignalArg, cmrr_setup, complex, complex_header, push_complex};
 use crate::load::{ModelArgs, hint_for, load};
 use crate::output::Outputs;
 use crate::plot::LinePlot;
@@ -43,16 +43,26 @@ pub struct CmrrArgs {
         conflicts_with_all = ["from", "to", "points"]
     )]
     pub spins: Option<Vec<f64>>,
-    /// The rotating-frame frequency (Hz) of the comparison; default: f = ν_s at each
-    /// spin (a signal fixed in the non-rotating frame).
+    /// Where the signal is fixed: `lab` (a terrain tilt, an EP signal of a fixed
+    /// source: each input is driven with its Y' twin) or `rotor` (the X' inputs alone).
+    #[arg(long, value_enum, default_value_t = SignalArg::Lab)]
+    pub signal: SignalArg,
+    /// With --signal lab: the signal's frequency in the laboratory (Hz; default 0,
+    /// static). It reaches the rotating frame at ν_s + f_lab and |ν_s − f_lab|.
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    pub f_lab: Option<f64>,
+    /// With --signal rotor: the rotating-frame frequency (Hz) of the comparison;
+    /// default f = ν_s at each spin.
     #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
     pub f_rot: Option<f64>,
     #[arg(long, help = crate::json::HELP)]
     pub json: bool,
-    /// CSV output: spin_hz, cmrr, then |H|, phase, Re, Im of each input's x and y response.
+    /// CSV output: spin_hz, cmrr, then |H|, phase, Re, Im of each input's x and y response
+    /// (with --f-lab > 0: f_hz and these for each of the two lines, `upper_`, `lower_`).
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
-    /// Plot (.png or .svg): CMRR against spin (log), the spins where a mode crosses f marked.
+    /// Plot (.png or .svg): CMRR against spin (log), the spins where a mode crosses the
+    /// signal's rotating-frame frequency marked.
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
     /// Fail, writing nothing, if any spin fails (by default such spins are reported
@@ -68,15 +78,10 @@ pub fn run(a: CmrrArgs) -> Result<()> {
     let l = load(&a.model)?;
     let info = l.model.info();
     let spins = spins_of(&a)?;
-    if let Some(f) = a.f_rot.filter(|f| !(f.is_finite() && *f >= 0.0)) {
-        bail!(
-            "--f-rot {}: the frequency must be finite and ≥ 0 Hz",
-            Num(f)
-        );
-    }
+    let f_hz = signal_frequency(&a)?;
     let mut outputs = Outputs::new();
     let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
-    let setup = cmrr_setup(info, &a.common, &a.differential, &a.output, a.f_rot)?;
+    let setup = cmrr_setup(info, &a.common, &a.differential, &a.output, a.signal, f_hz)?;
     let sweep = rotor_sim::cmrr_sweep(l.model.as_ref(), &l.params, &setup, &spins);
     let failures: Vec<PointFailure> = sweep
         .iter()
@@ -103,32 +108,29 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         );
     }
     let ok: Vec<&rotor_sim::CmrrPoint> = sweep.iter().flatten().collect();
+    let what = signal_words(&setup.signal);
     if a.json {
-        let points: Vec<Value> = ok
-            .iter()
-            .map(|p| {
-                json!({"spin_hz": p.spin_hz, "cmrr": p.cmrr,
-                       "common": p.common.iter().map(|z| complex(*z)).collect::<Vec<_>>(),
-                       "differential": p.differential.iter().map(|z| complex(*z)).collect::<Vec<_>>()})
-            })
-            .collect();
         let obj = json!({
-            "model": info.name, "output": a.output, "points": points,
+            "model": info.name, "output": a.output, "common": a.common,
+            "differential": a.differential, "signal": setup.signal.name(),
+            "f_lab_hz": match setup.signal { CmrrSignal::Lab { f_lab_hz, .. } => Some(f_lab_hz), _ => None },
+            "f_rot_hz": match setup.signal { CmrrSignal::Rotor { f_rot_hz } => f_rot_hz, _ => None },
+            "points": ok.iter().map(|p| point_json(p)).collect::<Vec<_>>(),
             "minima": found.iter().map(|m| m.spin_hz).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string_pretty(&obj)?);
     }
     if let Some(id) = files.csv {
-        outputs.stage(id, table(&sweep, &spins).as_bytes())?;
+        outputs.stage(id, table(&sweep, &spins, &setup.signal).as_bytes())?;
     }
     if let Some((id, format)) = files.plot {
-        let crossings = mode_crossings(&l, &spins, a.f_rot);
-        let fig = figure(&a, &info.name, &ok, &found, crossings);
+        let crossings = mode_crossings(&l, &spins, &setup.signal);
+        let fig = figure(&a, &info.name, &what, &ok, &found, crossings);
         outputs.stage(id, &fig.render(format)?)?;
     }
     if !a.json && !files.named() {
         println!(
-            "{} ({}): CMRR of {} for {} against {}",
+            "{} ({}): CMRR of {} for {} against {}, {what}",
             info.name, l.source, a.output, a.common, a.differential
         );
         println!("{:>14} {:>14}", "ν_s (Hz)", "CMRR");
@@ -162,27 +164,103 @@ fn spins_of(a: &CmrrArgs) -> Result<Vec<f64>> {
     })
 }
 
+/// `--f-lab` or `--f-rot`, each checked and only with its signal.
+fn signal_frequency(a: &CmrrArgs) -> Result<Option<f64>> {
+    let (given, wrong) = match a.signal {
+        SignalArg::Lab => (("--f-lab", a.f_lab), ("--f-rot", a.f_rot)),
+        SignalArg::Rotor => (("--f-rot", a.f_rot), ("--f-lab", a.f_lab)),
+    };
+    if let (opt, Some(f)) = wrong {
+        let (this, valid) = match a.signal {
+            SignalArg::Lab => ("lab", "--signal rotor (a signal fixed in the rotor)"),
+            SignalArg::Rotor => ("rotor", "--signal lab (a signal fixed in the laboratory)"),
+        };
+        bail!(
+            "{opt} {}: not with --signal {this}; {opt} goes with {valid}",
+            Num(f)
+        );
+    }
+    let (opt, f) = given;
+    if let Some(f) = f.filter(|f| !(f.is_finite() && *f >= 0.0)) {
+        bail!("{opt} {}: the frequency must be finite and ≥ 0 Hz", Num(f));
+    }
+    Ok(f)
+}
+
+/// The signal in words, for the table's title and the plot's.
+fn signal_words(signal: &CmrrSignal) -> String {
+    match *signal {
+        CmrrSignal::Lab { f_lab_hz: 0.0, .. } => {
+            "a static signal fixed in the lab (f = ν_s)".to_string()
+        }
+        CmrrSignal::Lab { f_lab_hz, .. } => format!(
+            "a lab signal at {} Hz (f = ν_s ± {} Hz)",
+            Num(f_lab_hz),
+            Num(f_lab_hz)
+        ),
+        CmrrSignal::Rotor { f_rot_hz: None } => "a signal fixed in the rotor at f = ν_s".into(),
+        CmrrSignal::Rotor { f_rot_hz: Some(f) } => {
+            format!("a signal fixed in the rotor at f = {} Hz", Num(f))
+        }
+    }
+}
+
+/// One point in JSON: the spin, the rejection and each line's phasors (a
+/// one-line signal's also as `common` and `differential`).
+fn point_json(p: &rotor_sim::CmrrPoint) -> Value {
+    let phasors = |v: &[rotor_sim::c64]| v.iter().map(|z| complex(*z)).collect::<Vec<_>>();
+    let lines: Vec<Value> = p
+        .lines
+        .iter()
+        .map(|l| json!({"f_hz": l.f_hz, "common": phasors(&l.common), "differential": phasors(&l.differential)}))
+        .collect();
+    let mut obj = json!({"spin_hz": p.spin_hz, "cmrr": p.cmrr, "lines": lines});
+    if let [line] = p.lines.as_slice() {
+        obj["common"] = json!(phasors(&line.common));
+        obj["differential"] = json!(phasors(&line.differential));
+    }
+    obj
+}
+
 /// The CSV: `spin_hz`, `cmrr`, then each input's x and y response as |H|,
-/// phase, Re, Im; a failed spin is a row of NaN (the warning names it).
-fn table(sweep: &[Result<rotor_sim::CmrrPoint, rotor_sim::SimError>], spins: &[f64]) -> String {
-    let mut out = format!(
-        "spin_hz,cmrr,{},{},{},{}\n",
-        complex_header("common_x"),
-        complex_header("common_y"),
-        complex_header("differential_x"),
-        complex_header("differential_y")
-    );
+/// phase, Re, Im; for a harmonic lab signal, `f_hz` and these for each of
+/// its two lines (`upper_`, `lower_`). A failed spin is a row of NaN (the
+/// warning names it).
+fn table(
+    sweep: &[Result<rotor_sim::CmrrPoint, rotor_sim::SimError>],
+    spins: &[f64],
+    signal: &CmrrSignal,
+) -> String {
+    let two = matches!(*signal, CmrrSignal::Lab { f_lab_hz, .. } if f_lab_hz > 0.0);
+    let prefixes: &[&str] = if two { &["upper_", "lower_"] } else { &[""] };
+    let mut out = String::from("spin_hz,cmrr");
+    for pre in prefixes {
+        if two {
+            out.push_str(&format!(",{pre}f_hz"));
+        }
+        for part in ["common_x", "common_y", "differential_x", "differential_y"] {
+            out.push(',');
+            out.push_str(&complex_header(&format!("{pre}{part}")));
+        }
+    }
+    out.push('\n');
+    let fields = 1 + prefixes.len() * (16 + usize::from(two));
     for (r, spin) in sweep.iter().zip(spins) {
         csv::push(&mut out, *spin);
         match r {
             Ok(p) => {
                 csv::push_fields(&mut out, [p.cmrr]);
-                for z in p.common.iter().chain(&p.differential) {
-                    push_complex(&mut out, *z);
+                for line in &p.lines {
+                    if two {
+                        csv::push_fields(&mut out, [line.f_hz]);
+                    }
+                    for z in line.common.iter().chain(&line.differential) {
+                        push_complex(&mut out, *z);
+                    }
                 }
             }
             // A failed spin is a row of NaN (the warning names it).
-            Err(_) => csv::push_fields(&mut out, [f64::NAN; 17]),
+            Err(_) => csv::push_fields(&mut out, std::iter::repeat_n(f64::NAN, fields)),
         }
         out.push('\n');
     }
@@ -194,18 +272,15 @@ fn table(sweep: &[Result<rotor_sim::CmrrPoint, rotor_sim::SimError>], spins: &[f
 fn figure(
     a: &CmrrArgs,
     model: &str,
+    what: &str,
     ok: &[&rotor_sim::CmrrPoint],
     found: &[&rotor_sim::CmrrPoint],
     crossings: Vec<f64>,
 ) -> LinePlot {
-    let what = match a.f_rot {
-        Some(f) => format!("f = {} Hz", Num(f)),
-        None => "f = ν_s".to_string(),
-    };
     let mut fig = LinePlot::new(
         format!(
-            "{}: common-mode rejection |{} / {}| at {what} ({} / {})",
-            model, a.output, a.output, a.common, a.differential
+            "{model}: common-mode rejection of {} for {} / {}, {what}",
+            a.output, a.common, a.differential
         ),
         "spin frequency ν_s (Hz)",
         "CMRR = ‖H_common‖ / ‖H_differential‖",
@@ -215,7 +290,10 @@ fn figure(
         "CMRR".into(),
         ok.iter().map(|p| (p.spin_hz, p.cmrr)).collect(),
     );
-    fig.markers(format!("a mode at {what}"), crossings);
+    fig.markers(
+        "a mode at the signal's rotating-frame frequency".into(),
+        crossings,
+    );
     if !found.is_empty() {
         fig.dots(
             "refined minima".into(),
@@ -225,17 +303,18 @@ fn figure(
     fig
 }
 
-/// The spins where a mode's rotating-frame frequency crosses the comparison
-/// frequency (`f_rot`, or ν_s itself): there the response resonates.
-fn mode_crossings(l: &crate::load::Loaded, spins: &[f64], f_rot: Option<f64>) -> Vec<f64> {
+/// The spins where a mode's rotating-frame frequency crosses one of the
+/// signal's: there the response resonates.
+fn mode_crossings(l: &crate::load::Loaded, spins: &[f64], signal: &CmrrSignal) -> Vec<f64> {
     let opts = rotor_sim::CampbellOptions::default();
     let start = &l.model.info().initial_guess;
     let c = rotor_sim::campbell(l.model.as_ref(), &l.params, spins, start, &opts);
     let mut out = Vec::new();
-    for m in &c.modes {
+    let lines = signal.lines(0.0).len();
+    for (m, line) in c.modes.iter().flat_map(|m| (0..lines).map(move |j| (m, j))) {
         // ν_rot = ν − ν_s; a resonance where |ν_rot| = f.
         let gap = |k: usize| {
-            let f = f_rot.unwrap_or(c.spins_hz[k]);
+            let f = signal.lines(c.spins_hz[k])[line].0.abs();
             (m.freq_hz[k] - c.spins_hz[k]).abs() - f
         };
         for k in 1..c.spins_hz.len() {

@@ -10,7 +10,9 @@ use rotor_sim::forced::{NoisePoint, Workspace};
 use serde_json::{Map, Value, json};
 
 use crate::csv;
-use crate::forced::{Files, FreqArgs, mode_freqs, note_if_unstable, plant_at, plant_modes};
+use crate::forced::{
+    Files, FreqArgs, SignalArg, lab_twin, mode_freqs, note_if_unstable, plant_at, plant_modes,
+};
 use crate::load::{ModelArgs, load};
 use crate::output::Outputs;
 use crate::plot::LinePlot;
@@ -44,6 +46,11 @@ pub struct NoiseArgs {
     /// spectral density that would read the same (the sensitivity floor).
     #[arg(long, value_name = "NAME")]
     pub refer_to: Option<String>,
+    /// With --refer-to: the signal the noise is referred to, fixed in the laboratory
+    /// (default: the input with its Y' twin as the pair (1, i), a lab-static signal at
+    /// f = ν_s) or fixed in the rotor (the input alone).
+    #[arg(long, value_enum, requires = "refer_to")]
+    pub signal: Option<SignalArg>,
     #[arg(long, help = crate::json::HELP)]
     pub json: bool,
     /// CSV output: f_hz, psd, asd, each source's psd (and the referred asd).
@@ -66,7 +73,13 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     }
     let mut outputs = Outputs::new();
     let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
-    let inputs: Vec<&str> = a.refer_to.iter().map(String::as_str).collect();
+    let signal = a.signal.unwrap_or(SignalArg::Lab);
+    let referral = a
+        .refer_to
+        .as_deref()
+        .map(|u| Referral::new(info, u, signal))
+        .transpose()?;
+    let inputs: Vec<&str> = referral.iter().flat_map(|r| r.inputs()).collect();
     let plant = plant_at(
         &l,
         a.spin,
@@ -111,11 +124,11 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         let pt = plant
             .thermal_noise(f, a.temperature, row, &mut ws)
             .map_err(|e| anyhow!("{e}"))?;
-        if a.refer_to.is_some() {
+        if let Some(r) = &referral {
             plant
                 .transfer_into(f, &mut ws, &mut h)
                 .map_err(|e| anyhow!("{e}"))?;
-            referred.push(pt.psd.sqrt() / h[row].norm());
+            referred.push(pt.psd.sqrt() / r.gain(&h, row).norm());
         }
         points.push(pt);
     }
@@ -123,6 +136,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         names: plant.damping.iter().map(|d| d.0.as_str()).collect(),
         output: &plant.outputs[row],
         points,
+        referral: referral.as_ref(),
         referred,
     };
     if a.json {
@@ -132,7 +146,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         );
     }
     if let Some(id) = files.csv {
-        outputs.stage(id, budget.csv(a.refer_to.as_deref()).as_bytes())?;
+        outputs.stage(id, budget.csv().as_bytes())?;
     }
     if let Some((id, format)) = files.plot {
         let title = format!(
@@ -154,13 +168,82 @@ pub fn run(a: NoiseArgs) -> Result<()> {
             budget.output,
             Num(a.temperature)
         );
-        budget.print_table(a.refer_to.as_deref());
+        budget.print_table();
     }
     outputs.commit()?;
     if !a.json {
         files.note_written();
     }
     Ok(())
+}
+
+/// What `--refer-to` refers the noise to: an input, alone (fixed in the
+/// rotor) or with its Y′ twin (fixed in the laboratory), and its unit.
+struct Referral {
+    input: String,
+    /// The Y′ twin, for a lab-fixed signal.
+    twin: Option<String>,
+    /// The input's unit: the first field of its parameter's comment.
+    unit: String,
+}
+
+impl Referral {
+    fn new(info: &rotor_sim::ModelInfo, input: &str, signal: SignalArg) -> Result<Referral> {
+        let twin = match signal {
+            SignalArg::Lab => Some(lab_twin(info, "--refer-to", input)?),
+            SignalArg::Rotor => None,
+        };
+        let unit = info
+            .params
+            .iter()
+            .find(|p| p.name == input)
+            .map(|p| p.unit.split(',').next().unwrap_or("").trim().to_string())
+            .unwrap_or_default();
+        Ok(Referral {
+            input: input.to_string(),
+            twin,
+            unit,
+        })
+    }
+
+    /// The plant's inputs: the input, then its twin if any.
+    fn inputs(&self) -> impl Iterator<Item = &str> {
+        std::iter::once(self.input.as_str()).chain(self.twin.as_deref())
+    }
+
+    /// The signal's name, as `--signal` gives it.
+    fn signal(&self) -> &'static str {
+        if self.twin.is_some() { "lab" } else { "rotor" }
+    }
+
+    /// The output `row`'s response to a unit signal, from `H` (outputs ×
+    /// [`Referral::inputs`]): `H_x + i H_y` for the lab pair `(1, i)`.
+    fn gain(&self, h: &[rotor_sim::c64], row: usize) -> rotor_sim::c64 {
+        match self.twin {
+            Some(_) => h[2 * row] + rotor_sim::c64::new(0.0, 1.0) * h[2 * row + 1],
+            None => h[row],
+        }
+    }
+
+    /// The referral in words, for the table.
+    fn words(&self) -> String {
+        let unit = if self.unit.is_empty() {
+            "its unit".to_string()
+        } else {
+            self.unit.clone()
+        };
+        match &self.twin {
+            Some(t) => format!(
+                "referred to {}: a signal fixed in the laboratory ({} with {t} as the pair (1, i): \
+                 static at f = ν_s, turning at ν_s − f in the lab at f), in {unit} /√Hz",
+                self.input, self.input
+            ),
+            None => format!(
+                "referred to {}: a signal fixed in the rotor ({} alone at f), in {unit} /√Hz",
+                self.input, self.input
+            ),
+        }
+    }
 }
 
 /// A noise budget: the thermal noise of one output at each frequency, by
@@ -171,6 +254,8 @@ struct Budget<'a> {
     /// The output (a report's component).
     output: &'a str,
     points: Vec<NoisePoint>,
+    /// What the noise is referred to, if anything.
+    referral: Option<&'a Referral>,
     /// The ASD referred to the `--refer-to` input, per point (or empty).
     referred: Vec<f64>,
 }
@@ -198,17 +283,20 @@ impl Budget<'_> {
             .collect();
         json!({
             "model": model, "spin_hz": a.spin, "output": self.output,
-            "temperature_k": a.temperature, "refer_to": a.refer_to, "points": pts,
+            "temperature_k": a.temperature, "refer_to": a.refer_to,
+            "signal": self.referral.map(Referral::signal),
+            "referred_unit": self.referral.map(|r| r.unit.as_str()),
+            "points": pts,
         })
     }
 
-    fn csv(&self, refer_to: Option<&str>) -> String {
+    fn csv(&self) -> String {
         let mut out = String::from("f_hz,psd,asd");
         for n in &self.names {
             out.push_str(&format!(",psd_{n}"));
         }
-        if let Some(r) = refer_to {
-            out.push_str(&format!(",asd_referred_to_{r}"));
+        if let Some(r) = self.referral {
+            out.push_str(&format!(",asd_referred_to_{}", r.input));
         }
         out.push('\n');
         for (k, p) in self.points.iter().enumerate() {
@@ -255,13 +343,16 @@ impl Budget<'_> {
         fig
     }
 
-    fn print_table(&self, refer_to: Option<&str>) {
+    fn print_table(&self) {
+        if let Some(r) = self.referral {
+            println!("{}", r.words());
+        }
         let mut head = format!("{:>14} {:>13}", "f (Hz)", "ASD (/√Hz)");
         for n in &self.names {
             head.push_str(&format!(" {:>13}", format!("ASD {n}")));
         }
-        if let Some(r) = refer_to {
-            head.push_str(&format!(" {:>16}", format!("referred to {r}")));
+        if let Some(r) = self.referral {
+            head.push_str(&format!(" {:>16}", format!("referred to {}", r.input)));
         }
         println!("{head}");
         for (k, p) in self.points.iter().enumerate() {

@@ -194,7 +194,15 @@ fn inertial(
             a.output
         );
     }
-    let twin = y_twin(info, &a.input)?;
+    let Some(twin) = y_twin(info, &a.input) else {
+        anyhow::bail!(
+            "--input {} --input-frame inertial: the input must be the X' component of a pair \
+             whose Y' twin is also an input (`a_x` with `a_y`); the inputs of model {} are: {}",
+            a.input,
+            info.name,
+            info.inputs.join(", ")
+        );
+    };
     let plant = plant_at(
         l,
         a.spin,

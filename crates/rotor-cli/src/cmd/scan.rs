@@ -21,7 +21,7 @@ use rotor_sim::Model;
 use rotor_sim::scan::{Analysis, Axis, Grid, Outcome};
 
 use crate::csv;
-use crate::forced::{cmrr_setup, plain};
+use crate::forced::{SignalArg, cmrr_setup, plain};
 use crate::load::{Loaded, ModelArgs, load, param_index, parse_number, vector_reports};
 use crate::output::Outputs;
 use crate::plot;
@@ -88,6 +88,11 @@ pub struct ScanArgs {
     /// Cmrr analysis: the output (a vector report).
     #[arg(long, value_name = "REPORT")]
     pub output: Option<String>,
+    /// Cmrr analysis: a signal fixed in the laboratory (static: each input
+    /// with its Y' twin, at f = ν_s) or fixed in the rotor (the X' inputs
+    /// alone, at f = ν_s).
+    #[arg(long, value_enum, default_value_t = SignalArg::Lab)]
+    pub signal: SignalArg,
     /// CSV output (rows go to FILE.part as they complete).
     #[arg(long, value_name = "FILE", default_value = "scan.csv")]
     pub csv: PathBuf,
@@ -274,11 +279,13 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
                 "the differential input",
             )?;
             let output = need(&a.output, "--output REPORT", "a vector report")?;
-            let setup = cmrr_setup(info, &common, &differential, &output, None)?;
+            let setup = cmrr_setup(info, &common, &differential, &output, a.signal, None)?;
+            let signal = setup.signal.name();
             (
                 Analysis::Cmrr { spin_hz, setup },
                 format!(
-                    "cmrr spin_hz={spin_hz} common={common} differential={differential} output={output}"
+                    "cmrr spin_hz={spin_hz} common={common} differential={differential} \
+                     output={output} signal={signal}"
                 ),
             )
         }
