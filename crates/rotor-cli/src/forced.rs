@@ -246,6 +246,25 @@ pub fn y_twin(info: &rotor_sim::ModelInfo, x: &str) -> Option<String> {
     twin_name(x).filter(|t| info.is_input(t))
 }
 
+/// The unit of the input parameter `name`: the first comma-separated
+/// field of its comment in the model file (`cm/s^2, common-mode …`), or
+/// empty.
+pub fn input_unit(info: &rotor_sim::ModelInfo, name: &str) -> String {
+    info.params
+        .iter()
+        .find(|p| p.name == name)
+        .map(|p| p.unit.split(',').next().unwrap_or("").trim().to_string())
+        .unwrap_or_default()
+}
+
+/// ` (UNIT)` of the input `name`, or nothing when its unit is not given.
+pub fn unit_suffix(info: &rotor_sim::ModelInfo, name: &str) -> String {
+    match input_unit(info, name) {
+        u if u.is_empty() => String::new(),
+        u => format!(" ({u})"),
+    }
+}
+
 /// A complex number as `[re, im]`.
 pub fn complex(z: c64) -> Value {
     json!([z.re, z.im])
@@ -337,9 +356,10 @@ impl Files {
             Some(p) => plot::plan(outputs, p)?,
             None => None,
         };
+        // `--plot none` names no file: the table is printed then.
         let names = csv
             .into_iter()
-            .chain(plot_path)
+            .chain(plot_path.filter(|_| plot_id.is_some()))
             .map(|p| p.display().to_string())
             .collect();
         Ok(Files {

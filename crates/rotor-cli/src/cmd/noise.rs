@@ -11,7 +11,8 @@ use serde_json::{Map, Value, json};
 
 use crate::csv;
 use crate::forced::{
-    Files, FreqArgs, SignalArg, lab_twin, mode_freqs, note_if_unstable, plant_at, plant_modes,
+    Files, FreqArgs, SignalArg, input_unit, lab_twin, mode_freqs, note_if_unstable, plant_at,
+    plant_modes,
 };
 use crate::load::{ModelArgs, load};
 use crate::output::Outputs;
@@ -193,12 +194,7 @@ impl Referral {
             SignalArg::Lab => Some(lab_twin(info, "--refer-to", input)?),
             SignalArg::Rotor => None,
         };
-        let unit = info
-            .params
-            .iter()
-            .find(|p| p.name == input)
-            .map(|p| p.unit.split(',').next().unwrap_or("").trim().to_string())
-            .unwrap_or_default();
+        let unit = input_unit(info, input);
         Ok(Referral {
             input: input.to_string(),
             twin,

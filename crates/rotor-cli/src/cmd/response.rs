@@ -163,11 +163,12 @@ fn rotating(
     if !a.json && !files.named() {
         let ps = &l.source;
         println!(
-            "{} ({ps}) at ν_s = {} Hz: {} per unit {} in the rotating frame",
+            "{} ({ps}) at ν_s = {} Hz: {} per unit {}{} in the rotating frame",
             info.name,
             Num(a.spin),
             a.output,
-            a.input
+            a.input,
+            crate::forced::unit_suffix(info, &a.input)
         );
         print_table(freqs, &comps, &h);
     }
@@ -237,13 +238,14 @@ fn inertial(
     }
     if !a.json && !files.named() {
         println!(
-            "{} ({}) at ν_s = {} Hz: {} in the non-rotating frame per unit {} fixed there \
+            "{} ({}) at ν_s = {} Hz: {} in the non-rotating frame per unit {}{} fixed there \
              (along X, with {twin})",
             info.name,
             l.source,
             Num(a.spin),
             a.output,
-            a.input
+            a.input,
+            crate::forced::unit_suffix(info, &a.input)
         );
         print_inertial(&resp);
     }

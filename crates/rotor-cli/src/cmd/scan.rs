@@ -868,9 +868,29 @@ fn heat_map(
         (&x.name, &x.values),
         (&y.name, &y.values),
         &z,
-        column,
+        &column_label(column),
         format,
     )
+}
+
+/// A scan column with its unit, for the color bar: frequencies in Hz,
+/// growth rates in 1/s; the CMRR is a ratio, a distance is in the model's
+/// length unit.
+fn column_label(column: &str) -> String {
+    let unit = if column.starts_with("nu_") || column.ends_with("_hz") {
+        "Hz"
+    } else if column.starts_with("re_") || column == "max_growth" {
+        "1/s"
+    } else if column == "cmrr" {
+        "ratio"
+    } else if column == "regions" {
+        "count"
+    } else if column.starts_with("dist_") {
+        "the model's length unit"
+    } else {
+        return column.to_string();
+    };
+    format!("{column} ({unit})")
 }
 
 /// A shard file: its definition line, header and rows by index.
