@@ -514,3 +514,210 @@ fn links_between_doc_pages_point_to_headings_that_exist() {
     }
     assert!(checked > 5, "{checked} links checked");
 }
+
+// ---- every output the docs show is what the tool prints ---------------------
+
+/// `rotor`'s arguments in a documented command line (`cargo run --release
+/// -- ARGS` or `rotor ARGS`, a trailing `# comment` dropped), if it is one.
+fn rotor_args(line: &str) -> Option<Vec<String>> {
+    let l = line.trim();
+    let rest = l
+        .strip_prefix("cargo run --release -- ")
+        .or_else(|| l.strip_prefix("rotor "))?;
+    let rest = rest.split(" #").next().unwrap_or(rest);
+    Some(rest.split_whitespace().map(str::to_string).collect())
+}
+
+/// The outputs a doc page shows, each with the command that prints it:
+/// a `text` block right after a `sh` block (nothing but blank lines
+/// between) shows the output of its k-th command, the k-th such block;
+/// a `text` block of `$ COMMAND` lines shows each command with the lines
+/// after it.
+fn shown_outputs(doc: &str) -> Vec<(Vec<String>, String)> {
+    let mut out = Vec::new();
+    let mut commands: Vec<Vec<String>> = Vec::new();
+    let mut shown = 0;
+    let mut rest = doc;
+    while let Some(start) = rest.find("```") {
+        let adjacent = rest[..start].trim().is_empty();
+        let after = &rest[start + 3..];
+        let (lang, body_start) = after.split_at(after.find('\n').unwrap_or(0));
+        let body_start = &body_start[1..];
+        let end = body_start.find("```").expect("closed block");
+        let body = &body_start[..end];
+        match lang.trim() {
+            "sh" => {
+                commands = body
+                    .replace("\\\n", " ")
+                    .lines()
+                    .filter_map(rotor_args)
+                    .collect();
+                shown = 0;
+            }
+            "text" if body.starts_with("$ ") => {
+                for part in body.split("$ ").filter(|p| !p.is_empty()) {
+                    let (cmd, printed) = part.split_once('\n').unwrap_or((part, ""));
+                    if let Some(args) = rotor_args(cmd) {
+                        out.push((args, printed.to_string()));
+                    }
+                }
+                commands.clear();
+            }
+            "text" if adjacent && shown < commands.len() => {
+                out.push((commands[shown].clone(), body.to_string()));
+                shown += 1;
+            }
+            _ => commands.clear(),
+        }
+        rest = &body_start[end + 3..];
+    }
+    out
+}
+
+/// Whether a line the docs show is the printed line `p`: equal, or with
+/// `…` standing for what the docs leave out of it.
+fn shows(line: &str, p: &str) -> bool {
+    let (line, p) = (line.trim_end(), p.trim_end());
+    match line.split_once('…') {
+        Some((head, tail)) => {
+            p.len() >= head.len() + tail.len() && p.starts_with(head) && p.ends_with(tail)
+        }
+        None => line == p,
+    }
+}
+
+#[test]
+fn every_output_the_docs_show_is_printed_by_its_command() {
+    let dir = scratch("docs-shown");
+    let (mut checked, mut failures) = (0, Vec::new());
+    for page in [
+        "docs/howto.md",
+        "docs/results.md",
+        "docs/getting-started.md",
+        "README.md",
+    ] {
+        let doc = std::fs::read_to_string(root().join(page)).expect(page);
+        for (args, block) in shown_outputs(&doc) {
+            // Paths of the repository (model files) from the scratch folder.
+            let args: Vec<String> = args
+                .iter()
+                .map(|a| match root().join(a) {
+                    p if a.ends_with(".rotor") && p.exists() => p.display().to_string(),
+                    _ => a.clone(),
+                })
+                .collect();
+            // Output paths in folders (`docs/img/x.png`) get their folders.
+            for a in args
+                .iter()
+                .filter(|a| a.contains('/') && !a.starts_with('/'))
+            {
+                if let Some(parent) = Path::new(a).parent() {
+                    std::fs::create_dir_all(dir.join(parent)).expect("folder");
+                }
+            }
+            let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+            let o = rotor(&refs, &dir);
+            let printed = format!(
+                "{}{}",
+                String::from_utf8_lossy(&o.stdout),
+                String::from_utf8_lossy(&o.stderr)
+            );
+            for line in block
+                .lines()
+                .filter(|l| !l.trim().is_empty() && l.trim() != "...")
+            {
+                if !printed.lines().any(|p| shows(line, p)) {
+                    failures.push(format!(
+                        "{page}: `rotor {}` does not print the line\n{line}",
+                        args.join(" ")
+                    ));
+                }
+            }
+            checked += 1;
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(checked >= 10, "only {checked} shown outputs found");
+}
+
+/// `x` as the docs write it: `m·10ⁿ` with `digits` after the point.
+fn sci(x: f64, digits: usize) -> String {
+    let e = x.abs().log10().floor() as i32;
+    let m = x / 10f64.powi(e);
+    let sup: String = e
+        .to_string()
+        .chars()
+        .map(|c| match c {
+            '-' => '⁻',
+            d => "⁰¹²³⁴⁵⁶⁷⁸⁹"
+                .chars()
+                .nth(d.to_digit(10).expect("digit") as usize)
+                .expect("digit"),
+        })
+        .collect();
+    format!("{m:.digits$}·10{sup}")
+}
+
+/// The `cmrr` column of `rotor scan --analysis cmrr` at 2 Hz over `grids`.
+fn cmrr_scan(dir: &Path, grids: &[&str]) -> Vec<f64> {
+    let mut args = vec!["scan", "--model", "ggg-tilt"];
+    for g in grids {
+        args.extend(["--grid", g]);
+    }
+    args.extend([
+        "--analysis",
+        "cmrr",
+        "--spin",
+        "2",
+        "--common",
+        "a_x",
+        "--differential",
+        "d_x",
+        "--output",
+        "dR_io",
+        "--csv",
+        "s.csv",
+    ]);
+    stdout(&rotor(&args, dir));
+    let text = std::fs::read_to_string(dir.join("s.csv")).expect("csv");
+    let head: Vec<&str> = text.lines().nth(2).expect("header").split(',').collect();
+    let col = head.iter().position(|h| *h == "cmrr").expect("cmrr column");
+    text.lines()
+        .skip(3)
+        .map(|l| {
+            l.split(',')
+                .nth(col)
+                .expect("cmrr")
+                .parse()
+                .expect("number")
+        })
+        .collect()
+}
+
+#[test]
+fn howto_rejection_tables_are_what_the_scans_give() {
+    let dir = scratch("howto-cmrr-scans");
+    let doc = std::fs::read_to_string(root().join("docs/howto.md")).expect("howto.md");
+    let section = doc
+        .split("## 6. ")
+        .nth(1)
+        .and_then(|s| s.split("## 7. ").next())
+        .expect("section 6");
+    let dl = cmrr_scan(&dir, &["dL=-1,-0.1353,0,1"]);
+    for (label, v) in ["−1", "−0.1353 (default)", "0 (balanced arm)", "+1"]
+        .iter()
+        .zip(&dl)
+    {
+        let row = format!("| {label} | {} |", sci(*v, 4));
+        assert!(section.contains(&row), "howto §6 lacks the row {row}");
+    }
+    let kc = cmrr_scan(&dir, &["K_c=5e5,1e6,2e6", "Lambda=1,2.6"]);
+    for (k, label) in ["5·10⁵", "10⁶", "2·10⁶"].iter().enumerate() {
+        let row = format!(
+            "| {label} | {} | {} |",
+            sci(kc[2 * k], 2),
+            sci(kc[2 * k + 1], 2)
+        );
+        assert!(section.contains(&row), "howto §6 lacks the row {row}");
+    }
+}

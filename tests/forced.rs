@@ -423,3 +423,43 @@ fn ggg_rotor_fixed_cmrr_minima_are_where_the_derivative_changes_sign() {
         assert!(min.cmrr <= grid_best, "refined below the grid");
     }
 }
+
+#[test]
+fn ggg_lab_static_cmrr_is_flat_in_spin_away_from_the_critical_speeds() {
+    // The lab-static rejection (docs/results.md): 2.40e-3 within 0.4 % from
+    // 0.2 to 4 Hz, except within 0.02 Hz of the spins where a common mode's
+    // laboratory frequency passes through zero (0.4553, 0.6346 Hz) and of
+    // the equilibrium's branch changes (0.911, 1.268 Hz).
+    let model = rotor::bundled_model("ggg-tilt").expect("ggg-tilt");
+    let m = model.as_ref();
+    let info = m.info();
+    let p = params(m, &[]);
+    let ins = input_indices(info, &["a_x", "d_x", "a_y", "d_y"]).expect("inputs");
+    let outputs: Vec<_> = output_rows(info, &["dR_io"]).expect("outputs")[..2].to_vec();
+    let setup = rotor_sim::CmrrSetup {
+        common: ins[0],
+        differential: ins[1],
+        outputs,
+        signal: rotor_sim::CmrrSignal::Lab {
+            common_y: ins[2],
+            differential_y: ins[3],
+            f_lab_hz: 0.0,
+        },
+    };
+    let spins: Vec<f64> = (0..=760).map(|k| 0.2 + 0.005 * k as f64).collect();
+    let sweep = rotor_sim::cmrr::cmrr_sweep(m, &p, &setup, &spins);
+    let special = [0.4553, 0.6346, 0.911, 1.268];
+    let mut checked = 0;
+    for (pt, spin) in sweep.iter().zip(&spins) {
+        if special.iter().any(|s| (spin - s).abs() < 0.02) {
+            continue;
+        }
+        let c = pt.as_ref().expect("cmrr").cmrr;
+        assert!(
+            (c / 2.4046e-3 - 1.0).abs() < 4e-3,
+            "ν_s = {spin} Hz: lab-static CMRR {c:e}"
+        );
+        checked += 1;
+    }
+    assert!(checked > 600);
+}
