@@ -991,3 +991,82 @@ fn a_reader_that_stops_early_ends_the_run_quietly() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(status.code(), Some(141), "{err}");
 }
+
+#[test]
+fn the_unstable_note_names_the_growing_whirl_by_its_line_in_the_laboratory() {
+    // At 2 Hz with Q = 510 the growing mode is the differential forward
+    // whirl at 0.089491 Hz in the laboratory (`rotor modes`: mode 4); its
+    // conjugate member, listed at 2ν_s − 0.089491 = 3.910509 Hz, is its
+    // image and carries no motion there.
+    let d = scratch("forced-unstable-note");
+    let o = rotor(
+        &[
+            "noise", "--model", "ggg-tilt", "--spin", "2", "--output", "dR_io", "--freq", "2",
+        ],
+        &d,
+    );
+    let note = stderr(&o);
+    assert!(
+        note.contains("a forward whirl at 0.089491 Hz in the laboratory"),
+        "{note}"
+    );
+    let modes = json(&rotor(
+        &["modes", "--model", "ggg-tilt", "--spin", "2", "--json"],
+        &d,
+    ));
+    let list = modes["modes"].as_array().expect("modes");
+    let re = |m: &Value| m["re"].as_f64().expect("re");
+    let top = list.iter().map(re).fold(f64::NEG_INFINITY, f64::max);
+    let freqs: Vec<f64> = list
+        .iter()
+        .filter(|m| re(m) == top)
+        .map(|m| m["freq_hz"].as_f64().expect("freq"))
+        .collect();
+    // Both members of the pair, listed at 0.089491 and 3.910509 Hz.
+    assert_eq!(freqs.len(), 2, "{freqs:?}");
+    assert!(
+        freqs.iter().any(|f| (f - 0.089491).abs() < 1e-6),
+        "{freqs:?}"
+    );
+    assert!(
+        freqs.iter().any(|f| (f - 3.910509).abs() < 1e-6),
+        "{freqs:?}"
+    );
+}
+
+#[test]
+fn plot_none_prints_the_table_and_writes_nothing() {
+    let d = scratch("forced-plot-none");
+    for args in [
+        vec![
+            "response", "--model", "jeffcott", "--spin", "3", "--input", "F_x", "--output", "r",
+            "--freq", "1", "--plot", "none",
+        ],
+        vec![
+            "noise", "--model", "jeffcott", "--spin", "3", "--output", "r", "--freq", "1",
+            "--plot", "none",
+        ],
+        vec![
+            "cmrr",
+            "--model",
+            "ggg-tilt",
+            "--common",
+            "a_x",
+            "--differential",
+            "d_x",
+            "--output",
+            "dR_io",
+            "--spins",
+            "2",
+            "--plot",
+            "none",
+        ],
+    ] {
+        let o = rotor(&args, &d);
+        let out = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(out.lines().count() >= 3, "{args:?} printed {out:?}");
+        assert!(!stderr(&o).contains("wrote"), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read_dir(&d).expect("dir").count(), 0);
+}

@@ -721,3 +721,71 @@ fn howto_rejection_tables_are_what_the_scans_give() {
         assert!(section.contains(&row), "howto §6 lacks the row {row}");
     }
 }
+
+/// The `lang` block after `marker` in `page`.
+fn block_after(page: &str, marker: &str, lang: &str) -> String {
+    let doc = std::fs::read_to_string(root().join(page)).expect(page);
+    let rest = doc
+        .split(marker)
+        .nth(1)
+        .unwrap_or_else(|| panic!("{page}: no {marker:?}"));
+    let open = format!("```{lang}\n");
+    let body = rest.split(&open).nth(1).expect("a block");
+    body.split("```").next().expect("closed").to_string()
+}
+
+/// The keys of a JSON object, sorted, without the docs' `"…"` placeholder.
+fn json_keys(v: &serde_json::Value) -> Vec<String> {
+    let mut k: Vec<String> = v
+        .as_object()
+        .expect("object")
+        .keys()
+        .filter(|k| *k != "…")
+        .cloned()
+        .collect();
+    k.sort();
+    k
+}
+
+#[test]
+fn getting_started_shows_the_real_campbell_csv_and_modes_json() {
+    let dir = scratch("docs-getting-started");
+    stdout(&rotor(&["campbell", "--plot", "none"], &dir));
+    let csv = std::fs::read_to_string(dir.join("campbell.csv")).expect("csv");
+    let shown = block_after("docs/getting-started.md", "each mode's growth rate", "text");
+    let shown: Vec<&str> = shown
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    assert_eq!(shown.len(), 3);
+    for (line, printed) in shown.iter().zip(csv.lines()) {
+        assert!(
+            shows(line, printed),
+            "campbell.csv starts {printed:?}, the docs show {line:?}"
+        );
+    }
+    let v: serde_json::Value = serde_json::from_str(&stdout(&rotor(
+        &["modes", "--model", "ggg", "--spin", "2.0", "--json"],
+        &dir,
+    )))
+    .expect("json");
+    let shown: serde_json::Value = serde_json::from_str(&block_after(
+        "docs/getting-started.md",
+        "## One spin: `rotor modes`",
+        "json",
+    ))
+    .expect("the docs' JSON parses");
+    assert_eq!(json_keys(&shown), json_keys(&v));
+    assert_eq!(json_keys(&shown["modes"][0]), json_keys(&v["modes"][0]));
+    for key in [
+        "spin_hz",
+        "residual_norm",
+        "max_growth",
+        "newton_iterations",
+    ] {
+        assert_eq!(shown[key], v[key], "{key}");
+    }
+    assert_eq!(shown["instability"], v["instability"]);
+    assert_eq!(shown["modes"][0]["freq_hz"], v["modes"][0]["freq_hz"]);
+}

@@ -301,17 +301,21 @@ pub fn plant_modes(l: &Loaded, plant: &Plant) -> Option<rotor_sim::Modes> {
 
 /// Say on stderr when the rotor is unstable at the spin of `modes`: the
 /// response (and the thermal noise) is then the formal steady state, which
-/// a real rotor reaches only under whirl control.
+/// a real rotor reaches only under whirl control. The growing mode is named
+/// by its line in the laboratory, the member of its conjugate pair that
+/// carries the motion there (its lab weight ≥ ½), not by its image.
 pub fn note_if_unstable(modes: Option<&rotor_sim::Modes>) {
     let Some(m) = modes else { return };
     if let Ok(g) = rotor_sim::Growth::of(m, crate::growth::rtol()) {
         if g.unstable {
             eprintln!(
-                "note: the rotor is unstable at ν_s = {} Hz (max Re s = {:.3e} 1/s at ν = {:.6} Hz): \
-                 this is the formal steady state, reached only with the whirl controlled",
+                "note: the rotor is unstable at ν_s = {} Hz (max Re s = {:.3e} 1/s, a {} whirl at \
+                 {:.6} Hz in the laboratory): this is the formal steady state, reached only with \
+                 the whirl controlled",
                 Num(m.spin_hz),
                 g.max_re,
-                g.freq_hz
+                g.whirl,
+                g.whirl_hz.abs()
             );
         }
     }
