@@ -35,7 +35,7 @@ pub struct FreqArgs {
         value_parser = crate::cli::number,
         long,
         value_name = "HZ",
-        allow_negative_numbers = true,
+        allow_hyphen_values = true,
         conflicts_with = "freq"
     )]
     pub from: Option<f64>,
@@ -44,7 +44,7 @@ pub struct FreqArgs {
         value_parser = crate::cli::number,
         long,
         value_name = "HZ",
-        allow_negative_numbers = true,
+        allow_hyphen_values = true,
         conflicts_with = "freq"
     )]
     pub to: Option<f64>,
@@ -65,7 +65,7 @@ pub struct FreqArgs {
         value_name = "F1,F2,…",
         value_delimiter = ',',
         value_parser = crate::cli::number,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub freq: Option<Vec<f64>>,
 }

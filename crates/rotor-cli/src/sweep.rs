@@ -18,7 +18,7 @@ pub struct SweepArgs {
         long,
         value_name = "HZ",
         default_value_t = 0.0,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub from: f64,
     /// Last spin (Hz).
@@ -27,7 +27,7 @@ pub struct SweepArgs {
         long,
         value_name = "HZ",
         default_value_t = 10.0,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub to: f64,
     /// Number of spins, evenly spaced, ends included (at most 100000).

@@ -1170,6 +1170,65 @@ fn potential_with_rate(name: &str, rate: &str, span: Span) -> Diag {
     )
 }
 
+/// A `report` that depends on a rate: an error (outputs are positions).
+#[cold]
+fn report_with_rate(name: &str, rate: &str, span: Span) -> Diag {
+    Diag::error(
+        "E0118",
+        format!("the report `{name}` depends on the rate `{rate}`"),
+        span,
+        format!("depends on `{rate}`"),
+    )
+    .with_help(
+        "a report is an output read from the coordinates (C = dy/dq); a velocity sensor is not \
+         supported: report the position and differentiate its response (H_v = 2*pi*i*f*H)",
+    )
+}
+
+/// A `dissipation` term that depends on no rate: a warning (it is dropped).
+#[cold]
+fn dissipation_without_rates(name: &str, span: Span) -> Diag {
+    Diag::warning(
+        "W0002",
+        format!("the dissipation term `{name}` does not depend on any rate; it is dropped"),
+        span,
+        "no rate in this term",
+    )
+    .with_help(
+        "a dissipation function is quadratic in the rates (e.g. 0.5*c*norm2(dt(R))); \
+         a term without rates dissipates nothing",
+    )
+}
+
+/// A model whose energies, dissipation and forces do not use the spin (or
+/// that declares none): a warning, since the tools still list frequencies
+/// as seen from a frame turning at the spin.
+#[cold]
+fn spin_unused(spin: Option<&(String, Span)>, model_span: Span) -> Diag {
+    let help = "in the rotating frame the spin enters the kinetic energy (e.g. \
+                m*dot(V, cross(omega, R)) and the centrifugal potential); without it the model \
+                does not turn, and `ν = ν_rot + ν_s` shifts its frequencies by a spin it does \
+                not have";
+    match spin {
+        Some((name, span)) => Diag::warning(
+            "W0003",
+            format!("no energy, dissipation or force uses the spin `{name}`"),
+            *span,
+            "declared but unused",
+        )
+        .with_help(help),
+        None => Diag::warning(
+            "W0003",
+            "the model declares no `spin`",
+            model_span,
+            "no spin in this model",
+        )
+        .with_help(format!(
+            "declare exactly one, e.g. `spin w  # rad/s`; {help}"
+        )),
+    }
+}
+
 /// A `kinetic` term that depends on no rate: a warning.
 #[cold]
 fn kinetic_without_rates(name: &str, span: Span) -> Diag {
@@ -1275,6 +1334,7 @@ fn lower_with(
     };
     lw.saw_placeholder = stmts.iter().any(has_placeholder);
     let mut title = String::new();
+    let mut model_line: Option<Span> = None;
     let mut spin: Option<(String, Span)> = None;
     // Where file-level problems point: the `model` line, else the first
     // statement, else the start of the file.
@@ -1287,7 +1347,21 @@ fn lower_with(
     for (i, s) in stmts.iter().enumerate() {
         let kind = match &s.kind {
             StmtKind::Model(t) => {
-                title = t.clone();
+                if let Some(first) = model_line {
+                    lw.diags.push(
+                        Diag::error(
+                            "E0119",
+                            "more than one `model` line",
+                            s.span,
+                            "second model line",
+                        )
+                        .with_secondary(first, "first given here")
+                        .with_help("a model file has one title; remove one of them"),
+                    );
+                } else {
+                    title = t.clone();
+                    model_line = Some(s.span);
+                }
                 continue;
             }
             StmtKind::Param { .. } => DeclKind::Param,
@@ -1433,7 +1507,9 @@ fn lower_with(
             .with_help("declare each generalized coordinate with `coord NAME rate RATE_NAME`"),
         );
     }
-    let spin_name = spin.map_or_else(|| "omega_s".to_string(), |(n, _)| n);
+    let spin_name = spin
+        .clone()
+        .map_or_else(|| "omega_s".to_string(), |(n, _)| n);
     let spin_sym = lw.cx.symbol(&spin_name);
     lw.spin_sym = Some(spin_sym);
     // Pass 3: everything, in file order; a definition is lowered where it
@@ -1498,6 +1574,9 @@ fn lower_with(
                                 }
                                 None => potential.push(v),
                             },
+                            _ if rate.is_none() => {
+                                warnings.push(dissipation_without_rates(name, e.span))
+                            }
                             _ => dissipation.push((name.to_string(), v)),
                         }
                     }
@@ -1553,7 +1632,25 @@ fn lower_with(
                             "report scalars or vectors, e.g. a column of the matrix: M*[1, 0, 0]",
                         ),
                     ),
-                    Some(v) => reports.push((name.to_string(), v)),
+                    Some(v) => {
+                        let comps: Vec<Id> = match &v {
+                            Val::S(x) => vec![*x],
+                            Val::V(x) => x.0.to_vec(),
+                            Val::M(_) => Vec::new(),
+                        };
+                        let rate = lw
+                            .rate_syms
+                            .iter()
+                            .find(|&&r| comps.iter().any(|&c| lw.cx.depends_on_exact(c, r)))
+                            .copied();
+                        match rate {
+                            Some(r) => {
+                                let rn = lw.cx.symbol_name(r).unwrap_or_default();
+                                lw.diags.push(report_with_rate(name, &rn, span));
+                            }
+                            None => reports.push((name.to_string(), v)),
+                        }
+                    }
                     None => lw.ensure_reported(s),
                 }
             }
@@ -1634,6 +1731,17 @@ fn lower_with(
     let cx = lw.cx;
     let (t, u) = (cx.sum(kinetic.iter().map(|k| k.1)), cx.sum(potential));
     let dd = cx.sum(dissipation.iter().map(|d| d.1));
+    let uses_spin = [t, u, dd]
+        .into_iter()
+        .chain(
+            forces
+                .iter()
+                .flat_map(|f| f.value.0.iter().chain(&f.at.0).copied()),
+        )
+        .any(|v| cx.depends_on_exact(v, spin_sym));
+    if !uses_spin && !coords.is_empty() {
+        warnings.push(spin_unused(spin.as_ref(), model_span));
+    }
     Ok(SymModel {
         ctx: cx,
         title,

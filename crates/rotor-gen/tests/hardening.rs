@@ -9,7 +9,7 @@ use std::time::Duration;
 use rotor_gen::{MAX_ERRORS, compile_str};
 
 const BASE: &str = "model \"m\"\nparam m = 1\nparam k = 2\nspin w\ncoord x rate dx\n\
-                    kinetic T = 0.5*m*dx^2\npotential U = 0.5*k*x^2\n";
+                    kinetic T = 0.5*m*dx^2\npotential U = 0.5*(k - m*w^2)*x^2\n";
 
 fn with(extra: &str) -> String {
     format!("{BASE}{extra}\n")
@@ -260,4 +260,56 @@ fn the_registry_does_not_make_a_downstream_crate_warn() {
         reg.contains("#[allow(dead_code)]\npub type ModelCtor"),
         "{reg}"
     );
+}
+
+#[test]
+fn a_dissipation_term_without_rates_is_a_warning_and_dropped() {
+    let m = compile_str("h", "h.rotor", &with("dissipation D = 0.5*k*x^2"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m.warnings.len(), 1, "{}", m.warnings_text);
+    assert_eq!(m.warnings[0].code, "W0002");
+    assert!(
+        m.warnings_text.contains("it is dropped"),
+        "{}",
+        m.warnings_text
+    );
+}
+
+#[test]
+fn a_spin_no_energy_uses_is_a_warning_and_so_is_no_spin() {
+    let unused = BASE.replace("0.5*(k - m*w^2)*x^2", "0.5*k*x^2");
+    let m = compile_str("h", "h.rotor", &unused).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m.warnings.len(), 1, "{}", m.warnings_text);
+    assert_eq!(m.warnings[0].code, "W0003");
+    assert!(
+        m.warnings_text
+            .contains("no energy, dissipation or force uses the spin `w`"),
+        "{}",
+        m.warnings_text
+    );
+    let none = unused.replace("spin w\n", "");
+    let m = compile_str("h", "h.rotor", &none).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m.warnings.len(), 1, "{}", m.warnings_text);
+    assert!(
+        m.warnings_text.contains("the model declares no `spin`"),
+        "{}",
+        m.warnings_text
+    );
+    // A spin used only by a force counts as used.
+    let forced = unused.clone() + "force F at [x, 0, 0] = [w*dx, 0, 0]\n";
+    let m = compile_str("h", "h.rotor", &forced).unwrap_or_else(|e| panic!("{e}"));
+    assert!(m.warnings.is_empty(), "{}", m.warnings_text);
+}
+
+#[test]
+fn a_report_of_a_rate_is_an_error() {
+    for report in [
+        "report v = dx",
+        "report V = [dx, 0, 0]",
+        "report r = x + 0*dx^2 + dx",
+    ] {
+        assert_eq!(codes(&with(report)), ["E0118"], "{report}");
+    }
+    // A report of the coordinates alone compiles.
+    assert!(codes(&with("report R = [x, 0, 0]")).is_empty());
 }

@@ -531,20 +531,34 @@ fn stable_end(points: &[Sample], unstable: usize, step: isize) -> usize {
     }
 }
 
-/// The spins of a uniform scan of `[from_hz, to_hz]` in steps of at most
-/// `step_hz`, both ends included.
-fn scan_spins(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<Vec<f64>, SimError> {
+/// The most points of a stability scan: each is kept (its equilibrium,
+/// eigenvalues and verdict, about 2 KB for a 6-coordinate model with the
+/// work around it) until the edges are refined, so this bounds the memory
+/// to a few GB.
+pub const MAX_SCAN_POINTS: usize = 2_000_000;
+
+/// The number of steps of a uniform scan of `[from_hz, to_hz]` in steps of
+/// at most `step_hz`, or an error when it exceeds [`MAX_SCAN_POINTS`].
+pub fn scan_steps(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<usize, SimError> {
     let steps = ((to_hz - from_hz) / step_hz).ceil().max(1.0);
-    if steps > 1e8 {
+    if !(steps < MAX_SCAN_POINTS as f64) {
         return Err(SimError::InvalidArgument(format!(
-            "scan of {}..{} Hz in steps of {} Hz needs {} points; use a coarser step",
+            "a scan of {}..{} Hz in steps of {} Hz needs {} points, more than the {} a scan \
+             keeps in memory; give a coarser step or a narrower range",
             Num(from_hz),
             Num(to_hz),
             Num(step_hz),
-            Num(steps)
+            Num(steps + 1.0),
+            MAX_SCAN_POINTS
         )));
     }
-    let steps = steps as usize;
+    Ok(steps as usize)
+}
+
+/// The spins of a uniform scan of `[from_hz, to_hz]` in steps of at most
+/// `step_hz`, both ends included.
+fn scan_spins(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<Vec<f64>, SimError> {
+    let steps = scan_steps(from_hz, to_hz, step_hz)?;
     let h = (to_hz - from_hz) / steps as f64;
     Ok((0..=steps)
         .map(|k| {

@@ -31,11 +31,11 @@ pub struct CampbellArgs {
     #[arg(long, value_name = "FILE")]
     pub modes_csv: Option<PathBuf>,
     /// Upper limit of the plot's frequency axis (Hz); default: the highest line.
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub fmax: Option<f64>,
     /// Upper limit of the plot's low-frequency panel (Hz), 0 for none; default: a tenth of
     /// the frequency axis.
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub zoom: Option<f64>,
     /// Fail, writing nothing, if the analysis fails at any spin (by default such spins are
     /// reported and left out).

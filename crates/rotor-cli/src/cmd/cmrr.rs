@@ -39,7 +39,7 @@ pub struct CmrrArgs {
         value_name = "S1,S2,…",
         value_delimiter = ',',
         value_parser = crate::cli::number,
-        allow_negative_numbers = true,
+        allow_hyphen_values = true,
         conflicts_with_all = ["from", "to", "points"]
     )]
     pub spins: Option<Vec<f64>>,
@@ -49,11 +49,11 @@ pub struct CmrrArgs {
     pub signal: SignalArg,
     /// With --signal lab: the signal's frequency in the laboratory (Hz; default 0,
     /// static). It reaches the rotating frame at ν_s + f_lab and |ν_s − f_lab|.
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub f_lab: Option<f64>,
     /// With --signal rotor: the rotating-frame frequency (Hz) of the comparison;
     /// default f = ν_s at each spin.
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub f_rot: Option<f64>,
     #[arg(long, help = crate::json::HELP)]
     pub json: bool,

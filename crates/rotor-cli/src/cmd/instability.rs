@@ -20,7 +20,7 @@ pub struct InstabilityArgs {
         long,
         value_name = "HZ",
         default_value_t = 0.001,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub from: f64,
     /// Highest spin (Hz).
@@ -29,7 +29,7 @@ pub struct InstabilityArgs {
         long,
         value_name = "HZ",
         default_value_t = 10.0,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub to: f64,
     /// Scan step (Hz).
@@ -38,7 +38,7 @@ pub struct InstabilityArgs {
         long,
         value_name = "HZ",
         default_value_t = 1e-3,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub step: f64,
     /// Switch damping off first: parameters named Q or Q_… set to inf, Gamma… to 0
@@ -63,6 +63,8 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
             Num(step)
         );
     }
+    rotor_sim::stability::scan_steps(from, to, step)
+        .map_err(|e| anyhow!("--step {}: {}", Num(step), crate::forced::plain(&e)))?;
     let info = l.model.info().clone();
     let switched = if a.undamped {
         switch_damping_off(&mut l, &a.model, [0.5 * (from + to), to])?

@@ -15,7 +15,7 @@ pub struct ModesArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin frequency ν_s (Hz).
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub spin: f64,
     #[arg(long, help = crate::json::HELP)]
     pub json: bool,

@@ -24,7 +24,7 @@ pub struct NoiseArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin frequency ν_s (Hz).
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub spin: f64,
     /// The output: a report.
     #[arg(long, value_name = "REPORT")]
@@ -38,7 +38,7 @@ pub struct NoiseArgs {
         long,
         value_name = "K",
         default_value_t = 300.0,
-        allow_negative_numbers = true
+        allow_hyphen_values = true
     )]
     pub temperature: f64,
     #[command(flatten)]

@@ -34,7 +34,7 @@ pub struct ResponseArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin frequency ν_s (Hz).
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub spin: f64,
     /// The input: a parameter that is a force amplitude (`rotor models` lists them).
     #[arg(long, value_name = "NAME")]

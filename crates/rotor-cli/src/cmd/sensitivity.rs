@@ -17,7 +17,7 @@ pub struct SensitivityArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin frequency ν_s (Hz).
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub spin: f64,
     /// The parameters to differentiate by, comma-separated (default: every
     /// free parameter of the model).

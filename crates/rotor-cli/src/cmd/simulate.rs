@@ -18,13 +18,13 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin frequency ν_s (Hz).
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub spin: f64,
     /// Length of the run (s).
-    #[arg(value_parser = crate::cli::number, long, value_name = "S", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "S", allow_hyphen_values = true)]
     pub duration: f64,
     /// Output step (s); default duration/2000.
-    #[arg(value_parser = crate::cli::number, long, value_name = "S", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "S", allow_hyphen_values = true)]
     pub dt: Option<f64>,
     /// Initial offset of a coordinate from the equilibrium (repeatable), e.g. `theta_i=1e-5`.
     #[arg(long, value_name = "COORD=VALUE")]

@@ -16,7 +16,7 @@ pub struct StatespaceArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Spin frequency ν_s (Hz).
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub spin: f64,
     /// Inputs (force amplitudes), comma-separated; default: all of the model's inputs.
     #[arg(long, value_name = "NAME,…", value_delimiter = ',')]
