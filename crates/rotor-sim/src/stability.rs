@@ -541,7 +541,7 @@ pub const MAX_SCAN_POINTS: usize = 2_000_000;
 /// at most `step_hz`, or an error when it exceeds [`MAX_SCAN_POINTS`].
 pub fn scan_steps(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<usize, SimError> {
     let steps = ((to_hz - from_hz) / step_hz).ceil().max(1.0);
-    if !(steps < MAX_SCAN_POINTS as f64) {
+    if steps.is_nan() || steps >= MAX_SCAN_POINTS as f64 {
         return Err(SimError::InvalidArgument(format!(
             "a scan of {}..{} Hz in steps of {} Hz needs {} points, more than the {} a scan \
              keeps in memory; give a coarser step or a narrower range",
