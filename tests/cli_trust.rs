@@ -69,3 +69,86 @@ fn an_instability_scan_too_fine_for_memory_is_refused_before_any_work() {
         "--step 1e-300",
     );
 }
+
+/// The bundled Jeffcott model's file with `edit` applied.
+fn jeffcott_with(dir: &std::path::Path, name: &str, edit: impl Fn(String) -> String) -> String {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let src = std::fs::read_to_string(root.join("models/jeffcott.rotor")).expect("jeffcott");
+    let path = dir.join(name);
+    std::fs::write(&path, edit(src)).expect("write model");
+    path.display().to_string()
+}
+
+#[test]
+fn noise_refuses_a_damping_source_that_is_not_dissipative() {
+    let d = scratch("trust-negative-damping");
+    let negative_force = jeffcott_with(&d, "neg-force.rotor", |s| {
+        s.replace("param c_nr = 0 in [0, inf)", "param c_nr = -50")
+    });
+    let negative_term = jeffcott_with(&d, "neg-term.rotor", |s| {
+        s.replace("dissipation D_R = ", "dissipation D_R = -")
+    });
+    for (file, source) in [(&negative_force, "F_nr"), (&negative_term, "D_R")] {
+        let o = rotor(
+            &[
+                "noise",
+                "--model-file",
+                file,
+                "--spin",
+                "2",
+                "--output",
+                "r",
+                "--freq",
+                "1,2",
+                "--json",
+            ],
+            &d,
+        );
+        fails_saying(
+            &o,
+            &format!("the damping source `{source}` is not dissipative at the equilibrium"),
+        );
+        assert!(
+            stderr(&o).contains("has the eigenvalue -"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    // The bundled model, positive damping, is accepted.
+    stdout(&rotor(
+        &[
+            "noise", "--model", "jeffcott", "--spin", "2", "--output", "r", "--freq", "2",
+        ],
+        &d,
+    ));
+}
+
+#[test]
+fn noise_referred_to_an_input_that_does_not_reach_the_output_says_so() {
+    let d = scratch("trust-refer-unreachable");
+    for signal in ["lab", "rotor"] {
+        fails_saying(
+            &rotor(
+                &[
+                    "noise",
+                    "--model",
+                    "jeffcott",
+                    "--spin",
+                    "2",
+                    "--output",
+                    "r",
+                    "--component",
+                    "z",
+                    "--freq",
+                    "1,2",
+                    "--refer-to",
+                    "F_x",
+                    "--signal",
+                    signal,
+                ],
+                &d,
+            ),
+            "--refer-to F_x: F_x does not reach r.z",
+        );
+    }
+}

@@ -526,6 +526,36 @@ impl Plant {
         })
     }
 
+    /// Check that every damping source dissipates at this equilibrium, as
+    /// fluctuation–dissipation needs: its part of `−sym(B1)` (the force
+    /// spectral density over `4 k_B T`) must be positive semi-definite. A
+    /// source with an eigenvalue below `−1e-9` times its largest magnitude
+    /// is named, with that eigenvalue.
+    pub fn check_dissipative(&self) -> Result<(), SimError> {
+        let n = self.n();
+        for (name, b1) in &self.damping {
+            let d = nalgebra::DMatrix::from_fn(n, n, |j, k| -0.5 * (b1[j * n + k] + b1[k * n + j]));
+            if d.iter().any(|x| !x.is_finite()) {
+                return Err(SimError::InvalidArgument(format!(
+                    "the damping source `{name}` is not finite at the equilibrium"
+                )));
+            }
+            let eig = nalgebra::SymmetricEigen::new(d).eigenvalues;
+            let scale = eig.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let lowest = eig.iter().copied().fold(f64::INFINITY, f64::min);
+            if scale > 0.0 && lowest < -1e-9 * scale {
+                return Err(SimError::InvalidArgument(format!(
+                    "the damping source `{name}` is not dissipative at the equilibrium: its part \
+                     of the dissipation matrix -sym(B1) has the eigenvalue {lowest:e} (its largest \
+                     magnitude is {scale:e}); fluctuation-dissipation needs it positive \
+                     semi-definite, so this source has no thermal noise (a negative damping \
+                     coefficient or a negative dissipation term?)"
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// The one-sided thermal-noise PSD of output `row` at `f_hz` and
     /// temperature `kelvin`, by fluctuation–dissipation: each damping source
     /// `d` drives the generalized forces with `S_F = −4 k_B T sym(B1_d)`, and

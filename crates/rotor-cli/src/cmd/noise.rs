@@ -117,6 +117,9 @@ pub fn run(a: NoiseArgs) -> Result<()> {
             info.name
         );
     }
+    plant
+        .check_dissipative()
+        .map_err(|e| anyhow!("model {}: {}", info.name, crate::forced::plain(&e)))?;
     let mut ws = Workspace::default();
     let mut h = Vec::new();
     let mut points = Vec::with_capacity(freqs.len());
@@ -129,9 +132,22 @@ pub fn run(a: NoiseArgs) -> Result<()> {
             plant
                 .transfer_into(f, &mut ws, &mut h)
                 .map_err(|e| anyhow!("{e}"))?;
-            referred.push(pt.psd.sqrt() / r.gain(&h, row).norm());
+            // No transfer at this frequency: nothing to refer to (None).
+            let gain = r.gain(&h, row).norm();
+            referred.push((gain > 0.0).then(|| pt.psd.sqrt() / gain));
         }
         points.push(pt);
+    }
+    if let Some(r) = &referral {
+        if !referred.is_empty() && referred.iter().all(Option::is_none) {
+            bail!(
+                "--refer-to {}: {} does not reach {} (its response is 0 at every frequency asked), \
+                 so the noise cannot be referred to it; choose another --component or input",
+                r.input,
+                r.input,
+                plant.outputs[row]
+            );
+        }
     }
     let budget = Budget {
         names: plant.damping.iter().map(|d| d.0.as_str()).collect(),
@@ -252,8 +268,9 @@ struct Budget<'a> {
     points: Vec<NoisePoint>,
     /// What the noise is referred to, if anything.
     referral: Option<&'a Referral>,
-    /// The ASD referred to the `--refer-to` input, per point (or empty).
-    referred: Vec<f64>,
+    /// The ASD referred to the `--refer-to` input, per point (or empty);
+    /// `None` where the input does not reach the output.
+    referred: Vec<Option<f64>>,
 }
 
 impl Budget<'_> {
@@ -271,8 +288,13 @@ impl Budget<'_> {
                     .collect();
                 let mut o =
                     json!({"f_hz": p.f_hz, "psd": p.psd, "asd": p.psd.sqrt(), "terms": terms});
-                if let Some(r) = self.referred.get(k) {
-                    o["referred_asd"] = json!(r);
+                match self.referred.get(k) {
+                    Some(Some(r)) => o["referred_asd"] = json!(r),
+                    Some(None) => {
+                        o["referred_asd"] = Value::Null;
+                        o["referred_note"] = json!("no transfer from the input to the output here");
+                    }
+                    None => {}
                 }
                 o
             })
@@ -300,7 +322,7 @@ impl Budget<'_> {
             csv::push_fields(&mut out, [p.psd, p.psd.sqrt()]);
             csv::push_fields(&mut out, p.terms.iter().copied());
             if let Some(r) = self.referred.get(k) {
-                csv::push_fields(&mut out, [*r]);
+                csv::push_fields(&mut out, [r.unwrap_or(f64::NAN)]);
             }
             out.push('\n');
         }
@@ -356,8 +378,10 @@ impl Budget<'_> {
             for t in &p.terms {
                 line.push_str(&format!(" {:>13.6e}", t.sqrt()));
             }
-            if let Some(r) = self.referred.get(k) {
-                line.push_str(&format!(" {r:>16.6e}"));
+            match self.referred.get(k) {
+                Some(Some(r)) => line.push_str(&format!(" {r:>16.6e}")),
+                Some(None) => line.push_str(&format!(" {:>16}", "no transfer")),
+                None => {}
             }
             println!("{line}");
         }
