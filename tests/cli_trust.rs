@@ -152,3 +152,86 @@ fn noise_referred_to_an_input_that_does_not_reach_the_output_says_so() {
         );
     }
 }
+
+#[test]
+fn a_plot_with_nothing_to_draw_does_not_lose_the_data() {
+    let d = scratch("trust-empty-plot");
+    let o = rotor(
+        &[
+            "noise",
+            "--model",
+            "jeffcott",
+            "--spin",
+            "2",
+            "--output",
+            "r",
+            "--freq",
+            "1,2",
+            "--temperature",
+            "0",
+            "--plot",
+            "n.png",
+            "--csv",
+            "n.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(d.join("n.csv")).expect("the CSV is written");
+    assert_eq!(csv.lines().nth(1), Some("1,0,0,0,0"));
+    assert!(std::fs::metadata(d.join("n.png")).expect("the plot").len() > 0);
+    let o = rotor(
+        &[
+            "selfcenter",
+            "--model",
+            "ggg-tilt",
+            "--set",
+            "eps=0",
+            "--points",
+            "20",
+            "--plot",
+            "s.png",
+            "--csv",
+            "s.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(d.join("s.csv").exists() && d.join("s.png").exists());
+}
+
+#[test]
+fn messages_name_coordinates_in_words_not_as_rust_lists() {
+    let d = scratch("trust-words");
+    // ggg at eps = 0 hangs straight: its azimuths are singular.
+    let o = rotor(
+        &[
+            "selfcenter",
+            "--set",
+            "eps=0",
+            "--points",
+            "20",
+            "--csv",
+            "s.csv",
+            "--plot",
+            "none",
+        ],
+        &d,
+    );
+    let err = stderr(&o);
+    assert!(
+        err.contains("null direction mostly along phi_a, phi_o, phi_i"),
+        "{err}"
+    );
+    for bad in ["[\"", "\"]", "os error", "non-finite the"] {
+        assert!(!err.contains(bad), "{bad:?} in: {err}");
+    }
+    let out = stdout(&rotor(
+        &["matrices", "--model", "jeffcott", "--spin", "1"],
+        &d,
+    ));
+    assert!(
+        out.lines().next().is_some_and(|l| l.contains("q0: x = ")),
+        "{out}"
+    );
+}

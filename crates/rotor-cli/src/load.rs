@@ -176,13 +176,17 @@ fn validate(l: &Loaded, set: &[String]) -> Result<()> {
             .map(|j| info.coordinates[j].as_str())
             .collect();
         bail!(
-            "the parameters make the kinetic energy not positive definite (coordinates {:?}): a mass, \
+            "the parameters make the kinetic energy not positive definite (coordinates {}): a mass, \
              length or moment of inertia is zero or negative{}",
             if bad.is_empty() {
-                info.coordinates.iter().map(String::as_str).collect()
+                info.coordinates
+                    .iter()
+                    .map(String::as_str)
+                    .collect::<Vec<_>>()
             } else {
                 bad
-            },
+            }
+            .join(", "),
             set_hint(set)
         );
     }

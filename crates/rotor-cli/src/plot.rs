@@ -839,7 +839,28 @@ impl LinePlot {
             y1 = y1.max(y);
         }
         if !(x0.is_finite() && y0.is_finite()) {
-            bail!("nothing to plot: no finite points");
+            // The data are still written (the CSV); the figure says why it
+            // is empty instead of failing the run.
+            let why = if self.log_y || self.log_x {
+                "nothing to draw: no value is finite and nonzero (a log scale shows only those)"
+            } else {
+                "nothing to draw: no value is finite"
+            };
+            let (w, h) = root.dim_in_pixel();
+            let (w, h) = (w as i32, h as i32);
+            root.draw(&Text::new(
+                self.title.clone(),
+                (15, 15),
+                ("sans-serif", 24).into_font(),
+            ))
+            .map_err(err)?;
+            root.draw(&Text::new(
+                why,
+                (w / 2 - 330, h / 2),
+                ("sans-serif", 22).into_font(),
+            ))
+            .map_err(err)?;
+            return Ok(());
         }
         let (x0, x1) = if self.log_x {
             decades(x0, x1, "x")?

@@ -122,10 +122,11 @@ impl Eval<'_> {
             return Err(SimError::NonFinite {
                 spin_hz: self.spin_hz,
                 quantity: format!(
-                    "equilibrium Jacobian ∂r[{}]/∂{} = {} at q = {q:?}",
+                    "the equilibrium Jacobian ∂r[{}]/∂{} = {} at {}",
                     names[k / n],
                     names[k % n],
-                    self.jac[k]
+                    self.jac[k],
+                    named_values(names, q)
                 ),
             });
         }
@@ -144,9 +145,10 @@ impl Eval<'_> {
             Some(j) => Err(SimError::NonFinite {
                 spin_hz: self.spin_hz,
                 quantity: format!(
-                    "equilibrium residual r[{}] = {} at q = {q:?}",
+                    "the equilibrium residual r[{}] = {} at {}",
                     self.model.info().coordinates[j],
-                    self.r[j]
+                    self.r[j],
+                    named_values(&self.model.info().coordinates, q)
                 ),
             }),
             None => Ok(()),
@@ -603,7 +605,10 @@ fn solve_newton_in(
     if let Some(j) = start.iter().position(|x| !x.is_finite()) {
         return Err(SimError::NonFinite {
             spin_hz,
-            quantity: format!("equilibrium start {} = {}", info.coordinates[j], start[j]),
+            quantity: format!(
+                "the equilibrium start {} = {}",
+                info.coordinates[j], start[j]
+            ),
         });
     }
     let NewtonScratch {
@@ -1071,4 +1076,14 @@ fn substeps(
         }
     }
     None
+}
+
+/// `x = 1e-4, y = 0` for the coordinates `names` at `q`, for messages.
+fn named_values(names: &[String], q: &[f64]) -> String {
+    names
+        .iter()
+        .zip(q)
+        .map(|(n, v)| format!("{n} = {}", crate::Num(*v)))
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -52,10 +52,11 @@ pub enum SimError {
     /// column equilibration) so the Newton step is undefined.
     #[error(
         "singular equilibrium Jacobian at ν_s = {spin} Hz (iteration {iteration}): \
-         reciprocal condition {rcond:e}, null direction mostly along {coordinates:?}; \
+         reciprocal condition {rcond:e}, null direction mostly along {coords}; \
          this is a critical speed or a coordinate singularity: step around this spin, \
          or use coordinates that are regular here",
-        spin = Num(*.spin_hz)
+        spin = Num(*.spin_hz),
+        coords = .coordinates.join(", ")
     )]
     SingularJacobian {
         /// Spin (Hz).
@@ -72,10 +73,11 @@ pub enum SimError {
     /// the motion here (docs/physics.md §6), so modes would be noise.
     #[error(
         "singular mass matrix at ν_s = {spin} Hz (conditioning {ratio:e}); \
-         the coordinates {coordinates:?} are singular here (e.g. an azimuth φ undefined \
+         the coordinates {coords} are singular here (e.g. an azimuth φ undefined \
          at tilt θ = 0); use coordinates that are regular here (e.g. the horizontal \
          components of each beam's unit vector) or a spin where the tilt is not zero",
-        spin = Num(*.spin_hz)
+        spin = Num(*.spin_hz),
+        coords = .coordinates.join(", ")
     )]
     SingularMass {
         /// Spin (Hz).
@@ -113,7 +115,7 @@ pub enum SimError {
     },
 
     /// Some other computed quantity is NaN or infinite.
-    #[error("non-finite {quantity} at ν_s = {spin} Hz; check the parameters and the start", spin = Num(*.spin_hz))]
+    #[error("{quantity} is not finite at ν_s = {spin} Hz; check the parameters and the start", spin = Num(*.spin_hz))]
     NonFinite {
         /// Spin (Hz).
         spin_hz: f64,

@@ -458,8 +458,9 @@ impl Plant {
         let (m, p) = (self.inputs.len(), self.outputs.len());
         if input.0 >= m || input.1 >= m || output.0 >= p || output.1 >= p {
             return Err(SimError::InvalidArgument(format!(
-                "input pair {input:?} or output pair {output:?} out of range \
-                 ({m} inputs, {p} outputs)"
+                "input pair ({}, {}) or output pair ({}, {}) out of range \
+                 ({m} inputs, {p} outputs)",
+                input.0, input.1, output.0, output.1
             )));
         }
         if !(f_hz.is_finite() && f_hz >= 0.0) {

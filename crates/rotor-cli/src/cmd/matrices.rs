@@ -50,7 +50,18 @@ pub fn run(a: MatricesArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&obj)?);
         return Ok(());
     }
-    println!("{} at ν_s = {} Hz, q0 = {:?}", info.name, Num(spin), eq.q);
+    let q0: Vec<String> = info
+        .coordinates
+        .iter()
+        .zip(&eq.q)
+        .map(|(c, v)| format!("{c} = {}", Num(*v)))
+        .collect();
+    println!(
+        "{} at ν_s = {} Hz, q0: {}",
+        info.name,
+        Num(spin),
+        q0.join(", ")
+    );
     for (name, v) in [
         ("M", &mats.m),
         ("A2", &mats.a2),
