@@ -235,3 +235,74 @@ fn messages_name_coordinates_in_words_not_as_rust_lists() {
         "{out}"
     );
 }
+
+#[test]
+fn options_given_twice_or_empty_are_refused() {
+    let d = scratch("trust-ignored-options");
+    fails_saying(
+        &rotor(
+            &["modes", "--spin", "1", "--set", "Q=10", "--set", "Q=20"],
+            &d,
+        ),
+        "--set Q=10 --set Q=20: `Q` is set twice; give it once",
+    );
+    for inputs in ["", "a_x,", ",a_x"] {
+        fails_saying(
+            &rotor(
+                &[
+                    "statespace",
+                    "--model",
+                    "ggg-tilt",
+                    "--spin",
+                    "1",
+                    "--inputs",
+                    inputs,
+                ],
+                &d,
+            ),
+            "--inputs",
+        );
+        let o = rotor(
+            &[
+                "statespace",
+                "--model",
+                "ggg-tilt",
+                "--spin",
+                "1",
+                "--inputs",
+                inputs,
+            ],
+            &d,
+        );
+        assert!(stderr(&o).contains("an empty name"), "{}", stderr(&o));
+    }
+}
+
+#[test]
+fn the_regular_coordinates_hint_follows_the_content_not_the_name() {
+    let d = scratch("trust-twin-hint");
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let ggg = std::fs::read_to_string(root.join("models/ggg.rotor")).expect("ggg");
+    // A copy of the bundled model keeps the hint; the same file under
+    // another name, or an edited copy, does not get it.
+    for (name, text, hinted) in [
+        ("ggg.rotor", ggg.clone(), true),
+        ("g.rotor", ggg.clone(), false),
+        ("one.rotor", ggg.clone(), false),
+        (
+            "ggg.rotor",
+            ggg.replace("param Q = 510", "param Q = 511"),
+            false,
+        ),
+    ] {
+        std::fs::write(d.join(name), &text).expect("write");
+        let o = rotor(&["modes", "--model-file", name, "--spin", "0"], &d);
+        assert!(!o.status.success());
+        assert_eq!(
+            stderr(&o).contains("hint: the same physics"),
+            hinted,
+            "{name}: {}",
+            stderr(&o)
+        );
+    }
+}

@@ -121,12 +121,21 @@ impl FreqArgs {
     }
 }
 
-/// A comma-separated option's names, trimmed, empty ones dropped.
-pub fn names(list: &[String]) -> Vec<&str> {
-    list.iter()
-        .map(|s| s.trim())
-        .filter(|s| !s.is_empty())
-        .collect()
+/// A comma-separated option's names, trimmed; an empty name (`--inputs ''`,
+/// `--inputs a_x,`) is an error naming the option.
+pub fn names<'a>(option: &str, list: &'a [String]) -> Result<Vec<&'a str>> {
+    let names: Vec<&str> = list.iter().map(|s| s.trim()).collect();
+    if names.iter().any(|s| s.is_empty()) {
+        bail!(
+            "{option} {}: an empty name; give names separated by commas (e.g. a_x,d_x), or \
+             leave the option out for all",
+            match list.join(",") {
+                j if j.is_empty() => "''".to_string(),
+                j => j,
+            }
+        );
+    }
+    Ok(names)
 }
 
 /// The plant of the loaded model at `spin_hz` with the named inputs and

@@ -69,6 +69,7 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
     };
     let info = model.info().clone();
     let mut params = info.default_params();
+    let mut given: Vec<(&str, &str)> = Vec::new();
     for s in &args.set {
         let (name, value) = s
             .split_once('=')
@@ -80,6 +81,10 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
             );
         }
         let k = param_index(&info, name).map_err(|why| anyhow!("--set {s}: {why}"))?;
+        if let Some((_, first)) = given.iter().find(|(n, _)| *n == name) {
+            bail!("--set {first} --set {s}: `{name}` is set twice; give it once");
+        }
+        given.push((name, s));
         let v = parse_number(value).map_err(|why| anyhow!("--set {s}: {why}"))?;
         info.check_param(k, v)
             .map_err(|e| anyhow!("--set {s}: {e}"))?;
@@ -259,12 +264,32 @@ pub fn hint_for(l: &Loaded, e: &rotor_sim::SimError) -> String {
     }
 }
 
-/// Bundled models named after this one (e.g. `ggg-tilt` for `ggg`).
+/// The bundled models with the same physics in other coordinates (e.g.
+/// `ggg-tilt` for `ggg`): only when the loaded model is a bundled one, or a
+/// file whose description is that of the bundled model of its name, and
+/// only twins `NAME-…` with the same parameters and defaults. A user's file
+/// that merely shares a name's prefix gets none.
 pub fn regular_twins(l: &Loaded) -> Vec<&'static str> {
     let info = l.model.info();
+    let Some(bundled) = crate::registry::model(&info.name) else {
+        return Vec::new();
+    };
+    if bundled.info() != info {
+        return Vec::new();
+    }
+    let same_params = |other: &rotor_sim::ModelInfo| {
+        other.params.len() == info.params.len()
+            && other
+                .params
+                .iter()
+                .zip(&info.params)
+                .all(|(a, b)| a.name == b.name && a.default.to_bits() == b.default.to_bits())
+    };
+    let prefix = format!("{}-", info.name);
     crate::registry::names()
         .into_iter()
-        .filter(|n| n.starts_with(&info.name) && *n != info.name)
+        .filter(|n| n.starts_with(&prefix))
+        .filter(|n| crate::registry::model(n).is_some_and(|m| same_params(m.info())))
         .collect()
 }
 

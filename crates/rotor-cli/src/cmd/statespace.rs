@@ -45,8 +45,8 @@ pub fn run(a: StatespaceArgs) -> Result<()> {
     let plant = plant_at(
         &l,
         a.spin,
-        &names(&inputs),
-        &names(&outputs),
+        &names("--inputs", &inputs)?,
+        &names("--outputs", &outputs)?,
         ("--inputs", "--outputs"),
     )?;
     let ss = plant
