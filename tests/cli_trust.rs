@@ -306,3 +306,45 @@ fn the_regular_coordinates_hint_follows_the_content_not_the_name() {
         );
     }
 }
+
+#[test]
+fn sensitivity_of_a_nearly_coalescing_pair_is_null_and_marked_defective() {
+    // Jeffcott at k = 0: a free mass, whose laboratory modes sit at 0 in a
+    // Jordan block: ∂ν/∂k = 1/(4π √(k m)) is infinite there. At k = 1 the
+    // closed form ν = √(k/m)/2π (undamped: Q = inf) gives ∂ν/∂k = ν/(2k).
+    let d = scratch("trust-defective");
+    let run = |k: &str| {
+        serde_json::from_str::<serde_json::Value>(&stdout(&rotor(
+            &[
+                "sensitivity",
+                "--model",
+                "jeffcott",
+                "--spin",
+                "2",
+                "--set",
+                k,
+                "--set",
+                "Q=inf",
+                "--json",
+            ],
+            &d,
+        )))
+        .expect("json")
+    };
+    let v = run("k=0");
+    for m in v["modes"].as_array().expect("modes") {
+        assert_eq!(m["defective"], true, "{m}");
+        assert!(m["d_freq_hz"]["k"].is_null(), "{m}");
+    }
+    let v = run("k=1");
+    let nu = (1.0f64 / 1000.0).sqrt() / std::f64::consts::TAU;
+    for m in v["modes"].as_array().expect("modes") {
+        assert_eq!(m["defective"], false);
+        let d = m["d_freq_hz"]["k"].as_f64().expect("finite");
+        assert!(
+            (d.abs() / (nu / 2.0) - 1.0).abs() < 1e-6,
+            "{d} vs {}",
+            nu / 2.0
+        );
+    }
+}

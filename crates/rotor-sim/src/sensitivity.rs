@@ -63,9 +63,11 @@ impl ModeSensitivity {
 }
 
 /// A mode counts as defective when `|wᵀ P′(s) v|` is below this fraction of
-/// `Σ |w_i| |P′(s)_ij| |v_j|` (the eigenvalue's condition number above its
-/// inverse: its first-order change would be mostly rounding).
-const DEFECTIVE_RTOL: f64 = 1e-10;
+/// `Σ |w_i| |P′(s)_ij| |v_j|`: its condition number is above `1/√ε`. Two
+/// eigenvalues that nearly coalesce split by `√δ` under a perturbation `δ`,
+/// so at rounding's `δ ~ ε` their first-order change is rounding-dominated
+/// (and grows without bound as they meet): it is not reported.
+const DEFECTIVE_RTOL: f64 = 1.4901161193847656e-8;
 
 /// The sensitivities of `modes` (computed at the equilibrium `q0`, spin
 /// `spin_hz`, parameters `p`) to the parameters `params` (indices).
@@ -95,11 +97,12 @@ pub fn sensitivities(
     let equilibrium = equilibrium_shift(model, q0, spin_hz, p, params)?;
     let mut mats = Matrices::zeros(n);
     model.matrices(q0, omega, p, &mut mats);
-    let pencils: Vec<Pencil> = modes
+    let mut pencils: Vec<Pencil> = modes
         .modes
         .iter()
         .map(|m| Pencil::new(&mats, m.s))
         .collect();
+    mark_partners_defective(&mut pencils);
     let mut ds = vec![Vec::with_capacity(params.len()); pencils.len()];
     let (mut dmats, mut dp) = (Matrices::zeros(n), vec![0.0; np]);
     for (&j, dq) in params.iter().zip(&equilibrium) {
@@ -183,6 +186,33 @@ struct Pencil {
     w: Vec<c64>,
     denominator: c64,
     defective: bool,
+}
+
+/// Eigenvalues closer than this fraction of the spectral radius count as
+/// one coalescing pair ([`mark_partners_defective`]).
+const PAIR_RTOL: f64 = 1e-6;
+
+/// Two eigenvalues coalesce together: the nearest partner of a defective
+/// eigenvalue, when it is within [`PAIR_RTOL`] of the spectral radius, is
+/// defective too, though rounding may leave its own condition just under
+/// the bound.
+fn mark_partners_defective(pencils: &mut [Pencil]) {
+    let radius = pencils.iter().fold(0.0f64, |m, p| m.max(p.s.norm()));
+    let flagged: Vec<usize> = (0..pencils.len())
+        .filter(|&k| pencils[k].defective)
+        .collect();
+    for k in flagged {
+        let nearest = (0..pencils.len()).filter(|&j| j != k).min_by(|&a, &b| {
+            (pencils[a].s - pencils[k].s)
+                .norm()
+                .total_cmp(&(pencils[b].s - pencils[k].s).norm())
+        });
+        if let Some(j) = nearest {
+            if (pencils[j].s - pencils[k].s).norm() <= PAIR_RTOL * radius {
+                pencils[j].defective = true;
+            }
+        }
+    }
 }
 
 /// Rayleigh-quotient steps that refine an eigenvalue on the pencil itself.
