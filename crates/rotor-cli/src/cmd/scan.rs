@@ -12,7 +12,7 @@
 //! shard is complete.
 
 use std::fs;
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, Read as _, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
@@ -137,6 +137,10 @@ pub struct ScanMergeArgs {
 
 /// The most grid points of one scan.
 const MAX_GRID: usize = 1_000_000_000;
+
+/// The largest scan CSV in bytes (1 GiB): a shard, a partial file, the
+/// parts of one `scan-merge` together. Such a file is read only up to it.
+const MAX_CSV: u64 = 1 << 30;
 
 /// The most worker threads `--jobs` takes.
 const MAX_JOBS: usize = 1024;
@@ -414,6 +418,59 @@ fn row(out: &mut String, grid: &Grid, ncols: usize, o: &Outcome) {
     }
 }
 
+/// What kind of file system object `t` is, unless it is a regular file.
+fn special_kind(t: fs::FileType) -> Option<&'static str> {
+    use std::os::unix::fs::FileTypeExt;
+    Some(if t.is_file() {
+        return None;
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "another kind of file"
+    })
+}
+
+/// A scan CSV as text: a regular file (symbolic links followed; a FIFO, a
+/// device or a directory is refused before it is opened) of at most `limit`
+/// bytes, of which at most `limit + 1` are read whatever the file system
+/// claims. `what` names it in messages (`part x.csv`), `limit_is` says what
+/// the limit is.
+fn read_scan_csv(path: &Path, what: &str, limit: u64, limit_is: &str) -> Result<String> {
+    let shown = format!("{what} {}", path.display());
+    let valid = "a scan CSV is a regular file that `rotor scan` wrote";
+    let meta = fs::metadata(path).with_context(|| format!("{shown}: cannot read it"))?;
+    if let Some(kind) = special_kind(meta.file_type()) {
+        bail!("{shown} is not a regular file but {kind}; {valid}");
+    }
+    let file = fs::File::open(path).with_context(|| format!("{shown}: cannot open it"))?;
+    let meta = file
+        .metadata()
+        .with_context(|| format!("{shown}: cannot read it"))?;
+    if let Some(kind) = special_kind(meta.file_type()) {
+        bail!("{shown} is not a regular file but {kind}; {valid}");
+    }
+    let too_large = || anyhow!("{shown} is larger than {limit} bytes ({limit_is})");
+    if meta.len() > limit {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .with_context(|| format!("{shown}: cannot read it"))?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large());
+    }
+    String::from_utf8(bytes).map_err(|_| anyhow!("{shown} is not UTF-8 text; {valid}"))
+}
+
 /// `FILE.part`.
 fn part_path(csv: &Path) -> PathBuf {
     let mut s = csv.as_os_str().to_owned();
@@ -442,11 +499,13 @@ fn resume_from(
     strict: bool,
 ) -> Result<Resumed> {
     let shown = part.display();
-    if !part.is_file() {
-        bail!("--resume: {shown} is not a regular file, so not a partial scan; remove it");
-    }
-    let file = fs::File::open(part).with_context(|| format!("--resume: cannot open {shown}"))?;
-    let mut reader = BufReader::new(file);
+    let text = read_scan_csv(
+        part,
+        "--resume:",
+        MAX_CSV,
+        "the 1 GiB a scan's CSV can have",
+    )?;
+    let mut reader = text.as_bytes();
     let mut line = String::new();
     let mut offset = 0u64;
     for expected in first_lines {
@@ -577,8 +636,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
     }
     // The complete partial file, read once: the heat map's column, and the
     // CSV's target replaced by it.
-    let text =
-        fs::read_to_string(&part).with_context(|| format!("cannot read {}", part.display()))?;
+    let text = read_scan_csv(&part, "--csv", MAX_CSV, "the 1 GiB a scan's CSV can have")?;
     if let (Some((id, format)), Some((_, _, c))) = (plot_id, &plot) {
         let values = column_of(&text, grid.axes.len() + 1 + c);
         let png = heat_map(&grid, &columns[*c], &values, format, &l.model.info().name)?;
@@ -900,9 +958,8 @@ struct Shard {
     rows: Vec<(usize, String)>,
 }
 
-fn read_shard(path: &Path) -> Result<Shard> {
+fn read_shard(path: &Path, text: &str) -> Result<Shard> {
     let shown = path.display();
-    let text = fs::read_to_string(path).with_context(|| format!("{shown}: cannot read it"))?;
     let mut lines = text.lines();
     let definition = lines
         .next()
@@ -978,10 +1035,23 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
     for p in &a.parts {
         outputs.refuse_input(p, "part")?;
     }
-    let shards = a
-        .parts
+    // The parts of one scan make one CSV: they are read within its limit.
+    let mut texts = Vec::with_capacity(a.parts.len());
+    let mut left = MAX_CSV;
+    for p in &a.parts {
+        let text = read_scan_csv(
+            p,
+            "part",
+            left,
+            "the parts of a scan have at most 1 GiB together",
+        )?;
+        left -= text.len() as u64;
+        texts.push(text);
+    }
+    let shards = texts
         .iter()
-        .map(|p| read_shard(p))
+        .zip(&a.parts)
+        .map(|(t, p)| read_shard(p, t))
         .collect::<Result<Vec<_>>>()?;
     let first = &shards[0];
     for (s, path) in shards.iter().zip(&a.parts).skip(1) {
