@@ -1,5 +1,6 @@
 //! What `rotor scan --resume` and `rotor scan-merge` read back is checked:
-//! parts and partial files are regular files of bounded size.
+//! parts and partial files are regular files of bounded size, and the
+//! fingerprint changes with the model file.
 
 mod common;
 
@@ -7,7 +8,20 @@ use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use common::cli::{fails_saying, scratch, stderr};
+use common::cli::{fails_saying, rotor, scratch, stderr};
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).expect("read")
+}
+
+fn write(path: &Path, text: &str) {
+    std::fs::write(path, text).expect("write");
+}
+
+/// The bundled Jeffcott rotor's model file.
+fn jeffcott() -> String {
+    read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("models/jeffcott.rotor"))
+}
 
 /// `rotor ARGS` in `dir`, which must end within `secs` seconds (else it is
 /// killed and the test fails: a read that hangs).
@@ -34,6 +48,22 @@ fn rotor_within(args: &[&str], dir: &Path, secs: u64) -> Output {
 /// A successful run.
 fn ok(o: &Output) {
     assert!(o.status.success(), "{}", stderr(o));
+}
+
+/// The first `n` lines of `text`, each with its newline.
+fn head(text: &str, n: usize) -> String {
+    text.lines().take(n).map(|l| format!("{l}\n")).collect()
+}
+
+/// A Jeffcott scan at 1 Hz over a 200-point grid (shard `shard`, if any).
+fn jeffcott_scan(dir: &Path, model: &[&str], csv: &str, shard: Option<&str>) -> Output {
+    let mut args = vec!["scan", "--spin", "1", "--csv", csv];
+    args.extend(model);
+    args.extend(["--grid", "k=1e7:4e7:100", "--grid", "m=500,700"]);
+    if let Some(s) = shard {
+        args.extend(["--shard", s]);
+    }
+    rotor(&args, dir)
 }
 
 #[test]
@@ -87,4 +117,40 @@ fn parts_and_resume_files_are_regular_files_of_bounded_size() {
         &rotor_within(&a, &dir, 30),
         "--resume: b.csv.part is larger than 1073741824 bytes",
     );
+}
+
+#[test]
+fn the_fingerprint_changes_with_a_force_of_the_model_file() {
+    let dir = scratch("trust-fingerprint");
+    let source = jeffcott();
+    let edited = source.replacen("[F_x, F_y, 0]", "[3*F_x, F_y, 0]", 1);
+    assert_ne!(edited, source);
+    let model = ["--model-file", "m.rotor"];
+    write(&dir.join("m.rotor"), &source);
+    ok(&jeffcott_scan(&dir, &model, "p1.csv", Some("1/2")));
+    ok(&jeffcott_scan(&dir, &model, "full.csv", None));
+    let full = read(&dir.join("full.csv"));
+    write(&dir.join("m.rotor"), &edited);
+    ok(&jeffcott_scan(&dir, &model, "p2.csv", Some("2/2")));
+    fails_saying(
+        &rotor(&["scan-merge", "p1.csv", "p2.csv", "-o", "m.csv"], &dir),
+        "p2.csv is from another scan than p1.csv",
+    );
+    assert!(!dir.join("m.csv").exists());
+    // --resume does not continue the old model's rows with the new one's.
+    write(&dir.join("r.csv.part"), &head(&full, 3 + 70));
+    let mut args = model.to_vec();
+    args.push("--resume");
+    fails_saying(
+        &jeffcott_scan(&dir, &args, "r.csv", None),
+        "--resume: r.csv.part is not this scan's partial file",
+    );
+    // The same file again is the same scan.
+    write(&dir.join("m.rotor"), &source);
+    ok(&jeffcott_scan(&dir, &model, "p2.csv", Some("2/2")));
+    ok(&rotor(
+        &["scan-merge", "p1.csv", "p2.csv", "-o", "m.csv"],
+        &dir,
+    ));
+    assert_eq!(read(&dir.join("m.csv")), full);
 }

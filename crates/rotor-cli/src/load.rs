@@ -48,18 +48,35 @@ pub struct Loaded {
     pub derived: Vec<(String, f64)>,
     /// Where it came from (for messages).
     pub source: String,
+    /// For a model file: a hash of what it compiled to (its description
+    /// and every tape), which a scan's fingerprint covers.
+    pub digest: Option<u64>,
 }
 
 /// Load the model named by the options and apply `--set`.
 pub fn load(args: &ModelArgs) -> Result<Loaded> {
-    let (model, source): (Box<dyn Model>, String) = match &args.model_file {
+    let (model, source, digest): (Box<dyn Model>, String, _) = match &args.model_file {
         Some(path) => {
             let m = InterpretedModel::from_file(path)
                 .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
-            (Box::new(m), path.display().to_string())
+            let c = m.compiled();
+            let tapes = [
+                &c.residual,
+                &c.residual_value,
+                &c.matrices,
+                &c.report,
+                &c.derived,
+                &c.residual_params,
+                &c.damping,
+                &c.kinetic,
+                &c.matrices_tangent,
+                &c.lagrangian,
+            ];
+            let digest = rotor_gen::fnv1a(format!("{:?}{tapes:?}", c.meta).as_bytes());
+            (Box::new(m), path.display().to_string(), Some(digest))
         }
         None => match crate::registry::model(&args.model) {
-            Some(m) => (m, format!("bundled model `{}`", args.model)),
+            Some(m) => (m, format!("bundled model `{}`", args.model), None),
             None => bail!(
                 "--model {}: no such bundled model; valid: {} (or --model-file PATH for any model file)",
                 args.model,
@@ -98,6 +115,7 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
         params,
         derived,
         source,
+        digest,
     };
     validate(&loaded, &args.set)?;
     Ok(loaded)

@@ -333,41 +333,90 @@ fn definition(a: &ScanArgs, l: &Loaded, analysis: &str, points: usize) -> String
     )
 }
 
-/// A fingerprint of the model: FNV-1a over its description (names,
-/// defaults, ranges) and its residual, Jacobian and matrices at the start,
-/// so that shards of an edited model file do not merge with the old ones.
+/// FNV-1a, 64 bits: a hash that is the same on every run and machine.
+struct Fnv(u64);
+
+impl Fnv {
+    fn new() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+
+    fn eat(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+/// A fingerprint of the model, so that shards of an edited model do not
+/// merge with the old ones: FNV-1a over its description (names, defaults,
+/// ranges, inputs), for a model file what it compiled to (every
+/// expression), and for any model its residual, Jacobian, matrices, input
+/// matrix (∂r/∂p), reports, damping and kinetic terms and derived
+/// parameters at its start and at a second point (other coordinates, spin
+/// and parameters, every input nonzero).
 fn fingerprint(l: &Loaded) -> u64 {
     let model = l.model.as_ref();
     let info = model.info();
-    let n = info.n();
-    let (mut r, mut jac, mut m) = (
-        vec![0.0; n],
-        vec![0.0; n * n],
-        rotor_sim::Matrices::zeros(n),
-    );
-    let q = &info.initial_guess;
-    let p = info.default_params();
-    model.residual(q, 1.0, &p, &mut r, &mut jac);
-    model.matrices(q, 1.0, &p, &mut m);
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |bytes: &[u8]| {
-        for &b in bytes {
-            h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    };
-    eat(format!("{info:?}").as_bytes());
-    for v in r
-        .iter()
-        .chain(&jac)
-        .chain(&m.m)
-        .chain(&m.a2)
-        .chain(&m.c2)
-        .chain(&m.a1)
-        .chain(&m.b1)
-    {
-        eat(&v.to_bits().to_le_bytes());
+    let mut h = Fnv::new();
+    h.eat(b"rotor scan fingerprint 2\n");
+    h.eat(format!("{info:?}").as_bytes());
+    if let Some(d) = l.digest {
+        h.eat(&d.to_le_bytes());
     }
-    h
+    let (q0, p0) = (info.initial_guess.clone(), info.default_params());
+    let q1: Vec<f64> = q0
+        .iter()
+        .enumerate()
+        .map(|(i, q)| q + 0.0123 * (i + 1) as f64)
+        .collect();
+    let p1: Vec<f64> = p0
+        .iter()
+        .enumerate()
+        .map(|(j, p)| p * (1.0 + 0.0071 * (j + 1) as f64) + 0.0037 * (j + 1) as f64)
+        .collect();
+    for (q, omega, p) in [(&q0, 1.0, &p0), (&q1, 2.3, &p1)] {
+        for v in samples(model, q, omega, p) {
+            h.eat(&v.to_bits().to_le_bytes());
+        }
+    }
+    h.0
+}
+
+/// Everything the model computes at `(q, omega, p)`, flat.
+fn samples(model: &dyn Model, q: &[f64], omega: f64, p: &[f64]) -> Vec<f64> {
+    let info = model.info();
+    let (n, np, nr) = (info.n(), info.params.len(), info.report_len());
+    let (mut r, mut jac) = (vec![0.0; n], vec![0.0; n * n]);
+    model.residual(q, omega, p, &mut r, &mut jac);
+    let mut m = rotor_sim::Matrices::zeros(n);
+    model.matrices(q, omega, p, &mut m);
+    let mut inputs = vec![0.0; n * np];
+    model.residual_params(q, omega, p, &mut inputs);
+    let (mut report, mut report_jac) = (vec![0.0; nr], vec![0.0; nr * n]);
+    model.report(q, omega, p, &mut report, &mut report_jac);
+    let mut damping = vec![0.0; info.damping.len() * n * n];
+    model.damping_terms(q, omega, p, &mut damping);
+    let mut kinetic = vec![0.0; info.kinetic.len() * n * n];
+    model.kinetic_terms(q, omega, p, &mut kinetic);
+    let mut derived = vec![0.0; info.derived.len()];
+    model.derived(p, &mut derived);
+    let mut all = r;
+    for part in [
+        &jac,
+        &inputs,
+        &report,
+        &report_jac,
+        &damping,
+        &kinetic,
+        &derived,
+    ] {
+        all.extend_from_slice(part);
+    }
+    for part in m.parts() {
+        all.extend_from_slice(part);
+    }
+    all
 }
 
 /// The header row.
