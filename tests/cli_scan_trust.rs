@@ -1,6 +1,7 @@
 //! What `rotor scan --resume` and `rotor scan-merge` read back is checked:
-//! parts and partial files are regular files of bounded size, and the
-//! fingerprint changes with the model file.
+//! parts and partial files are regular files of bounded size, a grid's size
+//! is checked before anything is allocated, the fingerprint changes with the
+//! model file, and any model name keeps to its field of the definition line.
 
 mod common;
 
@@ -48,6 +49,11 @@ fn rotor_within(args: &[&str], dir: &Path, secs: u64) -> Output {
 /// A successful run.
 fn ok(o: &Output) {
     assert!(o.status.success(), "{}", stderr(o));
+}
+
+/// Line `n` (1-based) of `text`.
+fn line(text: &str, n: usize) -> &str {
+    text.lines().nth(n - 1).expect("line")
 }
 
 /// The first `n` lines of `text`, each with its newline.
@@ -120,6 +126,109 @@ fn parts_and_resume_files_are_regular_files_of_bounded_size() {
 }
 
 #[test]
+fn a_grid_too_large_is_refused_before_anything_is_allocated() {
+    let dir = scratch("trust-grid-size");
+    // (`--jobs 0` fails after the grid is made: a grid let through fails
+    // at once, without being computed.)
+    for (grid, says) in [
+        (
+            vec!["--grid", "k=1e7:4e7:1000000000"],
+            "--grid k=1e7:4e7:1000000000: COUNT 1000000000 is more than the 10000000 points a \
+             scan takes",
+        ),
+        (
+            vec!["--grid", "k=1e7:4e7:9000000", "--grid", "m=1:2:9000000"],
+            "--grid: the grid has 9000000×9000000 points, more than the 10000000 a scan takes",
+        ),
+        // Within the points a scan takes, but each row costs: 9 values.
+        (
+            vec!["--grid", "k=1e7:4e7:4000000"],
+            "--grid: the grid's 4000000 points make a CSV of up to 1332000000 bytes (9 values a \
+             row, up to 333 bytes), more than the 1073741824 bytes (1 GiB)",
+        ),
+    ] {
+        for resume in [false, true] {
+            let mut a = vec![
+                "scan", "--model", "jeffcott", "--spin", "1", "--jobs", "0", "--csv", "x.csv",
+            ];
+            a.extend(&grid);
+            if resume {
+                a.push("--resume");
+            }
+            let o = rotor_within(&a, &dir, 60);
+            assert_eq!(o.status.code(), Some(1), "{a:?}: {}", stderr(&o));
+            fails_saying(&o, says);
+        }
+    }
+    // A definition line edited to a grid of 1e18 points, or of a size
+    // other than its points=, is refused before the grid is made.
+    ok(&rotor(
+        &[
+            "scan",
+            "--model",
+            "jeffcott",
+            "--spin",
+            "1",
+            "--grid",
+            "k=1e7:4e7:3",
+            "--grid",
+            "m=500,700",
+            "--csv",
+            "s.csv",
+        ],
+        &dir,
+    ));
+    let s = read(&dir.join("s.csv"));
+    for (grid, says) in [
+        (
+            "grid=k=1e7:4e7:1000000000000000000;m=500,700",
+            "e.csv:1: grid=k=1e7:4e7:1000000000000000000;m=500,700: the axis k has \
+             1000000000000000000 points, more than the 10000000 a scan takes",
+        ),
+        (
+            "grid=k=1e7:4e7:5000000;m=1:2:5000000",
+            "e.csv:1: the grid's axes make 5000000×5000000 points, more than the 10000000 a scan \
+             takes",
+        ),
+        (
+            "grid=k=1e7:4e7:4;m=500,700",
+            "e.csv:1: points=6, but the grid's axes make 8 points (4×2)",
+        ),
+    ] {
+        let edited = s.replacen("grid=k=1e7:4e7:3;m=500,700", grid, 1);
+        assert_ne!(edited, s);
+        write(&dir.join("e.csv"), &edited);
+        let o = rotor_within(
+            &[
+                "scan-merge",
+                "e.csv",
+                "-o",
+                "m.csv",
+                "--plot",
+                "m.png",
+                "--color",
+                "nu_1",
+            ],
+            &dir,
+            60,
+        );
+        assert_eq!(o.status.code(), Some(1), "{grid}: {}", stderr(&o));
+        fails_saying(&o, says);
+    }
+    // (Its rows, of two grid values, are dropped: the header has one.)
+    let many = head(&s, 3)
+        .replacen("grid=k=1e7:4e7:3;m=500,700", "grid=k=1e7:4e7:4000000", 1)
+        .replacen("points=6", "points=4000000", 1)
+        .replacen("index,k,m,", "index,k,", 1);
+    write(&dir.join("e.csv"), &many);
+    fails_saying(
+        &rotor_within(&["scan-merge", "e.csv", "-o", "m.csv"], &dir, 60),
+        "e.csv:1: the grid's 4000000 points make a CSV of up to 1332000000 bytes",
+    );
+    assert!(!dir.join("m.csv").exists());
+}
+
+#[test]
 fn the_fingerprint_changes_with_a_force_of_the_model_file() {
     let dir = scratch("trust-fingerprint");
     let source = jeffcott();
@@ -153,4 +262,42 @@ fn the_fingerprint_changes_with_a_force_of_the_model_file() {
         &dir,
     ));
     assert_eq!(read(&dir.join("m.csv")), full);
+}
+
+#[test]
+fn any_model_name_keeps_to_its_field_of_the_definition_line() {
+    let dir = scratch("trust-names");
+    let name = "q grid=b;c,d:e%f\"g\nh points=1 \\";
+    let file = format!("{name}.rotor");
+    write(&dir.join(&file), &jeffcott());
+    let model = ["--model-file", file.as_str()];
+    ok(&jeffcott_scan(&dir, &model, "p1.csv", Some("1/2")));
+    ok(&jeffcott_scan(&dir, &model, "p2.csv", Some("2/2")));
+    ok(&jeffcott_scan(&dir, &model, "full.csv", None));
+    let full = read(&dir.join("full.csv"));
+    assert_eq!(full.lines().count(), 3 + 200);
+    assert!(line(&full, 2).starts_with("# shard 1/1: "), "{full}");
+    ok(&rotor(
+        &[
+            "scan-merge",
+            "p1.csv",
+            "p2.csv",
+            "-o",
+            "m.csv",
+            "--plot",
+            "m.png",
+            "--color",
+            "nu_1",
+        ],
+        &dir,
+    ));
+    assert_eq!(read(&dir.join("m.csv")), full);
+    let png = std::fs::read(dir.join("m.png")).expect("png");
+    assert_eq!(&png[1..4], b"PNG");
+    // And --resume recognises its own definition line.
+    write(&dir.join("r.csv.part"), &head(&full, 3 + 70));
+    let mut args = model.to_vec();
+    args.push("--resume");
+    ok(&jeffcott_scan(&dir, &args, "r.csv", None));
+    assert_eq!(read(&dir.join("r.csv")), full);
 }

@@ -11,14 +11,15 @@
 //! `FILE.part` as they complete; the file is renamed to `FILE` when the
 //! shard is complete.
 
+use std::fmt::Write as _;
 use std::fs;
 use std::io::{BufRead, Read as _, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, ValueEnum};
-use rotor_sim::Model;
 use rotor_sim::scan::{Analysis, Axis, Grid, Outcome};
+use rotor_sim::{Model, Num};
 
 use crate::csv;
 use crate::forced::{SignalArg, cmrr_setup, plain};
@@ -136,11 +137,24 @@ pub struct ScanMergeArgs {
 }
 
 /// The most grid points of one scan.
-const MAX_GRID: usize = 1_000_000_000;
+const MAX_GRID: usize = 10_000_000;
 
 /// The largest scan CSV in bytes (1 GiB): a shard, a partial file, the
-/// parts of one `scan-merge` together. Such a file is read only up to it.
+/// parts of one `scan-merge` together. Such a file is read only up to it,
+/// and a grid whose CSV could be larger is refused before anything is
+/// computed.
 const MAX_CSV: u64 = 1 << 30;
+
+/// The most bytes a value of a row takes: a number at its longest
+/// (`-2.2250738585072014e-308`) and its comma.
+const CELL_BYTES: u64 = 25;
+
+/// The most bytes of a row's index and line break.
+const INDEX_BYTES: u64 = 21;
+
+/// The bytes a grid's CSV is budgeted for a failed point's reason (in
+/// place of its values).
+const REASON_BYTES: u64 = 300;
 
 /// The most worker threads `--jobs` takes.
 const MAX_JOBS: usize = 1024;
@@ -151,8 +165,154 @@ const CHUNK: usize = 16 * rotor_sim::scan::BLOCK;
 /// The first comment line's prefix.
 const MAGIC: &str = "# rotor scan";
 
+/// A name as the definition line writes it: letters, digits and `_'.+-`
+/// as they are, any other character as `%XX` per byte of its UTF-8, so
+/// that no name holds a space, a line break or a separator of the line
+/// (`=`, `;`, `,`, `:`).
+fn encode(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    for c in name.chars() {
+        if c.is_alphanumeric() || "_'.+-".contains(c) {
+            out.push(c);
+        } else {
+            let mut buf = [0; 4];
+            for b in c.encode_utf8(&mut buf).bytes() {
+                let _ = write!(out, "%{b:02X}");
+            }
+        }
+    }
+    out
+}
+
+/// The name [`encode`] wrote as `text`; `None` if `text` is not what it
+/// writes for any name.
+fn decode(text: &str) -> Option<String> {
+    let bytes = text.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut k = 0;
+    while k < bytes.len() {
+        if bytes[k] == b'%' {
+            let hex = bytes.get(k + 1..k + 3)?;
+            if !hex.iter().all(u8::is_ascii_hexdigit) {
+                return None;
+            }
+            out.push(u8::from_str_radix(std::str::from_utf8(hex).ok()?, 16).ok()?);
+            k += 3;
+        } else {
+            out.push(bytes[k]);
+            k += 1;
+        }
+    }
+    String::from_utf8(out)
+        .ok()
+        .filter(|name| encode(name) == text)
+}
+
+/// One grid axis before its values are made (a range is its ends and
+/// count), so that the whole grid's size is checked before anything is
+/// allocated.
+#[derive(Debug, Clone)]
+struct AxisSpec {
+    /// The parameter's index in the model (in a definition line read back:
+    /// the axis's position).
+    param: usize,
+    name: String,
+    values: Values,
+}
+
+#[derive(Debug, Clone)]
+enum Values {
+    /// `FROM:TO:COUNT`, ends included (`log`: equally spaced in log).
+    Range {
+        from: f64,
+        to: f64,
+        count: usize,
+        log: bool,
+    },
+    /// `V1,V2,…`.
+    List(Vec<f64>),
+}
+
+impl AxisSpec {
+    fn count(&self) -> usize {
+        match &self.values {
+            Values::Range { count, .. } => *count,
+            Values::List(v) => v.len(),
+        }
+    }
+
+    fn is_log(&self) -> bool {
+        matches!(self.values, Values::Range { log: true, .. })
+    }
+
+    /// The axis with its values.
+    fn axis(&self) -> Result<Axis> {
+        match &self.values {
+            &Values::Range {
+                from,
+                to,
+                count,
+                log,
+            } => Axis::range(self.param, &self.name, from, to, count, log)
+                .map_err(|e| anyhow!("{}", plain(&e))),
+            Values::List(values) => Ok(Axis {
+                param: self.param,
+                name: self.name.clone(),
+                values: values.clone(),
+            }),
+        }
+    }
+
+    /// As the definition line writes it: `NAME=FROM:TO:COUNT` or
+    /// `NAME=V1,V2,…`, the name encoded and the numbers as the CSV writes
+    /// them (the same `f64` read back).
+    fn canonical(&self) -> String {
+        let mut s = encode(&self.name);
+        s.push('=');
+        match &self.values {
+            Values::Range {
+                from, to, count, ..
+            } => {
+                let _ = write!(s, "{}:{}:{count}", Num(*from), Num(*to));
+            }
+            Values::List(values) => {
+                let values: Vec<String> = values.iter().map(|v| Num(*v).to_string()).collect();
+                s.push_str(&values.join(","));
+            }
+        }
+        s
+    }
+}
+
+/// The number of points of the axes `specs` (the product of their
+/// counts), if it is at most [`MAX_GRID`].
+fn grid_points(specs: &[AxisSpec]) -> Option<usize> {
+    specs
+        .iter()
+        .try_fold(1usize, |n, s| n.checked_mul(s.count()))
+        .filter(|&n| n <= MAX_GRID)
+}
+
+/// Why a grid of `points` points, each row with `fields` values (the
+/// grid's and the analysis's), is refused: its CSV could be larger than
+/// [`MAX_CSV`].
+fn check_cost(points: usize, fields: usize) -> std::result::Result<(), String> {
+    // A computed point's values, or a failed point's empty cells and reason.
+    let fields_u64 = fields as u64;
+    let row = INDEX_BYTES + (CELL_BYTES * fields_u64 + 3).max(fields_u64 + 3 + REASON_BYTES);
+    let bytes = (points as u64).saturating_mul(row);
+    if bytes > MAX_CSV {
+        return Err(format!(
+            "the grid's {points} points make a CSV of up to {bytes} bytes ({fields} values a row, \
+             up to {row} bytes), more than the {MAX_CSV} bytes (1 GiB) a scan's CSV can have; \
+             use fewer points"
+        ));
+    }
+    Ok(())
+}
+
 /// One axis from `NAME=FROM:TO:COUNT` or `NAME=V1,V2,…`.
-fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
+fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<AxisSpec> {
     let info = l.model.info();
     let (name, values) = spec
         .split_once('=')
@@ -163,7 +323,7 @@ fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
         parse_number(s.trim()).map_err(|why| anyhow!("--grid {spec}: {why}"))
     };
     let is_log = log.iter().any(|n| n == name);
-    let axis = match values.split(':').collect::<Vec<_>>()[..] {
+    let values = match values.split(':').collect::<Vec<_>>()[..] {
         [from, to, count] => {
             let count: usize = count.trim().parse().map_err(|_| {
                 anyhow!(
@@ -176,8 +336,12 @@ fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
                     "--grid {spec}: COUNT {count} is more than the {MAX_GRID} points a scan takes"
                 );
             }
-            Axis::range(param, name, number(from)?, number(to)?, count, is_log)
-                .map_err(|e| anyhow!("--grid {}", plain(&e)))?
+            Values::Range {
+                from: number(from)?,
+                to: number(to)?,
+                count,
+                log: is_log,
+            }
         }
         [_] => {
             if is_log {
@@ -185,20 +349,18 @@ fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
                     "--log {name}: a list of values has no spacing; --log applies to FROM:TO:COUNT"
                 );
             }
-            let values = values.split(',').map(number).collect::<Result<Vec<_>>>()?;
-            Axis {
-                param,
-                name: name.to_string(),
-                values,
+            if values.split(',').count() > MAX_GRID {
+                bail!("--grid {name}=…: more than the {MAX_GRID} points a scan takes");
             }
+            Values::List(values.split(',').map(number).collect::<Result<Vec<_>>>()?)
         }
         _ => bail!("--grid {spec}: expected NAME=FROM:TO:COUNT or NAME=V1,V2,…"),
     };
-    for &v in &axis.values {
-        info.check_param(param, v)
-            .map_err(|e| anyhow!("--grid {spec}: {e}"))?;
-    }
-    Ok(axis)
+    Ok(AxisSpec {
+        param,
+        name: name.to_string(),
+        values,
+    })
 }
 
 /// `K/N`.
@@ -215,13 +377,14 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-/// The analysis with its settings, and its definition for the CSV.
 /// The name `--analysis` takes for `a`.
 fn analysis_name(a: ScanAnalysis) -> String {
     a.to_possible_value()
         .map_or_else(|| format!("{a:?}"), |v| v.get_name().to_string())
 }
 
+/// The analysis with its settings, and its definition for the CSV (its
+/// name and settings, names encoded).
 fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
     let info = l.model.info();
     let spin = || -> Result<f64> {
@@ -238,7 +401,7 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
             let spin_hz = spin()?;
             (
                 Analysis::Modes { spin_hz },
-                format!("modes spin_hz={spin_hz}"),
+                format!("modes spin_hz={}", Num(spin_hz)),
             )
         }
         ScanAnalysis::ZeroSpin => {
@@ -266,7 +429,9 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
                 },
                 format!(
                     "instability from_hz={} to_hz={} step_hz={}",
-                    a.from, a.to, a.step
+                    Num(a.from),
+                    Num(a.to),
+                    Num(a.step)
                 ),
             )
         }
@@ -288,8 +453,11 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
             (
                 Analysis::Cmrr { spin_hz, setup },
                 format!(
-                    "cmrr spin_hz={spin_hz} common={common} differential={differential} \
-                     output={output} signal={signal}"
+                    "cmrr spin_hz={} common={} differential={} output={} signal={signal}",
+                    Num(spin_hz),
+                    encode(&common),
+                    encode(&differential),
+                    encode(&output)
                 ),
             )
         }
@@ -304,33 +472,202 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
             }
             (
                 Analysis::Selfcenter { spin_hz, vectors },
-                format!("selfcenter spin_hz={spin_hz}"),
+                format!("selfcenter spin_hz={}", Num(spin_hz)),
             )
         }
     })
 }
 
 /// The whole scan's definition: the first comment line of every shard.
-fn definition(a: &ScanArgs, l: &Loaded, analysis: &str, points: usize) -> String {
-    let grid: Vec<String> = a
-        .grid
+/// Every value is canonical (names encoded, numbers as the CSV writes
+/// them), so that two scans of one grid, analysis and model have the same
+/// line and any others differ.
+fn definition(
+    a: &ScanArgs,
+    l: &Loaded,
+    specs: &[AxisSpec],
+    analysis: &str,
+    points: usize,
+) -> String {
+    let info = l.model.info();
+    let grid: Vec<String> = specs.iter().map(AxisSpec::canonical).collect();
+    let log: Vec<String> = specs
         .iter()
-        .map(|g| g.split_whitespace().collect())
+        .filter(|s| s.is_log())
+        .map(|s| encode(&s.name))
         .collect();
-    let set: Vec<String> = a
+    // The --set parameters in the model's order, each at the value it has.
+    let mut set: Vec<usize> = a
         .model
         .set
         .iter()
-        .map(|g| g.split_whitespace().collect())
+        .filter_map(|s| info.param_index(s.split_once('=')?.0.trim()))
+        .collect();
+    set.sort_unstable();
+    set.dedup();
+    let set: Vec<String> = set
+        .iter()
+        .map(|&k| format!("{}={}", encode(&info.params[k].name), Num(l.params[k])))
         .collect();
     format!(
         "{MAGIC}: model={} fingerprint={:016x} analysis={analysis} grid={} log={} set={} points={points}",
-        l.model.info().name,
+        encode(&info.name),
         fingerprint(l),
         grid.join(";"),
-        a.log.join(","),
+        log.join(","),
         set.join(",")
     )
+}
+
+/// A definition line read back: what `scan-merge` needs of it.
+struct Definition {
+    /// The model's name.
+    model: String,
+    /// The grid's axes (each `param` its position).
+    axes: Vec<AxisSpec>,
+    points: usize,
+}
+
+/// A whole number as `rotor scan` writes it (digits, no sign, no leading
+/// zero).
+fn plain_usize(s: &str) -> Option<usize> {
+    s.parse().ok().filter(|n: &usize| n.to_string() == s)
+}
+
+/// The line [`definition`] writes, read back; else why it is not one.
+fn parse_definition(line: &str) -> std::result::Result<Definition, String> {
+    let body = line
+        .strip_prefix(MAGIC)
+        .and_then(|r| r.strip_prefix(": "))
+        .ok_or_else(|| format!("the definition line should start with `{MAGIC}: `"))?;
+    let fields = body
+        .split(' ')
+        .map(|t| {
+            t.split_once('=')
+                .ok_or_else(|| format!("the definition line's `{t}` is not KEY=VALUE"))
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let keys: Vec<&str> = fields.iter().map(|f| f.0).collect();
+    let n = keys.len();
+    if n < 7
+        || keys[..3] != ["model", "fingerprint", "analysis"]
+        || keys[n - 4..] != ["grid", "log", "set", "points"]
+    {
+        return Err(
+            "the definition line should have model=, fingerprint=, analysis= (and its settings), \
+             grid=, log=, set= and points=, in that order"
+                .into(),
+        );
+    }
+    let model = decode(fields[0].1).ok_or_else(|| {
+        format!(
+            "model={}: not a name as `rotor scan` writes it",
+            fields[0].1
+        )
+    })?;
+    let analysis = fields[2].1;
+    let known: Vec<String> = ScanAnalysis::value_variants()
+        .iter()
+        .map(|a| analysis_name(*a))
+        .collect();
+    if !known.iter().any(|k| k == analysis) {
+        return Err(format!(
+            "analysis={analysis}: not an analysis of `rotor scan`; valid: {}",
+            known.join(", ")
+        ));
+    }
+    let log_text = fields[n - 3].1;
+    let log = log_text
+        .split(',')
+        .filter(|s| !s.is_empty())
+        .map(|s| decode(s).ok_or_else(|| format!("log={log_text}: `{s}` is not a name")))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let axes = parse_grid(fields[n - 4].1, &log)?;
+    for name in &log {
+        if !axes.iter().any(|a| a.is_log() && &a.name == name) {
+            return Err(format!(
+                "log={log_text}: {name} is not a FROM:TO:COUNT axis of the grid"
+            ));
+        }
+    }
+    let points_text = fields[n - 1].1;
+    let points = plain_usize(points_text)
+        .ok_or_else(|| format!("points={points_text}: not a number of points"))?;
+    let counts: Vec<String> = axes.iter().map(|a| a.count().to_string()).collect();
+    match grid_points(&axes) {
+        Some(p) if p == points => {}
+        Some(p) => {
+            return Err(format!(
+                "points={points}, but the grid's axes make {p} points ({})",
+                counts.join("×")
+            ));
+        }
+        None => {
+            return Err(format!(
+                "the grid's axes make {} points, more than the {MAX_GRID} a scan takes",
+                counts.join("×")
+            ));
+        }
+    }
+    Ok(Definition {
+        model,
+        axes,
+        points,
+    })
+}
+
+/// The `grid=` of a definition line: axes `NAME=FROM:TO:COUNT` or
+/// `NAME=V1,V2,…` separated by `;` (names encoded), `log` naming the
+/// logarithmic ones. No axis's values are made.
+fn parse_grid(text: &str, log: &[String]) -> std::result::Result<Vec<AxisSpec>, String> {
+    let mut axes: Vec<AxisSpec> = Vec::new();
+    for spec in text.split(';') {
+        let bad = || format!("grid={text}: `{spec}` is not NAME=FROM:TO:COUNT or NAME=V1,V2,…");
+        let (name, values) = spec.split_once('=').ok_or_else(bad)?;
+        let name = decode(name).ok_or_else(bad)?;
+        if axes.iter().any(|a| a.name == name) {
+            return Err(format!("grid={text}: two axes of {name}"));
+        }
+        let number = |s: &str| parse_number(s).map_err(|_| bad());
+        let values = match values.split(':').collect::<Vec<_>>()[..] {
+            [from, to, count] => {
+                let count = plain_usize(count).ok_or_else(bad)?;
+                if count > MAX_GRID {
+                    return Err(format!(
+                        "grid={text}: the axis {name} has {count} points, more than the \
+                         {MAX_GRID} a scan takes"
+                    ));
+                }
+                Values::Range {
+                    from: number(from)?,
+                    to: number(to)?,
+                    count,
+                    log: log.contains(&name),
+                }
+            }
+            [_] => {
+                if values.split(',').count() > MAX_GRID {
+                    return Err(format!(
+                        "grid={text}: the axis {name} has more than the {MAX_GRID} points a scan \
+                         takes"
+                    ));
+                }
+                Values::List(
+                    values
+                        .split(',')
+                        .map(number)
+                        .collect::<std::result::Result<_, _>>()?,
+                )
+            }
+            _ => return Err(bad()),
+        };
+        axes.push(AxisSpec {
+            param: axes.len(),
+            name,
+            values,
+        });
+    }
+    Ok(axes)
 }
 
 /// FNV-1a, 64 bits: a hash that is the same on every run and machine.
@@ -614,12 +951,19 @@ fn resume_from(
 pub fn run(a: ScanArgs) -> Result<()> {
     let l = load(&a.model)?;
     let model: &dyn Model = l.model.as_ref();
-    let grid = grid_of_args(&a, &l)?;
-    let points = grid.len().filter(|&n| n <= MAX_GRID).ok_or_else(|| {
-        anyhow!("--grid: the grid has more than {MAX_GRID} points; scan it in parts")
-    })?;
+    let specs = specs_of_args(&a, &l)?;
     let (analysis, what) = analysis_of(&a, &l)?;
     let columns = analysis.columns(model.info().n());
+    // The grid's size, before any axis's values are made.
+    let points = grid_points(&specs).ok_or_else(|| {
+        let counts: Vec<String> = specs.iter().map(|s| s.count().to_string()).collect();
+        anyhow!(
+            "--grid: the grid has {} points, more than the {MAX_GRID} a scan takes; use fewer",
+            counts.join("×")
+        )
+    })?;
+    check_cost(points, specs.len() + columns.len()).map_err(|why| anyhow!("--grid: {why}"))?;
+    let grid = grid_of_specs(&specs, &a.grid, &l)?;
     let (k, n) = match &a.shard {
         Some(s) => parse_shard(s)?,
         None => (1, 1),
@@ -644,7 +988,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
     let jobs = jobs.min(points.div_ceil(rotor_sim::scan::BLOCK).max(1));
     let part = part_path(&a.csv);
     let first_lines = [
-        definition(&a, &l, &what, points),
+        definition(&a, &l, &specs, &what, points),
         format!("# shard {k}/{n}: indices {}..{}", range.start, range.end),
         header(&grid, &columns),
     ];
@@ -723,8 +1067,9 @@ pub fn run(a: ScanArgs) -> Result<()> {
     Ok(())
 }
 
-/// The grid of the `--grid` axes (with `--log`), each parameter on one axis.
-fn grid_of_args(a: &ScanArgs, l: &Loaded) -> Result<Grid> {
+/// The `--grid` axes (with `--log`), each parameter on one axis, before
+/// their values are made.
+fn specs_of_args(a: &ScanArgs, l: &Loaded) -> Result<Vec<AxisSpec>> {
     for name in &a.log {
         if !a
             .grid
@@ -734,20 +1079,20 @@ fn grid_of_args(a: &ScanArgs, l: &Loaded) -> Result<Grid> {
             bail!("--log {name}: no --grid axis of that name");
         }
     }
-    let axes = a
+    let specs = a
         .grid
         .iter()
         .map(|g| parse_axis(l, g, &a.log))
         .collect::<Result<Vec<_>>>()?;
-    for (k, axis) in axes.iter().enumerate() {
-        if axes[..k].iter().any(|b| b.param == axis.param) {
+    for (k, axis) in specs.iter().enumerate() {
+        if specs[..k].iter().any(|b| b.param == axis.param) {
             bail!(
                 "--grid {}: the parameter has two axes; give each parameter one --grid",
                 axis.name
             );
         }
     }
-    for axis in &axes {
+    for axis in &specs {
         if let Some(s) = a.model.set_of(&axis.name) {
             bail!(
                 "--grid {} and --set {s}: the grid gives {} its values; drop the --set",
@@ -755,6 +1100,22 @@ fn grid_of_args(a: &ScanArgs, l: &Loaded) -> Result<Grid> {
                 axis.name
             );
         }
+    }
+    Ok(specs)
+}
+
+/// The grid of the axes `specs` (their size checked), each value checked
+/// against its parameter's range; `given` are the `--grid` texts.
+fn grid_of_specs(specs: &[AxisSpec], given: &[String], l: &Loaded) -> Result<Grid> {
+    let info = l.model.info();
+    let mut axes = Vec::with_capacity(specs.len());
+    for (s, given) in specs.iter().zip(given) {
+        let axis = s.axis().map_err(|e| anyhow!("--grid {e}"))?;
+        for &v in &axis.values {
+            info.check_param(axis.param, v)
+                .map_err(|e| anyhow!("--grid {given}: {e}"))?;
+        }
+        axes.push(axis);
     }
     Ok(Grid { axes })
 }
@@ -1073,11 +1434,6 @@ fn check_row(row: &str, columns: usize) -> std::result::Result<(), String> {
     }
 }
 
-/// `points=N` of a definition line.
-fn points_of(definition: &str) -> Option<usize> {
-    definition.rsplit(" points=").next()?.trim().parse().ok()
-}
-
 pub fn merge(a: ScanMergeArgs) -> Result<()> {
     let mut outputs = Outputs::new();
     let out_id = outputs.plan(&a.output, "-o")?;
@@ -1103,23 +1459,23 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
         .map(|(t, p)| read_shard(p, t))
         .collect::<Result<Vec<_>>>()?;
     let first = &shards[0];
+    let p0 = a.parts[0].display();
     for (s, path) in shards.iter().zip(&a.parts).skip(1) {
         if s.definition != first.definition || s.header != first.header {
             bail!(
                 "{} is from another scan than {}:\n  {}\n  {}",
                 path.display(),
-                a.parts[0].display(),
+                p0,
                 s.definition,
                 first.definition
             );
         }
     }
-    let points = points_of(&first.definition).ok_or_else(|| {
-        anyhow!(
-            "{}: the definition line has no points=N",
-            a.parts[0].display()
-        )
-    })?;
+    let def = parse_definition(&first.definition).map_err(|why| anyhow!("{p0}:1: {why}"))?;
+    let points = def.points;
+    // The header's fields but the index and the status: each row's values.
+    let fields = first.header.split(',').count().saturating_sub(2);
+    check_cost(points, fields).map_err(|why| anyhow!("{p0}:1: {why}"))?;
     // Every row with its part, in grid order: then a duplicate is two
     // neighbours with one index, and a gap a missing point.
     let mut rows: Vec<(usize, usize, &str)> = shards
@@ -1164,18 +1520,25 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
         text.push('\n');
     }
     if let Some(path) = &a.plot {
-        let (grid, columns) = grid_of(&first.definition, &first.header)?;
+        let axes = def
+            .axes
+            .iter()
+            .map(AxisSpec::axis)
+            .collect::<Result<Vec<_>>>()
+            .map_err(|e| anyhow!("{p0}:1: grid: {e}"))?;
+        let grid = Grid { axes };
+        let cols: Vec<String> = first
+            .header
+            .split(',')
+            .skip(1 + grid.axes.len())
+            .map(String::from)
+            .collect();
+        let columns = cols[..cols.len().saturating_sub(1)].to_vec();
         let (_, format, c) = heat_plan(&grid, &columns, Some(path), a.color.as_deref(), 1)?
             .ok_or_else(|| anyhow!("--plot {}: nothing to draw", path.display()))?;
         let plot_id = outputs.plan(path, "--plot")?;
         let values = column_of(&text, grid.axes.len() + 1 + c);
-        let name = first
-            .definition
-            .split(" model=")
-            .nth(1)
-            .and_then(|s| s.split(' ').next())
-            .unwrap_or("scan");
-        let bytes = heat_map(&grid, &columns[c], &values, format, name)?;
+        let bytes = heat_map(&grid, &columns[c], &values, format, &def.model)?;
         outputs.stage(plot_id, &bytes)?;
     }
     outputs.stage(out_id, text.as_bytes())?;
@@ -1186,49 +1549,4 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
         a.output.display()
     );
     Ok(())
-}
-
-/// The grid (axis names and values) and the value columns of a merged
-/// scan, from its definition line and header, for the heat map.
-fn grid_of(definition: &str, header: &str) -> Result<(Grid, Vec<String>)> {
-    let field = |key: &str| {
-        definition
-            .split(' ')
-            .find_map(|f| f.strip_prefix(key))
-            .unwrap_or("")
-            .to_string()
-    };
-    let (grid, log) = (field("grid="), field("log="));
-    let log: Vec<String> = log
-        .split(',')
-        .filter(|s| !s.is_empty())
-        .map(String::from)
-        .collect();
-    let mut axes = Vec::new();
-    for spec in grid.split(';') {
-        let (name, values) = spec
-            .split_once('=')
-            .ok_or_else(|| anyhow!("bad grid in the definition line"))?;
-        let values: Vec<f64> = match values.split(':').collect::<Vec<_>>()[..] {
-            [f, t, c] => {
-                let (f, t): (f64, f64) = (f.parse()?, t.parse()?);
-                Axis::range(0, name, f, t, c.parse()?, log.iter().any(|n| n == name))
-                    .map_err(|e| anyhow!("{}", plain(&e)))?
-                    .values
-            }
-            _ => values
-                .split(',')
-                .map(|v| v.trim().parse())
-                .collect::<Result<_, _>>()?,
-        };
-        axes.push(Axis {
-            param: axes.len(),
-            name: name.to_string(),
-            values,
-        });
-    }
-    let skip = 1 + axes.len();
-    let cols: Vec<String> = header.split(',').skip(skip).map(String::from).collect();
-    let columns = cols[..cols.len().saturating_sub(1)].to_vec();
-    Ok((Grid { axes }, columns))
 }
