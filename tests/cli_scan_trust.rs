@@ -1,7 +1,9 @@
 //! What `rotor scan --resume` and `rotor scan-merge` read back is checked:
 //! parts and partial files are regular files of bounded size, a grid's size
-//! is checked before anything is allocated, the fingerprint changes with the
-//! model file, and any model name keeps to its field of the definition line.
+//! is checked before anything is allocated, every row is the point its
+//! index says (in its shard, in order, with the grid's values, finite
+//! values and a well-formed status), the fingerprint changes with the model
+//! file, and any model name keeps to its field of the definition line.
 
 mod common;
 
@@ -51,6 +53,15 @@ fn ok(o: &Output) {
     assert!(o.status.success(), "{}", stderr(o));
 }
 
+/// `text` with its line `n` (1-based) replaced by `line`.
+fn with_line(text: &str, n: usize, line: &str) -> String {
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[n - 1] = line;
+    let mut out = lines.join("\n");
+    out.push('\n');
+    out
+}
+
 /// Line `n` (1-based) of `text`.
 fn line(text: &str, n: usize) -> &str {
     text.lines().nth(n - 1).expect("line")
@@ -71,6 +82,8 @@ fn jeffcott_scan(dir: &Path, model: &[&str], csv: &str, shard: Option<&str>) -> 
     }
     rotor(&args, dir)
 }
+
+const JEFFCOTT: [&str; 2] = ["--model", "jeffcott"];
 
 #[test]
 fn parts_and_resume_files_are_regular_files_of_bounded_size() {
@@ -229,6 +242,67 @@ fn a_grid_too_large_is_refused_before_anything_is_allocated() {
 }
 
 #[test]
+fn resume_keeps_only_the_shards_rows_in_order() {
+    let dir = scratch("trust-resume-rows");
+    ok(&jeffcott_scan(&dir, &JEFFCOTT, "full.csv", None));
+    let full = read(&dir.join("full.csv"));
+    let rows: Vec<&str> = full.lines().skip(3).collect();
+    assert_eq!(rows.len(), 200);
+    // Each row once, in order, and a torn last line: resumed to the same
+    // file.
+    let mut part = head(&full, 3 + 100);
+    part.push_str(&rows[100][..8]);
+    write(&dir.join("good.csv.part"), &part);
+    ok(&jeffcott_scan(
+        &dir,
+        &[JEFFCOTT[0], JEFFCOTT[1], "--resume"],
+        "good.csv",
+        None,
+    ));
+    assert_eq!(read(&dir.join("good.csv")), full);
+    let resume = |name: &str, text: &str, shard: Option<&str>| {
+        write(&dir.join(format!("{name}.part")), text);
+        jeffcott_scan(&dir, &[JEFFCOTT[0], JEFFCOTT[1], "--resume"], name, shard)
+    };
+    // The first 128 rows twice: 256 rows for 200 points.
+    let mut twice = head(&full, 3 + 128);
+    for r in &rows[..128] {
+        twice.push_str(r);
+        twice.push('\n');
+    }
+    fails_saying(
+        &resume("twice.csv", &twice, None),
+        "--resume: twice.csv.part:132: the row is grid point 0, but the shard's rows are its \
+         indices 0..200 in order, so this one is 128",
+    );
+    assert!(!dir.join("twice.csv").exists());
+    // Two rows swapped.
+    let swapped = with_line(&with_line(&head(&full, 3 + 70), 9, rows[6]), 10, rows[5]);
+    fails_saying(
+        &resume("swapped.csv", &swapped, None),
+        "--resume: swapped.csv.part:9: the row is grid point 6",
+    );
+    // A row of the other shard in shard 1/2 (indices 0..128).
+    ok(&jeffcott_scan(&dir, &JEFFCOTT, "s1.csv", Some("1/2")));
+    let s1 = read(&dir.join("s1.csv"));
+    let outside = with_line(&head(&s1, 3 + 70), 14, rows[150]);
+    fails_saying(
+        &resume("outside.csv", &outside, Some("1/2")),
+        "--resume: outside.csv.part:14: grid index 150 is not one of this shard's indices 0..128",
+    );
+    // A row that is not the point of its index.
+    let moved = rows[10].replacen(",500,", ",700,", 1);
+    fails_saying(
+        &resume(
+            "moved.csv",
+            &with_line(&head(&full, 3 + 70), 14, &moved),
+            None,
+        ),
+        "--resume: moved.csv.part:14: m is `700` where grid point 10 has m = 500",
+    );
+}
+
+#[test]
 fn the_fingerprint_changes_with_a_force_of_the_model_file() {
     let dir = scratch("trust-fingerprint");
     let source = jeffcott();
@@ -262,6 +336,139 @@ fn the_fingerprint_changes_with_a_force_of_the_model_file() {
         &dir,
     ));
     assert_eq!(read(&dir.join("m.csv")), full);
+}
+
+#[test]
+fn scan_merge_checks_each_row_against_the_definition() {
+    let dir = scratch("trust-merge-rows");
+    ok(&jeffcott_scan(&dir, &JEFFCOTT, "p1.csv", Some("1/2")));
+    ok(&jeffcott_scan(&dir, &JEFFCOTT, "p2.csv", Some("2/2")));
+    ok(&rotor(
+        &["scan-merge", "p1.csv", "p2.csv", "-o", "m.csv"],
+        &dir,
+    ));
+    let p1 = read(&dir.join("p1.csv"));
+    let p2 = read(&dir.join("p2.csv"));
+    // Line 9 is grid point 5: k = 1e7 + 2 · 3e7/99, m = 700.
+    let row = line(&p1, 9);
+    let cells: Vec<&str> = row.split(',').collect();
+    assert_eq!((cells[0], cells[2]), ("5", "700"), "{row}");
+    let with_cell = |k: usize, v: &str| {
+        let mut c = cells.clone();
+        c[k] = v;
+        c.join(",")
+    };
+    let k_of_7 = line(&p1, 11).split(',').nth(1).expect("k").to_string();
+    let values = cells[3..cells.len() - 1].join(",");
+    let empty = ",".repeat(7);
+    let p2_row = line(&p2, 4 + 150 - 128).to_string();
+    for (edited, says) in [
+        (
+            with_cell(1, &k_of_7),
+            format!(
+                "p1x.csv:9: k is `{k_of_7}` where grid point 5 has k = {}",
+                cells[1]
+            ),
+        ),
+        (
+            with_cell(3, "NaN"),
+            "p1x.csv:9: nu_1 is `NaN` in a row of status ok, where a computed nu_1 is a finite \
+             number"
+                .into(),
+        ),
+        (
+            with_cell(7, "inf"),
+            "p1x.csv:9: re_1 is `inf` in a row of status ok".into(),
+        ),
+        (with_cell(4, ""), "p1x.csv:9: nu_2 is `` in a row".into()),
+        (
+            with_cell(0, "+5"),
+            "p1x.csv:9: `+5` is not a grid index".into(),
+        ),
+        (
+            with_cell(0, "05"),
+            "p1x.csv:9: `05` is not a grid index".into(),
+        ),
+        (
+            row.replacen(",ok", ",\"singular", 1),
+            "p1x.csv:9: the status's quotes are unbalanced".into(),
+        ),
+        (
+            format!("5,{},{},{empty},\"a\"b\"", cells[1], cells[2]),
+            "p1x.csv:9: the status's quotes are unbalanced".into(),
+        ),
+        (
+            format!("5,{},{},{values},\"singular\"", cells[1], cells[2]),
+            "p1x.csv:9: a failed point's values are empty, but nu_1 is".into(),
+        ),
+        (
+            p2_row.clone(),
+            "p1x.csv:9: grid index 150 is not one of this shard's indices 0..128".into(),
+        ),
+    ] {
+        write(&dir.join("p1x.csv"), &with_line(&p1, 9, &edited));
+        let o = rotor(&["scan-merge", "p1x.csv", "p2.csv", "-o", "bad.csv"], &dir);
+        fails_saying(&o, &says);
+        assert!(!dir.join("bad.csv").exists());
+    }
+    // A shard line that is not the shard's.
+    write(
+        &dir.join("p1x.csv"),
+        &with_line(&p1, 2, "# shard 1/2: indices 0..100"),
+    );
+    fails_saying(
+        &rotor(&["scan-merge", "p1x.csv", "p2.csv", "-o", "bad.csv"], &dir),
+        "p1x.csv:2: indices 0..100 are not shard 1/2 of the grid's 200 points (that is indices \
+         0..128)",
+    );
+    // What the writer leaves empty is merged: failed points (ggg's polar
+    // chart is singular at eps = 0) and an instability search that found
+    // no region.
+    ok(&rotor(
+        &[
+            "scan",
+            "--model",
+            "ggg",
+            "--spin",
+            "2",
+            "--grid",
+            "eps=0,2e-3",
+            "--csv",
+            "f.csv",
+        ],
+        &dir,
+    ));
+    assert!(read(&dir.join("f.csv")).contains(",\"singular"));
+    ok(&rotor(&["scan-merge", "f.csv", "-o", "fm.csv"], &dir));
+    ok(&rotor(
+        &[
+            "scan",
+            "--model",
+            "jeffcott",
+            "--analysis",
+            "instability",
+            "--from",
+            "1",
+            "--to",
+            "2",
+            "--step",
+            "0.5",
+            "--grid",
+            "k=1e7,2e7",
+            "--csv",
+            "i.csv",
+        ],
+        &dir,
+    ));
+    let i = read(&dir.join("i.csv"));
+    assert!(line(&i, 4).starts_with("0,1e7,0,,,,,ok"), "{i}");
+    ok(&rotor(&["scan-merge", "i.csv", "-o", "im.csv"], &dir));
+    // ... but not a region count left empty.
+    write(&dir.join("ix.csv"), &with_line(&i, 4, "0,1e7,,,,,,ok"));
+    fails_saying(
+        &rotor(&["scan-merge", "ix.csv", "-o", "bad.csv"], &dir),
+        "ix.csv:4: regions is `` in a row of status ok",
+    );
 }
 
 #[test]

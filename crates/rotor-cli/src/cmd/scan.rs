@@ -4,16 +4,20 @@
 //! compute on its own and `scan-merge` joins.
 //!
 //! The scan's CSV starts with two comment lines: the scan's definition
-//! (model, analysis, grid, overrides, number of points), which `--resume`
-//! and `scan-merge` check, and the shard's index range. Then a header and
-//! one row per grid point: `index`, the grid parameters, the analysis's
-//! values and `status` (`ok`, or why the point failed). Rows are written to
-//! `FILE.part` as they complete; the file is renamed to `FILE` when the
-//! shard is complete.
+//! (model and its fingerprint, analysis, grid, overrides, number of
+//! points; names encoded so that any name keeps to its field), which
+//! `--resume` and `scan-merge` check, and the shard's index range. Then a
+//! header and one row per grid point: `index`, the grid parameters, the
+//! analysis's values and `status` (`ok`, or why the point failed). Rows are
+//! written to `FILE.part` as they complete; the file is renamed to `FILE`
+//! when the shard is complete. Every row read back (by `--resume` and
+//! `scan-merge`) is checked against the definition: its index, its grid
+//! values, what its values and status can be.
 
 use std::fmt::Write as _;
 use std::fs;
-use std::io::{BufRead, Read as _, Write};
+use std::io::{Read as _, Write};
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
@@ -478,6 +482,78 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
     })
 }
 
+/// What a value column may hold in the row of a computed point (status
+/// `ok` or `incomplete: …`); a failed point's values are all empty.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Cell {
+    /// A finite number.
+    Finite,
+    /// A finite number, or empty where the analysis has no value (an
+    /// instability search that found no region has no widest region).
+    FiniteOrEmpty,
+    /// A finite number or `inf` (a rejection ratio of a point whose
+    /// differential response is zero).
+    FiniteOrInf,
+}
+
+impl Cell {
+    /// Whether a computed value may be written in such a column (NaN as an
+    /// empty cell).
+    fn admits(self, v: f64) -> bool {
+        v.is_finite()
+            || match self {
+                Cell::Finite => false,
+                Cell::FiniteOrEmpty => v.is_nan(),
+                Cell::FiniteOrInf => v == f64::INFINITY,
+            }
+    }
+
+    fn valid(self) -> &'static str {
+        match self {
+            Cell::Finite => "a finite number",
+            Cell::FiniteOrEmpty => "a finite number, or empty",
+            Cell::FiniteOrInf => "a finite number or inf",
+        }
+    }
+}
+
+/// What each of the `columns` of `analysis` (as `--analysis` names it) may
+/// hold.
+fn cells_of(analysis: &str, columns: &[String]) -> Vec<Cell> {
+    columns
+        .iter()
+        .map(|c| match (analysis, c.as_str()) {
+            ("instability", "regions") => Cell::Finite,
+            ("instability", _) => Cell::FiniteOrEmpty,
+            ("cmrr", _) => Cell::FiniteOrInf,
+            _ => Cell::Finite,
+        })
+        .collect()
+}
+
+/// Whether `columns` are the value columns that `analysis` gives (for a
+/// model of some size).
+fn columns_fit(analysis: &str, columns: &[String]) -> bool {
+    match analysis {
+        "modes" | "zero-spin" => {
+            columns.len() % 4 == 0
+                && !columns.is_empty()
+                && columns == Analysis::Modes { spin_hz: 0.0 }.columns(columns.len() / 4)
+        }
+        "instability" => {
+            let a = Analysis::Instability {
+                from_hz: 0.0,
+                to_hz: 0.0,
+                step_hz: 0.0,
+            };
+            columns == a.columns(0)
+        }
+        "cmrr" => columns == ["cmrr"],
+        "selfcenter" => !columns.is_empty() && columns.iter().all(|c| c.starts_with("dist_")),
+        _ => false,
+    }
+}
+
 /// The whole scan's definition: the first comment line of every shard.
 /// Every value is canonical (names encoded, numbers as the CSV writes
 /// them), so that two scans of one grid, analysis and model have the same
@@ -523,6 +599,8 @@ fn definition(
 struct Definition {
     /// The model's name.
     model: String,
+    /// The analysis, as `--analysis` names it.
+    analysis: String,
     /// The grid's axes (each `param` its position).
     axes: Vec<AxisSpec>,
     points: usize,
@@ -565,12 +643,12 @@ fn parse_definition(line: &str) -> std::result::Result<Definition, String> {
             fields[0].1
         )
     })?;
-    let analysis = fields[2].1;
+    let analysis = fields[2].1.to_string();
     let known: Vec<String> = ScanAnalysis::value_variants()
         .iter()
         .map(|a| analysis_name(*a))
         .collect();
-    if !known.iter().any(|k| k == analysis) {
+    if !known.contains(&analysis) {
         return Err(format!(
             "analysis={analysis}: not an analysis of `rotor scan`; valid: {}",
             known.join(", ")
@@ -611,6 +689,7 @@ fn parse_definition(line: &str) -> std::result::Result<Definition, String> {
     }
     Ok(Definition {
         model,
+        analysis,
         axes,
         points,
     })
@@ -771,9 +850,38 @@ fn header(grid: &Grid, columns: &[String]) -> String {
     h
 }
 
+/// A computed point whose values its row could not hold (one its column
+/// does not admit, or a number of values other than the columns') made a
+/// failed point that says so.
+fn vet(o: &mut Outcome, cells: &[Cell], columns: &[String]) {
+    if o.failure.is_some() {
+        return;
+    }
+    let why = if o.values.len() != columns.len() {
+        Some(format!(
+            "the analysis gave {} values for {} columns",
+            o.values.len(),
+            columns.len()
+        ))
+    } else {
+        o.values
+            .iter()
+            .zip(cells)
+            .zip(columns)
+            .find(|((v, c), _)| !c.admits(**v))
+            .map(|((v, _), name)| format!("the analysis gave {} for {name}", Num(*v)))
+    };
+    if let Some(why) = why {
+        o.failure = Some(why);
+        o.values.clear();
+        o.incomplete = None;
+    }
+}
+
 /// One row, with a newline. A failure's values are empty cells and its
 /// status the reason; an incomplete point has its values and says what is
-/// missing (quoted as CSV quotes: commas and quotes escaped).
+/// missing (quoted as CSV quotes: commas and quotes escaped, line breaks
+/// and other control characters as spaces).
 fn row(out: &mut String, grid: &Grid, ncols: usize, o: &Outcome) {
     out.push_str(&o.index.to_string());
     csv::push_fields(out, grid.point(o.index));
@@ -798,7 +906,13 @@ fn row(out: &mut String, grid: &Grid, ncols: usize, o: &Outcome) {
         None => out.push_str(",ok\n"),
         Some(why) => {
             out.push_str(",\"");
-            out.push_str(&why.replace('"', "\"\"").replace('\n', " "));
+            for c in why.chars() {
+                match c {
+                    '"' => out.push_str("\"\""),
+                    c if c.is_control() => out.push(' '),
+                    c => out.push(c),
+                }
+            }
             out.push_str("\"\n");
         }
     }
@@ -857,6 +971,133 @@ fn read_scan_csv(path: &Path, what: &str, limit: u64, limit_is: &str) -> Result<
     String::from_utf8(bytes).map_err(|_| anyhow!("{shown} is not UTF-8 text; {valid}"))
 }
 
+/// How a row ends.
+enum Status {
+    /// `ok`.
+    Ok,
+    /// `"incomplete: …"`: values computed from part of a spin range.
+    Incomplete(String),
+    /// A failed point's reason.
+    Failed(String),
+}
+
+/// What the rows of one scan are checked against: its grid, and its value
+/// columns with what each may hold.
+struct Rows<'a> {
+    grid: &'a Grid,
+    columns: &'a [String],
+    cells: &'a [Cell],
+}
+
+impl Rows<'_> {
+    /// The index and status of `row`, a row as `rotor scan` writes it for a
+    /// point of `shard`; else why it is not one. The index is a whole number
+    /// of the shard, the grid values are those of that index (as the CSV
+    /// writes them), a computed point's values are what its columns admit,
+    /// a failed point's are empty, and a reason is in balanced quotes.
+    fn check(
+        &self,
+        row: &str,
+        shard: &Range<usize>,
+    ) -> std::result::Result<(usize, Status), String> {
+        let (values, status) = match row.find('"') {
+            None => match row.strip_suffix(",ok") {
+                Some(v) => (v, Status::Ok),
+                None => {
+                    return Err("the row does not end with a status (ok or a quoted reason)".into());
+                }
+            },
+            Some(q) => {
+                let values = row[..q]
+                    .strip_suffix(',')
+                    .ok_or("a quote before the status (the last field, `ok` or a quoted reason)")?;
+                let reason = row[q + 1..]
+                    .strip_suffix('"')
+                    .filter(|r| !r.replace("\"\"", "").contains('"'))
+                    .ok_or(
+                        "the status's quotes are unbalanced (a reason is in double quotes, a \
+                         quote in it doubled)",
+                    )?
+                    .replace("\"\"", "\"");
+                if reason.starts_with("incomplete: ") {
+                    (values, Status::Incomplete(reason))
+                } else {
+                    (values, Status::Failed(reason))
+                }
+            }
+        };
+        let cells: Vec<&str> = values.split(',').collect();
+        let axes = self.grid.axes.len();
+        let fields = 2 + axes + self.columns.len();
+        if cells.len() + 1 != fields {
+            return Err(format!(
+                "the row has {} fields where the header names {fields}",
+                cells.len() + 1
+            ));
+        }
+        let index = plain_usize(cells[0]).ok_or_else(|| {
+            format!(
+                "`{}` is not a grid index (a whole number as `rotor scan` writes it: 0, 1, 2, …)",
+                cells[0]
+            )
+        })?;
+        if !shard.contains(&index) {
+            return Err(format!(
+                "grid index {index} is not one of this shard's indices {}..{}",
+                shard.start, shard.end
+            ));
+        }
+        for ((axis, cell), v) in self
+            .grid
+            .axes
+            .iter()
+            .zip(&cells[1..])
+            .zip(self.grid.point(index))
+        {
+            let mut want = String::new();
+            csv::push(&mut want, v);
+            if *cell != want {
+                return Err(format!(
+                    "{name} is `{cell}` where grid point {index} has {name} = {want}",
+                    name = axis.name
+                ));
+            }
+        }
+        let values = &cells[1 + axes..];
+        match &status {
+            Status::Failed(_) => {
+                if let Some((c, v)) = self.columns.iter().zip(values).find(|(_, v)| !v.is_empty()) {
+                    return Err(format!(
+                        "a failed point's values are empty, but {c} is `{v}`"
+                    ));
+                }
+            }
+            Status::Ok | Status::Incomplete(_) => {
+                let said = if matches!(status, Status::Ok) {
+                    "ok"
+                } else {
+                    "incomplete"
+                };
+                for ((c, cell), v) in self.columns.iter().zip(self.cells).zip(values) {
+                    let admitted = if v.is_empty() {
+                        *cell == Cell::FiniteOrEmpty
+                    } else {
+                        let x: f64 = v.parse().map_err(|_| format!("`{v}` is not a number"))?;
+                        !x.is_nan() && cell.admits(x)
+                    };
+                    if !admitted {
+                        return Err(format!(
+                            "{c} is `{v}` in a row of status {said}, where a computed {c} is {}",
+                            cell.valid()
+                        ));
+                    }
+                }
+            }
+        }
+        Ok((index, status))
+    }
+}
+
 /// `FILE.part`.
 fn part_path(csv: &Path) -> PathBuf {
     let mut s = csv.as_os_str().to_owned();
@@ -878,10 +1119,14 @@ struct Resumed {
     first_failure: Option<String>,
 }
 
+/// The partial file `part` of the shard `shard`, checked: its first lines
+/// are `first_lines` (this scan's), and each complete row is the shard's
+/// next point, as `rows` checks rows.
 fn resume_from(
     part: &Path,
     first_lines: &[String; 3],
-    start: usize,
+    rows: &Rows,
+    shard: &Range<usize>,
     strict: bool,
 ) -> Result<Resumed> {
     let shown = part.display();
@@ -891,15 +1136,12 @@ fn resume_from(
         MAX_CSV,
         "the 1 GiB a scan's CSV can have",
     )?;
-    let mut reader = text.as_bytes();
-    let mut line = String::new();
-    let mut offset = 0u64;
+    let mut lines = text.split_inclusive('\n');
+    let mut offset = 0;
     for expected in first_lines {
-        line.clear();
-        offset += reader
-            .read_line(&mut line)
-            .with_context(|| format!("--resume: cannot read {shown}"))? as u64;
-        if line.trim_end_matches('\n') != expected {
+        let line = lines.next().unwrap_or("");
+        offset += line.len();
+        if line.strip_suffix('\n') != Some(expected.as_str()) {
             bail!(
                 "--resume: {shown} is not this scan's partial file:\n  it has: {}\n  this scan: {expected}",
                 line.trim_end()
@@ -909,34 +1151,46 @@ fn resume_from(
     // The offset after each complete row, and which rows failed.
     let mut ends = vec![offset];
     let mut failures: Vec<(usize, String)> = Vec::new();
-    loop {
-        line.clear();
-        let got = reader
-            .read_line(&mut line)
-            .with_context(|| format!("--resume: cannot read {shown}"))?;
-        if got == 0 || !line.ends_with('\n') {
+    for (k, line) in lines.enumerate() {
+        // A torn last line is cut off.
+        let Some(row) = line.strip_suffix('\n') else {
             break;
+        };
+        let at = 4 + k;
+        let refuse = |why: String| {
+            anyhow!(
+                "--resume: {shown}:{at}: {why}; the file is not a partial scan as `rotor scan` \
+                 writes it: remove it (or its lines from {at} on, which are then redone)"
+            )
+        };
+        let (index, status) = rows.check(row, shard).map_err(refuse)?;
+        let expected = shard.start + k;
+        if index != expected {
+            return Err(refuse(format!(
+                "the row is grid point {index}, but the shard's rows are its indices {}..{} in \
+                 order, so this one is {expected}",
+                shard.start, shard.end
+            )));
         }
-        offset += got as u64;
-        let row = line.trim_end();
-        // An incomplete point is a failure only with --strict.
-        if !row.ends_with(",ok") && (strict || !row.contains(",\"incomplete: ")) {
-            let why = row
-                .split_once(",\"")
-                .map_or("", |(_, w)| w.trim_end_matches('"'));
-            failures.push((ends.len() - 1, why.to_string()));
+        offset += line.len();
+        match status {
+            Status::Failed(why) => failures.push((k, why)),
+            // An incomplete point is a failure only with --strict.
+            Status::Incomplete(why) if strict => failures.push((k, why)),
+            _ => {}
         }
         ends.push(offset);
     }
     let complete = ends.len() - 1;
     let block = rotor_sim::scan::BLOCK;
+    let start = shard.start;
     let keep = ((start + complete) / block * block)
         .saturating_sub(start)
         .min(complete);
     fs::OpenOptions::new()
         .write(true)
         .open(part)
-        .and_then(|f| f.set_len(ends[keep]))
+        .and_then(|f| f.set_len(ends[keep] as u64))
         .with_context(|| format!("--resume: cannot cut {shown} to its whole blocks"))?;
     let kept: Vec<&(usize, String)> = failures.iter().filter(|f| f.0 < keep).collect();
     Ok(Resumed {
@@ -953,6 +1207,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
     let model: &dyn Model = l.model.as_ref();
     let specs = specs_of_args(&a, &l)?;
     let (analysis, what) = analysis_of(&a, &l)?;
+    let name = analysis_name(a.analysis);
     let columns = analysis.columns(model.info().n());
     // The grid's size, before any axis's values are made.
     let points = grid_points(&specs).ok_or_else(|| {
@@ -992,7 +1247,13 @@ pub fn run(a: ScanArgs) -> Result<()> {
         format!("# shard {k}/{n}: indices {}..{}", range.start, range.end),
         header(&grid, &columns),
     ];
-    let before = open_partial(&a, &part, &first_lines, range.start)?;
+    let cells = cells_of(&name, &columns);
+    let rows = Rows {
+        grid: &grid,
+        columns: &columns,
+        cells: &cells,
+    };
+    let before = open_partial(&a, &part, &first_lines, &rows, &range)?;
     let done = before.rows;
     if a.strict && before.failed > 0 {
         bail!(
@@ -1006,7 +1267,8 @@ pub fn run(a: ScanArgs) -> Result<()> {
         params: &l.params,
         grid: &grid,
         analysis: &analysis,
-        columns: columns.len(),
+        columns: &columns,
+        cells: &cells,
         jobs,
         strict: a.strict,
     };
@@ -1121,16 +1383,18 @@ fn grid_of_specs(specs: &[AxisSpec], given: &[String], l: &Loaded) -> Result<Gri
 }
 
 /// The partial file `part` made ready for appending rows: with `--resume`,
-/// the rows it keeps (checked against `first_lines`, the scan's own); else
-/// created with `first_lines` (refused if one is already there).
+/// the rows it keeps (checked against `first_lines`, the scan's own, and
+/// `rows`); else created with `first_lines` (refused if one is already
+/// there).
 fn open_partial(
     a: &ScanArgs,
     part: &Path,
     first_lines: &[String; 3],
-    start: usize,
+    rows: &Rows,
+    shard: &Range<usize>,
 ) -> Result<Resumed> {
     if a.resume && part.exists() {
-        return resume_from(part, first_lines, start, a.strict);
+        return resume_from(part, first_lines, rows, shard, a.strict);
     }
     if a.resume {
         eprintln!(
@@ -1166,7 +1430,8 @@ struct Run<'a> {
     params: &'a [f64],
     grid: &'a Grid,
     analysis: &'a Analysis,
-    columns: usize,
+    columns: &'a [String],
+    cells: &'a [Cell],
     jobs: usize,
     strict: bool,
 }
@@ -1205,7 +1470,7 @@ impl Run<'_> {
         while start < todo.end {
             let end = (start + chunk).min(todo.end);
             let base = bar.position();
-            let outcomes = rotor_sim::scan::scan(
+            let mut outcomes = rotor_sim::scan::scan(
                 self.model,
                 self.params,
                 self.grid,
@@ -1215,8 +1480,9 @@ impl Run<'_> {
                 &|d| bar.set_position(base + d as u64),
             );
             let mut text = String::new();
-            for o in &outcomes {
-                row(&mut text, self.grid, self.columns, o);
+            for o in &mut outcomes {
+                vet(o, self.cells, self.columns);
+                row(&mut text, self.grid, self.columns.len(), o);
                 if let Some(why) = &o.failure {
                     tally.failed += 1;
                     tally
@@ -1361,77 +1627,91 @@ fn column_label(column: &str) -> String {
     format!("{column} ({unit})")
 }
 
-/// A shard file: its definition line, header and rows by index.
-struct Shard {
-    definition: String,
-    header: String,
-    rows: Vec<(usize, String)>,
+/// A shard file's lines: the definition, the shard line's `K/N` and
+/// indices, the header, and the rows with their line numbers.
+struct Shard<'t> {
+    definition: &'t str,
+    k: usize,
+    n: usize,
+    range: Range<usize>,
+    header: &'t str,
+    rows: Vec<(usize, &'t str)>,
 }
 
-fn read_shard(path: &Path, text: &str) -> Result<Shard> {
+/// `# shard K/N: indices A..B`, as `rotor scan` writes it.
+fn parse_shard_line(line: &str) -> Option<(usize, usize, Range<usize>)> {
+    let (kn, range) = line.strip_prefix("# shard ")?.split_once(": indices ")?;
+    let (k, n) = kn.split_once('/')?;
+    let (a, b) = range.split_once("..")?;
+    Some((
+        plain_usize(k)?,
+        plain_usize(n)?,
+        plain_usize(a)?..plain_usize(b)?,
+    ))
+}
+
+fn split_shard<'t>(path: &Path, text: &'t str) -> Result<Shard<'t>> {
     let shown = path.display();
+    if !text.is_empty() && !text.ends_with('\n') {
+        bail!(
+            "{shown}:{}: the last line is cut off (the file does not end with a newline): a shard \
+             still being written? complete it with `rotor scan … --resume`",
+            text.lines().count()
+        );
+    }
     let mut lines = text.lines();
     let definition = lines
         .next()
         .filter(|l| l.starts_with(MAGIC))
         .ok_or_else(|| {
             anyhow!("{shown}: not a `rotor scan` CSV (its first line should start with `{MAGIC}`)")
-        })?
-        .to_string();
-    let _shard = lines
-        .next()
-        .filter(|l| l.starts_with("# shard "))
-        .ok_or_else(|| anyhow!("{shown}: line 2 should be the `# shard K/N` line"))?;
+        })?;
+    let (k, n, range) = lines.next().and_then(parse_shard_line).ok_or_else(|| {
+        anyhow!("{shown}:2: the line should be the shard's `# shard K/N: indices A..B`")
+    })?;
     let header = lines
         .next()
-        .ok_or_else(|| anyhow!("{shown}: no header line"))?
-        .to_string();
-    let columns = header.split(',').count();
-    let rows = lines
-        .enumerate()
-        .map(|(k, l)| {
-            let at = format!("{shown}:{}", k + 4);
-            let index = l
-                .split(',')
-                .next()
-                .and_then(|i| i.parse().ok())
-                .ok_or_else(|| anyhow!("{at}: the row does not start with a grid index"))?;
-            check_row(l, columns).map_err(|why| anyhow!("{at}: {why}"))?;
-            Ok((index, l.to_string()))
-        })
-        .collect::<Result<Vec<_>>>()?;
+        .ok_or_else(|| anyhow!("{shown}: no header line"))?;
     Ok(Shard {
         definition,
+        k,
+        n,
+        range,
         header,
-        rows,
+        rows: lines.enumerate().map(|(k, l)| (k + 4, l)).collect(),
     })
 }
 
-/// Whether `row` is a row as `scan` writes them under a header of
-/// `columns` names: numbers (or empty cells) and a last status, `ok` or a
-/// quoted reason; else why not.
-fn check_row(row: &str, columns: usize) -> std::result::Result<(), String> {
-    let values = match row.strip_suffix(",ok") {
-        Some(v) => v,
-        None => match row.split_once(",\"") {
-            Some((v, status)) if status.ends_with('"') => v,
-            _ => return Err("the row does not end with a status (ok or a quoted reason)".into()),
-        },
-    };
-    let cells: Vec<&str> = values.split(',').collect();
-    if cells.len() + 1 != columns {
+/// The value columns of a header that should be `index`, the grid's
+/// parameters, the columns of `def`'s analysis and `status`; else why it is
+/// not.
+fn columns_of_header(header: &str, def: &Definition) -> std::result::Result<Vec<String>, String> {
+    let fields: Vec<&str> = header.split(',').collect();
+    let axes = def.axes.len();
+    let names = def.axes.iter().map(|a| a.name.as_str());
+    if fields.len() < axes + 3
+        || fields[0] != "index"
+        || fields.last() != Some(&"status")
+        || !fields[1..=axes].iter().copied().eq(names)
+    {
+        return Err(
+            "the header should be `index`, the grid's parameters in their order, the analysis's \
+             columns and `status`"
+                .into(),
+        );
+    }
+    let columns: Vec<String> = fields[axes + 1..fields.len() - 1]
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    if !columns_fit(&def.analysis, &columns) {
         return Err(format!(
-            "the row has {} fields where the header names {columns}",
-            cells.len() + 1
+            "`{}` are not the columns of the {} analysis",
+            columns.join(","),
+            def.analysis
         ));
     }
-    match cells
-        .iter()
-        .find(|c| !c.is_empty() && c.parse::<f64>().is_err())
-    {
-        Some(c) => Err(format!("`{c}` is not a number")),
-        None => Ok(()),
-    }
+    Ok(columns)
 }
 
 pub fn merge(a: ScanMergeArgs) -> Result<()> {
@@ -1456,7 +1736,7 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
     let shards = texts
         .iter()
         .zip(&a.parts)
-        .map(|(t, p)| read_shard(p, t))
+        .map(|(t, p)| split_shard(p, t))
         .collect::<Result<Vec<_>>>()?;
     let first = &shards[0];
     let p0 = a.parts[0].display();
@@ -1471,26 +1751,51 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
             );
         }
     }
-    let def = parse_definition(&first.definition).map_err(|why| anyhow!("{p0}:1: {why}"))?;
+    let def = parse_definition(first.definition).map_err(|why| anyhow!("{p0}:1: {why}"))?;
+    let columns = columns_of_header(first.header, &def).map_err(|why| anyhow!("{p0}:3: {why}"))?;
     let points = def.points;
-    // The header's fields but the index and the status: each row's values.
-    let fields = first.header.split(',').count().saturating_sub(2);
-    check_cost(points, fields).map_err(|why| anyhow!("{p0}:1: {why}"))?;
+    check_cost(points, def.axes.len() + columns.len()).map_err(|why| anyhow!("{p0}:1: {why}"))?;
+    let axes = def
+        .axes
+        .iter()
+        .map(AxisSpec::axis)
+        .collect::<Result<Vec<_>>>()
+        .map_err(|e| anyhow!("{p0}:1: grid: {e}"))?;
+    let grid = Grid { axes };
+    let cells = cells_of(&def.analysis, &columns);
+    let check = Rows {
+        grid: &grid,
+        columns: &columns,
+        cells: &cells,
+    };
     // Every row with its part, in grid order: then a duplicate is two
     // neighbours with one index, and a gap a missing point.
-    let mut rows: Vec<(usize, usize, &str)> = shards
-        .iter()
-        .enumerate()
-        .flat_map(|(p, s)| s.rows.iter().map(move |(i, l)| (*i, p, l.as_str())))
-        .collect();
-    rows.sort_by_key(|r| (r.0, r.1));
-    if let Some(r) = rows.iter().find(|r| r.0 >= points) {
-        bail!(
-            "{}: grid index {} is beyond the grid's {points} points",
-            a.parts[r.1].display(),
-            r.0
-        );
+    let mut rows: Vec<(usize, usize, &str)> = Vec::new();
+    for (p, (s, path)) in shards.iter().zip(&a.parts).enumerate() {
+        let shown = path.display();
+        let want = grid
+            .shard(s.k, s.n)
+            .map_err(|e| anyhow!("{shown}:2: {}", plain(&e)))?;
+        if want != s.range {
+            bail!(
+                "{shown}:2: indices {}..{} are not shard {}/{} of the grid's {points} points \
+                 (that is indices {}..{})",
+                s.range.start,
+                s.range.end,
+                s.k,
+                s.n,
+                want.start,
+                want.end
+            );
+        }
+        for &(at, line) in &s.rows {
+            let (index, _) = check
+                .check(line, &s.range)
+                .map_err(|why| anyhow!("{shown}:{at}: {why}"))?;
+            rows.push((index, p, line));
+        }
     }
+    rows.sort_by_key(|r| (r.0, r.1));
     if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
         bail!(
             "grid point {} is in both {} and {}: give each shard once",
@@ -1520,20 +1825,6 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
         text.push('\n');
     }
     if let Some(path) = &a.plot {
-        let axes = def
-            .axes
-            .iter()
-            .map(AxisSpec::axis)
-            .collect::<Result<Vec<_>>>()
-            .map_err(|e| anyhow!("{p0}:1: grid: {e}"))?;
-        let grid = Grid { axes };
-        let cols: Vec<String> = first
-            .header
-            .split(',')
-            .skip(1 + grid.axes.len())
-            .map(String::from)
-            .collect();
-        let columns = cols[..cols.len().saturating_sub(1)].to_vec();
         let (_, format, c) = heat_plan(&grid, &columns, Some(path), a.color.as_deref(), 1)?
             .ok_or_else(|| anyhow!("--plot {}: nothing to draw", path.display()))?;
         let plot_id = outputs.plan(path, "--plot")?;
