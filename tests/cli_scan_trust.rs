@@ -1,9 +1,10 @@
 //! What `rotor scan --resume` and `rotor scan-merge` read back is checked:
-//! parts and partial files are regular files of bounded size, a grid's size
-//! is checked before anything is allocated, every row is the point its
-//! index says (in its shard, in order, with the grid's values, finite
-//! values and a well-formed status), the fingerprint changes with the model
-//! file, and any model name keeps to its field of the definition line.
+//! parts are regular files of bounded size, a grid's size is checked before
+//! anything is allocated, every row is the point its index says (in its
+//! shard, in order, with the grid's values, finite values and a well-formed
+//! status), the fingerprint changes with the model file, any model name
+//! keeps to its field of the definition line, and grid parameters cannot
+//! take a column's name.
 
 mod common;
 
@@ -507,4 +508,81 @@ fn any_model_name_keeps_to_its_field_of_the_definition_line() {
     args.push("--resume");
     ok(&jeffcott_scan(&dir, &args, "r.csv", None));
     assert_eq!(read(&dir.join("r.csv")), full);
+}
+
+#[test]
+fn grid_parameters_named_as_a_csv_column_are_refused() {
+    let dir = scratch("trust-columns");
+    let source = jeffcott().replacen(
+        "param c_nr",
+        "param index = 1 in (0, inf)\nparam status = 1 in (0, inf)\n\
+         param nu_1 = 1 in (0, inf)\nparam dist_R = 1 in (0, inf)\nparam c_nr",
+        1,
+    );
+    write(&dir.join("clash.rotor"), &source);
+    for (grid, analysis, column) in [
+        ("index=1,2", "modes", "`index` of its own (the grid index)"),
+        (
+            "status=1,2",
+            "modes",
+            "`status` of its own (each point's status)",
+        ),
+        (
+            "nu_1=1,2",
+            "modes",
+            "`nu_1` of its own (a column of the modes analysis)",
+        ),
+        (
+            "dist_R=1,2",
+            "selfcenter",
+            "`dist_R` of its own (a column of the selfcenter analysis)",
+        ),
+    ] {
+        let o = rotor(
+            &[
+                "scan",
+                "--model-file",
+                "clash.rotor",
+                "--spin",
+                "1",
+                "--analysis",
+                analysis,
+                "--grid",
+                "k=1e7,2e7",
+                "--grid",
+                grid,
+                "--csv",
+                "c.csv",
+            ],
+            &dir,
+        );
+        let name = grid.split('=').next().expect("name");
+        fails_saying(
+            &o,
+            &format!("--grid {name}=…: the scan's CSV has a column {column}"),
+        );
+        assert!(!dir.join("c.csv").exists());
+    }
+    // Not a column of this analysis: scanned.
+    ok(&rotor(
+        &[
+            "scan",
+            "--model-file",
+            "clash.rotor",
+            "--spin",
+            "1",
+            "--grid",
+            "dist_R=1,2",
+            "--csv",
+            "c.csv",
+        ],
+        &dir,
+    ));
+    // A header edited to name a column twice is refused by scan-merge.
+    let c = read(&dir.join("c.csv"));
+    write(&dir.join("cx.csv"), &c.replacen(",nu_2,", ",nu_1,", 1));
+    fails_saying(
+        &rotor(&["scan-merge", "cx.csv", "-o", "m.csv"], &dir),
+        "cx.csv:3: the header names `nu_1` twice",
+    );
 }

@@ -554,6 +554,27 @@ fn columns_fit(analysis: &str, columns: &[String]) -> bool {
     }
 }
 
+/// Refuse grid parameters named as a column of the CSV (the index, the
+/// status or a column of the analysis): the header would name two columns
+/// so.
+fn check_names(specs: &[AxisSpec], columns: &[String], analysis: &str) -> Result<()> {
+    for s in specs {
+        let what = match s.name.as_str() {
+            "index" => "the grid index".to_string(),
+            "status" => "each point's status".to_string(),
+            n if columns.iter().any(|c| c == n) => format!("a column of the {analysis} analysis"),
+            _ => continue,
+        };
+        bail!(
+            "--grid {name}=…: the scan's CSV has a column `{name}` of its own ({what}), so a grid \
+             parameter of that name would make two; scan a parameter of another name (rename it \
+             in the model file)",
+            name = s.name
+        );
+    }
+    Ok(())
+}
+
 /// The whole scan's definition: the first comment line of every shard.
 /// Every value is canonical (names encoded, numbers as the CSV writes
 /// them), so that two scans of one grid, analysis and model have the same
@@ -1209,6 +1230,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
     let (analysis, what) = analysis_of(&a, &l)?;
     let name = analysis_name(a.analysis);
     let columns = analysis.columns(model.info().n());
+    check_names(&specs, &columns, &name)?;
     // The grid's size, before any axis's values are made.
     let points = grid_points(&specs).ok_or_else(|| {
         let counts: Vec<String> = specs.iter().map(|s| s.count().to_string()).collect();
@@ -1683,8 +1705,8 @@ fn split_shard<'t>(path: &Path, text: &'t str) -> Result<Shard<'t>> {
 }
 
 /// The value columns of a header that should be `index`, the grid's
-/// parameters, the columns of `def`'s analysis and `status`; else why it is
-/// not.
+/// parameters, the columns of `def`'s analysis and `status`, each named
+/// once; else why it is not.
 fn columns_of_header(header: &str, def: &Definition) -> std::result::Result<Vec<String>, String> {
     let fields: Vec<&str> = header.split(',').collect();
     let axes = def.axes.len();
@@ -1699,6 +1721,13 @@ fn columns_of_header(header: &str, def: &Definition) -> std::result::Result<Vec<
              columns and `status`"
                 .into(),
         );
+    }
+    if let Some((k, f)) = fields
+        .iter()
+        .enumerate()
+        .find(|(k, f)| fields[..*k].contains(f))
+    {
+        return Err(format!("the header names `{f}` twice (field {})", k + 1));
     }
     let columns: Vec<String> = fields[axes + 1..fields.len() - 1]
         .iter()
