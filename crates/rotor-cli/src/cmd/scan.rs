@@ -4,21 +4,26 @@
 //! compute on its own and `scan-merge` joins.
 //!
 //! The scan's CSV starts with two comment lines: the scan's definition
-//! (model, analysis, grid, overrides, number of points), which `--resume`
-//! and `scan-merge` check, and the shard's index range. Then a header and
-//! one row per grid point: `index`, the grid parameters, the analysis's
-//! values and `status` (`ok`, or why the point failed). Rows are written to
-//! `FILE.part` as they complete; the file is renamed to `FILE` when the
-//! shard is complete.
+//! (model and its fingerprint, analysis, grid, overrides, number of
+//! points; names encoded so that any name keeps to its field), which
+//! `--resume` and `scan-merge` check, and the shard's index range. Then a
+//! header and one row per grid point: `index`, the grid parameters, the
+//! analysis's values and `status` (`ok`, or why the point failed). Rows are
+//! written to `FILE.part` as they complete; the file is renamed to `FILE`
+//! when the shard is complete. Every row read back (by `--resume` and
+//! `scan-merge`) is checked against the definition: its index, its grid
+//! values, what its values and status can be.
 
+use std::fmt::Write as _;
 use std::fs;
-use std::io::{BufRead, BufReader, Write};
+use std::io::{Read as _, Write};
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, ValueEnum};
-use rotor_sim::Model;
 use rotor_sim::scan::{Analysis, Axis, Grid, Outcome};
+use rotor_sim::{Model, Num};
 
 use crate::csv;
 use crate::forced::{SignalArg, cmrr_setup, plain};
@@ -136,7 +141,24 @@ pub struct ScanMergeArgs {
 }
 
 /// The most grid points of one scan.
-const MAX_GRID: usize = 1_000_000_000;
+const MAX_GRID: usize = 10_000_000;
+
+/// The largest scan CSV in bytes (1 GiB): a shard, a partial file, the
+/// parts of one `scan-merge` together. Such a file is read only up to it,
+/// and a grid whose CSV could be larger is refused before anything is
+/// computed.
+const MAX_CSV: u64 = 1 << 30;
+
+/// The most bytes a value of a row takes: a number at its longest
+/// (`-2.2250738585072014e-308`) and its comma.
+const CELL_BYTES: u64 = 25;
+
+/// The most bytes of a row's index and line break.
+const INDEX_BYTES: u64 = 21;
+
+/// The bytes a grid's CSV is budgeted for a failed point's reason (in
+/// place of its values).
+const REASON_BYTES: u64 = 300;
 
 /// The most worker threads `--jobs` takes.
 const MAX_JOBS: usize = 1024;
@@ -147,8 +169,154 @@ const CHUNK: usize = 16 * rotor_sim::scan::BLOCK;
 /// The first comment line's prefix.
 const MAGIC: &str = "# rotor scan";
 
+/// A name as the definition line writes it: letters, digits and `_'.+-`
+/// as they are, any other character as `%XX` per byte of its UTF-8, so
+/// that no name holds a space, a line break or a separator of the line
+/// (`=`, `;`, `,`, `:`).
+fn encode(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    for c in name.chars() {
+        if c.is_alphanumeric() || "_'.+-".contains(c) {
+            out.push(c);
+        } else {
+            let mut buf = [0; 4];
+            for b in c.encode_utf8(&mut buf).bytes() {
+                let _ = write!(out, "%{b:02X}");
+            }
+        }
+    }
+    out
+}
+
+/// The name [`encode`] wrote as `text`; `None` if `text` is not what it
+/// writes for any name.
+fn decode(text: &str) -> Option<String> {
+    let bytes = text.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut k = 0;
+    while k < bytes.len() {
+        if bytes[k] == b'%' {
+            let hex = bytes.get(k + 1..k + 3)?;
+            if !hex.iter().all(u8::is_ascii_hexdigit) {
+                return None;
+            }
+            out.push(u8::from_str_radix(std::str::from_utf8(hex).ok()?, 16).ok()?);
+            k += 3;
+        } else {
+            out.push(bytes[k]);
+            k += 1;
+        }
+    }
+    String::from_utf8(out)
+        .ok()
+        .filter(|name| encode(name) == text)
+}
+
+/// One grid axis before its values are made (a range is its ends and
+/// count), so that the whole grid's size is checked before anything is
+/// allocated.
+#[derive(Debug, Clone)]
+struct AxisSpec {
+    /// The parameter's index in the model (in a definition line read back:
+    /// the axis's position).
+    param: usize,
+    name: String,
+    values: Values,
+}
+
+#[derive(Debug, Clone)]
+enum Values {
+    /// `FROM:TO:COUNT`, ends included (`log`: equally spaced in log).
+    Range {
+        from: f64,
+        to: f64,
+        count: usize,
+        log: bool,
+    },
+    /// `V1,V2,…`.
+    List(Vec<f64>),
+}
+
+impl AxisSpec {
+    fn count(&self) -> usize {
+        match &self.values {
+            Values::Range { count, .. } => *count,
+            Values::List(v) => v.len(),
+        }
+    }
+
+    fn is_log(&self) -> bool {
+        matches!(self.values, Values::Range { log: true, .. })
+    }
+
+    /// The axis with its values.
+    fn axis(&self) -> Result<Axis> {
+        match &self.values {
+            &Values::Range {
+                from,
+                to,
+                count,
+                log,
+            } => Axis::range(self.param, &self.name, from, to, count, log)
+                .map_err(|e| anyhow!("{}", plain(&e))),
+            Values::List(values) => Ok(Axis {
+                param: self.param,
+                name: self.name.clone(),
+                values: values.clone(),
+            }),
+        }
+    }
+
+    /// As the definition line writes it: `NAME=FROM:TO:COUNT` or
+    /// `NAME=V1,V2,…`, the name encoded and the numbers as the CSV writes
+    /// them (the same `f64` read back).
+    fn canonical(&self) -> String {
+        let mut s = encode(&self.name);
+        s.push('=');
+        match &self.values {
+            Values::Range {
+                from, to, count, ..
+            } => {
+                let _ = write!(s, "{}:{}:{count}", Num(*from), Num(*to));
+            }
+            Values::List(values) => {
+                let values: Vec<String> = values.iter().map(|v| Num(*v).to_string()).collect();
+                s.push_str(&values.join(","));
+            }
+        }
+        s
+    }
+}
+
+/// The number of points of the axes `specs` (the product of their
+/// counts), if it is at most [`MAX_GRID`].
+fn grid_points(specs: &[AxisSpec]) -> Option<usize> {
+    specs
+        .iter()
+        .try_fold(1usize, |n, s| n.checked_mul(s.count()))
+        .filter(|&n| n <= MAX_GRID)
+}
+
+/// Why a grid of `points` points, each row with `fields` values (the
+/// grid's and the analysis's), is refused: its CSV could be larger than
+/// [`MAX_CSV`].
+fn check_cost(points: usize, fields: usize) -> std::result::Result<(), String> {
+    // A computed point's values, or a failed point's empty cells and reason.
+    let fields_u64 = fields as u64;
+    let row = INDEX_BYTES + (CELL_BYTES * fields_u64 + 3).max(fields_u64 + 3 + REASON_BYTES);
+    let bytes = (points as u64).saturating_mul(row);
+    if bytes > MAX_CSV {
+        return Err(format!(
+            "the grid's {points} points make a CSV of up to {bytes} bytes ({fields} values a row, \
+             up to {row} bytes), more than the {MAX_CSV} bytes (1 GiB) a scan's CSV can have; \
+             use fewer points"
+        ));
+    }
+    Ok(())
+}
+
 /// One axis from `NAME=FROM:TO:COUNT` or `NAME=V1,V2,…`.
-fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
+fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<AxisSpec> {
     let info = l.model.info();
     let (name, values) = spec
         .split_once('=')
@@ -159,7 +327,7 @@ fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
         parse_number(s.trim()).map_err(|why| anyhow!("--grid {spec}: {why}"))
     };
     let is_log = log.iter().any(|n| n == name);
-    let axis = match values.split(':').collect::<Vec<_>>()[..] {
+    let values = match values.split(':').collect::<Vec<_>>()[..] {
         [from, to, count] => {
             let count: usize = count.trim().parse().map_err(|_| {
                 anyhow!(
@@ -172,8 +340,12 @@ fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
                     "--grid {spec}: COUNT {count} is more than the {MAX_GRID} points a scan takes"
                 );
             }
-            Axis::range(param, name, number(from)?, number(to)?, count, is_log)
-                .map_err(|e| anyhow!("--grid {}", plain(&e)))?
+            Values::Range {
+                from: number(from)?,
+                to: number(to)?,
+                count,
+                log: is_log,
+            }
         }
         [_] => {
             if is_log {
@@ -181,20 +353,18 @@ fn parse_axis(l: &Loaded, spec: &str, log: &[String]) -> Result<Axis> {
                     "--log {name}: a list of values has no spacing; --log applies to FROM:TO:COUNT"
                 );
             }
-            let values = values.split(',').map(number).collect::<Result<Vec<_>>>()?;
-            Axis {
-                param,
-                name: name.to_string(),
-                values,
+            if values.split(',').count() > MAX_GRID {
+                bail!("--grid {name}=…: more than the {MAX_GRID} points a scan takes");
             }
+            Values::List(values.split(',').map(number).collect::<Result<Vec<_>>>()?)
         }
         _ => bail!("--grid {spec}: expected NAME=FROM:TO:COUNT or NAME=V1,V2,…"),
     };
-    for &v in &axis.values {
-        info.check_param(param, v)
-            .map_err(|e| anyhow!("--grid {spec}: {e}"))?;
-    }
-    Ok(axis)
+    Ok(AxisSpec {
+        param,
+        name: name.to_string(),
+        values,
+    })
 }
 
 /// `K/N`.
@@ -211,13 +381,14 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     Ok((k, n))
 }
 
-/// The analysis with its settings, and its definition for the CSV.
 /// The name `--analysis` takes for `a`.
 fn analysis_name(a: ScanAnalysis) -> String {
     a.to_possible_value()
         .map_or_else(|| format!("{a:?}"), |v| v.get_name().to_string())
 }
 
+/// The analysis with its settings, and its definition for the CSV (its
+/// name and settings, names encoded).
 fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
     let info = l.model.info();
     let spin = || -> Result<f64> {
@@ -234,7 +405,7 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
             let spin_hz = spin()?;
             (
                 Analysis::Modes { spin_hz },
-                format!("modes spin_hz={spin_hz}"),
+                format!("modes spin_hz={}", Num(spin_hz)),
             )
         }
         ScanAnalysis::ZeroSpin => {
@@ -262,7 +433,9 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
                 },
                 format!(
                     "instability from_hz={} to_hz={} step_hz={}",
-                    a.from, a.to, a.step
+                    Num(a.from),
+                    Num(a.to),
+                    Num(a.step)
                 ),
             )
         }
@@ -284,8 +457,11 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
             (
                 Analysis::Cmrr { spin_hz, setup },
                 format!(
-                    "cmrr spin_hz={spin_hz} common={common} differential={differential} \
-                     output={output} signal={signal}"
+                    "cmrr spin_hz={} common={} differential={} output={} signal={signal}",
+                    Num(spin_hz),
+                    encode(&common),
+                    encode(&differential),
+                    encode(&output)
                 ),
             )
         }
@@ -300,70 +476,384 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
             }
             (
                 Analysis::Selfcenter { spin_hz, vectors },
-                format!("selfcenter spin_hz={spin_hz}"),
+                format!("selfcenter spin_hz={}", Num(spin_hz)),
             )
         }
     })
 }
 
-/// The whole scan's definition: the first comment line of every shard.
-fn definition(a: &ScanArgs, l: &Loaded, analysis: &str, points: usize) -> String {
-    let grid: Vec<String> = a
-        .grid
+/// What a value column may hold in the row of a computed point (status
+/// `ok` or `incomplete: …`); a failed point's values are all empty.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Cell {
+    /// A finite number.
+    Finite,
+    /// A finite number, or empty where the analysis has no value (an
+    /// instability search that found no region has no widest region).
+    FiniteOrEmpty,
+    /// A finite number or `inf` (a rejection ratio of a point whose
+    /// differential response is zero).
+    FiniteOrInf,
+}
+
+impl Cell {
+    /// Whether a computed value may be written in such a column (NaN as an
+    /// empty cell).
+    fn admits(self, v: f64) -> bool {
+        v.is_finite()
+            || match self {
+                Cell::Finite => false,
+                Cell::FiniteOrEmpty => v.is_nan(),
+                Cell::FiniteOrInf => v == f64::INFINITY,
+            }
+    }
+
+    fn valid(self) -> &'static str {
+        match self {
+            Cell::Finite => "a finite number",
+            Cell::FiniteOrEmpty => "a finite number, or empty",
+            Cell::FiniteOrInf => "a finite number or inf",
+        }
+    }
+}
+
+/// What each of the `columns` of `analysis` (as `--analysis` names it) may
+/// hold.
+fn cells_of(analysis: &str, columns: &[String]) -> Vec<Cell> {
+    columns
         .iter()
-        .map(|g| g.split_whitespace().collect())
+        .map(|c| match (analysis, c.as_str()) {
+            ("instability", "regions") => Cell::Finite,
+            ("instability", _) => Cell::FiniteOrEmpty,
+            ("cmrr", _) => Cell::FiniteOrInf,
+            _ => Cell::Finite,
+        })
+        .collect()
+}
+
+/// Whether `columns` are the value columns that `analysis` gives (for a
+/// model of some size).
+fn columns_fit(analysis: &str, columns: &[String]) -> bool {
+    match analysis {
+        "modes" | "zero-spin" => {
+            columns.len() % 4 == 0
+                && !columns.is_empty()
+                && columns == Analysis::Modes { spin_hz: 0.0 }.columns(columns.len() / 4)
+        }
+        "instability" => {
+            let a = Analysis::Instability {
+                from_hz: 0.0,
+                to_hz: 0.0,
+                step_hz: 0.0,
+            };
+            columns == a.columns(0)
+        }
+        "cmrr" => columns == ["cmrr"],
+        "selfcenter" => !columns.is_empty() && columns.iter().all(|c| c.starts_with("dist_")),
+        _ => false,
+    }
+}
+
+/// Refuse grid parameters named as a column of the CSV (the index, the
+/// status or a column of the analysis): the header would name two columns
+/// so.
+fn check_names(specs: &[AxisSpec], columns: &[String], analysis: &str) -> Result<()> {
+    for s in specs {
+        let what = match s.name.as_str() {
+            "index" => "the grid index".to_string(),
+            "status" => "each point's status".to_string(),
+            n if columns.iter().any(|c| c == n) => format!("a column of the {analysis} analysis"),
+            _ => continue,
+        };
+        bail!(
+            "--grid {name}=…: the scan's CSV has a column `{name}` of its own ({what}), so a grid \
+             parameter of that name would make two; scan a parameter of another name (rename it \
+             in the model file)",
+            name = s.name
+        );
+    }
+    Ok(())
+}
+
+/// The whole scan's definition: the first comment line of every shard.
+/// Every value is canonical (names encoded, numbers as the CSV writes
+/// them), so that two scans of one grid, analysis and model have the same
+/// line and any others differ.
+fn definition(
+    a: &ScanArgs,
+    l: &Loaded,
+    specs: &[AxisSpec],
+    analysis: &str,
+    points: usize,
+) -> String {
+    let info = l.model.info();
+    let grid: Vec<String> = specs.iter().map(AxisSpec::canonical).collect();
+    let log: Vec<String> = specs
+        .iter()
+        .filter(|s| s.is_log())
+        .map(|s| encode(&s.name))
         .collect();
-    let set: Vec<String> = a
+    // The --set parameters in the model's order, each at the value it has.
+    let mut set: Vec<usize> = a
         .model
         .set
         .iter()
-        .map(|g| g.split_whitespace().collect())
+        .filter_map(|s| info.param_index(s.split_once('=')?.0.trim()))
+        .collect();
+    set.sort_unstable();
+    set.dedup();
+    let set: Vec<String> = set
+        .iter()
+        .map(|&k| format!("{}={}", encode(&info.params[k].name), Num(l.params[k])))
         .collect();
     format!(
         "{MAGIC}: model={} fingerprint={:016x} analysis={analysis} grid={} log={} set={} points={points}",
-        l.model.info().name,
+        encode(&info.name),
         fingerprint(l),
         grid.join(";"),
-        a.log.join(","),
+        log.join(","),
         set.join(",")
     )
 }
 
-/// A fingerprint of the model: FNV-1a over its description (names,
-/// defaults, ranges) and its residual, Jacobian and matrices at the start,
-/// so that shards of an edited model file do not merge with the old ones.
+/// A definition line read back: what `scan-merge` needs of it.
+struct Definition {
+    /// The model's name.
+    model: String,
+    /// The analysis, as `--analysis` names it.
+    analysis: String,
+    /// The grid's axes (each `param` its position).
+    axes: Vec<AxisSpec>,
+    points: usize,
+}
+
+/// A whole number as `rotor scan` writes it (digits, no sign, no leading
+/// zero).
+fn plain_usize(s: &str) -> Option<usize> {
+    s.parse().ok().filter(|n: &usize| n.to_string() == s)
+}
+
+/// The line [`definition`] writes, read back; else why it is not one.
+fn parse_definition(line: &str) -> std::result::Result<Definition, String> {
+    let body = line
+        .strip_prefix(MAGIC)
+        .and_then(|r| r.strip_prefix(": "))
+        .ok_or_else(|| format!("the definition line should start with `{MAGIC}: `"))?;
+    let fields = body
+        .split(' ')
+        .map(|t| {
+            t.split_once('=')
+                .ok_or_else(|| format!("the definition line's `{t}` is not KEY=VALUE"))
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let keys: Vec<&str> = fields.iter().map(|f| f.0).collect();
+    let n = keys.len();
+    if n < 7
+        || keys[..3] != ["model", "fingerprint", "analysis"]
+        || keys[n - 4..] != ["grid", "log", "set", "points"]
+    {
+        return Err(
+            "the definition line should have model=, fingerprint=, analysis= (and its settings), \
+             grid=, log=, set= and points=, in that order"
+                .into(),
+        );
+    }
+    let model = decode(fields[0].1).ok_or_else(|| {
+        format!(
+            "model={}: not a name as `rotor scan` writes it",
+            fields[0].1
+        )
+    })?;
+    let analysis = fields[2].1.to_string();
+    let known: Vec<String> = ScanAnalysis::value_variants()
+        .iter()
+        .map(|a| analysis_name(*a))
+        .collect();
+    if !known.contains(&analysis) {
+        return Err(format!(
+            "analysis={analysis}: not an analysis of `rotor scan`; valid: {}",
+            known.join(", ")
+        ));
+    }
+    let log_text = fields[n - 3].1;
+    let log = log_text
+        .split(',')
+        .filter(|s| !s.is_empty())
+        .map(|s| decode(s).ok_or_else(|| format!("log={log_text}: `{s}` is not a name")))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let axes = parse_grid(fields[n - 4].1, &log)?;
+    for name in &log {
+        if !axes.iter().any(|a| a.is_log() && &a.name == name) {
+            return Err(format!(
+                "log={log_text}: {name} is not a FROM:TO:COUNT axis of the grid"
+            ));
+        }
+    }
+    let points_text = fields[n - 1].1;
+    let points = plain_usize(points_text)
+        .ok_or_else(|| format!("points={points_text}: not a number of points"))?;
+    let counts: Vec<String> = axes.iter().map(|a| a.count().to_string()).collect();
+    match grid_points(&axes) {
+        Some(p) if p == points => {}
+        Some(p) => {
+            return Err(format!(
+                "points={points}, but the grid's axes make {p} points ({})",
+                counts.join("×")
+            ));
+        }
+        None => {
+            return Err(format!(
+                "the grid's axes make {} points, more than the {MAX_GRID} a scan takes",
+                counts.join("×")
+            ));
+        }
+    }
+    Ok(Definition {
+        model,
+        analysis,
+        axes,
+        points,
+    })
+}
+
+/// The `grid=` of a definition line: axes `NAME=FROM:TO:COUNT` or
+/// `NAME=V1,V2,…` separated by `;` (names encoded), `log` naming the
+/// logarithmic ones. No axis's values are made.
+fn parse_grid(text: &str, log: &[String]) -> std::result::Result<Vec<AxisSpec>, String> {
+    let mut axes: Vec<AxisSpec> = Vec::new();
+    for spec in text.split(';') {
+        let bad = || format!("grid={text}: `{spec}` is not NAME=FROM:TO:COUNT or NAME=V1,V2,…");
+        let (name, values) = spec.split_once('=').ok_or_else(bad)?;
+        let name = decode(name).ok_or_else(bad)?;
+        if axes.iter().any(|a| a.name == name) {
+            return Err(format!("grid={text}: two axes of {name}"));
+        }
+        let number = |s: &str| parse_number(s).map_err(|_| bad());
+        let values = match values.split(':').collect::<Vec<_>>()[..] {
+            [from, to, count] => {
+                let count = plain_usize(count).ok_or_else(bad)?;
+                if count > MAX_GRID {
+                    return Err(format!(
+                        "grid={text}: the axis {name} has {count} points, more than the \
+                         {MAX_GRID} a scan takes"
+                    ));
+                }
+                Values::Range {
+                    from: number(from)?,
+                    to: number(to)?,
+                    count,
+                    log: log.contains(&name),
+                }
+            }
+            [_] => {
+                if values.split(',').count() > MAX_GRID {
+                    return Err(format!(
+                        "grid={text}: the axis {name} has more than the {MAX_GRID} points a scan \
+                         takes"
+                    ));
+                }
+                Values::List(
+                    values
+                        .split(',')
+                        .map(number)
+                        .collect::<std::result::Result<_, _>>()?,
+                )
+            }
+            _ => return Err(bad()),
+        };
+        axes.push(AxisSpec {
+            param: axes.len(),
+            name,
+            values,
+        });
+    }
+    Ok(axes)
+}
+
+/// FNV-1a, 64 bits: a hash that is the same on every run and machine.
+struct Fnv(u64);
+
+impl Fnv {
+    fn new() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+
+    fn eat(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+/// A fingerprint of the model, so that shards of an edited model do not
+/// merge with the old ones: FNV-1a over its description (names, defaults,
+/// ranges, inputs), for a model file what it compiled to (every
+/// expression), and for any model its residual, Jacobian, matrices, input
+/// matrix (∂r/∂p), reports, damping and kinetic terms and derived
+/// parameters at its start and at a second point (other coordinates, spin
+/// and parameters, every input nonzero).
 fn fingerprint(l: &Loaded) -> u64 {
     let model = l.model.as_ref();
     let info = model.info();
-    let n = info.n();
-    let (mut r, mut jac, mut m) = (
-        vec![0.0; n],
-        vec![0.0; n * n],
-        rotor_sim::Matrices::zeros(n),
-    );
-    let q = &info.initial_guess;
-    let p = info.default_params();
-    model.residual(q, 1.0, &p, &mut r, &mut jac);
-    model.matrices(q, 1.0, &p, &mut m);
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |bytes: &[u8]| {
-        for &b in bytes {
-            h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    };
-    eat(format!("{info:?}").as_bytes());
-    for v in r
-        .iter()
-        .chain(&jac)
-        .chain(&m.m)
-        .chain(&m.a2)
-        .chain(&m.c2)
-        .chain(&m.a1)
-        .chain(&m.b1)
-    {
-        eat(&v.to_bits().to_le_bytes());
+    let mut h = Fnv::new();
+    h.eat(b"rotor scan fingerprint 2\n");
+    h.eat(format!("{info:?}").as_bytes());
+    if let Some(d) = l.digest {
+        h.eat(&d.to_le_bytes());
     }
-    h
+    let (q0, p0) = (info.initial_guess.clone(), info.default_params());
+    let q1: Vec<f64> = q0
+        .iter()
+        .enumerate()
+        .map(|(i, q)| q + 0.0123 * (i + 1) as f64)
+        .collect();
+    let p1: Vec<f64> = p0
+        .iter()
+        .enumerate()
+        .map(|(j, p)| p * (1.0 + 0.0071 * (j + 1) as f64) + 0.0037 * (j + 1) as f64)
+        .collect();
+    for (q, omega, p) in [(&q0, 1.0, &p0), (&q1, 2.3, &p1)] {
+        for v in samples(model, q, omega, p) {
+            h.eat(&v.to_bits().to_le_bytes());
+        }
+    }
+    h.0
+}
+
+/// Everything the model computes at `(q, omega, p)`, flat.
+fn samples(model: &dyn Model, q: &[f64], omega: f64, p: &[f64]) -> Vec<f64> {
+    let info = model.info();
+    let (n, np, nr) = (info.n(), info.params.len(), info.report_len());
+    let (mut r, mut jac) = (vec![0.0; n], vec![0.0; n * n]);
+    model.residual(q, omega, p, &mut r, &mut jac);
+    let mut m = rotor_sim::Matrices::zeros(n);
+    model.matrices(q, omega, p, &mut m);
+    let mut inputs = vec![0.0; n * np];
+    model.residual_params(q, omega, p, &mut inputs);
+    let (mut report, mut report_jac) = (vec![0.0; nr], vec![0.0; nr * n]);
+    model.report(q, omega, p, &mut report, &mut report_jac);
+    let mut damping = vec![0.0; info.damping.len() * n * n];
+    model.damping_terms(q, omega, p, &mut damping);
+    let mut kinetic = vec![0.0; info.kinetic.len() * n * n];
+    model.kinetic_terms(q, omega, p, &mut kinetic);
+    let mut derived = vec![0.0; info.derived.len()];
+    model.derived(p, &mut derived);
+    let mut all = r;
+    for part in [
+        &jac,
+        &inputs,
+        &report,
+        &report_jac,
+        &damping,
+        &kinetic,
+        &derived,
+    ] {
+        all.extend_from_slice(part);
+    }
+    for part in m.parts() {
+        all.extend_from_slice(part);
+    }
+    all
 }
 
 /// The header row.
@@ -381,9 +871,38 @@ fn header(grid: &Grid, columns: &[String]) -> String {
     h
 }
 
+/// A computed point whose values its row could not hold (one its column
+/// does not admit, or a number of values other than the columns') made a
+/// failed point that says so.
+fn vet(o: &mut Outcome, cells: &[Cell], columns: &[String]) {
+    if o.failure.is_some() {
+        return;
+    }
+    let why = if o.values.len() != columns.len() {
+        Some(format!(
+            "the analysis gave {} values for {} columns",
+            o.values.len(),
+            columns.len()
+        ))
+    } else {
+        o.values
+            .iter()
+            .zip(cells)
+            .zip(columns)
+            .find(|((v, c), _)| !c.admits(**v))
+            .map(|((v, _), name)| format!("the analysis gave {} for {name}", Num(*v)))
+    };
+    if let Some(why) = why {
+        o.failure = Some(why);
+        o.values.clear();
+        o.incomplete = None;
+    }
+}
+
 /// One row, with a newline. A failure's values are empty cells and its
 /// status the reason; an incomplete point has its values and says what is
-/// missing (quoted as CSV quotes: commas and quotes escaped).
+/// missing (quoted as CSV quotes: commas and quotes escaped, line breaks
+/// and other control characters as spaces).
 fn row(out: &mut String, grid: &Grid, ncols: usize, o: &Outcome) {
     out.push_str(&o.index.to_string());
     csv::push_fields(out, grid.point(o.index));
@@ -408,9 +927,195 @@ fn row(out: &mut String, grid: &Grid, ncols: usize, o: &Outcome) {
         None => out.push_str(",ok\n"),
         Some(why) => {
             out.push_str(",\"");
-            out.push_str(&why.replace('"', "\"\"").replace('\n', " "));
+            for c in why.chars() {
+                match c {
+                    '"' => out.push_str("\"\""),
+                    c if c.is_control() => out.push(' '),
+                    c => out.push(c),
+                }
+            }
             out.push_str("\"\n");
         }
+    }
+}
+
+/// What kind of file system object `t` is, unless it is a regular file.
+fn special_kind(t: fs::FileType) -> Option<&'static str> {
+    use std::os::unix::fs::FileTypeExt;
+    Some(if t.is_file() {
+        return None;
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "another kind of file"
+    })
+}
+
+/// A scan CSV as text: a regular file (symbolic links followed; a FIFO, a
+/// device or a directory is refused before it is opened) of at most `limit`
+/// bytes, of which at most `limit + 1` are read whatever the file system
+/// claims. `what` names it in messages (`part x.csv`), `limit_is` says what
+/// the limit is.
+fn read_scan_csv(path: &Path, what: &str, limit: u64, limit_is: &str) -> Result<String> {
+    let shown = format!("{what} {}", path.display());
+    let valid = "a scan CSV is a regular file that `rotor scan` wrote";
+    let meta = fs::metadata(path).with_context(|| format!("{shown}: cannot read it"))?;
+    if let Some(kind) = special_kind(meta.file_type()) {
+        bail!("{shown} is not a regular file but {kind}; {valid}");
+    }
+    let file = fs::File::open(path).with_context(|| format!("{shown}: cannot open it"))?;
+    let meta = file
+        .metadata()
+        .with_context(|| format!("{shown}: cannot read it"))?;
+    if let Some(kind) = special_kind(meta.file_type()) {
+        bail!("{shown} is not a regular file but {kind}; {valid}");
+    }
+    let too_large = || anyhow!("{shown} is larger than {limit} bytes ({limit_is})");
+    if meta.len() > limit {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .with_context(|| format!("{shown}: cannot read it"))?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large());
+    }
+    String::from_utf8(bytes).map_err(|_| anyhow!("{shown} is not UTF-8 text; {valid}"))
+}
+
+/// How a row ends.
+enum Status {
+    /// `ok`.
+    Ok,
+    /// `"incomplete: …"`: values computed from part of a spin range.
+    Incomplete(String),
+    /// A failed point's reason.
+    Failed(String),
+}
+
+/// What the rows of one scan are checked against: its grid, and its value
+/// columns with what each may hold.
+struct Rows<'a> {
+    grid: &'a Grid,
+    columns: &'a [String],
+    cells: &'a [Cell],
+}
+
+impl Rows<'_> {
+    /// The index and status of `row`, a row as `rotor scan` writes it for a
+    /// point of `shard`; else why it is not one. The index is a whole number
+    /// of the shard, the grid values are those of that index (as the CSV
+    /// writes them), a computed point's values are what its columns admit,
+    /// a failed point's are empty, and a reason is in balanced quotes.
+    fn check(
+        &self,
+        row: &str,
+        shard: &Range<usize>,
+    ) -> std::result::Result<(usize, Status), String> {
+        let (values, status) = match row.find('"') {
+            None => match row.strip_suffix(",ok") {
+                Some(v) => (v, Status::Ok),
+                None => {
+                    return Err("the row does not end with a status (ok or a quoted reason)".into());
+                }
+            },
+            Some(q) => {
+                let values = row[..q]
+                    .strip_suffix(',')
+                    .ok_or("a quote before the status (the last field, `ok` or a quoted reason)")?;
+                let reason = row[q + 1..]
+                    .strip_suffix('"')
+                    .filter(|r| !r.replace("\"\"", "").contains('"'))
+                    .ok_or(
+                        "the status's quotes are unbalanced (a reason is in double quotes, a \
+                         quote in it doubled)",
+                    )?
+                    .replace("\"\"", "\"");
+                if reason.starts_with("incomplete: ") {
+                    (values, Status::Incomplete(reason))
+                } else {
+                    (values, Status::Failed(reason))
+                }
+            }
+        };
+        let cells: Vec<&str> = values.split(',').collect();
+        let axes = self.grid.axes.len();
+        let fields = 2 + axes + self.columns.len();
+        if cells.len() + 1 != fields {
+            return Err(format!(
+                "the row has {} fields where the header names {fields}",
+                cells.len() + 1
+            ));
+        }
+        let index = plain_usize(cells[0]).ok_or_else(|| {
+            format!(
+                "`{}` is not a grid index (a whole number as `rotor scan` writes it: 0, 1, 2, …)",
+                cells[0]
+            )
+        })?;
+        if !shard.contains(&index) {
+            return Err(format!(
+                "grid index {index} is not one of this shard's indices {}..{}",
+                shard.start, shard.end
+            ));
+        }
+        for ((axis, cell), v) in self
+            .grid
+            .axes
+            .iter()
+            .zip(&cells[1..])
+            .zip(self.grid.point(index))
+        {
+            let mut want = String::new();
+            csv::push(&mut want, v);
+            if *cell != want {
+                return Err(format!(
+                    "{name} is `{cell}` where grid point {index} has {name} = {want}",
+                    name = axis.name
+                ));
+            }
+        }
+        let values = &cells[1 + axes..];
+        match &status {
+            Status::Failed(_) => {
+                if let Some((c, v)) = self.columns.iter().zip(values).find(|(_, v)| !v.is_empty()) {
+                    return Err(format!(
+                        "a failed point's values are empty, but {c} is `{v}`"
+                    ));
+                }
+            }
+            Status::Ok | Status::Incomplete(_) => {
+                let said = if matches!(status, Status::Ok) {
+                    "ok"
+                } else {
+                    "incomplete"
+                };
+                for ((c, cell), v) in self.columns.iter().zip(self.cells).zip(values) {
+                    let admitted = if v.is_empty() {
+                        *cell == Cell::FiniteOrEmpty
+                    } else {
+                        let x: f64 = v.parse().map_err(|_| format!("`{v}` is not a number"))?;
+                        !x.is_nan() && cell.admits(x)
+                    };
+                    if !admitted {
+                        return Err(format!(
+                            "{c} is `{v}` in a row of status {said}, where a computed {c} is {}",
+                            cell.valid()
+                        ));
+                    }
+                }
+            }
+        }
+        Ok((index, status))
     }
 }
 
@@ -435,26 +1140,29 @@ struct Resumed {
     first_failure: Option<String>,
 }
 
+/// The partial file `part` of the shard `shard`, checked: its first lines
+/// are `first_lines` (this scan's), and each complete row is the shard's
+/// next point, as `rows` checks rows.
 fn resume_from(
     part: &Path,
     first_lines: &[String; 3],
-    start: usize,
+    rows: &Rows,
+    shard: &Range<usize>,
     strict: bool,
 ) -> Result<Resumed> {
     let shown = part.display();
-    if !part.is_file() {
-        bail!("--resume: {shown} is not a regular file, so not a partial scan; remove it");
-    }
-    let file = fs::File::open(part).with_context(|| format!("--resume: cannot open {shown}"))?;
-    let mut reader = BufReader::new(file);
-    let mut line = String::new();
-    let mut offset = 0u64;
+    let text = read_scan_csv(
+        part,
+        "--resume:",
+        MAX_CSV,
+        "the 1 GiB a scan's CSV can have",
+    )?;
+    let mut lines = text.split_inclusive('\n');
+    let mut offset = 0;
     for expected in first_lines {
-        line.clear();
-        offset += reader
-            .read_line(&mut line)
-            .with_context(|| format!("--resume: cannot read {shown}"))? as u64;
-        if line.trim_end_matches('\n') != expected {
+        let line = lines.next().unwrap_or("");
+        offset += line.len();
+        if line.strip_suffix('\n') != Some(expected.as_str()) {
             bail!(
                 "--resume: {shown} is not this scan's partial file:\n  it has: {}\n  this scan: {expected}",
                 line.trim_end()
@@ -464,34 +1172,46 @@ fn resume_from(
     // The offset after each complete row, and which rows failed.
     let mut ends = vec![offset];
     let mut failures: Vec<(usize, String)> = Vec::new();
-    loop {
-        line.clear();
-        let got = reader
-            .read_line(&mut line)
-            .with_context(|| format!("--resume: cannot read {shown}"))?;
-        if got == 0 || !line.ends_with('\n') {
+    for (k, line) in lines.enumerate() {
+        // A torn last line is cut off.
+        let Some(row) = line.strip_suffix('\n') else {
             break;
+        };
+        let at = 4 + k;
+        let refuse = |why: String| {
+            anyhow!(
+                "--resume: {shown}:{at}: {why}; the file is not a partial scan as `rotor scan` \
+                 writes it: remove it (or its lines from {at} on, which are then redone)"
+            )
+        };
+        let (index, status) = rows.check(row, shard).map_err(refuse)?;
+        let expected = shard.start + k;
+        if index != expected {
+            return Err(refuse(format!(
+                "the row is grid point {index}, but the shard's rows are its indices {}..{} in \
+                 order, so this one is {expected}",
+                shard.start, shard.end
+            )));
         }
-        offset += got as u64;
-        let row = line.trim_end();
-        // An incomplete point is a failure only with --strict.
-        if !row.ends_with(",ok") && (strict || !row.contains(",\"incomplete: ")) {
-            let why = row
-                .split_once(",\"")
-                .map_or("", |(_, w)| w.trim_end_matches('"'));
-            failures.push((ends.len() - 1, why.to_string()));
+        offset += line.len();
+        match status {
+            Status::Failed(why) => failures.push((k, why)),
+            // An incomplete point is a failure only with --strict.
+            Status::Incomplete(why) if strict => failures.push((k, why)),
+            _ => {}
         }
         ends.push(offset);
     }
     let complete = ends.len() - 1;
     let block = rotor_sim::scan::BLOCK;
+    let start = shard.start;
     let keep = ((start + complete) / block * block)
         .saturating_sub(start)
         .min(complete);
     fs::OpenOptions::new()
         .write(true)
         .open(part)
-        .and_then(|f| f.set_len(ends[keep]))
+        .and_then(|f| f.set_len(ends[keep] as u64))
         .with_context(|| format!("--resume: cannot cut {shown} to its whole blocks"))?;
     let kept: Vec<&(usize, String)> = failures.iter().filter(|f| f.0 < keep).collect();
     Ok(Resumed {
@@ -506,12 +1226,21 @@ fn resume_from(
 pub fn run(a: ScanArgs) -> Result<()> {
     let l = load(&a.model)?;
     let model: &dyn Model = l.model.as_ref();
-    let grid = grid_of_args(&a, &l)?;
-    let points = grid.len().filter(|&n| n <= MAX_GRID).ok_or_else(|| {
-        anyhow!("--grid: the grid has more than {MAX_GRID} points; scan it in parts")
-    })?;
+    let specs = specs_of_args(&a, &l)?;
     let (analysis, what) = analysis_of(&a, &l)?;
+    let name = analysis_name(a.analysis);
     let columns = analysis.columns(model.info().n());
+    check_names(&specs, &columns, &name)?;
+    // The grid's size, before any axis's values are made.
+    let points = grid_points(&specs).ok_or_else(|| {
+        let counts: Vec<String> = specs.iter().map(|s| s.count().to_string()).collect();
+        anyhow!(
+            "--grid: the grid has {} points, more than the {MAX_GRID} a scan takes; use fewer",
+            counts.join("×")
+        )
+    })?;
+    check_cost(points, specs.len() + columns.len()).map_err(|why| anyhow!("--grid: {why}"))?;
+    let grid = grid_of_specs(&specs, &a.grid, &l)?;
     let (k, n) = match &a.shard {
         Some(s) => parse_shard(s)?,
         None => (1, 1),
@@ -536,11 +1265,17 @@ pub fn run(a: ScanArgs) -> Result<()> {
     let jobs = jobs.min(points.div_ceil(rotor_sim::scan::BLOCK).max(1));
     let part = part_path(&a.csv);
     let first_lines = [
-        definition(&a, &l, &what, points),
+        definition(&a, &l, &specs, &what, points),
         format!("# shard {k}/{n}: indices {}..{}", range.start, range.end),
         header(&grid, &columns),
     ];
-    let before = open_partial(&a, &part, &first_lines, range.start)?;
+    let cells = cells_of(&name, &columns);
+    let rows = Rows {
+        grid: &grid,
+        columns: &columns,
+        cells: &cells,
+    };
+    let before = open_partial(&a, &part, &first_lines, &rows, &range)?;
     let done = before.rows;
     if a.strict && before.failed > 0 {
         bail!(
@@ -554,7 +1289,8 @@ pub fn run(a: ScanArgs) -> Result<()> {
         params: &l.params,
         grid: &grid,
         analysis: &analysis,
-        columns: columns.len(),
+        columns: &columns,
+        cells: &cells,
         jobs,
         strict: a.strict,
     };
@@ -577,8 +1313,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
     }
     // The complete partial file, read once: the heat map's column, and the
     // CSV's target replaced by it.
-    let text =
-        fs::read_to_string(&part).with_context(|| format!("cannot read {}", part.display()))?;
+    let text = read_scan_csv(&part, "--csv", MAX_CSV, "the 1 GiB a scan's CSV can have")?;
     if let (Some((id, format)), Some((_, _, c))) = (plot_id, &plot) {
         let values = column_of(&text, grid.axes.len() + 1 + c);
         let png = heat_map(&grid, &columns[*c], &values, format, &l.model.info().name)?;
@@ -616,8 +1351,9 @@ pub fn run(a: ScanArgs) -> Result<()> {
     Ok(())
 }
 
-/// The grid of the `--grid` axes (with `--log`), each parameter on one axis.
-fn grid_of_args(a: &ScanArgs, l: &Loaded) -> Result<Grid> {
+/// The `--grid` axes (with `--log`), each parameter on one axis, before
+/// their values are made.
+fn specs_of_args(a: &ScanArgs, l: &Loaded) -> Result<Vec<AxisSpec>> {
     for name in &a.log {
         if !a
             .grid
@@ -627,20 +1363,20 @@ fn grid_of_args(a: &ScanArgs, l: &Loaded) -> Result<Grid> {
             bail!("--log {name}: no --grid axis of that name");
         }
     }
-    let axes = a
+    let specs = a
         .grid
         .iter()
         .map(|g| parse_axis(l, g, &a.log))
         .collect::<Result<Vec<_>>>()?;
-    for (k, axis) in axes.iter().enumerate() {
-        if axes[..k].iter().any(|b| b.param == axis.param) {
+    for (k, axis) in specs.iter().enumerate() {
+        if specs[..k].iter().any(|b| b.param == axis.param) {
             bail!(
                 "--grid {}: the parameter has two axes; give each parameter one --grid",
                 axis.name
             );
         }
     }
-    for axis in &axes {
+    for axis in &specs {
         if let Some(s) = a.model.set_of(&axis.name) {
             bail!(
                 "--grid {} and --set {s}: the grid gives {} its values; drop the --set",
@@ -649,20 +1385,38 @@ fn grid_of_args(a: &ScanArgs, l: &Loaded) -> Result<Grid> {
             );
         }
     }
+    Ok(specs)
+}
+
+/// The grid of the axes `specs` (their size checked), each value checked
+/// against its parameter's range; `given` are the `--grid` texts.
+fn grid_of_specs(specs: &[AxisSpec], given: &[String], l: &Loaded) -> Result<Grid> {
+    let info = l.model.info();
+    let mut axes = Vec::with_capacity(specs.len());
+    for (s, given) in specs.iter().zip(given) {
+        let axis = s.axis().map_err(|e| anyhow!("--grid {e}"))?;
+        for &v in &axis.values {
+            info.check_param(axis.param, v)
+                .map_err(|e| anyhow!("--grid {given}: {e}"))?;
+        }
+        axes.push(axis);
+    }
     Ok(Grid { axes })
 }
 
 /// The partial file `part` made ready for appending rows: with `--resume`,
-/// the rows it keeps (checked against `first_lines`, the scan's own); else
-/// created with `first_lines` (refused if one is already there).
+/// the rows it keeps (checked against `first_lines`, the scan's own, and
+/// `rows`); else created with `first_lines` (refused if one is already
+/// there).
 fn open_partial(
     a: &ScanArgs,
     part: &Path,
     first_lines: &[String; 3],
-    start: usize,
+    rows: &Rows,
+    shard: &Range<usize>,
 ) -> Result<Resumed> {
     if a.resume && part.exists() {
-        return resume_from(part, first_lines, start, a.strict);
+        return resume_from(part, first_lines, rows, shard, a.strict);
     }
     if a.resume {
         eprintln!(
@@ -698,7 +1452,8 @@ struct Run<'a> {
     params: &'a [f64],
     grid: &'a Grid,
     analysis: &'a Analysis,
-    columns: usize,
+    columns: &'a [String],
+    cells: &'a [Cell],
     jobs: usize,
     strict: bool,
 }
@@ -737,7 +1492,7 @@ impl Run<'_> {
         while start < todo.end {
             let end = (start + chunk).min(todo.end);
             let base = bar.position();
-            let outcomes = rotor_sim::scan::scan(
+            let mut outcomes = rotor_sim::scan::scan(
                 self.model,
                 self.params,
                 self.grid,
@@ -747,8 +1502,9 @@ impl Run<'_> {
                 &|d| bar.set_position(base + d as u64),
             );
             let mut text = String::new();
-            for o in &outcomes {
-                row(&mut text, self.grid, self.columns, o);
+            for o in &mut outcomes {
+                vet(o, self.cells, self.columns);
+                row(&mut text, self.grid, self.columns.len(), o);
                 if let Some(why) = &o.failure {
                     tally.failed += 1;
                     tally
@@ -893,83 +1649,98 @@ fn column_label(column: &str) -> String {
     format!("{column} ({unit})")
 }
 
-/// A shard file: its definition line, header and rows by index.
-struct Shard {
-    definition: String,
-    header: String,
-    rows: Vec<(usize, String)>,
+/// A shard file's lines: the definition, the shard line's `K/N` and
+/// indices, the header, and the rows with their line numbers.
+struct Shard<'t> {
+    definition: &'t str,
+    k: usize,
+    n: usize,
+    range: Range<usize>,
+    header: &'t str,
+    rows: Vec<(usize, &'t str)>,
 }
 
-fn read_shard(path: &Path) -> Result<Shard> {
+/// `# shard K/N: indices A..B`, as `rotor scan` writes it.
+fn parse_shard_line(line: &str) -> Option<(usize, usize, Range<usize>)> {
+    let (kn, range) = line.strip_prefix("# shard ")?.split_once(": indices ")?;
+    let (k, n) = kn.split_once('/')?;
+    let (a, b) = range.split_once("..")?;
+    Some((
+        plain_usize(k)?,
+        plain_usize(n)?,
+        plain_usize(a)?..plain_usize(b)?,
+    ))
+}
+
+fn split_shard<'t>(path: &Path, text: &'t str) -> Result<Shard<'t>> {
     let shown = path.display();
-    let text = fs::read_to_string(path).with_context(|| format!("{shown}: cannot read it"))?;
+    if !text.is_empty() && !text.ends_with('\n') {
+        bail!(
+            "{shown}:{}: the last line is cut off (the file does not end with a newline): a shard \
+             still being written? complete it with `rotor scan … --resume`",
+            text.lines().count()
+        );
+    }
     let mut lines = text.lines();
     let definition = lines
         .next()
         .filter(|l| l.starts_with(MAGIC))
         .ok_or_else(|| {
             anyhow!("{shown}: not a `rotor scan` CSV (its first line should start with `{MAGIC}`)")
-        })?
-        .to_string();
-    let _shard = lines
-        .next()
-        .filter(|l| l.starts_with("# shard "))
-        .ok_or_else(|| anyhow!("{shown}: line 2 should be the `# shard K/N` line"))?;
+        })?;
+    let (k, n, range) = lines.next().and_then(parse_shard_line).ok_or_else(|| {
+        anyhow!("{shown}:2: the line should be the shard's `# shard K/N: indices A..B`")
+    })?;
     let header = lines
         .next()
-        .ok_or_else(|| anyhow!("{shown}: no header line"))?
-        .to_string();
-    let columns = header.split(',').count();
-    let rows = lines
-        .enumerate()
-        .map(|(k, l)| {
-            let at = format!("{shown}:{}", k + 4);
-            let index = l
-                .split(',')
-                .next()
-                .and_then(|i| i.parse().ok())
-                .ok_or_else(|| anyhow!("{at}: the row does not start with a grid index"))?;
-            check_row(l, columns).map_err(|why| anyhow!("{at}: {why}"))?;
-            Ok((index, l.to_string()))
-        })
-        .collect::<Result<Vec<_>>>()?;
+        .ok_or_else(|| anyhow!("{shown}: no header line"))?;
     Ok(Shard {
         definition,
+        k,
+        n,
+        range,
         header,
-        rows,
+        rows: lines.enumerate().map(|(k, l)| (k + 4, l)).collect(),
     })
 }
 
-/// Whether `row` is a row as `scan` writes them under a header of
-/// `columns` names: numbers (or empty cells) and a last status, `ok` or a
-/// quoted reason; else why not.
-fn check_row(row: &str, columns: usize) -> std::result::Result<(), String> {
-    let values = match row.strip_suffix(",ok") {
-        Some(v) => v,
-        None => match row.split_once(",\"") {
-            Some((v, status)) if status.ends_with('"') => v,
-            _ => return Err("the row does not end with a status (ok or a quoted reason)".into()),
-        },
-    };
-    let cells: Vec<&str> = values.split(',').collect();
-    if cells.len() + 1 != columns {
+/// The value columns of a header that should be `index`, the grid's
+/// parameters, the columns of `def`'s analysis and `status`, each named
+/// once; else why it is not.
+fn columns_of_header(header: &str, def: &Definition) -> std::result::Result<Vec<String>, String> {
+    let fields: Vec<&str> = header.split(',').collect();
+    let axes = def.axes.len();
+    let names = def.axes.iter().map(|a| a.name.as_str());
+    if fields.len() < axes + 3
+        || fields[0] != "index"
+        || fields.last() != Some(&"status")
+        || !fields[1..=axes].iter().copied().eq(names)
+    {
+        return Err(
+            "the header should be `index`, the grid's parameters in their order, the analysis's \
+             columns and `status`"
+                .into(),
+        );
+    }
+    if let Some((k, f)) = fields
+        .iter()
+        .enumerate()
+        .find(|(k, f)| fields[..*k].contains(f))
+    {
+        return Err(format!("the header names `{f}` twice (field {})", k + 1));
+    }
+    let columns: Vec<String> = fields[axes + 1..fields.len() - 1]
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    if !columns_fit(&def.analysis, &columns) {
         return Err(format!(
-            "the row has {} fields where the header names {columns}",
-            cells.len() + 1
+            "`{}` are not the columns of the {} analysis",
+            columns.join(","),
+            def.analysis
         ));
     }
-    match cells
-        .iter()
-        .find(|c| !c.is_empty() && c.parse::<f64>().is_err())
-    {
-        Some(c) => Err(format!("`{c}` is not a number")),
-        None => Ok(()),
-    }
-}
-
-/// `points=N` of a definition line.
-fn points_of(definition: &str) -> Option<usize> {
-    definition.rsplit(" points=").next()?.trim().parse().ok()
+    Ok(columns)
 }
 
 pub fn merge(a: ScanMergeArgs) -> Result<()> {
@@ -978,44 +1749,82 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
     for p in &a.parts {
         outputs.refuse_input(p, "part")?;
     }
-    let shards = a
-        .parts
+    // The parts of one scan make one CSV: they are read within its limit.
+    let mut texts = Vec::with_capacity(a.parts.len());
+    let mut left = MAX_CSV;
+    for p in &a.parts {
+        let text = read_scan_csv(
+            p,
+            "part",
+            left,
+            "the parts of a scan have at most 1 GiB together",
+        )?;
+        left -= text.len() as u64;
+        texts.push(text);
+    }
+    let shards = texts
         .iter()
-        .map(|p| read_shard(p))
+        .zip(&a.parts)
+        .map(|(t, p)| split_shard(p, t))
         .collect::<Result<Vec<_>>>()?;
     let first = &shards[0];
+    let p0 = a.parts[0].display();
     for (s, path) in shards.iter().zip(&a.parts).skip(1) {
         if s.definition != first.definition || s.header != first.header {
             bail!(
                 "{} is from another scan than {}:\n  {}\n  {}",
                 path.display(),
-                a.parts[0].display(),
+                p0,
                 s.definition,
                 first.definition
             );
         }
     }
-    let points = points_of(&first.definition).ok_or_else(|| {
-        anyhow!(
-            "{}: the definition line has no points=N",
-            a.parts[0].display()
-        )
-    })?;
+    let def = parse_definition(first.definition).map_err(|why| anyhow!("{p0}:1: {why}"))?;
+    let columns = columns_of_header(first.header, &def).map_err(|why| anyhow!("{p0}:3: {why}"))?;
+    let points = def.points;
+    check_cost(points, def.axes.len() + columns.len()).map_err(|why| anyhow!("{p0}:1: {why}"))?;
+    let axes = def
+        .axes
+        .iter()
+        .map(AxisSpec::axis)
+        .collect::<Result<Vec<_>>>()
+        .map_err(|e| anyhow!("{p0}:1: grid: {e}"))?;
+    let grid = Grid { axes };
+    let cells = cells_of(&def.analysis, &columns);
+    let check = Rows {
+        grid: &grid,
+        columns: &columns,
+        cells: &cells,
+    };
     // Every row with its part, in grid order: then a duplicate is two
     // neighbours with one index, and a gap a missing point.
-    let mut rows: Vec<(usize, usize, &str)> = shards
-        .iter()
-        .enumerate()
-        .flat_map(|(p, s)| s.rows.iter().map(move |(i, l)| (*i, p, l.as_str())))
-        .collect();
-    rows.sort_by_key(|r| (r.0, r.1));
-    if let Some(r) = rows.iter().find(|r| r.0 >= points) {
-        bail!(
-            "{}: grid index {} is beyond the grid's {points} points",
-            a.parts[r.1].display(),
-            r.0
-        );
+    let mut rows: Vec<(usize, usize, &str)> = Vec::new();
+    for (p, (s, path)) in shards.iter().zip(&a.parts).enumerate() {
+        let shown = path.display();
+        let want = grid
+            .shard(s.k, s.n)
+            .map_err(|e| anyhow!("{shown}:2: {}", plain(&e)))?;
+        if want != s.range {
+            bail!(
+                "{shown}:2: indices {}..{} are not shard {}/{} of the grid's {points} points \
+                 (that is indices {}..{})",
+                s.range.start,
+                s.range.end,
+                s.k,
+                s.n,
+                want.start,
+                want.end
+            );
+        }
+        for &(at, line) in &s.rows {
+            let (index, _) = check
+                .check(line, &s.range)
+                .map_err(|why| anyhow!("{shown}:{at}: {why}"))?;
+            rows.push((index, p, line));
+        }
     }
+    rows.sort_by_key(|r| (r.0, r.1));
     if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
         bail!(
             "grid point {} is in both {} and {}: give each shard once",
@@ -1045,18 +1854,11 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
         text.push('\n');
     }
     if let Some(path) = &a.plot {
-        let (grid, columns) = grid_of(&first.definition, &first.header)?;
         let (_, format, c) = heat_plan(&grid, &columns, Some(path), a.color.as_deref(), 1)?
             .ok_or_else(|| anyhow!("--plot {}: nothing to draw", path.display()))?;
         let plot_id = outputs.plan(path, "--plot")?;
         let values = column_of(&text, grid.axes.len() + 1 + c);
-        let name = first
-            .definition
-            .split(" model=")
-            .nth(1)
-            .and_then(|s| s.split(' ').next())
-            .unwrap_or("scan");
-        let bytes = heat_map(&grid, &columns[c], &values, format, name)?;
+        let bytes = heat_map(&grid, &columns[c], &values, format, &def.model)?;
         outputs.stage(plot_id, &bytes)?;
     }
     outputs.stage(out_id, text.as_bytes())?;
@@ -1067,49 +1869,4 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
         a.output.display()
     );
     Ok(())
-}
-
-/// The grid (axis names and values) and the value columns of a merged
-/// scan, from its definition line and header, for the heat map.
-fn grid_of(definition: &str, header: &str) -> Result<(Grid, Vec<String>)> {
-    let field = |key: &str| {
-        definition
-            .split(' ')
-            .find_map(|f| f.strip_prefix(key))
-            .unwrap_or("")
-            .to_string()
-    };
-    let (grid, log) = (field("grid="), field("log="));
-    let log: Vec<String> = log
-        .split(',')
-        .filter(|s| !s.is_empty())
-        .map(String::from)
-        .collect();
-    let mut axes = Vec::new();
-    for spec in grid.split(';') {
-        let (name, values) = spec
-            .split_once('=')
-            .ok_or_else(|| anyhow!("bad grid in the definition line"))?;
-        let values: Vec<f64> = match values.split(':').collect::<Vec<_>>()[..] {
-            [f, t, c] => {
-                let (f, t): (f64, f64) = (f.parse()?, t.parse()?);
-                Axis::range(0, name, f, t, c.parse()?, log.iter().any(|n| n == name))
-                    .map_err(|e| anyhow!("{}", plain(&e)))?
-                    .values
-            }
-            _ => values
-                .split(',')
-                .map(|v| v.trim().parse())
-                .collect::<Result<_, _>>()?,
-        };
-        axes.push(Axis {
-            param: axes.len(),
-            name: name.to_string(),
-            values,
-        });
-    }
-    let skip = 1 + axes.len();
-    let cols: Vec<String> = header.split(',').skip(skip).map(String::from).collect();
-    let columns = cols[..cols.len().saturating_sub(1)].to_vec();
-    Ok((Grid { axes }, columns))
 }
