@@ -348,3 +348,45 @@ fn sensitivity_of_a_nearly_coalescing_pair_is_null_and_marked_defective() {
         );
     }
 }
+
+#[test]
+fn scan_options_the_analysis_would_ignore_are_refused() {
+    let d = scratch("trust-scan-unused");
+    let scan = |extra: &[&str]| {
+        let mut a = vec![
+            "scan",
+            "--model",
+            "jeffcott",
+            "--grid",
+            "k=1e7,2e7",
+            "--csv",
+            "s.csv",
+        ];
+        a.extend(extra);
+        rotor(&a, &d)
+    };
+    fails_saying(
+        &scan(&["--analysis", "instability", "--spin", "3"]),
+        "--spin 3: the instability analysis scans --from … --to; drop --spin",
+    );
+    fails_saying(
+        &scan(&["--analysis", "modes", "--spin", "1", "--step", "0.1"]),
+        "--step 0.1: only the instability analysis takes a spin range",
+    );
+    fails_saying(
+        &scan(&["--analysis", "selfcenter", "--spin", "1", "--output", "r"]),
+        "--output: only --analysis cmrr takes it",
+    );
+    fails_saying(
+        &scan(&["--spin", "1", "--shard", "-1/2"]),
+        "--shard -1/2: expected K/N",
+    );
+    assert!(!d.join("s.csv").exists());
+    fails_saying(
+        &rotor(
+            &["scan-merge", "a.csv", "--color", "nu_1", "-o", "m.csv"],
+            &d,
+        ),
+        "--color nu_1: give --plot FILE",
+    );
+}

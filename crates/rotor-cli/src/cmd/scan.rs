@@ -61,29 +61,17 @@ pub struct ScanArgs {
     #[arg(long, value_enum, default_value_t = ScanAnalysis::Modes)]
     pub analysis: ScanAnalysis,
     /// Spin ν_s (Hz) of the modes, cmrr and selfcenter analyses.
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_negative_numbers = true)]
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub spin: Option<f64>,
-    /// Instability analysis: first spin (Hz).
-    #[arg(
-        value_parser = crate::cli::number,
-        long,
-        value_name = "HZ",
-        default_value_t = 0.05,
-        allow_negative_numbers = true
-    )]
-    pub from: f64,
-    /// Instability analysis: last spin (Hz).
-    #[arg(
-        value_parser = crate::cli::number,
-        long,
-        value_name = "HZ",
-        default_value_t = 4.0,
-        allow_negative_numbers = true
-    )]
-    pub to: f64,
-    /// Instability analysis: scan step (Hz).
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", default_value_t = 1e-3)]
-    pub step: f64,
+    /// Instability analysis: first spin (Hz) [default: 0.05].
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
+    pub from: Option<f64>,
+    /// Instability analysis: last spin (Hz) [default: 4].
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
+    pub to: Option<f64>,
+    /// Instability analysis: scan step (Hz) [default: 0.001].
+    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
+    pub step: Option<f64>,
     /// Cmrr analysis: the common-mode input.
     #[arg(long, value_name = "NAME")]
     pub common: Option<String>,
@@ -96,13 +84,13 @@ pub struct ScanArgs {
     /// Cmrr analysis: a signal fixed in the laboratory (static: each input
     /// with its Y' twin, at f = ν_s) or fixed in the rotor (the X' inputs
     /// alone, at f = ν_s).
-    #[arg(long, value_enum, default_value_t = SignalArg::Lab)]
-    pub signal: SignalArg,
+    #[arg(long, value_enum)]
+    pub signal: Option<SignalArg>,
     /// CSV output (rows go to FILE.part as they complete).
     #[arg(long, value_name = "FILE", default_value = "scan.csv")]
     pub csv: PathBuf,
     /// Compute only shard K of N (1 ≤ K ≤ N): a deterministic slice of the grid.
-    #[arg(long, value_name = "K/N")]
+    #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
     pub shard: Option<String>,
     /// Complete an interrupted scan from its FILE.part (checked to be this
     /// scan's); without one, start from the first point (so a requeued job
@@ -400,6 +388,7 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
         }
         Ok(s)
     };
+    refuse_unused(a)?;
     Ok(match a.analysis {
         ScanAnalysis::Modes => {
             let spin_hz = spin()?;
@@ -418,24 +407,28 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
             (Analysis::Modes { spin_hz: 0.0 }, "zero-spin".into())
         }
         ScanAnalysis::Instability => {
-            crate::sweep::check_range(a.from, a.to)?;
-            if !(a.step > 0.0 && a.step.is_finite()) {
+            let (from, to) = (a.from.unwrap_or(0.05), a.to.unwrap_or(4.0));
+            let step = a.step.unwrap_or(1e-3);
+            crate::sweep::check_range(from, to)?;
+            if !(step > 0.0 && step.is_finite()) {
                 bail!(
                     "--step {}: the scan step must be a positive number of Hz",
-                    a.step
+                    Num(step)
                 );
             }
+            rotor_sim::stability::scan_steps(from, to, step)
+                .map_err(|e| anyhow!("--step {}: {}", Num(step), crate::forced::plain(&e)))?;
             (
                 Analysis::Instability {
-                    from_hz: a.from,
-                    to_hz: a.to,
-                    step_hz: a.step,
+                    from_hz: from,
+                    to_hz: to,
+                    step_hz: step,
                 },
                 format!(
                     "instability from_hz={} to_hz={} step_hz={}",
-                    Num(a.from),
-                    Num(a.to),
-                    Num(a.step)
+                    Num(from),
+                    Num(to),
+                    Num(step)
                 ),
             )
         }
@@ -452,7 +445,8 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
                 "the differential input",
             )?;
             let output = need(&a.output, "--output REPORT", "a vector report")?;
-            let setup = cmrr_setup(info, &common, &differential, &output, a.signal, None)?;
+            let signal = a.signal.unwrap_or(SignalArg::Lab);
+            let setup = cmrr_setup(info, &common, &differential, &output, signal, None)?;
             let signal = setup.signal.name();
             (
                 Analysis::Cmrr { spin_hz, setup },
@@ -1604,6 +1598,44 @@ fn column_of(text: &str, col: usize) -> Vec<(usize, f64)> {
         .collect()
 }
 
+/// Refuse the options that the chosen analysis would ignore: the
+/// instability range of another analysis, a spin of the instability or
+/// zero-spin analysis (which say so themselves), the cmrr options of
+/// another.
+fn refuse_unused(a: &ScanArgs) -> Result<()> {
+    let name = analysis_name(a.analysis);
+    if !matches!(a.analysis, ScanAnalysis::Instability) {
+        let range = [("--from", a.from), ("--to", a.to), ("--step", a.step)];
+        if let Some((opt, Some(v))) = range.iter().find(|(_, v)| v.is_some()) {
+            bail!(
+                "{opt} {}: only the instability analysis takes a spin range; --analysis {name} \
+                 does not use it",
+                Num(*v)
+            );
+        }
+    }
+    if matches!(a.analysis, ScanAnalysis::Instability) {
+        if let Some(s) = a.spin {
+            bail!(
+                "--spin {}: the instability analysis scans --from … --to; drop --spin",
+                Num(s)
+            );
+        }
+    }
+    if !matches!(a.analysis, ScanAnalysis::Cmrr) {
+        let cmrr = [
+            ("--common", a.common.is_some()),
+            ("--differential", a.differential.is_some()),
+            ("--output", a.output.is_some()),
+            ("--signal", a.signal.is_some()),
+        ];
+        if let Some((opt, _)) = cmrr.iter().find(|(_, given)| *given) {
+            bail!("{opt}: only --analysis cmrr takes it; --analysis {name} does not use it");
+        }
+    }
+    Ok(())
+}
+
 /// The heat map of a 2-D grid: the first axis across, the second up.
 fn heat_map(
     grid: &Grid,
@@ -1744,6 +1776,9 @@ fn columns_of_header(header: &str, def: &Definition) -> std::result::Result<Vec<
 }
 
 pub fn merge(a: ScanMergeArgs) -> Result<()> {
+    if let (None, Some(c)) = (&a.plot, &a.color) {
+        bail!("--color {c}: give --plot FILE for the heat map it colors");
+    }
     let mut outputs = Outputs::new();
     let out_id = outputs.plan(&a.output, "-o")?;
     for p in &a.parts {
