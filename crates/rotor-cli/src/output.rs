@@ -7,11 +7,18 @@
 //! Only regular files (or names not yet taken) are replaced, keeping their
 //! permissions; a symbolic link is followed and its target replaced the same
 //! way. Directories, devices, FIFOs and sockets are refused up front.
+//!
+//! The temporary files are `.rotor-PID-N.tmp` in the target's folder (short,
+//! whatever the target's name) and are created new: never through an
+//! existing file or symbolic link of that name. Planning an output creates
+//! one and removes it at once, so that a folder where no file can be made
+//! is found before the work.
 
 use std::fs;
-use std::io::Write as _;
+use std::io::{self, Write as _};
 use std::os::unix::fs::{FileTypeExt, MetadataExt};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::{Context, Result, bail};
 
@@ -48,9 +55,10 @@ impl Outputs {
         Self::default()
     }
 
-    /// Check an output path before any work: its folder exists, it is a
-    /// regular file or a new name (after following symbolic links), and no
-    /// other output of the run names the same file.
+    /// Check an output path before any work: its folder exists and a file
+    /// can be created in it, it is a regular file or a new name (after
+    /// following symbolic links), and no other output of the run names the
+    /// same file.
     pub fn plan(&mut self, path: &Path, option: &str) -> Result<OutputId> {
         let shown = || format!("{option} {}", path.display());
         if path.file_name().is_none() {
@@ -59,7 +67,7 @@ impl Outputs {
         let target = resolve_links(path).with_context(shown)?;
         let existing = match fs::metadata(&target) {
             Ok(m) => Some(m),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => None,
             Err(e) => return Err(e).with_context(|| format!("{}: cannot inspect it", shown())),
         };
         if let Some(m) = &existing {
@@ -115,6 +123,23 @@ impl Outputs {
                 other.given.display()
             );
         }
+        // A file can be created in the folder (permissions, a read-only file
+        // system, the temporary name): found now, not after the work.
+        let probe = {
+            let mut live = signals::lock();
+            create_temp(&dir, &mut live).map(|(tmp, file)| {
+                drop(file);
+                let _ = fs::remove_file(&tmp);
+                live.unregister(&tmp);
+            })
+        };
+        probe.with_context(|| {
+            format!(
+                "{}: cannot create a file in the folder {}",
+                shown(),
+                dir.display()
+            )
+        })?;
         self.items.push(Item {
             option: option.to_string(),
             given: path.to_path_buf(),
@@ -148,26 +173,38 @@ impl Outputs {
         Ok(())
     }
 
-    /// Write an output's contents to its temporary file (committed later).
+    /// Write an output's contents to a new temporary file in its target's
+    /// folder (committed later).
     pub fn stage(&mut self, id: OutputId, contents: &[u8]) -> Result<()> {
         let item = &mut self.items[id.0];
-        let tmp = temp_name(&item.target);
+        let dir = folder_of(&item.target);
+        let created = {
+            let mut live = signals::lock();
+            if let Some(old) = item.staged.take() {
+                let _ = fs::remove_file(&old);
+                live.unregister(&old);
+            }
+            create_temp(&dir, &mut live)
+        };
+        let (tmp, mut file) = created.with_context(|| {
+            format!(
+                "{} {}: cannot create a temporary file in {}",
+                item.option,
+                item.given.display(),
+                dir.display()
+            )
+        })?;
         item.staged = Some(tmp.clone());
         let existing = item.existing.as_ref();
-        let write = || -> std::io::Result<()> {
-            let mut file = {
-                let mut live = signals::lock();
-                live.register(&tmp);
-                fs::File::create(&tmp)?
-            };
+        let mut write = || -> io::Result<()> {
             file.write_all(contents)?;
             if let Some(m) = existing {
-                fs::set_permissions(&tmp, m.permissions())?;
+                file.set_permissions(m.permissions())?;
                 // Keep the owner where we may (as root); otherwise the file
                 // becomes ours, as any rewrite by this user would.
-                let _ = std::os::unix::fs::chown(&tmp, Some(m.uid()), Some(m.gid()));
+                let _ = std::os::unix::fs::fchown(&file, Some(m.uid()), Some(m.gid()));
             }
-            Ok(())
+            file.sync_all()
         };
         write().with_context(|| {
             format!(
@@ -253,18 +290,33 @@ fn resolve_links(path: &Path) -> Result<PathBuf> {
     bail!("too many levels of symbolic links")
 }
 
-/// A temporary sibling of `target` that keeps its extension:
-/// `dir/name.csv` → `dir/.name.csv.PID.tmp.csv`.
-fn temp_name(target: &Path) -> PathBuf {
-    let name = target
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = target
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    folder_of(target).join(format!(".{name}.{}.tmp{ext}", std::process::id()))
+/// The next number of a temporary name in this process.
+static TEMP_COUNT: AtomicU64 = AtomicU64::new(0);
+
+/// Create a new temporary file `dir/.rotor-PID-N.tmp` (never opening an
+/// existing file or link), recorded in `live` for the cleanup on signals.
+fn create_temp(dir: &Path, live: &mut signals::Live) -> io::Result<(PathBuf, fs::File)> {
+    let mut last = None;
+    for _ in 0..100 {
+        let n = TEMP_COUNT.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".rotor-{}-{n}.tmp", std::process::id()));
+        live.register(&tmp);
+        match fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(file) => return Ok((tmp, file)),
+            Err(e) => {
+                live.unregister(&tmp);
+                if e.kind() != io::ErrorKind::AlreadyExists {
+                    return Err(e);
+                }
+                last = Some(e);
+            }
+        }
+    }
+    Err(last.unwrap_or_else(|| io::Error::from(io::ErrorKind::AlreadyExists)))
 }
 
 /// Whether two metadata are of one file (one inode: also hard links).
