@@ -46,6 +46,79 @@ fn names_in(d: &Path) -> Vec<String> {
     v
 }
 
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).expect("read")
+}
+
+/// A failed run whose message names `option` and `path`, in words.
+fn refused(o: &Output, option: &str, path: &str) {
+    assert!(
+        !o.status.success(),
+        "succeeded; expected {option} {path} refused"
+    );
+    let e = stderr(o);
+    assert!(
+        e.contains(&format!("{option} {path}")),
+        "{option} {path}: {e}"
+    );
+    in_words(o);
+}
+
+/// No error number or debug formatting in the message.
+fn in_words(o: &Output) {
+    let e = stderr(o);
+    for bad in ["os error", "Os {", "kind:", "code:"] {
+        assert!(!e.contains(bad), "{bad:?} in: {e}");
+    }
+}
+
+#[test]
+fn an_output_that_names_a_directory_or_lies_under_a_file_is_refused_before_any_work() {
+    let d = scratch("trust-dirname");
+    std::fs::create_dir(d.join("sub")).expect("mkdir");
+    std::fs::write(d.join("file.txt"), "x").expect("write");
+    // A link to a name with a trailing slash names a directory too.
+    std::os::unix::fs::symlink("nowhere/", d.join("link.png")).expect("symlink");
+    let keep = || std::fs::write(d.join("out.csv"), "precious").expect("write");
+    let dir_names = ["out.png/", "sub/.", "sub/..", "sub/", ".", "link.png"];
+    for bad in dir_names {
+        keep();
+        let o = campbell(&d, &["--csv", "out.csv", "--plot", bad]);
+        refused(&o, "--plot", bad);
+        let o = campbell(&d, &["--csv", bad, "--plot", "none"]);
+        refused(&o, "--csv", bad);
+        assert_eq!(read(&d.join("out.csv")), "precious", "--plot {bad}");
+        // The scan: no CSV, no partial file.
+        let o = scan(&d, &["--csv", "o.csv", "--plot", bad, "--color", "nu_1"]);
+        refused(&o, "--plot", bad);
+        let o = scan(&d, &["--csv", bad]);
+        refused(&o, "--csv", bad);
+        assert_eq!(
+            names_in(&d),
+            ["file.txt", "link.png", "out.csv", "sub"],
+            "{bad}"
+        );
+        assert!(names_in(&d.join("sub")).is_empty());
+    }
+    // A folder on the way that is a file.
+    let o = campbell(&d, &["--csv", "file.txt/x.csv", "--plot", "none"]);
+    refused(&o, "--csv", "file.txt/x.csv");
+    assert!(
+        stderr(&o).contains("file.txt is not a directory"),
+        "{}",
+        stderr(&o)
+    );
+    let o = campbell(&d, &["--csv", "out.csv", "--plot", "file.txt/a/b.png"]);
+    refused(&o, "--plot", "file.txt/a/b.png");
+    assert!(
+        stderr(&o).contains("file.txt is not a directory"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(read(&d.join("out.csv")), "precious");
+    assert_eq!(names_in(&d), ["file.txt", "link.png", "out.csv", "sub"]);
+}
+
 #[test]
 fn long_output_names_work() {
     let d = scratch("trust-long");

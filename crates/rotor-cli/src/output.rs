@@ -4,25 +4,43 @@
 //! their targets only once all of them are written ([`Outputs::commit`]). A
 //! failed or interrupted run leaves no partial file and replaces none.
 //!
-//! Only regular files (or names not yet taken) are replaced, keeping their
-//! permissions; a symbolic link is followed and its target replaced the same
-//! way. Directories, devices, FIFOs and sockets are refused up front.
+//! The checks of an output path, each refusal naming the option and path:
+//! - it is a file name: not empty, not ending in `/`, its last component
+//!   not `.` or `..`;
+//! - its folder exists and is a directory, and a file can be created in it
+//!   (a temporary file is created there and removed at once);
+//! - a symbolic link is followed (a relative one from the link's folder) and
+//!   its target replaced, the link staying a link; the target is checked as
+//!   the path is;
+//! - only regular files (or names not yet taken) are replaced, keeping their
+//!   permissions (and owner, where the user may); directories, devices,
+//!   FIFOs, sockets and read-only files are refused;
+//! - no two outputs name the same file: the same path after
+//!   canonicalization, or, for existing files, one device and inode (hard
+//!   links); an input refused with [`Outputs::refuse_input`] is compared the
+//!   same way.
 //!
 //! The temporary files are `.rotor-PID-N.tmp` in the target's folder (short,
 //! whatever the target's name) and are created new: never through an
-//! existing file or symbolic link of that name. Planning an output creates
-//! one and removes it at once, so that a folder where no file can be made
-//! is found before the work.
+//! existing file or symbolic link of that name.
+//!
+//! Errors of the file system are said in words ([`io_words`]), with the
+//! path and the option, never as error numbers.
 
 use std::fs;
 use std::io::{self, Write as _};
+use std::os::unix::ffi::OsStrExt;
 use std::os::unix::fs::{FileTypeExt, MetadataExt};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, anyhow, bail};
 
 use crate::signals;
+
+/// The longest file name (one component of a path), in bytes, that the
+/// usual file systems take.
+pub const NAME_MAX: usize = 255;
 
 /// A planned output, by its index in [`Outputs`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,67 +73,59 @@ impl Outputs {
         Self::default()
     }
 
-    /// Check an output path before any work: its folder exists and a file
-    /// can be created in it, it is a regular file or a new name (after
-    /// following symbolic links), and no other output of the run names the
-    /// same file.
+    /// Check an output path before any work (see the module's list): a file
+    /// name in an existing directory where files can be created, a regular
+    /// file or a new name (after following symbolic links), and no other
+    /// output of the run.
     pub fn plan(&mut self, path: &Path, option: &str) -> Result<OutputId> {
         let shown = || format!("{option} {}", path.display());
-        if path.file_name().is_none() {
-            bail!("{}: not a file name", shown());
+        let fail = |why: String| anyhow!("{}: {why}", shown());
+        name_problem(path).map_or(Ok(()), |why| Err(fail(why)))?;
+        folder_problem(path).map_or(Ok(()), |why| Err(fail(why)))?;
+        let target = resolve_links(path).map_err(fail)?;
+        if target != path {
+            let via = |why: String| fail(format!("it links to {}, which {why}", target.display()));
+            name_problem(&target).map_or(Ok(()), |why| Err(via(why)))?;
+            folder_problem(&target).map_or(Ok(()), |why| Err(via(why)))?;
         }
-        let target = resolve_links(path).with_context(shown)?;
         let existing = match fs::metadata(&target) {
             Ok(m) => Some(m),
             Err(e) if e.kind() == io::ErrorKind::NotFound => None,
-            Err(e) => return Err(e).with_context(|| format!("{}: cannot inspect it", shown())),
+            Err(e) => return Err(fail(path_words(&target, &e))),
         };
         if let Some(m) = &existing {
-            let ft = m.file_type();
-            if ft.is_dir() {
-                bail!("{}: is a directory; give a file name", shown());
+            match special_kind(m) {
+                Some("a directory") => {
+                    return Err(fail("is a directory; give a file name".into()));
+                }
+                Some(kind) => {
+                    return Err(fail(format!(
+                        "is {kind}; outputs are written to a temporary file and renamed \
+                         over the target, so only regular files (or new names) can be outputs"
+                    )));
+                }
+                None if m.permissions().readonly() => {
+                    return Err(fail(
+                        "is read-only; it is not replaced (make it writable, or give another name)"
+                            .into(),
+                    ));
+                }
+                None => {}
             }
-            if !ft.is_file() {
-                let kind = if ft.is_char_device() {
-                    "a character device"
-                } else if ft.is_block_device() {
-                    "a block device"
-                } else if ft.is_fifo() {
-                    "a FIFO (named pipe)"
-                } else if ft.is_socket() {
-                    "a socket"
-                } else {
-                    "not a regular file"
-                };
-                bail!(
-                    "{}: is {kind}; outputs are written to a temporary file and renamed \
-                     over the target, so only regular files (or new names) can be outputs",
-                    shown()
-                );
-            }
-        }
-        if existing
-            .as_ref()
-            .is_some_and(|m| m.permissions().readonly())
-        {
-            bail!(
-                "{}: is read-only; it is not replaced (make it writable, or give another name)",
-                shown()
-            );
         }
         let dir = folder_of(&target);
-        if !dir.is_dir() {
-            bail!("{}: the folder {} does not exist", shown(), dir.display());
-        }
         let name = target.file_name().unwrap_or_default();
         let identity = fs::canonicalize(&dir)
-            .with_context(|| format!("{}: cannot resolve the folder {}", shown(), dir.display()))?
+            .map_err(|e| {
+                fail(format!(
+                    "cannot resolve the folder {}: {}",
+                    dir.display(),
+                    path_words(&dir, &e)
+                ))
+            })?
             .join(name);
-        let same_file = |i: &Item| {
-            i.identity == identity
-                || matches!((&i.existing, &existing), (Some(a), Some(b)) if same_inode(a, b))
-        };
-        if let Some(other) = self.items.iter().find(|i| same_file(i)) {
+        let inode = existing.as_ref().map(|m| (m.dev(), m.ino()));
+        if let Some(other) = self.items.iter().find(|i| i.is(&identity, inode)) {
             bail!(
                 "{} and {} {} name the same file; give each output its own name",
                 shown(),
@@ -133,12 +143,12 @@ impl Outputs {
                 live.unregister(&tmp);
             })
         };
-        probe.with_context(|| {
-            format!(
-                "{}: cannot create a file in the folder {}",
-                shown(),
-                dir.display()
-            )
+        probe.map_err(|e| {
+            fail(format!(
+                "cannot create a file in the folder {}: {}",
+                dir.display(),
+                io_words(&e)
+            ))
         })?;
         self.items.push(Item {
             option: option.to_string(),
@@ -157,10 +167,11 @@ impl Outputs {
         let Ok(meta) = fs::metadata(path) else {
             return Ok(()); // reading it will say what is wrong
         };
+        let identity = fs::canonicalize(path).unwrap_or_default();
         if let Some(out) = self
             .items
             .iter()
-            .find(|i| i.existing.as_ref().is_some_and(|m| same_inode(m, &meta)))
+            .find(|o| o.is(&identity, Some((meta.dev(), meta.ino()))))
         {
             bail!(
                 "{option} {} is also the output {} {}: it would be replaced while read; \
@@ -177,6 +188,7 @@ impl Outputs {
     /// folder (committed later).
     pub fn stage(&mut self, id: OutputId, contents: &[u8]) -> Result<()> {
         let item = &mut self.items[id.0];
+        let shown = format!("{} {}", item.option, item.given.display());
         let dir = folder_of(&item.target);
         let created = {
             let mut live = signals::lock();
@@ -186,12 +198,11 @@ impl Outputs {
             }
             create_temp(&dir, &mut live)
         };
-        let (tmp, mut file) = created.with_context(|| {
-            format!(
-                "{} {}: cannot create a temporary file in {}",
-                item.option,
-                item.given.display(),
-                dir.display()
+        let (tmp, mut file) = created.map_err(|e| {
+            anyhow!(
+                "{shown}: cannot create a temporary file in {}: {}",
+                dir.display(),
+                io_words(&e)
             )
         })?;
         item.staged = Some(tmp.clone());
@@ -206,12 +217,11 @@ impl Outputs {
             }
             file.sync_all()
         };
-        write().with_context(|| {
-            format!(
-                "{} {}: cannot write the temporary file {}",
-                item.option,
-                item.given.display(),
-                tmp.display()
+        write().map_err(|e| {
+            anyhow!(
+                "{shown}: cannot write the temporary file {}: {}",
+                tmp.display(),
+                io_words(&e)
             )
         })
     }
@@ -237,12 +247,13 @@ impl Outputs {
                 let _ = fs::remove_file(&tmp);
             }
             live.unregister(&tmp);
-            moved.with_context(|| {
-                format!(
-                    "{} {}: cannot move {} onto it",
+            moved.map_err(|e| {
+                anyhow!(
+                    "{} {}: cannot move {} onto it: {}",
                     item.option,
                     item.given.display(),
-                    tmp.display()
+                    tmp.display(),
+                    io_words(&e)
                 )
             })?;
         }
@@ -262,6 +273,14 @@ impl Drop for Outputs {
     }
 }
 
+impl Item {
+    /// Whether the file `identity` (with `inode`, if it exists) is this output.
+    fn is(&self, identity: &Path, inode: Option<(u64, u64)>) -> bool {
+        self.identity == identity
+            || matches!((&self.existing, inode), (Some(m), Some(i)) if (m.dev(), m.ino()) == i)
+    }
+}
+
 /// The folder of a path (`.` for a bare file name).
 fn folder_of(p: &Path) -> PathBuf {
     match p.parent() {
@@ -270,24 +289,89 @@ fn folder_of(p: &Path) -> PathBuf {
     }
 }
 
+/// Why `p` is not a file name, if it is not: it is empty, ends with `/`, or
+/// its last component is `.` or `..` (all name directories).
+fn name_problem(p: &Path) -> Option<String> {
+    let bytes = p.as_os_str().as_bytes();
+    let last = bytes.rsplit(|&b| b == b'/').next().unwrap_or_default();
+    if bytes.is_empty() {
+        Some("is empty; give a file name".into())
+    } else if bytes.ends_with(b"/") {
+        Some("ends with `/`, so it names a directory; give a file name".into())
+    } else if last == b"." || last == b".." {
+        Some(format!(
+            "ends with `{}`, so it names a directory; give a file name",
+            String::from_utf8_lossy(last)
+        ))
+    } else {
+        None
+    }
+}
+
+/// Why the folder of `p` cannot hold it, if it cannot: it does not exist,
+/// is not a directory, or cannot be looked at.
+fn folder_problem(p: &Path) -> Option<String> {
+    let dir = folder_of(p);
+    match fs::metadata(&dir) {
+        Ok(m) if m.is_dir() => None,
+        Ok(_) => Some(format!("{} is not a directory", dir.display())),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => {
+            Some(format!("the folder {} does not exist", dir.display()))
+        }
+        Err(e) if e.kind() == io::ErrorKind::NotADirectory => Some(path_words(&dir, &e)),
+        Err(e) => Some(format!(
+            "the folder {}: {}",
+            dir.display(),
+            path_words(&dir, &e)
+        )),
+    }
+}
+
 /// Follow symbolic links (relative ones from the link's folder) to the file
-/// they name, which need not exist yet.
-fn resolve_links(path: &Path) -> Result<PathBuf> {
+/// they name, which need not exist yet; or why not, in words.
+fn resolve_links(path: &Path) -> std::result::Result<PathBuf, String> {
     let mut p = path.to_path_buf();
     for _ in 0..40 {
         match fs::symlink_metadata(&p) {
             Ok(m) if m.file_type().is_symlink() => {
-                let to = fs::read_link(&p).context("cannot read the symbolic link")?;
-                p = if to.is_absolute() {
-                    to
-                } else {
-                    folder_of(&p).join(to)
+                let to = fs::read_link(&p).map_err(|e| {
+                    format!(
+                        "cannot read the symbolic link {}: {}",
+                        p.display(),
+                        io_words(&e)
+                    )
+                })?;
+                p = match p.parent() {
+                    Some(d) if !to.is_absolute() && !d.as_os_str().is_empty() => d.join(to),
+                    _ => to,
                 };
             }
-            _ => return Ok(p),
+            Ok(_) => return Ok(p),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(p),
+            Err(e) => return Err(path_words(&p, &e)),
         }
     }
-    bail!("too many levels of symbolic links")
+    Err(too_many_links())
+}
+
+/// What a file is when it is not a regular file.
+fn special_kind(m: &fs::Metadata) -> Option<&'static str> {
+    let ft = m.file_type();
+    if ft.is_file() {
+        None
+    } else if ft.is_dir() {
+        Some("a directory")
+    } else if ft.is_char_device() {
+        Some("a character device")
+    } else if ft.is_block_device() {
+        Some("a block device")
+    } else if ft.is_fifo() {
+        Some("a FIFO (named pipe)")
+    } else if ft.is_socket() {
+        Some("a socket")
+    } else {
+        Some("not a regular file")
+    }
 }
 
 /// The next number of a temporary name in this process.
@@ -319,7 +403,69 @@ fn create_temp(dir: &Path, live: &mut signals::Live) -> io::Result<(PathBuf, fs:
     Err(last.unwrap_or_else(|| io::Error::from(io::ErrorKind::AlreadyExists)))
 }
 
-/// Whether two metadata are of one file (one inode: also hard links).
-fn same_inode(a: &fs::Metadata, b: &fs::Metadata) -> bool {
-    a.dev() == b.dev() && a.ino() == b.ino()
+#[cfg(target_os = "linux")]
+const ENAMETOOLONG: i32 = 36;
+#[cfg(target_os = "linux")]
+const ELOOP: i32 = 40;
+#[cfg(not(target_os = "linux"))]
+const ENAMETOOLONG: i32 = 63;
+#[cfg(not(target_os = "linux"))]
+const ELOOP: i32 = 62;
+
+fn too_many_links() -> String {
+    "too many levels of symbolic links (a loop of links?)".into()
+}
+
+/// An I/O error in words, without its number, for a message that has
+/// already named the file.
+pub fn io_words(e: &io::Error) -> String {
+    use io::ErrorKind as K;
+    match e.raw_os_error() {
+        Some(ENAMETOOLONG) => {
+            return format!(
+                "the name is too long (a file name has at most {NAME_MAX} bytes, a path 4096)"
+            );
+        }
+        Some(ELOOP) => return too_many_links(),
+        _ => {}
+    }
+    let words = match e.kind() {
+        K::NotFound => "no such file or directory",
+        K::PermissionDenied => "permission denied",
+        K::AlreadyExists => "a file of that name already exists",
+        K::NotADirectory => "a folder on its path is not a directory",
+        K::IsADirectory => "it is a directory",
+        K::ReadOnlyFilesystem => "the file system is read-only",
+        K::StorageFull => "no space left on the device",
+        K::QuotaExceeded => "the disk quota is exceeded",
+        K::FileTooLarge => "the file is too large for the file system",
+        _ => {
+            // The system's own words, without " (os error N)".
+            let text = e.to_string();
+            let text = text.split(" (os error").next().unwrap_or_default();
+            let mut chars = text.chars();
+            return match chars.next() {
+                Some(c) => c.to_lowercase().chain(chars).collect(),
+                None => "an error of the file system".into(),
+            };
+        }
+    };
+    words.into()
+}
+
+/// [`io_words`] for an error about `path`; a folder on the way that is not a
+/// directory is named.
+pub fn path_words(path: &Path, e: &io::Error) -> String {
+    if e.kind() == io::ErrorKind::NotADirectory {
+        let file = path
+            .ancestors()
+            .skip(1)
+            .filter(|a| !a.as_os_str().is_empty())
+            .filter(|a| fs::metadata(a).is_ok_and(|m| !m.is_dir()))
+            .last();
+        if let Some(file) = file {
+            return format!("{} is not a directory", file.display());
+        }
+    }
+    io_words(e)
 }
