@@ -8,7 +8,7 @@ use std::process::Output;
 
 mod common;
 
-use common::cli::{rotor, scratch, stderr};
+use common::cli::{fails_saying, rotor, scratch, stderr};
 
 const CAMPBELL: [&str; 9] = [
     "campbell", "--model", "jeffcott", "--from", "1", "--to", "60", "--points", "5",
@@ -134,4 +134,185 @@ fn long_output_names_work() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(d.join(&scan_csv).is_file());
     assert_eq!(names_in(&d), [csv, png, scan_csv]);
+}
+
+#[test]
+fn an_output_that_is_an_input_is_refused_naming_both() {
+    let d = scratch("trust-input");
+    let model = std::fs::read(common::model_path("jeffcott")).expect("model");
+    std::fs::write(d.join("j.rotor"), &model).expect("write");
+    std::fs::hard_link(d.join("j.rotor"), d.join("hard.rotor")).expect("link");
+    std::os::unix::fs::symlink("j.rotor", d.join("soft.csv")).expect("symlink");
+    std::fs::create_dir(d.join("sub")).expect("mkdir");
+    let fast = ["--from", "1", "--to", "60", "--points", "5"];
+    for out in [
+        "j.rotor",
+        "hard.rotor",
+        "soft.csv",
+        "sub/../j.rotor",
+        "./j.rotor",
+    ] {
+        let mut args = vec!["campbell", "--model-file", "j.rotor", "--plot", "none"];
+        args.extend(fast);
+        args.extend(["--csv", out]);
+        let o = rotor(&args, &d);
+        refused(&o, "--csv", out);
+        assert!(
+            stderr(&o).contains("--model-file j.rotor"),
+            "{}",
+            stderr(&o)
+        );
+        let o = rotor(
+            &[
+                "simulate",
+                "--model-file",
+                "j.rotor",
+                "--spin",
+                "1",
+                "--duration",
+                "0.1",
+                "--plot",
+                "none",
+                "--csv",
+                out,
+            ],
+            &d,
+        );
+        refused(&o, "--csv", out);
+        let o = rotor(
+            &[
+                "scan",
+                "--model-file",
+                "j.rotor",
+                "--spin",
+                "1",
+                "--grid",
+                "k=1:2:3",
+                "--csv",
+                out,
+            ],
+            &d,
+        );
+        refused(&o, "--csv", out);
+        assert!(
+            stderr(&o).contains("--model-file j.rotor"),
+            "{}",
+            stderr(&o)
+        );
+        assert_eq!(std::fs::read(d.join("j.rotor")).expect("read"), model);
+    }
+    assert_eq!(
+        names_in(&d),
+        ["hard.rotor", "j.rotor", "soft.csv", "sub"],
+        "no stray files"
+    );
+
+    // scan-merge: the plot over a part, by its name or a hard link.
+    for k in 1..=2 {
+        let shard = format!("{k}/2");
+        let csv = format!("s{k}.csv");
+        let o = scan(&d, &["--shard", &shard, "--csv", &csv]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    std::fs::copy(d.join("s2.csv"), d.join("p.png")).expect("copy");
+    std::fs::hard_link(d.join("s2.csv"), d.join("h.png")).expect("link");
+    let part = read(&d.join("s2.csv"));
+    for (plot, parts) in [
+        ("p.png", ["s1.csv", "p.png"]),
+        ("h.png", ["s1.csv", "s2.csv"]),
+    ] {
+        let mut args = vec![
+            "scan-merge",
+            "-o",
+            "m.csv",
+            "--plot",
+            plot,
+            "--color",
+            "nu_1",
+        ];
+        args.extend(parts);
+        let o = rotor(&args, &d);
+        refused(&o, "--plot", plot);
+        assert!(stderr(&o).contains("part "), "{}", stderr(&o));
+        assert_eq!(read(&d.join(plot)), part, "{plot} was replaced");
+        assert!(!d.join("m.csv").exists());
+    }
+}
+
+#[test]
+fn file_errors_are_said_in_words_with_the_path_and_option() {
+    let d = scratch("trust-words");
+    let model = std::fs::read(common::model_path("jeffcott")).expect("model");
+    std::fs::write(d.join("j.rotor"), &model).expect("write");
+    std::fs::create_dir(d.join("loop")).expect("mkdir");
+    std::os::unix::fs::symlink("b", d.join("loop/a")).expect("symlink");
+    std::os::unix::fs::symlink("a", d.join("loop/b")).expect("symlink");
+    let huge = format!("{}.rotor", "h".repeat(300));
+    let huge_csv = format!("{}.csv", "h".repeat(300));
+    let fast = [
+        "--from", "1", "--to", "60", "--points", "5", "--plot", "none",
+    ];
+    let with_model = |path: &str| {
+        let mut args = vec!["campbell", "--model-file", path];
+        args.extend(fast);
+        rotor(&args, &d)
+    };
+    for (path, says) in [
+        ("missing.rotor", "no such file"),
+        ("nodir/j.rotor", "no such file"),
+        ("j.rotor/x.rotor", "j.rotor is not a directory"),
+        ("loop/a", "symbolic links"),
+        (huge.as_str(), "too long"),
+    ] {
+        let o = with_model(path);
+        refused(&o, "--model-file", path);
+        fails_saying(&o, says);
+    }
+    for (path, says) in [
+        ("loop/a", "symbolic links"),
+        ("j.rotor/x.csv", "j.rotor is not a directory"),
+        ("nodir/x.csv", "does not exist"),
+        (huge_csv.as_str(), "too long"),
+    ] {
+        let o = campbell(&d, &["--csv", path, "--plot", "none"]);
+        refused(&o, "--csv", path);
+        fails_saying(&o, says);
+    }
+    // scan-merge's parts.
+    for (path, says) in [
+        ("missing.csv", "no such file"),
+        ("j.rotor/s.csv", "j.rotor is not a directory"),
+        ("loop/a", "symbolic links"),
+    ] {
+        let o = rotor(&["scan-merge", "-o", "m.csv", path], &d);
+        refused(&o, "part", path);
+        fails_saying(&o, says);
+    }
+    // Permission denied (not for root, whom permissions do not stop).
+    let root = std::process::Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| o.stdout.starts_with(b"0"));
+    if !root {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::create_dir(d.join("closed")).expect("mkdir");
+        std::fs::write(d.join("closed/m.rotor"), &model).expect("write");
+        let set = |mode| {
+            std::fs::set_permissions(d.join("closed"), std::fs::Permissions::from_mode(mode))
+                .expect("chmod")
+        };
+        set(0o000);
+        let o = with_model("closed/m.rotor");
+        let o2 = campbell(&d, &["--csv", "closed/x.csv", "--plot", "none"]);
+        set(0o555);
+        let o3 = campbell(&d, &["--csv", "closed/x.csv", "--plot", "none"]);
+        set(0o755);
+        refused(&o, "--model-file", "closed/m.rotor");
+        fails_saying(&o, "permission denied");
+        refused(&o2, "--csv", "closed/x.csv");
+        fails_saying(&o2, "permission denied");
+        refused(&o3, "--csv", "closed/x.csv");
+        fails_saying(&o3, "permission denied");
+    }
+    assert_eq!(names_in(&d), ["j.rotor", "loop"]);
 }

@@ -54,6 +54,7 @@ pub struct Loaded {
 pub fn load(args: &ModelArgs) -> Result<Loaded> {
     let (model, source): (Box<dyn Model>, String) = match &args.model_file {
         Some(path) => {
+            crate::output::input(path, "--model-file")?;
             let m = InterpretedModel::from_file(path)
                 .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
             (Box::new(m), path.display().to_string())

@@ -15,10 +15,11 @@
 //! - only regular files (or names not yet taken) are replaced, keeping their
 //!   permissions (and owner, where the user may); directories, devices,
 //!   FIFOs, sockets and read-only files are refused;
-//! - no two outputs name the same file: the same path after
-//!   canonicalization, or, for existing files, one device and inode (hard
-//!   links); an input refused with [`Outputs::refuse_input`] is compared the
-//!   same way.
+//! - no two outputs name the same file, and no output is one of the files
+//!   the run reads ([`input`], [`Outputs::input`]: the model file, the parts
+//!   to merge). Two paths are one file when they are
+//!   the same after canonicalization, or, for existing files, when they have
+//!   one device and inode (hard links).
 //!
 //! The temporary files are `.rotor-PID-N.tmp` in the target's folder (short,
 //! whatever the target's name) and are created new: never through an
@@ -33,6 +34,7 @@ use std::os::unix::ffi::OsStrExt;
 use std::os::unix::fs::{FileTypeExt, MetadataExt};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, MutexGuard};
 
 use anyhow::{Result, anyhow, bail};
 
@@ -61,6 +63,47 @@ struct Item {
     staged: Option<PathBuf>,
 }
 
+/// A file the run reads.
+struct Input {
+    /// The option that named it (for messages).
+    option: String,
+    /// The path as given.
+    given: PathBuf,
+    /// The path canonicalized.
+    identity: PathBuf,
+    /// Its device and inode.
+    inode: (u64, u64),
+}
+
+/// The inputs of the run, recorded as they are checked.
+static INPUTS: Mutex<Vec<Input>> = Mutex::new(Vec::new());
+
+fn inputs() -> MutexGuard<'static, Vec<Input>> {
+    INPUTS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Check a file the run reads (`option path`, e.g. `--model-file`) before it
+/// is read, and record it: it must be a regular file that can be opened, and
+/// no output of the run may be it (every later [`Outputs::plan`] compares).
+pub fn input(path: &Path, option: &str) -> Result<()> {
+    let shown = || format!("{option} {}", path.display());
+    let meta = fs::metadata(path).map_err(|e| anyhow!("{}: {}", shown(), path_words(path, &e)))?;
+    if let Some(kind) = special_kind(&meta) {
+        bail!("{}: is {kind}; give a regular file", shown());
+    }
+    fs::File::open(path)
+        .map_err(|e| anyhow!("{}: cannot read it: {}", shown(), path_words(path, &e)))?;
+    let identity = fs::canonicalize(path)
+        .map_err(|e| anyhow!("{}: cannot resolve it: {}", shown(), path_words(path, &e)))?;
+    inputs().push(Input {
+        option: option.to_string(),
+        given: path.to_path_buf(),
+        identity,
+        inode: (meta.dev(), meta.ino()),
+    });
+    Ok(())
+}
+
 /// The outputs of one run.
 #[derive(Default)]
 pub struct Outputs {
@@ -75,8 +118,8 @@ impl Outputs {
 
     /// Check an output path before any work (see the module's list): a file
     /// name in an existing directory where files can be created, a regular
-    /// file or a new name (after following symbolic links), and no other
-    /// output of the run.
+    /// file or a new name (after following symbolic links), no other output
+    /// of the run and none of its inputs.
     pub fn plan(&mut self, path: &Path, option: &str) -> Result<OutputId> {
         let shown = || format!("{option} {}", path.display());
         let fail = |why: String| anyhow!("{}: {why}", shown());
@@ -133,6 +176,15 @@ impl Outputs {
                 other.given.display()
             );
         }
+        if let Some(input) = inputs().iter().find(|i| i.is(&identity, inode)) {
+            bail!(
+                "{} is also the input {} {}: writing it would destroy what the run reads; \
+                 write the output to another file",
+                shown(),
+                input.option,
+                input.given.display()
+            );
+        }
         // A file can be created in the folder (permissions, a read-only file
         // system, the temporary name): found now, not after the work.
         let probe = {
@@ -161,18 +213,16 @@ impl Outputs {
         Ok(OutputId(self.items.len() - 1))
     }
 
-    /// Refuse an input (`option path`, e.g. a part to merge) that is one of
-    /// the planned outputs: replacing it would destroy what is read.
-    pub fn refuse_input(&self, path: &Path, option: &str) -> Result<()> {
-        let Ok(meta) = fs::metadata(path) else {
-            return Ok(()); // reading it will say what is wrong
+    /// Check and record an input (`option path`, e.g. a part to merge) as
+    /// [`input`] does, refusing it if it is one of the outputs planned so
+    /// far: replacing it would destroy what is read.
+    pub fn input(&self, path: &Path, option: &str) -> Result<()> {
+        input(path, option)?;
+        let list = inputs();
+        let Some(this) = list.last() else {
+            return Ok(());
         };
-        let identity = fs::canonicalize(path).unwrap_or_default();
-        if let Some(out) = self
-            .items
-            .iter()
-            .find(|o| o.is(&identity, Some((meta.dev(), meta.ino()))))
-        {
+        if let Some(out) = self.items.iter().find(|o| this.is_output(o)) {
             bail!(
                 "{option} {} is also the output {} {}: it would be replaced while read; \
                  write the result to another file",
@@ -278,6 +328,18 @@ impl Item {
     fn is(&self, identity: &Path, inode: Option<(u64, u64)>) -> bool {
         self.identity == identity
             || matches!((&self.existing, inode), (Some(m), Some(i)) if (m.dev(), m.ino()) == i)
+    }
+}
+
+impl Input {
+    /// Whether the file `identity` (with `inode`, if it exists) is this input.
+    fn is(&self, identity: &Path, inode: Option<(u64, u64)>) -> bool {
+        self.identity == identity || inode == Some(self.inode)
+    }
+
+    /// Whether the output `o` would replace this input.
+    fn is_output(&self, o: &Item) -> bool {
+        o.is(&self.identity, Some(self.inode))
     }
 }
 

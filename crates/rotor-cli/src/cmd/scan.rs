@@ -975,8 +975,13 @@ fn points_of(definition: &str) -> Option<usize> {
 pub fn merge(a: ScanMergeArgs) -> Result<()> {
     let mut outputs = Outputs::new();
     let out_id = outputs.plan(&a.output, "-o")?;
+    let plot_id = a
+        .plot
+        .as_ref()
+        .map(|p| outputs.plan(p, "--plot"))
+        .transpose()?;
     for p in &a.parts {
-        outputs.refuse_input(p, "part")?;
+        outputs.input(p, "part")?;
     }
     let shards = a
         .parts
@@ -1044,11 +1049,10 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
         text.push_str(line);
         text.push('\n');
     }
-    if let Some(path) = &a.plot {
+    if let (Some(path), Some(plot_id)) = (&a.plot, plot_id) {
         let (grid, columns) = grid_of(&first.definition, &first.header)?;
         let (_, format, c) = heat_plan(&grid, &columns, Some(path), a.color.as_deref(), 1)?
             .ok_or_else(|| anyhow!("--plot {}: nothing to draw", path.display()))?;
-        let plot_id = outputs.plan(path, "--plot")?;
         let values = column_of(&text, grid.axes.len() + 1 + c);
         let name = first
             .definition
