@@ -316,3 +316,80 @@ fn file_errors_are_said_in_words_with_the_path_and_option() {
     }
     assert_eq!(names_in(&d), ["j.rotor", "loop"]);
 }
+
+#[test]
+fn the_partial_scan_file_is_never_written_through_a_link() {
+    let d = scratch("trust-part-link");
+    std::fs::create_dir(d.join("elsewhere")).expect("mkdir");
+    // A dangling link: its target is not created.
+    std::os::unix::fs::symlink("elsewhere/new.txt", d.join("o.csv.part")).expect("symlink");
+    for resume in [false, true] {
+        let mut args = vec!["--csv", "o.csv"];
+        if resume {
+            args.push("--resume");
+        }
+        let o = scan(&d, &args);
+        refused(&o, "--csv", "o.csv");
+        assert!(stderr(&o).contains("symbolic link"), "{}", stderr(&o));
+        assert!(names_in(&d.join("elsewhere")).is_empty());
+        assert!(!d.join("o.csv").exists());
+    }
+    // A link to a partial scan: neither resumed through nor cut.
+    let o = scan(&d, &["--csv", "whole.csv"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let head: String = read(&d.join("whole.csv"))
+        .lines()
+        .take(3)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(d.join("elsewhere/real.part"), &head).expect("write");
+    std::os::unix::fs::symlink("elsewhere/real.part", d.join("l.csv.part")).expect("symlink");
+    let o = scan(&d, &["--csv", "l.csv", "--resume"]);
+    refused(&o, "--csv", "l.csv");
+    assert_eq!(read(&d.join("elsewhere/real.part")), head);
+    assert!(
+        std::fs::symlink_metadata(d.join("l.csv.part"))
+            .expect("link")
+            .file_type()
+            .is_symlink()
+    );
+    assert!(!d.join("l.csv").exists());
+}
+
+#[test]
+fn a_partial_file_name_beyond_the_limit_is_refused_up_front() {
+    let d = scratch("trust-part-long");
+    // 252 bytes: the partial file's 257 do not fit.
+    let long = format!("{}.csv", "x".repeat(248));
+    let o = scan(&d, &["--csv", &long]);
+    refused(&o, "--csv", &long);
+    assert!(stderr(&o).contains("255 bytes"), "{}", stderr(&o));
+    assert!(names_in(&d).is_empty());
+}
+
+#[test]
+fn a_resumed_partial_file_is_not_an_output() {
+    let d = scratch("trust-resumed");
+    // A plot that is a hard or a symbolic link to the partial file to resume.
+    let whole = {
+        let o = scan(&d, &["--csv", "whole.csv"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        read(&d.join("whole.csv"))
+    };
+    let head: String = whole.lines().take(3).map(|l| format!("{l}\n")).collect();
+    std::fs::write(d.join("r.csv.part"), &head).expect("write");
+    std::fs::hard_link(d.join("r.csv.part"), d.join("hard.png")).expect("link");
+    std::os::unix::fs::symlink("r.csv.part", d.join("soft.png")).expect("symlink");
+    for plot in ["hard.png", "soft.png"] {
+        let o = scan(
+            &d,
+            &[
+                "--csv", "r.csv", "--resume", "--plot", plot, "--color", "nu_1",
+            ],
+        );
+        refused(&o, "--plot", plot);
+        assert!(stderr(&o).contains("--resume r.csv.part"), "{}", stderr(&o));
+        assert_eq!(read(&d.join("r.csv.part")), head);
+        assert!(!d.join("r.csv").exists());
+    }
+}

@@ -17,13 +17,19 @@
 //!   FIFOs, sockets and read-only files are refused;
 //! - no two outputs name the same file, and no output is one of the files
 //!   the run reads ([`input`], [`Outputs::input`]: the model file, the parts
-//!   to merge). Two paths are one file when they are
+//!   to merge, a resumed partial scan). Two paths are one file when they are
 //!   the same after canonicalization, or, for existing files, when they have
 //!   one device and inode (hard links).
 //!
 //! The temporary files are `.rotor-PID-N.tmp` in the target's folder (short,
 //! whatever the target's name) and are created new: never through an
 //! existing file or symbolic link of that name.
+//!
+//! A file that a run writes in place as it goes (`rotor scan`'s
+//! `FILE.part`) is checked by [`Outputs::in_place`]: its name fits in
+//! [`NAME_MAX`] bytes, it is not a symbolic link (it is the run's own file:
+//! neither written through a link nor replacing one) and it is none of the
+//! run's outputs and inputs.
 //!
 //! Errors of the file system are said in words ([`io_words`]), with the
 //! path and the option, never as error numbers.
@@ -230,6 +236,94 @@ impl Outputs {
                 out.option,
                 out.given.display()
             );
+        }
+        Ok(())
+    }
+
+    /// Check, before any work, the file `path` that the run writes in place
+    /// as it goes, beside the output `option of` (scan's `FILE.part`): its
+    /// name fits in [`NAME_MAX`] bytes, it is not a symbolic link (the file
+    /// is the run's own: it is neither written through a link nor does it
+    /// replace one), and it is none of the outputs and inputs. With
+    /// `resume`, an existing one is read back (as the input `--resume`).
+    /// Whether a file that is there is one to resume is the caller's to judge.
+    pub fn in_place(&self, path: &Path, option: &str, of: &Path, resume: bool) -> Result<()> {
+        let shown = || {
+            format!(
+                "{option} {}: its partial file {}",
+                of.display(),
+                path.display()
+            )
+        };
+        let name = path.file_name().unwrap_or_default();
+        if name.len() > NAME_MAX {
+            bail!(
+                "{option} {}: its partial file {} would have a name of {} bytes, beyond the \
+                 limit of {NAME_MAX} bytes a file name may have; give a shorter {option} name",
+                of.display(),
+                path.display(),
+                name.len()
+            );
+        }
+        let existing = match fs::symlink_metadata(path) {
+            Ok(m) if m.file_type().is_symlink() => bail!(
+                "{}: is a symbolic link; the partial file is the scan's own and is not written \
+                 through a link (remove the link)",
+                shown()
+            ),
+            Ok(m) => Some(m),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => None,
+            Err(e) => bail!("{}: {}", shown(), path_words(path, &e)),
+        };
+        let dir = folder_of(path);
+        let identity = fs::canonicalize(&dir)
+            .map_err(|e| {
+                anyhow!(
+                    "{}: cannot resolve the folder {}: {}",
+                    shown(),
+                    dir.display(),
+                    path_words(&dir, &e)
+                )
+            })?
+            .join(name);
+        let inode = existing.as_ref().map(|m| (m.dev(), m.ino()));
+        if let Some(out) = self.items.iter().find(|o| o.is(&identity, inode)) {
+            if resume && existing.as_ref().is_some_and(fs::Metadata::is_file) {
+                bail!(
+                    "--resume {} is also the output {} {}: it would be replaced while read; \
+                     write the result to another file",
+                    path.display(),
+                    out.option,
+                    out.given.display()
+                );
+            }
+            bail!(
+                "{} is also the output {} {}; give each its own name",
+                shown(),
+                out.option,
+                out.given.display()
+            );
+        }
+        if let Some(input) = inputs().iter().find(|i| i.is(&identity, inode)) {
+            bail!(
+                "{} is also the input {} {}: writing it would destroy what the run reads",
+                shown(),
+                input.option,
+                input.given.display()
+            );
+        }
+        if resume && existing.as_ref().is_some_and(fs::Metadata::is_file) {
+            fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .open(path)
+                .map_err(|e| {
+                    anyhow!(
+                        "--resume {}: cannot open it to complete it: {}",
+                        path.display(),
+                        io_words(&e)
+                    )
+                })?;
         }
         Ok(())
     }

@@ -526,6 +526,8 @@ pub fn run(a: ScanArgs) -> Result<()> {
         Some((path, format, _)) => Some((outputs.plan(path, "--plot")?, *format)),
         None => None,
     };
+    let part = part_path(&a.csv);
+    outputs.in_place(&part, "--csv", &a.csv, a.resume)?;
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -534,7 +536,6 @@ pub fn run(a: ScanArgs) -> Result<()> {
     }
     // More threads than blocks of points would only wait.
     let jobs = jobs.min(points.div_ceil(rotor_sim::scan::BLOCK).max(1));
-    let part = part_path(&a.csv);
     let first_lines = [
         definition(&a, &l, &what, points),
         format!("# shard {k}/{n}: indices {}..{}", range.start, range.end),
@@ -676,13 +677,18 @@ fn open_partial(
             part.display()
         );
     }
-    let mut f = fs::File::create(part).with_context(|| {
-        format!(
-            "--csv {}: cannot create {}",
-            a.csv.display(),
-            part.display()
-        )
-    })?;
+    let mut f = fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(part)
+        .map_err(|e| {
+            anyhow!(
+                "--csv {}: cannot create {}: {}",
+                a.csv.display(),
+                part.display(),
+                crate::output::io_words(&e)
+            )
+        })?;
     writeln!(f, "{}", first_lines.join("\n"))
         .with_context(|| format!("cannot write to {}", part.display()))?;
     Ok(Resumed {
