@@ -57,6 +57,7 @@ pub struct Loaded {
 pub fn load(args: &ModelArgs) -> Result<Loaded> {
     let (model, source, digest): (Box<dyn Model>, String, _) = match &args.model_file {
         Some(path) => {
+            crate::output::input(path, "--model-file")?;
             let m = InterpretedModel::from_file(path)
                 .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
             let c = m.compiled();

@@ -1249,6 +1249,8 @@ pub fn run(a: ScanArgs) -> Result<()> {
         Some((path, format, _)) => Some((outputs.plan(path, "--plot")?, *format)),
         None => None,
     };
+    let part = part_path(&a.csv);
+    outputs.in_place(&part, "--csv", &a.csv, a.resume)?;
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -1257,7 +1259,6 @@ pub fn run(a: ScanArgs) -> Result<()> {
     }
     // More threads than blocks of points would only wait.
     let jobs = jobs.min(points.div_ceil(rotor_sim::scan::BLOCK).max(1));
-    let part = part_path(&a.csv);
     let first_lines = [
         definition(&a, &l, &specs, &what, points),
         format!("# shard {k}/{n}: indices {}..{}", range.start, range.end),
@@ -1424,13 +1425,18 @@ fn open_partial(
             part.display()
         );
     }
-    let mut f = fs::File::create(part).with_context(|| {
-        format!(
-            "--csv {}: cannot create {}",
-            a.csv.display(),
-            part.display()
-        )
-    })?;
+    let mut f = fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(part)
+        .map_err(|e| {
+            anyhow!(
+                "--csv {}: cannot create {}: {}",
+                a.csv.display(),
+                part.display(),
+                crate::output::io_words(&e)
+            )
+        })?;
     writeln!(f, "{}", first_lines.join("\n"))
         .with_context(|| format!("cannot write to {}", part.display()))?;
     Ok(Resumed {
@@ -1781,8 +1787,13 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
     }
     let mut outputs = Outputs::new();
     let out_id = outputs.plan(&a.output, "-o")?;
+    let plot_id = a
+        .plot
+        .as_ref()
+        .map(|p| outputs.plan(p, "--plot"))
+        .transpose()?;
     for p in &a.parts {
-        outputs.refuse_input(p, "part")?;
+        outputs.input(p, "part")?;
     }
     // The parts of one scan make one CSV: they are read within its limit.
     let mut texts = Vec::with_capacity(a.parts.len());
@@ -1888,10 +1899,9 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
         text.push_str(line);
         text.push('\n');
     }
-    if let Some(path) = &a.plot {
+    if let (Some(path), Some(plot_id)) = (&a.plot, plot_id) {
         let (_, format, c) = heat_plan(&grid, &columns, Some(path), a.color.as_deref(), 1)?
             .ok_or_else(|| anyhow!("--plot {}: nothing to draw", path.display()))?;
-        let plot_id = outputs.plan(path, "--plot")?;
         let values = column_of(&text, grid.axes.len() + 1 + c);
         let bytes = heat_map(&grid, &columns[c], &values, format, &def.model)?;
         outputs.stage(plot_id, &bytes)?;
