@@ -93,12 +93,11 @@ fn parts_and_resume_files_are_regular_files_of_bounded_size() {
     ok(&Command::new("mkfifo").arg(&fifo).output().expect("mkfifo"));
     fails_saying(
         &rotor_within(&["scan-merge", "fifo.csv", "-o", "m.csv"], &dir, 30),
-        "part fifo.csv is not a regular file but a FIFO (named pipe); a scan CSV is a regular \
-         file that `rotor scan` wrote",
+        "part fifo.csv: is a FIFO (named pipe); give a regular file",
     );
     fails_saying(
         &rotor_within(&["scan-merge", "/dev/zero", "-o", "m.csv"], &dir, 30),
-        "part /dev/zero is not a regular file but a character device",
+        "part /dev/zero: is a character device; give a regular file",
     );
     // A file past the limit is refused by its size, unread (it is sparse).
     let big = std::fs::File::create(dir.join("big.csv")).expect("create");
