@@ -390,3 +390,41 @@ fn scan_options_the_analysis_would_ignore_are_refused() {
         "--color nu_1: give --plot FILE",
     );
 }
+
+#[test]
+fn a_closed_form_that_grows_exponentially_is_refused_as_it_is_built() {
+    // Ten chained lets, each a sin and a cos of the one before: the printed
+    // form doubles per line, while `modes` on the same file is instant.
+    let d = scratch("trust-symbolic-size");
+    let mut lines = vec![
+        "model \"blow-up\"".to_string(),
+        "param y = 0.5".into(),
+        "spin w".into(),
+        "coord x rate dx".into(),
+        "let a0 = x".into(),
+    ];
+    for k in 1..=10 {
+        lines.push(format!("let a{k} = sin(a{}) + cos(a{}*y)", k - 1, k - 1));
+    }
+    lines.push("kinetic T = 0.5*dx^2".into());
+    lines.push("potential U = 0.5*a10^2 - 0.5*w^2*x^2".into());
+    std::fs::write(d.join("blow.rotor"), lines.join("\n") + "\n").expect("write");
+    let start = std::time::Instant::now();
+    let o = rotor(
+        &["symbolic", "--model-file", "blow.rotor", "--what", "A2"],
+        &d,
+    );
+    fails_saying(&o, "--what A2: the closed form is too large to print");
+    assert!(stderr(&o).contains("--at COORD=VALUE"), "{}", stderr(&o));
+    assert!(o.stdout.is_empty());
+    assert!(start.elapsed().as_secs() < 20, "took {:?}", start.elapsed());
+    // Three lines print.
+    let small =
+        lines[..8].join("\n") + "\nkinetic T = 0.5*dx^2\npotential U = 0.5*a3^2 - 0.5*w^2*x^2\n";
+    std::fs::write(d.join("small.rotor"), small).expect("write");
+    let out = stdout(&rotor(
+        &["symbolic", "--model-file", "small.rotor", "--what", "A2"],
+        &d,
+    ));
+    assert!(out.contains("sin("), "{out}");
+}

@@ -186,13 +186,17 @@ fn checks_on_rates_and_spin_hold_past_127_symbols() {
     let head = format!(
         "model \"many\"\nparam m = 1\n{params}\nspin w\ncoord x rate dx start 1e-4\ncoord y rate dy\n"
     );
-    let good =
-        format!("{head}kinetic T = 0.5*m*(dx^2 + dy^2)\npotential U = 0.5*k1*x^2 + 0.5*k200*y^2\n");
+    let good = format!(
+        "{head}kinetic T = 0.5*m*(dx^2 + dy^2)\npotential U = 0.5*(k1 - m*w^2)*x^2 + 0.5*k200*y^2\n"
+    );
     assert_eq!(codes_of(&good), Vec::<&str>::new());
     let derived = format!(
-        "{head}derived K = 2*k200\nkinetic T = 0.5*m*(dx^2 + dy^2)\npotential U = 0.5*K*x^2\n"
+        "{head}derived K = 2*k200\nkinetic T = 0.5*m*(dx^2 + dy^2)\npotential U = 0.5*(K - m*w^2)*x^2\n"
     );
     assert_eq!(codes_of(&derived), Vec::<&str>::new());
+    // A spin past 127 that nothing uses is seen as unused.
+    let unused = good.replace("(k1 - m*w^2)", "k1");
+    assert_eq!(codes_of(&unused), ["W0003"]);
     // And they still see the rates and the spin that are there.
     let rate_in_u = format!("{good}potential U2 = k2*dx*x\n");
     assert!(

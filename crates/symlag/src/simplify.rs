@@ -237,6 +237,13 @@ struct Simplifier<'c> {
     cx: &'c Ctx,
     memo: HashMap<Id, Poly>,
     atoms: HashMap<Id, Form>,
+    /// Each atom's printed size (nodes of its form), known before the
+    /// form is built.
+    sizes: HashMap<Id, usize>,
+    /// The largest printed size an atom may have.
+    budget: usize,
+    /// An atom exceeded the budget (its form was not built).
+    too_large: bool,
     collect: Vec<Id>,
 }
 
@@ -251,6 +258,7 @@ impl Simplifier<'_> {
             Node::Sym(_) => {
                 let name = cx.symbol_name(e).unwrap_or_default();
                 self.atoms.insert(e, Form::Sym(name));
+                self.sizes.insert(e, 1);
                 Poly::atom(e, 1)
             }
             Node::Add(a, b) => {
@@ -282,9 +290,10 @@ impl Simplifier<'_> {
                 match cx.as_const(id) {
                     Some(c) => Poly::constant(c),
                     None => {
-                        let (fa, fb) = (self.form_of(&pa), self.form_of(&pb));
-                        self.atoms
-                            .insert(id, Form::Powf(Box::new(fa), Box::new(fb)));
+                        let size = 1 + self.poly_size(&pa).saturating_add(self.poly_size(&pb));
+                        self.add_atom(id, size, |s| {
+                            Form::Powf(Box::new(s.form_of(&pa)), Box::new(s.form_of(&pb)))
+                        });
                         Poly::atom(id, 1)
                     }
                 }
@@ -331,14 +340,14 @@ impl Simplifier<'_> {
             | Node::Recip0(x)
                 if x == ea =>
             {
-                let fa = self.form_of(&pa);
-                self.atoms.insert(id, Form::Call(name, Box::new(fa)));
+                let size = 1 + self.poly_size(&pa);
+                self.add_atom(id, size, |s| Form::Call(name, Box::new(s.form_of(&pa))));
                 Poly::atom(id, 1)
             }
             _ if id == a => {
                 // no progress possible: keep it as an atom of the original
-                let fa = self.form_of(&pa);
-                self.atoms.insert(id, Form::Call(name, Box::new(fa)));
+                let size = 1 + self.poly_size(&pa);
+                self.add_atom(id, size, |s| Form::Call(name, Box::new(s.form_of(&pa))));
                 Poly::atom(id, 1)
             }
             _ => self.poly(id),
@@ -385,10 +394,34 @@ impl Simplifier<'_> {
         }
         let id = self.expr_of(p);
         if !self.atoms.contains_key(&id) {
-            let f = self.form_of(p);
-            self.atoms.insert(id, f);
+            let size = self.poly_size(p);
+            self.add_atom(id, size, |s| s.form_of(p));
         }
         Poly::atom(id, k)
+    }
+
+    /// Record the atom `id` of printed size `size`, its form built by
+    /// `form` unless the size is over the budget (then a stand-in, and
+    /// `too_large` is set: the result will be refused).
+    fn add_atom(&mut self, id: Id, size: usize, form: impl FnOnce(&Self) -> Form) {
+        let (f, size) = if size > self.budget {
+            self.too_large = true;
+            (Form::Sym("…".to_string()), 1)
+        } else {
+            (form(self), size)
+        };
+        self.atoms.insert(id, f);
+        self.sizes.insert(id, size);
+    }
+
+    /// The printed size of a polynomial's form (nodes, about): each
+    /// monomial, its coefficient and each factor's atom.
+    fn poly_size(&self, p: &Poly) -> usize {
+        p.0.keys().fold(1usize, |acc, m| {
+            m.iter().fold(acc.saturating_add(2), |a, (x, _)| {
+                a.saturating_add(1 + self.sizes.get(x).copied().unwrap_or(1))
+            })
+        })
     }
 
     /// The arena expression of a normal form (canonical: the same
@@ -572,19 +605,41 @@ impl Ctx {
     /// [`Ctx::simplify`] of many expressions, sharing the work on common
     /// subexpressions.
     pub fn simplify_many(&self, es: &[Id], collect: &[Id]) -> Vec<Form> {
+        self.simplify_many_within(es, collect, usize::MAX)
+            .expect("an unbounded simplification fits")
+    }
+
+    /// [`Ctx::simplify_many`], or `None` when the forms together would print
+    /// more than about `max_nodes` nodes (numbers, symbols, operations):
+    /// measured as they are built, so that a form that grows exponentially
+    /// (nested calls of calls) is refused before it takes the memory.
+    pub fn simplify_many_within(
+        &self,
+        es: &[Id],
+        collect: &[Id],
+        max_nodes: usize,
+    ) -> Option<Vec<Form>> {
         let mut s = Simplifier {
             cx: self,
             memo: HashMap::new(),
             atoms: HashMap::new(),
+            sizes: HashMap::new(),
+            budget: max_nodes,
+            too_large: false,
             collect: collect.to_vec(),
         };
-        es.iter()
-            .map(|&e| {
-                let mut p = s.poly(e);
-                pythagoras(self, &mut p);
-                s.form_of(&p)
-            })
-            .collect()
+        let mut total = 0usize;
+        let mut out = Vec::with_capacity(es.len());
+        for &e in es {
+            let mut p = s.poly(e);
+            pythagoras(self, &mut p);
+            total = total.saturating_add(s.poly_size(&p));
+            if s.too_large || total > max_nodes {
+                return None;
+            }
+            out.push(s.form_of(&p));
+        }
+        Some(out)
     }
 }
 

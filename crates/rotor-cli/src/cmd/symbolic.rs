@@ -255,6 +255,10 @@ struct Printed {
     definitions: Vec<(String, Form)>,
 }
 
+/// The most a printed closed form may hold (numbers, symbols and
+/// operations, entries and definitions each): a few megabytes of text.
+const MAX_FORM_NODES: usize = 500_000;
+
 fn compute(
     a: &SymbolicArgs,
     m: &SymModel,
@@ -287,7 +291,17 @@ fn compute(
     let entries = cx.subs_many(&q.entries, &map, &mut memo);
     // Collect terms by the powers of the spin, as the physics is read.
     let collect = [m.spin.1];
-    let forms = cx.simplify_many(&entries, &collect);
+    let too_large = || {
+        anyhow!(
+            "--what {}: the closed form is too large to print (more than {MAX_FORM_NODES} \
+             numbers, symbols and operations); substitute values to make it smaller: --at-rest \
+             or --at COORD=VALUE for the coordinates, --set NAME=VALUE for parameters",
+            a.what.name()
+        )
+    };
+    let forms = cx
+        .simplify_many_within(&entries, &collect, MAX_FORM_NODES)
+        .ok_or_else(too_large)?;
     // The definitions used, directly or through another one.
     let mut used: Vec<bool> = m
         .named
@@ -304,12 +318,20 @@ fn compute(
             }
         }
     }
-    let definitions = m
+    let kept: Vec<&(String, Id, Id)> = m
         .named
         .iter()
         .zip(&used)
         .filter(|(_, u)| **u)
-        .map(|(d, _)| (d.0.clone(), cx.simplify(d.2, &collect)))
+        .map(|(d, _)| d)
+        .collect();
+    let values: Vec<Id> = kept.iter().map(|d| d.2).collect();
+    let definitions = cx
+        .simplify_many_within(&values, &collect, MAX_FORM_NODES)
+        .ok_or_else(too_large)?
+        .into_iter()
+        .zip(&kept)
+        .map(|(f, d)| (d.0.clone(), f))
         .collect();
     Ok((
         Printed {
