@@ -428,3 +428,60 @@ fn a_closed_form_that_grows_exponentially_is_refused_as_it_is_built() {
     ));
     assert!(out.contains("sin("), "{out}");
 }
+
+#[test]
+fn a_heat_map_with_no_finite_value_keeps_the_scan() {
+    // No instability region below 0.5 Hz: the widest region's start is
+    // empty at every point.
+    let d = scratch("trust-empty-heat-map");
+    let o = rotor(
+        &[
+            "scan",
+            "--model",
+            "jeffcott",
+            "--grid",
+            "k=1e7,2e7",
+            "--grid",
+            "m=1e3,2e3",
+            "--analysis",
+            "instability",
+            "--from",
+            "0.1",
+            "--to",
+            "0.5",
+            "--step",
+            "0.01",
+            "--csv",
+            "h.csv",
+            "--plot",
+            "h.png",
+            "--color",
+            "widest_from_hz",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(d.join("h.csv")).expect("the scan is written");
+    assert_eq!(csv.lines().filter(|l| l.ends_with(",ok")).count(), 4);
+    assert!(d.join("h.png").exists() && !d.join("h.csv.part").exists());
+}
+
+#[test]
+fn check_warns_about_a_damping_source_that_feeds_energy_in() {
+    let d = scratch("trust-check-dissipative");
+    let file = jeffcott_with(&d, "neg.rotor", |s| {
+        s.replace("param c_nr = 0 in [0, inf)", "param c_nr = -50")
+    });
+    let o = rotor(&["check", &file], &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning: the damping source `F_nr` is not dissipative"),
+        "{}",
+        stderr(&o)
+    );
+    let o = rotor(
+        &["check", "models/jeffcott.rotor"],
+        &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+    );
+    assert!(!stderr(&o).contains("not dissipative"), "{}", stderr(&o));
+}

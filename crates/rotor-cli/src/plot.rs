@@ -1056,7 +1056,8 @@ pub fn heat_map(
         (a.min(v), b.max(v))
     });
     if !(lo.is_finite() && hi.is_finite()) {
-        bail!("--color {z_name}: no finite value to draw");
+        // The data are still written; the figure says why it is empty.
+        return LinePlot::new(title, x_name, y_name).render(format);
     }
     let (lo, hi) = if hi > lo {
         (lo, hi)
