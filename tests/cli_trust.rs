@@ -485,3 +485,19 @@ fn check_warns_about_a_damping_source_that_feeds_energy_in() {
     );
     assert!(!stderr(&o).contains("not dissipative"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_missing_model_file_is_said_in_words() {
+    let d = scratch("trust-missing-model");
+    for args in [
+        vec!["check", "nope.rotor"],
+        vec!["symbolic", "--model-file", "nope.rotor", "--what", "M"],
+        vec!["modes", "--model-file", "nope.rotor", "--spin", "1"],
+    ] {
+        let o = rotor(&args, &d);
+        assert!(!o.status.success());
+        let err = stderr(&o);
+        assert!(err.contains("no such file or directory"), "{args:?}: {err}");
+        assert!(!err.contains("os error"), "{args:?}: {err}");
+    }
+}

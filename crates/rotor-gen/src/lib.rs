@@ -22,6 +22,7 @@
 pub mod derive;
 pub mod diag;
 pub mod emit;
+pub mod io_words;
 pub mod lower;
 pub mod symbolic;
 pub mod syntax;
@@ -131,7 +132,7 @@ pub enum ReadError {
 impl std::fmt::Display for ReadError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            ReadError::Io(e) => write!(f, "{e}"),
+            ReadError::Io(e) => write!(f, "{}", io_words::io_words(e)),
             ReadError::NotRegular(kind) => write!(f, "it is {kind}, not a regular file"),
             ReadError::TooLarge(n) if *n > MAX_SOURCE_LEN as u64 + 1 => {
                 write!(f, "it is {n} bytes; the limit is {MAX_SOURCE_LEN} bytes")

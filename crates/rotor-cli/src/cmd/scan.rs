@@ -20,7 +20,7 @@ use std::io::{Read as _, Write};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, anyhow, bail};
 use clap::{Args, ValueEnum};
 use rotor_sim::scan::{Analysis, Axis, Grid, Outcome};
 use rotor_sim::{Model, Num};
@@ -961,14 +961,24 @@ fn special_kind(t: fs::FileType) -> Option<&'static str> {
 fn read_scan_csv(path: &Path, what: &str, limit: u64, limit_is: &str) -> Result<String> {
     let shown = format!("{what} {}", path.display());
     let valid = "a scan CSV is a regular file that `rotor scan` wrote";
-    let meta = fs::metadata(path).with_context(|| format!("{shown}: cannot read it"))?;
+    let meta = fs::metadata(path).map_err(|e| {
+        anyhow!(
+            "{shown}: cannot read it: {}",
+            crate::output::path_words(path, &e)
+        )
+    })?;
     if let Some(kind) = special_kind(meta.file_type()) {
         bail!("{shown} is not a regular file but {kind}; {valid}");
     }
-    let file = fs::File::open(path).with_context(|| format!("{shown}: cannot open it"))?;
+    let file = fs::File::open(path).map_err(|e| {
+        anyhow!(
+            "{shown}: cannot open it: {}",
+            crate::output::path_words(path, &e)
+        )
+    })?;
     let meta = file
         .metadata()
-        .with_context(|| format!("{shown}: cannot read it"))?;
+        .map_err(|e| anyhow!("{shown}: cannot read it: {}", crate::output::io_words(&e)))?;
     if let Some(kind) = special_kind(meta.file_type()) {
         bail!("{shown} is not a regular file but {kind}; {valid}");
     }
@@ -979,7 +989,7 @@ fn read_scan_csv(path: &Path, what: &str, limit: u64, limit_is: &str) -> Result<
     let mut bytes = Vec::with_capacity(meta.len() as usize);
     file.take(limit + 1)
         .read_to_end(&mut bytes)
-        .with_context(|| format!("{shown}: cannot read it"))?;
+        .map_err(|e| anyhow!("{shown}: cannot read it: {}", crate::output::io_words(&e)))?;
     if bytes.len() as u64 > limit {
         return Err(too_large());
     }
@@ -1206,7 +1216,12 @@ fn resume_from(
         .write(true)
         .open(part)
         .and_then(|f| f.set_len(ends[keep] as u64))
-        .with_context(|| format!("--resume: cannot cut {shown} to its whole blocks"))?;
+        .map_err(|e| {
+            anyhow!(
+                "--resume: cannot cut {shown} to its whole blocks: {}",
+                crate::output::io_words(&e)
+            )
+        })?;
     let kept: Vec<&(usize, String)> = failures.iter().filter(|f| f.0 < keep).collect();
     Ok(Resumed {
         rows: keep,
@@ -1316,7 +1331,13 @@ pub fn run(a: ScanArgs) -> Result<()> {
     }
     outputs.stage(csv_id, text.as_bytes())?;
     outputs.commit()?;
-    fs::remove_file(&part).with_context(|| format!("cannot remove {}", part.display()))?;
+    fs::remove_file(&part).map_err(|e| {
+        anyhow!(
+            "cannot remove {}: {}",
+            part.display(),
+            crate::output::io_words(&e)
+        )
+    })?;
     println!(
         "scanned {} points of {points} (shard {k}/{n}){}: wrote {}{}",
         range.len(),
@@ -1437,8 +1458,13 @@ fn open_partial(
                 crate::output::io_words(&e)
             )
         })?;
-    writeln!(f, "{}", first_lines.join("\n"))
-        .with_context(|| format!("cannot write to {}", part.display()))?;
+    writeln!(f, "{}", first_lines.join("\n")).map_err(|e| {
+        anyhow!(
+            "cannot write to {}: {}",
+            part.display(),
+            crate::output::io_words(&e)
+        )
+    })?;
     Ok(Resumed {
         rows: 0,
         failed: 0,
@@ -1481,7 +1507,13 @@ impl Run<'_> {
         let mut file = fs::OpenOptions::new()
             .append(true)
             .open(part)
-            .with_context(|| format!("cannot append to {}", part.display()))?;
+            .map_err(|e| {
+                anyhow!(
+                    "cannot append to {}: {}",
+                    part.display(),
+                    crate::output::io_words(&e)
+                )
+            })?;
         let mut tally = Tally {
             failed: before.failed,
             first_failure: before.first_failure,
@@ -1518,8 +1550,13 @@ impl Run<'_> {
                 }
                 tally.incomplete += usize::from(o.incomplete.is_some());
             }
-            file.write_all(text.as_bytes())
-                .with_context(|| format!("cannot write to {}", part.display()))?;
+            file.write_all(text.as_bytes()).map_err(|e| {
+                anyhow!(
+                    "cannot write to {}: {}",
+                    part.display(),
+                    crate::output::io_words(&e)
+                )
+            })?;
             if self.strict && (tally.failed > 0 || tally.incomplete > 0) {
                 bail!(
                     "--strict: {} (the rows so far are in {}; --resume continues)",
