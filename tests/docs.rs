@@ -170,6 +170,30 @@ fn howto_control_spring_stiffens_only_the_differential_mode() {
     for &(_, re) in &f2[..2] {
         assert!(rel(re, -2.0 * cc / 20000.0) < 0.02, "{re}");
     }
+    // In rotation the rotating-frame damper drives the forward differential
+    // whirl (a rotating damper above the critical speed); the same damper on
+    // the lab velocity damps both whirls at about the rate it has at rest.
+    let differential = |set: &[(&str, f64)]| -> Vec<(f64, f64)> {
+        let ms = modes(&model, &params(&model, set), 2.0);
+        let mut d: Vec<(f64, f64)> = ms
+            .modes
+            .iter()
+            .filter(|m| m.freq_hz.abs() < 0.2)
+            .map(|m| (m.freq_hz, m.re))
+            .collect();
+        d.sort_by(|a, b| a.0.total_cmp(&b.0));
+        d
+    };
+    let rotating = differential(&[("c_c", cc)]);
+    assert_eq!(rotating.len(), 2);
+    assert!(rel(rotating[1].1, 0.1987228) < 1e-4, "{rotating:?}");
+    let lab = differential(&[("c_l", cc)]);
+    assert!(lab.iter().all(|&(_, re)| re < -0.009), "{lab:?}");
+    // At rest the two are one damper.
+    let at_rest = |c: &str| positive(&modes(&model, &params(&model, &[(c, cc)]), 0.0));
+    for (a, b) in at_rest("c_c").iter().zip(at_rest("c_l")) {
+        assert!(rel(a.1, b.1) < 1e-9, "{a:?} vs {b:?}");
+    }
 }
 
 // ---- How-to 4: change coordinates ---------------------------------------------
