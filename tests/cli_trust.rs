@@ -501,3 +501,79 @@ fn a_missing_model_file_is_said_in_words() {
         assert!(!err.contains("os error"), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn a_long_chain_of_definitions_is_refused_before_it_is_simplified() {
+    // 1000 chained lets: the DAG is small (modes takes milliseconds), the
+    // tree it stands for is astronomically large.
+    let d = scratch("trust-symbolic-chain");
+    let file = jeffcott_with(&d, "chain.rotor", |s| {
+        let mut lets = String::from("let a0 = x\n");
+        for k in 1..=1000 {
+            lets.push_str(&format!("let a{k} = sin(a{0})*cos(a{0}) + a{0}\n", k - 1));
+        }
+        s.replace(
+            "potential U_el = 0.5*k*norm2(r)",
+            &format!("{lets}potential U_el = 0.5*k*norm2(r) + 1e-3*k*a1000^2"),
+        )
+    });
+    let start = std::time::Instant::now();
+    for what in ["A2", "residual"] {
+        fails_saying(
+            &rotor(&["symbolic", "--model-file", &file, "--what", what], &d),
+            "the closed form is too large to print",
+        );
+    }
+    assert!(start.elapsed().as_secs() < 20, "took {:?}", start.elapsed());
+    stdout(&rotor(&["modes", "--model-file", &file, "--spin", "1"], &d));
+}
+
+#[test]
+fn a_stream_that_cannot_be_written_is_an_error_not_a_panic() {
+    let d = scratch("trust-dev-full");
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .expect("/dev/full");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_rotor"))
+        .args(["modes", "--model", "jeffcott", "--spin", "1"])
+        .current_dir(&d)
+        .stdout(full)
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot write to the standard output"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_cmrr_whose_differential_input_does_not_reach_the_output_fails() {
+    let d = scratch("trust-cmrr-unreached");
+    let file = jeffcott_with(&d, "zc.rotor", |s| s + "report Zc = [0, 0, 1]\n");
+    let o = rotor(
+        &[
+            "cmrr",
+            "--model-file",
+            &file,
+            "--common",
+            "F_x",
+            "--differential",
+            "F_y",
+            "--signal",
+            "rotor",
+            "--output",
+            "Zc",
+            "--spins",
+            "1,2",
+            "--csv",
+            "z.csv",
+        ],
+        &d,
+    );
+    fails_saying(&o, "the differential input does not reach the output");
+    assert!(!d.join("z.csv").exists());
+}

@@ -48,9 +48,11 @@ pub fn main(bundled: Vec<(&'static str, ModelCtor)>, model_sources: &'static str
     // printing then panics inside std. That is the reader's choice, not a
     // failure: end quietly, as a pipe's writer does (128 + SIGPIPE), after
     // unwinding, so that staged output files are removed.
+    // Any other failure to print (a full disk behind stdout, a closed
+    // stderr) is an error of the run, said in words where it can be.
     let default_hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
-        if !is_broken_pipe(info.payload()) {
+        if print_failure(info.payload()).is_none() {
             default_hook(info);
         }
     }));
@@ -58,34 +60,74 @@ pub fn main(bundled: Vec<(&'static str, ModelCtor)>, model_sources: &'static str
     let outcome = match outcome {
         Ok(r) => r,
         Err(payload) if is_broken_pipe(payload.as_ref()) => return ExitCode::from(141),
-        Err(payload) => std::panic::resume_unwind(payload),
+        Err(payload) => match print_failure(payload.as_ref()) {
+            Some(stream) => {
+                use std::io::Write as _;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "error: cannot write to the standard {stream}: {}",
+                    print_failure_words(payload.as_ref())
+                );
+                return ExitCode::FAILURE;
+            }
+            None => std::panic::resume_unwind(payload),
+        },
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            use std::io::Write as _;
             let msg = format!("{e:#}");
+            // (Written without panicking: a full or closed stream loses the
+            // message, and the exit code still says the run failed.)
             if json {
-                println!("{}", json::error(&msg));
+                let _ = writeln!(std::io::stdout(), "{}", json::error(&msg));
             }
             // A model file's diagnostics already say `error[E…]:` each.
-            if msg.starts_with("error[") || msg.starts_with("warning[") {
-                eprintln!("{msg}");
+            let _ = if msg.starts_with("error[") || msg.starts_with("warning[") {
+                writeln!(std::io::stderr(), "{msg}")
             } else {
-                eprintln!("error: {msg}");
-            }
+                writeln!(std::io::stderr(), "error: {msg}")
+            };
             ExitCode::FAILURE
         }
     }
 }
 
-/// Whether a panic is std's "failed printing to stdout" on a closed pipe.
-fn is_broken_pipe(payload: &(dyn std::any::Any + Send)) -> bool {
-    let msg = payload
+/// A panic's message.
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> &str {
+    payload
         .downcast_ref::<String>()
         .map(String::as_str)
         .or_else(|| payload.downcast_ref::<&str>().copied())
-        .unwrap_or("");
+        .unwrap_or("")
+}
+
+/// Whether a panic is std's "failed printing to stdout" on a closed pipe.
+fn is_broken_pipe(payload: &(dyn std::any::Any + Send)) -> bool {
+    let msg = panic_message(payload);
     msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe")
+}
+
+/// `Some("output")` or `Some("error")` when a panic is std's failure to
+/// print to stdout or stderr.
+fn print_failure(payload: &(dyn std::any::Any + Send)) -> Option<&'static str> {
+    let msg = panic_message(payload);
+    if msg.starts_with("failed printing to stdout") {
+        Some("output")
+    } else if msg.starts_with("failed printing to stderr") {
+        Some("error")
+    } else {
+        None
+    }
+}
+
+/// Why printing failed, in words (std's reason without its error number).
+fn print_failure_words(payload: &(dyn std::any::Any + Send)) -> String {
+    let msg = panic_message(payload);
+    let why = msg.split_once(": ").map_or(msg, |(_, w)| w);
+    let why = why.split(" (os error").next().unwrap_or(why);
+    why.to_lowercase()
 }
 
 /// What `rotor symbolic ARGS` prints, as text (for benchmarks and tools):

@@ -163,6 +163,14 @@ fn cmrr_with(
         norm(&lines, |l| &l.common),
         norm(&lines, |l| &l.differential),
     );
+    if !(differential > 0.0 && differential.is_finite() && common.is_finite()) {
+        return Err(SimError::InvalidArgument(format!(
+            "at ν_s = {} Hz the differential input does not reach the output (its response \
+             is {differential:e}, the common input's {common:e}): there is no rejection to take; \
+             choose an output that the differential input moves",
+            crate::Num(spin_hz)
+        )));
+    }
     Ok(CmrrPoint {
         spin_hz,
         cmrr: common / differential,

@@ -259,6 +259,10 @@ struct Printed {
 /// operations, entries and definitions each): a few megabytes of text.
 const MAX_FORM_NODES: usize = 500_000;
 
+/// The most operations the entries may have written out as trees before
+/// they are simplified (the GGG models' A2 has about 14 000).
+const MAX_TREE_OPS: u64 = 20_000_000;
+
 fn compute(
     a: &SymbolicArgs,
     m: &SymModel,
@@ -299,6 +303,11 @@ fn compute(
             a.what.name()
         )
     };
+    // Written out as trees the entries are what the printed form expands
+    // from: far past the budget, the simplifier would work long to no end.
+    if cx.tree_op_count(&entries) > MAX_TREE_OPS {
+        return Err(too_large());
+    }
     let forms = cx
         .simplify_many_within(&entries, &collect, MAX_FORM_NODES)
         .ok_or_else(too_large)?;
