@@ -577,3 +577,49 @@ fn a_cmrr_whose_differential_input_does_not_reach_the_output_fails() {
     fails_saying(&o, "the differential input does not reach the output");
     assert!(!d.join("z.csv").exists());
 }
+
+#[test]
+fn what_the_user_typed_reaches_the_terminal_escaped() {
+    let d = scratch("trust-escapes");
+    let o = rotor(&["modes", "--model", "\u{1b}[2Jevil", "--spin", "1"], &d);
+    let err = stderr(&o);
+    assert!(!err.contains('\u{1b}'), "{err:?}");
+    assert!(err.contains("<U+001B>[2Jevil"), "{err}");
+    // Duplicates and a Y' component where an X' one is needed, named.
+    fails_saying(
+        &rotor(
+            &[
+                "statespace",
+                "--model",
+                "jeffcott",
+                "--spin",
+                "1",
+                "--inputs",
+                "F_x,F_x",
+            ],
+            &d,
+        ),
+        "--inputs F_x,F_x: `F_x` is named twice",
+    );
+    let o = rotor(
+        &[
+            "noise",
+            "--model",
+            "jeffcott",
+            "--spin",
+            "1",
+            "--output",
+            "r",
+            "--freq",
+            "1",
+            "--refer-to",
+            "F_y",
+        ],
+        &d,
+    );
+    fails_saying(
+        &o,
+        "--refer-to F_y: a lab-fixed signal drives the X' component",
+    );
+    assert!(!stderr(&o).contains("F_y_y"), "{}", stderr(&o));
+}

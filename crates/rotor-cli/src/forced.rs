@@ -125,6 +125,16 @@ impl FreqArgs {
 /// `--inputs a_x,`) is an error naming the option.
 pub fn names<'a>(option: &str, list: &'a [String]) -> Result<Vec<&'a str>> {
     let names: Vec<&str> = list.iter().map(|s| s.trim()).collect();
+    if let Some((_, n)) = names
+        .iter()
+        .enumerate()
+        .find(|(k, n)| !n.is_empty() && names[..*k].contains(n))
+    {
+        bail!(
+            "{option} {}: `{n}` is named twice; name each once",
+            list.join(",")
+        );
+    }
     if names.iter().any(|s| s.is_empty()) {
         bail!(
             "{option} {}: an empty name; give names separated by commas (e.g. a_x,d_x), or \
@@ -231,6 +241,14 @@ pub fn cmrr_setup(
 /// signal, or an error that says what would be valid.
 pub fn lab_twin(info: &rotor_sim::ModelInfo, opt: &str, x: &str) -> Result<String> {
     input_indices(info, &[x]).map_err(|e| anyhow!("{opt}: {}", plain(&e)))?;
+    if twin_name(x).is_none() {
+        bail!(
+            "{opt} {x}: a lab-fixed signal drives the X' component of an input pair (a name \
+             ending in `_x` or `x`, e.g. `a_x`) with its Y' twin; give the X' component, or use \
+             --signal rotor for {x} alone; the inputs are: {}",
+            info.inputs.join(", ")
+        );
+    }
     y_twin(info, x).ok_or_else(|| {
         anyhow!(
             "{opt} {x}: a lab-fixed signal drives the input with its Y' twin, and model {} has \

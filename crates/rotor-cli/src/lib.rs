@@ -77,7 +77,7 @@ pub fn main(bundled: Vec<(&'static str, ModelCtor)>, model_sources: &'static str
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             use std::io::Write as _;
-            let msg = format!("{e:#}");
+            let msg = shown_safely(&format!("{e:#}"));
             // (Written without panicking: a full or closed stream loses the
             // message, and the exit code still says the run failed.)
             if json {
@@ -92,6 +92,21 @@ pub fn main(bundled: Vec<(&'static str, ModelCtor)>, model_sources: &'static str
             ExitCode::FAILURE
         }
     }
+}
+
+/// A message with every control character but the newline written as
+/// `<U+001B>`: what the user typed (a name with an escape sequence in it)
+/// never reaches the terminal raw.
+fn shown_safely(msg: &str) -> String {
+    msg.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' {
+                format!("<U+{:04X}>", c as u32)
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// A panic's message.

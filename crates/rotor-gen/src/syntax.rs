@@ -108,7 +108,7 @@ pub(crate) fn is_bidi_control(c: char) -> bool {
 /// A character as a message shows it: escaped if it is invisible or a control.
 fn shown_char(c: char) -> String {
     if c.is_control() || c == '\u{fffd}' || is_bidi_control(c) || c.is_whitespace() {
-        format!("{:?}", c)
+        format!("U+{:04X}", c as u32)
     } else {
         format!("`{c}`")
     }

@@ -1679,6 +1679,15 @@ fn refuse_unused(a: &ScanArgs) -> Result<()> {
     Ok(())
 }
 
+/// A line of a file as a message shows it: at most 300 characters.
+fn clipped(line: &str) -> String {
+    const MAX: usize = 300;
+    match line.char_indices().nth(MAX) {
+        Some((at, _)) => format!("{}… ({} bytes in all)", &line[..at], line.len()),
+        None => line.to_string(),
+    }
+}
+
 /// The heat map of a 2-D grid: the first axis across, the second up.
 fn heat_map(
     grid: &Grid,
@@ -1858,8 +1867,8 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
                 "{} is from another scan than {}:\n  {}\n  {}",
                 path.display(),
                 p0,
-                s.definition,
-                first.definition
+                clipped(s.definition),
+                clipped(first.definition)
             );
         }
     }
