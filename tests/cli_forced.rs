@@ -762,7 +762,7 @@ fn noise_referred_to_a_lab_fixed_differential_acceleration_at_the_spin() {
         &d,
     );
     assert!(
-        stderr(&o).contains("--refer-to F_y: a lab-fixed signal drives the input with its Y' twin"),
+        stderr(&o).contains("--refer-to F_y: a lab-fixed signal drives the X' component"),
         "{}",
         stderr(&o)
     );
