@@ -774,7 +774,24 @@ fn json_keys(v: &serde_json::Value) -> Vec<String> {
 #[test]
 fn getting_started_shows_the_real_campbell_csv_and_modes_json() {
     let dir = scratch("docs-getting-started");
-    stdout(&rotor(&["campbell", "--plot", "none"], &dir));
+    // The first command of the page, and what it prints.
+    let o = rotor(&["campbell"], &dir);
+    let printed = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let shown = block_after(
+        "docs/getting-started.md",
+        "### `cargo run --release -- campbell`",
+        "text",
+    );
+    for line in shown.lines().filter(|l| !l.trim().is_empty()) {
+        assert!(
+            printed.lines().any(|p| p == line),
+            "campbell does not print: {line}"
+        );
+    }
     let csv = std::fs::read_to_string(dir.join("campbell.csv")).expect("csv");
     let shown = block_after("docs/getting-started.md", "each mode's growth rate", "text");
     let shown: Vec<&str> = shown
