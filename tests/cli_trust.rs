@@ -623,3 +623,20 @@ fn what_the_user_typed_reaches_the_terminal_escaped() {
     );
     assert!(!stderr(&o).contains("F_y_y"), "{}", stderr(&o));
 }
+
+#[test]
+fn plot_options_without_a_plot_are_refused() {
+    let d = scratch("trust-campbell-plot-none");
+    for opt in ["--zoom", "--fmax"] {
+        fails_saying(
+            &rotor(
+                &[
+                    "campbell", "--model", "jeffcott", opt, "1", "--plot", "none",
+                ],
+                &d,
+            ),
+            &format!("{opt} 1: it shapes the plot, and --plot none draws none"),
+        );
+    }
+    assert!(!d.join("campbell.csv").exists());
+}

@@ -71,6 +71,15 @@ pub fn run(a: CampbellArgs) -> Result<()> {
     let mut outputs = Outputs::new();
     let csv_out = outputs.plan(&a.csv, "--csv")?;
     let plot_out = plot::plan(&mut outputs, &a.plot)?;
+    if plot_out.is_none() {
+        let given = [("--fmax", a.fmax), ("--zoom", a.zoom)];
+        if let Some((opt, Some(v))) = given.iter().find(|(_, v)| v.is_some()) {
+            bail!(
+                "{opt} {}: it shapes the plot, and --plot none draws none",
+                Num(*v)
+            );
+        }
+    }
     let modes_out = a
         .modes_csv
         .as_ref()
