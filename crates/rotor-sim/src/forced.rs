@@ -528,30 +528,27 @@ impl Plant {
     }
 
     /// Check that every damping source dissipates at this equilibrium, as
-    /// fluctuation–dissipation needs: its part of `−sym(B1)` (the force
-    /// spectral density over `4 k_B T`) must be positive semi-definite. A
-    /// source with an eigenvalue below `−1e-9` times its largest magnitude
-    /// is named, with that eigenvalue.
+    /// fluctuation–dissipation needs ([`dissipation_of`]); the first that
+    /// does not is named, with its most negative eigenvalue.
     pub fn check_dissipative(&self) -> Result<(), SimError> {
         let n = self.n();
         for (name, b1) in &self.damping {
-            let d = nalgebra::DMatrix::from_fn(n, n, |j, k| -0.5 * (b1[j * n + k] + b1[k * n + j]));
-            if d.iter().any(|x| !x.is_finite()) {
-                return Err(SimError::InvalidArgument(format!(
-                    "the damping source `{name}` is not finite at the equilibrium"
-                )));
-            }
-            let eig = nalgebra::SymmetricEigen::new(d).eigenvalues;
-            let scale = eig.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let lowest = eig.iter().copied().fold(f64::INFINITY, f64::min);
-            if scale > 0.0 && lowest < -1e-9 * scale {
-                return Err(SimError::InvalidArgument(format!(
-                    "the damping source `{name}` is not dissipative at the equilibrium: its part \
-                     of the dissipation matrix -sym(B1) has the eigenvalue {lowest:e} (its largest \
-                     magnitude is {scale:e}); fluctuation-dissipation needs it positive \
-                     semi-definite, so this source has no thermal noise (a negative damping \
-                     coefficient or a negative dissipation term?)"
-                )));
+            match dissipation_of(n, b1) {
+                Dissipation::Dissipative => {}
+                Dissipation::NotFinite => {
+                    return Err(SimError::InvalidArgument(format!(
+                        "the damping source `{name}` is not finite at the equilibrium"
+                    )));
+                }
+                Dissipation::FeedsEnergy { lowest, largest } => {
+                    return Err(SimError::InvalidArgument(format!(
+                        "the damping source `{name}` is not dissipative at the equilibrium: its \
+                         part of the dissipation matrix -sym(B1) has the eigenvalue {lowest:e} \
+                         (its largest magnitude is {largest:e}); fluctuation-dissipation needs \
+                         it positive semi-definite, so this source has no thermal noise (a \
+                         negative damping coefficient or a negative dissipation term?)"
+                    )));
+                }
             }
         }
         Ok(())
@@ -706,4 +703,39 @@ pub struct NoisePoint {
     pub psd: f64,
     /// Each damping source's part, in the order of [`Plant::damping`].
     pub terms: Vec<f64>,
+}
+
+/// How a damping source's part of B1 stands against fluctuation–dissipation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Dissipation {
+    /// `−sym(B1)` is positive semi-definite: the source only takes energy.
+    Dissipative,
+    /// An entry is not finite.
+    NotFinite,
+    /// `−sym(B1)` has an eigenvalue below `−1e-9` times its largest
+    /// magnitude: the source feeds energy in, and has no thermal noise.
+    FeedsEnergy {
+        /// The most negative eigenvalue.
+        lowest: f64,
+        /// The largest eigenvalue magnitude.
+        largest: f64,
+    },
+}
+
+/// [`Dissipation`] of a source's part of B1 (`n × n`, row-major): the
+/// force spectral density over `4 k_B T` is `−sym(B1)`, which must be
+/// positive semi-definite.
+pub fn dissipation_of(n: usize, b1: &[f64]) -> Dissipation {
+    let d = nalgebra::DMatrix::from_fn(n, n, |j, k| -0.5 * (b1[j * n + k] + b1[k * n + j]));
+    if d.iter().any(|x| !x.is_finite()) {
+        return Dissipation::NotFinite;
+    }
+    let eig = nalgebra::SymmetricEigen::new(d).eigenvalues;
+    let largest = eig.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let lowest = eig.iter().copied().fold(f64::INFINITY, f64::min);
+    if largest > 0.0 && lowest < -1e-9 * largest {
+        Dissipation::FeedsEnergy { lowest, largest }
+    } else {
+        Dissipation::Dissipative
+    }
 }

@@ -52,26 +52,21 @@ pub fn run(a: CheckArgs) -> Result<()> {
 /// source's part of `-sym(B1)` must be positive semi-definite for
 /// fluctuation-dissipation (`rotor noise` refuses such a source).
 fn not_dissipative(model: &dyn rotor_sim::Model) -> Vec<String> {
+    use rotor_sim::forced::{Dissipation, dissipation_of};
     let info = model.info();
     let (n, k) = (info.n(), info.damping.len());
     let (q, p) = (&info.initial_guess, info.default_params());
+    let mut warned: Vec<&str> = Vec::new();
     let mut out = Vec::new();
     for spin_hz in [0.0, 1.0] {
         let mut parts = vec![0.0; k * n * n];
         model.damping_terms(q, rotor_sim::omega_of_hz(spin_hz), &p, &mut parts);
         for (name, b1) in info.damping.iter().zip(parts.chunks_exact(n * n)) {
-            let d = nalgebra::DMatrix::from_fn(n, n, |i, j| -0.5 * (b1[i * n + j] + b1[j * n + i]));
-            if d.iter().any(|x| !x.is_finite())
-                || out
-                    .iter()
-                    .any(|o: &String| o.contains(&format!("`{name}`")))
-            {
+            if warned.contains(&name.as_str()) {
                 continue;
             }
-            let eig = nalgebra::SymmetricEigen::new(d).eigenvalues;
-            let scale = eig.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let lowest = eig.iter().copied().fold(f64::INFINITY, f64::min);
-            if scale > 0.0 && lowest < -1e-9 * scale {
+            if let Dissipation::FeedsEnergy { lowest, .. } = dissipation_of(n, b1) {
+                warned.push(name);
                 out.push(format!(
                     "warning: the damping source `{name}` is not dissipative at the start point \
                      with the default parameters (ν_s = {spin_hz} Hz): its part of -sym(B1) has \
