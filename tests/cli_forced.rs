@@ -20,6 +20,56 @@ fn c(v: &Value) -> (f64, f64) {
     (v[0].as_f64().expect("re"), v[1].as_f64().expect("im"))
 }
 
+/// `H = C (iΩ − A)⁻¹ B` at `f_hz` from `statespace --json`'s matrices, by a
+/// real 2n × 2n solve of [[−A, −Ω], [Ω, −A]] [x_re; x_im] = [B; 0]: the
+/// phasor `(re, im)` of each output for each input, `h[output][input]`.
+fn state_space_h(ss: &Value, f_hz: f64) -> Vec<Vec<(f64, f64)>> {
+    let mat = |k: &str| -> nalgebra::DMatrix<f64> {
+        let rows: Vec<Vec<f64>> = ss[k]
+            .as_array()
+            .expect("matrix")
+            .iter()
+            .map(|r| {
+                r.as_array()
+                    .expect("row")
+                    .iter()
+                    .map(|x| x.as_f64().expect("f64"))
+                    .collect()
+            })
+            .collect();
+        nalgebra::DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+    };
+    let (a, b, cm) = (mat("A"), mat("B"), mat("C"));
+    let nx = a.nrows();
+    let w = std::f64::consts::TAU * f_hz;
+    let mut big = nalgebra::DMatrix::<f64>::zeros(2 * nx, 2 * nx);
+    big.view_mut((0, 0), (nx, nx)).copy_from(&(-&a));
+    big.view_mut((nx, nx), (nx, nx)).copy_from(&(-&a));
+    for i in 0..nx {
+        big[(i, nx + i)] = -w;
+        big[(nx + i, i)] = w;
+    }
+    let lu = big.lu();
+    let x: Vec<nalgebra::DVector<f64>> = (0..b.ncols())
+        .map(|k| {
+            let mut rhs = nalgebra::DVector::<f64>::zeros(2 * nx);
+            rhs.rows_mut(0, nx).copy_from(&b.column(k));
+            lu.solve(&rhs).expect("regular")
+        })
+        .collect();
+    (0..cm.nrows())
+        .map(|r| {
+            x.iter()
+                .map(|x| {
+                    let re: f64 = (0..nx).map(|j| cm[(r, j)] * x[j]).sum();
+                    let im: f64 = (0..nx).map(|j| cm[(r, j)] * x[nx + j]).sum();
+                    (re, im)
+                })
+                .collect()
+        })
+        .collect()
+}
+
 #[test]
 fn models_list_inputs_damping_and_outputs() {
     let d = scratch("forced-models");
@@ -87,42 +137,13 @@ fn response_json_has_exactly_the_documented_keys_and_matches_statespace() {
         ],
         &d,
     ));
-    let mat = |k: &str| -> Vec<Vec<f64>> {
-        ss[k]
-            .as_array()
-            .expect("matrix")
-            .iter()
-            .map(|r| {
-                r.as_array()
-                    .expect("row")
-                    .iter()
-                    .map(|x| x.as_f64().expect("f64"))
-                    .collect()
-            })
-            .collect()
-    };
-    let (a, b, cm) = (mat("A"), mat("B"), mat("C"));
-    let nx = a.len();
-    assert_eq!(nx, 12);
+    assert_eq!(ss["A"].as_array().map(Vec::len), Some(12));
     assert_eq!(ss["states"].as_array().map(Vec::len), Some(12));
     for (pt, f) in pts.iter().zip([0.3, 1.7]) {
-        let w = std::f64::consts::TAU * f;
-        let mut big = nalgebra::DMatrix::<f64>::zeros(2 * nx, 2 * nx);
-        let mut rhs = nalgebra::DVector::<f64>::zeros(2 * nx);
-        for i in 0..nx {
-            for j in 0..nx {
-                big[(i, j)] = -a[i][j];
-                big[(nx + i, nx + j)] = -a[i][j];
-            }
-            big[(i, nx + i)] = -w;
-            big[(nx + i, i)] = w;
-            rhs[i] = b[i][0];
-        }
-        let x = big.lu().solve(&rhs).expect("regular");
+        let want = state_space_h(&ss, f);
         for (r, h) in pt["H"].as_array().expect("H").iter().enumerate() {
             let (re, im) = c(h);
-            let want_re: f64 = (0..nx).map(|j| cm[r][j] * x[j]).sum();
-            let want_im: f64 = (0..nx).map(|j| cm[r][j] * x[nx + j]).sum();
+            let (want_re, want_im) = want[r][0];
             let size = want_re.hypot(want_im);
             assert!(
                 (re - want_re).hypot(im - want_im) <= 1e-9 * size,
@@ -429,45 +450,9 @@ fn lab_cmrr_is_that_of_the_circular_pair_from_the_state_space_form() {
             ],
             &d,
         ));
-        let mat = |k: &str| -> nalgebra::DMatrix<f64> {
-            let rows: Vec<Vec<f64>> = ss[k]
-                .as_array()
-                .expect("matrix")
-                .iter()
-                .map(|r| {
-                    r.as_array()
-                        .expect("row")
-                        .iter()
-                        .map(|x| x.as_f64().expect("f64"))
-                        .collect()
-                })
-                .collect();
-            nalgebra::DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
-        };
-        let (a, b, cm) = (mat("A"), mat("B"), mat("C"));
-        let nx = a.nrows();
-        let w = std::f64::consts::TAU * spin;
-        let mut big = nalgebra::DMatrix::<f64>::zeros(2 * nx, 2 * nx);
-        big.view_mut((0, 0), (nx, nx)).copy_from(&(-&a));
-        big.view_mut((nx, nx), (nx, nx)).copy_from(&(-&a));
-        for i in 0..nx {
-            big[(i, nx + i)] = -w;
-            big[(nx + i, i)] = w;
-        }
-        let lu = big.lu();
         // The response of the output rows x', y' to input column k.
-        let h = |k: usize| -> Vec<(f64, f64)> {
-            let mut rhs = nalgebra::DVector::<f64>::zeros(2 * nx);
-            rhs.rows_mut(0, nx).copy_from(&b.column(k));
-            let x = lu.solve(&rhs).expect("regular");
-            (0..2)
-                .map(|r| {
-                    let re: f64 = (0..nx).map(|j| cm[(r, j)] * x[j]).sum();
-                    let im: f64 = (0..nx).map(|j| cm[(r, j)] * x[nx + j]).sum();
-                    (re, im)
-                })
-                .collect()
-        };
+        let hs = state_space_h(&ss, spin);
+        let h = |k: usize| -> Vec<(f64, f64)> { hs[..2].iter().map(|row| row[k]).collect() };
         // x + i y for phasors x, y: (x.re − y.im, x.im + y.re).
         let pair = |kx: usize, ky: usize| -> f64 {
             let (hx, hy) = (h(kx), h(ky));
