@@ -46,14 +46,8 @@ fn evaluate(name: &str, exprs: &[String], q: &[f64], omega: f64, p: &[f64]) -> V
     inputs.push(omega);
     inputs.extend_from_slice(p);
     let out = c.report.eval_vec(&inputs);
-    let mut off = 0;
-    let mut at = std::collections::HashMap::new();
-    for (r, dim) in &c.meta.reports {
-        at.insert(r.clone(), off);
-        off += dim;
-    }
     (0..exprs.len())
-        .map(|i| out[at[&format!("sym_probe_{i}")]])
+        .map(|i| out[c.meta.report_offset(&format!("sym_probe_{i}")).unwrap().0])
         .collect()
 }
 

@@ -6,15 +6,13 @@ use std::cell::RefCell;
 use std::path::Path;
 
 use rotor_gen::{CompiledModel, ModelError};
-use rotor_sim::model::ParamRange;
-use rotor_sim::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
+use rotor_sim::{Matrices, Model, ModelInfo};
 use symlag::Tape;
 
 /// A model evaluated by interpreting its tapes.
 #[derive(Debug, Clone)]
 pub struct InterpretedModel {
     compiled: CompiledModel,
-    info: ModelInfo,
 }
 
 thread_local! {
@@ -24,40 +22,7 @@ thread_local! {
 impl InterpretedModel {
     /// Wrap a compiled model.
     pub fn new(compiled: CompiledModel) -> Self {
-        let m = &compiled.meta;
-        let info = ModelInfo {
-            name: m.name.clone(),
-            title: m.title.clone(),
-            coordinates: m.coordinates.clone(),
-            rates: m.rates.clone(),
-            spin: m.spin.clone(),
-            params: m
-                .params
-                .iter()
-                .zip(&m.param_ranges)
-                .map(|((name, default, unit), range)| ParamInfo {
-                    name: name.clone(),
-                    default: *default,
-                    unit: unit.clone(),
-                    range: range.map(sim_range),
-                })
-                .collect(),
-            derived: m.derived.clone(),
-            initial_guess: m.start.clone(),
-            coordinate_ranges: m.coord_ranges.iter().map(|r| r.map(sim_range)).collect(),
-            reports: m
-                .reports
-                .iter()
-                .map(|(name, dim)| ReportInfo {
-                    name: name.clone(),
-                    dim: *dim,
-                })
-                .collect(),
-            inputs: m.inputs.clone(),
-            damping: m.damping.clone(),
-            kinetic: m.kinetic.clone(),
-        };
-        InterpretedModel { compiled, info }
+        InterpretedModel { compiled }
     }
 
     /// Compile a model file and wrap it.
@@ -93,7 +58,7 @@ impl InterpretedModel {
 
 impl Model for InterpretedModel {
     fn info(&self) -> &ModelInfo {
-        &self.info
+        &self.compiled.meta
     }
 
     fn derived(&self, p: &[f64], out: &mut [f64]) {
@@ -102,7 +67,7 @@ impl Model for InterpretedModel {
     }
 
     fn residual(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64], jac: &mut [f64]) {
-        let n = self.info.n();
+        let n = self.compiled.meta.n();
         self.run(&self.compiled.residual, q, omega, p, |out| {
             r[..n].copy_from_slice(&out[..n]);
             jac[..n * n].copy_from_slice(&out[n..n + n * n]);
@@ -110,7 +75,7 @@ impl Model for InterpretedModel {
     }
 
     fn residual_value(&self, q: &[f64], omega: f64, p: &[f64], r: &mut [f64]) {
-        let n = self.info.n();
+        let n = self.compiled.meta.n();
         self.run(&self.compiled.residual_value, q, omega, p, |out| {
             r[..n].copy_from_slice(&out[..n])
         });
@@ -121,21 +86,23 @@ impl Model for InterpretedModel {
     }
 
     fn residual_params(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
-        let len = self.info.n() * self.info.params.len();
+        let len = self.compiled.meta.n() * self.compiled.meta.params.len();
         self.run(&self.compiled.residual_params, q, omega, p, |o| {
             out[..len].copy_from_slice(&o[..len])
         });
     }
 
     fn damping_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
-        let len = self.info.damping.len() * self.info.n() * self.info.n();
+        let len =
+            self.compiled.meta.damping.len() * self.compiled.meta.n() * self.compiled.meta.n();
         self.run(&self.compiled.damping, q, omega, p, |o| {
             out[..len].copy_from_slice(&o[..len])
         });
     }
 
     fn kinetic_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
-        let len = self.info.kinetic.len() * self.info.n() * self.info.n();
+        let len =
+            self.compiled.meta.kinetic.len() * self.compiled.meta.n() * self.compiled.meta.n();
         self.run(&self.compiled.kinetic, q, omega, p, |o| {
             out[..len].copy_from_slice(&o[..len])
         });
@@ -162,7 +129,7 @@ impl Model for InterpretedModel {
     }
 
     fn report(&self, q: &[f64], omega: f64, p: &[f64], val: &mut [f64], jac: &mut [f64]) {
-        let (len, n) = (self.info.report_len(), self.info.n());
+        let (len, n) = (self.compiled.meta.report_len(), self.compiled.meta.n());
         self.run(&self.compiled.report, q, omega, p, |out| {
             val[..len].copy_from_slice(&out[..len]);
             jac[..len * n].copy_from_slice(&out[len..len + len * n]);
@@ -175,15 +142,5 @@ fn unpack(out: &[f64], m: &mut Matrices) {
     let nn = m.n * m.n;
     for (dst, src) in m.parts_mut().into_iter().zip(out.chunks_exact(nn.max(1))) {
         dst[..nn].copy_from_slice(src);
-    }
-}
-
-/// rotor-gen's range as the runtime's.
-fn sim_range(r: rotor_gen::lower::ParamRange) -> ParamRange {
-    ParamRange {
-        lo: r.lo,
-        lo_closed: r.lo_closed,
-        hi: r.hi,
-        hi_closed: r.hi_closed,
     }
 }

@@ -7,47 +7,9 @@ use std::time::{Duration, Instant};
 
 use symlag::{Id, OpCounts, Tape};
 
-use crate::lower::{ParamRange, SymModel, Val};
+use rotor_model::{ModelInfo, ParamInfo, ReportInfo};
 
-/// Names, defaults and layout of a compiled model (mirrors `rotor_sim::ModelInfo`
-/// without linking it).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ModelMeta {
-    /// Model name (file stem).
-    pub name: String,
-    /// Title.
-    pub title: String,
-    /// Coordinate names.
-    pub coordinates: Vec<String>,
-    /// Rate names.
-    pub rates: Vec<String>,
-    /// Spin-rate symbol name.
-    pub spin: String,
-    /// Free parameters: name, default, unit.
-    pub params: Vec<(String, f64, String)>,
-    /// The valid range of each free parameter, if its `param` line declares one.
-    pub param_ranges: Vec<Option<ParamRange>>,
-    /// Derived parameters: name, formula.
-    pub derived: Vec<(String, String)>,
-    /// Equilibrium start.
-    pub start: Vec<f64>,
-    /// The range each coordinate's equilibrium must lie in, if its `coord`
-    /// line declares one.
-    pub coord_ranges: Vec<Option<ParamRange>>,
-    /// Reports: name, dimension.
-    pub reports: Vec<(String, usize)>,
-    /// The parameters that are inputs: they enter only `force` values,
-    /// linearly, as amplitudes (their coefficient is free of the rates), and
-    /// nothing else (docs/physics.md §9).
-    pub inputs: Vec<String>,
-    /// The damping sources, in file order: each `force` that depends on the
-    /// rates and each `dissipation` term. Their parts of B1 are the `damping`
-    /// tape's outputs.
-    pub damping: Vec<String>,
-    /// The `kinetic` statements with a part of the mass matrix, in file
-    /// order: their parts of M are the `kinetic` tape's outputs.
-    pub kinetic: Vec<String>,
-}
+use crate::lower::{SymModel, Val};
 
 /// Time spent in each stage of a compilation.
 #[derive(Debug, Clone, Copy, Default)]
@@ -67,7 +29,7 @@ pub struct Timings {
 #[derive(Debug, Clone)]
 pub struct CompiledModel {
     /// Names and layout.
-    pub meta: ModelMeta,
+    pub meta: ModelInfo,
     /// Outputs: `r` (n), then `∂r/∂q` (n×n, row-major).
     pub residual: Tape,
     /// Outputs: `r` (n) alone (the nodes of `residual` that `r` needs, so
@@ -192,11 +154,17 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         match v {
             Val::S(s) => {
                 rep_vals.push(at_rest(*s));
-                rep_meta.push((name.clone(), 1));
+                rep_meta.push(ReportInfo {
+                    name: name.clone(),
+                    dim: 1,
+                });
             }
             Val::V(v) => {
                 rep_vals.extend(v.0.iter().map(|&c| at_rest(c)));
-                rep_meta.push((name.clone(), 3));
+                rep_meta.push(ReportInfo {
+                    name: name.clone(),
+                    dim: 3,
+                });
             }
             Val::M(_) => {}
         }
@@ -249,7 +217,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let cse_time = t1.elapsed();
 
     CompiledModel {
-        meta: ModelMeta {
+        meta: ModelInfo {
             name: name.to_string(),
             title: m.title.clone(),
             coordinates: m.coords.iter().map(|c| c.0.clone()).collect(),
@@ -258,16 +226,20 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
             params: m
                 .params
                 .iter()
-                .map(|p| (p.name.clone(), p.default, p.unit.clone()))
+                .map(|p| ParamInfo {
+                    name: p.name.clone(),
+                    default: p.default,
+                    unit: p.unit.clone(),
+                    range: p.range,
+                })
                 .collect(),
-            param_ranges: m.params.iter().map(|p| p.range).collect(),
             derived: m
                 .derived
                 .iter()
                 .map(|d| (d.0.clone(), d.2.clone()))
                 .collect(),
-            start: m.start.clone(),
-            coord_ranges: m.coord_ranges.clone(),
+            initial_guess: m.start.clone(),
+            coordinate_ranges: m.coord_ranges.clone(),
             reports: rep_meta,
             inputs: input_names,
             damping: damping_names,

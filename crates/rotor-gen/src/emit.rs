@@ -7,6 +7,8 @@ use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 use symlag::{Op, Tape};
 
+use rotor_model::ModelInfo;
+
 use crate::derive::CompiledModel;
 
 /// `ggg-tilt` → `ggg_tilt`.
@@ -41,7 +43,7 @@ pub fn type_name(model: &str) -> String {
 }
 
 /// `Some(ParamRange { .. })` or `None`, as a `rotor_sim` value.
-fn range_tokens(r: &Option<crate::lower::ParamRange>) -> TokenStream {
+fn range_tokens(r: &Option<rotor_model::ParamRange>) -> TokenStream {
     match r {
         Some(r) => {
             let (lo, hi, lc, hc) = (lit(r.lo), lit(r.hi), r.lo_closed, r.hi_closed);
@@ -391,68 +393,93 @@ fn strs(v: impl IntoIterator<Item = String>) -> Vec<TokenStream> {
     v.into_iter().map(|s| quote!(#s.to_string())).collect()
 }
 
+/// The model's description as a `rotor_sim::ModelInfo` expression: the one
+/// place that writes every field of it into generated code.
+fn info_tokens(meta: &ModelInfo) -> TokenStream {
+    let ModelInfo {
+        name,
+        title,
+        coordinates,
+        rates,
+        spin,
+        params,
+        derived,
+        initial_guess,
+        coordinate_ranges,
+        reports,
+        inputs,
+        damping,
+        kinetic,
+    } = meta;
+    let coordinates = strs(coordinates.iter().cloned());
+    let rates = strs(rates.iter().cloned());
+    let params = params.iter().map(|p| {
+        let (pn, u, d, range) = (&p.name, &p.unit, lit(p.default), range_tokens(&p.range));
+        quote!(::rotor_sim::ParamInfo { name: #pn.to_string(), default: #d, unit: #u.to_string(), range: #range })
+    });
+    let derived = derived
+        .iter()
+        .map(|(dn, f)| quote!((#dn.to_string(), #f.to_string())));
+    let initial_guess = initial_guess.iter().map(|x| lit(*x));
+    let coordinate_ranges = coordinate_ranges.iter().map(range_tokens);
+    let reports = reports.iter().map(|r| {
+        let (rn, d) = (&r.name, Literal::usize_unsuffixed(r.dim));
+        quote!(::rotor_sim::ReportInfo { name: #rn.to_string(), dim: #d })
+    });
+    let inputs = strs(inputs.iter().cloned());
+    let damping = strs(damping.iter().cloned());
+    let kinetic = strs(kinetic.iter().cloned());
+    quote! {
+        ::rotor_sim::ModelInfo {
+            name: #name.to_string(),
+            title: #title.to_string(),
+            coordinates: Vec::from([#(#coordinates),*]),
+            rates: Vec::from([#(#rates),*]),
+            spin: #spin.to_string(),
+            params: Vec::from([#(#params),*]),
+            derived: Vec::from([#(#derived),*]),
+            initial_guess: Vec::from([#(#initial_guess),*]),
+            coordinate_ranges: Vec::from([#(#coordinate_ranges),*]),
+            reports: Vec::from([#(#reports),*]),
+            inputs: Vec::from([#(#inputs),*]),
+            damping: Vec::from([#(#damping),*]),
+            kinetic: Vec::from([#(#kinetic),*]),
+        }
+    }
+}
+
 /// The whole generated file for one model, as tokens.
 fn emit_skeleton(m: &CompiledModel) -> TokenStream {
     let meta = &m.meta;
     let n = meta.coordinates.len();
     let np = meta.params.len();
-    let nrep: usize = meta.reports.iter().map(|r| r.1).sum();
+    let nrep = meta.report_len();
     let ty = format_ident!("{}", type_name(&meta.name));
     let pty = format_ident!("{}Params", type_name(&meta.name));
     let nder = meta.derived.len();
 
     let name = &meta.name;
     let title = &meta.title;
-    let spin = &meta.spin;
-    let coords = strs(meta.coordinates.iter().cloned());
-    let rates = strs(meta.rates.iter().cloned());
-    let params: Vec<TokenStream> = meta
-        .params
-        .iter()
-        .zip(&meta.param_ranges)
-        .map(|((pn, d, u), r)| {
-            let d = lit(*d);
-            let range = range_tokens(r);
-            quote!(::rotor_sim::ParamInfo { name: #pn.to_string(), default: #d, unit: #u.to_string(), range: #range })
-        })
-        .collect();
-    let derived: Vec<TokenStream> = meta
-        .derived
-        .iter()
-        .map(|(dn, f)| quote!((#dn.to_string(), #f.to_string())))
-        .collect();
-    let start: Vec<TokenStream> = meta.start.iter().map(|x| lit(*x)).collect();
-    let coord_ranges: Vec<TokenStream> = meta.coord_ranges.iter().map(range_tokens).collect();
-    let reports: Vec<TokenStream> = meta
-        .reports
-        .iter()
-        .map(|(rn, d)| {
-            let d = Literal::usize_unsuffixed(*d);
-            quote!(::rotor_sim::ReportInfo { name: #rn.to_string(), dim: #d })
-        })
-        .collect();
-    let inputs = strs(meta.inputs.iter().cloned());
-    let damping = strs(meta.damping.iter().cloned());
-    let kinetic = strs(meta.kinetic.iter().cloned());
+    let info = info_tokens(meta);
     let nkin = Literal::usize_unsuffixed(meta.kinetic.len());
     let ndamp = Literal::usize_unsuffixed(meta.damping.len());
     let pfields: Vec<Ident> = meta
         .params
         .iter()
-        .map(|p| Ident::new(&field_name(&p.0), Span::call_site()))
+        .map(|p| Ident::new(&field_name(&p.name), Span::call_site()))
         .collect();
     let pdocs: Vec<String> = meta
         .params
         .iter()
         .map(|p| {
-            if p.2.is_empty() {
-                p.0.clone()
+            if p.unit.is_empty() {
+                p.name.clone()
             } else {
-                format!("{} ({})", p.0, p.2)
+                format!("{} ({})", p.name, p.unit)
             }
         })
         .collect();
-    let pdefaults: Vec<TokenStream> = meta.params.iter().map(|p| lit(p.1)).collect();
+    let pdefaults: Vec<TokenStream> = meta.params.iter().map(|p| lit(p.default)).collect();
     let pidx: Vec<Literal> = (0..np).map(Literal::usize_unsuffixed).collect();
     let nl = Literal::usize_unsuffixed(n);
     let npl = Literal::usize_unsuffixed(np);
@@ -484,21 +511,7 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
             /// The model with its description.
             pub fn new() -> Self {
                 #ty {
-                    info: ::rotor_sim::ModelInfo {
-                        name: #name.to_string(),
-                        title: #title.to_string(),
-                        coordinates: Vec::from([#(#coords),*]),
-                        rates: Vec::from([#(#rates),*]),
-                        spin: #spin.to_string(),
-                        params: Vec::from([#(#params),*]),
-                        derived: Vec::from([#(#derived),*]),
-                        initial_guess: Vec::from([#(#start),*]),
-                        coordinate_ranges: Vec::from([#(#coord_ranges),*]),
-                        reports: Vec::from([#(#reports),*]),
-                        inputs: Vec::from([#(#inputs),*]),
-                        damping: Vec::from([#(#damping),*]),
-                        kinetic: Vec::from([#(#kinetic),*]),
-                    },
+                    info: #info,
                 }
             }
 
@@ -624,7 +637,7 @@ pub fn emit_file(m: &CompiledModel) -> syn::File {
     };
     let meta = &m.meta;
     let (n, np) = (meta.coordinates.len(), meta.params.len());
-    let nrep: usize = meta.reports.iter().map(|r| r.1).sum();
+    let nrep = meta.report_len();
     let ins = model_inputs(n, np);
     let pins: Vec<syn::Expr> = (0..np).map(|j| ast::index("p", j)).collect();
     let mut tangent_ins = ins.clone();

@@ -31,9 +31,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-pub use derive::{CompiledModel, ModelMeta, Timings};
+pub use derive::{CompiledModel, Timings};
 pub use diag::{Diag, MAX_ERRORS, ModelError, Span, render_diags};
 pub use lower::ParamRange;
+pub use rotor_model::{ModelInfo, ParamInfo, ReportInfo};
 
 /// Version written into every generated file's header.
 pub const GENERATOR_VERSION: &str = env!("CARGO_PKG_VERSION");

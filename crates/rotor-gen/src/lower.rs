@@ -44,64 +44,7 @@ pub struct ParamDecl {
     pub sym: Id,
 }
 
-/// The valid range of a parameter (`param Q = 510 in (0, inf]`): an
-/// interval whose ends may be open or closed and infinite. Mirrors
-/// `rotor_sim::model::ParamRange`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ParamRange {
-    /// Lower end (may be `-inf`).
-    pub lo: f64,
-    /// Whether `lo` is itself valid (`[`).
-    pub lo_closed: bool,
-    /// Upper end (may be `inf`).
-    pub hi: f64,
-    /// Whether `hi` is itself valid (`]`).
-    pub hi_closed: bool,
-}
-
-impl ParamRange {
-    /// Whether `x` lies in the range (NaN never does).
-    pub fn contains(&self, x: f64) -> bool {
-        (if self.lo_closed {
-            x >= self.lo
-        } else {
-            x > self.lo
-        }) && (if self.hi_closed {
-            x <= self.hi
-        } else {
-            x < self.hi
-        })
-    }
-
-    /// Whether no number lies in the range.
-    pub fn is_empty(&self) -> bool {
-        !(self.lo < self.hi || (self.lo == self.hi && self.lo_closed && self.hi_closed))
-    }
-}
-
-/// A number as model files write it: `inf`, `-inf`, `0.5`, `1e-12`.
-fn fmt_number(x: f64) -> String {
-    let (plain, sci) = (format!("{x}"), format!("{x:e}"));
-    if x.is_infinite() || plain.len() <= sci.len() + 1 {
-        plain
-    } else {
-        sci
-    }
-}
-
-/// The model file's notation: `(0, inf]`.
-impl std::fmt::Display for ParamRange {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "{}{}, {}{}",
-            if self.lo_closed { '[' } else { '(' },
-            fmt_number(self.lo),
-            fmt_number(self.hi),
-            if self.hi_closed { ']' } else { ')' }
-        )
-    }
-}
+pub use rotor_model::ParamRange;
 
 /// A generalized force contribution: a force vector at a point.
 #[derive(Debug, Clone)]

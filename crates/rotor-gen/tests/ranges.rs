@@ -13,8 +13,7 @@ fn ranges(params: &str) -> Vec<(String, Option<ParamRange>)> {
     m.meta
         .params
         .iter()
-        .map(|p| p.0.clone())
-        .zip(m.meta.param_ranges.iter().copied())
+        .map(|p| (p.name.clone(), p.range))
         .collect()
 }
 
@@ -89,7 +88,7 @@ fn the_unit_comment_is_still_the_unit() {
         &model("param m = 1 in (0, inf)   # g, the mass\nparam k = 2"),
     )
     .unwrap();
-    assert_eq!(m.meta.params[0].2, "g, the mass");
+    assert_eq!(m.meta.params[0].unit, "g, the mass");
 }
 
 #[test]
@@ -154,9 +153,11 @@ fn every_bundled_model_declares_a_range_for_every_parameter() {
             continue;
         }
         let m = rotor_gen::compile_file(&p).unwrap_or_else(|e| panic!("{e}"));
-        for ((name, default, _), r) in m.meta.params.iter().zip(&m.meta.param_ranges) {
-            let r = r.unwrap_or_else(|| panic!("{}: `{name}` has no range", p.display()));
-            assert!(r.contains(*default), "{}: {name}", p.display());
+        for param in &m.meta.params {
+            let name = &param.name;
+            let r =
+                (param.range).unwrap_or_else(|| panic!("{}: `{name}` has no range", p.display()));
+            assert!(r.contains(param.default), "{}: {name}", p.display());
             if name == "Q" {
                 assert_eq!(r, range(0.0, false, INF, true).unwrap(), "{}", p.display());
             }
@@ -180,10 +181,10 @@ fn a_coordinate_range_is_carried_into_the_model() {
     )
     .unwrap_or_else(|e| panic!("{e}"));
     let pi = std::f64::consts::PI;
-    assert_eq!(m.meta.coord_ranges, [range(-pi, true, pi, true)]);
-    assert_eq!(m.meta.start, [0.5]);
+    assert_eq!(m.meta.coordinate_ranges, [range(-pi, true, pi, true)]);
+    assert_eq!(m.meta.initial_guess, [0.5]);
     let free = compile_str("r", "r.rotor", &with_coord("coord x rate dx start 0.5")).unwrap();
-    assert_eq!(free.meta.coord_ranges, [None]);
+    assert_eq!(free.meta.coordinate_ranges, [None]);
 }
 
 #[test]

@@ -146,7 +146,7 @@ pub mod linear;
 pub mod model;
 pub mod modes;
 pub mod naming;
-pub mod number;
+pub use rotor_model::number;
 mod pool;
 pub mod refine;
 pub mod response;

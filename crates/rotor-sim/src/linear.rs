@@ -457,18 +457,11 @@ mod tests {
         for n in [1, 3, 6, 9, 12] {
             let info = ModelInfo {
                 name: "chain".into(),
-                title: String::new(),
                 coordinates: (0..n).map(|i| format!("q{i}")).collect(),
                 rates: (0..n).map(|i| format!("q{i}_dot")).collect(),
                 spin: "w".into(),
-                params: Vec::new(),
-                derived: Vec::new(),
                 initial_guess: vec![0.0; n],
-                coordinate_ranges: Vec::new(),
-                reports: Vec::new(),
-                inputs: Vec::new(),
-                damping: Vec::new(),
-                kinetic: Vec::new(),
+                ..Default::default()
             };
             let mut mats = Matrices::zeros(n);
             for i in 0..n {

@@ -614,21 +614,15 @@ mod tests {
     fn info_n(n: usize) -> ModelInfo {
         ModelInfo {
             name: "wide".into(),
-            title: String::new(),
             coordinates: (0..n).map(|i| format!("q{i}")).collect(),
             rates: (0..n).map(|i| format!("q{i}_dot")).collect(),
             spin: "w".into(),
-            params: Vec::new(),
-            derived: Vec::new(),
             initial_guess: vec![0.0; n],
-            coordinate_ranges: Vec::new(),
             reports: vec![ReportInfo {
                 name: "R".into(),
                 dim: 3,
             }],
-            inputs: Vec::new(),
-            damping: Vec::new(),
-            kinetic: Vec::new(),
+            ..Default::default()
         }
     }
 

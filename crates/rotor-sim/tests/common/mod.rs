@@ -24,9 +24,7 @@ pub fn info(
                 range: None,
             })
             .collect(),
-        derived: Vec::new(),
         initial_guess: vec![0.0; coords.len()],
-        coordinate_ranges: Vec::new(),
         reports: reports
             .iter()
             .map(|(n, d)| ReportInfo {
@@ -34,9 +32,7 @@ pub fn info(
                 dim: *d,
             })
             .collect(),
-        inputs: Vec::new(),
-        damping: Vec::new(),
-        kinetic: Vec::new(),
+        ..Default::default()
     }
 }
 
