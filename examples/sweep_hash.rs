@@ -73,7 +73,7 @@ impl Fingerprint {
         for x in [m.re, m.im, m.freq_rot_hz, m.freq_hz, m.whirl_hz] {
             self.f(x);
         }
-        self.f(m.forward_fraction);
+        self.f(m.nr_weight);
         self.f(m.residual);
         self.s(&m.whirl.to_string());
         self.n(m.vector.len());

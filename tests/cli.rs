@@ -46,7 +46,13 @@ fn modes_json_has_the_documented_shape() {
             (f_rot - im / (2.0 * std::f64::consts::PI)).abs() < 1e-12
                 && (f - (f_rot + 2.0)).abs() < 1e-12
         );
-        assert!(["forward", "backward", "static"].contains(&m["whirl"].as_str().unwrap()));
+        let (whirl, weight) = (
+            m["whirl"].as_str().unwrap(),
+            m["nr_weight"].as_f64().unwrap(),
+        );
+        assert!((0.0..=1.0).contains(&weight), "{m}");
+        assert_eq!(whirl == "image", weight < 1e-3, "{m}");
+        assert!(["forward", "backward", "static", "image"].contains(&whirl));
     }
     assert!(v["residual_norm"].as_f64().unwrap() < 1e-6);
 }
@@ -160,11 +166,12 @@ fn campbell_writes_csv_and_plots_and_reports_failed_points() {
     let csv = std::fs::read_to_string(d.join("c.csv")).expect("csv");
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    assert_eq!(header.len(), 25);
+    assert_eq!(header.len(), 37);
     assert_eq!(
         (header[0], header[1], header[12], header[13], header[24]),
         ("nu_s", "nu_1", "nu_12", "re_1", "re_12")
     );
+    assert_eq!((header[25], header[36]), ("w_1", "w_12"));
     assert_eq!(lines.count(), 30);
     let svg = std::fs::read_to_string(d.join("c.svg")).expect("svg");
     assert!(svg.starts_with("<svg") && svg.contains("spin frequency"));
@@ -950,7 +957,11 @@ fn a_sweep_where_every_point_fails_is_an_error_and_some_failing_is_said() {
         "{e}"
     );
     let csv = std::fs::read_to_string(d.join("campbell.csv")).expect("csv");
-    assert_eq!(csv.lines().nth(3), Some("1,NaN,NaN,NaN,NaN"), "{csv}");
+    assert_eq!(
+        csv.lines().nth(3),
+        Some("1,NaN,NaN,NaN,NaN,NaN,NaN"),
+        "{csv}"
+    );
     std::fs::remove_file(d.join("campbell.csv")).expect("rm");
     let mut strict = args.to_vec();
     strict.push("--strict");

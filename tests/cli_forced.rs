@@ -930,7 +930,7 @@ fn campbell_modes_csv_has_a_whirl_and_a_label_per_tracked_mode() {
         assert!(
             f[1..13]
                 .iter()
-                .all(|w| ["forward", "backward", "static"].contains(w))
+                .all(|w| ["forward", "backward", "static", "image"].contains(w))
         );
         // Four of the twelve lines are the differential pair (and their mirrors).
         assert_eq!(

@@ -257,7 +257,7 @@ fn binary_runs_the_ring_model_file() {
             m["freq_hz"].as_f64().unwrap(),
         );
         assert!((f - fr - 2.0).abs() < 1e-9, "ν = ν_rot + ν_s: {m}");
-        assert!(["forward", "backward", "static"].contains(&m["whirl"].as_str().unwrap()));
+        assert!(["forward", "backward", "static", "image"].contains(&m["whirl"].as_str().unwrap()));
     }
 }
 
@@ -793,7 +793,7 @@ fn getting_started_shows_the_real_campbell_csv_and_modes_json() {
         );
     }
     let csv = std::fs::read_to_string(dir.join("campbell.csv")).expect("csv");
-    let shown = block_after("docs/getting-started.md", "each mode's growth rate", "text");
+    let shown = block_after("docs/getting-started.md", "each line's lab weight", "text");
     let shown: Vec<&str> = shown
         .lines()
         .map(str::trim)

@@ -559,7 +559,7 @@ fn jeffcott_supercritical_whirl_growth_with_rotating_damping() {
             "ν_s = {ratio} ν_n: growth {} vs {want}",
             g.re
         );
-        assert_eq!(g.whirl, rotor_sim::Whirl::Forward);
+        assert_eq!(ms.lab_line(g).whirl, rotor_sim::Whirl::Forward);
         assert!(
             (g.whirl_hz - nu_n).abs() < 1e-6 * nu_n,
             "grows as the forward whirl at ν_n: {}",

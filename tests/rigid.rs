@@ -139,14 +139,21 @@ fn one_cylinder_rigid_obeys_the_classic_gyroscopic_split() {
             for (a, b) in abs.iter().zip(&want) {
                 assert!(rel(*a, *b) < 1e-9, "ν_s = {nu}: |ν| {abs:?} vs {want:?}");
             }
-            // And the whirl direction: the W > 0 root whirls forward.
+            // And the whirl direction: the W > 0 root whirls forward; the
+            // twins 2ν_s − W carry no lab motion (axisymmetric: weight 0).
             for md in &ms.modes {
-                let want = if md.whirl_hz > 0.0 {
+                let want = if md.nr_weight < 1e-12 {
+                    rotor_sim::Whirl::Image
+                } else if md.whirl_hz > 0.0 {
                     rotor_sim::Whirl::Forward
                 } else {
                     rotor_sim::Whirl::Backward
                 };
                 assert_eq!(md.whirl, want, "ν_s = {nu}: {md:?}");
+                if want != rotor_sim::Whirl::Image {
+                    assert!(md.nr_weight > 1.0 - 1e-12, "ν_s = {nu}: {md:?}");
+                    assert_eq!(md.whirl_hz, md.freq_hz);
+                }
             }
         }
     }
@@ -268,7 +275,7 @@ fn ggg_rigid_vs_paper_campbell() {
                     "| {name} | {:.4} | {:+.4} | {} | {:.1e} |",
                     md.freq_rot_hz,
                     md.whirl_hz,
-                    ff(md.forward_fraction),
+                    ff(md.nr_weight),
                     md.re
                 );
             }

@@ -156,8 +156,27 @@ fn whirl_color(w: Option<Whirl>) -> RGBColor {
     match w {
         Some(Whirl::Forward) => RGBColor(31, 94, 200),
         Some(Whirl::Backward) => RGBColor(214, 50, 40),
+        Some(Whirl::Image) => IMAGE,
         _ => RGBColor(120, 120, 120),
     }
+}
+
+/// Images (lines with no lab motion) when drawn faint: light grey, under
+/// the modes.
+const IMAGE: RGBColor = RGBColor(208, 208, 208);
+
+/// How a plot draws the images of a Campbell diagram (lines of lab weight
+/// below 1e-3: the rotating frame's view of a mode at the other frequency
+/// of its pair, with no motion in the laboratory).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Images {
+    /// Drawn as the modes are, coloured by the sign of their frequency.
+    Show,
+    /// Drawn faint (light grey, under the modes), named in the legend.
+    #[default]
+    Faint,
+    /// Not drawn (nor counted for the frequency axis).
+    Hide,
 }
 
 /// The halo under a mode's unstable stretches: orange (255, 150, 0) at 45 %
@@ -222,6 +241,8 @@ pub struct CampbellStyle {
     /// Upper limit of the low-frequency panel (Hz); automatic when `None`,
     /// no such panel when 0.
     pub zoom: Option<f64>,
+    /// How images are drawn.
+    pub images: Images,
 }
 
 /// Per point: the spectral radius max|s| of the good modes.
@@ -431,7 +452,7 @@ fn draw_runs<DB: DrawingBackend>(
 }
 
 /// The Campbell diagram: |ν| against ν_s (forward whirl blue, backward red,
-/// static grey), the lines ν = ν_s and ν = 2ν_s, and each mode's unstable
+/// static grey, images faint, shown or hidden as `style.images` says), the lines ν = ν_s and ν = 2ν_s, and each mode's unstable
 /// stretches (Re s above rotor-sim's round-off threshold) underlaid in
 /// orange; below it the same curves over low frequencies, then the growth
 /// rates Re s (round-off values shown as 0).
@@ -456,6 +477,11 @@ struct CampbellFigure<'a> {
     abs_f: Vec<Vec<f64>>,
     /// Whether each mode is unstable at each point.
     unstable: Vec<Vec<bool>>,
+    /// Whether each mode is an image at each point, and drawn as one
+    /// (never with `--images show`).
+    image: Vec<Vec<bool>>,
+    /// How images are drawn.
+    images: Images,
 }
 
 impl<'a> CampbellFigure<'a> {
@@ -480,16 +506,28 @@ impl<'a> CampbellFigure<'a> {
             .iter()
             .map(|r| r.iter().zip(&rho).map(|(&v, &p)| v > tol * p).collect())
             .collect();
+        let image: Vec<Vec<bool>> = c
+            .modes
+            .iter()
+            .map(|m| {
+                m.whirl
+                    .iter()
+                    .map(|w| style.images != Images::Show && *w == Some(Whirl::Image))
+                    .collect()
+            })
+            .collect();
         let abs_f: Vec<Vec<f64>> = c
             .modes
             .iter()
             .map(|m| m.freq_hz.iter().map(|v| v.abs()).collect())
             .collect();
+        let hidden = |i: usize, k: usize| style.images == Images::Hide && image[i][k];
         let top = abs_f
             .iter()
-            .flatten()
-            .filter(|v| v.is_finite())
-            .fold(0.0f64, |a, &v| a.max(v));
+            .enumerate()
+            .flat_map(|(i, f)| f.iter().enumerate().map(move |(k, v)| (i, k, *v)))
+            .filter(|&(i, k, v)| v.is_finite() && !hidden(i, k))
+            .fold(0.0f64, |a, (_, _, v)| a.max(v));
         let fmax = match style.fmax {
             Some(f) => f,
             None if top > 0.0 => top * 1.05,
@@ -520,6 +558,8 @@ impl<'a> CampbellFigure<'a> {
             re,
             abs_f,
             unstable,
+            image,
+            images: style.images,
         })
     }
 }
@@ -580,8 +620,13 @@ impl CampbellFigure<'_> {
         // Unstable stretches, under the curves.
         let halo = UNSTABLE;
         let mut any = false;
-        for (f, u) in self.abs_f.iter().zip(&self.unstable) {
-            let rs = runs(&c.spins_hz, f, |_| UNSTABLE, |k| u[k - 1] && u[k]);
+        for ((f, u), img) in self.abs_f.iter().zip(&self.unstable).zip(&self.image) {
+            let rs = runs(
+                &c.spins_hz,
+                f,
+                |_| UNSTABLE,
+                |k| u[k - 1] && u[k] && !img[k],
+            );
             any |= !rs.is_empty();
             draw_runs(&mut ch, rs, (0.0, fmax), 6, 1.0)?;
         }
@@ -613,18 +658,21 @@ impl CampbellFigure<'_> {
                 PathElement::new([(x, y), (x + 20, y)], dark.stroke_width(1))
             });
         }
-        for (m, f) in c.modes.iter().zip(&self.abs_f) {
-            let rs = runs(&c.spins_hz, f, |k| whirl_color(m.whirl[k]), |_| true);
-            draw_runs(&mut ch, rs, (0.0, fmax), 2, 1.0)?;
-        }
+        self.draw_lines(&mut ch, &self.abs_f, (0.0, fmax))?;
         if !main {
             return Ok(());
         }
-        for (w, label) in [
+        let faint = self.images == Images::Faint && self.image.iter().flatten().any(|&i| i);
+        let legend = [
             (Whirl::Forward, "forward whirl"),
             (Whirl::Backward, "backward whirl"),
-            (Whirl::Static, "static / planar"),
-        ] {
+            (Whirl::Static, "static"),
+            (Whirl::Image, "image (no lab motion)"),
+        ];
+        for (w, label) in legend
+            .into_iter()
+            .filter(|(w, _)| *w != Whirl::Image || faint)
+        {
             let col = whirl_color(Some(w));
             ch.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
                 .map_err(err)?
@@ -682,8 +730,13 @@ impl CampbellFigure<'_> {
             .light_line_style(RGBColor(238, 238, 238))
             .draw()
             .map_err(err)?;
-        for (r, u) in self.re.iter().zip(&self.unstable) {
-            let rs = runs(&c.spins_hz, r, |_| UNSTABLE, |k| u[k - 1] && u[k]);
+        for ((r, u), img) in self.re.iter().zip(&self.unstable).zip(&self.image) {
+            let rs = runs(
+                &c.spins_hz,
+                r,
+                |_| UNSTABLE,
+                |k| u[k - 1] && u[k] && !img[k],
+            );
             draw_runs(&mut ch, rs, (lo, hi), 6, 1.0)?;
         }
         ch.draw_series(LineSeries::new(
@@ -691,9 +744,42 @@ impl CampbellFigure<'_> {
             BLACK.stroke_width(1),
         ))
         .map_err(err)?;
-        for (m, r) in c.modes.iter().zip(&self.re) {
-            let rs = runs(&c.spins_hz, r, |k| whirl_color(m.whirl[k]), |_| true);
-            draw_runs(&mut ch, rs, (lo, hi), 2, 1.0)?;
+        self.draw_lines(&mut ch, &self.re, (lo, hi))?;
+        Ok(())
+    }
+
+    /// Each tracked mode's values `ys` (one row per mode) as lines coloured
+    /// by whirl: the images first, faint and thin (unless hidden), then the
+    /// modes over them. A segment belongs to the kind of its right end.
+    fn draw_lines<DB: DrawingBackend>(
+        &self,
+        ch: &mut ChartContext<
+            '_,
+            DB,
+            Cartesian2d<
+                plotters::coord::types::RangedCoordf64,
+                plotters::coord::types::RangedCoordf64,
+            >,
+        >,
+        ys: &[Vec<f64>],
+        range: (f64, f64),
+    ) -> Result<()> {
+        let c = self.c;
+        if self.images == Images::Faint {
+            for (y, img) in ys.iter().zip(&self.image) {
+                let rs = runs(&c.spins_hz, y, |_| IMAGE, |k| img[k]);
+                draw_runs(ch, rs, range, 1, 1.0)?;
+            }
+        }
+        for ((m, y), img) in c.modes.iter().zip(ys).zip(&self.image) {
+            let color = |k: usize| match m.whirl[k] {
+                // Shown as modes: by the sign of the frequency.
+                Some(Whirl::Image) if m.freq_hz[k] > 0.0 => whirl_color(Some(Whirl::Forward)),
+                Some(Whirl::Image) => whirl_color(Some(Whirl::Backward)),
+                w => whirl_color(w),
+            };
+            let rs = runs(&c.spins_hz, y, color, |k| !img[k]);
+            draw_runs(ch, rs, range, 2, 1.0)?;
         }
         Ok(())
     }
@@ -1219,6 +1305,7 @@ mod tests {
                 freq_hz: vec![f; n],
                 re: vec![re; n],
                 whirl: vec![Some(Whirl::Forward); n],
+                weight: vec![1.0; n],
                 label: vec![None; n],
                 mac: vec![1.0; n],
             }],

@@ -244,6 +244,8 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
             inputs: input_names,
             damping: damping_names,
             kinetic: kinetic_names,
+            frame: m.frame,
+            units: m.units,
         },
         residual,
         residual_value,

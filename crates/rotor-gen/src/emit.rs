@@ -410,6 +410,8 @@ fn info_tokens(meta: &ModelInfo) -> TokenStream {
         inputs,
         damping,
         kinetic,
+        frame,
+        units,
     } = meta;
     let coordinates = strs(coordinates.iter().cloned());
     let rates = strs(rates.iter().cloned());
@@ -429,6 +431,15 @@ fn info_tokens(meta: &ModelInfo) -> TokenStream {
     let inputs = strs(inputs.iter().cloned());
     let damping = strs(damping.iter().cloned());
     let kinetic = strs(kinetic.iter().cloned());
+    let frame = match frame {
+        rotor_model::Frame::Rotating => quote!(::rotor_sim::model::Frame::Rotating),
+        rotor_model::Frame::Lab => quote!(::rotor_sim::model::Frame::Lab),
+    };
+    let units = match units {
+        None => quote!(None),
+        Some(rotor_model::Units::Cgs) => quote!(Some(::rotor_sim::model::Units::Cgs)),
+        Some(rotor_model::Units::Si) => quote!(Some(::rotor_sim::model::Units::Si)),
+    };
     quote! {
         ::rotor_sim::ModelInfo {
             name: #name.to_string(),
@@ -444,6 +455,8 @@ fn info_tokens(meta: &ModelInfo) -> TokenStream {
             inputs: Vec::from([#(#inputs),*]),
             damping: Vec::from([#(#damping),*]),
             kinetic: Vec::from([#(#kinetic),*]),
+            frame: #frame,
+            units: #units,
         }
     }
 }

@@ -64,6 +64,10 @@ pub struct SymModel {
     pub ctx: Ctx,
     /// Title from `model "..."`.
     pub title: String,
+    /// The frame the model is written in (`frame`; rotating by default).
+    pub frame: rotor_model::Frame,
+    /// The declared unit system (`units`), if any.
+    pub units: Option<rotor_model::Units>,
     /// Coordinates (name, symbol).
     pub coords: Vec<(String, Id)>,
     /// Rates (name, symbol), one per coordinate.
@@ -290,6 +294,28 @@ fn has_placeholder(s: &Stmt) -> bool {
         names_in(e, &mut names);
     }
     names.contains(&"")
+}
+
+/// Record the first statement `s` of a kind a model has once (`model`,
+/// `frame`, `units`) in `first`; a second one is an error (E0119) that
+/// points at both. Whether `s` is the first.
+fn once(diags: &mut Vec<Diag>, first: &mut Option<Span>, s: &Stmt, what: &str, why: &str) -> bool {
+    if let Some(first) = *first {
+        diags.push(
+            Diag::error(
+                "E0119",
+                format!("more than one `{what}` line"),
+                s.span,
+                format!("second {what} line"),
+            )
+            .with_secondary(first, "first given here")
+            .with_help(format!("{why}; remove one of them")),
+        );
+        false
+    } else {
+        *first = Some(s.span);
+        true
+    }
 }
 
 /// The expression whose value a statement defines, if it has one.
@@ -1278,6 +1304,8 @@ fn lower_with(
     lw.saw_placeholder = stmts.iter().any(has_placeholder);
     let mut title = String::new();
     let mut model_line: Option<Span> = None;
+    let (mut frame, mut frame_line) = (rotor_model::Frame::Rotating, None);
+    let (mut units, mut units_line) = (None, None);
     let mut spin: Option<(String, Span)> = None;
     // Where file-level problems point: the `model` line, else the first
     // statement, else the start of the file.
@@ -1290,20 +1318,38 @@ fn lower_with(
     for (i, s) in stmts.iter().enumerate() {
         let kind = match &s.kind {
             StmtKind::Model(t) => {
-                if let Some(first) = model_line {
-                    lw.diags.push(
-                        Diag::error(
-                            "E0119",
-                            "more than one `model` line",
-                            s.span,
-                            "second model line",
-                        )
-                        .with_secondary(first, "first given here")
-                        .with_help("a model file has one title; remove one of them"),
-                    );
-                } else {
+                if once(
+                    &mut lw.diags,
+                    &mut model_line,
+                    s,
+                    "model",
+                    "a model file has one title",
+                ) {
                     title = t.clone();
-                    model_line = Some(s.span);
+                }
+                continue;
+            }
+            StmtKind::Frame(f) => {
+                if once(
+                    &mut lw.diags,
+                    &mut frame_line,
+                    s,
+                    "frame",
+                    "a model is written in one frame",
+                ) {
+                    frame = *f;
+                }
+                continue;
+            }
+            StmtKind::Units(u) => {
+                if once(
+                    &mut lw.diags,
+                    &mut units_line,
+                    s,
+                    "units",
+                    "a model has one unit system",
+                ) {
+                    units = Some(*u);
                 }
                 continue;
             }
@@ -1688,6 +1734,8 @@ fn lower_with(
     Ok(SymModel {
         ctx: cx,
         title,
+        frame,
+        units,
         coords,
         rates,
         spin: (spin_name, spin_sym),

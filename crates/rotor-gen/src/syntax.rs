@@ -591,6 +591,12 @@ pub enum StmtKind {
     Derived(Expr),
     /// `spin NAME`: the spin rate ω_s in rad/s.
     Spin,
+    /// `frame lab` or `frame rotating`: the frame the coordinates and
+    /// forces are written in.
+    Frame(rotor_model::Frame),
+    /// `units cgs` or `units si`: the unit system (it fixes Boltzmann's
+    /// constant for the thermal noise).
+    Units(rotor_model::Units),
     /// `coord NAME rate RATE [start value] [in RANGE]`.
     Coord {
         /// The rate symbol.
@@ -653,6 +659,8 @@ pub struct Stmt {
 /// The statement keywords.
 pub const KEYWORDS: &[&str] = &[
     "model",
+    "frame",
+    "units",
     "param",
     "derived",
     "spin",
@@ -965,6 +973,56 @@ impl Parser<'_> {
                 }
                 _ => return self.expected("a quoted title", "write `model \"A title\"`"),
             },
+            "frame" => {
+                use rotor_model::Frame;
+                let help = "write `frame lab` (coordinates and forces in the laboratory) or \
+                            `frame rotating` (co-rotating with the spin: the default)";
+                let w = self.name("a frame", help)?;
+                let frame = match w.text.as_str() {
+                    "lab" => Frame::Lab,
+                    "rotating" => Frame::Rotating,
+                    other => {
+                        let d = Diag::error(
+                            "E0120",
+                            format!("unknown frame `{other}`: expected `lab` or `rotating`"),
+                            w.span,
+                            "not a frame",
+                        )
+                        .with_help(help);
+                        return self.err(d);
+                    }
+                };
+                (
+                    StmtKind::Frame(frame),
+                    Name {
+                        text: String::new(),
+                        span: w.span,
+                    },
+                )
+            }
+            "units" => {
+                use rotor_model::Units;
+                let help = "write `units cgs` (cm, g, s; energies in erg) or `units si` \
+                            (m, kg, s; energies in J)";
+                let w = self.name("a unit system", help)?;
+                let Some(units) = Units::ALL.into_iter().find(|u| u.as_str() == w.text) else {
+                    let d = Diag::error(
+                        "E0120",
+                        format!("unknown unit system `{}`: expected `cgs` or `si`", w.text),
+                        w.span,
+                        "not a unit system",
+                    )
+                    .with_help(help);
+                    return self.err(d);
+                };
+                (
+                    StmtKind::Units(units),
+                    Name {
+                        text: String::new(),
+                        span: w.span,
+                    },
+                )
+            }
             "param" => {
                 let help = "write `param NAME = value  # unit`";
                 let name = self.name("a parameter name", help)?;

@@ -182,6 +182,88 @@ pub struct ModelInfo {
     /// order of rotor-sim's `Model::kinetic_terms` (written one per body, they give
     /// each body's share of a mode's kinetic energy).
     pub kinetic: Vec<String>,
+    /// The frame the coordinates and forces are written in (`frame` in the
+    /// model file; rotating when it says nothing).
+    pub frame: Frame,
+    /// The unit system the model declares (`units cgs` or `units si`), if
+    /// any: it fixes Boltzmann's constant for the thermal noise.
+    pub units: Option<Units>,
+}
+
+/// The frame a model's coordinates and forces are written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub enum Frame {
+    /// Co-rotating with the spin (`frame rotating`, the default): the
+    /// coordinates turn with the rotor, and a frequency `Im s / 2π` is seen
+    /// in the laboratory at `Im s / 2π + ν_s`.
+    #[default]
+    Rotating,
+    /// The laboratory (`frame lab`): the spin enters only where the energies
+    /// use it, and `Im s / 2π` is itself the lab frequency.
+    Lab,
+}
+
+impl Frame {
+    /// The keyword of the model file: `rotating` or `lab`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Frame::Rotating => "rotating",
+            Frame::Lab => "lab",
+        }
+    }
+}
+
+impl std::fmt::Display for Frame {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A unit system a model declares (`units cgs`, `units si`). The tool is
+/// otherwise unit-agnostic (times in seconds, frequencies in Hz); the one
+/// constant it supplies is Boltzmann's, for the thermal noise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Units {
+    /// Centimetre, gram, second: energies in erg.
+    Cgs,
+    /// Metre, kilogram, second: energies in joule.
+    Si,
+}
+
+impl Units {
+    /// Every unit system a model file may declare, by keyword.
+    pub const ALL: [Units; 2] = [Units::Cgs, Units::Si];
+
+    /// The keyword of the model file: `cgs` or `si`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Units::Cgs => "cgs",
+            Units::Si => "si",
+        }
+    }
+
+    /// Boltzmann's constant in the system's energy unit per kelvin (exact,
+    /// SI 2019): 1.380649e-16 erg/K, 1.380649e-23 J/K.
+    pub fn boltzmann(self) -> f64 {
+        match self {
+            Units::Cgs => 1.380649e-16,
+            Units::Si => 1.380649e-23,
+        }
+    }
+
+    /// The energy unit's name: `erg` or `J`.
+    pub fn energy(self) -> &'static str {
+        match self {
+            Units::Cgs => "erg",
+            Units::Si => "J",
+        }
+    }
+}
+
+impl std::fmt::Display for Units {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 impl ModelInfo {
@@ -234,6 +316,15 @@ impl ModelInfo {
             .zip(q)
             .enumerate()
             .find_map(|(j, (r, &x))| r.filter(|r| !r.contains(x)).map(|r| (j, r)))
+    }
+
+    /// What is added to `Im s / 2π` to give the laboratory frequency at
+    /// spin `spin_hz`: the spin for a rotating-frame model, 0 for a lab one.
+    pub fn lab_shift_hz(&self, spin_hz: f64) -> f64 {
+        match self.frame {
+            Frame::Rotating => spin_hz,
+            Frame::Lab => 0.0,
+        }
     }
 
     /// Whether the parameter `name` is an input (see [`ModelInfo::inputs`]).

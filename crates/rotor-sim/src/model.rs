@@ -5,7 +5,7 @@
 //! Everything numeric is evaluated at `q̇ = 0` (the linearization point), as
 //! `docs/physics.md` §4 defines it.
 
-pub use rotor_model::{ModelInfo, ParamError, ParamInfo, ParamRange, ReportInfo};
+pub use rotor_model::{Frame, ModelInfo, ParamError, ParamInfo, ParamRange, ReportInfo, Units};
 
 /// The five linearized matrices at `(q⁰, q̇ = 0)`, each `n×n`, row-major.
 ///

@@ -1,33 +1,45 @@
 //! Normal modes: eigenvalues and right eigenvectors of the state matrix,
 //! with frequencies and whirl direction (docs/physics.md §5).
 //!
-//! For an eigenvalue `s` of `A` (rotating frame):
+//! For an eigenvalue `s` of `A` of a rotating-frame model:
 //! `freq_rot_hz = Im s / 2π` and `freq_hz = Im s / 2π + ν_s` (signed; the
-//! paper's non-rotating frequency, which gives the 2n Campbell lines).
+//! paper's non-rotating frequency, which gives the 2n Campbell lines). In a
+//! lab-frame model (`frame lab`) `freq_hz = Im s / 2π` and
+//! `freq_rot_hz = freq_hz − ν_s` ([`ModelInfo::lab_shift_hz`]).
 //!
-//! # Whirl
+//! # Lab weight and whirl
 //!
-//! The whirl direction is a property of the real motion of the mode, not of
-//! the sign of `freq_hz` (an eigenvalue and its conjugate are the same motion
-//! but have different `freq_hz`). It is read from the eigenvector through the
-//! model's vector reports (positions, components x, y, z in the rotating
-//! frame) and their Jacobian `dP/dq`:
+//! A real motion is a conjugate pair `(s, s̄)`; its two listed frequencies
+//! are two circular components of one motion, and in a rotating-frame model
+//! one of them is often an image that the laboratory does not see. Through
+//! the model's vector reports (positions, components x, y, z) and their
+//! Jacobian `dP/dq`, with `v_q` the coordinate part (entries 0, 2, 4, …) of
+//! the eigenvector:
 //!
-//! * per vector report, `x̂ = (dPx/dq)·v_q`, `ŷ = (dPy/dq)·v_q`, with `v_q`
-//!   the coordinate part (entries 0, 2, 4, …) of the eigenvector;
-//! * with `ω = Im s`, the rotating-frame motion `Re((x̂, ŷ) e^{iωt})` is
-//!   `z = x + iy = a e^{iωt} + b e^{−iωt}`, `a = (x̂ + iŷ)/2`,
-//!   `b = (x̂* + iŷ*)/2`;
-//! * with `Σ|a|²`, `Σ|b|²` summed over the vector reports, the dominant
-//!   circular component turns at `+ω` (if `Σ|a|² > Σ|b|²`) or `−ω` in the
-//!   rotating frame, i.e. at `whirl_hz = ±ω/2π + ν_s` in the inertial frame;
-//! * whirl is [`Whirl::Forward`] if `whirl_hz > 0`, [`Whirl::Backward`] if
-//!   `< 0`, and [`Whirl::Static`] if `|whirl_hz|` is ~0 (relative to
-//!   `ρ(A)/2π + |ν_s|`), or the motion is planar (`Σ|a|² ≈ Σ|b|²`, e.g. a
-//!   real eigenvalue).
+//! * per vector report, `x̂ = (dPx/dq)·v_q`, `ŷ = (dPy/dq)·v_q`,
+//!   `p = x̂ + iŷ` and `m = x̂ − iŷ`; the horizontal motion of the pair is
+//!   `Z = X + iY = p e^{s t} + m̄ e^{s̄ t}` in the model's frame, so the
+//!   frequency listed for `s` (`freq_hz`) carries `Σ|p|²` and the one listed
+//!   for `s̄` carries `Σ|m|²`;
+//! * the **lab weight** of the listed frequency is
+//!   `nr_weight = Σ|p|² / Σ(|p|² + |m|²)` in `[0, 1]`: the share of the
+//!   pair's horizontal motion that the laboratory sees at `freq_hz`. The two
+//!   lines of a pair add up to 1; an axisymmetric rotor gives 1 and 0; a
+//!   linearly polarized motion ½ and ½. A real eigenvalue (`s = s̄`, one
+//!   line) has weight 1. The weight does not depend on the coordinates.
+//!   A rotating-frame model's rotation to the laboratory multiplies `Z` by
+//!   `e^{iΩt}`, which changes the frequencies, not the weights;
+//! * the whirl of a line of weight below [`IMAGE_WEIGHT`] is
+//!   [`Whirl::Image`]: no motion in the laboratory at that frequency. Any
+//!   other line whirls [`Whirl::Forward`] if `freq_hz > 0` (with the spin,
+//!   about +Z), [`Whirl::Backward`] if `< 0`, and [`Whirl::Static`] if
+//!   `|freq_hz|` is ~0 (relative to `ρ(A)/2π + |ν_s|`).
 //!
 //! Without vector reports (or when the mode moves none of them
-//! horizontally) the sign of `freq_hz` decides, with Static for ~0.
+//! horizontally) the weight is NaN and the sign of `freq_hz` decides.
+//!
+//! `whirl_hz` is the lab frequency of the pair's heavier line: `freq_hz`
+//! when `nr_weight ≥ ½`, the twin's listed frequency otherwise.
 
 use faer::c64;
 use nalgebra::DMatrix;
@@ -38,7 +50,7 @@ use crate::eigen::{
 use crate::equilibrium::Equilibrium;
 use crate::error::{SimError, check_len, rad};
 use crate::linear::{LinearOptions, is_interleaved};
-use crate::model::{Matrices, Model, ModelInfo};
+use crate::model::{Frame, Matrices, Model, ModelInfo};
 use crate::{dense, pool};
 
 thread_local! {
@@ -94,17 +106,31 @@ pub enum Whirl {
     Forward,
     /// Turns against the spin (negative inertial frequency).
     Backward,
-    /// No definite turning: planar or non-oscillating motion.
+    /// No turning: a lab frequency of ~0.
     Static,
+    /// A listed frequency that carries (almost) none of the motion: lab
+    /// weight below [`IMAGE_WEIGHT`] (see the module docs).
+    Image,
+}
+
+/// Lab weight below which a listed frequency is an image ([`Whirl::Image`]).
+pub const IMAGE_WEIGHT: f64 = 1e-3;
+
+impl Whirl {
+    /// The word tables, CSV and JSON write: `forward`, `backward`, `static`, `image`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Whirl::Forward => "forward",
+            Whirl::Backward => "backward",
+            Whirl::Static => "static",
+            Whirl::Image => "image",
+        }
+    }
 }
 
 impl std::fmt::Display for Whirl {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Whirl::Forward => "forward",
-            Whirl::Backward => "backward",
-            Whirl::Static => "static",
-        })
+        f.write_str(self.as_str())
     }
 }
 
@@ -115,10 +141,8 @@ pub struct ModeOptions {
     pub linear: LinearOptions,
     /// Largest accepted `‖A v − s v‖ / (‖A‖_F ‖v‖)` over all eigenpairs.
     pub residual_tol: f64,
-    /// `|whirl_hz| ≤ static_rtol · (ρ(A)/2π + |ν_s|)` counts as Static.
+    /// `|freq_hz| ≤ static_rtol · (ρ(A)/2π + |ν_s|)` counts as Static.
     pub static_rtol: f64,
-    /// `|Σ|a|² − Σ|b|²| ≤ planar_rtol · (Σ|a|² + Σ|b|²)` counts as planar (Static).
-    pub planar_rtol: f64,
 }
 
 impl Default for ModeOptions {
@@ -127,7 +151,6 @@ impl Default for ModeOptions {
             linear: LinearOptions::default(),
             residual_tol: 1e-8,
             static_rtol: 1e-9,
-            planar_rtol: 1e-6,
         }
     }
 }
@@ -141,20 +164,21 @@ pub struct Mode {
     pub re: f64,
     /// `Im s` (rad/s, rotating frame).
     pub im: f64,
-    /// Rotating-frame frequency `Im s / 2π` (Hz).
+    /// Rotating-frame frequency (Hz): `Im s / 2π` in a rotating-frame
+    /// model, `freq_hz − ν_s` in a lab-frame one.
     pub freq_rot_hz: f64,
-    /// Non-rotating frequency `Im s / 2π + ν_s` (Hz, signed).
+    /// Non-rotating (laboratory) frequency (Hz, signed): `Im s / 2π + ν_s`
+    /// in a rotating-frame model, `Im s / 2π` in a lab-frame one.
     pub freq_hz: f64,
-    /// Whirl direction (see the module docs).
+    /// Whirl direction of this line (see the module docs).
     pub whirl: Whirl,
-    /// Signed inertial frequency of the dominant circular component (Hz);
-    /// equals `freq_hz` when the eigenvalue's own rotation dominates, or
-    /// `−freq_rot_hz + ν_s` for its conjugate twin. `freq_hz` without vector reports.
+    /// Signed lab frequency of the pair's heavier line (Hz): `freq_hz` when
+    /// `nr_weight ≥ ½` (or NaN), the conjugate twin's listed frequency otherwise.
     pub whirl_hz: f64,
-    /// `Σ|a|² / (Σ|a|² + Σ|b|²)`: 1 for pure circular motion at `+Im s` in the
-    /// rotating frame, 0 at `−Im s`, ½ for planar; NaN when no vector report
-    /// moves (then the whirl comes from the sign of `freq_hz`).
-    pub forward_fraction: f64,
+    /// Lab weight of `freq_hz` (see the module docs): the share of the
+    /// pair's horizontal motion at this frequency, in `[0, 1]`; NaN when no
+    /// vector report moves.
+    pub nr_weight: f64,
     /// Right eigenvector in the interleaved state (length 2n), unit 2-norm,
     /// its largest entry real and positive.
     pub vector: Vec<c64>,
@@ -243,6 +267,22 @@ impl Modes {
     /// Largest growth rate `max Re s` and the mode it belongs to.
     pub fn max_growth(&self) -> Option<&Mode> {
         self.modes.iter().max_by(|a, b| a.re.total_cmp(&b.re))
+    }
+
+    /// The line of `mode`'s conjugate pair that carries the motion in the
+    /// laboratory (lab weight ≥ ½): `mode` itself, or its twin `s̄` when
+    /// `mode` is the lighter line and the twin is listed. A mode without a
+    /// weight (no vector report moves) is its own line.
+    pub fn lab_line<'a>(&'a self, mode: &'a Mode) -> &'a Mode {
+        if mode.nr_weight >= 0.5 || mode.nr_weight.is_nan() {
+            return mode;
+        }
+        let twin = mode.s.conj();
+        self.modes
+            .iter()
+            .filter(|m| m.re == twin.re && m.im == twin.im)
+            .max_by(|a, b| a.nr_weight.total_cmp(&b.nr_weight))
+            .unwrap_or(mode)
     }
 }
 
@@ -450,19 +490,20 @@ fn whitening_core(
 }
 
 /// Whirl of one eigenpair (see the module docs): `(whirl, whirl_hz,
-/// forward_fraction)`, from the reported vectors' amplitudes `displacement`
+/// nr_weight)`, from the reported vectors' amplitudes `displacement`
 /// ([`vector_displacements`]; empty without vector reports), the eigenvalue
-/// `s`, and `scale_hz`, the frequency scale for "~0".
+/// `s`, `shift_hz` (what is added to `Im s / 2π` to give the lab frequency:
+/// [`ModelInfo::lab_shift_hz`]), and `scale_hz`, the frequency scale for "~0".
 #[inline(always)]
 pub fn classify_whirl(
     displacement: &[c64],
     s: c64,
-    spin_hz: f64,
+    shift_hz: f64,
     scale_hz: f64,
     opts: &ModeOptions,
 ) -> (Whirl, f64, f64) {
     let omega_hz = s.im / std::f64::consts::TAU;
-    let freq_hz = omega_hz + spin_hz;
+    let freq_hz = omega_hz + shift_hz;
     let sign = |f: f64| {
         if f.abs() <= opts.static_rtol * scale_hz {
             Whirl::Static
@@ -473,25 +514,40 @@ pub fn classify_whirl(
         }
     };
     let i = c64::new(0.0, 1.0);
-    let (mut sa, mut sb) = (0.0, 0.0);
-    for p in displacement.chunks_exact(3) {
-        let (xh, yh) = (p[0], p[1]);
-        sa += ((xh + i * yh) * 0.5).norm_sqr();
-        sb += ((xh.conj() + i * yh.conj()) * 0.5).norm_sqr();
+    let (mut sp, mut sm) = (0.0, 0.0);
+    for d in displacement.chunks_exact(3) {
+        let (xh, yh) = (d[0], d[1]);
+        sp += (xh + i * yh).norm_sqr();
+        sm += (xh - i * yh).norm_sqr();
     }
-    if sa + sb == 0.0 {
+    if sp + sm == 0.0 {
         return (sign(freq_hz), freq_hz, f64::NAN);
     }
-    let ff = sa / (sa + sb);
-    let whirl_hz = if sa >= sb {
-        omega_hz + spin_hz
+    // A real eigenvalue is its own twin: its one line carries the motion.
+    let weight = if s.im == 0.0 { 1.0 } else { sp / (sp + sm) };
+    let whirl_hz = if weight >= 0.5 {
+        freq_hz
     } else {
-        -omega_hz + spin_hz
+        -omega_hz + shift_hz
     };
-    if (sa - sb).abs() <= opts.planar_rtol * (sa + sb) {
-        return (Whirl::Static, whirl_hz, ff);
+    let whirl = if weight < IMAGE_WEIGHT {
+        Whirl::Image
+    } else {
+        sign(freq_hz)
+    };
+    (whirl, whirl_hz, weight)
+}
+
+/// `(freq_rot_hz, freq_hz)` of an eigenvalue `s` of a model written in
+/// `frame` at spin `spin_hz` (see the module docs): the frame's own
+/// frequency is `Im s / 2π`, the other differs from it by the spin.
+#[inline(always)]
+pub fn frequencies(frame: Frame, s: c64, spin_hz: f64) -> (f64, f64) {
+    let own = s.im / std::f64::consts::TAU;
+    match frame {
+        Frame::Rotating => (own, own + spin_hz),
+        Frame::Lab => (own - spin_hz, own),
     }
-    (sign(whirl_hz), whirl_hz, ff)
 }
 
 /// Modes of a state matrix `a` (from [`crate::linear::state_matrix`]), with
@@ -775,6 +831,7 @@ pub(crate) fn build_modes_in(
 ) -> (Vec<Mode>, f64, f64) {
     let spectral_radius = vals.iter().map(|s| s.norm_sqr()).fold(0.0, f64::max).sqrt();
     let scale_hz = spectral_radius / std::f64::consts::TAU + spin_hz.abs();
+    let shift_hz = info.lab_shift_hz(spin_hz);
     let mut worst = 0.0f64;
     let mut modes: Vec<Mode> = spare_modes();
     modes.reserve(vals.len());
@@ -835,18 +892,18 @@ pub(crate) fn build_modes_in(
         } else {
             residual
         });
-        let (whirl, whirl_hz, forward_fraction) =
-            classify_whirl(&displacement, s, spin_hz, scale_hz, opts);
-        let freq_rot_hz = s.im / std::f64::consts::TAU;
+        let (whirl, whirl_hz, nr_weight) =
+            classify_whirl(&displacement, s, shift_hz, scale_hz, opts);
+        let (freq_rot_hz, freq_hz) = frequencies(info.frame, s, spin_hz);
         modes.push(Mode {
             s,
             re: s.re,
             im: s.im,
             freq_rot_hz,
-            freq_hz: freq_rot_hz + spin_hz,
+            freq_hz,
             whirl,
             whirl_hz,
-            forward_fraction,
+            nr_weight,
             vector: std::mem::take(&mut vecs[i]),
             displacement,
             residual,

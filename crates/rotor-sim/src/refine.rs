@@ -699,7 +699,7 @@ mod tests {
             freq_hz: im / std::f64::consts::TAU,
             whirl: Whirl::Forward,
             whirl_hz: 0.0,
-            forward_fraction: 1.0,
+            nr_weight: 1.0,
             vector: Vec::new(),
             displacement: Vec::new(),
             residual: 0.0,

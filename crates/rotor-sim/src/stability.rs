@@ -129,7 +129,8 @@ pub struct Growth {
     pub kind: InstabilityKind,
     /// `freq_hz` of that eigenvalue (of a conjugate pair, the one sorted last).
     pub freq_hz: f64,
-    /// Whirl of that mode.
+    /// Whirl of that mode, as the laboratory sees it: of the pair's line
+    /// that carries the motion ([`Modes::lab_line`]), so never an image.
     pub whirl: Whirl,
     /// Inertial frequency of its dominant circular motion (Hz, see [`crate::modes`]).
     pub whirl_hz: f64,
@@ -158,7 +159,7 @@ impl Growth {
             unstable: worst.re > threshold,
             kind,
             freq_hz: worst.freq_hz,
-            whirl: worst.whirl,
+            whirl: modes.lab_line(worst).whirl,
             whirl_hz: worst.whirl_hz,
         })
     }

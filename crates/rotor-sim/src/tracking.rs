@@ -71,8 +71,11 @@ pub struct TrackedMode {
     pub freq_hz: Vec<f64>,
     /// Growth rate `Re s` (1/s).
     pub re: Vec<f64>,
-    /// Whirl direction.
+    /// Whirl direction ([`Whirl::Image`] where the line carries no lab motion).
     pub whirl: Vec<Option<Whirl>>,
+    /// Lab weight of the line ([`crate::Mode::nr_weight`]; NaN where the
+    /// point failed or no vector report moves).
+    pub weight: Vec<f64>,
     /// Differential or common ([`crate::naming::label`]), when the model
     /// reports the test cylinders and the tracker was told where
     /// ([`Tracker::label_cylinders`]).
@@ -81,6 +84,19 @@ pub struct TrackedMode {
     /// point (1 at the first; low values flag an uncertain assignment, as
     /// where two modes coalesce in an instability region).
     pub mac: Vec<f64>,
+}
+
+impl TrackedMode {
+    /// Remove the first `k` points (as when a sweep's leading points are
+    /// dropped).
+    pub fn drain_front(&mut self, k: usize) {
+        self.freq_hz.drain(..k);
+        self.re.drain(..k);
+        self.whirl.drain(..k);
+        self.weight.drain(..k);
+        self.label.drain(..k);
+        self.mac.drain(..k);
+    }
 }
 
 /// `a == b`, every entry compared without early exits (the common case
@@ -458,6 +474,7 @@ impl Tracker {
                 freq_hz: vec![f64::NAN; len],
                 re: vec![f64::NAN; len],
                 whirl: vec![None; len],
+                weight: vec![f64::NAN; len],
                 label: vec![None; len],
                 mac: vec![f64::NAN; len],
             })
@@ -541,6 +558,7 @@ impl Tracker {
             col.freq_hz[k] = md.freq_hz;
             col.re[k] = md.re;
             col.whirl[k] = Some(md.whirl);
+            col.weight[k] = md.nr_weight;
             col.label[k] = self
                 .cylinders
                 .and_then(|c| crate::naming::label(&md.displacement, c));

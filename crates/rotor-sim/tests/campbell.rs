@@ -51,14 +51,15 @@ fn tracking_follows_straight_lines_through_the_crossing() {
         slopes.push((slope.round() as i64, f[0].round() as i64, w0));
     }
     slopes.sort();
-    // (slope, intercept) of the four lines, with their whirl.
+    // (slope, intercept) of the four lines, with their whirl: the lines
+    // 2ν_s ± ν_n are the images of the two whirls (no lab motion).
     assert_eq!(
         slopes,
         vec![
             (0, -1, Whirl::Backward),
             (0, 1, Whirl::Forward),
-            (2, -1, Whirl::Forward),
-            (2, 1, Whirl::Backward),
+            (2, -1, Whirl::Image),
+            (2, 1, Whirl::Image),
         ]
     );
     // Sorting alone would not do: the sorted second line bends at ν = 1.

@@ -90,20 +90,29 @@ fn jeffcott_spectrum_and_whirl() {
                 md.whirl_hz
             );
             let fwd = md.whirl_hz > 0.0;
-            assert_eq!(md.whirl, if fwd { Whirl::Forward } else { Whirl::Backward });
-            // Forward whirl lines are ν_n and 2ν_s − ν_n; backward −ν_n, 2ν_s + ν_n.
-            let lines = if fwd {
-                [nun, 2.0 * nu - nun]
+            // Forward whirl lines are ν_n (the motion) and 2ν_s − ν_n (its
+            // image); backward −ν_n and 2ν_s + ν_n.
+            let (line, image) = if fwd {
+                (nun, 2.0 * nu - nun)
             } else {
-                [-nun, 2.0 * nu + nun]
+                (-nun, 2.0 * nu + nun)
             };
-            assert!(
-                lines.iter().any(|l| close(md.freq_hz, *l, tol)),
-                "ν = {nu}: freq {} whirl {:?}",
-                md.freq_hz,
-                md.whirl
-            );
-            assert!(md.forward_fraction < 1e-12 || md.forward_fraction > 1.0 - 1e-12);
+            if md.nr_weight > 1.0 - 1e-12 {
+                assert!(
+                    close(md.freq_hz, line, tol),
+                    "ν = {nu}: freq {}",
+                    md.freq_hz
+                );
+                assert_eq!(md.whirl, if fwd { Whirl::Forward } else { Whirl::Backward });
+            } else {
+                assert!(md.nr_weight < 1e-12, "ν = {nu}: weight {}", md.nr_weight);
+                assert!(
+                    close(md.freq_hz, image, tol),
+                    "ν = {nu}: freq {}",
+                    md.freq_hz
+                );
+                assert_eq!(md.whirl, Whirl::Image);
+            }
         }
         // Sorted by freq_hz.
         assert!(m.modes.windows(2).all(|w| w[0].freq_hz <= w[1].freq_hz));
@@ -133,7 +142,8 @@ fn jeffcott_supercritical_growth_sign() {
             u,
             "supercritical ν = {nu} must be unstable with rotating damping only"
         );
-        assert_eq!(g.whirl, Whirl::Forward);
+        let m = jeffcott_modes(&p, nu);
+        assert_eq!(m.lab_line(&g).whirl, Whirl::Forward);
         assert!(
             close(g.whirl_hz, 1.0, 1e-2),
             "the unstable mode whirls forward at ~ν_n"
@@ -160,10 +170,11 @@ fn jeffcott_supercritical_growth_sign() {
 }
 
 /// The anisotropic rotor between its two natural frequencies has a real
-/// positive eigenvalue (divergence in the rotating frame), which is planar:
-/// its whirl is Static.
+/// positive eigenvalue (divergence in the rotating frame): a deflection
+/// fixed in the rotor, which the laboratory sees turning with the spin. A
+/// real eigenvalue is its own twin, so its one line has all the weight.
 #[test]
-fn anisotropic_divergence_is_static() {
+fn anisotropic_divergence_turns_with_the_spin() {
     let model = Jeffcott::new();
     let mut p = model.info().default_params();
     p[EPS] = 0.0;
@@ -171,8 +182,9 @@ fn anisotropic_divergence_is_static() {
     let m = modes(&model, &[0.0, 0.0], 1.15, &p, &ModeOptions::default()).unwrap();
     let g = m.max_growth().unwrap();
     assert!(g.re > 0.0 && g.im == 0.0);
-    assert_eq!(g.whirl, Whirl::Static);
-    assert!(close(g.forward_fraction, 0.5, 1e-12));
+    assert_eq!(g.whirl, Whirl::Forward);
+    assert_eq!(g.nr_weight, 1.0);
+    assert!(close(g.freq_hz, 1.15, 1e-12));
     // Outside, stable and whirling.
     let m = modes(&model, &[0.0, 0.0], 2.0, &p, &ModeOptions::default()).unwrap();
     assert!(
@@ -347,7 +359,7 @@ fn whirl_without_vector_reports_uses_freq_sign() {
             Whirl::Backward
         };
         assert_eq!(md.whirl, expect);
-        assert!(md.forward_fraction.is_nan());
+        assert!(md.nr_weight.is_nan());
     }
     // At ν_s = 1/2π Hz the lines −1/2π + ν_s are static.
     let nu = 1.0 / TAU;

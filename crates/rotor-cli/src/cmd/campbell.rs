@@ -18,7 +18,9 @@ pub struct CampbellArgs {
     pub model: ModelArgs,
     #[command(flatten)]
     pub sweep: SweepArgs,
-    /// CSV output: nu_s, the signed non-rotating frequency and Re s of each tracked mode.
+    /// CSV output: nu_s, then of each tracked mode the signed non-rotating frequency
+    /// (nu_k), Re s (re_k) and the lab weight (w_k: the share of the pair's motion the
+    /// laboratory sees at nu_k; below 1e-3 the line is an image).
     #[arg(long, value_name = "FILE", default_value = "campbell.csv")]
     pub csv: PathBuf,
     /// Plot output (.png or .svg, or `none`): |ν| against ν_s, a low-frequency panel,
@@ -37,6 +39,11 @@ pub struct CampbellArgs {
     /// the frequency axis.
     #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub zoom: Option<f64>,
+    /// How the plot draws images, the lines of lab weight below 1e-3 (a rotating-frame
+    /// model lists each motion at two frequencies; an image is the one the laboratory does
+    /// not see). Default: faint.
+    #[arg(long, value_enum, value_name = "HOW")]
+    pub images: Option<plot::Images>,
     /// Fail, writing nothing, if the analysis fails at any spin (by default such spins are
     /// reported and left out).
     #[arg(long, alias = "fail-fast")]
@@ -79,6 +86,13 @@ pub fn run(a: CampbellArgs) -> Result<()> {
                 Num(*v)
             );
         }
+        if let Some(how) = a.images {
+            let how = clap::ValueEnum::to_possible_value(&how).map(|v| v.get_name().to_string());
+            bail!(
+                "--images {}: it shapes the plot, and --plot none draws none",
+                how.unwrap_or_default()
+            );
+        }
     }
     let modes_out = a
         .modes_csv
@@ -111,6 +125,7 @@ pub fn run(a: CampbellArgs) -> Result<()> {
     let style = plot::CampbellStyle {
         fmax: a.fmax,
         zoom: a.zoom,
+        images: a.images.unwrap_or_default(),
     };
     let (csv_text, picture) = render(&c, info, plot_out.map(|p| p.1), &style);
     outputs.stage(csv_out, csv_text.as_bytes())?;
@@ -159,30 +174,27 @@ fn drop_leading(c: &mut Campbell, k: usize) {
     c.equilibria.drain(..k);
     c.failures.drain(..k);
     for m in &mut c.modes {
-        m.freq_hz.drain(..k);
-        m.re.drain(..k);
-        m.whirl.drain(..k);
-        m.label.drain(..k);
-        m.mac.drain(..k);
+        m.drain_front(k);
     }
 }
 
-/// The CSV: `nu_s`, then `nu_k` and `re_k` of each tracked mode.
+/// The CSV: `nu_s`, then `nu_k`, `re_k` and `w_k` (the lab weight) of each
+/// tracked mode.
 fn table(c: &Campbell) -> String {
     let m = c.modes.len();
-    let mut out = String::with_capacity(24 * (2 * m + 1) * (c.spins_hz.len() + 1));
+    let mut out = String::with_capacity(24 * (3 * m + 1) * (c.spins_hz.len() + 1));
     out.push_str("nu_s");
-    for k in 1..=m {
-        out.push_str(&format!(",nu_{k}"));
-    }
-    for k in 1..=m {
-        out.push_str(&format!(",re_{k}"));
+    for col in ["nu", "re", "w"] {
+        for k in 1..=m {
+            out.push_str(&format!(",{col}_{k}"));
+        }
     }
     out.push('\n');
     for (i, &nu) in c.spins_hz.iter().enumerate() {
         csv::push(&mut out, nu);
         csv::push_fields(&mut out, c.modes.iter().map(|md| md.freq_hz[i]));
         csv::push_fields(&mut out, c.modes.iter().map(|md| md.re[i]));
+        csv::push_fields(&mut out, c.modes.iter().map(|md| md.weight[i]));
         out.push('\n');
     }
     out
@@ -204,7 +216,7 @@ fn mode_table(c: &Campbell) -> String {
         csv::push(&mut out, nu);
         for md in &c.modes {
             out.push(',');
-            out.push_str(md.whirl[i].map_or("", super::whirl_str));
+            out.push_str(md.whirl[i].map_or("", rotor_sim::Whirl::as_str));
         }
         for md in &c.modes {
             out.push(',');

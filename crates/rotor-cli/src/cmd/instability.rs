@@ -6,7 +6,6 @@ use rotor_sim::Num;
 use rotor_sim::StabilityOptions;
 use serde_json::{Value, json};
 
-use super::whirl_str;
 use crate::load::{Loaded, ModelArgs, hint_for, load};
 use crate::sweep::{check_failures, check_range, spinner};
 
@@ -110,7 +109,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
             .map(|r| {
                 json!({"from_hz": r.from_hz, "to_hz": r.to_hz, "max_growth": r.max_growth,
                        "max_growth_at_hz": r.max_growth_at_hz, "kind": r.kind.to_string(),
-                       "freq_hz": r.freq_hz, "whirl": whirl_str(r.whirl),
+                       "freq_hz": r.freq_hz, "whirl": r.whirl.as_str(),
                        "from_err_hz": r.from_err_hz, "to_err_hz": r.to_err_hz,
                        "from_is_range_limit": r.from_is_range_limit, "to_is_range_limit": r.to_is_range_limit})
             })
@@ -167,7 +166,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
             r.max_growth,
             r.max_growth_at_hz,
             r.kind,
-            whirl_str(r.whirl),
+            r.whirl.as_str(),
             r.freq_hz
         );
     }

@@ -15,14 +15,3 @@ pub mod sensitivity;
 pub mod simulate;
 pub mod statespace;
 pub mod symbolic;
-
-use rotor_sim::Whirl;
-
-/// The whirl direction as written in tables and JSON.
-pub fn whirl_str(w: Whirl) -> &'static str {
-    match w {
-        Whirl::Forward => "forward",
-        Whirl::Backward => "backward",
-        Whirl::Static => "static",
-    }
-}

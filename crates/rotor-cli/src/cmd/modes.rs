@@ -5,7 +5,6 @@ use clap::Args;
 use rotor_sim::{Growth, InstabilityKind, Num};
 use serde_json::{Value, json};
 
-use super::whirl_str;
 use crate::growth;
 use crate::json::param_map;
 use crate::load::{ModelArgs, load, modes_at_spin};
@@ -43,7 +42,8 @@ pub fn run(a: ModesArgs) -> Result<()> {
                     .map(|(b, v)| (b.clone(), json!(v)))
                     .collect();
                 json!({"re": m.re, "im": m.im, "freq_rot_hz": m.freq_rot_hz, "freq_hz": m.freq_hz,
-                       "whirl": whirl_str(m.whirl), "label": c.label.map(|l| l.as_str()),
+                       "nr_weight": m.nr_weight.is_finite().then_some(m.nr_weight),
+                       "whirl": m.whirl.as_str(), "label": c.label.map(|l| l.as_str()),
                        "shape": shape, "energy_shares": shares})
             })
             .collect();
@@ -67,8 +67,8 @@ pub fn run(a: ModesArgs) -> Result<()> {
         println!("  {c:>10} = {q:+.12e}");
     }
     println!(
-        "{:>5} {:>16} {:>16} {:>14} {:>14}  {:<8} {:<12} kinetic energy by body",
-        "mode", "Re s (1/s)", "Im s (1/s)", "ν_rot (Hz)", "ν (Hz)", "whirl", "label"
+        "{:>5} {:>16} {:>16} {:>14} {:>14} {:>8}  {:<8} {:<12} kinetic energy by body",
+        "mode", "Re s (1/s)", "Im s (1/s)", "ν_rot (Hz)", "ν (Hz)", "lab wt", "whirl", "label"
     );
     for (k, (m, c)) in modes.modes.iter().zip(&named).enumerate() {
         let shares: Vec<String> = c
@@ -77,13 +77,14 @@ pub fn run(a: ModesArgs) -> Result<()> {
             .map(|(b, v)| format!("{b} {:.0}%", 100.0 * v))
             .collect();
         println!(
-            "{:>5} {:>16.6e} {:>16.9} {:>14.9} {:>14.9}  {:<8} {:<12} {}",
+            "{:>5} {:>16.6e} {:>16.9} {:>14.9} {:>14.9} {:>8}  {:<8} {:<12} {}",
             k + 1,
             m.re,
             m.im,
             m.freq_rot_hz,
             m.freq_hz,
-            whirl_str(m.whirl),
+            weight_text(m.nr_weight),
+            m.whirl.as_str(),
             c.label.map_or("-", |l| l.as_str()),
             shares.join(" ")
         );
@@ -100,10 +101,10 @@ pub fn run(a: ModesArgs) -> Result<()> {
     }
     if let Some(v) = unstable {
         println!(
-            "UNSTABLE: max Re s = {:.3e} 1/s (ν = {:.6} Hz, {} whirl)",
+            "UNSTABLE: max Re s = {:.3e} 1/s (a {} whirl at ν = {:.6} Hz in the laboratory)",
             v.max_re,
-            v.freq_hz,
-            whirl_str(v.whirl)
+            v.whirl.as_str(),
+            v.whirl_hz
         );
         match v.kind {
             InstabilityKind::Divergence => println!(
@@ -118,4 +119,16 @@ pub fn run(a: ModesArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// A lab weight in the table: four decimals, an exponent below 1e-3 (an
+/// image's weight is the size of the rotor's asymmetry), `-` without one.
+pub fn weight_text(w: f64) -> String {
+    if !w.is_finite() {
+        "-".into()
+    } else if w == 0.0 || w >= 1e-3 {
+        format!("{w:.4}")
+    } else {
+        format!("{w:.1e}")
+    }
 }

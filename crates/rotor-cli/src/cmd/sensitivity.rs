@@ -9,7 +9,6 @@ use rotor_sim::ModeSensitivity;
 use rotor_sim::Num;
 use serde_json::{Map, Value, json};
 
-use super::whirl_str;
 use crate::load::{Loaded, ModelArgs, load, modes_at_spin, param_index};
 
 #[derive(Debug, Args)]
@@ -127,7 +126,7 @@ pub fn run(a: SensitivityArgs) -> Result<()> {
             k + 1,
             m.freq_hz,
             m.re,
-            whirl_str(m.whirl),
+            m.whirl.as_str(),
             c.label
                 .map_or(String::new(), |l| format!(", {}", l.as_str()))
         );
