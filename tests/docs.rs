@@ -114,6 +114,79 @@ fn howto_ring_damper_decays_the_ring_modes_at_gamma_over_2j() {
     }
 }
 
+#[test]
+fn howto_ring_damper_is_a_rotating_damper_that_drives_the_differential_whirl_at_2_hz() {
+    let ring = howto("ggg-ring.rotor");
+    // Rates by lab whirl (signed, Hz) of the eigenvalues with ν_rot < 0
+    // (each motion once), at 2 Hz.
+    let at_2_hz = |set: &[(&str, f64)]| -> Vec<(f64, f64)> {
+        let ms = modes(&ring, &params(&ring, set), 2.0);
+        let mut w: Vec<(f64, f64)> = ms
+            .modes
+            .iter()
+            .filter(|m| m.freq_rot_hz < 0.0)
+            .map(|m| (m.whirl_hz, m.re))
+            .collect();
+        w.sort_by(|a, b| a.0.total_cmp(&b.0));
+        w
+    };
+    let rate = |w: &[(f64, f64)], nu: f64| -> f64 {
+        w.iter()
+            .find(|(f, _)| (f - nu).abs() < 2e-3)
+            .unwrap_or_else(|| panic!("no whirl at {nu} Hz: {w:?}"))
+            .1
+    };
+    // Γ_r alone (Q = ∞): the ring's whirls decay at Γ_r/2J times
+    // f_rot/ν (its rotating-frame over its lab frequency), the forward
+    // differential whirl, below the spin, grows.
+    let gamma = at_2_hz(&[("Q", f64::INFINITY), ("Gamma_r", 1000.0)]);
+    assert!(rel(rate(&gamma, -2.6281), -1.210945) < 1e-4, "{gamma:?}");
+    assert!(rel(rate(&gamma, 2.6281), -0.1643354) < 1e-4, "{gamma:?}");
+    assert!(rel(rate(&gamma, 0.11984), 1.001454e-3) < 1e-4, "{gamma:?}");
+    assert!(
+        rel(rate(&gamma, -0.11985), -1.128038e-3) < 1e-4,
+        "{gamma:?}"
+    );
+    // At rest the same damper decays the differential modes at −6.4·10⁻⁵ 1/s:
+    // at 2 Hz that rate times (1 − ν_s/ν_w) is the growth above.
+    let rest = positive(&modes(
+        &ring,
+        &params(&ring, &[("Q", f64::INFINITY), ("Gamma_r", 1000.0)]),
+        0.0,
+    ));
+    let factor = 1.0 - 2.0 / 0.11984;
+    assert!(rel(rest[0].1 * factor, rate(&gamma, 0.11984)) < 0.01);
+    // The suspensions' own loss (Q = 510, the ring's D_R_r with it) is zero at
+    // rest and at 2 Hz damps the ring's whirls while the differential one grows.
+    let q = at_2_hz(&[]);
+    assert!(rel(rate(&q, -2.6290), -4.728171e-4) < 1e-4, "{q:?}");
+    assert!(rel(rate(&q, 2.6290), -6.425009e-5) < 1e-4, "{q:?}");
+    assert!(rel(rate(&q, 0.11983), 1.561456e-4) < 1e-4, "{q:?}");
+    assert!(
+        positive(&modes(&ring, &params(&ring, &[]), 0.0))
+            .iter()
+            .all(|&(_, re)| re == 0.0)
+    );
+    // A damper on the lab velocity (Γ_NR on the inner cylinder) damps the
+    // differential whirls at 2 Hz at its rate at rest, and wins over Γ_r.
+    let nr = at_2_hz(&[("Q", f64::INFINITY), ("Gamma_NR", 100.0)]);
+    let nr_rest = positive(&modes(
+        &ring,
+        &params(&ring, &[("Q", f64::INFINITY), ("Gamma_NR", 100.0)]),
+        0.0,
+    ));
+    for nu in [-0.11983, 0.11983] {
+        assert!(rel(rate(&nr, nu), -2.444465e-3) < 1e-4, "{nr:?}");
+        assert!(rel(rate(&nr, nu), nr_rest[0].1) < 0.01, "{nr_rest:?}");
+    }
+    let both = at_2_hz(&[
+        ("Q", f64::INFINITY),
+        ("Gamma_r", 1000.0),
+        ("Gamma_NR", 100.0),
+    ]);
+    assert!(rel(rate(&both, 0.11984), -1.442962e-3) < 1e-4, "{both:?}");
+}
+
 // ---- How-to 2: an external force and a control force --------------------------
 
 #[test]
@@ -194,6 +267,52 @@ fn howto_control_spring_stiffens_only_the_differential_mode() {
     for (a, b) in at_rest("c_c").iter().zip(at_rest("c_l")) {
         assert!(rel(a.1, b.1) < 1e-9, "{a:?} vs {b:?}");
     }
+}
+
+// ---- results.md: self-centering of an exact rigid cylinder --------------------
+
+#[test]
+fn self_centering_of_an_exact_rigid_cylinder_uses_the_exact_effective_length() {
+    let model = common::interpreted("one-cylinder-rigid");
+    let p = params(&model, &[("R_H", 60.0), ("Q", f64::INFINITY)]);
+    let (m, ri, re, rh, len): (f64, f64, f64, f64, f64) = (1e4, 8.0, 10.9, 60.0, 4.5);
+    let (k, l, g, eps): (f64, f64, f64, f64) = (1e6, 0.5, 981.0, 2e-3);
+    let ix = m * (3.0 * ri * ri + 3.0 * re * re + rh * rh) / 12.0;
+    let iz = m * (ri * ri + re * re) / 2.0;
+    // The rigid body's L'² = L² + (I_ξ − I_ζ)/m (the appendix has I_ξ − 2 I_ζ).
+    let lp2 = len * len + (ix - iz) / m;
+    let wn2 = g / len + k * l * l / (m * len * len);
+    let nu_n = wn2.sqrt() / (2.0 * PI);
+    let pole = nu_n * len / lp2.sqrt();
+    let zero = len * nu_n / (lp2 - len * len).sqrt();
+    let limit = eps * (1.0 - len * len / lp2);
+    // The row of results.md.
+    assert!((lp2.sqrt() - 16.569).abs() < 5e-4, "L' = {}", lp2.sqrt());
+    assert!((lp2 / len - 61.01).abs() < 5e-3, "L~ = {}", lp2 / len);
+    assert!((pole - 0.640).abs() < 5e-4, "pole {pole}");
+    assert!((zero - 0.665).abs() < 5e-4, "zero {zero}");
+    assert!((limit * 1e4 - 18.52).abs() < 5e-3, "limit {limit}");
+    let dx = |nu: f64| {
+        let eq = equilibrium(&model, &p, nu);
+        report(&model, &p, &eq, "R")[0]
+    };
+    for nu in [0.2, 0.5, 0.8, 1.0, 2.0, 10.0] {
+        let want = eps - eps / (lp2 / (len * len) - wn2 / omega_of_hz(nu).powi(2));
+        assert!(
+            rel(dx(nu), want) < 1e-5,
+            "ν_s = {nu}: ΔX = {:e}, closed form {want:e}",
+            dx(nu)
+        );
+    }
+    assert!(
+        dx(0.99 * zero) * dx(1.01 * zero) < 0.0,
+        "ΔX changes sign at {zero}"
+    );
+    assert!(
+        (dx(10.0) * 1e4 - 18.519).abs() < 1e-3,
+        "{} µm",
+        dx(10.0) * 1e4
+    );
 }
 
 // ---- How-to 4: change coordinates ---------------------------------------------
