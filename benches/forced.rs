@@ -59,7 +59,7 @@ fn bench(c: &mut Criterion) {
                 .iter()
                 .map(|&f| {
                     plant
-                        .thermal_noise(f, 300.0, 0, &mut ws)
+                        .thermal_noise(f, 1.380649e-16 * 300.0, 0, &mut ws)
                         .expect("noise")
                         .psd
                 })

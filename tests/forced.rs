@@ -7,7 +7,7 @@
 
 use std::f64::consts::TAU;
 
-use rotor_sim::forced::{K_B, Plant, Workspace, input_indices, output_rows};
+use rotor_sim::forced::{Plant, Workspace, input_indices, output_rows};
 use rotor_sim::{EquilibriumOptions, Forcing, Model, c64, omega_of_hz};
 
 fn params(m: &dyn Model, set: &[(&str, f64)]) -> Vec<f64> {
@@ -54,6 +54,9 @@ fn jeffcott_g(m: f64, k: f64, c_r: f64, c_nr: f64, w: f64, big_w: f64) -> c64 {
     );
     d.inv()
 }
+
+/// k_B T at 300 K in the bundled models' cgs units (erg).
+const KT_300: f64 = 1.380649e-16 * 300.0;
 
 #[test]
 fn jeffcott_rotating_frame_receptance_is_the_closed_form() {
@@ -191,13 +194,15 @@ fn thermal_noise_integrates_to_equipartition() {
         let pl = plant(m, &p, nu, &["F_x"], &["r"]);
         let (mass, k) = (p[0], p[1]);
         let k_eff = k - mass * omega_of_hz(nu).powi(2);
-        let want = K_B * temperature / k_eff;
+        let kt = m
+            .info()
+            .units
+            .expect("jeffcott declares its units")
+            .boltzmann()
+            * temperature;
+        let want = kt / k_eff;
         let mut ws = Workspace::default();
-        let s = |f: f64| {
-            pl.thermal_noise(f, temperature, 0, &mut ws)
-                .expect("noise")
-                .psd
-        };
+        let s = |f: f64| pl.thermal_noise(f, kt, 0, &mut ws).expect("noise").psd;
         let cell = std::cell::RefCell::new(s);
         let g = |f: f64| (cell.borrow_mut())(f);
         let f0 = (k / mass).sqrt() / TAU;
@@ -230,7 +235,7 @@ fn noise_terms_split_the_damping_and_add_up() {
         );
     }
     let mut ws = Workspace::default();
-    let pt = pl.thermal_noise(2.0, 300.0, 0, &mut ws).expect("noise");
+    let pt = pl.thermal_noise(2.0, KT_300, 0, &mut ws).expect("noise");
     assert!(pt.terms.iter().all(|t| *t > 0.0), "{:?}", pt.terms);
     assert_eq!(pt.psd, pt.terms.iter().sum::<f64>());
 }
@@ -342,8 +347,8 @@ fn the_interpreted_models_give_the_same_response_and_noise() {
                 );
             }
             let mut ws = Workspace::default();
-            let na = a.thermal_noise(f, 300.0, 0, &mut ws).expect("noise");
-            let nb = b.thermal_noise(f, 300.0, 0, &mut ws).expect("noise");
+            let na = a.thermal_noise(f, KT_300, 0, &mut ws).expect("noise");
+            let nb = b.thermal_noise(f, KT_300, 0, &mut ws).expect("noise");
             for (x, y) in na.terms.iter().zip(&nb.terms) {
                 assert!((x - y).abs() <= 1e-12 * x.abs().max(1e-300), "{name} f {f}");
             }

@@ -36,28 +36,36 @@ fn unphysical_damping_is_rejected() {
     for name in rotor::bundled_names() {
         for m in models(name) {
             let info = m.info();
-            let q = info.param_index("Q").expect("every bundled model has Q");
-            // Q = 0 is infinite loss, Q < 0 is gain; Q = inf is no rotating damping.
-            for bad in [0.0, -5.0, -INF, f64::NAN] {
-                let e = info.check_param(q, bad).expect_err("rejected");
-                let msg = e.to_string();
-                assert!(msg.contains("`Q`") && msg.contains("(0, inf]"), "{msg}");
+            // The models with a suspension loss (all but the Stodola–Green and
+            // bearing models, which have viscous dampers only) declare Q.
+            if let Some(q) = info.param_index("Q") {
+                // Q = 0 is infinite loss, Q < 0 is gain; Q = inf is no rotating damping.
+                for bad in [0.0, -5.0, -INF, f64::NAN] {
+                    let e = info.check_param(q, bad).expect_err("rejected");
+                    let msg = e.to_string();
+                    assert!(msg.contains("`Q`") && msg.contains("(0, inf]"), "{msg}");
+                }
+                assert_eq!(info.check_param(q, INF), Ok(()));
+                assert_eq!(info.check_param(q, 1e-3), Ok(()));
             }
-            assert_eq!(info.check_param(q, INF), Ok(()));
-            assert_eq!(info.check_param(q, 1e-3), Ok(()));
-            for damping in ["Gamma_NR", "c_nr"] {
+            let dampers = ["Gamma_NR", "c_nr", "c", "c_X", "c_Y", "c_r"];
+            for damping in dampers {
                 if let Some(k) = info.param_index(damping) {
                     assert!(info.check_param(k, -1.0).is_err(), "{name}: {damping}");
                     assert_eq!(info.check_param(k, 0.0), Ok(()));
                 }
             }
-            let eps = info
-                .param_index("eps")
-                .expect("every bundled model has eps");
-            for ok in [-1.0, 0.0, 1e10] {
-                assert_eq!(info.check_param(eps, ok), Ok(()));
+            assert!(
+                info.param_index("Q").is_some()
+                    || dampers.iter().any(|d| info.param_index(d).is_some()),
+                "{name}: no damping parameter"
+            );
+            if let Some(eps) = info.param_index("eps") {
+                for ok in [-1.0, 0.0, 1e10] {
+                    assert_eq!(info.check_param(eps, ok), Ok(()));
+                }
+                assert!(info.check_param(eps, INF).is_err());
             }
-            assert!(info.check_param(eps, INF).is_err());
         }
     }
 }

@@ -199,6 +199,13 @@ pub fn cmrr_setup(
     signal: SignalArg,
     f_hz: Option<f64>,
 ) -> Result<rotor_sim::CmrrSetup> {
+    crate::load::rotating_frame_only(
+        info,
+        "cmrr",
+        "the common-mode rejection compares a signal fixed in the laboratory with one fixed \
+         in the rotor, which needs the rotor-fixed inputs of a rotating-frame model; the \
+         response to a lab input is `rotor response`",
+    )?;
     let c = input_indices(info, &[common]).map_err(|e| anyhow!("--common: {}", plain(&e)))?;
     let d = input_indices(info, &[differential])
         .map_err(|e| anyhow!("--differential: {}", plain(&e)))?;

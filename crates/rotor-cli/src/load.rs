@@ -53,6 +53,24 @@ pub struct Loaded {
     pub digest: Option<u64>,
 }
 
+/// Refuse an analysis (`what`) that is defined for a model written in the
+/// rotating frame when the model is written in the laboratory frame, with
+/// the reason (`why`).
+pub fn rotating_frame_only(info: &rotor_sim::ModelInfo, what: &str, why: &str) -> Result<()> {
+    if info.frame == rotor_sim::model::Frame::Lab {
+        bail!(
+            "{what}: model {} is written in the laboratory frame (`frame lab`); {why}",
+            info.name
+        );
+    }
+    Ok(())
+}
+
+/// Why `selfcenter` needs a rotating-frame model ([`rotating_frame_only`]).
+pub const SELFCENTER_NEEDS_ROTATING: &str = "self-centering is the equilibrium offset of the mass centres, fixed in a frame \
+         turning with the rotor; in the laboratory an unbalance is a force at ν_s, whose \
+         answer is `rotor response` at f = ν_s";
+
 /// Load the model named by the options and apply `--set`.
 pub fn load(args: &ModelArgs) -> Result<Loaded> {
     let (model, source, digest): (Box<dyn Model>, String, _) = match &args.model_file {

@@ -267,7 +267,7 @@ fn has_placeholder(s: &Stmt) -> bool {
     let mut names = Vec::new();
     let mut exprs: Vec<&Expr> = Vec::new();
     match &s.kind {
-        StmtKind::Model(_) => return false,
+        StmtKind::Model(_) | StmtKind::Frame(_) | StmtKind::Units(_) => return false,
         StmtKind::Param { value, range, .. } => {
             exprs.push(value);
             if let Some(r) = range {
@@ -1173,11 +1173,20 @@ fn dissipation_without_rates(name: &str, span: Span) -> Diag {
 /// that declares none): a warning, since the tools still list frequencies
 /// as seen from a frame turning at the spin.
 #[cold]
-fn spin_unused(spin: Option<&(String, Span)>, model_span: Span) -> Diag {
-    let help = "in the rotating frame the spin enters the kinetic energy (e.g. \
-                m*dot(V, cross(omega, R)) and the centrifugal potential); without it the model \
-                does not turn, and `ν = ν_rot + ν_s` shifts its frequencies by a spin it does \
-                not have";
+fn spin_unused(spin: Option<&(String, Span)>, model_span: Span, frame: rotor_model::Frame) -> Diag {
+    let help = match frame {
+        rotor_model::Frame::Rotating => {
+            "in the rotating frame the spin enters the kinetic energy (e.g. \
+             m*dot(V, cross(omega, R)) and the centrifugal potential); without it the model \
+             does not turn, and `ν = ν_rot + ν_s` shifts its frequencies by a spin it does \
+             not have; if the coordinates are fixed in the laboratory, declare `frame lab`"
+        }
+        rotor_model::Frame::Lab => {
+            "in a lab-frame model the spin enters where the energies use it (a spinning \
+             body's kinetic energy, a rotating damper written as c_r*(V - cross(omega, r))); \
+             without it nothing in the model spins, and every spin gives the same modes"
+        }
+    };
     match spin {
         Some((name, span)) => Diag::warning(
             "W0003",
@@ -1729,7 +1738,7 @@ fn lower_with(
         )
         .any(|v| cx.depends_on_exact(v, spin_sym));
     if !uses_spin && !coords.is_empty() {
-        warnings.push(spin_unused(spin.as_ref(), model_span));
+        warnings.push(spin_unused(spin.as_ref(), model_span, frame));
     }
     Ok(SymModel {
         ctx: cx,

@@ -23,9 +23,6 @@ use crate::error::{SimError, rad};
 use crate::linear::check_finite;
 use crate::model::{Matrices, Model, ModelInfo};
 
-/// Boltzmann's constant in the models' cgs units (erg/K).
-pub const K_B: f64 = 1.380649e-16;
-
 /// The linear plant about one equilibrium, with chosen inputs and outputs.
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -554,14 +551,16 @@ impl Plant {
         Ok(())
     }
 
-    /// The one-sided thermal-noise PSD of output `row` at `f_hz` and
-    /// temperature `kelvin`, by fluctuation–dissipation: each damping source
+    /// The one-sided thermal-noise PSD of output `row` at `f_hz` for the
+    /// thermal energy `kt` = k_B T, in the model's energy unit (Boltzmann's
+    /// constant of the model's declared units, [`crate::model::Units::boltzmann`],
+    /// times the temperature), by fluctuation–dissipation: each damping source
     /// `d` drives the generalized forces with `S_F = −4 k_B T sym(B1_d)`, and
     /// `S_y = h S_F h^†` with `h` the output's row of `C Z(Ω)⁻¹`.
     pub fn thermal_noise(
         &self,
         f_hz: f64,
-        kelvin: f64,
+        kt: f64,
         row: usize,
         ws: &mut Workspace,
     ) -> Result<NoisePoint, SimError> {
@@ -587,7 +586,7 @@ impl Plant {
                     }
                 }
                 // (+ 0.0: a source that does not act gives 0, not −0.)
-                -4.0 * K_B * kelvin * s + 0.0
+                -4.0 * kt * s + 0.0
             })
             .collect();
         Ok(NoisePoint {

@@ -27,16 +27,12 @@ pub fn run(a: CheckArgs) -> Result<()> {
         m.meta.derived.len(),
         m.meta.reports.len()
     );
+    println!("  frame:   {}", super::models::frame_and_units(&m.meta));
     println!("  inputs:  {}", super::models::list_or_none(&m.meta.inputs));
     println!(
         "  damping: {}",
         super::models::list_or_none(&m.meta.damping)
     );
-    if let Ok(model) = crate::interp::InterpretedModel::from_file(&file) {
-        for note in not_dissipative(&model) {
-            eprintln!("{note}");
-        }
-    }
     println!("  residual + Jacobian: {}", m.residual.counts);
     println!("  five matrices:       {}", m.matrices.counts);
     println!(
@@ -44,6 +40,9 @@ pub fn run(a: CheckArgs) -> Result<()> {
         m.timings.derive.as_secs_f64() * 1e3,
         m.timings.cse.as_secs_f64() * 1e3
     );
+    for note in not_dissipative(&crate::interp::InterpretedModel::new(m)) {
+        eprintln!("{note}");
+    }
     Ok(())
 }
 

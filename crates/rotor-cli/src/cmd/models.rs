@@ -14,6 +14,7 @@ pub fn run() -> Result<()> {
             crate::registry::model(name).ok_or_else(|| anyhow!("bundled model {name} vanished"))?;
         let i = m.info();
         let _ = writeln!(out, "{name}: {}", i.title);
+        let _ = writeln!(out, "  frame:       {}", frame_and_units(i));
         let _ = writeln!(out, "  coordinates: {}", i.coordinates.join(", "));
         let _ = writeln!(out, "  parameters (default, valid range, unit):");
         let defaults: Vec<String> = i
@@ -57,6 +58,16 @@ pub fn run() -> Result<()> {
     }
     print!("{out}");
     Ok(())
+}
+
+/// The frame a model is written in and its unit system, as `rotor models`
+/// and `rotor check` print them: `rotating; units cgs (k_B = 1.380649e-16 erg/K)`.
+pub fn frame_and_units(i: &rotor_sim::ModelInfo) -> String {
+    let units = match i.units {
+        Some(u) => format!("units {u} (k_B = {} {}/K)", Num(u.boltzmann()), u.energy()),
+        None => "no units declared (`rotor noise` needs a `units` line)".to_string(),
+    };
+    format!("{}; {units}", i.frame)
 }
 
 /// A comma-separated list, or `none`.

@@ -72,13 +72,21 @@ pub fn run(a: NoiseArgs) -> Result<()> {
             Num(a.temperature)
         );
     }
+    let units = info.units.ok_or_else(|| {
+        anyhow!(
+            "model {} declares no unit system, so Boltzmann's constant, and with it the \
+             thermal noise, is unknown: add `units cgs` (cm, g, s; k_B in erg/K) or `units si` \
+             (m, kg, s; k_B in J/K) to its model file",
+            info.name
+        )
+    })?;
+    let kt = units.boltzmann() * a.temperature;
     let mut outputs = Outputs::new();
     let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
-    let signal = a.signal.unwrap_or(SignalArg::Lab);
     let referral = a
         .refer_to
         .as_deref()
-        .map(|u| Referral::new(info, u, signal))
+        .map(|u| Referral::new(info, u, a.signal))
         .transpose()?;
     let inputs: Vec<&str> = referral.iter().flat_map(|r| r.inputs()).collect();
     let plant = plant_at(
@@ -126,7 +134,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     let mut referred = Vec::new();
     for &f in &freqs {
         let pt = plant
-            .thermal_noise(f, a.temperature, row, &mut ws)
+            .thermal_noise(f, kt, row, &mut ws)
             .map_err(|e| anyhow!("{e}"))?;
         if let Some(r) = &referral {
             plant
@@ -198,22 +206,40 @@ pub fn run(a: NoiseArgs) -> Result<()> {
 /// rotor) or with its Y′ twin (fixed in the laboratory), and its unit.
 struct Referral {
     input: String,
-    /// The Y′ twin, for a lab-fixed signal.
+    /// The Y′ twin, for a lab-fixed signal of a rotating-frame model.
     twin: Option<String>,
+    /// Whether the model is written in the laboratory frame: then the
+    /// input itself is a lab quantity, and no twin is needed.
+    lab_model: bool,
     /// The input's unit: the first field of its parameter's comment.
     unit: String,
 }
 
 impl Referral {
-    fn new(info: &rotor_sim::ModelInfo, input: &str, signal: SignalArg) -> Result<Referral> {
-        let twin = match signal {
-            SignalArg::Lab => Some(lab_twin(info, "--refer-to", input)?),
-            SignalArg::Rotor => None,
+    fn new(
+        info: &rotor_sim::ModelInfo,
+        input: &str,
+        signal: Option<SignalArg>,
+    ) -> Result<Referral> {
+        let lab_model = info.frame == rotor_sim::model::Frame::Lab;
+        if let (true, Some(s)) = (lab_model, signal) {
+            let s = clap::ValueEnum::to_possible_value(&s).map(|v| v.get_name().to_string());
+            bail!(
+                "--signal {}: model {} is written in the laboratory frame (`frame lab`), so its \
+                 input {input} is already fixed in the laboratory; leave --signal out",
+                s.unwrap_or_default(),
+                info.name
+            );
+        }
+        let twin = match (lab_model, signal.unwrap_or(SignalArg::Lab)) {
+            (false, SignalArg::Lab) => Some(lab_twin(info, "--refer-to", input)?),
+            _ => None,
         };
         let unit = input_unit(info, input);
         Ok(Referral {
             input: input.to_string(),
             twin,
+            lab_model,
             unit,
         })
     }
@@ -225,7 +251,11 @@ impl Referral {
 
     /// The signal's name, as `--signal` gives it.
     fn signal(&self) -> &'static str {
-        if self.twin.is_some() { "lab" } else { "rotor" }
+        if self.twin.is_some() || self.lab_model {
+            "lab"
+        } else {
+            "rotor"
+        }
     }
 
     /// The output `row`'s response to a unit signal, from `H` (outputs ×
@@ -248,6 +278,11 @@ impl Referral {
             Some(t) => format!(
                 "referred to {}: a signal fixed in the laboratory ({} with {t} as the pair (1, i): \
                  static at f = ν_s, turning at ν_s − f in the lab at f), in {unit} /√Hz",
+                self.input, self.input
+            ),
+            None if self.lab_model => format!(
+                "referred to {}: a signal fixed in the laboratory ({} at f; the model is written \
+                 in the laboratory frame), in {unit} /√Hz",
                 self.input, self.input
             ),
             None => format!(

@@ -45,7 +45,8 @@ pub struct ResponseArgs {
     #[command(flatten)]
     pub freqs: FreqArgs,
     /// The frame the input is fixed in; `inertial` pairs the input with its Y' twin
-    /// (`a_x` with `a_y`) and reads the output in the non-rotating frame.
+    /// (`a_x` with `a_y`) and reads the output in the non-rotating frame. For a model
+    /// written in the laboratory frame (`frame lab`) both mean its own inputs and outputs.
     #[arg(long, value_enum, default_value = "rotating")]
     pub input_frame: InputFrame,
     #[arg(long, help = crate::json::HELP)]
@@ -73,9 +74,12 @@ pub fn run(a: ResponseArgs) -> Result<()> {
             names.join(", ")
         )
     })?;
+    // A lab-frame model's inputs and outputs are lab quantities already:
+    // `inertial` is its own frame.
+    let lab_model = info.frame == rotor_sim::model::Frame::Lab;
     match a.input_frame {
-        InputFrame::Rotating => rotating(&a, &l, &freqs, dim, outputs, files),
-        InputFrame::Inertial => inertial(&a, &l, &freqs, dim, outputs, files),
+        InputFrame::Inertial if !lab_model => inertial(&a, &l, &freqs, dim, outputs, files),
+        _ => rotating(&a, &l, &freqs, dim, outputs, files),
     }
 }
 
@@ -118,7 +122,7 @@ fn rotating(
             )
             .collect();
         let obj = json!({
-            "model": info.name, "spin_hz": a.spin, "frame": "rotating", "input": a.input,
+            "model": info.name, "spin_hz": a.spin, "frame": info.frame.as_str(), "input": a.input,
             "output": a.output, "components": comps, "points": points,
         });
         println!("{}", serde_json::to_string_pretty(&obj)?);

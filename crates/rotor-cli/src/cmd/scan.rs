@@ -460,6 +460,11 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
             )
         }
         ScanAnalysis::Selfcenter => {
+            crate::load::rotating_frame_only(
+                info,
+                "--analysis selfcenter",
+                crate::load::SELFCENTER_NEEDS_ROTATING,
+            )?;
             let spin_hz = spin()?;
             let vectors = vector_reports(info);
             if vectors.is_empty() {

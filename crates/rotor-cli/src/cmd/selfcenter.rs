@@ -72,6 +72,11 @@ impl ClosedForm {
 pub fn run(a: SelfcenterArgs) -> Result<()> {
     let l = load(&a.model)?;
     let l = &l;
+    crate::load::rotating_frame_only(
+        l.model.info(),
+        "selfcenter",
+        crate::load::SELFCENTER_NEEDS_ROTATING,
+    )?;
     let spins = a.sweep.spins()?;
     let mut outputs = Outputs::new();
     let csv_out = outputs.plan(&a.csv, "--csv")?;
