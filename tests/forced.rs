@@ -468,3 +468,54 @@ fn ggg_lab_static_cmrr_is_flat_in_spin_away_from_the_critical_speeds() {
     }
     assert!(checked > 600);
 }
+
+/// An `active` force (a feedback damper) has no thermal noise: the how-to's
+/// control force, at two points in one statement, is one source, left out
+/// of the budget; the same law without `active` is a passive dashpot and
+/// counts.
+#[test]
+fn an_active_force_has_no_thermal_noise_and_a_force_pair_is_one_source() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/howto/ggg-force.rotor");
+    let text = std::fs::read_to_string(&path).expect("how-to model");
+    assert!(text.contains("at R_o = -F_ctl active"));
+    let passive_text = text.replace("at R_o = -F_ctl active", "at R_o = -F_ctl");
+    let active = rotor::interp::InterpretedModel::from_file(&path).expect("compiles");
+    let passive = rotor::interp::InterpretedModel::new(
+        rotor_gen::compile_str("passive", "passive.rotor", &passive_text).expect("compiles"),
+    );
+    for m in [&active, &passive] {
+        let d = &m.info().damping;
+        assert_eq!(
+            d.iter().filter(|d| d.as_str() == "control").count(),
+            1,
+            "{d:?}"
+        );
+    }
+    assert_eq!(active.info().active, ["control"]);
+    assert!(passive.info().active.is_empty());
+    let noise = |m: &dyn Model| {
+        let p = params(m, &[("c_l", 100.0)]);
+        let pl = plant(m, &p, 2.0, &[], &["dR_io"]);
+        let mut ws = Workspace::default();
+        let pt = pl.thermal_noise(2.0, KT_300, 0, &mut ws).expect("noise");
+        let names: Vec<String> = pl.thermal_sources().map(|d| d.0.clone()).collect();
+        (names, pt)
+    };
+    let (na, a) = noise(&active);
+    let (np, p) = (noise(&passive).0, noise(&passive).1);
+    assert!(!na.contains(&"control".to_string()), "{na:?}");
+    let k = np
+        .iter()
+        .position(|n| n == "control")
+        .expect("passive: a source");
+    assert!(p.terms[k] > 100.0 * a.psd, "{} vs {}", p.terms[k], a.psd);
+    // Without the control force the rest is the same, source by source.
+    let rest: Vec<f64> = (0..np.len())
+        .filter(|&j| j != k)
+        .map(|j| p.terms[j])
+        .collect();
+    assert_eq!(rest.len(), a.terms.len());
+    for (x, y) in rest.iter().zip(&a.terms) {
+        assert!((x - y).abs() <= 1e-12 * y.abs().max(1e-300), "{x} vs {y}");
+    }
+}

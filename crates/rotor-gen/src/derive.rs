@@ -94,14 +94,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     // Generalized forces 𝓕_j = Σ F·∂P/∂q_j − ∂D/∂q̇_j.
     let gen_force: Vec<Id> = (0..n)
         .map(|j| {
-            let mut terms: Vec<Id> = m
-                .forces
-                .iter()
-                .map(|f| {
-                    let dp = cx.vdiff(f.at, q[j]);
-                    cx.dot(f.value, dp)
-                })
-                .collect();
+            let mut terms: Vec<Id> = m.forces.iter().map(|f| f.generalized(cx, q[j])).collect();
             let dd = cx.diff(m.dissipation, u[j]);
             terms.push(cx.neg(dd));
             cx.sum(terms)
@@ -242,6 +235,11 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
             coordinate_ranges: m.coord_ranges.clone(),
             reports: rep_meta,
             inputs: input_names,
+            active: damping_names
+                .iter()
+                .filter(|d| m.forces.iter().any(|f| f.active && &f.name == *d))
+                .cloned()
+                .collect(),
             damping: damping_names,
             kinetic: kinetic_names,
             frame: m.frame,
@@ -313,10 +311,7 @@ fn damping_parts(m: &SymModel, at_rest: &mut impl FnMut(Id) -> Id) -> (Vec<Strin
         }
     };
     for f in &m.forces {
-        let force_j: Vec<Id> = q
-            .iter()
-            .map(|&qj| cx.dot(f.value, cx.vdiff(f.at, qj)))
-            .collect();
+        let force_j: Vec<Id> = q.iter().map(|&qj| f.generalized(cx, qj)).collect();
         let part = (0..n * n)
             .map(|jk| at_rest(cx.diff(force_j[jk / n], u[jk % n])))
             .collect();
@@ -340,7 +335,7 @@ pub fn input_params(m: &SymModel) -> Vec<String> {
     let cx = &m.ctx;
     let rates: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
     let mut elsewhere = vec![m.kinetic, m.potential, m.dissipation];
-    elsewhere.extend(m.forces.iter().flat_map(|f| f.at.0));
+    elsewhere.extend(m.forces.iter().flat_map(|f| f.points()));
     for (_, v) in &m.reports {
         match v {
             Val::S(s) => elsewhere.push(*s),
@@ -354,11 +349,11 @@ pub fn input_params(m: &SymModel) -> Vec<String> {
         es.flat_map(|e| cx.symbols_in(e)).collect()
     };
     let in_elsewhere = symbols(&mut elsewhere.iter().copied());
-    let in_values = symbols(&mut m.forces.iter().flat_map(|f| f.value.0));
+    let in_values = symbols(&mut m.forces.iter().flat_map(|f| f.values()));
     m.params
         .iter()
         .filter(|p| {
-            let values = || m.forces.iter().flat_map(|f| f.value.0);
+            let values = || m.forces.iter().flat_map(|f| f.values());
             !in_elsewhere.contains(&p.sym)
                 && in_values.contains(&p.sym)
                 && values().all(|c| {

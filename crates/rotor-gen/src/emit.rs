@@ -409,6 +409,7 @@ fn info_tokens(meta: &ModelInfo) -> TokenStream {
         reports,
         inputs,
         damping,
+        active,
         kinetic,
         frame,
         units,
@@ -430,6 +431,7 @@ fn info_tokens(meta: &ModelInfo) -> TokenStream {
     });
     let inputs = strs(inputs.iter().cloned());
     let damping = strs(damping.iter().cloned());
+    let active = strs(active.iter().cloned());
     let kinetic = strs(kinetic.iter().cloned());
     let frame = match frame {
         rotor_model::Frame::Rotating => quote!(::rotor_sim::model::Frame::Rotating),
@@ -454,6 +456,7 @@ fn info_tokens(meta: &ModelInfo) -> TokenStream {
             reports: Vec::from([#(#reports),*]),
             inputs: Vec::from([#(#inputs),*]),
             damping: Vec::from([#(#damping),*]),
+            active: Vec::from([#(#active),*]),
             kinetic: Vec::from([#(#kinetic),*]),
             frame: #frame,
             units: #units,

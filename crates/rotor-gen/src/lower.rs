@@ -46,15 +46,37 @@ pub struct ParamDecl {
 
 pub use rotor_model::ParamRange;
 
-/// A generalized force contribution: a force vector at a point.
+/// A force source: force vectors at one or several points (a force pair
+/// between two bodies is one source).
 #[derive(Debug, Clone)]
 pub struct ForceDecl {
     /// Name.
     pub name: String,
-    /// Point of application `P(q)`.
-    pub at: Vec3,
-    /// Force `F(q, q̇)`.
-    pub value: Vec3,
+    /// Each point of application `P(q)` with the force `F(q, q̇)` there.
+    pub parts: Vec<(Vec3, Vec3)>,
+    /// Marked `active` (a feedback force: no thermal noise).
+    pub active: bool,
+}
+
+impl ForceDecl {
+    /// Its generalized force along `q`: `Σ F·∂P/∂q` over its points.
+    pub fn generalized(&self, cx: &Ctx, q: Id) -> Id {
+        cx.sum(
+            self.parts
+                .iter()
+                .map(|(at, value)| cx.dot(*value, cx.vdiff(*at, q))),
+        )
+    }
+
+    /// The components of its points of application.
+    pub fn points(&self) -> impl Iterator<Item = Id> + '_ {
+        self.parts.iter().flat_map(|(at, _)| at.0)
+    }
+
+    /// The components of its force vectors.
+    pub fn values(&self) -> impl Iterator<Item = Id> + '_ {
+        self.parts.iter().flat_map(|(_, value)| value.0)
+    }
 }
 
 /// The model as symbolic expressions, ready for differentiation.
@@ -131,7 +153,7 @@ const FUNCTIONS: &[(&str, &str)] = &[
 const BUILTIN_CONSTS: &[&str] = &["pi"];
 
 /// Words of the statement syntax that are not statement keywords.
-const SYNTAX_WORDS: &[&str] = &["rate", "start", "at"];
+const SYNTAX_WORDS: &[&str] = &["rate", "start", "at", "active"];
 
 /// How deep lowering may recurse: through an expression tree and on into
 /// the definitions it uses first (a definition is lowered at its first
@@ -283,7 +305,7 @@ fn has_placeholder(s: &Stmt) -> bool {
                 exprs.extend([&r.lo, &r.hi]);
             }
         }
-        StmtKind::Force { at, value } => exprs.extend([at, value]),
+        StmtKind::Force { parts, .. } => exprs.extend(parts.iter().flat_map(|(a, v)| [a, v])),
         StmtKind::Spin | StmtKind::Report(None) => {}
         _ => exprs.extend(deferred_expr(s)),
     }
@@ -1581,10 +1603,15 @@ fn lower_with(
                     _ => lw.ensure_reported(s),
                 }
             }
-            StmtKind::Force { at, value } => {
-                let p = lw.vector(at, &format!("the point of application of `{name}`"));
-                let f = lw.vector(value, &describe_stmt(s));
-                if let (Some(p), Some(f)) = (p, f) {
+            StmtKind::Force { parts, active } => {
+                let mut lowered = Vec::with_capacity(parts.len());
+                for (at, value) in parts {
+                    let p = lw.vector(at, &format!("the point of application of `{name}`"));
+                    let f = lw.vector(value, &describe_stmt(s));
+                    let (Some(p), Some(f)) = (p, f) else {
+                        lw.ensure_reported(s);
+                        continue;
+                    };
                     if let Some(r) = lw
                         .rate_syms
                         .iter()
@@ -1602,15 +1629,16 @@ fn lower_with(
                                 "the point of application is a position: a function of the coordinates only",
                             ),
                         );
-                    } else {
-                        forces.push(ForceDecl {
-                            name: name.to_string(),
-                            at: p,
-                            value: f,
-                        });
+                        continue;
                     }
-                } else {
-                    lw.ensure_reported(s);
+                    lowered.push((p, f));
+                }
+                if lowered.len() == parts.len() {
+                    forces.push(ForceDecl {
+                        name: name.to_string(),
+                        parts: lowered,
+                        active: *active,
+                    });
                 }
             }
             StmtKind::Report(value) => {
@@ -1731,11 +1759,7 @@ fn lower_with(
     let dd = cx.sum(dissipation.iter().map(|d| d.1));
     let uses_spin = [t, u, dd]
         .into_iter()
-        .chain(
-            forces
-                .iter()
-                .flat_map(|f| f.value.0.iter().chain(&f.at.0).copied()),
-        )
+        .chain(forces.iter().flat_map(|f| f.values().chain(f.points())))
         .any(|v| cx.depends_on_exact(v, spin_sym));
     if !uses_spin && !coords.is_empty() {
         warnings.push(spin_unused(spin.as_ref(), model_span, frame));

@@ -84,11 +84,7 @@ pub fn quantity(m: &SymModel, what: What, inputs: &[String]) -> Quantity {
     let lag = || cx.sub(m.kinetic, m.potential);
     // 𝓕_j = Σ F·∂P/∂q_j − ∂D/∂q̇_j
     let gen_force = |j: usize| {
-        let mut terms: Vec<Id> = m
-            .forces
-            .iter()
-            .map(|f| cx.dot(f.value, cx.vdiff(f.at, q[j])))
-            .collect();
+        let mut terms: Vec<Id> = m.forces.iter().map(|f| f.generalized(cx, q[j])).collect();
         terms.push(cx.neg(cx.diff(m.dissipation, u[j])));
         cx.sum(terms)
     };

@@ -614,11 +614,15 @@ pub enum StmtKind {
     /// `potential NAME = expr`: a term of U.
     Potential(Expr),
     /// `force NAME at POINT = FORCE`.
+    /// `force NAME at POINT = FORCE [, at POINT = FORCE …] [active]`: one
+    /// force source, acting at one or several points (each pair a point of
+    /// application and the force there); `active` marks a feedback force,
+    /// which has no thermal noise.
     Force {
-        /// Point of application.
-        at: Expr,
-        /// Force vector.
-        value: Expr,
+        /// (point of application, force vector) of each point it acts at.
+        parts: Vec<(Expr, Expr)>,
+        /// Marked `active`.
+        active: bool,
     },
     /// `dissipation NAME = expr`: a term of D.
     Dissipation(Expr),
@@ -1134,7 +1138,26 @@ impl Parser<'_> {
                 let at = self.expr()?;
                 self.expect_punct('=', help)?;
                 let value = self.expr()?;
-                (StmtKind::Force { at, value }, name)
+                let mut parts = vec![(at, value)];
+                // Further points of the same force: `, at POINT = FORCE`.
+                while self.eat_punct(',') {
+                    let more = "a force acting at several points lists them: \
+                                `force NAME at P1 = F1, at P2 = F2`";
+                    match self.peek().tok.clone() {
+                        Tok::Ident(s) if s == "at" => {
+                            self.bump();
+                        }
+                        _ => return self.expected("`at POINT` after the comma", more),
+                    }
+                    let at = self.expr()?;
+                    self.expect_punct('=', more)?;
+                    parts.push((at, self.expr()?));
+                }
+                let active = matches!(&self.peek().tok, Tok::Ident(s) if s == "active");
+                if active {
+                    self.bump();
+                }
+                (StmtKind::Force { parts, active }, name)
             }
             "report" => {
                 let name = self.name(
@@ -1585,8 +1608,8 @@ fn placeholder_stmt(p: Partial) -> Option<Stmt> {
         "potential" => StmtKind::Potential(ph()),
         "dissipation" => StmtKind::Dissipation(ph()),
         "force" => StmtKind::Force {
-            at: ph(),
-            value: ph(),
+            parts: vec![(ph(), ph())],
+            active: false,
         },
         "report" => StmtKind::Report(Some(ph())),
         _ => StmtKind::Let(ph()),

@@ -178,6 +178,10 @@ pub struct ModelInfo {
     /// The damping sources (each rate-dependent `force` and each
     /// `dissipation` term), in the order of rotor-sim's `Model::damping_terms`.
     pub damping: Vec<String>,
+    /// The damping sources that are active forces (`force … active`: a
+    /// feedback force, which fluctuation–dissipation does not cover, so it
+    /// has no thermal noise), a subset of [`ModelInfo::damping`].
+    pub active: Vec<String>,
     /// The `kinetic` statements that have a part of the mass matrix, in the
     /// order of rotor-sim's `Model::kinetic_terms` (written one per body, they give
     /// each body's share of a mode's kinetic energy).
@@ -325,6 +329,12 @@ impl ModelInfo {
             Frame::Rotating => spin_hz,
             Frame::Lab => 0.0,
         }
+    }
+
+    /// Whether the damping source `name` is an active force
+    /// ([`ModelInfo::active`]).
+    pub fn is_active(&self, name: &str) -> bool {
+        self.active.iter().any(|a| a == name)
     }
 
     /// Whether the parameter `name` is an input (see [`ModelInfo::inputs`]).

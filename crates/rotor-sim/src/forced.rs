@@ -43,6 +43,9 @@ pub struct Plant {
     /// The damping sources' parts of B1 (name, n × n row-major), in the
     /// order of [`ModelInfo::damping`]; they add up to B1.
     pub damping: Vec<(String, Vec<f64>)>,
+    /// Whether each damping source is an active force ([`ModelInfo::active`]),
+    /// left out of the thermal noise.
+    pub active: Vec<bool>,
     /// The inputs' parameter indices and the outputs' report rows.
     input_index: Vec<usize>,
     output_rows: Vec<usize>,
@@ -194,6 +197,12 @@ impl Plant {
                 .iter()
                 .take(nd)
                 .map(|name| (name.clone(), vec![0.0; n * n]))
+                .collect(),
+            active: info
+                .damping
+                .iter()
+                .take(nd)
+                .map(|d| info.is_active(d))
                 .collect(),
             input_index: inputs.to_vec(),
             output_rows: outputs.iter().map(|o| o.0).collect(),
@@ -524,12 +533,23 @@ impl Plant {
         })
     }
 
-    /// Check that every damping source dissipates at this equilibrium, as
-    /// fluctuation–dissipation needs ([`dissipation_of`]); the first that
-    /// does not is named, with its most negative eigenvalue.
+    /// The damping sources that have thermal noise (all but the active
+    /// forces), with their parts of B1, in the order of [`Plant::damping`].
+    pub fn thermal_sources(&self) -> impl Iterator<Item = &(String, Vec<f64>)> {
+        self.damping
+            .iter()
+            .zip(&self.active)
+            .filter(|(_, a)| !**a)
+            .map(|(d, _)| d)
+    }
+
+    /// Check that every passive damping source ([`Plant::thermal_sources`])
+    /// dissipates at this equilibrium, as fluctuation–dissipation needs
+    /// ([`dissipation_of`]); the first that does not is named, with its most
+    /// negative eigenvalue.
     pub fn check_dissipative(&self) -> Result<(), SimError> {
         let n = self.n();
-        for (name, b1) in &self.damping {
+        for (name, b1) in self.thermal_sources() {
             match dissipation_of(n, b1) {
                 Dissipation::Dissipative => {}
                 Dissipation::NotFinite => {
@@ -554,9 +574,10 @@ impl Plant {
     /// The one-sided thermal-noise PSD of output `row` at `f_hz` for the
     /// thermal energy `kt` = k_B T, in the model's energy unit (Boltzmann's
     /// constant of the model's declared units, [`crate::model::Units::boltzmann`],
-    /// times the temperature), by fluctuation–dissipation: each damping source
-    /// `d` drives the generalized forces with `S_F = −4 k_B T sym(B1_d)`, and
-    /// `S_y = h S_F h^†` with `h` the output's row of `C Z(Ω)⁻¹`.
+    /// times the temperature), by fluctuation–dissipation: each passive
+    /// damping source `d` ([`Plant::thermal_sources`], whose order the terms
+    /// follow) drives the generalized forces with `S_F = −4 k_B T sym(B1_d)`,
+    /// and `S_y = h S_F h^†` with `h` the output's row of `C Z(Ω)⁻¹`.
     pub fn thermal_noise(
         &self,
         f_hz: f64,
@@ -575,8 +596,7 @@ impl Plant {
         self.solve_transposed(f_hz, &self.c[row * n..(row + 1) * n], ws)?;
         let h = &ws.x;
         let terms: Vec<f64> = self
-            .damping
-            .iter()
+            .thermal_sources()
             .map(|(_, b1)| {
                 let mut s = 0.0;
                 for j in 0..n {

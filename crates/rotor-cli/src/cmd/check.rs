@@ -29,10 +29,7 @@ pub fn run(a: CheckArgs) -> Result<()> {
     );
     println!("  frame:   {}", super::models::frame_and_units(&m.meta));
     println!("  inputs:  {}", super::models::list_or_none(&m.meta.inputs));
-    println!(
-        "  damping: {}",
-        super::models::list_or_none(&m.meta.damping)
-    );
+    println!("  damping: {}", super::models::damping_list(&m.meta));
     println!("  residual + Jacobian: {}", m.residual.counts);
     println!("  five matrices:       {}", m.matrices.counts);
     println!(
@@ -61,7 +58,8 @@ fn not_dissipative(model: &dyn rotor_sim::Model) -> Vec<String> {
         let mut parts = vec![0.0; k * n * n];
         model.damping_terms(q, rotor_sim::omega_of_hz(spin_hz), &p, &mut parts);
         for (name, b1) in info.damping.iter().zip(parts.chunks_exact(n * n)) {
-            if warned.contains(&name.as_str()) {
+            // (An active force may feed energy: it has no thermal noise.)
+            if warned.contains(&name.as_str()) || info.is_active(name) {
                 continue;
             }
             if let Dissipation::FeedsEnergy { lowest, .. } = dissipation_of(n, b1) {

@@ -44,7 +44,7 @@ pub fn run() -> Result<()> {
             let _ = writeln!(out, "{}", line.trim_end());
         }
         let _ = writeln!(out, "  inputs:      {}", list_or_none(&i.inputs));
-        let _ = writeln!(out, "  damping:     {}", list_or_none(&i.damping));
+        let _ = writeln!(out, "  damping:     {}", damping_list(i));
         let reports: Vec<String> = i.reports.iter().map(|r| r.name.clone()).collect();
         let _ = writeln!(out, "  outputs:     {}", list_or_none(&reports));
         if !i.derived.is_empty() {
@@ -68,6 +68,22 @@ pub fn frame_and_units(i: &rotor_sim::ModelInfo) -> String {
         None => "no units declared (`rotor noise` needs a `units` line)".to_string(),
     };
     format!("{}; {units}", i.frame)
+}
+
+/// The damping sources, the active forces marked: `F_NR, F_ctl (active), D_R`.
+pub fn damping_list(i: &rotor_sim::ModelInfo) -> String {
+    let names: Vec<String> = i
+        .damping
+        .iter()
+        .map(|d| {
+            if i.is_active(d) {
+                format!("{d} (active)")
+            } else {
+                d.clone()
+            }
+        })
+        .collect();
+    list_or_none(&names)
 }
 
 /// A comma-separated list, or `none`.

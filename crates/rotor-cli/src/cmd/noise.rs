@@ -125,6 +125,14 @@ pub fn run(a: NoiseArgs) -> Result<()> {
             info.name
         );
     }
+    if plant.thermal_sources().next().is_none() {
+        bail!(
+            "model {}: its damping sources are all active forces ({}), which have no thermal \
+             noise (fluctuation–dissipation covers passive losses only)",
+            info.name,
+            info.active.join(", ")
+        );
+    }
     plant
         .check_dissipative()
         .map_err(|e| anyhow!("model {}: {}", info.name, crate::forced::plain(&e)))?;
@@ -158,7 +166,8 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         }
     }
     let budget = Budget {
-        names: plant.damping.iter().map(|d| d.0.as_str()).collect(),
+        names: plant.thermal_sources().map(|d| d.0.as_str()).collect(),
+        active: &info.active,
         output: &plant.outputs[row],
         points,
         referral: referral.as_ref(),
@@ -296,8 +305,10 @@ impl Referral {
 /// A noise budget: the thermal noise of one output at each frequency, by
 /// damping source, and referred to an input where asked.
 struct Budget<'a> {
-    /// The damping sources, in the order of each point's terms.
+    /// The passive damping sources, in the order of each point's terms.
     names: Vec<&'a str>,
+    /// The active forces, left out (no thermal noise).
+    active: &'a [String],
     /// The output (a report's component).
     output: &'a str,
     points: Vec<NoisePoint>,
@@ -339,6 +350,7 @@ impl Budget<'_> {
             "temperature_k": a.temperature, "refer_to": a.refer_to,
             "signal": self.referral.map(Referral::signal),
             "referred_unit": self.referral.map(|r| r.unit.as_str()),
+            "left_out_active": self.active,
             "points": pts,
         })
     }
@@ -399,6 +411,13 @@ impl Budget<'_> {
     fn print_table(&self) {
         if let Some(r) = self.referral {
             println!("{}", r.words());
+        }
+        if !self.active.is_empty() {
+            println!(
+                "left out: {} (active: a feedback force has no thermal noise of its own; its \
+                 sensor's and actuator's noise is not in this model)",
+                self.active.join(", ")
+            );
         }
         let mut head = format!("{:>14} {:>13}", "f (Hz)", "ASD (/√Hz)");
         for n in &self.names {
