@@ -100,6 +100,13 @@ impl Model for InterpretedModel {
         });
     }
 
+    fn loss_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+        let len = self.compiled.meta.loss.len() * self.compiled.meta.n() * self.compiled.meta.n();
+        self.run(&self.compiled.loss, q, omega, p, |o| {
+            out[..len].copy_from_slice(&o[..len])
+        });
+    }
+
     fn kinetic_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
         let len =
             self.compiled.meta.kinetic.len() * self.compiled.meta.n() * self.compiled.meta.n();

@@ -71,6 +71,20 @@ pub const SELFCENTER_NEEDS_ROTATING: &str = "self-centering is the equilibrium o
          turning with the rotor; in the laboratory an unbalance is a force at ν_s, whose \
          answer is `rotor response` at f = ν_s";
 
+/// For the time-domain commands (`simulate`, `statespace`): say that a
+/// model's structural losses (`potential … loss PHI`) are their viscous
+/// equivalents at f = ν_s there, exact only at that frequency.
+pub fn note_viscous_equivalent(info: &rotor_sim::ModelInfo) {
+    if !info.loss.is_empty() {
+        eprintln!(
+            "note: the structural loss of {} is its viscous equivalent at f = ν_s here (a state \
+             space cannot hold a loss whose sign follows the frequency's); `response`, `noise`, \
+             `cmrr` and the modes use the exact loss",
+            info.loss.join(", ")
+        );
+    }
+}
+
 /// Load the model named by the options and apply `--set`.
 pub fn load(args: &ModelArgs) -> Result<Loaded> {
     let (model, source, digest): (Box<dyn Model>, String, _) = match &args.model_file {
@@ -88,6 +102,7 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
                 &c.residual_params,
                 &c.damping,
                 &c.kinetic,
+                &c.loss,
                 &c.matrices_tangent,
                 &c.lagrangian,
             ];
@@ -304,7 +319,8 @@ pub fn hint_for(l: &Loaded, e: &rotor_sim::SimError) -> String {
 /// The bundled models with the same physics in other coordinates (e.g.
 /// `ggg-tilt` for `ggg`): only when the loaded model is a bundled one, or a
 /// file whose description is that of the bundled model of its name, and
-/// only twins `NAME-…` with the same parameters and defaults. A user's file
+/// only twins `NAME-…` with the same parameters and defaults, the same
+/// structural losses and the same frame. A user's file
 /// that merely shares a name's prefix gets none.
 pub fn regular_twins(l: &Loaded) -> Vec<&'static str> {
     let info = l.model.info();
@@ -315,7 +331,10 @@ pub fn regular_twins(l: &Loaded) -> Vec<&'static str> {
         return Vec::new();
     }
     let same_params = |other: &rotor_sim::ModelInfo| {
-        other.params.len() == info.params.len()
+        // (The same losses and frame too: `ggg-tilt-hysteretic` is other physics.)
+        other.loss == info.loss
+            && other.frame == info.frame
+            && other.params.len() == info.params.len()
             && other
                 .params
                 .iter()

@@ -50,6 +50,9 @@ pub struct CompiledModel {
     /// Outputs: each `kinetic` statement's part of M (n×n, row-major), in
     /// the order of `meta.kinetic`; they add up to M.
     pub kinetic: Tape,
+    /// Outputs: each lossy potential's φ·K_el, its loss factor times its
+    /// Hessian ∂²U/∂q∂q (n×n, row-major), in the order of `meta.loss`.
+    pub loss: Tape,
     /// Inputs `[q, ω_s, p, δq, δp]`; outputs: the directional derivative of
     /// M, A2, C2, A1, B1 (as in `matrices`) along `(δq, δp)`: the first-order
     /// change of each matrix when the coordinates move by `δq` and the
@@ -204,6 +207,8 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let damping = build(&inputs, &damping_out);
     let (kinetic_names, kinetic_out) = mass_parts(m, &mut at_rest);
     let kinetic = build(&inputs, &kinetic_out);
+    let loss_out = loss_parts(m);
+    let loss = build(&inputs, &loss_out);
     let (tangent_inputs, tangent_out) = matrices_tangent(m, &inputs, &mat_out);
     let matrices_tangent = build(&tangent_inputs, &tangent_out);
     let input_names = input_params(m);
@@ -242,6 +247,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
                 .collect(),
             damping: damping_names,
             kinetic: kinetic_names,
+            loss: m.loss_terms.iter().map(|l| l.0.clone()).collect(),
             frame: m.frame,
             units: m.units,
         },
@@ -253,6 +259,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         residual_params,
         damping,
         kinetic,
+        loss,
         matrices_tangent,
         lagrangian,
         timings: Timings {
@@ -325,6 +332,21 @@ fn damping_parts(m: &SymModel, at_rest: &mut impl FnMut(Id) -> Id) -> (Vec<Strin
         keep(name, part, &mut out);
     }
     (names, out)
+}
+
+/// Each lossy potential's loss factor times its Hessian, `φ ∂²U/∂q_j∂q_k`
+/// (n×n each, row-major), in file order.
+fn loss_parts(m: &SymModel) -> Vec<Id> {
+    let cx = &m.ctx;
+    let q: Vec<Id> = m.coords.iter().map(|c| c.1).collect();
+    let mut out = Vec::new();
+    for (_, u, phi) in &m.loss_terms {
+        let grad: Vec<Id> = q.iter().map(|&qj| cx.diff(*u, qj)).collect();
+        for g in &grad {
+            out.extend(q.iter().map(|&qk| cx.mul(*phi, cx.diff(*g, qk))));
+        }
+    }
+    out
 }
 
 /// The parameters that are force amplitudes: each appears in some `force`

@@ -411,6 +411,7 @@ fn info_tokens(meta: &ModelInfo) -> TokenStream {
         damping,
         active,
         kinetic,
+        loss,
         frame,
         units,
     } = meta;
@@ -432,6 +433,7 @@ fn info_tokens(meta: &ModelInfo) -> TokenStream {
     let inputs = strs(inputs.iter().cloned());
     let damping = strs(damping.iter().cloned());
     let active = strs(active.iter().cloned());
+    let loss = strs(loss.iter().cloned());
     let kinetic = strs(kinetic.iter().cloned());
     let frame = match frame {
         rotor_model::Frame::Rotating => quote!(::rotor_sim::model::Frame::Rotating),
@@ -457,6 +459,7 @@ fn info_tokens(meta: &ModelInfo) -> TokenStream {
             inputs: Vec::from([#(#inputs),*]),
             damping: Vec::from([#(#damping),*]),
             active: Vec::from([#(#active),*]),
+            loss: Vec::from([#(#loss),*]),
             kinetic: Vec::from([#(#kinetic),*]),
             frame: #frame,
             units: #units,
@@ -499,6 +502,17 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
     let pidx: Vec<Literal> = (0..np).map(Literal::usize_unsuffixed).collect();
     let nl = Literal::usize_unsuffixed(n);
     let npl = Literal::usize_unsuffixed(np);
+    let nloss = Literal::usize_unsuffixed(meta.loss.len());
+    // Only a model with a loss factor overrides the default (nothing).
+    let loss_fn = if meta.loss.is_empty() {
+        quote!()
+    } else {
+        quote! {
+            fn loss_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+                assert!(q.len() == #nl && p.len() == #npl && out.len() >= #nloss * #nl * #nl);
+            }
+        }
+    };
     let nrl = Literal::usize_unsuffixed(nrep);
     let ndl = Literal::usize_unsuffixed(nder);
     let ops = Literal::usize_unsuffixed(m.matrices.counts.tape);
@@ -610,6 +624,8 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
                 assert!(q.len() == #nl && p.len() == #npl && out.len() >= #nkin * #nl * #nl);
             }
 
+            #loss_fn
+
             fn matrices_tangent(&self, q: &[f64], omega: f64, p: &[f64], dq: &[f64], dp: &[f64], out: &mut ::rotor_sim::Matrices) {
                 assert!(q.len() == #nl && p.len() == #npl && dq.len() == #nl && dp.len() == #npl && out.n == #nl);
                 let ::rotor_sim::Matrices { m, a2, c2, a1, b1, .. } = out;
@@ -681,6 +697,7 @@ pub fn emit_file(m: &CompiledModel) -> syn::File {
                 "kinetic_terms" => {
                     tape_stmts(&m.kinetic, &ins, &[("out", meta.kinetic.len() * nn)])
                 }
+                "loss_terms" => tape_stmts(&m.loss, &ins, &[("out", meta.loss.len() * nn)]),
                 "matrices_tangent" => tape_stmts(
                     &m.matrices_tangent,
                     &tangent_ins,

@@ -115,8 +115,12 @@ pub struct SymModel {
     pub forces: Vec<ForceDecl>,
     /// Dissipation function D (the sum of `dissipation_terms`).
     pub dissipation: Id,
-    /// The `dissipation` statements: name, expression.
+    /// The `dissipation` statements: name, expression (with the viscous
+    /// equivalent of each lossy potential, under the potential's name).
     pub dissipation_terms: Vec<(String, Id)>,
+    /// The potentials with a loss factor (`potential U = … loss PHI`):
+    /// name, the potential, the loss factor φ.
+    pub loss_terms: Vec<(String, Id, Id)>,
     /// Reported quantities.
     pub reports: Vec<(String, Val)>,
     /// Warnings: suspicious but valid statements.
@@ -153,7 +157,7 @@ const FUNCTIONS: &[(&str, &str)] = &[
 const BUILTIN_CONSTS: &[&str] = &["pi"];
 
 /// Words of the statement syntax that are not statement keywords.
-const SYNTAX_WORDS: &[&str] = &["rate", "start", "at", "active"];
+const SYNTAX_WORDS: &[&str] = &["rate", "start", "at", "active", "loss"];
 
 /// How deep lowering may recurse: through an expression tree and on into
 /// the definitions it uses first (a definition is lowered at its first
@@ -257,7 +261,7 @@ fn describe_stmt(s: &Stmt) -> String {
     let what = match s.kind {
         StmtKind::Derived(_) => "the derived parameter",
         StmtKind::Kinetic(_) => "the kinetic term",
-        StmtKind::Potential(_) => "the potential term",
+        StmtKind::Potential(..) => "the potential term",
         StmtKind::Dissipation(_) => "the dissipation term",
         StmtKind::Force { .. } => "the force",
         StmtKind::Report(_) => "the report",
@@ -306,6 +310,7 @@ fn has_placeholder(s: &Stmt) -> bool {
             }
         }
         StmtKind::Force { parts, .. } => exprs.extend(parts.iter().flat_map(|(a, v)| [a, v])),
+        StmtKind::Potential(e, Some(l)) => exprs.extend([e, l]),
         StmtKind::Spin | StmtKind::Report(None) => {}
         _ => exprs.extend(deferred_expr(s)),
     }
@@ -346,7 +351,7 @@ fn deferred_expr(s: &Stmt) -> Option<&Expr> {
         StmtKind::Derived(e)
         | StmtKind::Let(e)
         | StmtKind::Kinetic(e)
-        | StmtKind::Potential(e)
+        | StmtKind::Potential(e, _)
         | StmtKind::Dissipation(e)
         | StmtKind::Report(Some(e)) => Some(e),
         _ => None,
@@ -375,6 +380,56 @@ impl Lower<'_> {
             Val::V(s) => Some(s),
             _ => None,
         }
+    }
+
+    /// The loss factor `l` of the potential `name` (`loss EXPR`): a scalar
+    /// of the parameters only; anything else is error E0121.
+    fn loss_factor(&mut self, name: &str, l: &Expr) -> Option<Id> {
+        let phi = self.scalar(l, &format!("the loss factor of `{name}`"))?;
+        let moving = self
+            .coords
+            .iter()
+            .flat_map(|&(q, u)| [q, u])
+            .chain(self.spin_sym)
+            .find(|&x| self.cx.depends_on_exact(phi, x));
+        if let Some(x) = moving {
+            let xn = self.cx.symbol_name(x).unwrap_or_default();
+            self.diags.push(
+                Diag::error(
+                    "E0121",
+                    format!("the loss factor of `{name}` depends on `{xn}`"),
+                    l.span,
+                    format!("depends on `{xn}`"),
+                )
+                .with_help(
+                    "a loss factor is a material constant: an expression of parameters only \
+                     (e.g. `loss 1/Q`)",
+                ),
+            );
+            return None;
+        }
+        Some(phi)
+    }
+
+    /// The viscous equivalent at f = ν_s of a loss factor `phi` on the
+    /// potential `u`: `D = ½ φ/|ω_s| q̇ᵀ (∂²u/∂q∂q) q̇` (0 at rest).
+    fn viscous_equivalent(&mut self, u: Id, phi: Id) -> Id {
+        let cx = &self.cx;
+        let coords = self.coords.clone();
+        let grad: Vec<Id> = coords.iter().map(|&(q, _)| cx.diff(u, q)).collect();
+        let mut terms = Vec::new();
+        for (g, &(_, uj)) in grad.iter().zip(&coords) {
+            for &(qk, uk) in &coords {
+                let h = cx.diff(*g, qk);
+                if cx.as_const(h) != Some(0.0) {
+                    terms.push(cx.mul(h, cx.mul(uj, uk)));
+                }
+            }
+        }
+        let quad = cx.sum(terms);
+        let w = self.spin_sym.unwrap_or_else(|| cx.constant(0.0));
+        let inv = cx.recip0(cx.sqrt(cx.mul(w, w)));
+        cx.mul(cx.mul(cx.constant(0.5), cx.mul(inv, phi)), quad)
     }
 
     /// A statement failed to lower: make sure the failure was reported, so
@@ -477,7 +532,7 @@ impl Lower<'_> {
                     StmtKind::Let(e) | StmtKind::Report(Some(e)) => self.expr(e),
                     StmtKind::Derived(e)
                     | StmtKind::Kinetic(e)
-                    | StmtKind::Potential(e)
+                    | StmtKind::Potential(e, _)
                     | StmtKind::Dissipation(e) => self.scalar(e, &what).map(Val::S),
                     _ => None,
                 };
@@ -1390,7 +1445,7 @@ fn lower_with(
             StmtKind::Coord { .. } => DeclKind::Coord,
             StmtKind::Let(_) | StmtKind::Report(Some(_)) => DeclKind::Let,
             StmtKind::Report(None) => continue,
-            StmtKind::Kinetic(_) | StmtKind::Potential(_) | StmtKind::Dissipation(_) => {
+            StmtKind::Kinetic(_) | StmtKind::Potential(..) | StmtKind::Dissipation(_) => {
                 DeclKind::Term
             }
             StmtKind::Force { .. } => DeclKind::Force,
@@ -1538,6 +1593,7 @@ fn lower_with(
     let mut kinetic = Vec::new();
     let mut potential = Vec::new();
     let mut dissipation = Vec::new();
+    let mut lossy = Vec::new();
     let mut forces = Vec::new();
     let mut derived = Vec::new();
     let mut reports = Vec::new();
@@ -1572,7 +1628,7 @@ fn lower_with(
                 _ => lw.ensure_reported(s),
             },
             StmtKind::Let(_) if lw.stmt_value(i, None).is_none() => lw.ensure_reported(s),
-            StmtKind::Kinetic(e) | StmtKind::Potential(e) | StmtKind::Dissipation(e) => {
+            StmtKind::Kinetic(e) | StmtKind::Potential(e, _) | StmtKind::Dissipation(e) => {
                 match lw.stmt_value(i, None) {
                     Some(Val::S(v)) => {
                         let rate = lw
@@ -1587,12 +1643,23 @@ fn lower_with(
                                 }
                                 kinetic.push((name.to_string(), v))
                             }
-                            StmtKind::Potential(_) => match rate {
+                            StmtKind::Potential(..) => match rate {
                                 Some(r) => {
                                     let rn = lw.cx.symbol_name(r).unwrap_or_default();
                                     lw.diags.push(potential_with_rate(name, &rn, e.span));
                                 }
-                                None => potential.push(v),
+                                None => {
+                                    potential.push(v);
+                                    if let StmtKind::Potential(_, Some(l)) = &s.kind {
+                                        if let Some(phi) = lw.loss_factor(name, l) {
+                                            // Its viscous equivalent at f = ν_s, a dissipation
+                                            // term of its own name (docs/physics.md §3).
+                                            let d = lw.viscous_equivalent(v, phi);
+                                            dissipation.push((name.to_string(), d));
+                                            lossy.push((name.to_string(), v, phi));
+                                        }
+                                    }
+                                }
                             },
                             _ if rate.is_none() => {
                                 warnings.push(dissipation_without_rates(name, e.span))
@@ -1782,6 +1849,7 @@ fn lower_with(
         forces,
         dissipation: dd,
         dissipation_terms: dissipation,
+        loss_terms: lossy,
         reports,
         warnings,
         named,

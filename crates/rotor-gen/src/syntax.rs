@@ -611,8 +611,9 @@ pub enum StmtKind {
     Let(Expr),
     /// `kinetic NAME = expr`: a term of T.
     Kinetic(Expr),
-    /// `potential NAME = expr`: a term of U.
-    Potential(Expr),
+    /// `potential NAME = expr [loss PHI]`: a term of U, with the loss factor
+    /// φ of a structural (hysteretic) loss if given.
+    Potential(Expr, Option<Expr>),
     /// `force NAME at POINT = FORCE`.
     /// `force NAME at POINT = FORCE [, at POINT = FORCE …] [active]`: one
     /// force source, acting at one or several points (each pair a point of
@@ -1181,7 +1182,17 @@ impl Parser<'_> {
                     "derived" => StmtKind::Derived(e),
                     "let" => StmtKind::Let(e),
                     "kinetic" => StmtKind::Kinetic(e),
-                    "potential" => StmtKind::Potential(e),
+                    "potential" => {
+                        // An optional structural loss factor: `loss EXPR`.
+                        let loss = match &self.peek().tok {
+                            Tok::Ident(w) if w == "loss" => {
+                                self.bump();
+                                Some(self.expr()?)
+                            }
+                            _ => None,
+                        };
+                        StmtKind::Potential(e, loss)
+                    }
                     _ => StmtKind::Dissipation(e),
                 };
                 (kind, name)
@@ -1605,7 +1616,7 @@ fn placeholder_stmt(p: Partial) -> Option<Stmt> {
             range: None,
         },
         "kinetic" => StmtKind::Kinetic(ph()),
-        "potential" => StmtKind::Potential(ph()),
+        "potential" => StmtKind::Potential(ph(), None),
         "dissipation" => StmtKind::Dissipation(ph()),
         "force" => StmtKind::Force {
             parts: vec![(ph(), ph())],

@@ -178,6 +178,12 @@ pub struct ModelInfo {
     /// The damping sources (each rate-dependent `force` and each
     /// `dissipation` term), in the order of rotor-sim's `Model::damping_terms`.
     pub damping: Vec<String>,
+    /// The potentials with a structural loss factor (`potential U = … loss
+    /// PHI`), in file order. Each is also a damping source of the same name
+    /// ([`ModelInfo::damping`]): its viscous equivalent at f = ν_s, which the
+    /// time domain uses; the frequency domain and the modes use the exact
+    /// complex stiffness (rotor-sim's `Model::loss_terms`).
+    pub loss: Vec<String>,
     /// The damping sources that are active forces (`force … active`: a
     /// feedback force, which fluctuation–dissipation does not cover, so it
     /// has no thermal noise), a subset of [`ModelInfo::damping`].

@@ -46,6 +46,14 @@ pub struct Plant {
     /// Whether each damping source is an active force ([`ModelInfo::active`]),
     /// left out of the thermal noise.
     pub active: Vec<bool>,
+    /// Each lossy potential's φ·K_el (n × n row-major), in the order of
+    /// [`ModelInfo::loss`], with the index of its viscous equivalent in
+    /// [`Plant::damping`] (if the damping parts are kept): the frequency
+    /// response and the noise use the exact structural loss
+    /// ([`crate::hysteretic`]).
+    pub loss: Vec<(Option<usize>, Vec<f64>)>,
+    /// Σ φ·K_el over [`Plant::loss`] (empty without a loss factor).
+    loss_sum: Vec<f64>,
     /// The inputs' parameter indices and the outputs' report rows.
     input_index: Vec<usize>,
     output_rows: Vec<usize>,
@@ -204,6 +212,19 @@ impl Plant {
                 .take(nd)
                 .map(|d| info.is_active(d))
                 .collect(),
+            loss: info
+                .loss
+                .iter()
+                .map(|l| {
+                    let at = info.damping.iter().take(nd).position(|d| d == l);
+                    (at, vec![0.0; n * n])
+                })
+                .collect(),
+            loss_sum: if info.loss.is_empty() {
+                Vec::new()
+            } else {
+                vec![0.0; n * n]
+            },
             input_index: inputs.to_vec(),
             output_rows: outputs.iter().map(|o| o.0).collect(),
             scratch: Scratch::default(),
@@ -270,6 +291,25 @@ impl Plant {
                 d.1.copy_from_slice(part);
             }
         }
+        if !self.loss.is_empty() {
+            parts.clear();
+            parts.resize(self.loss.len() * n * n, 0.0);
+            model.loss_terms(q0, omega, params, parts);
+            self.loss_sum.iter_mut().for_each(|v| *v = 0.0);
+            for (l, part) in self.loss.iter_mut().zip(parts.chunks(n * n)) {
+                l.1.copy_from_slice(part);
+                self.loss_sum
+                    .iter_mut()
+                    .zip(part)
+                    .for_each(|(s, v)| *s += v);
+            }
+            if let Some(k) = crate::first_non_finite(&self.loss_sum) {
+                return Err(SimError::NonFinite {
+                    spin_hz,
+                    quantity: format!("entry {k} of the loss matrix φ·K_el"),
+                });
+            }
+        }
         for (what, v) in [("B", &self.b), ("C", &self.c)] {
             if let Some(k) = crate::first_non_finite(v) {
                 return Err(SimError::NonFinite {
@@ -298,6 +338,13 @@ impl Plant {
                 -w * (mt.c2[e] + mt.b1[e]),
             )
         }));
+        if !self.loss_sum.is_empty() {
+            // The viscous equivalents swapped for the structural loss.
+            let c = crate::hysteretic::frequency_factor(f_hz, self.spin_hz);
+            for (z, k) in z.iter_mut().zip(&self.loss_sum) {
+                z.im += c * k;
+            }
+        }
     }
 
     /// `Z(Ω)⁻¹ R` for the real `n × w` block `rhs`, into `x` (complex, n × w).
@@ -595,18 +642,26 @@ impl Plant {
         // The output's row of C Z⁻¹ is h with Zᵀ hᵀ = cᵀ (one right-hand side).
         self.solve_transposed(f_hz, &self.c[row * n..(row + 1) * n], ws)?;
         let h = &ws.x;
-        let terms: Vec<f64> = self
-            .thermal_sources()
-            .map(|(_, b1)| {
-                let mut s = 0.0;
-                for j in 0..n {
-                    for k in 0..n {
-                        let sym = 0.5 * (b1[j * n + k] + b1[k * n + j]);
-                        s += (h[j] * h[k].conj()).re * sym;
-                    }
+        let quad = |b: &[f64]| {
+            let mut s = 0.0;
+            for j in 0..n {
+                for k in 0..n {
+                    let sym = 0.5 * (b[j * n + k] + b[k * n + j]);
+                    s += (h[j] * h[k].conj()).re * sym;
                 }
-                // (+ 0.0: a source that does not act gives 0, not −0.)
-                -4.0 * kt * s + 0.0
+            }
+            s
+        };
+        let terms: Vec<f64> = (0..self.damping.len())
+            .filter(|&d| !self.active[d])
+            .map(|d| {
+                // A lossy potential's viscous equivalent is replaced by the
+                // structural loss: S_F = 4 k_B T φK / (2π|f|).
+                match self.loss.iter().find(|l| l.0 == Some(d)) {
+                    Some((_, phi_k)) => 4.0 * kt * quad(phi_k) / rad(f_hz.abs()) + 0.0,
+                    // (+ 0.0: a source that does not act gives 0, not −0.)
+                    None => -4.0 * kt * quad(&self.damping[d].1) + 0.0,
+                }
             })
             .collect();
         Ok(NoisePoint {

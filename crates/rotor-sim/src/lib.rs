@@ -142,6 +142,7 @@ pub mod equilibrium;
 pub mod error;
 pub mod forced;
 pub mod hungarian;
+pub mod hysteretic;
 pub mod linear;
 pub mod model;
 pub mod modes;

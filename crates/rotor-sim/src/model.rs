@@ -185,6 +185,14 @@ pub trait Model: Send + Sync {
         let _ = (q, omega, p, out);
     }
 
+    /// Each lossy potential's φ·K_el (its loss factor times its Hessian) at
+    /// `q`, in the order of [`ModelInfo::loss`]: `loss.len()` blocks of
+    /// `n×n`, row-major ([`crate::hysteretic`]). The default is for models
+    /// without a loss factor (it writes nothing).
+    fn loss_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+        let _ = (q, omega, p, out);
+    }
+
     /// Each `kinetic` statement's part of M at `(q, q̇ = 0)`, in the order of
     /// [`ModelInfo::kinetic`]: `kinetic.len()` blocks of `n×n`, row-major;
     /// they add up to [`Matrices::m`]. The default is for models that name

@@ -295,7 +295,7 @@ pub(crate) fn is_conj_of(b: &[c64], a: &[c64]) -> bool {
 /// Scale to unit 2-norm and rotate the phase so the largest entry is real
 /// and positive (the first of equal ones), making eigenvectors deterministic.
 #[inline(always)]
-fn normalize(v: &mut [c64]) {
+pub(crate) fn normalize(v: &mut [c64]) {
     // (State vectors have even length 2h: known at compile time for h ≤ 8.)
     let len = v.len();
     if len % 2 == 0 {
@@ -966,7 +966,11 @@ pub fn modes_from(
         let mass = pool::spare_copy(&s.mats.m);
         // (Built by `state_matrix` just now: interleaved, and checked finite.)
         let a = StateMatrix { a: &a, built: true };
-        modes_of_state_owned(info, a, &s.jac, mass, spin_hz, opts, hint)
+        let mut modes = modes_of_state_owned(info, a, &s.jac, mass, spin_hz, opts, hint)?;
+        crate::hysteretic::apply_loss(
+            model, q, spin_hz, params, &s.mats, &s.jac, opts, &mut modes,
+        )?;
+        Ok(modes)
     })
 }
 

@@ -84,6 +84,15 @@ pub fn sensitivities(
     params: &[usize],
 ) -> Result<Sensitivities, SimError> {
     let info = model.info();
+    if !info.loss.is_empty() {
+        return Err(SimError::InvalidArgument(format!(
+            "model {} has a structural loss ({}): its modes solve a nonlinear eigenproblem, \
+             and these first-order sensitivities are those of a linear one; write the loss as \
+             a viscous `dissipation` to take them",
+            info.name,
+            info.loss.join(", ")
+        )));
+    }
     let (n, np) = (info.n(), info.params.len());
     check_len("equilibrium", &info.name, n, q0.len())?;
     check_len("parameter vector", &info.name, np, p.len())?;

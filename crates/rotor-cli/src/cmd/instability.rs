@@ -109,7 +109,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
             .map(|r| {
                 json!({"from_hz": r.from_hz, "to_hz": r.to_hz, "max_growth": r.max_growth,
                        "max_growth_at_hz": r.max_growth_at_hz, "kind": r.kind.to_string(),
-                       "freq_hz": r.freq_hz, "whirl": r.whirl.as_str(),
+                       "freq_hz": r.freq_hz, "whirl": r.whirl.as_str(), "whirl_hz": r.whirl_hz,
                        "from_err_hz": r.from_err_hz, "to_err_hz": r.to_err_hz,
                        "from_is_range_limit": r.from_is_range_limit, "to_is_range_limit": r.to_is_range_limit})
             })
@@ -167,7 +167,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
             r.max_growth_at_hz,
             r.kind,
             r.whirl.as_str(),
-            r.freq_hz
+            r.whirl_hz
         );
     }
     println!("method: {}", st.method);

@@ -76,6 +76,7 @@ fn index_of(option: &str, s: &str, name: &str, names: &[String], what: &str) -> 
 
 pub fn run(a: SimulateArgs) -> Result<()> {
     let l = load(&a.model)?;
+    crate::load::note_viscous_equivalent(l.model.info());
     let info = l.model.info();
     let n = info.n();
     if !a.spin.is_finite() {

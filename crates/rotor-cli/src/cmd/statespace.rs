@@ -30,6 +30,7 @@ pub struct StatespaceArgs {
 
 pub fn run(a: StatespaceArgs) -> Result<()> {
     let l = load(&a.model)?;
+    crate::load::note_viscous_equivalent(l.model.info());
     let info = l.model.info();
     let all_reports: Vec<String> = info.reports.iter().map(|r| r.name.clone()).collect();
     let inputs = if a.inputs.is_empty() {
