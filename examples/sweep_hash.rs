@@ -6,6 +6,7 @@
 //! computed the same results to the bit.
 //!
 //! `cargo run --release --example sweep_hash [-- --dump FILE] [-- --compare FILE]`
+//! `-- --only ggg,jeffcott` restricts it to those bundled models.
 //! `cargo run --release --example sweep_hash -- sweep` runs the ggg sweep alone
 //! (for instruction counts).
 //!
@@ -218,10 +219,20 @@ fn main() {
         println!("{}", c.modes[0].freq_hz[999]);
         return;
     }
+    // `--only a,b,…`: these bundled models alone (to compare with a dump of
+    // a build that had fewer).
+    let only: Option<Vec<String>> = args
+        .iter()
+        .position(|a| a == "--only")
+        .and_then(|i| args.get(i + 1))
+        .map(|list| list.split(',').map(str::to_string).collect());
+    let wanted = |name: &str| only.as_ref().is_none_or(|o| o.iter().any(|n| n == name));
     let mut fp = Fingerprint::new();
-    fingerprint(&mut fp, "ggg", 1000, 0.01, 10.0);
+    if wanted("ggg") {
+        fingerprint(&mut fp, "ggg", 1000, 0.01, 10.0);
+    }
     for name in rotor::bundled_names() {
-        if name != "ggg" {
+        if name != "ggg" && wanted(name) {
             fingerprint(&mut fp, name, 200, 0.01, 10.0);
         }
     }
