@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{fails_saying, rotor, scratch, stderr, stdout};
+use common::cli::{fails_saying, json, rotor, scratch, stderr, stdout};
 
 #[test]
 fn negative_values_are_taken_as_values() {
@@ -639,4 +639,52 @@ fn plot_options_without_a_plot_are_refused() {
         );
     }
     assert!(!d.join("campbell.csv").exists());
+}
+
+/// A free mass (`--set k=0` on the Jeffcott rotor) is neutrally stable:
+/// s = ±i ω_s twice, split by rounding into Re s of either sign. No region
+/// may come of the rounding, and `modes` says the growth rate is rounding.
+#[test]
+fn a_free_mass_is_not_unstable_by_rounding() {
+    let d = scratch("trust-free-mass");
+    let o = rotor(
+        &[
+            "instability",
+            "--model",
+            "jeffcott",
+            "--set",
+            "k=0",
+            "--json",
+        ],
+        &d,
+    );
+    let v = json(&o);
+    assert_eq!(v["regions"], serde_json::json!([]), "{v}");
+    let method = v["method"].as_str().expect("method");
+    assert!(method.contains("multiple eigenvalue"), "{method}");
+    assert_eq!(v["refined_points"], 0, "{method}");
+    let o = rotor(
+        &[
+            "modes", "--model", "jeffcott", "--set", "k=0", "--spin", "3",
+        ],
+        &d,
+    );
+    let text = stdout(&o);
+    assert!(!text.contains("UNSTABLE"), "{text}");
+    assert!(
+        text.contains("stable up to rounding: max Re s = "),
+        "{text}"
+    );
+    let o = rotor(
+        &[
+            "modes", "--model", "jeffcott", "--set", "k=0", "--spin", "3", "--json",
+        ],
+        &d,
+    );
+    let v = json(&o);
+    assert_eq!(v["stable"], true, "{v}");
+    assert!(v["max_growth"].as_f64().unwrap() <= v["growth_threshold"].as_f64().unwrap());
+    // The damped rotor above its critical speed (31.8 Hz) still grows.
+    let o = rotor(&["modes", "--model", "jeffcott", "--spin", "40"], &d);
+    assert!(stdout(&o).contains("UNSTABLE"), "{}", stdout(&o));
 }

@@ -331,9 +331,9 @@ pub fn plant_modes(l: &Loaded, plant: &Plant) -> Option<rotor_sim::Modes> {
 /// a real rotor reaches only under whirl control. The growing mode is named
 /// by its line in the laboratory, the member of its conjugate pair that
 /// carries the motion there (its lab weight ≥ ½), not by its image.
-pub fn note_if_unstable(modes: Option<&rotor_sim::Modes>) {
+pub fn note_if_unstable(l: &Loaded, plant: &Plant, modes: Option<&rotor_sim::Modes>) {
     let Some(m) = modes else { return };
-    if let Ok(g) = rotor_sim::Growth::of(m, crate::growth::rtol()) {
+    if let Ok(g) = crate::growth::verdict(l, &plant.q0, m) {
         if g.unstable {
             eprintln!(
                 "note: the rotor is unstable at ν_s = {} Hz (max Re s = {:.3e} 1/s, a {} whirl at \

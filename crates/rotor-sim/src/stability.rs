@@ -1,8 +1,11 @@
 //! Instability regions over spin (docs/physics.md §5).
 //!
-//! A spin is unstable when `max Re s > growth_rtol · max|s|`: the threshold is
+//! A spin is unstable when some `Re s > growth_rtol · max|s|`, and above the
+//! rounding of that eigenvalue too ([`rounding_bounds`]): the threshold is
 //! relative to the spectral radius so that the round-off real parts of an
-//! undamped (purely imaginary) spectrum do not count.
+//! undamped (purely imaginary) spectrum do not count, and the rounding
+//! bound keeps a multiple eigenvalue split by rounding (a free body's) from
+//! counting.
 //!
 //! The regions are found in three steps.
 //!
@@ -22,7 +25,10 @@
 //!    [`MAX_BRANCHES`] sub-intervals of one scan interval stay close at one
 //!    level, two eigenvalues are close throughout (a persistent near-double
 //!    eigenvalue, not a meeting point); that interval is reported in
-//!    [`Stability::unresolved`] instead of being refined further.
+//!    [`Stability::unresolved`] instead of being refined further. So is an
+//!    interval whose only close pairs are one multiple eigenvalue at both
+//!    ends (not bisected at all), and every interval left when the
+//!    refinement has added [`StabilityOptions::max_refined_points`].
 //! 3. **Edges.** Each edge between a stable and an unstable point is bisected
 //!    down to `edge_tol_hz`, each spin continued from the nearer end of
 //!    the bracket (the lower one at the midpoint) by the scan's rules of
@@ -36,6 +42,7 @@
 //!    spectrum (`Re s = 0` up to round-off) it stays at the branch point.
 
 use faer::c64;
+use nalgebra::DMatrix;
 
 use crate::campbell::{Parallelism, PointFailure, analyze_points, use_parallel};
 use crate::equilibrium::{
@@ -43,7 +50,8 @@ use crate::equilibrium::{
 };
 use crate::error::{SimError, rad};
 use crate::hungarian::hungarian;
-use crate::model::Model;
+use crate::linear::{LinearOptions, state_matrix};
+use crate::model::{Matrices, Model};
 use crate::modes::{ModeOptions, Modes, Whirl, modes_at};
 use crate::number::Num;
 
@@ -88,6 +96,9 @@ pub struct StabilityOptions {
     /// sub-intervals of this width (Hz): regions at least twice as wide are
     /// found whatever the scan step.
     pub resolution_hz: f64,
+    /// The collision refinement adds at most this many points in all;
+    /// intervals it would bisect beyond them are reported unresolved.
+    pub max_refined_points: usize,
     /// Newton and continuation options.
     pub equilibrium: EquilibriumOptions,
     /// Modal analysis options.
@@ -106,6 +117,7 @@ impl Default for StabilityOptions {
             growth_rtol: 1e-9,
             max_bisections: 200,
             resolution_hz: 1e-9,
+            max_refined_points: 2000,
             equilibrium: EquilibriumOptions::default(),
             modes: ModeOptions::default(),
             parallelism: Parallelism::Auto,
@@ -121,8 +133,13 @@ pub struct Growth {
     pub spin_hz: f64,
     /// `max Re s` (1/s).
     pub max_re: f64,
-    /// The threshold `growth_rtol · max|s|` it is compared with.
+    /// The threshold it is compared with: `growth_rtol · max|s|`, or the
+    /// rounding of that mode's eigenvalue where it is larger (an
+    /// ill-conditioned, nearly defective eigenvalue).
     pub threshold: f64,
+    /// Whether `threshold` is the eigenvalue's rounding rather than
+    /// `growth_rtol · max|s|`.
+    pub threshold_is_rounding: bool,
     /// `max_re > threshold`.
     pub unstable: bool,
     /// Kind of the eigenvalue with the largest real part.
@@ -136,30 +153,69 @@ pub struct Growth {
 }
 
 impl Growth {
-    /// The verdict on `modes`: unstable when `max Re s > rtol · max|s|`.
-    /// Fails on an empty spectrum (a model without coordinates).
-    pub fn of(modes: &Modes, rtol: f64) -> Result<Growth, SimError> {
+    /// The verdict on `modes`, the modes of `model` at the equilibrium
+    /// `q` (spin `modes.spin_hz`, parameters `params`): unstable when some
+    /// mode's `Re s` exceeds both `growth_rtol · max|s|` and the rounding
+    /// of its eigenvalue ([`rounding_bounds`], from the state matrix, which
+    /// is built only when some `Re s` exceeds the first); a growth rate
+    /// within either is `Re s = 0` up to rounding. Fails on an empty
+    /// spectrum (a model without coordinates).
+    pub fn at(
+        model: &dyn Model,
+        q: &[f64],
+        params: &[f64],
+        modes: &Modes,
+        opts: &StabilityOptions,
+    ) -> Result<Growth, SimError> {
+        let rtol = opts.growth_rtol;
         let worst = modes.max_growth().ok_or_else(|| {
             SimError::InvalidArgument(format!(
                 "no modes at {} Hz: the model has no coordinates",
                 modes.spin_hz
             ))
         })?;
-        let threshold = rtol * modes.spectral_radius;
-        let kind = if worst.im.abs() <= rtol * modes.spectral_radius {
+        let floor = rtol * modes.spectral_radius;
+        let candidates: Vec<usize> = (0..modes.modes.len())
+            .filter(|&i| modes.modes[i].re > floor)
+            .collect();
+        let bounds = if candidates.is_empty() {
+            Vec::new()
+        } else {
+            let a = state_at(model, q, params, modes.spin_hz, &opts.modes.linear)?;
+            rounding_bounds(modes, &a, &candidates)
+        };
+        // The fastest-growing mode above its own threshold, else the
+        // fastest-growing one (then within its threshold).
+        let growing = candidates
+            .iter()
+            .zip(&bounds)
+            .filter(|&(&i, &u)| modes.modes[i].re > u.max(floor))
+            .max_by(|a, b| modes.modes[*a.0].re.total_cmp(&modes.modes[*b.0].re));
+        let (mode, bound) = match growing {
+            Some((&i, &u)) => (&modes.modes[i], u),
+            None => {
+                let k = candidates
+                    .iter()
+                    .position(|&i| std::ptr::eq(&modes.modes[i], worst));
+                (worst, k.map_or(0.0, |k| bounds[k]))
+            }
+        };
+        let threshold = floor.max(bound);
+        let kind = if mode.im.abs() <= floor {
             InstabilityKind::Divergence
         } else {
             InstabilityKind::Flutter
         };
         Ok(Growth {
             spin_hz: modes.spin_hz,
-            max_re: worst.re,
+            max_re: mode.re,
             threshold,
-            unstable: worst.re > threshold,
+            threshold_is_rounding: bound > floor,
+            unstable: mode.re > threshold,
             kind,
-            freq_hz: worst.freq_hz,
-            whirl: worst.whirl,
-            whirl_hz: worst.whirl_hz,
+            freq_hz: mode.freq_hz,
+            whirl: mode.whirl,
+            whirl_hz: mode.whirl_hz,
         })
     }
 
@@ -168,6 +224,77 @@ impl Growth {
     pub fn clamp(re: f64, abs_s: f64, rtol: f64) -> f64 {
         if re.abs() <= rtol * abs_s { 0.0 } else { re }
     }
+}
+
+/// The state matrix of `model` at the equilibrium `q`.
+fn state_at(
+    model: &dyn Model,
+    q: &[f64],
+    params: &[f64],
+    spin_hz: f64,
+    linear: &LinearOptions,
+) -> Result<DMatrix<f64>, SimError> {
+    let info = model.info();
+    let mut mats = Matrices::zeros(info.n());
+    model.matrices(q, rad(spin_hz), params, &mut mats);
+    state_matrix(info, &mats, spin_hz, linear)
+}
+
+/// The relative change of each entry of the state matrix that
+/// [`rounding_bounds`] takes as its rounding, per row of the matrix: a
+/// generous margin over the `ε` of each entry and the `O(n ε)` backward
+/// error of the eigensolver, so that a rounding split is never read as
+/// growth.
+const ROUNDING_PER_ROW: f64 = 100.0 * f64::EPSILON;
+
+/// The rounding of the eigenvalues `idx` of `modes`, the eigenpairs of the
+/// `2n × 2n` state matrix `a` (1/s), for a change of each entry of `A` by
+/// `δ = 2n ·` [`ROUNDING_PER_ROW`] of itself: to first order `δ |y_i|ᵀ |A|
+/// |x_i| / |y_iᵀ x_i|` (`x_i` the right eigenvector, `y_iᵀ` the row `i` of
+/// `X⁻¹`, the columns of `X` the right eigenvectors), entrywise so that it
+/// does not depend on the coordinates' scales; and at most `√δ · max|s|`,
+/// how far such a change splits a double (defective) eigenvalue. A
+/// well-conditioned eigenvalue's bound is near `δ |s|`; two that nearly
+/// coalesce (a free body: `s = ±i ω_s` twice, in the rotating frame) may
+/// have `Re s` of either sign up to `√δ max|s|`.
+pub fn rounding_bounds(modes: &Modes, a: &DMatrix<f64>, idx: &[usize]) -> Vec<f64> {
+    let dim = modes.modes.len();
+    let delta = dim as f64 * ROUNDING_PER_ROW;
+    let cap = delta.sqrt() * modes.spectral_radius;
+    // Xᵀ, row-major: its rows are the eigenvectors.
+    let mut xt: Vec<c64> = modes
+        .modes
+        .iter()
+        .flat_map(|m| m.vector.iter().copied())
+        .collect();
+    let mut piv = vec![0; dim];
+    if a.nrows() != dim
+        || a.ncols() != dim
+        || xt.len() != dim * dim
+        || !crate::dense::lu_factor(dim, &mut xt, &mut piv)
+    {
+        return vec![cap; idx.len()];
+    }
+    idx.iter()
+        .map(|&i| {
+            // Xᵀ z = e_i: zᵀ is row i of X⁻¹, so zᵀ x_i = 1.
+            let mut z = vec![c64::new(0.0, 0.0); dim];
+            z[i] = c64::new(1.0, 0.0);
+            crate::dense::lu_solve(dim, &xt, &piv, &mut z, 1);
+            let x = &modes.modes[i].vector;
+            let mut sum = 0.0;
+            for (j, zj) in z.iter().enumerate() {
+                let row: f64 = (0..dim).map(|k| a[(j, k)].abs() * x[k].norm()).sum();
+                sum += zj.norm() * row;
+            }
+            let first_order = delta * sum;
+            if first_order.is_nan() {
+                cap
+            } else {
+                first_order.min(cap)
+            }
+        })
+        .collect()
 }
 
 /// One instability region.
@@ -217,9 +344,10 @@ pub struct Stability {
     pub scan: Vec<Growth>,
     /// Points added by the collision refinement.
     pub refined_points: usize,
-    /// Scan intervals `(from, to)` (Hz) where two eigenvalues stay close
-    /// throughout, so that the collision refinement could not resolve them
-    /// (see the module docs); a region narrower than the scan step could
+    /// Scan intervals `(from, to)` (Hz) that the collision refinement did
+    /// not resolve (two eigenvalues close throughout, a multiple eigenvalue
+    /// at both ends, or its limit of points reached; see the module docs),
+    /// adjacent ones joined; a region narrower than the scan step could
     /// hide there.
     pub unresolved: Vec<(f64, f64)>,
     /// Spins of the scan, the gap search and the collision refinement where
@@ -273,9 +401,15 @@ struct Sample {
 }
 
 impl Sample {
-    fn of(modes: &Modes, q: &[f64], rtol: f64) -> Result<Sample, SimError> {
+    fn of(
+        model: &dyn Model,
+        params: &[f64],
+        modes: &Modes,
+        q: &[f64],
+        opts: &StabilityOptions,
+    ) -> Result<Sample, SimError> {
         Ok(Sample {
-            growth: Growth::of(modes, rtol)?,
+            growth: Growth::at(model, q, params, modes, opts)?,
             q: q.to_vec(),
             eigenvalues: modes.modes.iter().map(|m| m.s).collect(),
         })
@@ -302,7 +436,7 @@ fn sample_at(
         &opts.equilibrium,
     )?;
     let modes = modes_at(model, &eq, params, &opts.modes)?;
-    Ok((Sample::of(&modes, &eq.q, opts.growth_rtol)?, eq))
+    Ok((Sample::of(model, params, &modes, &eq.q, opts)?, eq))
 }
 
 /// The eigenvalues of `b` paired with those of `a` by least total squared
@@ -373,42 +507,95 @@ fn closest_pair(s: &[c64]) -> f64 {
     d
 }
 
+/// How far apart two eigenvalues of `s` may be and still be one multiple
+/// eigenvalue split by rounding: `√δ · max|s|`, the split bound of
+/// [`rounding_bounds`].
+fn coincidence_tol(s: &[c64]) -> f64 {
+    let radius = s.iter().fold(0.0f64, |m, z| m.max(z.norm()));
+    (s.len() as f64 * ROUNDING_PER_ROW).sqrt() * radius
+}
+
 /// Whether two eigenvalues can meet between `a` and `b` and reach the
 /// right half-plane there: some pair's distances at the two ends add up to
 /// at most the distance `reach` their speeds let them cover together, and
-/// the pair is within `reach` of `Re s = 0`.
-fn may_meet(a: &Sample, b: &Sample, speeds: &Speeds) -> bool {
+/// the pair is within `reach` of `Re s = 0`. A pair that is one multiple
+/// eigenvalue at both ends (apart by no more than rounding splits one,
+/// [`coincidence_tol`]: a symmetry's degenerate modes, or a free body's)
+/// does not count, since bisection cannot tell it from a meeting;
+/// [`Meeting::Coincident`] says that such a pair was there.
+fn may_meet(a: &Sample, b: &Sample, speeds: &Speeds) -> Meeting {
     let dnu = b.spin() - a.spin();
     let (sa, sb) = (&a.eigenvalues, &b.eigenvalues);
     let fastest = speeds.0.iter().fold(0.0f64, |m, v| m.max(v.1)) * SPEED_SAFETY;
     // Every pair is at least as far apart as the closest one.
     if closest_pair(sa) + closest_pair(sb) > 2.0 * fastest * dnu {
-        return false;
+        return Meeting::No;
     }
     let Some(pairing) = pairing(sa, sb) else {
-        return true;
+        return Meeting::Maybe;
     };
+    let (tol_a, tol_b) = (coincidence_tol(sa), coincidence_tol(sb));
     let n = sa.len();
     let v: Vec<f64> = sa.iter().map(|&s| speeds.at(s)).collect();
-    (0..n).any(|i| {
-        (i + 1..n).any(|j| {
+    let mut coincident = false;
+    for i in 0..n {
+        for j in i + 1..n {
             let reach = (v[i] + v[j]) * dnu;
             let (bi, bj) = (sb[pairing[i]], sb[pairing[j]]);
             let near_axis = sa[i].re.max(sa[j].re).max(bi.re).max(bj.re) >= -reach;
-            near_axis && (sa[i] - sa[j]).norm() + (bi - bj).norm() <= reach
-        })
-    })
+            let (da, db) = ((sa[i] - sa[j]).norm(), (bi - bj).norm());
+            if !near_axis || da + db > reach {
+                continue;
+            }
+            if da <= tol_a && db <= tol_b {
+                coincident = true;
+            } else {
+                return Meeting::Maybe;
+            }
+        }
+    }
+    if coincident {
+        Meeting::Coincident
+    } else {
+        Meeting::No
+    }
+}
+
+/// What [`may_meet`] found for an interval.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Meeting {
+    /// No two eigenvalues can meet there.
+    No,
+    /// Two can: the interval is bisected.
+    Maybe,
+    /// Only pairs that are one multiple eigenvalue at both ends could: the
+    /// interval is left unresolved, not bisected.
+    Coincident,
 }
 
 /// What the collision refinement of one scan interval found.
 struct Refined {
     samples: Vec<Sample>,
-    unresolved: bool,
+    /// Why the interval was left unresolved, if it was.
+    unresolved: Option<Unresolved>,
     attempted: usize,
 }
 
+/// Why the collision refinement left a scan interval unresolved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Unresolved {
+    /// More than [`MAX_BRANCHES`] sub-intervals stayed close at one level.
+    CloseThroughout,
+    /// A multiple eigenvalue at both ends ([`Meeting::Coincident`]).
+    Multiple,
+    /// The refinement's budget of points was spent.
+    Budget,
+}
+
 /// Bisect the stable scan interval `[a, b]` wherever two eigenvalues may
-/// meet (see the module docs), keeping every point evaluated.
+/// meet (see the module docs), keeping every point evaluated, trying at
+/// most `budget` points.
+#[allow(clippy::too_many_arguments)]
 fn refine_interval(
     model: &dyn Model,
     params: &[f64],
@@ -416,11 +603,12 @@ fn refine_interval(
     b: &Sample,
     speeds: &Speeds,
     opts: &StabilityOptions,
+    budget: usize,
     failures: &mut Vec<PointFailure>,
 ) -> Refined {
     let mut out = Refined {
         samples: Vec::new(),
-        unresolved: false,
+        unresolved: None,
         attempted: 0,
     };
     let mut level: Vec<(Sample, Sample)> = vec![(a.clone(), b.clone())];
@@ -428,10 +616,14 @@ fn refine_interval(
         let close: Vec<(Sample, Sample)> = level
             .into_iter()
             .filter(|(lo, hi)| !lo.growth.unstable && !hi.growth.unstable)
-            .filter(|(lo, hi)| may_meet(lo, hi, speeds))
+            .filter(|(lo, hi)| may_meet(lo, hi, speeds) == Meeting::Maybe)
             .collect();
         if close.len() > MAX_BRANCHES {
-            out.unresolved = true;
+            out.unresolved = Some(Unresolved::CloseThroughout);
+            break;
+        }
+        if out.attempted + close.len() > budget {
+            out.unresolved = Some(Unresolved::Budget);
             break;
         }
         let mut next = Vec::with_capacity(2 * close.len());
@@ -634,10 +826,24 @@ pub fn instability_regions(
             skipped.len()
         ));
     }
-    if !refined.unresolved.is_empty() {
+    if refined.close_throughout > 0 {
         method.push_str(&format!(
-            "; {} interval(s) with eigenvalues close throughout not resolved",
-            refined.unresolved.len()
+            "; {} scan interval(s) with eigenvalues close throughout not resolved",
+            refined.close_throughout
+        ));
+    }
+    if refined.multiple > 0 {
+        method.push_str(&format!(
+            "; {} scan interval(s) with a multiple eigenvalue (apart by no more than rounding) \
+             at both ends not bisected",
+            refined.multiple
+        ));
+    }
+    if refined.over_budget > 0 {
+        method.push_str(&format!(
+            "; the refinement stopped at its limit of {} point(s), {} scan interval(s) where two \
+             eigenvalues can meet not resolved",
+            opts.max_refined_points, refined.over_budget
         ));
     }
     Ok(Stability {
@@ -700,8 +906,27 @@ struct RefinedScan {
     points: Vec<Sample>,
     /// How many the refinement added.
     added: usize,
-    /// Intervals with eigenvalues close throughout, left unresolved.
+    /// Intervals left unresolved (adjacent ones joined).
     unresolved: Vec<(f64, f64)>,
+    /// How many scan intervals were left unresolved, for each reason.
+    close_throughout: usize,
+    multiple: usize,
+    over_budget: usize,
+}
+
+impl RefinedScan {
+    /// Record the scan interval `[a, b]` as unresolved for `why`.
+    fn unresolved(&mut self, a: f64, b: f64, why: Unresolved) {
+        match why {
+            Unresolved::CloseThroughout => self.close_throughout += 1,
+            Unresolved::Multiple => self.multiple += 1,
+            Unresolved::Budget => self.over_budget += 1,
+        }
+        match self.unresolved.last_mut() {
+            Some(last) if last.1 == a => last.1 = b,
+            _ => self.unresolved.push((a, b)),
+        }
+    }
 }
 
 impl Search<'_> {
@@ -715,7 +940,7 @@ impl Search<'_> {
         let mut scan = Vec::new();
         for (k, r) in results.iter().enumerate() {
             let sample = match (r, &eqs[k]) {
-                (Ok(m), Ok(eq)) => Sample::of(m, &eq.q, opts.growth_rtol),
+                (Ok(m), Ok(eq)) => Sample::of(model, params, m, &eq.q, opts),
                 (Err(e), _) | (Ok(_), Err(e)) => Err(e.clone()),
             };
             match sample {
@@ -774,7 +999,11 @@ impl Search<'_> {
             points: Vec::with_capacity(scan.len()),
             added: 0,
             unresolved: Vec::new(),
+            close_throughout: 0,
+            multiple: 0,
+            over_budget: 0,
         };
+        let mut budget = self.opts.max_refined_points;
         for (k, pair) in scan.windows(2).enumerate() {
             out.points.push(pair[0].clone());
             let (a, b) = (&pair[0], &pair[1]);
@@ -793,15 +1022,30 @@ impl Search<'_> {
                     })
                     .collect(),
             );
-            if !may_meet(a, b, &speeds) {
-                continue;
+            match may_meet(a, b, &speeds) {
+                Meeting::No => continue,
+                Meeting::Coincident => {
+                    out.unresolved(a.spin(), b.spin(), Unresolved::Multiple);
+                    continue;
+                }
+                Meeting::Maybe => {}
             }
             let (model, params, opts) = (self.model, self.params, self.opts);
-            let r = refine_interval(model, params, a, b, &speeds, opts, &mut self.failures);
+            let r = refine_interval(
+                model,
+                params,
+                a,
+                b,
+                &speeds,
+                opts,
+                budget,
+                &mut self.failures,
+            );
             self.attempted += r.attempted;
+            budget -= r.attempted;
             out.added += r.samples.len();
-            if r.unresolved {
-                out.unresolved.push((a.spin(), b.spin()));
+            if let Some(why) = r.unresolved {
+                out.unresolved(a.spin(), b.spin(), why);
             }
             out.points.extend(r.samples);
         }
@@ -887,7 +1131,7 @@ impl Search<'_> {
             &opts.equilibrium,
         )?;
         let modes = modes_at(model, &eq, params, &opts.modes)?;
-        Sample::of(&modes, &eq.q, opts.growth_rtol)
+        Sample::of(model, params, &modes, &eq.q, opts)
     }
 
     /// [`Search::sample_from`] for an edge bisection: a failure is recorded
@@ -1053,6 +1297,7 @@ mod tests {
                 spin_hz,
                 max_re,
                 threshold,
+                threshold_is_rounding: false,
                 unstable: max_re > threshold,
                 kind: InstabilityKind::Flutter,
                 freq_hz: 1.0,

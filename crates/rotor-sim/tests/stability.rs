@@ -138,3 +138,94 @@ fn bad_range_is_rejected() {
         assert!(matches!(e, Err(SimError::InvalidArgument(_))));
     }
 }
+
+/// A free mass (no spring, no damping) is neutrally stable: in the
+/// rotating frame s = ±i ω_s, each twice (defective), and rounding splits
+/// each double eigenvalue by ~√ε |s| with Re s of either sign, far above
+/// `growth_rtol · max|s|`. No region may come of it, the verdict at a
+/// spin says the threshold is the eigenvalue's rounding, and the
+/// collision refinement does not bisect the multiple eigenvalue (it says
+/// so instead).
+#[test]
+fn a_free_mass_has_no_regions_from_rounding() {
+    let model = Jeffcott::new();
+    let mut p = model.info().default_params();
+    p[KX] = 0.0;
+    p[KY] = 0.0;
+    p[EPS] = 0.0;
+    let opts = StabilityOptions {
+        step_hz: 1e-3,
+        ..Default::default()
+    };
+    let st = instability_regions(&model, &p, 0.01, 10.0, &[0.0, 0.0], &opts).unwrap();
+    assert!(st.failures.is_empty(), "{:?}", st.failures);
+    assert!(
+        st.regions.is_empty(),
+        "{} regions: {:?}",
+        st.regions.len(),
+        &st.regions[..st.regions.len().min(3)]
+    );
+    assert_eq!(st.refined_points, 0, "{}", st.method);
+    assert_eq!(st.unresolved, vec![(0.01, 10.0)], "{}", st.method);
+    assert!(st.method.contains("multiple eigenvalue"), "{}", st.method);
+    // Some scan points have a rounding Re s above the relative threshold,
+    // and each is within the eigenvalue's rounding.
+    let rounded: Vec<_> = st
+        .scan
+        .iter()
+        .filter(|g| {
+            g.max_re > opts.growth_rtol * g.threshold.max(1e-300) && g.threshold_is_rounding
+        })
+        .collect();
+    assert!(!rounded.is_empty());
+    for g in &st.scan {
+        assert!(!g.unstable && g.max_re <= g.threshold, "{g:?}");
+    }
+    let (g, _) = growth_at(&model, &p, 3.0, &[0.0, 0.0], &opts).unwrap();
+    assert!(!g.unstable, "{g:?}");
+    // A free mass that is damped negatively grows, whatever the rounding.
+    p[CR] = -0.1;
+    let (g, _) = growth_at(&model, &p, 3.0, &[0.0, 0.0], &opts).unwrap();
+    assert!(
+        g.unstable && g.max_re > 0.01 && !g.threshold_is_rounding,
+        "{g:?}"
+    );
+}
+
+/// The collision refinement adds at most `max_refined_points` points; the
+/// intervals it had no points left for are reported unresolved, and the
+/// method says the limit was reached. With the default limit the same
+/// narrow region (narrower than the step) is found.
+#[test]
+fn the_collision_refinement_stops_at_its_limit_and_says_so() {
+    let model = Jeffcott::new();
+    let mut p = model.info().default_params();
+    p[EPS] = 0.0;
+    p[KX] = (TAU * 1.0f64).powi(2);
+    p[KY] = (TAU * 1.02f64).powi(2);
+    let opts = StabilityOptions {
+        step_hz: 0.25,
+        ..Default::default()
+    };
+    let full = instability_regions(&model, &p, 0.1, 3.0, &[0.0, 0.0], &opts).unwrap();
+    assert_eq!(full.regions.len(), 1, "{:?}", full.regions);
+    assert!(full.refined_points > 4, "{}", full.method);
+    assert!(!full.method.contains("limit"), "{}", full.method);
+    let limited = StabilityOptions {
+        max_refined_points: 1,
+        ..opts
+    };
+    let st = instability_regions(&model, &p, 0.1, 3.0, &[0.0, 0.0], &limited).unwrap();
+    assert!(st.refined_points <= 1, "{}", st.method);
+    assert!(st.regions.is_empty(), "{:?}", st.regions);
+    assert!(
+        st.unresolved.iter().any(|&(a, b)| a <= 1.0 && b >= 1.02),
+        "{:?}",
+        st.unresolved
+    );
+    assert!(
+        st.method.contains("stopped at its limit of 1 point(s)"),
+        "{}",
+        st.method
+    );
+}

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use rotor_sim::{Growth, InstabilityKind, Num};
+use rotor_sim::{InstabilityKind, Num};
 use serde_json::{Value, json};
 
 use super::whirl_str;
@@ -26,7 +26,7 @@ pub fn run(a: ModesArgs) -> Result<()> {
     let l = load(&a.model)?;
     let (eq, modes) = modes_at_spin(&l, spin)?;
     let info = l.model.info();
-    let verdict = Growth::of(&modes, growth::rtol()).ok();
+    let verdict = growth::verdict(&l, &eq.q, &modes).ok();
     let named = rotor_sim::naming::characterize(l.model.as_ref(), &eq.q, &l.params, &modes);
     let unstable = verdict.as_ref().filter(|v| v.unstable);
     if a.json {
@@ -51,8 +51,10 @@ pub fn run(a: ModesArgs) -> Result<()> {
         let obj = json!({
             "model": info.name, "spin_hz": spin, "coordinates": info.coordinates,
             "params": p, "derived": d, "nonfinite": nonfinite, "equilibrium": eq.q, "residual_norm": eq.residual,
-            "newton_iterations": eq.iterations, "stable": unstable.is_none(),
-            "max_growth": max_growth, "instability": unstable.map(|v| v.kind.to_string()),
+            "newton_iterations": eq.iterations,
+            "stable": unstable.is_none(),
+            "max_growth": max_growth, "growth_threshold": verdict.as_ref().map(|v| v.threshold),
+            "instability": unstable.map(|v| v.kind.to_string()),
             "modes": ms,
         });
         println!("{}", serde_json::to_string_pretty(&obj)?);
@@ -97,6 +99,17 @@ pub fn run(a: ModesArgs) -> Result<()> {
             .map(|(name, z)| format!("{name} {:.4}∠{:.1}", z.norm(), z.arg().to_degrees()))
             .collect();
         println!("{:>5}  {}", k + 1, amps.join("  "));
+    }
+    if let Some(v) = verdict
+        .as_ref()
+        .filter(|v| !v.unstable && v.threshold_is_rounding && v.max_re > 0.0)
+    {
+        println!(
+            "stable up to rounding: max Re s = {:.3e} 1/s is within the rounding of its \
+             eigenvalue ({:.3e} 1/s), which nearly coincides with another (a multiple, \
+             nearly defective eigenvalue, e.g. of a free body): Re s = 0 up to rounding",
+            v.max_re, v.threshold
+        );
     }
     if let Some(v) = unstable {
         println!(

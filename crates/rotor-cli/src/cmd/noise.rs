@@ -89,7 +89,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         ("--refer-to", "--output"),
     )?;
     let modes = plant_modes(&l, &plant);
-    note_if_unstable(modes.as_ref());
+    note_if_unstable(&l, &plant, modes.as_ref());
     let row = plant
         .outputs
         .iter()

@@ -104,7 +104,7 @@ fn rotating(
         ("--input", "--output"),
     )?;
     let modes = plant_modes(l, &plant);
-    note_if_unstable(modes.as_ref());
+    note_if_unstable(l, &plant, modes.as_ref());
     let h = plant
         .frequency_response(freqs)
         .map_err(|e| anyhow!("{e}"))?;
@@ -212,7 +212,7 @@ fn inertial(
         ("--input", "--output"),
     )?;
     let modes = plant_modes(l, &plant);
-    note_if_unstable(modes.as_ref());
+    note_if_unstable(l, &plant, modes.as_ref());
     let resp: Vec<_> = freqs
         .iter()
         .map(|&f| plant.inertial(f, (0, 1), (0, 1)))
