@@ -688,3 +688,40 @@ fn a_free_mass_is_not_unstable_by_rounding() {
     let o = rotor(&["modes", "--model", "jeffcott", "--spin", "40"], &d);
     assert!(stdout(&o).contains("UNSTABLE"), "{}", stdout(&o));
 }
+
+/// At rest without a spring (`--set k=0`) every point is an equilibrium:
+/// the start is one, the modes there are right (s = 0), and the output
+/// says the equilibrium is not isolated rather than proceeding silently.
+#[test]
+fn an_equilibrium_that_is_not_isolated_is_said_so() {
+    let d = scratch("trust-not-isolated");
+    let o = rotor(
+        &[
+            "modes", "--model", "jeffcott", "--set", "k=0", "--spin", "0",
+        ],
+        &d,
+    );
+    let text = stdout(&o);
+    assert!(text.contains("0 Newton iterations"), "{text}");
+    let err = stderr(&o);
+    assert!(
+        err.contains("note: the equilibrium at ν_s = 0 Hz is not isolated")
+            && err.contains("null direction mostly along x, y")
+            && err.contains("the results are at the point found, x = 1e-4, y = 0"),
+        "{err}"
+    );
+    let o = rotor(
+        &[
+            "modes", "--model", "jeffcott", "--set", "k=0", "--spin", "0", "--json",
+        ],
+        &d,
+    );
+    assert_eq!(json(&o)["equilibrium_isolated"], false);
+    // A regular equilibrium gets no note.
+    let o = rotor(
+        &["modes", "--model", "jeffcott", "--spin", "0.5", "--json"],
+        &d,
+    );
+    assert_eq!(json(&o)["equilibrium_isolated"], true);
+    assert!(!stderr(&o).contains("not isolated"), "{}", stderr(&o));
+}

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use crate::interp::InterpretedModel;
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes};
+use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes, Num};
 
 /// Which model, with which parameters.
 #[derive(Debug, Args)]
@@ -228,6 +228,41 @@ fn set_hint(set: &[String]) -> String {
 /// The equilibrium at one spin: Newton from the model's start; if that
 /// fails, continuation from a low spin in small steps.
 pub fn equilibrium_at(l: &Loaded, spin_hz: f64) -> Result<rotor_sim::Equilibrium> {
+    let eq = solve_at_spin(l, spin_hz)?;
+    note_if_not_isolated(l, &eq);
+    Ok(eq)
+}
+
+/// Say on stderr when the equilibrium `eq` is not isolated (its Jacobian
+/// is singular: a flat potential, e.g. a free body): it is a legitimate
+/// equilibrium, one of a family, and the results are those at it.
+fn note_if_not_isolated(l: &Loaded, eq: &rotor_sim::Equilibrium) {
+    let opts = EquilibriumOptions::default();
+    let Some((rcond, along)) = rotor_sim::not_isolated(l.model.as_ref(), eq, &l.params, &opts)
+    else {
+        return;
+    };
+    let names = &l.model.info().coordinates;
+    let at: Vec<String> = names
+        .iter()
+        .zip(&eq.q)
+        .map(|(n, v)| format!("{n} = {}", Num(*v)))
+        .collect();
+    eprintln!(
+        "note: the equilibrium at ν_s = {} Hz is not isolated: the Jacobian ∂r/∂q is singular \
+         there (reciprocal condition {}, null direction mostly along {}), so the nearby points \
+         along that direction are equilibria too (a flat potential, e.g. a free body, or a \
+         critical speed); the results are at the point found, {}",
+        Num(eq.spin_hz),
+        Num(rcond),
+        along.join(", "),
+        at.join(", ")
+    );
+}
+
+/// The equilibrium at `spin_hz`: from the model's start, or, where that
+/// fails, by continuation from rest.
+fn solve_at_spin(l: &Loaded, spin_hz: f64) -> Result<rotor_sim::Equilibrium> {
     let info = l.model.info();
     let opts = EquilibriumOptions::default();
     let direct = rotor_sim::solve_equilibrium_hz(

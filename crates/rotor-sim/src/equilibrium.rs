@@ -1078,6 +1078,47 @@ fn substeps(
     None
 }
 
+/// Where the equilibrium `eq` is not isolated, why: its Jacobian `∂r/∂q`
+/// is singular there, as the Newton iteration judges it (a degenerate
+/// column, or σ_min/σ_max of the equilibrated form below
+/// `opts.singular_rcond`), so that to first order the points along the
+/// near-null direction are equilibria too (a flat potential: a free body;
+/// or a critical speed). A start that is already an exact root is returned
+/// by the solve as it is, without this check; this is it. Returns
+/// σ_min/σ_max and the coordinates that dominate the null direction, or
+/// `None` for an isolated (regular) equilibrium or a model that cannot be
+/// evaluated there.
+pub fn not_isolated(
+    model: &dyn Model,
+    eq: &Equilibrium,
+    params: &[f64],
+    opts: &EquilibriumOptions,
+) -> Option<(f64, Vec<String>)> {
+    let n = model.info().n();
+    if n == 0 || eq.q.len() != n {
+        return None;
+    }
+    let (mut r, mut jac) = (vec![0.0; n], vec![0.0; n * n]);
+    model.residual(&eq.q, rad(eq.spin_hz), params, &mut r, &mut jac);
+    if crate::first_non_finite(&jac).is_some() || crate::first_non_finite(&r).is_some() {
+        return None;
+    }
+    match newton_step(
+        n,
+        &jac,
+        &r,
+        opts.singular_rcond,
+        opts.degenerate_column,
+        false,
+    ) {
+        Ok(_) => None,
+        Err(Singular { rcond, null }) => Some((
+            rcond,
+            dominant_coordinates(&model.info().coordinates, &null),
+        )),
+    }
+}
+
 /// `x = 1e-4, y = 0` for the coordinates `names` at `q`, for messages.
 fn named_values(names: &[String], q: &[f64]) -> String {
     names

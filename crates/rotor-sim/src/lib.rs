@@ -163,7 +163,7 @@ pub use cmrr::{
     CmrrLine, CmrrPoint, CmrrSetup, CmrrSignal, MinimumSkipped, cmrr_minima, cmrr_sweep,
 };
 pub use equilibrium::{
-    Equilibrium, EquilibriumOptions, solve_equilibrium, solve_equilibrium_hz,
+    Equilibrium, EquilibriumOptions, not_isolated, solve_equilibrium, solve_equilibrium_hz,
     solve_equilibrium_path, solve_equilibrium_path_with,
 };
 pub use error::SimError;

@@ -3,8 +3,8 @@ mod common;
 
 use common::*;
 use rotor_sim::{
-    EquilibriumOptions, Model, SimError, omega_of_hz, solve_equilibrium, solve_equilibrium_path,
-    solve_equilibrium_path_with,
+    EquilibriumOptions, Model, SimError, not_isolated, omega_of_hz, solve_equilibrium,
+    solve_equilibrium_path, solve_equilibrium_path_with,
 };
 
 /// Self-centering of the Jeffcott rotor: r/ε = ω_n² / |ω_n² − ω_s²| without
@@ -103,6 +103,27 @@ fn exact_root_at_start_takes_no_iteration() {
     assert_eq!(eq.iterations, 0);
     assert_eq!(eq.q, vec![0.0, 0.0]);
     assert_eq!(eq.residual, 0.0);
+}
+
+/// A start that is an exact root is returned as it is, even where the
+/// Jacobian is singular; `not_isolated` says when it is (a free mass: any
+/// point is an equilibrium), and not for a regular root.
+#[test]
+fn an_equilibrium_that_is_not_isolated_is_told_apart() {
+    let model = Jeffcott::new();
+    let mut p = model.info().default_params();
+    p[KX] = 0.0;
+    p[KY] = 0.0;
+    let opts = Default::default();
+    let eq = solve_equilibrium(&model, 0.0, &p, &[0.3, -0.2], &opts).unwrap();
+    assert_eq!((eq.iterations, eq.q.clone()), (0, vec![0.3, -0.2]));
+    let (rcond, along) = not_isolated(&model, &eq, &p, &opts).expect("a flat potential");
+    assert_eq!(rcond, 0.0);
+    assert_eq!(along, vec!["x".to_string(), "y".to_string()]);
+    let p = model.info().default_params();
+    let eq = solve_equilibrium(&model, omega_of_hz(0.5), &p, &[0.0, 0.0], &opts).unwrap();
+    assert!(eq.iterations > 0);
+    assert_eq!(not_isolated(&model, &eq, &p, &opts), None);
 }
 
 #[test]

@@ -52,6 +52,8 @@ pub fn run(a: ModesArgs) -> Result<()> {
             "model": info.name, "spin_hz": spin, "coordinates": info.coordinates,
             "params": p, "derived": d, "nonfinite": nonfinite, "equilibrium": eq.q, "residual_norm": eq.residual,
             "newton_iterations": eq.iterations,
+            "equilibrium_isolated": rotor_sim::not_isolated(
+                l.model.as_ref(), &eq, &l.params, &Default::default()).is_none(),
             "stable": unstable.is_none(),
             "max_growth": max_growth, "growth_threshold": verdict.as_ref().map(|v| v.threshold),
             "instability": unstable.map(|v| v.kind.to_string()),
