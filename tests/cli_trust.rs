@@ -725,3 +725,211 @@ fn an_equilibrium_that_is_not_isolated_is_said_so() {
     assert_eq!(json(&o)["equilibrium_isolated"], true);
     assert!(!stderr(&o).contains("not isolated"), "{}", stderr(&o));
 }
+
+/// A run of more time steps than the limit names both options, the count
+/// and the limit, whether or not the count fits an integer.
+#[test]
+fn a_simulation_with_too_many_steps_says_how_many_and_the_limit() {
+    let d = scratch("trust-simulate-steps");
+    let run = |duration: &str, dt: &str| {
+        rotor(
+            &[
+                "simulate",
+                "--model",
+                "jeffcott",
+                "--spin",
+                "1",
+                "--duration",
+                duration,
+                "--dt",
+                dt,
+            ],
+            &d,
+        )
+    };
+    let o = run("1e30", "1e-10");
+    fails_saying(
+        &o,
+        "--duration 1e30 --dt 1e-10: 1e40 steps, more than the 5000000 a run may take; give a \
+         longer --dt or a shorter --duration",
+    );
+    assert!(
+        !stderr(&o).contains("18446744073709551615"),
+        "{}",
+        stderr(&o)
+    );
+    fails_saying(
+        &run("1e300", "1e-300"),
+        "--duration 1e300 --dt 1e-300: more steps than a number can hold, more than the 5000000",
+    );
+}
+
+/// A grid axis whose span overflows says so (not "NaN is not a number");
+/// a logarithmic axis with tiny ends of one sign is a logarithmic axis
+/// (their product underflows to 0, which is not a sign); a shard count
+/// above the blocks of a small grid is said in the singular.
+#[test]
+fn grid_axes_at_the_ends_of_the_numbers_are_said_right() {
+    let d = scratch("trust-grid-ends");
+    let scan = |grid: &str, more: &[&str]| {
+        let mut args = vec![
+            "scan",
+            "--model",
+            "jeffcott",
+            "--analysis",
+            "zero-spin",
+            "--csv",
+            "g.csv",
+            "--grid",
+            grid,
+        ];
+        args.extend_from_slice(more);
+        rotor(&args, &d)
+    };
+    let o = scan("eps=-1.7e308:1.7e308:5", &[]);
+    fails_saying(
+        &o,
+        "eps=-1.7e308:1.7e308:5: the span TO − FROM is larger than the largest number",
+    );
+    assert!(!stderr(&o).contains("NaN"), "{}", stderr(&o));
+    let o = scan("eps=1e-320:1e-10:3", &["--log", "eps"]);
+    assert!(
+        stdout(&o).contains("scanned 3 points of 3"),
+        "{}",
+        stdout(&o)
+    );
+    let csv = std::fs::read_to_string(d.join("g.csv")).expect("g.csv");
+    assert!(
+        csv.lines()
+            .nth(3)
+            .is_some_and(|l| l.starts_with("0,1e-320,")),
+        "{csv}"
+    );
+    fails_saying(
+        &scan("eps=-1e-320:1e-10:3", &["--log", "eps"]),
+        "a logarithmic axis needs ends of one sign, not zero",
+    );
+    let o = scan("eps=1:2:3", &["--shard", "1/2"]);
+    fails_saying(
+        &o,
+        "shard 1/2: the grid's 3 points make 1 block of 64, so N can be at most 1",
+    );
+}
+
+/// With `--strict`, a failed spin is the error that stops the run, said
+/// once: no "left out" warning before it (nothing is left out, nothing is
+/// written).
+#[test]
+fn strict_says_the_error_once_without_the_warning() {
+    let d = scratch("trust-strict-order");
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/massless-at-1hz.rotor");
+    let model = model.to_str().expect("UTF-8 path");
+    let o = rotor(
+        &[
+            "campbell",
+            "--model-file",
+            model,
+            "--from",
+            "0.5",
+            "--to",
+            "1.5",
+            "--points",
+            "5",
+            "--plot",
+            "none",
+            "--strict",
+        ],
+        &d,
+    );
+    fails_saying(
+        &o,
+        "error: 1 of 5 spin(s) failed and --strict is set, nothing was written:\n  ν_s = 1 Hz: \
+         singular mass",
+    );
+    let err = stderr(&o);
+    assert!(!err.contains("warning"), "{err}");
+    assert_eq!(err.matches("ν_s = 1 Hz:").count(), 1, "{err}");
+    assert!(!d.join("campbell.csv").exists());
+}
+
+/// An output path that is a stream of the process (`/dev/stdout`) is
+/// refused in words: outputs are files, renamed into place.
+#[test]
+fn an_output_that_is_a_standard_stream_is_refused_in_words() {
+    let d = scratch("trust-dev-stdout");
+    for path in ["/dev/stdout", "/dev/stderr", "/dev/fd/1", "/proc/self/fd/1"] {
+        let o = rotor(
+            &[
+                "campbell", "--model", "jeffcott", "--points", "3", "--plot", "none", "--csv", path,
+            ],
+            &d,
+        );
+        fails_saying(&o, &format!("--csv {path}: names the open file descriptor"));
+        assert!(
+            stderr(&o).contains("each must be a path to a regular file or a new name"),
+            "{}",
+            stderr(&o)
+        );
+        assert!(!stderr(&o).contains("cannot create a file in the folder"));
+    }
+}
+
+/// A scan whose every point failed writes nothing, its `FILE.part`
+/// included: the same command again fails for the same reason, not for a
+/// leftover partial file.
+#[test]
+fn a_scan_where_every_point_failed_leaves_no_partial_file() {
+    let d = scratch("trust-all-failed-part");
+    let args = [
+        "scan",
+        "--model",
+        "ggg",
+        "--analysis",
+        "zero-spin",
+        "--grid",
+        "Lambda=1:2:3",
+        "--csv",
+        "s.csv",
+    ];
+    for _ in 0..2 {
+        let o = rotor(&args, &d);
+        fails_saying(&o, "every point failed (3 points; the first: point 0: ");
+        assert!(stderr(&o).contains("nothing was written"), "{}", stderr(&o));
+        assert!(!stderr(&o).contains("partial scan"), "{}", stderr(&o));
+        assert!(!d.join("s.csv.part").exists());
+        assert!(!d.join("s.csv").exists());
+    }
+}
+
+/// In the sensitivity table, p·∂/∂p of a parameter set to inf has no value:
+/// shown as `-` and said why (the JSON has null), never NaN.
+#[test]
+fn sensitivity_text_says_why_a_product_with_inf_has_no_value() {
+    let d = scratch("trust-sensitivity-inf");
+    let o = rotor(
+        &[
+            "sensitivity",
+            "--model",
+            "jeffcott",
+            "--set",
+            "Q=inf",
+            "--spin",
+            "2",
+        ],
+        &d,
+    );
+    let text = stdout(&o);
+    assert!(!text.contains("NaN"), "{text}");
+    assert!(
+        text.contains(
+            "(-: no p·∂/∂p for Q = inf: a change relative to an infinite value has no size"
+        ),
+        "{text}"
+    );
+    let q_row = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("Q "))
+        .expect("a row for Q");
+    assert!(q_row.trim_end().ends_with('-'), "{q_row}");
+}

@@ -131,6 +131,15 @@ impl Outputs {
         let fail = |why: String| anyhow!("{}: {why}", shown());
         name_problem(path).map_or(Ok(()), |why| Err(fail(why)))?;
         folder_problem(path).map_or(Ok(()), |why| Err(fail(why)))?;
+        if let Some(fd) = open_descriptor(path) {
+            return Err(fail(format!(
+                "names the open file descriptor {} of this process (a stream such as the \
+                 standard output, not a file); outputs are written to a temporary file and \
+                 renamed over their target, so each must be a path to a regular file or a new \
+                 name (e.g. out.csv)",
+                fd.display()
+            )));
+        }
         let target = resolve_links(path).map_err(fail)?;
         if target != path {
             let via = |why: String| fail(format!("it links to {}, which {why}", target.display()));
@@ -508,6 +517,35 @@ fn resolve_links(path: &Path) -> std::result::Result<PathBuf, String> {
         }
     }
     Err(too_many_links())
+}
+
+/// Where `path` or a symbolic link it leads through is an entry of a
+/// process's descriptor folder (`/dev/stdout` → `/proc/self/fd/1`,
+/// `/dev/fd/3`), that entry (`/proc/self/fd/1`): a stream, not a file to
+/// replace.
+fn open_descriptor(path: &Path) -> Option<PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        let in_fd_folder = fs::canonicalize(folder_of(&p)).is_ok_and(|d| {
+            let parts: Vec<_> = d.components().map(|c| c.as_os_str().to_owned()).collect();
+            parts.len() >= 4
+                && parts[1] == "proc"
+                && parts.last().is_some_and(|l| l == "fd" || l == "fdinfo")
+        });
+        if in_fd_folder {
+            return Some(p);
+        }
+        match fs::read_link(&p) {
+            Ok(to) => {
+                p = match p.parent() {
+                    Some(d) if !to.is_absolute() && !d.as_os_str().is_empty() => d.join(to),
+                    _ => to,
+                };
+            }
+            Err(_) => return None,
+        }
+    }
+    None
 }
 
 /// What a file is when it is not a regular file.

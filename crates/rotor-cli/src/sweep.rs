@@ -107,12 +107,11 @@ pub fn check_failures(
         );
     }
     if strict {
-        report_failures(failures, in_csv);
+        // The error alone: the spins are not left out but stop the run.
         bail!(
-            "{} of {total} spin(s) failed and --strict is set, nothing was written; the first, at ν_s = {} Hz: {}{}",
+            "{} of {total} spin(s) failed and --strict is set, nothing was written:\n{}{}",
             failures.len(),
-            Num(first.spin_hz),
-            first.message,
+            failure_lines(failures),
             hint(&first.error)
         );
     }
@@ -127,16 +126,25 @@ pub fn report_failures(failures: &[PointFailure], in_csv: bool) {
         return;
     }
     eprintln!(
-        "warning: {} spin(s) failed and are left out{}:",
+        "warning: {} spin(s) failed and are left out{}:\n{}",
         failures.len(),
-        if in_csv { " (NaN in the CSV)" } else { "" }
+        if in_csv { " (NaN in the CSV)" } else { "" },
+        failure_lines(failures)
     );
-    for f in failures.iter().take(5) {
-        eprintln!("  ν_s = {} Hz: {}", Num(f.spin_hz), f.message);
-    }
+}
+
+/// The first five failed spins with their reasons, a line each (indented),
+/// and how many more.
+fn failure_lines(failures: &[PointFailure]) -> String {
+    let mut lines: Vec<String> = failures
+        .iter()
+        .take(5)
+        .map(|f| format!("  ν_s = {} Hz: {}", Num(f.spin_hz), f.message))
+        .collect();
     if failures.len() > 5 {
-        eprintln!("  … and {} more", failures.len() - 5);
+        lines.push(format!("  … and {} more", failures.len() - 5));
     }
+    lines.join("\n")
 }
 
 /// How many leading spins of a sweep failed only because the model's

@@ -67,8 +67,16 @@ impl Axis {
         if count == 0 || (count == 1 && from != to) {
             return bad("give at least 2 values (or 1 with equal ends)");
         }
-        if log && from * to <= 0.0 {
+        // (Signs compared as signs: the product of two tiny ends, 1e-320 and
+        // 1e-10, underflows to 0.)
+        if log && (from == 0.0 || to == 0.0 || from.is_sign_negative() != to.is_sign_negative()) {
             return bad("a logarithmic axis needs ends of one sign, not zero");
+        }
+        if !log && !(to - from).is_finite() {
+            return bad(
+                "the span TO − FROM is larger than the largest number (about 1.8e308), so the \
+                 values between cannot be spaced; give ends closer together",
+            );
         }
         let at = |k: usize| -> f64 {
             if k + 1 == count {
@@ -134,8 +142,11 @@ impl Grid {
         let blocks = len.div_ceil(BLOCK);
         if n > blocks {
             return Err(SimError::InvalidArgument(format!(
-                "shard {k}/{n}: the grid's {len} points make {blocks} blocks of {BLOCK}, \
-                 so N can be at most {blocks}"
+                "shard {k}/{n}: the grid's {len} point{} make{} {blocks} block{} of {BLOCK}, \
+                 so N can be at most {blocks}",
+                if len == 1 { "" } else { "s" },
+                if len == 1 { "s" } else { "" },
+                if blocks == 1 { "" } else { "s" }
             )));
         }
         // (u128: blocks · j cannot overflow.)

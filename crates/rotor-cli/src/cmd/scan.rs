@@ -1315,10 +1315,19 @@ pub fn run(a: ScanArgs) -> Result<()> {
     let tally = tally?;
     let computed = range.len();
     if computed > 0 && tally.failed == computed {
+        // Nothing was computed: the partial file goes too, so that no file
+        // is left that a rerun would have to be told about.
+        let kept = match fs::remove_file(&part) {
+            Ok(()) => "nothing was written".to_string(),
+            Err(e) => format!(
+                "its rows are in {} ({})",
+                part.display(),
+                crate::output::path_words(&part, &e)
+            ),
+        };
         bail!(
-            "every point failed ({computed} points; the first: {}); the rows are in {}",
+            "every point failed ({computed} points; the first: {}); {kept}",
             tally.first_failure.unwrap_or_default(),
-            part.display()
         );
     }
     // The complete partial file, read once: the heat map's column, and the

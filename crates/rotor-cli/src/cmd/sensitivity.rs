@@ -168,17 +168,37 @@ fn print_mode_table(l: &Loaded, which: &[usize], s: &ModeSensitivity, top: Optio
         "  {:<width$} {:>13} {:>15} {:>16} {:>15} {:>17}",
         "parameter", "value", "∂ν/∂p", "p·∂ν/∂p (Hz)", "∂Re s/∂p", "p·∂Re s/∂p (1/s)"
     );
+    // A product p·∂/∂p of a parameter set to ±inf has no value: shown as
+    // `-`, and said why below the table (the JSON has null).
+    let cell = |x: f64, w: usize| {
+        if x.is_finite() {
+            format!("{:>w$.6e}", unsigned_zero(x))
+        } else {
+            format!("{:>w$}", "-")
+        }
+    };
+    let mut infinite = Vec::new();
     for &c in order.iter().take(top.unwrap_or(usize::MAX)) {
         let j = which[c];
         let p = l.params[j];
+        if !p.is_finite() {
+            infinite.push(format!("{} = {}", info.params[j].name, Num(p)));
+        }
         println!(
-            "  {:<width$} {:>13.6e} {:>15.6e} {:>16.6e} {:>15.6e} {:>17.6e}",
+            "  {:<width$} {:>13.6e} {} {} {} {}",
             info.params[j].name,
             p,
-            unsigned_zero(s.d_freq_hz(c)),
-            unsigned_zero(p * s.d_freq_hz(c)),
-            unsigned_zero(s.d_re(c)),
-            unsigned_zero(p * s.d_re(c))
+            cell(s.d_freq_hz(c), 15),
+            cell(p * s.d_freq_hz(c), 16),
+            cell(s.d_re(c), 15),
+            cell(p * s.d_re(c), 17)
+        );
+    }
+    if !infinite.is_empty() {
+        println!(
+            "  (-: no p·∂/∂p for {}: a change relative to an infinite value has no size; \
+             ∂/∂p is per unit of p)",
+            infinite.join(", ")
         );
     }
     if let Some(k) = top.filter(|&k| k < which.len()) {

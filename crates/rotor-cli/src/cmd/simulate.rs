@@ -169,6 +169,9 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     Ok(())
 }
 
+/// The most time steps of a run.
+const MAX_STEPS: usize = 5_000_000;
+
 /// The time step and the number of steps of `--duration` and `--dt`.
 fn time_grid(a: &SimulateArgs) -> Result<(f64, usize)> {
     if !(a.duration.is_finite() && a.duration > 0.0) {
@@ -188,14 +191,23 @@ fn time_grid(a: &SimulateArgs) -> Result<(f64, usize)> {
             Num(a.duration)
         );
     }
-    let steps = (a.duration / dt).round() as usize;
-    if steps == 0 || steps > 5_000_000 {
+    // Counted in f64, so that a count past the integers is not saturated
+    // into a number of steps.
+    let steps = (a.duration / dt).round();
+    if !(steps >= 1.0 && steps <= MAX_STEPS as f64) {
+        let count = if steps.is_finite() {
+            format!("{} steps", Num(steps))
+        } else {
+            "more steps than a number can hold".to_string()
+        };
         bail!(
-            "--duration {} --dt {}: {steps} steps; use between 1 and 5000000",
+            "--duration {} --dt {}: {count}, more than the {MAX_STEPS} a run may take; give a \
+             longer --dt or a shorter --duration (at most {MAX_STEPS} steps of --dt)",
             Num(a.duration),
-            Num(dt)
+            Num(dt),
         );
     }
+    let steps = steps as usize;
     Ok((dt, steps))
 }
 
