@@ -933,3 +933,31 @@ fn sensitivity_text_says_why_a_product_with_inf_has_no_value() {
         .expect("a row for Q");
     assert!(q_row.trim_end().ends_with('-'), "{q_row}");
 }
+
+/// With the standard output closed, nothing the run prints can be read:
+/// an error, as a closed pipe is (not exit 0).
+#[test]
+fn a_closed_standard_output_is_an_error() {
+    let d = scratch("trust-stdout-closed");
+    let o = std::process::Command::new("sh")
+        .args([
+            "-c",
+            "exec \"$0\" modes --model jeffcott --spin 1 >&-",
+            env!("CARGO_BIN_EXE_rotor"),
+        ])
+        .current_dir(&d)
+        .output()
+        .expect("run sh");
+    fails_saying(&o, "error: the standard output is closed");
+    // Redirected to /dev/null it is open: the run succeeds.
+    let o = std::process::Command::new("sh")
+        .args([
+            "-c",
+            "exec \"$0\" modes --model jeffcott --spin 1 >/dev/null",
+            env!("CARGO_BIN_EXE_rotor"),
+        ])
+        .current_dir(&d)
+        .output()
+        .expect("run sh");
+    assert!(o.status.success(), "{}", stderr(&o));
+}

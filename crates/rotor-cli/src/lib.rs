@@ -20,6 +20,7 @@ mod signals;
 mod sweep;
 
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::Parser;
 
@@ -30,6 +31,9 @@ pub use registry::ModelCtor;
 /// are in the folder `model_sources`; returns the process's exit code.
 pub fn main(bundled: Vec<(&'static str, ModelCtor)>, model_sources: &'static str) -> ExitCode {
     registry::set(bundled, model_sources);
+    if let Err(code) = standard_streams() {
+        return code;
+    }
     signals::install();
     // A `--json` run answers in JSON on stdout even when it fails.
     let json = std::env::args_os().any(|a| a == "--json");
@@ -92,6 +96,55 @@ pub fn main(bundled: Vec<(&'static str, ModelCtor)>, model_sources: &'static str
             ExitCode::FAILURE
         }
     }
+}
+
+/// Whether the standard output was closed when the process started. Rust's
+/// runtime opens `/dev/null` on a closed standard stream before `main`, so
+/// printing then goes nowhere and succeeds; this is read earlier, by a
+/// function the loader runs before the runtime starts.
+static STDOUT_CLOSED_AT_START: AtomicBool = AtomicBool::new(false);
+
+/// Record whether the standard output is closed, before the runtime opens
+/// `/dev/null` on it.
+extern "C" fn record_closed_stdout() {
+    // SAFETY: F_GETFD only reads the descriptor's flags.
+    let closed = unsafe { libc::fcntl(1, libc::F_GETFD) } == -1;
+    STDOUT_CLOSED_AT_START.store(closed, Ordering::Relaxed);
+}
+
+/// [`record_closed_stdout`] in the list of functions the loader runs
+/// before `main`.
+#[cfg(target_os = "linux")]
+#[used]
+#[unsafe(link_section = ".init_array")]
+static RECORD_CLOSED_STDOUT: extern "C" fn() = record_closed_stdout;
+
+/// [`record_closed_stdout`] in the list of functions the loader runs
+/// before `main`.
+#[cfg(target_os = "macos")]
+#[used]
+#[unsafe(link_section = "__DATA,__mod_init_func")]
+static RECORD_CLOSED_STDOUT: extern "C" fn() = record_closed_stdout;
+
+/// The standard output, checked before any work: closed when the process
+/// started (`rotor modes >&-`), nothing the run prints could be read, so
+/// that is an error (as a closed pipe ends the run with 141), said on
+/// stderr.
+fn standard_streams() -> Result<(), ExitCode> {
+    // (Read through the pointer, so that the linker keeps the
+    // registration above, which nothing else refers to.)
+    #[cfg(any(target_os = "linux", target_os = "macos"))]
+    let _ = unsafe { std::ptr::read_volatile(&raw const RECORD_CLOSED_STDOUT) };
+    if STDOUT_CLOSED_AT_START.load(Ordering::Relaxed) {
+        use std::io::Write as _;
+        let _ = writeln!(
+            std::io::stderr(),
+            "error: the standard output is closed, so nothing the run prints could be read; \
+             run it with the standard output open (a terminal, a pipe or a file: `> out.txt`)"
+        );
+        return Err(ExitCode::FAILURE);
+    }
+    Ok(())
 }
 
 /// A message with every control character but the newline written as
