@@ -51,7 +51,10 @@ fn an_instability_scan_too_fine_for_memory_is_refused_before_any_work() {
         &o,
         "--step 1e-6: a scan of 1e-3..10 Hz in steps of 1e-6 Hz needs",
     );
-    assert!(stderr(&o).contains("more than the 2000000 a scan keeps in memory"));
+    assert!(
+        stderr(&o)
+            .contains("more than the 1258291 a scan of 6 coordinates keeps in memory (1.5 GiB)")
+    );
     assert!(o.stdout.is_empty());
     fails_saying(
         &rotor(
@@ -960,4 +963,39 @@ fn a_closed_standard_output_is_an_error() {
         .output()
         .expect("run sh");
     assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// A stability scan keeps each point until its edges are refined, at a
+/// cost that grows with the coordinates: the limit on its points does too,
+/// so that a model of 60 coordinates cannot ask for 8 GB (a million points
+/// were within the limit of two million for any model).
+#[test]
+fn an_instability_scan_is_bounded_by_the_memory_of_its_model() {
+    let d = scratch("trust-instability-memory");
+    let mut src = String::from("model \"sixty\"\nparam k = 1 in (0, inf)\nspin w\n");
+    for i in 0..60 {
+        src.push_str(&format!(
+            "coord q{i} rate dq{i}\nkinetic T{i} = 0.5*dq{i}^2\npotential U{i} = 0.5*k*q{i}^2\n"
+        ));
+    }
+    std::fs::write(d.join("sixty.rotor"), src).expect("write model");
+    let o = rotor(
+        &[
+            "instability",
+            "--model-file",
+            "sixty.rotor",
+            "--from",
+            "0",
+            "--to",
+            "10",
+            "--step",
+            "1e-5",
+        ],
+        &d,
+    );
+    fails_saying(
+        &o,
+        "--step 1e-5: a scan of 0..10 Hz in steps of 1e-5 Hz needs 1000001 points, more than \
+         the 196608 a scan of 60 coordinates keeps in memory (1.5 GiB)",
+    );
 }

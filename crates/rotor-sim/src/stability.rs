@@ -723,25 +723,45 @@ fn stable_end(points: &[Sample], unstable: usize, step: isize) -> usize {
     }
 }
 
-/// The most points of a stability scan: each is kept (its equilibrium,
-/// eigenvalues and verdict, about 2 KB for a 6-coordinate model with the
-/// work around it) until the edges are refined, so this bounds the memory
-/// to a few GB.
+/// Scan points whose modes are held at once: whole continuation chunks
+/// ([`crate::campbell::CHUNK`]), enough of them to keep every thread busy.
+const SCAN_BLOCK: usize = 64 * crate::campbell::CHUNK;
+
+/// The most points of a stability scan, whatever the model.
 pub const MAX_SCAN_POINTS: usize = 2_000_000;
 
+/// The memory a stability scan's points may take (bytes): each is kept
+/// (its equilibrium, eigenvalues and verdict, and the eigenvalue speeds of
+/// the refinement) until the edges are refined.
+pub const SCAN_MEMORY: usize = 3 << 29;
+
+/// The most points of a stability scan of a model with `coordinates`
+/// coordinates: [`SCAN_MEMORY`] at `512 + 128 n` bytes a point (1.2 KB
+/// measured for 6 coordinates), at most [`MAX_SCAN_POINTS`].
+pub fn max_scan_points(coordinates: usize) -> usize {
+    (SCAN_MEMORY / (512 + 128 * coordinates)).min(MAX_SCAN_POINTS)
+}
+
 /// The number of steps of a uniform scan of `[from_hz, to_hz]` in steps of
-/// at most `step_hz`, or an error when it exceeds [`MAX_SCAN_POINTS`].
-pub fn scan_steps(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<usize, SimError> {
+/// at most `step_hz` of a model with `coordinates` coordinates, or an error
+/// when its points exceed [`max_scan_points`].
+pub fn scan_steps(
+    from_hz: f64,
+    to_hz: f64,
+    step_hz: f64,
+    coordinates: usize,
+) -> Result<usize, SimError> {
     let steps = ((to_hz - from_hz) / step_hz).ceil().max(1.0);
-    if steps.is_nan() || steps >= MAX_SCAN_POINTS as f64 {
+    let max = max_scan_points(coordinates);
+    if steps.is_nan() || steps >= max as f64 {
         return Err(SimError::InvalidArgument(format!(
-            "a scan of {}..{} Hz in steps of {} Hz needs {} points, more than the {} a scan \
-             keeps in memory; give a coarser step or a narrower range",
+            "a scan of {}..{} Hz in steps of {} Hz needs {} points, more than the {max} a scan \
+             of {coordinates} coordinates keeps in memory (1.5 GiB); give a coarser step or a \
+             narrower range",
             Num(from_hz),
             Num(to_hz),
             Num(step_hz),
             Num(steps + 1.0),
-            MAX_SCAN_POINTS
         )));
     }
     Ok(steps as usize)
@@ -749,8 +769,13 @@ pub fn scan_steps(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<usize, SimEr
 
 /// The spins of a uniform scan of `[from_hz, to_hz]` in steps of at most
 /// `step_hz`, both ends included.
-fn scan_spins(from_hz: f64, to_hz: f64, step_hz: f64) -> Result<Vec<f64>, SimError> {
-    let steps = scan_steps(from_hz, to_hz, step_hz)?;
+fn scan_spins(
+    from_hz: f64,
+    to_hz: f64,
+    step_hz: f64,
+    coordinates: usize,
+) -> Result<Vec<f64>, SimError> {
+    let steps = scan_steps(from_hz, to_hz, step_hz, coordinates)?;
     let h = (to_hz - from_hz) / steps as f64;
     Ok((0..=steps)
         .map(|k| {
@@ -775,7 +800,7 @@ pub fn instability_regions(
     opts: &StabilityOptions,
 ) -> Result<Stability, SimError> {
     check_search(from_hz, to_hz, opts)?;
-    let spins = scan_spins(from_hz, to_hz, opts.step_hz)?;
+    let spins = scan_spins(from_hz, to_hz, opts.step_hz, model.info().n())?;
     let mut search = Search {
         model,
         params,
@@ -792,7 +817,7 @@ pub fn instability_regions(
     let scanned = scan.len();
     search.fill_gaps(&mut scan, h);
     let gap_points = scan.len() - scanned;
-    let refined = search.refine_collisions(&scan);
+    let refined = search.refine_collisions(scan);
     let regions = search.regions(&refined.points);
     let Search {
         mut failures,
@@ -936,16 +961,22 @@ impl Search<'_> {
         let (model, params, opts) = (self.model, self.params, self.opts);
         let eqs = solve_equilibrium_path_with(model, params, spins, start, &opts.equilibrium);
         let parallel = use_parallel(opts.parallelism, spins.len(), opts.min_parallel_points);
-        let results = analyze_points(model, params, &eqs, &opts.modes, parallel);
-        let mut scan = Vec::new();
-        for (k, r) in results.iter().enumerate() {
-            let sample = match (r, &eqs[k]) {
-                (Ok(m), Ok(eq)) => Sample::of(model, params, m, &eq.q, opts),
-                (Err(e), _) | (Ok(_), Err(e)) => Err(e.clone()),
-            };
-            match sample {
-                Ok(s) => scan.push(s),
-                Err(e) => self.failures.push(PointFailure::new(spins[k], e)),
+        let mut scan = Vec::with_capacity(spins.len());
+        // The modes (with their eigenvectors, most of a point's memory) of
+        // one block at a time, each point kept only as its sample; blocks
+        // of whole continuation chunks, so the modes are those of one pass.
+        for (b, block) in eqs.chunks(SCAN_BLOCK).enumerate() {
+            let results = analyze_points(model, params, block, &opts.modes, parallel);
+            for (j, r) in results.iter().enumerate() {
+                let k = b * SCAN_BLOCK + j;
+                let sample = match (r, &eqs[k]) {
+                    (Ok(m), Ok(eq)) => Sample::of(model, params, m, &eq.q, opts),
+                    (Err(e), _) | (Ok(_), Err(e)) => Err(e.clone()),
+                };
+                match sample {
+                    Ok(s) => scan.push(s),
+                    Err(e) => self.failures.push(PointFailure::new(spins[k], e)),
+                }
             }
         }
         scan
@@ -993,10 +1024,10 @@ impl Search<'_> {
 
     /// Each stable scan interval where two eigenvalues can meet, bisected
     /// ([`refine_interval`]).
-    fn refine_collisions(&mut self, scan: &[Sample]) -> RefinedScan {
-        let speeds_at = point_speeds(scan);
+    fn refine_collisions(&mut self, scan: Vec<Sample>) -> RefinedScan {
+        let speeds_at = point_speeds(&scan);
         let mut out = RefinedScan {
-            points: Vec::with_capacity(scan.len()),
+            points: Vec::new(),
             added: 0,
             unresolved: Vec::new(),
             close_throughout: 0,
@@ -1005,7 +1036,6 @@ impl Search<'_> {
         };
         let mut budget = self.opts.max_refined_points;
         for (k, pair) in scan.windows(2).enumerate() {
-            out.points.push(pair[0].clone());
             let (a, b) = (&pair[0], &pair[1]);
             if a.growth.unstable || b.growth.unstable {
                 continue;
@@ -1049,7 +1079,9 @@ impl Search<'_> {
             }
             out.points.extend(r.samples);
         }
-        out.points.extend(scan.last().cloned());
+        // The scan's points (moved, not copied) with the added ones.
+        let added = std::mem::replace(&mut out.points, scan);
+        out.points.extend(added);
         out.points.sort_by(|x, y| x.spin().total_cmp(&y.spin()));
         out
     }

@@ -229,3 +229,26 @@ fn the_collision_refinement_stops_at_its_limit_and_says_so() {
         st.method
     );
 }
+
+/// The points a stability scan may keep shrink with the model's size, so
+/// that they fit the scan's memory whatever the model.
+#[test]
+fn the_scan_limit_follows_the_coordinates() {
+    use rotor_sim::stability::{MAX_SCAN_POINTS, SCAN_MEMORY, max_scan_points, scan_steps};
+    assert_eq!(max_scan_points(2), MAX_SCAN_POINTS);
+    for n in [6, 12, 60, 200] {
+        let max = max_scan_points(n);
+        assert!(
+            max * (512 + 128 * n) <= SCAN_MEMORY && max < MAX_SCAN_POINTS,
+            "{n}: {max}"
+        );
+    }
+    assert!(scan_steps(0.0, 1.0, 1.0 / 150_000.0, 6).is_ok());
+    let e = scan_steps(0.0, 1.0, 1.0 / 300_000.0, 60)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("more than the 196608 a scan of 60 coordinates keeps"),
+        "{e}"
+    );
+}

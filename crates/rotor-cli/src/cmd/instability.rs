@@ -63,7 +63,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
             Num(step)
         );
     }
-    rotor_sim::stability::scan_steps(from, to, step)
+    rotor_sim::stability::scan_steps(from, to, step, l.model.info().n())
         .map_err(|e| anyhow!("--step {}: {}", Num(step), crate::forced::plain(&e)))?;
     let info = l.model.info().clone();
     let switched = if a.undamped {

@@ -416,7 +416,7 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
                     Num(step)
                 );
             }
-            rotor_sim::stability::scan_steps(from, to, step)
+            rotor_sim::stability::scan_steps(from, to, step, l.model.info().n())
                 .map_err(|e| anyhow!("--step {}: {}", Num(step), crate::forced::plain(&e)))?;
             (
                 Analysis::Instability {
