@@ -125,8 +125,8 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let u: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
     let n = q.len();
     let zero_rates: HashMap<Id, Id> = u.iter().map(|&r| (r, cx.zero())).collect();
-    let mut memo = HashMap::new();
-    let mut at_rest = |e: Id| cx.subs_many(&[e], &zero_rates, &mut memo)[0];
+    let mut rest = cx.substitution(&zero_rates);
+    let mut at_rest = |e: Id| cx.apply(&mut rest, e);
 
     let lag = cx.sub(m.kinetic, m.potential);
     // Generalized forces 𝓕_j = Σ F·∂P/∂q_j − ∂D/∂q̇_j.
@@ -349,13 +349,31 @@ fn damping_parts(m: &SymModel, at_rest: &mut impl FnMut(Id) -> Id) -> (Vec<Strin
         keep(&f.name, part, &mut out);
     }
     for (name, d) in &m.dissipation_terms {
-        let du: Vec<Id> = u.iter().map(|&uj| cx.diff(*d, uj)).collect();
-        let part = (0..n * n)
-            .map(|jk| at_rest(cx.neg(cx.diff(du[jk / n], u[jk % n]))))
+        let part = rate_hessian(cx, *d, &u)
+            .into_iter()
+            .map(|e| at_rest(cx.neg(e)))
             .collect();
         keep(name, part, &mut out);
     }
     (names, out)
+}
+
+/// `∂²e/∂q̇_j∂q̇_k` (n×n, row-major) for the rates `u`, differentiated only
+/// by the rates that `e` contains (the others give zeros without a walk):
+/// a statement about one body of a large model costs its own size, not
+/// the model's squared.
+fn rate_hessian(cx: &symlag::Ctx, e: Id, u: &[Id]) -> Vec<Id> {
+    let n = u.len();
+    let symbols = cx.symbols_in(e);
+    let present: Vec<usize> = (0..n).filter(|&j| symbols.contains(&u[j])).collect();
+    let mut out = vec![cx.zero(); n * n];
+    for &j in &present {
+        let ej = cx.diff(e, u[j]);
+        for &k in &present {
+            out[j * n + k] = cx.diff(ej, u[k]);
+        }
+    }
+    out
 }
 
 /// The parameters that are force amplitudes: each appears in some `force`
@@ -403,13 +421,12 @@ pub fn input_params(m: &SymModel) -> Vec<String> {
 fn mass_parts(m: &SymModel, at_rest: &mut impl FnMut(Id) -> Id) -> (Vec<String>, Vec<Id>) {
     let cx = &m.ctx;
     let u: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
-    let n = u.len();
     let mut names = Vec::new();
     let mut out = Vec::new();
     for (name, t) in &m.kinetic_terms {
-        let tu: Vec<Id> = u.iter().map(|&uj| cx.diff(*t, uj)).collect();
-        let part: Vec<Id> = (0..n * n)
-            .map(|jk| at_rest(cx.diff(tu[jk / n], u[jk % n])))
+        let part: Vec<Id> = rate_hessian(cx, *t, &u)
+            .into_iter()
+            .map(&mut *at_rest)
             .collect();
         if part.iter().any(|&e| cx.as_const(e) != Some(0.0)) {
             names.push(name.clone());

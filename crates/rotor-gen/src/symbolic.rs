@@ -79,8 +79,8 @@ pub fn quantity(m: &SymModel, what: What, inputs: &[String]) -> Quantity {
     let qn: Vec<String> = m.coords.iter().map(|c| c.0.clone()).collect();
     let n = q.len();
     let zero_rates: HashMap<Id, Id> = u.iter().map(|&r| (r, cx.zero())).collect();
-    let mut memo = HashMap::new();
-    let mut at_rest = |e: Id| cx.subs_many(&[e], &zero_rates, &mut memo)[0];
+    let mut rest = cx.substitution(&zero_rates);
+    let mut at_rest = |e: Id| cx.apply(&mut rest, e);
     let lag = || cx.sub(m.kinetic, m.potential);
     // 𝓕_j = Σ F·∂P/∂q_j − ∂D/∂q̇_j
     let gen_force = |j: usize| {

@@ -313,3 +313,21 @@ fn a_report_of_a_rate_is_an_error() {
     // A report of the coordinates alone compiles.
     assert!(codes(&with("report R = [x, 0, 0]")).is_empty());
 }
+
+/// A model of many bodies, each statement about one coordinate (200 of
+/// them): each statement's part of M and B1 costs its own size, and
+/// putting the rates to 0 does not walk the rates per expression, so it
+/// compiles in seconds (it took minutes, quartic in the coordinates).
+#[test]
+fn many_one_coordinate_statements_compile_in_bounded_time() {
+    let mut src = String::from("model \"many\"\nparam k = 1 in (0, inf)\nspin w\n");
+    for i in 0..200 {
+        src.push_str(&format!(
+            "coord q{i} rate dq{i}\nkinetic T{i} = 0.5*dq{i}^2\n\
+             potential U{i} = 0.5*k*(1 + {i})*q{i}^2 + 0.01*w^2*q{i}^2\n\
+             dissipation D{i} = 0.5*k*dq{i}^2\n"
+        ));
+    }
+    let compiled = within_20s(move || compile_str("many", "many.rotor", &src).map(|c| c.n()));
+    assert_eq!(compiled.expect("compiles"), 200);
+}

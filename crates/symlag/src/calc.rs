@@ -202,6 +202,21 @@ impl Ctx {
             .collect()
     }
 
+    /// A [`Substitution`] of `map`, to apply to expressions one at a time.
+    pub fn substitution<'m>(&self, map: &'m HashMap<Id, Id>) -> Substitution<'m> {
+        Substitution {
+            map,
+            mask: map.keys().fold(0u128, |m, &s| m | self.deps(s)),
+            memo: HashMap::new(),
+        }
+    }
+
+    /// `e` with the symbols of `s` replaced, as [`Ctx::subs_many`] replaces
+    /// them (the same nodes).
+    pub fn apply(&self, s: &mut Substitution<'_>, e: Id) -> Id {
+        self.subs_rec(e, s.map, s.mask, &mut s.memo)
+    }
+
     fn subs_rec(&self, e: Id, map: &HashMap<Id, Id>, mask: u128, memo: &mut HashMap<Id, Id>) -> Id {
         if self.deps(e) & mask == 0 {
             return e;
@@ -317,4 +332,14 @@ pub(crate) fn eval_node(n: &Node, v: &[f64], sym: impl FnOnce() -> f64) -> f64 {
         Node::Ln(a) => v[a.index()].ln(),
         Node::Recip0(a) => recip0(v[a.index()]),
     }
+}
+
+/// A substitution applied to many expressions one at a time ([`Ctx::apply`]):
+/// the dependency mask of its symbols is found once and the memo table is
+/// shared, so each expression costs only its own new nodes (a map of a
+/// thousand rates is not walked per expression).
+pub struct Substitution<'m> {
+    map: &'m HashMap<Id, Id>,
+    mask: u128,
+    memo: HashMap<Id, Id>,
 }

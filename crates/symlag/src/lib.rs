@@ -29,6 +29,7 @@ mod simplify;
 mod tape;
 mod vector;
 
+pub use calc::Substitution;
 pub use display::Display;
 pub use expr::{Ctx, Ex, Id, Node, recip0};
 pub use simplify::{Form, latex_symbol};
