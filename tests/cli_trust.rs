@@ -999,3 +999,178 @@ fn an_instability_scan_is_bounded_by_the_memory_of_its_model() {
          the 196608 a scan of 60 coordinates keeps in memory (1.5 GiB)",
     );
 }
+
+/// A whole-number option given a negative or fractional value is a bad
+/// value of that option, said in words: not clap's "unexpected argument
+/// '-5'" (a value that starts with `-` is the option's value), nor Rust's
+/// "invalid digit found in string".
+#[test]
+fn count_options_take_bad_values_as_values_and_say_why() {
+    let d = scratch("trust-counts");
+    let cases: [(&[&str], &str); 5] = [
+        (
+            &[
+                "campbell", "--model", "jeffcott", "--plot", "none", "--points", "-5",
+            ],
+            "invalid value '-5' for '--points <N>': `-5` is not a count: write a whole number",
+        ),
+        (
+            &[
+                "campbell", "--model", "jeffcott", "--plot", "none", "--points", "1.5",
+            ],
+            "invalid value '1.5' for '--points <N>': `1.5` is not a count",
+        ),
+        (
+            &[
+                "sensitivity",
+                "--model",
+                "jeffcott",
+                "--spin",
+                "1",
+                "--top",
+                "-1",
+            ],
+            "invalid value '-1' for '--top <K>': `-1` is not a count",
+        ),
+        (
+            &[
+                "scan", "--model", "jeffcott", "--grid", "k=1,2", "--spin", "1", "--jobs", "-2",
+            ],
+            "invalid value '-2' for '--jobs <N>': `-2` is not a count",
+        ),
+        (
+            &[
+                "response", "--model", "jeffcott", "--spin", "1", "--input", "F_x", "--output",
+                "r", "--from", "1", "--to", "2", "--points", "-3",
+            ],
+            "invalid value '-3' for '--points <N>': `-3` is not a count",
+        ),
+    ];
+    for (args, text) in cases {
+        let o = rotor(args, &d);
+        fails_saying(&o, text);
+        let err = stderr(&o);
+        assert!(
+            !err.contains("unexpected argument") && !err.contains("invalid digit"),
+            "{err}"
+        );
+    }
+}
+
+/// An option's bad value is said before any note about the physics (the
+/// unstable rotor), so the error is what the user reads first and alone.
+#[test]
+fn a_bad_noise_component_is_said_before_any_note() {
+    let d = scratch("trust-noise-component");
+    let o = rotor(
+        &[
+            "noise",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--output",
+            "dR_io",
+            "--component",
+            "q",
+            "--freq",
+            "1",
+        ],
+        &d,
+    );
+    fails_saying(&o, "--component q: output dR_io has the components x, y, z");
+    assert!(!stderr(&o).contains("note:"), "{}", stderr(&o));
+}
+
+/// A model file's own default that is not a valid mass is named as the
+/// default, not as a `--set` the user never typed.
+#[test]
+fn a_bad_default_mass_is_named_as_the_default() {
+    let d = scratch("trust-default-mass");
+    let file = jeffcott_with(&d, "j.rotor", |s| {
+        s.replace("param m = 1000 in (0, inf)", "param m = 0")
+    });
+    let o = rotor(&["modes", "--model-file", &file, "--spin", "1"], &d);
+    fails_saying(
+        &o,
+        "the default m=0: m is a mass (g) and must be positive and finite",
+    );
+    assert!(!stderr(&o).contains("--set"), "{}", stderr(&o));
+    let o = rotor(
+        &[
+            "modes",
+            "--model-file",
+            &file,
+            "--set",
+            "m=-1",
+            "--spin",
+            "1",
+        ],
+        &d,
+    );
+    fails_saying(&o, "--set m=-1: m is a mass (g)");
+}
+
+/// Counts in messages agree with their nouns ("1 point", "1 step"), and a
+/// repeatable option naming the same axis twice is refused like any
+/// option given twice.
+#[test]
+fn one_point_and_one_step_are_singular_and_a_log_axis_is_named_once() {
+    let d = scratch("trust-singular");
+    let o = rotor(
+        &[
+            "scan", "--model", "jeffcott", "--grid", "k=1e7", "--spin", "1", "--csv", "s.csv",
+        ],
+        &d,
+    );
+    assert!(
+        stdout(&o).starts_with("scanned 1 point of 1 (shard 1/1): wrote s.csv"),
+        "{}",
+        stdout(&o)
+    );
+    let o = rotor(
+        &[
+            "simulate",
+            "--model",
+            "jeffcott",
+            "--spin",
+            "1",
+            "--duration",
+            "1",
+            "--dt",
+            "1",
+            "--csv",
+            "t.csv",
+            "--plot",
+            "none",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("wrote t.csv (1 step of 1 s)"),
+        "{}",
+        stderr(&o)
+    );
+    fails_saying(
+        &rotor(
+            &[
+                "scan",
+                "--model",
+                "jeffcott",
+                "--grid",
+                "k=1e7:2e7:3",
+                "--log",
+                "k",
+                "--log",
+                "k",
+                "--spin",
+                "1",
+                "--csv",
+                "l.csv",
+            ],
+            &d,
+        ),
+        "--log k: given twice; give each axis's --log once",
+    );
+}

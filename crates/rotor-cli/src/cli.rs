@@ -80,6 +80,21 @@ pub enum Command {
     Symbolic(SymbolicArgs),
 }
 
+/// A count option's value (clap's parser for every whole-number option,
+/// `--points`, `--top`, `--jobs`): a whole number ≥ 0, written as digits;
+/// anything else (`-5`, `1.5`, `1e3`) said in words, each option then
+/// checking its own range.
+pub(crate) fn count(text: &str) -> std::result::Result<usize, String> {
+    let t = text.trim();
+    if t.is_empty() || !t.bytes().all(|b| b.is_ascii_digit()) {
+        return Err(format!(
+            "`{text}` is not a count: write a whole number of digits, e.g. 400"
+        ));
+    }
+    t.parse()
+        .map_err(|_| format!("`{text}` is too large a count"))
+}
+
 /// A number option's value (clap's parser for every `f64` option): what
 /// Rust's `f64` reads, except that a decimal beyond the range of an `f64`
 /// is an error instead of silently becoming `inf` or 0. (`inf` written as

@@ -53,7 +53,9 @@ pub struct FreqArgs {
         long,
         value_name = "N",
         default_value_t = 1000,
-        conflicts_with = "freq"
+        conflicts_with = "freq",
+        value_parser = crate::cli::count,
+        allow_hyphen_values = true
     )]
     pub points: usize,
     /// Spacing of `--from … --to`: log (the default when --from > 0) or linear.

@@ -159,9 +159,15 @@ fn validate(l: &Loaded, set: &[String]) -> Result<()> {
     for (p, &v) in info.params.iter().zip(&l.params) {
         let unit = p.unit.split([',', ' ']).next().unwrap_or("");
         if unit == "g" && !(v > 0.0 && v.is_finite()) {
+            let given = set
+                .iter()
+                .find(|s| s.split_once('=').is_some_and(|(n, _)| n.trim() == p.name));
+            let what = match given {
+                Some(s) => format!("--set {s}"),
+                None => format!("the default {}={}", p.name, Num(v)),
+            };
             bail!(
-                "--set {}={v}: {} is a mass (g) and must be positive and finite",
-                p.name,
+                "{what}: {} is a mass (g) and must be positive and finite",
                 p.name
             );
         }
@@ -201,7 +207,8 @@ fn validate(l: &Loaded, set: &[String]) -> Result<()> {
             .collect();
         bail!(
             "the parameters make the kinetic energy not positive definite (coordinates {}): a mass, \
-             length or moment of inertia is zero or negative{}",
+             length or moment of inertia is zero or negative, or the kinetic energy does not \
+             depend on those coordinates' rates{}",
             if bad.is_empty() {
                 info.coordinates
                     .iter()

@@ -31,7 +31,13 @@ pub struct SweepArgs {
     )]
     pub to: f64,
     /// Number of spins, evenly spaced, ends included (at most 100000).
-    #[arg(long, value_name = "N", default_value_t = 400)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 400,
+        value_parser = crate::cli::count,
+        allow_hyphen_values = true
+    )]
     pub points: usize,
 }
 

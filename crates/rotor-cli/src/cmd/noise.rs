@@ -88,8 +88,6 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         &[&a.output],
         ("--refer-to", "--output"),
     )?;
-    let modes = plant_modes(&l, &plant);
-    note_if_unstable(&l, &plant, modes.as_ref());
     let row = plant
         .outputs
         .iter()
@@ -110,6 +108,8 @@ pub fn run(a: NoiseArgs) -> Result<()> {
                     .join(", ")
             )
         })?;
+    let modes = plant_modes(&l, &plant);
+    note_if_unstable(&l, &plant, modes.as_ref());
     if plant.damping.is_empty() {
         bail!(
             "model {} has no damping source (no rate-dependent `force`, no `dissipation`): \

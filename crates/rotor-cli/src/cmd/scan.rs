@@ -98,7 +98,7 @@ pub struct ScanArgs {
     #[arg(long)]
     pub resume: bool,
     /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = crate::cli::count, allow_hyphen_values = true)]
     pub jobs: Option<usize>,
     /// Heat map of a 2-D grid (.png or .svg), colored by --color.
     #[arg(long, value_name = "FILE")]
@@ -1348,8 +1348,8 @@ pub fn run(a: ScanArgs) -> Result<()> {
         )
     })?;
     println!(
-        "scanned {} points of {points} (shard {k}/{n}){}: wrote {}{}",
-        range.len(),
+        "scanned {} of {points} (shard {k}/{n}){}: wrote {}{}",
+        plural(range.len(), "point"),
         if done > 0 {
             format!(", {done} of them before --resume")
         } else {
@@ -1361,9 +1361,9 @@ pub fn run(a: ScanArgs) -> Result<()> {
     );
     if tally.incomplete > 0 {
         eprintln!(
-            "{} points were computed from an incomplete spin range (status \
-             `incomplete: …`)",
-            tally.incomplete
+            "{} {} computed from an incomplete spin range (status `incomplete: …`)",
+            plural(tally.incomplete, "point"),
+            if tally.incomplete == 1 { "was" } else { "were" }
         );
     }
     if tally.failed > 0 {
@@ -1376,10 +1376,22 @@ pub fn run(a: ScanArgs) -> Result<()> {
     Ok(())
 }
 
+/// `1 point`, `2 points`: a count and its noun.
+fn plural(count: usize, noun: &str) -> String {
+    if count == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{count} {noun}s")
+    }
+}
+
 /// The `--grid` axes (with `--log`), each parameter on one axis, before
 /// their values are made.
 fn specs_of_args(a: &ScanArgs, l: &Loaded) -> Result<Vec<AxisSpec>> {
-    for name in &a.log {
+    for (k, name) in a.log.iter().enumerate() {
+        if a.log[..k].contains(name) {
+            bail!("--log {name}: given twice; give each axis's --log once");
+        }
         if !a
             .grid
             .iter()

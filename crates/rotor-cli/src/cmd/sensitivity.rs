@@ -25,7 +25,7 @@ pub struct SensitivityArgs {
     pub params: Vec<String>,
     /// In the table, show only the K most influential parameters of each
     /// mode (the JSON always has all).
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", value_parser = crate::cli::count, allow_hyphen_values = true)]
     pub top: Option<usize>,
     #[arg(long, help = crate::json::HELP)]
     pub json: bool,

@@ -165,7 +165,12 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         None => a.csv.display().to_string(),
     };
     outputs.commit()?;
-    eprintln!("wrote {wrote} ({steps} steps of {} s)", Num(dt));
+    let steps = if steps == 1 {
+        "1 step".to_string()
+    } else {
+        format!("{steps} steps")
+    };
+    eprintln!("wrote {wrote} ({steps} of {} s)", Num(dt));
     Ok(())
 }
 
