@@ -26,7 +26,7 @@
 //!    level, two eigenvalues are close throughout (a persistent near-double
 //!    eigenvalue, not a meeting point); that interval is reported in
 //!    [`Stability::unresolved`] instead of being refined further. So is an
-//!    interval whose only close pairs are one multiple eigenvalue at both
+//!    scan interval whose only close pairs are one multiple eigenvalue at both
 //!    ends (not bisected at all), and every interval left when the
 //!    refinement has added [`StabilityOptions::max_refined_points`].
 //! 3. **Edges.** Each edge between a stable and an unstable point is bisected
@@ -521,8 +521,9 @@ fn coincidence_tol(s: &[c64]) -> f64 {
 /// the pair is within `reach` of `Re s = 0`. A pair that is one multiple
 /// eigenvalue at both ends (apart by no more than rounding splits one,
 /// [`coincidence_tol`]: a symmetry's degenerate modes, or a free body's)
-/// does not count, since bisection cannot tell it from a meeting;
-/// [`Meeting::Coincident`] says that such a pair was there.
+/// gives [`Meeting::Coincident`] when no other pair can meet: a scan
+/// interval with such a pair at both of its ends is not bisected, since
+/// bisection cannot tell it from a meeting.
 fn may_meet(a: &Sample, b: &Sample, speeds: &Speeds) -> Meeting {
     let dnu = b.spin() - a.spin();
     let (sa, sb) = (&a.eigenvalues, &b.eigenvalues);
@@ -568,8 +569,8 @@ enum Meeting {
     No,
     /// Two can: the interval is bisected.
     Maybe,
-    /// Only pairs that are one multiple eigenvalue at both ends could: the
-    /// interval is left unresolved, not bisected.
+    /// Only pairs that are one multiple eigenvalue at both ends could: a
+    /// scan interval is left unresolved, not bisected.
     Coincident,
 }
 
@@ -616,7 +617,10 @@ fn refine_interval(
         let close: Vec<(Sample, Sample)> = level
             .into_iter()
             .filter(|(lo, hi)| !lo.growth.unstable && !hi.growth.unstable)
-            .filter(|(lo, hi)| may_meet(lo, hi, speeds) == Meeting::Maybe)
+            // (Inside a scan interval a pair that is one eigenvalue at both
+            // ends of a sub-interval is bisected too: it may be about to
+            // meet, and regions narrower than the step are found so.)
+            .filter(|(lo, hi)| may_meet(lo, hi, speeds) != Meeting::No)
             .collect();
         if close.len() > MAX_BRANCHES {
             out.unresolved = Some(Unresolved::CloseThroughout);
