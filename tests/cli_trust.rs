@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{fails_saying, rotor, scratch, stderr, stdout};
+use common::cli::{fails_saying, json, rotor, scratch, stderr, stdout};
 
 #[test]
 fn negative_values_are_taken_as_values() {
@@ -51,7 +51,10 @@ fn an_instability_scan_too_fine_for_memory_is_refused_before_any_work() {
         &o,
         "--step 1e-6: a scan of 1e-3..10 Hz in steps of 1e-6 Hz needs",
     );
-    assert!(stderr(&o).contains("more than the 2000000 a scan keeps in memory"));
+    assert!(
+        stderr(&o)
+            .contains("more than the 1258291 a scan of 6 coordinates keeps in memory (1.5 GiB)")
+    );
     assert!(o.stdout.is_empty());
     fails_saying(
         &rotor(
@@ -639,4 +642,535 @@ fn plot_options_without_a_plot_are_refused() {
         );
     }
     assert!(!d.join("campbell.csv").exists());
+}
+
+/// A free mass (`--set k=0` on the Jeffcott rotor) is neutrally stable:
+/// s = ±i ω_s twice, split by rounding into Re s of either sign. No region
+/// may come of the rounding, and `modes` says the growth rate is rounding.
+#[test]
+fn a_free_mass_is_not_unstable_by_rounding() {
+    let d = scratch("trust-free-mass");
+    let o = rotor(
+        &[
+            "instability",
+            "--model",
+            "jeffcott",
+            "--set",
+            "k=0",
+            "--json",
+        ],
+        &d,
+    );
+    let v = json(&o);
+    assert_eq!(v["regions"], serde_json::json!([]), "{v}");
+    let method = v["method"].as_str().expect("method");
+    assert!(method.contains("multiple eigenvalue"), "{method}");
+    assert_eq!(v["refined_points"], 0, "{method}");
+    let o = rotor(
+        &[
+            "modes", "--model", "jeffcott", "--set", "k=0", "--spin", "3",
+        ],
+        &d,
+    );
+    let text = stdout(&o);
+    assert!(!text.contains("UNSTABLE"), "{text}");
+    assert!(
+        text.contains("stable up to rounding: max Re s = "),
+        "{text}"
+    );
+    let o = rotor(
+        &[
+            "modes", "--model", "jeffcott", "--set", "k=0", "--spin", "3", "--json",
+        ],
+        &d,
+    );
+    let v = json(&o);
+    assert_eq!(v["stable"], true, "{v}");
+    assert!(v["max_growth"].as_f64().unwrap() <= v["growth_threshold"].as_f64().unwrap());
+    // The damped rotor above its critical speed (31.8 Hz) still grows.
+    let o = rotor(&["modes", "--model", "jeffcott", "--spin", "40"], &d);
+    assert!(stdout(&o).contains("UNSTABLE"), "{}", stdout(&o));
+}
+
+/// At rest without a spring (`--set k=0`) every point is an equilibrium:
+/// the start is one, the modes there are right (s = 0), and the output
+/// says the equilibrium is not isolated rather than proceeding silently.
+#[test]
+fn an_equilibrium_that_is_not_isolated_is_said_so() {
+    let d = scratch("trust-not-isolated");
+    let o = rotor(
+        &[
+            "modes", "--model", "jeffcott", "--set", "k=0", "--spin", "0",
+        ],
+        &d,
+    );
+    let text = stdout(&o);
+    assert!(text.contains("0 Newton iterations"), "{text}");
+    let err = stderr(&o);
+    assert!(
+        err.contains("note: the equilibrium at ν_s = 0 Hz is not isolated")
+            && err.contains("null direction mostly along x, y")
+            && err.contains("the results are at the point found, x = 1e-4, y = 0"),
+        "{err}"
+    );
+    let o = rotor(
+        &[
+            "modes", "--model", "jeffcott", "--set", "k=0", "--spin", "0", "--json",
+        ],
+        &d,
+    );
+    assert_eq!(json(&o)["equilibrium_isolated"], false);
+    // A regular equilibrium gets no note.
+    let o = rotor(
+        &["modes", "--model", "jeffcott", "--spin", "0.5", "--json"],
+        &d,
+    );
+    assert_eq!(json(&o)["equilibrium_isolated"], true);
+    assert!(!stderr(&o).contains("not isolated"), "{}", stderr(&o));
+}
+
+/// A run of more time steps than the limit names both options, the count
+/// and the limit, whether or not the count fits an integer.
+#[test]
+fn a_simulation_with_too_many_steps_says_how_many_and_the_limit() {
+    let d = scratch("trust-simulate-steps");
+    let run = |duration: &str, dt: &str| {
+        rotor(
+            &[
+                "simulate",
+                "--model",
+                "jeffcott",
+                "--spin",
+                "1",
+                "--duration",
+                duration,
+                "--dt",
+                dt,
+            ],
+            &d,
+        )
+    };
+    let o = run("1e30", "1e-10");
+    fails_saying(
+        &o,
+        "--duration 1e30 --dt 1e-10: 1e40 steps, more than the 5000000 a run may take; give a \
+         longer --dt or a shorter --duration",
+    );
+    assert!(
+        !stderr(&o).contains("18446744073709551615"),
+        "{}",
+        stderr(&o)
+    );
+    fails_saying(
+        &run("1e300", "1e-300"),
+        "--duration 1e300 --dt 1e-300: more steps than a number can hold, more than the 5000000",
+    );
+}
+
+/// A grid axis whose span overflows says so (not "NaN is not a number");
+/// a logarithmic axis with tiny ends of one sign is a logarithmic axis
+/// (their product underflows to 0, which is not a sign); a shard count
+/// above the blocks of a small grid is said in the singular.
+#[test]
+fn grid_axes_at_the_ends_of_the_numbers_are_said_right() {
+    let d = scratch("trust-grid-ends");
+    let scan = |grid: &str, more: &[&str]| {
+        let mut args = vec![
+            "scan",
+            "--model",
+            "jeffcott",
+            "--analysis",
+            "zero-spin",
+            "--csv",
+            "g.csv",
+            "--grid",
+            grid,
+        ];
+        args.extend_from_slice(more);
+        rotor(&args, &d)
+    };
+    let o = scan("eps=-1.7e308:1.7e308:5", &[]);
+    fails_saying(
+        &o,
+        "eps=-1.7e308:1.7e308:5: the span TO − FROM is larger than the largest number",
+    );
+    assert!(!stderr(&o).contains("NaN"), "{}", stderr(&o));
+    let o = scan("eps=1e-320:1e-10:3", &["--log", "eps"]);
+    assert!(
+        stdout(&o).contains("scanned 3 points of 3"),
+        "{}",
+        stdout(&o)
+    );
+    let csv = std::fs::read_to_string(d.join("g.csv")).expect("g.csv");
+    assert!(
+        csv.lines()
+            .nth(3)
+            .is_some_and(|l| l.starts_with("0,1e-320,")),
+        "{csv}"
+    );
+    fails_saying(
+        &scan("eps=-1e-320:1e-10:3", &["--log", "eps"]),
+        "a logarithmic axis needs ends of one sign, not zero",
+    );
+    let o = scan("eps=1:2:3", &["--shard", "1/2"]);
+    fails_saying(
+        &o,
+        "shard 1/2: the grid's 3 points make 1 block of 64, so N can be at most 1",
+    );
+}
+
+/// With `--strict`, a failed spin is the error that stops the run, said
+/// once: no "left out" warning before it (nothing is left out, nothing is
+/// written).
+#[test]
+fn strict_says_the_error_once_without_the_warning() {
+    let d = scratch("trust-strict-order");
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/massless-at-1hz.rotor");
+    let model = model.to_str().expect("UTF-8 path");
+    let o = rotor(
+        &[
+            "campbell",
+            "--model-file",
+            model,
+            "--from",
+            "0.5",
+            "--to",
+            "1.5",
+            "--points",
+            "5",
+            "--plot",
+            "none",
+            "--strict",
+        ],
+        &d,
+    );
+    fails_saying(
+        &o,
+        "error: 1 of 5 spin(s) failed and --strict is set, nothing was written:\n  ν_s = 1 Hz: \
+         singular mass",
+    );
+    let err = stderr(&o);
+    assert!(!err.contains("warning"), "{err}");
+    assert_eq!(err.matches("ν_s = 1 Hz:").count(), 1, "{err}");
+    assert!(!d.join("campbell.csv").exists());
+}
+
+/// An output path that is a stream of the process (`/dev/stdout`) is
+/// refused in words: outputs are files, renamed into place.
+#[test]
+fn an_output_that_is_a_standard_stream_is_refused_in_words() {
+    let d = scratch("trust-dev-stdout");
+    for path in ["/dev/stdout", "/dev/stderr", "/dev/fd/1", "/proc/self/fd/1"] {
+        let o = rotor(
+            &[
+                "campbell", "--model", "jeffcott", "--points", "3", "--plot", "none", "--csv", path,
+            ],
+            &d,
+        );
+        fails_saying(&o, &format!("--csv {path}: names the open file descriptor"));
+        assert!(
+            stderr(&o).contains("each must be a path to a regular file or a new name"),
+            "{}",
+            stderr(&o)
+        );
+        assert!(!stderr(&o).contains("cannot create a file in the folder"));
+    }
+}
+
+/// A scan whose every point failed writes nothing, its `FILE.part`
+/// included: the same command again fails for the same reason, not for a
+/// leftover partial file.
+#[test]
+fn a_scan_where_every_point_failed_leaves_no_partial_file() {
+    let d = scratch("trust-all-failed-part");
+    let args = [
+        "scan",
+        "--model",
+        "ggg",
+        "--analysis",
+        "zero-spin",
+        "--grid",
+        "Lambda=1:2:3",
+        "--csv",
+        "s.csv",
+    ];
+    for _ in 0..2 {
+        let o = rotor(&args, &d);
+        fails_saying(&o, "every point failed (3 points; the first: point 0: ");
+        assert!(stderr(&o).contains("nothing was written"), "{}", stderr(&o));
+        assert!(!stderr(&o).contains("partial scan"), "{}", stderr(&o));
+        assert!(!d.join("s.csv.part").exists());
+        assert!(!d.join("s.csv").exists());
+    }
+}
+
+/// In the sensitivity table, p·∂/∂p of a parameter set to inf has no value:
+/// shown as `-` and said why (the JSON has null), never NaN.
+#[test]
+fn sensitivity_text_says_why_a_product_with_inf_has_no_value() {
+    let d = scratch("trust-sensitivity-inf");
+    let o = rotor(
+        &[
+            "sensitivity",
+            "--model",
+            "jeffcott",
+            "--set",
+            "Q=inf",
+            "--spin",
+            "2",
+        ],
+        &d,
+    );
+    let text = stdout(&o);
+    assert!(!text.contains("NaN"), "{text}");
+    assert!(
+        text.contains(
+            "(-: no p·∂/∂p for Q = inf: a change relative to an infinite value has no size"
+        ),
+        "{text}"
+    );
+    let q_row = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("Q "))
+        .expect("a row for Q");
+    assert!(q_row.trim_end().ends_with('-'), "{q_row}");
+}
+
+/// With the standard output closed, nothing the run prints can be read:
+/// an error, as a closed pipe is (not exit 0).
+#[test]
+fn a_closed_standard_output_is_an_error() {
+    let d = scratch("trust-stdout-closed");
+    let o = std::process::Command::new("sh")
+        .args([
+            "-c",
+            "exec \"$0\" modes --model jeffcott --spin 1 >&-",
+            env!("CARGO_BIN_EXE_rotor"),
+        ])
+        .current_dir(&d)
+        .output()
+        .expect("run sh");
+    fails_saying(&o, "error: the standard output is closed");
+    // Redirected to /dev/null it is open: the run succeeds.
+    let o = std::process::Command::new("sh")
+        .args([
+            "-c",
+            "exec \"$0\" modes --model jeffcott --spin 1 >/dev/null",
+            env!("CARGO_BIN_EXE_rotor"),
+        ])
+        .current_dir(&d)
+        .output()
+        .expect("run sh");
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// A stability scan keeps each point until its edges are refined, at a
+/// cost that grows with the coordinates: the limit on its points does too,
+/// so that a model of 60 coordinates cannot ask for 8 GB (a million points
+/// were within the limit of two million for any model).
+#[test]
+fn an_instability_scan_is_bounded_by_the_memory_of_its_model() {
+    let d = scratch("trust-instability-memory");
+    let mut src = String::from("model \"sixty\"\nparam k = 1 in (0, inf)\nspin w\n");
+    for i in 0..60 {
+        src.push_str(&format!(
+            "coord q{i} rate dq{i}\nkinetic T{i} = 0.5*dq{i}^2\npotential U{i} = 0.5*k*q{i}^2\n"
+        ));
+    }
+    std::fs::write(d.join("sixty.rotor"), src).expect("write model");
+    let o = rotor(
+        &[
+            "instability",
+            "--model-file",
+            "sixty.rotor",
+            "--from",
+            "0",
+            "--to",
+            "10",
+            "--step",
+            "1e-5",
+        ],
+        &d,
+    );
+    fails_saying(
+        &o,
+        "--step 1e-5: a scan of 0..10 Hz in steps of 1e-5 Hz needs 1000001 points, more than \
+         the 196608 a scan of 60 coordinates keeps in memory (1.5 GiB)",
+    );
+}
+
+/// A whole-number option given a negative or fractional value is a bad
+/// value of that option, said in words: not clap's "unexpected argument
+/// '-5'" (a value that starts with `-` is the option's value), nor Rust's
+/// "invalid digit found in string".
+#[test]
+fn count_options_take_bad_values_as_values_and_say_why() {
+    let d = scratch("trust-counts");
+    let cases: [(&[&str], &str); 5] = [
+        (
+            &[
+                "campbell", "--model", "jeffcott", "--plot", "none", "--points", "-5",
+            ],
+            "invalid value '-5' for '--points <N>': `-5` is not a count: write a whole number",
+        ),
+        (
+            &[
+                "campbell", "--model", "jeffcott", "--plot", "none", "--points", "1.5",
+            ],
+            "invalid value '1.5' for '--points <N>': `1.5` is not a count",
+        ),
+        (
+            &[
+                "sensitivity",
+                "--model",
+                "jeffcott",
+                "--spin",
+                "1",
+                "--top",
+                "-1",
+            ],
+            "invalid value '-1' for '--top <K>': `-1` is not a count",
+        ),
+        (
+            &[
+                "scan", "--model", "jeffcott", "--grid", "k=1,2", "--spin", "1", "--jobs", "-2",
+            ],
+            "invalid value '-2' for '--jobs <N>': `-2` is not a count",
+        ),
+        (
+            &[
+                "response", "--model", "jeffcott", "--spin", "1", "--input", "F_x", "--output",
+                "r", "--from", "1", "--to", "2", "--points", "-3",
+            ],
+            "invalid value '-3' for '--points <N>': `-3` is not a count",
+        ),
+    ];
+    for (args, text) in cases {
+        let o = rotor(args, &d);
+        fails_saying(&o, text);
+        let err = stderr(&o);
+        assert!(
+            !err.contains("unexpected argument") && !err.contains("invalid digit"),
+            "{err}"
+        );
+    }
+}
+
+/// An option's bad value is said before any note about the physics (the
+/// unstable rotor), so the error is what the user reads first and alone.
+#[test]
+fn a_bad_noise_component_is_said_before_any_note() {
+    let d = scratch("trust-noise-component");
+    let o = rotor(
+        &[
+            "noise",
+            "--model",
+            "ggg-tilt",
+            "--spin",
+            "2",
+            "--output",
+            "dR_io",
+            "--component",
+            "q",
+            "--freq",
+            "1",
+        ],
+        &d,
+    );
+    fails_saying(&o, "--component q: output dR_io has the components x, y, z");
+    assert!(!stderr(&o).contains("note:"), "{}", stderr(&o));
+}
+
+/// A model file's own default that is not a valid mass is named as the
+/// default, not as a `--set` the user never typed.
+#[test]
+fn a_bad_default_mass_is_named_as_the_default() {
+    let d = scratch("trust-default-mass");
+    let file = jeffcott_with(&d, "j.rotor", |s| {
+        s.replace("param m = 1000 in (0, inf)", "param m = 0")
+    });
+    let o = rotor(&["modes", "--model-file", &file, "--spin", "1"], &d);
+    fails_saying(
+        &o,
+        "the default m=0: m is a mass (g) and must be positive and finite",
+    );
+    assert!(!stderr(&o).contains("--set"), "{}", stderr(&o));
+    let o = rotor(
+        &[
+            "modes",
+            "--model-file",
+            &file,
+            "--set",
+            "m=-1",
+            "--spin",
+            "1",
+        ],
+        &d,
+    );
+    fails_saying(&o, "--set m=-1: m is a mass (g)");
+}
+
+/// Counts in messages agree with their nouns ("1 point", "1 step"), and a
+/// repeatable option naming the same axis twice is refused like any
+/// option given twice.
+#[test]
+fn one_point_and_one_step_are_singular_and_a_log_axis_is_named_once() {
+    let d = scratch("trust-singular");
+    let o = rotor(
+        &[
+            "scan", "--model", "jeffcott", "--grid", "k=1e7", "--spin", "1", "--csv", "s.csv",
+        ],
+        &d,
+    );
+    assert!(
+        stdout(&o).starts_with("scanned 1 point of 1 (shard 1/1): wrote s.csv"),
+        "{}",
+        stdout(&o)
+    );
+    let o = rotor(
+        &[
+            "simulate",
+            "--model",
+            "jeffcott",
+            "--spin",
+            "1",
+            "--duration",
+            "1",
+            "--dt",
+            "1",
+            "--csv",
+            "t.csv",
+            "--plot",
+            "none",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("wrote t.csv (1 step of 1 s)"),
+        "{}",
+        stderr(&o)
+    );
+    fails_saying(
+        &rotor(
+            &[
+                "scan",
+                "--model",
+                "jeffcott",
+                "--grid",
+                "k=1e7:2e7:3",
+                "--log",
+                "k",
+                "--log",
+                "k",
+                "--spin",
+                "1",
+                "--csv",
+                "l.csv",
+            ],
+            &d,
+        ),
+        "--log k: given twice; give each axis's --log once",
+    );
 }

@@ -53,7 +53,9 @@ pub struct FreqArgs {
         long,
         value_name = "N",
         default_value_t = 1000,
-        conflicts_with = "freq"
+        conflicts_with = "freq",
+        value_parser = crate::cli::count,
+        allow_hyphen_values = true
     )]
     pub points: usize,
     /// Spacing of `--from … --to`: log (the default when --from > 0) or linear.
@@ -338,9 +340,9 @@ pub fn plant_modes(l: &Loaded, plant: &Plant) -> Option<rotor_sim::Modes> {
 /// a real rotor reaches only under whirl control. The growing mode is named
 /// by its line in the laboratory, the member of its conjugate pair that
 /// carries the motion there (its lab weight ≥ ½), not by its image.
-pub fn note_if_unstable(modes: Option<&rotor_sim::Modes>) {
+pub fn note_if_unstable(l: &Loaded, plant: &Plant, modes: Option<&rotor_sim::Modes>) {
     let Some(m) = modes else { return };
-    if let Ok(g) = rotor_sim::Growth::of(m, crate::growth::rtol()) {
+    if let Ok(g) = crate::growth::verdict(l, &plant.q0, m) {
         if g.unstable {
             eprintln!(
                 "note: the rotor is unstable at ν_s = {} Hz (max Re s = {:.3e} 1/s, a {} whirl at \

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use crate::interp::InterpretedModel;
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes};
+use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes, Num};
 
 /// Which model, with which parameters.
 #[derive(Debug, Args)]
@@ -192,9 +192,15 @@ fn validate(l: &Loaded, set: &[String]) -> Result<()> {
     for (p, &v) in info.params.iter().zip(&l.params) {
         let unit = p.unit.split([',', ' ']).next().unwrap_or("");
         if unit == "g" && !(v > 0.0 && v.is_finite()) {
+            let given = set
+                .iter()
+                .find(|s| s.split_once('=').is_some_and(|(n, _)| n.trim() == p.name));
+            let what = match given {
+                Some(s) => format!("--set {s}"),
+                None => format!("the default {}={}", p.name, Num(v)),
+            };
             bail!(
-                "--set {}={v}: {} is a mass (g) and must be positive and finite",
-                p.name,
+                "{what}: {} is a mass (g) and must be positive and finite",
                 p.name
             );
         }
@@ -234,7 +240,8 @@ fn validate(l: &Loaded, set: &[String]) -> Result<()> {
             .collect();
         bail!(
             "the parameters make the kinetic energy not positive definite (coordinates {}): a mass, \
-             length or moment of inertia is zero or negative{}",
+             length or moment of inertia is zero or negative, or the kinetic energy does not \
+             depend on those coordinates' rates{}",
             if bad.is_empty() {
                 info.coordinates
                     .iter()
@@ -261,6 +268,41 @@ fn set_hint(set: &[String]) -> String {
 /// The equilibrium at one spin: Newton from the model's start; if that
 /// fails, continuation from a low spin in small steps.
 pub fn equilibrium_at(l: &Loaded, spin_hz: f64) -> Result<rotor_sim::Equilibrium> {
+    let eq = solve_at_spin(l, spin_hz)?;
+    note_if_not_isolated(l, &eq);
+    Ok(eq)
+}
+
+/// Say on stderr when the equilibrium `eq` is not isolated (its Jacobian
+/// is singular: a flat potential, e.g. a free body): it is a legitimate
+/// equilibrium, one of a family, and the results are those at it.
+fn note_if_not_isolated(l: &Loaded, eq: &rotor_sim::Equilibrium) {
+    let opts = EquilibriumOptions::default();
+    let Some((rcond, along)) = rotor_sim::not_isolated(l.model.as_ref(), eq, &l.params, &opts)
+    else {
+        return;
+    };
+    let names = &l.model.info().coordinates;
+    let at: Vec<String> = names
+        .iter()
+        .zip(&eq.q)
+        .map(|(n, v)| format!("{n} = {}", Num(*v)))
+        .collect();
+    eprintln!(
+        "note: the equilibrium at ν_s = {} Hz is not isolated: the Jacobian ∂r/∂q is singular \
+         there (reciprocal condition {}, null direction mostly along {}), so the nearby points \
+         along that direction are equilibria too (a flat potential, e.g. a free body, or a \
+         critical speed); the results are at the point found, {}",
+        Num(eq.spin_hz),
+        Num(rcond),
+        along.join(", "),
+        at.join(", ")
+    );
+}
+
+/// The equilibrium at `spin_hz`: from the model's start, or, where that
+/// fails, by continuation from rest.
+fn solve_at_spin(l: &Loaded, spin_hz: f64) -> Result<rotor_sim::Equilibrium> {
     let info = l.model.info();
     let opts = EquilibriumOptions::default();
     let direct = rotor_sim::solve_equilibrium_hz(

@@ -98,7 +98,7 @@ pub struct ScanArgs {
     #[arg(long)]
     pub resume: bool,
     /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = crate::cli::count, allow_hyphen_values = true)]
     pub jobs: Option<usize>,
     /// Heat map of a 2-D grid (.png or .svg), colored by --color.
     #[arg(long, value_name = "FILE")]
@@ -416,7 +416,7 @@ fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)> {
                     Num(step)
                 );
             }
-            rotor_sim::stability::scan_steps(from, to, step)
+            rotor_sim::stability::scan_steps(from, to, step, l.model.info().n())
                 .map_err(|e| anyhow!("--step {}: {}", Num(step), crate::forced::plain(&e)))?;
             (
                 Analysis::Instability {
@@ -1320,10 +1320,19 @@ pub fn run(a: ScanArgs) -> Result<()> {
     let tally = tally?;
     let computed = range.len();
     if computed > 0 && tally.failed == computed {
+        // Nothing was computed: the partial file goes too, so that no file
+        // is left that a rerun would have to be told about.
+        let kept = match fs::remove_file(&part) {
+            Ok(()) => "nothing was written".to_string(),
+            Err(e) => format!(
+                "its rows are in {} ({})",
+                part.display(),
+                crate::output::path_words(&part, &e)
+            ),
+        };
         bail!(
-            "every point failed ({computed} points; the first: {}); the rows are in {}",
+            "every point failed ({computed} points; the first: {}); {kept}",
             tally.first_failure.unwrap_or_default(),
-            part.display()
         );
     }
     // The complete partial file, read once: the heat map's column, and the
@@ -1344,8 +1353,8 @@ pub fn run(a: ScanArgs) -> Result<()> {
         )
     })?;
     println!(
-        "scanned {} points of {points} (shard {k}/{n}){}: wrote {}{}",
-        range.len(),
+        "scanned {} of {points} (shard {k}/{n}){}: wrote {}{}",
+        plural(range.len(), "point"),
         if done > 0 {
             format!(", {done} of them before --resume")
         } else {
@@ -1357,9 +1366,9 @@ pub fn run(a: ScanArgs) -> Result<()> {
     );
     if tally.incomplete > 0 {
         eprintln!(
-            "{} points were computed from an incomplete spin range (status \
-             `incomplete: …`)",
-            tally.incomplete
+            "{} {} computed from an incomplete spin range (status `incomplete: …`)",
+            plural(tally.incomplete, "point"),
+            if tally.incomplete == 1 { "was" } else { "were" }
         );
     }
     if tally.failed > 0 {
@@ -1372,10 +1381,22 @@ pub fn run(a: ScanArgs) -> Result<()> {
     Ok(())
 }
 
+/// `1 point`, `2 points`: a count and its noun.
+fn plural(count: usize, noun: &str) -> String {
+    if count == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{count} {noun}s")
+    }
+}
+
 /// The `--grid` axes (with `--log`), each parameter on one axis, before
 /// their values are made.
 fn specs_of_args(a: &ScanArgs, l: &Loaded) -> Result<Vec<AxisSpec>> {
-    for name in &a.log {
+    for (k, name) in a.log.iter().enumerate() {
+        if a.log[..k].contains(name) {
+            bail!("--log {name}: given twice; give each axis's --log once");
+        }
         if !a
             .grid
             .iter()
