@@ -3,7 +3,8 @@
 //! code (a test holds them to 1e-12).
 
 use std::cell::RefCell;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use rotor_gen::{CompiledModel, ModelError};
 use rotor_sim::{Matrices, Model, ModelInfo};
@@ -54,6 +55,29 @@ impl InterpretedModel {
             sink(out);
         });
     }
+}
+
+/// The model files compiled so far, by path, with the bytes they were
+/// compiled from.
+static COMPILED: Mutex<Vec<(PathBuf, Vec<u8>, InterpretedModel)>> = Mutex::new(Vec::new());
+
+/// A model file compiled, or its earlier compilation when the file's bytes
+/// are the same as then: a program that runs many analyses of one file
+/// (the Python package) compiles it once, and an edit is seen at the next
+/// call.
+pub fn from_file_cached(path: &Path) -> Result<InterpretedModel, ModelError> {
+    let Ok(bytes) = std::fs::read(path) else {
+        return InterpretedModel::from_file(path);
+    };
+    let cache = || COMPILED.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, _, m)) = cache().iter().find(|(p, b, _)| p == path && *b == bytes) {
+        return Ok(m.clone());
+    }
+    let m = InterpretedModel::from_file(path)?;
+    let mut c = cache();
+    c.retain(|(p, _, _)| p != path);
+    c.push((path.to_path_buf(), bytes, m.clone()));
+    Ok(m)
 }
 
 impl Model for InterpretedModel {

@@ -4,7 +4,6 @@
 
 use std::path::PathBuf;
 
-use crate::interp::InterpretedModel;
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
 use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes};
@@ -76,7 +75,7 @@ pub fn load(args: &ModelArgs) -> Result<Loaded> {
     let (model, source, digest): (Box<dyn Model>, String, _) = match &args.model_file {
         Some(path) => {
             crate::output::input(path, "--model-file")?;
-            let m = InterpretedModel::from_file(path)
+            let m = crate::interp::from_file_cached(path)
                 .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
             let c = m.compiled();
             let tapes = [

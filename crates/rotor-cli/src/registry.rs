@@ -15,7 +15,7 @@ struct Registry {
 static BUNDLED: OnceLock<Registry> = OnceLock::new();
 
 /// Set the bundled models (once; later calls are ignored).
-pub(crate) fn set(models: Vec<(&'static str, ModelCtor)>, sources: &'static str) {
+pub fn set(models: Vec<(&'static str, ModelCtor)>, sources: &'static str) {
     let _ = BUNDLED.set(Registry { models, sources });
 }
 

@@ -111,7 +111,10 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         &spins,
         &info.initial_guess,
         &CampbellOptions::default(),
-        &|| bar.inc(1),
+        &|| {
+            bar.inc(1);
+            crate::capture::checkpoint();
+        },
     );
     bar.finish_and_clear();
     let skip = leading_singular(&c.spins_hz, &c.failures);
@@ -139,6 +142,9 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         wrote = format!("{wrote} and {}", a.plot.display());
     }
     outputs.commit()?;
+    if crate::capture::active() {
+        return Ok(());
+    }
     eprintln!(
         "wrote {wrote} ({} spins, {} tracked modes, {} failed points)",
         c.spins_hz.len(),

@@ -118,7 +118,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
             "points": ok.iter().map(|p| point_json(p)).collect::<Vec<_>>(),
             "minima": found.iter().map(|m| m.spin_hz).collect::<Vec<_>>(),
         });
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        crate::capture::json(obj)?;
     }
     if let Some(id) = files.csv {
         outputs.stage(id, table(&sweep, &spins, &setup.signal).as_bytes())?;

@@ -133,7 +133,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
                          "method": st.method, "refined_points": st.refined_points,
                          "unresolved": unresolved, "failures": failures,
                          "skipped": skipped});
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        crate::capture::json(obj)?;
         return Ok(());
     }
     println!(

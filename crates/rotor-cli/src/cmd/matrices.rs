@@ -47,7 +47,7 @@ pub fn run(a: MatricesArgs) -> Result<()> {
             "M": rows(n, &mats.m), "A2": rows(n, &mats.a2), "C2": rows(n, &mats.c2),
             "A1": rows(n, &mats.a1), "B1": rows(n, &mats.b1), "A": a_rows,
         });
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        crate::capture::json(obj)?;
         return Ok(());
     }
     let q0: Vec<String> = info

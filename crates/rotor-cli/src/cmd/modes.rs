@@ -55,7 +55,7 @@ pub fn run(a: ModesArgs) -> Result<()> {
             "max_growth": max_growth, "instability": unstable.map(|v| v.kind.to_string()),
             "modes": ms,
         });
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        crate::capture::json(obj)?;
         return Ok(());
     }
     println!("{} ({}) at ν_s = {} Hz", info.name, l.source, Num(spin));

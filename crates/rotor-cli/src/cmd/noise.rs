@@ -165,10 +165,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         referred,
     };
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&budget.json(&a, &info.name))?
-        );
+        crate::capture::json(budget.json(&a, &info.name))?;
     }
     if let Some(id) = files.csv {
         outputs.stage(id, budget.csv().as_bytes())?;

@@ -125,7 +125,7 @@ fn rotating(
             "model": info.name, "spin_hz": a.spin, "frame": info.frame.as_str(), "input": a.input,
             "output": a.output, "components": comps, "points": points,
         });
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        crate::capture::json(obj)?;
     }
     if let Some(id) = files.csv {
         let mut out = String::from("f_hz");
@@ -224,7 +224,7 @@ fn inertial(
         .map_err(|e| anyhow!("{e}"))?;
     if a.json {
         let obj = inertial_json(a, &info.name, &twin, &resp);
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        crate::capture::json(obj)?;
     }
     if let Some(id) = files.csv {
         outputs.stage(id, inertial_csv(&resp).as_bytes())?;

@@ -1343,6 +1343,9 @@ pub fn run(a: ScanArgs) -> Result<()> {
             crate::output::io_words(&e)
         )
     })?;
+    if crate::capture::active() {
+        return Ok(());
+    }
     println!(
         "scanned {} points of {points} (shard {k}/{n}){}: wrote {}{}",
         range.len(),

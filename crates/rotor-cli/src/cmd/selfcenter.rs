@@ -129,7 +129,9 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
         wrote = format!("{wrote} and {}", a.plot.display());
     }
     outputs.commit()?;
-    eprintln!("wrote {wrote}");
+    if !crate::capture::active() {
+        eprintln!("wrote {wrote}");
+    }
     Ok(())
 }
 

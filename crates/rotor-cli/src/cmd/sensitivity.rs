@@ -103,7 +103,7 @@ pub fn run(a: SensitivityArgs) -> Result<()> {
             "model": info.name, "spin_hz": a.spin, "params": names,
             "nonfinite": nonfinite, "equilibrium": eq.q, "modes": ms,
         });
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        crate::capture::json(obj)?;
         return Ok(());
     }
     println!(

@@ -165,7 +165,9 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         None => a.csv.display().to_string(),
     };
     outputs.commit()?;
-    eprintln!("wrote {wrote} ({steps} steps of {} s)", Num(dt));
+    if !crate::capture::active() {
+        eprintln!("wrote {wrote} ({steps} steps of {} s)", Num(dt));
+    }
     Ok(())
 }
 

@@ -60,7 +60,7 @@ pub fn run(a: StatespaceArgs) -> Result<()> {
             "A": matrix(nx, nx, &ss.a), "B": matrix(nx, m, &ss.b), "C": matrix(p, nx, &ss.c),
             "D": matrix(p, m, &ss.d),
         });
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        crate::capture::json(obj)?;
         return Ok(());
     }
     println!(
