@@ -143,6 +143,10 @@ fn panic_words(payload: &(dyn Any + Send)) -> String {
         .unwrap_or_else(|| "a panic without a message".into())
 }
 
+/// A model's description, its parameter values and its derived
+/// parameters by name ([`load`]).
+pub type LoadedModel = (rotor_sim::ModelInfo, Vec<f64>, Vec<(String, f64)>);
+
 /// A model as `--model NAME` (or `--model-file PATH`) with `--set` would
 /// load it, checked as every command checks it: its description, its
 /// parameter values and its derived parameters' values.
@@ -150,7 +154,7 @@ pub fn load(
     model: &str,
     model_file: Option<&std::path::Path>,
     set: &[String],
-) -> Result<(rotor_sim::ModelInfo, Vec<f64>, Vec<(String, f64)>), Failure> {
+) -> Result<LoadedModel, Failure> {
     let args = crate::load::ModelArgs {
         model: model.to_string(),
         model_file: model_file.map(|p| p.to_path_buf()),
