@@ -165,14 +165,14 @@ def test_response_inertial(cli, tilt):
 
 def test_cmrr(cli, tilt):
     args = ["--common", "a_x", "--differential", "d_x", "--output", "dR_io", "--from", "0.5",
-            "--to", "3", "--points", "11"]
+            "--to", "3", "--points", "41"]
     j = cli.json("cmrr", "--model", "ggg-tilt", *args)
-    got = tilt.cmrr("a_x", "d_x", "dR_io", from_=0.5, to=3, points=11)
+    got = tilt.cmrr("a_x", "d_x", "dR_io", from_=0.5, to=3, points=41)
     close(got.spins, [p["spin_hz"] for p in j["points"]])
     close(got.cmrr, [nan_if_none(p["cmrr"]) for p in j["points"]])
     close(got.common, [pairs(p["common"]) for p in j["points"]])
     close(got.differential, [pairs(p["differential"]) for p in j["points"]])
-    assert len(got.minima) == len(j["minima"])
+    close(got.minima, j["minima"])
 
 
 def test_noise(cli, tilt):

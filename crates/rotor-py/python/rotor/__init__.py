@@ -553,7 +553,8 @@ class Model:
              f_rot: Optional[float] = None, strict: bool = False) -> Result:
         """The common-mode rejection against spin (``rotor cmrr``): ``spins``,
         ``cmrr`` arrays, the complex responses ``common`` and ``differential``
-        (spins × components), and ``minima``."""
+        (spins × components), and ``minima`` (the spins of the CMRR's local
+        minima, Hz)."""
         j = self._json("cmrr", common=common, differential=differential, output=output,
                        from_=from_, to=to, points=points,
                        spins=None if spins is None else np.asarray(spins, dtype=float),
@@ -561,7 +562,7 @@ class Model:
         pts = j["points"]
         return Result(j, spins=np.asarray(pts["spin_hz"]), cmrr=np.asarray(pts["cmrr"], dtype=float),
                       common=_complex(pts["common"]), differential=_complex(pts["differential"]),
-                      minima=_rows(j["minima"]))
+                      minima=np.asarray(j["minima"], dtype=float))
 
     def selfcenter(self, from_: float = 0.0, to: float = 10.0, points: int = 400, *,
                    strict: bool = False) -> Result:
