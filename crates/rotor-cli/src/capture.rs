@@ -78,7 +78,8 @@ pub fn run(args: &[String]) -> Result<Vec<Value>, Failure> {
     }
 }
 
-/// Ask the runs under way to stop at their next [`checkpoint`].
+/// Ask the runs under way to stop at their next checkpoint (a Campbell
+/// sweep checks between two spins).
 pub fn interrupt() {
     INTERRUPTED.store(true, Ordering::SeqCst);
 }

@@ -5,8 +5,8 @@
 //! and `--json` objects), on a thread of its own while the caller's thread
 //! waits without the GIL and looks for Ctrl-C between waits. The JSON
 //! objects come back as Python values whose numeric arrays are numpy
-//! arrays (see [`to_py`]); the CSV files of the commands that write only
-//! CSV are read back into columns ([`read_csv`]). The Python side
+//! arrays (see `to_py`); the CSV files of the commands that write only
+//! CSV are read back into columns (`read_csv`). The Python side
 //! (`python/rotor/__init__.py`) names the options and shapes the results.
 
 use std::path::PathBuf;
