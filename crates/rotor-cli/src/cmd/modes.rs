@@ -59,7 +59,7 @@ pub fn run(a: ModesArgs) -> Result<()> {
             "instability": unstable.map(|v| v.kind.to_string()),
             "modes": ms,
         });
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        crate::capture::json(obj)?;
         return Ok(());
     }
     println!("{} ({}) at ν_s = {} Hz", info.name, l.source, Num(spin));

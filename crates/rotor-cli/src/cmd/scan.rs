@@ -1352,6 +1352,9 @@ pub fn run(a: ScanArgs) -> Result<()> {
             crate::output::io_words(&e)
         )
     })?;
+    if crate::capture::active() {
+        return Ok(());
+    }
     println!(
         "scanned {} of {points} (shard {k}/{n}){}: wrote {}{}",
         plural(range.len(), "point"),

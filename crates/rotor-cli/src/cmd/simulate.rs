@@ -166,12 +166,14 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         None => a.csv.display().to_string(),
     };
     outputs.commit()?;
-    let steps = if steps == 1 {
-        "1 step".to_string()
-    } else {
-        format!("{steps} steps")
-    };
-    eprintln!("wrote {wrote} ({steps} of {} s)", Num(dt));
+    if !crate::capture::active() {
+        let steps = if steps == 1 {
+            "1 step".to_string()
+        } else {
+            format!("{steps} steps")
+        };
+        eprintln!("wrote {wrote} ({steps} of {} s)", Num(dt));
+    }
     Ok(())
 }
 
