@@ -250,7 +250,7 @@ const ROUNDING_PER_ROW: f64 = 100.0 * f64::EPSILON;
 
 /// The rounding of the eigenvalues `idx` of `modes`, the eigenpairs of the
 /// `2n × 2n` state matrix `a` (1/s), for a change of each entry of `A` by
-/// `δ = 2n ·` [`ROUNDING_PER_ROW`] of itself: to first order `δ |y_i|ᵀ |A|
+/// `δ = 2n ·` `ROUNDING_PER_ROW` of itself: to first order `δ |y_i|ᵀ |A|
 /// |x_i| / |y_iᵀ x_i|` (`x_i` the right eigenvector, `y_iᵀ` the row `i` of
 /// `X⁻¹`, the columns of `X` the right eigenvectors), entrywise so that it
 /// does not depend on the coordinates' scales; and at most `√δ · max|s|`,
