@@ -7,20 +7,12 @@ mod common;
 
 use std::f64::consts::TAU;
 
-use common::{modes, params};
-use rotor_sim::forced::{Plant, Workspace, input_indices, output_rows};
+use common::{modes, params, plant};
+use rotor_sim::forced::Workspace;
 use rotor_sim::{Model, Whirl, c64, omega_of_hz};
 
 fn jeffcott() -> Box<dyn Model> {
     rotor::bundled_model("jeffcott-hysteretic").expect("jeffcott-hysteretic")
-}
-
-fn plant(m: &dyn Model, p: &[f64], nu: f64, inputs: &[&str], outputs: &[&str]) -> Plant {
-    let eq = common::equilibrium(m, p, nu);
-    let info = m.info();
-    let ins = input_indices(info, inputs).expect("inputs");
-    let outs = output_rows(info, outputs).expect("outputs");
-    Plant::new(m, &eq.q, nu, p, &ins, &outs).expect("plant")
 }
 
 fn sgn(x: f64) -> f64 {

@@ -10,10 +10,10 @@ mod common;
 use std::f64::consts::TAU;
 
 use common::cli::{fails_saying, json, rotor, scratch, stderr, stdout};
-use common::{model_path, modes, params};
+use common::{model_path, modes, params, plant};
 use nalgebra::DMatrix;
 use rotor::interp::InterpretedModel;
-use rotor_sim::forced::{Plant, Workspace, input_indices, output_rows};
+use rotor_sim::forced::Workspace;
 use rotor_sim::{Model, Modes, Whirl, c64, omega_of_hz};
 
 fn bundled(name: &str) -> Box<dyn Model> {
@@ -324,14 +324,6 @@ fn every_bundled_models_pairs_share_the_motion_and_isotropic_images_weigh_nothin
             }
         }
     }
-}
-
-fn plant(m: &dyn Model, p: &[f64], nu: f64, inputs: &[&str], outputs: &[&str]) -> Plant {
-    let eq = common::equilibrium(m, p, nu);
-    let info = m.info();
-    let ins = input_indices(info, inputs).expect("inputs");
-    let outs = output_rows(info, outputs).expect("outputs");
-    Plant::new(m, &eq.q, nu, p, &ins, &outs).expect("plant")
 }
 
 #[test]

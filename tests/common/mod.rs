@@ -81,6 +81,22 @@ pub fn equilibrium(m: &dyn Model, p: &[f64], nu: f64) -> rotor_sim::Equilibrium 
     .unwrap_or_else(|e| panic!("{}: {e}", m.info().name))
 }
 
+/// The linear plant at the equilibrium at ν_s (Hz), with the named inputs
+/// and outputs.
+pub fn plant(
+    m: &dyn Model,
+    p: &[f64],
+    nu: f64,
+    inputs: &[&str],
+    outputs: &[&str],
+) -> rotor_sim::forced::Plant {
+    let eq = equilibrium(m, p, nu);
+    let info = m.info();
+    let ins = rotor_sim::forced::input_indices(info, inputs).expect("inputs");
+    let outs = rotor_sim::forced::output_rows(info, outputs).expect("outputs");
+    rotor_sim::forced::Plant::new(m, &eq.q, nu, p, &ins, &outs).expect("plant")
+}
+
 /// The modes at the equilibrium at ν_s (Hz).
 pub fn modes(m: &dyn Model, p: &[f64], nu: f64) -> Modes {
     let eq = equilibrium(m, p, nu);

@@ -218,7 +218,6 @@ pub(crate) fn apply_loss(
     }
     let tol = 64.0 * f64::EPSILON;
     let scale_hz = modes.spectral_radius / std::f64::consts::TAU + spin_hz.abs();
-    let shift_hz = info.lab_shift_hz(spin_hz);
     let start: Vec<c64> = modes.modes.iter().map(|m| m.s).collect();
     let mut done: Vec<Option<(c64, Vec<c64>, f64)>> = vec![None; start.len()];
     for (i, md) in modes.modes.iter().enumerate() {
@@ -243,31 +242,11 @@ pub(crate) fn apply_loss(
         let (s, v, residual) = res.expect("every mode refined");
         let mut x: Vec<c64> = v.iter().flat_map(|&z| [z, s * z]).collect();
         crate::modes::normalize(&mut x);
-        md.displacement = crate::modes::vector_displacements(info, report_jac, &x);
-        let (freq_rot_hz, freq_hz) = crate::modes::frequencies(info.frame, s, spin_hz);
-        let (whirl, whirl_hz, nr_weight) =
-            crate::modes::classify_whirl(&md.displacement, s, shift_hz, scale_hz, opts);
-        *md = crate::Mode {
-            s,
-            re: s.re,
-            im: s.im,
-            freq_rot_hz,
-            freq_hz,
-            whirl,
-            whirl_hz,
-            nr_weight,
-            vector: x,
-            displacement: std::mem::take(&mut md.displacement),
-            residual,
-        };
+        let displacement = crate::modes::vector_displacements(info, report_jac, &x);
+        *md = crate::Mode::of_pair(info, spin_hz, scale_hz, opts, s, x, displacement, residual);
         worst = worst.max(residual);
     }
     modes.worst_residual = modes.worst_residual.max(worst);
-    modes.modes.sort_by(|x, y| {
-        x.freq_hz
-            .total_cmp(&y.freq_hz)
-            .then(x.re.total_cmp(&y.re))
-            .then(x.im.total_cmp(&y.im))
-    });
+    crate::modes::sort_modes(&mut modes.modes);
     Ok(())
 }

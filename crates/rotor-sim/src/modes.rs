@@ -190,6 +190,53 @@ pub struct Mode {
     pub residual: f64,
 }
 
+impl Mode {
+    /// The mode of the eigenpair `(s, vector)` at spin `spin_hz`, with its
+    /// reported vectors' amplitudes `displacement` and eigenpair `residual`:
+    /// frequencies in the model's frame ([`frequencies`]), whirl and lab
+    /// weight ([`classify_whirl`], `scale_hz` the frequency scale for "~0").
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn of_pair(
+        info: &ModelInfo,
+        spin_hz: f64,
+        scale_hz: f64,
+        opts: &ModeOptions,
+        s: c64,
+        vector: Vec<c64>,
+        displacement: Vec<c64>,
+        residual: f64,
+    ) -> Mode {
+        let shift_hz = info.lab_shift_hz(spin_hz);
+        let (whirl, whirl_hz, nr_weight) =
+            classify_whirl(&displacement, s, shift_hz, scale_hz, opts);
+        let (freq_rot_hz, freq_hz) = frequencies(info.frame, s, spin_hz);
+        Mode {
+            s,
+            re: s.re,
+            im: s.im,
+            freq_rot_hz,
+            freq_hz,
+            whirl,
+            whirl_hz,
+            nr_weight,
+            vector,
+            displacement,
+            residual,
+        }
+    }
+}
+
+/// Sort modes as [`Modes::modes`] lists them: by `freq_hz`, then `re`, then `im`.
+pub fn sort_modes(modes: &mut [Mode]) {
+    modes.sort_by(|x, y| {
+        x.freq_hz
+            .total_cmp(&y.freq_hz)
+            .then(x.re.total_cmp(&y.re))
+            .then(x.im.total_cmp(&y.im))
+    });
+}
+
 /// All 2n modes at one spin.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Modes {
@@ -831,7 +878,6 @@ pub(crate) fn build_modes_in(
 ) -> (Vec<Mode>, f64, f64) {
     let spectral_radius = vals.iter().map(|s| s.norm_sqr()).fold(0.0, f64::max).sqrt();
     let scale_hz = spectral_radius / std::f64::consts::TAU + spin_hz.abs();
-    let shift_hz = info.lab_shift_hz(spin_hz);
     let mut worst = 0.0f64;
     let mut modes: Vec<Mode> = spare_modes();
     modes.reserve(vals.len());
@@ -892,29 +938,19 @@ pub(crate) fn build_modes_in(
         } else {
             residual
         });
-        let (whirl, whirl_hz, nr_weight) =
-            classify_whirl(&displacement, s, shift_hz, scale_hz, opts);
-        let (freq_rot_hz, freq_hz) = frequencies(info.frame, s, spin_hz);
-        modes.push(Mode {
+        let vector = std::mem::take(&mut vecs[i]);
+        modes.push(Mode::of_pair(
+            info,
+            spin_hz,
+            scale_hz,
+            opts,
             s,
-            re: s.re,
-            im: s.im,
-            freq_rot_hz,
-            freq_hz,
-            whirl,
-            whirl_hz,
-            nr_weight,
-            vector: std::mem::take(&mut vecs[i]),
+            vector,
             displacement,
             residual,
-        });
+        ));
     }
-    modes.sort_by(|x, y| {
-        x.freq_hz
-            .total_cmp(&y.freq_hz)
-            .then(x.re.total_cmp(&y.re))
-            .then(x.im.total_cmp(&y.im))
-    });
+    sort_modes(&mut modes);
     pool::recycle_buffer(vals);
     (modes, spectral_radius, worst)
 }
