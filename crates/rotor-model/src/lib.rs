@@ -7,6 +7,7 @@
 //! It depends on nothing.
 
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod number;
 

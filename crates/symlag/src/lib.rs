@@ -21,6 +21,7 @@
 //! assert!((v - (0.5f64.sin() + 0.5 * 0.5f64.cos())).abs() < 1e-15);
 //! ```
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod calc;
 mod display;
