@@ -70,8 +70,14 @@ pub fn run(args: &[String]) -> Result<Vec<Value>, Failure> {
     CAPTURED.with(|c| *c.borrow_mut() = Some(Vec::new()));
     let outcome = catch_unwind(AssertUnwindSafe(|| crate::cli::run(cli)));
     let captured = CAPTURED.with(|c| c.borrow_mut().take()).unwrap_or_default();
+    settle(outcome).map(|()| captured)
+}
+
+/// What a run under `catch_unwind` came to, as a [`Failure`] where it
+/// failed: its error, an interruption ([`checkpoint`]), or a panic.
+fn settle<T>(outcome: std::thread::Result<anyhow::Result<T>>) -> Result<T, Failure> {
     match outcome {
-        Ok(Ok(())) => Ok(captured),
+        Ok(Ok(v)) => Ok(v),
         Ok(Err(e)) => Err(failure(&e)),
         Err(payload) if payload.is::<Interrupted>() => Err(Failure::Interrupted),
         Err(payload) => Err(Failure::Panic(panic_words(payload.as_ref()))),
@@ -162,9 +168,61 @@ pub fn load(
         set: set.to_vec(),
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| crate::load::load(&args)));
-    match outcome {
-        Ok(Ok(l)) => Ok((l.model.info().clone(), l.params, l.derived)),
-        Ok(Err(e)) => Err(failure(&e)),
-        Err(payload) => Err(Failure::Panic(panic_words(payload.as_ref()))),
-    }
+    settle(outcome).map(|l| (l.model.info().clone(), l.params, l.derived))
+}
+
+/// `rotor response` with `--freq` and the input fixed in the model's frame,
+/// its numbers handed back instead of its JSON: the components of `output`
+/// and `H` (one row per frequency). The same loading, option checks
+/// (`--freq`, `--input`, `--output`, `--spin`) and computation as the
+/// command ([`crate::cmd::response::model_frame_response`]).
+pub fn response(
+    model: &str,
+    model_file: Option<&std::path::Path>,
+    set: &[String],
+    spin: f64,
+    input: &str,
+    output: &str,
+    freqs: Vec<f64>,
+) -> Result<(Vec<&'static str>, Vec<Vec<rotor_sim::c64>>), Failure> {
+    let args = crate::load::ModelArgs {
+        model: model.to_string(),
+        model_file: model_file.map(|p| p.to_path_buf()),
+        set: set.to_vec(),
+    };
+    let outcome = catch_unwind(AssertUnwindSafe(|| -> anyhow::Result<_> {
+        let l = crate::load::load(&args)?;
+        let freqs = crate::forced::FreqArgs::list(freqs).freqs()?;
+        let dim = crate::cmd::response::output_dim(l.model.info(), output)?;
+        let (h, _) = crate::cmd::response::model_frame_response(&l, spin, input, output, &freqs)?;
+        Ok((crate::cmd::response::component_names(dim), h))
+    }));
+    settle(outcome)
+}
+
+/// `rotor campbell --from --to --points [--strict]`, the tracked sweep
+/// handed back instead of its CSV files: the same loading, checks and
+/// sweep ([`crate::cmd::campbell::tracked_sweep`]), interruptible.
+pub fn campbell(
+    model: &str,
+    model_file: Option<&std::path::Path>,
+    set: &[String],
+    (from, to, points): (f64, f64, &str),
+    strict: bool,
+) -> Result<rotor_sim::Campbell, Failure> {
+    // `--points` as the command line parses it, with clap's words.
+    let points = crate::cli::count(points)
+        .map_err(|e| Failure::Usage(format!("invalid value '{points}' for '--points <N>': {e}")))?;
+    let args = crate::load::ModelArgs {
+        model: model.to_string(),
+        model_file: model_file.map(|p| p.to_path_buf()),
+        set: set.to_vec(),
+    };
+    INTERRUPTED.store(false, Ordering::SeqCst);
+    let outcome = catch_unwind(AssertUnwindSafe(|| -> anyhow::Result<_> {
+        let l = crate::load::load(&args)?;
+        let spins = crate::sweep::SweepArgs { from, to, points }.spins()?;
+        crate::cmd::campbell::tracked_sweep(&l, &spins, strict)
+    }));
+    settle(outcome)
 }

@@ -73,6 +73,17 @@ pub struct FreqArgs {
 }
 
 impl FreqArgs {
+    /// The options `--freq F1,F2,…` with these frequencies.
+    pub fn list(freqs: Vec<f64>) -> FreqArgs {
+        FreqArgs {
+            from: None,
+            to: None,
+            points: 1000,
+            spacing: None,
+            freq: Some(freqs),
+        }
+    }
+
     /// The frequencies (Hz, ≥ 0, finite).
     pub fn freqs(&self) -> Result<Vec<f64>> {
         if let Some(list) = &self.freq {

@@ -5,8 +5,8 @@
 measures, on one core and in one run:
 - m.response over 100,000 frequencies against python-control's
   frequency_response of the same state space (ggg-tilt at 2 Hz, a_x → dR_io);
-- m.campbell over 1000 spins (ggg-tilt, 0–10 Hz), to set beside the Rust
-  benchmark `cargo bench --bench campbell -- campbell_serial`.
+- m.campbell over 1000 spins (ggg, 0.01–10 Hz), to set beside the Rust
+  benchmark `cargo bench --bench campbell -- 'ggg generated/campbell_serial'`.
 Meaningful with the release build (`pip install ./crates/rotor-py`).
 """
 
@@ -45,9 +45,11 @@ def main() -> None:
         t_ctl = best(lambda: sys.frequency_response(2 * np.pi * f), repeat=1)
         print(f"control.frequency_response, same: {t_ctl * 1e3:.1f} ms "
               f"({t_ctl / t_rotor:.1f}x the time of m.response)")
-    t_c = best(lambda: m.campbell(from_=0, to=10, points=1000))
-    print(f"m.campbell, 1000 spins: {t_c * 1e3:.1f} ms "
-          "(compare: cargo bench --bench campbell -- campbell_serial)")
+    # The Rust benchmark's sweep: ggg, 0.01–10 Hz, 1000 spins.
+    g = rotor.Model("ggg")
+    t_c = best(lambda: g.campbell(from_=0.01, to=10, points=1000), repeat=5)
+    print(f"m.campbell (ggg, 0.01-10 Hz), 1000 spins: {t_c * 1e3:.1f} ms "
+          "(compare: cargo bench --bench campbell -- 'ggg generated/campbell_serial')")
 
 
 if __name__ == "__main__":

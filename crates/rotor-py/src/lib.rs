@@ -159,6 +159,101 @@ fn symbolic_text(py: Python<'_>, args: Vec<String>) -> PyResult<String> {
     })
 }
 
+/// `rotor response --freq …` (the input fixed in the model's frame) with its
+/// numbers handed back as arrays, not JSON (`capture::response`: the same
+/// checks and computation): `(components, H)`, H complex, frequencies ×
+/// components. For many frequencies the JSON would cost more than the
+/// analysis.
+#[pyfunction]
+#[pyo3(signature = (model, model_file, set, spin, input, output, freqs))]
+#[allow(clippy::too_many_arguments)]
+fn response_h<'py>(
+    py: Python<'py>,
+    model: String,
+    model_file: Option<PathBuf>,
+    set: Vec<String>,
+    spin: f64,
+    input: String,
+    output: String,
+    freqs: numpy::PyReadonlyArray1<'py, f64>,
+) -> PyResult<(
+    Vec<&'static str>,
+    Bound<'py, numpy::PyArray2<numpy::Complex64>>,
+)> {
+    let freqs = freqs.as_slice()?.to_vec();
+    let (comps, h) = off_thread(py, move || {
+        capture::response(
+            &model,
+            model_file.as_deref(),
+            &set,
+            spin,
+            &input,
+            &output,
+            freqs,
+        )
+    })?;
+    let width = comps.len();
+    let flat: Vec<numpy::Complex64> = h
+        .iter()
+        .flat_map(|row| row.iter().map(|z| numpy::Complex64::new(z.re, z.im)))
+        .collect();
+    let array = PyArray1::from_vec(py, flat).reshape([h.len(), width])?;
+    Ok((comps, array))
+}
+
+/// `rotor campbell` (`capture::campbell`: the same checks and tracked sweep)
+/// with the sweep handed back as arrays instead of CSV files: a dict of
+/// `spins` (Hz) and, spins × tracked modes, `freq_hz`, `growth` (Re s),
+/// `weight` (the lab weight), and the `whirl` and `label` words (lists of
+/// rows, None where absent).
+#[pyfunction]
+#[pyo3(signature = (model, model_file, set, from, to, points, strict))]
+#[allow(clippy::too_many_arguments)]
+fn campbell_sweep<'py>(
+    py: Python<'py>,
+    model: String,
+    model_file: Option<PathBuf>,
+    set: Vec<String>,
+    from: f64,
+    to: f64,
+    points: String,
+    strict: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let c = off_thread(py, move || {
+        capture::campbell(
+            &model,
+            model_file.as_deref(),
+            &set,
+            (from, to, &points),
+            strict,
+        )
+    })?;
+    let (n, m) = (c.spins_hz.len(), c.modes.len());
+    let grid = |get: &dyn Fn(&rotor_sim::TrackedMode, usize) -> f64| {
+        let flat: Vec<f64> = (0..n)
+            .flat_map(|i| c.modes.iter().map(move |md| (i, md)))
+            .map(|(i, md)| get(md, i))
+            .collect();
+        PyArray1::from_vec(py, flat).reshape([n, m])
+    };
+    let d = PyDict::new(py);
+    d.set_item("spins", PyArray1::from_slice(py, &c.spins_hz))?;
+    d.set_item("freq_hz", grid(&|md, i| md.freq_hz[i])?)?;
+    d.set_item("growth", grid(&|md, i| md.re[i])?)?;
+    d.set_item("weight", grid(&|md, i| md.weight[i])?)?;
+    let words = |get: &dyn Fn(&rotor_sim::TrackedMode, usize) -> Option<&'static str>| {
+        (0..n)
+            .map(|i| c.modes.iter().map(|md| get(md, i)).collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
+    d.set_item(
+        "whirl",
+        words(&|md, i| md.whirl[i].map(rotor_sim::Whirl::as_str)),
+    )?;
+    d.set_item("label", words(&|md, i| md.label[i].map(|l| l.as_str())))?;
+    Ok(d)
+}
+
 /// The names of the bundled models.
 #[pyfunction]
 fn models() -> Vec<&'static str> {
@@ -414,5 +509,7 @@ fn _rotor(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(read_csv, m)?)?;
     m.add_function(wrap_pyfunction!(symbolic_text, m)?)?;
+    m.add_function(wrap_pyfunction!(response_h, m)?)?;
+    m.add_function(wrap_pyfunction!(campbell_sweep, m)?)?;
     Ok(())
 }

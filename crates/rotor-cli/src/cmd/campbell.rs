@@ -100,31 +100,7 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         .map(|p| outputs.plan(p, "--modes-csv"))
         .transpose()?;
     let info = l.model.info();
-    let bar = progress(
-        spins.len() as u64,
-        "spins",
-        &format!("Campbell sweep of {}", info.name),
-    );
-    let mut c = rotor_sim::campbell_with_progress(
-        l.model.as_ref(),
-        &l.params,
-        &spins,
-        &info.initial_guess,
-        &CampbellOptions::default(),
-        &|| {
-            bar.inc(1);
-            crate::capture::checkpoint();
-        },
-    );
-    bar.finish_and_clear();
-    let skip = leading_singular(&c.spins_hz, &c.failures);
-    if skip > 0 && skip < spins.len() {
-        note_singular_start(&l, &spins, skip, &c.failures[0]);
-        drop_leading(&mut c, skip);
-    }
-    check_failures(&c.failures, c.spins_hz.len(), a.strict, true, |e| {
-        hint_for(&l, e)
-    })?;
+    let c = tracked_sweep(&l, &spins, a.strict)?;
     let style = plot::CampbellStyle {
         fmax: a.fmax,
         zoom: a.zoom,
@@ -152,6 +128,41 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         c.failures.len()
     );
     Ok(())
+}
+
+/// The modes of `l` tracked over `spins`, as `rotor campbell` sweeps them:
+/// with a progress bar (and the in-process run's checkpoint), the leading
+/// spins where the model's chart is singular dropped with a note, and the
+/// failed spins reported (or, with `strict`, an error). For the command and
+/// for callers that want the sweep itself (the Python package).
+pub fn tracked_sweep(l: &crate::load::Loaded, spins: &[f64], strict: bool) -> Result<Campbell> {
+    let info = l.model.info();
+    let bar = progress(
+        spins.len() as u64,
+        "spins",
+        &format!("Campbell sweep of {}", info.name),
+    );
+    let mut c = rotor_sim::campbell_with_progress(
+        l.model.as_ref(),
+        &l.params,
+        spins,
+        &info.initial_guess,
+        &CampbellOptions::default(),
+        &|| {
+            bar.inc(1);
+            crate::capture::checkpoint();
+        },
+    );
+    bar.finish_and_clear();
+    let skip = leading_singular(&c.spins_hz, &c.failures);
+    if skip > 0 && skip < spins.len() {
+        note_singular_start(l, spins, skip, &c.failures[0]);
+        drop_leading(&mut c, skip);
+    }
+    check_failures(&c.failures, c.spins_hz.len(), strict, true, |e| {
+        hint_for(l, e)
+    })?;
+    Ok(c)
 }
 
 /// The CSV text and, for a format, the plot's bytes: the CSV is formatted

@@ -59,21 +59,27 @@ pub struct ResponseArgs {
     pub plot: Option<PathBuf>,
 }
 
+/// The dimension of the report `output` (1 or 3), or the error naming the
+/// reports there are.
+pub fn output_dim(info: &rotor_sim::ModelInfo, output: &str) -> Result<usize> {
+    let (_, dim) = info.report_offset(output).ok_or_else(|| {
+        let names: Vec<&str> = info.reports.iter().map(|r| r.name.as_str()).collect();
+        anyhow!(
+            "--output {output}: not a report of model {}; its reports are: {}",
+            info.name,
+            names.join(", ")
+        )
+    })?;
+    Ok(dim)
+}
+
 pub fn run(a: ResponseArgs) -> Result<()> {
     let l = load(&a.model)?;
     let info = l.model.info();
     let freqs = a.freqs.freqs()?;
     let mut outputs = Outputs::new();
     let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
-    let (_, dim) = info.report_offset(&a.output).ok_or_else(|| {
-        let names: Vec<&str> = info.reports.iter().map(|r| r.name.as_str()).collect();
-        anyhow!(
-            "--output {}: not a report of model {}; its reports are: {}",
-            a.output,
-            info.name,
-            names.join(", ")
-        )
-    })?;
+    let dim = output_dim(info, &a.output)?;
     // A lab-frame model's inputs and outputs are lab quantities already:
     // `inertial` is its own frame.
     let lab_model = info.frame == rotor_sim::model::Frame::Lab;
@@ -83,12 +89,35 @@ pub fn run(a: ResponseArgs) -> Result<()> {
     }
 }
 
-fn component_names(dim: usize) -> Vec<&'static str> {
+/// The components of an output of dimension `dim`, as `response` names them.
+pub fn component_names(dim: usize) -> Vec<&'static str> {
     if dim == 3 {
         vec!["x", "y", "z"]
     } else {
         vec!["value"]
     }
+}
+
+/// The response of `output` to `input` at `spin` and each of `freqs` (Hz),
+/// an input fixed in the model's frame (`--input-frame rotating`): one row
+/// of the output's components per frequency, after the note on an unstable
+/// rotor; with the modes there (for marking a plot), if they were found.
+/// The computation of `rotor response`, for it and for callers that want
+/// the numbers themselves (the Python package).
+pub fn model_frame_response(
+    l: &crate::load::Loaded,
+    spin: f64,
+    input: &str,
+    output: &str,
+    freqs: &[f64],
+) -> Result<(Vec<Vec<rotor_sim::c64>>, Option<rotor_sim::Modes>)> {
+    let plant = plant_at(l, spin, &[input], &[output], ("--input", "--output"))?;
+    let modes = plant_modes(l, &plant);
+    note_if_unstable(l, &plant, modes.as_ref());
+    let h = plant
+        .frequency_response(freqs)
+        .map_err(|e| anyhow!("{e}"))?;
+    Ok((h, modes))
 }
 
 fn rotating(
@@ -100,18 +129,7 @@ fn rotating(
     files: Files,
 ) -> Result<()> {
     let info = l.model.info();
-    let plant = plant_at(
-        l,
-        a.spin,
-        &[&a.input],
-        &[&a.output],
-        ("--input", "--output"),
-    )?;
-    let modes = plant_modes(l, &plant);
-    note_if_unstable(l, &plant, modes.as_ref());
-    let h = plant
-        .frequency_response(freqs)
-        .map_err(|e| anyhow!("{e}"))?;
+    let (h, modes) = model_frame_response(l, a.spin, &a.input, &a.output, freqs)?;
     let comps = component_names(dim);
     if a.json {
         let points: Vec<Value> = freqs

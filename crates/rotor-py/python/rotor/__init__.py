@@ -454,6 +454,15 @@ class Model:
         read there; ``H`` is then the direct term (frequencies × the output's
         X, Y) and ``terms`` gives, for each frequency, every term by kind
         (``direct``, ``image_lower``, ...) as ``(f_hz, H)``."""
+        if freqs is not None and input_frame in (None, "rotating") and \
+                from_ is None and to is None and points is None and spacing is None:
+            # The same run, its numbers handed back as an array (for many
+            # frequencies the JSON would cost more than the analysis).
+            f = np.ascontiguousarray(np.asarray(freqs, dtype=float).ravel())
+            comps, h = _rotor.response_h(self._name, self._file, self._set_args(),
+                                         float(spin), input, output, f)
+            return Result(None, spin_hz=float(spin), frame=self._info["frame"], input=input,
+                          output=output, components=list(comps), f_hz=f, H=h)
         j = self._json("response", spin=spin, input=input, output=output,
                        freq=None if freqs is None else np.asarray(freqs, dtype=float),
                        from_=from_, to=to, points=points, spacing=spacing,
@@ -513,25 +522,19 @@ class Model:
         them. Arrays spins × tracked modes: ``freq_hz`` (signed, non-rotating),
         ``growth`` (Re s, 1/s), ``weight`` (the lab weight), ``whirl`` and
         ``label`` (strings, None where absent); ``spins`` (Hz)."""
-        out = self._files("campbell", {"--csv": "campbell.csv", "--modes-csv": "modes.csv"},
-                          plot="none", from_=from_, to=to, points=points, strict=strict)
-        c, w = out["--csv"], out["--modes-csv"]
-        m = sum(1 for k in c if k.startswith("nu_") and k != "nu_s")
+        # The command's sweep, handed back as arrays (not through its CSV);
+        # `points` is parsed as the command line parses `--points`.
+        c = _rotor.campbell_sweep(self._name, self._file, self._set_args(), float(from_),
+                                  float(to), _num(points), bool(strict))
 
-        def grid(prefix: str, cols: dict) -> np.ndarray:
-            return np.column_stack([cols[f"{prefix}_{k}"] for k in range(1, m + 1)]) if m else \
-                np.zeros((len(c["nu_s"]), 0))
-
-        def words(prefix: str) -> np.ndarray:
-            n = len(w["nu_s"])
-            a = np.empty((n, m), dtype=object)
-            for k in range(m):
-                a[:, k] = _strings(w[f"{prefix}_{k + 1}"])
+        def words(rows: list) -> np.ndarray:
+            a = np.empty((len(rows), c["freq_hz"].shape[1]), dtype=object)
+            for i, r in enumerate(rows):
+                a[i, :] = r
             return a
 
-        return Result(None, spins=np.asarray(c["nu_s"]), freq_hz=grid("nu", c),
-                      growth=grid("re", c), weight=grid("w", c),
-                      whirl=words("whirl"), label=words("label"))
+        return Result(None, spins=c["spins"], freq_hz=c["freq_hz"], growth=c["growth"],
+                      weight=c["weight"], whirl=words(c["whirl"]), label=words(c["label"]))
 
     def instability(self, from_: Optional[float] = None, to: Optional[float] = None,
                     step: Optional[float] = None, *, undamped: bool = False,
