@@ -175,7 +175,7 @@ pub fn load(
 /// its numbers handed back instead of its JSON: the components of `output`
 /// and `H` (one row per frequency). The same loading, option checks
 /// (`--freq`, `--input`, `--output`, `--spin`) and computation as the
-/// command ([`crate::cmd::response::model_frame_response`]).
+/// command (`cmd::response::model_frame_response`).
 pub fn response(
     model: &str,
     model_file: Option<&std::path::Path>,
@@ -202,7 +202,7 @@ pub fn response(
 
 /// `rotor campbell --from --to --points [--strict]`, the tracked sweep
 /// handed back instead of its CSV files: the same loading, checks and
-/// sweep ([`crate::cmd::campbell::tracked_sweep`]), interruptible.
+/// sweep (`cmd::campbell::tracked_sweep`), interruptible.
 pub fn campbell(
     model: &str,
     model_file: Option<&std::path::Path>,
