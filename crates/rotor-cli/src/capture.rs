@@ -67,6 +67,7 @@ pub fn run(args: &[String]) -> Result<Vec<Value>, Failure> {
     let argv = std::iter::once("rotor".to_string()).chain(args.iter().cloned());
     let cli = crate::cli::Cli::try_parse_from(argv).map_err(|e| Failure::Usage(usage_words(&e)))?;
     INTERRUPTED.store(false, Ordering::SeqCst);
+    rotor_sim::interrupt::clear();
     CAPTURED.with(|c| *c.borrow_mut() = Some(Vec::new()));
     let outcome = catch_unwind(AssertUnwindSafe(|| crate::cli::run(cli)));
     let captured = CAPTURED.with(|c| c.borrow_mut().take()).unwrap_or_default();
@@ -88,6 +89,7 @@ fn settle<T>(outcome: std::thread::Result<anyhow::Result<T>>) -> Result<T, Failu
 /// sweep checks between two spins).
 pub fn interrupt() {
     INTERRUPTED.store(true, Ordering::SeqCst);
+    rotor_sim::interrupt::request();
 }
 
 /// Between two points of a sweep: stop the run (unwinding to [`run`]) if
@@ -202,12 +204,14 @@ pub fn response(
 
 /// `rotor campbell --from --to --points [--strict]`, the tracked sweep
 /// handed back instead of its CSV files: the same loading, checks and
-/// sweep (`cmd::campbell::tracked_sweep`), interruptible.
+/// sweep (`cmd::campbell::tracked_sweep`), interruptible; or over the
+/// explicit `spins` when given ([`crate::sweep::check_spins`]).
 pub fn campbell(
     model: &str,
     model_file: Option<&std::path::Path>,
     set: &[String],
     (from, to, points): (f64, f64, &str),
+    spins: Option<Vec<f64>>,
     strict: bool,
 ) -> Result<rotor_sim::Campbell, Failure> {
     // `--points` as the command line parses it, with clap's words.
@@ -219,9 +223,13 @@ pub fn campbell(
         set: set.to_vec(),
     };
     INTERRUPTED.store(false, Ordering::SeqCst);
+    rotor_sim::interrupt::clear();
     let outcome = catch_unwind(AssertUnwindSafe(|| -> anyhow::Result<_> {
         let l = crate::load::load(&args)?;
-        let spins = crate::sweep::SweepArgs { from, to, points }.spins()?;
+        let spins = match &spins {
+            Some(s) => crate::sweep::check_spins(s).map(|()| s.clone())?,
+            None => crate::sweep::SweepArgs { from, to, points }.spins()?,
+        };
         crate::cmd::campbell::tracked_sweep(&l, &spins, strict)
     }));
     settle(outcome)

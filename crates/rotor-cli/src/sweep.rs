@@ -90,6 +90,33 @@ impl SweepArgs {
     }
 }
 
+/// An explicit list of spins for a sweep (the Python package's
+/// `m.campbell(spins=…)`): 2 to the sweep's point limit, finite, strictly
+/// increasing (the tracking continues each mode from the spin before).
+pub fn check_spins(spins: &[f64]) -> Result<()> {
+    if spins.len() < 2 || spins.len() > MAX_POINTS {
+        bail!(
+            "spins: {} given; a sweep needs 2 to {MAX_POINTS} (each point's modes are kept in memory)",
+            spins.len()
+        );
+    }
+    if let Some(k) = spins.iter().position(|s| !s.is_finite()) {
+        bail!(
+            "spins: entry {k} is {}: give finite spins (Hz)",
+            rotor_sim::Num(spins[k])
+        );
+    }
+    if let Some(k) = spins.windows(2).position(|w| w[1] <= w[0]) {
+        bail!(
+            "spins: entry {} ({} Hz) does not exceed the one before ({} Hz): give them in increasing order",
+            k + 1,
+            rotor_sim::Num(spins[k + 1]),
+            rotor_sim::Num(spins[k])
+        );
+    }
+    Ok(())
+}
+
 /// What to do with the spins that failed, of `total` tried: an error when
 /// all of them failed, or any of them with `--strict`; otherwise a warning
 /// that names them. `hint` adds advice for an error (e.g. a regular model).

@@ -207,7 +207,7 @@ fn response_h<'py>(
 /// `weight` (the lab weight), and the `whirl` and `label` words (lists of
 /// rows, None where absent).
 #[pyfunction]
-#[pyo3(signature = (model, model_file, set, from, to, points, strict))]
+#[pyo3(signature = (model, model_file, set, from, to, points, spins, strict))]
 #[allow(clippy::too_many_arguments)]
 fn campbell_sweep<'py>(
     py: Python<'py>,
@@ -217,6 +217,7 @@ fn campbell_sweep<'py>(
     from: f64,
     to: f64,
     points: String,
+    spins: Option<Vec<f64>>,
     strict: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let c = off_thread(py, move || {
@@ -225,6 +226,7 @@ fn campbell_sweep<'py>(
             model_file.as_deref(),
             &set,
             (from, to, &points),
+            spins,
             strict,
         )
     })?;

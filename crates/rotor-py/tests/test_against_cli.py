@@ -105,6 +105,13 @@ def test_campbell(cli, tilt, tmp_path):
         close(got.weight[:, i], [num(x) for x in c[f"w_{i + 1}"]])
         assert list(got.whirl[:, i]) == [x or None for x in w[f"whirl_{i + 1}"]]
         assert list(got.label[:, i]) == [x or None for x in w[f"label_{i + 1}"]]
+    # The same spins given as an array: the same sweep, to the bit.
+    again = tilt.campbell(spins=got.spins)
+    assert np.array_equal(again.freq_hz, got.freq_hz) and np.array_equal(again.growth, got.growth)
+    with pytest.raises(ValueError, match="increasing order"):
+        tilt.campbell(spins=[0.0, 2.0, 1.0])
+    with pytest.raises(ValueError, match="finite"):
+        tilt.campbell(spins=[0.0, float("nan")])
 
 
 def test_instability(cli, tilt):

@@ -114,3 +114,26 @@ def test_ctrl_c_stops_a_long_campbell(tilt):
     timer.cancel()
     assert elapsed < 10, f"took {elapsed:.1f} s to stop"
     assert np.all(np.isfinite(tilt.modes(2.0).freq_hz))
+
+
+@pytest.mark.parametrize("call", [
+    lambda m: m.instability(from_=0.05, to=4, step=5e-6),
+    lambda m: m.scan({"Lambda": "1:4:1000", "dL": "-0.2:0:1000"}, "modes", spin=2.0),
+])
+def test_interrupt_stops_the_run_itself(tilt, call):
+    """Ctrl-C during a long instability search or scan raises KeyboardInterrupt
+    promptly and stops the run behind it (each point checks for the stop):
+    afterwards the process computes nothing."""
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    start = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        call(tilt)
+    timer.cancel()
+    assert time.monotonic() - start < 10
+    time.sleep(0.3)
+    cpu = time.process_time()
+    time.sleep(1.0)
+    busy = time.process_time() - cpu
+    assert busy < 0.2, f"{busy:.2f} s of CPU in 1 s after the interrupt: the run goes on"
+    assert np.all(np.isfinite(tilt.modes(2.0).freq_hz))

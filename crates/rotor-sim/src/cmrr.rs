@@ -262,6 +262,7 @@ pub fn cmrr_sweep(
         .into_iter()
         .zip(spins_hz)
         .map(|(eq, &spin)| {
+            crate::interrupt::check()?;
             eq.and_then(|eq| cmrr_with(&mut plant, &mut ws, model, params, setup, spin, &eq.q))
         })
         .collect()

@@ -10,6 +10,9 @@ use crate::number::Num;
 /// Everything that can go wrong in an analysis.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SimError {
+    /// The analysis was asked to stop ([`crate::interrupt::request`]).
+    #[error("interrupted")]
+    Interrupted,
     /// A slice handed to an analysis has the wrong length for the model.
     #[error("{what} has {got} entries but model `{model}` needs {expected}")]
     BadLength {
@@ -195,7 +198,9 @@ impl SimError {
             | SimError::NotDifferentiable { spin_hz, .. }
             | SimError::EigenFailed { spin_hz }
             | SimError::EigenResidual { spin_hz, .. } => Some(*spin_hz),
-            SimError::BadLength { .. } | SimError::InvalidArgument(_) => None,
+            SimError::BadLength { .. } | SimError::InvalidArgument(_) | SimError::Interrupted => {
+                None
+            }
         }
     }
 }

@@ -143,6 +143,7 @@ pub mod error;
 pub mod forced;
 pub mod hungarian;
 pub mod hysteretic;
+pub mod interrupt;
 pub mod linear;
 pub mod model;
 pub mod modes;

@@ -977,6 +977,7 @@ pub fn modes_from(
     opts: &ModeOptions,
     hint: Option<Hint<'_>>,
 ) -> Result<Modes, SimError> {
+    crate::interrupt::check()?;
     let info = model.info();
     let n = info.n();
     // The matrices and the report, in this thread's buffers (zeroed first).

@@ -185,6 +185,10 @@ impl LinearSystem {
             x: Vec::with_capacity(steps + 1),
         };
         for k in 0..=steps {
+            // (A stop request is looked for every 4096 steps.)
+            if k % 4096 == 0 {
+                crate::interrupt::check()?;
+            }
             out.t.push(k as f64 * dt);
             out.x.push(state.rows(0, m).iter().copied().collect());
             if k < steps {

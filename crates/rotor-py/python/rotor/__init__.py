@@ -516,16 +516,17 @@ class Model:
     # -- sweeps --------------------------------------------------------------
 
     def campbell(self, from_: float = 0.0, to: float = 10.0, points: int = 400, *,
-                 strict: bool = False) -> Result:
+                 spins: Optional[Iterable[float]] = None, strict: bool = False) -> Result:
         """The Campbell diagram (``rotor campbell``): the modes tracked over
-        ``points`` spins from ``from_`` to ``to`` (Hz), as the command tracks
-        them. Arrays spins × tracked modes: ``freq_hz`` (signed, non-rotating),
+        ``points`` spins from ``from_`` to ``to`` (Hz), or over the given
+        ``spins`` (Hz, increasing), as the command tracks them. Arrays spins × tracked modes: ``freq_hz`` (signed, non-rotating),
         ``growth`` (Re s, 1/s), ``weight`` (the lab weight), ``whirl`` and
         ``label`` (strings, None where absent); ``spins`` (Hz)."""
         # The command's sweep, handed back as arrays (not through its CSV);
         # `points` is parsed as the command line parses `--points`.
+        given = None if spins is None else [float(s) for s in np.asarray(spins, dtype=float).ravel()]
         c = _rotor.campbell_sweep(self._name, self._file, self._set_args(), float(from_),
-                                  float(to), _num(points), bool(strict))
+                                  float(to), _num(points), given, bool(strict))
 
         def words(rows: list) -> np.ndarray:
             a = np.empty((len(rows), c["freq_hz"].shape[1]), dtype=object)
