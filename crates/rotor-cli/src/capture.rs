@@ -205,7 +205,7 @@ pub fn response(
 /// `rotor campbell --from --to --points [--strict]`, the tracked sweep
 /// handed back instead of its CSV files: the same loading, checks and
 /// sweep (`cmd::campbell::tracked_sweep`), interruptible; or over the
-/// explicit `spins` when given ([`crate::sweep::check_spins`]).
+/// explicit `spins` when given (`sweep::check_spins`).
 pub fn campbell(
     model: &str,
     model_file: Option<&std::path::Path>,
