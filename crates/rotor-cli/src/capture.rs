@@ -74,6 +74,19 @@ pub fn run(args: &[String]) -> Result<Vec<Value>, Failure> {
     settle(outcome).map(|()| captured)
 }
 
+/// The model options `--model NAME` or `--model-file PATH`, and `--set`.
+fn model_args(
+    model: &str,
+    model_file: Option<&std::path::Path>,
+    set: &[String],
+) -> crate::load::ModelArgs {
+    crate::load::ModelArgs {
+        model: model.to_string(),
+        model_file: model_file.map(|p| p.to_path_buf()),
+        set: set.to_vec(),
+    }
+}
+
 /// What a run under `catch_unwind` came to, as a [`Failure`] where it
 /// failed: its error, an interruption ([`checkpoint`]), or a panic.
 fn settle<T>(outcome: std::thread::Result<anyhow::Result<T>>) -> Result<T, Failure> {
@@ -164,11 +177,7 @@ pub fn load(
     model_file: Option<&std::path::Path>,
     set: &[String],
 ) -> Result<LoadedModel, Failure> {
-    let args = crate::load::ModelArgs {
-        model: model.to_string(),
-        model_file: model_file.map(|p| p.to_path_buf()),
-        set: set.to_vec(),
-    };
+    let args = model_args(model, model_file, set);
     let outcome = catch_unwind(AssertUnwindSafe(|| crate::load::load(&args)));
     settle(outcome).map(|l| (l.model.info().clone(), l.params, l.derived))
 }
@@ -187,11 +196,7 @@ pub fn response(
     output: &str,
     freqs: Vec<f64>,
 ) -> Result<(Vec<&'static str>, Vec<Vec<rotor_sim::c64>>), Failure> {
-    let args = crate::load::ModelArgs {
-        model: model.to_string(),
-        model_file: model_file.map(|p| p.to_path_buf()),
-        set: set.to_vec(),
-    };
+    let args = model_args(model, model_file, set);
     let outcome = catch_unwind(AssertUnwindSafe(|| -> anyhow::Result<_> {
         let l = crate::load::load(&args)?;
         let freqs = crate::forced::FreqArgs::list(freqs).freqs()?;
@@ -217,11 +222,7 @@ pub fn campbell(
     // `--points` as the command line parses it, with clap's words.
     let points = crate::cli::count(points)
         .map_err(|e| Failure::Usage(format!("invalid value '{points}' for '--points <N>': {e}")))?;
-    let args = crate::load::ModelArgs {
-        model: model.to_string(),
-        model_file: model_file.map(|p| p.to_path_buf()),
-        set: set.to_vec(),
-    };
+    let args = model_args(model, model_file, set);
     INTERRUPTED.store(false, Ordering::SeqCst);
     rotor_sim::interrupt::clear();
     let outcome = catch_unwind(AssertUnwindSafe(|| -> anyhow::Result<_> {

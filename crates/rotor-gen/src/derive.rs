@@ -338,15 +338,10 @@ fn damping_parts(m: &SymModel, at_rest: &mut impl FnMut(Id) -> Id) -> (Vec<Strin
 /// (n×n each, row-major), in file order.
 fn loss_parts(m: &SymModel) -> Vec<Id> {
     let cx = &m.ctx;
-    let q: Vec<Id> = m.coords.iter().map(|c| c.1).collect();
-    let mut out = Vec::new();
-    for (_, u, phi) in &m.loss_terms {
-        let grad: Vec<Id> = q.iter().map(|&qj| cx.diff(*u, qj)).collect();
-        for g in &grad {
-            out.extend(q.iter().map(|&qk| cx.mul(*phi, cx.diff(*g, qk))));
-        }
-    }
-    out
+    m.loss_terms
+        .iter()
+        .flat_map(|(_, hess, phi)| hess.iter().map(move |&h| cx.mul(*phi, h)))
+        .collect()
 }
 
 /// `∂²e/∂q̇_j∂q̇_k` (n×n, row-major) for the rates `u`, differentiated only

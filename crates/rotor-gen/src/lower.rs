@@ -119,8 +119,9 @@ pub struct SymModel {
     /// equivalent of each lossy potential, under the potential's name).
     pub dissipation_terms: Vec<(String, Id)>,
     /// The potentials with a loss factor (`potential U = … loss PHI`):
-    /// name, the potential, the loss factor φ.
-    pub loss_terms: Vec<(String, Id, Id)>,
+    /// name, the potential's Hessian ∂²U/∂q∂q (n×n, row-major), the loss
+    /// factor φ.
+    pub loss_terms: Vec<(String, Vec<Id>, Id)>,
     /// Reported quantities.
     pub reports: Vec<(String, Val)>,
     /// Warnings: suspicious but valid statements.
@@ -411,19 +412,27 @@ impl Lower<'_> {
         Some(phi)
     }
 
-    /// The viscous equivalent at f = ν_s of a loss factor `phi` on the
-    /// potential `u`: `D = ½ φ/|ω_s| q̇ᵀ (∂²u/∂q∂q) q̇` (0 at rest).
-    fn viscous_equivalent(&mut self, u: Id, phi: Id) -> Id {
+    /// `∂²u/∂q_j∂q_k` over the coordinates (n×n, row-major).
+    fn hessian(&self, u: Id) -> Vec<Id> {
         let cx = &self.cx;
-        let coords = self.coords.clone();
-        let grad: Vec<Id> = coords.iter().map(|&(q, _)| cx.diff(u, q)).collect();
+        let q: Vec<Id> = self.coords.iter().map(|c| c.0).collect();
+        let grad: Vec<Id> = q.iter().map(|&qj| cx.diff(u, qj)).collect();
+        grad.iter()
+            .flat_map(|&g| q.iter().map(move |&qk| cx.diff(g, qk)))
+            .collect()
+    }
+
+    /// The viscous equivalent at f = ν_s of a loss factor `phi` on a
+    /// potential of Hessian `hess` (`Lower::hessian`):
+    /// `D = ½ φ/|ω_s| q̇ᵀ (∂²u/∂q∂q) q̇` (0 at rest).
+    fn viscous_equivalent(&self, hess: &[Id], phi: Id) -> Id {
+        let cx = &self.cx;
+        let n = self.coords.len();
         let mut terms = Vec::new();
-        for (g, &(_, uj)) in grad.iter().zip(&coords) {
-            for &(qk, uk) in &coords {
-                let h = cx.diff(*g, qk);
-                if cx.as_const(h) != Some(0.0) {
-                    terms.push(cx.mul(h, cx.mul(uj, uk)));
-                }
+        for (jk, &h) in hess.iter().enumerate() {
+            if cx.as_const(h) != Some(0.0) {
+                let (uj, uk) = (self.coords[jk / n].1, self.coords[jk % n].1);
+                terms.push(cx.mul(h, cx.mul(uj, uk)));
             }
         }
         let quad = cx.sum(terms);
@@ -1654,9 +1663,10 @@ fn lower_with(
                                         if let Some(phi) = lw.loss_factor(name, l) {
                                             // Its viscous equivalent at f = ν_s, a dissipation
                                             // term of its own name (docs/physics.md §3).
-                                            let d = lw.viscous_equivalent(v, phi);
+                                            let hess = lw.hessian(v);
+                                            let d = lw.viscous_equivalent(&hess, phi);
                                             dissipation.push((name.to_string(), d));
-                                            lossy.push((name.to_string(), v, phi));
+                                            lossy.push((name.to_string(), hess, phi));
                                         }
                                     }
                                 }

@@ -292,22 +292,16 @@ impl Plant {
             }
         }
         if !self.loss.is_empty() {
-            parts.clear();
-            parts.resize(self.loss.len() * n * n, 0.0);
-            model.loss_terms(q0, omega, params, parts);
-            self.loss_sum.iter_mut().for_each(|v| *v = 0.0);
+            crate::hysteretic::loss_matrices(
+                model,
+                q0,
+                spin_hz,
+                params,
+                parts,
+                &mut self.loss_sum,
+            )?;
             for (l, part) in self.loss.iter_mut().zip(parts.chunks(n * n)) {
                 l.1.copy_from_slice(part);
-                self.loss_sum
-                    .iter_mut()
-                    .zip(part)
-                    .for_each(|(s, v)| *s += v);
-            }
-            if let Some(k) = crate::first_non_finite(&self.loss_sum) {
-                return Err(SimError::NonFinite {
-                    spin_hz,
-                    quantity: format!("entry {k} of the loss matrix φ·K_el"),
-                });
             }
         }
         for (what, v) in [("B", &self.b), ("C", &self.c)] {
@@ -583,11 +577,12 @@ impl Plant {
     /// The damping sources that have thermal noise (all but the active
     /// forces), with their parts of B1, in the order of [`Plant::damping`].
     pub fn thermal_sources(&self) -> impl Iterator<Item = &(String, Vec<f64>)> {
-        self.damping
-            .iter()
-            .zip(&self.active)
-            .filter(|(_, a)| !**a)
-            .map(|(d, _)| d)
+        self.thermal_indices().map(|d| &self.damping[d])
+    }
+
+    /// The indices in [`Plant::damping`] of [`Plant::thermal_sources`].
+    fn thermal_indices(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.damping.len()).filter(|&d| !self.active[d])
     }
 
     /// Check that every passive damping source ([`Plant::thermal_sources`])
@@ -652,8 +647,8 @@ impl Plant {
             }
             s
         };
-        let terms: Vec<f64> = (0..self.damping.len())
-            .filter(|&d| !self.active[d])
+        let terms: Vec<f64> = self
+            .thermal_indices()
             .map(|d| {
                 // A lossy potential's viscous equivalent is replaced by the
                 // structural loss: S_F = 4 k_B T φK / (2π|f|).
@@ -775,7 +770,8 @@ pub struct NoisePoint {
     pub f_hz: f64,
     /// Total one-sided PSD (output unit² / Hz).
     pub psd: f64,
-    /// Each damping source's part, in the order of [`Plant::damping`].
+    /// Each passive damping source's part, in the order of
+    /// [`Plant::thermal_sources`].
     pub terms: Vec<f64>,
 }
 

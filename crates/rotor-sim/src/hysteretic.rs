@@ -32,14 +32,48 @@ const MAX_STEPS: usize = 30;
 /// equivalent is off): the factor of `i φK` that turns the viscous
 /// equivalent into the hysteretic loss at the real frequency `f_hz`.
 pub fn frequency_factor(f_hz: f64, spin_hz: f64) -> f64 {
-    let sgn = if f_hz > 0.0 {
+    sign(f_hz) - f_hz * recip0(spin_hz.abs())
+}
+
+/// The sign of a frequency, 0 for 0: the side of the loss's switch.
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
         1.0
-    } else if f_hz < 0.0 {
+    } else if x < 0.0 {
         -1.0
     } else {
         0.0
-    };
-    sgn - f_hz * recip0(spin_hz.abs())
+    }
+}
+
+/// Each lossy potential's φ·K_el at `q` into `parts` (`loss.len()` blocks
+/// of `n × n`, [`crate::Model::loss_terms`]) and their sum into `sum`;
+/// an error naming the entry where the sum is not finite.
+pub fn loss_matrices(
+    model: &dyn crate::Model,
+    q: &[f64],
+    spin_hz: f64,
+    params: &[f64],
+    parts: &mut Vec<f64>,
+    sum: &mut Vec<f64>,
+) -> Result<(), SimError> {
+    let info = model.info();
+    let nn = info.n() * info.n();
+    parts.clear();
+    parts.resize(info.loss.len() * nn, 0.0);
+    model.loss_terms(q, crate::omega_of_hz(spin_hz), params, parts);
+    sum.clear();
+    sum.resize(nn, 0.0);
+    for part in parts.chunks(nn.max(1)) {
+        sum.iter_mut().zip(part).for_each(|(s, v)| *s += v);
+    }
+    match crate::first_non_finite(sum) {
+        Some(k) => Err(SimError::NonFinite {
+            spin_hz,
+            quantity: format!("entry {k} of the loss matrix φ·K_el"),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// `1/x`, and 0 where x is 0 or not finite (as model files' `recip0`).
@@ -107,13 +141,7 @@ pub fn refine(
 ) -> Result<(c64, Vec<c64>, f64), SimError> {
     let n = m.n;
     let spin_w = crate::omega_of_hz(spin_hz);
-    let side = if s0.im > 0.0 {
-        1.0
-    } else if s0.im < 0.0 {
-        -1.0
-    } else {
-        0.0
-    };
+    let side = sign(s0.im);
     let dot0 = |x: &[c64]| -> c64 { v0.iter().zip(x).map(|(a, b)| a.conj() * b).sum() };
     // The size of T(s) by its coefficients (T itself vanishes at an
     // eigenvalue of an isotropic rotor).
@@ -200,19 +228,8 @@ pub(crate) fn apply_loss(
     if info.loss.is_empty() {
         return Ok(());
     }
-    let n = info.n();
-    let mut parts = vec![0.0; info.loss.len() * n * n];
-    model.loss_terms(q, crate::omega_of_hz(spin_hz), params, &mut parts);
-    let mut phi_k = vec![0.0; n * n];
-    for part in parts.chunks(n * n) {
-        phi_k.iter_mut().zip(part).for_each(|(s, v)| *s += v);
-    }
-    if let Some(k) = crate::first_non_finite(&phi_k) {
-        return Err(SimError::NonFinite {
-            spin_hz,
-            quantity: format!("entry {k} of the loss matrix φ·K_el"),
-        });
-    }
+    let (mut parts, mut phi_k) = (Vec::new(), Vec::new());
+    loss_matrices(model, q, spin_hz, params, &mut parts, &mut phi_k)?;
     if phi_k.iter().all(|v| *v == 0.0) {
         return Ok(());
     }
