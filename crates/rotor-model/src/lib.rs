@@ -4,7 +4,8 @@
 //! One description, shared by the code generator (`rotor-gen`, which builds
 //! it from a model file and writes it into the generated Rust), the runtime
 //! (`rotor-sim`) and the command line, without any of them linking another.
-//! It depends on nothing.
+//! Its one dependency is `zmij`, for the shortest round-trip digits of a
+//! number ([`number`]).
 
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]

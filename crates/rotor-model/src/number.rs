@@ -3,7 +3,7 @@
 //! exponent when that is shorter (`0.025`, `6.688036626248395e-16`, `1e6`,
 //! `1e300` rather than 301 digits); non-finite values as `NaN`, `inf`, `-inf`.
 
-use std::fmt::{self, Write as _};
+use std::fmt;
 
 /// A number displayed in that form.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,70 +26,169 @@ pub fn write_short<W: fmt::Write>(out: &mut W, v: f64) -> fmt::Result {
             "-inf"
         });
     }
-    // `{:e}` gives the shortest round-trip digits d.ddd and the exponent;
-    // the plain decimal with the same digits is written when not longer.
-    let mut buf = Buf([0; 32], 0);
-    let _ = write!(buf, "{v:e}");
-    let sci = buf.as_str();
-    let (mantissa, exp) = sci.split_once('e').unwrap_or((sci, "0"));
-    let exp: i32 = exp.parse().unwrap_or(0);
-    let (neg, mantissa) = match mantissa.strip_prefix('-') {
-        Some(m) => (true, m),
-        None => (false, mantissa),
+    let mut zmij = zmij::Buffer::new();
+    let text = zmij.format_finite(v);
+    if is_shortest_form(text.as_bytes()) {
+        return out.write_str(text);
+    }
+    let d = Digits::read(text.as_bytes());
+    let mut line = Line {
+        buf: [0; 32],
+        len: 0,
     };
-    let (d0, rest) = mantissa.split_at(1);
-    let rest = rest.strip_prefix('.').unwrap_or(rest);
-    let nd = 1 + rest.len() as i32;
+    if d.neg {
+        line.push(b'-');
+    }
+    let digits = &d.buf[..d.len];
+    let (nd, exp) = (d.len as i32, d.exp);
     let plain_len = if exp >= 0 {
         if nd <= exp + 1 { exp + 1 } else { nd + 1 }
     } else {
         1 - exp + nd
     };
-    if plain_len > mantissa.len() as i32 + 1 + exp_len(exp) {
-        return out.write_str(sci);
-    }
-    if neg {
-        out.write_char('-')?;
-    }
-    if exp >= 0 {
+    // d.ddd and the exponent, when that is shorter than the plain decimal.
+    let sci_len = nd + i32::from(nd > 1) + 1 + exp_len(exp);
+    if plain_len > sci_len {
+        line.push(digits[0]);
+        if nd > 1 {
+            line.push(b'.');
+            line.extend(&digits[1..]);
+        }
+        line.push(b'e');
+        if exp < 0 {
+            line.push(b'-');
+        }
+        let e = exp.unsigned_abs();
+        if e >= 100 {
+            line.push(b'0' + (e / 100) as u8);
+        }
+        if e >= 10 {
+            line.push(b'0' + (e / 10 % 10) as u8);
+        }
+        line.push(b'0' + (e % 10) as u8);
+    } else if exp >= 0 {
         let int_digits = (exp + 1) as usize;
-        out.write_str(d0)?;
-        if nd as usize <= int_digits {
-            out.write_str(rest)?;
-            write_zeros(out, int_digits - nd as usize)?;
+        if digits.len() <= int_digits {
+            line.extend(digits);
+            line.zeros(int_digits - digits.len());
         } else {
-            out.write_str(&rest[..int_digits - 1])?;
-            out.write_char('.')?;
-            out.write_str(&rest[int_digits - 1..])?;
+            line.extend(&digits[..int_digits]);
+            line.push(b'.');
+            line.extend(&digits[int_digits..]);
         }
     } else {
-        out.write_str("0.")?;
-        write_zeros(out, (-exp - 1) as usize)?;
-        out.write_str(d0)?;
-        out.write_str(rest)?;
+        line.extend(b"0.");
+        line.zeros((-exp - 1) as usize);
+        line.extend(digits);
     }
-    Ok(())
+    out.write_str(line.as_str())
 }
 
-/// A stack buffer for one formatted number (`{:e}` of an f64 is at most
-/// 24 bytes), so that formatting allocates nothing.
-struct Buf([u8; 32], usize);
-
-impl Buf {
-    fn as_str(&self) -> &str {
-        std::str::from_utf8(&self.0[..self.1]).unwrap_or("NaN")
+/// Whether the text `zmij` writes is already the form above, as it is for
+/// most numbers: an exponent form below 1e-5, where it is always the shorter;
+/// a plain decimal with digits on both sides of the point, shorter than any
+/// exponent form; and `0.00ddd` where that is not longer than `d.dde-3`.
+/// Integers (`1000.0`) and exponents above 1e15 (`1e+16`) are not.
+fn is_shortest_form(text: &[u8]) -> bool {
+    let t = text.strip_prefix(b"-").unwrap_or(text);
+    if let Some(e) = t.iter().position(|&b| b == b'e') {
+        return t.get(e + 1) == Some(&b'-');
     }
-}
-
-impl fmt::Write for Buf {
-    fn write_str(&mut self, s: &str) -> fmt::Result {
-        let end = self.1 + s.len();
-        if end > self.0.len() {
-            return Err(fmt::Error);
+    if t.ends_with(b".0") {
+        return false;
+    }
+    match t.strip_prefix(b"0.") {
+        None => true,
+        Some(frac) => {
+            let zeros = frac.iter().take_while(|&&b| b == b'0').count() as i32;
+            let nd = frac.len() as i32 - zeros;
+            t.len() as i32 <= nd + i32::from(nd > 1) + 1 + exp_len(-zeros - 1)
         }
-        self.0[self.1..end].copy_from_slice(s.as_bytes());
-        self.1 = end;
-        Ok(())
+    }
+}
+
+/// A finite number's shortest round-trip digits: the sign, the significant
+/// digits without leading or trailing zeros (`0` for zero), and the decimal
+/// exponent of the first digit.
+struct Digits {
+    neg: bool,
+    buf: [u8; 24],
+    len: usize,
+    exp: i32,
+}
+
+impl Digits {
+    /// Read them off the text `zmij` writes: `1.0`, `0.001`, `123456.0`,
+    /// `1.25e-7`, `1e+16` (at most 17 digits and 24 bytes).
+    fn read(text: &[u8]) -> Self {
+        let neg = text.first() == Some(&b'-');
+        let mut d = Digits {
+            neg,
+            buf: [0; 24],
+            len: 0,
+            exp: 0,
+        };
+        let (mut seen, mut leading_zeros, mut int_len) = (0, 0, None);
+        let mut i = usize::from(neg);
+        while let Some(&c) = text.get(i) {
+            match c {
+                b'.' => int_len = Some(seen),
+                b'e' => break,
+                b'0' if d.len == 0 => leading_zeros += 1,
+                _ if d.len < d.buf.len() => {
+                    d.buf[d.len] = c;
+                    d.len += 1;
+                }
+                _ => {}
+            }
+            seen += usize::from(c != b'.');
+            i += 1;
+        }
+        let mut exp = 0i32;
+        let exp_neg = text.get(i + 1) == Some(&b'-');
+        for &c in text.iter().skip(i + 1) {
+            if c.is_ascii_digit() {
+                exp = 10 * exp + i32::from(c - b'0');
+            }
+        }
+        while d.len > 1 && d.buf[d.len - 1] == b'0' {
+            d.len -= 1;
+        }
+        if d.len == 0 {
+            d.buf[0] = b'0';
+            d.len = 1;
+        } else {
+            let int_len = int_len.unwrap_or(seen) as i32;
+            d.exp = int_len - leading_zeros - 1 + if exp_neg { -exp } else { exp };
+        }
+        d
+    }
+}
+
+/// The text of one number, built on the stack and written out at once.
+struct Line {
+    buf: [u8; 32],
+    len: usize,
+}
+
+impl Line {
+    fn push(&mut self, b: u8) {
+        if let Some(slot) = self.buf.get_mut(self.len) {
+            *slot = b;
+            self.len += 1;
+        }
+    }
+
+    fn extend(&mut self, bytes: &[u8]) {
+        bytes.iter().for_each(|&b| self.push(b));
+    }
+
+    fn zeros(&mut self, n: usize) {
+        (0..n).for_each(|_| self.push(b'0'));
+    }
+
+    fn as_str(&self) -> &str {
+        std::str::from_utf8(&self.buf[..self.len]).unwrap_or("NaN")
     }
 }
 
@@ -103,10 +202,6 @@ fn exp_len(e: i32) -> i32 {
         1
     };
     digits + i32::from(e < 0)
-}
-
-fn write_zeros<W: fmt::Write>(out: &mut W, n: usize) -> fmt::Result {
-    (0..n).try_for_each(|_| out.write_char('0'))
 }
 
 #[cfg(test)]
@@ -139,6 +234,79 @@ mod tests {
             (f64::NEG_INFINITY, "-inf"),
         ] {
             assert_eq!(fmt(v), want, "{v:e}");
+        }
+    }
+
+    /// The same form built from Rust's own shortest round-trip digits
+    /// (`{:e}`), an independent source of the digits `zmij` gives.
+    fn from_std(v: f64) -> String {
+        let sci = format!("{v:e}");
+        let (mantissa, exp) = sci.split_once('e').unwrap_or((&sci, "0"));
+        let exp: i32 = exp.parse().unwrap_or(0);
+        let (neg, mantissa) = match mantissa.strip_prefix('-') {
+            Some(m) => ("-", m),
+            None => ("", mantissa),
+        };
+        let digits: String = mantissa.chars().filter(|c| *c != '.').collect();
+        let nd = digits.len() as i32;
+        let plain = if exp >= nd - 1 {
+            format!("{digits}{}", "0".repeat((exp - nd + 1) as usize))
+        } else if exp >= 0 {
+            let (i, f) = digits.split_at(exp as usize + 1);
+            format!("{i}.{f}")
+        } else {
+            format!("0.{}{digits}", "0".repeat((-exp - 1) as usize))
+        };
+        let shortest = if plain.len() > mantissa.len() + 1 + exp_len(exp) as usize {
+            format!("{mantissa}e{exp}")
+        } else {
+            plain
+        };
+        format!("{neg}{shortest}")
+    }
+
+    #[test]
+    fn powers_of_ten_and_their_neighbours() {
+        for e in -324..=308 {
+            let p: f64 = format!("1e{e}").parse().unwrap();
+            for v in [
+                p,
+                f64::from_bits(p.to_bits() + 1),
+                f64::from_bits(p.to_bits().max(1) - 1),
+            ] {
+                if v.is_finite() {
+                    assert_eq!(fmt(v), from_std(v), "{v:e}");
+                    assert_eq!(fmt(-v), from_std(-v), "{v:e}");
+                }
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+        /// The digits are Rust's own shortest round-trip ones, except where
+        /// the value lies exactly halfway between two shortest candidates:
+        /// there Rust rounds the last digit up and `zmij` to even.
+        #[test]
+        fn same_digits_as_std(bits in any::<u64>()) {
+            let v = f64::from_bits(bits);
+            prop_assume!(v.is_finite());
+            let (ours, std) = (fmt(v), from_std(v));
+            if ours != std {
+                prop_assert_eq!(ours.len(), std.len());
+                let k = ours.bytes().zip(std.bytes()).position(|(a, b)| a != b).unwrap();
+                // Only the last digit differs: what follows it is the exponent, if any.
+                prop_assert!(ours[k + 1..] == std[k + 1..] && ours[k + 1..].split('e').next() == Some(""), "{} {}", ours, std);
+                prop_assert_eq!(ours.as_bytes()[k] + 1, std.as_bytes()[k]);
+                prop_assert_eq!((ours.as_bytes()[k] - b'0') % 2, 0);
+            }
+        }
+
+        /// Integers and short decimals, where the plain form is chosen.
+        #[test]
+        fn same_as_std_on_short_decimals(m in -1_000_000_000i64..1_000_000_000, e in -12i32..12) {
+            let v: f64 = format!("{m}e{e}").parse().unwrap();
+            prop_assert_eq!(fmt(v), from_std(v));
         }
     }
 
