@@ -15,3 +15,43 @@ pub fn push_fields(out: &mut String, vs: impl IntoIterator<Item = f64>) {
         push(out, v);
     }
 }
+
+/// CSV text written to a file as it is built, a chunk at a time, so that a
+/// big table is never held whole in memory.
+pub struct Chunked<W: std::io::Write> {
+    text: String,
+    out: W,
+}
+
+/// The text gathered before it is written out.
+const CHUNK: usize = 1 << 16;
+
+impl<W: std::io::Write> Chunked<W> {
+    /// Start the table on `out`.
+    pub fn new(out: W) -> Self {
+        Chunked {
+            text: String::with_capacity(2 * CHUNK),
+            out,
+        }
+    }
+
+    /// The text of the row being built.
+    pub fn text(&mut self) -> &mut String {
+        &mut self.text
+    }
+
+    /// End the row (a newline); write the text out when a chunk is full.
+    pub fn end_row(&mut self) -> std::io::Result<()> {
+        self.text.push('\n');
+        if self.text.len() >= CHUNK {
+            self.out.write_all(self.text.as_bytes())?;
+            self.text.clear();
+        }
+        Ok(())
+    }
+
+    /// Write out the rest.
+    pub fn finish(mut self) -> std::io::Result<()> {
+        self.out.write_all(self.text.as_bytes())
+    }
+}

@@ -385,24 +385,28 @@ pub fn mode_freqs(modes: Option<&rotor_sim::Modes>) -> Vec<f64> {
     f
 }
 
-/// The optional `--csv FILE` and `--plot FILE` of the forced-response
-/// commands, planned before any work.
+/// The optional `--csv FILE`, `--npz FILE` and `--plot FILE` of the
+/// forced-response commands, planned before any work.
 pub struct Files {
     /// The CSV output, if asked for.
     pub csv: Option<OutputId>,
+    /// The `.npz` output, if asked for.
+    pub npz: Option<OutputId>,
     /// The plot output and its format, if asked for (and not `none`).
     pub plot: Option<(OutputId, plot::Format)>,
     names: Vec<String>,
 }
 
 impl Files {
-    /// Plan the files named by `--csv` and `--plot` in `outputs`.
+    /// Plan the files named by `--csv`, `--npz` and `--plot` in `outputs`.
     pub fn plan(
         outputs: &mut Outputs,
         csv: Option<&Path>,
+        npz: Option<&Path>,
         plot_path: Option<&Path>,
     ) -> Result<Files> {
         let csv_id = csv.map(|p| outputs.plan(p, "--csv")).transpose()?;
+        let npz_id = npz.map(|p| outputs.plan(p, "--npz")).transpose()?;
         let plot_id = match plot_path {
             Some(p) => plot::plan(outputs, p)?,
             None => None,
@@ -410,11 +414,13 @@ impl Files {
         // `--plot none` names no file: the table is printed then.
         let names = csv
             .into_iter()
+            .chain(npz)
             .chain(plot_path.filter(|_| plot_id.is_some()))
             .map(|p| p.display().to_string())
             .collect();
         Ok(Files {
             csv: csv_id,
+            npz: npz_id,
             plot: plot_id,
             names,
         })
@@ -428,7 +434,7 @@ impl Files {
     /// Name the files written on stderr, once they are committed.
     pub fn note_written(&self) {
         if self.named() {
-            eprintln!("wrote {}", self.names.join(" and "));
+            eprintln!("wrote {}", crate::output::listed(&self.names));
         }
     }
 }

@@ -14,6 +14,7 @@ mod growth;
 pub mod interp;
 mod json;
 mod load;
+mod npz;
 mod output;
 mod plot;
 pub mod registry;
@@ -225,6 +226,6 @@ pub fn campbell_outputs(
     let format = plot
         .map(|ext| plot::format_of(std::path::Path::new(&format!("plot.{ext}")), "--plot"))
         .transpose()?;
-    let (csv, picture) = cmd::campbell::render(c, info, format, &Default::default());
-    Ok((csv, picture?))
+    let (csv, picture) = cmd::campbell::render(c, info, true, format, &Default::default());
+    Ok((csv.unwrap_or_default(), picture?))
 }

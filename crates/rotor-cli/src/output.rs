@@ -340,6 +340,16 @@ impl Outputs {
     /// Write an output's contents to a new temporary file in its target's
     /// folder (committed later).
     pub fn stage(&mut self, id: OutputId, contents: &[u8]) -> Result<()> {
+        self.stage_with(id, |file| file.write_all(contents))
+    }
+
+    /// [`Outputs::stage`] with the contents written by `write`, as they are
+    /// produced (a big output is not built in memory first).
+    pub fn stage_with(
+        &mut self,
+        id: OutputId,
+        write: impl FnOnce(&mut fs::File) -> io::Result<()>,
+    ) -> Result<()> {
         let item = &mut self.items[id.0];
         let shown = format!("{} {}", item.option, item.given.display());
         let dir = folder_of(&item.target);
@@ -360,8 +370,8 @@ impl Outputs {
         })?;
         item.staged = Some(tmp.clone());
         let existing = item.existing.as_ref();
-        let mut write = || -> io::Result<()> {
-            file.write_all(contents)?;
+        let write_all = || -> io::Result<()> {
+            write(&mut file)?;
             if let Some(m) = existing {
                 file.set_permissions(m.permissions())?;
                 // Keep the owner where we may (as root); otherwise the file
@@ -370,7 +380,7 @@ impl Outputs {
             }
             file.sync_all()
         };
-        write().map_err(|e| {
+        write_all().map_err(|e| {
             anyhow!(
                 "{shown}: cannot write the temporary file {}: {}",
                 tmp.display(),
@@ -614,4 +624,13 @@ pub fn path_words(path: &Path, e: &io::Error) -> String {
         }
     }
     io_words(e)
+}
+
+/// Names listed in words: `a`, `a and b`, `a, b and c`.
+pub fn listed(names: &[String]) -> String {
+    match names {
+        [] => String::new(),
+        [one] => one.clone(),
+        [init @ .., last] => format!("{} and {last}", init.join(", ")),
+    }
 }

@@ -4,10 +4,11 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use rotor_sim::{Campbell, CampbellOptions, ModelInfo, Num};
+use rotor_sim::{Campbell, CampbellOptions, ModelInfo, Num, TrackedMode};
 
 use crate::csv;
 use crate::load::{ModelArgs, hint_for, load};
+use crate::npz::Npz;
 use crate::output::Outputs;
 use crate::plot;
 use crate::sweep::{SweepArgs, check_failures, leading_singular, note_singular_start, progress};
@@ -20,9 +21,14 @@ pub struct CampbellArgs {
     pub sweep: SweepArgs,
     /// CSV output: nu_s, then of each tracked mode the signed non-rotating frequency
     /// (nu_k), Re s (re_k) and the lab weight (w_k: the share of the pair's motion the
-    /// laboratory sees at nu_k; below 1e-3 the line is an image).
-    #[arg(long, value_name = "FILE", default_value = "campbell.csv")]
-    pub csv: PathBuf,
+    /// laboratory sees at nu_k; below 1e-3 the line is an image). Default: campbell.csv,
+    /// unless --npz is given.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// NumPy output (.npz, for numpy.load): nu_s (spins), and nu, re, w, whirl and label
+    /// as arrays of spins × tracked modes, the columns of the CSV and of --modes-csv.
+    #[arg(long, value_name = "FILE")]
+    pub npz: Option<PathBuf>,
     /// Plot output (.png or .svg, or `none`): |ν| against ν_s, a low-frequency panel,
     /// and the growth rates; unstable stretches of the curves are underlaid in orange.
     #[arg(long, value_name = "FILE", default_value = "campbell.png")]
@@ -76,7 +82,19 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         }
     }
     let mut outputs = Outputs::new();
-    let csv_out = outputs.plan(&a.csv, "--csv")?;
+    let csv_path = match (&a.csv, &a.npz) {
+        (None, None) => Some(PathBuf::from("campbell.csv")),
+        (csv, _) => csv.clone(),
+    };
+    let csv_out = csv_path
+        .as_ref()
+        .map(|p| outputs.plan(p, "--csv"))
+        .transpose()?;
+    let npz_out = a
+        .npz
+        .as_ref()
+        .map(|p| outputs.plan(p, "--npz"))
+        .transpose()?;
     let plot_out = plot::plan(&mut outputs, &a.plot)?;
     if plot_out.is_none() {
         let given = [("--fmax", a.fmax), ("--zoom", a.zoom)];
@@ -106,17 +124,25 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         zoom: a.zoom,
         images: a.images.unwrap_or_default(),
     };
-    let (csv_text, picture) = render(&c, info, plot_out.map(|p| p.1), &style);
-    outputs.stage(csv_out, csv_text.as_bytes())?;
-    let mut wrote = a.csv.display().to_string();
+    let (csv_text, picture) = render(&c, info, csv_out.is_some(), plot_out.map(|p| p.1), &style);
+    let mut wrote = Vec::new();
+    if let (Some(id), Some(text), Some(path)) = (csv_out, csv_text, &csv_path) {
+        outputs.stage(id, text.as_bytes())?;
+        wrote.push(path.display().to_string());
+    }
+    if let (Some(id), Some(path)) = (npz_out, &a.npz) {
+        outputs.stage_with(id, |file| npz(&c, file))?;
+        wrote.push(path.display().to_string());
+    }
     if let (Some(id), Some(path)) = (modes_out, &a.modes_csv) {
         outputs.stage(id, mode_table(&c).as_bytes())?;
-        wrote = format!("{wrote}, {}", path.display());
+        wrote.push(path.display().to_string());
     }
     if let (Some((id, _)), Some(bytes)) = (plot_out, picture?) {
         outputs.stage(id, &bytes)?;
-        wrote = format!("{wrote} and {}", a.plot.display());
+        wrote.push(a.plot.display().to_string());
     }
+    let wrote = crate::output::listed(&wrote);
     outputs.commit()?;
     if crate::capture::active() {
         return Ok(());
@@ -165,17 +191,18 @@ pub fn tracked_sweep(l: &crate::load::Loaded, spins: &[f64], strict: bool) -> Re
     Ok(c)
 }
 
-/// The CSV text and, for a format, the plot's bytes: the CSV is formatted
-/// while the plot is drawn.
+/// The CSV text (if `csv`) and, for a format, the plot's bytes: the CSV is
+/// formatted while the plot is drawn.
 pub fn render(
     c: &Campbell,
     info: &ModelInfo,
+    csv: bool,
     format: Option<plot::Format>,
     style: &plot::CampbellStyle,
-) -> (String, Result<Option<Vec<u8>>>) {
+) -> (Option<String>, Result<Option<Vec<u8>>>) {
     let title = format!("Campbell diagram: {} ({})", info.name, info.title);
     rayon::join(
-        || table(c),
+        || csv.then(|| table(c)),
         || {
             format
                 .map(|f| plot::campbell_plot(f, c, &title, style))
@@ -215,6 +242,34 @@ fn table(c: &Campbell) -> String {
         out.push('\n');
     }
     out
+}
+
+/// The `--npz` arrays: `nu_s`, then `nu`, `re`, `w`, `whirl` and `label`,
+/// spins × tracked modes (words empty where the point failed or no label
+/// applies).
+fn npz(c: &Campbell, file: &mut std::fs::File) -> std::io::Result<()> {
+    let shape = [c.spins_hz.len(), c.modes.len()];
+    let mut out = Npz::new(file);
+    out.real("nu_s", &shape[..1], c.spins_hz.iter().copied())?;
+    out.real("nu", &shape, by_spin(c, |md, i| md.freq_hz[i]))?;
+    out.real("re", &shape, by_spin(c, |md, i| md.re[i]))?;
+    out.real("w", &shape, by_spin(c, |md, i| md.weight[i]))?;
+    let whirl = by_spin(c, |md, i| md.whirl[i].map_or("", rotor_sim::Whirl::as_str));
+    out.words("whirl", &shape, whirl)?;
+    out.words(
+        "label",
+        &shape,
+        by_spin(c, |md, i| md.label[i].map_or("", |l| l.as_str())),
+    )?;
+    out.finish().map(drop)
+}
+
+/// `f(mode, spin index)` of every tracked mode at every spin, spin by spin.
+fn by_spin<'a, T>(
+    c: &'a Campbell,
+    f: impl Fn(&TrackedMode, usize) -> T + Copy + 'a,
+) -> impl Iterator<Item = T> + Clone + 'a {
+    (0..c.spins_hz.len()).flat_map(move |i| c.modes.iter().map(move |md| f(md, i)))
 }
 
 /// The `--modes-csv` table: `nu_s`, then `whirl_k` and `label_k` of each

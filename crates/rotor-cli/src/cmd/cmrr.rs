@@ -80,7 +80,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
     let spins = spins_of(&a)?;
     let f_hz = signal_frequency(&a)?;
     let mut outputs = Outputs::new();
-    let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
+    let files = Files::plan(&mut outputs, a.csv.as_deref(), None, a.plot.as_deref())?;
     let setup = cmrr_setup(info, &a.common, &a.differential, &a.output, a.signal, f_hz)?;
     let sweep = rotor_sim::cmrr_sweep(l.model.as_ref(), &l.params, &setup, &spins);
     let failures: Vec<PointFailure> = sweep

@@ -15,6 +15,7 @@ use crate::forced::{
     plant_modes,
 };
 use crate::load::{ModelArgs, load};
+use crate::npz::Npz;
 use crate::output::Outputs;
 use crate::plot::LinePlot;
 use rotor_sim::Num;
@@ -57,6 +58,9 @@ pub struct NoiseArgs {
     /// CSV output: f_hz, psd, asd, each source's psd (and the referred asd).
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// NumPy output (.npz, for numpy.load): the CSV's columns as arrays of the same names.
+    #[arg(long, value_name = "FILE")]
+    pub npz: Option<PathBuf>,
     /// Plot (.png or .svg): ASD against f (log–log), the total and each source.
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
@@ -82,7 +86,12 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     })?;
     let kt = units.boltzmann() * a.temperature;
     let mut outputs = Outputs::new();
-    let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
+    let files = Files::plan(
+        &mut outputs,
+        a.csv.as_deref(),
+        a.npz.as_deref(),
+        a.plot.as_deref(),
+    )?;
     let referral = a
         .refer_to
         .as_deref()
@@ -178,6 +187,9 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     }
     if let Some(id) = files.csv {
         outputs.stage(id, budget.csv().as_bytes())?;
+    }
+    if let Some(id) = files.npz {
+        outputs.stage_with(id, |file| budget.npz(file))?;
     }
     if let Some((id, format)) = files.plot {
         let title = format!(
@@ -352,13 +364,20 @@ impl Budget<'_> {
         })
     }
 
+    /// The names of the CSV's columns after `f_hz, psd, asd`.
+    fn source_columns(&self) -> Vec<String> {
+        let mut cols: Vec<String> = self.names.iter().map(|n| format!("psd_{n}")).collect();
+        if let Some(r) = self.referral {
+            cols.push(format!("asd_referred_to_{}", r.input));
+        }
+        cols
+    }
+
     fn csv(&self) -> String {
         let mut out = String::from("f_hz,psd,asd");
-        for n in &self.names {
-            out.push_str(&format!(",psd_{n}"));
-        }
-        if let Some(r) = self.referral {
-            out.push_str(&format!(",asd_referred_to_{}", r.input));
+        for c in self.source_columns() {
+            out.push(',');
+            out.push_str(&c);
         }
         out.push('\n');
         for (k, p) in self.points.iter().enumerate() {
@@ -371,6 +390,27 @@ impl Budget<'_> {
             out.push('\n');
         }
         out
+    }
+
+    /// The CSV's columns as arrays of the same names.
+    fn npz(&self, file: &mut std::fs::File) -> std::io::Result<()> {
+        let n = [self.points.len()];
+        let mut npz = Npz::new(file);
+        npz.real("f_hz", &n, self.points.iter().map(|p| p.f_hz))?;
+        npz.real("psd", &n, self.points.iter().map(|p| p.psd))?;
+        npz.real("asd", &n, self.points.iter().map(|p| p.psd.sqrt()))?;
+        let cols = self.source_columns();
+        for (k, name) in cols.iter().enumerate().take(self.names.len()) {
+            npz.real(name, &n, self.points.iter().map(|p| p.terms[k]))?;
+        }
+        if let Some(name) = cols.get(self.names.len()) {
+            npz.real(
+                name,
+                &n,
+                self.referred.iter().map(|r| r.unwrap_or(f64::NAN)),
+            )?;
+        }
+        npz.finish().map(drop)
     }
 
     /// The ASD of each source that contributes, the total dashed on top, and

@@ -15,6 +15,7 @@ use crate::forced::{
     push_complex, y_twin,
 };
 use crate::load::{ModelArgs, load};
+use crate::npz::Npz;
 use crate::output::Outputs;
 use crate::plot::{self, LinePlot};
 use rotor_sim::Num;
@@ -54,6 +55,10 @@ pub struct ResponseArgs {
     /// CSV output: f_hz, then |H|, phase (degrees), Re and Im per output component.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// NumPy output (.npz, for numpy.load): the CSV's data as arrays, f_hz and one complex
+    /// array per output component, named as in the CSV (x, y, z or value).
+    #[arg(long, value_name = "FILE")]
+    pub npz: Option<PathBuf>,
     /// Bode plot (.png or .svg): magnitude (log–log) over phase, the modes marked.
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
@@ -78,7 +83,12 @@ pub fn run(a: ResponseArgs) -> Result<()> {
     let info = l.model.info();
     let freqs = a.freqs.freqs()?;
     let mut outputs = Outputs::new();
-    let files = Files::plan(&mut outputs, a.csv.as_deref(), a.plot.as_deref())?;
+    let files = Files::plan(
+        &mut outputs,
+        a.csv.as_deref(),
+        a.npz.as_deref(),
+        a.plot.as_deref(),
+    )?;
     let dim = output_dim(info, &a.output)?;
     // A lab-frame model's inputs and outputs are lab quantities already:
     // `inertial` is its own frame.
@@ -146,20 +156,35 @@ fn rotating(
         crate::capture::json(obj)?;
     }
     if let Some(id) = files.csv {
-        let mut out = String::from("f_hz");
-        for c in &comps {
-            out.push(',');
-            out.push_str(&complex_header(c));
-        }
-        out.push('\n');
-        for (f, hf) in freqs.iter().zip(&h) {
-            csv::push(&mut out, *f);
-            for z in hf {
-                push_complex(&mut out, *z);
+        outputs.stage_with(id, |file| {
+            let mut out = csv::Chunked::new(file);
+            let text = out.text();
+            text.push_str("f_hz");
+            for c in &comps {
+                text.push(',');
+                text.push_str(&complex_header(c));
             }
-            out.push('\n');
-        }
-        outputs.stage(id, out.as_bytes())?;
+            out.end_row()?;
+            for (f, hf) in freqs.iter().zip(&h) {
+                let text = out.text();
+                csv::push(text, *f);
+                for z in hf {
+                    push_complex(text, *z);
+                }
+                out.end_row()?;
+            }
+            out.finish()
+        })?;
+    }
+    if let Some(id) = files.npz {
+        outputs.stage_with(id, |file| {
+            let mut npz = Npz::new(file);
+            npz.real("f_hz", &[freqs.len()], freqs.iter().copied())?;
+            for (k, c) in comps.iter().enumerate() {
+                npz.complex(c, &[freqs.len()], h.iter().map(|hf| hf[k]))?;
+            }
+            npz.finish().map(drop)
+        })?;
     }
     if let Some((id, format)) = files.plot {
         let series: Vec<(String, Vec<c64>)> = comps
@@ -247,6 +272,9 @@ fn inertial(
     if let Some(id) = files.csv {
         outputs.stage(id, inertial_csv(&resp).as_bytes())?;
     }
+    if let Some(id) = files.npz {
+        outputs.stage_with(id, |file| inertial_npz(&resp, file))?;
+    }
     if let Some((id, format)) = files.plot {
         let series = inertial_series(&a.output, &resp);
         let title = format!(
@@ -325,6 +353,27 @@ fn inertial_csv(resp: &[rotor_sim::InertialResponse]) -> String {
         }
     }
     out
+}
+
+/// The `.npz` of an inertial-frame response: the CSV's columns as arrays,
+/// one row per frequency and term (`f_hz`, `term`, `term_f_hz`, and the
+/// complex `X`, `Y`).
+fn inertial_npz(
+    resp: &[rotor_sim::InertialResponse],
+    file: &mut std::fs::File,
+) -> std::io::Result<()> {
+    let rows = || {
+        resp.iter()
+            .flat_map(|r| r.terms.iter().map(move |t| (r.f_hz, t)))
+    };
+    let n = [rows().count()];
+    let mut npz = Npz::new(file);
+    npz.real("f_hz", &n, rows().map(|(f, _)| f))?;
+    npz.words("term", &n, rows().map(|(_, t)| t.kind.as_str()))?;
+    npz.real("term_f_hz", &n, rows().map(|(_, t)| t.f_hz))?;
+    npz.complex("X", &n, rows().map(|(_, t)| t.h[0]))?;
+    npz.complex("Y", &n, rows().map(|(_, t)| t.h[1]))?;
+    npz.finish().map(drop)
 }
 
 /// The Bode series of each term and component (NaN where a term is absent).

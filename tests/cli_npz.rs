@@ -1,0 +1,234 @@
+//! `--npz`: the same data as the CSV, bit for bit, as arrays named like its
+//! columns, read back with a zip reader and an independent `.npy` parser.
+
+mod common;
+
+use std::collections::HashMap;
+use std::io::Read;
+use std::path::Path;
+
+use common::cli::{rotor, scratch, stderr};
+use npyz::NpyFile;
+
+/// Every array of an `.npz` file, as its shape and its `.npy` bytes.
+fn arrays(path: &Path) -> HashMap<String, Vec<u8>> {
+    let file = std::fs::File::open(path).expect("npz written");
+    let mut zip = zip::ZipArchive::new(file).expect("a zip archive");
+    let mut out = HashMap::new();
+    for i in 0..zip.len() {
+        let mut entry = zip.by_index(i).expect("entry");
+        let name = entry
+            .name()
+            .strip_suffix(".npy")
+            .expect(".npy entry")
+            .to_string();
+        let mut bytes = Vec::new();
+        entry.read_to_end(&mut bytes).expect("read entry");
+        out.insert(name, bytes);
+    }
+    out
+}
+
+fn real(a: &HashMap<String, Vec<u8>>, name: &str) -> (Vec<u64>, Vec<f64>) {
+    let npy = NpyFile::new(&a[name][..]).expect("npy");
+    (npy.shape().to_vec(), npy.into_vec().expect("f8"))
+}
+
+fn complex(a: &HashMap<String, Vec<u8>>, name: &str) -> Vec<rotor_sim::c64> {
+    NpyFile::new(&a[name][..])
+        .expect("npy")
+        .into_vec()
+        .expect("c16")
+}
+
+fn words(a: &HashMap<String, Vec<u8>>, name: &str) -> Vec<String> {
+    NpyFile::new(&a[name][..])
+        .expect("npy")
+        .into_vec()
+        .expect("<U")
+}
+
+/// The CSV as columns of text, by header name.
+fn csv_columns(path: &Path) -> HashMap<String, Vec<String>> {
+    let text = std::fs::read_to_string(path).expect("csv written");
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<String> = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(String::from)
+        .collect();
+    let mut cols: HashMap<String, Vec<String>> =
+        header.iter().map(|h| (h.clone(), vec![])).collect();
+    for line in lines {
+        for (h, v) in header.iter().zip(line.split(',')) {
+            cols.get_mut(h).expect("column").push(v.to_string());
+        }
+    }
+    cols
+}
+
+fn numbers(col: &[String]) -> Vec<u64> {
+    col.iter()
+        .map(|v| v.parse::<f64>().expect("number").to_bits())
+        .collect()
+}
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+fn ok(o: &std::process::Output) {
+    assert!(o.status.success(), "{}", stderr(o));
+}
+
+#[test]
+fn response_npz_holds_the_csv_numbers() {
+    let d = scratch("npz-response");
+    let args = [
+        "response", "--model", "ggg-tilt", "--spin", "2", "--input", "F_x", "--output", "dR_io",
+        "--from", "0.001", "--to", "10", "--points", "300", "--csv", "r.csv", "--npz", "r.npz",
+    ];
+    ok(&rotor(&args, &d));
+    let a = arrays(&d.join("r.npz"));
+    let c = csv_columns(&d.join("r.csv"));
+    let mut names: Vec<&str> = a.keys().map(String::as_str).collect();
+    names.sort();
+    assert_eq!(names, ["f_hz", "x", "y", "z"]);
+    let (shape, f) = real(&a, "f_hz");
+    assert_eq!(shape, [300]);
+    assert_eq!(bits(&f), numbers(&c["f_hz"]));
+    for k in ["x", "y", "z"] {
+        let h = complex(&a, k);
+        let re: Vec<f64> = h.iter().map(|z| z.re).collect();
+        let im: Vec<f64> = h.iter().map(|z| z.im).collect();
+        assert_eq!(bits(&re), numbers(&c[&format!("{k}_re")]), "{k}");
+        assert_eq!(bits(&im), numbers(&c[&format!("{k}_im")]), "{k}");
+    }
+}
+
+#[test]
+fn inertial_response_npz_has_one_row_per_term() {
+    let d = scratch("npz-inertial");
+    let args = [
+        "response",
+        "--model",
+        "ggg-tilt",
+        "--spin",
+        "2",
+        "--input",
+        "a_x",
+        "--output",
+        "dR_io",
+        "--input-frame",
+        "inertial",
+        "--from",
+        "0.01",
+        "--to",
+        "10",
+        "--points",
+        "40",
+        "--csv",
+        "r.csv",
+        "--npz",
+        "r.npz",
+    ];
+    ok(&rotor(&args, &d));
+    let a = arrays(&d.join("r.npz"));
+    let c = csv_columns(&d.join("r.csv"));
+    assert_eq!(words(&a, "term"), c["term"]);
+    assert_eq!(bits(&real(&a, "term_f_hz").1), numbers(&c["term_f_hz"]));
+    let y = complex(&a, "Y");
+    assert_eq!(
+        bits(&y.iter().map(|z| z.im).collect::<Vec<_>>()),
+        numbers(&c["Y_im"])
+    );
+}
+
+#[test]
+fn campbell_npz_holds_the_csv_and_the_modes_csv_and_replaces_the_default_csv() {
+    let d = scratch("npz-campbell");
+    let sweep = [
+        "campbell", "--model", "ggg", "--from", "0.01", "--to", "5", "--points", "120", "--plot",
+        "none",
+    ];
+    let with = |extra: &[&str]| -> Vec<String> {
+        sweep.iter().chain(extra).map(|s| s.to_string()).collect()
+    };
+    let run = |args: Vec<String>| {
+        ok(&rotor(
+            &args.iter().map(String::as_str).collect::<Vec<_>>(),
+            &d,
+        ))
+    };
+    run(with(&["--npz", "c.npz"]));
+    let mut files: Vec<String> = std::fs::read_dir(&d)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files, ["c.npz"], "--npz alone writes no campbell.csv");
+    run(with(&["--csv", "c.csv", "--modes-csv", "m.csv"]));
+    let a = arrays(&d.join("c.npz"));
+    let c = csv_columns(&d.join("c.csv"));
+    let m = csv_columns(&d.join("m.csv"));
+    let (shape, nu) = real(&a, "nu");
+    let modes = shape[1] as usize;
+    assert_eq!(shape, [120, 12]);
+    assert_eq!(bits(&real(&a, "nu_s").1), numbers(&c["nu_s"]));
+    let (whirl, label) = (words(&a, "whirl"), words(&a, "label"));
+    for (name, data) in [("nu", nu), ("re", real(&a, "re").1), ("w", real(&a, "w").1)] {
+        for k in 0..modes {
+            let col: Vec<f64> = data.iter().skip(k).step_by(modes).copied().collect();
+            assert_eq!(
+                bits(&col),
+                numbers(&c[&format!("{name}_{}", k + 1)]),
+                "{name}_{}",
+                k + 1
+            );
+        }
+    }
+    for k in 0..modes {
+        let col =
+            |w: &[String]| -> Vec<String> { w.iter().skip(k).step_by(modes).cloned().collect() };
+        assert_eq!(col(&whirl), m[&format!("whirl_{}", k + 1)]);
+        assert_eq!(col(&label), m[&format!("label_{}", k + 1)]);
+    }
+}
+
+#[test]
+fn noise_npz_holds_the_csv_columns() {
+    let d = scratch("npz-noise");
+    let args = [
+        "noise",
+        "--model",
+        "ggg-tilt",
+        "--spin",
+        "2",
+        "--output",
+        "R_o",
+        "--component",
+        "x",
+        "--from",
+        "0.01",
+        "--to",
+        "10",
+        "--points",
+        "50",
+        "--refer-to",
+        "a_x",
+        "--csv",
+        "n.csv",
+        "--npz",
+        "n.npz",
+    ];
+    ok(&rotor(&args, &d));
+    let a = arrays(&d.join("n.npz"));
+    let c = csv_columns(&d.join("n.csv"));
+    assert_eq!(a.len(), c.len());
+    for (name, col) in &c {
+        let (shape, v) = real(&a, name);
+        assert_eq!(shape, [50]);
+        assert_eq!(bits(&v), numbers(col), "{name}");
+    }
+}
