@@ -61,8 +61,13 @@ START = [1e-4, 0.0, 1e-4, 0.0, 1e-4, 0.0]
 
 # ---- the model, over a backend's primitives ---------------------------------
 
-def model(sin, cos, q, w, p):
-    """Beam unit vectors, centres of mass and derived parameters."""
+def model(sin, cos, q, w, p, chart="paper", sqrt=None):
+    """Beam unit vectors, centres of mass and derived parameters.
+
+    chart "paper" is models/ggg.rotor (each beam's polar angle and azimuth),
+    "tilt" is models/ggg-tilt.rotor (the horizontal components x, y of each
+    beam's unit vector; needs `sqrt`).
+    """
     th, ph = q[0::2], q[1::2]
 
     def vec(a, b, c):
@@ -83,7 +88,10 @@ def model(sin, cos, q, w, p):
     def norm2(a):
         return dot(a, a)
 
-    lhat = [vec(sin(t) * cos(f), sin(t) * sin(f), -cos(t)) for t, f in zip(th, ph)]
+    if chart == "paper":
+        lhat = [vec(sin(t) * cos(f), sin(t) * sin(f), -cos(t)) for t, f in zip(th, ph)]
+    else:
+        lhat = [vec(x, y, -sqrt(1 - x ** 2 - y ** 2)) for x, y in zip(th, ph)]
     la, lo_, li = lhat
     P = p
     R_aH = 2 * P["L_a"] + P["dL"]
@@ -100,9 +108,10 @@ def model(sin, cos, q, w, p):
                 ops=(dot, cross, norm2, add, scale))
 
 
-def lagrangian(sin, cos, q, qd, w, p, dt):
-    """(L, D_R without its factor 1/(Q|w|), F_NR's generalized forces)."""
-    m = model(sin, cos, q, w, p)
+def lagrangian(sin, cos, q, qd, w, p, dt, chart="paper", sqrt=None):
+    """(L, D_R without its factor 1/(Q|w|), the force F_i on the inner
+    cylinder, its point R_i, the vector reports {name: vector})."""
+    m = model(sin, cos, q, w, p, chart, sqrt)
     dot, cross, norm2, add, scale = m["ops"]
     P = p
     R_a, R_o, R_i = m["R"]
@@ -116,19 +125,33 @@ def lagrangian(sin, cos, q, qd, w, p, dt):
     th, ph = m["th"], m["ph"]
     dth, dph = qd[0::2], qd[1::2]
     Rs = (R_a, R_o, R_i)
+    lh = (m["la"], m["lo"], m["li"])
+    if chart == "paper":
+        # theta-dot^2 + sin^2(theta) phi-dot^2, phi-dot sin^2(theta), cos, sin^2
+        rot2 = [dp ** 2 * sin(t) ** 2 + dtt ** 2 for t, dp, dtt in zip(th, dph, dth)]
+        spin = [w * dp * sin(t) ** 2 for dp, t in zip(dph, th)]
+        cs = [cos(t) for t in th]
+        s2 = [sin(t) ** 2 for t in th]
+    else:
+        # the same through the unit vectors: |dL/dt|^2, omega . (L x dL/dt),
+        # -L . Z, |L x Z|^2
+        rot2 = [norm2(dt(L)) for L in lh]
+        spin = [dot(om, cross(L, dt(L))) for L in lh]
+        cs = [-dot(L, Z) for L in lh]
+        s2 = [norm2(cross(L, Z)) for L in lh]
     T_kin = 0.5 * sum(mm * norm2(v) for mm, v in zip(ms, V)) + 0.5 * sum(
-        I * (dp ** 2 * sin(t) ** 2 + dtt ** 2) for I, t, dp, dtt in zip(Ix, th, dph, dth))
-    T_cor = sum(mm * dot(v, cross(om, R)) for mm, v, R in zip(ms, V, Rs)) + w * sum(
-        I * dp * sin(t) ** 2 for I, dp, t in zip(Ix, dph, th))
+        I * r2 for I, r2 in zip(Ix, rot2))
+    T_cor = sum(mm * dot(v, cross(om, R)) for mm, v, R in zip(ms, V, Rs)) + sum(
+        I * sp for I, sp in zip(Ix, spin))
     U_g = P["g"] * sum(mm * dot(R, Z) for mm, R in zip(ms, Rs))
     la, lo_, li = m["la"], m["lo"], m["li"]
     K, l = m["K"], P["l"]
     U_el = (0.5 * P["K_o"] * l ** 2 * norm2(cross(la, lo_)) + 0.5 * P["K_i"] * l ** 2
             * norm2(cross(la, li)) + 0.5 * P["L_a"] ** 2
             * (K * dot(la, X) ** 2 + P["Lambda"] * K * dot(la, Y) ** 2))
-    mUcor = -P["s_cor"] * w ** 2 * sum(I * cos(t) for I, t in zip(Iz, th))
+    mUcor = -P["s_cor"] * w ** 2 * sum(I * c for I, c in zip(Iz, cs))
     mUc = -0.5 * sum(mm * norm2(cross(om, R)) for mm, R in zip(ms, Rs)) - 0.5 * w ** 2 * sum(
-        a * sin(t) ** 2 + b * cos(t) ** 2 for a, b, t in zip(Ix, Iz, th))
+        a * sn + b * c ** 2 for a, b, sn, c in zip(Ix, Iz, s2, cs))
     # U = U_g + U_el - U_Cor - U_c, and mUcor, mUc are -U_Cor and -U_c.
     L = T_kin + T_cor - (U_g + U_el + mUcor + mUc)
     # D_R = U_el(rates) / (Q |w|): the rates of the bending vectors.
@@ -139,7 +162,8 @@ def lagrangian(sin, cos, q, qd, w, p, dt):
     F_nr = scale(-P["Gamma_NR"], add(V[2], cross(om, R_i)))
     F_ext = [P["F_x"], P["F_y"], 0]
     F_i = add(F_nr, F_ext)
-    return L, D, F_i, R_i
+    reports = {"R_a": R_a, "R_o": R_o, "R_i": R_i, "dR_io": add(R_i, scale(-1, R_o))}
+    return L, D, F_i, R_i, reports
 
 
 # ---- backends ------------------------------------------------------------------
@@ -166,7 +190,7 @@ class SymBackend:
         def dt(v):
             return [sum(sp.diff(sp.sympify(x), a) * b for a, b in zip(q, qd)) for x in v]
 
-        L, D, F_i, R_i = lagrangian(sp.sin, sp.cos, q, qd, w, p, dt)
+        L, D, F_i, R_i, _ = lagrangian(sp.sin, sp.cos, q, qd, w, p, dt)
         zero = {b: 0 for b in qd}
         L0 = L.subs(zero)
         # Generalized force of F_i at R_i: F . dR_i/dq_j.
@@ -214,7 +238,13 @@ class SymBackend:
 
 
 class CasadiBackend:
+    """CasADi SX. `chart` as in `model`; `derive` also keeps the Jacobian of
+    the vector reports (R_a, R_o, R_i, dR_io; 12 x N) and the input
+    vectors dF/du of F_x, F_y at rest (N each), for benches/peers/commands.py."""
     name = "casadi"
+
+    def __init__(self, chart="paper"):
+        self.chart = chart
 
     def derive(self):
         import casadi as ca
@@ -230,7 +260,7 @@ class CasadiBackend:
         def dt(v):
             return [ca.dot(ca.gradient(ca.SX(x), qv), qdv) for x in v]
 
-        L, D, F_i, R_i = lagrangian(ca.sin, ca.cos, q, qd, w, p, dt)
+        L, D, F_i, R_i, reports = lagrangian(ca.sin, ca.cos, q, qd, w, p, dt, self.chart, ca.sqrt)
         zeros = ca.SX.zeros(N)
         Ri = ca.vertcat(*R_i)
         Fi = ca.vertcat(*F_i)
@@ -249,6 +279,9 @@ class CasadiBackend:
         B1 = ca.substitute(-rq * ca.hessian(D, qdv)[0] + ca.jacobian(F, qdv), qdv, zeros)
         A1 = ca.jacobian(F0, qv)
         self.sym = (qv, w, pv, r, J, M, A2, C2, A1, B1)
+        names = list(PARAMS)
+        self.report_jac = ca.jacobian(ca.vertcat(*[x for v in reports.values() for x in v]), qv)
+        self.inputs = {u: ca.jacobian(F0, pv[names.index(u)]) for u in ("F_x", "F_y")}
 
     def compile(self):
         ca = self.ca
