@@ -350,6 +350,32 @@ impl Outputs {
         id: OutputId,
         write: impl FnOnce(&mut fs::File) -> io::Result<()>,
     ) -> Result<()> {
+        self.stage_by(id, |_, file| write(file))
+    }
+
+    /// [`Outputs::stage`] with the contents of the complete file `src`, in
+    /// the target's folder: staged as a second name of it (a hard link; a
+    /// copy where the file system has none), so that `src` stays until the
+    /// caller removes it after the commit.
+    pub fn stage_file(&mut self, id: OutputId, src: &Path) -> Result<()> {
+        self.stage_by(id, |tmp, file| {
+            fs::remove_file(tmp)?;
+            if fs::hard_link(src, tmp).is_err() {
+                fs::copy(src, tmp)?;
+            }
+            *file = fs::OpenOptions::new().write(true).open(tmp)?;
+            Ok(())
+        })
+    }
+
+    /// Create the temporary file of output `id`, have `fill` give it its
+    /// contents (given its path and the open file), carry the existing
+    /// target's permissions and owner over, and sync it.
+    fn stage_by(
+        &mut self,
+        id: OutputId,
+        fill: impl FnOnce(&Path, &mut fs::File) -> io::Result<()>,
+    ) -> Result<()> {
         let item = &mut self.items[id.0];
         let shown = format!("{} {}", item.option, item.given.display());
         let dir = folder_of(&item.target);
@@ -371,7 +397,7 @@ impl Outputs {
         item.staged = Some(tmp.clone());
         let existing = item.existing.as_ref();
         let write_all = || -> io::Result<()> {
-            write(&mut file)?;
+            fill(&tmp, &mut file)?;
             if let Some(m) = existing {
                 file.set_permissions(m.permissions())?;
                 // Keep the owner where we may (as root); otherwise the file
