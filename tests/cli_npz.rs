@@ -232,3 +232,76 @@ fn noise_npz_holds_the_csv_columns() {
         assert_eq!(bits(&v), numbers(col), "{name}");
     }
 }
+
+#[test]
+fn scan_npz_holds_the_csv_columns_numbered_ones_as_one_array() {
+    let d = scratch("npz-scan");
+    let args = [
+        "scan",
+        "--model",
+        "ggg",
+        "--grid",
+        "Lambda=1:4:6",
+        "--grid",
+        "dL=-0.2:0:5",
+        "--spin",
+        "2",
+        "--analysis",
+        "modes",
+        "--csv",
+        "s.csv",
+        "--npz",
+        "s.npz",
+    ];
+    ok(&rotor(&args, &d));
+    let a = arrays(&d.join("s.npz"));
+    let c = csv_columns(&d.join("s.csv"));
+    for name in ["index", "Lambda", "dL"] {
+        assert_eq!(bits(&real(&a, name).1), numbers(&c[name]), "{name}");
+    }
+    for name in ["nu", "re"] {
+        let (shape, v) = real(&a, name);
+        assert_eq!(shape, [30, 12]);
+        for k in 0..12 {
+            let col: Vec<f64> = v.iter().skip(k).step_by(12).copied().collect();
+            assert_eq!(bits(&col), numbers(&c[&format!("{name}_{}", k + 1)]));
+        }
+    }
+    assert_eq!(words(&a, "status"), c["status"]);
+    // Empty cells (no instability region) are NaN.
+    let args = [
+        "scan",
+        "--model",
+        "jeffcott",
+        "--grid",
+        "k=0:2:5",
+        "--analysis",
+        "instability",
+        "--from",
+        "0",
+        "--to",
+        "5",
+        "--step",
+        "0.1",
+        "--csv",
+        "i.csv",
+        "--npz",
+        "i.npz",
+    ];
+    ok(&rotor(&args, &d));
+    let a = arrays(&d.join("i.npz"));
+    let c = csv_columns(&d.join("i.csv"));
+    for (name, col) in &c {
+        if name == "status" {
+            assert_eq!(&words(&a, name), col);
+            continue;
+        }
+        let v = real(&a, name).1;
+        for (x, cell) in v.iter().zip(col) {
+            match cell.as_str() {
+                "" => assert!(x.is_nan(), "{name}"),
+                s => assert_eq!(x.to_bits(), s.parse::<f64>().unwrap().to_bits(), "{name}"),
+            }
+        }
+    }
+}

@@ -19,6 +19,7 @@ mod form;
 mod grid;
 mod heat;
 mod merge;
+mod npz;
 pub use merge::merge;
 mod partial;
 
@@ -97,6 +98,11 @@ pub struct ScanArgs {
     /// CSV output (rows go to FILE.part as they complete).
     #[arg(long, value_name = "FILE", default_value = "scan.csv")]
     pub csv: PathBuf,
+    /// Also a NumPy file (.npz, for numpy.load) of the finished CSV's columns: index, the
+    /// grid parameters, the analysis's columns (nu_1…nu_k as one array nu, points × k; an
+    /// empty cell as NaN) and status.
+    #[arg(long, value_name = "FILE")]
+    pub npz: Option<PathBuf>,
     /// Compute only shard K of N (1 ≤ K ≤ N): a deterministic slice of the grid.
     #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
     pub shard: Option<String>,
@@ -193,6 +199,11 @@ pub fn run(a: ScanArgs) -> Result<()> {
     // beside it, the plot.
     let mut outputs = Outputs::new();
     let csv_id = outputs.plan(&a.csv, "--csv")?;
+    let npz_id = a
+        .npz
+        .as_ref()
+        .map(|p| outputs.plan(p, "--npz"))
+        .transpose()?;
     let plot_id = match &plot {
         Some((path, format, _)) => Some((outputs.plan(path, "--plot")?, *format)),
         None => None,
@@ -247,13 +258,18 @@ pub fn run(a: ScanArgs) -> Result<()> {
     bar.finish_and_clear();
     let tally = tally?;
     refuse_all_failed(&tally, range.len(), &part)?;
-    // The heat map's column, read from the complete partial file, which then
-    // becomes the CSV.
-    if let (Some((id, format)), Some((_, _, c))) = (plot_id, &plot) {
+    // The heat map's column and the npz, read from the complete partial
+    // file, which then becomes the CSV.
+    if plot_id.is_some() || npz_id.is_some() {
         let text = read_scan_csv(&part, "--csv", MAX_CSV, "the 1 GiB a scan's CSV can have")?;
-        let values = column_of(&text, grid.axes.len() + 1 + c);
-        let png = heat_map(&grid, &columns[*c], &values, format, &l.model.info().name)?;
-        outputs.stage(id, &png)?;
+        if let (Some((id, format)), Some((_, _, c))) = (plot_id, &plot) {
+            let values = column_of(&text, grid.axes.len() + 1 + c);
+            let png = heat_map(&grid, &columns[*c], &values, format, &l.model.info().name)?;
+            outputs.stage(id, &png)?;
+        }
+        if let Some(id) = npz_id {
+            outputs.stage_with(id, |file| npz::write(&text, &grid, &columns, file))?;
+        }
     }
     outputs.stage_file(csv_id, &part)?;
     outputs.commit()?;
@@ -268,12 +284,14 @@ pub fn run(a: ScanArgs) -> Result<()> {
         return Ok(());
     }
     let shard = format!("{points} (shard {k}/{n})");
+    let mut wrote = vec![a.csv.display().to_string()];
+    let others = a.npz.iter().chain(plot.as_ref().map(|p| &p.0));
+    wrote.extend(others.map(|p| p.display().to_string()));
     report(
-        &a,
         &shard,
         range.len(),
         done,
-        plot.as_ref().map(|p| &p.0),
+        &crate::output::listed(&wrote),
         &tally,
     );
     Ok(())
@@ -302,24 +320,15 @@ fn refuse_all_failed(tally: &Tally, computed: usize, part: &Path) -> Result<()> 
 
 /// What the run wrote, on stdout, and its incomplete and failed points, on
 /// stderr.
-fn report(
-    a: &ScanArgs,
-    shard: &str,
-    computed: usize,
-    done: usize,
-    plot: Option<&PathBuf>,
-    tally: &Tally,
-) {
+fn report(shard: &str, computed: usize, done: usize, wrote: &str, tally: &Tally) {
     println!(
-        "scanned {} of {shard}{}: wrote {}{}",
+        "scanned {} of {shard}{}: wrote {wrote}",
         plural(computed, "point"),
         if done > 0 {
             format!(", {done} of them before --resume")
         } else {
             String::new()
         },
-        a.csv.display(),
-        plot.map_or(String::new(), |p| format!(" and {}", p.display()))
     );
     if tally.incomplete > 0 {
         eprintln!(

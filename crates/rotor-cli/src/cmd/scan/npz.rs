@@ -1,0 +1,111 @@
+//! The scan's `--npz`: the columns of its finished CSV as arrays, read from
+//! that CSV (the scan's own record, rows kept by `--resume` included).
+
+use std::io;
+use std::ops::Range;
+
+use rotor_sim::scan::Grid;
+
+use crate::npz::Npz;
+
+/// Write `text` (a complete scan CSV for `grid` and the analysis's
+/// `columns`) to `file`: `index`, each grid parameter by its name, each
+/// column of the analysis (`NAME_1…NAME_k` as one array `NAME` of points ×
+/// k; an empty cell as NaN), and `status` (`ok` or the reason) as words.
+pub(super) fn write(
+    text: &str,
+    grid: &Grid,
+    columns: &[String],
+    file: &mut std::fs::File,
+) -> io::Result<()> {
+    let numbers = 1 + grid.axes.len() + columns.len();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.splitn(numbers + 1, ',').collect())
+        .collect();
+    let n = rows.len();
+    let cell = |r: &Vec<&str>, c: usize| -> f64 {
+        r.get(c).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)
+    };
+    let mut npz = Npz::new(file);
+    npz.real("index", &[n], rows.iter().map(|r| cell(r, 0)))?;
+    for (a, axis) in grid.axes.iter().enumerate() {
+        npz.real(&axis.name, &[n], rows.iter().map(|r| cell(r, 1 + a)))?;
+    }
+    let first = 1 + grid.axes.len();
+    for (name, cols) in numbered(columns) {
+        let k = cols.len();
+        let values = rows
+            .iter()
+            .flat_map(|r| cols.clone().map(move |c| cell(r, first + c)));
+        let shape = if k == 1 { vec![n] } else { vec![n, k] };
+        npz.real(&name, &shape, values)?;
+    }
+    let status: Vec<String> = rows
+        .iter()
+        .map(|r| unquote(r.get(numbers).copied().unwrap_or("")))
+        .collect();
+    npz.words("status", &[n], status.iter().map(String::as_str))?;
+    npz.finish().map(drop)
+}
+
+/// The columns as arrays: a run `NAME_1`, `NAME_2`, … `NAME_k` (k > 1) is
+/// one array `NAME` of those positions; any other column is one of its own.
+fn numbered(columns: &[String]) -> Vec<(String, Range<usize>)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < columns.len() {
+        let stem = columns[i].strip_suffix("_1");
+        let mut end = i + 1;
+        if let Some(stem) = stem {
+            while columns
+                .get(end)
+                .is_some_and(|c| *c == format!("{stem}_{}", end - i + 1))
+            {
+                end += 1;
+            }
+        }
+        let name = match stem {
+            Some(stem) if end - i > 1 => stem.to_string(),
+            _ => columns[i].clone(),
+        };
+        out.push((name, i..end));
+        i = end;
+    }
+    out
+}
+
+/// A status cell as the reader means it: `ok`, or the quoted reason
+/// without its quotes (`""` as `"`).
+fn unquote(cell: &str) -> String {
+    match cell.strip_prefix('"').and_then(|c| c.strip_suffix('"')) {
+        Some(inner) => inner.replace("\"\"", "\""),
+        None => cell.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbered_columns_are_grouped() {
+        let cols: Vec<String> = [
+            "nu_1", "nu_2", "nu_3", "re_1", "re_2", "re_3", "cmrr", "dist_R_1",
+        ]
+        .map(String::from)
+        .to_vec();
+        let got = numbered(&cols);
+        let want: Vec<(String, Range<usize>)> = vec![
+            ("nu".into(), 0..3),
+            ("re".into(), 3..6),
+            ("cmrr".into(), 6..7),
+            ("dist_R_1".into(), 7..8),
+        ];
+        assert_eq!(got, want);
+        assert_eq!(unquote("\"a, \"\"b\"\"\""), "a, \"b\"");
+        assert_eq!(unquote("ok"), "ok");
+    }
+}
