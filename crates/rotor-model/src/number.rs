@@ -91,8 +91,10 @@ pub fn write_short<W: fmt::Write>(out: &mut W, v: f64) -> fmt::Result {
 /// Integers (`1000.0`) and exponents above 1e15 (`1e+16`) are not.
 fn is_shortest_form(text: &[u8]) -> bool {
     let t = text.strip_prefix(b"-").unwrap_or(text);
-    if let Some(e) = t.iter().position(|&b| b == b'e') {
-        return t.get(e + 1) == Some(&b'-');
+    // An exponent is at most `e-324`: its `e` is among the last 5 bytes.
+    let tail = &t[t.len().saturating_sub(5)..];
+    if let Some(e) = tail.iter().position(|&b| b == b'e') {
+        return tail.get(e + 1) == Some(&b'-');
     }
     if t.ends_with(b".0") {
         return false;
