@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
-use symlag::{Id, OpCounts, Tape};
+use symlag::{Id, OpCounts, Substitution, Tape};
 
 use rotor_model::{ModelInfo, ParamInfo, ReportInfo};
 
@@ -82,41 +82,211 @@ impl CompiledModel {
     }
 }
 
+/// The substitution q̇ = 0, the rest state at which the residual and the
+/// matrices are taken: every rate to zero (see [`Derivation::new`]).
+pub fn rest_state(m: &SymModel) -> HashMap<Id, Id> {
+    let cx = &m.ctx;
+    m.rates.iter().map(|c| (c.1, cx.zero())).collect()
+}
+
+/// The Jacobian `∂y_i/∂x_k` (rows of `ys`, columns of `xs`, row-major).
+pub fn jacobian(cx: &symlag::Ctx, ys: &[Id], xs: &[Id]) -> Vec<Id> {
+    ys.iter()
+        .flat_map(|&y| xs.iter().map(move |&x| cx.diff(y, x)))
+        .collect()
+}
+
+/// The quantities of the derivation (docs/physics.md §4), each defined
+/// here once: the tapes ([`derive`]) and `rotor symbolic`
+/// ([`crate::symbolic`]) are built from them. An entry is a function of
+/// the intermediate it is differentiated from, so that each caller builds
+/// the entries in an order of its own: the order of construction fixes the
+/// arena's node order, and with it the generated code and the printed
+/// forms.
+pub struct Derivation<'m> {
+    m: &'m SymModel,
+    /// The coordinates' symbols `q`.
+    pub q: Vec<Id>,
+    /// The rates' symbols `q̇`.
+    pub u: Vec<Id>,
+    rest: Substitution<'m>,
+}
+
+impl<'m> Derivation<'m> {
+    /// The derivation of `m`, at the rest state `rest` ([`rest_state`]).
+    pub fn new(m: &'m SymModel, rest: &'m HashMap<Id, Id>) -> Self {
+        Derivation {
+            m,
+            q: m.coords.iter().map(|c| c.1).collect(),
+            u: m.rates.iter().map(|c| c.1).collect(),
+            rest: m.ctx.substitution(rest),
+        }
+    }
+
+    /// `e` at rest (q̇ = 0).
+    pub fn at_rest(&mut self, e: Id) -> Id {
+        self.m.ctx.apply(&mut self.rest, e)
+    }
+
+    /// L = T − U.
+    pub fn lagrangian(&self) -> Id {
+        self.m.ctx.sub(self.m.kinetic, self.m.potential)
+    }
+
+    /// The generalized force `𝓕_j = Σ F·∂P/∂q_j − ∂D/∂q̇_j`: the applied
+    /// forces through their lever arms, and the dissipation.
+    pub fn generalized_force(&self, j: usize) -> Id {
+        let (m, cx) = (self.m, &self.m.ctx);
+        let mut terms: Vec<Id> = m
+            .forces
+            .iter()
+            .map(|f| f.generalized(cx, self.q[j]))
+            .collect();
+        let dd = cx.diff(m.dissipation, self.u[j]);
+        terms.push(cx.neg(dd));
+        cx.sum(terms)
+    }
+
+    /// `∂L₀/∂q_j` of the Lagrangian at rest `l0`.
+    pub fn lagrangian_gradient(&self, l0: Id, j: usize) -> Id {
+        self.m.ctx.diff(l0, self.q[j])
+    }
+
+    /// The equilibrium residual `r_j = ∂L₀/∂q_j + 𝓕₀_j`, from `dl0_j`
+    /// ([`Self::lagrangian_gradient`]) and the generalized force at rest.
+    pub fn residual(&self, dl0_j: Id, f0_j: Id) -> Id {
+        self.m.ctx.add(dl0_j, f0_j)
+    }
+
+    /// The momentum `∂L/∂q̇_j` of the Lagrangian `lag`.
+    pub fn momentum(&self, lag: Id, j: usize) -> Id {
+        self.m.ctx.diff(lag, self.u[j])
+    }
+
+    /// `M_jk = ∂²L/∂q̇_j∂q̇_k` at rest, from the momentum `lu_j`.
+    pub fn mass(&mut self, lu_j: Id, k: usize) -> Id {
+        let muu = self.m.ctx.diff(lu_j, self.u[k]);
+        self.at_rest(muu)
+    }
+
+    /// `A2_jk = ∂²L₀/∂q_j∂q_k`, from `dl0_j` ([`Self::lagrangian_gradient`]).
+    pub fn stiffness(&self, dl0_j: Id, k: usize) -> Id {
+        self.m.ctx.diff(dl0_j, self.q[k])
+    }
+
+    /// `C_jk = ∂²L/∂q_j∂q̇_k` at rest, from the momentum at rest `lu0_k`.
+    pub fn coriolis(&self, lu0_k: Id, j: usize) -> Id {
+        self.m.ctx.diff(lu0_k, self.q[j])
+    }
+
+    /// `C2_jk = C_jk − C_kj` ([`Self::coriolis`]).
+    pub fn gyroscopic(&self, c_jk: Id, c_kj: Id) -> Id {
+        self.m.ctx.sub(c_jk, c_kj)
+    }
+
+    /// `A1_jk = ∂𝓕₀_j/∂q_k`, from the generalized force at rest `f0_j`.
+    pub fn force_stiffness(&self, f0_j: Id, k: usize) -> Id {
+        self.m.ctx.diff(f0_j, self.q[k])
+    }
+
+    /// `B1_jk = ∂𝓕_j/∂q̇_k` at rest, from the generalized force `f_j`.
+    pub fn damping(&mut self, f_j: Id, k: usize) -> Id {
+        let bf = self.m.ctx.diff(f_j, self.u[k]);
+        self.at_rest(bf)
+    }
+
+    /// Each scalar or vector report at rest: its name and its components
+    /// (one, or three), in file order.
+    pub fn reports(&mut self) -> Vec<(&'m str, Vec<Id>)> {
+        let m = self.m;
+        let mut out = Vec::new();
+        for (name, v) in &m.reports {
+            let vals = match v {
+                Val::S(s) => vec![self.at_rest(*s)],
+                Val::V(v) => v.0.iter().map(|&c| self.at_rest(c)).collect(),
+                Val::M(_) => continue,
+            };
+            out.push((name.as_str(), vals));
+        }
+        out
+    }
+
+    /// Each damping source's part of B1 at rest: `∂𝓕_j/∂q̇_k` of the forces
+    /// that depend on the rates, and `−∂²D/∂q̇_j∂q̇_k` of each dissipation
+    /// term. A source whose part is identically zero is left out.
+    fn damping_parts(&mut self) -> (Vec<String>, Vec<Id>) {
+        let m = self.m;
+        let cx = &m.ctx;
+        let (q, u) = (self.q.clone(), self.u.clone());
+        let n = q.len();
+        let mut names = Vec::new();
+        let mut out = Vec::new();
+        let mut keep = |name: &str, part: Vec<Id>, out: &mut Vec<Id>| {
+            if part.iter().any(|&e| cx.as_const(e) != Some(0.0)) {
+                names.push(name.to_string());
+                out.extend(part);
+            }
+        };
+        for f in &m.forces {
+            let force_j: Vec<Id> = q.iter().map(|&qj| f.generalized(cx, qj)).collect();
+            let part = (0..n * n)
+                .map(|jk| self.at_rest(cx.diff(force_j[jk / n], u[jk % n])))
+                .collect();
+            keep(&f.name, part, &mut out);
+        }
+        for (name, d) in &m.dissipation_terms {
+            let part = rate_hessian(cx, *d, &u)
+                .into_iter()
+                .map(|e| self.at_rest(cx.neg(e)))
+                .collect();
+            keep(name, part, &mut out);
+        }
+        (names, out)
+    }
+
+    /// Each `kinetic` statement's part of the mass matrix at rest,
+    /// `∂²T_t/∂q̇_j∂q̇_k`. A statement without one (linear in the rates, as a
+    /// Coriolis coupling) is left out.
+    fn mass_parts(&mut self) -> (Vec<String>, Vec<Id>) {
+        let m = self.m;
+        let cx = &m.ctx;
+        let u = self.u.clone();
+        let mut names = Vec::new();
+        let mut out = Vec::new();
+        for (name, t) in &m.kinetic_terms {
+            let part: Vec<Id> = rate_hessian(cx, *t, &u)
+                .into_iter()
+                .map(|e| self.at_rest(e))
+                .collect();
+            if part.iter().any(|&e| cx.as_const(e) != Some(0.0)) {
+                names.push(name.clone());
+                out.extend(part);
+            }
+        }
+        (names, out)
+    }
+}
+
 /// Differentiate and build the tapes.
 pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let t0 = Instant::now();
     let cx = &m.ctx;
-    let q: Vec<Id> = m.coords.iter().map(|c| c.1).collect();
-    let u: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
+    let rest = rest_state(m);
+    let mut d = Derivation::new(m, &rest);
+    let (q, u) = (d.q.clone(), d.u.clone());
     let n = q.len();
-    let zero_rates: HashMap<Id, Id> = u.iter().map(|&r| (r, cx.zero())).collect();
-    let mut rest = cx.substitution(&zero_rates);
-    let mut at_rest = |e: Id| cx.apply(&mut rest, e);
 
-    let lag = cx.sub(m.kinetic, m.potential);
-    // Generalized forces 𝓕_j = Σ F·∂P/∂q_j − ∂D/∂q̇_j.
-    let gen_force: Vec<Id> = (0..n)
-        .map(|j| {
-            let mut terms: Vec<Id> = m.forces.iter().map(|f| f.generalized(cx, q[j])).collect();
-            let dd = cx.diff(m.dissipation, u[j]);
-            terms.push(cx.neg(dd));
-            cx.sum(terms)
-        })
-        .collect();
-
-    let l0 = at_rest(lag);
-    let f0: Vec<Id> = gen_force.iter().map(|&f| at_rest(f)).collect();
-    let dl0: Vec<Id> = q.iter().map(|&qj| cx.diff(l0, qj)).collect();
-    let resid: Vec<Id> = (0..n).map(|j| cx.add(dl0[j], f0[j])).collect();
+    let lag = d.lagrangian();
+    let gen_force: Vec<Id> = (0..n).map(|j| d.generalized_force(j)).collect();
+    let l0 = d.at_rest(lag);
+    let f0: Vec<Id> = gen_force.iter().map(|&f| d.at_rest(f)).collect();
+    let dl0: Vec<Id> = (0..n).map(|j| d.lagrangian_gradient(l0, j)).collect();
+    let resid: Vec<Id> = (0..n).map(|j| d.residual(dl0[j], f0[j])).collect();
     let mut res_out = resid.clone();
-    for &rj in &resid {
-        for &qk in &q {
-            res_out.push(cx.diff(rj, qk));
-        }
-    }
+    res_out.extend(jacobian(cx, &resid, &q));
 
-    let lu: Vec<Id> = u.iter().map(|&uk| cx.diff(lag, uk)).collect();
-    let lu0: Vec<Id> = lu.iter().map(|&e| at_rest(e)).collect();
+    let lu: Vec<Id> = (0..n).map(|j| d.momentum(lag, j)).collect();
+    let lu0: Vec<Id> = lu.iter().map(|&e| d.at_rest(e)).collect();
     let mut mm = Vec::with_capacity(n * n);
     let mut a2 = Vec::with_capacity(n * n);
     let mut cmat = Vec::with_capacity(n * n);
@@ -124,19 +294,16 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let mut b1 = Vec::with_capacity(n * n);
     for j in 0..n {
         for k in 0..n {
-            let muu = cx.diff(lu[j], u[k]);
-            mm.push(at_rest(muu));
-            a2.push(cx.diff(dl0[j], q[k]));
-            // C_jk = ∂²L/∂q_j∂q̇_k
-            cmat.push(cx.diff(lu0[k], q[j]));
-            a1.push(cx.diff(f0[j], q[k]));
-            let bf = cx.diff(gen_force[j], u[k]);
-            b1.push(at_rest(bf));
+            mm.push(d.mass(lu[j], k));
+            a2.push(d.stiffness(dl0[j], k));
+            cmat.push(d.coriolis(lu0[k], j));
+            a1.push(d.force_stiffness(f0[j], k));
+            b1.push(d.damping(gen_force[j], k));
         }
     }
     let c2: Vec<Id> = (0..n)
         .flat_map(|j| (0..n).map(move |k| (j, k)))
-        .map(|(j, k)| cx.sub(cmat[j * n + k], cmat[k * n + j]))
+        .map(|(j, k)| d.gyroscopic(cmat[j * n + k], cmat[k * n + j]))
         .collect();
     let mut mat_out = mm;
     mat_out.extend(a2);
@@ -146,31 +313,15 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
 
     let mut rep_vals = Vec::new();
     let mut rep_meta = Vec::new();
-    for (name, v) in &m.reports {
-        match v {
-            Val::S(s) => {
-                rep_vals.push(at_rest(*s));
-                rep_meta.push(ReportInfo {
-                    name: name.clone(),
-                    dim: 1,
-                });
-            }
-            Val::V(v) => {
-                rep_vals.extend(v.0.iter().map(|&c| at_rest(c)));
-                rep_meta.push(ReportInfo {
-                    name: name.clone(),
-                    dim: 3,
-                });
-            }
-            Val::M(_) => {}
-        }
+    for (name, vals) in d.reports() {
+        rep_meta.push(ReportInfo {
+            name: name.to_string(),
+            dim: vals.len(),
+        });
+        rep_vals.extend(vals);
     }
     let mut rep_out = rep_vals.clone();
-    for &r in &rep_vals {
-        for &qk in &q {
-            rep_out.push(cx.diff(r, qk));
-        }
-    }
+    rep_out.extend(jacobian(cx, &rep_vals, &q));
     let derive_time = t0.elapsed();
 
     let t1 = Instant::now();
@@ -186,12 +337,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     };
     let residual = build(&inputs, &res_out);
     let residual_value = build(&inputs, &resid);
-    let rp_out: Vec<Id> = resid
-        .iter()
-        .flat_map(|&rj| m.params.iter().map(move |p| (rj, p.sym)))
-        .map(|(rj, ps)| cx.diff(rj, ps))
-        .collect();
-    let residual_params = build(&inputs, &rp_out);
+    let residual_params = build(&inputs, &jacobian(cx, &resid, &pinputs));
     let matrices = build(&inputs, &mat_out);
     let report = build(&inputs, &rep_out);
     let derived = build(&pinputs, &derived_out);
@@ -203,9 +349,9 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     lag_out.extend(&gen_force);
     let lagrangian = build(&full_inputs, &lag_out);
     // Built last, so that the nodes above keep their order in the arena.
-    let (damping_names, damping_out) = damping_parts(m, &mut at_rest);
+    let (damping_names, damping_out) = d.damping_parts();
     let damping = build(&inputs, &damping_out);
-    let (kinetic_names, kinetic_out) = mass_parts(m, &mut at_rest);
+    let (kinetic_names, kinetic_out) = d.mass_parts();
     let kinetic = build(&inputs, &kinetic_out);
     let loss_out = loss_parts(m);
     let loss = build(&inputs, &loss_out);
@@ -301,39 +447,6 @@ fn matrices_tangent(m: &SymModel, inputs: &[Id], mat_out: &[Id]) -> (Vec<Id>, Ve
     (ins, cx.tangent(mat_out, &seeds))
 }
 
-/// Each damping source's part of B1 at rest: `∂𝓕_j/∂q̇_k` of the forces that
-/// depend on the rates, and `−∂²D/∂q̇_j∂q̇_k` of each dissipation term. A source
-/// whose part is identically zero is left out.
-fn damping_parts(m: &SymModel, at_rest: &mut impl FnMut(Id) -> Id) -> (Vec<String>, Vec<Id>) {
-    let cx = &m.ctx;
-    let q: Vec<Id> = m.coords.iter().map(|c| c.1).collect();
-    let u: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
-    let n = q.len();
-    let mut names = Vec::new();
-    let mut out = Vec::new();
-    let mut keep = |name: &str, part: Vec<Id>, out: &mut Vec<Id>| {
-        if part.iter().any(|&e| cx.as_const(e) != Some(0.0)) {
-            names.push(name.to_string());
-            out.extend(part);
-        }
-    };
-    for f in &m.forces {
-        let force_j: Vec<Id> = q.iter().map(|&qj| f.generalized(cx, qj)).collect();
-        let part = (0..n * n)
-            .map(|jk| at_rest(cx.diff(force_j[jk / n], u[jk % n])))
-            .collect();
-        keep(&f.name, part, &mut out);
-    }
-    for (name, d) in &m.dissipation_terms {
-        let part = rate_hessian(cx, *d, &u)
-            .into_iter()
-            .map(|e| at_rest(cx.neg(e)))
-            .collect();
-        keep(name, part, &mut out);
-    }
-    (names, out)
-}
-
 /// Each lossy potential's loss factor times its Hessian, `φ ∂²U/∂q_j∂q_k`
 /// (n×n each, row-major), in file order.
 fn loss_parts(m: &SymModel) -> Vec<Id> {
@@ -399,25 +512,4 @@ pub fn input_params(m: &SymModel) -> Vec<String> {
         })
         .map(|p| p.name.clone())
         .collect()
-}
-
-/// Each `kinetic` statement's part of the mass matrix at rest,
-/// `∂²T_t/∂q̇_j∂q̇_k`. A statement without one (linear in the rates, as a
-/// Coriolis coupling) is left out.
-fn mass_parts(m: &SymModel, at_rest: &mut impl FnMut(Id) -> Id) -> (Vec<String>, Vec<Id>) {
-    let cx = &m.ctx;
-    let u: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
-    let mut names = Vec::new();
-    let mut out = Vec::new();
-    for (name, t) in &m.kinetic_terms {
-        let part: Vec<Id> = rate_hessian(cx, *t, &u)
-            .into_iter()
-            .map(&mut *at_rest)
-            .collect();
-        if part.iter().any(|&e| cx.as_const(e) != Some(0.0)) {
-            names.push(name.clone());
-            out.extend(part);
-        }
-    }
-    (names, out)
 }

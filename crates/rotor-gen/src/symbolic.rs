@@ -8,7 +8,8 @@ use std::collections::HashMap;
 
 use symlag::Id;
 
-use crate::lower::{SymModel, Val};
+use crate::derive::{Derivation, jacobian, rest_state};
+use crate::lower::SymModel;
 
 /// Which quantity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,20 +75,11 @@ fn total_diff(m: &SymModel, e: Id, p: Id, memo: &mut HashMap<Id, Id>) -> Id {
 /// [`What::B`]; see [`crate::derive::input_params`]).
 pub fn quantity(m: &SymModel, what: What, inputs: &[String]) -> Quantity {
     let cx = &m.ctx;
-    let q: Vec<Id> = m.coords.iter().map(|c| c.1).collect();
-    let u: Vec<Id> = m.rates.iter().map(|c| c.1).collect();
+    let rest = rest_state(m);
+    let mut d = Derivation::new(m, &rest);
+    let q = d.q.clone();
     let qn: Vec<String> = m.coords.iter().map(|c| c.0.clone()).collect();
     let n = q.len();
-    let zero_rates: HashMap<Id, Id> = u.iter().map(|&r| (r, cx.zero())).collect();
-    let mut rest = cx.substitution(&zero_rates);
-    let mut at_rest = |e: Id| cx.apply(&mut rest, e);
-    let lag = || cx.sub(m.kinetic, m.potential);
-    // 𝓕_j = Σ F·∂P/∂q_j − ∂D/∂q̇_j
-    let gen_force = |j: usize| {
-        let mut terms: Vec<Id> = m.forces.iter().map(|f| f.generalized(cx, q[j])).collect();
-        terms.push(cx.neg(cx.diff(m.dissipation, u[j])));
-        cx.sum(terms)
-    };
     let scalar = |e: Id| Quantity {
         rows: Vec::new(),
         cols: Vec::new(),
@@ -100,15 +92,16 @@ pub fn quantity(m: &SymModel, what: What, inputs: &[String]) -> Quantity {
     };
     let pairs = || (0..n).flat_map(|j| (0..n).map(move |k| (j, k)));
     match what {
-        What::L => scalar(lag()),
+        What::L => scalar(d.lagrangian()),
         What::T => scalar(m.kinetic),
         What::U => scalar(m.potential),
         What::Residual => {
-            let l0 = at_rest(lag());
+            let l0 = d.at_rest(d.lagrangian());
             let entries = (0..n)
                 .map(|j| {
-                    let f0 = at_rest(gen_force(j));
-                    cx.add(cx.diff(l0, q[j]), f0)
+                    let f0 = d.at_rest(d.generalized_force(j));
+                    let dl0 = d.lagrangian_gradient(l0, j);
+                    d.residual(dl0, f0)
                 })
                 .collect();
             Quantity {
@@ -118,36 +111,31 @@ pub fn quantity(m: &SymModel, what: What, inputs: &[String]) -> Quantity {
             }
         }
         What::M => {
-            let lag = lag();
-            let lu: Vec<Id> = u.iter().map(|&uk| cx.diff(lag, uk)).collect();
-            square(
-                pairs()
-                    .map(|(j, k)| at_rest(cx.diff(lu[j], u[k])))
-                    .collect(),
-            )
+            let lag = d.lagrangian();
+            let lu: Vec<Id> = (0..n).map(|k| d.momentum(lag, k)).collect();
+            square(pairs().map(|(j, k)| d.mass(lu[j], k)).collect())
         }
         What::A2 => {
-            let l0 = at_rest(lag());
-            let dl0: Vec<Id> = q.iter().map(|&qj| cx.diff(l0, qj)).collect();
-            square(pairs().map(|(j, k)| cx.diff(dl0[j], q[k])).collect())
+            let l0 = d.at_rest(d.lagrangian());
+            let dl0: Vec<Id> = (0..n).map(|j| d.lagrangian_gradient(l0, j)).collect();
+            square(pairs().map(|(j, k)| d.stiffness(dl0[j], k)).collect())
         }
         What::C2 => {
-            let lag = lag();
-            let lu0: Vec<Id> = u.iter().map(|&uk| at_rest(cx.diff(lag, uk))).collect();
-            // C_jk = ∂²L/∂q_j∂q̇_k
-            let c = |j: usize, k: usize| cx.diff(lu0[k], q[j]);
-            square(pairs().map(|(j, k)| cx.sub(c(j, k), c(k, j))).collect())
+            let lag = d.lagrangian();
+            let lu0: Vec<Id> = (0..n).map(|k| d.at_rest(d.momentum(lag, k))).collect();
+            let c = |j: usize, k: usize| d.coriolis(lu0[k], j);
+            square(pairs().map(|(j, k)| d.gyroscopic(c(j, k), c(k, j))).collect())
         }
         What::A1 => {
-            let f0: Vec<Id> = (0..n).map(|j| at_rest(gen_force(j))).collect();
-            square(pairs().map(|(j, k)| cx.diff(f0[j], q[k])).collect())
+            let f0: Vec<Id> = (0..n).map(|j| d.at_rest(d.generalized_force(j))).collect();
+            square(pairs().map(|(j, k)| d.force_stiffness(f0[j], k)).collect())
         }
         What::B1 => {
-            let f: Vec<Id> = (0..n).map(gen_force).collect();
-            square(pairs().map(|(j, k)| at_rest(cx.diff(f[j], u[k]))).collect())
+            let f: Vec<Id> = (0..n).map(|j| d.generalized_force(j)).collect();
+            square(pairs().map(|(j, k)| d.damping(f[j], k)).collect())
         }
         What::B => {
-            let f0: Vec<Id> = (0..n).map(|j| at_rest(gen_force(j))).collect();
+            let f0: Vec<Id> = (0..n).map(|j| d.at_rest(d.generalized_force(j))).collect();
             let syms: Vec<Id> = inputs.iter().map(|p| cx.symbol(p)).collect();
             let mut entries = Vec::with_capacity(n * syms.len());
             for &fj in &f0 {
@@ -165,30 +153,18 @@ pub fn quantity(m: &SymModel, what: What, inputs: &[String]) -> Quantity {
         What::C => {
             let mut rows = Vec::new();
             let mut vals = Vec::new();
-            for (name, v) in &m.reports {
-                match v {
-                    Val::S(s) => {
-                        rows.push(name.clone());
-                        vals.push(at_rest(*s));
-                    }
-                    Val::V(v) => {
-                        for (c, &e) in ["x", "y", "z"].iter().zip(&v.0) {
-                            rows.push(format!("{name}.{c}"));
-                            vals.push(at_rest(e));
-                        }
-                    }
-                    Val::M(_) => {}
+            for (name, v) in d.reports() {
+                if v.len() == 1 {
+                    rows.push(name.to_string());
+                } else {
+                    rows.extend(["x", "y", "z"].iter().map(|c| format!("{name}.{c}")));
                 }
+                vals.extend(v);
             }
-            let entries = vals
-                .iter()
-                .flat_map(|&r| q.iter().map(move |&qk| (r, qk)))
-                .map(|(r, qk)| cx.diff(r, qk))
-                .collect();
             Quantity {
                 rows,
                 cols: qn.clone(),
-                entries,
+                entries: jacobian(cx, &vals, &q),
             }
         }
     }

@@ -16,6 +16,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use proptest::prelude::*;
 use proptest::test_runner::Config;
+use rotor_gen::syntax::KEYWORDS;
 
 /// `PROPTEST_CASES` if set, else `default`.
 fn cases(default: u32) -> u32 {
@@ -107,19 +108,10 @@ fn read_model(path: &str) -> String {
 const GGG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/ggg.rotor");
 const BASE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/broken/base.rotor.txt");
 
-/// Words and symbols of the language, and near misses of them.
-const TOKENS: &[&str] = &[
-    "model",
-    "param",
-    "derived",
-    "spin",
-    "coord",
-    "let",
-    "kinetic",
-    "potential",
-    "force",
-    "dissipation",
-    "report",
+/// Words and symbols of the language other than the statement keywords
+/// (the parser's `KEYWORDS`, which [`language_tokens`] puts first), and near misses
+/// of them.
+const OTHER_TOKENS: &[&str] = &[
     "rate",
     "start",
     "at",
@@ -201,10 +193,15 @@ const TOKENS: &[&str] = &[
     "θ",
 ];
 
+/// The statement keywords, then [`OTHER_TOKENS`].
+fn language_tokens() -> Vec<&'static str> {
+    KEYWORDS.iter().chain(OTHER_TOKENS).copied().collect()
+}
+
 fn token_soup() -> impl Strategy<Value = String> {
     prop::collection::vec(
         (
-            prop::sample::select(TOKENS),
+            prop::sample::select(language_tokens()),
             prop::sample::select(&[" ", "", " "][..]),
         ),
         0..80,
@@ -216,8 +213,8 @@ fn token_soup() -> impl Strategy<Value = String> {
 /// statement parsers and lowering more often than free soup.
 fn statement_soup() -> impl Strategy<Value = String> {
     let line = (
-        prop::sample::select(&TOKENS[..11]),
-        prop::collection::vec(prop::sample::select(TOKENS), 0..12),
+        prop::sample::select(KEYWORDS),
+        prop::collection::vec(prop::sample::select(language_tokens()), 0..12),
     )
         .prop_map(|(k, rest)| format!("{k} {}", rest.join(" ")));
     prop::collection::vec(line, 0..20).prop_map(|ls| ls.join("\n"))
@@ -476,8 +473,8 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         (at, ch.clone()).prop_map(|(i, c)| Mutation::InsertChar(i, c)),
         (at, ch).prop_map(|(i, c)| Mutation::ReplaceChar(i, c)),
         at.prop_map(Mutation::DeleteToken),
-        (at, prop::sample::select(TOKENS)).prop_map(|(i, t)| Mutation::InsertToken(i, t)),
-        (at, prop::sample::select(TOKENS)).prop_map(|(i, t)| Mutation::ReplaceToken(i, t)),
+        (at, prop::sample::select(language_tokens())).prop_map(|(i, t)| Mutation::InsertToken(i, t)),
+        (at, prop::sample::select(language_tokens())).prop_map(|(i, t)| Mutation::ReplaceToken(i, t)),
         (at, at).prop_map(|(i, j)| Mutation::SwapLines(i, j)),
         at.prop_map(Mutation::DeleteLine),
         at.prop_map(Mutation::DuplicateLine),
