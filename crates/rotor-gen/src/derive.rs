@@ -97,7 +97,7 @@ pub fn jacobian(cx: &symlag::Ctx, ys: &[Id], xs: &[Id]) -> Vec<Id> {
 }
 
 /// The quantities of the derivation (docs/physics.md §4), each defined
-/// here once: the tapes ([`derive`]) and `rotor symbolic`
+/// here once: the tapes ([`derive()`]) and `rotor symbolic`
 /// ([`crate::symbolic`]) are built from them. An entry is a function of
 /// the intermediate it is differentiated from, so that each caller builds
 /// the entries in an order of its own: the order of construction fixes the
@@ -293,10 +293,10 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let mut a1 = Vec::with_capacity(n * n);
     let mut b1 = Vec::with_capacity(n * n);
     for j in 0..n {
-        for k in 0..n {
+        for (k, &lu0_k) in lu0.iter().enumerate() {
             mm.push(d.mass(lu[j], k));
             a2.push(d.stiffness(dl0[j], k));
-            cmat.push(d.coriolis(lu0[k], j));
+            cmat.push(d.coriolis(lu0_k, j));
             a1.push(d.force_stiffness(f0[j], k));
             b1.push(d.damping(gen_force[j], k));
         }

@@ -451,3 +451,58 @@ impl fmt::Display for ModelError {
 }
 
 impl std::error::Error for ModelError {}
+
+/// The closest candidate by edit distance, if it is close enough to be a
+/// typo: within a third of the length (a swap of two neighbouring letters
+/// counts as one edit) or an extension of the candidate, and never a
+/// complete rewrite of the word unless only the case differs.
+pub fn suggest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let n = word.chars().count();
+    let mut best: Option<(usize, &str)> = None;
+    for c in candidates {
+        if c == word || c.is_empty() {
+            continue;
+        }
+        let d = edit_distance(word, c);
+        let m = c.chars().count();
+        // A word that extends a candidate of three or more letters (`sinus`
+        // for `sin`) is a typo too.
+        let prefix = n.min(m) >= 3 && (word.starts_with(c) || c.starts_with(word));
+        let limit = if prefix {
+            n.max(m) - n.min(m)
+        } else {
+            n.max(m) / 3
+        };
+        let plausible = d < n || word.eq_ignore_ascii_case(c);
+        if d <= limit && plausible && best.is_none_or(|(bd, b)| (d, c) < (bd, b)) {
+            best = Some((d, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
+/// Optimal string alignment distance: insertions, deletions, substitutions
+/// and swaps of adjacent characters, each costing one.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
+    }
+    for (j, cell) in d[0].iter_mut().enumerate() {
+        *cell = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            let mut v = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                v = v.min(d[i - 2][j - 2] + 1);
+            }
+            d[i][j] = v;
+        }
+    }
+    d[a.len()][b.len()]
+}

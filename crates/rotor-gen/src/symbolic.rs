@@ -124,7 +124,11 @@ pub fn quantity(m: &SymModel, what: What, inputs: &[String]) -> Quantity {
             let lag = d.lagrangian();
             let lu0: Vec<Id> = (0..n).map(|k| d.at_rest(d.momentum(lag, k))).collect();
             let c = |j: usize, k: usize| d.coriolis(lu0[k], j);
-            square(pairs().map(|(j, k)| d.gyroscopic(c(j, k), c(k, j))).collect())
+            square(
+                pairs()
+                    .map(|(j, k)| d.gyroscopic(c(j, k), c(k, j)))
+                    .collect(),
+            )
         }
         What::A1 => {
             let f0: Vec<Id> = (0..n).map(|j| d.at_rest(d.generalized_force(j))).collect();

@@ -473,8 +473,10 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         (at, ch.clone()).prop_map(|(i, c)| Mutation::InsertChar(i, c)),
         (at, ch).prop_map(|(i, c)| Mutation::ReplaceChar(i, c)),
         at.prop_map(Mutation::DeleteToken),
-        (at, prop::sample::select(language_tokens())).prop_map(|(i, t)| Mutation::InsertToken(i, t)),
-        (at, prop::sample::select(language_tokens())).prop_map(|(i, t)| Mutation::ReplaceToken(i, t)),
+        (at, prop::sample::select(language_tokens()))
+            .prop_map(|(i, t)| Mutation::InsertToken(i, t)),
+        (at, prop::sample::select(language_tokens()))
+            .prop_map(|(i, t)| Mutation::ReplaceToken(i, t)),
         (at, at).prop_map(|(i, j)| Mutation::SwapLines(i, j)),
         at.prop_map(Mutation::DeleteLine),
         at.prop_map(Mutation::DuplicateLine),
