@@ -285,31 +285,7 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let mut res_out = resid.clone();
     res_out.extend(jacobian(cx, &resid, &q));
 
-    let lu: Vec<Id> = (0..n).map(|j| d.momentum(lag, j)).collect();
-    let lu0: Vec<Id> = lu.iter().map(|&e| d.at_rest(e)).collect();
-    let mut mm = Vec::with_capacity(n * n);
-    let mut a2 = Vec::with_capacity(n * n);
-    let mut cmat = Vec::with_capacity(n * n);
-    let mut a1 = Vec::with_capacity(n * n);
-    let mut b1 = Vec::with_capacity(n * n);
-    for j in 0..n {
-        for (k, &lu0_k) in lu0.iter().enumerate() {
-            mm.push(d.mass(lu[j], k));
-            a2.push(d.stiffness(dl0[j], k));
-            cmat.push(d.coriolis(lu0_k, j));
-            a1.push(d.force_stiffness(f0[j], k));
-            b1.push(d.damping(gen_force[j], k));
-        }
-    }
-    let c2: Vec<Id> = (0..n)
-        .flat_map(|j| (0..n).map(move |k| (j, k)))
-        .map(|(j, k)| d.gyroscopic(cmat[j * n + k], cmat[k * n + j]))
-        .collect();
-    let mut mat_out = mm;
-    mat_out.extend(a2);
-    mat_out.extend(c2);
-    mat_out.extend(a1);
-    mat_out.extend(b1);
+    let mat_out = linearized(&mut d, lag, &dl0, &f0, &gen_force);
 
     let mut rep_vals = Vec::new();
     let mut rep_meta = Vec::new();
@@ -360,43 +336,14 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
     let input_names = input_params(m);
     let cse_time = t1.elapsed();
 
+    let parts = Parts {
+        reports: rep_meta,
+        inputs: input_names,
+        damping: damping_names,
+        kinetic: kinetic_names,
+    };
     CompiledModel {
-        meta: ModelInfo {
-            name: name.to_string(),
-            title: m.title.clone(),
-            coordinates: m.coords.iter().map(|c| c.0.clone()).collect(),
-            rates: m.rates.iter().map(|c| c.0.clone()).collect(),
-            spin: m.spin.0.clone(),
-            params: m
-                .params
-                .iter()
-                .map(|p| ParamInfo {
-                    name: p.name.clone(),
-                    default: p.default,
-                    unit: p.unit.clone(),
-                    range: p.range,
-                })
-                .collect(),
-            derived: m
-                .derived
-                .iter()
-                .map(|d| (d.0.clone(), d.2.clone()))
-                .collect(),
-            initial_guess: m.start.clone(),
-            coordinate_ranges: m.coord_ranges.clone(),
-            reports: rep_meta,
-            inputs: input_names,
-            active: damping_names
-                .iter()
-                .filter(|d| m.forces.iter().any(|f| f.active && &f.name == *d))
-                .cloned()
-                .collect(),
-            damping: damping_names,
-            kinetic: kinetic_names,
-            loss: m.loss_terms.iter().map(|l| l.0.clone()).collect(),
-            frame: m.frame,
-            units: m.units,
-        },
+        meta: model_info(m, name, parts),
         residual,
         residual_value,
         matrices,
@@ -415,6 +362,92 @@ pub fn derive(m: &SymModel, name: &str, lower_time: Duration) -> CompiledModel {
         },
         warnings: m.warnings.clone(),
         warnings_text: String::new(),
+    }
+}
+
+/// The five matrices M, A2, C2, A1, B1 (each n×n, row-major, in that
+/// order), from the Lagrangian `lag`, its gradient at rest `dl0` and the
+/// generalized forces `gen_force`, at rest `f0`. Every entry of all five
+/// is built in one sweep over (j, k): the arena's order, which the
+/// generated code follows.
+fn linearized(d: &mut Derivation, lag: Id, dl0: &[Id], f0: &[Id], gen_force: &[Id]) -> Vec<Id> {
+    let n = d.q.len();
+    let lu: Vec<Id> = (0..n).map(|j| d.momentum(lag, j)).collect();
+    let lu0: Vec<Id> = lu.iter().map(|&e| d.at_rest(e)).collect();
+    let mut mm = Vec::with_capacity(n * n);
+    let mut a2 = Vec::with_capacity(n * n);
+    let mut cmat = Vec::with_capacity(n * n);
+    let mut a1 = Vec::with_capacity(n * n);
+    let mut b1 = Vec::with_capacity(n * n);
+    for j in 0..n {
+        for (k, &lu0_k) in lu0.iter().enumerate() {
+            mm.push(d.mass(lu[j], k));
+            a2.push(d.stiffness(dl0[j], k));
+            cmat.push(d.coriolis(lu0_k, j));
+            a1.push(d.force_stiffness(f0[j], k));
+            b1.push(d.damping(gen_force[j], k));
+        }
+    }
+    let c2: Vec<Id> = (0..n)
+        .flat_map(|j| (0..n).map(move |k| (j, k)))
+        .map(|(j, k)| d.gyroscopic(cmat[j * n + k], cmat[k * n + j]))
+        .collect();
+    let mut mat_out = mm;
+    mat_out.extend(a2);
+    mat_out.extend(c2);
+    mat_out.extend(a1);
+    mat_out.extend(b1);
+    mat_out
+}
+
+/// What the derivation finds out about a model's layout: its reports, its
+/// input parameters, and the damping sources and kinetic statements that
+/// have a part.
+struct Parts {
+    reports: Vec<ReportInfo>,
+    inputs: Vec<String>,
+    damping: Vec<String>,
+    kinetic: Vec<String>,
+}
+
+/// The names and layout of the model `m`, called `name`.
+fn model_info(m: &SymModel, name: &str, parts: Parts) -> ModelInfo {
+    ModelInfo {
+        name: name.to_string(),
+        title: m.title.clone(),
+        coordinates: m.coords.iter().map(|c| c.0.clone()).collect(),
+        rates: m.rates.iter().map(|c| c.0.clone()).collect(),
+        spin: m.spin.0.clone(),
+        params: m
+            .params
+            .iter()
+            .map(|p| ParamInfo {
+                name: p.name.clone(),
+                default: p.default,
+                unit: p.unit.clone(),
+                range: p.range,
+            })
+            .collect(),
+        derived: m
+            .derived
+            .iter()
+            .map(|d| (d.0.clone(), d.2.clone()))
+            .collect(),
+        initial_guess: m.start.clone(),
+        coordinate_ranges: m.coord_ranges.clone(),
+        reports: parts.reports,
+        inputs: parts.inputs,
+        active: parts
+            .damping
+            .iter()
+            .filter(|d| m.forces.iter().any(|f| f.active && &f.name == *d))
+            .cloned()
+            .collect(),
+        damping: parts.damping,
+        kinetic: parts.kinetic,
+        loss: m.loss_terms.iter().map(|l| l.0.clone()).collect(),
+        frame: m.frame,
+        units: m.units,
     }
 }
 

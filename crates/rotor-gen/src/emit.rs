@@ -224,6 +224,76 @@ mod ast {
     }
 }
 
+/// The right-hand side of instruction `op` of a tape reading `inputs`
+/// (`None` for a constant, which is written where it is used); `val(k)` is
+/// the value of instruction `k`.
+fn op_rhs(op: &Op, inputs: &[syn::Expr], val: &impl Fn(u32) -> syn::Expr) -> Option<syn::Expr> {
+    Some(match *op {
+        Op::Const(_) => return None,
+        Op::Input(k) => inputs[k as usize].clone(),
+        Op::Add(a, b) => ast::binary(val(a), '+', val(b)),
+        Op::Sub(a, b) => ast::binary(val(a), '-', val(b)),
+        Op::Mul(a, b) => ast::binary(val(a), '*', val(b)),
+        Op::Div(a, b) => ast::binary(val(a), '/', val(b)),
+        Op::Neg(a) => ast::unary_neg(val(a)),
+        Op::Recip(a) => ast::binary(ast::float(1.0), '/', val(a)),
+        Op::Square(a) => ast::binary(val(a), '*', val(a)),
+        Op::Powi(a, k) => ast::method(
+            val(a),
+            "powi",
+            vec![syn::Expr::Lit(syn::ExprLit {
+                attrs: Vec::new(),
+                lit: syn::Lit::Int(syn::LitInt::new(
+                    &k.to_string(),
+                    proc_macro2::Span::call_site(),
+                )),
+            })],
+        ),
+        Op::Powf(a, b) => ast::method(val(a), "powf", vec![val(b)]),
+        Op::Sin(a) => ast::method(val(a), "sin", Vec::new()),
+        Op::Cos(a) => ast::method(val(a), "cos", Vec::new()),
+        Op::Sqrt(a) => ast::method(val(a), "sqrt", Vec::new()),
+        Op::Exp(a) => ast::method(val(a), "exp", Vec::new()),
+        Op::Ln(a) => ast::method(val(a), "ln", Vec::new()),
+        Op::Recip0(a) => ast::call("recip0", vec![val(a)]),
+    })
+}
+
+/// Which values each block of a chunked tape (`n_chunks` blocks of
+/// [`CHUNK`] instructions, then the outputs' block) reads from an earlier
+/// block: each such value's slot in the scratch array (`usize::MAX` for
+/// none), the number of slots, and each block's imports, sorted.
+fn chunk_imports(tape: &Tape, n_chunks: usize) -> (Vec<usize>, usize, Vec<Vec<u32>>) {
+    let n_ops = tape.ops.len();
+    let chunk_of = |i: usize| i / CHUNK;
+    let mut slot = vec![usize::MAX; n_ops];
+    let mut n_slots = 0;
+    let mut imports: Vec<Vec<u32>> = vec![Vec::new(); n_chunks + 1];
+    let mut use_in = |v: u32, c: usize, slot: &mut Vec<usize>| {
+        if matches!(tape.ops[v as usize], Op::Const(_)) || chunk_of(v as usize) == c {
+            return;
+        }
+        if slot[v as usize] == usize::MAX {
+            slot[v as usize] = n_slots;
+            n_slots += 1;
+        }
+        imports[c].push(v);
+    };
+    for (i, op) in tape.ops.iter().enumerate() {
+        for v in operands(op).into_iter().flatten() {
+            use_in(v, chunk_of(i), &mut slot);
+        }
+    }
+    for &o in &tape.outputs {
+        use_in(o, n_chunks, &mut slot);
+    }
+    for im in &mut imports {
+        im.sort_unstable();
+        im.dedup();
+    }
+    (slot, n_slots, imports)
+}
+
 /// The statements of one tape function: reads `inputs` (one expression per
 /// tape input), writes each output into the named buffers in order.
 fn tape_stmts(tape: &Tape, inputs: &[syn::Expr], sinks: &[(&str, usize)]) -> Vec<syn::Stmt> {
@@ -235,37 +305,7 @@ fn tape_stmts(tape: &Tape, inputs: &[syn::Expr], sinks: &[(&str, usize)]) -> Vec
             _ => ast::path(&names[k as usize]),
         }
     };
-    let rhs_of = |op: &Op| -> Option<syn::Expr> {
-        Some(match *op {
-            Op::Const(_) => return None,
-            Op::Input(k) => inputs[k as usize].clone(),
-            Op::Add(a, b) => ast::binary(val(a), '+', val(b)),
-            Op::Sub(a, b) => ast::binary(val(a), '-', val(b)),
-            Op::Mul(a, b) => ast::binary(val(a), '*', val(b)),
-            Op::Div(a, b) => ast::binary(val(a), '/', val(b)),
-            Op::Neg(a) => ast::unary_neg(val(a)),
-            Op::Recip(a) => ast::binary(ast::float(1.0), '/', val(a)),
-            Op::Square(a) => ast::binary(val(a), '*', val(a)),
-            Op::Powi(a, k) => ast::method(
-                val(a),
-                "powi",
-                vec![syn::Expr::Lit(syn::ExprLit {
-                    attrs: Vec::new(),
-                    lit: syn::Lit::Int(syn::LitInt::new(
-                        &k.to_string(),
-                        proc_macro2::Span::call_site(),
-                    )),
-                })],
-            ),
-            Op::Powf(a, b) => ast::method(val(a), "powf", vec![val(b)]),
-            Op::Sin(a) => ast::method(val(a), "sin", Vec::new()),
-            Op::Cos(a) => ast::method(val(a), "cos", Vec::new()),
-            Op::Sqrt(a) => ast::method(val(a), "sqrt", Vec::new()),
-            Op::Exp(a) => ast::method(val(a), "exp", Vec::new()),
-            Op::Ln(a) => ast::method(val(a), "ln", Vec::new()),
-            Op::Recip0(a) => ast::call("recip0", vec![val(a)]),
-        })
-    };
+    let rhs_of = |op: &Op| op_rhs(op, inputs, &val);
     let outputs = || {
         let mut out = Vec::with_capacity(tape.outputs.len());
         let mut k = 0;
@@ -292,33 +332,8 @@ fn tape_stmts(tape: &Tape, inputs: &[syn::Expr], sinks: &[(&str, usize)]) -> Vec
     // many lexical scopes, which overflows LLVM's stack when it writes debug
     // info. Split into sibling blocks of at most CHUNK statements; values
     // used in a later block pass through a scratch array.
-    let chunk_of = |i: usize| i / CHUNK;
     let n_chunks = n_ops.div_ceil(CHUNK);
-    let mut slot = vec![usize::MAX; n_ops];
-    let mut n_slots = 0;
-    let mut imports: Vec<Vec<u32>> = vec![Vec::new(); n_chunks + 1];
-    let mut use_in = |v: u32, c: usize, slot: &mut Vec<usize>| {
-        if matches!(tape.ops[v as usize], Op::Const(_)) || chunk_of(v as usize) == c {
-            return;
-        }
-        if slot[v as usize] == usize::MAX {
-            slot[v as usize] = n_slots;
-            n_slots += 1;
-        }
-        imports[c].push(v);
-    };
-    for (i, op) in tape.ops.iter().enumerate() {
-        for v in operands(op).into_iter().flatten() {
-            use_in(v, chunk_of(i), &mut slot);
-        }
-    }
-    for &o in &tape.outputs {
-        use_in(o, n_chunks, &mut slot);
-    }
-    for im in &mut imports {
-        im.sort_unstable();
-        im.dedup();
-    }
+    let (slot, n_slots, imports) = chunk_imports(tape, n_chunks);
     let nsl = proc_macro2::Literal::usize_unsuffixed(n_slots.max(1));
     let mut stmts: Vec<syn::Stmt> = vec![syn::parse_quote!(let mut w: [f64; #nsl] = [0.0; #nsl];)];
     let load = |v: u32| {
@@ -467,21 +482,12 @@ fn info_tokens(meta: &ModelInfo) -> TokenStream {
     }
 }
 
-/// The whole generated file for one model, as tokens.
-fn emit_skeleton(m: &CompiledModel) -> TokenStream {
-    let meta = &m.meta;
-    let n = meta.coordinates.len();
-    let np = meta.params.len();
-    let nrep = meta.report_len();
-    let ty = format_ident!("{}", type_name(&meta.name));
-    let pty = format_ident!("{}Params", type_name(&meta.name));
-    let nder = meta.derived.len();
-
+/// The struct of the free parameters, `pty`: a field each (documented
+/// with its unit), the model file's defaults, and the conversions from and
+/// to the layout the `Model` methods take.
+fn params_struct(meta: &ModelInfo, pty: &Ident) -> TokenStream {
     let name = &meta.name;
-    let title = &meta.title;
-    let info = info_tokens(meta);
-    let nkin = Literal::usize_unsuffixed(meta.kinetic.len());
-    let ndamp = Literal::usize_unsuffixed(meta.damping.len());
+    let np = meta.params.len();
     let pfields: Vec<Ident> = meta
         .params
         .iter()
@@ -500,24 +506,75 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
         .collect();
     let pdefaults: Vec<TokenStream> = meta.params.iter().map(|p| lit(p.default)).collect();
     let pidx: Vec<Literal> = (0..np).map(Literal::usize_unsuffixed).collect();
-    let nl = Literal::usize_unsuffixed(n);
     let npl = Literal::usize_unsuffixed(np);
-    let nloss = Literal::usize_unsuffixed(meta.loss.len());
-    // Only a model with a loss factor overrides the default (nothing).
-    let loss_fn = if meta.loss.is_empty() {
-        quote!()
-    } else {
-        quote! {
-            fn loss_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
-                assert!(q.len() == #nl && p.len() == #npl && out.len() >= #nloss * #nl * #nl);
+    let pdoc = format!(" Free parameters of the `{name}` model, with the model file's defaults.");
+
+    quote! {
+        #[doc = #pdoc]
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct #pty {
+            #(#[doc = #pdocs] pub #pfields: f64,)*
+        }
+
+        impl Default for #pty {
+            fn default() -> Self {
+                #pty { #(#pfields: #pdefaults,)* }
             }
         }
-    };
+
+        impl #pty {
+            /// The parameters in model-file order (the layout `Model` methods take).
+            pub fn to_array(&self) -> [f64; #npl] {
+                [#(self.#pfields),*]
+            }
+
+            /// From a slice in model-file order.
+            pub fn from_slice(p: &[f64]) -> Self {
+                #pty { #(#pfields: p[#pidx],)* }
+            }
+        }
+    }
+}
+
+/// The skeleton of `loss_terms`: only a model with a loss factor
+/// overrides the default (nothing).
+fn loss_fn(meta: &ModelInfo) -> TokenStream {
+    if meta.loss.is_empty() {
+        return quote!();
+    }
+    let nl = Literal::usize_unsuffixed(meta.coordinates.len());
+    let npl = Literal::usize_unsuffixed(meta.params.len());
+    let nloss = Literal::usize_unsuffixed(meta.loss.len());
+    quote! {
+        fn loss_terms(&self, q: &[f64], omega: f64, p: &[f64], out: &mut [f64]) {
+            assert!(q.len() == #nl && p.len() == #npl && out.len() >= #nloss * #nl * #nl);
+        }
+    }
+}
+
+/// The whole generated file for one model, as tokens.
+fn emit_skeleton(m: &CompiledModel) -> TokenStream {
+    let meta = &m.meta;
+    let n = meta.coordinates.len();
+    let np = meta.params.len();
+    let nrep = meta.report_len();
+    let ty = format_ident!("{}", type_name(&meta.name));
+    let pty = format_ident!("{}Params", type_name(&meta.name));
+    let nder = meta.derived.len();
+
+    let name = &meta.name;
+    let title = &meta.title;
+    let info = info_tokens(meta);
+    let nkin = Literal::usize_unsuffixed(meta.kinetic.len());
+    let ndamp = Literal::usize_unsuffixed(meta.damping.len());
+    let nl = Literal::usize_unsuffixed(n);
+    let npl = Literal::usize_unsuffixed(np);
+    let loss_fn = loss_fn(meta);
     let nrl = Literal::usize_unsuffixed(nrep);
     let ndl = Literal::usize_unsuffixed(nder);
     let ops = Literal::usize_unsuffixed(m.matrices.counts.tape);
     let doc = format!(" The `{name}` model: {title}");
-    let pdoc = format!(" Free parameters of the `{name}` model, with the model file's defaults.");
+    let params = params_struct(meta, &pty);
 
     quote! {
         #[doc = #doc]
@@ -556,29 +613,7 @@ fn emit_skeleton(m: &CompiledModel) -> TokenStream {
             }
         }
 
-        #[doc = #pdoc]
-        #[derive(Debug, Clone, Copy, PartialEq)]
-        pub struct #pty {
-            #(#[doc = #pdocs] pub #pfields: f64,)*
-        }
-
-        impl Default for #pty {
-            fn default() -> Self {
-                #pty { #(#pfields: #pdefaults,)* }
-            }
-        }
-
-        impl #pty {
-            /// The parameters in model-file order (the layout `Model` methods take).
-            pub fn to_array(&self) -> [f64; #npl] {
-                [#(self.#pfields),*]
-            }
-
-            /// From a slice in model-file order.
-            pub fn from_slice(p: &[f64]) -> Self {
-                #pty { #(#pfields: p[#pidx],)* }
-            }
-        }
+        #params
 
         #[inline]
         fn recip0(x: f64) -> f64 {

@@ -17,6 +17,7 @@
 //!
 //! The same compilation can be run at run time ([`compile_str`]) and its
 //! tapes interpreted, so a model file works without a rebuild.
+#![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod derive;

@@ -348,54 +348,47 @@ impl<'a> Lower<'a> {
     pub(super) fn check_ranges(&mut self, vars: &mut Variables<'a>) -> Vec<Option<ParamRange>> {
         let src = self.src;
         for (k, s, value, r) in std::mem::take(&mut vars.ranges) {
-            let name = &s.name.text;
-            match self.range(r, name) {
-                Some(range) => {
-                    if !range.contains(vars.params[k].default) {
-                        let shown = &src[r.span.start..r.span.end];
-                        let default = &src[value.span.start..value.span.end];
-                        self.value_outside(
-                            "E0115",
-                            ("default", ""),
-                            name,
-                            default,
-                            value.span,
-                            shown,
-                            r.span,
-                        );
-                    }
-                    vars.params[k].range = Some(range);
-                }
-                None => self.ensure_reported(s),
-            }
+            let written = (&src[value.span.start..value.span.end], value.span);
+            let default = vars.params[k].default;
+            vars.params[k].range =
+                self.checked_range(s, r, default, written, "E0115", ("default", ""));
         }
         let mut coord_ranges = vec![None; vars.coords.len()];
         for (k, s, st, r) in std::mem::take(&mut vars.coord_ranges) {
-            let name = &s.name.text;
-            match self.range(r, name) {
-                Some(range) => {
-                    if !range.contains(vars.start[k]) {
-                        let shown = &src[r.span.start..r.span.end];
-                        let (value, at) = match st {
-                            Some(e) => (&src[e.span.start..e.span.end], e.span),
-                            None => ("0 (no `start` given)", s.name.span),
-                        };
-                        self.value_outside(
-                            "E0117",
-                            ("start", " (`start VALUE`)"),
-                            name,
-                            value,
-                            at,
-                            shown,
-                            r.span,
-                        );
-                    }
-                    coord_ranges[k] = Some(range);
-                }
-                None => self.ensure_reported(s),
-            }
+            let written = match st {
+                Some(e) => (&src[e.span.start..e.span.end], e.span),
+                None => ("0 (no `start` given)", s.name.span),
+            };
+            let what = ("start", " (`start VALUE`)");
+            coord_ranges[k] = self.checked_range(s, r, vars.start[k], written, "E0117", what);
         }
         coord_ranges
+    }
+
+    /// The declared range `r` of statement `s`'s name, holding `value`
+    /// (`written` so at a place) or error `code` (`what` it is and how to
+    /// write one, as [`Lower::value_outside`] takes them); `None` if the
+    /// range itself is wrong (reported).
+    fn checked_range(
+        &mut self,
+        s: &Stmt,
+        r: &RangeDecl,
+        value: f64,
+        (written, at): (&str, Span),
+        code: &'static str,
+        what: (&str, &str),
+    ) -> Option<ParamRange> {
+        let name = &s.name.text;
+        let Some(range) = self.range(r, name) else {
+            self.ensure_reported(s);
+            return None;
+        };
+        if !range.contains(value) {
+            let src = self.src;
+            let shown = &src[r.span.start..r.span.end];
+            self.value_outside(code, what, name, written, at, shown, r.span);
+        }
+        Some(range)
     }
 
     /// The valid range of parameter `name`, or `None` (reported) if an end
