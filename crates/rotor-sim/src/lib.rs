@@ -155,12 +155,10 @@ pub mod response;
 pub mod scan;
 pub mod sensitivity;
 pub mod stability;
+pub mod sweep;
 pub mod tracking;
 
-pub use campbell::{
-    Campbell, CampbellOptions, Parallelism, PointFailure, campbell, campbell_serial,
-    campbell_with_progress,
-};
+pub use campbell::{Campbell, CampbellOptions, campbell, campbell_serial, campbell_with_progress};
 pub use cmrr::{
     CmrrLine, CmrrPoint, CmrrSetup, CmrrSignal, MinimumSkipped, cmrr_minima, cmrr_sweep,
 };
@@ -180,6 +178,7 @@ pub use sensitivity::{ModeSensitivity, Sensitivities, sensitivities};
 pub use stability::{
     Growth, InstabilityKind, Region, Stability, StabilityOptions, instability_regions,
 };
+pub use sweep::{Parallelism, PointFailure};
 pub use tracking::{TrackedMode, TrackingMetric};
 
 /// ω_s (rad/s) of a spin ν_s in Hz: `2π ν_s`.

@@ -1,0 +1,146 @@
+//! H(f): the dynamic stiffness `Z(Ω)` of a [`Plant`] factored per frequency
+//! (a complex LU), its solves, and the reusable [`Workspace`].
+
+use faer::c64;
+
+use super::Plant;
+use crate::Size;
+use crate::dense::{lu_factor, lu_solve};
+use crate::error::{SimError, rad};
+
+impl Plant {
+    /// The dynamic stiffness `Z(Ω) = −Ω² M − iΩ (C2 + B1) − (A2 + A1)` at
+    /// `f_hz`, into `z` (n × n, row-major).
+    fn dynamic_stiffness(&self, f_hz: f64, z: &mut Vec<c64>) {
+        let mt = &self.matrices;
+        let w = rad(f_hz);
+        z.clear();
+        z.extend((0..mt.m.len()).map(|e| {
+            c64::new(
+                -w * w * mt.m[e] - (mt.a2[e] + mt.a1[e]),
+                -w * (mt.c2[e] + mt.b1[e]),
+            )
+        }));
+        if !self.loss_sum.is_empty() {
+            // The viscous equivalents swapped for the structural loss.
+            let c = crate::hysteretic::frequency_factor(f_hz, self.spin_hz);
+            for (z, k) in z.iter_mut().zip(&self.loss_sum) {
+                z.im += c * k;
+            }
+        }
+    }
+
+    /// `Z(Ω)⁻¹ R` for the real `n × w` block `rhs`, into `x` (complex, n × w).
+    fn solve(&self, f_hz: f64, rhs: &[f64], w: usize, ws: &mut Workspace) -> Result<(), SimError> {
+        self.dynamic_stiffness(f_hz, &mut ws.z);
+        self.factor_into_x(f_hz, rhs, w, ws)
+    }
+
+    /// `Z(Ω)⁻ᵀ r` for one real right-hand side `r`, into `ws.x`.
+    pub(super) fn solve_transposed(
+        &self,
+        f_hz: f64,
+        rhs: &[f64],
+        ws: &mut Workspace,
+    ) -> Result<(), SimError> {
+        let n = self.n();
+        self.dynamic_stiffness(f_hz, &mut ws.z);
+        for j in 0..n {
+            for k in j + 1..n {
+                ws.z.swap(j * n + k, k * n + j);
+            }
+        }
+        self.factor_into_x(f_hz, rhs, 1, ws)
+    }
+
+    /// Factor `ws.z` and solve it for the real `n × w` block `rhs`, into `ws.x`.
+    fn factor_into_x(
+        &self,
+        f_hz: f64,
+        rhs: &[f64],
+        w: usize,
+        ws: &mut Workspace,
+    ) -> Result<(), SimError> {
+        let n = self.n();
+        ws.piv.resize(n, 0);
+        ws.x.clear();
+        ws.x.extend(rhs.iter().map(|&v| c64::new(v, 0.0)));
+        // (With the size known at compile time for small models: unrolled.)
+        let regular =
+            with_size!(n, s => factor_solve(s.get(), &mut ws.z, &mut ws.piv, &mut ws.x, w));
+        if !regular {
+            return Err(SimError::InvalidArgument(format!(
+                "the dynamic stiffness is singular at f = {} Hz (ν_s = {} Hz): \
+                 an undamped mode sits exactly at this frequency",
+                crate::Num(f_hz),
+                crate::Num(self.spin_hz)
+            )));
+        }
+        if ws.x.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())) {
+            return Err(SimError::NonFinite {
+                spin_hz: self.spin_hz,
+                quantity: format!("the response at f = {} Hz", crate::Num(f_hz)),
+            });
+        }
+        Ok(())
+    }
+
+    /// `H(f) = C Z(Ω)⁻¹ B` (outputs × inputs, row-major) into `h`.
+    pub fn transfer_into(
+        &self,
+        f_hz: f64,
+        ws: &mut Workspace,
+        h: &mut Vec<c64>,
+    ) -> Result<(), SimError> {
+        let (n, m, p) = (self.n(), self.inputs.len(), self.outputs.len());
+        self.solve(f_hz, &self.b, m, ws)?;
+        h.clear();
+        for r in 0..p {
+            for k in 0..m {
+                let mut s = c64::new(0.0, 0.0);
+                for j in 0..n {
+                    s += ws.x[j * m + k] * self.c[r * n + j];
+                }
+                h.push(s);
+            }
+        }
+        Ok(())
+    }
+
+    /// `H(f)` (outputs × inputs, row-major).
+    pub fn transfer(&self, f_hz: f64) -> Result<Vec<c64>, SimError> {
+        let mut h = Vec::new();
+        self.transfer_into(f_hz, &mut Workspace::default(), &mut h)?;
+        Ok(h)
+    }
+
+    /// `H(f)` at each frequency: one block of outputs × inputs per frequency.
+    pub fn frequency_response(&self, freqs_hz: &[f64]) -> Result<Vec<Vec<c64>>, SimError> {
+        let mut ws = Workspace::default();
+        freqs_hz
+            .iter()
+            .map(|&f| {
+                let mut h = Vec::new();
+                self.transfer_into(f, &mut ws, &mut h).map(|()| h)
+            })
+            .collect()
+    }
+}
+
+/// Factor `z` and solve `z X = x` in place; `false` when `z` is singular.
+#[inline(always)]
+fn factor_solve(n: usize, z: &mut [c64], piv: &mut [usize], x: &mut [c64], w: usize) -> bool {
+    if !lu_factor(n, z, piv) {
+        return false;
+    }
+    lu_solve(n, z, piv, x, w);
+    true
+}
+
+/// Reusable buffers for the per-frequency solves.
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    z: Vec<c64>,
+    piv: Vec<usize>,
+    pub(super) x: Vec<c64>,
+}
