@@ -145,94 +145,8 @@ impl Tape {
             });
         };
         let nodes: Vec<Node> = ctx.a.borrow().nodes[..=top.index()].to_vec();
-        let n = nodes.len();
-        // Fused shapes: a node's operands after peepholes.
-        let fused = |i: usize| -> Fused {
-            let node = nodes[i];
-            match node {
-                Node::Add(a, b) => match (nodes[a.index()], nodes[b.index()]) {
-                    (_, Node::Neg(y)) => Fused::Sub(a, y),
-                    (Node::Neg(x), _) => Fused::Sub(b, x),
-                    _ => Fused::Plain(node),
-                },
-                Node::Mul(a, b) => match (nodes[a.index()], nodes[b.index()]) {
-                    (_, Node::Inv(y)) => Fused::Div(a, y),
-                    (Node::Inv(x), _) => Fused::Div(b, x),
-                    _ if a == b => Fused::Square(a),
-                    _ => Fused::Plain(node),
-                },
-                Node::Powi(a, 2) => Fused::Square(a),
-                _ => Fused::Plain(node),
-            }
-        };
-        let mut need = vec![false; n];
-        for o in outputs {
-            need[o.index()] = true;
-        }
-        for i in (0..n).rev() {
-            if !need[i] {
-                continue;
-            }
-            match fused(i) {
-                Fused::Sub(a, b) | Fused::Div(a, b) => {
-                    need[a.index()] = true;
-                    need[b.index()] = true;
-                }
-                Fused::Square(a) => need[a.index()] = true,
-                Fused::Plain(node) => {
-                    for c in node.children() {
-                        need[c.index()] = true;
-                    }
-                }
-            }
-        }
-        let input_index: std::collections::HashMap<Id, u32> = inputs
-            .iter()
-            .enumerate()
-            .rev()
-            .map(|(k, &x)| (x, k as u32))
-            .collect();
-        let mut slot = vec![u32::MAX; n];
-        let mut ops = Vec::new();
-        for i in 0..n {
-            if !need[i] {
-                continue;
-            }
-            let s = |id: Id| slot[id.index()];
-            let op = match fused(i) {
-                Fused::Sub(a, b) => Op::Sub(s(a), s(b)),
-                Fused::Div(a, b) => Op::Div(s(a), s(b)),
-                Fused::Square(a) => Op::Square(s(a)),
-                Fused::Plain(node) => match node {
-                    Node::Const(b) => Op::Const(f64::from_bits(b)),
-                    Node::Sym(_) => {
-                        let id = Id(i as u32);
-                        match input_index.get(&id) {
-                            Some(&k) => Op::Input(k),
-                            None => {
-                                return Err(TapeError::UnboundSymbol(
-                                    ctx.symbol_name(id).unwrap_or_default(),
-                                ));
-                            }
-                        }
-                    }
-                    Node::Add(a, b) => Op::Add(s(a), s(b)),
-                    Node::Mul(a, b) => Op::Mul(s(a), s(b)),
-                    Node::Neg(a) => Op::Neg(s(a)),
-                    Node::Inv(a) => Op::Recip(s(a)),
-                    Node::Powi(a, k) => Op::Powi(s(a), k),
-                    Node::Powf(a, b) => Op::Powf(s(a), s(b)),
-                    Node::Sin(a) => Op::Sin(s(a)),
-                    Node::Cos(a) => Op::Cos(s(a)),
-                    Node::Sqrt(a) => Op::Sqrt(s(a)),
-                    Node::Exp(a) => Op::Exp(s(a)),
-                    Node::Ln(a) => Op::Ln(s(a)),
-                    Node::Recip0(a) => Op::Recip0(s(a)),
-                },
-            };
-            slot[i] = ops.len() as u32;
-            ops.push(op);
-        }
+        let need = needed(&nodes, outputs);
+        let (ops, slot) = emit(ctx, &nodes, &need, inputs)?;
         let tree = ctx.tree_op_count(outputs);
         let outputs: Vec<u32> = outputs.iter().map(|o| slot[o.index()]).collect();
         let tape_ops = ops.iter().map(Op::cost).sum();
@@ -307,4 +221,112 @@ enum Fused {
     Div(Id, Id),
     Square(Id),
     Plain(Node),
+}
+
+/// A node's operands after peepholes: `a + (−b)` is `a − b`, `a · b⁻¹` is
+/// `a / b`, `a · a` and `a²` are squares.
+fn fused(nodes: &[Node], i: usize) -> Fused {
+    let node = nodes[i];
+    match node {
+        Node::Add(a, b) => match (nodes[a.index()], nodes[b.index()]) {
+            (_, Node::Neg(y)) => Fused::Sub(a, y),
+            (Node::Neg(x), _) => Fused::Sub(b, x),
+            _ => Fused::Plain(node),
+        },
+        Node::Mul(a, b) => match (nodes[a.index()], nodes[b.index()]) {
+            (_, Node::Inv(y)) => Fused::Div(a, y),
+            (Node::Inv(x), _) => Fused::Div(b, x),
+            _ if a == b => Fused::Square(a),
+            _ => Fused::Plain(node),
+        },
+        Node::Powi(a, 2) => Fused::Square(a),
+        _ => Fused::Plain(node),
+    }
+}
+
+/// Which nodes the tape computes: the outputs and, through their fused
+/// operands, everything they read.
+fn needed(nodes: &[Node], outputs: &[Id]) -> Vec<bool> {
+    let n = nodes.len();
+    let mut need = vec![false; n];
+    for o in outputs {
+        need[o.index()] = true;
+    }
+    for i in (0..n).rev() {
+        if !need[i] {
+            continue;
+        }
+        match fused(nodes, i) {
+            Fused::Sub(a, b) | Fused::Div(a, b) => {
+                need[a.index()] = true;
+                need[b.index()] = true;
+            }
+            Fused::Square(a) => need[a.index()] = true,
+            Fused::Plain(node) => {
+                for c in node.children() {
+                    need[c.index()] = true;
+                }
+            }
+        }
+    }
+    need
+}
+
+/// The instructions of the needed nodes, in arena order, and each node's
+/// slot in them (`u32::MAX` for nodes not computed).
+fn emit(
+    ctx: &Ctx,
+    nodes: &[Node],
+    need: &[bool],
+    inputs: &[Id],
+) -> Result<(Vec<Op>, Vec<u32>), TapeError> {
+    let n = nodes.len();
+    let input_index: std::collections::HashMap<Id, u32> = inputs
+        .iter()
+        .enumerate()
+        .rev()
+        .map(|(k, &x)| (x, k as u32))
+        .collect();
+    let mut slot = vec![u32::MAX; n];
+    let mut ops = Vec::new();
+    for i in 0..n {
+        if !need[i] {
+            continue;
+        }
+        let s = |id: Id| slot[id.index()];
+        let op = match fused(nodes, i) {
+            Fused::Sub(a, b) => Op::Sub(s(a), s(b)),
+            Fused::Div(a, b) => Op::Div(s(a), s(b)),
+            Fused::Square(a) => Op::Square(s(a)),
+            Fused::Plain(node) => match node {
+                Node::Const(b) => Op::Const(f64::from_bits(b)),
+                Node::Sym(_) => {
+                    let id = Id(i as u32);
+                    match input_index.get(&id) {
+                        Some(&k) => Op::Input(k),
+                        None => {
+                            return Err(TapeError::UnboundSymbol(
+                                ctx.symbol_name(id).unwrap_or_default(),
+                            ));
+                        }
+                    }
+                }
+                Node::Add(a, b) => Op::Add(s(a), s(b)),
+                Node::Mul(a, b) => Op::Mul(s(a), s(b)),
+                Node::Neg(a) => Op::Neg(s(a)),
+                Node::Inv(a) => Op::Recip(s(a)),
+                Node::Powi(a, k) => Op::Powi(s(a), k),
+                Node::Powf(a, b) => Op::Powf(s(a), s(b)),
+                Node::Sin(a) => Op::Sin(s(a)),
+                Node::Cos(a) => Op::Cos(s(a)),
+                Node::Sqrt(a) => Op::Sqrt(s(a)),
+                Node::Exp(a) => Op::Exp(s(a)),
+                Node::Ln(a) => Op::Ln(s(a)),
+                Node::Recip0(a) => Op::Recip0(s(a)),
+            },
+        };
+        slot[i] = ops.len() as u32;
+        ops.push(op);
+    }
+    Ok((ops, slot))
 }
