@@ -390,40 +390,7 @@ fn evaluate(
     info.check_params(p)
         .map_err(|e| SimError::InvalidArgument(e.to_string()))?;
     match analysis {
-        Analysis::Modes { spin_hz } => {
-            let q = equilibrium(model, p, *spin_hz, start)?;
-            // The eigenpairs continue from the neighbours', as a Campbell
-            // sweep's do, in the metric of the block's first point.
-            let (mut older, whitening) =
-                carry.map_or_else(Default::default, |c| (c.modes, c.whitening));
-            let history: Vec<&Modes> = older.iter().collect();
-            let hint = (!history.is_empty()).then(|| Hint {
-                history: &history,
-                whitening: Some(&whitening),
-            });
-            let m = modes_from(model, &q, *spin_hz, p, &ModeOptions::default(), hint)?;
-            let nu = m.modes.iter().map(|m| m.freq_hz);
-            let values = nu.chain(m.modes.iter().map(|m| m.re)).collect();
-            let whitening = if history.is_empty() {
-                m.energy_whitening.clone()
-            } else {
-                whitening
-            };
-            // The oldest modes' buffers go back to the pool for the next
-            // point's (as in a Campbell sweep).
-            while older.len() >= SCAN_HISTORY {
-                if let Some(old) = older.pop() {
-                    crate::modes::recycle(old);
-                }
-            }
-            older.insert(0, m);
-            let carry = Carry {
-                q,
-                modes: older,
-                whitening,
-            };
-            Ok(Evaluated::complete(values, Some(carry)))
-        }
+        Analysis::Modes { spin_hz } => evaluate_modes(model, p, *spin_hz, carry),
         Analysis::Cmrr { spin_hz, setup } => {
             let q = equilibrium(model, p, *spin_hz, start)?;
             let values = vec![cmrr_at(model, p, setup, *spin_hz, &q)?.cmrr];
@@ -444,52 +411,103 @@ fn evaluate(
             from_hz,
             to_hz,
             step_hz,
-        } => {
-            let opts = StabilityOptions {
-                step_hz: *step_hz,
-                parallelism: Parallelism::Serial,
-                ..StabilityOptions::default()
-            };
-            let st = instability_regions(model, p, *from_hz, *to_hz, &info.initial_guess, &opts)?;
-            if st.scan.is_empty() {
-                return Err(st.failures.first().map_or_else(
-                    || SimError::InvalidArgument("no spin of the range could be computed".into()),
-                    |f| f.error.clone(),
-                ));
-            }
-            // No region: the widest region's edges and the largest growth
-            // are NaN (written as empty cells), the count is 0.
-            let widest = st
-                .regions
-                .iter()
-                .max_by(|a, b| (a.to_hz - a.from_hz).total_cmp(&(b.to_hz - b.from_hz)));
-            let growth = st
-                .regions
-                .iter()
-                .max_by(|a, b| a.max_growth.total_cmp(&b.max_growth));
-            let values = vec![
-                st.regions.len() as f64,
-                widest.map_or(f64::NAN, |r| r.from_hz),
-                widest.map_or(f64::NAN, |r| r.to_hz),
-                growth.map_or(f64::NAN, |r| r.max_growth),
-                growth.map_or(f64::NAN, |r| r.max_growth_at_hz),
-            ];
-            // Spins that failed leave the search incomplete: said in the
-            // point's status, beside the values found.
-            let incomplete = st.failures.first().map(|f| {
-                format!(
-                    "incomplete: {} of {} spins failed (the first at {} Hz: {})",
-                    st.failures.len(),
-                    st.attempted,
-                    f.spin_hz,
-                    f.message
-                )
-            });
-            Ok(Evaluated {
-                values,
-                incomplete,
-                carry: None,
-            })
+        } => evaluate_instability(model, p, (*from_hz, *to_hz), *step_hz),
+    }
+}
+
+/// [`evaluate`] of [`Analysis::Modes`]: the eigenpairs continued from the
+/// neighbours' in `carry`, which then holds this point's too.
+fn evaluate_modes(
+    model: &dyn Model,
+    p: &[f64],
+    spin_hz: f64,
+    carry: Option<Carry>,
+) -> Result<Evaluated, SimError> {
+    let start = carry.as_ref().map(|c| c.q.as_slice());
+    let q = equilibrium(model, p, spin_hz, start)?;
+    // The eigenpairs continue from the neighbours', as a Campbell
+    // sweep's do, in the metric of the block's first point.
+    let (mut older, whitening) = carry.map_or_else(Default::default, |c| (c.modes, c.whitening));
+    let history: Vec<&Modes> = older.iter().collect();
+    let hint = (!history.is_empty()).then(|| Hint {
+        history: &history,
+        whitening: Some(&whitening),
+    });
+    let m = modes_from(model, &q, spin_hz, p, &ModeOptions::default(), hint)?;
+    let nu = m.modes.iter().map(|m| m.freq_hz);
+    let values = nu.chain(m.modes.iter().map(|m| m.re)).collect();
+    let whitening = if history.is_empty() {
+        m.energy_whitening.clone()
+    } else {
+        whitening
+    };
+    // The oldest modes' buffers go back to the pool for the next
+    // point's (as in a Campbell sweep).
+    while older.len() >= SCAN_HISTORY {
+        if let Some(old) = older.pop() {
+            crate::modes::recycle(old);
         }
     }
+    older.insert(0, m);
+    let carry = Carry {
+        q,
+        modes: older,
+        whitening,
+    };
+    Ok(Evaluated::complete(values, Some(carry)))
+}
+
+/// [`evaluate`] of [`Analysis::Instability`] over `from_hz..to_hz`.
+fn evaluate_instability(
+    model: &dyn Model,
+    p: &[f64],
+    (from_hz, to_hz): (f64, f64),
+    step_hz: f64,
+) -> Result<Evaluated, SimError> {
+    let info = model.info();
+    let opts = StabilityOptions {
+        step_hz,
+        parallelism: Parallelism::Serial,
+        ..StabilityOptions::default()
+    };
+    let st = instability_regions(model, p, from_hz, to_hz, &info.initial_guess, &opts)?;
+    if st.scan.is_empty() {
+        return Err(st.failures.first().map_or_else(
+            || SimError::InvalidArgument("no spin of the range could be computed".into()),
+            |f| f.error.clone(),
+        ));
+    }
+    // No region: the widest region's edges and the largest growth
+    // are NaN (written as empty cells), the count is 0.
+    let widest = st
+        .regions
+        .iter()
+        .max_by(|a, b| (a.to_hz - a.from_hz).total_cmp(&(b.to_hz - b.from_hz)));
+    let growth = st
+        .regions
+        .iter()
+        .max_by(|a, b| a.max_growth.total_cmp(&b.max_growth));
+    let values = vec![
+        st.regions.len() as f64,
+        widest.map_or(f64::NAN, |r| r.from_hz),
+        widest.map_or(f64::NAN, |r| r.to_hz),
+        growth.map_or(f64::NAN, |r| r.max_growth),
+        growth.map_or(f64::NAN, |r| r.max_growth_at_hz),
+    ];
+    // Spins that failed leave the search incomplete: said in the
+    // point's status, beside the values found.
+    let incomplete = st.failures.first().map(|f| {
+        format!(
+            "incomplete: {} of {} spins failed (the first at {} Hz: {})",
+            st.failures.len(),
+            st.attempted,
+            f.spin_hz,
+            f.message
+        )
+    });
+    Ok(Evaluated {
+        values,
+        incomplete,
+        carry: None,
+    })
 }
