@@ -20,7 +20,7 @@ use rotor::interp::InterpretedModel;
 use rotor_sim::campbell::campbell_serial;
 use rotor_sim::eigen::{eigen, eigen_schur};
 use rotor_sim::linear::state_matrix;
-use rotor_sim::modes::{Hint, modes, modes_of_state_from};
+use rotor_sim::modes::{Hint, modes, modes_of_state_with_hint};
 use rotor_sim::refine::{HISTORY, refine};
 use rotor_sim::tracking::track;
 use rotor_sim::{CampbellOptions, Equilibrium, Matrices, Model, omega_of_hz};
@@ -175,7 +175,7 @@ fn bench(c: &mut Criterion) {
                 history: &history,
                 whitening: Some(&got[from].energy_whitening),
             });
-            let md = modes_of_state_from(info, a, jac, &m.m, eq.spin_hz, &opts.modes, hint)
+            let md = modes_of_state_with_hint(info, a, jac, &m.m, eq.spin_hz, &opts.modes, hint)
                 .expect("modes");
             got.push(md);
         }

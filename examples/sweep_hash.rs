@@ -14,7 +14,7 @@
 //! later build can `--compare FILE` and print the largest relative difference.
 
 use rotor_sim::campbell::{CHUNK, campbell_serial};
-use rotor_sim::modes::{Hint, Mode, Modes, modes, modes_of_state_from};
+use rotor_sim::modes::{Hint, Mode, Modes, modes, modes_of_state_with_hint};
 use rotor_sim::refine::HISTORY;
 use rotor_sim::{CampbellOptions, Matrices, Model, c64, omega_of_hz};
 
@@ -186,8 +186,8 @@ fn fingerprint(fp: &mut Fingerprint, name: &str, points: usize, a: f64, b: f64) 
             history: &history,
             whitening: Some(&got[from].energy_whitening),
         });
-        let md =
-            modes_of_state_from(info, &a, &j, &m.m, eq.spin_hz, &opts.modes, hint).expect("modes");
+        let md = modes_of_state_with_hint(info, &a, &j, &m.m, eq.spin_hz, &opts.modes, hint)
+            .expect("modes");
         if k % 7 == 0 {
             scratch.push(modes(model, &eq.q, eq.spin_hz, &p, &opts.modes).expect("modes"));
         }

@@ -19,7 +19,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 
 use crate::cmrr::{CmrrSetup, cmrr_at};
-use crate::modes::{Hint, ModeOptions, Modes, modes_from};
+use crate::modes::{Hint, ModeOptions, Modes, modes_with_hint};
 use crate::number::Num;
 use crate::stability::{StabilityOptions, instability_regions};
 use crate::{EquilibriumOptions, Model, Parallelism, SimError, omega_of_hz, solve_equilibrium};
@@ -433,7 +433,7 @@ fn evaluate_modes(
         history: &history,
         whitening: Some(&whitening),
     });
-    let m = modes_from(model, &q, spin_hz, p, &ModeOptions::default(), hint)?;
+    let m = modes_with_hint(model, &q, spin_hz, p, &ModeOptions::default(), hint)?;
     let nu = m.modes.iter().map(|m| m.freq_hz);
     let values = nu.chain(m.modes.iter().map(|m| m.re)).collect();
     let whitening = if history.is_empty() {

@@ -6,7 +6,7 @@
 use crate::equilibrium::Equilibrium;
 use crate::error::SimError;
 use crate::model::Model;
-use crate::modes::{Hint, ModeOptions, Modes, modes_from};
+use crate::modes::{Hint, ModeOptions, Modes, modes_with_hint};
 use crate::refine::HISTORY;
 use rayon::prelude::*;
 
@@ -152,7 +152,7 @@ pub(crate) fn analyze_chunk_with(
             whitening: whitening.as_deref(),
         });
         let r = match eq {
-            Ok(eq) => modes_from(model, &eq.q, eq.spin_hz, params, opts, hint),
+            Ok(eq) => modes_with_hint(model, &eq.q, eq.spin_hz, params, opts, hint),
             Err(e) => Err(e.clone()),
         };
         if let (None, Ok(m)) = (&whitening, &r) {

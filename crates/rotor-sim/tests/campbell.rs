@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use rotor_sim::campbell::campbell_serial;
-use rotor_sim::modes::{EigenPath, Hint, modes, modes_from};
+use rotor_sim::modes::{EigenPath, Hint, modes, modes_with_hint};
 use rotor_sim::tracking::{mac, track};
 use rotor_sim::{CampbellOptions, Model, Parallelism, SimError, TrackingMetric, Whirl, campbell};
 
@@ -244,7 +244,7 @@ fn continued_eigenpairs_match_those_from_scratch() {
                 history: &history,
                 whitening: None,
             });
-            let md = modes_from(m, &eq.q, eq.spin_hz, &p, &Default::default(), hint).unwrap();
+            let md = modes_with_hint(m, &eq.q, eq.spin_hz, &p, &Default::default(), hint).unwrap();
             let md0 = modes(m, &eq.q, eq.spin_hz, &p, &Default::default()).unwrap();
             refined += (md.eigen_path == EigenPath::Refined) as usize;
             assert_eq!(md0.eigen_path, EigenPath::Hessenberg);

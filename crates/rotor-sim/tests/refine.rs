@@ -4,7 +4,7 @@
 mod common;
 
 use common::info;
-use rotor_sim::modes::{EigenPath, Hint, ModeOptions, Modes, modes, modes_from};
+use rotor_sim::modes::{EigenPath, Hint, ModeOptions, Modes, modes, modes_with_hint};
 use rotor_sim::refine::HISTORY;
 use rotor_sim::{Matrices, Model, ModelInfo};
 
@@ -130,7 +130,7 @@ fn twenty_coordinates_are_continued_to_the_eigenpairs_from_scratch() {
             history: &history,
             whitening: None,
         });
-        let md = modes_from(&model, &q, nu, &p, &opts, hint).expect("continued modes");
+        let md = modes_with_hint(&model, &q, nu, &p, &opts, hint).expect("continued modes");
         let scratch = modes(&model, &q, nu, &p, &opts).expect("modes from scratch");
         assert_ne!(scratch.eigen_path, EigenPath::Refined);
         assert_eq!(md.modes.len(), 2 * N);

@@ -196,7 +196,7 @@ pub fn not_isolated(
         &r,
         opts.singular_rcond,
         opts.degenerate_column,
-        false,
+        None,
     ) {
         Ok(_) => None,
         Err(Singular { rcond, null }) => Some((

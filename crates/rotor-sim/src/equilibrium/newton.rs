@@ -1,7 +1,7 @@
 //! One Newton solve at one spin: the iteration, its line search and its end.
 
 use super::step::{
-    CHORD_MAX_STEP, NewtonStep, Singular, degenerate, final_chord_step, newton_step,
+    CHORD_MAX_STEP, LuWork, NewtonStep, Singular, degenerate, final_chord_step, newton_step,
     scaled_column_max,
 };
 use super::{Equilibrium, EquilibriumOptions};
@@ -87,6 +87,8 @@ struct NewtonScratch {
     q_try: Vec<f64>,
     r_old: Vec<f64>,
     jac_old: Vec<f64>,
+    /// The LU factors of the last LU step, for the chord step.
+    lu: LuWork,
 }
 
 thread_local! {
@@ -143,6 +145,7 @@ fn solve_newton_in(
         q_try,
         r_old,
         jac_old,
+        lu: lu_work,
     } = scratch;
     for (b, len) in [
         (&mut *r, n),
@@ -165,6 +168,7 @@ fn solve_newton_in(
         },
         opts,
         lu,
+        lu_work,
         q: start.to_vec(),
         q_try,
         r_old,
@@ -196,6 +200,8 @@ struct Newton<'a> {
     opts: &'a EquilibriumOptions,
     /// LU steps where the Jacobian is well conditioned (else SVD only).
     lu: bool,
+    /// The factors of the last LU step ([`final_chord_step`] reuses them).
+    lu_work: &'a mut LuWork,
     q: Vec<f64>,
     q_try: &'a mut [f64],
     r_old: &'a mut [f64],
@@ -270,7 +276,7 @@ impl Newton<'_> {
                 self.ev.r,
                 self.opts.singular_rcond,
                 self.opts.degenerate_column,
-                self.lu,
+                self.lu.then_some(&mut *self.lu_work),
             ),
         };
         step.map_err(|Singular { rcond, null }| SimError::SingularJacobian {
@@ -302,6 +308,7 @@ impl Newton<'_> {
         let f_try = merit(self.ev.r, &step.w);
         if step.size > opts.step_rtol && f_try <= step.f {
             self.chord = final_chord_step(
+                &*self.lu_work,
                 step.factored,
                 self.ev.r,
                 &step.w,
@@ -339,6 +346,7 @@ impl Newton<'_> {
                     self.q.copy_from_slice(self.q_try);
                     if lambda == 1.0 && step.size <= CHORD_MAX_STEP {
                         self.chord = final_chord_step(
+                            &*self.lu_work,
                             step.factored,
                             self.ev.r,
                             &step.w,

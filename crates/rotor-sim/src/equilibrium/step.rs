@@ -1,6 +1,6 @@
 //! The Newton step of the equilibrium solve: row and column equilibration,
 //! the LU step where the Jacobian is well conditioned (its factors kept in
-//! [`LuWork`] for the chord step), the SVD step otherwise.
+//! a [`LuWork`] for the chord step), the SVD step otherwise.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -11,7 +11,7 @@ use crate::{Size, dense};
 pub(super) struct NewtonStep {
     pub(super) dq: Small,
     pub(super) row_weights: Small,
-    /// The step came from the LU factors now in this thread's [`LU_WORK`]
+    /// The step came from the LU factors now in the solve's [`LuWork`]
     /// (so [`chord_step`] can reuse them).
     pub(super) lu: bool,
 }
@@ -98,32 +98,26 @@ const LU_RCOND: f64 = 1e-6;
 /// `D_c J̃⁻¹ (−D_r r)`. `None` otherwise (degenerate columns included), and
 /// the caller takes the SVD path.
 fn lu_step(
+    w: &mut LuWork,
     n: usize,
     jac: &[f64],
     r: &[f64],
     singular_rcond: f64,
     degenerate_column: f64,
 ) -> Option<NewtonStep> {
-    LU_WORK.with(|w| {
-        let mut w = w.borrow_mut();
-        let w = &mut *w;
-        with_size!(n, n => lu_step_in(w, n, jac, r, singular_rcond, degenerate_column))
-    })
+    with_size!(n, n => lu_step_in(w, n, jac, r, singular_rcond, degenerate_column))
 }
 
-/// Buffers of [`lu_step`] (per thread, so a path allocates them once).
+/// Buffers of [`lu_step`], and the factors of its last factorization (part
+/// of the solve's scratch, so a path allocates them once).
 #[derive(Default)]
-struct LuWork {
+pub(super) struct LuWork {
     a: Vec<f64>,
     dc: Vec<f64>,
     piv: Vec<usize>,
     e: Vec<f64>,
     /// `‖J̃⁻¹‖_F` of the last factorization.
     inv_norm: f64,
-}
-
-thread_local! {
-    static LU_WORK: std::cell::RefCell<LuWork> = std::cell::RefCell::default();
 }
 
 /// [`lu_step`] with the buffers `w`.
@@ -225,13 +219,14 @@ const CHORD_MAX_CHANGE: f64 = 1e-3;
 
 /// The last step from a point just reached by a full Newton step, when the
 /// chord step there ([`chord_step`] with the factors of that Newton step,
-/// which `factored` says are in this thread's [`LU_WORK`]) is at machine
+/// which `factored` says are in `lu`) is at machine
 /// precision (`≤ step_rtol` relative to `scale`) and the Jacobian `jac`
 /// there differs from the factored one, `jac0`, by at most
 /// [`CHORD_MAX_CHANGE`]: then it is as good as a Newton step, and the
 /// iteration ends after it without another factorization (the usual end
 /// of a continued solve). `None` otherwise.
 pub(super) fn final_chord_step(
+    lu: &LuWork,
     factored: bool,
     r: &[f64],
     dr: &[f64],
@@ -243,21 +238,20 @@ pub(super) fn final_chord_step(
         return None;
     }
     let n = r.len();
-    let change = LU_WORK.with(|w| {
-        let w = w.borrow();
+    let change = {
         let mut sum = 0.0;
         for i in 0..n {
             for j in 0..n {
-                let d = (jac[i * n + j] - jac0[i * n + j]) * dr[i] * w.dc[j];
+                let d = (jac[i * n + j] - jac0[i * n + j]) * dr[i] * lu.dc[j];
                 sum += d * d;
             }
         }
-        sum.sqrt() * w.inv_norm
-    });
+        sum.sqrt() * lu.inv_norm
+    };
     if change.is_nan() || change > CHORD_MAX_CHANGE {
         return None;
     }
-    let dq = chord_step(n, r, dr)?;
+    let dq = chord_step(lu, n, r, dr)?;
     (max_abs(&dq) / scale <= step_rtol).then(|| NewtonStep {
         dq,
         row_weights: Small::from_slice(dr),
@@ -266,32 +260,30 @@ pub(super) fn final_chord_step(
 }
 
 /// The step `−J⁻¹ r` for a new residual `r` with the Jacobian `J` of the
-/// last [`lu_step`] of this thread (its factors and equilibration, row
+/// last [`lu_step`] into `w` (its factors and equilibration, row
 /// weights `dr`): a simplified-Newton (chord) step. Near a root it equals
 /// the Newton step at the new point to the relative size of the last step,
 /// so it measures the new point's remaining error. `None` when it is not
 /// finite.
-fn chord_step(n: usize, r: &[f64], dr: &[f64]) -> Option<Small> {
-    LU_WORK.with(|w| {
-        let w = w.borrow();
-        with_size!(n, n => equilibrated_solve(n.get(), &w.a, &w.piv, &w.dc, &r[..n.get()], dr))
-    })
+fn chord_step(w: &LuWork, n: usize, r: &[f64], dr: &[f64]) -> Option<Small> {
+    with_size!(n, n => equilibrated_solve(n.get(), &w.a, &w.piv, &w.dc, &r[..n.get()], dr))
 }
 
 /// Newton step `Δq = −J⁻¹ r` through the SVD of the equilibrated Jacobian
 /// `D_r J D_c`, so that badly scaled rows (forces vs torques) do not fake a
 /// singularity. Returns the step and the row weights `D_r`, or the
-/// reciprocal condition and the near-null direction when singular.
+/// reciprocal condition and the near-null direction when singular. With
+/// `lu`, the LU step is tried first ([`lu_step`], its factors left in `lu`).
 pub(super) fn newton_step(
     n: usize,
     jac: &[f64],
     r: &[f64],
     singular_rcond: f64,
     degenerate_column: f64,
-    lu: bool,
+    lu: Option<&mut LuWork>,
 ) -> Result<NewtonStep, Singular> {
-    if lu {
-        if let Some(step) = lu_step(n, jac, r, singular_rcond, degenerate_column) {
+    if let Some(w) = lu {
+        if let Some(step) = lu_step(w, n, jac, r, singular_rcond, degenerate_column) {
             return Ok(step);
         }
     }

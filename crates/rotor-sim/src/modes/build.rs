@@ -16,14 +16,12 @@ thread_local! {
 }
 
 /// Most lists of modes [`recycle`] keeps per thread.
-const SPARE_LISTS: usize = 16;
+const MAX_SPARE_MODE_LISTS: usize = 16;
 
 /// An empty list of modes, with the capacity of a recycled one when there
 /// is one ([`recycle`]).
 fn spare_modes() -> Vec<Mode> {
-    SPARE_MODES
-        .with(|s| s.borrow_mut().pop())
-        .unwrap_or_default()
+    crate::with_scratch(&SPARE_MODES, |s| s.pop()).unwrap_or_default()
 }
 
 /// Drop `modes`, keeping the buffers of its vectors and displacements for
@@ -43,9 +41,8 @@ pub(crate) fn recycle(modes: Modes) {
     }
     pool::recycle_real(mass);
     pool::recycle_real(energy_whitening);
-    SPARE_MODES.with(|s| {
-        let mut s = s.borrow_mut();
-        if s.len() < SPARE_LISTS && list.capacity() > 0 {
+    crate::with_scratch(&SPARE_MODES, |s| {
+        if s.len() < MAX_SPARE_MODE_LISTS && list.capacity() > 0 {
             s.push(list);
         }
     });

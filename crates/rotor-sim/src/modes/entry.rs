@@ -16,7 +16,7 @@ use crate::pool;
 
 thread_local! {
     /// The eigen workspace of [`modes_of_state`], reused across the points of a sweep.
-    static WORKSPACE: std::cell::RefCell<EigenWorkspace> = std::cell::RefCell::new(EigenWorkspace::new());
+    static WORKSPACE: std::cell::RefCell<EigenWorkspace> = std::cell::RefCell::default();
 }
 
 /// Modes of a state matrix `a` (from [`crate::linear::state_matrix`]), with
@@ -33,14 +33,14 @@ pub fn modes_of_state(
     spin_hz: f64,
     opts: &ModeOptions,
 ) -> Result<Modes, SimError> {
-    modes_of_state_from(info, a, report_jac, mass, spin_hz, opts, None)
+    modes_of_state_with_hint(info, a, report_jac, mass, spin_hz, opts, None)
 }
 
 /// [`modes_of_state`], first trying to refine the eigenpairs of `hint`
 /// (the modes at a nearby spin of the same sweep) by Newton's method
 /// ([`crate::refine`]); when that is declined or not accurate enough, the
 /// eigenpairs are computed from scratch as in [`modes_of_state`].
-pub fn modes_of_state_from(
+pub fn modes_of_state_with_hint(
     info: &ModelInfo,
     a: &DMatrix<f64>,
     report_jac: &[f64],
@@ -62,7 +62,7 @@ struct StateMatrix<'a> {
     built: bool,
 }
 
-/// [`modes_of_state_from`] with the mass matrix given by value (it becomes
+/// [`modes_of_state_with_hint`] with the mass matrix given by value (it becomes
 /// [`Modes::mass`]).
 fn modes_of_state_owned(
     info: &ModelInfo,
@@ -107,7 +107,7 @@ fn modes_of_state_owned(
         accept(b, EigenPath::Refined)
     });
     let fast = refined.or_else(|| {
-        let (vals, vecs) = WORKSPACE.with(|ws| eigen_fast_in(&mut ws.borrow_mut(), a))?;
+        let (vals, vecs) = crate::with_scratch(&WORKSPACE, |ws| eigen_fast_in(ws, a))?;
         let b = build_modes(info, a, interleaved, report_jac, spin_hz, opts, vals, vecs);
         accept(b, EigenPath::Hessenberg)
     });
@@ -153,12 +153,12 @@ pub fn modes(
     params: &[f64],
     opts: &ModeOptions,
 ) -> Result<Modes, SimError> {
-    modes_from(model, q, spin_hz, params, opts, None)
+    modes_with_hint(model, q, spin_hz, params, opts, None)
 }
 
 /// [`modes`], refining the eigenpairs of `hint` (the modes at a nearby spin)
-/// when it can ([`modes_of_state_from`]).
-pub fn modes_from(
+/// when it can ([`modes_of_state_with_hint`]).
+pub fn modes_with_hint(
     model: &dyn Model,
     q: &[f64],
     spin_hz: f64,
@@ -200,7 +200,7 @@ pub fn modes_from(
     })
 }
 
-/// The buffers of [`modes_from`]: matrices and report.
+/// The buffers of [`modes_with_hint`]: matrices and report.
 struct PointScratch {
     mats: Matrices,
     val: Vec<f64>,

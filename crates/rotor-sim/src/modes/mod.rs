@@ -49,7 +49,7 @@ mod whirl;
 #[cfg(test)]
 pub(crate) use build::{build_modes, build_modes_in};
 pub(crate) use build::{is_conj_of, normalize, recycle};
-pub use entry::{modes, modes_at, modes_from, modes_of_state, modes_of_state_from};
+pub use entry::{modes, modes_at, modes_of_state, modes_of_state_with_hint, modes_with_hint};
 pub use shape::{energy_whitening, vector_displacements};
 pub use whirl::{classify_whirl, frequencies};
 
@@ -226,7 +226,7 @@ pub struct Modes {
 }
 
 /// The modes at previous points of a sweep, from which
-/// [`modes_of_state_from`] continues.
+/// [`modes_of_state_with_hint`] continues.
 #[derive(Debug, Clone, Copy)]
 pub struct Hint<'a> {
     /// The previous points, newest first (the first

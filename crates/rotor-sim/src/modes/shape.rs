@@ -29,9 +29,8 @@ pub fn vector_displacements(info: &ModelInfo, report_jac: &[f64], v: &[c64]) -> 
 /// equilibrated `RᵀR` have `λ_min ≥ 1e-20`: it holds when
 /// `1 / ‖L_N⁻¹‖_F² ≥ 1e-20`, which is a lower bound of `λ_min`.
 pub fn energy_whitening(info: &ModelInfo, report_jac: &[f64], mass: &[f64]) -> Vec<f64> {
-    WHITEN_SCRATCH.with(|w| {
-        let mut w = w.borrow_mut();
-        whitening_in(&mut w, info, report_jac, mass).unwrap_or_default()
+    crate::with_scratch(&WHITEN_SCRATCH, |w| {
+        whitening_in(w, info, report_jac, mass).unwrap_or_default()
     })
 }
 
