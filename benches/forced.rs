@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rotor_sim::forced::{Workspace, input_indices, output_rows};
-use rotor_sim::{CmrrSetup, CmrrSignal, EquilibriumOptions, Plant, cmrr_sweep, omega_of_hz};
+use rotor_sim::{CmrrSetup, CmrrSignal, EquilibriumOptions, Plant, cmrr_sweep};
 
 fn bench(c: &mut Criterion) {
     let model = rotor::bundled_model("ggg-tilt").expect("bundled ggg-tilt");
@@ -22,7 +22,7 @@ fn bench(c: &mut Criterion) {
     let spin = 2.0;
     let eq = rotor_sim::solve_equilibrium(
         model,
-        omega_of_hz(spin),
+        spin,
         &p,
         &info.initial_guess,
         &EquilibriumOptions::default(),

@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rotor_sim::scan::{Analysis, Axis, Grid, scan};
-use rotor_sim::{EquilibriumOptions, ModeOptions, omega_of_hz};
+use rotor_sim::{EquilibriumOptions, ModeOptions};
 
 fn bench(c: &mut Criterion) {
     let model = rotor::bundled_model("ggg-tilt").expect("bundled ggg-tilt");
@@ -46,7 +46,7 @@ fn bench(c: &mut Criterion) {
     });
     let eq = rotor_sim::solve_equilibrium(
         model,
-        omega_of_hz(spin),
+        spin,
         &p,
         &info.initial_guess,
         &EquilibriumOptions::default(),

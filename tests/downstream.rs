@@ -199,7 +199,7 @@ fn howto_downstream_program_builds_and_runs() {
     params[info.param_index("Q").expect("Q")] = f64::INFINITY;
     let eq = rotor_sim::solve_equilibrium(
         model.as_ref(),
-        rotor_sim::omega_of_hz(2.0),
+        2.0,
         &params,
         &info.initial_guess,
         &Default::default(),

@@ -22,7 +22,7 @@ fn params(m: &dyn Model, set: &[(&str, f64)]) -> Vec<f64> {
 fn equilibrium(m: &dyn Model, p: &[f64], nu: f64) -> Vec<f64> {
     rotor_sim::solve_equilibrium(
         m,
-        omega_of_hz(nu),
+        nu,
         p,
         &m.info().initial_guess,
         &EquilibriumOptions::default(),
@@ -401,7 +401,7 @@ fn ggg_rotor_fixed_cmrr_minima_are_where_the_derivative_changes_sign() {
         let at = |spin: f64| {
             let q0 = rotor_sim::solve_equilibrium(
                 m,
-                omega_of_hz(spin),
+                spin,
                 &p,
                 &min.equilibrium,
                 &EquilibriumOptions::default(),

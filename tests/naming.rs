@@ -5,7 +5,7 @@
 //! the laboratory; the two pairs near 0.91 and 1.27 Hz are common).
 
 use rotor_sim::naming::{Label, characterize};
-use rotor_sim::{EquilibriumOptions, ModeOptions, Model, modes_at, omega_of_hz};
+use rotor_sim::{EquilibriumOptions, ModeOptions, Model, modes_at};
 
 /// A mode's signed laboratory frequency, label and kinetic-energy shares.
 type Named = (f64, Option<Label>, Vec<(String, f64)>);
@@ -16,7 +16,7 @@ fn named(name: &str, nu: f64) -> Vec<Named> {
     let p = m.info().default_params();
     let eq = rotor_sim::solve_equilibrium(
         m,
-        omega_of_hz(nu),
+        nu,
         &p,
         &m.info().initial_guess,
         &EquilibriumOptions::default(),

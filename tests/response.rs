@@ -14,7 +14,7 @@ fn setup(name: &str, set: &[(&str, f64)], nu: f64) -> (Box<dyn Model>, Vec<f64>,
     }
     let eq = rotor_sim::solve_equilibrium(
         m.as_ref(),
-        omega_of_hz(nu),
+        nu,
         &p,
         &info.initial_guess,
         &EquilibriumOptions::default(),

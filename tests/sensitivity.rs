@@ -9,8 +9,7 @@ use common::{TraitDefaults, interpreted, params};
 use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes, c64, omega_of_hz};
 
 fn try_solve(m: &dyn Model, p: &[f64], nu: f64, start: &[f64]) -> Option<(Vec<f64>, Modes)> {
-    let omega = omega_of_hz(nu);
-    let eq = rotor_sim::solve_equilibrium(m, omega, p, start, &EquilibriumOptions::default());
+    let eq = rotor_sim::solve_equilibrium(m, nu, p, start, &EquilibriumOptions::default());
     let q = eq.ok()?.q;
     let modes = rotor_sim::modes::modes(m, &q, nu, p, &ModeOptions::default()).ok()?;
     Some((q, modes))

@@ -6,7 +6,7 @@ pub mod cli;
 use std::path::PathBuf;
 
 use rotor::interp::InterpretedModel;
-use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes, omega_of_hz};
+use rotor_sim::{EquilibriumOptions, Matrices, ModeOptions, Model, Modes};
 
 /// Path of a bundled model file.
 pub fn model_path(name: &str) -> PathBuf {
@@ -73,7 +73,7 @@ pub fn params(m: &dyn Model, set: &[(&str, f64)]) -> Vec<f64> {
 pub fn equilibrium(m: &dyn Model, p: &[f64], nu: f64) -> rotor_sim::Equilibrium {
     rotor_sim::solve_equilibrium(
         m,
-        omega_of_hz(nu),
+        nu,
         p,
         &m.info().initial_guess,
         &EquilibriumOptions::default(),

@@ -304,7 +304,7 @@ fn note_if_not_isolated(l: &Loaded, eq: &rotor_sim::Equilibrium) {
 fn solve_at_spin(l: &Loaded, spin_hz: f64) -> Result<rotor_sim::Equilibrium> {
     let info = l.model.info();
     let opts = EquilibriumOptions::default();
-    let direct = rotor_sim::solve_equilibrium_hz(
+    let direct = rotor_sim::solve_equilibrium(
         l.model.as_ref(),
         spin_hz,
         &l.params,

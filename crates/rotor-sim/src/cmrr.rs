@@ -375,7 +375,7 @@ fn golden_minimum(
             })
             .map(|pt| pt.equilibrium.clone())
             .unwrap_or_default();
-        let pt = crate::solve_equilibrium(model, rad(spin), params, &near, &opts)
+        let pt = crate::solve_equilibrium(model, spin, params, &near, &opts)
             .and_then(|eq| cmrr_at(model, params, setup, spin, &eq.q))
             .map_err(|e| format!("at ν_s = {} Hz: {e}", crate::Num(spin)))?;
         if stiffness_sign(model, &pt.equilibrium, spin, params) != branch

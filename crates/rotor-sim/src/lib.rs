@@ -20,9 +20,8 @@
 //! * [`sensitivity`]: how each mode moves with each parameter.
 //! * [`scan`]: an analysis over a grid of parameter values, in slices.
 //!
-//! Spins are in Hz (ν_s) at this crate's interface, except
-//! [`equilibrium::solve_equilibrium`], which takes ω_s = 2π ν_s in rad/s as
-//! the model does ([`omega_of_hz`] converts).
+//! Spins are in Hz (ν_s) at this crate's interface; the [`Model`] itself
+//! takes ω_s = 2π ν_s in rad/s ([`omega_of_hz`] converts).
 #![warn(missing_docs)]
 
 /// A matrix or vector size, known at compile time ([`Fixed`]) or at run
@@ -163,8 +162,8 @@ pub use cmrr::{
     CmrrLine, CmrrPoint, CmrrSetup, CmrrSignal, MinimumSkipped, cmrr_minima, cmrr_sweep,
 };
 pub use equilibrium::{
-    Equilibrium, EquilibriumOptions, not_isolated, solve_equilibrium, solve_equilibrium_hz,
-    solve_equilibrium_path, solve_equilibrium_path_with,
+    Equilibrium, EquilibriumOptions, not_isolated, solve_equilibrium, solve_equilibrium_path,
+    solve_equilibrium_path_with,
 };
 pub use error::SimError;
 pub use faer::c64;

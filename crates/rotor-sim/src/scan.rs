@@ -343,14 +343,13 @@ fn equilibrium(
     start: Option<&[f64]>,
 ) -> Result<Vec<f64>, SimError> {
     let opts = EquilibriumOptions::default();
-    let omega = omega_of_hz(spin_hz);
     let initial = &model.info().initial_guess;
     if let Some(q) = start
-        && let Ok(eq) = solve_equilibrium(model, omega, p, q, &opts)
+        && let Ok(eq) = solve_equilibrium(model, spin_hz, p, q, &opts)
     {
         return Ok(eq.q);
     }
-    solve_equilibrium(model, omega, p, initial, &opts).map(|eq| eq.q)
+    solve_equilibrium(model, spin_hz, p, initial, &opts).map(|eq| eq.q)
 }
 
 /// What [`evaluate`] gives at one point.

@@ -18,7 +18,7 @@ fn jeffcott_self_centering_matches_closed_form() {
     for nu in [0.0, 0.3, 0.9, 0.999, 1.001, 1.5, 3.0, 10.0] {
         let w = omega_of_hz(nu);
         let eq =
-            solve_equilibrium(&model, w, &p, &[eps, 0.0], &EquilibriumOptions::default()).unwrap();
+            solve_equilibrium(&model, nu, &p, &[eps, 0.0], &EquilibriumOptions::default()).unwrap();
         let r = eq.q[0].hypot(eq.q[1]);
         let expect = wn2 / (wn2 - w * w).abs();
         assert!(
@@ -46,7 +46,7 @@ fn jeffcott_with_nonrotating_damping() {
     p[CN] = 0.8;
     for nu in [0.5, 1.0, 2.0] {
         let w = omega_of_hz(nu);
-        let eq = solve_equilibrium(&model, w, &p, &[p[EPS], 0.0], &Default::default()).unwrap();
+        let eq = solve_equilibrium(&model, nu, &p, &[p[EPS], 0.0], &Default::default()).unwrap();
         let d = p[M] * w * w - p[KX];
         let den = d * d + (p[CN] * w).powi(2);
         let (x, y) = (-p[KX] * p[EPS] * d / den, -p[KX] * p[EPS] * p[CN] * w / den);
@@ -92,14 +92,7 @@ fn exact_root_at_start_takes_no_iteration() {
     let mut p = model.info().default_params();
     p[EPS] = 0.0;
     // Even at the critical speed, where the Jacobian is singular.
-    let eq = solve_equilibrium(
-        &model,
-        omega_of_hz(1.0),
-        &p,
-        &[0.0, 0.0],
-        &Default::default(),
-    )
-    .unwrap();
+    let eq = solve_equilibrium(&model, 1.0, &p, &[0.0, 0.0], &Default::default()).unwrap();
     assert_eq!(eq.iterations, 0);
     assert_eq!(eq.q, vec![0.0, 0.0]);
     assert_eq!(eq.residual, 0.0);
@@ -121,7 +114,7 @@ fn an_equilibrium_that_is_not_isolated_is_told_apart() {
     assert_eq!(rcond, 0.0);
     assert_eq!(along, vec!["x".to_string(), "y".to_string()]);
     let p = model.info().default_params();
-    let eq = solve_equilibrium(&model, omega_of_hz(0.5), &p, &[0.0, 0.0], &opts).unwrap();
+    let eq = solve_equilibrium(&model, 0.5, &p, &[0.0, 0.0], &opts).unwrap();
     assert!(eq.iterations > 0);
     assert_eq!(not_isolated(&model, &eq, &p, &opts), None);
 }
@@ -130,14 +123,7 @@ fn an_equilibrium_that_is_not_isolated_is_told_apart() {
 fn singular_jacobian_at_critical_speed_is_reported() {
     let model = Jeffcott::new();
     let p = model.info().default_params();
-    let err = solve_equilibrium(
-        &model,
-        omega_of_hz(1.0),
-        &p,
-        &[0.01, 0.0],
-        &Default::default(),
-    )
-    .unwrap_err();
+    let err = solve_equilibrium(&model, 1.0, &p, &[0.01, 0.0], &Default::default()).unwrap_err();
     match &err {
         SimError::SingularJacobian {
             spin_hz,
@@ -165,7 +151,7 @@ fn no_root_is_not_converged_with_spin_and_advice() {
         max_iter: 30,
         ..Default::default()
     };
-    let err = solve_equilibrium(&model, omega_of_hz(2.5), &[1e6], &[0.0], &opts).unwrap_err();
+    let err = solve_equilibrium(&model, 2.5, &[1e6], &[0.0], &opts).unwrap_err();
     match &err {
         SimError::NotConverged {
             spin_hz,
@@ -257,14 +243,13 @@ fn path_retries_failed_step_with_substeps() {
         ..Default::default()
     };
     let root0 = Atan::root(&p, 0.0);
-    let w = omega_of_hz(2.0);
     assert!(
-        solve_equilibrium(&model, w, &p, &root0, &opts).is_err(),
+        solve_equilibrium(&model, 2.0, &p, &root0, &opts).is_err(),
         "the big step must fail in 6 iterations for this test to mean anything"
     );
     let path = solve_equilibrium_path_with(&model, &p, &[0.0, 2.0, 2.01], &root0, &opts);
     let eq = path[1].as_ref().expect("sub-steps rescue the jump");
-    let root = Atan::root(&p, w);
+    let root = Atan::root(&p, omega_of_hz(2.0));
     assert!((eq.q[0] - root[0]).abs() <= 1e-14 * root[0]);
     assert!(path[2].is_ok());
 }

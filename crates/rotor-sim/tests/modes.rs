@@ -6,7 +6,7 @@ use common::*;
 use rotor_sim::eigen::{eigen, eigen_residual};
 use rotor_sim::linear::{LinearOptions, check_mass, linearize, state_matrix};
 use rotor_sim::modes::{ModeOptions, modes};
-use rotor_sim::{Matrices, Model, SimError, Whirl, omega_of_hz, solve_equilibrium};
+use rotor_sim::{Matrices, Model, SimError, Whirl, solve_equilibrium};
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
@@ -43,14 +43,7 @@ fn state_matrix_layout() {
 
 fn jeffcott_modes(p: &[f64], nu: f64) -> rotor_sim::Modes {
     let model = Jeffcott::new();
-    let eq = solve_equilibrium(
-        &model,
-        omega_of_hz(nu),
-        p,
-        &[p[EPS], 0.0],
-        &Default::default(),
-    )
-    .unwrap();
+    let eq = solve_equilibrium(&model, nu, p, &[p[EPS], 0.0], &Default::default()).unwrap();
     modes(&model, &eq.q, nu, p, &ModeOptions::default()).unwrap()
 }
 

@@ -33,7 +33,7 @@ mod step;
 pub(crate) use path::continue_to;
 pub use path::{solve_equilibrium_path, solve_equilibrium_path_with};
 
-use crate::error::{SimError, dominant_coordinates, hz, rad};
+use crate::error::{SimError, dominant_coordinates, rad};
 use crate::model::Model;
 use newton::solve_newton;
 use step::{Singular, newton_step};
@@ -107,7 +107,9 @@ pub struct Equilibrium {
     pub iterations: usize,
 }
 
-/// Solve the equilibrium at spin `omega` (rad/s, ω_s = 2π ν_s) from `start`.
+/// Solve the equilibrium at the spin `spin_hz` (Hz; the model is evaluated
+/// at ω_s = 2π ν_s) from `start`. The result and its errors carry the spin
+/// as given (not as ω_s / 2π, which may read 29.999999999999996 for 30).
 ///
 /// Newton's method with a backtracking line search on the row-equilibrated
 /// ‖D r‖² (Armijo, α = 10⁻⁴, step halving down to 2⁻³⁰). See the module docs for the
@@ -117,36 +119,12 @@ pub struct Equilibrium {
 /// [`SimError::NonFinite`] for NaN/∞ residuals.
 pub fn solve_equilibrium(
     model: &dyn Model,
-    omega: f64,
-    params: &[f64],
-    start: &[f64],
-    opts: &EquilibriumOptions,
-) -> Result<Equilibrium, SimError> {
-    solve_at(model, omega, hz(omega), params, start, opts)
-}
-
-/// [`solve_equilibrium`] at the spin `spin_hz` (Hz), which the result and
-/// its errors carry as given (not as ω_s / 2π, which may read
-/// 29.999999999999996 for 30).
-pub fn solve_equilibrium_hz(
-    model: &dyn Model,
     spin_hz: f64,
     params: &[f64],
     start: &[f64],
     opts: &EquilibriumOptions,
 ) -> Result<Equilibrium, SimError> {
-    solve_at(model, rad(spin_hz), spin_hz, params, start, opts)
-}
-
-/// [`solve_equilibrium`] with the spin in Hz given exactly (for labels).
-pub(crate) fn solve_at(
-    model: &dyn Model,
-    omega: f64,
-    spin_hz: f64,
-    params: &[f64],
-    start: &[f64],
-    opts: &EquilibriumOptions,
-) -> Result<Equilibrium, SimError> {
+    let omega = rad(spin_hz);
     // Fast path: LU steps where the Jacobian is well conditioned. A failed
     // solve is repeated with SVD steps only, so errors (singular Jacobians,
     // non-convergence) are those of the SVD iteration, whose round-off noise

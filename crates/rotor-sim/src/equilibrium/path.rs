@@ -2,8 +2,8 @@
 //! and the small-amplitude branch.
 
 use super::newton::max_abs;
-use super::{Equilibrium, EquilibriumOptions, solve_at};
-use crate::error::{SimError, rad};
+use super::{Equilibrium, EquilibriumOptions, solve_equilibrium};
+use crate::error::SimError;
 use crate::model::Model;
 
 /// Equilibria along a spin sweep (Hz) by continuation, with default options.
@@ -49,9 +49,9 @@ pub fn solve_equilibrium_path_with(
         let from = last.as_ref().map_or(start, |(_, q)| q.as_slice());
         let mut res = match predict(&recent, nu, &mut predicted) {
             // From the extrapolated root; from the last root if that fails.
-            true => solve_at(model, rad(nu), nu, params, &predicted, opts)
-                .or_else(|_| solve_at(model, rad(nu), nu, params, from, opts)),
-            false => solve_at(model, rad(nu), nu, params, from, opts),
+            true => solve_equilibrium(model, nu, params, &predicted, opts)
+                .or_else(|_| solve_equilibrium(model, nu, params, from, opts)),
+            false => solve_equilibrium(model, nu, params, from, opts),
         };
         if let (Err(e), Some((nu_good, q_good))) = (&res, &last) {
             if !matches!(e, SimError::BadLength { .. }) {
@@ -130,7 +130,7 @@ pub(crate) fn continue_to(
     start: &[f64],
     opts: &EquilibriumOptions,
 ) -> Result<Equilibrium, SimError> {
-    let mut res = solve_at(model, rad(nu), nu, params, q0, opts);
+    let mut res = solve_equilibrium(model, nu, params, q0, opts);
     if let Err(e) = &res {
         if !matches!(e, SimError::BadLength { .. }) {
             if let Some(eq) = substeps(model, params, nu0, q0, nu, opts) {
@@ -163,7 +163,7 @@ fn prefer_small(
     if !large {
         return res;
     }
-    match (solve_at(model, rad(nu), nu, params, start, opts), res) {
+    match (solve_equilibrium(model, nu, params, start, opts), res) {
         (Ok(fresh), Ok(cont)) if max_abs(&fresh.q) < max_abs(&cont.q) => Ok(fresh),
         (Ok(fresh), Err(_)) => Ok(fresh),
         (_, res) => res,
@@ -188,7 +188,7 @@ fn substeps(
             } else {
                 nu0 + (nu1 - nu0) * j as f64 / m as f64
             };
-            match solve_at(model, rad(nu), nu, params, &q, opts) {
+            match solve_equilibrium(model, nu, params, &q, opts) {
                 Ok(eq) if j == m => return Some(eq),
                 Ok(eq) => q = eq.q,
                 Err(_) => continue 'levels,

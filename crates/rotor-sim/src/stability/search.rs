@@ -5,8 +5,8 @@ use faer::c64;
 
 use super::scan::{GAP_STEPS, scan_spins};
 use super::{Growth, Stability, StabilityOptions};
-use crate::equilibrium::{Equilibrium, continue_to, solve_at};
-use crate::error::{SimError, rad};
+use crate::equilibrium::{Equilibrium, continue_to, solve_equilibrium};
+use crate::error::SimError;
 use crate::model::Model;
 use crate::modes::{Modes, modes_at};
 use crate::number::Num;
@@ -47,14 +47,7 @@ pub(super) fn sample_at(
     start: &[f64],
     opts: &StabilityOptions,
 ) -> Result<(Sample, Equilibrium), SimError> {
-    let eq = solve_at(
-        model,
-        rad(spin_hz),
-        spin_hz,
-        params,
-        start,
-        &opts.equilibrium,
-    )?;
+    let eq = solve_equilibrium(model, spin_hz, params, start, &opts.equilibrium)?;
     let modes = modes_at(model, &eq, params, &opts.modes)?;
     Ok((Sample::of(model, params, &modes, &eq.q, opts)?, eq))
 }
