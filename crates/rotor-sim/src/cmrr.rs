@@ -15,9 +15,10 @@
 use faer::c64;
 
 use crate::dense::lu_factor;
-use crate::error::{SimError, rad};
+use crate::error::SimError;
 use crate::forced::{Plant, Workspace};
 use crate::model::Model;
+use crate::omega_of_hz;
 
 /// Which signal a rejection compares the inputs for.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -339,7 +340,7 @@ fn flips(qa: &[f64], qb: &[f64]) -> bool {
 fn stiffness_sign(model: &dyn Model, q: &[f64], spin_hz: f64, params: &[f64]) -> f64 {
     let n = q.len();
     let (mut r, mut jac, mut piv) = (vec![0.0; n], vec![0.0; n * n], vec![0; n]);
-    model.residual(q, rad(spin_hz), params, &mut r, &mut jac);
+    model.residual(q, omega_of_hz(spin_hz), params, &mut r, &mut jac);
     if !lu_factor(n, &mut jac, &mut piv) {
         return 0.0;
     }

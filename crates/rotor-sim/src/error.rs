@@ -205,16 +205,6 @@ impl SimError {
     }
 }
 
-/// Spin in Hz from ω_s in rad/s.
-pub(crate) fn hz(omega: f64) -> f64 {
-    omega / std::f64::consts::TAU
-}
-
-/// ω_s in rad/s from a spin in Hz.
-pub(crate) fn rad(spin_hz: f64) -> f64 {
-    spin_hz * std::f64::consts::TAU
-}
-
 /// Check a slice length against the model.
 pub(crate) fn check_len(
     what: &'static str,

@@ -180,14 +180,15 @@ pub use stability::{
 pub use sweep::{Parallelism, PointFailure};
 pub use tracking::{TrackedMode, TrackingMetric};
 
-/// ω_s (rad/s) of a spin ν_s in Hz: `2π ν_s`.
+/// ω_s (rad/s) of a spin ν_s in Hz: `2π ν_s` (and the angular frequency
+/// `Ω = 2π f` of any frequency `f` in Hz).
 pub fn omega_of_hz(spin_hz: f64) -> f64 {
-    error::rad(spin_hz)
+    spin_hz * std::f64::consts::TAU
 }
 
-/// Spin ν_s (Hz) of ω_s in rad/s.
+/// Spin ν_s (Hz) of ω_s in rad/s: `ω_s / 2π`.
 pub fn hz_of_omega(omega: f64) -> f64 {
-    error::hz(omega)
+    omega / std::f64::consts::TAU
 }
 
 /// `f` with this thread's buffers in `key` (per-thread scratch, so that a

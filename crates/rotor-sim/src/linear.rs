@@ -392,7 +392,7 @@ pub(crate) fn linearize_into(
         v.clear();
         v.resize(n * n, 0.0);
     }
-    model.matrices(q, crate::error::rad(spin_hz), params, mats);
+    model.matrices(q, crate::omega_of_hz(spin_hz), params, mats);
     state_matrix(info, mats, spin_hz, opts)
 }
 

@@ -15,9 +15,9 @@
 
 use faer::c64;
 
-use crate::error::rad;
 use crate::model::{Model, ModelInfo};
 use crate::modes::{Mode, Modes};
+use crate::omega_of_hz;
 
 /// A mode in words.
 #[derive(Debug, Clone, PartialEq)]
@@ -94,7 +94,7 @@ pub fn characterize(
     let info = model.info();
     let n = info.n();
     let mut parts = vec![0.0; info.kinetic.len() * n * n];
-    model.kinetic_terms(q0, rad(modes.spin_hz), params, &mut parts);
+    model.kinetic_terms(q0, omega_of_hz(modes.spin_hz), params, &mut parts);
     let terms: Vec<(&str, &[f64])> = info
         .kinetic
         .iter()

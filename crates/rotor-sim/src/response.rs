@@ -11,9 +11,10 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::error::{SimError, rad};
+use crate::error::SimError;
 use crate::linear::{LinearOptions, linearize};
 use crate::model::{Matrices, Model};
+use crate::omega_of_hz;
 
 /// The linear system about one equilibrium.
 #[derive(Debug, Clone)]
@@ -74,7 +75,7 @@ pub fn linear_system(
     let (n, np) = (info.n(), params.len());
     let (matrices, a) = linearize(model, q0, spin_hz, params, opts)?;
     let mut rp = vec![0.0; n * np];
-    model.residual_params(q0, rad(spin_hz), params, &mut rp);
+    model.residual_params(q0, omega_of_hz(spin_hz), params, &mut rp);
     if let Some(k) = rp.iter().position(|x| !x.is_finite()) {
         return Err(SimError::NonFinite {
             spin_hz,

@@ -33,8 +33,9 @@ mod step;
 pub(crate) use path::continue_to;
 pub use path::{solve_equilibrium_path, solve_equilibrium_path_with};
 
-use crate::error::{SimError, dominant_coordinates, rad};
+use crate::error::{SimError, dominant_coordinates};
 use crate::model::Model;
+use crate::omega_of_hz;
 use newton::solve_newton;
 use step::{Singular, newton_step};
 
@@ -124,7 +125,7 @@ pub fn solve_equilibrium(
     start: &[f64],
     opts: &EquilibriumOptions,
 ) -> Result<Equilibrium, SimError> {
-    let omega = rad(spin_hz);
+    let omega = omega_of_hz(spin_hz);
     // Fast path: LU steps where the Jacobian is well conditioned. A failed
     // solve is repeated with SVD steps only, so errors (singular Jacobians,
     // non-convergence) are those of the SVD iteration, whose round-off noise
@@ -164,7 +165,7 @@ pub fn not_isolated(
         return None;
     }
     let (mut r, mut jac) = (vec![0.0; n], vec![0.0; n * n]);
-    model.residual(&eq.q, rad(eq.spin_hz), params, &mut r, &mut jac);
+    model.residual(&eq.q, omega_of_hz(eq.spin_hz), params, &mut r, &mut jac);
     if crate::first_non_finite(&jac).is_some() || crate::first_non_finite(&r).is_some() {
         return None;
     }

@@ -4,7 +4,8 @@ use faer::c64;
 
 use super::Plant;
 use super::transfer::Workspace;
-use crate::error::{SimError, rad};
+use crate::error::SimError;
+use crate::omega_of_hz;
 
 impl Plant {
     /// The response to an input fixed in the non-rotating frame: the input
@@ -148,7 +149,7 @@ impl InertialResponse {
     pub fn at(&self, t: f64) -> [f64; 2] {
         let mut y = [0.0; 2];
         for term in &self.terms {
-            let e = c64::cis(rad(term.f_hz) * t);
+            let e = c64::cis(omega_of_hz(term.f_hz) * t);
             y[0] += (term.h[0] * e).re;
             y[1] += (term.h[1] * e).re;
         }

@@ -25,9 +25,10 @@ pub use noise::{Dissipation, NoisePoint, dissipation_of};
 pub use state_space::StateSpace;
 pub use transfer::Workspace;
 
-use crate::error::{SimError, rad};
+use crate::error::SimError;
 use crate::linear::check_finite;
 use crate::model::{Matrices, Model, ModelInfo};
+use crate::omega_of_hz;
 
 /// The linear plant about one equilibrium, with chosen inputs and outputs.
 #[derive(Debug, Clone)]
@@ -263,7 +264,7 @@ impl Plant {
                 got,
             });
         }
-        let omega = rad(spin_hz);
+        let omega = omega_of_hz(spin_hz);
         self.spin_hz = spin_hz;
         self.q0.clear();
         self.q0.extend_from_slice(q0);

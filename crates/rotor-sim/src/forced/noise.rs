@@ -3,7 +3,8 @@
 
 use super::Plant;
 use super::transfer::Workspace;
-use crate::error::{SimError, rad};
+use crate::error::SimError;
+use crate::omega_of_hz;
 
 impl Plant {
     /// The damping sources that have thermal noise (all but the active
@@ -85,7 +86,7 @@ impl Plant {
                 // A lossy potential's viscous equivalent is replaced by the
                 // structural loss: S_F = 4 k_B T φK / (2π|f|).
                 match self.loss.iter().find(|l| l.0 == Some(d)) {
-                    Some((_, phi_k)) => 4.0 * kt * quad(phi_k) / rad(f_hz.abs()) + 0.0,
+                    Some((_, phi_k)) => 4.0 * kt * quad(phi_k) / omega_of_hz(f_hz.abs()) + 0.0,
                     // (+ 0.0: a source that does not act gives 0, not −0.)
                     None => -4.0 * kt * quad(&self.damping[d].1) + 0.0,
                 }

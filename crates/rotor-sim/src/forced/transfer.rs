@@ -6,14 +6,15 @@ use faer::c64;
 use super::Plant;
 use crate::Size;
 use crate::dense::{lu_factor, lu_solve};
-use crate::error::{SimError, rad};
+use crate::error::SimError;
+use crate::omega_of_hz;
 
 impl Plant {
     /// The dynamic stiffness `Z(Ω) = −Ω² M − iΩ (C2 + B1) − (A2 + A1)` at
     /// `f_hz`, into `z` (n × n, row-major).
     fn dynamic_stiffness(&self, f_hz: f64, z: &mut Vec<c64>) {
         let mt = &self.matrices;
-        let w = rad(f_hz);
+        let w = omega_of_hz(f_hz);
         z.clear();
         z.extend((0..mt.m.len()).map(|e| {
             c64::new(

@@ -9,9 +9,10 @@ use super::shape::{energy_whitening, vector_len};
 use super::{EigenPath, Hint, Mode, ModeOptions, Modes};
 use crate::eigen::{EigenWorkspace, check_finite, eigen_faer, eigen_fast_in, eigen_schur};
 use crate::equilibrium::Equilibrium;
-use crate::error::{SimError, check_len, rad};
+use crate::error::{SimError, check_len};
 use crate::linear::is_interleaved;
 use crate::model::{Matrices, Model, ModelInfo};
+use crate::omega_of_hz;
 use crate::pool;
 
 thread_local! {
@@ -178,7 +179,7 @@ pub fn modes_with_hint(
             v.clear();
             v.resize(len, 0.0);
         }
-        model.report(q, rad(spin_hz), params, &mut s.val, &mut s.jac);
+        model.report(q, omega_of_hz(spin_hz), params, &mut s.val, &mut s.jac);
         if let Some(k) = crate::first_non_finite(&s.jac) {
             return Err(SimError::NonFinite {
                 spin_hz,

@@ -54,10 +54,11 @@ use faer::c64;
 use nalgebra::DMatrix;
 
 use crate::equilibrium::{Equilibrium, EquilibriumOptions};
-use crate::error::{SimError, rad};
+use crate::error::SimError;
 use crate::linear::{LinearOptions, state_matrix};
 use crate::model::{Matrices, Model};
 use crate::modes::{ModeOptions, Modes, Whirl};
+use crate::omega_of_hz;
 use crate::sweep::{Parallelism, PointFailure};
 use search::sample_at;
 
@@ -235,7 +236,7 @@ fn state_at(
 ) -> Result<DMatrix<f64>, SimError> {
     let info = model.info();
     let mut mats = Matrices::zeros(info.n());
-    model.matrices(q, rad(spin_hz), params, &mut mats);
+    model.matrices(q, omega_of_hz(spin_hz), params, &mut mats);
     state_matrix(info, &mats, spin_hz, linear)
 }
 
