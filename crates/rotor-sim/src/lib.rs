@@ -8,7 +8,8 @@
 //! * [`equilibrium`]: Newton with line search, continuation in spin.
 //! * [`linear`]: checks of the five matrices and the `2n × 2n` state matrix.
 //! * [`modes`]: eigenpairs, frequencies, whirl direction.
-//! * [`mod@campbell`]: sweeps: equilibria, modes by continuation, tracking.
+//! * [`mod@campbell`]: Campbell sweeps: equilibria, modes by continuation, tracking.
+//! * [`sweep`]: what every sweep shares: modes in continuation chunks, failures.
 //! * [`tracking`]: mode tracking (MAC + Hungarian assignment).
 //! * [`refine`]: eigenpairs continued from the previous points of a sweep.
 //! * [`eigen`]: eigenpairs of a dense matrix from scratch.

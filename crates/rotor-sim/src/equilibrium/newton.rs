@@ -1,8 +1,8 @@
 //! One Newton solve at one spin: the iteration, its line search and its end.
 
 use super::step::{
-    CHORD_MAX_STEP, LuWork, NewtonStep, Singular, degenerate, final_chord_step, newton_step,
-    scaled_column_max,
+    CHORD_MAX_STEP, LuWork, NewtonStep, Singular, Small, degenerate, final_chord_step, max_abs,
+    newton_step, scaled_column_max,
 };
 use super::{Equilibrium, EquilibriumOptions};
 use crate::error::{SimError, check_len, dominant_coordinates};
@@ -61,14 +61,6 @@ impl Eval<'_> {
             None => Ok(()),
         }
     }
-}
-
-/// A vector of length `n` (coordinates), on the stack for up to 8: the
-/// per-step vectors of a solve, so a continued path allocates none.
-pub(super) type Small = smallvec::SmallVec<[f64; 8]>;
-
-pub(super) fn max_abs(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 /// The merit function `‖D r‖²` with the row weights `D` of the current

@@ -1,7 +1,7 @@
 //! Equilibria along a spin sweep by continuation: the predictor, sub-steps,
 //! and the small-amplitude branch.
 
-use super::newton::max_abs;
+use super::step::max_abs;
 use super::{Equilibrium, EquilibriumOptions, solve_equilibrium};
 use crate::error::SimError;
 use crate::model::Model;

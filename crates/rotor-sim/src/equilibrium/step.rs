@@ -4,8 +4,15 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::newton::{Small, max_abs};
 use crate::{Size, dense};
+
+/// A vector of length `n` (coordinates), on the stack for up to 8: the
+/// per-step vectors of a solve, so a continued path allocates none.
+pub(super) type Small = smallvec::SmallVec<[f64; 8]>;
+
+pub(super) fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
 
 /// A Newton step and the row weights of the Jacobian it came from.
 pub(super) struct NewtonStep {
