@@ -8,7 +8,8 @@
 //! * [`equilibrium`]: Newton with line search, continuation in spin.
 //! * [`linear`]: checks of the five matrices and the `2n × 2n` state matrix.
 //! * [`modes`]: eigenpairs, frequencies, whirl direction.
-//! * [`mod@campbell`]: sweeps: equilibria, modes by continuation, tracking.
+//! * [`mod@campbell`]: Campbell sweeps: equilibria, modes by continuation, tracking.
+//! * [`sweep`]: what every sweep shares: modes in continuation chunks, failures.
 //! * [`tracking`]: mode tracking (MAC + Hungarian assignment).
 //! * [`refine`]: eigenpairs continued from the previous points of a sweep.
 //! * [`eigen`]: eigenpairs of a dense matrix from scratch.
@@ -20,9 +21,8 @@
 //! * [`sensitivity`]: how each mode moves with each parameter.
 //! * [`scan`]: an analysis over a grid of parameter values, in slices.
 //!
-//! Spins are in Hz (ν_s) at this crate's interface, except
-//! [`equilibrium::solve_equilibrium`], which takes ω_s = 2π ν_s in rad/s as
-//! the model does ([`omega_of_hz`] converts).
+//! Spins are in Hz (ν_s) at this crate's interface; the [`Model`] itself
+//! takes ω_s = 2π ν_s in rad/s ([`omega_of_hz`] converts).
 #![warn(missing_docs)]
 
 /// A matrix or vector size, known at compile time ([`Fixed`]) or at run
@@ -155,18 +155,16 @@ pub mod response;
 pub mod scan;
 pub mod sensitivity;
 pub mod stability;
+pub mod sweep;
 pub mod tracking;
 
-pub use campbell::{
-    Campbell, CampbellOptions, Parallelism, PointFailure, campbell, campbell_serial,
-    campbell_with_progress,
-};
+pub use campbell::{Campbell, CampbellOptions, campbell, campbell_serial, campbell_with_progress};
 pub use cmrr::{
     CmrrLine, CmrrPoint, CmrrSetup, CmrrSignal, MinimumSkipped, cmrr_minima, cmrr_sweep,
 };
 pub use equilibrium::{
-    Equilibrium, EquilibriumOptions, not_isolated, solve_equilibrium, solve_equilibrium_hz,
-    solve_equilibrium_path, solve_equilibrium_path_with,
+    Equilibrium, EquilibriumOptions, not_isolated, solve_equilibrium, solve_equilibrium_path,
+    solve_equilibrium_path_with,
 };
 pub use error::SimError;
 pub use faer::c64;
@@ -180,16 +178,18 @@ pub use sensitivity::{ModeSensitivity, Sensitivities, sensitivities};
 pub use stability::{
     Growth, InstabilityKind, Region, Stability, StabilityOptions, instability_regions,
 };
+pub use sweep::{Parallelism, PointFailure};
 pub use tracking::{TrackedMode, TrackingMetric};
 
-/// ω_s (rad/s) of a spin ν_s in Hz: `2π ν_s`.
+/// ω_s (rad/s) of a spin ν_s in Hz: `2π ν_s` (and the angular frequency
+/// `Ω = 2π f` of any frequency `f` in Hz).
 pub fn omega_of_hz(spin_hz: f64) -> f64 {
-    error::rad(spin_hz)
+    spin_hz * std::f64::consts::TAU
 }
 
-/// Spin ν_s (Hz) of ω_s in rad/s.
+/// Spin ν_s (Hz) of ω_s in rad/s: `ω_s / 2π`.
 pub fn hz_of_omega(omega: f64) -> f64 {
-    error::hz(omega)
+    omega / std::f64::consts::TAU
 }
 
 /// `f` with this thread's buffers in `key` (per-thread scratch, so that a
