@@ -112,8 +112,7 @@ mod tests {
         npz.real("f_hz", &[3], [1.0, 2.5, -0.0]).unwrap();
         npz.complex("H", &[2, 1], [c64::new(1.0, -2.0), c64::new(0.5, 3.0)])
             .unwrap();
-        npz.words("whirl", &[2], ["forward", "image"])
-            .unwrap();
+        npz.words("whirl", &[2], ["forward", "image"]).unwrap();
         let bytes = npz.finish().unwrap().into_inner();
         let mut zip = zip::ZipArchive::new(io::Cursor::new(bytes)).unwrap();
         let names: Vec<String> = zip.file_names().map(String::from).collect();

@@ -5,7 +5,7 @@ use faer::c64;
 
 use super::Plant;
 use crate::Size;
-use crate::dense::{lu_factor, lu_solve};
+use crate::dense::{lu_back_step, lu_factor, lu_factor_step, lu_forward_step, lu_solve};
 use crate::error::SimError;
 use crate::omega_of_hz;
 
@@ -69,6 +69,12 @@ impl Plant {
         // (With the size known at compile time for small models: unrolled.)
         let regular =
             with_size!(n, s => factor_solve(s.get(), &mut ws.z, &mut ws.piv, &mut ws.x, w));
+        self.check_solution(f_hz, regular, &ws.x)
+    }
+
+    /// The error of a solve at `f_hz` whose matrix was singular (`regular`
+    /// false) or whose solution `x` is not finite.
+    fn check_solution(&self, f_hz: f64, regular: bool, x: &[c64]) -> Result<(), SimError> {
         if !regular {
             return Err(SimError::InvalidArgument(format!(
                 "the dynamic stiffness is singular at f = {} Hz (ν_s = {} Hz): \
@@ -77,13 +83,28 @@ impl Plant {
                 crate::Num(self.spin_hz)
             )));
         }
-        if ws.x.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())) {
+        if x.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())) {
             return Err(SimError::NonFinite {
                 spin_hz: self.spin_hz,
                 quantity: format!("the response at f = {} Hz", crate::Num(f_hz)),
             });
         }
         Ok(())
+    }
+
+    /// `C x` for the solution `x = Z⁻¹ B` (outputs × inputs, row-major), into `h`.
+    fn outputs_of(&self, x: &[c64], h: &mut Vec<c64>) {
+        let (n, m, p) = (self.n(), self.inputs.len(), self.outputs.len());
+        h.clear();
+        for r in 0..p {
+            for k in 0..m {
+                let mut s = c64::new(0.0, 0.0);
+                for j in 0..n {
+                    s += x[j * m + k] * self.c[r * n + j];
+                }
+                h.push(s);
+            }
+        }
     }
 
     /// `H(f) = C Z(Ω)⁻¹ B` (outputs × inputs, row-major) into `h`.
@@ -93,18 +114,8 @@ impl Plant {
         ws: &mut Workspace,
         h: &mut Vec<c64>,
     ) -> Result<(), SimError> {
-        let (n, m, p) = (self.n(), self.inputs.len(), self.outputs.len());
-        self.solve(f_hz, &self.b, m, ws)?;
-        h.clear();
-        for r in 0..p {
-            for k in 0..m {
-                let mut s = c64::new(0.0, 0.0);
-                for j in 0..n {
-                    s += ws.x[j * m + k] * self.c[r * n + j];
-                }
-                h.push(s);
-            }
-        }
+        self.solve(f_hz, &self.b, self.inputs.len(), ws)?;
+        self.outputs_of(&ws.x, h);
         Ok(())
     }
 
@@ -116,16 +127,57 @@ impl Plant {
     }
 
     /// `H(f)` at each frequency: one block of outputs × inputs per frequency.
+    /// [`LANES`] frequencies at a time, their factorizations and solves in
+    /// lockstep (the same arithmetic as [`Plant::transfer`], so the same
+    /// bits), so that the dependency chains of one overlap the others'.
     pub fn frequency_response(&self, freqs_hz: &[f64]) -> Result<Vec<Vec<c64>>, SimError> {
-        let mut ws = Workspace::default();
-        freqs_hz
-            .iter()
-            .map(|&f| {
-                let mut h = Vec::new();
-                self.transfer_into(f, &mut ws, &mut h).map(|()| h)
-            })
-            .collect()
+        let (n, m) = (self.n(), self.inputs.len());
+        let mut lanes: [Workspace; LANES] = Default::default();
+        let mut out = Vec::with_capacity(freqs_hz.len());
+        for chunk in freqs_hz.chunks(LANES) {
+            let lanes = &mut lanes[..chunk.len()];
+            for (ws, &f) in lanes.iter_mut().zip(chunk) {
+                self.dynamic_stiffness(f, &mut ws.z);
+                ws.piv.resize(n, 0);
+                ws.x.clear();
+                ws.x.extend(self.b.iter().map(|&v| c64::new(v, 0.0)));
+            }
+            let regular = with_size!(n, s => factor_solve_lanes(s.get(), lanes, m));
+            for ((ws, &f), ok) in lanes.iter().zip(chunk).zip(regular) {
+                self.check_solution(f, ok, &ws.x)?;
+                let mut h = Vec::with_capacity(self.outputs.len() * m);
+                self.outputs_of(&ws.x, &mut h);
+                out.push(h);
+            }
+        }
+        Ok(out)
     }
+}
+
+/// The frequencies [`Plant::frequency_response`] solves together.
+const LANES: usize = 4;
+
+/// [`factor_solve`] of each workspace's `z` and `x` (`w` columns), the
+/// steps taken in lockstep across them; whether each `z` was regular.
+#[inline(always)]
+fn factor_solve_lanes(n: usize, lanes: &mut [Workspace], w: usize) -> [bool; LANES] {
+    let mut ok = [true; LANES];
+    for k in 0..n {
+        for (ws, ok) in lanes.iter_mut().zip(&mut ok) {
+            *ok = *ok && lu_factor_step(n, n, &mut ws.z, &mut ws.piv, k);
+        }
+    }
+    for k in 0..n {
+        for (ws, _) in lanes.iter_mut().zip(&ok).filter(|(_, ok)| **ok) {
+            lu_forward_step(n, n, &ws.z, &ws.piv, &mut ws.x, w, k);
+        }
+    }
+    for i in (0..n).rev() {
+        for (ws, _) in lanes.iter_mut().zip(&ok).filter(|(_, ok)| **ok) {
+            lu_back_step(n, n, &ws.z, &mut ws.x, w, i);
+        }
+    }
+    ok
 }
 
 /// Factor `z` and solve `z X = x` in place; `false` when `z` is singular.
