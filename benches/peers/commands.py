@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Three rotor commands, as users type them, against their best peers.
 
-    pip install numpy scipy casadi control
+    pip install numpy scipy casadi control   # in a venv of its own: README.md
     python3 benches/peers/commands.py --rotor target/release/rotor [--reps 15]
 
 prints a markdown table of rotor's time and the best peer's, measured in
