@@ -103,42 +103,58 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
         "as set".to_string()
     };
     if a.json {
-        let regions: Vec<Value> = st
-            .regions
-            .iter()
-            .map(|r| {
-                json!({"from_hz": r.from_hz, "to_hz": r.to_hz, "max_growth": r.max_growth,
-                       "max_growth_at_hz": r.max_growth_at_hz, "kind": r.kind.to_string(),
-                       "freq_hz": r.freq_hz, "whirl": r.whirl.as_str(), "whirl_hz": r.whirl_hz,
-                       "from_err_hz": r.from_err_hz, "to_err_hz": r.to_err_hz,
-                       "from_is_range_limit": r.from_is_range_limit, "to_is_range_limit": r.to_is_range_limit})
-            })
-            .collect();
-        let failures: Vec<Value> = st
-            .failures
-            .iter()
-            .map(|f| json!({"spin_hz": f.spin_hz, "error": f.message}))
-            .collect();
-        let skipped: Vec<Value> = st
-            .skipped
-            .iter()
-            .map(|f| json!({"spin_hz": f.spin_hz, "error": f.message}))
-            .collect();
-        let unresolved: Vec<Value> = st
-            .unresolved
-            .iter()
-            .map(|(a, b)| json!({"from_hz": a, "to_hz": b}))
-            .collect();
-        let obj = json!({"model": info.name, "damping": damping, "regions": regions,
-                         "method": st.method, "refined_points": st.refined_points,
-                         "unresolved": unresolved, "failures": failures,
-                         "skipped": skipped});
-        crate::capture::json(obj)?;
+        crate::capture::json(json_report(&info.name, &damping, &st))?;
         return Ok(());
     }
+    print_report(&info.name, &damping, (from, to), opts.edge_tol_hz, &st);
+    Ok(())
+}
+
+/// The `--json` object of a search.
+fn json_report(model: &str, damping: &str, st: &rotor_sim::Stability) -> Value {
+    let regions: Vec<Value> = st
+        .regions
+        .iter()
+        .map(|r| {
+            json!({"from_hz": r.from_hz, "to_hz": r.to_hz, "max_growth": r.max_growth,
+                   "max_growth_at_hz": r.max_growth_at_hz, "kind": r.kind.to_string(),
+                   "freq_hz": r.freq_hz, "whirl": r.whirl.as_str(), "whirl_hz": r.whirl_hz,
+                   "from_err_hz": r.from_err_hz, "to_err_hz": r.to_err_hz,
+                   "from_is_range_limit": r.from_is_range_limit, "to_is_range_limit": r.to_is_range_limit})
+        })
+        .collect();
+    let failures: Vec<Value> = st
+        .failures
+        .iter()
+        .map(|f| json!({"spin_hz": f.spin_hz, "error": f.message}))
+        .collect();
+    let skipped: Vec<Value> = st
+        .skipped
+        .iter()
+        .map(|f| json!({"spin_hz": f.spin_hz, "error": f.message}))
+        .collect();
+    let unresolved: Vec<Value> = st
+        .unresolved
+        .iter()
+        .map(|(a, b)| json!({"from_hz": a, "to_hz": b}))
+        .collect();
+    json!({"model": model, "damping": damping, "regions": regions,
+           "method": st.method, "refined_points": st.refined_points,
+           "unresolved": unresolved, "failures": failures,
+           "skipped": skipped})
+}
+
+/// The search's regions on stdout, each edge with its uncertainty where
+/// that is above the bisection's tolerance `edge_tol_hz`.
+fn print_report(
+    model: &str,
+    damping: &str,
+    (from, to): (f64, f64),
+    edge_tol_hz: f64,
+    st: &rotor_sim::Stability,
+) {
     println!(
-        "{}: {} instability region(s) in {}..{} Hz, damping {damping}",
-        info.name,
+        "{model}: {} instability region(s) in {}..{} Hz, damping {damping}",
         st.regions.len(),
         Num(from),
         Num(to)
@@ -152,7 +168,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
         } else {
             Num(at).to_string()
         };
-        if err > 10.0 * opts.edge_tol_hz.max(1e-12) {
+        if err > 10.0 * edge_tol_hz.max(1e-12) {
             format!("{at} (±{err:.1e})")
         } else {
             at
@@ -171,7 +187,6 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
         );
     }
     println!("method: {}", st.method);
-    Ok(())
 }
 
 /// `--undamped`: every parameter named `Q` or `Q_…` to inf and every one

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rotor_sim::forced::{NoisePoint, Workspace};
+use rotor_sim::forced::{NoisePoint, Plant, Workspace};
 use serde_json::{Map, Value, json};
 
 use crate::csv;
@@ -105,75 +105,11 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         &[&a.output],
         ("--refer-to", "--output"),
     )?;
-    let row = plant
-        .outputs
-        .iter()
-        .position(|o| {
-            *o == format!("{}.{}", a.output, a.component)
-                || (*o == a.output && plant.outputs.len() == 1)
-        })
-        .ok_or_else(|| {
-            anyhow!(
-                "--component {}: output {} has the components {}",
-                a.component,
-                a.output,
-                plant
-                    .outputs
-                    .iter()
-                    .map(|o| o.rsplit('.').next().unwrap_or(o))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
-        })?;
+    let row = output_row(&plant, &a.output, &a.component)?;
     let modes = plant_modes(&l, &plant);
     note_if_unstable(&l, &plant, modes.as_ref());
-    if plant.damping.is_empty() {
-        bail!(
-            "model {} has no damping source (no rate-dependent `force`, no `dissipation`): \
-             by fluctuation–dissipation it has no thermal noise",
-            info.name
-        );
-    }
-    if plant.thermal_sources().next().is_none() {
-        bail!(
-            "model {}: its damping sources are all active forces ({}), which have no thermal \
-             noise (fluctuation–dissipation covers passive losses only)",
-            info.name,
-            info.active.join(", ")
-        );
-    }
-    plant
-        .check_dissipative()
-        .map_err(|e| anyhow!("model {}: {}", info.name, crate::forced::plain(&e)))?;
-    let mut ws = Workspace::default();
-    let mut h = Vec::new();
-    let mut points = Vec::with_capacity(freqs.len());
-    let mut referred = Vec::new();
-    for &f in &freqs {
-        let pt = plant
-            .thermal_noise(f, kt, row, &mut ws)
-            .map_err(|e| anyhow!("{e}"))?;
-        if let Some(r) = &referral {
-            plant
-                .transfer_into(f, &mut ws, &mut h)
-                .map_err(|e| anyhow!("{e}"))?;
-            // No transfer at this frequency: nothing to refer to (None).
-            let gain = r.gain(&h, row).norm();
-            referred.push((gain > 0.0).then(|| pt.psd.sqrt() / gain));
-        }
-        points.push(pt);
-    }
-    if let Some(r) = &referral {
-        if !referred.is_empty() && referred.iter().all(Option::is_none) {
-            bail!(
-                "--refer-to {}: {} does not reach {} (its response is 0 at every frequency asked), \
-                 so the noise cannot be referred to it; choose another --component or input",
-                r.input,
-                r.input,
-                plant.outputs[row]
-            );
-        }
-    }
+    check_sources(info, &plant)?;
+    let (points, referred) = noise_points(&plant, &freqs, kt, row, referral.as_ref())?;
     let budget = Budget {
         names: plant.thermal_sources().map(|d| d.0.as_str()).collect(),
         active: &info.active,
@@ -218,6 +154,93 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         files.note_written();
     }
     Ok(())
+}
+
+/// The plant's output row of `output`'s `component` (a scalar report's
+/// only row), or the error naming the components there are.
+fn output_row(plant: &Plant, output: &str, component: &str) -> Result<usize> {
+    plant
+        .outputs
+        .iter()
+        .position(|o| {
+            *o == format!("{output}.{component}") || (*o == output && plant.outputs.len() == 1)
+        })
+        .ok_or_else(|| {
+            anyhow!(
+                "--component {component}: output {output} has the components {}",
+                plant
+                    .outputs
+                    .iter()
+                    .map(|o| o.rsplit('.').next().unwrap_or(o))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
+}
+
+/// Refuse a plant with no thermal noise: no damping source, only active
+/// ones, or a loss that is not dissipative.
+fn check_sources(info: &rotor_sim::ModelInfo, plant: &Plant) -> Result<()> {
+    if plant.damping.is_empty() {
+        bail!(
+            "model {} has no damping source (no rate-dependent `force`, no `dissipation`): \
+             by fluctuation–dissipation it has no thermal noise",
+            info.name
+        );
+    }
+    if plant.thermal_sources().next().is_none() {
+        bail!(
+            "model {}: its damping sources are all active forces ({}), which have no thermal \
+             noise (fluctuation–dissipation covers passive losses only)",
+            info.name,
+            info.active.join(", ")
+        );
+    }
+    plant
+        .check_dissipative()
+        .map_err(|e| anyhow!("model {}: {}", info.name, crate::forced::plain(&e)))
+}
+
+/// The noise of output row `row` at each of `freqs` (energy `kt`), and with
+/// a referral the referred ASD at each (`None` where the input does not
+/// reach the output; an error where it reaches it nowhere).
+fn noise_points(
+    plant: &Plant,
+    freqs: &[f64],
+    kt: f64,
+    row: usize,
+    referral: Option<&Referral>,
+) -> Result<(Vec<NoisePoint>, Vec<Option<f64>>)> {
+    let mut ws = Workspace::default();
+    let mut h = Vec::new();
+    let mut points = Vec::with_capacity(freqs.len());
+    let mut referred = Vec::new();
+    for &f in freqs {
+        let pt = plant
+            .thermal_noise(f, kt, row, &mut ws)
+            .map_err(|e| anyhow!("{e}"))?;
+        if let Some(r) = referral {
+            plant
+                .transfer_into(f, &mut ws, &mut h)
+                .map_err(|e| anyhow!("{e}"))?;
+            // No transfer at this frequency: nothing to refer to (None).
+            let gain = r.gain(&h, row).norm();
+            referred.push((gain > 0.0).then(|| pt.psd.sqrt() / gain));
+        }
+        points.push(pt);
+    }
+    if let Some(r) = referral {
+        if !referred.is_empty() && referred.iter().all(Option::is_none) {
+            bail!(
+                "--refer-to {}: {} does not reach {} (its response is 0 at every frequency asked), \
+                 so the noise cannot be referred to it; choose another --component or input",
+                r.input,
+                r.input,
+                plant.outputs[row]
+            );
+        }
+    }
+    Ok((points, referred))
 }
 
 /// What `--refer-to` refers the noise to: an input, alone (fixed in the

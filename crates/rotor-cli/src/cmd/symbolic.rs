@@ -458,35 +458,45 @@ pub fn render(a: &SymbolicArgs) -> Result<String> {
                 }
             }
         }
-        Format::Latex => {
-            writeln!(out, "% {} of {name}{at}", a.what.name())?;
-            let body = rows_of(&|f| f.to_latex());
-            if p.rows.is_empty() {
-                writeln!(out, "{} = {}", a.what.latex(), body[0][0])?;
-            } else {
-                if !p.cols.is_empty() {
-                    let cols: Vec<String> = p.cols.iter().map(|c| latex_symbol(c)).collect();
-                    writeln!(out, "% columns: {}", cols.join(", "))?;
-                }
-                let rows: Vec<String> = p.rows.iter().map(|c| latex_symbol(c)).collect();
-                writeln!(out, "% rows: {}", rows.join(", "))?;
-                writeln!(out, "{} = \\begin{{pmatrix}}", a.what.latex())?;
-                let lines: Vec<String> = body
-                    .iter()
-                    .map(|r| format!("  {}", r.join(" & ")))
-                    .collect();
-                writeln!(out, "{}", lines.join(" \\\\\n"))?;
-                writeln!(out, "\\end{{pmatrix}}")?;
-            }
-            if !p.definitions.is_empty() {
-                writeln!(out, "% where")?;
-                for (n, f) in &p.definitions {
-                    writeln!(out, "{} = {}", latex_symbol(n), f.to_latex())?;
-                }
-            }
-        }
+        Format::Latex => write_latex(&mut out, a.what, &p, &format!("{name}{at}"))?,
     }
     Ok(out)
+}
+
+/// The LaTeX form of `p`, the quantity `what` of `of` (the model and the
+/// values substituted), into `out`.
+fn write_latex(out: &mut String, what: WhatArg, p: &Printed, of: &str) -> std::fmt::Result {
+    use std::fmt::Write as _;
+    writeln!(out, "% {} of {of}", what.name())?;
+    let body: Vec<Vec<String>> = p
+        .entries
+        .chunks(p.cols.len().max(1))
+        .map(|r| r.iter().map(Form::to_latex).collect())
+        .collect();
+    if p.rows.is_empty() {
+        writeln!(out, "{} = {}", what.latex(), body[0][0])?;
+    } else {
+        if !p.cols.is_empty() {
+            let cols: Vec<String> = p.cols.iter().map(|c| latex_symbol(c)).collect();
+            writeln!(out, "% columns: {}", cols.join(", "))?;
+        }
+        let rows: Vec<String> = p.rows.iter().map(|c| latex_symbol(c)).collect();
+        writeln!(out, "% rows: {}", rows.join(", "))?;
+        writeln!(out, "{} = \\begin{{pmatrix}}", what.latex())?;
+        let lines: Vec<String> = body
+            .iter()
+            .map(|r| format!("  {}", r.join(" & ")))
+            .collect();
+        writeln!(out, "{}", lines.join(" \\\\\n"))?;
+        writeln!(out, "\\end{{pmatrix}}")?;
+    }
+    if !p.definitions.is_empty() {
+        writeln!(out, "% where")?;
+        for (n, f) in &p.definitions {
+            writeln!(out, "{} = {}", latex_symbol(n), f.to_latex())?;
+        }
+    }
+    Ok(())
 }
 
 /// `name = value, …` of the substituted values, or `none`.

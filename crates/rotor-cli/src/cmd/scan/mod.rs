@@ -210,14 +210,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
     };
     let part = part_path(&a.csv);
     outputs.in_place(&part, "--csv", &a.csv, a.resume)?;
-    let jobs = a
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if !(1..=MAX_JOBS).contains(&jobs) {
-        bail!("--jobs {jobs}: give 1 to {MAX_JOBS} threads");
-    }
-    // More threads than blocks of points would only wait.
-    let jobs = jobs.min(points.div_ceil(rotor_sim::scan::BLOCK).max(1));
+    let jobs = jobs_of(a.jobs, points)?;
     let first_lines = [
         definition(&a, &l, &specs, &what, points),
         format!("# shard {k}/{n}: indices {}..{}", range.start, range.end),
@@ -295,6 +288,16 @@ pub fn run(a: ScanArgs) -> Result<()> {
         &tally,
     );
     Ok(())
+}
+
+/// The threads for `points` points: `--jobs` (default: every core), no
+/// more than there are blocks of points (more would only wait).
+fn jobs_of(given: Option<usize>, points: usize) -> Result<usize> {
+    let jobs = given.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if !(1..=MAX_JOBS).contains(&jobs) {
+        bail!("--jobs {jobs}: give 1 to {MAX_JOBS} threads");
+    }
+    Ok(jobs.min(points.div_ceil(rotor_sim::scan::BLOCK).max(1)))
 }
 
 /// Fail when every point of the run failed: nothing was computed, so the
