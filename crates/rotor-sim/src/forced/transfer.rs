@@ -142,7 +142,7 @@ impl Plant {
                 ws.x.clear();
                 ws.x.extend(self.b.iter().map(|&v| c64::new(v, 0.0)));
             }
-            let regular = with_size!(n, s => factor_solve_lanes(s.get(), lanes, m));
+            let regular = solve_lanes(n, lanes, m);
             for ((ws, &f), ok) in lanes.iter().zip(chunk).zip(regular) {
                 self.check_solution(f, ok, &ws.x)?;
                 let mut h = Vec::with_capacity(self.outputs.len() * m);
@@ -156,6 +156,17 @@ impl Plant {
 
 /// The frequencies [`Plant::frequency_response`] solves together.
 const LANES: usize = 4;
+
+wide_fn! {
+    /// [`factor_solve_lanes`] for the size `n`, in the AVX2 build where the
+    /// CPU has it (the same results to the bit, see `wide_fn!` in lib.rs).
+    fn solve_lanes(n: usize, lanes: &mut [Workspace], w: usize) -> [bool; LANES] => solve_lanes_sized
+}
+
+#[inline(always)]
+fn solve_lanes_sized(n: usize, lanes: &mut [Workspace], w: usize) -> [bool; LANES] {
+    with_size!(n, s => factor_solve_lanes(s.get(), lanes, w))
+}
 
 /// [`factor_solve`] of each workspace's `z` and `x` (`w` columns), the
 /// steps taken in lockstep across them; whether each `z` was regular.
