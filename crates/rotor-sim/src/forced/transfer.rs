@@ -127,7 +127,7 @@ impl Plant {
     }
 
     /// `H(f)` at each frequency: one block of outputs × inputs per frequency.
-    /// [`LANES`] frequencies at a time, their factorizations and solves in
+    /// Four frequencies at a time (`LANES`), their factorizations and solves in
     /// lockstep (the same arithmetic as [`Plant::transfer`], so the same
     /// bits), so that the dependency chains of one overlap the others'.
     pub fn frequency_response(&self, freqs_hz: &[f64]) -> Result<Vec<Vec<c64>>, SimError> {
