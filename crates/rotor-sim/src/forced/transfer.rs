@@ -5,7 +5,7 @@ use faer::c64;
 
 use super::Plant;
 use crate::Size;
-use crate::dense::{lu_back_step, lu_factor, lu_factor_step, lu_forward_step, lu_solve};
+use crate::dense::{lu_back_step, lu_factor_step, lu_forward_step};
 use crate::error::SimError;
 use crate::omega_of_hz;
 
@@ -63,12 +63,8 @@ impl Plant {
         ws: &mut Workspace,
     ) -> Result<(), SimError> {
         let n = self.n();
-        ws.piv.resize(n, 0);
-        ws.x.clear();
-        ws.x.extend(rhs.iter().map(|&v| c64::new(v, 0.0)));
-        // (With the size known at compile time for small models: unrolled.)
-        let regular =
-            with_size!(n, s => factor_solve(s.get(), &mut ws.z, &mut ws.piv, &mut ws.x, w));
+        ws.set_rhs(n, rhs);
+        let [regular, ..] = solve_lanes(n, std::slice::from_mut(ws), w);
         self.check_solution(f_hz, regular, &ws.x)
     }
 
@@ -138,9 +134,7 @@ impl Plant {
             let lanes = &mut lanes[..chunk.len()];
             for (ws, &f) in lanes.iter_mut().zip(chunk) {
                 self.dynamic_stiffness(f, &mut ws.z);
-                ws.piv.resize(n, 0);
-                ws.x.clear();
-                ws.x.extend(self.b.iter().map(|&v| c64::new(v, 0.0)));
+                ws.set_rhs(n, &self.b);
             }
             let regular = solve_lanes(n, lanes, m);
             for ((ws, &f), ok) in lanes.iter().zip(chunk).zip(regular) {
@@ -158,8 +152,9 @@ impl Plant {
 const LANES: usize = 4;
 
 wide_fn! {
-    /// [`factor_solve_lanes`] for the size `n`, in the AVX2 build where the
-    /// CPU has it (the same results to the bit, see `wide_fn!` in lib.rs).
+    /// [`factor_solve_lanes`] for the size `n` (known at compile time for
+    /// small models: unrolled), in the AVX2 build where the CPU has it (the
+    /// same results to the bit, see `wide_fn!` in lib.rs).
     fn solve_lanes(n: usize, lanes: &mut [Workspace], w: usize) -> [bool; LANES] => solve_lanes_sized
 }
 
@@ -168,8 +163,9 @@ fn solve_lanes_sized(n: usize, lanes: &mut [Workspace], w: usize) -> [bool; LANE
     with_size!(n, s => factor_solve_lanes(s.get(), lanes, w))
 }
 
-/// [`factor_solve`] of each workspace's `z` and `x` (`w` columns), the
-/// steps taken in lockstep across them; whether each `z` was regular.
+/// Factor each workspace's `z` and solve `z X = x` in place (`w` columns),
+/// the LU's steps taken in lockstep across them (one workspace: the plain
+/// LU); whether each `z` was regular.
 #[inline(always)]
 fn factor_solve_lanes(n: usize, lanes: &mut [Workspace], w: usize) -> [bool; LANES] {
     let mut ok = [true; LANES];
@@ -191,20 +187,20 @@ fn factor_solve_lanes(n: usize, lanes: &mut [Workspace], w: usize) -> [bool; LAN
     ok
 }
 
-/// Factor `z` and solve `z X = x` in place; `false` when `z` is singular.
-#[inline(always)]
-fn factor_solve(n: usize, z: &mut [c64], piv: &mut [usize], x: &mut [c64], w: usize) -> bool {
-    if !lu_factor(n, z, piv) {
-        return false;
-    }
-    lu_solve(n, z, piv, x, w);
-    true
-}
-
 /// Reusable buffers for the per-frequency solves.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
     z: Vec<c64>,
     piv: Vec<usize>,
     pub(super) x: Vec<c64>,
+}
+
+impl Workspace {
+    /// Make `x` the real `n × w` block `rhs` as complex numbers, ready for
+    /// a solve of an `n × n` matrix.
+    fn set_rhs(&mut self, n: usize, rhs: &[f64]) {
+        self.piv.resize(n, 0);
+        self.x.clear();
+        self.x.extend(rhs.iter().map(|&v| c64::new(v, 0.0)));
+    }
 }
