@@ -6,25 +6,29 @@ use std::ops::Range;
 
 use rotor_sim::scan::Grid;
 
+use super::partial::{Status, split_status};
 use crate::npz::Npz;
 
 /// Write `text` (a complete scan CSV for `grid` and the analysis's
 /// `columns`) to `file`: `index`, each grid parameter by its name, each
 /// column of the analysis (`NAME_1…NAME_k` as one array `NAME` of points ×
-/// k; an empty cell as NaN), and `status` (`ok` or the reason) as words.
+/// k; an empty cell as NaN), and `status` (`ok` or the reason, as `--resume` reads it) as words.
 pub(super) fn write(
     text: &str,
     grid: &Grid,
     columns: &[String],
     file: &mut std::fs::File,
 ) -> io::Result<()> {
-    let numbers = 1 + grid.axes.len() + columns.len();
-    let rows: Vec<Vec<&str>> = text
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .skip(1)
-        .map(|l| l.splitn(numbers + 1, ',').collect())
-        .collect();
+    let mut rows: Vec<Vec<&str>> = Vec::new();
+    let mut status = Vec::new();
+    for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let (values, s) = split_status(line).map_err(io::Error::other)?;
+        rows.push(values.split(',').collect());
+        status.push(match s {
+            Status::Ok => "ok".to_string(),
+            Status::Incomplete(why) | Status::Failed(why) => why,
+        });
+    }
     let n = rows.len();
     let cell = |r: &Vec<&str>, c: usize| -> f64 {
         r.get(c).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)
@@ -43,10 +47,6 @@ pub(super) fn write(
         let shape = if k == 1 { vec![n] } else { vec![n, k] };
         npz.real(&name, &shape, values)?;
     }
-    let status: Vec<String> = rows
-        .iter()
-        .map(|r| unquote(r.get(numbers).copied().unwrap_or("")))
-        .collect();
     npz.words("status", &[n], status.iter().map(String::as_str))?;
     npz.finish().map(drop)
 }
@@ -77,15 +77,6 @@ fn numbered(columns: &[String]) -> Vec<(String, Range<usize>)> {
     out
 }
 
-/// A status cell as the reader means it: `ok`, or the quoted reason
-/// without its quotes (`""` as `"`).
-fn unquote(cell: &str) -> String {
-    match cell.strip_prefix('"').and_then(|c| c.strip_suffix('"')) {
-        Some(inner) => inner.replace("\"\"", "\""),
-        None => cell.to_string(),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -105,7 +96,5 @@ mod tests {
             ("dist_R_1".into(), 7..8),
         ];
         assert_eq!(got, want);
-        assert_eq!(unquote("\"a, \"\"b\"\"\""), "a, \"b\"");
-        assert_eq!(unquote("ok"), "ok");
     }
 }

@@ -74,6 +74,38 @@ pub(super) fn read_scan_csv(path: &Path, what: &str, limit: u64, limit_is: &str)
     String::from_utf8(bytes).map_err(|_| anyhow!("{shown} is not UTF-8 text; {valid}"))
 }
 
+/// A row's values (the text before its status) and its status: `ok`, or a
+/// reason in balanced quotes (a quote in it doubled), unquoted; else why
+/// the row does not end so.
+pub(super) fn split_status(row: &str) -> std::result::Result<(&str, Status), String> {
+    Ok(match row.find('"') {
+        None => match row.strip_suffix(",ok") {
+            Some(v) => (v, Status::Ok),
+            None => {
+                return Err("the row does not end with a status (ok or a quoted reason)".into());
+            }
+        },
+        Some(q) => {
+            let values = row[..q]
+                .strip_suffix(',')
+                .ok_or("a quote before the status (the last field, `ok` or a quoted reason)")?;
+            let reason = row[q + 1..]
+                .strip_suffix('"')
+                .filter(|r| !r.replace("\"\"", "").contains('"'))
+                .ok_or(
+                    "the status's quotes are unbalanced (a reason is in double quotes, a \
+                     quote in it doubled)",
+                )?
+                .replace("\"\"", "\"");
+            if reason.starts_with("incomplete: ") {
+                (values, Status::Incomplete(reason))
+            } else {
+                (values, Status::Failed(reason))
+            }
+        }
+    })
+}
+
 /// How a row ends.
 pub(super) enum Status {
     /// `ok`.
@@ -103,32 +135,7 @@ impl Rows<'_> {
         row: &str,
         shard: &Range<usize>,
     ) -> std::result::Result<(usize, Status), String> {
-        let (values, status) = match row.find('"') {
-            None => match row.strip_suffix(",ok") {
-                Some(v) => (v, Status::Ok),
-                None => {
-                    return Err("the row does not end with a status (ok or a quoted reason)".into());
-                }
-            },
-            Some(q) => {
-                let values = row[..q]
-                    .strip_suffix(',')
-                    .ok_or("a quote before the status (the last field, `ok` or a quoted reason)")?;
-                let reason = row[q + 1..]
-                    .strip_suffix('"')
-                    .filter(|r| !r.replace("\"\"", "").contains('"'))
-                    .ok_or(
-                        "the status's quotes are unbalanced (a reason is in double quotes, a \
-                         quote in it doubled)",
-                    )?
-                    .replace("\"\"", "\"");
-                if reason.starts_with("incomplete: ") {
-                    (values, Status::Incomplete(reason))
-                } else {
-                    (values, Status::Failed(reason))
-                }
-            }
-        };
+        let (values, status) = split_status(row)?;
         let cells: Vec<&str> = values.split(',').collect();
         let axes = self.grid.axes.len();
         let fields = 2 + axes + self.columns.len();
