@@ -110,6 +110,73 @@ pub fn input(path: &Path, option: &str) -> Result<()> {
     Ok(())
 }
 
+/// A staged output as it is written. Each megabyte written is handed to the
+/// disk at once (`sync_file_range`, Linux), so that the sync before the
+/// commit waits for the last of it rather than for the whole file. The hint
+/// changes no contents: the file is synced whole before it is committed.
+pub struct Staged<'f> {
+    file: &'f mut fs::File,
+    /// Where the next write lands.
+    at: u64,
+    /// Where the bytes not yet handed to the disk start.
+    pending: u64,
+}
+
+/// The bytes gathered before they are handed to the disk.
+const WRITEBACK: u64 = 1 << 20;
+
+impl<'f> Staged<'f> {
+    fn new(file: &'f mut fs::File) -> Self {
+        Staged {
+            file,
+            at: 0,
+            pending: 0,
+        }
+    }
+}
+
+impl io::Write for Staged<'_> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.file.write(&buf[..buf.len().min(WRITEBACK as usize)])?;
+        self.at += n as u64;
+        if self.at >= self.pending + WRITEBACK {
+            start_writeback(self.file, self.pending, self.at - self.pending);
+            self.pending = self.at;
+        }
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl io::Seek for Staged<'_> {
+    fn seek(&mut self, pos: io::SeekFrom) -> io::Result<u64> {
+        self.at = self.file.seek(pos)?;
+        self.pending = self.at;
+        Ok(self.at)
+    }
+}
+
+/// Start writing `len` bytes of `file` from `offset` to the disk, without
+/// waiting. Only a hint: a failure shows, if at all, in the later sync.
+#[cfg(target_os = "linux")]
+fn start_writeback(file: &fs::File, offset: u64, len: u64) {
+    use std::os::fd::AsRawFd;
+    let (Ok(offset), Ok(len)) = (i64::try_from(offset), i64::try_from(len)) else {
+        return;
+    };
+    // SAFETY: the descriptor is that of `file`, open for as long as the
+    // borrow; the call reads no memory of ours.
+    let _ = unsafe {
+        libc::sync_file_range(file.as_raw_fd(), offset, len, libc::SYNC_FILE_RANGE_WRITE)
+    };
+}
+
+#[cfg(not(target_os = "linux"))]
+fn start_writeback(_: &fs::File, _: u64, _: u64) {}
+
 /// The outputs of one run.
 #[derive(Default)]
 pub struct Outputs {
@@ -348,9 +415,9 @@ impl Outputs {
     pub fn stage_with(
         &mut self,
         id: OutputId,
-        write: impl FnOnce(&mut fs::File) -> io::Result<()>,
+        write: impl FnOnce(&mut Staged<'_>) -> io::Result<()>,
     ) -> Result<()> {
-        self.stage_by(id, |_, file| write(file))
+        self.stage_by(id, |_, file| write(&mut Staged::new(file)))
     }
 
     /// [`Outputs::stage`] with the contents of the complete file `src`, in

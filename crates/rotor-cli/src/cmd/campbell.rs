@@ -247,7 +247,7 @@ fn table(c: &Campbell) -> String {
 /// The `--npz` arrays: `nu_s`, then `nu`, `re`, `w`, `whirl` and `label`,
 /// spins × tracked modes (words empty where the point failed or no label
 /// applies).
-fn npz(c: &Campbell, file: &mut std::fs::File) -> std::io::Result<()> {
+fn npz(c: &Campbell, file: &mut crate::output::Staged<'_>) -> std::io::Result<()> {
     let shape = [c.spins_hz.len(), c.modes.len()];
     let mut out = Npz::new(file);
     out.real("nu_s", &shape[..1], c.spins_hz.iter().copied())?;

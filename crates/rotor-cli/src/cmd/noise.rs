@@ -416,7 +416,7 @@ impl Budget<'_> {
     }
 
     /// The CSV's columns as arrays of the same names.
-    fn npz(&self, file: &mut std::fs::File) -> std::io::Result<()> {
+    fn npz(&self, file: &mut crate::output::Staged<'_>) -> std::io::Result<()> {
         let n = [self.points.len()];
         let mut npz = Npz::new(file);
         npz.real("f_hz", &n, self.points.iter().map(|p| p.f_hz))?;

@@ -360,7 +360,7 @@ fn inertial_csv(resp: &[rotor_sim::InertialResponse]) -> String {
 /// complex `X`, `Y`).
 fn inertial_npz(
     resp: &[rotor_sim::InertialResponse],
-    file: &mut std::fs::File,
+    file: &mut crate::output::Staged<'_>,
 ) -> std::io::Result<()> {
     let rows = || {
         resp.iter()

@@ -17,7 +17,7 @@ pub(super) fn write(
     text: &str,
     grid: &Grid,
     columns: &[String],
-    file: &mut std::fs::File,
+    file: &mut crate::output::Staged<'_>,
 ) -> io::Result<()> {
     let mut rows: Vec<Vec<&str>> = Vec::new();
     let mut status = Vec::new();
