@@ -1,6 +1,7 @@
 //! The forced response of the bundled (generated) `ggg-tilt` model on one
 //! core: the rotating-frame transfer function dR_io / a_x at ν_s = 2 Hz at
-//! 1000 frequencies (log-spaced 0.01..10 Hz; target ≤ 1 ms), the plant
+//! 1000 frequencies (log-spaced 0.01..10 Hz; target ≤ 1 ms) one by one and
+//! four side by side (`Plant::frequency_response`, as `rotor response`), the plant
 //! itself (equilibrium excluded), the thermal noise at the same 1000
 //! frequencies, and a 1000-spin CMRR sweep (a_x against d_x, 0.05..4 Hz,
 //! equilibria by continuation; target ≤ 5 ms).
@@ -49,6 +50,17 @@ fn bench(c: &mut Criterion) {
             h.len()
         })
     });
+    g.bench_function(
+        "frequency response (four side by side), 1000 frequencies",
+        |b| {
+            b.iter(|| {
+                plant
+                    .frequency_response(black_box(&freqs))
+                    .expect("H")
+                    .len()
+            })
+        },
+    );
     g.bench_function("plant at one equilibrium", |b| {
         b.iter(|| Plant::new(model, black_box(&eq.q), spin, &p, &ins, &outs).expect("plant"))
     });

@@ -16,6 +16,7 @@
 //! also where modes nearly coincide.
 
 mod inertial;
+mod lanes;
 mod noise;
 mod state_space;
 mod transfer;

@@ -4,8 +4,9 @@
 use faer::c64;
 
 use super::Plant;
+use super::lanes::{LANES, Lanes};
 use crate::Size;
-use crate::dense::{lu_back_step, lu_factor_step, lu_forward_step};
+use crate::dense::{lu_factor, lu_solve};
 use crate::error::SimError;
 use crate::omega_of_hz;
 
@@ -13,22 +14,31 @@ impl Plant {
     /// The dynamic stiffness `Z(Ω) = −Ω² M − iΩ (C2 + B1) − (A2 + A1)` at
     /// `f_hz`, into `z` (n × n, row-major).
     fn dynamic_stiffness(&self, f_hz: f64, z: &mut Vec<c64>) {
+        z.clear();
+        z.extend(self.dynamic_stiffness_entries(f_hz));
+    }
+
+    /// The entries of [`Plant::dynamic_stiffness`], row by row.
+    #[inline(always)]
+    fn dynamic_stiffness_entries(&self, f_hz: f64) -> impl Iterator<Item = c64> + '_ {
         let mt = &self.matrices;
         let w = omega_of_hz(f_hz);
-        z.clear();
-        z.extend((0..mt.m.len()).map(|e| {
-            c64::new(
+        // With a structural loss, the viscous equivalents swapped for it.
+        let c = if self.loss_sum.is_empty() {
+            None
+        } else {
+            Some(crate::hysteretic::frequency_factor(f_hz, self.spin_hz))
+        };
+        (0..mt.m.len()).map(move |e| {
+            let mut z = c64::new(
                 -w * w * mt.m[e] - (mt.a2[e] + mt.a1[e]),
                 -w * (mt.c2[e] + mt.b1[e]),
-            )
-        }));
-        if !self.loss_sum.is_empty() {
-            // The viscous equivalents swapped for the structural loss.
-            let c = crate::hysteretic::frequency_factor(f_hz, self.spin_hz);
-            for (z, k) in z.iter_mut().zip(&self.loss_sum) {
-                z.im += c * k;
+            );
+            if let Some(c) = c {
+                z.im += c * self.loss_sum[e];
             }
-        }
+            z
+        })
     }
 
     /// `Z(Ω)⁻¹ R` for the real `n × w` block `rhs`, into `x` (complex, n × w).
@@ -54,7 +64,8 @@ impl Plant {
         self.factor_into_x(f_hz, rhs, 1, ws)
     }
 
-    /// Factor `ws.z` and solve it for the real `n × w` block `rhs`, into `ws.x`.
+    /// Factor `ws.z` and solve it for the real `n × w` block `rhs`, into `ws.x`
+    /// (dense.rs's LU: a lane of `Lanes` computes the same bits).
     fn factor_into_x(
         &self,
         f_hz: f64,
@@ -63,8 +74,10 @@ impl Plant {
         ws: &mut Workspace,
     ) -> Result<(), SimError> {
         let n = self.n();
-        ws.set_rhs(n, rhs);
-        let [regular, ..] = solve_lanes(n, std::slice::from_mut(ws), w);
+        ws.piv.resize(n, 0);
+        ws.x.clear();
+        ws.x.extend(rhs.iter().map(|&v| c64::new(v, 0.0)));
+        let regular = factor_solve(n, &mut ws.z, &mut ws.piv, &mut ws.x, w);
         self.check_solution(f_hz, regular, &ws.x)
     }
 
@@ -123,68 +136,31 @@ impl Plant {
     }
 
     /// `H(f)` at each frequency: one block of outputs × inputs per frequency.
-    /// Four frequencies at a time (`LANES`), their factorizations and solves in
-    /// lockstep (the same arithmetic as [`Plant::transfer`], so the same
-    /// bits), so that the dependency chains of one overlap the others'.
+    /// Four frequencies at a time, their factorizations and solves side by
+    /// side (the same arithmetic as [`Plant::transfer`], so the
+    /// same bits).
     pub fn frequency_response(&self, freqs_hz: &[f64]) -> Result<Vec<Vec<c64>>, SimError> {
         let (n, m) = (self.n(), self.inputs.len());
-        let mut lanes: [Workspace; LANES] = Default::default();
+        let mut lanes = Lanes::default();
+        let mut x = Vec::with_capacity(n * m);
         let mut out = Vec::with_capacity(freqs_hz.len());
         for chunk in freqs_hz.chunks(LANES) {
-            let lanes = &mut lanes[..chunk.len()];
-            for (ws, &f) in lanes.iter_mut().zip(chunk) {
-                self.dynamic_stiffness(f, &mut ws.z);
-                ws.set_rhs(n, &self.b);
+            lanes.reset(n, m);
+            for (l, &f) in chunk.iter().enumerate() {
+                lanes.load(l, self.dynamic_stiffness_entries(f), &self.b);
             }
-            let regular = solve_lanes(n, lanes, m);
-            for ((ws, &f), ok) in lanes.iter().zip(chunk).zip(regular) {
-                self.check_solution(f, ok, &ws.x)?;
+            let regular = lanes.solve();
+            for (l, (&f, ok)) in chunk.iter().zip(regular).enumerate() {
+                x.clear();
+                x.extend(lanes.solution(l));
+                self.check_solution(f, ok, &x)?;
                 let mut h = Vec::with_capacity(self.outputs.len() * m);
-                self.outputs_of(&ws.x, &mut h);
+                self.outputs_of(&x, &mut h);
                 out.push(h);
             }
         }
         Ok(out)
     }
-}
-
-/// The frequencies [`Plant::frequency_response`] solves together.
-const LANES: usize = 4;
-
-wide_fn! {
-    /// [`factor_solve_lanes`] for the size `n` (known at compile time for
-    /// small models: unrolled), in the AVX2 build where the CPU has it (the
-    /// same results to the bit, see `wide_fn!` in lib.rs).
-    fn solve_lanes(n: usize, lanes: &mut [Workspace], w: usize) -> [bool; LANES] => solve_lanes_sized
-}
-
-#[inline(always)]
-fn solve_lanes_sized(n: usize, lanes: &mut [Workspace], w: usize) -> [bool; LANES] {
-    with_size!(n, s => factor_solve_lanes(s.get(), lanes, w))
-}
-
-/// Factor each workspace's `z` and solve `z X = x` in place (`w` columns),
-/// the LU's steps taken in lockstep across them (one workspace: the plain
-/// LU); whether each `z` was regular.
-#[inline(always)]
-fn factor_solve_lanes(n: usize, lanes: &mut [Workspace], w: usize) -> [bool; LANES] {
-    let mut ok = [true; LANES];
-    for k in 0..n {
-        for (ws, ok) in lanes.iter_mut().zip(&mut ok) {
-            *ok = *ok && lu_factor_step(n, n, &mut ws.z, &mut ws.piv, k);
-        }
-    }
-    for k in 0..n {
-        for (ws, _) in lanes.iter_mut().zip(&ok).filter(|(_, ok)| **ok) {
-            lu_forward_step(n, n, &ws.z, &ws.piv, &mut ws.x, w, k);
-        }
-    }
-    for i in (0..n).rev() {
-        for (ws, _) in lanes.iter_mut().zip(&ok).filter(|(_, ok)| **ok) {
-            lu_back_step(n, n, &ws.z, &mut ws.x, w, i);
-        }
-    }
-    ok
 }
 
 /// Reusable buffers for the per-frequency solves.
@@ -195,12 +171,23 @@ pub struct Workspace {
     pub(super) x: Vec<c64>,
 }
 
-impl Workspace {
-    /// Make `x` the real `n × w` block `rhs` as complex numbers, ready for
-    /// a solve of an `n × n` matrix.
-    fn set_rhs(&mut self, n: usize, rhs: &[f64]) {
-        self.piv.resize(n, 0);
-        self.x.clear();
-        self.x.extend(rhs.iter().map(|&v| c64::new(v, 0.0)));
-    }
+wide_fn! {
+    /// [`factor_solve_sized`] in the AVX2 build where the CPU has it.
+    fn factor_solve(n: usize, z: &mut [c64], piv: &mut [usize], x: &mut [c64], w: usize) -> bool
+        => factor_solve_sized
+}
+
+/// LU-factor the `n × n` `z` and solve it for the `n × w` block `x` in
+/// place, the size known at compile time for small models (unrolled);
+/// whether `z` was regular.
+#[inline(always)]
+fn factor_solve_sized(n: usize, z: &mut [c64], piv: &mut [usize], x: &mut [c64], w: usize) -> bool {
+    with_size!(n, s => {
+        let n = s.get();
+        let regular = lu_factor(n, z, piv);
+        if regular {
+            lu_solve(n, z, piv, x, w);
+        }
+        regular
+    })
 }
