@@ -24,11 +24,6 @@ struct Quad {
 }
 
 impl Quad {
-    const ONE: Quad = Quad {
-        re: [1.0; LANES],
-        im: [0.0; LANES],
-    };
-
     /// `(a + ib)(c + id) = (ac − bd) + i(ad + bc)`, lane by lane.
     #[inline(always)]
     fn mul(self, o: Quad) -> Quad {
@@ -98,7 +93,7 @@ impl Quad {
 }
 
 /// Four `n × n` systems `Z X = R`, `R` an `n × w` block, solved side by side.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub(super) struct Lanes {
     n: usize,
     w: usize,
@@ -111,22 +106,29 @@ pub(super) struct Lanes {
 }
 
 impl Lanes {
-    /// Start four `n × n` systems of `w` right-hand sides, each the identity
-    /// with a zero right-hand side until [`Lanes::load`] sets it.
-    pub(super) fn reset(&mut self, n: usize, w: usize) {
-        (self.n, self.w) = (n, w);
-        self.z.clear();
-        self.z.extend((0..n * n).map(|e| {
-            if e % (n + 1) == 0 {
-                Quad::ONE
-            } else {
-                Quad::default()
-            }
-        }));
-        self.x.clear();
-        self.x.resize(n * w, Quad::default());
-        self.piv.clear();
-        self.piv.resize(n, [0; LANES]);
+    /// Four `n × n` systems of `w` right-hand sides, each the identity with
+    /// a zero right-hand side until [`Lanes::load`] sets it.
+    pub(super) fn new(n: usize, w: usize) -> Self {
+        let mut lanes = Lanes {
+            n,
+            w,
+            z: vec![Quad::default(); n * n],
+            x: vec![Quad::default(); n * w],
+            piv: vec![[0; LANES]; n],
+        };
+        (0..LANES).for_each(|l| lanes.unload(l));
+        lanes
+    }
+
+    /// Make lane `l` the identity with a zero right-hand side again.
+    pub(super) fn unload(&mut self, l: usize) {
+        let n = self.n;
+        let one = c64::new(1.0, 0.0);
+        let zero = c64::new(0.0, 0.0);
+        for (e, q) in self.z.iter_mut().enumerate() {
+            q.set(l, if e % (n + 1) == 0 { one } else { zero });
+        }
+        self.x.iter_mut().for_each(|q| q.set(l, zero));
     }
 
     /// Lane `l`'s system: the entries of `Z` (row-major, from `z(e)`) and the
@@ -271,8 +273,7 @@ mod tests {
     fn each_lane_is_the_one_matrix_lu_to_the_bit() {
         for n in 1..=12 {
             for w in 1..=3 {
-                let mut lanes = Lanes::default();
-                lanes.reset(n, w);
+                let mut lanes = Lanes::new(n, w);
                 let mut expected = Vec::new();
                 for l in 0..LANES {
                     let mut z = entries((n * 100 + w * 10 + l) as u64, n * n);
@@ -309,8 +310,7 @@ mod tests {
     /// Lanes left unloaded solve the identity with a zero right-hand side.
     #[test]
     fn unused_lanes_stay_regular_and_zero() {
-        let mut lanes = Lanes::default();
-        lanes.reset(3, 2);
+        let mut lanes = Lanes::new(3, 2);
         lanes.load(0, entries(7, 9).into_iter(), &[1.0; 6]);
         let regular = lanes.solve();
         for (l, regular) in regular.iter().enumerate().skip(1) {

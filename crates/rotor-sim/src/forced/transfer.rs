@@ -12,30 +12,48 @@ use crate::omega_of_hz;
 
 impl Plant {
     /// The dynamic stiffness `Z(Ω) = −Ω² M − iΩ (C2 + B1) − (A2 + A1)` at
-    /// `f_hz`, into `z` (n × n, row-major).
-    fn dynamic_stiffness(&self, f_hz: f64, z: &mut Vec<c64>) {
-        z.clear();
-        z.extend(self.dynamic_stiffness_entries(f_hz));
+    /// `f_hz`, into `ws.z` (n × n, row-major).
+    fn dynamic_stiffness(&self, f_hz: f64, ws: &mut Workspace) {
+        self.parts_into(&mut ws.parts);
+        ws.z.clear();
+        ws.z.extend(self.dynamic_stiffness_entries(&ws.parts, f_hz));
     }
 
-    /// The entries of [`Plant::dynamic_stiffness`], row by row.
-    #[inline(always)]
-    fn dynamic_stiffness_entries(&self, f_hz: f64) -> impl Iterator<Item = c64> + '_ {
+    /// `Z(Ω)`'s parts that do not depend on `Ω`, into `parts`.
+    fn parts_into(&self, parts: &mut Parts) {
         let mt = &self.matrices;
+        let sum = |a: &[f64], b: &[f64], out: &mut Vec<f64>| {
+            out.clear();
+            out.extend(a.iter().zip(b).map(|(a, b)| a + b));
+        };
+        sum(&mt.a2, &mt.a1, &mut parts.stiffness);
+        sum(&mt.c2, &mt.b1, &mut parts.damping);
+    }
+
+    /// The entries of [`Plant::dynamic_stiffness`], row by row, from its
+    /// `parts`.
+    #[inline(always)]
+    fn dynamic_stiffness_entries<'a>(
+        &'a self,
+        parts: &'a Parts,
+        f_hz: f64,
+    ) -> impl Iterator<Item = c64> + 'a {
         let w = omega_of_hz(f_hz);
         // With a structural loss, the viscous equivalents swapped for it.
-        let c = if self.loss_sum.is_empty() {
-            None
-        } else {
-            Some(crate::hysteretic::frequency_factor(f_hz, self.spin_hz))
-        };
-        (0..mt.m.len()).map(move |e| {
-            let mut z = c64::new(
-                -w * w * mt.m[e] - (mt.a2[e] + mt.a1[e]),
-                -w * (mt.c2[e] + mt.b1[e]),
-            );
-            if let Some(c) = c {
-                z.im += c * self.loss_sum[e];
+        let loss = (!self.loss_sum.is_empty()).then(|| {
+            let c = crate::hysteretic::frequency_factor(f_hz, self.spin_hz);
+            (c, &self.loss_sum[..])
+        });
+        let entries = self
+            .matrices
+            .m
+            .iter()
+            .zip(&parts.stiffness)
+            .zip(&parts.damping);
+        entries.enumerate().map(move |(e, ((m, k), d))| {
+            let mut z = c64::new(-w * w * m - k, -w * d);
+            if let Some((c, loss)) = loss {
+                z.im += c * loss[e];
             }
             z
         })
@@ -43,7 +61,7 @@ impl Plant {
 
     /// `Z(Ω)⁻¹ R` for the real `n × w` block `rhs`, into `x` (complex, n × w).
     fn solve(&self, f_hz: f64, rhs: &[f64], w: usize, ws: &mut Workspace) -> Result<(), SimError> {
-        self.dynamic_stiffness(f_hz, &mut ws.z);
+        self.dynamic_stiffness(f_hz, ws);
         self.factor_into_x(f_hz, rhs, w, ws)
     }
 
@@ -55,7 +73,7 @@ impl Plant {
         ws: &mut Workspace,
     ) -> Result<(), SimError> {
         let n = self.n();
-        self.dynamic_stiffness(f_hz, &mut ws.z);
+        self.dynamic_stiffness(f_hz, ws);
         for j in 0..n {
             for k in j + 1..n {
                 ws.z.swap(j * n + k, k * n + j);
@@ -141,14 +159,17 @@ impl Plant {
     /// same bits).
     pub fn frequency_response(&self, freqs_hz: &[f64]) -> Result<Vec<Vec<c64>>, SimError> {
         let (n, m) = (self.n(), self.inputs.len());
-        let mut lanes = Lanes::default();
+        let mut lanes = Lanes::new(n, m);
+        let mut parts = Parts::default();
+        self.parts_into(&mut parts);
         let mut x = Vec::with_capacity(n * m);
         let mut out = Vec::with_capacity(freqs_hz.len());
         for chunk in freqs_hz.chunks(LANES) {
-            lanes.reset(n, m);
             for (l, &f) in chunk.iter().enumerate() {
-                lanes.load(l, self.dynamic_stiffness_entries(f), &self.b);
+                lanes.load(l, self.dynamic_stiffness_entries(&parts, f), &self.b);
             }
+            // The last chunk's lanes past its end: the identity.
+            (chunk.len()..LANES).for_each(|l| lanes.unload(l));
             let regular = lanes.solve();
             for (l, (&f, ok)) in chunk.iter().zip(regular).enumerate() {
                 x.clear();
@@ -166,9 +187,19 @@ impl Plant {
 /// Reusable buffers for the per-frequency solves.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
+    parts: Parts,
     z: Vec<c64>,
     piv: Vec<usize>,
     pub(super) x: Vec<c64>,
+}
+
+/// The parts of `Z(Ω)` that do not depend on `Ω`: the stiffness `A2 + A1`
+/// and the damping `C2 + B1` (n × n, row-major), summed once for many
+/// frequencies.
+#[derive(Debug, Clone, Default)]
+struct Parts {
+    stiffness: Vec<f64>,
+    damping: Vec<f64>,
 }
 
 wide_fn! {
