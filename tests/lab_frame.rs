@@ -375,7 +375,7 @@ fn jeffcott_on_anisotropic_bearings_has_its_closed_forms() {
     let pl = plant(m.as_ref(), &p, 40.0, &["F_x"], &["r"]);
     let freqs = [0.0, 1.0, 20.0, (g("k_X") / mass).sqrt() / TAU, 500.0];
     let h = pl.frequency_response(&freqs).expect("response");
-    for (f, row) in freqs.iter().zip(&h) {
+    for (f, row) in freqs.iter().zip(h.iter()) {
         let big_w = TAU * f;
         let want = c64::new(g("k_X") - mass * big_w * big_w, g("c_X") * big_w).inv();
         assert!(

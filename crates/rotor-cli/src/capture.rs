@@ -195,7 +195,7 @@ pub fn response(
     input: &str,
     output: &str,
     freqs: Vec<f64>,
-) -> Result<(Vec<&'static str>, Vec<Vec<rotor_sim::c64>>), Failure> {
+) -> Result<(Vec<&'static str>, rotor_sim::FrequencyResponse), Failure> {
     let args = model_args(model, model_file, set);
     let outcome = catch_unwind(AssertUnwindSafe(|| -> anyhow::Result<_> {
         let l = crate::load::load(&args)?;

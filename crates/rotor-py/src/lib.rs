@@ -194,8 +194,9 @@ fn response_h<'py>(
     })?;
     let width = comps.len();
     let flat: Vec<numpy::Complex64> = h
+        .as_slice()
         .iter()
-        .flat_map(|row| row.iter().map(|z| numpy::Complex64::new(z.re, z.im)))
+        .map(|z| numpy::Complex64::new(z.re, z.im))
         .collect();
     let array = PyArray1::from_vec(py, flat).reshape([h.len(), width])?;
     Ok((comps, array))

@@ -168,7 +168,9 @@ pub use equilibrium::{
 };
 pub use error::SimError;
 pub use faer::c64;
-pub use forced::{InertialKind, InertialResponse, InertialTerm, NoisePoint, Plant, StateSpace};
+pub use forced::{
+    FrequencyResponse, InertialKind, InertialResponse, InertialTerm, NoisePoint, Plant, StateSpace,
+};
 pub use linear::{LinearOptions, state_matrix};
 pub use model::{Matrices, Model, ModelInfo, ParamInfo, ReportInfo};
 pub use modes::{Mode, ModeOptions, Modes, Whirl, modes_at};

@@ -120,7 +120,7 @@ pub fn model_frame_response(
     input: &str,
     output: &str,
     freqs: &[f64],
-) -> Result<(Vec<Vec<rotor_sim::c64>>, Option<rotor_sim::Modes>)> {
+) -> Result<(rotor_sim::FrequencyResponse, Option<rotor_sim::Modes>)> {
     let plant = plant_at(l, spin, &[input], &[output], ("--input", "--output"))?;
     let modes = plant_modes(l, &plant);
     note_if_unstable(l, &plant, modes.as_ref());
@@ -144,7 +144,7 @@ fn rotating(
     if a.json {
         let points: Vec<Value> = freqs
             .iter()
-            .zip(&h)
+            .zip(h.iter())
             .map(
                 |(f, h)| json!({"f_hz": f, "H": h.iter().map(|z| complex(*z)).collect::<Vec<_>>()}),
             )
@@ -165,7 +165,7 @@ fn rotating(
                 text.push_str(&complex_header(c));
             }
             out.end_row()?;
-            for (f, hf) in freqs.iter().zip(&h) {
+            for (f, hf) in freqs.iter().zip(h.iter()) {
                 let text = out.text();
                 csv::push(text, *f);
                 for z in hf {
@@ -422,7 +422,7 @@ fn print_inertial(resp: &[rotor_sim::InertialResponse]) {
     }
 }
 
-fn print_table(freqs: &[f64], comps: &[&str], h: &[Vec<c64>]) {
+fn print_table(freqs: &[f64], comps: &[&str], h: &rotor_sim::FrequencyResponse) {
     let mut head = format!("{:>14}", "f (Hz)");
     for c in comps {
         head.push_str(&format!(
@@ -432,7 +432,7 @@ fn print_table(freqs: &[f64], comps: &[&str], h: &[Vec<c64>]) {
         ));
     }
     println!("{head}");
-    for (f, hf) in freqs.iter().zip(h) {
+    for (f, hf) in freqs.iter().zip(h.iter()) {
         let mut line = format!("{f:>14.9}");
         for z in hf {
             line.push_str(&format!(

@@ -24,7 +24,7 @@ mod transfer;
 pub use inertial::{InertialKind, InertialResponse, InertialTerm};
 pub use noise::{Dissipation, NoisePoint, dissipation_of};
 pub use state_space::StateSpace;
-pub use transfer::Workspace;
+pub use transfer::{FrequencyResponse, Workspace};
 
 use crate::error::SimError;
 use crate::linear::check_finite;

@@ -119,10 +119,10 @@ impl Plant {
         Ok(())
     }
 
-    /// `C x` for the solution `x = Z⁻¹ B` (outputs × inputs, row-major), into `h`.
+    /// `C x` for the solution `x = Z⁻¹ B` (outputs × inputs, row-major),
+    /// appended to `h`.
     fn outputs_of(&self, x: &[c64], h: &mut Vec<c64>) {
         let (n, m, p) = (self.n(), self.inputs.len(), self.outputs.len());
-        h.clear();
         for r in 0..p {
             for k in 0..m {
                 let mut s = c64::new(0.0, 0.0);
@@ -142,6 +142,7 @@ impl Plant {
         h: &mut Vec<c64>,
     ) -> Result<(), SimError> {
         self.solve(f_hz, &self.b, self.inputs.len(), ws)?;
+        h.clear();
         self.outputs_of(&ws.x, h);
         Ok(())
     }
@@ -153,17 +154,17 @@ impl Plant {
         Ok(h)
     }
 
-    /// `H(f)` at each frequency: one block of outputs × inputs per frequency.
-    /// Four frequencies at a time, their factorizations and solves side by
-    /// side (the same arithmetic as [`Plant::transfer`], so the
-    /// same bits).
-    pub fn frequency_response(&self, freqs_hz: &[f64]) -> Result<Vec<Vec<c64>>, SimError> {
+    /// `H(f)` at each frequency (an outputs × inputs block each). Four
+    /// frequencies at a time, their factorizations and solves side by side
+    /// (the same arithmetic as [`Plant::transfer`], so the same bits).
+    pub fn frequency_response(&self, freqs_hz: &[f64]) -> Result<FrequencyResponse, SimError> {
         let (n, m) = (self.n(), self.inputs.len());
+        let width = self.outputs.len() * m;
         let mut lanes = Lanes::new(n, m);
         let mut parts = Parts::default();
         self.parts_into(&mut parts);
         let mut x = Vec::with_capacity(n * m);
-        let mut out = Vec::with_capacity(freqs_hz.len());
+        let mut values = Vec::with_capacity(freqs_hz.len() * width);
         for chunk in freqs_hz.chunks(LANES) {
             for (l, &f) in chunk.iter().enumerate() {
                 lanes.load(l, self.dynamic_stiffness_entries(&parts, f), &self.b);
@@ -175,12 +176,50 @@ impl Plant {
                 x.clear();
                 x.extend(lanes.solution(l));
                 self.check_solution(f, ok, &x)?;
-                let mut h = Vec::with_capacity(self.outputs.len() * m);
-                self.outputs_of(&x, &mut h);
-                out.push(h);
+                self.outputs_of(&x, &mut values);
             }
         }
-        Ok(out)
+        Ok(FrequencyResponse { width, values })
+    }
+}
+
+/// `H(f)` at many frequencies ([`Plant::frequency_response`]): at each, the
+/// outputs × inputs block (row-major), the blocks one after another.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrequencyResponse {
+    width: usize,
+    values: Vec<c64>,
+}
+
+impl FrequencyResponse {
+    /// The number of frequencies.
+    pub fn len(&self) -> usize {
+        self.values.len().checked_div(self.width).unwrap_or(0)
+    }
+
+    /// Whether there are no frequencies.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// The entries of one block: outputs × inputs.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// The block at frequency `k` (outputs × inputs, row-major).
+    pub fn at(&self, k: usize) -> &[c64] {
+        &self.values[k * self.width..(k + 1) * self.width]
+    }
+
+    /// The blocks, frequency by frequency.
+    pub fn iter(&self) -> impl ExactSizeIterator<Item = &[c64]> + '_ {
+        (0..self.len()).map(|k| self.at(k))
+    }
+
+    /// All entries, frequency by frequency (frequencies × width, row-major).
+    pub fn as_slice(&self) -> &[c64] {
+        &self.values
     }
 }
 
