@@ -131,7 +131,7 @@ impl Lanes {
         self.x.iter_mut().for_each(|q| q.set(l, zero));
     }
 
-    /// Lane `l`'s system: the entries of `Z` (row-major, from `z(e)`) and the
+    /// Lane `l`'s system: the entries of `Z` (`z`, row by row) and the
     /// real block `rhs`.
     #[inline(always)]
     pub(super) fn load(&mut self, l: usize, z: impl Iterator<Item = c64>, rhs: &[f64]) {
