@@ -28,92 +28,104 @@ pub fn write_short<W: fmt::Write>(out: &mut W, v: f64) -> fmt::Result {
     }
     let mut zmij = zmij::Buffer::new();
     let text = zmij.format_finite(v);
-    if is_shortest_form(text.as_bytes()) {
+    let form = form(text.as_bytes());
+    if let Form::Shortest = form {
         return out.write_str(text);
     }
-    let d = Digits::read(text.as_bytes());
     let mut line = Line {
         buf: [0; 32],
         len: 0,
     };
-    if d.neg {
+    if v.is_sign_negative() {
         line.push(b'-');
     }
-    let digits = &d.buf[..d.len];
-    let (nd, exp) = (d.len as i32, d.exp);
-    let plain_len = if exp >= 0 {
-        if nd <= exp + 1 { exp + 1 } else { nd + 1 }
-    } else {
-        1 - exp + nd
-    };
-    // d.ddd and the exponent, when that is shorter than the plain decimal.
-    let sci_len = nd + i32::from(nd > 1) + 1 + exp_len(exp);
-    if plain_len > sci_len {
-        line.push(digits[0]);
-        if nd > 1 {
-            line.push(b'.');
-            line.extend(&digits[1..]);
+    match form {
+        Form::Shortest => {}
+        Form::Exponent { digits, exp } => line.exponent(digits, exp),
+        Form::Other => {
+            let d = Digits::read(text.as_bytes());
+            let digits = &d.buf[..d.len];
+            let (nd, exp) = (d.len as i32, d.exp);
+            let plain_len = if exp >= 0 {
+                if nd <= exp + 1 { exp + 1 } else { nd + 1 }
+            } else {
+                1 - exp + nd
+            };
+            // d.ddd and the exponent, when that is shorter than the plain decimal.
+            if plain_len > exponent_len(nd, exp) {
+                line.exponent(digits, exp);
+            } else if exp >= 0 {
+                let int_digits = (exp + 1) as usize;
+                if digits.len() <= int_digits {
+                    line.extend(digits);
+                    line.zeros(int_digits - digits.len());
+                } else {
+                    line.extend(&digits[..int_digits]);
+                    line.push(b'.');
+                    line.extend(&digits[int_digits..]);
+                }
+            } else {
+                line.extend(b"0.");
+                line.zeros((-exp - 1) as usize);
+                line.extend(digits);
+            }
         }
-        line.push(b'e');
-        if exp < 0 {
-            line.push(b'-');
-        }
-        let e = exp.unsigned_abs();
-        if e >= 100 {
-            line.push(b'0' + (e / 100) as u8);
-        }
-        if e >= 10 {
-            line.push(b'0' + (e / 10 % 10) as u8);
-        }
-        line.push(b'0' + (e % 10) as u8);
-    } else if exp >= 0 {
-        let int_digits = (exp + 1) as usize;
-        if digits.len() <= int_digits {
-            line.extend(digits);
-            line.zeros(int_digits - digits.len());
-        } else {
-            line.extend(&digits[..int_digits]);
-            line.push(b'.');
-            line.extend(&digits[int_digits..]);
-        }
-    } else {
-        line.extend(b"0.");
-        line.zeros((-exp - 1) as usize);
-        line.extend(digits);
     }
     out.write_str(line.as_str())
 }
 
-/// Whether the text `zmij` writes is already the form above, as it is for
-/// most numbers: an exponent form below 1e-5, where it is always the shorter;
-/// a plain decimal with digits on both sides of the point, shorter than any
-/// exponent form; and `0.00ddd` where that is not longer than `d.dde-3`.
-/// Integers (`1000.0`) and exponents above 1e15 (`1e+16`) are not.
-fn is_shortest_form(text: &[u8]) -> bool {
+/// How the text `zmij` writes becomes the form above.
+enum Form<'a> {
+    /// It is that form already, as it is for most numbers: an exponent form
+    /// below 1e-5, where it is always the shorter; a plain decimal with
+    /// digits on both sides of the point, shorter than any exponent form;
+    /// and `0.00ddd` where that is not longer than `d.dde-3`.
+    Shortest,
+    /// `0.00ddd` whose exponent form is shorter: its significant digits
+    /// `ddd` and the exponent of the first.
+    Exponent { digits: &'a [u8], exp: i32 },
+    /// Anything else: integers (`1000.0`), exponents above 1e15 (`1e+16`).
+    Other,
+}
+
+fn form(text: &[u8]) -> Form<'_> {
     let t = text.strip_prefix(b"-").unwrap_or(text);
     // An exponent is at most `e-324`: its `e` is among the last 5 bytes.
     let tail = &t[t.len().saturating_sub(5)..];
     if let Some(e) = tail.iter().position(|&b| b == b'e') {
-        return tail.get(e + 1) == Some(&b'-');
+        return if tail.get(e + 1) == Some(&b'-') {
+            Form::Shortest
+        } else {
+            Form::Other
+        };
     }
     if t.ends_with(b".0") {
-        return false;
+        return Form::Other;
     }
     match t.strip_prefix(b"0.") {
-        None => true,
+        None => Form::Shortest,
         Some(frac) => {
-            let zeros = frac.iter().take_while(|&&b| b == b'0').count() as i32;
-            let nd = frac.len() as i32 - zeros;
-            t.len() as i32 <= nd + i32::from(nd > 1) + 1 + exp_len(-zeros - 1)
+            let zeros = frac.iter().take_while(|&&b| b == b'0').count();
+            let digits = &frac[zeros..];
+            let exp = -(zeros as i32) - 1;
+            if t.len() as i32 <= exponent_len(digits.len() as i32, exp) {
+                Form::Shortest
+            } else {
+                Form::Exponent { digits, exp }
+            }
         }
     }
 }
 
-/// A finite number's shortest round-trip digits: the sign, the significant
+/// Characters of `d.ddde-X` for `nd` digits and the exponent `exp`.
+fn exponent_len(nd: i32, exp: i32) -> i32 {
+    nd + i32::from(nd > 1) + 1 + exp_len(exp)
+}
+
+/// A finite number's shortest round-trip digits: the significant
 /// digits without leading or trailing zeros (`0` for zero), and the decimal
 /// exponent of the first digit.
 struct Digits {
-    neg: bool,
     buf: [u8; 24],
     len: usize,
     exp: i32,
@@ -125,7 +137,6 @@ impl Digits {
     fn read(text: &[u8]) -> Self {
         let neg = text.first() == Some(&b'-');
         let mut d = Digits {
-            neg,
             buf: [0; 24],
             len: 0,
             exp: 0,
@@ -183,6 +194,30 @@ impl Line {
 
     fn extend(&mut self, bytes: &[u8]) {
         bytes.iter().for_each(|&b| self.push(b));
+    }
+
+    /// `d.ddd` of `digits` and the exponent `exp`, as `{:e}` writes it.
+    fn exponent(&mut self, digits: &[u8], exp: i32) {
+        let Some((first, rest)) = digits.split_first() else {
+            return;
+        };
+        self.push(*first);
+        if !rest.is_empty() {
+            self.push(b'.');
+            self.extend(rest);
+        }
+        self.push(b'e');
+        if exp < 0 {
+            self.push(b'-');
+        }
+        let e = exp.unsigned_abs();
+        if e >= 100 {
+            self.push(b'0' + (e / 100) as u8);
+        }
+        if e >= 10 {
+            self.push(b'0' + (e / 10 % 10) as u8);
+        }
+        self.push(b'0' + (e % 10) as u8);
     }
 
     fn zeros(&mut self, n: usize) {
