@@ -129,7 +129,8 @@ pub(crate) fn json(obj: Value) -> anyhow::Result<()> {
         None => Some(obj),
     });
     if let Some(obj) = obj {
-        println!("{}", serde_json::to_string_pretty(&obj)?);
+        let text = serde_json::to_string_pretty(&obj)?;
+        crate::report::print(|out| writeln!(out, "{text}"))?;
     }
     Ok(())
 }

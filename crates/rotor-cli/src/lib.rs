@@ -18,6 +18,7 @@ mod npz;
 mod output;
 mod plot;
 pub mod registry;
+pub mod report;
 mod signals;
 mod sweep;
 
@@ -81,6 +82,7 @@ pub fn main(bundled: Vec<(&'static str, ModelCtor)>, model_sources: &'static str
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is::<report::StreamFailed>() => stream_failed(&e),
         Err(e) => {
             use std::io::Write as _;
             let msg = shown_safely(&format!("{e:#}"));
@@ -95,6 +97,22 @@ pub fn main(bundled: Vec<(&'static str, ModelCtor)>, model_sources: &'static str
             } else {
                 writeln!(std::io::stderr(), "error: {msg}")
             };
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The end of a run whose standard stream could not be written
+/// ([`report::StreamFailed`]): quietly with 141 when the reader of stdout
+/// closed it, as a pipe's writer does; otherwise the failure in words, on
+/// stderr if it can be (a run that prints `--json` prints no error object:
+/// stdout is what failed).
+fn stream_failed(e: &anyhow::Error) -> ExitCode {
+    use std::io::Write as _;
+    match e.downcast_ref::<report::StreamFailed>() {
+        Some(f) if f.is_closed_pipe() => ExitCode::from(141),
+        _ => {
+            let _ = writeln!(std::io::stderr(), "error: {e}");
             ExitCode::FAILURE
         }
     }
@@ -195,9 +213,7 @@ fn print_failure(payload: &(dyn std::any::Any + Send)) -> Option<&'static str> {
 /// Why printing failed, in words (std's reason without its error number).
 fn print_failure_words(payload: &(dyn std::any::Any + Send)) -> String {
     let msg = panic_message(payload);
-    let why = msg.split_once(": ").map_or(msg, |(_, w)| w);
-    let why = why.split(" (os error").next().unwrap_or(why);
-    why.to_lowercase()
+    report::io_error_words(msg.split_once(": ").map_or(msg, |(_, w)| w))
 }
 
 /// What `rotor symbolic ARGS` prints, as text (for benchmarks and tools):

@@ -1,10 +1,14 @@
 //! `rotor check`: compile a model file and report its diagnostics, or its
 //! size and operation counts.
 
+use std::io::{self, Write};
 use std::path::PathBuf;
 
 use anyhow::{Result, anyhow};
 use clap::Args;
+use rotor_sim::ModelInfo;
+
+use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]
 pub struct CheckArgs {
@@ -13,34 +17,86 @@ pub struct CheckArgs {
     pub file: PathBuf,
 }
 
+/// A model file that compiled: its description, its size and operation
+/// counts, the time its derivation took, and the damping sources that are
+/// not dissipative.
+pub struct CheckReport {
+    /// The file, as given.
+    pub file: PathBuf,
+    /// What it describes.
+    pub info: ModelInfo,
+    /// The operation counts of the residual and Jacobian tape.
+    pub residual_counts: String,
+    /// The operation counts of the five matrices' tape.
+    pub matrix_counts: String,
+    /// The derivation's and the CSE's time (ms).
+    pub derive_ms: f64,
+    /// The CSE's time (ms).
+    pub cse_ms: f64,
+    /// A warning for each damping source that feeds energy in.
+    pub not_dissipative: Vec<String>,
+}
+
 pub fn run(a: CheckArgs) -> Result<()> {
-    let file = a.file;
+    emit(&check(a.file)?, Request::stdout(false))
+}
+
+/// Compile `file`, its warnings said on stderr.
+pub fn check(file: PathBuf) -> Result<CheckReport> {
     let m = rotor_gen::compile_file(&file).map_err(|e| anyhow!("{}", e.render().trim_end()))?;
     if !m.warnings_text.is_empty() {
         eprintln!("{}", m.warnings_text.trim_end());
     }
-    println!(
-        "{}: ok — {} coordinates, {} parameters, {} derived, {} reports",
-        file.display(),
-        m.n(),
-        m.meta.params.len(),
-        m.meta.derived.len(),
-        m.meta.reports.len()
-    );
-    println!("  frame:   {}", super::models::frame_and_units(&m.meta));
-    println!("  inputs:  {}", super::models::list_or_none(&m.meta.inputs));
-    println!("  damping: {}", super::models::damping_list(&m.meta));
-    println!("  residual + Jacobian: {}", m.residual.counts);
-    println!("  five matrices:       {}", m.matrices.counts);
-    println!(
-        "  derivation {:.2} ms, CSE {:.2} ms",
+    let (residual_counts, matrix_counts) =
+        (m.residual.counts.to_string(), m.matrices.counts.to_string());
+    let (derive_ms, cse_ms) = (
         m.timings.derive.as_secs_f64() * 1e3,
-        m.timings.cse.as_secs_f64() * 1e3
+        m.timings.cse.as_secs_f64() * 1e3,
     );
-    for note in not_dissipative(&crate::interp::InterpretedModel::new(m)) {
-        eprintln!("{note}");
+    let info = m.meta.clone();
+    let not_dissipative = not_dissipative(&crate::interp::InterpretedModel::new(m));
+    Ok(CheckReport {
+        file,
+        info,
+        residual_counts,
+        matrix_counts,
+        derive_ms,
+        cse_ms,
+        not_dissipative,
+    })
+}
+
+impl Report for CheckReport {
+    fn text(&self, out: &mut dyn Write) -> io::Result<()> {
+        let i = &self.info;
+        writeln!(
+            out,
+            "{}: ok — {} coordinates, {} parameters, {} derived, {} reports",
+            self.file.display(),
+            i.n(),
+            i.params.len(),
+            i.derived.len(),
+            i.reports.len()
+        )?;
+        writeln!(out, "  frame:   {}", super::models::frame_and_units(i))?;
+        writeln!(out, "  inputs:  {}", super::models::list_or_none(&i.inputs))?;
+        writeln!(out, "  damping: {}", super::models::damping_list(i))?;
+        writeln!(out, "  residual + Jacobian: {}", self.residual_counts)?;
+        writeln!(out, "  five matrices:       {}", self.matrix_counts)?;
+        writeln!(
+            out,
+            "  derivation {:.2} ms, CSE {:.2} ms",
+            self.derive_ms, self.cse_ms
+        )
     }
-    Ok(())
+
+    fn closing(&self, out: &mut dyn Write) -> io::Result<()> {
+        out.flush()?;
+        for note in &self.not_dissipative {
+            eprintln!("{note}");
+        }
+        Ok(())
+    }
 }
 
 /// Warnings for the damping sources that are not dissipative at the start

@@ -1,12 +1,14 @@
 //! `rotor instability`: instability regions over a spin range.
 
+use std::io::{self, Write};
+
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rotor_sim::Num;
-use rotor_sim::StabilityOptions;
+use rotor_sim::{Num, Stability, StabilityOptions};
 use serde_json::{Value, json};
 
 use crate::load::{Loaded, ModelArgs, hint_for, load};
+use crate::report::{Report, Request, emit};
 use crate::sweep::{check_failures, check_range, spinner};
 
 #[derive(Debug, Args)]
@@ -102,16 +104,85 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
     } else {
         "as set".to_string()
     };
-    if a.json {
-        crate::capture::json(json_report(&info.name, &damping, &st))?;
-        return Ok(());
+    let report = InstabilityReport {
+        model: info.name,
+        damping,
+        range_hz: (from, to),
+        edge_tol_hz: opts.edge_tol_hz,
+        stability: st,
+    };
+    emit(&report, Request::stdout(a.json))
+}
+
+/// The instability regions of a spin range.
+pub struct InstabilityReport {
+    /// The model's name.
+    pub model: String,
+    /// The damping, in words: `as set`, or `off (Q=inf, …)`.
+    pub damping: String,
+    /// The spin range searched (Hz).
+    pub range_hz: (f64, f64),
+    /// The bisection's tolerance on an edge (Hz).
+    pub edge_tol_hz: f64,
+    /// The search's regions, failures and method.
+    pub stability: Stability,
+}
+
+impl Report for InstabilityReport {
+    fn json(&self) -> Value {
+        json_report(&self.model, &self.damping, &self.stability)
     }
-    print_report(&info.name, &damping, (from, to), opts.edge_tol_hz, &st);
-    Ok(())
+
+    fn text(&self, out: &mut dyn Write) -> io::Result<()> {
+        let (from, to) = self.range_hz;
+        let st = &self.stability;
+        writeln!(
+            out,
+            "{}: {} instability region(s) in {}..{} Hz, damping {}",
+            self.model,
+            st.regions.len(),
+            Num(from),
+            Num(to),
+            self.damping
+        )?;
+        for r in &st.regions {
+            writeln!(
+                out,
+                "  {} .. {} Hz  max Re s = {:.3e} 1/s at {:.6} Hz  ({}, {} whirl at {:.6} Hz)",
+                self.edge(r.from_hz, r.from_err_hz),
+                self.edge(r.to_hz, r.to_err_hz),
+                r.max_growth,
+                r.max_growth_at_hz,
+                r.kind,
+                r.whirl.as_str(),
+                r.whirl_hz
+            )?;
+        }
+        writeln!(out, "method: {}", st.method)
+    }
+}
+
+impl InstabilityReport {
+    /// An edge at `at` (Hz), with its uncertainty `err` where that is
+    /// above the bisection's tolerance: an edge whose bisection stopped at
+    /// failed points, or that reaches failed points at the end of the
+    /// range, is as uncertain as its bracket.
+    fn edge(&self, at: f64, err: f64) -> String {
+        let at = if at.abs() < 1e9 {
+            format!("{at:.9}")
+        } else {
+            Num(at).to_string()
+        };
+        if err > 10.0 * self.edge_tol_hz.max(1e-12) {
+            format!("{at} (±{err:.1e})")
+        } else {
+            at
+        }
+    }
 }
 
 /// The `--json` object of a search.
-fn json_report(model: &str, damping: &str, st: &rotor_sim::Stability) -> Value {
+fn json_report(model: &str, damping: &str, st: &Stability) -> Value {
     let regions: Vec<Value> = st
         .regions
         .iter()
@@ -142,51 +213,6 @@ fn json_report(model: &str, damping: &str, st: &rotor_sim::Stability) -> Value {
            "method": st.method, "refined_points": st.refined_points,
            "unresolved": unresolved, "failures": failures,
            "skipped": skipped})
-}
-
-/// The search's regions on stdout, each edge with its uncertainty where
-/// that is above the bisection's tolerance `edge_tol_hz`.
-fn print_report(
-    model: &str,
-    damping: &str,
-    (from, to): (f64, f64),
-    edge_tol_hz: f64,
-    st: &rotor_sim::Stability,
-) {
-    println!(
-        "{model}: {} instability region(s) in {}..{} Hz, damping {damping}",
-        st.regions.len(),
-        Num(from),
-        Num(to)
-    );
-    // An edge whose bisection stopped at failed points, or that reaches
-    // failed points at the end of the range, is as uncertain as its
-    // bracket: say so.
-    let edge = |at: f64, err: f64| {
-        let at = if at.abs() < 1e9 {
-            format!("{at:.9}")
-        } else {
-            Num(at).to_string()
-        };
-        if err > 10.0 * edge_tol_hz.max(1e-12) {
-            format!("{at} (±{err:.1e})")
-        } else {
-            at
-        }
-    };
-    for r in &st.regions {
-        println!(
-            "  {} .. {} Hz  max Re s = {:.3e} 1/s at {:.6} Hz  ({}, {} whirl at {:.6} Hz)",
-            edge(r.from_hz, r.from_err_hz),
-            edge(r.to_hz, r.to_err_hz),
-            r.max_growth,
-            r.max_growth_at_hz,
-            r.kind,
-            r.whirl.as_str(),
-            r.whirl_hz
-        );
-    }
-    println!("method: {}", st.method);
 }
 
 /// `--undamped`: every parameter named `Q` or `Q_…` to inf and every one

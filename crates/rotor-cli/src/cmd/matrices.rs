@@ -1,14 +1,17 @@
 //! `rotor matrices`: M, A2, C2, A1, B1 and the state matrix A at the
 //! equilibrium of one spin.
 
+use std::io::{self, Write};
+
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rotor_sim::Num;
 use rotor_sim::linear;
+use rotor_sim::{Equilibrium, Matrices, ModelInfo, Num};
 use serde_json::{Value, json};
 
 use crate::json::rows;
 use crate::load::{ModelArgs, equilibrium_at, hint_for, load};
+use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]
 pub struct MatricesArgs {
@@ -21,6 +24,20 @@ pub struct MatricesArgs {
     pub json: bool,
 }
 
+/// The linearized matrices at the equilibrium of one spin.
+pub struct MatricesReport<'a> {
+    /// The model's description.
+    pub info: &'a ModelInfo,
+    /// The spin (Hz).
+    pub spin_hz: f64,
+    /// The equilibrium.
+    pub equilibrium: Equilibrium,
+    /// M, A2, C2, A1 and B1 there (each n × n, row-major).
+    pub matrices: Matrices,
+    /// The state matrix A (2n × 2n, interleaved states).
+    pub state: nalgebra::DMatrix<f64>,
+}
+
 pub fn run(a: MatricesArgs) -> Result<()> {
     let spin = a.spin;
     let l = load(&a.model)?;
@@ -28,9 +45,7 @@ pub fn run(a: MatricesArgs) -> Result<()> {
         bail!("--spin {spin}: the spin must be a finite number of Hz");
     }
     let eq = equilibrium_at(&l, spin)?;
-    let info = l.model.info();
-    let n = info.n();
-    let (mats, am) = linear::linearize(
+    let (matrices, state) = linear::linearize(
         l.model.as_ref(),
         &eq.q,
         spin,
@@ -38,45 +53,63 @@ pub fn run(a: MatricesArgs) -> Result<()> {
         &Default::default(),
     )
     .map_err(|e| anyhow!("{e}{}", hint_for(&l, &e)))?;
-    if a.json {
+    let report = MatricesReport {
+        info: l.model.info(),
+        spin_hz: spin,
+        equilibrium: eq,
+        matrices,
+        state,
+    };
+    emit(&report, Request::stdout(a.json))
+}
+
+impl Report for MatricesReport<'_> {
+    fn json(&self) -> Value {
+        let (info, mats, am) = (self.info, &self.matrices, &self.state);
+        let n = info.n();
         let a_rows: Vec<Value> = (0..2 * n)
             .map(|i| json!((0..2 * n).map(|j| am[(i, j)]).collect::<Vec<_>>()))
             .collect();
-        let obj = json!({
-            "model": info.name, "spin_hz": spin, "coordinates": info.coordinates, "equilibrium": eq.q,
+        json!({
+            "model": info.name, "spin_hz": self.spin_hz, "coordinates": info.coordinates,
+            "equilibrium": self.equilibrium.q,
             "M": rows(n, &mats.m), "A2": rows(n, &mats.a2), "C2": rows(n, &mats.c2),
             "A1": rows(n, &mats.a1), "B1": rows(n, &mats.b1), "A": a_rows,
-        });
-        crate::capture::json(obj)?;
-        return Ok(());
+        })
     }
-    let q0: Vec<String> = info
-        .coordinates
-        .iter()
-        .zip(&eq.q)
-        .map(|(c, v)| format!("{c} = {}", Num(*v)))
-        .collect();
-    println!(
-        "{} at ν_s = {} Hz, q0: {}",
-        info.name,
-        Num(spin),
-        q0.join(", ")
-    );
-    for (name, v) in [
-        ("M", &mats.m),
-        ("A2", &mats.a2),
-        ("C2", &mats.c2),
-        ("A1", &mats.a1),
-        ("B1", &mats.b1),
-    ] {
-        println!("{name}:");
-        for i in 0..n {
-            let row: Vec<String> = v[i * n..(i + 1) * n]
-                .iter()
-                .map(|x| format!("{x:>13.5e}"))
-                .collect();
-            println!("  {}", row.join(" "));
+
+    fn text(&self, out: &mut dyn Write) -> io::Result<()> {
+        let (info, mats) = (self.info, &self.matrices);
+        let n = info.n();
+        let q0: Vec<String> = info
+            .coordinates
+            .iter()
+            .zip(&self.equilibrium.q)
+            .map(|(c, v)| format!("{c} = {}", Num(*v)))
+            .collect();
+        writeln!(
+            out,
+            "{} at ν_s = {} Hz, q0: {}",
+            info.name,
+            Num(self.spin_hz),
+            q0.join(", ")
+        )?;
+        for (name, v) in [
+            ("M", &mats.m),
+            ("A2", &mats.a2),
+            ("C2", &mats.c2),
+            ("A1", &mats.a1),
+            ("B1", &mats.b1),
+        ] {
+            writeln!(out, "{name}:")?;
+            for i in 0..n {
+                let row: Vec<String> = v[i * n..(i + 1) * n]
+                    .iter()
+                    .map(|x| format!("{x:>13.5e}"))
+                    .collect();
+                writeln!(out, "  {}", row.join(" "))?;
+            }
         }
+        Ok(())
     }
-    Ok(())
 }

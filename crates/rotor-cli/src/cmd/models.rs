@@ -2,61 +2,91 @@
 //! (default, valid range and unit), inputs, damping sources, outputs (reports) and derived
 //! parameters.
 
-use std::fmt::Write as _;
+use std::io::{self, Write};
 
 use anyhow::{Result, anyhow};
-use rotor_sim::Num;
+use rotor_sim::{ModelInfo, Num};
+
+use crate::report::{Report, Request, emit};
+
+/// The bundled models' descriptions, in the registry's order.
+pub struct ModelList {
+    /// Each model's name and description.
+    pub models: Vec<(&'static str, ModelInfo)>,
+}
 
 pub fn run() -> Result<()> {
-    let mut out = String::new();
-    for name in crate::registry::names() {
-        let m =
-            crate::registry::model(name).ok_or_else(|| anyhow!("bundled model {name} vanished"))?;
-        let i = m.info();
-        let _ = writeln!(out, "{name}: {}", i.title);
-        let _ = writeln!(out, "  frame:       {}", frame_and_units(i));
-        let _ = writeln!(out, "  coordinates: {}", i.coordinates.join(", "));
-        let _ = writeln!(out, "  parameters (default, valid range, unit):");
-        let defaults: Vec<String> = i
-            .params
-            .iter()
-            .map(|p| Num(p.default).to_string())
-            .collect();
-        let ranges: Vec<String> = i
-            .params
-            .iter()
-            .map(|p| {
-                p.range
-                    .as_ref()
-                    .map_or("any".to_string(), |r| r.to_string())
-            })
-            .collect();
-        let wn = i.params.iter().map(|p| p.name.len()).max().unwrap_or(0);
-        let wd = defaults.iter().map(String::len).max().unwrap_or(0);
-        let wr = ranges.iter().map(String::len).max().unwrap_or(0);
-        for ((p, d), r) in i.params.iter().zip(&defaults).zip(&ranges) {
-            let unit = if p.unit.is_empty() {
-                "-"
-            } else {
-                p.unit.as_str()
-            };
-            let line = format!("    {:<wn$} = {d:<wd$}  {r:<wr$}  {unit}", p.name);
-            let _ = writeln!(out, "{}", line.trim_end());
+    emit(&model_list()?, Request::stdout(false))
+}
+
+/// The bundled models.
+pub fn model_list() -> Result<ModelList> {
+    let models = crate::registry::names()
+        .into_iter()
+        .map(|name| {
+            let m = crate::registry::model(name)
+                .ok_or_else(|| anyhow!("bundled model {name} vanished"))?;
+            Ok((name, m.info().clone()))
+        })
+        .collect::<Result<_>>()?;
+    Ok(ModelList { models })
+}
+
+impl Report for ModelList {
+    fn text(&self, out: &mut dyn Write) -> io::Result<()> {
+        for (name, i) in &self.models {
+            describe(out, name, i)?;
         }
-        let _ = writeln!(out, "  inputs:      {}", list_or_none(&i.inputs));
-        let _ = writeln!(out, "  damping:     {}", damping_list(i));
-        let reports: Vec<String> = i.reports.iter().map(|r| r.name.clone()).collect();
-        let _ = writeln!(out, "  outputs:     {}", list_or_none(&reports));
-        if !i.derived.is_empty() {
-            let ds: Vec<String> = i
-                .derived
-                .iter()
-                .map(|(n, f)| format!("{n} = {f}"))
-                .collect();
-            let _ = writeln!(out, "  derived:     {}", ds.join("; "));
-        }
+        Ok(())
     }
-    print!("{out}");
+}
+
+/// One model's entry: its frame, coordinates, parameters (default, valid
+/// range, unit, in aligned columns), inputs, damping, outputs and derived
+/// parameters.
+fn describe(out: &mut dyn Write, name: &str, i: &ModelInfo) -> io::Result<()> {
+    writeln!(out, "{name}: {}", i.title)?;
+    writeln!(out, "  frame:       {}", frame_and_units(i))?;
+    writeln!(out, "  coordinates: {}", i.coordinates.join(", "))?;
+    writeln!(out, "  parameters (default, valid range, unit):")?;
+    let defaults: Vec<String> = i
+        .params
+        .iter()
+        .map(|p| Num(p.default).to_string())
+        .collect();
+    let ranges: Vec<String> = i
+        .params
+        .iter()
+        .map(|p| {
+            p.range
+                .as_ref()
+                .map_or("any".to_string(), |r| r.to_string())
+        })
+        .collect();
+    let wn = i.params.iter().map(|p| p.name.len()).max().unwrap_or(0);
+    let wd = defaults.iter().map(String::len).max().unwrap_or(0);
+    let wr = ranges.iter().map(String::len).max().unwrap_or(0);
+    for ((p, d), r) in i.params.iter().zip(&defaults).zip(&ranges) {
+        let unit = if p.unit.is_empty() {
+            "-"
+        } else {
+            p.unit.as_str()
+        };
+        let line = format!("    {:<wn$} = {d:<wd$}  {r:<wr$}  {unit}", p.name);
+        writeln!(out, "{}", line.trim_end())?;
+    }
+    writeln!(out, "  inputs:      {}", list_or_none(&i.inputs))?;
+    writeln!(out, "  damping:     {}", damping_list(i))?;
+    let reports: Vec<String> = i.reports.iter().map(|r| r.name.clone()).collect();
+    writeln!(out, "  outputs:     {}", list_or_none(&reports))?;
+    if !i.derived.is_empty() {
+        let ds: Vec<String> = i
+            .derived
+            .iter()
+            .map(|(n, f)| format!("{n} = {f}"))
+            .collect();
+        writeln!(out, "  derived:     {}", ds.join("; "))?;
+    }
     Ok(())
 }
 

@@ -3,13 +3,16 @@
 //! parameters, the equilibrium's shift included (rotor-sim's
 //! `sensitivity`).
 
+use std::io::{self, Write};
+
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rotor_sim::ModeSensitivity;
-use rotor_sim::Num;
+use rotor_sim::naming::ModeCharacter;
+use rotor_sim::{Equilibrium, ModeSensitivity, Modes, Num, Sensitivities};
 use serde_json::{Map, Value, json};
 
 use crate::load::{Loaded, ModelArgs, load, modes_at_spin, param_index};
+use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]
 pub struct SensitivityArgs {
@@ -59,6 +62,26 @@ fn num(v: f64) -> Value {
     if v.is_finite() { json!(v) } else { Value::Null }
 }
 
+/// The sensitivities of every mode at one spin to the chosen parameters.
+pub struct SensitivityReport<'a> {
+    /// The model, its parameters and where it came from.
+    pub loaded: &'a Loaded,
+    /// The spin (Hz).
+    pub spin_hz: f64,
+    /// The parameters differentiated by (indices into the model's).
+    pub which: Vec<usize>,
+    /// The equilibrium.
+    pub equilibrium: Equilibrium,
+    /// The modes.
+    pub modes: Modes,
+    /// Each mode's derivatives, in the order of `modes`.
+    pub sensitivities: Sensitivities,
+    /// Each mode in words, in the order of `modes`.
+    pub characters: Vec<ModeCharacter>,
+    /// How many parameters the table shows per mode (all: `None`).
+    pub top: Option<usize>,
+}
+
 pub fn run(a: SensitivityArgs) -> Result<()> {
     let l = load(&a.model)?;
     let which = chosen_params(&l, &a.params)?;
@@ -66,18 +89,43 @@ pub fn run(a: SensitivityArgs) -> Result<()> {
         bail!("--top 0: show at least one parameter per mode (K ≥ 1), or leave --top out for all");
     }
     let (eq, modes) = modes_at_spin(&l, a.spin)?;
-    let info = l.model.info();
-    let sens = rotor_sim::sensitivities(l.model.as_ref(), &eq.q, a.spin, &l.params, &modes, &which)
-        .map_err(|e| anyhow!("{e}"))?;
-    let names: Vec<&str> = which
-        .iter()
-        .map(|&j| info.params[j].name.as_str())
-        .collect();
-    if a.json {
-        let ms: Vec<Value> = modes
+    let sensitivities =
+        rotor_sim::sensitivities(l.model.as_ref(), &eq.q, a.spin, &l.params, &modes, &which)
+            .map_err(|e| anyhow!("{e}"))?;
+    let characters = rotor_sim::naming::characterize(l.model.as_ref(), &eq.q, &l.params, &modes);
+    let report = SensitivityReport {
+        loaded: &l,
+        spin_hz: a.spin,
+        which,
+        equilibrium: eq,
+        modes,
+        sensitivities,
+        characters,
+        top: a.top,
+    };
+    emit(&report, Request::stdout(a.json))
+}
+
+impl SensitivityReport<'_> {
+    /// The chosen parameters' names.
+    fn names(&self) -> Vec<&str> {
+        let info = self.loaded.model.info();
+        self.which
+            .iter()
+            .map(|&j| info.params[j].name.as_str())
+            .collect()
+    }
+}
+
+impl Report for SensitivityReport<'_> {
+    fn json(&self) -> Value {
+        let (l, info) = (self.loaded, self.loaded.model.info());
+        let names = self.names();
+        let ms: Vec<Value> = self
+            .modes
             .modes
             .iter()
-            .zip(&sens.modes)
+            .zip(&self.sensitivities.modes)
             .map(|(m, s)| {
                 let by_name = |f: &dyn Fn(usize) -> f64| -> Map<String, Value> {
                     names
@@ -86,7 +134,7 @@ pub fn run(a: SensitivityArgs) -> Result<()> {
                         .map(|(c, n)| (n.to_string(), num(f(c))))
                         .collect()
                 };
-                let value = |c: usize| l.params[which[c]];
+                let value = |c: usize| l.params[self.which[c]];
                 json!({
                     "re": m.re, "im": m.im, "freq_hz": m.freq_hz,
                     "d_freq_hz": by_name(&|c| s.d_freq_hz(c)),
@@ -99,50 +147,67 @@ pub fn run(a: SensitivityArgs) -> Result<()> {
             .collect();
         // The parameters set to ±inf, by name (their p·∂/∂p are null).
         let (_, _, nonfinite) = crate::json::param_map(info, &l.params, &l.derived);
-        let obj = json!({
-            "model": info.name, "spin_hz": a.spin, "params": names,
-            "nonfinite": nonfinite, "equilibrium": eq.q, "modes": ms,
-        });
-        crate::capture::json(obj)?;
-        return Ok(());
+        json!({
+            "model": info.name, "spin_hz": self.spin_hz, "params": names,
+            "nonfinite": nonfinite, "equilibrium": self.equilibrium.q, "modes": ms,
+        })
     }
-    println!(
-        "{} ({}) at ν_s = {} Hz: sensitivities of {} modes to {} parameters",
-        info.name,
-        l.source,
-        Num(a.spin),
-        modes.modes.len(),
-        which.len()
-    );
-    println!(
-        "∂ν/∂p in Hz and ∂Re s/∂p in 1/s per unit of p; sorted by influence |p·∂ν/∂p| \
-         (the frequency change for a 100 % change of p), then |∂ν/∂p|"
-    );
-    let named = rotor_sim::naming::characterize(l.model.as_ref(), &eq.q, &l.params, &modes);
-    for (k, ((m, s), c)) in modes.modes.iter().zip(&sens.modes).zip(&named).enumerate() {
-        println!();
-        println!(
-            "mode {}: ν = {:.9} Hz, Re s = {:.6e} 1/s, {} whirl{}",
-            k + 1,
-            m.freq_hz,
-            m.re,
-            m.whirl.as_str(),
-            c.label
-                .map_or(String::new(), |l| format!(", {}", l.as_str()))
-        );
-        if s.defective {
-            println!(
-                "  defective (two eigenvalues coalesce here): no derivative exists at this spin"
-            );
-            continue;
+
+    fn text(&self, out: &mut dyn Write) -> io::Result<()> {
+        let (l, info) = (self.loaded, self.loaded.model.info());
+        writeln!(
+            out,
+            "{} ({}) at ν_s = {} Hz: sensitivities of {} modes to {} parameters",
+            info.name,
+            l.source,
+            Num(self.spin_hz),
+            self.modes.modes.len(),
+            self.which.len()
+        )?;
+        writeln!(
+            out,
+            "∂ν/∂p in Hz and ∂Re s/∂p in 1/s per unit of p; sorted by influence |p·∂ν/∂p| \
+             (the frequency change for a 100 % change of p), then |∂ν/∂p|"
+        )?;
+        let rows = self
+            .modes
+            .modes
+            .iter()
+            .zip(&self.sensitivities.modes)
+            .zip(&self.characters);
+        for (k, ((m, s), c)) in rows.enumerate() {
+            writeln!(out)?;
+            writeln!(
+                out,
+                "mode {}: ν = {:.9} Hz, Re s = {:.6e} 1/s, {} whirl{}",
+                k + 1,
+                m.freq_hz,
+                m.re,
+                m.whirl.as_str(),
+                c.label
+                    .map_or(String::new(), |l| format!(", {}", l.as_str()))
+            )?;
+            if s.defective {
+                writeln!(
+                    out,
+                    "  defective (two eigenvalues coalesce here): no derivative exists at this spin"
+                )?;
+                continue;
+            }
+            mode_table(out, l, &self.which, s, self.top)?;
         }
-        print_mode_table(&l, &which, s, a.top);
+        Ok(())
     }
-    Ok(())
 }
 
 /// One mode's table, most influential parameter first.
-fn print_mode_table(l: &Loaded, which: &[usize], s: &ModeSensitivity, top: Option<usize>) {
+fn mode_table(
+    out: &mut dyn Write,
+    l: &Loaded,
+    which: &[usize],
+    s: &ModeSensitivity,
+    top: Option<usize>,
+) -> io::Result<()> {
     let info = l.model.info();
     let influence = |c: usize| {
         let p = l.params[which[c]];
@@ -163,10 +228,11 @@ fn print_mode_table(l: &Loaded, which: &[usize], s: &ModeSensitivity, top: Optio
         .max()
         .unwrap_or(0)
         .max(9);
-    println!(
+    writeln!(
+        out,
         "  {:<width$} {:>13} {:>15} {:>16} {:>15} {:>17}",
         "parameter", "value", "∂ν/∂p", "p·∂ν/∂p (Hz)", "∂Re s/∂p", "p·∂Re s/∂p (1/s)"
-    );
+    )?;
     // A product p·∂/∂p of a parameter set to ±inf has no value: shown as
     // `-`, and said why below the table (the JSON has null).
     let cell = |x: f64, w: usize| {
@@ -183,7 +249,8 @@ fn print_mode_table(l: &Loaded, which: &[usize], s: &ModeSensitivity, top: Optio
         if !p.is_finite() {
             infinite.push(format!("{} = {}", info.params[j].name, Num(p)));
         }
-        println!(
+        writeln!(
+            out,
             "  {:<width$} {:>13.6e} {} {} {} {}",
             info.params[j].name,
             p,
@@ -191,18 +258,20 @@ fn print_mode_table(l: &Loaded, which: &[usize], s: &ModeSensitivity, top: Optio
             cell(p * s.d_freq_hz(c), 16),
             cell(s.d_re(c), 15),
             cell(p * s.d_re(c), 17)
-        );
+        )?;
     }
     if !infinite.is_empty() {
-        println!(
+        writeln!(
+            out,
             "  (-: no p·∂/∂p for {}: a change relative to an infinite value has no size; \
              ∂/∂p is per unit of p)",
             infinite.join(", ")
-        );
+        )?;
     }
     if let Some(k) = top.filter(|&k| k < which.len()) {
-        println!("  … {} more (--top {k})", which.len() - k);
+        writeln!(out, "  … {} more (--top {k})", which.len() - k)?;
     }
+    Ok(())
 }
 
 /// `x`, with −0 as 0 (a table shows no sign on a zero).

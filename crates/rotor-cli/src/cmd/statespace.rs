@@ -2,14 +2,17 @@
 //! at the equilibrium of one spin, with the names of states, inputs and
 //! outputs, for python-control's `ss` or MATLAB's.
 
+use std::io::{self, Write};
+
 use anyhow::Result;
 use clap::Args;
-use serde_json::json;
+use rotor_sim::{Num, StateSpace};
+use serde_json::{Value, json};
 
 use crate::forced::{names, plant_at};
 use crate::json::matrix;
-use crate::load::{ModelArgs, load};
-use rotor_sim::Num;
+use crate::load::{Loaded, ModelArgs, load};
+use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]
 pub struct StatespaceArgs {
@@ -26,6 +29,18 @@ pub struct StatespaceArgs {
     pub outputs: Vec<String>,
     #[arg(long, help = crate::json::HELP)]
     pub json: bool,
+}
+
+/// The state-space form at the equilibrium of one spin.
+pub struct StatespaceReport<'a> {
+    /// The model, its parameters and where it came from.
+    pub loaded: &'a Loaded,
+    /// The spin (Hz).
+    pub spin_hz: f64,
+    /// The equilibrium.
+    pub equilibrium: Vec<f64>,
+    /// A, B, C, D with the names of states, inputs and outputs.
+    pub ss: StateSpace,
 }
 
 pub fn run(a: StatespaceArgs) -> Result<()> {
@@ -53,36 +68,55 @@ pub fn run(a: StatespaceArgs) -> Result<()> {
     let ss = plant
         .state_space(info)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let (nx, m, p) = (ss.states.len(), ss.inputs.len(), ss.outputs.len());
-    if a.json {
-        let obj = json!({
-            "model": info.name, "spin_hz": a.spin, "equilibrium": plant.q0,
+    let report = StatespaceReport {
+        loaded: &l,
+        spin_hz: a.spin,
+        equilibrium: plant.q0,
+        ss,
+    };
+    emit(&report, Request::stdout(a.json))
+}
+
+impl Report for StatespaceReport<'_> {
+    fn json(&self) -> Value {
+        let ss = &self.ss;
+        let (nx, m, p) = (ss.states.len(), ss.inputs.len(), ss.outputs.len());
+        json!({
+            "model": self.loaded.model.info().name, "spin_hz": self.spin_hz,
+            "equilibrium": self.equilibrium,
             "states": ss.states, "inputs": ss.inputs, "outputs": ss.outputs,
             "A": matrix(nx, nx, &ss.a), "B": matrix(nx, m, &ss.b), "C": matrix(p, nx, &ss.c),
             "D": matrix(p, m, &ss.d),
-        });
-        crate::capture::json(obj)?;
-        return Ok(());
+        })
     }
-    println!(
-        "{} ({}) at ν_s = {} Hz: {nx} states, {m} inputs, {p} outputs",
-        info.name,
-        l.source,
-        Num(a.spin)
-    );
-    println!("states:  {}", ss.states.join(", "));
-    println!("inputs:  {}", ss.inputs.join(", "));
-    println!("outputs: {}", ss.outputs.join(", "));
-    let show = |name: &str, r: usize, c: usize, v: &[f64]| {
-        println!("{name} ({r} × {c}):");
-        for i in 0..r {
-            let line: Vec<String> = (0..c).map(|j| format!("{:>13.6e}", v[i * c + j])).collect();
-            println!("  {}", line.join(" "));
-        }
-    };
-    show("A", nx, nx, &ss.a);
-    show("B", nx, m, &ss.b);
-    show("C", p, nx, &ss.c);
-    println!("D = 0 ({p} × {m}): the inputs do not enter the reports");
-    Ok(())
+
+    fn text(&self, out: &mut dyn Write) -> io::Result<()> {
+        let ss = &self.ss;
+        let (nx, m, p) = (ss.states.len(), ss.inputs.len(), ss.outputs.len());
+        writeln!(
+            out,
+            "{} ({}) at ν_s = {} Hz: {nx} states, {m} inputs, {p} outputs",
+            self.loaded.model.info().name,
+            self.loaded.source,
+            Num(self.spin_hz)
+        )?;
+        writeln!(out, "states:  {}", ss.states.join(", "))?;
+        writeln!(out, "inputs:  {}", ss.inputs.join(", "))?;
+        writeln!(out, "outputs: {}", ss.outputs.join(", "))?;
+        let mut show = |name: &str, r: usize, c: usize, v: &[f64]| -> io::Result<()> {
+            writeln!(out, "{name} ({r} × {c}):")?;
+            for i in 0..r {
+                let line: Vec<String> = (0..c).map(|j| format!("{:>13.6e}", v[i * c + j])).collect();
+                writeln!(out, "  {}", line.join(" "))?;
+            }
+            Ok(())
+        };
+        show("A", nx, nx, &ss.a)?;
+        show("B", nx, m, &ss.b)?;
+        show("C", p, nx, &ss.c)?;
+        writeln!(
+            out,
+            "D = 0 ({p} × {m}): the inputs do not enter the reports"
+        )
+    }
 }

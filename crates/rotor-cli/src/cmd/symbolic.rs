@@ -13,6 +13,7 @@ use serde_json::{Map, Value, json};
 use symlag::{Form, Id, latex_symbol};
 
 use crate::load::ModelArgs;
+use crate::report::{Report, Request, emit};
 
 /// The quantity to print.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -246,13 +247,30 @@ fn substitutions(a: &SymbolicArgs, m: &SymModel) -> Result<Substitutions> {
     Ok((subs, shown))
 }
 
-/// The printed result.
-struct Printed {
-    rows: Vec<String>,
-    cols: Vec<String>,
-    entries: Vec<Form>,
+/// The simplified closed form of a quantity.
+pub struct Printed {
+    /// The rows' names (coordinates, reports' components; none for a scalar).
+    pub rows: Vec<String>,
+    /// The columns' names (none for a vector or a scalar).
+    pub cols: Vec<String>,
+    /// The entries, row by row.
+    pub entries: Vec<Form>,
     /// The named definitions the entries use (dependencies first).
-    definitions: Vec<(String, Form)>,
+    pub definitions: Vec<(String, Form)>,
+}
+
+/// A quantity of a model in closed form, at the values substituted.
+pub struct SymbolicReport {
+    /// The model's name.
+    pub model: String,
+    /// The quantity.
+    pub what: WhatArg,
+    /// How the entries are written.
+    pub format: Format,
+    /// The values substituted, by name, in the order given.
+    pub shown: Vec<(String, f64)>,
+    /// The closed form.
+    pub printed: Printed,
 }
 
 /// The most a printed closed form may hold (numbers, symbols and
@@ -354,20 +372,37 @@ fn compute(
 }
 
 pub fn run(a: SymbolicArgs) -> Result<()> {
-    print!("{}", render(&a)?);
-    Ok(())
+    emit(&symbolic(&a)?, Request::stdout(a.json))
 }
 
-/// What `run` prints, as text.
+/// What `run` prints, as text (the JSON object with `--json`).
 pub fn render(a: &SymbolicArgs) -> Result<String> {
-    use std::fmt::Write as _;
-    let mut out = String::new();
+    let r = symbolic(a)?;
+    if a.json {
+        return Ok(format!("{}\n", serde_json::to_string_pretty(&r.json())?));
+    }
+    let mut out = Vec::new();
+    r.text(&mut out)?;
+    Ok(String::from_utf8(out)?)
+}
+
+/// The quantity `--what` of the model, simplified, or why it cannot be
+/// printed.
+pub fn symbolic(a: &SymbolicArgs) -> Result<SymbolicReport> {
     let (path, name) = source_of(&a.model)?;
     let source = read_source(&path)?;
     let file = path.display().to_string();
     let m = rotor_gen::lower_str(&file, &source, true)
         .map_err(|e| anyhow!("{}", e.render().trim_end()))?;
     let (p, shown) = compute(a, &m, &source, &file)?;
+    let r = SymbolicReport {
+        model: name,
+        what: a.what,
+        format: a.format,
+        shown,
+        printed: p,
+    };
+    let (p, name) = (&r.printed, &r.model);
     if p.entries.is_empty() {
         let why = match a.what {
             WhatArg::B => {
@@ -378,21 +413,12 @@ pub fn render(a: &SymbolicArgs) -> Result<String> {
         };
         bail!("--what {}: model {name} {why}", a.what.name());
     }
-    let ncols = p.cols.len().max(1);
-    let label = |i: usize| {
-        let w = a.what.name();
-        match (p.rows.get(i / ncols), p.cols.get(i % ncols)) {
-            (Some(r), Some(c)) => format!("{w}[{r}, {c}]"),
-            (Some(r), None) => format!("{w}[{r}]"),
-            _ => w.to_string(),
-        }
-    };
     // An infinite constant prints as 1e999, which no model file reads.
     let infinite = p
         .entries
         .iter()
         .position(|f| !f.constants_finite())
-        .map(label)
+        .map(|i| r.label(i))
         .or_else(|| {
             p.definitions
                 .iter()
@@ -404,19 +430,41 @@ pub fn render(a: &SymbolicArgs) -> Result<String> {
             "--what {}: {what} of model {name} holds an infinite or undefined constant at the \
              values given ({}); a closed form needs finite values there",
             a.what.name(),
-            shown_values(&shown)
+            shown_values(&r.shown)
         );
     }
-    let rows_of = |f: &dyn Fn(&Form) -> String| -> Vec<Vec<String>> {
+    Ok(r)
+}
+
+impl SymbolicReport {
+    /// The entry `i`'s name: `A2[x, y]`, `residual[x]` or the quantity's.
+    fn label(&self, i: usize) -> String {
+        let p = &self.printed;
+        let ncols = p.cols.len().max(1);
+        let w = self.what.name();
+        match (p.rows.get(i / ncols), p.cols.get(i % ncols)) {
+            (Some(r), Some(c)) => format!("{w}[{r}, {c}]"),
+            (Some(r), None) => format!("{w}[{r}]"),
+            _ => w.to_string(),
+        }
+    }
+
+    /// The entries written by `f`, row by row.
+    fn rows_of(&self, f: &dyn Fn(&Form) -> String) -> Vec<Vec<String>> {
+        let p = &self.printed;
         p.entries
-            .chunks(ncols)
+            .chunks(p.cols.len().max(1))
             .map(|r| r.iter().map(f).collect())
             .collect()
-    };
-    if a.json {
+    }
+}
+
+impl Report for SymbolicReport {
+    fn json(&self) -> Value {
+        let p = &self.printed;
         let mut at = Map::new();
         let mut nonfinite = Map::new();
-        for (k, v) in &shown {
+        for (k, v) in &self.shown {
             if v.is_finite() {
                 at.insert(k.clone(), json!(v));
             } else {
@@ -430,43 +478,51 @@ pub fn render(a: &SymbolicArgs) -> Result<String> {
             .map(|(n, f)| (n.clone(), json!(f.to_infix())))
             .collect();
         let mut obj = json!({
-            "model": name, "what": a.what.name(), "at": at, "nonfinite": nonfinite,
+            "model": self.model, "what": self.what.name(), "at": at, "nonfinite": nonfinite,
             "rows": p.rows, "columns": p.cols,
-            "entries": rows_of(&|f| f.to_infix()), "definitions": defs,
+            "entries": self.rows_of(&|f| f.to_infix()), "definitions": defs,
         });
-        if a.format == Format::Latex {
-            obj["latex"] = json!(rows_of(&|f| f.to_latex()));
+        if self.format == Format::Latex {
+            obj["latex"] = json!(self.rows_of(&|f| f.to_latex()));
         }
-        writeln!(out, "{}", serde_json::to_string_pretty(&obj)?)?;
-        return Ok(out);
+        obj
     }
-    let at = if shown.is_empty() {
-        String::new()
-    } else {
-        format!(" at {}", shown_values(&shown))
-    };
-    match a.format {
-        Format::Infix => {
-            writeln!(out, "{} of {name}{at}:", a.what.name())?;
-            for (i, f) in p.entries.iter().enumerate() {
-                writeln!(out, "  {} = {}", label(i), f.to_infix())?;
-            }
-            if !p.definitions.is_empty() {
-                writeln!(out, "where")?;
-                for (n, f) in &p.definitions {
-                    writeln!(out, "  {n} = {}", f.to_infix())?;
+
+    fn text(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        let p = &self.printed;
+        let at = if self.shown.is_empty() {
+            String::new()
+        } else {
+            format!(" at {}", shown_values(&self.shown))
+        };
+        let name = &self.model;
+        match self.format {
+            Format::Infix => {
+                writeln!(out, "{} of {name}{at}:", self.what.name())?;
+                for (i, f) in p.entries.iter().enumerate() {
+                    writeln!(out, "  {} = {}", self.label(i), f.to_infix())?;
                 }
+                if !p.definitions.is_empty() {
+                    writeln!(out, "where")?;
+                    for (n, f) in &p.definitions {
+                        writeln!(out, "  {n} = {}", f.to_infix())?;
+                    }
+                }
+                Ok(())
             }
+            Format::Latex => write_latex(out, self.what, p, &format!("{name}{at}")),
         }
-        Format::Latex => write_latex(&mut out, a.what, &p, &format!("{name}{at}"))?,
     }
-    Ok(out)
 }
 
 /// The LaTeX form of `p`, the quantity `what` of `of` (the model and the
 /// values substituted), into `out`.
-fn write_latex(out: &mut String, what: WhatArg, p: &Printed, of: &str) -> std::fmt::Result {
-    use std::fmt::Write as _;
+fn write_latex(
+    out: &mut dyn std::io::Write,
+    what: WhatArg,
+    p: &Printed,
+    of: &str,
+) -> std::io::Result<()> {
     writeln!(out, "% {} of {of}", what.name())?;
     let body: Vec<Vec<String>> = p
         .entries
