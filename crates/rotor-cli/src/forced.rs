@@ -12,8 +12,9 @@ use std::path::Path;
 
 use crate::csv;
 use crate::load::{Loaded, equilibrium_at, hint_for};
-use crate::output::{OutputId, Outputs};
+use crate::output::Outputs;
 use crate::plot;
+use crate::report::{Figure, Request, Table};
 
 /// The most frequencies of one run.
 pub const MAX_FREQS: usize = 100_000;
@@ -385,56 +386,25 @@ pub fn mode_freqs(modes: Option<&rotor_sim::Modes>) -> Vec<f64> {
     f
 }
 
-/// The optional `--csv FILE`, `--npz FILE` and `--plot FILE` of the
-/// forced-response commands, planned before any work.
-pub struct Files {
-    /// The CSV output, if asked for.
-    pub csv: Option<OutputId>,
-    /// The `.npz` output, if asked for.
-    pub npz: Option<OutputId>,
-    /// The plot output and its format, if asked for (and not `none`).
-    pub plot: Option<(OutputId, plot::Format)>,
-    names: Vec<String>,
-}
-
-impl Files {
-    /// Plan the files named by `--csv`, `--npz` and `--plot` in `outputs`.
-    pub fn plan(
-        outputs: &mut Outputs,
-        csv: Option<&Path>,
-        npz: Option<&Path>,
-        plot_path: Option<&Path>,
-    ) -> Result<Files> {
-        let csv_id = csv.map(|p| outputs.plan(p, "--csv")).transpose()?;
-        let npz_id = npz.map(|p| outputs.plan(p, "--npz")).transpose()?;
-        let plot_id = match plot_path {
-            Some(p) => plot::plan(outputs, p)?,
-            None => None,
-        };
-        // `--plot none` names no file: the table is printed then.
-        let names = csv
-            .into_iter()
-            .chain(npz)
-            .chain(plot_path.filter(|_| plot_id.is_some()))
-            .map(|p| p.display().to_string())
-            .collect();
-        Ok(Files {
-            csv: csv_id,
-            npz: npz_id,
-            plot: plot_id,
-            names,
-        })
-    }
-
-    /// Whether any file was named (then the table is not printed).
-    pub fn named(&self) -> bool {
-        !self.names.is_empty()
-    }
-
-    /// Name the files written on stderr, once they are committed.
-    pub fn note_written(&self) {
-        if self.named() {
-            eprintln!("wrote {}", crate::output::listed(&self.names));
-        }
-    }
+/// The request of a forced-response command: `--json`, and the optional
+/// `--csv FILE`, `--npz FILE` and `--plot FILE`, planned in `outputs`
+/// before any work (`--plot none` names no file: the table is printed
+/// then).
+pub fn plan_files(
+    mut outputs: Outputs,
+    json: bool,
+    csv: Option<&Path>,
+    npz: Option<&Path>,
+    plot_path: Option<&Path>,
+) -> Result<Request> {
+    let csv_id = csv.map(|p| outputs.plan(p, "--csv")).transpose()?;
+    let npz_id = npz.map(|p| outputs.plan(p, "--npz")).transpose()?;
+    let plot_id = match plot_path {
+        Some(p) => plot::plan(&mut outputs, p)?,
+        None => None,
+    };
+    Ok(Request::new(outputs, json)
+        .table(csv_id, Table::Csv, csv)
+        .table(npz_id, Table::Npz, npz)
+        .figure(plot_id, Figure::Plot, plot_path))
 }

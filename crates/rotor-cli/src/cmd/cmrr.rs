@@ -3,19 +3,21 @@
 //! input reaches the output, relative to a differential one, for a signal
 //! fixed in the laboratory (by default) or fixed in the rotor.
 
+use std::io::{self, Write};
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use rotor_sim::PointFailure;
-use rotor_sim::{CmrrSignal, Num};
+use rotor_sim::{CmrrPoint, CmrrSignal, Num, PointFailure, SimError};
 use serde_json::{Value, json};
 
 use crate::csv;
-use crate::forced::{Files, SignalArg, cmrr_setup, complex, complex_header, push_complex};
-use crate::load::{ModelArgs, hint_for, load};
+use crate::forced::{SignalArg, cmrr_setup, complex, complex_header, plan_files, push_complex};
+use crate::load::{Loaded, ModelArgs, hint_for, load};
 use crate::output::Outputs;
-use crate::plot::LinePlot;
+use crate::plot::{Format, LinePlot};
+use crate::output::Staged;
+use crate::report::{Figure, Report, Table, emit};
 use crate::sweep::{SweepArgs, check_failures};
 
 #[derive(Debug, Args)]
@@ -79,8 +81,13 @@ pub fn run(a: CmrrArgs) -> Result<()> {
     let info = l.model.info();
     let spins = spins_of(&a)?;
     let f_hz = signal_frequency(&a)?;
-    let mut outputs = Outputs::new();
-    let files = Files::plan(&mut outputs, a.csv.as_deref(), None, a.plot.as_deref())?;
+    let request = plan_files(
+        Outputs::new(),
+        a.json,
+        a.csv.as_deref(),
+        None,
+        a.plot.as_deref(),
+    )?;
     let setup = cmrr_setup(info, &a.common, &a.differential, &a.output, a.signal, f_hz)?;
     let sweep = rotor_sim::cmrr_sweep(l.model.as_ref(), &l.params, &setup, &spins);
     let failures: Vec<PointFailure> = sweep
@@ -100,52 +107,111 @@ pub fn run(a: CmrrArgs) -> Result<()> {
     } else {
         rotor_sim::cmrr_minima(l.model.as_ref(), &l.params, &setup, &sweep, MINIMUM_TOL_HZ)
     };
-    let found: Vec<&rotor_sim::CmrrPoint> = minima.iter().flatten().collect();
     for skipped in minima.iter().filter_map(|m| m.as_ref().err()) {
         eprintln!(
             "note: the CMRR's lowest grid point between {} and {} Hz is not a smooth minimum: {}",
             skipped.between.0, skipped.between.1, skipped.reason
         );
     }
-    let ok: Vec<&rotor_sim::CmrrPoint> = sweep.iter().flatten().collect();
-    let what = signal_words(&setup.signal);
-    if a.json {
-        let obj = json!({
-            "model": info.name, "output": a.output, "common": a.common,
-            "differential": a.differential, "signal": setup.signal.name(),
-            "f_lab_hz": match setup.signal { CmrrSignal::Lab { f_lab_hz, .. } => Some(f_lab_hz), _ => None },
-            "f_rot_hz": match setup.signal { CmrrSignal::Rotor { f_rot_hz } => f_rot_hz, _ => None },
-            "points": ok.iter().map(|p| point_json(p)).collect::<Vec<_>>(),
-            "minima": found.iter().map(|m| m.spin_hz).collect::<Vec<_>>(),
-        });
-        crate::capture::json(obj)?;
+    let crossings = if request.draws(Figure::Plot) {
+        mode_crossings(&l, &spins, &setup.signal)
+    } else {
+        Vec::new()
+    };
+    let report = CmrrReport {
+        loaded: &l,
+        common: &a.common,
+        differential: &a.differential,
+        output: &a.output,
+        signal: setup.signal,
+        spins,
+        sweep,
+        minima: minima.into_iter().filter_map(Result::ok).collect(),
+        crossings,
+    };
+    emit(&report, request)
+}
+
+/// The common-mode rejection over a sweep of spins.
+pub struct CmrrReport<'a> {
+    /// The model, its parameters and where it came from.
+    pub loaded: &'a Loaded,
+    /// The common-mode input.
+    pub common: &'a str,
+    /// The differential input.
+    pub differential: &'a str,
+    /// The output (a vector report).
+    pub output: &'a str,
+    /// The signal the rejection is taken for.
+    pub signal: CmrrSignal,
+    /// The spins (Hz).
+    pub spins: Vec<f64>,
+    /// The rejection at each spin, or why it failed there.
+    pub sweep: Vec<Result<CmrrPoint, SimError>>,
+    /// The refined minima (smooth ones only), in spin order.
+    pub minima: Vec<CmrrPoint>,
+    /// The spins where a mode crosses the signal's rotating-frame
+    /// frequency (found only for the plot, which marks them).
+    pub crossings: Vec<f64>,
+}
+
+impl CmrrReport<'_> {
+    /// The spins where the rejection was found.
+    fn ok(&self) -> impl Iterator<Item = &CmrrPoint> {
+        self.sweep.iter().flatten()
     }
-    if let Some(id) = files.csv {
-        outputs.stage(id, table(&sweep, &spins, &setup.signal).as_bytes())?;
+}
+
+impl Report for CmrrReport<'_> {
+    fn json(&self) -> Value {
+        let signal = &self.signal;
+        json!({
+            "model": self.loaded.model.info().name, "output": self.output, "common": self.common,
+            "differential": self.differential, "signal": signal.name(),
+            "f_lab_hz": match *signal { CmrrSignal::Lab { f_lab_hz, .. } => Some(f_lab_hz), _ => None },
+            "f_rot_hz": match *signal { CmrrSignal::Rotor { f_rot_hz } => f_rot_hz, _ => None },
+            "points": self.ok().map(point_json).collect::<Vec<_>>(),
+            "minima": self.minima.iter().map(|m| m.spin_hz).collect::<Vec<_>>(),
+        })
     }
-    if let Some((id, format)) = files.plot {
-        let crossings = mode_crossings(&l, &spins, &setup.signal);
-        let fig = figure(&a, &info.name, &what, &ok, &found, crossings);
-        outputs.stage(id, &fig.render(format)?)?;
+
+    fn table(&self, _: Table, file: &mut Staged<'_>) -> io::Result<()> {
+        file.write_all(table(&self.sweep, &self.spins, &self.signal).as_bytes())
     }
-    if !a.json && !files.named() {
-        println!(
-            "{} ({}): CMRR of {} for {} against {}, {what}",
-            info.name, l.source, a.output, a.common, a.differential
-        );
-        println!("{:>14} {:>14}", "ν_s (Hz)", "CMRR");
-        for p in &ok {
-            println!("{:>14.9} {:>14.6e}", p.spin_hz, p.cmrr);
+
+    fn figure(&self, _: Figure, format: Format) -> anyhow::Result<Vec<u8>> {
+        figure(self).render(format)
+    }
+
+    fn text(&self, out: &mut dyn Write) -> io::Result<()> {
+        let info = self.loaded.model.info();
+        writeln!(
+            out,
+            "{} ({}): CMRR of {} for {} against {}, {}",
+            info.name,
+            self.loaded.source,
+            self.output,
+            self.common,
+            self.differential,
+            signal_words(&self.signal)
+        )?;
+        writeln!(out, "{:>14} {:>14}", "ν_s (Hz)", "CMRR")?;
+        for p in self.ok() {
+            writeln!(out, "{:>14.9} {:>14.6e}", p.spin_hz, p.cmrr)?;
         }
+        Ok(())
     }
-    outputs.commit()?;
-    if !a.json {
-        for m in &found {
-            println!("minimum: ν_s = {:.9} Hz, CMRR = {:.6e}", m.spin_hz, m.cmrr);
+
+    fn closing(&self, out: &mut dyn Write) -> io::Result<()> {
+        for m in &self.minima {
+            writeln!(
+                out,
+                "minimum: ν_s = {:.9} Hz, CMRR = {:.6e}",
+                m.spin_hz, m.cmrr
+            )?;
         }
-        files.note_written();
+        Ok(())
     }
-    Ok(())
 }
 
 /// The spins of `--spins`, or of the sweep options.
@@ -207,7 +273,7 @@ fn signal_words(signal: &CmrrSignal) -> String {
 
 /// One point in JSON: the spin, the rejection and each line's phasors (a
 /// one-line signal's also as `common` and `differential`).
-fn point_json(p: &rotor_sim::CmrrPoint) -> Value {
+fn point_json(p: &CmrrPoint) -> Value {
     let phasors = |v: &[rotor_sim::c64]| v.iter().map(|z| complex(*z)).collect::<Vec<_>>();
     let lines: Vec<Value> = p
         .lines
@@ -227,7 +293,7 @@ fn point_json(p: &rotor_sim::CmrrPoint) -> Value {
 /// its two lines (`upper_`, `lower_`). A failed spin is a row of NaN (the
 /// warning names it).
 fn table(
-    sweep: &[Result<rotor_sim::CmrrPoint, rotor_sim::SimError>],
+    sweep: &[Result<CmrrPoint, SimError>],
     spins: &[f64],
     signal: &CmrrSignal,
 ) -> String {
@@ -269,35 +335,29 @@ fn table(
 
 /// The CMRR against spin (log scale), the spins where a mode resonates at
 /// the comparison frequency marked, and the refined minima as dots.
-fn figure(
-    a: &CmrrArgs,
-    model: &str,
-    what: &str,
-    ok: &[&rotor_sim::CmrrPoint],
-    found: &[&rotor_sim::CmrrPoint],
-    crossings: Vec<f64>,
-) -> LinePlot {
+fn figure(r: &CmrrReport) -> LinePlot {
     let mut fig = LinePlot::new(
         format!(
-            "{model}: common-mode rejection of {} for {} / {}, {what}",
-            a.output, a.common, a.differential
+            "{}: common-mode rejection of {} for {} / {}, {}",
+            r.loaded.model.info().name,
+            r.output,
+            r.common,
+            r.differential,
+            signal_words(&r.signal)
         ),
         "spin frequency ν_s (Hz)",
         "CMRR = ‖H_common‖ / ‖H_differential‖",
     )
     .log_y();
-    fig.series(
-        "CMRR".into(),
-        ok.iter().map(|p| (p.spin_hz, p.cmrr)).collect(),
-    );
+    fig.series("CMRR".into(), r.ok().map(|p| (p.spin_hz, p.cmrr)).collect());
     fig.markers(
         "a mode at the signal's rotating-frame frequency".into(),
-        crossings,
+        r.crossings.clone(),
     );
-    if !found.is_empty() {
+    if !r.minima.is_empty() {
         fig.dots(
             "refined minima".into(),
-            found.iter().map(|m| (m.spin_hz, m.cmrr)).collect(),
+            r.minima.iter().map(|m| (m.spin_hz, m.cmrr)).collect(),
         );
     }
     fig

@@ -2,23 +2,26 @@
 //! fluctuation–dissipation, split by damping source (docs/physics.md §9),
 //! optionally referred to an input (the sensitivity floor).
 
+use std::io::{self, Write};
 use std::path::PathBuf;
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
+use rotor_sim::Num;
 use rotor_sim::forced::{NoisePoint, Plant, Workspace};
 use serde_json::{Map, Value, json};
 
 use crate::csv;
 use crate::forced::{
-    Files, FreqArgs, SignalArg, input_unit, lab_twin, mode_freqs, note_if_unstable, plant_at,
+    FreqArgs, SignalArg, input_unit, lab_twin, mode_freqs, note_if_unstable, plan_files, plant_at,
     plant_modes,
 };
-use crate::load::{ModelArgs, load};
+use crate::load::{Loaded, ModelArgs, load};
 use crate::npz::Npz;
 use crate::output::Outputs;
-use crate::plot::LinePlot;
-use rotor_sim::Num;
+use crate::plot::{Format, LinePlot};
+use crate::output::Staged;
+use crate::report::{Figure, Report, Table, emit};
 
 #[derive(Debug, Args)]
 pub struct NoiseArgs {
@@ -85,9 +88,9 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         )
     })?;
     let kt = units.boltzmann() * a.temperature;
-    let mut outputs = Outputs::new();
-    let files = Files::plan(
-        &mut outputs,
+    let request = plan_files(
+        Outputs::new(),
+        a.json,
         a.csv.as_deref(),
         a.npz.as_deref(),
         a.plot.as_deref(),
@@ -111,49 +114,19 @@ pub fn run(a: NoiseArgs) -> Result<()> {
     check_sources(info, &plant)?;
     let (points, referred) = noise_points(&plant, &freqs, kt, row, referral.as_ref())?;
     let budget = Budget {
+        loaded: &l,
+        spin_hz: a.spin,
+        temperature_k: a.temperature,
         names: plant.thermal_sources().map(|d| d.0.as_str()).collect(),
         active: &info.active,
         output: &plant.outputs[row],
+        freqs,
         points,
         referral: referral.as_ref(),
         referred,
+        mode_freqs: mode_freqs(modes.as_ref()),
     };
-    if a.json {
-        crate::capture::json(budget.json(&a, &info.name))?;
-    }
-    if let Some(id) = files.csv {
-        outputs.stage(id, budget.csv().as_bytes())?;
-    }
-    if let Some(id) = files.npz {
-        outputs.stage_with(id, |file| budget.npz(file))?;
-    }
-    if let Some((id, format)) = files.plot {
-        let title = format!(
-            "{}: thermal noise of {} at ν_s = {} Hz, T = {} K",
-            info.name,
-            budget.output,
-            Num(a.spin),
-            Num(a.temperature)
-        );
-        let fig = budget.plot(title, &freqs, mode_freqs(modes.as_ref()));
-        outputs.stage(id, &fig.render(format)?)?;
-    }
-    if !a.json && !files.named() {
-        println!(
-            "{} ({}) at ν_s = {} Hz: thermal noise of {} at T = {} K (one-sided)",
-            info.name,
-            l.source,
-            Num(a.spin),
-            budget.output,
-            Num(a.temperature)
-        );
-        budget.print_table();
-    }
-    outputs.commit()?;
-    if !a.json {
-        files.note_written();
-    }
-    Ok(())
+    emit(&budget, request)
 }
 
 /// The plant's output row of `output`'s `component` (a scalar report's
@@ -245,15 +218,16 @@ fn noise_points(
 
 /// What `--refer-to` refers the noise to: an input, alone (fixed in the
 /// rotor) or with its Y′ twin (fixed in the laboratory), and its unit.
-struct Referral {
-    input: String,
+pub struct Referral {
+    /// The input.
+    pub input: String,
     /// The Y′ twin, for a lab-fixed signal of a rotating-frame model.
-    twin: Option<String>,
+    pub twin: Option<String>,
     /// Whether the model is written in the laboratory frame: then the
     /// input itself is a lab quantity, and no twin is needed.
-    lab_model: bool,
+    pub lab_model: bool,
     /// The input's unit: the first field of its parameter's comment.
-    unit: String,
+    pub unit: String,
 }
 
 impl Referral {
@@ -336,23 +310,35 @@ impl Referral {
 
 /// A noise budget: the thermal noise of one output at each frequency, by
 /// damping source, and referred to an input where asked.
-struct Budget<'a> {
+pub struct Budget<'a> {
+    /// The model, its parameters and where it came from.
+    pub loaded: &'a Loaded,
+    /// The spin (Hz).
+    pub spin_hz: f64,
+    /// The temperature (K).
+    pub temperature_k: f64,
+    /// The frequencies (Hz).
+    pub freqs: Vec<f64>,
+    /// The positive rotating-frame frequencies of the modes (Hz), marked on
+    /// the plot.
+    pub mode_freqs: Vec<f64>,
     /// The passive damping sources, in the order of each point's terms.
-    names: Vec<&'a str>,
+    pub names: Vec<&'a str>,
     /// The active forces, left out (no thermal noise).
-    active: &'a [String],
+    pub active: &'a [String],
     /// The output (a report's component).
-    output: &'a str,
-    points: Vec<NoisePoint>,
+    pub output: &'a str,
+    /// The noise at each frequency.
+    pub points: Vec<NoisePoint>,
     /// What the noise is referred to, if anything.
-    referral: Option<&'a Referral>,
+    pub referral: Option<&'a Referral>,
     /// The ASD referred to the `--refer-to` input, per point (or empty);
     /// `None` where the input does not reach the output.
-    referred: Vec<Option<f64>>,
+    pub referred: Vec<Option<f64>>,
 }
 
-impl Budget<'_> {
-    fn json(&self, a: &NoiseArgs, model: &str) -> Value {
+impl Report for Budget<'_> {
+    fn json(&self) -> Value {
         let pts: Vec<Value> = self
             .points
             .iter()
@@ -378,8 +364,8 @@ impl Budget<'_> {
             })
             .collect();
         json!({
-            "model": model, "spin_hz": a.spin, "output": self.output,
-            "temperature_k": a.temperature, "refer_to": a.refer_to,
+            "model": self.loaded.model.info().name, "spin_hz": self.spin_hz, "output": self.output,
+            "temperature_k": self.temperature_k, "refer_to": self.referral.map(|r| r.input.as_str()),
             "signal": self.referral.map(Referral::signal),
             "referred_unit": self.referral.map(|r| r.unit.as_str()),
             "left_out_active": self.active,
@@ -387,6 +373,39 @@ impl Budget<'_> {
         })
     }
 
+    fn table(&self, which: Table, file: &mut Staged<'_>) -> io::Result<()> {
+        match which {
+            Table::Npz => self.npz(file),
+            _ => file.write_all(self.csv().as_bytes()),
+        }
+    }
+
+    fn figure(&self, _: Figure, format: Format) -> Result<Vec<u8>> {
+        let title = format!(
+            "{}: thermal noise of {} at ν_s = {} Hz, T = {} K",
+            self.loaded.model.info().name,
+            self.output,
+            Num(self.spin_hz),
+            Num(self.temperature_k)
+        );
+        self.plot(title).render(format)
+    }
+
+    fn text(&self, out: &mut dyn Write) -> io::Result<()> {
+        writeln!(
+            out,
+            "{} ({}) at ν_s = {} Hz: thermal noise of {} at T = {} K (one-sided)",
+            self.loaded.model.info().name,
+            self.loaded.source,
+            Num(self.spin_hz),
+            self.output,
+            Num(self.temperature_k)
+        )?;
+        self.print_table(out)
+    }
+}
+
+impl Budget<'_> {
     /// The names of the CSV's columns after `f_hz, psd, asd`.
     fn source_columns(&self) -> Vec<String> {
         let mut cols: Vec<String> = self.names.iter().map(|n| format!("psd_{n}")).collect();
@@ -416,7 +435,7 @@ impl Budget<'_> {
     }
 
     /// The CSV's columns as arrays of the same names.
-    fn npz(&self, file: &mut crate::output::Staged<'_>) -> std::io::Result<()> {
+    fn npz(&self, file: &mut Staged<'_>) -> io::Result<()> {
         let n = [self.points.len()];
         let mut npz = Npz::new(file);
         npz.real("f_hz", &n, self.points.iter().map(|p| p.f_hz))?;
@@ -438,14 +457,14 @@ impl Budget<'_> {
 
     /// The ASD of each source that contributes, the total dashed on top, and
     /// the modes' frequencies marked.
-    fn plot(&self, title: String, freqs: &[f64], modes: Vec<f64>) -> LinePlot {
+    fn plot(&self, title: String) -> LinePlot {
         let mut fig = LinePlot::new(
             title,
             "frequency f (Hz, rotating frame)",
             "amplitude spectral density (output unit / √Hz)",
         )
         .log_y();
-        if freqs.iter().all(|f| *f > 0.0) {
+        if self.freqs.iter().all(|f| *f > 0.0) {
             fig = fig.log_x();
         }
         for (k, n) in self.names.iter().enumerate() {
@@ -464,20 +483,23 @@ impl Budget<'_> {
             "total".into(),
             self.points.iter().map(|p| (p.f_hz, p.psd.sqrt())).collect(),
         );
-        fig.markers("modes (rotating frame)".into(), modes);
+        fig.markers("modes (rotating frame)".into(), self.mode_freqs.clone());
         fig
     }
 
-    fn print_table(&self) {
+    /// The referral and what is left out, in words, then a line per
+    /// frequency: the total ASD, each source's and the referred one.
+    fn print_table(&self, out: &mut dyn Write) -> io::Result<()> {
         if let Some(r) = self.referral {
-            println!("{}", r.words());
+            writeln!(out, "{}", r.words())?;
         }
         if !self.active.is_empty() {
-            println!(
+            writeln!(
+                out,
                 "left out: {} (active: a feedback force has no thermal noise of its own; its \
                  sensor's and actuator's noise is not in this model)",
                 self.active.join(", ")
-            );
+            )?;
         }
         let mut head = format!("{:>14} {:>13}", "f (Hz)", "ASD (/√Hz)");
         for n in &self.names {
@@ -486,7 +508,7 @@ impl Budget<'_> {
         if let Some(r) = self.referral {
             head.push_str(&format!(" {:>16}", format!("referred to {}", r.input)));
         }
-        println!("{head}");
+        writeln!(out, "{head}")?;
         for (k, p) in self.points.iter().enumerate() {
             let mut line = format!("{:>14.9} {:>13.6e}", p.f_hz, p.psd.sqrt());
             for t in &p.terms {
@@ -497,7 +519,8 @@ impl Budget<'_> {
                 Some(None) => line.push_str(&format!(" {:>16}", "no transfer")),
                 None => {}
             }
-            println!("{line}");
+            writeln!(out, "{line}")?;
         }
+        Ok(())
     }
 }

@@ -2,23 +2,25 @@
 //! input at one spin, in the rotating frame, or for an input fixed in the
 //! non-rotating frame read back in that frame (docs/physics.md §9).
 
+use std::io::{self, Write};
 use std::path::PathBuf;
 
 use anyhow::{Result, anyhow};
 use clap::{Args, ValueEnum};
-use rotor_sim::c64;
+use rotor_sim::{FrequencyResponse, InertialResponse, ModelInfo, Modes, Num, c64};
 use serde_json::{Value, json};
 
 use crate::csv;
 use crate::forced::{
-    Files, FreqArgs, complex, complex_header, mode_freqs, note_if_unstable, plant_at, plant_modes,
-    push_complex, y_twin,
+    FreqArgs, complex, complex_header, mode_freqs, note_if_unstable, plan_files, plant_at,
+    plant_modes, push_complex, unit_suffix, y_twin,
 };
-use crate::load::{ModelArgs, load};
+use crate::load::{Loaded, ModelArgs, load};
 use crate::npz::Npz;
 use crate::output::Outputs;
 use crate::plot::{self, LinePlot};
-use rotor_sim::Num;
+use crate::output::Staged;
+use crate::report::{Figure, Report, Table, emit};
 
 /// The frame the input is fixed in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -82,9 +84,9 @@ pub fn run(a: ResponseArgs) -> Result<()> {
     let l = load(&a.model)?;
     let info = l.model.info();
     let freqs = a.freqs.freqs()?;
-    let mut outputs = Outputs::new();
-    let files = Files::plan(
-        &mut outputs,
+    let request = plan_files(
+        Outputs::new(),
+        a.json,
         a.csv.as_deref(),
         a.npz.as_deref(),
         a.plot.as_deref(),
@@ -93,9 +95,34 @@ pub fn run(a: ResponseArgs) -> Result<()> {
     // A lab-frame model's inputs and outputs are lab quantities already:
     // `inertial` is its own frame.
     let lab_model = info.frame == rotor_sim::model::Frame::Lab;
+    let what = What {
+        loaded: &l,
+        spin_hz: a.spin,
+        input: &a.input,
+        output: &a.output,
+    };
     match a.input_frame {
-        InputFrame::Inertial if !lab_model => inertial(&a, &l, &freqs, dim, outputs, files),
-        _ => rotating(&a, &l, &freqs, dim, outputs, files),
+        InputFrame::Inertial if !lab_model => emit(&inertial(what, freqs, dim)?, request),
+        _ => emit(&rotating(what, freqs, dim)?, request),
+    }
+}
+
+/// What a response is of: the model, the spin (Hz), the input and the output.
+#[derive(Clone, Copy)]
+pub struct What<'a> {
+    /// The model, its parameters and where it came from.
+    pub loaded: &'a Loaded,
+    /// The spin (Hz).
+    pub spin_hz: f64,
+    /// The input parameter.
+    pub input: &'a str,
+    /// The output report.
+    pub output: &'a str,
+}
+
+impl What<'_> {
+    fn info(&self) -> &ModelInfo {
+        self.loaded.model.info()
     }
 }
 
@@ -120,7 +147,7 @@ pub fn model_frame_response(
     input: &str,
     output: &str,
     freqs: &[f64],
-) -> Result<(rotor_sim::FrequencyResponse, Option<rotor_sim::Modes>)> {
+) -> Result<(FrequencyResponse, Option<rotor_sim::Modes>)> {
     let plant = plant_at(l, spin, &[input], &[output], ("--input", "--output"))?;
     let modes = plant_modes(l, &plant);
     note_if_unstable(l, &plant, modes.as_ref());
@@ -130,132 +157,178 @@ pub fn model_frame_response(
     Ok((h, modes))
 }
 
-fn rotating(
-    a: &ResponseArgs,
-    l: &crate::load::Loaded,
-    freqs: &[f64],
-    dim: usize,
-    mut outputs: Outputs,
-    files: Files,
-) -> Result<()> {
-    let info = l.model.info();
-    let (h, modes) = model_frame_response(l, a.spin, &a.input, &a.output, freqs)?;
-    let comps = component_names(dim);
-    if a.json {
-        let points: Vec<Value> = freqs
+/// The response to an input fixed in the model's frame: `H` of each
+/// output component at each frequency.
+pub struct RotatingResponse<'a> {
+    /// What it is the response of.
+    pub of: What<'a>,
+    /// The frequencies (Hz).
+    pub freqs: Vec<f64>,
+    /// The output's components (`x`, `y`, `z`, or `value`).
+    pub components: Vec<&'static str>,
+    /// `H` per frequency: one per component.
+    pub h: FrequencyResponse,
+    /// The modes at the spin, if they were found (marked on the plot).
+    pub modes: Option<Modes>,
+}
+
+fn rotating<'a>(of: What<'a>, freqs: Vec<f64>, dim: usize) -> Result<RotatingResponse<'a>> {
+    let (h, modes) = model_frame_response(of.loaded, of.spin_hz, of.input, of.output, &freqs)?;
+    Ok(RotatingResponse {
+        of,
+        freqs,
+        components: component_names(dim),
+        h,
+        modes,
+    })
+}
+
+impl Report for RotatingResponse<'_> {
+    fn json(&self) -> Value {
+        let (of, info) = (&self.of, self.of.info());
+        let points: Vec<Value> = self
+            .freqs
             .iter()
-            .zip(h.iter())
+            .zip(self.h.iter())
             .map(
                 |(f, h)| json!({"f_hz": f, "H": h.iter().map(|z| complex(*z)).collect::<Vec<_>>()}),
             )
             .collect();
-        let obj = json!({
-            "model": info.name, "spin_hz": a.spin, "frame": info.frame.as_str(), "input": a.input,
-            "output": a.output, "components": comps, "points": points,
-        });
-        crate::capture::json(obj)?;
+        json!({
+            "model": info.name, "spin_hz": of.spin_hz, "frame": info.frame.as_str(), "input": of.input,
+            "output": of.output, "components": self.components, "points": points,
+        })
     }
-    if let Some(id) = files.csv {
-        outputs.stage_with(id, |file| {
-            let mut out = csv::Chunked::new(file);
-            let text = out.text();
-            text.push_str("f_hz");
-            for c in &comps {
-                text.push(',');
-                text.push_str(&complex_header(c));
+
+    fn table(&self, which: Table, file: &mut Staged<'_>) -> io::Result<()> {
+        match which {
+            Table::Npz => {
+                let (freqs, h) = (&self.freqs, &self.h);
+                let mut npz = Npz::new(file);
+                npz.real("f_hz", &[freqs.len()], freqs.iter().copied())?;
+                for (k, c) in self.components.iter().enumerate() {
+                    npz.complex(c, &[freqs.len()], h.iter().map(|hf| hf[k]))?;
+                }
+                npz.finish().map(drop)
             }
-            out.end_row()?;
-            for (f, hf) in freqs.iter().zip(h.iter()) {
+            _ => {
+                let mut out = csv::Chunked::new(file);
                 let text = out.text();
-                csv::push(text, *f);
-                for z in hf {
-                    push_complex(text, *z);
+                text.push_str("f_hz");
+                for c in &self.components {
+                    text.push(',');
+                    text.push_str(&complex_header(c));
                 }
                 out.end_row()?;
+                for (f, hf) in self.freqs.iter().zip(self.h.iter()) {
+                    let text = out.text();
+                    csv::push(text, *f);
+                    for z in hf {
+                        push_complex(text, *z);
+                    }
+                    out.end_row()?;
+                }
+                out.finish()
             }
-            out.finish()
-        })?;
+        }
     }
-    if let Some(id) = files.npz {
-        outputs.stage_with(id, |file| {
-            let mut npz = Npz::new(file);
-            npz.real("f_hz", &[freqs.len()], freqs.iter().copied())?;
-            for (k, c) in comps.iter().enumerate() {
-                npz.complex(c, &[freqs.len()], h.iter().map(|hf| hf[k]))?;
-            }
-            npz.finish().map(drop)
-        })?;
-    }
-    if let Some((id, format)) = files.plot {
-        let series: Vec<(String, Vec<c64>)> = comps
+
+    fn figure(&self, _: Figure, format: plot::Format) -> Result<Vec<u8>> {
+        let (of, info) = (&self.of, self.of.info());
+        let series: Vec<(String, Vec<c64>)> = self
+            .components
             .iter()
             .enumerate()
             .map(|(k, c)| {
                 (
-                    format!("{}.{c}", a.output),
-                    h.iter().map(|hf| hf[k]).collect(),
+                    format!("{}.{c}", of.output),
+                    self.h.iter().map(|hf| hf[k]).collect(),
                 )
             })
             .collect();
         let title = format!(
             "{} at ν_s = {} Hz: {} / {} (rotating frame)",
             info.name,
-            Num(a.spin),
-            a.output,
-            a.input
+            Num(of.spin_hz),
+            of.output,
+            of.input
         );
-        let marks = mode_freqs(modes.as_ref());
-        outputs.stage(id, &bode(&title, freqs, &series, &marks, format)?)?;
+        let marks = mode_freqs(self.modes.as_ref());
+        bode(&title, &self.freqs, &series, &marks, format)
     }
-    if !a.json && !files.named() {
-        let ps = &l.source;
-        println!(
-            "{} ({ps}) at ν_s = {} Hz: {} per unit {}{} in the rotating frame",
+
+    fn text(&self, out: &mut dyn Write) -> io::Result<()> {
+        let (of, info) = (&self.of, self.of.info());
+        writeln!(
+            out,
+            "{} ({}) at ν_s = {} Hz: {} per unit {}{} in the rotating frame",
             info.name,
-            Num(a.spin),
-            a.output,
-            a.input,
-            crate::forced::unit_suffix(info, &a.input)
-        );
-        print_table(freqs, &comps, &h);
+            of.loaded.source,
+            Num(of.spin_hz),
+            of.output,
+            of.input,
+            unit_suffix(info, of.input)
+        )?;
+        let mut head = format!("{:>14}", "f (Hz)");
+        for c in &self.components {
+            head.push_str(&format!(
+                " {:>13} {:>10}",
+                format!("|H_{c}|"),
+                format!("∠H_{c} (°)")
+            ));
+        }
+        writeln!(out, "{head}")?;
+        for (f, hf) in self.freqs.iter().zip(self.h.iter()) {
+            let mut line = format!("{f:>14.9}");
+            for z in hf {
+                line.push_str(&format!(
+                    " {:>13.6e} {:>10.3}",
+                    z.norm(),
+                    z.arg().to_degrees()
+                ));
+            }
+            writeln!(out, "{line}")?;
+        }
+        Ok(())
     }
-    outputs.commit()?;
-    if !a.json {
-        files.note_written();
-    }
-    Ok(())
 }
 
-fn inertial(
-    a: &ResponseArgs,
-    l: &crate::load::Loaded,
-    freqs: &[f64],
-    dim: usize,
-    mut outputs: Outputs,
-    files: Files,
-) -> Result<()> {
-    let info = l.model.info();
+/// The response to an input fixed in the non-rotating frame, read in that
+/// frame: at each frequency its terms (the direct one and the images).
+pub struct InertialResponses<'a> {
+    /// What it is the response of.
+    pub of: What<'a>,
+    /// The input's Y' twin, driven with it.
+    pub twin: String,
+    /// The frequencies (Hz).
+    pub freqs: Vec<f64>,
+    /// The response at each frequency.
+    pub resp: Vec<InertialResponse>,
+}
+
+fn inertial<'a>(of: What<'a>, freqs: Vec<f64>, dim: usize) -> Result<InertialResponses<'a>> {
+    let (l, info) = (of.loaded, of.info());
     if dim != 3 {
         anyhow::bail!(
             "--output {} --input-frame inertial: the output must be a vector report \
              (its X and Y are read in the non-rotating frame)",
-            a.output
+            of.output
         );
     }
-    let Some(twin) = y_twin(info, &a.input) else {
+    let Some(twin) = y_twin(info, of.input) else {
         anyhow::bail!(
             "--input {} --input-frame inertial: the input must be the X' component of a pair \
              whose Y' twin is also an input (`a_x` with `a_y`); the inputs of model {} are: {}",
-            a.input,
+            of.input,
             info.name,
             info.inputs.join(", ")
         );
     };
     let plant = plant_at(
         l,
-        a.spin,
-        &[&a.input, &twin],
-        &[&a.output],
+        of.spin_hz,
+        &[of.input, &twin],
+        &[of.output],
         ("--input", "--output"),
     )?;
     let modes = plant_modes(l, &plant);
@@ -265,77 +338,99 @@ fn inertial(
         .map(|&f| plant.inertial(f, (0, 1), (0, 1)))
         .collect::<Result<_, _>>()
         .map_err(|e| anyhow!("{e}"))?;
-    if a.json {
-        let obj = inertial_json(a, &info.name, &twin, &resp);
-        crate::capture::json(obj)?;
-    }
-    if let Some(id) = files.csv {
-        outputs.stage(id, inertial_csv(&resp).as_bytes())?;
-    }
-    if let Some(id) = files.npz {
-        outputs.stage_with(id, |file| inertial_npz(&resp, file))?;
-    }
-    if let Some((id, format)) = files.plot {
-        let series = inertial_series(&a.output, &resp);
-        let title = format!(
-            "{} at ν_s = {} Hz: {} (non-rotating) / {} fixed in the non-rotating frame",
-            info.name,
-            Num(a.spin),
-            a.output,
-            a.input
-        );
-        outputs.stage(id, &bode(&title, freqs, &series, &[], format)?)?;
-    }
-    if !a.json && !files.named() {
-        println!(
-            "{} ({}) at ν_s = {} Hz: {} in the non-rotating frame per unit {}{} fixed there \
-             (along X, with {twin})",
-            info.name,
-            l.source,
-            Num(a.spin),
-            a.output,
-            a.input,
-            crate::forced::unit_suffix(info, &a.input)
-        );
-        print_inertial(&resp);
-    }
-    outputs.commit()?;
-    if !a.json {
-        files.note_written();
-    }
-    Ok(())
-}
-
-/// The `--json` object of an inertial-frame response.
-fn inertial_json(
-    a: &ResponseArgs,
-    model: &str,
-    twin: &str,
-    resp: &[rotor_sim::InertialResponse],
-) -> Value {
-    let points: Vec<Value> = resp
-        .iter()
-        .map(|r| {
-            let terms: Vec<Value> = r
-                .terms
-                .iter()
-                .map(|t| {
-                    json!({"kind": t.kind.as_str(), "f_hz": t.f_hz,
-                           "H": [complex(t.h[0]), complex(t.h[1])]})
-                })
-                .collect();
-            json!({"f_hz": r.f_hz, "terms": terms})
-        })
-        .collect();
-    json!({
-        "model": model, "spin_hz": a.spin, "frame": "inertial", "input": a.input,
-        "input_pair": [a.input, twin], "output": a.output, "components": ["X", "Y"],
-        "points": points,
+    Ok(InertialResponses {
+        of,
+        twin,
+        freqs,
+        resp,
     })
 }
 
+impl Report for InertialResponses<'_> {
+    fn json(&self) -> Value {
+        let of = &self.of;
+        let points: Vec<Value> = self
+            .resp
+            .iter()
+            .map(|r| {
+                let terms: Vec<Value> = r
+                    .terms
+                    .iter()
+                    .map(|t| {
+                        json!({"kind": t.kind.as_str(), "f_hz": t.f_hz,
+                               "H": [complex(t.h[0]), complex(t.h[1])]})
+                    })
+                    .collect();
+                json!({"f_hz": r.f_hz, "terms": terms})
+            })
+            .collect();
+        json!({
+            "model": of.info().name, "spin_hz": of.spin_hz, "frame": "inertial", "input": of.input,
+            "input_pair": [of.input, self.twin], "output": of.output, "components": ["X", "Y"],
+            "points": points,
+        })
+    }
+
+    fn table(&self, which: Table, file: &mut Staged<'_>) -> io::Result<()> {
+        match which {
+            Table::Npz => inertial_npz(&self.resp, file),
+            _ => file.write_all(inertial_csv(&self.resp).as_bytes()),
+        }
+    }
+
+    fn figure(&self, _: Figure, format: plot::Format) -> Result<Vec<u8>> {
+        let of = &self.of;
+        let series = inertial_series(of.output, &self.resp);
+        let title = format!(
+            "{} at ν_s = {} Hz: {} (non-rotating) / {} fixed in the non-rotating frame",
+            of.info().name,
+            Num(of.spin_hz),
+            of.output,
+            of.input
+        );
+        bode(&title, &self.freqs, &series, &[], format)
+    }
+
+    fn text(&self, out: &mut dyn Write) -> io::Result<()> {
+        let (of, info) = (&self.of, self.of.info());
+        writeln!(
+            out,
+            "{} ({}) at ν_s = {} Hz: {} in the non-rotating frame per unit {}{} fixed there \
+             (along X, with {})",
+            info.name,
+            of.loaded.source,
+            Num(of.spin_hz),
+            of.output,
+            of.input,
+            unit_suffix(info, of.input),
+            self.twin
+        )?;
+        writeln!(
+            out,
+            "{:>14} {:>12} {:>14} {:>13} {:>10} {:>13} {:>10}",
+            "f (Hz)", "term", "at (Hz)", "|H_X|", "∠H_X (°)", "|H_Y|", "∠H_Y (°)"
+        )?;
+        for r in &self.resp {
+            for t in &r.terms {
+                writeln!(
+                    out,
+                    "{:>14.9} {:>12} {:>14.9} {:>13.6e} {:>10.3} {:>13.6e} {:>10.3}",
+                    r.f_hz,
+                    t.kind.as_str(),
+                    t.f_hz,
+                    t.h[0].norm(),
+                    t.h[0].arg().to_degrees(),
+                    t.h[1].norm(),
+                    t.h[1].arg().to_degrees()
+                )?;
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The CSV of an inertial-frame response: one row per frequency and term.
-fn inertial_csv(resp: &[rotor_sim::InertialResponse]) -> String {
+fn inertial_csv(resp: &[InertialResponse]) -> String {
     let mut out = format!(
         "f_hz,term,term_f_hz,{},{}\n",
         complex_header("X"),
@@ -358,10 +453,7 @@ fn inertial_csv(resp: &[rotor_sim::InertialResponse]) -> String {
 /// The `.npz` of an inertial-frame response: the CSV's columns as arrays,
 /// one row per frequency and term (`f_hz`, `term`, `term_f_hz`, and the
 /// complex `X`, `Y`).
-fn inertial_npz(
-    resp: &[rotor_sim::InertialResponse],
-    file: &mut crate::output::Staged<'_>,
-) -> std::io::Result<()> {
+fn inertial_npz(resp: &[InertialResponse], file: &mut Staged<'_>) -> io::Result<()> {
     let rows = || {
         resp.iter()
             .flat_map(|r| r.terms.iter().map(move |t| (r.f_hz, t)))
@@ -377,7 +469,7 @@ fn inertial_npz(
 }
 
 /// The Bode series of each term and component (NaN where a term is absent).
-fn inertial_series(output: &str, resp: &[rotor_sim::InertialResponse]) -> Vec<(String, Vec<c64>)> {
+fn inertial_series(output: &str, resp: &[InertialResponse]) -> Vec<(String, Vec<c64>)> {
     let mut series = Vec::new();
     for kind in [
         rotor_sim::InertialKind::Direct,
@@ -398,51 +490,6 @@ fn inertial_series(output: &str, resp: &[rotor_sim::InertialResponse]) -> Vec<(S
         }
     }
     series
-}
-
-/// The text table of an inertial-frame response.
-fn print_inertial(resp: &[rotor_sim::InertialResponse]) {
-    println!(
-        "{:>14} {:>12} {:>14} {:>13} {:>10} {:>13} {:>10}",
-        "f (Hz)", "term", "at (Hz)", "|H_X|", "∠H_X (°)", "|H_Y|", "∠H_Y (°)"
-    );
-    for r in resp {
-        for t in &r.terms {
-            println!(
-                "{:>14.9} {:>12} {:>14.9} {:>13.6e} {:>10.3} {:>13.6e} {:>10.3}",
-                r.f_hz,
-                t.kind.as_str(),
-                t.f_hz,
-                t.h[0].norm(),
-                t.h[0].arg().to_degrees(),
-                t.h[1].norm(),
-                t.h[1].arg().to_degrees()
-            );
-        }
-    }
-}
-
-fn print_table(freqs: &[f64], comps: &[&str], h: &rotor_sim::FrequencyResponse) {
-    let mut head = format!("{:>14}", "f (Hz)");
-    for c in comps {
-        head.push_str(&format!(
-            " {:>13} {:>10}",
-            format!("|H_{c}|"),
-            format!("∠H_{c} (°)")
-        ));
-    }
-    println!("{head}");
-    for (f, hf) in freqs.iter().zip(h.iter()) {
-        let mut line = format!("{f:>14.9}");
-        for z in hf {
-            line.push_str(&format!(
-                " {:>13.6e} {:>10.3}",
-                z.norm(),
-                z.arg().to_degrees()
-            ));
-        }
-        println!("{line}");
-    }
 }
 
 /// A Bode plot: |H| (log–log) over the phase (degrees, log f), one curve
