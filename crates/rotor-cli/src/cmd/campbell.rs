@@ -1,5 +1,6 @@
 //! `rotor campbell`: modes tracked over a spin sweep, as CSV and a plot.
 
+use std::io::{self, Write};
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
@@ -11,6 +12,8 @@ use crate::load::{ModelArgs, hint_for, load};
 use crate::npz::Npz;
 use crate::output::Outputs;
 use crate::plot;
+use crate::output::Staged;
+use crate::report::{Figure, Report, Request, Table, emit};
 use crate::sweep::{SweepArgs, check_failures, leading_singular, note_singular_start, progress};
 
 #[derive(Debug, Args)]
@@ -117,43 +120,62 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         .as_ref()
         .map(|p| outputs.plan(p, "--modes-csv"))
         .transpose()?;
-    let info = l.model.info();
-    let c = tracked_sweep(&l, &spins, a.strict)?;
-    let style = plot::CampbellStyle {
-        fmax: a.fmax,
-        zoom: a.zoom,
-        images: a.images.unwrap_or_default(),
+    let request = Request::new(outputs, false)
+        .table(csv_out, Table::Csv, csv_path.as_deref())
+        .table(npz_out, Table::Npz, a.npz.as_deref())
+        .table(modes_out, Table::ModesCsv, a.modes_csv.as_deref())
+        .figure(plot_out, Figure::Plot, Some(&a.plot));
+    let report = CampbellReport {
+        info: l.model.info(),
+        campbell: tracked_sweep(&l, &spins, a.strict)?,
+        style: plot::CampbellStyle {
+            fmax: a.fmax,
+            zoom: a.zoom,
+            images: a.images.unwrap_or_default(),
+        },
     };
-    let (csv_text, picture) = render(&c, info, csv_out.is_some(), plot_out.map(|p| p.1), &style);
-    let mut wrote = Vec::new();
-    if let (Some(id), Some(text), Some(path)) = (csv_out, csv_text, &csv_path) {
-        outputs.stage(id, text.as_bytes())?;
-        wrote.push(path.display().to_string());
+    emit(&report, request)
+}
+
+/// A Campbell diagram: the modes tracked over a sweep of spins, and how
+/// its plot draws them.
+pub struct CampbellReport<'a> {
+    /// The model's description.
+    pub info: &'a ModelInfo,
+    /// The tracked sweep.
+    pub campbell: Campbell,
+    /// The plot's axes and images.
+    pub style: plot::CampbellStyle,
+}
+
+impl Report for CampbellReport<'_> {
+    fn table(&self, which: Table, file: &mut Staged<'_>) -> io::Result<()> {
+        match which {
+            Table::Csv => write_table(&self.campbell, file),
+            Table::Npz => npz(&self.campbell, file),
+            Table::ModesCsv => write_mode_table(&self.campbell, file),
+        }
     }
-    if let (Some(id), Some(path)) = (npz_out, &a.npz) {
-        outputs.stage_with(id, |file| npz(&c, file))?;
-        wrote.push(path.display().to_string());
+
+    fn figure(&self, _: Figure, format: plot::Format) -> Result<Vec<u8>> {
+        plot::campbell_plot(format, &self.campbell, &title(self.info), &self.style)
     }
-    if let (Some(id), Some(path)) = (modes_out, &a.modes_csv) {
-        outputs.stage(id, mode_table(&c).as_bytes())?;
-        wrote.push(path.display().to_string());
+
+    fn written(&self, names: &str, _out: &mut dyn Write) -> io::Result<()> {
+        let c = &self.campbell;
+        eprintln!(
+            "wrote {names} ({} spins, {} tracked modes, {} failed points)",
+            c.spins_hz.len(),
+            c.modes.len(),
+            c.failures.len()
+        );
+        Ok(())
     }
-    if let (Some((id, _)), Some(bytes)) = (plot_out, picture?) {
-        outputs.stage(id, &bytes)?;
-        wrote.push(a.plot.display().to_string());
-    }
-    let wrote = crate::output::listed(&wrote);
-    outputs.commit()?;
-    if crate::capture::active() {
-        return Ok(());
-    }
-    eprintln!(
-        "wrote {wrote} ({} spins, {} tracked modes, {} failed points)",
-        c.spins_hz.len(),
-        c.modes.len(),
-        c.failures.len()
-    );
-    Ok(())
+}
+
+/// The plot's title.
+fn title(info: &ModelInfo) -> String {
+    format!("Campbell diagram: {} ({})", info.name, info.title)
 }
 
 /// The modes of `l` tracked over `spins`, as `rotor campbell` sweeps them:
@@ -192,7 +214,7 @@ pub fn tracked_sweep(l: &crate::load::Loaded, spins: &[f64], strict: bool) -> Re
 }
 
 /// The CSV text (if `csv`) and, for a format, the plot's bytes: the CSV is
-/// formatted while the plot is drawn.
+/// formatted while the plot is drawn (as the command writes them).
 pub fn render(
     c: &Campbell,
     info: &ModelInfo,
@@ -200,12 +222,15 @@ pub fn render(
     format: Option<plot::Format>,
     style: &plot::CampbellStyle,
 ) -> (Option<String>, Result<Option<Vec<u8>>>) {
-    let title = format!("Campbell diagram: {} ({})", info.name, info.title);
+    let text = || {
+        let mut out = Vec::new();
+        write_table(c, &mut out).map(|()| String::from_utf8_lossy(&out).into_owned())
+    };
     rayon::join(
-        || csv.then(|| table(c)),
+        || csv.then(text).and_then(Result::ok),
         || {
             format
-                .map(|f| plot::campbell_plot(f, c, &title, style))
+                .map(|f| plot::campbell_plot(f, c, &title(info), style))
                 .transpose()
         },
     )
@@ -223,31 +248,33 @@ fn drop_leading(c: &mut Campbell, k: usize) {
 }
 
 /// The CSV: `nu_s`, then `nu_k`, `re_k` and `w_k` (the lab weight) of each
-/// tracked mode.
-fn table(c: &Campbell) -> String {
+/// tracked mode, written to `out` a chunk at a time.
+fn write_table(c: &Campbell, out: impl Write) -> io::Result<()> {
     let m = c.modes.len();
-    let mut out = String::with_capacity(24 * (3 * m + 1) * (c.spins_hz.len() + 1));
-    out.push_str("nu_s");
+    let mut out = csv::Chunked::new(out);
+    let text = out.text();
+    text.push_str("nu_s");
     for col in ["nu", "re", "w"] {
         for k in 1..=m {
-            out.push_str(&format!(",{col}_{k}"));
+            text.push_str(&format!(",{col}_{k}"));
         }
     }
-    out.push('\n');
+    out.end_row()?;
     for (i, &nu) in c.spins_hz.iter().enumerate() {
-        csv::push(&mut out, nu);
-        csv::push_fields(&mut out, c.modes.iter().map(|md| md.freq_hz[i]));
-        csv::push_fields(&mut out, c.modes.iter().map(|md| md.re[i]));
-        csv::push_fields(&mut out, c.modes.iter().map(|md| md.weight[i]));
-        out.push('\n');
+        let text = out.text();
+        csv::push(text, nu);
+        csv::push_fields(text, c.modes.iter().map(|md| md.freq_hz[i]));
+        csv::push_fields(text, c.modes.iter().map(|md| md.re[i]));
+        csv::push_fields(text, c.modes.iter().map(|md| md.weight[i]));
+        out.end_row()?;
     }
-    out
+    out.finish()
 }
 
 /// The `--npz` arrays: `nu_s`, then `nu`, `re`, `w`, `whirl` and `label`,
 /// spins × tracked modes (words empty where the point failed or no label
 /// applies).
-fn npz(c: &Campbell, file: &mut crate::output::Staged<'_>) -> std::io::Result<()> {
+fn npz(c: &Campbell, file: &mut Staged<'_>) -> io::Result<()> {
     let shape = [c.spins_hz.len(), c.modes.len()];
     let mut out = Npz::new(file);
     out.real("nu_s", &shape[..1], c.spins_hz.iter().copied())?;
@@ -274,27 +301,30 @@ fn by_spin<'a, T>(
 
 /// The `--modes-csv` table: `nu_s`, then `whirl_k` and `label_k` of each
 /// tracked mode (empty where the point failed or no label applies).
-fn mode_table(c: &Campbell) -> String {
+fn write_mode_table(c: &Campbell, out: impl Write) -> io::Result<()> {
     let m = c.modes.len();
-    let mut out = String::from("nu_s");
+    let mut out = csv::Chunked::new(out);
+    let text = out.text();
+    text.push_str("nu_s");
     for k in 1..=m {
-        out.push_str(&format!(",whirl_{k}"));
+        text.push_str(&format!(",whirl_{k}"));
     }
     for k in 1..=m {
-        out.push_str(&format!(",label_{k}"));
+        text.push_str(&format!(",label_{k}"));
     }
-    out.push('\n');
+    out.end_row()?;
     for (i, &nu) in c.spins_hz.iter().enumerate() {
-        csv::push(&mut out, nu);
+        let text = out.text();
+        csv::push(text, nu);
         for md in &c.modes {
-            out.push(',');
-            out.push_str(md.whirl[i].map_or("", rotor_sim::Whirl::as_str));
+            text.push(',');
+            text.push_str(md.whirl[i].map_or("", rotor_sim::Whirl::as_str));
         }
         for md in &c.modes {
-            out.push(',');
-            out.push_str(md.label[i].map_or("", |l| l.as_str()));
+            text.push(',');
+            text.push_str(md.label[i].map_or("", |l| l.as_str()));
         }
-        out.push('\n');
+        out.end_row()?;
     }
-    out
+    out.finish()
 }

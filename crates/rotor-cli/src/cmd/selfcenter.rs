@@ -2,6 +2,7 @@
 //! spin axis at equilibrium, over a spin sweep (with Appendix C's closed
 //! form for the one-cylinder model).
 
+use std::io::{self, Write};
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
@@ -11,6 +12,8 @@ use crate::csv;
 use crate::load::{Loaded, ModelArgs, hint_for, load, vector_reports};
 use crate::output::Outputs;
 use crate::plot;
+use crate::output::Staged;
+use crate::report::{Figure, Report, Request, Table, emit};
 use crate::sweep::{SweepArgs, check_failures, leading_singular, note_singular_start, spinner};
 
 #[derive(Debug, Args)]
@@ -34,14 +37,14 @@ pub struct SelfcenterArgs {
 /// Appendix C's closed form for one cylinder (docs/physics.md §8, s_cor = +1):
 /// ΔX = ε − ε / ((L'/L)² − (ω_n/ω_s)²) with L'² = L² + (I_ξ − 2 I_ζ)/m and
 /// ω_n² = g/L + K l²/(m L²).
-struct ClosedForm {
+pub struct ClosedForm {
     eps: f64,
     ratio2: f64,
     wn2: f64,
     /// L' (cm).
-    l_prime: f64,
+    pub l_prime: f64,
     /// L̃ = L'²/L (cm): the point along the beam that self-centers perfectly.
-    l_tilde: f64,
+    pub l_tilde: f64,
 }
 
 impl ClosedForm {
@@ -63,7 +66,7 @@ impl ClosedForm {
     }
 
     /// ΔX at spin ν_s (Hz).
-    fn dx(&self, nu: f64) -> f64 {
+    pub fn dx(&self, nu: f64) -> f64 {
         let ws = 2.0 * std::f64::consts::PI * nu;
         self.eps - self.eps / (self.ratio2 - self.wn2 / (ws * ws))
     }
@@ -114,25 +117,61 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
     } else {
         None
     };
-    let out = table(&spins, &vectors, &dist, closed.as_ref());
-    outputs.stage(csv_out, out.as_bytes())?;
-    let fig = figure(&info.name, &spins, &vectors, &dist, closed.as_ref());
-    if let Some(cf) = &closed {
-        println!(
-            "one cylinder: L' = {:.9} cm; the point L~ = L'^2/L = {:.9} cm along the beam self-centers perfectly",
-            cf.l_prime, cf.l_tilde
-        );
+    let request = Request::new(outputs, false)
+        .table(Some(csv_out), Table::Csv, Some(&a.csv))
+        .figure(plot_out, Figure::Plot, Some(&a.plot));
+    let report = SelfcenterReport {
+        model: info.name.clone(),
+        spins,
+        vectors,
+        distances: dist,
+        closed,
+    };
+    emit(&report, request)
+}
+
+/// Each vector report's distance from the spin axis over a sweep of
+/// spins, with Appendix C's closed form for the one-cylinder model.
+pub struct SelfcenterReport {
+    /// The model's name.
+    pub model: String,
+    /// The spins (Hz).
+    pub spins: Vec<f64>,
+    /// The vector reports (name and offset among the reports).
+    pub vectors: Vec<(String, usize)>,
+    /// Each vector report's distance (cm) at each spin (NaN where it failed).
+    pub distances: Vec<Vec<f64>>,
+    /// The closed form, for the one-cylinder model.
+    pub closed: Option<ClosedForm>,
+}
+
+impl Report for SelfcenterReport {
+    fn table(&self, _: Table, file: &mut Staged<'_>) -> io::Result<()> {
+        let text = table(&self.spins, &self.vectors, &self.distances, self.closed.as_ref());
+        file.write_all(text.as_bytes())
     }
-    let mut wrote = a.csv.display().to_string();
-    if let Some((id, format)) = plot_out {
-        outputs.stage(id, &fig.render(format)?)?;
-        wrote = format!("{wrote} and {}", a.plot.display());
+
+    fn figure(&self, _: Figure, format: plot::Format) -> Result<Vec<u8>> {
+        figure(
+            &self.model,
+            &self.spins,
+            &self.vectors,
+            &self.distances,
+            self.closed.as_ref(),
+        )
+        .render(format)
     }
-    outputs.commit()?;
-    if !crate::capture::active() {
-        eprintln!("wrote {wrote}");
+
+    fn closing(&self, out: &mut dyn Write) -> io::Result<()> {
+        if let Some(cf) = &self.closed {
+            writeln!(
+                out,
+                "one cylinder: L' = {:.9} cm; the point L~ = L'^2/L = {:.9} cm along the beam self-centers perfectly",
+                cf.l_prime, cf.l_tilde
+            )?;
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 /// The distance of each vector report from the spin axis at each

@@ -1,17 +1,19 @@
 //! `rotor simulate`: the linear time response at constant spin (exact
 //! propagator exp(A Δt)) from an offset or an impulse, or under a force.
 
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
-use rotor_sim::ModelInfo;
-use rotor_sim::Num;
+use rotor_sim::{ModelInfo, Num, Response};
 
 use crate::csv;
 use crate::load::{ModelArgs, equilibrium_at, hint_for, load, vector_reports};
 use crate::output::Outputs;
 use crate::plot;
+use crate::output::Staged;
+use crate::report::{Figure, Report, Request, Table, emit};
 
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
@@ -119,62 +121,124 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         &mut p0,
         &mut jac,
     );
-    let vectors = vector_reports(info);
-    let (out, orbit, series) = paths(
-        &resp,
-        &vectors,
-        &p0,
-        &jac,
-        n,
-        rotor_sim::omega_of_hz(a.spin),
-        info,
-    );
-    outputs.stage(csv_out, out.as_bytes())?;
-    let mut orbit_fig = plot::LinePlot::new(
-        format!(
-            "{}: orbit in the rotating frame at ν_s = {} Hz",
-            info.name,
-            Num(a.spin)
-        ),
-        "x' (cm)",
-        "y' (cm)",
-    );
-    let mut time_fig = plot::LinePlot::new(
-        format!(
-            "{}: distance from the spin axis, ν_s = {} Hz",
-            info.name,
-            Num(a.spin)
-        ),
-        "time (s)",
-        "distance (cm)",
-    );
-    for (((nm, _), o), d) in vectors.iter().zip(orbit).zip(series) {
-        orbit_fig.series(format!("{nm} (x', y')"), o);
-        time_fig.series(format!("|{nm}| from the axis"), d);
-    }
-    let wrote = match plot_out {
-        Some((orbit_out, time_out, format)) => {
-            outputs.stage(orbit_out, &orbit_fig.render(format)?)?;
-            outputs.stage(time_out, &time_fig.render(format)?)?;
-            format!(
-                "{}, {} and {}",
-                a.csv.display(),
-                plot_path.display(),
-                time_path.display()
-            )
-        }
-        None => a.csv.display().to_string(),
+    let (orbit, time) = match plot_out {
+        Some((orbit, time, format)) => (Some((orbit, format)), Some((time, format))),
+        None => (None, None),
     };
-    outputs.commit()?;
-    if !crate::capture::active() {
-        let steps = if steps == 1 {
+    let request = Request::new(outputs, false)
+        .table(Some(csv_out), Table::Csv, Some(&a.csv))
+        .figure(orbit, Figure::Plot, Some(plot_path))
+        .figure(time, Figure::TimeSeries, Some(&time_path));
+    let report = Trajectory {
+        info,
+        spin_hz: a.spin,
+        dt,
+        steps,
+        vectors: vector_reports(info),
+        report_at_rest: p0,
+        report_jacobian: jac,
+        response: resp,
+    };
+    emit(&report, request)
+}
+
+/// A linear time response: the state at each step, and what the reports
+/// are along it.
+pub struct Trajectory<'a> {
+    /// The model's description.
+    pub info: &'a ModelInfo,
+    /// The spin (Hz).
+    pub spin_hz: f64,
+    /// The step (s).
+    pub dt: f64,
+    /// The number of steps.
+    pub steps: usize,
+    /// The vector reports (name and offset among the reports).
+    pub vectors: Vec<(String, usize)>,
+    /// The reports' values at the equilibrium.
+    pub report_at_rest: Vec<f64>,
+    /// The reports' Jacobian there (reports × coordinates, row-major).
+    pub report_jacobian: Vec<f64>,
+    /// The deviation from the equilibrium at each time.
+    pub response: Response,
+}
+
+impl Trajectory<'_> {
+    /// The vector report at `offset` in the rotating frame, linearized
+    /// about the equilibrium, for the state `x`.
+    fn position(&self, offset: usize, x: &[f64]) -> (f64, f64) {
+        let (p0, jac, n) = (&self.report_at_rest, &self.report_jacobian, self.info.n());
+        let pos =
+            |c: usize| p0[offset + c] + (0..n).map(|j| jac[(offset + c) * n + j] * x[2 * j]).sum::<f64>();
+        (pos(0), pos(1))
+    }
+}
+
+impl Report for Trajectory<'_> {
+    fn table(&self, _: Table, file: &mut Staged<'_>) -> io::Result<()> {
+        let (info, n, w) = (self.info, self.info.n(), rotor_sim::omega_of_hz(self.spin_hz));
+        let mut out = csv::Chunked::new(file);
+        let text = out.text();
+        text.push('t');
+        for c in &info.coordinates {
+            text.push_str(&format!(",d{c}"));
+        }
+        for (nm, _) in &self.vectors {
+            text.push_str(&format!(",{nm}_x',{nm}_y',{nm}_X,{nm}_Y"));
+        }
+        out.end_row()?;
+        for (t, x) in self.response.t.iter().zip(&self.response.x) {
+            let text = out.text();
+            csv::push(text, *t);
+            csv::push_fields(text, (0..n).map(|j| x[2 * j]));
+            for (_, o) in &self.vectors {
+                let (xr, yr) = self.position(*o, x);
+                let (c, s) = ((w * t).cos(), (w * t).sin());
+                let (xi, yi) = (xr * c - yr * s, xr * s + yr * c);
+                csv::push_fields(text, [xr, yr, xi, yi]);
+            }
+            out.end_row()?;
+        }
+        out.finish()
+    }
+
+    fn figure(&self, which: Figure, format: plot::Format) -> Result<Vec<u8>> {
+        let (name, spin) = (&self.info.name, Num(self.spin_hz));
+        let mut fig = match which {
+            Figure::Plot => plot::LinePlot::new(
+                format!("{name}: orbit in the rotating frame at ν_s = {spin} Hz"),
+                "x' (cm)",
+                "y' (cm)",
+            ),
+            Figure::TimeSeries => plot::LinePlot::new(
+                format!("{name}: distance from the spin axis, ν_s = {spin} Hz"),
+                "time (s)",
+                "distance (cm)",
+            ),
+        };
+        let (t, xs) = (&self.response.t, &self.response.x);
+        for (nm, o) in &self.vectors {
+            let at = xs.iter().map(|x| self.position(*o, x));
+            match which {
+                Figure::Plot => fig.series(format!("{nm} (x', y')"), at.collect()),
+                Figure::TimeSeries => fig.series(
+                    format!("|{nm}| from the axis"),
+                    t.iter().zip(at).map(|(t, (x, y))| (*t, x.hypot(y))).collect(),
+                ),
+            }
+        }
+        fig.render(format)
+    }
+
+    fn written(&self, names: &str, _out: &mut dyn Write) -> io::Result<()> {
+        let steps = if self.steps == 1 {
             "1 step".to_string()
         } else {
-            format!("{steps} steps")
+            format!("{} steps", self.steps)
         };
-        eprintln!("wrote {wrote} ({steps} of {} s)", Num(dt));
+        eprintln!("wrote {names} ({steps} of {} s)", Num(self.dt));
+        Ok(())
     }
-    Ok(())
 }
 
 /// The most time steps of a run.
@@ -291,48 +355,6 @@ fn forcing_of(a: &SimulateArgs, info: &ModelInfo) -> Result<rotor_sim::Forcing> 
         forcing.u_sin[iy] = -f;
     }
     Ok(forcing)
-}
-
-/// The CSV of the trajectory (each coordinate's deviation; each vector
-/// report in the rotating and the inertial frame, linearized about the
-/// equilibrium by the report's value `p0` and Jacobian `jac`), and each
-/// vector report's orbit (x', y') and distance from the axis against time.
-#[allow(clippy::type_complexity)]
-fn paths(
-    resp: &rotor_sim::Response,
-    vectors: &[(String, usize)],
-    p0: &[f64],
-    jac: &[f64],
-    n: usize,
-    w: f64,
-    info: &ModelInfo,
-) -> (String, Vec<Vec<(f64, f64)>>, Vec<Vec<(f64, f64)>>) {
-    let mut out = String::from("t");
-    for c in &info.coordinates {
-        out.push_str(&format!(",d{c}"));
-    }
-    for (nm, _) in vectors {
-        out.push_str(&format!(",{nm}_x',{nm}_y',{nm}_X,{nm}_Y"));
-    }
-    out.push('\n');
-    let mut orbit: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
-    let mut series: Vec<Vec<(f64, f64)>> = vec![Vec::new(); vectors.len()];
-    for (t, x) in resp.t.iter().zip(&resp.x) {
-        csv::push(&mut out, *t);
-        csv::push_fields(&mut out, (0..n).map(|j| x[2 * j]));
-        for (k, (_, o)) in vectors.iter().enumerate() {
-            let pos =
-                |c: usize| p0[o + c] + (0..n).map(|j| jac[(o + c) * n + j] * x[2 * j]).sum::<f64>();
-            let (xr, yr) = (pos(0), pos(1));
-            let (c, s) = ((w * t).cos(), (w * t).sin());
-            let (xi, yi) = (xr * c - yr * s, xr * s + yr * c);
-            csv::push_fields(&mut out, [xr, yr, xi, yi]);
-            orbit[k].push((xr, yr));
-            series[k].push((*t, xr.hypot(yr)));
-        }
-        out.push('\n');
-    }
-    (out, orbit, series)
 }
 
 /// `dir/name.png` → `dir/name-time.png`.
