@@ -7,8 +7,11 @@ use super::partial::{Rows, read_scan_csv};
 use super::{MAGIC, MAX_CSV, ScanMergeArgs};
 use crate::forced::plain;
 use crate::output::Outputs;
+use crate::plot::Format;
+use crate::report::{Figure, Report, Request, Table, emit};
 use anyhow::{Result, anyhow, bail};
 use rotor_sim::scan::Grid;
+use std::io::{self, Write};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -126,21 +129,76 @@ pub fn merge(a: ScanMergeArgs) -> Result<()> {
         text.push_str(line);
         text.push('\n');
     }
-    if let (Some(path), Some(plot_id)) = (&a.plot, plot_id) {
-        let (_, format, c) = heat_plan(&grid, &columns, Some(path), a.color.as_deref(), 1)?
-            .ok_or_else(|| anyhow!("--plot {}: nothing to draw", path.display()))?;
-        let values = column_of(&text, grid.axes.len() + 1 + c);
-        let bytes = heat_map(&grid, &columns[c], &values, format, &def.model)?;
-        outputs.stage(plot_id, &bytes)?;
+    let plot = match (&a.plot, plot_id) {
+        (Some(path), Some(id)) => {
+            let (_, format, c) = heat_plan(&grid, &columns, Some(path), a.color.as_deref(), 1)?
+                .ok_or_else(|| anyhow!("--plot {}: nothing to draw", path.display()))?;
+            Some((id, format, c))
+        }
+        _ => None,
+    };
+    let request = Request::new(outputs, false)
+        .table(Some(out_id), Table::Csv, Some(&a.output))
+        .figure(plot.map(|p| (p.0, p.1)), Figure::Plot, a.plot.as_deref());
+    let report = Merged {
+        model: def.model,
+        parts: a.parts.len(),
+        points,
+        output: a.output.display().to_string(),
+        grid,
+        columns,
+        color: plot.map(|p| p.2),
+        text,
+    };
+    emit(&report, request)
+}
+
+/// The shards of a scan, joined: the merged CSV's text, and what its heat
+/// map needs.
+pub struct Merged {
+    /// The model's name.
+    pub model: String,
+    /// How many parts were joined.
+    pub parts: usize,
+    /// The grid's points.
+    pub points: usize,
+    /// The merged CSV's path, as given.
+    pub output: String,
+    /// The grid.
+    pub grid: Grid,
+    /// The analysis's columns.
+    pub columns: Vec<String>,
+    /// The column the heat map shows.
+    pub color: Option<usize>,
+    /// The merged CSV.
+    pub text: String,
+}
+
+impl Report for Merged {
+    fn table(&self, _: Table, file: &mut crate::output::Staged<'_>) -> io::Result<()> {
+        file.write_all(self.text.as_bytes())
     }
-    outputs.stage(out_id, text.as_bytes())?;
-    outputs.commit()?;
-    println!(
-        "merged {} parts: {points} grid points, each once: wrote {}",
-        a.parts.len(),
-        a.output.display()
-    );
-    Ok(())
+
+    fn figure(&self, _: Figure, format: Format) -> Result<Vec<u8>> {
+        let Some(c) = self.color else {
+            bail!("--plot: no column to draw");
+        };
+        let values = column_of(&self.text, self.grid.axes.len() + 1 + c);
+        heat_map(&self.grid, &self.columns[c], &values, format, &self.model)
+    }
+
+    fn closing(&self, out: &mut dyn Write) -> io::Result<()> {
+        writeln!(
+            out,
+            "merged {} parts: {} grid points, each once: wrote {}",
+            self.parts, self.points, self.output
+        )
+    }
+
+    /// (What was written is said by [`Report::closing`], in any run.)
+    fn written(&self, _: &str, _: &mut dyn Write) -> io::Result<()> {
+        Ok(())
+    }
 }
 
 /// The parts' texts, read within the limit of one scan's CSV.

@@ -26,6 +26,8 @@ mod partial;
 use crate::forced::{SignalArg, plain};
 use crate::load::{ModelArgs, load};
 use crate::output::Outputs;
+use crate::plot::Format;
+use crate::report::{Figure, Report, Request, Table, emit};
 use analysis::{analysis_name, analysis_of};
 use anyhow::{Result, anyhow, bail};
 use clap::{Args, ValueEnum};
@@ -35,7 +37,7 @@ use heat::{column_of, heat_map, heat_plan};
 use rotor_sim::scan::{Analysis, Grid};
 use rotor_sim::{Model, Num};
 use std::fs;
-use std::io::Write;
+use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 use partial::{Resumed, Rows, open_partial, part_path, read_scan_csv};
@@ -251,43 +253,100 @@ pub fn run(a: ScanArgs) -> Result<()> {
     bar.finish_and_clear();
     let tally = tally?;
     refuse_all_failed(&tally, range.len(), &part)?;
-    // The heat map's column and the npz, read from the complete partial
+    // The heat map's column and the npz are read from the complete partial
     // file, which then becomes the CSV.
-    if plot_id.is_some() || npz_id.is_some() {
-        let text = read_scan_csv(&part, "--csv", MAX_CSV, "the 1 GiB a scan's CSV can have")?;
-        if let (Some((id, format)), Some((_, _, c))) = (plot_id, &plot) {
-            let values = column_of(&text, grid.axes.len() + 1 + c);
-            let png = heat_map(&grid, &columns[*c], &values, format, &l.model.info().name)?;
-            outputs.stage(id, &png)?;
-        }
-        if let Some(id) = npz_id {
-            outputs.stage_with(id, |file| npz::write(&text, &grid, &columns, file))?;
-        }
+    let text = if plot_id.is_some() || npz_id.is_some() {
+        Some(read_scan_csv(&part, "--csv", MAX_CSV, "the 1 GiB a scan's CSV can have")?)
+    } else {
+        None
+    };
+    let request = Request::new(outputs, false)
+        .moved(csv_id, &part, &a.csv)
+        .table(npz_id, Table::Npz, a.npz.as_deref())
+        .figure(plot_id, Figure::Plot, plot.as_ref().map(|p| p.0.as_path()));
+    let report = ScanReport {
+        model: l.model.info().name.clone(),
+        grid,
+        columns,
+        color: plot.map(|p| p.2),
+        text,
+        shard: format!("{points} (shard {k}/{n})"),
+        computed: range.len(),
+        resumed: done,
+        tally,
+    };
+    emit(&report, request)
+}
+
+/// A scan's shard, done: its rows are in its CSV; the report has what the
+/// files drawn from them need, and the tally.
+pub struct ScanReport {
+    /// The model's name.
+    pub model: String,
+    /// The grid.
+    pub grid: Grid,
+    /// The analysis's columns.
+    pub columns: Vec<String>,
+    /// The column the heat map shows.
+    pub color: Option<usize>,
+    /// The complete CSV, read back when the `.npz` or the heat map is made
+    /// from it.
+    pub text: Option<String>,
+    /// The grid's points and the shard, in words: `N (shard K/N)`.
+    pub shard: String,
+    /// The points of the shard.
+    pub computed: usize,
+    /// How many of them were kept from the partial file (`--resume`).
+    pub resumed: usize,
+    /// The failed and incomplete points.
+    pub tally: Tally,
+}
+
+impl Report for ScanReport {
+    fn table(&self, _: Table, file: &mut crate::output::Staged<'_>) -> io::Result<()> {
+        npz::write(self.text.as_deref().unwrap_or_default(), &self.grid, &self.columns, file)
     }
-    outputs.stage_file(csv_id, &part)?;
-    outputs.commit()?;
-    fs::remove_file(&part).map_err(|e| {
-        anyhow!(
-            "cannot remove {}: {}",
-            part.display(),
-            crate::output::io_words(&e)
-        )
-    })?;
-    if crate::capture::active() {
-        return Ok(());
+
+    fn figure(&self, _: Figure, format: Format) -> Result<Vec<u8>> {
+        let (Some(text), Some(c)) = (&self.text, self.color) else {
+            bail!("--plot: no column to draw");
+        };
+        let values = column_of(text, self.grid.axes.len() + 1 + c);
+        heat_map(&self.grid, &self.columns[c], &values, format, &self.model)
     }
-    let shard = format!("{points} (shard {k}/{n})");
-    let mut wrote = vec![a.csv.display().to_string()];
-    let others = a.npz.iter().chain(plot.as_ref().map(|p| &p.0));
-    wrote.extend(others.map(|p| p.display().to_string()));
-    report(
-        &shard,
-        range.len(),
-        done,
-        &crate::output::listed(&wrote),
-        &tally,
-    );
-    Ok(())
+
+    /// What the run wrote, on stdout, and its incomplete and failed points,
+    /// on stderr.
+    fn written(&self, names: &str, out: &mut dyn Write) -> io::Result<()> {
+        let (computed, done, tally) = (self.computed, self.resumed, &self.tally);
+        writeln!(
+            out,
+            "scanned {} of {}{}: wrote {names}",
+            plural(computed, "point"),
+            self.shard,
+            if done > 0 {
+                format!(", {done} of them before --resume")
+            } else {
+                String::new()
+            },
+        )?;
+        out.flush()?;
+        if tally.incomplete > 0 {
+            eprintln!(
+                "{} {} computed from an incomplete spin range (status `incomplete: …`)",
+                plural(tally.incomplete, "point"),
+                if tally.incomplete == 1 { "was" } else { "were" }
+            );
+        }
+        if tally.failed > 0 {
+            eprintln!(
+                "{} of {computed} points failed (rows with status ≠ ok; --strict fails the run); {}",
+                tally.failed,
+                tally.first_failure.clone().unwrap_or_default()
+            );
+        }
+        Ok(())
+    }
 }
 
 /// The threads for `points` points: `--jobs` (default: every core), no
@@ -321,34 +380,6 @@ fn refuse_all_failed(tally: &Tally, computed: usize, part: &Path) -> Result<()> 
     );
 }
 
-/// What the run wrote, on stdout, and its incomplete and failed points, on
-/// stderr.
-fn report(shard: &str, computed: usize, done: usize, wrote: &str, tally: &Tally) {
-    println!(
-        "scanned {} of {shard}{}: wrote {wrote}",
-        plural(computed, "point"),
-        if done > 0 {
-            format!(", {done} of them before --resume")
-        } else {
-            String::new()
-        },
-    );
-    if tally.incomplete > 0 {
-        eprintln!(
-            "{} {} computed from an incomplete spin range (status `incomplete: …`)",
-            plural(tally.incomplete, "point"),
-            if tally.incomplete == 1 { "was" } else { "were" }
-        );
-    }
-    if tally.failed > 0 {
-        eprintln!(
-            "{} of {computed} points failed (rows with status ≠ ok; --strict fails the run); {}",
-            tally.failed,
-            tally.first_failure.clone().unwrap_or_default()
-        );
-    }
-}
-
 /// `1 point`, `2 points`: a count and its noun.
 fn plural(count: usize, noun: &str) -> String {
     if count == 1 {
@@ -372,10 +403,13 @@ struct Run<'a> {
 
 /// The rows of a scan that failed, the first failure, and the rows computed
 /// from an incomplete spin range.
-struct Tally {
-    failed: usize,
-    first_failure: Option<String>,
-    incomplete: usize,
+pub struct Tally {
+    /// The failed points.
+    pub failed: usize,
+    /// The first failure (or incomplete point, with `--strict`), in words.
+    pub first_failure: Option<String>,
+    /// The points computed from an incomplete spin range.
+    pub incomplete: usize,
 }
 
 impl Run<'_> {
