@@ -230,7 +230,7 @@ pub fn campbell(
         let l = crate::load::load(&args)?;
         let spins = match &spins {
             Some(s) => crate::sweep::check_spins(s).map(|()| s.clone())?,
-            None => crate::sweep::SweepArgs { from, to, points }.spins()?,
+            None => crate::sweep::SweepArgs::new(from, to, points).spins()?,
         };
         crate::cmd::campbell::tracked_sweep(&l, &spins, strict)
     }));

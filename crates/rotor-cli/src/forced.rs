@@ -8,8 +8,8 @@ use rotor_sim::forced::{input_indices, output_rows};
 use rotor_sim::{Num, Plant, c64};
 use serde_json::{Value, json};
 
-use std::path::Path;
 
+use crate::args::{Ends, FileArgs, Files, Range};
 use crate::csv;
 use crate::load::{Loaded, equilibrium_at, hint_for};
 use crate::output::Outputs;
@@ -31,24 +31,8 @@ pub enum Spacing {
 /// The frequencies of a response: `--from/--to/--points` or `--freq`.
 #[derive(Debug, Args)]
 pub struct FreqArgs {
-    /// Lowest frequency (Hz).
-    #[arg(
-        value_parser = crate::cli::number,
-        long,
-        value_name = "HZ",
-        allow_hyphen_values = true,
-        conflicts_with = "freq"
-    )]
-    pub from: Option<f64>,
-    /// Highest frequency (Hz).
-    #[arg(
-        value_parser = crate::cli::number,
-        long,
-        value_name = "HZ",
-        allow_hyphen_values = true,
-        conflicts_with = "freq"
-    )]
-    pub to: Option<f64>,
+    #[command(flatten)]
+    pub range: Range<Frequencies>,
     /// Number of frequencies, ends included.
     #[arg(
         long,
@@ -65,6 +49,7 @@ pub struct FreqArgs {
     /// Explicit frequencies instead of a range: `--freq 0.5,1,2` (Hz).
     #[arg(
         long,
+        conflicts_with_all = ["from", "to"],
         value_name = "F1,F2,…",
         value_delimiter = ',',
         value_parser = crate::cli::number,
@@ -73,12 +58,21 @@ pub struct FreqArgs {
     pub freq: Option<Vec<f64>>,
 }
 
+/// A frequency range: no default (`--freq` is the other way to give the
+/// frequencies).
+#[derive(Debug)]
+pub struct Frequencies;
+
+impl Ends for Frequencies {
+    const FROM_HELP: &'static str = "Lowest frequency (Hz)";
+    const TO_HELP: &'static str = "Highest frequency (Hz)";
+}
+
 impl FreqArgs {
     /// The options `--freq F1,F2,…` with these frequencies.
     pub fn list(freqs: Vec<f64>) -> FreqArgs {
         FreqArgs {
-            from: None,
-            to: None,
+            range: Range::new(None, None),
             points: 1000,
             spacing: None,
             freq: Some(freqs),
@@ -96,7 +90,7 @@ impl FreqArgs {
             }
             return Ok(list.clone());
         }
-        let (Some(from), Some(to)) = (self.from, self.to) else {
+        let Some((from, to)) = self.range.both() else {
             bail!("give the frequencies: --from HZ --to HZ [--points N], or --freq F1,F2,…");
         };
         let (fs, ts) = (Num(from), Num(to));
@@ -390,13 +384,12 @@ pub fn mode_freqs(modes: Option<&rotor_sim::Modes>) -> Vec<f64> {
 /// `--csv FILE`, `--npz FILE` and `--plot FILE`, planned in `outputs`
 /// before any work (`--plot none` names no file: the table is printed
 /// then).
-pub fn plan_files(
+pub fn plan_files<F: Files>(
     mut outputs: Outputs,
     json: bool,
-    csv: Option<&Path>,
-    npz: Option<&Path>,
-    plot_path: Option<&Path>,
+    files: &FileArgs<F>,
 ) -> Result<Request> {
+    let (csv, npz, plot_path) = (files.csv(), files.npz(), files.plot());
     let csv_id = csv.map(|p| outputs.plan(p, "--csv")).transpose()?;
     let npz_id = npz.map(|p| outputs.plan(p, "--npz")).transpose()?;
     let plot_id = match plot_path {

@@ -5,6 +5,7 @@
 //! hands them over at start ([`main`]), so that editing a model file
 //! rebuilds only the models and the small binary, not the command line.
 
+mod args;
 pub mod capture;
 mod cli;
 mod cmd;

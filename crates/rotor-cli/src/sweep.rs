@@ -7,29 +7,14 @@ use anyhow::{Result, bail};
 use clap::Args;
 use rotor_sim::{Num, PointFailure, SimError};
 
+use crate::args::{Ends, Range};
 use crate::load::{Loaded, is_chart_singularity, regular_twins};
 
 /// A spin sweep.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
-    /// First spin (Hz).
-    #[arg(
-        value_parser = crate::cli::number,
-        long,
-        value_name = "HZ",
-        default_value_t = 0.0,
-        allow_hyphen_values = true
-    )]
-    pub from: f64,
-    /// Last spin (Hz).
-    #[arg(
-        value_parser = crate::cli::number,
-        long,
-        value_name = "HZ",
-        default_value_t = 10.0,
-        allow_hyphen_values = true
-    )]
-    pub to: f64,
+    #[command(flatten)]
+    pub range: Range<Spins>,
     /// Number of spins, evenly spaced, ends included (at most 100000).
     #[arg(
         long,
@@ -68,24 +53,44 @@ pub fn check_range(from: f64, to: f64) -> Result<()> {
     Ok(())
 }
 
+/// The spin range of a sweep: from rest to 10 Hz by default.
+#[derive(Debug)]
+pub struct Spins;
+
+impl Ends for Spins {
+    const FROM_HELP: &'static str = "First spin (Hz)";
+    const TO_HELP: &'static str = "Last spin (Hz)";
+    const FROM: Option<&'static str> = Some("0");
+    const TO: Option<&'static str> = Some("10");
+}
+
 impl SweepArgs {
+    /// The sweep `from`..`to` (Hz) in `points` spins.
+    pub fn new(from: f64, to: f64, points: usize) -> SweepArgs {
+        SweepArgs {
+            range: Range::new(Some(from), Some(to)),
+            points,
+        }
+    }
+
     /// The spins of the sweep (Hz).
     pub fn spins(&self) -> Result<Vec<f64>> {
-        let s = self;
-        check_range(s.from, s.to)?;
-        if s.points < 2 {
-            bail!("--points {}: a sweep needs at least 2 points", s.points);
+        let Some((from, to)) = self.range.both() else {
+            bail!("give the spin range: --from HZ --to HZ");
+        };
+        check_range(from, to)?;
+        let n = self.points;
+        if n < 2 {
+            bail!("--points {n}: a sweep needs at least 2 points");
         }
-        if s.points > MAX_POINTS {
+        if n > MAX_POINTS {
             bail!(
-                "--points {}: at most {MAX_POINTS} (each point's modes are kept in memory); \
-                 split the range into several runs",
-                s.points
+                "--points {n}: at most {MAX_POINTS} (each point's modes are kept in memory); \
+                 split the range into several runs"
             );
         }
-        let n = s.points;
         Ok((0..n)
-            .map(|k| s.from + (s.to - s.from) * k as f64 / (n - 1) as f64)
+            .map(|k| from + (to - from) * k as f64 / (n - 1) as f64)
             .collect())
     }
 }

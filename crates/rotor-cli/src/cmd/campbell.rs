@@ -7,9 +7,10 @@ use anyhow::{Result, bail};
 use clap::Args;
 use rotor_sim::{Campbell, CampbellOptions, ModelInfo, Num, TrackedMode};
 
+use crate::args::{FileArgs, Files, Npz};
 use crate::csv;
 use crate::load::{ModelArgs, hint_for, load};
-use crate::npz::Npz;
+use crate::npz::Npz as NpzFile;
 use crate::output::Outputs;
 use crate::plot;
 use crate::output::Staged;
@@ -22,20 +23,8 @@ pub struct CampbellArgs {
     pub model: ModelArgs,
     #[command(flatten)]
     pub sweep: SweepArgs,
-    /// CSV output: nu_s, then of each tracked mode the signed non-rotating frequency
-    /// (nu_k), Re s (re_k) and the lab weight (w_k: the share of the pair's motion the
-    /// laboratory sees at nu_k; below 1e-3 the line is an image). Default: campbell.csv,
-    /// unless --npz is given.
-    #[arg(long, value_name = "FILE")]
-    pub csv: Option<PathBuf>,
-    /// NumPy output (.npz, for numpy.load): nu_s (spins), and nu, re, w, whirl and label
-    /// as arrays of spins × tracked modes, the columns of the CSV and of --modes-csv.
-    #[arg(long, value_name = "FILE")]
-    pub npz: Option<PathBuf>,
-    /// Plot output (.png or .svg, or `none`): |ν| against ν_s, a low-frequency panel,
-    /// and the growth rates; unstable stretches of the curves are underlaid in orange.
-    #[arg(long, value_name = "FILE", default_value = "campbell.png")]
-    pub plot: PathBuf,
+    #[command(flatten)]
+    pub files: FileArgs<CampbellFiles>,
     /// Also write the whirl and the label (differential or common, for models that
     /// report R_i and R_o) of each tracked mode at each spin, the columns in the
     /// order of the CSV's modes: nu_s, whirl_1…, label_1….
@@ -57,6 +46,27 @@ pub struct CampbellArgs {
     /// reported and left out).
     #[arg(long, alias = "fail-fast")]
     pub strict: bool,
+}
+
+/// campbell's files: the tracked sweep as a table and as arrays, and its
+/// plot, drawn by default. Its CSV's default (`campbell.csv`) is
+/// conditional: an `--npz` alone replaces it.
+#[derive(Debug)]
+pub struct CampbellFiles;
+
+impl Files for CampbellFiles {
+    const CSV_HELP: &'static str = "CSV output: nu_s, then of each tracked mode the signed \
+        non-rotating frequency (nu_k), Re s (re_k) and the lab weight (w_k: the share of the \
+        pair's motion the laboratory sees at nu_k; below 1e-3 the line is an image). Default: \
+        campbell.csv, unless --npz is given";
+    const NPZ_HELP: &'static str = "NumPy output (.npz, for numpy.load): nu_s (spins), and nu, \
+        re, w, whirl and label as arrays of spins × tracked modes, the columns of the CSV and \
+        of --modes-csv";
+    const PLOT_HELP: &'static str = "Plot output (.png or .svg, or `none`): |ν| against ν_s, a \
+        low-frequency panel, and the growth rates; unstable stretches of the curves are \
+        underlaid in orange";
+    const PLOT: Option<&'static str> = Some("campbell.png");
+    type Npz = Npz<Self>;
 }
 
 pub fn run(a: CampbellArgs) -> Result<()> {
@@ -85,20 +95,23 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         }
     }
     let mut outputs = Outputs::new();
-    let csv_path = match (&a.csv, &a.npz) {
+    let csv_path = match (a.files.csv(), a.files.npz()) {
         (None, None) => Some(PathBuf::from("campbell.csv")),
-        (csv, _) => csv.clone(),
+        (csv, _) => csv.map(PathBuf::from),
     };
     let csv_out = csv_path
         .as_ref()
         .map(|p| outputs.plan(p, "--csv"))
         .transpose()?;
     let npz_out = a
-        .npz
-        .as_ref()
+        .files
+        .npz()
         .map(|p| outputs.plan(p, "--npz"))
         .transpose()?;
-    let plot_out = plot::plan(&mut outputs, &a.plot)?;
+    let plot_out = match a.files.plot() {
+        Some(p) => plot::plan(&mut outputs, p)?,
+        None => None,
+    };
     if plot_out.is_none() {
         let given = [("--fmax", a.fmax), ("--zoom", a.zoom)];
         if let Some((opt, Some(v))) = given.iter().find(|(_, v)| v.is_some()) {
@@ -122,9 +135,9 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         .transpose()?;
     let request = Request::new(outputs, false)
         .table(csv_out, Table::Csv, csv_path.as_deref())
-        .table(npz_out, Table::Npz, a.npz.as_deref())
+        .table(npz_out, Table::Npz, a.files.npz())
         .table(modes_out, Table::ModesCsv, a.modes_csv.as_deref())
-        .figure(plot_out, Figure::Plot, Some(&a.plot));
+        .figure(plot_out, Figure::Plot, a.files.plot());
     let report = CampbellReport {
         info: l.model.info(),
         campbell: tracked_sweep(&l, &spins, a.strict)?,
@@ -276,7 +289,7 @@ fn write_table(c: &Campbell, out: impl Write) -> io::Result<()> {
 /// applies).
 fn npz(c: &Campbell, file: &mut Staged<'_>) -> io::Result<()> {
     let shape = [c.spins_hz.len(), c.modes.len()];
-    let mut out = Npz::new(file);
+    let mut out = NpzFile::new(file);
     out.real("nu_s", &shape[..1], c.spins_hz.iter().copied())?;
     out.real("nu", &shape, by_spin(c, |md, i| md.freq_hz[i]))?;
     out.real("re", &shape, by_spin(c, |md, i| md.re[i]))?;

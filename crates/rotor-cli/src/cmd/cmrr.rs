@@ -4,13 +4,13 @@
 //! fixed in the laboratory (by default) or fixed in the rotor.
 
 use std::io::{self, Write};
-use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
 use rotor_sim::{CmrrPoint, CmrrSignal, Num, PointFailure, SimError};
 use serde_json::{Value, json};
 
+use crate::args::{FileArgs, Files, JsonOption, NoNpz};
 use crate::csv;
 use crate::forced::{SignalArg, cmrr_setup, complex, complex_header, plan_files, push_complex};
 use crate::load::{Loaded, ModelArgs, hint_for, load};
@@ -57,20 +57,28 @@ pub struct CmrrArgs {
     /// default f = ν_s at each spin.
     #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub f_rot: Option<f64>,
-    #[arg(long, help = crate::json::HELP)]
-    pub json: bool,
-    /// CSV output: spin_hz, cmrr, then |H|, phase, Re, Im of each input's x and y response
-    /// (with --f-lab > 0: f_hz and these for each of the two lines, `upper_`, `lower_`).
-    #[arg(long, value_name = "FILE")]
-    pub csv: Option<PathBuf>,
-    /// Plot (.png or .svg): CMRR against spin (log), the spins where a mode crosses the
-    /// signal's rotating-frame frequency marked.
-    #[arg(long, value_name = "FILE")]
-    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub stdout: JsonOption,
+    #[command(flatten)]
+    pub files: FileArgs<CmrrFiles>,
     /// Fail, writing nothing, if any spin fails (by default such spins are reported
     /// and left out).
     #[arg(long)]
     pub strict: bool,
+}
+
+/// cmrr's files: the rejection and the phasors at each spin, and its
+/// plot; written only when named.
+#[derive(Debug)]
+pub struct CmrrFiles;
+
+impl Files for CmrrFiles {
+    const CSV_HELP: &'static str = "CSV output: spin_hz, cmrr, then |H|, phase, Re, Im of each \
+        input's x and y response (with --f-lab > 0: f_hz and these for each of the two lines, \
+        `upper_`, `lower_`)";
+    const PLOT_HELP: &'static str = "Plot (.png or .svg): CMRR against spin (log), the spins \
+        where a mode crosses the signal's rotating-frame frequency marked";
+    type Npz = NoNpz;
 }
 
 /// The refined minima are located to this (Hz).
@@ -81,13 +89,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
     let info = l.model.info();
     let spins = spins_of(&a)?;
     let f_hz = signal_frequency(&a)?;
-    let request = plan_files(
-        Outputs::new(),
-        a.json,
-        a.csv.as_deref(),
-        None,
-        a.plot.as_deref(),
-    )?;
+    let request = plan_files(Outputs::new(), a.stdout.json, &a.files)?;
     let setup = cmrr_setup(info, &a.common, &a.differential, &a.output, a.signal, f_hz)?;
     let sweep = rotor_sim::cmrr_sweep(l.model.as_ref(), &l.params, &setup, &spins);
     let failures: Vec<PointFailure> = sweep

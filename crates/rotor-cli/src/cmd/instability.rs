@@ -7,32 +7,17 @@ use clap::Args;
 use rotor_sim::{Num, Stability, StabilityOptions};
 use serde_json::{Value, json};
 
+use crate::args::{Ends, JsonOption, Range};
 use crate::load::{Loaded, ModelArgs, hint_for, load};
 use crate::report::{Report, Request, emit};
-use crate::sweep::{check_failures, check_range, spinner};
+use crate::sweep::{Spins, check_failures, check_range, spinner};
 
 #[derive(Debug, Args)]
 pub struct InstabilityArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Lowest spin (Hz).
-    #[arg(
-        value_parser = crate::cli::number,
-        long,
-        value_name = "HZ",
-        default_value_t = 0.001,
-        allow_hyphen_values = true
-    )]
-    pub from: f64,
-    /// Highest spin (Hz).
-    #[arg(
-        value_parser = crate::cli::number,
-        long,
-        value_name = "HZ",
-        default_value_t = 10.0,
-        allow_hyphen_values = true
-    )]
-    pub to: f64,
+    #[command(flatten)]
+    pub range: Range<SearchedSpins>,
     /// Scan step (Hz).
     #[arg(
         value_parser = crate::cli::number,
@@ -50,12 +35,30 @@ pub struct InstabilityArgs {
     /// skipped).
     #[arg(long)]
     pub strict: bool,
-    #[arg(long, help = crate::json::HELP)]
-    pub json: bool,
+    #[command(flatten)]
+    pub stdout: JsonOption,
+}
+
+/// The spins an instability search covers: as a sweep's (the first spin
+/// and the last), but from 0.001 Hz by default, not from rest: the search
+/// has no singular first spin to skip, as a sweep has (ν_s = 0 is singular
+/// in the polar coordinates of the default model, ggg), and at rest there
+/// is no instability that spin drives.
+#[derive(Debug)]
+pub struct SearchedSpins;
+
+impl Ends for SearchedSpins {
+    const FROM_HELP: &'static str = <Spins as Ends>::FROM_HELP;
+    const TO_HELP: &'static str = <Spins as Ends>::TO_HELP;
+    const FROM: Option<&'static str> = Some("0.001");
+    const TO: Option<&'static str> = <Spins as Ends>::TO;
 }
 
 pub fn run(a: InstabilityArgs) -> Result<()> {
-    let (from, to, step) = (a.from, a.to, a.step);
+    let Some((from, to)) = a.range.both() else {
+        bail!("give the spin range: --from HZ --to HZ");
+    };
+    let step = a.step;
     let mut l = load(&a.model)?;
     check_range(from, to)?;
     if !(step > 0.0 && step.is_finite()) {
@@ -111,7 +114,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
         edge_tol_hz: opts.edge_tol_hz,
         stability: st,
     };
-    emit(&report, Request::stdout(a.json))
+    emit(&report, Request::stdout(a.stdout.json))
 }
 
 /// The instability regions of a spin range.

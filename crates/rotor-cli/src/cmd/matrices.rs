@@ -11,6 +11,7 @@ use serde_json::{Value, json};
 
 use crate::json::rows;
 use crate::load::{ModelArgs, equilibrium_at, hint_for, load};
+use crate::args::JsonOption;
 use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]
@@ -20,8 +21,8 @@ pub struct MatricesArgs {
     /// Spin frequency ν_s (Hz).
     #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub spin: f64,
-    #[arg(long, help = crate::json::HELP)]
-    pub json: bool,
+    #[command(flatten)]
+    pub stdout: JsonOption,
 }
 
 /// The linearized matrices at the equilibrium of one spin.
@@ -60,7 +61,7 @@ pub fn run(a: MatricesArgs) -> Result<()> {
         matrices,
         state,
     };
-    emit(&report, Request::stdout(a.json))
+    emit(&report, Request::stdout(a.stdout.json))
 }
 
 impl Report for MatricesReport<'_> {

@@ -11,6 +11,7 @@ use serde_json::{Value, json};
 use crate::growth;
 use crate::json::param_map;
 use crate::load::{Loaded, ModelArgs, load, modes_at_spin};
+use crate::args::JsonOption;
 use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]
@@ -20,8 +21,8 @@ pub struct ModesArgs {
     /// Spin frequency ν_s (Hz).
     #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub spin: f64,
-    #[arg(long, help = crate::json::HELP)]
-    pub json: bool,
+    #[command(flatten)]
+    pub stdout: JsonOption,
 }
 
 /// The equilibrium and the modes of a model at one spin, each mode in
@@ -45,7 +46,7 @@ pub struct ModesReport<'a> {
 
 pub fn run(a: ModesArgs) -> Result<()> {
     let l = load(&a.model)?;
-    emit(&modes_report(&l, a.spin)?, Request::stdout(a.json))
+    emit(&modes_report(&l, a.spin)?, Request::stdout(a.stdout.json))
 }
 
 /// The modes of `l` at `spin` (Hz), with their words and verdict.

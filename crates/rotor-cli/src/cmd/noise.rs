@@ -3,7 +3,6 @@
 //! optionally referred to an input (the sensitivity floor).
 
 use std::io::{self, Write};
-use std::path::PathBuf;
 
 use anyhow::{Result, anyhow, bail};
 use clap::Args;
@@ -11,6 +10,7 @@ use rotor_sim::Num;
 use rotor_sim::forced::{NoisePoint, Plant, Workspace};
 use serde_json::{Map, Value, json};
 
+use crate::args::{FileArgs, Files, JsonOption, Npz as NpzOption};
 use crate::csv;
 use crate::forced::{
     FreqArgs, SignalArg, input_unit, lab_twin, mode_freqs, note_if_unstable, plan_files, plant_at,
@@ -56,17 +56,25 @@ pub struct NoiseArgs {
     /// f = ν_s) or fixed in the rotor (the input alone).
     #[arg(long, value_enum, requires = "refer_to")]
     pub signal: Option<SignalArg>,
-    #[arg(long, help = crate::json::HELP)]
-    pub json: bool,
-    /// CSV output: f_hz, psd, asd, each source's psd (and the referred asd).
-    #[arg(long, value_name = "FILE")]
-    pub csv: Option<PathBuf>,
-    /// NumPy output (.npz, for numpy.load): the CSV's columns as arrays of the same names.
-    #[arg(long, value_name = "FILE")]
-    pub npz: Option<PathBuf>,
-    /// Plot (.png or .svg): ASD against f (log–log), the total and each source.
-    #[arg(long, value_name = "FILE")]
-    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub stdout: JsonOption,
+    #[command(flatten)]
+    pub files: FileArgs<NoiseFiles>,
+}
+
+/// noise's files: the budget at each frequency, as a table and as arrays,
+/// and its plot; written only when named.
+#[derive(Debug)]
+pub struct NoiseFiles;
+
+impl Files for NoiseFiles {
+    const CSV_HELP: &'static str =
+        "CSV output: f_hz, psd, asd, each source's psd (and the referred asd)";
+    const NPZ_HELP: &'static str =
+        "NumPy output (.npz, for numpy.load): the CSV's columns as arrays of the same names";
+    const PLOT_HELP: &'static str =
+        "Plot (.png or .svg): ASD against f (log–log), the total and each source";
+    type Npz = NpzOption<Self>;
 }
 
 pub fn run(a: NoiseArgs) -> Result<()> {
@@ -88,13 +96,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         )
     })?;
     let kt = units.boltzmann() * a.temperature;
-    let request = plan_files(
-        Outputs::new(),
-        a.json,
-        a.csv.as_deref(),
-        a.npz.as_deref(),
-        a.plot.as_deref(),
-    )?;
+    let request = plan_files(Outputs::new(), a.stdout.json, &a.files)?;
     let referral = a
         .refer_to
         .as_deref()

@@ -3,13 +3,13 @@
 //! non-rotating frame read back in that frame (docs/physics.md §9).
 
 use std::io::{self, Write};
-use std::path::PathBuf;
 
 use anyhow::{Result, anyhow};
 use clap::{Args, ValueEnum};
 use rotor_sim::{FrequencyResponse, InertialResponse, ModelInfo, Modes, Num, c64};
 use serde_json::{Value, json};
 
+use crate::args::{FileArgs, Files, JsonOption, Npz as NpzOption};
 use crate::csv;
 use crate::forced::{
     FreqArgs, complex, complex_header, mode_freqs, note_if_unstable, plan_files, plant_at,
@@ -52,18 +52,26 @@ pub struct ResponseArgs {
     /// written in the laboratory frame (`frame lab`) both mean its own inputs and outputs.
     #[arg(long, value_enum, default_value = "rotating")]
     pub input_frame: InputFrame,
-    #[arg(long, help = crate::json::HELP)]
-    pub json: bool,
-    /// CSV output: f_hz, then |H|, phase (degrees), Re and Im per output component.
-    #[arg(long, value_name = "FILE")]
-    pub csv: Option<PathBuf>,
-    /// NumPy output (.npz, for numpy.load): the CSV's data as arrays, f_hz and one complex
-    /// array per output component, named as in the CSV (x, y, z or value).
-    #[arg(long, value_name = "FILE")]
-    pub npz: Option<PathBuf>,
-    /// Bode plot (.png or .svg): magnitude (log–log) over phase, the modes marked.
-    #[arg(long, value_name = "FILE")]
-    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub stdout: JsonOption,
+    #[command(flatten)]
+    pub files: FileArgs<ResponseFiles>,
+}
+
+/// response's files: H at each frequency, as a table and as arrays, and its
+/// Bode plot; written only when named.
+#[derive(Debug)]
+pub struct ResponseFiles;
+
+impl Files for ResponseFiles {
+    const CSV_HELP: &'static str =
+        "CSV output: f_hz, then |H|, phase (degrees), Re and Im per output component";
+    const NPZ_HELP: &'static str = "NumPy output (.npz, for numpy.load): the CSV's data as \
+        arrays, f_hz and one complex array per output component, named as in the CSV (x, y, z \
+        or value)";
+    const PLOT_HELP: &'static str =
+        "Bode plot (.png or .svg): magnitude (log–log) over phase, the modes marked";
+    type Npz = NpzOption<Self>;
 }
 
 /// The dimension of the report `output` (1 or 3), or the error naming the
@@ -84,13 +92,7 @@ pub fn run(a: ResponseArgs) -> Result<()> {
     let l = load(&a.model)?;
     let info = l.model.info();
     let freqs = a.freqs.freqs()?;
-    let request = plan_files(
-        Outputs::new(),
-        a.json,
-        a.csv.as_deref(),
-        a.npz.as_deref(),
-        a.plot.as_deref(),
-    )?;
+    let request = plan_files(Outputs::new(), a.stdout.json, &a.files)?;
     let dim = output_dim(info, &a.output)?;
     // A lab-frame model's inputs and outputs are lab quantities already:
     // `inertial` is its own frame.

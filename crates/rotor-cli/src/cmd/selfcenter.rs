@@ -3,11 +3,11 @@
 //! form for the one-cylinder model).
 
 use std::io::{self, Write};
-use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::Args;
 
+use crate::args::{FileArgs, Files, NoNpz};
 use crate::csv;
 use crate::load::{Loaded, ModelArgs, hint_for, load, vector_reports};
 use crate::output::Outputs;
@@ -22,16 +22,27 @@ pub struct SelfcenterArgs {
     pub model: ModelArgs,
     #[command(flatten)]
     pub sweep: SweepArgs,
-    /// CSV output: nu_s and the distance (cm) of each vector report from the axis.
-    #[arg(long, value_name = "FILE", default_value = "selfcenter.csv")]
-    pub csv: PathBuf,
-    /// Plot output (.png or .svg, or `none`), distances on a log scale.
-    #[arg(long, value_name = "FILE", default_value = "selfcenter.png")]
-    pub plot: PathBuf,
+    #[command(flatten)]
+    pub files: FileArgs<SelfcenterFiles>,
     /// Fail, writing nothing, if the equilibrium fails at any spin (by default such spins
     /// are reported and left out).
     #[arg(long)]
     pub strict: bool,
+}
+
+/// selfcenter's files: the distances as a table and their plot, both
+/// written by default (they are what the command computes).
+#[derive(Debug)]
+pub struct SelfcenterFiles;
+
+impl Files for SelfcenterFiles {
+    const CSV_HELP: &'static str =
+        "CSV output: nu_s and the distance (cm) of each vector report from the axis";
+    const PLOT_HELP: &'static str =
+        "Plot output (.png or .svg, or `none`), distances on a log scale";
+    const CSV: Option<&'static str> = Some("selfcenter.csv");
+    const PLOT: Option<&'static str> = Some("selfcenter.png");
+    type Npz = NoNpz;
 }
 
 /// Appendix C's closed form for one cylinder (docs/physics.md §8, s_cor = +1):
@@ -82,8 +93,15 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
     )?;
     let spins = a.sweep.spins()?;
     let mut outputs = Outputs::new();
-    let csv_out = outputs.plan(&a.csv, "--csv")?;
-    let plot_out = plot::plan(&mut outputs, &a.plot)?;
+    let csv_out = a
+        .files
+        .csv()
+        .map(|p| outputs.plan(p, "--csv"))
+        .transpose()?;
+    let plot_out = match a.files.plot() {
+        Some(p) => plot::plan(&mut outputs, p)?,
+        None => None,
+    };
     let info = l.model.info();
     let vectors = vector_reports(info);
     if vectors.is_empty() {
@@ -118,8 +136,8 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
         None
     };
     let request = Request::new(outputs, false)
-        .table(Some(csv_out), Table::Csv, Some(&a.csv))
-        .figure(plot_out, Figure::Plot, Some(&a.plot));
+        .table(csv_out, Table::Csv, a.files.csv())
+        .figure(plot_out, Figure::Plot, a.files.plot());
     let report = SelfcenterReport {
         model: info.name.clone(),
         spins,

@@ -12,6 +12,7 @@ use rotor_sim::{Equilibrium, ModeSensitivity, Modes, Num, Sensitivities};
 use serde_json::{Map, Value, json};
 
 use crate::load::{Loaded, ModelArgs, load, modes_at_spin, param_index};
+use crate::args::JsonOption;
 use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]
@@ -29,8 +30,8 @@ pub struct SensitivityArgs {
     /// mode (the JSON always has all).
     #[arg(long, value_name = "K", value_parser = crate::cli::count, allow_hyphen_values = true)]
     pub top: Option<usize>,
-    #[arg(long, help = crate::json::HELP)]
-    pub json: bool,
+    #[command(flatten)]
+    pub stdout: JsonOption,
 }
 
 /// The indices of the parameters named by `--params`, or all.
@@ -103,7 +104,7 @@ pub fn run(a: SensitivityArgs) -> Result<()> {
         characters,
         top: a.top,
     };
-    emit(&report, Request::stdout(a.json))
+    emit(&report, Request::stdout(a.stdout.json))
 }
 
 impl SensitivityReport<'_> {

@@ -8,6 +8,7 @@ use anyhow::{Result, anyhow, bail};
 use clap::Args;
 use rotor_sim::{ModelInfo, Num, Response};
 
+use crate::args::{FileArgs, Files, NoNpz};
 use crate::csv;
 use crate::load::{ModelArgs, equilibrium_at, hint_for, load, vector_reports};
 use crate::output::Outputs;
@@ -44,14 +45,23 @@ pub struct SimulateArgs {
     /// the parameters of its rotating-frame components: `F_x,F_y=1e-3`.
     #[arg(long, value_name = "PX,PY=F")]
     pub inertial_force: Option<String>,
-    /// CSV output: t, each coordinate's deviation, each vector report in the
-    /// rotating (x', y') and non-rotating (X, Y) frames.
-    #[arg(long, value_name = "FILE", default_value = "simulate.csv")]
-    pub csv: PathBuf,
-    /// Orbit plot (rotating frame X'–Y', .png or .svg, or `none`); the time series go to
-    /// FILE-time.png/.svg.
-    #[arg(long, value_name = "FILE", default_value = "simulate.png")]
-    pub plot: PathBuf,
+    #[command(flatten)]
+    pub files: FileArgs<SimulateFiles>,
+}
+
+/// simulate's files: the trajectory as a table, and its orbit and time
+/// series plots, written by default (they are what the command computes).
+#[derive(Debug)]
+pub struct SimulateFiles;
+
+impl Files for SimulateFiles {
+    const CSV_HELP: &'static str = "CSV output: t, each coordinate's deviation, each vector \
+        report in the rotating (x', y') and non-rotating (X, Y) frames";
+    const PLOT_HELP: &'static str = "Orbit plot (rotating frame X'–Y', .png or .svg, or \
+        `none`); the time series go to FILE-time.png/.svg";
+    const CSV: Option<&'static str> = Some("simulate.csv");
+    const PLOT: Option<&'static str> = Some("simulate.png");
+    type Npz = NoNpz;
 }
 
 fn name_value<'a>(option: &str, s: &'a str) -> Result<(&'a str, f64)> {
@@ -85,17 +95,24 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         bail!("--spin {}: the spin must be a finite number of Hz", a.spin);
     }
     let (dt, steps) = time_grid(&a)?;
-    let plot_path = &a.plot;
-    let time_path = with_suffix(plot_path, "-time");
+    let plot_path = a.files.plot();
+    let time_path = plot_path.map(|p| with_suffix(p, "-time"));
     let mut outputs = Outputs::new();
-    let csv_out = outputs.plan(&a.csv, "--csv")?;
-    let plot_out = match plot::plan(&mut outputs, plot_path)? {
+    let csv_out = a
+        .files
+        .csv()
+        .map(|p| outputs.plan(p, "--csv"))
+        .transpose()?;
+    let plot_out = match plot_path.zip(time_path.as_deref()) {
+        Some((orbit, time)) => match plot::plan(&mut outputs, orbit)? {
+            None => None,
+            Some((orbit, format)) => Some((
+                orbit,
+                outputs.plan(time, "--plot (its time series)")?,
+                format,
+            )),
+        },
         None => None,
-        Some((orbit, format)) => Some((
-            orbit,
-            outputs.plan(&time_path, "--plot (its time series)")?,
-            format,
-        )),
     };
     let eq = equilibrium_at(&l, a.spin)?;
     let sys = rotor_sim::linear_system(
@@ -126,9 +143,9 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         None => (None, None),
     };
     let request = Request::new(outputs, false)
-        .table(Some(csv_out), Table::Csv, Some(&a.csv))
-        .figure(orbit, Figure::Plot, Some(plot_path))
-        .figure(time, Figure::TimeSeries, Some(&time_path));
+        .table(csv_out, Table::Csv, a.files.csv())
+        .figure(orbit, Figure::Plot, plot_path)
+        .figure(time, Figure::TimeSeries, time_path.as_deref());
     let report = Trajectory {
         info,
         spin_hz: a.spin,

@@ -12,6 +12,7 @@ use serde_json::{Value, json};
 use crate::forced::{names, plant_at};
 use crate::json::matrix;
 use crate::load::{Loaded, ModelArgs, load};
+use crate::args::JsonOption;
 use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]
@@ -27,8 +28,8 @@ pub struct StatespaceArgs {
     /// Outputs (reports, all their components), comma-separated; default: every report.
     #[arg(long, value_name = "REPORT,…", value_delimiter = ',')]
     pub outputs: Vec<String>,
-    #[arg(long, help = crate::json::HELP)]
-    pub json: bool,
+    #[command(flatten)]
+    pub stdout: JsonOption,
 }
 
 /// The state-space form at the equilibrium of one spin.
@@ -74,7 +75,7 @@ pub fn run(a: StatespaceArgs) -> Result<()> {
         equilibrium: plant.q0,
         ss,
     };
-    emit(&report, Request::stdout(a.json))
+    emit(&report, Request::stdout(a.stdout.json))
 }
 
 impl Report for StatespaceReport<'_> {

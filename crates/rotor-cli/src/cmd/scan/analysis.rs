@@ -47,7 +47,7 @@ pub(super) fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)
             (Analysis::Modes { spin_hz: 0.0 }, "zero-spin".into())
         }
         ScanAnalysis::Instability => {
-            let (from, to) = (a.from.unwrap_or(0.05), a.to.unwrap_or(4.0));
+            let (from, to) = (a.range.from.unwrap_or(0.05), a.range.to.unwrap_or(4.0));
             let step = a.step.unwrap_or(1e-3);
             crate::sweep::check_range(from, to)?;
             if !(step > 0.0 && step.is_finite()) {

@@ -23,6 +23,7 @@ mod npz;
 pub use merge::merge;
 mod partial;
 
+use crate::args::{Ends, Range};
 use crate::forced::{SignalArg, plain};
 use crate::load::{ModelArgs, load};
 use crate::output::Outputs;
@@ -74,12 +75,8 @@ pub struct ScanArgs {
     /// Spin ν_s (Hz) of the modes, cmrr and selfcenter analyses.
     #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub spin: Option<f64>,
-    /// Instability analysis: first spin (Hz) [default: 0.05].
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
-    pub from: Option<f64>,
-    /// Instability analysis: last spin (Hz) [default: 4].
-    #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
-    pub to: Option<f64>,
+    #[command(flatten)]
+    pub range: Range<ScanSpins>,
     /// Instability analysis: scan step (Hz) [default: 0.001].
     #[arg(value_parser = crate::cli::number, long, value_name = "HZ", allow_hyphen_values = true)]
     pub step: Option<f64>,
@@ -126,6 +123,17 @@ pub struct ScanArgs {
     /// rows with their reason.
     #[arg(long)]
     pub strict: bool,
+}
+
+/// The spin range of the instability analysis: only that analysis takes
+/// one, so a range given to another is refused, and its defaults are the
+/// analysis's (0.05 to 4 Hz, said in the help), not clap's.
+#[derive(Debug)]
+pub struct ScanSpins;
+
+impl Ends for ScanSpins {
+    const FROM_HELP: &'static str = "Instability analysis: first spin (Hz) [default: 0.05]";
+    const TO_HELP: &'static str = "Instability analysis: last spin (Hz) [default: 4]";
 }
 
 #[derive(Debug, Args)]
@@ -498,7 +506,11 @@ impl Run<'_> {
 fn refuse_unused(a: &ScanArgs) -> Result<()> {
     let name = analysis_name(a.analysis);
     if !matches!(a.analysis, ScanAnalysis::Instability) {
-        let range = [("--from", a.from), ("--to", a.to), ("--step", a.step)];
+        let range = [
+            ("--from", a.range.from),
+            ("--to", a.range.to),
+            ("--step", a.step),
+        ];
         if let Some((opt, Some(v))) = range.iter().find(|(_, v)| v.is_some()) {
             bail!(
                 "{opt} {}: only the instability analysis takes a spin range; --analysis {name} \
