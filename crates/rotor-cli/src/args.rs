@@ -10,7 +10,12 @@
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
+use anyhow::Result;
 use clap::Args;
+
+use crate::output::{OutputId, Outputs};
+use crate::plot;
+use crate::report::{Figure, Request, Table};
 
 /// What a command's `--from` and `--to` are: their help lines and their
 /// defaults, as clap shows and parses them (`None`: no default; the
@@ -122,6 +127,42 @@ impl<F: Files> FileArgs<F> {
     pub fn plot(&self) -> Option<&Path> {
         self.plot.as_deref()
     }
+
+    /// Check the files before any work, in `outputs`: the CSV `csv` (the
+    /// command's choice of `--csv` and its default), `--npz` and `--plot`
+    /// (no plot for `--plot none`), in that order.
+    pub fn plan(&self, outputs: &mut Outputs, csv: Option<&Path>) -> Result<Planned> {
+        Ok(Planned {
+            csv: csv.map(|p| outputs.plan(p, "--csv")).transpose()?,
+            npz: self.npz().map(|p| outputs.plan(p, "--npz")).transpose()?,
+            plot: match self.plot() {
+                Some(p) => plot::plan(outputs, p)?,
+                None => None,
+            },
+        })
+    }
+
+    /// The request of a command whose files are these alone: `--json`
+    /// (or text), and the files planned in `outputs` (the text is printed
+    /// when none is named).
+    pub fn request(&self, mut outputs: Outputs, json: bool) -> Result<Request> {
+        let planned = self.plan(&mut outputs, self.csv())?;
+        Ok(Request::new(outputs, json)
+            .table(planned.csv, Table::Csv, self.csv())
+            .table(planned.npz, Table::Npz, self.npz())
+            .figure(planned.plot, Figure::Plot, self.plot()))
+    }
+}
+
+/// The files of [`FileArgs`], planned: each one's id, if it is written
+/// (and the plot's format).
+pub struct Planned {
+    /// The CSV.
+    pub csv: Option<OutputId>,
+    /// The `.npz`.
+    pub npz: Option<OutputId>,
+    /// The plot and its format.
+    pub plot: Option<(OutputId, plot::Format)>,
 }
 
 /// The path of an `--npz` option, if there is one and it is given.

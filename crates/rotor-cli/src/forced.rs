@@ -9,12 +9,9 @@ use rotor_sim::{Num, Plant, c64};
 use serde_json::{Value, json};
 
 
-use crate::args::{Ends, FileArgs, Files, Range};
+use crate::args::{Ends, Range};
 use crate::csv;
 use crate::load::{Loaded, equilibrium_at, hint_for};
-use crate::output::Outputs;
-use crate::plot;
-use crate::report::{Figure, Request, Table};
 
 /// The most frequencies of one run.
 pub const MAX_FREQS: usize = 100_000;
@@ -378,26 +375,4 @@ pub fn mode_freqs(modes: Option<&rotor_sim::Modes>) -> Vec<f64> {
     f.sort_by(f64::total_cmp);
     f.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs());
     f
-}
-
-/// The request of a forced-response command: `--json`, and the optional
-/// `--csv FILE`, `--npz FILE` and `--plot FILE`, planned in `outputs`
-/// before any work (`--plot none` names no file: the table is printed
-/// then).
-pub fn plan_files<F: Files>(
-    mut outputs: Outputs,
-    json: bool,
-    files: &FileArgs<F>,
-) -> Result<Request> {
-    let (csv, npz, plot_path) = (files.csv(), files.npz(), files.plot());
-    let csv_id = csv.map(|p| outputs.plan(p, "--csv")).transpose()?;
-    let npz_id = npz.map(|p| outputs.plan(p, "--npz")).transpose()?;
-    let plot_id = match plot_path {
-        Some(p) => plot::plan(&mut outputs, p)?,
-        None => None,
-    };
-    Ok(Request::new(outputs, json)
-        .table(csv_id, Table::Csv, csv)
-        .table(npz_id, Table::Npz, npz)
-        .figure(plot_id, Figure::Plot, plot_path))
 }

@@ -99,20 +99,8 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         (None, None) => Some(PathBuf::from("campbell.csv")),
         (csv, _) => csv.map(PathBuf::from),
     };
-    let csv_out = csv_path
-        .as_ref()
-        .map(|p| outputs.plan(p, "--csv"))
-        .transpose()?;
-    let npz_out = a
-        .files
-        .npz()
-        .map(|p| outputs.plan(p, "--npz"))
-        .transpose()?;
-    let plot_out = match a.files.plot() {
-        Some(p) => plot::plan(&mut outputs, p)?,
-        None => None,
-    };
-    if plot_out.is_none() {
+    let planned = a.files.plan(&mut outputs, csv_path.as_deref())?;
+    if planned.plot.is_none() {
         let given = [("--fmax", a.fmax), ("--zoom", a.zoom)];
         if let Some((opt, Some(v))) = given.iter().find(|(_, v)| v.is_some()) {
             bail!(
@@ -134,10 +122,10 @@ pub fn run(a: CampbellArgs) -> Result<()> {
         .map(|p| outputs.plan(p, "--modes-csv"))
         .transpose()?;
     let request = Request::new(outputs, false)
-        .table(csv_out, Table::Csv, csv_path.as_deref())
-        .table(npz_out, Table::Npz, a.files.npz())
+        .table(planned.csv, Table::Csv, csv_path.as_deref())
+        .table(planned.npz, Table::Npz, a.files.npz())
         .table(modes_out, Table::ModesCsv, a.modes_csv.as_deref())
-        .figure(plot_out, Figure::Plot, a.files.plot());
+        .figure(planned.plot, Figure::Plot, a.files.plot());
     let report = CampbellReport {
         info: l.model.info(),
         campbell: tracked_sweep(&l, &spins, a.strict)?,

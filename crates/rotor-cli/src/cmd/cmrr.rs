@@ -12,7 +12,7 @@ use serde_json::{Value, json};
 
 use crate::args::{FileArgs, Files, JsonOption, NoNpz};
 use crate::csv;
-use crate::forced::{SignalArg, cmrr_setup, complex, complex_header, plan_files, push_complex};
+use crate::forced::{SignalArg, cmrr_setup, complex, complex_header, push_complex};
 use crate::load::{Loaded, ModelArgs, hint_for, load};
 use crate::output::Outputs;
 use crate::plot::{Format, LinePlot};
@@ -89,7 +89,7 @@ pub fn run(a: CmrrArgs) -> Result<()> {
     let info = l.model.info();
     let spins = spins_of(&a)?;
     let f_hz = signal_frequency(&a)?;
-    let request = plan_files(Outputs::new(), a.stdout.json, &a.files)?;
+    let request = a.files.request(Outputs::new(), a.stdout.json)?;
     let setup = cmrr_setup(info, &a.common, &a.differential, &a.output, a.signal, f_hz)?;
     let sweep = rotor_sim::cmrr_sweep(l.model.as_ref(), &l.params, &setup, &spins);
     let failures: Vec<PointFailure> = sweep

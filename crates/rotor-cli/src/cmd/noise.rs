@@ -13,7 +13,7 @@ use serde_json::{Map, Value, json};
 use crate::args::{FileArgs, Files, JsonOption, Npz as NpzOption};
 use crate::csv;
 use crate::forced::{
-    FreqArgs, SignalArg, input_unit, lab_twin, mode_freqs, note_if_unstable, plan_files, plant_at,
+    FreqArgs, SignalArg, input_unit, lab_twin, mode_freqs, note_if_unstable, plant_at,
     plant_modes,
 };
 use crate::load::{Loaded, ModelArgs, load};
@@ -96,7 +96,7 @@ pub fn run(a: NoiseArgs) -> Result<()> {
         )
     })?;
     let kt = units.boltzmann() * a.temperature;
-    let request = plan_files(Outputs::new(), a.stdout.json, &a.files)?;
+    let request = a.files.request(Outputs::new(), a.stdout.json)?;
     let referral = a
         .refer_to
         .as_deref()

@@ -12,7 +12,7 @@ use serde_json::{Value, json};
 use crate::args::{FileArgs, Files, JsonOption, Npz as NpzOption};
 use crate::csv;
 use crate::forced::{
-    FreqArgs, complex, complex_header, mode_freqs, note_if_unstable, plan_files, plant_at,
+    FreqArgs, complex, complex_header, mode_freqs, note_if_unstable, plant_at,
     plant_modes, push_complex, unit_suffix, y_twin,
 };
 use crate::load::{Loaded, ModelArgs, load};
@@ -92,7 +92,7 @@ pub fn run(a: ResponseArgs) -> Result<()> {
     let l = load(&a.model)?;
     let info = l.model.info();
     let freqs = a.freqs.freqs()?;
-    let request = plan_files(Outputs::new(), a.stdout.json, &a.files)?;
+    let request = a.files.request(Outputs::new(), a.stdout.json)?;
     let dim = output_dim(info, &a.output)?;
     // A lab-frame model's inputs and outputs are lab quantities already:
     // `inertial` is its own frame.

@@ -13,7 +13,7 @@ use crate::load::{Loaded, ModelArgs, hint_for, load, vector_reports};
 use crate::output::Outputs;
 use crate::plot;
 use crate::output::Staged;
-use crate::report::{Figure, Report, Request, Table, emit};
+use crate::report::{Figure, Report, Table, emit};
 use crate::sweep::{SweepArgs, check_failures, leading_singular, note_singular_start, spinner};
 
 #[derive(Debug, Args)]
@@ -92,16 +92,7 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
         crate::load::SELFCENTER_NEEDS_ROTATING,
     )?;
     let spins = a.sweep.spins()?;
-    let mut outputs = Outputs::new();
-    let csv_out = a
-        .files
-        .csv()
-        .map(|p| outputs.plan(p, "--csv"))
-        .transpose()?;
-    let plot_out = match a.files.plot() {
-        Some(p) => plot::plan(&mut outputs, p)?,
-        None => None,
-    };
+    let request = a.files.request(Outputs::new(), false)?;
     let info = l.model.info();
     let vectors = vector_reports(info);
     if vectors.is_empty() {
@@ -135,9 +126,6 @@ pub fn run(a: SelfcenterArgs) -> Result<()> {
     } else {
         None
     };
-    let request = Request::new(outputs, false)
-        .table(csv_out, Table::Csv, a.files.csv())
-        .figure(plot_out, Figure::Plot, a.files.plot());
     let report = SelfcenterReport {
         model: info.name.clone(),
         spins,

@@ -98,21 +98,12 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let plot_path = a.files.plot();
     let time_path = plot_path.map(|p| with_suffix(p, "-time"));
     let mut outputs = Outputs::new();
-    let csv_out = a
-        .files
-        .csv()
-        .map(|p| outputs.plan(p, "--csv"))
-        .transpose()?;
-    let plot_out = match plot_path.zip(time_path.as_deref()) {
-        Some((orbit, time)) => match plot::plan(&mut outputs, orbit)? {
-            None => None,
-            Some((orbit, format)) => Some((
-                orbit,
-                outputs.plan(time, "--plot (its time series)")?,
-                format,
-            )),
-        },
-        None => None,
+    let planned = a.files.plan(&mut outputs, a.files.csv())?;
+    let time = match (planned.plot, time_path.as_deref()) {
+        (Some((_, format)), Some(time)) => {
+            Some((outputs.plan(time, "--plot (its time series)")?, format))
+        }
+        _ => None,
     };
     let eq = equilibrium_at(&l, a.spin)?;
     let sys = rotor_sim::linear_system(
@@ -138,13 +129,9 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         &mut p0,
         &mut jac,
     );
-    let (orbit, time) = match plot_out {
-        Some((orbit, time, format)) => (Some((orbit, format)), Some((time, format))),
-        None => (None, None),
-    };
     let request = Request::new(outputs, false)
-        .table(csv_out, Table::Csv, a.files.csv())
-        .figure(orbit, Figure::Plot, plot_path)
+        .table(planned.csv, Table::Csv, a.files.csv())
+        .figure(planned.plot, Figure::Plot, plot_path)
         .figure(time, Figure::TimeSeries, time_path.as_deref());
     let report = Trajectory {
         info,
