@@ -8,7 +8,6 @@ use rotor_sim::forced::{input_indices, output_rows};
 use rotor_sim::{Num, Plant, c64};
 use serde_json::{Value, json};
 
-
 use crate::args::{Ends, Range};
 use crate::csv;
 use crate::load::{Loaded, equilibrium_at, hint_for};

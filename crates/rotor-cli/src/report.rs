@@ -68,7 +68,9 @@ pub trait Report: Sync {
     /// Write the table `which` to `file` (the staged output) as it is
     /// produced.
     fn table(&self, which: Table, _file: &mut Staged<'_>) -> io::Result<()> {
-        Err(io::Error::other(format!("no {which:?} table in this report")))
+        Err(io::Error::other(format!(
+            "no {which:?} table in this report"
+        )))
     }
 
     /// The figure `which`, drawn in `format`.
@@ -301,12 +303,10 @@ pub fn io_error_words(msg: &str) -> String {
 pub fn print(f: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<()> {
     let stdout = io::stdout();
     let mut out = io::BufWriter::with_capacity(1 << 16, stdout.lock());
-    f(&mut out)
-        .and_then(|()| out.flush())
-        .map_err(|error| {
-            anyhow::Error::new(StreamFailed {
-                stream: "output",
-                error,
-            })
+    f(&mut out).and_then(|()| out.flush()).map_err(|error| {
+        anyhow::Error::new(StreamFailed {
+            stream: "output",
+            error,
         })
+    })
 }

@@ -12,8 +12,8 @@ use crate::csv;
 use crate::load::{ModelArgs, hint_for, load};
 use crate::npz::Npz as NpzFile;
 use crate::output::Outputs;
-use crate::plot;
 use crate::output::Staged;
+use crate::plot;
 use crate::report::{Figure, Report, Request, Table, emit};
 use crate::sweep::{SweepArgs, check_failures, leading_singular, note_singular_start, progress};
 

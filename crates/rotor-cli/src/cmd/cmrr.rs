@@ -15,8 +15,8 @@ use crate::csv;
 use crate::forced::{SignalArg, cmrr_setup, complex, complex_header, push_complex};
 use crate::load::{Loaded, ModelArgs, hint_for, load};
 use crate::output::Outputs;
-use crate::plot::{Format, LinePlot};
 use crate::output::Staged;
+use crate::plot::{Format, LinePlot};
 use crate::report::{Figure, Report, Table, emit};
 use crate::sweep::{SweepArgs, check_failures};
 
@@ -294,11 +294,7 @@ fn point_json(p: &CmrrPoint) -> Value {
 /// phase, Re, Im; for a harmonic lab signal, `f_hz` and these for each of
 /// its two lines (`upper_`, `lower_`). A failed spin is a row of NaN (the
 /// warning names it).
-fn table(
-    sweep: &[Result<CmrrPoint, SimError>],
-    spins: &[f64],
-    signal: &CmrrSignal,
-) -> String {
+fn table(sweep: &[Result<CmrrPoint, SimError>], spins: &[f64], signal: &CmrrSignal) -> String {
     let two = matches!(*signal, CmrrSignal::Lab { f_lab_hz, .. } if f_lab_hz > 0.0);
     let prefixes: &[&str] = if two { &["upper_", "lower_"] } else { &[""] };
     let mut out = String::from("spin_hz,cmrr");

@@ -9,9 +9,9 @@ use rotor_sim::linear;
 use rotor_sim::{Equilibrium, Matrices, ModelInfo, Num};
 use serde_json::{Value, json};
 
+use crate::args::JsonOption;
 use crate::json::rows;
 use crate::load::{ModelArgs, equilibrium_at, hint_for, load};
-use crate::args::JsonOption;
 use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]

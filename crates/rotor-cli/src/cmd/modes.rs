@@ -8,10 +8,10 @@ use rotor_sim::naming::ModeCharacter;
 use rotor_sim::{Equilibrium, Growth, InstabilityKind, ModelInfo, Modes, Num};
 use serde_json::{Value, json};
 
+use crate::args::JsonOption;
 use crate::growth;
 use crate::json::param_map;
 use crate::load::{Loaded, ModelArgs, load, modes_at_spin};
-use crate::args::JsonOption;
 use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]

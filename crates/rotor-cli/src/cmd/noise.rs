@@ -13,14 +13,13 @@ use serde_json::{Map, Value, json};
 use crate::args::{FileArgs, Files, JsonOption, Npz as NpzOption};
 use crate::csv;
 use crate::forced::{
-    FreqArgs, SignalArg, input_unit, lab_twin, mode_freqs, note_if_unstable, plant_at,
-    plant_modes,
+    FreqArgs, SignalArg, input_unit, lab_twin, mode_freqs, note_if_unstable, plant_at, plant_modes,
 };
 use crate::load::{Loaded, ModelArgs, load};
 use crate::npz::Npz;
 use crate::output::Outputs;
-use crate::plot::{Format, LinePlot};
 use crate::output::Staged;
+use crate::plot::{Format, LinePlot};
 use crate::report::{Figure, Report, Table, emit};
 
 #[derive(Debug, Args)]

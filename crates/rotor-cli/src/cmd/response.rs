@@ -12,14 +12,14 @@ use serde_json::{Value, json};
 use crate::args::{FileArgs, Files, JsonOption, Npz as NpzOption};
 use crate::csv;
 use crate::forced::{
-    FreqArgs, complex, complex_header, mode_freqs, note_if_unstable, plant_at,
-    plant_modes, push_complex, unit_suffix, y_twin,
+    FreqArgs, complex, complex_header, mode_freqs, note_if_unstable, plant_at, plant_modes,
+    push_complex, unit_suffix, y_twin,
 };
 use crate::load::{Loaded, ModelArgs, load};
 use crate::npz::Npz;
 use crate::output::Outputs;
-use crate::plot::{self, LinePlot};
 use crate::output::Staged;
+use crate::plot::{self, LinePlot};
 use crate::report::{Figure, Report, Table, emit};
 
 /// The frame the input is fixed in.

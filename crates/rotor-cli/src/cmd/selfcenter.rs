@@ -11,8 +11,8 @@ use crate::args::{FileArgs, Files, NoNpz};
 use crate::csv;
 use crate::load::{Loaded, ModelArgs, hint_for, load, vector_reports};
 use crate::output::Outputs;
-use crate::plot;
 use crate::output::Staged;
+use crate::plot;
 use crate::report::{Figure, Report, Table, emit};
 use crate::sweep::{SweepArgs, check_failures, leading_singular, note_singular_start, spinner};
 
@@ -153,7 +153,12 @@ pub struct SelfcenterReport {
 
 impl Report for SelfcenterReport {
     fn table(&self, _: Table, file: &mut Staged<'_>) -> io::Result<()> {
-        let text = table(&self.spins, &self.vectors, &self.distances, self.closed.as_ref());
+        let text = table(
+            &self.spins,
+            &self.vectors,
+            &self.distances,
+            self.closed.as_ref(),
+        );
         file.write_all(text.as_bytes())
     }
 

@@ -11,8 +11,8 @@ use rotor_sim::naming::ModeCharacter;
 use rotor_sim::{Equilibrium, ModeSensitivity, Modes, Num, Sensitivities};
 use serde_json::{Map, Value, json};
 
-use crate::load::{Loaded, ModelArgs, load, modes_at_spin, param_index};
 use crate::args::JsonOption;
+use crate::load::{Loaded, ModelArgs, load, modes_at_spin, param_index};
 use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]

@@ -12,8 +12,8 @@ use crate::args::{FileArgs, Files, NoNpz};
 use crate::csv;
 use crate::load::{ModelArgs, equilibrium_at, hint_for, load, vector_reports};
 use crate::output::Outputs;
-use crate::plot;
 use crate::output::Staged;
+use crate::plot;
 use crate::report::{Figure, Report, Request, Table, emit};
 
 #[derive(Debug, Args)]
@@ -172,15 +172,23 @@ impl Trajectory<'_> {
     /// about the equilibrium, for the state `x`.
     fn position(&self, offset: usize, x: &[f64]) -> (f64, f64) {
         let (p0, jac, n) = (&self.report_at_rest, &self.report_jacobian, self.info.n());
-        let pos =
-            |c: usize| p0[offset + c] + (0..n).map(|j| jac[(offset + c) * n + j] * x[2 * j]).sum::<f64>();
+        let pos = |c: usize| {
+            p0[offset + c]
+                + (0..n)
+                    .map(|j| jac[(offset + c) * n + j] * x[2 * j])
+                    .sum::<f64>()
+        };
         (pos(0), pos(1))
     }
 }
 
 impl Report for Trajectory<'_> {
     fn table(&self, _: Table, file: &mut Staged<'_>) -> io::Result<()> {
-        let (info, n, w) = (self.info, self.info.n(), rotor_sim::omega_of_hz(self.spin_hz));
+        let (info, n, w) = (
+            self.info,
+            self.info.n(),
+            rotor_sim::omega_of_hz(self.spin_hz),
+        );
         let mut out = csv::Chunked::new(file);
         let text = out.text();
         text.push('t');
@@ -227,7 +235,10 @@ impl Report for Trajectory<'_> {
                 Figure::Plot => fig.series(format!("{nm} (x', y')"), at.collect()),
                 Figure::TimeSeries => fig.series(
                     format!("|{nm}| from the axis"),
-                    t.iter().zip(at).map(|(t, (x, y))| (*t, x.hypot(y))).collect(),
+                    t.iter()
+                        .zip(at)
+                        .map(|(t, (x, y))| (*t, x.hypot(y)))
+                        .collect(),
                 ),
             }
         }

@@ -9,10 +9,10 @@ use clap::Args;
 use rotor_sim::{Num, StateSpace};
 use serde_json::{Value, json};
 
+use crate::args::JsonOption;
 use crate::forced::{names, plant_at};
 use crate::json::matrix;
 use crate::load::{Loaded, ModelArgs, load};
-use crate::args::JsonOption;
 use crate::report::{Report, Request, emit};
 
 #[derive(Debug, Args)]
@@ -107,7 +107,8 @@ impl Report for StatespaceReport<'_> {
         let mut show = |name: &str, r: usize, c: usize, v: &[f64]| -> io::Result<()> {
             writeln!(out, "{name} ({r} × {c}):")?;
             for i in 0..r {
-                let line: Vec<String> = (0..c).map(|j| format!("{:>13.6e}", v[i * c + j])).collect();
+                let line: Vec<String> =
+                    (0..c).map(|j| format!("{:>13.6e}", v[i * c + j])).collect();
                 writeln!(out, "  {}", line.join(" "))?;
             }
             Ok(())

@@ -264,7 +264,12 @@ pub fn run(a: ScanArgs) -> Result<()> {
     // The heat map's column and the npz are read from the complete partial
     // file, which then becomes the CSV.
     let text = if plot_id.is_some() || npz_id.is_some() {
-        Some(read_scan_csv(&part, "--csv", MAX_CSV, "the 1 GiB a scan's CSV can have")?)
+        Some(read_scan_csv(
+            &part,
+            "--csv",
+            MAX_CSV,
+            "the 1 GiB a scan's CSV can have",
+        )?)
     } else {
         None
     };
@@ -312,7 +317,12 @@ pub struct ScanReport {
 
 impl Report for ScanReport {
     fn table(&self, _: Table, file: &mut crate::output::Staged<'_>) -> io::Result<()> {
-        npz::write(self.text.as_deref().unwrap_or_default(), &self.grid, &self.columns, file)
+        npz::write(
+            self.text.as_deref().unwrap_or_default(),
+            &self.grid,
+            &self.columns,
+            file,
+        )
     }
 
     fn figure(&self, _: Figure, format: Format) -> Result<Vec<u8>> {
