@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{fails_saying, json, rotor, scratch, stderr, stdout};
+use common::cli::{Csv, fails_saying, json, names_in, read, rotor, scratch, stderr, stdout};
 use std::path::Path;
 use std::process::Command;
 
@@ -163,16 +163,15 @@ fn campbell_writes_csv_and_plots_and_reports_failed_points() {
             && !e.contains("warning"),
         "{e}"
     );
-    let csv = std::fs::read_to_string(d.join("c.csv")).expect("csv");
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let csv = Csv::read(&d.join("c.csv"));
+    let header: Vec<&str> = csv.header.iter().map(String::as_str).collect();
     assert_eq!(header.len(), 37);
     assert_eq!(
         (header[0], header[1], header[12], header[13], header[24]),
         ("nu_s", "nu_1", "nu_12", "re_1", "re_12")
     );
     assert_eq!((header[25], header[36]), ("w_1", "w_12"));
-    assert_eq!(lines.count(), 30);
+    assert_eq!(csv.rows.len(), 30);
     let svg = std::fs::read_to_string(d.join("c.svg")).expect("svg");
     assert!(svg.starts_with("<svg") && svg.contains("spin frequency"));
     // The PNG default names.
@@ -463,15 +462,6 @@ fn unbalanced_arm_is_reported_as_unstable_not_as_a_solver_failure() {
     ));
     assert_eq!(v["stable"], true);
     assert_eq!(v["instability"], serde_json::Value::Null);
-}
-
-fn names_in(d: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(d)
-        .expect("dir")
-        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 fn no_temporary_files(d: &Path) {
@@ -1013,9 +1003,8 @@ fn csv_numbers_are_short_and_read_back_exactly() {
         &d,
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let csv = std::fs::read_to_string(d.join("campbell.csv")).expect("csv");
-    for (k, line) in csv.lines().skip(1).enumerate() {
-        let fields: Vec<&str> = line.split(',').collect();
+    let text = read(&d.join("campbell.csv"));
+    for (k, fields) in Csv::parse(&text).rows.iter().enumerate() {
         // The spins, computed here the way the sweep does, bit for bit.
         let nu: f64 = fields[0].parse().expect("number");
         let want = from + (to - from) * k as f64 / (n - 1) as f64;
@@ -1024,11 +1013,11 @@ fn csv_numbers_are_short_and_read_back_exactly() {
             let v: f64 = f.parse().expect("number");
             let (plain, sci) = (format!("{v}"), format!("{v:e}"));
             assert!(f.len() <= plain.len().min(sci.len()), "{f}");
-            assert!(f == plain || f == sci, "{f}: neither {plain} nor {sci}");
+            assert!(*f == plain || *f == sci, "{f}: neither {plain} nor {sci}");
         }
     }
     // Tiny growth rates carry an exponent instead of 16 leading zeros.
-    assert!(!csv.contains("0.0000000"), "{}", &csv[..400]);
+    assert!(!text.contains("0.0000000"), "{}", &text[..400]);
 }
 
 #[test]

@@ -8,13 +8,7 @@ use serde_json::Value;
 
 mod common;
 
-use common::cli::{json, rotor, scratch, stderr};
-
-fn keys(v: &Value) -> Vec<String> {
-    let mut k: Vec<String> = v.as_object().expect("object").keys().cloned().collect();
-    k.sort();
-    k
-}
+use common::cli::{CMRR, Csv, NOISE, RESPONSE, json, keys, ok, rotor, rotor_with, scratch, stderr};
 
 fn c(v: &Value) -> (f64, f64) {
     (v[0].as_f64().expect("re"), v[1].as_f64().expect("im"))
@@ -95,13 +89,7 @@ fn models_list_inputs_damping_and_outputs() {
 #[test]
 fn response_json_has_exactly_the_documented_keys_and_matches_statespace() {
     let d = scratch("forced-response");
-    let v = json(&rotor(
-        &[
-            "response", "--model", "ggg-tilt", "--spin", "2", "--input", "a_x", "--output",
-            "dR_io", "--freq", "0.3,1.7", "--json",
-        ],
-        &d,
-    ));
+    let v = json(&rotor_with(&RESPONSE, &["--freq", "0.3,1.7", "--json"], &d));
     assert_eq!(
         keys(&v),
         [
@@ -156,23 +144,9 @@ fn response_json_has_exactly_the_documented_keys_and_matches_statespace() {
 #[test]
 fn inertial_response_json_has_the_direct_term_and_the_images() {
     let d = scratch("forced-inertial");
-    let v = json(&rotor(
-        &[
-            "response",
-            "--model",
-            "ggg-tilt",
-            "--spin",
-            "2",
-            "--input",
-            "a_x",
-            "--output",
-            "dR_io",
-            "--freq",
-            "0,0.5",
-            "--input-frame",
-            "inertial",
-            "--json",
-        ],
+    let v = json(&rotor_with(
+        &RESPONSE,
+        &["--freq", "0,0.5", "--input-frame", "inertial", "--json"],
         &d,
     ));
     assert_eq!(v["frame"], "inertial");
@@ -253,22 +227,7 @@ fn bad_inputs_and_outputs_are_named_with_what_is_valid() {
         assert!(!o.status.success(), "{full:?} succeeded");
         assert!(stderr(&o).contains(want), "{full:?}: {}", stderr(&o));
     }
-    let o = rotor(
-        &[
-            "noise",
-            "--model",
-            "ggg-tilt",
-            "--spin",
-            "2",
-            "--output",
-            "dR_io",
-            "--component",
-            "w",
-            "--freq",
-            "1",
-        ],
-        &d,
-    );
+    let o = rotor_with(&NOISE, &["--component", "w", "--freq", "1"], &d);
     assert!(stderr(&o).contains("--component w: output dR_io has the components x, y, z"));
     let o = rotor(
         &[
@@ -293,25 +252,10 @@ fn bad_inputs_and_outputs_are_named_with_what_is_valid() {
 /// `--to`, `--points`), with `extra` options.
 fn cmrr_json(d: &std::path::Path, range: [&str; 3], extra: &[&str]) -> Value {
     let mut args = vec![
-        "cmrr",
-        "--model",
-        "ggg-tilt",
-        "--common",
-        "a_x",
-        "--differential",
-        "d_x",
-        "--output",
-        "dR_io",
-        "--from",
-        range[0],
-        "--to",
-        range[1],
-        "--points",
-        range[2],
-        "--json",
+        "--from", range[0], "--to", range[1], "--points", range[2], "--json",
     ];
     args.extend(extra);
-    json(&rotor(&args, d))
+    json(&rotor_with(&CMRR, &args, d))
 }
 
 /// The 2-norm of a JSON vector of phasors `[[re, im], …]`.
@@ -507,15 +451,10 @@ fn lab_cmrr_matches_the_steady_state_of_a_simulated_static_lab_force() {
             ],
             &d,
         );
-        assert!(o.status.success(), "{}", stderr(&o));
-        let text = std::fs::read_to_string(d.join(csv)).expect("csv");
-        let mut lines = text.lines();
-        let head: Vec<&str> = lines.next().expect("header").split(',').collect();
-        let col = |name: &str| head.iter().position(|h| *h == name).expect(name);
-        let (cx, cy) = (col("dR_io_x'"), col("dR_io_y'"));
-        let rows: Vec<Vec<f64>> = lines
-            .map(|l| l.split(',').map(|x| x.parse().expect("number")).collect())
-            .collect();
+        ok(&o);
+        let csv = Csv::read(&d.join(csv));
+        let (cx, cy) = (csv.col("dR_io_x'"), csv.col("dR_io_y'"));
+        let rows = csv.numbers();
         // The last 100 s: 200 whole periods of ν_s = 2 Hz.
         let tail: Vec<&Vec<f64>> = rows
             .iter()
@@ -541,23 +480,9 @@ fn lab_cmrr_matches_the_steady_state_of_a_simulated_static_lab_force() {
         total.sqrt()
     };
     let simulated = amplitude("a_x,a_y=1", "a.csv") / amplitude("d_x,d_y=1", "d.csv");
-    let v = json(&rotor(
-        &[
-            "cmrr",
-            "--model",
-            "ggg-tilt",
-            "--set",
-            damping,
-            "--common",
-            "a_x",
-            "--differential",
-            "d_x",
-            "--output",
-            "dR_io",
-            "--spins",
-            spin,
-            "--json",
-        ],
+    let v = json(&rotor_with(
+        &CMRR,
+        &["--set", damping, "--spins", spin, "--json"],
         &d,
     ));
     let cmrr = v["points"][0]["cmrr"].as_f64().expect("cmrr");
@@ -574,23 +499,9 @@ fn lab_cmrr_of_a_harmonic_lab_signal_has_two_lines() {
     // lower line is at −0.2 Hz, read at 0.2 Hz: with H(−f) = conj H(f) it
     // is ½ (H_x − i H_y)(0.2 Hz). H from `response`.
     let d = scratch("forced-cmrr-harmonic");
-    let v = json(&rotor(
-        &[
-            "cmrr",
-            "--model",
-            "ggg-tilt",
-            "--common",
-            "a_x",
-            "--differential",
-            "d_x",
-            "--output",
-            "dR_io",
-            "--spins",
-            "0.3,2",
-            "--f-lab",
-            "0.5",
-            "--json",
-        ],
+    let v = json(&rotor_with(
+        &CMRR,
+        &["--spins", "0.3,2", "--f-lab", "0.5", "--json"],
         &d,
     ));
     assert_eq!(v["f_lab_hz"], 0.5);
@@ -637,15 +548,9 @@ fn lab_cmrr_of_a_harmonic_lab_signal_has_two_lines() {
 fn noise_json_splits_by_source_and_refers_to_the_input() {
     let d = scratch("forced-noise");
     let noise = |signal: &str| {
-        json(&rotor(
+        json(&rotor_with(
+            &NOISE,
             &[
-                "noise",
-                "--model",
-                "ggg-tilt",
-                "--spin",
-                "2",
-                "--output",
-                "dR_io",
                 "--component",
                 "x",
                 "--temperature",
@@ -706,15 +611,9 @@ fn noise_referred_to_a_lab_fixed_differential_acceleration_at_the_spin() {
     // per cm/s², twice the x-polarized 1.572, so the floor is 1.83e-11.
     let d = scratch("forced-noise-floor");
     let floor = |signal: &str| {
-        let v = json(&rotor(
+        let v = json(&rotor_with(
+            &NOISE,
             &[
-                "noise",
-                "--model",
-                "ggg-tilt",
-                "--spin",
-                "2",
-                "--output",
-                "dR_io",
                 "--freq",
                 "2",
                 "--refer-to",
@@ -730,22 +629,7 @@ fn noise_referred_to_a_lab_fixed_differential_acceleration_at_the_spin() {
     let (lab, fixed) = (floor("lab"), floor("rotor"));
     assert!((lab / 1.834e-11 - 1.0).abs() < 1e-3, "{lab}");
     assert!((fixed / 3.670e-11 - 1.0).abs() < 1e-3, "{fixed}");
-    let o = rotor(
-        &[
-            "noise",
-            "--model",
-            "ggg-tilt",
-            "--spin",
-            "2",
-            "--output",
-            "dR_io",
-            "--freq",
-            "2",
-            "--refer-to",
-            "F_y",
-        ],
-        &d,
-    );
+    let o = rotor_with(&NOISE, &["--freq", "2", "--refer-to", "F_y"], &d);
     assert!(
         stderr(&o).contains("--refer-to F_y: a lab-fixed signal drives the X' component"),
         "{}",
@@ -780,27 +664,14 @@ fn plots_and_csv_are_written_together() {
             "noise", "--model", "jeffcott", "--spin", "3", "--output", "r", "--from", "1", "--to",
             "100", "--plot", "n.png", "--csv", "n.csv",
         ],
-        vec![
-            "cmrr",
-            "--model",
-            "ggg-tilt",
-            "--common",
-            "a_x",
-            "--differential",
-            "d_x",
-            "--output",
-            "dR_io",
-            "--from",
-            "0.2",
-            "--to",
-            "0.7",
-            "--points",
-            "50",
-            "--plot",
-            "c.png",
-            "--csv",
-            "c.csv",
-        ],
+        [
+            &CMRR[..],
+            &[
+                "--from", "0.2", "--to", "0.7", "--points", "50", "--plot", "c.png", "--csv",
+                "c.csv",
+            ],
+        ]
+        .concat(),
     ] {
         let o = rotor(&cmd, &d);
         assert!(o.status.success(), "{cmd:?}: {}", stderr(&o));
@@ -835,38 +706,17 @@ fn inertial_response_is_the_steady_state_of_rotor_simulate() {
         "none",
     ];
     sim.extend(set);
-    let o = rotor(&sim, &d);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let csv = std::fs::read_to_string(d.join("sim.csv")).expect("csv");
-    let mut lines = csv.lines();
-    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let col = |name: &str| head.iter().position(|h| *h == name).expect(name);
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
-        .collect();
-    let (cx, cy) = (col("dR_io_x'"), col("dR_io_y'"));
-    let (cbx, cby) = (col("dR_io_X"), col("dR_io_Y"));
+    ok(&rotor(&sim, &d));
+    let csv = Csv::read(&d.join("sim.csv"));
+    let rows = csv.numbers();
+    let (cx, cy) = (csv.col("dR_io_x'"), csv.col("dR_io_y'"));
+    let (cbx, cby) = (csv.col("dR_io_X"), csv.col("dR_io_Y"));
     // The equilibrium's separation, constant in the rotating frame.
     let (ex, ey) = (rows[0][cx], rows[0][cy]);
 
-    let mut resp = vec![
-        "response",
-        "--model",
-        "ggg-tilt",
-        "--spin",
-        "2",
-        "--input",
-        "a_x",
-        "--output",
-        "dR_io",
-        "--input-frame",
-        "inertial",
-        "--freq",
-        "0",
-        "--json",
-    ];
+    let mut resp = vec!["--input-frame", "inertial", "--freq", "0", "--json"];
     resp.extend(set);
-    let v = json(&rotor(&resp, &d));
+    let v = json(&rotor_with(&RESPONSE, &resp, &d));
     let terms = v["points"][0]["terms"].as_array().expect("terms").clone();
     let at = |t: f64| {
         let mut y = [0.0; 2];
@@ -919,18 +769,17 @@ fn campbell_modes_csv_has_a_whirl_and_a_label_per_tracked_mode() {
         ],
         &d,
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = std::fs::read_to_string(d.join("m.csv")).expect("modes csv");
-    let mut lines = text.lines();
-    let head: Vec<&str> = lines.next().expect("header").split(',').collect();
+    ok(&o);
+    let csv = Csv::read(&d.join("m.csv"));
+    let head = &csv.header;
     assert_eq!(head.len(), 1 + 2 * 12);
-    assert_eq!((head[1], head[13]), ("whirl_1", "label_1"));
-    for line in lines {
-        let f: Vec<&str> = line.split(',').collect();
+    assert_eq!((&*head[1], &*head[13]), ("whirl_1", "label_1"));
+    for f in &csv.rows {
+        let line = f.join(",");
         assert!(
             f[1..13]
                 .iter()
-                .all(|w| ["forward", "backward", "static", "image"].contains(w))
+                .all(|w| ["forward", "backward", "static", "image"].contains(&w.as_str()))
         );
         // Four of the twelve lines are the differential pair (and their mirrors).
         assert_eq!(
@@ -984,12 +833,7 @@ fn the_unstable_note_names_the_growing_whirl_by_its_line_in_the_laboratory() {
     // conjugate member, listed at 2ν_s − 0.089491 = 3.910509 Hz, is its
     // image and carries no motion there.
     let d = scratch("forced-unstable-note");
-    let o = rotor(
-        &[
-            "noise", "--model", "ggg-tilt", "--spin", "2", "--output", "dR_io", "--freq", "2",
-        ],
-        &d,
-    );
+    let o = rotor_with(&NOISE, &["--freq", "2"], &d);
     let note = stderr(&o);
     assert!(
         note.contains("a forward whirl at 0.089491 Hz in the laboratory"),
@@ -1031,21 +875,7 @@ fn plot_none_prints_the_table_and_writes_nothing() {
             "noise", "--model", "jeffcott", "--spin", "3", "--output", "r", "--freq", "1",
             "--plot", "none",
         ],
-        vec![
-            "cmrr",
-            "--model",
-            "ggg-tilt",
-            "--common",
-            "a_x",
-            "--differential",
-            "d_x",
-            "--output",
-            "dR_io",
-            "--spins",
-            "2",
-            "--plot",
-            "none",
-        ],
+        [&CMRR[..], &["--spins", "2", "--plot", "none"]].concat(),
     ] {
         let o = rotor(&args, &d);
         let out = String::from_utf8_lossy(&o.stdout).into_owned();

@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use std::io::Read;
 use std::path::Path;
 
-use common::cli::{rotor, scratch, stderr};
+use common::cli::{Csv, RESPONSE, names_in, ok, rotor, rotor_with, scratch};
 use npyz::NpyFile;
 
 /// Every array of an `.npz` file, as its shape and its `.npy` bytes.
@@ -48,24 +48,9 @@ fn words(a: &HashMap<String, Vec<u8>>, name: &str) -> Vec<String> {
         .expect("<U")
 }
 
-/// The CSV as columns of text, by header name.
+/// The CSV at `path` as columns of text, by header name.
 fn csv_columns(path: &Path) -> HashMap<String, Vec<String>> {
-    let text = std::fs::read_to_string(path).expect("csv written");
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let header: Vec<String> = lines
-        .next()
-        .expect("header")
-        .split(',')
-        .map(String::from)
-        .collect();
-    let mut cols: HashMap<String, Vec<String>> =
-        header.iter().map(|h| (h.clone(), vec![])).collect();
-    for line in lines {
-        for (h, v) in header.iter().zip(line.split(',')) {
-            cols.get_mut(h).expect("column").push(v.to_string());
-        }
-    }
-    cols
+    Csv::read(path).columns()
 }
 
 fn numbers(col: &[String]) -> Vec<u64> {
@@ -76,10 +61,6 @@ fn numbers(col: &[String]) -> Vec<u64> {
 
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
-}
-
-fn ok(o: &std::process::Output) {
-    assert!(o.status.success(), "{}", stderr(o));
 }
 
 #[test]
@@ -111,15 +92,6 @@ fn response_npz_holds_the_csv_numbers() {
 fn inertial_response_npz_has_one_row_per_term() {
     let d = scratch("npz-inertial");
     let args = [
-        "response",
-        "--model",
-        "ggg-tilt",
-        "--spin",
-        "2",
-        "--input",
-        "a_x",
-        "--output",
-        "dR_io",
         "--input-frame",
         "inertial",
         "--from",
@@ -133,7 +105,7 @@ fn inertial_response_npz_has_one_row_per_term() {
         "--npz",
         "r.npz",
     ];
-    ok(&rotor(&args, &d));
+    ok(&rotor_with(&RESPONSE, &args, &d));
     let a = arrays(&d.join("r.npz"));
     let c = csv_columns(&d.join("r.csv"));
     assert_eq!(words(&a, "term"), c["term"]);
@@ -152,23 +124,17 @@ fn campbell_npz_holds_the_csv_and_the_modes_csv_and_replaces_the_default_csv() {
         "campbell", "--model", "ggg", "--from", "0.01", "--to", "5", "--points", "120", "--plot",
         "none",
     ];
-    let with = |extra: &[&str]| -> Vec<String> {
-        sweep.iter().chain(extra).map(|s| s.to_string()).collect()
-    };
-    let run = |args: Vec<String>| {
-        ok(&rotor(
-            &args.iter().map(String::as_str).collect::<Vec<_>>(),
-            &d,
-        ))
-    };
-    run(with(&["--npz", "c.npz"]));
-    let mut files: Vec<String> = std::fs::read_dir(&d)
-        .expect("dir")
-        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    files.sort();
-    assert_eq!(files, ["c.npz"], "--npz alone writes no campbell.csv");
-    run(with(&["--csv", "c.csv", "--modes-csv", "m.csv"]));
+    ok(&rotor_with(&sweep, &["--npz", "c.npz"], &d));
+    assert_eq!(
+        names_in(&d),
+        ["c.npz"],
+        "--npz alone writes no campbell.csv"
+    );
+    ok(&rotor_with(
+        &sweep,
+        &["--csv", "c.csv", "--modes-csv", "m.csv"],
+        &d,
+    ));
     let a = arrays(&d.join("c.npz"));
     let c = csv_columns(&d.join("c.csv"));
     let m = csv_columns(&d.join("m.csv"));

@@ -8,21 +8,19 @@ use std::process::Output;
 
 mod common;
 
-use common::cli::{fails_saying, rotor, scratch, stderr};
+use common::cli::{fails_saying, names_in, read, rotor, rotor_with, scratch, stderr};
 
 const CAMPBELL: [&str; 9] = [
     "campbell", "--model", "jeffcott", "--from", "1", "--to", "60", "--points", "5",
 ];
 
 fn campbell(dir: &Path, extra: &[&str]) -> Output {
-    let mut args = CAMPBELL.to_vec();
-    args.extend_from_slice(extra);
-    rotor(&args, dir)
+    rotor_with(&CAMPBELL, extra, dir)
 }
 
 /// A small 2-D scan of the Jeffcott rotor (144 points, two blocks).
 fn scan(dir: &Path, extra: &[&str]) -> Output {
-    let mut args = vec![
+    let args = [
         "scan",
         "--model",
         "jeffcott",
@@ -33,21 +31,7 @@ fn scan(dir: &Path, extra: &[&str]) -> Output {
         "--grid",
         "eps=0.1:0.2:12",
     ];
-    args.extend_from_slice(extra);
-    rotor(&args, dir)
-}
-
-fn names_in(d: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(d)
-        .expect("dir")
-        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).expect("read")
+    rotor_with(&args, extra, dir)
 }
 
 /// A failed run whose message names `option` and `path`, in words.

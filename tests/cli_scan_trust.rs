@@ -12,11 +12,7 @@ use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use common::cli::{fails_saying, rotor, scratch, stderr};
-
-fn read(path: &Path) -> String {
-    std::fs::read_to_string(path).expect("read")
-}
+use common::cli::{fails_saying, ok, read, rotor, scratch, stderr};
 
 fn write(path: &Path, text: &str) {
     std::fs::write(path, text).expect("write");
@@ -47,11 +43,6 @@ fn rotor_within(args: &[&str], dir: &Path, secs: u64) -> Output {
         std::thread::sleep(Duration::from_millis(20));
     }
     child.wait_with_output().expect("output")
-}
-
-/// A successful run.
-fn ok(o: &Output) {
-    assert!(o.status.success(), "{}", stderr(o));
 }
 
 /// `text` with its line `n` (1-based) replaced by `line`.

@@ -2,17 +2,9 @@
 //! JSON in the order of `modes`, its derivatives agree with differences of
 //! `modes` runs, and bad options are refused by name.
 
-use serde_json::Value;
-
 mod common;
 
-use common::cli::{fails_saying, json, rotor, scratch, stderr};
-
-fn keys(v: &Value) -> Vec<String> {
-    let mut k: Vec<String> = v.as_object().expect("object").keys().cloned().collect();
-    k.sort();
-    k
-}
+use common::cli::{CMRR, Csv, fails_saying, json, keys, read, rotor, rotor_with, scratch, stderr};
 
 /// The modes' non-rotating frequencies from `rotor modes --json`.
 fn freqs(dir: &std::path::Path, set: &[String]) -> Vec<f64> {
@@ -182,25 +174,12 @@ fn sensitivity_table_is_sorted_by_influence_and_bad_options_are_named() {
     assert!(err.contains("--params nope") && err.contains("valid:") && err.contains("Lambda"));
 }
 
-/// A scan's data rows (after the two comment lines and the header).
-fn rows(text: &str) -> Vec<Vec<String>> {
-    text.lines()
-        .skip(3)
-        .map(|l| l.split(',').map(String::from).collect())
-        .collect()
-}
-
-fn read(path: &std::path::Path) -> String {
-    std::fs::read_to_string(path).expect("read")
-}
-
 const GRID: [&str; 4] = ["--grid", "Lambda=1:4:7", "--grid", "dL=-0.2:0:20"];
 
 fn scan(dir: &std::path::Path, extra: &[&str]) -> std::process::Output {
     let mut args = vec!["scan", "--model", "ggg-tilt", "--spin", "2"];
     args.extend(GRID);
-    args.extend(extra);
-    rotor(&args, dir)
+    rotor_with(&args, extra, dir)
 }
 
 #[test]
@@ -209,12 +188,11 @@ fn scan_rows_are_the_modes_of_each_point_and_shards_merge_to_the_whole() {
     let whole = scan(&dir, &["--csv", "whole.csv", "--jobs", "2"]);
     assert!(whole.status.success(), "{}", stderr(&whole));
     let text = read(&dir.join("whole.csv"));
-    let header: Vec<&str> = text.lines().nth(2).expect("header").split(',').collect();
+    let Csv { header, rows: data } = Csv::parse(&text);
     assert_eq!(header[..3], ["index", "Lambda", "dL"]);
     assert_eq!(header[3], "nu_1");
     assert_eq!(header[15], "re_1");
     assert_eq!(*header.last().expect("status"), "status");
-    let data = rows(&text);
     assert_eq!(data.len(), 140);
     // A block's first point (index 0) and points continued from their
     // neighbours agree with `rotor modes` at the same parameters.
@@ -509,12 +487,11 @@ fn one_row(dir: &std::path::Path, args: &[&str]) -> Vec<f64> {
     a.extend(args);
     let o = rotor(&a, dir);
     assert!(o.status.success(), "{}", stderr(&o));
-    let text = read(&dir.join("one.csv"));
-    let line = text.lines().last().expect("row");
-    assert!(line.ends_with(",ok"), "{line}");
-    line.split(',')
-        .skip(2)
-        .filter(|c| *c != "ok")
+    let csv = Csv::read(&dir.join("one.csv"));
+    let row = csv.rows.last().expect("row");
+    assert_eq!(row.last().map(String::as_str), Some("ok"), "{row:?}");
+    row[2..row.len() - 1]
+        .iter()
         .map(|c| c.parse().expect("number"))
         .collect()
 }
@@ -574,23 +551,7 @@ fn scan_analyses_agree_with_their_own_commands() {
             "dR_io",
         ],
     );
-    let v = json(&rotor(
-        &[
-            "cmrr",
-            "--model",
-            "ggg-tilt",
-            "--common",
-            "a_x",
-            "--differential",
-            "d_x",
-            "--output",
-            "dR_io",
-            "--spins",
-            "2",
-            "--json",
-        ],
-        &dir,
-    ));
+    let v = json(&rotor_with(&CMRR, &["--spins", "2", "--json"], &dir));
     assert!(close(
         row[0],
         v["points"][0]["cmrr"].as_f64().expect("cmrr")
@@ -638,15 +599,7 @@ fn scan_analyses_agree_with_their_own_commands() {
         &dir,
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let sc = read(&dir.join("s.csv"));
-    let at2: Vec<f64> = sc
-        .lines()
-        .nth(1)
-        .expect("row")
-        .split(',')
-        .skip(1)
-        .map(|c| c.parse().expect("n"))
-        .collect();
+    let at2 = Csv::read(&dir.join("s.csv")).numbers()[0][1..].to_vec();
     assert_eq!(row.len(), at2.len());
     assert!(
         row.iter().zip(&at2).all(|(a, b)| close(*a, *b)),

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{fails_saying, json, rotor, scratch, stderr, stdout};
+use common::cli::{NOISE, fails_saying, json, rotor, rotor_with, scratch, stderr, stdout};
 
 #[test]
 fn negative_values_are_taken_as_values() {
@@ -1062,22 +1062,7 @@ fn count_options_take_bad_values_as_values_and_say_why() {
 #[test]
 fn a_bad_noise_component_is_said_before_any_note() {
     let d = scratch("trust-noise-component");
-    let o = rotor(
-        &[
-            "noise",
-            "--model",
-            "ggg-tilt",
-            "--spin",
-            "2",
-            "--output",
-            "dR_io",
-            "--component",
-            "q",
-            "--freq",
-            "1",
-        ],
-        &d,
-    );
+    let o = rotor_with(&NOISE, &["--component", "q", "--freq", "1"], &d);
     fails_saying(&o, "--component q: output dR_io has the components x, y, z");
     assert!(!stderr(&o).contains("note:"), "{}", stderr(&o));
 }

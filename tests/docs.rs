@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::cli::{rotor, scratch, stdout};
+use common::cli::{Csv, rotor, scratch, stdout};
 use common::{equilibrium, modes, params, rel};
 
 use std::f64::consts::PI;
@@ -427,38 +427,26 @@ fn howto_scan_gives_the_differential_frequencies_quoted() {
         ],
         &dir,
     ));
-    let text = std::fs::read_to_string(dir.join("d.csv")).expect("csv");
-    let rows: Vec<Vec<f64>> = text
-        .lines()
-        .skip(3)
-        .map(|l| {
-            l.split(',')
-                .take(11)
-                .map(|c| c.parse().expect("number"))
-                .collect()
-        })
-        .collect();
-    assert_eq!(rows.len(), 31 * 41);
+    let csv = Csv::read(&dir.join("d.csv"));
+    let (lambdas, dls) = (csv.values("Lambda"), csv.values("dL"));
+    let (nu7, nu8) = (csv.values("nu_7"), csv.values("nu_8"));
+    assert_eq!(csv.rows.len(), 31 * 41);
     // (Λ, ΔL, ν_8 as quoted, ν_7 at Λ = 1 and at Λ = 4 equal: X′ only).
-    for (index, lambda, dl, nu8) in [
+    for (index, lambda, dl, want) in [
         (0, 1.0, -0.2, 0.0979),
         (1230, 4.0, -0.2, 0.1103),
         (40, 1.0, 0.0, 0.0510),
         (1270, 4.0, 0.0, 0.0721),
     ] {
-        let r = &rows[index];
-        assert_eq!((r[1], r[2]), (lambda, dl));
+        assert_eq!((lambdas[index], dls[index]), (lambda, dl));
         assert!(
-            (r[10] - nu8).abs() < 5e-5,
+            (nu8[index] - want).abs() < 5e-5,
             "ν_8 at Λ = {lambda}, ΔL = {dl}: {}",
-            r[10]
+            nu8[index]
         );
     }
     for k in 0..41 {
-        assert!(
-            rel(rows[k][9], rows[1230 + k][9]) < 1e-9,
-            "ν_7 depends on ΔL alone"
-        );
+        assert!(rel(nu7[k], nu7[1230 + k]) < 1e-9, "ν_7 depends on ΔL alone");
     }
 }
 
@@ -822,19 +810,7 @@ fn cmrr_scan(dir: &Path, grids: &[&str]) -> Vec<f64> {
         "s.csv",
     ]);
     stdout(&rotor(&args, dir));
-    let text = std::fs::read_to_string(dir.join("s.csv")).expect("csv");
-    let head: Vec<&str> = text.lines().nth(2).expect("header").split(',').collect();
-    let col = head.iter().position(|h| *h == "cmrr").expect("cmrr column");
-    text.lines()
-        .skip(3)
-        .map(|l| {
-            l.split(',')
-                .nth(col)
-                .expect("cmrr")
-                .parse()
-                .expect("number")
-        })
-        .collect()
+    Csv::read(&dir.join("s.csv")).values("cmrr")
 }
 
 #[test]
