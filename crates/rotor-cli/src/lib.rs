@@ -19,7 +19,7 @@ mod npz;
 mod output;
 mod plot;
 pub mod registry;
-pub mod report;
+mod report;
 mod signals;
 mod sweep;
 

@@ -171,11 +171,6 @@ impl Request {
         });
     }
 
-    /// Whether any file is written (then the text is not printed).
-    pub fn writes_files(&self) -> bool {
-        !self.files.is_empty()
-    }
-
     /// Whether the figure `which` is drawn (what only it shows need not be
     /// computed otherwise).
     pub fn draws(&self, which: Figure) -> bool {
