@@ -103,7 +103,7 @@ enum Contents {
     Moved(std::path::PathBuf),
 }
 
-struct Planned {
+struct PlannedFile {
     id: OutputId,
     contents: Contents,
     /// The path as given, for the note that names the files written.
@@ -116,7 +116,7 @@ struct Planned {
 pub struct Request {
     json: bool,
     outputs: Outputs,
-    files: Vec<Planned>,
+    files: Vec<PlannedFile>,
 }
 
 impl Request {
@@ -164,7 +164,7 @@ impl Request {
     }
 
     fn push(&mut self, id: OutputId, contents: Contents, path: &Path) {
-        self.files.push(Planned {
+        self.files.push(PlannedFile {
             id,
             contents,
             name: path.display().to_string(),
@@ -219,7 +219,7 @@ pub fn emit(report: &dyn Report, request: Request) -> Result<()> {
 
 /// Stage every planned file: the tables (and moved files) in order, while
 /// the figures are drawn beside them, then the figures in order.
-fn stage(report: &dyn Report, outputs: &mut Outputs, files: &[Planned]) -> Result<()> {
+fn stage(report: &dyn Report, outputs: &mut Outputs, files: &[PlannedFile]) -> Result<()> {
     let figures: Vec<(OutputId, Figure, Format)> = files
         .iter()
         .filter_map(|p| match p.contents {

@@ -107,14 +107,8 @@ pub fn run(a: CmrrArgs) -> Result<()> {
     let minima = if a.spins.is_some() {
         Vec::new()
     } else {
-        rotor_sim::cmrr_minima(l.model.as_ref(), &l.params, &setup, &sweep, MINIMUM_TOL_HZ)
+        smooth_minima(&l, &setup, &sweep)
     };
-    for skipped in minima.iter().filter_map(|m| m.as_ref().err()) {
-        eprintln!(
-            "note: the CMRR's lowest grid point between {} and {} Hz is not a smooth minimum: {}",
-            skipped.between.0, skipped.between.1, skipped.reason
-        );
-    }
     let crossings = if request.draws(Figure::Plot) {
         mode_crossings(&l, &spins, &setup.signal)
     } else {
@@ -128,10 +122,33 @@ pub fn run(a: CmrrArgs) -> Result<()> {
         signal: setup.signal,
         spins,
         sweep,
-        minima: minima.into_iter().filter_map(Result::ok).collect(),
+        minima,
         crossings,
     };
     emit(&report, request)
+}
+
+/// The sweep's refined minima, where they are smooth; a note on stderr for
+/// each lowest grid point that is not (at a critical speed).
+fn smooth_minima(
+    l: &Loaded,
+    setup: &rotor_sim::CmrrSetup,
+    sweep: &[Result<CmrrPoint, SimError>],
+) -> Vec<CmrrPoint> {
+    let minima = rotor_sim::cmrr_minima(l.model.as_ref(), &l.params, setup, sweep, MINIMUM_TOL_HZ);
+    minima
+        .into_iter()
+        .filter_map(|m| {
+            m.map_err(|skipped| {
+                eprintln!(
+                    "note: the CMRR's lowest grid point between {} and {} Hz is not a smooth \
+                     minimum: {}",
+                    skipped.between.0, skipped.between.1, skipped.reason
+                )
+            })
+            .ok()
+        })
+        .collect()
 }
 
 /// The common-mode rejection over a sweep of spins.
