@@ -31,6 +31,21 @@ pub struct SweepArgs {
 /// 6-coordinate GGG model, so 0.8 GB at the limit).
 pub const MAX_POINTS: usize = 100_000;
 
+/// Check an instability search's `--step` over `from..to` for a model of
+/// `n` coordinates: a positive number of Hz, and not so fine that the
+/// search would take more steps than it allows.
+pub fn check_step(from: f64, to: f64, step: f64, n: usize) -> Result<()> {
+    if !(step > 0.0 && step.is_finite()) {
+        bail!(
+            "--step {}: the scan step must be a positive number of Hz",
+            Num(step)
+        );
+    }
+    rotor_sim::stability::scan_steps(from, to, step, n)
+        .map(drop)
+        .map_err(|e| anyhow::anyhow!("--step {}: {}", Num(step), crate::forced::plain(&e)))
+}
+
 /// Check a spin range given by `--from` and `--to`: both finite, `from <
 /// to`, and the width itself finite.
 pub fn check_range(from: f64, to: f64) -> Result<()> {

@@ -10,7 +10,7 @@ use serde_json::{Value, json};
 use crate::args::{Ends, JsonOption, Range};
 use crate::load::{Loaded, ModelArgs, hint_for, load};
 use crate::report::{Report, Request, emit};
-use crate::sweep::{Spins, check_failures, check_range, spinner};
+use crate::sweep::{Spins, check_failures, check_range, check_step, spinner};
 
 #[derive(Debug, Args)]
 pub struct InstabilityArgs {
@@ -61,14 +61,7 @@ pub fn run(a: InstabilityArgs) -> Result<()> {
     let step = a.step;
     let mut l = load(&a.model)?;
     check_range(from, to)?;
-    if !(step > 0.0 && step.is_finite()) {
-        bail!(
-            "--step {}: the scan step must be a positive number of Hz",
-            Num(step)
-        );
-    }
-    rotor_sim::stability::scan_steps(from, to, step, l.model.info().n())
-        .map_err(|e| anyhow!("--step {}: {}", Num(step), crate::forced::plain(&e)))?;
+    check_step(from, to, step, l.model.info().n())?;
     let info = l.model.info().clone();
     let switched = if a.undamped {
         switch_damping_off(&mut l, &a.model, [0.5 * (from + to), to])?

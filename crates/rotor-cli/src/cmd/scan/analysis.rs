@@ -50,14 +50,7 @@ pub(super) fn analysis_of(a: &ScanArgs, l: &Loaded) -> Result<(Analysis, String)
             let (from, to) = (a.range.from.unwrap_or(0.05), a.range.to.unwrap_or(4.0));
             let step = a.step.unwrap_or(1e-3);
             crate::sweep::check_range(from, to)?;
-            if !(step > 0.0 && step.is_finite()) {
-                bail!(
-                    "--step {}: the scan step must be a positive number of Hz",
-                    Num(step)
-                );
-            }
-            rotor_sim::stability::scan_steps(from, to, step, l.model.info().n())
-                .map_err(|e| anyhow!("--step {}: {}", Num(step), crate::forced::plain(&e)))?;
+            crate::sweep::check_step(from, to, step, l.model.info().n())?;
             (
                 Analysis::Instability {
                     from_hz: from,
