@@ -26,22 +26,20 @@ pub(super) fn ticker(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
         if v.abs() <= zero {
             return "0".into();
         }
-        if (1e-2..1e5).contains(&big) {
-            let s = format!("{v:.4}");
-            return s.trim_end_matches('0').trim_end_matches('.').to_string();
-        }
-        let s = format!("{v:.2e}");
-        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
-        let m = m.trim_end_matches('0').trim_end_matches('.');
-        format!("{m}e{e}")
+        label(v, (1e-2..1e5).contains(&big))
     }
 }
 
 /// Tick labels for a log axis: each value on its own, plain decimals from
 /// 0.01 to 1e5, a short mantissa and exponent otherwise (`1e-8`).
 pub(super) fn log_ticker(v: &f64) -> String {
-    let v = *v;
-    if (1e-2..1e5).contains(&v.abs()) {
+    label(*v, (1e-2..1e5).contains(&v.abs()))
+}
+
+/// `v` as a tick label: a plain decimal of at most four places (`plain`),
+/// or a mantissa of at most two and the exponent; no trailing zeros.
+fn label(v: f64, plain: bool) -> String {
+    if plain {
         let s = format!("{v:.4}");
         return s.trim_end_matches('0').trim_end_matches('.').to_string();
     }
