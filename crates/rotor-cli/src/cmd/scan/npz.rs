@@ -19,31 +19,34 @@ pub(super) fn write(
     columns: &[String],
     file: &mut crate::output::Staged<'_>,
 ) -> io::Result<()> {
-    let mut rows: Vec<Vec<&str>> = Vec::new();
+    // Each row's numbers once, in one table (rows × width, row-major).
+    let width = 1 + grid.axes.len() + columns.len();
+    let mut table: Vec<f64> = Vec::new();
     let mut status = Vec::new();
     for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
         let (values, s) = split_status(line).map_err(io::Error::other)?;
-        rows.push(values.split(',').collect());
+        let start = table.len();
+        let cells = values.split(',').take(width);
+        table.extend(cells.map(|v| v.parse().unwrap_or(f64::NAN)));
+        table.resize(start + width, f64::NAN);
         status.push(match s {
             Status::Ok => "ok".to_string(),
             Status::Incomplete(why) | Status::Failed(why) => why,
         });
     }
-    let n = rows.len();
-    let cell = |r: &Vec<&str>, c: usize| -> f64 {
-        r.get(c).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)
-    };
+    let n = status.len();
+    let column = |c: usize| table.iter().skip(c).step_by(width).copied();
     let mut npz = Npz::new(file);
-    npz.real("index", &[n], rows.iter().map(|r| cell(r, 0)))?;
+    npz.real("index", &[n], column(0))?;
     for (a, axis) in grid.axes.iter().enumerate() {
-        npz.real(&axis.name, &[n], rows.iter().map(|r| cell(r, 1 + a)))?;
+        npz.real(&axis.name, &[n], column(1 + a))?;
     }
     let first = 1 + grid.axes.len();
     for (name, cols) in numbered(columns) {
         let k = cols.len();
-        let values = rows
-            .iter()
-            .flat_map(|r| cols.clone().map(move |c| cell(r, first + c)));
+        let values = table
+            .chunks_exact(width)
+            .flat_map(|r| r[first + cols.start..first + cols.end].iter().copied());
         let shape = if k == 1 { vec![n] } else { vec![n, k] };
         npz.real(&name, &shape, values)?;
     }
