@@ -28,10 +28,9 @@ pub fn write_short<W: fmt::Write>(out: &mut W, v: f64) -> fmt::Result {
     }
     let mut zmij = zmij::Buffer::new();
     let text = zmij.format_finite(v);
-    let form = form(text.as_bytes());
-    if let Form::Shortest = form {
+    let Some(rewrite) = rewrite(text.as_bytes()) else {
         return out.write_str(text);
-    }
+    };
     let mut line = Line {
         buf: [0; 32],
         len: 0,
@@ -39,10 +38,9 @@ pub fn write_short<W: fmt::Write>(out: &mut W, v: f64) -> fmt::Result {
     if v.is_sign_negative() {
         line.push(b'-');
     }
-    match form {
-        Form::Shortest => {}
-        Form::Exponent { digits, exp } => line.exponent(digits, exp),
-        Form::Other => {
+    match rewrite {
+        Rewrite::Exponent { digits, exp } => line.exponent(digits, exp),
+        Rewrite::Digits => {
             let d = Digits::read(text.as_bytes());
             let digits = &d.buf[..d.len];
             let (nd, exp) = (d.len as i32, d.exp);
@@ -74,45 +72,40 @@ pub fn write_short<W: fmt::Write>(out: &mut W, v: f64) -> fmt::Result {
     out.write_str(line.as_str())
 }
 
-/// How the text `zmij` writes becomes the form above.
-enum Form<'a> {
-    /// It is that form already, as it is for most numbers: an exponent form
-    /// below 1e-5, where it is always the shorter; a plain decimal with
-    /// digits on both sides of the point, shorter than any exponent form;
-    /// and `0.00ddd` where that is not longer than `d.dde-3`.
-    Shortest,
+/// How the text `zmij` writes is made the form above, when it is not that
+/// form already.
+enum Rewrite<'a> {
     /// `0.00ddd` whose exponent form is shorter: its significant digits
     /// `ddd` and the exponent of the first.
     Exponent { digits: &'a [u8], exp: i32 },
-    /// Anything else: integers (`1000.0`), exponents above 1e15 (`1e+16`).
-    Other,
+    /// Anything else: integers (`1000.0`), exponents above 1e15 (`1e+16`):
+    /// its digits read in full.
+    Digits,
 }
 
-fn form(text: &[u8]) -> Form<'_> {
+/// `None` when the text `zmij` writes is already the form above, as it is
+/// for most numbers: an exponent form below 1e-5, where it is always the
+/// shorter; a plain decimal with digits on both sides of the point, shorter
+/// than any exponent form; and `0.00ddd` where that is not longer than
+/// `d.dde-3`. Otherwise how to make it so.
+fn rewrite(text: &[u8]) -> Option<Rewrite<'_>> {
     let t = text.strip_prefix(b"-").unwrap_or(text);
     // An exponent is at most `e-324`: its `e` is among the last 5 bytes.
     let tail = &t[t.len().saturating_sub(5)..];
     if let Some(e) = tail.iter().position(|&b| b == b'e') {
-        return if tail.get(e + 1) == Some(&b'-') {
-            Form::Shortest
-        } else {
-            Form::Other
-        };
+        return (tail.get(e + 1) != Some(&b'-')).then_some(Rewrite::Digits);
     }
     if t.ends_with(b".0") {
-        return Form::Other;
+        return Some(Rewrite::Digits);
     }
     match t.strip_prefix(b"0.") {
-        None => Form::Shortest,
+        None => None,
         Some(frac) => {
             let zeros = frac.iter().take_while(|&&b| b == b'0').count();
             let digits = &frac[zeros..];
             let exp = -(zeros as i32) - 1;
-            if t.len() as i32 <= exponent_len(digits.len() as i32, exp) {
-                Form::Shortest
-            } else {
-                Form::Exponent { digits, exp }
-            }
+            (t.len() as i32 > exponent_len(digits.len() as i32, exp))
+                .then_some(Rewrite::Exponent { digits, exp })
         }
     }
 }
