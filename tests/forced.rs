@@ -519,3 +519,28 @@ fn an_active_force_has_no_thermal_noise_and_a_force_pair_is_one_source() {
         assert!((x - y).abs() <= 1e-12 * y.abs().max(1e-300), "{x} vs {y}");
     }
 }
+
+/// `frequency_response` (four frequencies side by side) gives, at every
+/// frequency, the bits of `transfer` at that frequency alone, also for a
+/// count of frequencies that leaves the last four partly empty; with no
+/// outputs it still has one (empty) block per frequency.
+#[test]
+fn frequency_response_is_transfer_at_each_frequency_to_the_bit() {
+    let m = rotor::bundled_model("ggg-tilt").expect("ggg-tilt");
+    let p = m.info().default_params();
+    let pl = plant(m.as_ref(), &p, 2.0, &["a_x", "d_x"], &["dR_io"]);
+    let freqs: Vec<f64> = (0..7).map(|k| 0.03 * 2f64.powi(k)).collect();
+    let h = pl.frequency_response(&freqs).expect("H");
+    assert_eq!((h.len(), h.width()), (freqs.len(), 3 * 2));
+    let bits = |v: &[c64]| -> Vec<(u64, u64)> {
+        v.iter().map(|z| (z.re.to_bits(), z.im.to_bits())).collect()
+    };
+    for (k, f) in freqs.iter().enumerate() {
+        let one = pl.transfer(*f).expect("H at one frequency");
+        assert_eq!(bits(h.at(k)), bits(&one), "f = {f}");
+    }
+    let none = plant(m.as_ref(), &p, 2.0, &["a_x"], &[]);
+    let h = none.frequency_response(&freqs).expect("H");
+    assert_eq!((h.len(), h.width()), (freqs.len(), 0));
+    assert!(h.iter().all(|b| b.is_empty()) && h.iter().count() == freqs.len());
+}

@@ -179,7 +179,11 @@ impl Plant {
                 self.outputs_of(&x, &mut values);
             }
         }
-        Ok(FrequencyResponse { width, values })
+        Ok(FrequencyResponse {
+            len: freqs_hz.len(),
+            width,
+            values,
+        })
     }
 }
 
@@ -187,6 +191,8 @@ impl Plant {
 /// outputs × inputs block (row-major), the blocks one after another.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrequencyResponse {
+    /// The frequencies (kept: with no inputs or outputs the blocks are empty).
+    len: usize,
     width: usize,
     values: Vec<c64>,
 }
@@ -194,12 +200,12 @@ pub struct FrequencyResponse {
 impl FrequencyResponse {
     /// The number of frequencies.
     pub fn len(&self) -> usize {
-        self.values.len().checked_div(self.width).unwrap_or(0)
+        self.len
     }
 
     /// Whether there are no frequencies.
     pub fn is_empty(&self) -> bool {
-        self.values.is_empty()
+        self.len == 0
     }
 
     /// The entries of one block: outputs × inputs.
