@@ -7,7 +7,9 @@ use std::collections::HashMap;
 use std::io::Read;
 use std::path::Path;
 
-use common::cli::{Csv, RESPONSE, names_in, ok, rotor, rotor_with, scratch};
+use common::cli::{
+    Csv, RESPONSE, fails_saying, names_in, ok, read, rotor, rotor_with, scratch, stderr,
+};
 use npyz::NpyFile;
 
 /// Every array of an `.npz` file, as its shape and its `.npy` bytes.
@@ -270,4 +272,93 @@ fn scan_npz_holds_the_csv_columns_numbered_ones_as_one_array() {
             }
         }
     }
+}
+
+/// A scan asked only for `--npz` keeps its record in binary (`FILE.part`
+/// as it goes) and writes no CSV; an interrupted one resumes from that
+/// record to the same file, and a record that is not this scan's, or not
+/// as `rotor scan` writes it, is refused.
+#[test]
+fn an_npz_scan_keeps_a_binary_record_that_resume_continues() {
+    let d = scratch("npz-scan-record");
+    // eps = 0 makes some points singular: failed rows, or with --strict
+    // the end of the run (after the chunk that holds the first of them).
+    let scan = |extra: &[&str]| {
+        let base = [
+            "scan",
+            "--model",
+            "ggg",
+            "--spin",
+            "2",
+            "--grid",
+            "eps=1e-3,0",
+            "--grid",
+            "dL=-0.2:0:100",
+        ];
+        rotor_with(&base, extra, &d)
+    };
+    ok(&scan(&["--npz", "full.npz"]));
+    ok(&scan(&["--csv", "both.csv", "--npz", "both.npz"]));
+    let full = std::fs::read(d.join("full.npz")).expect("full.npz");
+    assert_eq!(full, std::fs::read(d.join("both.npz")).expect("both.npz"));
+    assert!(!d.join("scan.csv").exists() && !d.join("full.npz.part").exists());
+    // Interrupted: --strict stops the run; its rows are in the record.
+    let o = scan(&["--npz", "r.npz", "--strict"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("the rows so far are in r.npz.part"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!d.join("r.npz").exists());
+    let part = std::fs::read(d.join("r.npz.part")).expect("r.npz.part");
+    ok(&scan(&["--npz", "r.npz", "--resume"]));
+    assert_eq!(std::fs::read(d.join("r.npz")).expect("r.npz"), full);
+    assert!(!d.join("r.npz.part").exists());
+    // The first lines, then rows of 8 + 8 × 26 bytes and a status.
+    let body = part
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| **b == b'\n')
+        .nth(3)
+        .expect("four first lines")
+        .0
+        + 1;
+    let head = std::str::from_utf8(&part[..body]).expect("text lines");
+    assert!(
+        head.lines().nth(3).unwrap().starts_with("# rows in binary"),
+        "{head}"
+    );
+    // A torn record: cut inside row 100.
+    let mut at = body;
+    for _ in 0..100 {
+        at += 8 + 8 * 26;
+        at += match part[at] {
+            0 => 1,
+            _ => 5 + u32::from_le_bytes(part[at + 1..at + 5].try_into().unwrap()) as usize,
+        };
+    }
+    std::fs::write(d.join("t.npz.part"), &part[..at + 20]).expect("write");
+    ok(&scan(&["--npz", "t.npz", "--resume"]));
+    assert_eq!(std::fs::read(d.join("t.npz")).expect("t.npz"), full);
+    // A grid value that is not its point's: row 3's dL (its third number).
+    let mut bad = part.clone();
+    let third = body + 2 * (8 + 8 * 26 + 1) + 16;
+    bad[third..third + 8].copy_from_slice(&0.5f64.to_le_bytes());
+    std::fs::write(d.join("b.npz.part"), &bad).expect("write");
+    fails_saying(
+        &scan(&["--npz", "b.npz", "--resume"]),
+        &format!(
+            "--resume: b.npz.part:row 3 (byte {}): dL is 0.5 where grid point 2 has dL = -0.19",
+            body + 2 * (8 + 8 * 26 + 1)
+        ),
+    );
+    assert!(!d.join("b.npz").exists());
+    // A CSV record where the binary one is: not this scan's.
+    let csv = read(&d.join("both.csv"));
+    std::fs::write(d.join("c.npz.part"), csv).expect("write");
+    fails_saying(
+        &scan(&["--npz", "c.npz", "--resume"]),
+        "--resume: c.npz.part is not this scan's partial file",
+    );
 }

@@ -25,7 +25,7 @@
 //! closed pipe ends the run quietly with 141).
 
 use std::io::{self, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow, bail};
 use serde_json::Value;
@@ -100,7 +100,7 @@ enum Contents {
     Figure(Figure, Format),
     /// A complete file, staged as a second name of it and removed once the
     /// outputs are committed (`rotor scan`'s `FILE.part`).
-    Moved(std::path::PathBuf),
+    Moved(PathBuf),
 }
 
 struct PlannedFile {
@@ -117,6 +117,9 @@ pub struct Request {
     json: bool,
     outputs: Outputs,
     files: Vec<PlannedFile>,
+    /// The run's own files that the outputs replace, removed once they are
+    /// committed.
+    spent: Vec<PathBuf>,
 }
 
 impl Request {
@@ -126,6 +129,7 @@ impl Request {
             json,
             outputs,
             files: Vec::new(),
+            spent: Vec::new(),
         }
     }
 
@@ -160,6 +164,13 @@ impl Request {
     /// place with the others and then removed.
     pub fn moved(mut self, id: OutputId, src: &Path, path: &Path) -> Request {
         self.push(id, Contents::Moved(src.to_path_buf()), path);
+        self.spent(src)
+    }
+
+    /// The run's own file `src` (`rotor scan`'s `FILE.part`), which the
+    /// outputs replace: removed once they are committed.
+    pub fn spent(mut self, src: &Path) -> Request {
+        self.spent.push(src.to_path_buf());
         self
     }
 
@@ -186,6 +197,7 @@ pub fn emit(report: &dyn Report, request: Request) -> Result<()> {
         json,
         mut outputs,
         files,
+        spent,
     } = request;
     if json {
         crate::capture::json(report.json())?;
@@ -195,16 +207,14 @@ pub fn emit(report: &dyn Report, request: Request) -> Result<()> {
         print(|out| report.text(out))?;
     }
     outputs.commit()?;
-    for p in &files {
-        if let Contents::Moved(src) = &p.contents {
-            std::fs::remove_file(src).map_err(|e| {
-                anyhow!(
-                    "cannot remove {}: {}",
-                    src.display(),
-                    crate::output::io_words(&e)
-                )
-            })?;
-        }
+    for src in &spent {
+        std::fs::remove_file(src).map_err(|e| {
+            anyhow!(
+                "cannot remove {}: {}",
+                src.display(),
+                crate::output::io_words(&e)
+            )
+        })?;
     }
     if json {
         return Ok(());

@@ -476,7 +476,7 @@ pub(super) fn vet(o: &mut Outcome, cells: &[Cell], columns: &[String]) {
 /// One row, with a newline. A failure's values are empty cells and its
 /// status the reason; an incomplete point has its values and says what is
 /// missing (quoted as CSV quotes: commas and quotes escaped, line breaks
-/// and other control characters as spaces).
+/// and other control characters as spaces: [`plain_reason`]).
 pub(super) fn row(out: &mut String, grid: &Grid, ncols: usize, o: &Outcome) {
     out.push_str(&o.index.to_string());
     csv::push_fields(out, grid.point(o.index));
@@ -501,16 +501,18 @@ pub(super) fn row(out: &mut String, grid: &Grid, ncols: usize, o: &Outcome) {
         None => out.push_str(",ok\n"),
         Some(why) => {
             out.push_str(",\"");
-            for c in why.chars() {
-                match c {
-                    '"' => out.push_str("\"\""),
-                    c if c.is_control() => out.push(' '),
-                    c => out.push(c),
-                }
-            }
+            out.push_str(&plain_reason(why).replace('"', "\"\""));
             out.push_str("\"\n");
         }
     }
+}
+
+/// A reason as a row holds it: line breaks and other control characters
+/// as spaces.
+pub(super) fn plain_reason(why: &str) -> String {
+    why.chars()
+        .map(|c| if c.is_control() { ' ' } else { c })
+        .collect()
 }
 
 /// The value columns of a header that should be `index`, the grid's

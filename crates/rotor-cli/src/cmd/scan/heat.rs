@@ -1,5 +1,6 @@
 //! The scan's heat map (`--plot`): a column of a 2-D grid as colours.
 
+use super::table::Points;
 use crate::plot;
 use anyhow::{Result, anyhow, bail};
 use rotor_sim::scan::Grid;
@@ -57,24 +58,6 @@ pub(super) fn heat_plan(
     Ok(Some((path.to_path_buf(), format, c)))
 }
 
-/// `(index, value)` of one column of a scan CSV's rows (a failed point or
-/// an empty cell: NaN).
-pub(super) fn column_of(text: &str, col: usize) -> Vec<(usize, f64)> {
-    text.lines()
-        .filter(|l| !l.starts_with('#'))
-        .skip(1)
-        .filter_map(|l| {
-            let index = l.split(',').next()?.parse().ok()?;
-            let v = l
-                .split(',')
-                .nth(col)
-                .and_then(|c| c.parse().ok())
-                .unwrap_or(f64::NAN);
-            Some((index, v))
-        })
-        .collect()
-}
-
 /// A line of a file as a message shows it: at most 300 characters.
 pub(super) fn clipped(line: &str) -> String {
     const MAX: usize = 300;
@@ -84,18 +67,20 @@ pub(super) fn clipped(line: &str) -> String {
     }
 }
 
-/// The heat map of a 2-D grid: the first axis across, the second up.
+/// The heat map of a 2-D grid, of the column `c` of `points` (named
+/// `column`): the first axis across, the second up.
 pub(super) fn heat_map(
     grid: &Grid,
     column: &str,
-    values: &[(usize, f64)],
+    points: &Points,
+    c: usize,
     format: plot::Format,
     model: &str,
 ) -> Result<Vec<u8>> {
     let (x, y) = (&grid.axes[0], &grid.axes[1]);
     let mut z = vec![f64::NAN; x.values.len() * y.values.len()];
-    for &(i, v) in values {
-        if let Some(slot) = z.get_mut(i) {
+    for (i, v) in points.column(0).zip(points.column(c)) {
+        if let Some(slot) = z.get_mut(i as usize) {
             *slot = v;
         }
     }

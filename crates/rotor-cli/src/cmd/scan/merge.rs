@@ -2,8 +2,9 @@
 
 use super::form::{cells_of, columns_of_header, parse_definition, plain_usize};
 use super::grid::{AxisSpec, check_cost};
-use super::heat::{clipped, column_of, heat_map, heat_plan};
+use super::heat::{clipped, heat_map, heat_plan};
 use super::partial::{Rows, read_scan_csv};
+use super::table::Points;
 use super::{MAGIC, MAX_CSV, ScanMergeArgs};
 use crate::forced::plain;
 use crate::output::Outputs;
@@ -183,8 +184,18 @@ impl Report for Merged {
         let Some(c) = self.color else {
             bail!("--plot: no column to draw");
         };
-        let values = column_of(&self.text, self.grid.axes.len() + 1 + c);
-        heat_map(&self.grid, &self.columns[c], &values, format, &self.model)
+        let width = 1 + self.grid.axes.len() + self.columns.len();
+        let column = self.grid.axes.len() + 1 + c;
+        let points = Points::from_csv(&self.text, width, Some(column))
+            .map_err(|why| anyhow!("--plot: {why}"))?;
+        heat_map(
+            &self.grid,
+            &self.columns[c],
+            &points,
+            column,
+            format,
+            &self.model,
+        )
     }
 
     fn closing(&self, out: &mut dyn Write) -> io::Result<()> {

@@ -10,9 +10,11 @@
 //! header and one row per grid point: `index`, the grid parameters, the
 //! analysis's values and `status` (`ok`, or why the point failed). Rows are
 //! written to `FILE.part` as they complete; the file is renamed to `FILE`
-//! when the shard is complete. Every row read back (by `--resume` and
-//! `scan-merge`) is checked against the definition: its index, its grid
-//! values, what its values and status can be.
+//! when the shard is complete. A scan asked only for `--npz` keeps the
+//! same rows in binary (`record`) in `NPZ.part`, which the `.npz` replaces.
+//! Every row read back (by `--resume` and `scan-merge`) is checked against
+//! the definition: its index, its grid values, what its values and status
+//! can be.
 
 mod analysis;
 mod form;
@@ -22,6 +24,8 @@ mod merge;
 mod npz;
 pub use merge::merge;
 mod partial;
+mod record;
+mod table;
 
 use crate::args::{Ends, Range};
 use crate::forced::{SignalArg, plain};
@@ -32,16 +36,17 @@ use crate::report::{Figure, Report, Request, Table, emit};
 use analysis::{analysis_name, analysis_of};
 use anyhow::{Result, anyhow, bail};
 use clap::{Args, ValueEnum};
-use form::{Cell, cells_of, check_names, definition, header, row, vet};
+use form::{Cell, cells_of, check_names, definition, header, vet};
 use grid::{check_cost, grid_of_specs, grid_points, parse_shard, specs_of_args};
-use heat::{column_of, heat_map, heat_plan};
+use heat::{heat_map, heat_plan};
 use rotor_sim::scan::{Analysis, Grid};
 use rotor_sim::{Model, Num};
 use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
-use partial::{Resumed, Rows, open_partial, part_path, read_scan_csv};
+use partial::{Form, Record, Resumed, Rows, open_partial};
+use table::Points;
 
 /// The analyses a scan can run at each point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -94,12 +99,15 @@ pub struct ScanArgs {
     /// alone, at f = ν_s).
     #[arg(long, value_enum)]
     pub signal: Option<SignalArg>,
-    /// CSV output (rows go to FILE.part as they complete).
-    #[arg(long, value_name = "FILE", default_value = "scan.csv")]
-    pub csv: PathBuf,
-    /// Also a NumPy file (.npz, for numpy.load) of the finished CSV's columns: index, the
-    /// grid parameters, the analysis's columns (nu_1…nu_k as one array nu, points × k; an
-    /// empty cell as NaN) and status.
+    /// CSV output, the scan's record: rows go to FILE.part as they complete
+    /// (what --resume continues and scan-merge joins). Default: scan.csv, unless --npz is
+    /// given.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// NumPy output (.npz, for numpy.load) of the rows' columns: index, the grid parameters,
+    /// the analysis's columns (nu_1…nu_k as one array nu, points × k; an empty cell as NaN)
+    /// and status. Without --csv, the rows go to FILE.part in binary as they complete (what
+    /// --resume continues) and no CSV is written.
     #[arg(long, value_name = "FILE")]
     pub npz: Option<PathBuf>,
     /// Compute only shard K of N (1 ≤ K ≤ N): a deterministic slice of the grid.
@@ -205,10 +213,23 @@ pub fn run(a: ScanArgs) -> Result<()> {
     };
     let range = grid.shard(k, n).map_err(|e| anyhow!("--{}", plain(&e)))?;
     let plot = heat_plan(&grid, &columns, a.plot.as_deref(), a.color.as_deref(), n)?;
-    // Check the outputs before any work: the CSV's target, the partial file
-    // beside it, the plot.
+    // The record: the CSV (by default scan.csv), else with --npz alone the
+    // npz's rows in binary.
+    let record = match (&a.csv, &a.npz) {
+        (None, Some(npz)) => Record::new(Form::Binary, "--npz", npz),
+        (csv, _) => Record::new(
+            Form::Csv,
+            "--csv",
+            csv.as_deref().unwrap_or(Path::new("scan.csv")),
+        ),
+    };
+    // Check the outputs before any work: the CSV's and the npz's targets,
+    // the plot, the record beside its output.
     let mut outputs = Outputs::new();
-    let csv_id = outputs.plan(&a.csv, "--csv")?;
+    let csv_id = match record.form {
+        Form::Csv => Some(outputs.plan(&record.of, "--csv")?),
+        Form::Binary => None,
+    };
     let npz_id = a
         .npz
         .as_ref()
@@ -218,21 +239,24 @@ pub fn run(a: ScanArgs) -> Result<()> {
         Some((path, format, _)) => Some((outputs.plan(path, "--plot")?, *format)),
         None => None,
     };
-    let part = part_path(&a.csv);
-    outputs.in_place(&part, "--csv", &a.csv, a.resume)?;
+    let part = record.part.clone();
+    outputs.in_place(&part, record.option, &record.of, a.resume)?;
     let jobs = jobs_of(a.jobs, points)?;
-    let first_lines = [
+    let mut first_lines = vec![
         definition(&a, &l, &specs, &what, points),
         format!("# shard {k}/{n}: indices {}..{}", range.start, range.end),
         header(&grid, &columns),
     ];
+    if record.form == Form::Binary {
+        first_lines.push(record::layout_line(&grid, &columns));
+    }
     let cells = cells_of(&name, &columns);
     let rows = Rows {
         grid: &grid,
         columns: &columns,
         cells: &cells,
     };
-    let before = open_partial(&a, &part, &first_lines, &rows, &range)?;
+    let before = open_partial(&record, (a.resume, a.strict), &first_lines, &rows, &range)?;
     let done = before.rows;
     if a.strict && before.failed > 0 {
         bail!(
@@ -257,32 +281,37 @@ pub fn run(a: ScanArgs) -> Result<()> {
         &format!("{} scan of {}", what, l.model.info().name),
     );
     bar.set_position(done as u64);
-    let tally = run.rows(&part, range.start + done..range.end, before, &bar);
+    let tally = run.rows(&record, range.start + done..range.end, before, &bar);
     bar.finish_and_clear();
     let tally = tally?;
     refuse_all_failed(&tally, range.len(), &part)?;
-    // The heat map's column and the npz are read from the complete partial
-    // file, which then becomes the CSV.
-    let text = if plot_id.is_some() || npz_id.is_some() {
-        Some(read_scan_csv(
-            &part,
-            "--csv",
-            MAX_CSV,
-            "the 1 GiB a scan's CSV can have",
-        )?)
-    } else {
-        None
+    // The heat map's column and the npz are read from the complete record.
+    let table = match (npz_id, &plot) {
+        (Some(_), _) => Some(record.points(first_lines.len(), &rows, &range, None)?),
+        (None, Some((_, _, c))) => {
+            let column = grid.axes.len() + 1 + c;
+            Some(record.points(first_lines.len(), &rows, &range, Some(column))?)
+        }
+        (None, None) => None,
     };
-    let request = Request::new(outputs, false)
-        .moved(csv_id, &part, &a.csv)
-        .table(npz_id, Table::Npz, a.npz.as_deref())
-        .figure(plot_id, Figure::Plot, plot.as_ref().map(|p| p.0.as_path()));
+    let request = Request::new(outputs, false);
+    // The CSV is its record, moved into place; a binary record is replaced
+    // by the npz.
+    let request = match csv_id {
+        Some(id) => request.moved(id, &part, &record.of),
+        None => request.spent(&part),
+    };
+    let request = request.table(npz_id, Table::Npz, a.npz.as_deref()).figure(
+        plot_id,
+        Figure::Plot,
+        plot.as_ref().map(|p| p.0.as_path()),
+    );
     let report = ScanReport {
         model: l.model.info().name.clone(),
         grid,
         columns,
         color: plot.map(|p| p.2),
-        text,
+        table,
         shard: format!("{points} (shard {k}/{n})"),
         computed: range.len(),
         resumed: done,
@@ -302,9 +331,9 @@ pub struct ScanReport {
     pub columns: Vec<String>,
     /// The column the heat map shows.
     pub color: Option<usize>,
-    /// The complete CSV, read back when the `.npz` or the heat map is made
-    /// from it.
-    pub text: Option<String>,
+    /// The rows, read back from the complete record when the `.npz` or
+    /// the heat map is made from them.
+    table: Option<Points>,
     /// The grid's points and the shard, in words: `N (shard K/N)`.
     pub shard: String,
     /// The points of the shard.
@@ -317,20 +346,25 @@ pub struct ScanReport {
 
 impl Report for ScanReport {
     fn table(&self, _: Table, file: &mut crate::output::Staged<'_>) -> io::Result<()> {
-        npz::write(
-            self.text.as_deref().unwrap_or_default(),
-            &self.grid,
-            &self.columns,
-            file,
-        )
+        let Some(table) = &self.table else {
+            return Err(io::Error::other("--npz: the rows were not read"));
+        };
+        npz::write(table, &self.grid, &self.columns, file)
     }
 
     fn figure(&self, _: Figure, format: Format) -> Result<Vec<u8>> {
-        let (Some(text), Some(c)) = (&self.text, self.color) else {
+        let (Some(table), Some(c)) = (&self.table, self.color) else {
             bail!("--plot: no column to draw");
         };
-        let values = column_of(text, self.grid.axes.len() + 1 + c);
-        heat_map(&self.grid, &self.columns[c], &values, format, &self.model)
+        let column = self.grid.axes.len() + 1 + c;
+        heat_map(
+            &self.grid,
+            &self.columns[c],
+            table,
+            column,
+            format,
+            &self.model,
+        )
     }
 
     /// What the run wrote, on stdout, and its incomplete and failed points,
@@ -437,11 +471,12 @@ impl Run<'_> {
     /// failure.
     fn rows(
         &self,
-        part: &Path,
+        record: &Record,
         todo: std::ops::Range<usize>,
         before: Resumed,
         bar: &indicatif::ProgressBar,
     ) -> Result<Tally> {
+        let part = &record.part;
         let mut file = fs::OpenOptions::new()
             .append(true)
             .open(part)
@@ -471,10 +506,8 @@ impl Run<'_> {
                 self.jobs,
                 &|d| bar.set_position(base + d as u64),
             );
-            let mut text = String::new();
             for o in &mut outcomes {
                 vet(o, self.cells, self.columns);
-                row(&mut text, self.grid, self.columns.len(), o);
                 if let Some(why) = &o.failure {
                     tally.failed += 1;
                     tally
@@ -488,7 +521,8 @@ impl Run<'_> {
                 }
                 tally.incomplete += usize::from(o.incomplete.is_some());
             }
-            file.write_all(text.as_bytes()).map_err(|e| {
+            let bytes = record.rows(self.grid, self.columns.len(), &outcomes);
+            file.write_all(&bytes).map_err(|e| {
                 anyhow!(
                     "cannot write to {}: {}",
                     part.display(),

@@ -1,56 +1,39 @@
-//! The scan's `--npz`: the columns of its finished CSV as arrays, read from
-//! that CSV (the scan's own record, rows kept by `--resume` included).
+//! The scan's `--npz`: the columns of its rows as arrays.
 
 use std::io;
 use std::ops::Range;
 
 use rotor_sim::scan::Grid;
 
-use super::partial::{Status, split_status};
+use super::table::Points;
 use crate::npz::Npz;
 
-/// Write `text` (a complete scan CSV for `grid` and the analysis's
+/// Write `table` (a complete scan's rows, for `grid` and the analysis's
 /// `columns`) to `file`: `index`, each grid parameter by its name, each
 /// column of the analysis (`NAME_1…NAME_k` as one array `NAME` of points ×
 /// k; an empty cell as NaN), and `status` (`ok` or the reason, as `--resume` reads it) as words.
 pub(super) fn write(
-    text: &str,
+    table: &Points,
     grid: &Grid,
     columns: &[String],
     file: &mut crate::output::Staged<'_>,
 ) -> io::Result<()> {
-    // Each row's numbers once, in one table (rows × width, row-major).
-    let width = 1 + grid.axes.len() + columns.len();
-    let mut table: Vec<f64> = Vec::new();
-    let mut status = Vec::new();
-    for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
-        let (values, s) = split_status(line).map_err(io::Error::other)?;
-        let start = table.len();
-        let cells = values.split(',').take(width);
-        table.extend(cells.map(|v| v.parse().unwrap_or(f64::NAN)));
-        table.resize(start + width, f64::NAN);
-        status.push(match s {
-            Status::Ok => "ok".to_string(),
-            Status::Incomplete(why) | Status::Failed(why) => why,
-        });
-    }
-    let n = status.len();
-    let column = |c: usize| table.iter().skip(c).step_by(width).copied();
+    let n = table.len();
     let mut npz = Npz::new(file);
-    npz.real("index", &[n], column(0))?;
+    npz.real("index", &[n], table.column(0))?;
     for (a, axis) in grid.axes.iter().enumerate() {
-        npz.real(&axis.name, &[n], column(1 + a))?;
+        npz.real(&axis.name, &[n], table.column(1 + a))?;
     }
     let first = 1 + grid.axes.len();
     for (name, cols) in numbered(columns) {
         let k = cols.len();
         let values = table
-            .chunks_exact(width)
+            .rows()
             .flat_map(|r| r[first + cols.start..first + cols.end].iter().copied());
         let shape = if k == 1 { vec![n] } else { vec![n, k] };
         npz.real(&name, &shape, values)?;
     }
-    npz.words("status", &[n], status.iter().map(String::as_str))?;
+    npz.words("status", &[n], table.status.iter().map(String::as_str))?;
     npz.finish().map(drop)
 }
 

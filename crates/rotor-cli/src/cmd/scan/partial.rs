@@ -1,11 +1,15 @@
-//! The partial file `FILE.part` a scan writes as it goes, and `--resume`:
-//! reading it back, checking each row, and continuing where it stopped.
+//! The partial file `FILE.part` a scan writes as it goes (its record: the
+//! CSV's text, or with `--npz` alone the same rows in binary), and
+//! `--resume`: reading it back, checking each row, and continuing where it
+//! stopped.
 
-use super::form::{Cell, plain_usize};
-use super::{MAX_CSV, ScanArgs};
+use super::form::{Cell, plain_usize, row};
+use super::heat::clipped;
+use super::table::Points;
+use super::{MAX_CSV, record};
 use crate::csv;
 use anyhow::{Result, anyhow, bail};
-use rotor_sim::scan::Grid;
+use rotor_sim::scan::{Grid, Outcome};
 use std::fs;
 use std::io::{Read as _, Write};
 use std::ops::Range;
@@ -31,14 +35,14 @@ pub(super) fn special_kind(t: fs::FileType) -> Option<&'static str> {
     })
 }
 
-/// A scan CSV as text: a regular file (symbolic links followed; a FIFO, a
-/// device or a directory is refused before it is opened) of at most `limit`
-/// bytes, of which at most `limit + 1` are read whatever the file system
-/// claims. `what` names it in messages (`part x.csv`), `limit_is` says what
-/// the limit is.
-pub(super) fn read_scan_csv(path: &Path, what: &str, limit: u64, limit_is: &str) -> Result<String> {
+/// A scan file's bytes: a regular file (symbolic links followed; a FIFO,
+/// a device or a directory is refused before it is opened) of at most
+/// `limit` bytes, of which at most `limit + 1` are read whatever the file
+/// system claims. `what` names it in messages (`part x.csv`), `limit_is`
+/// says what the limit is.
+pub(super) fn read_bounded(path: &Path, what: &str, limit: u64, limit_is: &str) -> Result<Vec<u8>> {
     let shown = format!("{what} {}", path.display());
-    let valid = "a scan CSV is a regular file that `rotor scan` wrote";
+    let valid = "it should be a regular file that `rotor scan` wrote";
     let meta = fs::metadata(path).map_err(|e| {
         anyhow!(
             "{shown}: cannot read it: {}",
@@ -71,7 +75,18 @@ pub(super) fn read_scan_csv(path: &Path, what: &str, limit: u64, limit_is: &str)
     if bytes.len() as u64 > limit {
         return Err(too_large());
     }
-    String::from_utf8(bytes).map_err(|_| anyhow!("{shown} is not UTF-8 text; {valid}"))
+    Ok(bytes)
+}
+
+/// A scan CSV as text: [`read_bounded`], and UTF-8.
+pub(super) fn read_scan_csv(path: &Path, what: &str, limit: u64, limit_is: &str) -> Result<String> {
+    let bytes = read_bounded(path, what, limit, limit_is)?;
+    String::from_utf8(bytes).map_err(|_| {
+        anyhow!(
+            "{what} {} is not UTF-8 text; a scan CSV is a regular file that `rotor scan` wrote",
+            path.display()
+        )
+    })
 }
 
 /// A row's values (the text before its status) and its status: `ok`, or a
@@ -97,11 +112,7 @@ pub(super) fn split_status(row: &str) -> std::result::Result<(&str, Status), Str
                      quote in it doubled)",
                 )?
                 .replace("\"\"", "\"");
-            if reason.starts_with("incomplete: ") {
-                (values, Status::Incomplete(reason))
-            } else {
-                (values, Status::Failed(reason))
-            }
+            (values, Status::of_reason(reason))
         }
     })
 }
@@ -114,6 +125,18 @@ pub(super) enum Status {
     Incomplete(String),
     /// A failed point's reason.
     Failed(String),
+}
+
+impl Status {
+    /// The status of a row whose reason is `reason`: incomplete if it says
+    /// so, else failed.
+    pub(super) fn of_reason(reason: String) -> Status {
+        if reason.starts_with("incomplete: ") {
+            Status::Incomplete(reason)
+        } else {
+            Status::Failed(reason)
+        }
+    }
 }
 
 /// What the rows of one scan are checked against: its grid, and its value
@@ -208,17 +231,129 @@ impl Rows<'_> {
     }
 }
 
-/// `FILE.part`.
-pub(super) fn part_path(csv: &Path) -> PathBuf {
-    let mut s = csv.as_os_str().to_owned();
-    s.push(".part");
-    PathBuf::from(s)
+/// How a scan's record holds its rows: as the CSV's text (the record of
+/// `--csv`), or in binary ([`super::record`], the record of `--npz` alone).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Form {
+    Csv,
+    Binary,
+}
+
+/// The file a scan writes in place as it goes, `FILE.part`, for the output
+/// `option FILE` whose record it is, and its form.
+pub(super) struct Record {
+    pub(super) form: Form,
+    /// `FILE.part`.
+    pub(super) part: PathBuf,
+    /// The option of the output it is the record of (`--csv` or `--npz`).
+    pub(super) option: &'static str,
+    /// That output's path.
+    pub(super) of: PathBuf,
+}
+
+impl Record {
+    /// The record of the output `option of`, in `form`.
+    pub(super) fn new(form: Form, option: &'static str, of: &Path) -> Record {
+        let mut s = of.as_os_str().to_owned();
+        s.push(".part");
+        Record {
+            form,
+            part: PathBuf::from(s),
+            option,
+            of: of.to_path_buf(),
+        }
+    }
+
+    /// The rows of `outcomes` (vetted) as this record holds them.
+    pub(super) fn rows(&self, grid: &Grid, ncols: usize, outcomes: &[Outcome]) -> Vec<u8> {
+        match self.form {
+            Form::Csv => {
+                let mut text = String::new();
+                for o in outcomes {
+                    row(&mut text, grid, ncols, o);
+                }
+                text.into_bytes()
+            }
+            Form::Binary => {
+                let mut bytes = Vec::new();
+                for o in outcomes {
+                    record::push(&mut bytes, grid, ncols, o);
+                }
+                bytes
+            }
+        }
+    }
+
+    /// The row at the start of `rest`: its length, index and status,
+    /// checked by `rows`; `None` where `rest` ends before it does.
+    fn next_row(
+        &self,
+        rest: &[u8],
+        rows: &Rows,
+        shard: &Range<usize>,
+    ) -> Option<std::result::Result<(usize, usize, Status), String>> {
+        match self.form {
+            Form::Csv => {
+                let end = rest.iter().position(|&b| b == b'\n')?;
+                let Ok(line) = std::str::from_utf8(&rest[..end]) else {
+                    return Some(Err("the line is not UTF-8 text".into()));
+                };
+                Some(
+                    rows.check(line, shard)
+                        .map(|(index, s)| (end + 1, index, s)),
+                )
+            }
+            Form::Binary => {
+                Some(record::row_at(rest, rows, shard)?.map(|r| (r.len, r.index, r.status)))
+            }
+        }
+    }
+
+    /// The rows of the complete record (after its `first_lines` lines),
+    /// checked when they were written or read back, as numbers (with
+    /// `only`, of a CSV's numbers the index and that column: see
+    /// [`Points::from_csv`]).
+    pub(super) fn points(
+        &self,
+        first_lines: usize,
+        rows: &Rows,
+        shard: &Range<usize>,
+        only: Option<usize>,
+    ) -> Result<Points> {
+        let (what, limit_is) = (self.option, "the 1 GiB a scan's record can have");
+        let width = 1 + rows.grid.axes.len() + rows.columns.len();
+        let points = match self.form {
+            Form::Csv => {
+                let text = read_scan_csv(&self.part, what, MAX_CSV, limit_is)?;
+                Points::from_csv(&text, width, only)
+            }
+            Form::Binary => {
+                let bytes = read_bounded(&self.part, what, MAX_CSV, limit_is)?;
+                let body = bytes
+                    .split_inclusive(|&b| b == b'\n')
+                    .take(first_lines)
+                    .map(<[u8]>::len)
+                    .sum::<usize>();
+                record::points(&bytes[body..], rows, shard)
+            }
+        };
+        points.map_err(|why| anyhow!("{}: {why}", self.part.display()))
+    }
+
+    /// Where the row `k` (0 for the first), at byte `offset`, is, for a
+    /// message: the line of a CSV, the row and byte of a binary record.
+    fn place(&self, first_lines: usize, k: usize, offset: usize) -> String {
+        match self.form {
+            Form::Csv => format!("{}", first_lines + 1 + k),
+            Form::Binary => format!("row {} (byte {offset})", k + 1),
+        }
+    }
 }
 
 /// The rows already in a partial file, after checking that it is this
 /// scan's. Only whole continuation blocks are kept (the rows of a block
 /// continue from each other, so a block is redone from its start), and a
-/// torn last line is cut off.
+/// torn last row is cut off.
 pub(super) struct Resumed {
     /// Rows kept.
     pub(super) rows: usize,
@@ -229,51 +364,57 @@ pub(super) struct Resumed {
     pub(super) first_failure: Option<String>,
 }
 
-/// The partial file `part` of the shard `shard`, checked: its first lines
-/// are `first_lines` (this scan's), and each complete row is the shard's
-/// next point, as `rows` checks rows.
-pub(super) fn resume_from(
-    part: &Path,
-    first_lines: &[String; 3],
+/// The record's partial file of the shard `shard`, checked: its first
+/// lines are `first_lines` (this scan's), and each complete row is the
+/// shard's next point, as `rows` checks rows.
+fn resume_from(
+    record: &Record,
+    first_lines: &[String],
     rows: &Rows,
     shard: &Range<usize>,
     strict: bool,
 ) -> Result<Resumed> {
+    let part = &record.part;
     let shown = part.display();
-    let text = read_scan_csv(
+    let bytes = read_bounded(
         part,
         "--resume:",
         MAX_CSV,
-        "the 1 GiB a scan's CSV can have",
+        "the 1 GiB a scan's record can have",
     )?;
-    let mut lines = text.split_inclusive('\n');
     let mut offset = 0;
     for expected in first_lines {
-        let line = lines.next().unwrap_or("");
-        offset += line.len();
-        if line.strip_suffix('\n') != Some(expected.as_str()) {
+        let rest = &bytes[offset..];
+        let end = rest.iter().position(|&b| b == b'\n');
+        let line = &rest[..end.unwrap_or(rest.len())];
+        offset += end.map_or(rest.len(), |e| e + 1);
+        if end.is_none() || line != expected.as_bytes() {
             bail!(
                 "--resume: {shown} is not this scan's partial file:\n  it has: {}\n  this scan: {expected}",
-                line.trim_end()
+                clipped(String::from_utf8_lossy(line).trim_end())
             );
         }
     }
     // The offset after each complete row, and which rows failed.
     let mut ends = vec![offset];
     let mut failures: Vec<(usize, String)> = Vec::new();
-    for (k, line) in lines.enumerate() {
-        // A torn last line is cut off.
-        let Some(row) = line.strip_suffix('\n') else {
+    for k in 0.. {
+        // A torn last row is cut off.
+        let Some(next) = record.next_row(&bytes[offset..], rows, shard) else {
             break;
         };
-        let at = 4 + k;
         let refuse = |why: String| {
+            let at = record.place(first_lines.len(), k, offset);
+            let cut = match record.form {
+                Form::Csv => format!("its lines from {at} on"),
+                Form::Binary => format!("its bytes from {offset} on"),
+            };
             anyhow!(
                 "--resume: {shown}:{at}: {why}; the file is not a partial scan as `rotor scan` \
-                 writes it: remove it (or its lines from {at} on, which are then redone)"
+                 writes it: remove it (or {cut}, which are then redone)"
             )
         };
-        let (index, status) = rows.check(row, shard).map_err(refuse)?;
+        let (len, index, status) = next.map_err(refuse)?;
         let expected = shard.start + k;
         if index != expected {
             return Err(refuse(format!(
@@ -282,7 +423,7 @@ pub(super) fn resume_from(
                 shard.start, shard.end
             )));
         }
-        offset += line.len();
+        offset += len;
         match status {
             Status::Failed(why) => failures.push((k, why)),
             // An incomplete point is a failure only with --strict.
@@ -317,29 +458,30 @@ pub(super) fn resume_from(
     })
 }
 
-/// The partial file `part` made ready for appending rows: with `--resume`,
-/// the rows it keeps (checked against `first_lines`, the scan's own, and
-/// `rows`); else created with `first_lines` (refused if one is already
-/// there).
+/// The record's partial file made ready for appending rows: with
+/// `resume`, the rows it keeps (checked against `first_lines`, the scan's
+/// own, and `rows`); else created with `first_lines` (refused if one is
+/// already there).
 pub(super) fn open_partial(
-    a: &ScanArgs,
-    part: &Path,
-    first_lines: &[String; 3],
+    record: &Record,
+    (resume, strict): (bool, bool),
+    first_lines: &[String],
     rows: &Rows,
     shard: &Range<usize>,
 ) -> Result<Resumed> {
-    if a.resume && part.exists() {
-        return resume_from(part, first_lines, rows, shard, a.strict);
+    let part = &record.part;
+    if resume && part.exists() {
+        return resume_from(record, first_lines, rows, shard, strict);
     }
-    if a.resume {
+    let given = format!("{} {}", record.option, record.of.display());
+    if resume {
         eprintln!(
             "--resume: no partial scan {} yet; starting from the first point",
             part.display()
         );
     } else if part.exists() {
         bail!(
-            "--csv {}: a partial scan {} is there; add --resume to complete it, or remove it",
-            a.csv.display(),
+            "{given}: a partial scan {} is there; add --resume to complete it, or remove it",
             part.display()
         );
     }
@@ -349,8 +491,7 @@ pub(super) fn open_partial(
         .open(part)
         .map_err(|e| {
             anyhow!(
-                "--csv {}: cannot create {}: {}",
-                a.csv.display(),
+                "{given}: cannot create {}: {}",
                 part.display(),
                 crate::output::io_words(&e)
             )
