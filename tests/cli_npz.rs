@@ -315,7 +315,8 @@ fn an_npz_scan_keeps_a_binary_record_that_resume_continues() {
     ok(&scan(&["--npz", "r.npz", "--resume"]));
     assert_eq!(std::fs::read(d.join("r.npz")).expect("r.npz"), full);
     assert!(!d.join("r.npz.part").exists());
-    // The first lines, then rows of 8 + 8 × 26 bytes and a status.
+    // The first lines, then rows of 8 + 8 × 26 bytes, a status and a
+    // CRC-32 (4 bytes).
     let body = part
         .iter()
         .enumerate()
@@ -337,23 +338,36 @@ fn an_npz_scan_keeps_a_binary_record_that_resume_continues() {
             0 => 1,
             _ => 5 + u32::from_le_bytes(part[at + 1..at + 5].try_into().unwrap()) as usize,
         };
+        at += 4;
     }
     std::fs::write(d.join("t.npz.part"), &part[..at + 20]).expect("write");
     ok(&scan(&["--npz", "t.npz", "--resume"]));
     assert_eq!(std::fs::read(d.join("t.npz")).expect("t.npz"), full);
-    // A grid value that is not its point's: row 3's dL (its third number).
+    // Row 3 (its first rows are ok: 221 bytes each) damaged: one bit of its
+    // dL (its third number).
+    let row3 = body + 2 * (8 + 8 * 26 + 1 + 4);
     let mut bad = part.clone();
-    let third = body + 2 * (8 + 8 * 26 + 1) + 16;
-    bad[third..third + 8].copy_from_slice(&0.5f64.to_le_bytes());
+    bad[row3 + 16] ^= 4;
     std::fs::write(d.join("b.npz.part"), &bad).expect("write");
     fails_saying(
         &scan(&["--npz", "b.npz", "--resume"]),
         &format!(
-            "--resume: b.npz.part:row 3 (byte {}): dL is 0.5 where grid point 2 has dL = -0.19",
-            body + 2 * (8 + 8 * 26 + 1)
+            "--resume: b.npz.part:row 3 (byte {row3}): the row's CRC-32 is not that of its bytes"
         ),
     );
     assert!(!d.join("b.npz").exists());
+    // A row whose CRC-32 holds but whose dL is not its point's.
+    let dl = (row3 + 16)..(row3 + 24);
+    bad[dl.clone()].copy_from_slice(&0.5f64.to_le_bytes());
+    let crc = crc32fast::hash(&bad[row3..row3 + 217]);
+    bad[row3 + 217..row3 + 221].copy_from_slice(&crc.to_le_bytes());
+    std::fs::write(d.join("b.npz.part"), &bad).expect("write");
+    fails_saying(
+        &scan(&["--npz", "b.npz", "--resume"]),
+        &format!(
+            "--resume: b.npz.part:row 3 (byte {row3}): dL is 0.5 where grid point 2 has dL = -0.19"
+        ),
+    );
     // A CSV record where the binary one is: not this scan's.
     let csv = read(&d.join("both.csv"));
     std::fs::write(d.join("c.npz.part"), csv).expect("write");

@@ -4,10 +4,11 @@
 //! follow, then each row in binary, in the order the CSV would have them.
 //!
 //! A row is the point's index (u64), its grid values and the analysis's
-//! values (f64, NaN where the CSV has an empty cell), and its status: a
-//! byte 0 for `ok`, else a byte 1, the length of the reason (u32) and the
-//! reason (UTF-8, as the CSV writes it unquoted). Everything is
-//! little-endian. Its numbers are the computed ones bit for bit, so the
+//! values (f64, NaN where the CSV has an empty cell), its status (a byte 0
+//! for `ok`, else a byte 1, the length of the reason (u32) and the reason:
+//! UTF-8, as the CSV writes it unquoted), and the CRC-32 of those bytes
+//! (u32), so that a damaged row is refused, not read as other numbers.
+//! Everything is little-endian. Its numbers are the computed ones bit for bit, so the
 //! `.npz` made from it is the one made from the CSV.
 
 use super::form::{Cell, plain_reason};
@@ -23,7 +24,7 @@ pub(super) fn layout_line(grid: &Grid, columns: &[String]) -> String {
     format!(
         "# rows in binary, little-endian: the index (u64), {} grid values and {} values \
          (f64, NaN for an empty cell), a status byte (0 ok, 1 a reason: its length (u32) and \
-         UTF-8 text)",
+         UTF-8 text), the CRC-32 of the row (u32)",
         grid.axes.len(),
         columns.len()
     )
@@ -31,6 +32,7 @@ pub(super) fn layout_line(grid: &Grid, columns: &[String]) -> String {
 
 /// Append the row of the point `o` (vetted) to `out`.
 pub(super) fn push(out: &mut Vec<u8>, grid: &Grid, ncols: usize, o: &Outcome) {
+    let start = out.len();
     out.extend_from_slice(&(o.index as u64).to_le_bytes());
     for v in grid.point(o.index) {
         out.extend_from_slice(&v.to_le_bytes());
@@ -59,6 +61,8 @@ pub(super) fn push(out: &mut Vec<u8>, grid: &Grid, ncols: usize, o: &Outcome) {
             out.extend_from_slice(&why.as_bytes()[..len as usize]);
         }
     }
+    let crc = crc32fast::hash(&out[start..]);
+    out.extend_from_slice(&crc.to_le_bytes());
 }
 
 /// A row read back: its length in bytes, its index, its numbers (the grid
@@ -76,12 +80,16 @@ struct Reader<'b> {
     at: usize,
 }
 
-impl Reader<'_> {
+impl<'b> Reader<'b> {
     /// The next `n` bytes; `None` if the record ends before them.
-    fn take(&mut self, n: usize) -> Option<&[u8]> {
+    fn take(&mut self, n: usize) -> Option<&'b [u8]> {
         let b = self.bytes.get(self.at..self.at.checked_add(n)?)?;
         self.at += n;
         Some(b)
+    }
+
+    fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
     }
 
     fn u64(&mut self) -> Option<u64> {
@@ -93,8 +101,8 @@ impl Reader<'_> {
     }
 }
 
-/// The row at the start of `bytes`, checked as [`Rows::check`] checks a
-/// CSV row (the index is one of `shard`'s, the grid values are that
+/// The row at the start of `bytes`, checked: its CRC-32, then as
+/// [`Rows::check`] checks a CSV row (the index is one of `shard`'s, the grid values are that
 /// point's bit for bit, the values are what the columns admit, a failed
 /// point's are NaN); `None` where `bytes` end before the row does (a torn
 /// last row, or none).
@@ -110,22 +118,32 @@ pub(super) fn row_at(
     for _ in 0..axes + rows.columns.len() {
         values.push(r.f64()?);
     }
-    let status = match r.take(1)?[0] {
-        0 => Status::Ok,
+    let kind = r.take(1)?[0];
+    let reason = match kind {
         1 => {
-            let len = u32::from_le_bytes(r.take(4)?.try_into().ok()?) as usize;
-            let text = r.take(len)?;
-            match std::str::from_utf8(text) {
-                Ok(why) if !why.contains(char::is_control) => Status::of_reason(why.to_string()),
-                Ok(_) => {
-                    return Some(Err("the status's reason has a control character (a row \
-                                     holds a space for one)"
-                        .into()));
-                }
-                Err(_) => return Some(Err("the status's reason is not UTF-8 text".into())),
-            }
+            let len = r.u32()? as usize;
+            Some(r.take(len)?)
         }
-        b => {
+        _ => None,
+    };
+    let end = r.at;
+    if r.u32()? != crc32fast::hash(&bytes[..end]) {
+        return Some(Err(
+            "the row's CRC-32 is not that of its bytes: the row is damaged".into(),
+        ));
+    }
+    let status = match (kind, reason) {
+        (0, _) => Status::Ok,
+        (1, Some(text)) => match std::str::from_utf8(text) {
+            Ok(why) if !why.contains(char::is_control) => Status::of_reason(why.to_string()),
+            Ok(_) => {
+                return Some(Err("the status's reason has a control character (a row \
+                                     holds a space for one)"
+                    .into()));
+            }
+            Err(_) => return Some(Err("the status's reason is not UTF-8 text".into())),
+        },
+        (b, _) => {
             return Some(Err(format!(
                 "the status byte is {b} (0 for ok, 1 before a reason)"
             )));
