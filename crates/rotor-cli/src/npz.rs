@@ -7,7 +7,9 @@
 //! in memory besides the data it is made from.
 
 use std::borrow::Borrow;
+use std::cell::RefCell;
 use std::io::{self, Seek, Write};
+use std::marker::PhantomData;
 
 use npyz::{AutoSerialize, DType, WriterBuilder as _};
 use rotor_sim::c64;
@@ -59,7 +61,8 @@ impl<W: Write + Seek> Npz<W> {
         let dtype: npyz::TypeStr = format!("<U{len}")
             .parse()
             .map_err(|e| io::Error::other(format!("{e}")))?;
-        self.array::<str, _>(name, shape, 4 * len, DType::Plain(dtype), data)
+        let words = data.into_iter().map(Word);
+        self.array::<Word, _>(name, shape, 4 * len, DType::Plain(dtype), words)
     }
 
     fn array<T: npyz::Serialize + ?Sized, I: Borrow<T>>(
@@ -100,6 +103,62 @@ impl<W: Write + Seek> Npz<W> {
     }
 }
 
+/// A word of a `<U` array: its characters as UTF-32 code units, padded
+/// with zeros to the array's width. (npyz's own `str` writer hands the
+/// writer each code unit on its own, through a virtual call: for the
+/// labels of a Campbell diagram, a tenth of the command.)
+struct Word<'a>(&'a str);
+
+/// Writes [`Word`]s of `units` code units, each with one write of `buf`.
+struct WordWriter<'a> {
+    units: usize,
+    buf: RefCell<Vec<u8>>,
+    word: PhantomData<Word<'a>>,
+}
+
+impl<'a> npyz::Serialize for Word<'a> {
+    type TypeWriter = WordWriter<'a>;
+
+    fn writer(dtype: &DType) -> Result<WordWriter<'a>, npyz::DTypeError> {
+        match dtype {
+            DType::Plain(t)
+                if t.type_char() == npyz::TypeChar::UnicodeStr
+                    && t.endianness() == npyz::Endianness::Little =>
+            {
+                Ok(WordWriter {
+                    units: usize::try_from(t.size_field())
+                        .map_err(|_| npyz::DTypeError::custom("a <U width beyond memory"))?,
+                    buf: RefCell::new(Vec::new()),
+                    word: PhantomData,
+                })
+            }
+            _ => Err(npyz::DTypeError::custom(
+                "words are written as little-endian <U strings",
+            )),
+        }
+    }
+}
+
+impl<'a> npyz::TypeWrite for WordWriter<'a> {
+    type Value = Word<'a>;
+
+    fn write_one<W: Write>(&self, mut w: W, word: &Word<'a>) -> io::Result<()> {
+        let mut buf = self.buf.borrow_mut();
+        buf.clear();
+        for c in word.0.chars() {
+            buf.extend_from_slice(&u32::from(c).to_le_bytes());
+        }
+        if buf.len() > 4 * self.units {
+            return Err(io::Error::other(format!(
+                "the word `{}` is longer than the array's {} characters",
+                word.0, self.units
+            )));
+        }
+        buf.resize(4 * self.units, 0);
+        w.write_all(&buf)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,7 +171,8 @@ mod tests {
         npz.real("f_hz", &[3], [1.0, 2.5, -0.0]).unwrap();
         npz.complex("H", &[2, 1], [c64::new(1.0, -2.0), c64::new(0.5, 3.0)])
             .unwrap();
-        npz.words("whirl", &[2], ["forward", "image"]).unwrap();
+        npz.words("whirl", &[3], ["forward", "image", "ν_s²"])
+            .unwrap();
         let bytes = npz.finish().unwrap().into_inner();
         let mut zip = zip::ZipArchive::new(io::Cursor::new(bytes)).unwrap();
         let names: Vec<String> = zip.file_names().map(String::from).collect();
@@ -139,7 +199,7 @@ mod tests {
                 _ => {
                     assert_eq!(npy.dtype().descr(), "'<U7'");
                     let v: Vec<String> = npy.into_vec().unwrap();
-                    assert_eq!(v, ["forward", "image"]);
+                    assert_eq!(v, ["forward", "image", "ν_s²"]);
                 }
             }
         }
