@@ -8,8 +8,8 @@
 //! for `ok`, else a byte 1, the length of the reason (u32) and the reason:
 //! UTF-8, as the CSV writes it unquoted), and the CRC-32 of those bytes
 //! (u32), so that a damaged row is refused, not read as other numbers.
-//! Everything is little-endian. Its numbers are the computed ones bit for bit, so the
-//! `.npz` made from it is the one made from the CSV.
+//! Everything is little-endian. Its numbers are the computed ones bit for
+//! bit, so the `.npz` made from it is the one made from the CSV.
 
 use super::form::{Cell, plain_reason};
 use super::partial::{Rows, Status};
