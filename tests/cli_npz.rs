@@ -368,11 +368,42 @@ fn an_npz_scan_keeps_a_binary_record_that_resume_continues() {
             "--resume: b.npz.part:row 3 (byte {row3}): dL is 0.5 where grid point 2 has dL = -0.19"
         ),
     );
-    // A CSV record where the binary one is: not this scan's.
+    // Row 1's status byte damaged (ok → a reason follows): refused, not
+    // taken for a torn row and cut with all that follows.
+    let mut bad = part.clone();
+    bad[body + 216] = 1;
+    std::fs::write(d.join("s.npz.part"), &bad).expect("write");
+    let o = scan(&["--npz", "s.npz", "--resume"]);
+    assert!(!o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(&format!("s.npz.part:row 1 (byte {body}): ")),
+        "{}",
+        stderr(&o)
+    );
+    // The record in the other form than the run's (one FILE given to --csv
+    // in one run and to --npz alone in another): said which option wrote it.
     let csv = read(&d.join("both.csv"));
-    std::fs::write(d.join("c.npz.part"), csv).expect("write");
+    std::fs::write(d.join("c.npz.part"), &csv).expect("write");
     fails_saying(
         &scan(&["--npz", "c.npz", "--resume"]),
-        "--resume: c.npz.part is not this scan's partial file",
+        "--resume: c.npz.part is this scan's partial file as CSV text, from `--csv c.npz`: \
+         resume it with --csv c.npz",
+    );
+    std::fs::write(d.join("p.part"), &part).expect("write");
+    fails_saying(
+        &scan(&["--csv", "p", "--resume"]),
+        "--resume: p.part is this scan's partial file in binary, from `--npz p` alone: resume \
+         it with --npz p and no --csv",
+    );
+    // Nor is it taken up, or left behind, by a resumed run with --csv.
+    fails_saying(
+        &scan(&["--npz", "p", "--csv", "p.csv", "--resume"]),
+        "--resume: p.part is the partial scan of `--npz p` alone; resume it without --csv",
+    );
+    // scan-merge joins CSVs.
+    fails_saying(
+        &rotor(&["scan-merge", "p.part", "-o", "m.csv"], &d),
+        "part p.part is a scan's partial file in binary (the record of `rotor scan --npz` \
+         alone), not a scan CSV",
     );
 }

@@ -42,7 +42,7 @@ pub(super) fn heat_plan(
         if !finite || !(up || down) {
             bail!(
                 "--plot: the axis {} needs finite values in increasing or decreasing order to \
-                 be drawn (the CSV has every point); drop --plot, or list the values in order",
+                 be drawn (the scan's CSV or .npz has every point); drop --plot, or list the values in order",
                 axis.name
             );
         }

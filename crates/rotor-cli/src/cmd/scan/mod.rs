@@ -183,7 +183,8 @@ const REASON_BYTES: u64 = 300;
 /// The most worker threads `--jobs` takes.
 const MAX_JOBS: usize = 1024;
 
-/// Points per chunk written to the CSV (at least; more with many threads).
+/// Points per chunk written to the record (at least; more with many
+/// threads).
 const CHUNK: usize = 16 * rotor_sim::scan::BLOCK;
 
 /// The first comment line's prefix.
@@ -256,7 +257,19 @@ pub fn run(a: ScanArgs) -> Result<()> {
         columns: &columns,
         cells: &cells,
     };
-    let before = open_partial(&record, (a.resume, a.strict), &first_lines, &rows, &range)?;
+    if let (true, Form::Csv, Some(npz)) = (a.resume, record.form, &a.npz) {
+        // The record of an earlier run of --npz alone is not this one's.
+        let binary = Record::new(Form::Binary, "--npz", npz);
+        if binary.part.exists() {
+            bail!(
+                "--resume: {} is the partial scan of `--npz {}` alone; resume it without --csv \
+                 (or remove it)",
+                binary.part.display(),
+                npz.display()
+            );
+        }
+    }
+    let before = open_partial(&record, a.resume, a.strict, &first_lines, &rows, &range)?;
     let done = before.rows;
     if a.strict && before.failed > 0 {
         bail!(
@@ -320,7 +333,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
     emit(&report, request)
 }
 
-/// A scan's shard, done: its rows are in its CSV; the report has what the
+/// A scan's shard, done: its rows are in its record; the report has what the
 /// files drawn from them need, and the tally.
 pub struct ScanReport {
     /// The model's name.

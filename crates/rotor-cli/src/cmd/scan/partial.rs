@@ -81,11 +81,23 @@ pub(super) fn read_bounded(path: &Path, what: &str, limit: u64, limit_is: &str) 
 /// A scan CSV as text: [`read_bounded`], and UTF-8.
 pub(super) fn read_scan_csv(path: &Path, what: &str, limit: u64, limit_is: &str) -> Result<String> {
     let bytes = read_bounded(path, what, limit, limit_is)?;
-    String::from_utf8(bytes).map_err(|_| {
-        anyhow!(
-            "{what} {} is not UTF-8 text; a scan CSV is a regular file that `rotor scan` wrote",
-            path.display()
-        )
+    String::from_utf8(bytes).map_err(|e| {
+        let binary = format!("\n{}", record::LAYOUT);
+        let shown = path.display();
+        if e.as_bytes()
+            .windows(binary.len())
+            .any(|w| w == binary.as_bytes())
+        {
+            anyhow!(
+                "{what} {shown} is a scan's partial file in binary (the record of `rotor scan \
+                 --npz` alone), not a scan CSV; `scan-merge` joins the CSVs of scans run with --csv"
+            )
+        } else {
+            anyhow!(
+                "{what} {shown} is not UTF-8 text; a scan CSV is a regular file that `rotor scan` \
+                 wrote"
+            )
+        }
     })
 }
 
@@ -383,17 +395,33 @@ fn resume_from(
         "the 1 GiB a scan's record can have",
     )?;
     let mut offset = 0;
-    for expected in first_lines {
+    for (i, expected) in first_lines.iter().enumerate() {
         let rest = &bytes[offset..];
         let end = rest.iter().position(|&b| b == b'\n');
         let line = &rest[..end.unwrap_or(rest.len())];
         offset += end.map_or(rest.len(), |e| e + 1);
         if end.is_none() || line != expected.as_bytes() {
+            // This scan's record in the other form (the same FILE given to
+            // --csv in one run, to --npz alone in another).
+            if i == 3 && !line.starts_with(record::LAYOUT.as_bytes()) {
+                bail!(
+                    "--resume: {shown} is this scan's partial file as CSV text, from `--csv {of}`: \
+                     resume it with --csv {of}, or remove it",
+                    of = record.of.display()
+                );
+            }
             bail!(
                 "--resume: {shown} is not this scan's partial file:\n  it has: {}\n  this scan: {expected}",
                 clipped(String::from_utf8_lossy(line).trim_end())
             );
         }
+    }
+    if record.form == Form::Csv && bytes[offset..].starts_with(record::LAYOUT.as_bytes()) {
+        bail!(
+            "--resume: {shown} is this scan's partial file in binary, from `--npz {of}` alone: \
+             resume it with --npz {of} and no --csv, or remove it",
+            of = record.of.display()
+        );
     }
     // The offset after each complete row, and which rows failed.
     let mut ends = vec![offset];
@@ -464,7 +492,8 @@ fn resume_from(
 /// already there).
 pub(super) fn open_partial(
     record: &Record,
-    (resume, strict): (bool, bool),
+    resume: bool,
+    strict: bool,
     first_lines: &[String],
     rows: &Rows,
     shard: &Range<usize>,

@@ -5,26 +5,34 @@
 //!
 //! A row is the point's index (u64), its grid values and the analysis's
 //! values (f64, NaN where the CSV has an empty cell), its status (a byte 0
-//! for `ok`, else a byte 1, the length of the reason (u32) and the reason:
-//! UTF-8, as the CSV writes it unquoted), and the CRC-32 of those bytes
-//! (u32), so that a damaged row is refused, not read as other numbers.
+//! for `ok`, else a byte 1, the length of the reason (u32, at most
+//! [`MAX_REASON`]) and the reason: UTF-8, as the CSV writes it unquoted),
+//! and the CRC-32 of those bytes (u32), so that a damaged row is refused,
+//! not read as other numbers.
 //! Everything is little-endian. Its numbers are the computed ones bit for
 //! bit, so the `.npz` made from it is the one made from the CSV.
 
-use super::form::{Cell, plain_reason};
+use super::form::plain_reason;
 use super::partial::{Rows, Status};
 use super::table::Points;
 use rotor_sim::scan::{Grid, Outcome};
 use std::ops::Range;
+
+/// The most bytes of a row's reason: a longer one is cut there (at a
+/// character). A length beyond it is a damaged row, not a torn one.
+pub(super) const MAX_REASON: usize = 1 << 16;
+
+/// How the layout line starts.
+pub(super) const LAYOUT: &str = "# rows in binary";
 
 /// The line after the header: how the rows follow, with the number of
 /// grid values and of the analysis's values (checked by `--resume`, as the
 /// lines before it are).
 pub(super) fn layout_line(grid: &Grid, columns: &[String]) -> String {
     format!(
-        "# rows in binary, little-endian: the index (u64), {} grid values and {} values \
-         (f64, NaN for an empty cell), a status byte (0 ok, 1 a reason: its length (u32) and \
-         UTF-8 text), the CRC-32 of the row (u32)",
+        "{LAYOUT}, little-endian: the index (u64), the grid values ({}) and the \
+         values ({}) as f64 (NaN for an empty cell), a status byte (0 ok, 1 a reason: its \
+         length (u32) and UTF-8 text), the CRC-32 of the row (u32)",
         grid.axes.len(),
         columns.len()
     )
@@ -55,10 +63,13 @@ pub(super) fn push(out: &mut Vec<u8>, grid: &Grid, ncols: usize, o: &Outcome) {
         None => out.push(0),
         Some(why) => {
             let why = plain_reason(why);
+            let mut len = why.len().min(MAX_REASON);
+            while !why.is_char_boundary(len) {
+                len -= 1;
+            }
             out.push(1);
-            let len = u32::try_from(why.len()).unwrap_or(u32::MAX);
-            out.extend_from_slice(&len.to_le_bytes());
-            out.extend_from_slice(&why.as_bytes()[..len as usize]);
+            out.extend_from_slice(&(len as u32).to_le_bytes());
+            out.extend_from_slice(&why.as_bytes()[..len]);
         }
     }
     let crc = crc32fast::hash(&out[start..]);
@@ -102,10 +113,11 @@ impl<'b> Reader<'b> {
 }
 
 /// The row at the start of `bytes`, checked: its CRC-32, then as
-/// [`Rows::check`] checks a CSV row (the index is one of `shard`'s, the grid values are that
-/// point's bit for bit, the values are what the columns admit, a failed
-/// point's are NaN); `None` where `bytes` end before the row does (a torn
-/// last row, or none).
+/// [`Rows::check`] checks a CSV row (the index is one of `shard`'s, the
+/// grid values are that point's bit for bit, the values are what the
+/// columns admit, a failed point's are NaN, and a NaN is the one NaN
+/// `rotor scan` writes); `None` where `bytes` end before the row does (a
+/// torn last row, or none).
 pub(super) fn row_at(
     bytes: &[u8],
     rows: &Rows,
@@ -122,6 +134,12 @@ pub(super) fn row_at(
     let reason = match kind {
         1 => {
             let len = r.u32()? as usize;
+            if len > MAX_REASON {
+                return Some(Err(format!(
+                    "the reason's length is {len} bytes, more than the {MAX_REASON} a row's \
+                     reason has: the row is damaged"
+                )));
+            }
             Some(r.take(len)?)
         }
         _ => None,
@@ -181,6 +199,17 @@ fn check_values(row: &Row, rows: &Rows) -> Result<(), String> {
             ));
         }
     }
+    if let Some(v) = row
+        .values
+        .iter()
+        .find(|v| v.is_nan() && v.to_bits() != f64::NAN.to_bits())
+    {
+        return Err(format!(
+            "a NaN of bits {:#018x}, where `rotor scan` writes only {:#018x}",
+            v.to_bits(),
+            f64::NAN.to_bits()
+        ));
+    }
     let values = &row.values[axes..];
     match &row.status {
         Status::Failed(_) => {
@@ -190,12 +219,7 @@ fn check_values(row: &Row, rows: &Rows) -> Result<(), String> {
         }
         Status::Ok | Status::Incomplete(_) => {
             for ((c, cell), v) in rows.columns.iter().zip(rows.cells).zip(values) {
-                let admitted = if v.is_nan() {
-                    *cell == Cell::FiniteOrEmpty
-                } else {
-                    cell.admits(*v)
-                };
-                if !admitted {
+                if !cell.admits(*v) {
                     return Err(format!(
                         "{c} is {v:?} in a computed row, where a computed {c} is {}",
                         cell.valid()
@@ -215,9 +239,7 @@ pub(super) fn points(bytes: &[u8], rows: &Rows, shard: &Range<usize>) -> Result<
     while at < bytes.len() {
         let row = row_at(&bytes[at..], rows, shard).ok_or("the record ends inside a row")??;
         at += row.len;
-        table.values.push(row.index as f64);
-        table.values.extend_from_slice(&row.values);
-        table.push_status(row.status);
+        table.push(row.index as f64, &row.values, row.status);
     }
     Ok(table)
 }
@@ -225,11 +247,13 @@ pub(super) fn points(bytes: &[u8], rows: &Rows, shard: &Range<usize>) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cmd::scan::form::Cell;
     use rotor_sim::scan::Axis;
 
     /// Rows written by `push` read back as they were: numbers bit for bit,
-    /// the status and its reason as the CSV holds them; a torn row is
-    /// `None`, a row of another point refused.
+    /// the status and its reason as the CSV's reader gives it (control
+    /// characters as spaces); a torn row is `None`, a row of another shard
+    /// refused.
     #[test]
     fn rows_read_back_as_written() {
         let grid = Grid {
@@ -288,5 +312,16 @@ mod tests {
         // Of another shard.
         let refused = row_at(&bytes, &rows, &(1..3)).unwrap();
         assert!(refused.is_err_and(|why| why.contains("grid index 0 is not one")));
+        // Damaged: the CRC-32 refuses it; a NaN of other bits than rotor's
+        // (with its CRC-32 mended) is refused too.
+        let mut damaged = bytes[..first].to_vec();
+        damaged[24] ^= 1;
+        let refused = row_at(&damaged, &rows, &(0..3)).unwrap();
+        assert!(refused.is_err_and(|why| why.contains("CRC-32")));
+        damaged[24..32].copy_from_slice(&0xfff8_0000_0000_0000u64.to_le_bytes());
+        let crc = crc32fast::hash(&damaged[..first - 4]);
+        damaged[first - 4..].copy_from_slice(&crc.to_le_bytes());
+        let refused = row_at(&damaged, &rows, &(0..3)).unwrap();
+        assert!(refused.is_err_and(|why| why.contains("a NaN of bits 0xfff8000000000000")));
     }
 }

@@ -54,8 +54,15 @@ impl Points {
         Ok(table)
     }
 
+    /// A row: its index, its grid values and values, its status.
+    pub(super) fn push(&mut self, index: f64, values: &[f64], s: Status) {
+        self.values.push(index);
+        self.values.extend_from_slice(values);
+        self.push_status(s);
+    }
+
     /// A row's status, in words.
-    pub(super) fn push_status(&mut self, s: Status) {
+    fn push_status(&mut self, s: Status) {
         self.status.push(match s {
             Status::Ok => "ok".to_string(),
             Status::Incomplete(why) | Status::Failed(why) => why,
