@@ -353,11 +353,18 @@ impl Record {
     }
 
     /// Where the row `k` (0 for the first), at byte `offset`, is, for a
-    /// message: the line of a CSV, the row and byte of a binary record.
-    fn place(&self, first_lines: usize, k: usize, offset: usize) -> String {
+    /// message: the line of a CSV, the row and byte of a binary record;
+    /// and what to cut to keep the rows before it.
+    fn place(&self, first_lines: usize, k: usize, offset: usize) -> (String, String) {
         match self.form {
-            Form::Csv => format!("{}", first_lines + 1 + k),
-            Form::Binary => format!("row {} (byte {offset})", k + 1),
+            Form::Csv => {
+                let line = first_lines + 1 + k;
+                (line.to_string(), format!("its lines from {line} on"))
+            }
+            Form::Binary => (
+                format!("row {} (byte {offset})", k + 1),
+                format!("its bytes from {offset} on"),
+            ),
         }
     }
 }
@@ -432,11 +439,7 @@ fn resume_from(
             break;
         };
         let refuse = |why: String| {
-            let at = record.place(first_lines.len(), k, offset);
-            let cut = match record.form {
-                Form::Csv => format!("its lines from {at} on"),
-                Form::Binary => format!("its bytes from {offset} on"),
-            };
+            let (at, cut) = record.place(first_lines.len(), k, offset);
             anyhow!(
                 "--resume: {shown}:{at}: {why}; the file is not a partial scan as `rotor scan` \
                  writes it: remove it (or {cut}, which are then redone)"
