@@ -30,7 +30,7 @@ mod table;
 use crate::args::{Ends, Range};
 use crate::forced::{SignalArg, plain};
 use crate::load::{ModelArgs, load};
-use crate::output::Outputs;
+use crate::output::{OutputId, Outputs};
 use crate::plot::Format;
 use crate::report::{Figure, Report, Request, Table, emit};
 use analysis::{analysis_name, analysis_of};
@@ -214,34 +214,14 @@ pub fn run(a: ScanArgs) -> Result<()> {
     };
     let range = grid.shard(k, n).map_err(|e| anyhow!("--{}", plain(&e)))?;
     let plot = heat_plan(&grid, &columns, a.plot.as_deref(), a.color.as_deref(), n)?;
-    // The record: the CSV (by default scan.csv), else with --npz alone the
-    // npz's rows in binary.
-    let record = match (&a.csv, &a.npz) {
-        (None, Some(npz)) => Record::new(Form::Binary, "--npz", npz),
-        (csv, _) => Record::new(
-            Form::Csv,
-            "--csv",
-            csv.as_deref().unwrap_or(Path::new("scan.csv")),
-        ),
-    };
-    // Check the outputs before any work: the CSV's and the npz's targets,
-    // the plot, the record beside its output.
-    let mut outputs = Outputs::new();
-    let csv_id = match record.form {
-        Form::Csv => Some(outputs.plan(&record.of, "--csv")?),
-        Form::Binary => None,
-    };
-    let npz_id = a
-        .npz
-        .as_ref()
-        .map(|p| outputs.plan(p, "--npz"))
-        .transpose()?;
-    let plot_id = match &plot {
-        Some((path, format, _)) => Some((outputs.plan(path, "--plot")?, *format)),
-        None => None,
-    };
+    let Files {
+        record,
+        outputs,
+        csv_id,
+        npz_id,
+        plot_id,
+    } = plan_files(&a, plot.as_ref())?;
     let part = record.part.clone();
-    outputs.in_place(&part, record.option, &record.of, a.resume)?;
     let jobs = jobs_of(a.jobs, points)?;
     let mut first_lines = vec![
         definition(&a, &l, &specs, &what, points),
@@ -257,18 +237,6 @@ pub fn run(a: ScanArgs) -> Result<()> {
         columns: &columns,
         cells: &cells,
     };
-    if let (true, Form::Csv, Some(npz)) = (a.resume, record.form, &a.npz) {
-        // The record of an earlier run of --npz alone is not this one's.
-        let binary = Record::new(Form::Binary, "--npz", npz);
-        if binary.part.exists() {
-            bail!(
-                "--resume: {} is the partial scan of `--npz {}` alone; resume it without --csv \
-                 (or remove it)",
-                binary.part.display(),
-                npz.display()
-            );
-        }
-    }
     let before = open_partial(&record, a.resume, a.strict, &first_lines, &rows, &range)?;
     let done = before.rows;
     if a.strict && before.failed > 0 {
@@ -331,6 +299,66 @@ pub fn run(a: ScanArgs) -> Result<()> {
         tally,
     };
     emit(&report, request)
+}
+
+/// A scan's files, planned before any work.
+struct Files {
+    /// The record: the CSV, or with --npz alone the npz's rows in binary.
+    record: Record,
+    outputs: Outputs,
+    csv_id: Option<OutputId>,
+    npz_id: Option<OutputId>,
+    plot_id: Option<(OutputId, Format)>,
+}
+
+/// Plan the files of `a` (and its heat map `plot`): the record (the CSV,
+/// by default scan.csv, else with --npz alone the npz's rows in binary),
+/// the CSV's and the npz's targets, the plot, and the record's partial
+/// file beside its output. With `--resume` and `--csv`, the partial file
+/// of an earlier run of `--npz` alone is refused, not left beside a fresh
+/// start.
+fn plan_files(a: &ScanArgs, plot: Option<&(PathBuf, Format, usize)>) -> Result<Files> {
+    let record = match (&a.csv, &a.npz) {
+        (None, Some(npz)) => Record::new(Form::Binary, "--npz", npz),
+        (csv, _) => Record::new(
+            Form::Csv,
+            "--csv",
+            csv.as_deref().unwrap_or(Path::new("scan.csv")),
+        ),
+    };
+    let mut outputs = Outputs::new();
+    let csv_id = match record.form {
+        Form::Csv => Some(outputs.plan(&record.of, "--csv")?),
+        Form::Binary => None,
+    };
+    let npz_id = a
+        .npz
+        .as_ref()
+        .map(|p| outputs.plan(p, "--npz"))
+        .transpose()?;
+    let plot_id = match plot {
+        Some((path, format, _)) => Some((outputs.plan(path, "--plot")?, *format)),
+        None => None,
+    };
+    outputs.in_place(&record.part, record.option, &record.of, a.resume)?;
+    if let (true, Form::Csv, Some(npz)) = (a.resume, record.form, &a.npz) {
+        let binary = Record::new(Form::Binary, "--npz", npz);
+        if binary.part.exists() {
+            bail!(
+                "--resume: {} is the partial scan of `--npz {}` alone; resume it without --csv \
+                 (or remove it)",
+                binary.part.display(),
+                npz.display()
+            );
+        }
+    }
+    Ok(Files {
+        record,
+        outputs,
+        csv_id,
+        npz_id,
+        plot_id,
+    })
 }
 
 /// A scan's shard, done: its rows are in its record; the report has what the
