@@ -67,8 +67,8 @@ pub(super) fn clipped(line: &str) -> String {
     }
 }
 
-/// The heat map of a 2-D grid, of the column `c` of `points` (named
-/// `column`): the first axis across, the second up.
+/// The heat map of a 2-D grid, of the analysis's column `c` of `points`
+/// (named `column`): the first axis across, the second up.
 pub(super) fn heat_map(
     grid: &Grid,
     column: &str,
@@ -79,7 +79,7 @@ pub(super) fn heat_map(
 ) -> Result<Vec<u8>> {
     let (x, y) = (&grid.axes[0], &grid.axes[1]);
     let mut z = vec![f64::NAN; x.values.len() * y.values.len()];
-    for (i, v) in points.column(0).zip(points.column(c)) {
+    for (i, v) in points.column(0).zip(points.values_of(c)) {
         if let Some(slot) = z.get_mut(i as usize) {
             *slot = v;
         }

@@ -184,15 +184,13 @@ impl Report for Merged {
         let Some(c) = self.color else {
             bail!("--plot: no column to draw");
         };
-        let width = 1 + self.grid.axes.len() + self.columns.len();
-        let column = self.grid.axes.len() + 1 + c;
-        let points = Points::from_csv(&self.text, width, Some(column))
+        let points = Points::from_csv(&self.text, &self.grid, self.columns.len(), Some(c))
             .map_err(|why| anyhow!("--plot: {why}"))?;
         heat_map(
             &self.grid,
             &self.columns[c],
             &points,
-            column,
+            c,
             format,
             &self.model,
         )

@@ -270,8 +270,7 @@ pub fn run(a: ScanArgs) -> Result<()> {
     let table = match (npz_id, &plot) {
         (Some(_), _) => Some(record.points(first_lines.len(), &rows, &range, None)?),
         (None, Some((_, _, c))) => {
-            let column = grid.axes.len() + 1 + c;
-            Some(record.points(first_lines.len(), &rows, &range, Some(column))?)
+            Some(record.points(first_lines.len(), &rows, &range, Some(*c))?)
         }
         (None, None) => None,
     };
@@ -397,15 +396,7 @@ impl Report for ScanReport {
         let (Some(table), Some(c)) = (&self.table, self.color) else {
             bail!("--plot: no column to draw");
         };
-        let column = self.grid.axes.len() + 1 + c;
-        heat_map(
-            &self.grid,
-            &self.columns[c],
-            table,
-            column,
-            format,
-            &self.model,
-        )
+        heat_map(&self.grid, &self.columns[c], table, c, format, &self.model)
     }
 
     /// What the run wrote, on stdout, and its incomplete and failed points,

@@ -24,7 +24,7 @@ pub(super) fn write(
     for (a, axis) in grid.axes.iter().enumerate() {
         npz.real(&axis.name, &[n], table.column(1 + a))?;
     }
-    let first = 1 + grid.axes.len();
+    let first = table.first;
     for (name, cols) in numbered(columns) {
         let k = cols.len();
         let values = table

@@ -323,8 +323,8 @@ impl Record {
 
     /// The rows of the complete record (after its `first_lines` lines),
     /// checked when they were written or read back, as numbers (with
-    /// `only`, of a CSV's numbers the index and that column: see
-    /// [`Points::from_csv`]).
+    /// `only`, of a CSV's numbers the index and the analysis's column
+    /// `only`: see [`Points::from_csv`]).
     pub(super) fn points(
         &self,
         first_lines: usize,
@@ -333,11 +333,10 @@ impl Record {
         only: Option<usize>,
     ) -> Result<Points> {
         let (what, limit_is) = (self.option, "the 1 GiB a scan's record can have");
-        let width = 1 + rows.grid.axes.len() + rows.columns.len();
         let points = match self.form {
             Form::Csv => {
                 let text = read_scan_csv(&self.part, what, MAX_CSV, limit_is)?;
-                Points::from_csv(&text, width, only)
+                Points::from_csv(&text, rows.grid, rows.columns.len(), only)
             }
             Form::Binary => {
                 let bytes = read_bounded(&self.part, what, MAX_CSV, limit_is)?;

@@ -234,7 +234,7 @@ fn check_values(row: &Row, rows: &Rows) -> Result<(), String> {
 /// The rows of a complete record's `bytes` after its first lines (checked
 /// when they were written or read back), as a table.
 pub(super) fn points(bytes: &[u8], rows: &Rows, shard: &Range<usize>) -> Result<Points, String> {
-    let mut table = Points::new(1 + rows.grid.axes.len() + rows.columns.len());
+    let mut table = Points::new(rows.grid, rows.columns.len());
     let mut at = 0;
     while at < bytes.len() {
         let row = row_at(&bytes[at..], rows, shard).ok_or("the record ends inside a row")??;

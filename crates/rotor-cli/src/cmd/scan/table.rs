@@ -2,13 +2,16 @@
 //! heat map): read from a complete CSV or from a binary record.
 
 use super::partial::{Status, split_status};
+use rotor_sim::scan::Grid;
 
 /// The rows of a scan: each row's index, grid values and the analysis's
 /// values (an empty cell as NaN) in one row-major table, and each row's
 /// status in words (`ok` or the reason, as `--resume` reads it).
 pub(super) struct Points {
     /// The numbers of a row: 1 (the index) + the grid's axes + the columns.
-    pub(super) width: usize,
+    width: usize,
+    /// Where the analysis's values start in a row: 1 + the grid's axes.
+    pub(super) first: usize,
     /// rows × width numbers.
     pub(super) values: Vec<f64>,
     /// Each row's status.
@@ -16,25 +19,30 @@ pub(super) struct Points {
 }
 
 impl Points {
-    /// An empty table of rows of `width` numbers.
-    pub(super) fn new(width: usize) -> Points {
+    /// An empty table of the rows of a scan of `grid` with `ncols`
+    /// columns.
+    pub(super) fn new(grid: &Grid, ncols: usize) -> Points {
+        let first = 1 + grid.axes.len();
         Points {
-            width,
+            width: first + ncols,
+            first,
             values: Vec::new(),
             status: Vec::new(),
         }
     }
 
-    /// The rows of `text`, a complete scan CSV (checked when it was
-    /// written or read back) of rows of `width` numbers before the status;
-    /// with `only`, of its numbers only the index and that column (the
+    /// The rows of `text`, a complete scan CSV of `grid` with `ncols`
+    /// columns (checked when it was written or read back); with `only`, of
+    /// its numbers only the index and the analysis's column `only` (the
     /// others NaN: a heat map reads no more).
     pub(super) fn from_csv(
         text: &str,
-        width: usize,
+        grid: &Grid,
+        ncols: usize,
         only: Option<usize>,
     ) -> Result<Points, String> {
-        let mut table = Points::new(width);
+        let mut table = Points::new(grid, ncols);
+        let (width, only) = (table.width, only.map(|c| table.first + c));
         let wanted = |c: usize| only.is_none_or(|o| c == 0 || c == o);
         let read = only.map_or(width, |o| (o + 1).min(width));
         for line in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
@@ -74,9 +82,15 @@ impl Points {
         self.status.len()
     }
 
-    /// The numbers of column `c` (0: the index), row by row.
+    /// The numbers of column `c` of the rows (0: the index, then the grid
+    /// values), row by row.
     pub(super) fn column(&self, c: usize) -> impl Iterator<Item = f64> + '_ {
         self.values.iter().skip(c).step_by(self.width).copied()
+    }
+
+    /// The analysis's column `c`, row by row.
+    pub(super) fn values_of(&self, c: usize) -> impl Iterator<Item = f64> + '_ {
+        self.column(self.first + c)
     }
 
     /// The rows, each its numbers.
